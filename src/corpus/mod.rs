@@ -1,0 +1,106 @@
+//! Corpora: the on-disk layout (`corpus.json` + frames + `.pts` + `.lab` [+ `.wav`]), loading and
+//! validation, and the built-in synthetic talker (`synth/`), all behind one small trait so the
+//! rest of the pipeline never cares where frames come from.
+
+pub mod synth;
+
+use crate::geometry::Shape;
+use crate::media::Audio;
+use crate::phonetics::Alignment;
+use image::RgbImage;
+
+/// Whether a sentence is for training or for evaluation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    Train,
+    Test,
+}
+
+/// Corpus-wide facts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CorpusInfo {
+    pub frame_rate: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// What is known about a sentence without loading its frames.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SentenceInfo {
+    pub id: String,
+    pub text: Option<String>,
+    pub split: Split,
+    pub n_frames: usize,
+}
+
+/// A sentence with everything loaded.
+#[derive(Clone, Debug)]
+pub struct Sentence {
+    pub info: SentenceInfo,
+    pub frames: Vec<RgbImage>,
+    pub shapes: Vec<Shape>,
+    pub alignment: Option<Alignment>,
+    pub audio: Option<Audio>,
+}
+
+/// Errors of corpus loading; each names the file and what was expected.
+#[derive(Debug, thiserror::Error)]
+pub enum CorpusError {
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("sentence index {0} out of range")]
+    NoSuchSentence(usize),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// A source of sentences: a corpus folder on disk, or the built-in talker in memory.
+pub trait CorpusSource: Send + Sync {
+    fn info(&self) -> &CorpusInfo;
+    fn sentences(&self) -> &[SentenceInfo];
+    /// Loads sentence `index` whole: frames, landmarks, alignment, audio.
+    fn load(&self, index: usize) -> Result<Sentence, CorpusError>;
+    /// Landmarks of sentence `index` only (cheap for sources that can skip the pixels).
+    fn load_shapes(&self, index: usize) -> Result<Vec<Shape>, CorpusError> {
+        Ok(self.load(index)?.shapes)
+    }
+    /// The alignment of sentence `index`, if it has one.
+    fn load_alignment(&self, index: usize) -> Result<Option<Alignment>, CorpusError> {
+        Ok(self.load(index)?.alignment)
+    }
+    /// One frame and its landmarks.
+    fn load_frame(&self, index: usize, frame: usize) -> Result<(RgbImage, Shape), CorpusError> {
+        let s = self.load(index)?;
+        let n = s.frames.len();
+        match (
+            s.frames.into_iter().nth(frame),
+            s.shapes.into_iter().nth(frame),
+        ) {
+            (Some(f), Some(p)) => Ok((f, p)),
+            _ => Err(CorpusError::Other(format!(
+                "sentence {index}: frame {frame} out of range (it has {n})"
+            ))),
+        }
+    }
+
+    /// Indices of the sentences in `split`.
+    fn split_indices(&self, split: Split) -> Vec<usize> {
+        self.sentences()
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.split == split)
+            .map(|(i, _)| i)
+            .collect()
+    }
+
+    /// Total frames over all sentences.
+    fn total_frames(&self) -> usize {
+        self.sentences().iter().map(|s| s.n_frames).sum()
+    }
+}

@@ -1,0 +1,2 @@
+//! Evaluation: metrics, degradations, the equivalence test (web page + analysis), reports and
+//! plots.

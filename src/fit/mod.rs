@@ -1,0 +1,1 @@
+//! Fitting the model to an image, and tracking a video from a few labelled frames.

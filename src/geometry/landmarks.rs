@@ -1,0 +1,68 @@
+//! The iBUG 68-point landmark convention (0-based indices here; the iBUG docs count from 1).
+
+use super::Shape;
+use std::ops::Range;
+
+pub const JAW: Range<usize> = 0..17;
+pub const RIGHT_BROW: Range<usize> = 17..22;
+pub const LEFT_BROW: Range<usize> = 22..27;
+pub const NOSE: Range<usize> = 27..36;
+pub const RIGHT_EYE: Range<usize> = 36..42;
+pub const LEFT_EYE: Range<usize> = 42..48;
+/// Outer lip margin, 12 points clockwise from the left mouth corner (48) in the image.
+pub const OUTER_LIP: Range<usize> = 48..60;
+/// Inner lip margin, 8 points: corner 60, upper 61–63, corner 64, lower 65–67.
+pub const INNER_LIP: Range<usize> = 60..68;
+/// The 20 mouth landmarks (outer and inner lip margins).
+pub const MOUTH: Range<usize> = 48..68;
+/// Outer eye corners used to normalise fitting errors (iBUG points 37 and 46, 1-based).
+pub const OUTER_EYE_CORNERS: (usize, usize) = (36, 45);
+
+/// Pairs of inner-lip points facing each other across the mouth (upper, lower).
+pub const INNER_LIP_PAIRS: [(usize, usize); 3] = [(61, 67), (62, 66), (63, 65)];
+
+/// Inner-lip aperture in pixels: the mean gap between facing upper and lower inner-lip points,
+/// measured along the mouth's own vertical axis (perpendicular to the corner-to-corner line),
+/// clamped at zero. One implementation shared by the talker's tests, the synthesis evaluation
+/// and the metrics.
+pub fn inner_lip_aperture_px(shape: &Shape) -> f64 {
+    let p = &shape.points;
+    if p.len() < 68 {
+        return 0.0;
+    }
+    let axis = p[64] - p[60];
+    let len = axis.norm();
+    let (ux, uy) = if len > 1e-9 {
+        (axis.x / len, axis.y / len)
+    } else {
+        (1.0, 0.0)
+    };
+    // Normal pointing "down" in the mouth frame.
+    let (nx, ny) = (-uy, ux);
+    let gaps: f64 = INNER_LIP_PAIRS
+        .iter()
+        .map(|&(u, l)| {
+            let d = p[l] - p[u];
+            d.x * nx + d.y * ny
+        })
+        .sum();
+    (gaps / INNER_LIP_PAIRS.len() as f64).max(0.0)
+}
+
+/// Mouth width in pixels (outer lip corners).
+pub fn mouth_width_px(shape: &Shape) -> f64 {
+    let p = &shape.points;
+    if p.len() < 68 {
+        return 0.0;
+    }
+    (p[54] - p[48]).norm()
+}
+
+/// Distance between the outer eye corners, the usual normaliser of landmark error.
+pub fn interocular_px(shape: &Shape) -> f64 {
+    let p = &shape.points;
+    if p.len() < 68 {
+        return 0.0;
+    }
+    (p[OUTER_EYE_CORNERS.1] - p[OUTER_EYE_CORNERS.0]).norm()
+}

@@ -1,0 +1,332 @@
+//! The versioned binary container that models (and anything saved with them) live in.
+//!
+//! Layout: magic `MPCE`, format version (u32 LE), a sequence of sections
+//! (`tag: [u8; 4]`, `len: u64 LE`, payload), then a CRC-32 of everything before it. Each stage
+//! encodes its own section with [`ByteWriter`] and decodes it with [`ByteReader`]; a file of
+//! another version or with a bad checksum is refused with a clear message.
+
+use std::path::Path;
+
+pub const MAGIC: &[u8; 4] = b"MPCE";
+pub const FORMAT_VERSION: u32 = 1;
+
+/// Errors reading a container or one of its sections.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a mouthpiece model file (bad magic number)")]
+    BadMagic { path: String },
+    #[error("{path}: format version {found}, but this build reads version {expected}; retrain or convert the model")]
+    Version {
+        path: String,
+        found: u32,
+        expected: u32,
+    },
+    #[error("{path}: checksum mismatch (the file is damaged or truncated)")]
+    Checksum { path: String },
+    #[error("{path}: truncated or malformed: {what}")]
+    Malformed { path: String, what: String },
+    #[error("{path}: no {tag:?} section (the model was saved without it)")]
+    MissingSection { path: String, tag: String },
+}
+
+/// A container being assembled or one that was read.
+#[derive(Clone, Debug, Default)]
+pub struct Container {
+    pub sections: Vec<([u8; 4], Vec<u8>)>,
+}
+
+impl Container {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds (or replaces) the section `tag`.
+    pub fn put(&mut self, tag: &[u8; 4], payload: Vec<u8>) {
+        self.sections.retain(|(t, _)| t != tag);
+        self.sections.push((*tag, payload));
+    }
+
+    pub fn get(&self, tag: &[u8; 4]) -> Option<&[u8]> {
+        self.sections
+            .iter()
+            .find(|(t, _)| t == tag)
+            .map(|(_, p)| p.as_slice())
+    }
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        for (tag, payload) in &self.sections {
+            out.extend_from_slice(tag);
+            out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+            out.extend_from_slice(payload);
+        }
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
+    }
+
+    /// Parses container bytes; `path` names the source in errors.
+    pub fn from_bytes(bytes: &[u8], path: &str) -> Result<Container, FileError> {
+        let p = || path.to_string();
+        if bytes.len() < 12 || &bytes[..4] != MAGIC {
+            return Err(FileError::BadMagic { path: p() });
+        }
+        let version = u32::from_le_bytes(bytes[4..8].try_into().unwrap());
+        if version != FORMAT_VERSION {
+            return Err(FileError::Version {
+                path: p(),
+                found: version,
+                expected: FORMAT_VERSION,
+            });
+        }
+        let (body, crc) = bytes.split_at(bytes.len() - 4);
+        if crc32fast::hash(body) != u32::from_le_bytes(crc.try_into().unwrap()) {
+            return Err(FileError::Checksum { path: p() });
+        }
+        let mut sections = Vec::new();
+        let mut at = 8;
+        while at < body.len() {
+            if body.len() - at < 12 {
+                return Err(FileError::Malformed {
+                    path: p(),
+                    what: format!("section header at byte {at}"),
+                });
+            }
+            let tag: [u8; 4] = body[at..at + 4].try_into().unwrap();
+            let len = u64::from_le_bytes(body[at + 4..at + 12].try_into().unwrap()) as usize;
+            at += 12;
+            if len > body.len() - at {
+                return Err(FileError::Malformed {
+                    path: p(),
+                    what: format!(
+                        "section {:?} claims {len} bytes",
+                        String::from_utf8_lossy(&tag)
+                    ),
+                });
+            }
+            sections.push((tag, body[at..at + len].to_vec()));
+            at += len;
+        }
+        Ok(Container { sections })
+    }
+
+    pub fn save(&self, path: &Path) -> Result<(), FileError> {
+        crate::output::write_bytes_atomic(path, &self.to_bytes()).map_err(|source| FileError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    pub fn load(path: &Path) -> Result<Container, FileError> {
+        let bytes = std::fs::read(path).map_err(|source| FileError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Container::from_bytes(&bytes, &path.display().to_string())
+    }
+}
+
+/// Little-endian encoder for section payloads.
+#[derive(Default)]
+pub struct ByteWriter {
+    pub buf: Vec<u8>,
+}
+
+impl ByteWriter {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    pub fn u8(&mut self, v: u8) {
+        self.buf.push(v);
+    }
+    pub fn u32(&mut self, v: u32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub fn u64(&mut self, v: u64) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub fn f64(&mut self, v: f64) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub fn f32(&mut self, v: f32) {
+        self.buf.extend_from_slice(&v.to_le_bytes());
+    }
+    pub fn str(&mut self, s: &str) {
+        self.u64(s.len() as u64);
+        self.buf.extend_from_slice(s.as_bytes());
+    }
+    pub fn f64s(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.f64(*x);
+        }
+    }
+    pub fn f32s(&mut self, v: &[f32]) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.f32(*x);
+        }
+    }
+    pub fn u32s(&mut self, v: &[u32]) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.u32(*x);
+        }
+    }
+    pub fn into_bytes(self) -> Vec<u8> {
+        self.buf
+    }
+}
+
+/// Decoder matching [`ByteWriter`]; every read checks bounds and names what it was reading.
+pub struct ByteReader<'a> {
+    data: &'a [u8],
+    at: usize,
+    what: &'static str,
+}
+
+/// A decoding failure inside a section: what was being read and where.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("section {section}: truncated or malformed at byte {offset} ({what})")]
+pub struct DecodeError {
+    pub section: &'static str,
+    pub offset: usize,
+    pub what: String,
+}
+
+impl<'a> ByteReader<'a> {
+    /// A reader over `data`; `what` names the section in errors.
+    pub fn new(data: &'a [u8], what: &'static str) -> Self {
+        ByteReader { data, at: 0, what }
+    }
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], DecodeError> {
+        if self.data.len() - self.at < n {
+            return Err(DecodeError {
+                section: self.what,
+                offset: self.at,
+                what: what.to_string(),
+            });
+        }
+        let s = &self.data[self.at..self.at + n];
+        self.at += n;
+        Ok(s)
+    }
+    pub fn u8(&mut self) -> Result<u8, DecodeError> {
+        Ok(self.take(1, "u8")?[0])
+    }
+    pub fn u32(&mut self) -> Result<u32, DecodeError> {
+        Ok(u32::from_le_bytes(self.take(4, "u32")?.try_into().unwrap()))
+    }
+    pub fn u64(&mut self) -> Result<u64, DecodeError> {
+        Ok(u64::from_le_bytes(self.take(8, "u64")?.try_into().unwrap()))
+    }
+    pub fn f64(&mut self) -> Result<f64, DecodeError> {
+        Ok(f64::from_le_bytes(self.take(8, "f64")?.try_into().unwrap()))
+    }
+    pub fn f32(&mut self) -> Result<f32, DecodeError> {
+        Ok(f32::from_le_bytes(self.take(4, "f32")?.try_into().unwrap()))
+    }
+    fn len(&mut self, elem: usize, what: &str) -> Result<usize, DecodeError> {
+        let n = self.u64()? as usize;
+        if n.checked_mul(elem)
+            .is_none_or(|b| b > self.data.len() - self.at)
+        {
+            return Err(DecodeError {
+                section: self.what,
+                offset: self.at,
+                what: format!("{what} of length {n}"),
+            });
+        }
+        Ok(n)
+    }
+    pub fn str(&mut self) -> Result<String, DecodeError> {
+        let n = self.len(1, "string")?;
+        let b = self.take(n, "string")?;
+        String::from_utf8(b.to_vec()).map_err(|_| DecodeError {
+            section: self.what,
+            offset: self.at,
+            what: "UTF-8 string".into(),
+        })
+    }
+    pub fn f64s(&mut self) -> Result<Vec<f64>, DecodeError> {
+        let n = self.len(8, "f64 array")?;
+        Ok(self
+            .take(n * 8, "f64 array")?
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect())
+    }
+    pub fn f32s(&mut self) -> Result<Vec<f32>, DecodeError> {
+        let n = self.len(4, "f32 array")?;
+        Ok(self
+            .take(n * 4, "f32 array")?
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect())
+    }
+    pub fn u32s(&mut self) -> Result<Vec<u32>, DecodeError> {
+        let n = self.len(4, "u32 array")?;
+        Ok(self
+            .take(n * 4, "u32 array")?
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect())
+    }
+    /// True when every byte has been read.
+    pub fn is_done(&self) -> bool {
+        self.at == self.data.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn container_round_trips_and_detects_damage() {
+        let mut c = Container::new();
+        let mut w = ByteWriter::new();
+        w.f64s(&[1.0, -2.5]);
+        w.str("hello");
+        c.put(b"TEST", w.into_bytes());
+        let bytes = c.to_bytes();
+        let back = Container::from_bytes(&bytes, "x").unwrap();
+        let mut r = ByteReader::new(back.get(b"TEST").unwrap(), "TEST");
+        assert_eq!(r.f64s().unwrap(), vec![1.0, -2.5]);
+        assert_eq!(r.str().unwrap(), "hello");
+        assert!(r.is_done());
+
+        let mut damaged = bytes.clone();
+        damaged[14] ^= 1;
+        assert!(matches!(
+            Container::from_bytes(&damaged, "x"),
+            Err(FileError::Checksum { .. })
+        ));
+        assert!(matches!(
+            Container::from_bytes(&bytes[..bytes.len() - 3], "x"),
+            Err(_)
+        ));
+        let mut other_version = bytes.clone();
+        other_version[4] = 9;
+        assert!(matches!(
+            Container::from_bytes(&other_version, "x"),
+            Err(FileError::Version { found: 9, .. })
+        ));
+    }
+
+    #[test]
+    fn reader_refuses_absurd_lengths() {
+        let mut w = ByteWriter::new();
+        w.u64(u64::MAX);
+        let bytes = w.into_bytes();
+        let mut r = ByteReader::new(&bytes, "T");
+        assert!(r.f64s().is_err());
+    }
+}

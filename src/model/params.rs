@@ -1,0 +1,229 @@
+//! Per-frame parameters `(pose, c)` and their CSV form:
+//! `sentence,frame,scale,rotation_rad,tx_px,ty_px,c1,…,ct`, one row a frame.
+
+use crate::geometry::Pose;
+use nalgebra::DVector;
+use std::io::Write;
+use std::path::Path;
+
+/// One frame's full description.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameParams {
+    pub pose: Pose,
+    pub c: DVector<f64>,
+}
+
+/// The parameter track of one sentence.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    pub sentence: String,
+    pub frames: Vec<FrameParams>,
+}
+
+impl Params {
+    /// Number of appearance parameters per frame (0 for an empty track).
+    pub fn n_modes(&self) -> usize {
+        self.frames.first().map_or(0, |f| f.c.len())
+    }
+}
+
+/// Errors reading a parameters CSV.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamsError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}:{line}: {message}")]
+    Malformed {
+        path: String,
+        line: usize,
+        message: String,
+    },
+}
+
+/// The CSV header for `t` appearance parameters.
+pub fn csv_header(t: usize) -> String {
+    let mut h = String::from("sentence,frame");
+    for c in Pose::COLUMNS {
+        h.push(',');
+        h.push_str(c);
+    }
+    for i in 1..=t {
+        h.push_str(&format!(",c{i}"));
+    }
+    h
+}
+
+/// Writes tracks to CSV (atomically). Values are printed with full round-trip precision.
+pub fn write_csv(path: &Path, tracks: &[Params]) -> std::io::Result<()> {
+    let t = tracks.iter().map(|p| p.n_modes()).max().unwrap_or(0);
+    crate::output::write_atomic(path, |w| {
+        writeln!(w, "{}", csv_header(t))?;
+        for track in tracks {
+            for (k, f) in track.frames.iter().enumerate() {
+                write!(w, "{},{}", track.sentence, k)?;
+                for v in f.pose.to_array() {
+                    write!(w, ",{v}")?;
+                }
+                for v in f.c.iter() {
+                    write!(w, ",{v}")?;
+                }
+                writeln!(w)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// Reads tracks from CSV, in the order sentences first appear; frames must be numbered
+/// 0, 1, 2, … within each sentence.
+pub fn read_csv(path: &Path) -> Result<Vec<Params>, ParamsError> {
+    let p = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Io {
+        path: p.clone(),
+        source,
+    })?;
+    parse_csv(&text, &p)
+}
+
+/// Parses CSV text; `source` names it in errors.
+pub fn parse_csv(text: &str, source: &str) -> Result<Vec<Params>, ParamsError> {
+    let bad = |line: usize, message: String| ParamsError::Malformed {
+        path: source.to_string(),
+        line,
+        message,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| bad(1, "empty file (expected a header line)".into()))?;
+    let cols: Vec<&str> = header
+        .trim_start_matches('\u{feff}')
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let expected_head = [
+        "sentence",
+        "frame",
+        "scale",
+        "rotation_rad",
+        "tx_px",
+        "ty_px",
+    ];
+    if cols.len() < 6 || cols[..6] != expected_head {
+        return Err(bad(
+            1,
+            format!("header must start with {}", expected_head.join(",")),
+        ));
+    }
+    let t = cols.len() - 6;
+    let mut tracks: Vec<Params> = Vec::new();
+    for (i, line) in lines {
+        let ln = i + 1;
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != cols.len() {
+            return Err(bad(
+                ln,
+                format!(
+                    "{} fields, expected {} as in the header",
+                    fields.len(),
+                    cols.len()
+                ),
+            ));
+        }
+        let sentence = fields[0].to_string();
+        let frame: usize = fields[1].parse().map_err(|_| {
+            bad(
+                ln,
+                format!("frame {:?} is not a non-negative integer", fields[1]),
+            )
+        })?;
+        let mut nums = Vec::with_capacity(4 + t);
+        for (j, f) in fields[2..].iter().enumerate() {
+            let v: f64 = f.parse().map_err(|_| {
+                bad(
+                    ln,
+                    format!(
+                        "column {} ({}) value {:?} is not a number",
+                        j + 3,
+                        cols[j + 2],
+                        f
+                    ),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(bad(
+                    ln,
+                    format!("column {} ({}) is not finite", j + 3, cols[j + 2]),
+                ));
+            }
+            nums.push(v);
+        }
+        let pose = Pose::from_array([nums[0], nums[1], nums[2], nums[3]]);
+        let c = DVector::from_column_slice(&nums[4..]);
+        let idx = match tracks.iter().position(|tr| tr.sentence == sentence) {
+            Some(k) => k,
+            None => {
+                tracks.push(Params {
+                    sentence: sentence.clone(),
+                    frames: Vec::new(),
+                });
+                tracks.len() - 1
+            }
+        };
+        let track = &mut tracks[idx];
+        if frame != track.frames.len() {
+            return Err(bad(
+                ln,
+                format!(
+                    "sentence {sentence:?}: frame {frame} out of order (expected {})",
+                    track.frames.len()
+                ),
+            ));
+        }
+        track.frames.push(FrameParams { pose, c });
+    }
+    Ok(tracks)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trip_is_exact() {
+        let track = Params {
+            sentence: "s01".into(),
+            frames: (0..3)
+                .map(|k| FrameParams {
+                    pose: Pose {
+                        scale: 1.0 + k as f64 * 0.1,
+                        rotation_rad: 0.01,
+                        tx_px: 180.3,
+                        ty_px: 144.0 / 3.0,
+                    },
+                    c: DVector::from_vec(vec![0.1 / 3.0, -2.0, k as f64]),
+                })
+                .collect(),
+        };
+        let dir = std::env::temp_dir().join(format!("mp-params-{}", std::process::id()));
+        let path = dir.join("p.csv");
+        write_csv(&path, std::slice::from_ref(&track)).unwrap();
+        let back = read_csv(&path).unwrap();
+        assert_eq!(back, vec![track]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn malformed_rows_name_the_line() {
+        let text = "sentence,frame,scale,rotation_rad,tx_px,ty_px,c1\ns,0,1,0,0,0,x\n";
+        let err = parse_csv(text, "p.csv").unwrap_err().to_string();
+        assert!(err.contains("p.csv:2"), "{err}");
+        assert!(err.contains("c1"), "{err}");
+    }
+}

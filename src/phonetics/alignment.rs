@@ -1,0 +1,171 @@
+//! `Alignment`: phones with start and end times, the value every label format reads into.
+
+use super::Phone;
+
+/// One labelled interval.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    pub phone: Phone,
+    pub start_s: f64,
+    pub end_s: f64,
+}
+
+impl Segment {
+    pub fn duration_s(&self) -> f64 {
+        self.end_s - self.start_s
+    }
+
+    /// Centre of the interval.
+    pub fn mid_s(&self) -> f64 {
+        0.5 * (self.start_s + self.end_s)
+    }
+}
+
+/// A word spanning segments `first..last+1` of an alignment (optional; from a words tier or text).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WordSpan {
+    pub text: String,
+    pub first_segment: usize,
+    pub end_segment: usize,
+}
+
+/// Phones with times, in order, tiling `[start, end]` without gaps or overlaps.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Alignment {
+    pub segments: Vec<Segment>,
+    /// Word spans when known.
+    pub words: Vec<WordSpan>,
+}
+
+/// What is wrong with an alignment's times.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AlignmentError {
+    #[error("alignment is empty")]
+    Empty,
+    #[error("segment {index} ({phone}) ends at {end_s} s, not after its start {start_s} s")]
+    NonPositive {
+        index: usize,
+        phone: Phone,
+        start_s: f64,
+        end_s: f64,
+    },
+    #[error("segment {index} ({phone}) starts at {start_s} s but the previous one ends at {prev_end_s} s (expected the segments to tile time without gaps or overlaps)")]
+    NotContiguous {
+        index: usize,
+        phone: Phone,
+        start_s: f64,
+        prev_end_s: f64,
+    },
+}
+
+impl Alignment {
+    pub fn new(segments: Vec<Segment>) -> Self {
+        Alignment {
+            segments,
+            words: Vec::new(),
+        }
+    }
+
+    pub fn start_s(&self) -> f64 {
+        self.segments.first().map_or(0.0, |s| s.start_s)
+    }
+
+    pub fn end_s(&self) -> f64 {
+        self.segments.last().map_or(0.0, |s| s.end_s)
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.end_s() - self.start_s()
+    }
+
+    pub fn phones(&self) -> Vec<Phone> {
+        self.segments.iter().map(|s| s.phone).collect()
+    }
+
+    /// Checks that segments have positive length and tile time (gaps/overlaps within `tol_s`).
+    pub fn validate(&self, tol_s: f64) -> Result<(), AlignmentError> {
+        if self.segments.is_empty() {
+            return Err(AlignmentError::Empty);
+        }
+        for (i, s) in self.segments.iter().enumerate() {
+            if !(s.end_s > s.start_s) {
+                return Err(AlignmentError::NonPositive {
+                    index: i,
+                    phone: s.phone,
+                    start_s: s.start_s,
+                    end_s: s.end_s,
+                });
+            }
+            if i > 0 {
+                let prev = self.segments[i - 1].end_s;
+                if (s.start_s - prev).abs() > tol_s {
+                    return Err(AlignmentError::NotContiguous {
+                        index: i,
+                        phone: s.phone,
+                        start_s: s.start_s,
+                        prev_end_s: prev,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Index of the segment that covers time `t_s` (the last one for times at or past the end).
+    pub fn segment_at(&self, t_s: f64) -> Option<usize> {
+        if self.segments.is_empty() {
+            return None;
+        }
+        let i = self.segments.partition_point(|s| s.end_s <= t_s);
+        Some(i.min(self.segments.len() - 1))
+    }
+
+    /// Number of frames at `fps` the alignment covers: frame `k` shows time `k / fps`, so this
+    /// is `round(end · fps)` frames from time zero.
+    pub fn n_frames(&self, fps: f64) -> usize {
+        (self.end_s() * fps).round().max(0.0) as usize
+    }
+
+    /// The segment index shown by each of `n_frames` frames at `fps` (frame `k` ↦ time `k / fps`).
+    pub fn frame_segments(&self, fps: f64, n_frames: usize) -> Vec<usize> {
+        (0..n_frames)
+            .map(|k| self.segment_at(k as f64 / fps).unwrap_or(0))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seg(p: Phone, a: f64, b: f64) -> Segment {
+        Segment {
+            phone: p,
+            start_s: a,
+            end_s: b,
+        }
+    }
+
+    #[test]
+    fn segment_at_finds_covering_interval() {
+        let a = Alignment::new(vec![
+            seg(Phone::Sil, 0.0, 0.1),
+            seg(Phone::B, 0.1, 0.2),
+            seg(Phone::Sil, 0.2, 0.4),
+        ]);
+        assert_eq!(a.segment_at(0.05), Some(0));
+        assert_eq!(a.segment_at(0.1), Some(1));
+        assert_eq!(a.segment_at(0.39), Some(2));
+        assert_eq!(a.segment_at(9.0), Some(2));
+        assert_eq!(a.n_frames(25.0), 10);
+    }
+
+    #[test]
+    fn validate_reports_gap() {
+        let a = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.1), seg(Phone::B, 0.15, 0.2)]);
+        assert!(matches!(
+            a.validate(1e-6),
+            Err(AlignmentError::NotContiguous { index: 1, .. })
+        ));
+    }
+}
