@@ -2,6 +2,7 @@
 //! validation, and the built-in synthetic talker (`synth/`), all behind one small trait so the
 //! rest of the pipeline never cares where frames come from.
 
+pub mod manifest;
 pub mod synth;
 
 use crate::geometry::Shape;

@@ -2,6 +2,7 @@
 //! Praat TextGrid, CSV/JSON) and duration models.
 
 mod alignment;
+pub mod htk;
 pub mod lexicon;
 mod phone;
 
