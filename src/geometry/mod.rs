@@ -2,6 +2,10 @@
 //! of the mean shape, and the piecewise-affine warp between shapes.
 
 pub mod landmarks;
+pub mod procrustes;
+pub mod pts;
 mod shape;
+pub mod triangulation;
+pub mod warp;
 
 pub use shape::{Pose, Shape, N_LANDMARKS};

@@ -180,6 +180,11 @@ impl ByteWriter {
             self.u32(*x);
         }
     }
+    /// A length-prefixed byte string.
+    pub fn bytes(&mut self, v: &[u8]) {
+        self.u64(v.len() as u64);
+        self.buf.extend_from_slice(v);
+    }
     pub fn into_bytes(self) -> Vec<u8> {
         self.buf
     }
@@ -278,6 +283,19 @@ impl<'a> ByteReader<'a> {
             .chunks_exact(4)
             .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
             .collect())
+    }
+    /// A length-prefixed byte string written by [`ByteWriter::bytes`].
+    pub fn bytes(&mut self) -> Result<Vec<u8>, DecodeError> {
+        let n = self.len(1, "byte string")?;
+        Ok(self.take(n, "byte string")?.to_vec())
+    }
+    /// A decoding error at the current position, for checks the caller makes.
+    pub fn error(&self, what: String) -> DecodeError {
+        DecodeError {
+            section: self.what,
+            offset: self.at,
+            what,
+        }
     }
     /// True when every byte has been read.
     pub fn is_done(&self) -> bool {

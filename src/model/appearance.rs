@@ -1,0 +1,670 @@
+//! The public appearance model: training from a corpus, projection of a frame to `(pose, c)`,
+//! synthesis and rendering of `(pose, c)`, truncation, and its section of the model file.
+
+use super::combined::CombinedModel;
+use super::file::{ByteReader, ByteWriter, Container, DecodeError, FileError};
+use super::params::FrameParams;
+use super::pca::PcaError;
+use super::shape_model::ShapeModel;
+use super::texture_model::TextureModel;
+use crate::corpus::{CorpusError, CorpusSource, Split};
+use crate::geometry::procrustes::{self, pose_for};
+use crate::geometry::triangulation::triangulate;
+use crate::geometry::warp::ReferenceFrame;
+use crate::geometry::{Pose, Shape, N_LANDMARKS};
+use crate::render::Synthesiser;
+use image::RgbImage;
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// The container section holding the appearance model.
+pub const SECTION: &[u8; 4] = b"AAM1";
+/// Version of the layout inside [`SECTION`].
+const SECTION_VERSION: u32 = 1;
+
+/// Training options. `variance` truncates the combined model (unless `modes` is given);
+/// `variance >= 1` also keeps every mode of every sub-model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainOptions {
+    /// Keep exactly this many combined modes (at most the number available).
+    pub modes: Option<usize>,
+    /// Fraction of the combined variance to keep when `modes` is `None`.
+    pub variance: f64,
+    /// Fraction of variance each sub-model (shape, texture) keeps.
+    pub sub_variance: f64,
+    /// Target number of reference-frame pixels (the texture has three values a pixel).
+    pub pixels: usize,
+    /// Train on at most this many frames, drawn at random (with `seed`) from the train split.
+    pub max_images: Option<usize>,
+    pub seed: u64,
+    /// Photometric normalisation of the textures before their PCA.
+    pub normalise_light: bool,
+}
+
+impl Default for TrainOptions {
+    /// 98% combined variance: on the test corpora the last 2% is mostly landmark and sampling
+    /// noise (the paper's Figure 5 finds perceived quality saturating near the top of the
+    /// variance range), and it keeps t small for the codec. 95% per sub-model as in the paper;
+    /// 6,000 pixels (18,000 RGB values) as in the paper.
+    fn default() -> Self {
+        TrainOptions {
+            modes: None,
+            variance: 0.98,
+            sub_variance: 0.95,
+            pixels: 6000,
+            max_images: None,
+            seed: 0,
+            normalise_light: false,
+        }
+    }
+}
+
+/// Errors training, loading or saving a model.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error(transparent)]
+    Corpus(#[from] CorpusError),
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("{path}: {source}")]
+    Decode { path: String, source: DecodeError },
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+    #[error("sentence {sentence:?}, frame {frame}: {message}")]
+    BadFrame {
+        sentence: String,
+        frame: usize,
+        message: String,
+    },
+    #[error("the corpus has no training frames (no sentence with split \"train\" and frames)")]
+    NoTrainingData,
+    #[error("training needs at least 2 frames, the train split has {0}")]
+    TooFewFrames(usize),
+    #[error("invalid option: {0}")]
+    Option(String),
+    #[error("PCA failed: {0}")]
+    Pca(#[from] PcaError),
+}
+
+/// What `mouthpiece info` reports.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ModelInfo {
+    pub shape_modes: usize,
+    pub texture_modes: usize,
+    pub combined_modes: usize,
+    pub pixels: usize,
+    pub texture_values: usize,
+    pub images: usize,
+    pub shape_variance_captured: f64,
+    pub texture_variance_captured: f64,
+    pub combined_variance_captured: f64,
+    /// Cumulative fraction of the combined variance after each mode.
+    pub combined_cumulative_variance: Vec<f64>,
+    pub shape_weight_r: f64,
+    pub normalise_light: bool,
+    pub width: u32,
+    pub height: u32,
+    pub frame_rate: f64,
+    pub reference_width: usize,
+    pub reference_height: usize,
+    pub triangles: usize,
+    pub fingerprint: String,
+}
+
+/// A combined shape and appearance model with the frame it renders into.
+#[derive(Clone, Debug)]
+pub struct AppearanceModel {
+    frame_rate: f64,
+    width: u32,
+    height: u32,
+    images: usize,
+    shape: ShapeModel,
+    texture: TextureModel,
+    combined: CombinedModel,
+    frame: ReferenceFrame,
+    background: RgbImage,
+    mean_pose: Pose,
+    synth: Synthesiser,
+    combined_sd: Vec<f64>,
+}
+
+fn frames_to_use(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Vec<(usize, usize)> {
+    let mut all = Vec::new();
+    for i in corpus.split_indices(Split::Train) {
+        for f in 0..corpus.sentences()[i].n_frames {
+            all.push((i, f));
+        }
+    }
+    match opts.max_images {
+        Some(m) if m < all.len() => {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(opts.seed);
+            let mut pick = rand::seq::index::sample(&mut rng, all.len(), m).into_vec();
+            pick.sort_unstable();
+            pick.into_iter().map(|k| all[k]).collect()
+        }
+        _ => all,
+    }
+}
+
+fn check_shape(shape: &Shape, sentence: &str, frame: usize) -> Result<(), ModelError> {
+    if shape.len() != N_LANDMARKS {
+        return Err(ModelError::BadFrame {
+            sentence: sentence.into(),
+            frame,
+            message: format!("{} landmarks, expected {N_LANDMARKS}", shape.len()),
+        });
+    }
+    if shape.points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+        return Err(ModelError::BadFrame {
+            sentence: sentence.into(),
+            frame,
+            message: "a landmark is not a finite number".into(),
+        });
+    }
+    Ok(())
+}
+
+impl AppearanceModel {
+    /// Trains on the corpus's train split (see [`TrainOptions`]).
+    pub fn train(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Result<Self, ModelError> {
+        Self::train_with_progress(corpus, opts, &|_, _| {})
+    }
+
+    /// [`train`](Self::train), calling `progress(done, total)` as frames are sampled.
+    pub fn train_with_progress(
+        corpus: &dyn CorpusSource,
+        opts: &TrainOptions,
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Result<Self, ModelError> {
+        if !(opts.variance > 0.0) || !(opts.sub_variance > 0.0) {
+            return Err(ModelError::Option(format!(
+                "variance fractions must be in (0, 1], got {} and {}",
+                opts.variance, opts.sub_variance
+            )));
+        }
+        if opts.modes == Some(0) {
+            return Err(ModelError::Option("--modes must be at least 1".into()));
+        }
+        if opts.pixels < 100 {
+            return Err(ModelError::Option(format!(
+                "--pixels {} is too small (at least 100)",
+                opts.pixels
+            )));
+        }
+        let keep_all = opts.variance >= 1.0;
+        let sub_variance = if keep_all { 1.0 } else { opts.sub_variance };
+        let info = corpus.info().clone();
+        let use_frames = frames_to_use(corpus, opts);
+        if use_frames.is_empty() {
+            return Err(ModelError::NoTrainingData);
+        }
+        if use_frames.len() < 2 {
+            return Err(ModelError::TooFewFrames(use_frames.len()));
+        }
+        let n = use_frames.len();
+
+        // Shapes first: Procrustes fixes the mean and hence the reference frame.
+        let mut shapes = Vec::with_capacity(n);
+        let mut cur: Option<(usize, Vec<Shape>)> = None;
+        for &(s, f) in &use_frames {
+            if cur.as_ref().is_none_or(|c| c.0 != s) {
+                cur = Some((s, corpus.load_shapes(s)?));
+            }
+            let id = &corpus.sentences()[s].id;
+            let sh = cur.as_ref().unwrap().1.get(f).ok_or_else(|| ModelError::BadFrame {
+                sentence: id.clone(),
+                frame: f,
+                message: "no landmarks for this frame".into(),
+            })?;
+            check_shape(sh, id, f)?;
+            shapes.push(sh.clone());
+        }
+        let gpa = procrustes::align(&shapes);
+        let shape = ShapeModel::fit(&gpa.aligned, sub_variance)?;
+        let mean = shape.mean();
+        let frame = ReferenceFrame::new(&mean, triangulate(&mean), opts.pixels);
+
+        // Textures and the background, one sentence at a time.
+        let d = frame.texture_len();
+        let mut textures = DMatrix::<f64>::zeros(d, n);
+        let (w, h) = (info.width, info.height);
+        let mut bg_sum = vec![0u64; (w * h * 3) as usize];
+        let mut start = 0;
+        while start < n {
+            let s = use_frames[start].0;
+            let end = start + use_frames[start..].iter().take_while(|x| x.0 == s).count();
+            let sent = corpus.load(s)?;
+            let id = sent.info.id.clone();
+            for &(_, f) in &use_frames[start..end] {
+                let img = sent.frames.get(f).ok_or_else(|| ModelError::BadFrame {
+                    sentence: id.clone(),
+                    frame: f,
+                    message: "no image for this frame".into(),
+                })?;
+                if img.dimensions() != (w, h) {
+                    return Err(ModelError::BadFrame {
+                        sentence: id.clone(),
+                        frame: f,
+                        message: format!(
+                            "image is {}x{}, the corpus says {w}x{h}",
+                            img.width(),
+                            img.height()
+                        ),
+                    });
+                }
+                for (acc, &v) in bg_sum.iter_mut().zip(img.as_raw()) {
+                    *acc += v as u64;
+                }
+            }
+            textures.as_mut_slice()[start * d..end * d]
+                .par_chunks_mut(d)
+                .zip(&use_frames[start..end])
+                .zip(&shapes[start..end])
+                .for_each(|((col, &(_, f)), sh)| frame.sample(&sent.frames[f], sh, col));
+            start = end;
+            progress(start, n);
+        }
+        let background = RgbImage::from_raw(
+            w,
+            h,
+            bg_sum
+                .iter()
+                .map(|&v| ((v as f64 / n as f64).round()) as u8)
+                .collect(),
+        )
+        .expect("background buffer has the corpus size");
+
+        let texture = TextureModel::fit(textures.clone(), sub_variance, opts.normalise_light)?;
+        let mut bs = DMatrix::zeros(shape.pca.n_modes(), n);
+        let mut ba = DMatrix::zeros(texture.pca.n_modes(), n);
+        for j in 0..n {
+            bs.set_column(j, &shape.params(&gpa.aligned[j]));
+            ba.set_column(j, &texture.params(textures.column(j).as_slice()));
+        }
+        drop(textures);
+        let r = CombinedModel::weight(shape.pca.total_variance, texture.pca.total_variance);
+        let mut combined = CombinedModel::fit(&bs, &ba, r)?;
+        let t = match opts.modes {
+            Some(m) => m,
+            None => combined.pca.modes_for(opts.variance),
+        };
+        combined.pca = combined.pca.truncated(t);
+
+        let k = 1.0 / n as f64;
+        let mean_pose = Pose {
+            scale: gpa.poses.iter().map(|p| p.scale).sum::<f64>() * k,
+            rotation_rad: gpa.poses.iter().map(|p| p.rotation_rad).sum::<f64>() * k,
+            tx_px: gpa.poses.iter().map(|p| p.tx_px).sum::<f64>() * k,
+            ty_px: gpa.poses.iter().map(|p| p.ty_px).sum::<f64>() * k,
+        };
+        Ok(Self::assemble(
+            info.frame_rate,
+            w,
+            h,
+            n,
+            shape,
+            texture,
+            combined,
+            frame,
+            background,
+            mean_pose,
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        frame_rate: f64,
+        width: u32,
+        height: u32,
+        images: usize,
+        shape: ShapeModel,
+        texture: TextureModel,
+        combined: CombinedModel,
+        frame: ReferenceFrame,
+        background: RgbImage,
+        mean_pose: Pose,
+    ) -> Self {
+        let synth = synthesiser(&shape, &texture, &combined);
+        let combined_sd = combined.pca.variances.iter().map(|v| v.sqrt()).collect();
+        AppearanceModel {
+            combined_sd,
+            frame_rate,
+            width,
+            height,
+            images,
+            shape,
+            texture,
+            combined,
+            frame,
+            background,
+            mean_pose,
+            synth,
+        }
+    }
+
+    /// Number of combined modes t.
+    pub fn n_modes(&self) -> usize {
+        self.combined.pca.n_modes()
+    }
+
+    /// Standard deviation of each `c` over the training set.
+    pub fn mode_sd(&self) -> &[f64] {
+        &self.combined_sd
+    }
+
+    /// The model with only its first `t` combined modes (t larger than available keeps all).
+    pub fn truncated(&self, t: usize) -> Self {
+        let mut combined = self.combined.clone();
+        combined.pca = combined.pca.truncated(t);
+        Self::assemble(
+            self.frame_rate,
+            self.width,
+            self.height,
+            self.images,
+            self.shape.clone(),
+            self.texture.clone(),
+            combined,
+            self.frame.clone(),
+            self.background.clone(),
+            self.mean_pose,
+        )
+    }
+
+    /// `(pose, c)` of an image with known landmarks (image pixels).
+    pub fn project(&self, image: &RgbImage, shape: &Shape) -> FrameParams {
+        let mean = self.shape.mean();
+        let pose = pose_for(&mean, shape);
+        let aligned = shape.transformed(&pose.inverse());
+        let bs = self.shape.params(&aligned);
+        let mut tex = vec![0.0; self.frame.texture_len()];
+        self.frame.sample(image, shape, &mut tex);
+        let ba = self.texture.params(&tex);
+        FrameParams {
+            pose,
+            c: self.combined.params(&bs, &ba),
+        }
+    }
+
+    /// Landmarks in image pixels for `(c, pose)`.
+    pub fn shape_of(&self, c: &DVector<f64>, pose: &Pose) -> Shape {
+        self.synth.shape_px(c, pose)
+    }
+
+    /// The shape-free texture (RGB 0–255, reference pixels in raster order) for `c`.
+    pub fn texture_of(&self, c: &DVector<f64>) -> Vec<f32> {
+        let mut t = Vec::new();
+        self.synth.texture_into(c, &mut t);
+        t
+    }
+
+    /// The frame for `p`: the texture warped into the shape over the mean training frame.
+    pub fn render(&self, p: &FrameParams) -> RgbImage {
+        let mut out = self.background.clone();
+        self.render_into(p, &mut out);
+        out
+    }
+
+    /// [`render`](Self::render) into an existing image (the hot path: no allocation when
+    /// `out` already has the model's size).
+    pub fn render_into(&self, p: &FrameParams, out: &mut RgbImage) {
+        self.synth
+            .render_into(&self.frame, &self.background, &p.c, &p.pose, out);
+    }
+
+    /// The mean training pose.
+    pub fn mean_pose(&self) -> Pose {
+        self.mean_pose
+    }
+
+    pub fn frame_rate(&self) -> f64 {
+        self.frame_rate
+    }
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// The reference frame (mesh, pixels) the textures live in.
+    pub fn reference_frame(&self) -> &ReferenceFrame {
+        &self.frame
+    }
+
+    /// The background drawn outside the face (the mean training frame).
+    pub fn background(&self) -> &RgbImage {
+        &self.background
+    }
+
+    /// The mean shape in the normalised reference frame.
+    pub fn mean_shape(&self) -> Shape {
+        self.shape.mean()
+    }
+
+    /// Stable 64-bit FNV-1a hash of the model's section bytes.
+    pub fn fingerprint(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for &b in &self.section_bytes() {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h
+    }
+
+    fn section_bytes(&self) -> Vec<u8> {
+        let mut w = ByteWriter::new();
+        w.u32(SECTION_VERSION);
+        w.f64(self.frame_rate);
+        w.u32(self.width);
+        w.u32(self.height);
+        w.u64(self.images as u64);
+        w.u8(self.texture.normalise_light as u8);
+        w.f64(self.texture.level);
+        w.f64(self.texture.gain);
+        w.f64(self.combined.r);
+        self.shape.pca.write(&mut w);
+        self.texture.pca.write(&mut w);
+        self.combined.pca.write(&mut w);
+        for v in self.frame.to_grid.to_array() {
+            w.f64(v);
+        }
+        let tris: Vec<u32> = self.frame.triangles.iter().flatten().copied().collect();
+        w.u32s(&tris);
+        for v in self.mean_pose.to_array() {
+            w.f64(v);
+        }
+        w.bytes(self.background.as_raw());
+        w.into_bytes()
+    }
+
+    /// Puts this model's section into `c` (other sections are left alone).
+    pub fn write_sections(&self, c: &mut Container) {
+        c.put(SECTION, self.section_bytes());
+    }
+
+    /// Reads the model from a container; `path` names it in errors.
+    pub fn from_container(c: &Container, path: &str) -> Result<Self, ModelError> {
+        let bytes = c.get(SECTION).ok_or_else(|| FileError::MissingSection {
+            path: path.into(),
+            tag: String::from_utf8_lossy(SECTION).into_owned(),
+        })?;
+        let dec = |source: DecodeError| ModelError::Decode {
+            path: path.into(),
+            source,
+        };
+        let invalid = |message: String| ModelError::Invalid {
+            path: path.into(),
+            message,
+        };
+        let mut r = ByteReader::new(bytes, "AAM1");
+        let version = r.u32().map_err(dec)?;
+        if version != SECTION_VERSION {
+            return Err(invalid(format!(
+                "appearance model section version {version}, this build reads {SECTION_VERSION}"
+            )));
+        }
+        let frame_rate = r.f64().map_err(dec)?;
+        let width = r.u32().map_err(dec)?;
+        let height = r.u32().map_err(dec)?;
+        let images = r.u64().map_err(dec)? as usize;
+        let normalise_light = r.u8().map_err(dec)? != 0;
+        let level = r.f64().map_err(dec)?;
+        let gain = r.f64().map_err(dec)?;
+        let rw = r.f64().map_err(dec)?;
+        let spca = super::pca::Pca::read(&mut r).map_err(dec)?;
+        let tpca = super::pca::Pca::read(&mut r).map_err(dec)?;
+        let cpca = super::pca::Pca::read(&mut r).map_err(dec)?;
+        let mut g = [0.0; 4];
+        for v in &mut g {
+            *v = r.f64().map_err(dec)?;
+        }
+        let tris = r.u32s().map_err(dec)?;
+        let mut mp = [0.0; 4];
+        for v in &mut mp {
+            *v = r.f64().map_err(dec)?;
+        }
+        let bg = r.bytes().map_err(dec)?;
+        if !r.is_done() {
+            return Err(invalid("trailing bytes after the appearance model".into()));
+        }
+        if spca.mean.len() != 2 * N_LANDMARKS {
+            return Err(invalid(format!(
+                "shape model has {} values, expected {}",
+                spca.mean.len(),
+                2 * N_LANDMARKS
+            )));
+        }
+        let (ts, ta) = (spca.n_modes(), tpca.n_modes());
+        if cpca.mean.len() != ts + ta {
+            return Err(invalid(format!(
+                "combined model has {} rows, expected {ts} + {ta}",
+                cpca.mean.len()
+            )));
+        }
+        if tris.len() % 3 != 0 || tris.iter().any(|&i| i as usize >= N_LANDMARKS) {
+            return Err(invalid("triangle list is malformed".into()));
+        }
+        if !(g[0].is_finite() && g[0] > 0.0 && g[0] < 1e5) {
+            return Err(invalid(format!("reference frame scale {} is not sensible", g[0])));
+        }
+        let triangles: Vec<[u32; 3]> = tris.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+        let mean = Shape::from_vector(&spca.mean);
+        let frame = ReferenceFrame::from_parts(&mean, triangles, Pose::from_array(g));
+        if 3 * frame.n_pixels() != tpca.mean.len() {
+            return Err(invalid(format!(
+                "texture model has {} values but the reference frame has {} pixels",
+                tpca.mean.len(),
+                frame.n_pixels()
+            )));
+        }
+        let background = RgbImage::from_raw(width, height, bg).ok_or_else(|| {
+            invalid(format!("background is not {width}x{height} RGB"))
+        })?;
+        let shape = ShapeModel { pca: spca };
+        let texture = TextureModel {
+            pca: tpca,
+            normalise_light,
+            level,
+            gain,
+        };
+        let combined = CombinedModel {
+            r: rw,
+            shape_modes: ts,
+            pca: cpca,
+        };
+        Ok(Self::assemble(
+            frame_rate,
+            width,
+            height,
+            images,
+            shape,
+            texture,
+            combined,
+            frame,
+            background,
+            Pose::from_array(mp),
+        ))
+    }
+
+    /// Saves the model; if `path` already holds a model file, its other sections are kept.
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let mut c = if path.exists() {
+            Container::load(path).unwrap_or_default()
+        } else {
+            Container::new()
+        };
+        self.write_sections(&mut c);
+        c.save(path)?;
+        Ok(())
+    }
+
+    /// Loads a model file.
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let c = Container::load(path)?;
+        Self::from_container(&c, &path.display().to_string())
+    }
+
+    /// Figures for `mouthpiece info`.
+    pub fn info(&self) -> ModelInfo {
+        let cp = &self.combined.pca;
+        let mut acc = 0.0;
+        let cumulative = cp
+            .variances
+            .iter()
+            .map(|v| {
+                acc += v;
+                if cp.total_variance > 0.0 {
+                    acc / cp.total_variance
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        ModelInfo {
+            shape_modes: self.shape.pca.n_modes(),
+            texture_modes: self.texture.pca.n_modes(),
+            combined_modes: cp.n_modes(),
+            pixels: self.frame.n_pixels(),
+            texture_values: self.frame.texture_len(),
+            images: self.images,
+            shape_variance_captured: self.shape.pca.captured(),
+            texture_variance_captured: self.texture.pca.captured(),
+            combined_variance_captured: cp.captured(),
+            combined_cumulative_variance: cumulative,
+            shape_weight_r: self.combined.r,
+            normalise_light: self.texture.normalise_light,
+            width: self.width,
+            height: self.height,
+            frame_rate: self.frame_rate,
+            reference_width: self.frame.width,
+            reference_height: self.frame.height,
+            triangles: self.frame.triangles.len(),
+            fingerprint: format!("{:016x}", self.fingerprint()),
+        }
+    }
+}
+
+/// Folds `Q`, `W_s` and the sub-model bases into linear maps of `c`.
+fn synthesiser(shape: &ShapeModel, texture: &TextureModel, combined: &CombinedModel) -> Synthesiser {
+    let ts = combined.shape_modes;
+    let q = &combined.pca.basis;
+    let qb = &combined.pca.mean;
+    let t = q.ncols();
+    let ta = q.nrows() - ts;
+    let qs = q.rows(0, ts) / combined.r;
+    let qa = q.rows(ts, ta);
+    let shape_basis = &shape.pca.basis * qs;
+    let shape_offset = &shape.pca.mean + &shape.pca.basis * (qb.rows(0, ts) / combined.r);
+    let (lvl, gain) = texture.to_rgb();
+    let tex_basis = (&texture.pca.basis * qa) * gain;
+    let tex_offset = (&texture.pca.mean + &texture.pca.basis * qb.rows(ts, ta)) * gain;
+    Synthesiser {
+        shape_offset,
+        shape_basis,
+        texture_offset: tex_offset.iter().map(|&v| (v + lvl) as f32).collect(),
+        texture_basis: tex_basis.iter().map(|&v| v as f32).collect(),
+        modes: t,
+    }
+}
