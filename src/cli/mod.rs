@@ -2,6 +2,8 @@
 
 use clap::{Parser, Subcommand};
 
+mod compare;
+
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
 #[derive(Parser, Debug)]
 #[command(name = "mouthpiece", version, about)]
@@ -12,6 +14,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// PSNR and SSIM between two videos or frame folders.
+    Compare(compare::CompareArgs),
     /// Print the version and the build's capabilities.
     Version,
 }
@@ -19,6 +23,7 @@ pub enum Command {
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Compare(a) => compare::run(a),
         Command::Version => {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             Ok(())

@@ -1,4 +1,18 @@
-//! Media in and out: PNG sequences, Y4M, WAV (hound), and MP4/WebM through the `ffmpeg` program.
+//! Media in and out: PNG/JPEG frame folders, Y4M, WAV (hound), and anything else through the
+//! `ffmpeg` program when it is installed. The output path's extension decides the format.
+
+mod ffmpeg;
+mod frames;
+mod wav;
+mod y4m;
+
+pub use ffmpeg::{ffmpeg_available, read_audio_track, FFMPEG_HINT};
+pub use frames::{frame_file_name, list_images, read_frame_folder, read_image, write_frame_folder};
+pub use wav::{read_wav, write_wav};
+pub use y4m::{parse_y4m, read_y4m, write_y4m, y4m_bytes};
+
+use image::RgbImage;
+use std::path::{Path, PathBuf};
 
 /// Mono audio samples in [-1, 1].
 #[derive(Clone, Debug, PartialEq)]
@@ -11,4 +25,144 @@ impl Audio {
     pub fn duration_s(&self) -> f64 {
         self.samples.len() as f64 / self.sample_rate.max(1) as f64
     }
+}
+
+/// Frames with their rate.
+#[derive(Clone, Debug)]
+pub struct Video {
+    pub frames: Vec<RgbImage>,
+    pub fps: f64,
+}
+
+/// Errors of media I/O; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum MediaError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Format { path: String, message: String },
+    #[error("{path}: {message}\n{hint}", hint = FFMPEG_HINT)]
+    NeedsFfmpeg { path: String, message: String },
+    #[error("{path}: ffmpeg failed: {message}")]
+    Ffmpeg { path: String, message: String },
+}
+
+impl MediaError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
+        MediaError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+    pub(crate) fn format(path: &Path, message: impl Into<String>) -> Self {
+        MediaError::Format {
+            path: path.display().to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The kinds of video container by path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VideoKind {
+    /// A folder of numbered PNG files.
+    Folder,
+    Y4m,
+    /// Anything ffmpeg writes or reads (`.mp4`, `.webm`, `.mkv`, `.avi`, `.mov`, …).
+    Ffmpeg,
+}
+
+/// What kind of video `path` names: a `.y4m`, a folder (an existing directory, or a path without
+/// an extension, or ending in `/`), or a file for ffmpeg.
+pub fn video_kind(path: &Path) -> VideoKind {
+    let s = path.to_string_lossy();
+    if path.is_dir() || s.ends_with('/') || path.extension().is_none() {
+        return VideoKind::Folder;
+    }
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .as_deref()
+    {
+        Some("y4m") => VideoKind::Y4m,
+        _ => VideoKind::Ffmpeg,
+    }
+}
+
+/// Reads a video: a folder of PNG/JPEG frames (name order; `default_fps` as its rate), a `.y4m`,
+/// or any file ffmpeg reads.
+pub fn read_video(path: &Path, default_fps: f64) -> Result<Video, MediaError> {
+    match video_kind(path) {
+        VideoKind::Folder => Ok(Video {
+            frames: read_frame_folder(path)?,
+            fps: default_fps,
+        }),
+        VideoKind::Y4m => read_y4m(path),
+        VideoKind::Ffmpeg => ffmpeg::read_with_ffmpeg(path),
+    }
+}
+
+/// What `write_video` produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// Files or folders written.
+    pub paths: Vec<PathBuf>,
+    /// Set when ffmpeg was needed but missing and a `.y4m` (+ `.wav`) pair was written instead.
+    pub fallback_reason: Option<String>,
+}
+
+/// Writes frames (and optionally a sound track) to `path`, the format chosen by its extension.
+/// A PNG folder or a `.y4m` gets the audio as a `.wav` beside it; `.mp4`/`.webm` get it muxed by
+/// ffmpeg. Without ffmpeg, a `.mp4` request writes `NAME.y4m` + `NAME.wav` and says so.
+pub fn write_video(
+    path: &Path,
+    frames: &[RgbImage],
+    fps: f64,
+    audio: Option<&Audio>,
+) -> Result<Written, MediaError> {
+    let mut paths = vec![];
+    let mut fallback_reason = None;
+    match video_kind(path) {
+        VideoKind::Folder => {
+            write_frame_folder(path, frames)?;
+            paths.push(path.to_path_buf());
+        }
+        VideoKind::Y4m => {
+            write_y4m(path, frames, fps)?;
+            paths.push(path.to_path_buf());
+        }
+        VideoKind::Ffmpeg => {
+            if ffmpeg_available() {
+                ffmpeg::write_with_ffmpeg(path, frames, fps, audio)?;
+                return Ok(Written {
+                    paths: vec![path.to_path_buf()],
+                    fallback_reason: None,
+                });
+            }
+            let y4m = path.with_extension("y4m");
+            write_y4m(&y4m, frames, fps)?;
+            paths.push(y4m);
+            fallback_reason = Some(format!(
+                "{}: ffmpeg is not installed, so wrote a .y4m (+ .wav) pair instead. {FFMPEG_HINT}",
+                path.display()
+            ));
+        }
+    }
+    if let Some(a) = audio {
+        let wav = if path.extension().is_none() {
+            path.join("audio.wav")
+        } else {
+            path.with_extension("wav")
+        };
+        write_wav(&wav, a)?;
+        paths.push(wav);
+    }
+    Ok(Written {
+        paths,
+        fallback_reason,
+    })
 }

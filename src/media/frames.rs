@@ -1,0 +1,96 @@
+//! Folders of numbered frames: PNG/JPEG (and PPM) in, PNG out.
+
+use super::MediaError;
+use image::RgbImage;
+use std::path::{Path, PathBuf};
+
+const IMAGE_EXTENSIONS: [&str; 5] = ["png", "jpg", "jpeg", "ppm", "pnm"];
+
+/// The image files of a folder, in file-name order.
+pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, MediaError> {
+    let rd = std::fs::read_dir(dir).map_err(|e| MediaError::io(dir, e))?;
+    let mut files: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+        })
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+/// Reads one image as RGB.
+pub fn read_image(path: &Path) -> Result<RgbImage, MediaError> {
+    let img = image::open(path)
+        .map_err(|e| MediaError::format(path, format!("cannot read image: {e}")))?;
+    Ok(img.to_rgb8())
+}
+
+/// Reads every image of a folder in name order; all must have one size.
+pub fn read_frame_folder(dir: &Path) -> Result<Vec<RgbImage>, MediaError> {
+    let files = list_images(dir)?;
+    if files.is_empty() {
+        return Err(MediaError::format(dir, "no PNG/JPEG frames in this folder"));
+    }
+    let mut out: Vec<RgbImage> = Vec::with_capacity(files.len());
+    for f in &files {
+        let img = read_image(f)?;
+        if let Some(first) = out.first() {
+            if img.dimensions() != first.dimensions() {
+                return Err(MediaError::format(
+                    f,
+                    format!(
+                        "frame is {}×{}, but {} is {}×{}",
+                        img.width(),
+                        img.height(),
+                        files[0].display(),
+                        first.width(),
+                        first.height()
+                    ),
+                ));
+            }
+        }
+        out.push(img);
+    }
+    Ok(out)
+}
+
+/// File name of frame `k` in folders this project writes.
+pub fn frame_file_name(k: usize) -> String {
+    format!("frame_{k:05}.png")
+}
+
+/// Writes frames as `frame_00000.png`, … into `dir`. The frames are written to a temporary
+/// folder first and moved in only when all succeeded; stale `frame_*.png` files of an earlier
+/// run in `dir` are removed.
+pub fn write_frame_folder(dir: &Path, frames: &[RgbImage]) -> Result<(), MediaError> {
+    let tmp = crate::output::temp_path(dir);
+    let result = (|| {
+        std::fs::create_dir_all(&tmp).map_err(|e| MediaError::io(&tmp, e))?;
+        for (k, f) in frames.iter().enumerate() {
+            let p = tmp.join(frame_file_name(k));
+            f.save(&p)
+                .map_err(|e| MediaError::format(&p, e.to_string()))?;
+        }
+        std::fs::create_dir_all(dir).map_err(|e| MediaError::io(dir, e))?;
+        for e in std::fs::read_dir(dir)
+            .map_err(|e| MediaError::io(dir, e))?
+            .flatten()
+        {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if name.starts_with("frame_") && name.ends_with(".png") {
+                std::fs::remove_file(e.path()).map_err(|err| MediaError::io(&e.path(), err))?;
+            }
+        }
+        for k in 0..frames.len() {
+            let name = frame_file_name(k);
+            std::fs::rename(tmp.join(&name), dir.join(&name))
+                .map_err(|e| MediaError::io(&dir.join(&name), e))?;
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&tmp);
+    result
+}

@@ -1,0 +1,235 @@
+//! YUV4MPEG2 (`.y4m`) in and out. Written as 4:4:4 (`C444`), BT.601 limited range; read in
+//! 4:4:4, 4:2:2 and 4:2:0 (any siting), 8-bit, and mono.
+
+use super::{MediaError, Video};
+use image::{Rgb, RgbImage};
+use std::path::Path;
+
+fn rgb_to_yuv(p: [u8; 3]) -> [u8; 3] {
+    let (r, g, b) = (p[0] as f64, p[1] as f64, p[2] as f64);
+    let y = 16.0 + (65.481 * r + 128.553 * g + 24.966 * b) / 255.0;
+    let u = 128.0 + (-37.797 * r - 74.203 * g + 112.0 * b) / 255.0;
+    let v = 128.0 + (112.0 * r - 93.786 * g - 18.214 * b) / 255.0;
+    [
+        y.round().clamp(0.0, 255.0) as u8,
+        u.round().clamp(0.0, 255.0) as u8,
+        v.round().clamp(0.0, 255.0) as u8,
+    ]
+}
+
+fn yuv_to_rgb(y: u8, u: u8, v: u8) -> [u8; 3] {
+    let (y, u, v) = (
+        (y as f64 - 16.0) * 255.0 / 219.0,
+        (u as f64 - 128.0) * 255.0 / 224.0,
+        (v as f64 - 128.0) * 255.0 / 224.0,
+    );
+    let r = y + 1.402 * v;
+    let g = y - 0.344136 * u - 0.714136 * v;
+    let b = y + 1.772 * u;
+    [
+        r.round().clamp(0.0, 255.0) as u8,
+        g.round().clamp(0.0, 255.0) as u8,
+        b.round().clamp(0.0, 255.0) as u8,
+    ]
+}
+
+/// Rational frame rate for a Y4M header (`F25:1`, `F30000:1001`, …).
+fn fps_ratio(fps: f64) -> (u64, u64) {
+    if (fps - fps.round()).abs() < 1e-9 {
+        return (fps.round() as u64, 1);
+    }
+    for den in [1001u64, 1000, 100, 10] {
+        let num = fps * den as f64;
+        if (num - num.round()).abs() < 1e-6 {
+            return (num.round() as u64, den);
+        }
+    }
+    ((fps * 1000.0).round() as u64, 1000)
+}
+
+/// The Y4M bytes of `frames` at `fps`.
+pub fn y4m_bytes(frames: &[RgbImage], fps: f64) -> Vec<u8> {
+    let (w, h) = frames.first().map_or((0, 0), |f| f.dimensions());
+    let (n, d) = fps_ratio(fps);
+    let plane = (w * h) as usize;
+    let mut out = format!("YUV4MPEG2 W{w} H{h} F{n}:{d} Ip A1:1 C444\n").into_bytes();
+    out.reserve(frames.len() * (plane * 3 + 6));
+    let mut buf = vec![0u8; plane * 3];
+    for f in frames {
+        for (i, p) in f.pixels().enumerate() {
+            let [y, u, v] = rgb_to_yuv(p.0);
+            buf[i] = y;
+            buf[plane + i] = u;
+            buf[2 * plane + i] = v;
+        }
+        out.extend_from_slice(b"FRAME\n");
+        out.extend_from_slice(&buf);
+    }
+    out
+}
+
+/// Writes a `.y4m` atomically. All frames must have one size.
+pub fn write_y4m(path: &Path, frames: &[RgbImage], fps: f64) -> Result<(), MediaError> {
+    if let Some(first) = frames.first() {
+        if let Some(k) = frames
+            .iter()
+            .position(|f| f.dimensions() != first.dimensions())
+        {
+            return Err(MediaError::format(
+                path,
+                format!("frame {k} has another size than frame 0"),
+            ));
+        }
+    }
+    crate::output::write_bytes_atomic(path, &y4m_bytes(frames, fps))
+        .map_err(|e| MediaError::io(path, e))
+}
+
+/// Reads a `.y4m` file.
+pub fn read_y4m(path: &Path) -> Result<Video, MediaError> {
+    let bytes = std::fs::read(path).map_err(|e| MediaError::io(path, e))?;
+    parse_y4m(&bytes, &path.display().to_string())
+}
+
+/// Parses Y4M bytes; `source` names them in errors.
+pub fn parse_y4m(bytes: &[u8], source: &str) -> Result<Video, MediaError> {
+    let err = |m: String| MediaError::Format {
+        path: source.to_string(),
+        message: m,
+    };
+    let nl = bytes
+        .iter()
+        .position(|&b| b == b'\n')
+        .ok_or_else(|| err("no Y4M header line".into()))?;
+    let header = std::str::from_utf8(&bytes[..nl]).map_err(|_| err("header is not text".into()))?;
+    let mut tokens = header.split(' ');
+    if tokens.next() != Some("YUV4MPEG2") {
+        return Err(err("not a YUV4MPEG2 file (bad signature)".into()));
+    }
+    let (mut w, mut h, mut fps, mut cs) = (0usize, 0usize, 25.0, "420jpeg".to_string());
+    for t in tokens {
+        let (k, v) = t.split_at(t.len().min(1));
+        match k {
+            "W" => w = v.parse().map_err(|_| err(format!("bad width {v:?}")))?,
+            "H" => h = v.parse().map_err(|_| err(format!("bad height {v:?}")))?,
+            "F" => {
+                let (a, b) = v
+                    .split_once(':')
+                    .ok_or_else(|| err(format!("bad frame rate {v:?}")))?;
+                let (a, b): (f64, f64) = (
+                    a.parse()
+                        .map_err(|_| err(format!("bad frame rate {v:?}")))?,
+                    b.parse()
+                        .map_err(|_| err(format!("bad frame rate {v:?}")))?,
+                );
+                if a <= 0.0 || b <= 0.0 {
+                    return Err(err(format!("bad frame rate {v:?}")));
+                }
+                fps = a / b;
+            }
+            "C" => cs = v.to_string(),
+            _ => {}
+        }
+    }
+    if w == 0 || h == 0 || w > 16384 || h > 16384 {
+        return Err(err(format!("frame size {w}×{h} (expected 1..=16384 each)")));
+    }
+    let (cw, ch, mono) = if cs.starts_with("444") {
+        (w, h, false)
+    } else if cs.starts_with("422") {
+        (w.div_ceil(2), h, false)
+    } else if cs.starts_with("420") {
+        (w.div_ceil(2), h.div_ceil(2), false)
+    } else if cs.starts_with("mono") {
+        (0, 0, true)
+    } else {
+        return Err(err(format!(
+            "colour space C{cs} not supported (expected 444, 422, 420 or mono, 8-bit)"
+        )));
+    };
+    let frame_len = w * h + 2 * cw * ch;
+    let mut at = nl + 1;
+    let mut frames = Vec::new();
+    while at < bytes.len() {
+        let end = bytes[at..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map(|p| at + p)
+            .ok_or_else(|| err(format!("frame {} header not terminated", frames.len())))?;
+        if !bytes[at..end].starts_with(b"FRAME") {
+            return Err(err(format!(
+                "frame {}: expected FRAME at byte {at}",
+                frames.len()
+            )));
+        }
+        at = end + 1;
+        if bytes.len() - at < frame_len {
+            return Err(err(format!(
+                "frame {} truncated: {} of {frame_len} bytes",
+                frames.len(),
+                bytes.len() - at
+            )));
+        }
+        let d = &bytes[at..at + frame_len];
+        let (yp, up, vp) = (
+            &d[..w * h],
+            &d[w * h..w * h + cw * ch],
+            &d[w * h + cw * ch..],
+        );
+        let img = RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            let (x, y) = (x as usize, y as usize);
+            let yy = yp[y * w + x];
+            if mono {
+                return Rgb(yuv_to_rgb(yy, 128, 128));
+            }
+            let (cx, cy) = (x * cw / w, y * ch / h);
+            Rgb(yuv_to_rgb(yy, up[cy * cw + cx], vp[cy * cw + cx]))
+        });
+        frames.push(img);
+        at += frame_len;
+    }
+    Ok(Video { frames, fps })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn y4m_round_trip_is_close_and_keeps_rate() {
+        let frames: Vec<RgbImage> = (0..3)
+            .map(|k| {
+                RgbImage::from_fn(8, 6, |x, y| {
+                    Rgb([(x * 30) as u8, (y * 40) as u8, (k * 60) as u8])
+                })
+            })
+            .collect();
+        let v = parse_y4m(&y4m_bytes(&frames, 25.0), "t.y4m").unwrap();
+        assert_eq!(v.frames.len(), 3);
+        assert_eq!(v.fps, 25.0);
+        for (a, b) in frames.iter().zip(&v.frames) {
+            for (p, q) in a.pixels().zip(b.pixels()) {
+                for k in 0..3 {
+                    assert!((p.0[k] as i32 - q.0[k] as i32).abs() <= 2, "{p:?} {q:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn truncated_y4m_names_the_frame() {
+        let frames = vec![RgbImage::new(4, 4); 2];
+        let b = y4m_bytes(&frames, 25.0);
+        let e = parse_y4m(&b[..b.len() - 5], "t.y4m")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("frame 1 truncated"), "{e}");
+        assert!(parse_y4m(b"RIFF....", "x").is_err());
+    }
+
+    #[test]
+    fn fractional_rates_are_exact_ratios() {
+        assert_eq!(fps_ratio(29.97002997002997), (30000, 1001));
+        assert_eq!(fps_ratio(25.0), (25, 1));
+    }
+}
