@@ -30,7 +30,11 @@ pub fn similarity_fit(from: &Shape, to: &Shape) -> Pose {
         sb += fx * ty - fy * tx;
         ss += fx * fx + fy * fy;
     }
-    let (a, b) = if ss > 0.0 { (sa / ss, sb / ss) } else { (1.0, 0.0) };
+    let (a, b) = if ss > 0.0 {
+        (sa / ss, sb / ss)
+    } else {
+        (1.0, 0.0)
+    };
     // t = ct − R·cf
     let tx = ct.x - (a * cf.x - b * cf.y);
     let ty = ct.y - (b * cf.x + a * cf.y);
@@ -44,7 +48,11 @@ fn normalised(s: &Shape) -> Shape {
         .iter()
         .map(|p| Point2::new(p.x - c.x, p.y - c.y))
         .collect();
-    let norm = pts.iter().map(|p| p.x * p.x + p.y * p.y).sum::<f64>().sqrt();
+    let norm = pts
+        .iter()
+        .map(|p| p.x * p.x + p.y * p.y)
+        .sum::<f64>()
+        .sqrt();
     let k = if norm > 0.0 { 1.0 / norm } else { 1.0 };
     Shape {
         points: pts.iter().map(|p| Point2::new(p.x * k, p.y * k)).collect(),
@@ -124,7 +132,10 @@ mod tests {
             &(0..20)
                 .map(|i| {
                     let t = i as f64 * 0.3;
-                    (40.0 * t.cos() + 3.0 * (2.0 * t).sin(), 55.0 * t.sin() + i as f64 * 0.2)
+                    (
+                        40.0 * t.cos() + 3.0 * (2.0 * t).sin(),
+                        55.0 * t.sin() + i as f64 * 0.2,
+                    )
                 })
                 .collect::<Vec<_>>(),
         )
@@ -134,14 +145,33 @@ mod tests {
     fn shapes_differing_by_a_similarity_align_with_zero_residual() {
         let base = face_like();
         let poses = [
-            Pose { scale: 1.0, rotation_rad: 0.0, tx_px: 0.0, ty_px: 0.0 },
-            Pose { scale: 2.5, rotation_rad: 0.4, tx_px: 100.0, ty_px: -20.0 },
-            Pose { scale: 0.3, rotation_rad: -1.2, tx_px: 5.0, ty_px: 7.0 },
+            Pose {
+                scale: 1.0,
+                rotation_rad: 0.0,
+                tx_px: 0.0,
+                ty_px: 0.0,
+            },
+            Pose {
+                scale: 2.5,
+                rotation_rad: 0.4,
+                tx_px: 100.0,
+                ty_px: -20.0,
+            },
+            Pose {
+                scale: 0.3,
+                rotation_rad: -1.2,
+                tx_px: 5.0,
+                ty_px: 7.0,
+            },
         ];
         let shapes: Vec<Shape> = poses.iter().map(|p| base.transformed(p)).collect();
         let r = align(&shapes);
         for (a, s) in r.aligned.iter().zip(&shapes) {
-            assert!(a.mean_distance(&r.mean) < 1e-12, "residual {}", a.mean_distance(&r.mean));
+            assert!(
+                a.mean_distance(&r.mean) < 1e-12,
+                "residual {}",
+                a.mean_distance(&r.mean)
+            );
             let back = r.mean.transformed(&pose_for(&r.mean, s));
             assert!(back.mean_distance(s) < 1e-9);
         }
@@ -158,13 +188,23 @@ mod tests {
         for k in 0..5 {
             let mut s = base.clone();
             s.points[k].x += 3.0;
-            shapes.push(s.transformed(&Pose { scale: 1.0 + k as f64 * 0.1, rotation_rad: 0.05 * k as f64, tx_px: k as f64, ty_px: 0.0 }));
+            shapes.push(s.transformed(&Pose {
+                scale: 1.0 + k as f64 * 0.1,
+                rotation_rad: 0.05 * k as f64,
+                tx_px: k as f64,
+                ty_px: 0.0,
+            }));
         }
         let r = align(&shapes);
         for ((a, p), s) in r.aligned.iter().zip(&r.poses).zip(&shapes) {
             assert!(a.transformed(p).mean_distance(s) < 1e-9);
         }
-        let norm: f64 = r.mean.points.iter().map(|p| p.x * p.x + p.y * p.y).sum::<f64>();
+        let norm: f64 = r
+            .mean
+            .points
+            .iter()
+            .map(|p| p.x * p.x + p.y * p.y)
+            .sum::<f64>();
         assert!((norm - 1.0).abs() < 1e-12);
     }
 }

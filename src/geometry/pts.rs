@@ -54,7 +54,10 @@ pub fn parse_pts(text: &str, source: &str, expected: Option<usize>) -> Result<Sh
             continue;
         }
         if closed {
-            return Err(bad(ln, format!("unexpected {line:?} after the closing '}}'")));
+            return Err(bad(
+                ln,
+                format!("unexpected {line:?} after the closing '}}'"),
+            ));
         }
         if !in_body {
             if line == "{" {
@@ -93,7 +96,12 @@ pub fn parse_pts(text: &str, source: &str, expected: Option<usize>) -> Result<Sh
         let mut it = line.split_whitespace();
         let (x, y) = match (it.next(), it.next(), it.next()) {
             (Some(x), Some(y), None) => (x, y),
-            _ => return Err(bad(ln, format!("expected two numbers 'x y', found {line:?}"))),
+            _ => {
+                return Err(bad(
+                    ln,
+                    format!("expected two numbers 'x y', found {line:?}"),
+                ))
+            }
         };
         let num = |s: &str| -> Result<f64, PtsError> {
             s.parse::<f64>()
@@ -104,7 +112,10 @@ pub fn parse_pts(text: &str, source: &str, expected: Option<usize>) -> Result<Sh
         points.push((num(x)?, num(y)?));
     }
     if !in_body {
-        return Err(bad(last_line.max(1), "no '{' opening the point list".into()));
+        return Err(bad(
+            last_line.max(1),
+            "no '{' opening the point list".into(),
+        ));
     }
     if !closed {
         return Err(bad(last_line, "the point list is not closed by '}'".into()));
@@ -121,7 +132,10 @@ pub fn parse_pts(text: &str, source: &str, expected: Option<usize>) -> Result<Sh
         if n != points.len() {
             return Err(bad(
                 last_line,
-                format!("{} points, expected {n} (iBUG 68-point convention)", points.len()),
+                format!(
+                    "{} points, expected {n} (iBUG 68-point convention)",
+                    points.len()
+                ),
             ));
         }
     }
@@ -153,14 +167,21 @@ mod tests {
 
     #[test]
     fn write_then_read_returns_the_shape() {
-        let s = Shape::from_xy(&(0..68).map(|i| (i as f64 / 3.0, 1.0 + i as f64)).collect::<Vec<_>>());
+        let s = Shape::from_xy(
+            &(0..68)
+                .map(|i| (i as f64 / 3.0, 1.0 + i as f64))
+                .collect::<Vec<_>>(),
+        );
         let back = parse_pts(&to_pts_string(&s), "t.pts", Some(68)).unwrap();
         assert_eq!(back, s);
     }
 
     #[test]
     fn dlib_style_file_with_bom_crlf_and_no_version_is_read() {
-        let text = format!("\u{feff}n_points:  68\r\n{{\r\n{}}}\r\n", body(68).replace('\n', "  \r\n"));
+        let text = format!(
+            "\u{feff}n_points:  68\r\n{{\r\n{}}}\r\n",
+            body(68).replace('\n', "  \r\n")
+        );
         let s = parse_pts(&text, "d.pts", Some(68)).unwrap();
         assert_eq!(s.len(), 68);
         assert_eq!(s.points[3].x, 3.5);
@@ -169,7 +190,9 @@ mod tests {
     #[test]
     fn wrong_point_count_is_an_error_naming_the_file() {
         let text = format!("version: 1\nn_points: 67\n{{\n{}}}\n", body(67));
-        let err = parse_pts(&text, "short.pts", Some(68)).unwrap_err().to_string();
+        let err = parse_pts(&text, "short.pts", Some(68))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("short.pts") && err.contains("67"), "{err}");
     }
 

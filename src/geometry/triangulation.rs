@@ -81,7 +81,9 @@ pub fn triangulate(shape: &Shape) -> Triangles {
             if !inside_polygon(poly, &centroid) {
                 continue;
             }
-            if t.iter().all(|&i| on_outline[i as usize]) && min_angle_deg(a, b, c) < MIN_OUTLINE_ANGLE_DEG {
+            if t.iter().all(|&i| on_outline[i as usize])
+                && min_angle_deg(a, b, c) < MIN_OUTLINE_ANGLE_DEG
+            {
                 continue;
             }
         }

@@ -58,7 +58,12 @@ fn mesh_area(shape: &Shape, tris: &Triangles) -> f64 {
 
 /// Barycentric coordinates of `p` in triangle `(a, b, c)`, or `None` if degenerate.
 #[inline]
-pub fn barycentric(a: Point2<f64>, b: Point2<f64>, c: Point2<f64>, p: Point2<f64>) -> Option<[f64; 3]> {
+pub fn barycentric(
+    a: Point2<f64>,
+    b: Point2<f64>,
+    c: Point2<f64>,
+    p: Point2<f64>,
+) -> Option<[f64; 3]> {
     let d = (b.y - c.y) * (a.x - c.x) + (c.x - b.x) * (a.y - c.y);
     if d.abs() < 1e-12 {
         return None;
@@ -149,8 +154,9 @@ impl ReferenceFrame {
         }
         // Nearest mesh pixel for every cell: breadth-first from all mesh pixels (4-neighbour).
         let mut fill = index.clone();
-        let mut queue: std::collections::VecDeque<usize> =
-            (0..width * height).filter(|&i| index[i] != u32::MAX).collect();
+        let mut queue: std::collections::VecDeque<usize> = (0..width * height)
+            .filter(|&i| index[i] != u32::MAX)
+            .collect();
         while let Some(i) = queue.pop_front() {
             let (x, y) = (i % width, i / width);
             let mut visit = |j: usize| {
@@ -279,7 +285,11 @@ impl ReferenceFrame {
         let mut probe = RgbImage::new(width, height);
         let grid = vec![255.0f32; 3 * self.width * self.height];
         self.draw(&grid, shape, &mut probe);
-        probe.as_raw().chunks_exact(3).map(|p| p[0] == 255).collect()
+        probe
+            .as_raw()
+            .chunks_exact(3)
+            .map(|p| p[0] == 255)
+            .collect()
     }
 }
 

@@ -156,7 +156,11 @@ fn check_shape(shape: &Shape, sentence: &str, frame: usize) -> Result<(), ModelE
             message: format!("{} landmarks, expected {N_LANDMARKS}", shape.len()),
         });
     }
-    if shape.points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+    if shape
+        .points
+        .iter()
+        .any(|p| !p.x.is_finite() || !p.y.is_finite())
+    {
         return Err(ModelError::BadFrame {
             sentence: sentence.into(),
             frame,
@@ -213,11 +217,16 @@ impl AppearanceModel {
                 cur = Some((s, corpus.load_shapes(s)?));
             }
             let id = &corpus.sentences()[s].id;
-            let sh = cur.as_ref().unwrap().1.get(f).ok_or_else(|| ModelError::BadFrame {
-                sentence: id.clone(),
-                frame: f,
-                message: "no landmarks for this frame".into(),
-            })?;
+            let sh = cur
+                .as_ref()
+                .unwrap()
+                .1
+                .get(f)
+                .ok_or_else(|| ModelError::BadFrame {
+                    sentence: id.clone(),
+                    frame: f,
+                    message: "no landmarks for this frame".into(),
+                })?;
             check_shape(sh, id, f)?;
             shapes.push(sh.clone());
         }
@@ -547,7 +556,10 @@ impl AppearanceModel {
             return Err(invalid("triangle list is malformed".into()));
         }
         if !(g[0].is_finite() && g[0] > 0.0 && g[0] < 1e5) {
-            return Err(invalid(format!("reference frame scale {} is not sensible", g[0])));
+            return Err(invalid(format!(
+                "reference frame scale {} is not sensible",
+                g[0]
+            )));
         }
         let triangles: Vec<[u32; 3]> = tris.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
         let mean = Shape::from_vector(&spca.mean);
@@ -559,9 +571,8 @@ impl AppearanceModel {
                 frame.n_pixels()
             )));
         }
-        let background = RgbImage::from_raw(width, height, bg).ok_or_else(|| {
-            invalid(format!("background is not {width}x{height} RGB"))
-        })?;
+        let background = RgbImage::from_raw(width, height, bg)
+            .ok_or_else(|| invalid(format!("background is not {width}x{height} RGB")))?;
         let shape = ShapeModel { pca: spca };
         let texture = TextureModel {
             pca: tpca,
@@ -647,7 +658,11 @@ impl AppearanceModel {
 }
 
 /// Folds `Q`, `W_s` and the sub-model bases into linear maps of `c`.
-fn synthesiser(shape: &ShapeModel, texture: &TextureModel, combined: &CombinedModel) -> Synthesiser {
+fn synthesiser(
+    shape: &ShapeModel,
+    texture: &TextureModel,
+    combined: &CombinedModel,
+) -> Synthesiser {
     let ts = combined.shape_modes;
     let q = &combined.pca.basis;
     let qb = &combined.pca.mean;

@@ -77,7 +77,10 @@ impl Pca {
             let g = x.transpose() * &x;
             let (vals, v) = sym_eigen(&g)?;
             let top = vals.first().copied().unwrap_or(0.0).max(0.0);
-            let k = vals.iter().take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0).count();
+            let k = vals
+                .iter()
+                .take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0)
+                .count();
             let vk = v.columns(0, k).into_owned();
             let mut u = &x * vk;
             for (j, mut col) in u.column_iter_mut().enumerate() {
@@ -88,7 +91,10 @@ impl Pca {
             let c = &x * x.transpose();
             let (vals, v) = sym_eigen(&c)?;
             let top = vals.first().copied().unwrap_or(0.0).max(0.0);
-            let k = vals.iter().take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0).count();
+            let k = vals
+                .iter()
+                .take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0)
+                .count();
             (vals[..k].to_vec(), v.columns(0, k).into_owned())
         };
         for mut col in basis.column_iter_mut() {
@@ -248,6 +254,9 @@ mod tests {
 
     #[test]
     fn one_example_is_an_error() {
-        assert!(matches!(Pca::fit(&random(5, 1, 5)), Err(PcaError::TooFew(1))));
+        assert!(matches!(
+            Pca::fit(&random(5, 1, 5)),
+            Err(PcaError::TooFew(1))
+        ));
     }
 }

@@ -48,7 +48,12 @@ impl Synthesiser {
             points: r
                 .points
                 .iter()
-                .map(|p| Point2::new(a * p.x - b * p.y + pose.tx_px, b * p.x + a * p.y + pose.ty_px))
+                .map(|p| {
+                    Point2::new(
+                        a * p.x - b * p.y + pose.tx_px,
+                        b * p.x + a * p.y + pose.ty_px,
+                    )
+                })
                 .collect(),
         }
     }
