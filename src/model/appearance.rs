@@ -8,7 +8,7 @@ use super::pca::PcaError;
 use super::shape_model::ShapeModel;
 use super::texture_model::TextureModel;
 use crate::corpus::{CorpusError, CorpusSource, Split};
-use crate::geometry::procrustes::{self, pose_for};
+use crate::geometry::procrustes;
 use crate::geometry::triangulation::triangulate;
 use crate::geometry::warp::ReferenceFrame;
 use crate::geometry::{Pose, Shape, N_LANDMARKS};
@@ -231,7 +231,7 @@ impl AppearanceModel {
             shapes.push(sh.clone());
         }
         let gpa = procrustes::align(&shapes);
-        let shape = ShapeModel::fit(&gpa.aligned, sub_variance)?;
+        let shape = ShapeModel::fit(&gpa.aligned, gpa.mean.clone(), sub_variance)?;
         let mean = shape.mean();
         let frame = ReferenceFrame::new(&mean, triangulate(&mean), opts.pixels);
 
@@ -383,10 +383,7 @@ impl AppearanceModel {
 
     /// `(pose, c)` of an image with known landmarks (image pixels).
     pub fn project(&self, image: &RgbImage, shape: &Shape) -> FrameParams {
-        let mean = self.shape.mean();
-        let pose = pose_for(&mean, shape);
-        let aligned = shape.transformed(&pose.inverse());
-        let bs = self.shape.params(&aligned);
+        let (pose, bs) = self.shape.pose_and_params(shape);
         let mut tex = vec![0.0; self.frame.texture_len()];
         self.frame.sample(image, shape, &mut tex);
         let ba = self.texture.params(&tex);
@@ -474,6 +471,7 @@ impl AppearanceModel {
         w.f64(self.texture.gain);
         w.f64(self.combined.r);
         self.shape.pca.write(&mut w);
+        w.f64s(self.shape.reference.to_vector().as_slice());
         self.texture.pca.write(&mut w);
         self.combined.pca.write(&mut w);
         for v in self.frame.to_grid.to_array() {
@@ -523,6 +521,7 @@ impl AppearanceModel {
         let gain = r.f64().map_err(dec)?;
         let rw = r.f64().map_err(dec)?;
         let spca = super::pca::Pca::read(&mut r).map_err(dec)?;
+        let reference = r.f64s().map_err(dec)?;
         let tpca = super::pca::Pca::read(&mut r).map_err(dec)?;
         let cpca = super::pca::Pca::read(&mut r).map_err(dec)?;
         let mut g = [0.0; 4];
@@ -538,7 +537,7 @@ impl AppearanceModel {
         if !r.is_done() {
             return Err(invalid("trailing bytes after the appearance model".into()));
         }
-        if spca.mean.len() != 2 * N_LANDMARKS {
+        if spca.mean.len() != 2 * N_LANDMARKS || reference.len() != 2 * N_LANDMARKS {
             return Err(invalid(format!(
                 "shape model has {} values, expected {}",
                 spca.mean.len(),
@@ -573,7 +572,10 @@ impl AppearanceModel {
         }
         let background = RgbImage::from_raw(width, height, bg)
             .ok_or_else(|| invalid(format!("background is not {width}x{height} RGB")))?;
-        let shape = ShapeModel { pca: spca };
+        let shape = ShapeModel {
+            pca: spca,
+            reference: Shape::from_vector(&DVector::from_vec(reference)),
+        };
         let texture = TextureModel {
             pca: tpca,
             normalise_light,

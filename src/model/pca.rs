@@ -3,7 +3,7 @@
 //! With `X` the centred D×N data (one column an example), the snapshot method takes the
 //! eigen-decomposition of the small N×N Gram matrix `G = Xᵀ X = V Λ Vᵀ`; the principal axes are
 //! `U = X V Λ^{-1/2}` and the covariance eigenvalues `Λ / (N − 1)`. When D ≤ N the D×D matrix
-//! `X Xᵀ` is decomposed directly. The Gram product uses nalgebra's `X.transpose() * &X` (a
+//! `X Xᵀ` is decomposed directly (also for D up to 512, where it is cheap and more accurate). The Gram product uses nalgebra's `X.transpose() * &X` (a
 //! blocked GEMM; `tr_mul` measured 50× slower) and the symmetric eigen-decomposition faer's
 //! `self_adjoint_eigen` (measured 12× faster than nalgebra's at N = 4,000).
 
@@ -32,6 +32,11 @@ pub struct Pca {
     /// Total variance of the data (trace of the covariance), kept modes or not.
     pub total_variance: f64,
 }
+
+/// Up to this many values the D×D covariance is decomposed directly even when D > N: its
+/// eigenvectors are orthonormal to machine precision, while the snapshot method's lose
+/// orthogonality in modes of tiny variance (error ~ ε·λ_max/λ).
+const DIRECT_MAX_DIM: usize = 512;
 
 /// Eigenvalues below this fraction of the largest are numerical zero (the data's rank).
 const RANK_TOLERANCE: f64 = 1e-11;
@@ -73,7 +78,7 @@ impl Pca {
         }
         let denom = (n - 1) as f64;
         let total_variance = x.iter().map(|v| v * v).sum::<f64>() / denom;
-        let (vals, mut basis) = if d > n {
+        let (vals, mut basis) = if d > n.max(DIRECT_MAX_DIM) {
             let g = x.transpose() * &x;
             let (vals, v) = sym_eigen(&g)?;
             let top = vals.first().copied().unwrap_or(0.0).max(0.0);

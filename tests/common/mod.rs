@@ -7,7 +7,7 @@
 use image::RgbImage;
 use mouthpiece::corpus::{CorpusError, CorpusInfo, CorpusSource, Sentence, SentenceInfo, Split};
 use mouthpiece::geometry::pts::read_pts;
-use mouthpiece::geometry::triangulation::triangulate;
+use mouthpiece::geometry::triangulation::{inside_polygon, triangulate};
 use mouthpiece::geometry::warp::ReferenceFrame;
 use mouthpiece::geometry::{Pose, Shape};
 use nalgebra::Point2;
@@ -48,6 +48,26 @@ pub fn deform(s: &Shape, open: f64, spread: f64, brow: f64) -> Shape {
         }
     }
     Shape { points: p }
+}
+
+/// Texture changes the warp alone would not make: the mouth interior darkens (the shadow of
+/// an open mouth) and a side light sweeps slowly across the face.
+fn shade(img: &mut RgbImage, shape: &Shape, t: f64) {
+    let inner: Vec<Point2<f64>> = (60..68).map(|i| shape.points[i]).collect();
+    let (x0, _, x1, _) = shape.bounds();
+    let light = 0.12 * (t * 0.21).sin();
+    let w = img.width() as f64;
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        let q = Point2::new(x as f64, y as f64);
+        let side = ((x as f64 - (x0 + x1) / 2.0) / w).clamp(-0.5, 0.5);
+        let mut k = 1.0 + light * side * 2.0;
+        if inside_polygon(&inner, &q) {
+            k *= 0.35;
+        }
+        for v in p.0.iter_mut() {
+            *v = (*v as f64 * k).round().clamp(0.0, 255.0) as u8;
+        }
+    }
 }
 
 /// Frames generated from one photo.
@@ -143,6 +163,7 @@ impl TakeoCorpus {
                 };
                 let mut img = canvas.clone();
                 frame.draw(&grid, &moved, &mut img);
+                shade(&mut img, &moved, t);
                 ss.push(moved);
                 ff.push(img);
             }
