@@ -3,6 +3,8 @@
 use clap::{Parser, Subcommand};
 
 mod compare;
+mod info;
+mod render;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
 #[derive(Parser, Debug)]
@@ -16,6 +18,10 @@ pub struct Cli {
 pub enum Command {
     /// PSNR and SSIM between two videos or frame folders.
     Compare(compare::CompareArgs),
+    /// Describe a model: modes, variance captured, pixels, training images.
+    Info(info::InfoArgs),
+    /// Render frames from a parameters CSV.
+    Render(render::RenderArgs),
     /// Print the version and the build's capabilities.
     Version,
 }
@@ -24,6 +30,8 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Compare(a) => compare::run(a),
+        Command::Info(a) => info::run(a),
+        Command::Render(a) => render::run(a),
         Command::Version => {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             Ok(())

@@ -8,7 +8,7 @@ use super::pca::PcaError;
 use super::shape_model::ShapeModel;
 use super::texture_model::TextureModel;
 use crate::corpus::{CorpusError, CorpusSource, Split};
-use crate::geometry::procrustes;
+use crate::geometry::procrustes::{self, pose_for};
 use crate::geometry::triangulation::triangulate;
 use crate::geometry::warp::ReferenceFrame;
 use crate::geometry::{Pose, Shape, N_LANDMARKS};
@@ -128,6 +128,30 @@ pub struct AppearanceModel {
     mean_pose: Pose,
     synth: Synthesiser,
     combined_sd: Vec<f64>,
+    proj: Projector,
+}
+
+/// The projection folded into two matrices:
+/// `c = Mₛᵀ (x − x̄) + Mₐᵀ (g − ā) − Qᵀ b̄`, with `Mₛ = r P_s Q_s` and `Mₐ = P_a Q_a`, so
+/// projecting a frame costs `t` dot products over the texture instead of `t_a`.
+#[derive(Clone, Debug)]
+struct Projector {
+    shape: DMatrix<f64>,
+    texture: DMatrix<f64>,
+    offset: DVector<f64>,
+}
+
+impl Projector {
+    fn new(shape: &ShapeModel, texture: &TextureModel, combined: &CombinedModel) -> Projector {
+        let ts = combined.shape_modes;
+        let q = &combined.pca.basis;
+        let ta = q.nrows() - ts;
+        Projector {
+            shape: (&shape.pca.basis * q.rows(0, ts)) * combined.r,
+            texture: &texture.pca.basis * q.rows(ts, ta),
+            offset: -q.tr_mul(&combined.pca.mean),
+        }
+    }
 }
 
 fn frames_to_use(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Vec<(usize, usize)> {
@@ -337,7 +361,9 @@ impl AppearanceModel {
     ) -> Self {
         let synth = synthesiser(&shape, &texture, &combined);
         let combined_sd = combined.pca.variances.iter().map(|v| v.sqrt()).collect();
+        let proj = Projector::new(&shape, &texture, &combined);
         AppearanceModel {
+            proj,
             combined_sd,
             frame_rate,
             width,
@@ -383,14 +409,17 @@ impl AppearanceModel {
 
     /// `(pose, c)` of an image with known landmarks (image pixels).
     pub fn project(&self, image: &RgbImage, shape: &Shape) -> FrameParams {
-        let (pose, bs) = self.shape.pose_and_params(shape);
-        let mut tex = vec![0.0; self.frame.texture_len()];
-        self.frame.sample(image, shape, &mut tex);
-        let ba = self.texture.params(&tex);
-        FrameParams {
-            pose,
-            c: self.combined.params(&bs, &ba),
-        }
+        let pose = pose_for(&self.shape.reference, shape);
+        let mut x = shape.transformed(&pose.inverse()).to_vector();
+        x -= &self.shape.pca.mean;
+        let mut g = DVector::zeros(self.frame.texture_len());
+        self.frame.sample(image, shape, g.as_mut_slice());
+        self.texture.normalise(g.as_mut_slice());
+        g -= &self.texture.pca.mean;
+        let mut c = self.proj.shape.tr_mul(&x);
+        c += self.proj.texture.tr_mul(&g);
+        c += &self.proj.offset;
+        FrameParams { pose, c }
     }
 
     /// Landmarks in image pixels for `(c, pose)`.

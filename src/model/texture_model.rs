@@ -56,14 +56,19 @@ impl TextureModel {
         })
     }
 
-    /// Texture parameters of a sampled texture.
-    pub fn params(&self, texture: &[f64]) -> DVector<f64> {
-        let mut a = DVector::from_column_slice(texture);
+    /// Applies the photometric normalisation (if the model uses it) in place.
+    pub fn normalise(&self, texture: &mut [f64]) {
         if self.normalise_light {
             let (m, s) = level_gain(texture);
-            a.apply(|v| *v = (*v - m) / s);
+            texture.iter_mut().for_each(|v| *v = (*v - m) / s);
         }
-        self.pca.project(&a)
+    }
+
+    /// Texture parameters of a sampled texture.
+    pub fn params(&self, texture: &[f64]) -> DVector<f64> {
+        let mut a = texture.to_vec();
+        self.normalise(&mut a);
+        self.pca.project(&DVector::from_vec(a))
     }
 
     /// `(offset, scale)` turning the model's values into 0–255 RGB: `rgb = offset + scale · g`.

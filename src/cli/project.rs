@@ -1,0 +1,114 @@
+//! `mouthpiece project MODEL CORPUS -o PARAMS.csv`: `(pose, c)` for every frame of every
+//! sentence (or of one split).
+
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use mouthpiece::corpus::Split;
+use mouthpiece::model::params::write_csv;
+use mouthpiece::model::AppearanceModel;
+use mouthpiece::Params;
+use rayon::prelude::*;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Which {
+    All,
+    Train,
+    Test,
+}
+
+#[derive(Args, Debug)]
+pub struct ProjectArgs {
+    /// The model file.
+    pub model: PathBuf,
+    /// The corpus to project.
+    pub corpus: String,
+    /// The parameters CSV to write.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Which sentences.
+    #[arg(long, value_enum, default_value_t = Which::All)]
+    pub split: Which,
+    /// Keep only the first T parameters of each frame.
+    #[arg(long)]
+    pub modes: Option<usize>,
+    /// Print one JSON object (`sentences`, `frames`, `modes`).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: ProjectArgs) -> Result<()> {
+    let mut model = AppearanceModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    if let Some(t) = args.modes {
+        model = model.truncated(t);
+    }
+    let corpus = super::open_corpus(&args.corpus)?;
+    let indices: Vec<usize> = match args.split {
+        Which::All => (0..corpus.sentences().len()).collect(),
+        Which::Train => corpus.split_indices(Split::Train),
+        Which::Test => corpus.split_indices(Split::Test),
+    };
+    let mut tracks = Vec::with_capacity(indices.len());
+    for i in indices {
+        let s = corpus
+            .load(i)
+            .with_context(|| format!("loading sentence {i} of {}", args.corpus))?;
+        if s.frames.len() != s.shapes.len() {
+            anyhow::bail!(
+                "sentence {:?}: {} frames but {} landmark sets",
+                s.info.id,
+                s.frames.len(),
+                s.shapes.len()
+            );
+        }
+        for (k, (f, sh)) in s.frames.iter().zip(&s.shapes).enumerate() {
+            if f.dimensions() != (model.width(), model.height()) {
+                anyhow::bail!(
+                    "sentence {:?}, frame {k}: image is {}x{}, the model was trained on {}x{}",
+                    s.info.id,
+                    f.width(),
+                    f.height(),
+                    model.width(),
+                    model.height()
+                );
+            }
+            if sh.len() != mouthpiece::geometry::N_LANDMARKS {
+                anyhow::bail!(
+                    "sentence {:?}, frame {k}: {} landmarks, expected {}",
+                    s.info.id,
+                    sh.len(),
+                    mouthpiece::geometry::N_LANDMARKS
+                );
+            }
+        }
+        let frames = s
+            .frames
+            .par_iter()
+            .zip(&s.shapes)
+            .map(|(f, sh)| model.project(f, sh))
+            .collect();
+        tracks.push(Params {
+            sentence: s.info.id.clone(),
+            frames,
+        });
+    }
+    write_csv(&args.output, &tracks)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    let n: usize = tracks.iter().map(|t| t.frames.len()).sum();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({"sentences": tracks.len(), "frames": n, "modes": model.n_modes(),
+                "output": args.output.display().to_string()})
+        );
+    } else {
+        eprintln!(
+            "projected {n} frames of {} sentence(s) onto {} modes -> {}",
+            tracks.len(),
+            model.n_modes(),
+            args.output.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,97 @@
+//! `mouthpiece render MODEL PARAMS.csv -o OUT`: frames from per-frame `(pose, c)`.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mouthpiece::media;
+use mouthpiece::model::params::read_csv;
+use mouthpiece::model::AppearanceModel;
+use mouthpiece::Params;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// The model file.
+    pub model: PathBuf,
+    /// Parameters CSV (`sentence,frame,scale,rotation_rad,tx_px,ty_px,c1,…`).
+    pub params: PathBuf,
+    /// Output: a folder of PNGs, a `.y4m`, or (with ffmpeg) a video file. With several
+    /// sentences in the CSV and a folder output, each sentence gets a sub-folder.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Render only this sentence.
+    #[arg(long)]
+    pub sentence: Option<String>,
+    /// Print one JSON object (`frames`, `sentences`, `outputs`).
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn render_track(model: &AppearanceModel, track: &Params, out: &Path) -> Result<Vec<PathBuf>> {
+    let frames: Vec<_> = track.frames.par_iter().map(|p| model.render(p)).collect();
+    let written = media::write_video(out, &frames, model.frame_rate(), None)
+        .with_context(|| format!("writing {}", out.display()))?;
+    if let Some(why) = written.fallback_reason {
+        eprintln!("note: {why}");
+    }
+    Ok(written.paths)
+}
+
+pub fn run(args: RenderArgs) -> Result<()> {
+    let model = AppearanceModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let mut tracks = read_csv(&args.params)?;
+    if let Some(id) = &args.sentence {
+        tracks.retain(|t| &t.sentence == id);
+        if tracks.is_empty() {
+            bail!("{}: no sentence {id:?}", args.params.display());
+        }
+    }
+    if tracks.is_empty() {
+        bail!("{}: no frames to render", args.params.display());
+    }
+    for t in &tracks {
+        if t.n_modes() > model.n_modes() {
+            bail!(
+                "{}: sentence {:?} has {} appearance parameters but the model {} has {} modes",
+                args.params.display(),
+                t.sentence,
+                t.n_modes(),
+                args.model.display(),
+                model.n_modes()
+            );
+        }
+    }
+    let folder = media::video_kind(&args.output) == media::VideoKind::Folder;
+    if tracks.len() > 1 && !folder {
+        bail!(
+            "{} holds {} sentences; render one with --sentence ID, or give a folder as -o",
+            args.params.display(),
+            tracks.len()
+        );
+    }
+    let mut outputs = Vec::new();
+    for t in &tracks {
+        let out = if tracks.len() > 1 {
+            args.output.join(&t.sentence)
+        } else {
+            args.output.clone()
+        };
+        outputs.extend(render_track(&model, t, &out)?);
+    }
+    let n: usize = tracks.iter().map(|t| t.frames.len()).sum();
+    if args.json {
+        let v = serde_json::json!({
+            "frames": n,
+            "sentences": tracks.len(),
+            "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        });
+        println!("{v}");
+    } else {
+        for p in &outputs {
+            eprintln!("wrote {}", p.display());
+        }
+        eprintln!("{n} frames from {} sentence(s)", tracks.len());
+    }
+    Ok(())
+}
