@@ -281,3 +281,71 @@ fn photometric_normalisation_trains_and_reconstructs() {
     let psnr = reconstruction_psnr(&m, 1, 4);
     assert!(psnr > 30.0, "{psnr:.2} dB");
 }
+
+#[test]
+fn info_and_render_commands_work_on_a_saved_model() {
+    let m = full_model().truncated(5);
+    let path = tmp("cli.mpm");
+    m.save(&path).unwrap();
+    let exe = env!("CARGO_BIN_EXE_mouthpiece");
+    let out = std::process::Command::new(exe)
+        .args(["info", path.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["combined_modes"], 5);
+    assert_eq!(v["images"], 75);
+
+    let cs = corpus();
+    let track = mouthpiece::Params {
+        sentence: "s01".into(),
+        frames: (0..3)
+            .map(|f| m.project(&cs.frames[1][f], &cs.shapes[1][f]))
+            .collect(),
+    };
+    let csv = tmp("cli.csv");
+    mouthpiece::model::params::write_csv(&csv, std::slice::from_ref(&track)).unwrap();
+    let dir = tmp("cli-frames");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = std::process::Command::new(exe)
+        .args([
+            "render",
+            path.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            "-o",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let files = mouthpiece::media::list_images(&dir).unwrap();
+    assert_eq!(files.len(), 3);
+    // The CSV round trip is exact, so the command renders the library's frames bit for bit.
+    let first = image::open(&files[0]).unwrap().to_rgb8();
+    assert_eq!(first, m.render(&track.frames[0]));
+
+    // A model with fewer modes than the CSV is refused.
+    let small = tmp("cli-small.mpm");
+    m.truncated(2).save(&small).unwrap();
+    let out = std::process::Command::new(exe)
+        .args([
+            "render",
+            small.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            "-o",
+        ])
+        .arg(tmp("never"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("5 appearance parameters"));
+}

@@ -3,6 +3,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use mouthpiece::model::file::Container;
 use mouthpiece::model::{AppearanceModel, TrainOptions};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -11,7 +12,7 @@ use std::path::PathBuf;
 pub struct TrainArgs {
     /// The corpus (a folder with corpus.json, or another corpus spec).
     pub corpus: String,
-    /// The model file to write (other stages' sections already in it are kept).
+    /// The model file to write (replaced whole: other stages must be retrained on it).
     #[arg(short, long)]
     pub output: PathBuf,
     /// Keep exactly T combined modes.
@@ -78,8 +79,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
         b.finish_and_clear();
     }
     let train_s = start.elapsed().as_secs_f64();
-    model
-        .save(&args.output)
+    // A fresh file: sections of other stages in an old file were made from another model.
+    let mut file = Container::new();
+    model.write_sections(&mut file);
+    file.save(&args.output)
         .with_context(|| format!("saving {}", args.output.display()))?;
     let info = model.info();
     if args.json {
