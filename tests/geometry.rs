@@ -132,6 +132,24 @@ fn mesh_of_the_mean_keeps_the_mouth_and_stays_inside_the_face() {
         mouth_interior >= 4,
         "only {mouth_interior} triangles inside the inner lips"
     );
+    // No slivers: every kept triangle has a smallest angle of at least 4 degrees.
+    let min_angle = tris
+        .iter()
+        .map(|t| {
+            let p = t.map(|i| mean.points[i as usize]);
+            (0..3)
+                .map(|k| {
+                    let (u, v) = (p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]);
+                    (u.dot(&v) / (u.norm() * v.norm())).acos().to_degrees()
+                })
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "{} triangles, smallest angle {min_angle:.2} deg",
+        tris.len()
+    );
+    assert!(min_angle >= 4.0, "sliver of {min_angle:.2} degrees");
     // The reference frame covers the mouth centre.
     let frame = ReferenceFrame::new(&mean, tris, 6000);
     assert!(

@@ -407,7 +407,8 @@ impl AppearanceModel {
         )
     }
 
-    /// `(pose, c)` of an image with known landmarks (image pixels).
+    /// `(pose, c)` of an image with known landmarks (image pixels). `shape` must have the
+    /// model's 68 landmarks (callers check; a shorter one panics).
     pub fn project(&self, image: &RgbImage, shape: &Shape) -> FrameParams {
         let pose = pose_for(&self.shape.reference, shape);
         let mut x = shape.transformed(&pose.inverse()).to_vector();
@@ -591,6 +592,13 @@ impl AppearanceModel {
         }
         let triangles: Vec<[u32; 3]> = tris.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
         let mean = Shape::from_vector(&spca.mean);
+        let (bx0, by0, bx1, by1) = mean.transformed(&Pose::from_array(g)).bounds();
+        let sensible = |v: f64| v.is_finite() && (-1.0..4096.0).contains(&v);
+        if ![bx0, by0, bx1, by1].iter().all(|&v| sensible(v)) {
+            return Err(invalid(format!(
+                "reference frame spans ({bx0:.1}, {by0:.1})–({bx1:.1}, {by1:.1}) px, expected inside 0–4096"
+            )));
+        }
         let frame = ReferenceFrame::from_parts(&mean, triangles, Pose::from_array(g));
         if 3 * frame.n_pixels() != tpca.mean.len() {
             return Err(invalid(format!(
