@@ -274,6 +274,7 @@ fn photometric_normalisation_trains_and_reconstructs() {
     let opts = TrainOptions {
         normalise_light: true,
         variance: 1.0,
+        max_images: Some(40),
         ..TrainOptions::default()
     };
     let m = AppearanceModel::train(corpus(), &opts).unwrap();

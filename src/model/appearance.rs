@@ -309,7 +309,7 @@ impl AppearanceModel {
         )
         .expect("background buffer has the corpus size");
 
-        let texture = TextureModel::fit(textures.clone(), sub_variance, opts.normalise_light)?;
+        let texture = TextureModel::fit(&textures, sub_variance, opts.normalise_light)?;
         let mut bs = DMatrix::zeros(shape.pca.n_modes(), n);
         let mut ba = DMatrix::zeros(texture.pca.n_modes(), n);
         for j in 0..n {

@@ -3,8 +3,8 @@
 //! With `X` the centred D×N data (one column an example), the snapshot method takes the
 //! eigen-decomposition of the small N×N Gram matrix `G = Xᵀ X = V Λ Vᵀ`; the principal axes are
 //! `U = X V Λ^{-1/2}` and the covariance eigenvalues `Λ / (N − 1)`. When D ≤ N the D×D matrix
-//! `X Xᵀ` is decomposed directly (also for D up to 512, where it is cheap and more accurate). The Gram product uses nalgebra's `X.transpose() * &X` (a
-//! blocked GEMM; `tr_mul` measured 50× slower) and the symmetric eigen-decomposition faer's
+//! `X Xᵀ` is decomposed directly (also for D up to 512, where it is cheap and more accurate). The Gram product is a blocked GEMM (faer, on a view of X;
+//! nalgebra's `tr_mul` measured 50× slower) and the symmetric eigen-decomposition faer's
 //! `self_adjoint_eigen` (measured 12× faster than nalgebra's at N = 4,000).
 
 use super::file::{ByteReader, ByteWriter, DecodeError};
@@ -79,7 +79,12 @@ impl Pca {
         let denom = (n - 1) as f64;
         let total_variance = x.iter().map(|v| v * v).sum::<f64>() / denom;
         let (vals, mut basis) = if d > n.max(DIRECT_MAX_DIM) {
-            let g = x.transpose() * &x;
+            // Gram matrix through faer on a view of X: no transposed copy of the data (faer
+            // and nalgebra's `X.transpose() * &X` measured alike here, 2.3–2.8 s at
+            // 18,000 × 1,000 under load; `tr_mul` was 50× slower).
+            let xf = faer::MatRef::from_column_major_slice(x.as_slice(), d, n);
+            let gf = xf.transpose() * xf;
+            let g = DMatrix::from_fn(n, n, |i, j| gf[(i, j)]);
             let (vals, v) = sym_eigen(&g)?;
             let top = vals.first().copied().unwrap_or(0.0).max(0.0);
             let k = vals

@@ -29,12 +29,14 @@ impl TextureModel {
     /// Fits the model to textures (D × N, one column a frame), keeping the fewest modes that
     /// capture `variance`.
     pub fn fit(
-        mut textures: DMatrix<f64>,
+        textures: &DMatrix<f64>,
         variance: f64,
         normalise_light: bool,
     ) -> Result<TextureModel, PcaError> {
         let (mut level, mut gain) = (0.0, 1.0);
+        let mut normalised = None;
         if normalise_light {
+            let mut textures = textures.clone();
             let n = textures.ncols().max(1) as f64;
             let (mut ls, mut gs) = (0.0, 0.0);
             for mut col in textures.column_iter_mut() {
@@ -45,8 +47,9 @@ impl TextureModel {
             }
             level = ls / n;
             gain = gs / n;
+            normalised = Some(textures);
         }
-        let pca = Pca::fit(&textures)?;
+        let pca = Pca::fit(normalised.as_ref().unwrap_or(textures))?;
         let k = pca.modes_for(variance);
         Ok(TextureModel {
             pca: pca.truncated(k),
