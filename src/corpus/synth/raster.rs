@@ -1,0 +1,310 @@
+//! Anti-aliased polygon rasterisation into a float RGB canvas: exact horizontal coverage on a
+//! few sub-scanlines per pixel row, computed only inside each polygon's bounding box.
+
+use image::RgbImage;
+
+/// A point in image pixels.
+pub type P = (f64, f64);
+
+/// Sub-scanlines per pixel row (vertical anti-aliasing levels).
+const SUB: usize = 6;
+
+/// A float RGB image (0–255 per channel) being drawn.
+pub struct Canvas {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<[f32; 3]>,
+}
+
+/// Per-pixel coverage of a shape inside its bounding box, in [0, 1].
+#[derive(Clone, Debug)]
+pub struct Coverage {
+    pub x0: usize,
+    pub y0: usize,
+    pub w: usize,
+    pub h: usize,
+    pub data: Vec<f32>,
+}
+
+impl Coverage {
+    fn empty() -> Coverage {
+        Coverage {
+            x0: 0,
+            y0: 0,
+            w: 0,
+            h: 0,
+            data: Vec::new(),
+        }
+    }
+
+    /// Coverage at image pixel `(x, y)` (zero outside the box).
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        if x < self.x0 || y < self.y0 || x >= self.x0 + self.w || y >= self.y0 + self.h {
+            return 0.0;
+        }
+        self.data[(y - self.y0) * self.w + (x - self.x0)]
+    }
+
+    /// This coverage multiplied pixel by pixel by `clip` (a shape drawn inside another).
+    pub fn clipped(mut self, clip: &Coverage) -> Coverage {
+        for yy in 0..self.h {
+            for xx in 0..self.w {
+                let c = clip.at(self.x0 + xx, self.y0 + yy);
+                self.data[yy * self.w + xx] *= c;
+            }
+        }
+        self
+    }
+}
+
+/// Coverage of the polygon `poly` (even-odd rule) on a `width`×`height` image.
+pub fn coverage(poly: &[P], width: usize, height: usize) -> Coverage {
+    if poly.len() < 3 {
+        return Coverage::empty();
+    }
+    let (mut minx, mut miny, mut maxx, mut maxy) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for &(x, y) in poly {
+        minx = minx.min(x);
+        miny = miny.min(y);
+        maxx = maxx.max(x);
+        maxy = maxy.max(y);
+    }
+    if !(minx.is_finite() && maxx.is_finite() && miny.is_finite() && maxy.is_finite()) {
+        return Coverage::empty();
+    }
+    let x0 = minx.floor().max(0.0) as usize;
+    let y0 = miny.floor().max(0.0) as usize;
+    let x1 = (maxx.ceil().max(0.0) as usize).min(width);
+    let y1 = (maxy.ceil().max(0.0) as usize).min(height);
+    if x1 <= x0 || y1 <= y0 {
+        return Coverage::empty();
+    }
+    let (w, h) = (x1 - x0, y1 - y0);
+    let mut data = vec![0.0f32; w * h];
+    let wsub = 1.0 / SUB as f64;
+    let mut xs: Vec<f64> = Vec::with_capacity(16);
+    let n = poly.len();
+    for row in 0..h {
+        let line = &mut data[row * w..(row + 1) * w];
+        for s in 0..SUB {
+            let ys = (y0 + row) as f64 + (s as f64 + 0.5) * wsub;
+            xs.clear();
+            for i in 0..n {
+                let a = poly[i];
+                let b = poly[(i + 1) % n];
+                if (a.1 <= ys && ys < b.1) || (b.1 <= ys && ys < a.1) {
+                    xs.push(a.0 + (ys - a.1) * (b.0 - a.0) / (b.1 - a.1));
+                }
+            }
+            if xs.len() < 2 {
+                continue;
+            }
+            xs.sort_by(|a, b| a.total_cmp(b));
+            for pair in xs.chunks_exact(2) {
+                let xl = (pair[0] - x0 as f64).clamp(0.0, w as f64);
+                let xr = (pair[1] - x0 as f64).clamp(0.0, w as f64);
+                if xr <= xl {
+                    continue;
+                }
+                let il = xl.floor() as usize;
+                let ir = (xr.floor() as usize).min(w - 1);
+                if il >= ir {
+                    line[il.min(w - 1)] += ((xr - xl) * wsub) as f32;
+                } else {
+                    line[il] += ((il as f64 + 1.0 - xl) * wsub) as f32;
+                    for c in &mut line[il + 1..ir] {
+                        *c += wsub as f32;
+                    }
+                    line[ir] += ((xr - ir as f64) * wsub) as f32;
+                }
+            }
+        }
+    }
+    for c in &mut data {
+        *c = c.min(1.0);
+    }
+    Coverage { x0, y0, w, h, data }
+}
+
+impl Canvas {
+    /// A canvas filled with `paint(x, y)` at every pixel centre.
+    pub fn new(width: usize, height: usize, paint: impl Fn(f64, f64) -> [f32; 3]) -> Canvas {
+        let mut data = Vec::with_capacity(width * height);
+        for y in 0..height {
+            for x in 0..width {
+                data.push(paint(x as f64 + 0.5, y as f64 + 0.5));
+            }
+        }
+        Canvas {
+            width,
+            height,
+            data,
+        }
+    }
+
+    /// Blends `paint` over the canvas with the given coverage times `alpha`.
+    pub fn composite(&mut self, cov: &Coverage, alpha: f32, paint: impl Fn(f64, f64) -> [f32; 3]) {
+        for yy in 0..cov.h {
+            let y = cov.y0 + yy;
+            for xx in 0..cov.w {
+                let c = cov.data[yy * cov.w + xx] * alpha;
+                if c <= 0.0 {
+                    continue;
+                }
+                let x = cov.x0 + xx;
+                let src = paint(x as f64 + 0.5, y as f64 + 0.5);
+                let d = &mut self.data[y * self.width + x];
+                for k in 0..3 {
+                    d[k] += (src[k] - d[k]) * c;
+                }
+            }
+        }
+    }
+
+    /// Fills a polygon; returns its coverage for clipping later shapes.
+    pub fn fill(
+        &mut self,
+        poly: &[P],
+        alpha: f32,
+        paint: impl Fn(f64, f64) -> [f32; 3],
+    ) -> Coverage {
+        let cov = coverage(poly, self.width, self.height);
+        self.composite(&cov, alpha, paint);
+        cov
+    }
+
+    /// Fills a polygon clipped to `clip`.
+    pub fn fill_clipped(
+        &mut self,
+        poly: &[P],
+        clip: &Coverage,
+        alpha: f32,
+        paint: impl Fn(f64, f64) -> [f32; 3],
+    ) {
+        let cov = coverage(poly, self.width, self.height).clipped(clip);
+        self.composite(&cov, alpha, paint);
+    }
+
+    /// The canvas as 8-bit RGB with sensor noise of amplitude `noise` grey levels from a hash of
+    /// `noise_seed` and the pixel index (deterministic and cheap).
+    pub fn to_image(&self, noise: f32, noise_seed: u64) -> RgbImage {
+        let mut out = RgbImage::new(self.width as u32, self.height as u32);
+        for (i, (px, src)) in out.pixels_mut().zip(&self.data).enumerate() {
+            let hsh = splitmix(noise_seed ^ (i as u64).wrapping_mul(0xA24B_AED4_963E_E407));
+            for k in 0..3 {
+                let r1 = ((hsh >> (k * 20)) & 0x3FF) as f32 / 1023.0;
+                let r2 = ((hsh >> (k * 20 + 10)) & 0x3FF) as f32 / 1023.0;
+                let v = src[k] + noise * (r1 + r2 - 1.0);
+                px.0[k] = v.round().clamp(0.0, 255.0) as u8;
+            }
+        }
+        out
+    }
+}
+
+/// SplitMix64 finaliser: a fast, well-mixed hash.
+pub fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Points of a Catmull–Rom spline through `pts` (open: ends duplicated; closed: wraps), with
+/// `per_seg` samples per span. Every control point is itself a vertex of the result, so
+/// landmarks placed as control points lie exactly on the drawn outline.
+pub fn spline(pts: &[P], closed: bool, per_seg: usize) -> Vec<P> {
+    let n = pts.len();
+    if n < 2 {
+        return pts.to_vec();
+    }
+    let get = |i: isize| -> P {
+        if closed {
+            pts[i.rem_euclid(n as isize) as usize]
+        } else {
+            pts[i.clamp(0, n as isize - 1) as usize]
+        }
+    };
+    let spans = if closed { n } else { n - 1 };
+    let mut out = Vec::with_capacity(spans * per_seg + 1);
+    for i in 0..spans as isize {
+        let (p0, p1, p2, p3) = (get(i - 1), get(i), get(i + 1), get(i + 2));
+        for k in 0..per_seg {
+            let t = k as f64 / per_seg as f64;
+            let (t2, t3) = (t * t, t * t * t);
+            let f = |a: f64, b: f64, c: f64, d: f64| {
+                0.5 * (2.0 * b
+                    + (-a + c) * t
+                    + (2.0 * a - 5.0 * b + 4.0 * c - d) * t2
+                    + (-a + 3.0 * b - 3.0 * c + d) * t3)
+            };
+            out.push((f(p0.0, p1.0, p2.0, p3.0), f(p0.1, p1.1, p2.1, p3.1)));
+        }
+    }
+    if !closed {
+        out.push(pts[n - 1]);
+    }
+    out
+}
+
+/// An ellipse as a polygon.
+pub fn ellipse(c: P, rx: f64, ry: f64, angle: f64, n: usize) -> Vec<P> {
+    let (ca, sa) = (angle.cos(), angle.sin());
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / n as f64 * std::f64::consts::TAU;
+            let (x, y) = (rx * t.cos(), ry * t.sin());
+            (c.0 + ca * x - sa * y, c.1 + sa * x + ca * y)
+        })
+        .collect()
+}
+
+/// A polyline thickened into a polygon of half-width `half_w(i)` at vertex `i`.
+pub fn stroke(line: &[P], half_w: impl Fn(usize) -> f64) -> Vec<P> {
+    let n = line.len();
+    if n < 2 {
+        return Vec::new();
+    }
+    let normal = |i: usize| {
+        let a = line[i.saturating_sub(1)];
+        let b = line[(i + 1).min(n - 1)];
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let l = (dx * dx + dy * dy).sqrt().max(1e-9);
+        (-dy / l, dx / l)
+    };
+    let mut left = Vec::with_capacity(n);
+    let mut right = Vec::with_capacity(n);
+    for i in 0..n {
+        let (nx, ny) = normal(i);
+        let w = half_w(i);
+        left.push((line[i].0 + nx * w, line[i].1 + ny * w));
+        right.push((line[i].0 - nx * w, line[i].1 - ny * w));
+    }
+    right.reverse();
+    left.extend(right);
+    left
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coverage_of_a_square_sums_to_its_area() {
+        let sq = [(2.25, 3.5), (12.25, 3.5), (12.25, 9.5), (2.25, 9.5)];
+        let c = coverage(&sq, 20, 20);
+        let area: f32 = c.data.iter().sum();
+        assert!((area - 60.0).abs() < 0.01, "area {area}");
+    }
+
+    #[test]
+    fn spline_passes_through_its_control_points() {
+        let pts = [(0.0, 0.0), (3.0, 1.0), (6.0, -1.0), (9.0, 2.0)];
+        let s = spline(&pts, false, 5);
+        for p in pts {
+            assert!(s
+                .iter()
+                .any(|q| (q.0 - p.0).abs() < 1e-12 && (q.1 - p.1).abs() < 1e-12));
+        }
+    }
+}
