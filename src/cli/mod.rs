@@ -2,6 +2,8 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod corpus;
+
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
 #[derive(Parser, Debug)]
 #[command(name = "mouthpiece", version, about)]
@@ -14,6 +16,11 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the build's capabilities.
     Version,
+    /// Corpus tools (`corpus synth`: the built-in talker).
+    Corpus {
+        #[command(subcommand)]
+        cmd: corpus::CorpusCommand,
+    },
 }
 
 /// Runs the parsed command.
@@ -23,5 +30,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Corpus { cmd } => corpus::run(cmd),
     }
 }

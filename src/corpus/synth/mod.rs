@@ -31,8 +31,8 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::sync::OnceLock;
 
-/// Sentences in the default corpus: about 5,000 frames at 25 fps (measured: see `tests/talker.rs`).
-pub const DEFAULT_SENTENCES: usize = 64;
+/// Sentences in the default corpus: about 5,000 frames at 25 fps (checked by `tests/talker.rs`).
+pub const DEFAULT_SENTENCES: usize = 53;
 
 /// Settings of the built-in talker.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -125,7 +125,7 @@ pub fn paint(g: &FaceGeometry, width: usize, height: usize, light: &Lighting) ->
     if cav.w > 0 {
         let tip_front = g.tongue_tip_front as f32;
         cv.composite(&cav, 1.0, |_, _| scale([48.0, 16.0, 20.0], gain));
-        let tongue = |_x: f64, _y: f64| scale([196.0, 96.0, 104.0], gain * 0.9);
+        let tongue = |_x: f64, _y: f64| scale([204.0, 128.0, 132.0], gain * 0.9);
         cv.fill_clipped(&g.tongue, &cav, 1.0, tongue);
         cv.fill_clipped(&g.tongue_tip, &cav, 1.0 - tip_front, tongue);
         let tooth = move |x: f64, y: f64, base: f64| {
@@ -140,7 +140,7 @@ pub fn paint(g: &FaceGeometry, width: usize, height: usize, light: &Lighting) ->
         });
         if tip_front > 0.0 {
             cv.fill_clipped(&g.tongue_tip, &cav, tip_front, |_, _| {
-                scale([205.0, 105.0, 112.0], gain)
+                scale([212.0, 134.0, 138.0], gain)
             });
         }
     }
