@@ -1,6 +1,6 @@
 //! Draws the talker's contact sheet: frames from the middle of the bilabials, labiodentals,
 //! dentals/alveolars and open vowels of the paper's test sentence (sentence 0), each with a
-//! copy below it showing the 68 landmarks.
+//! copy below it showing the 68 landmarks and a 2× close-up of the mouth.
 //! `cargo run --example talker_contact_sheet -- [OUT.png]` (default
 //! `docs/images/talker-contact-sheet.png`).
 
@@ -15,6 +15,9 @@ const CELL_W: u32 = 180;
 const CELL_H: u32 = 190;
 const LABEL_H: u32 = 20;
 const COLS: u32 = 8;
+const ZOOM_H: u32 = 90;
+/// Height of one frame's block: frame, landmark copy, mouth close-up.
+const BLOCK_H: u32 = 2 * (CELL_H + LABEL_H) + ZOOM_H + LABEL_H;
 
 fn main() -> anyhow::Result<()> {
     let out = std::env::args()
@@ -47,7 +50,7 @@ fn main() -> anyhow::Result<()> {
     }
     picks.truncate(16);
     let rows = (picks.len() as u32).div_ceil(COLS);
-    let (w, h) = (COLS * CELL_W, rows * 2 * (CELL_H + LABEL_H));
+    let (w, h) = (COLS * CELL_W, rows * BLOCK_H);
     let mut sheet = RgbImage::from_pixel(w, h, Rgb([255, 255, 255]));
     let mut labels = Vec::new();
     for (n, &(k, phone)) in picks.iter().enumerate() {
@@ -56,7 +59,7 @@ fn main() -> anyhow::Result<()> {
         let col = n as u32 % COLS;
         let row = n as u32 / COLS;
         for copy in 0..2u32 {
-            let oy = (row * 2 + copy) * (CELL_H + LABEL_H) + LABEL_H;
+            let oy = row * BLOCK_H + copy * (CELL_H + LABEL_H) + LABEL_H;
             let ox = col * CELL_W;
             let mut cell = RgbImage::new(CELL_W, CELL_H);
             for (x, y, p) in cell.enumerate_pixels_mut() {
@@ -93,6 +96,22 @@ fn main() -> anyhow::Result<()> {
                 labels.push((ox, oy - LABEL_H, format!("frame {k}  /{}/", phone)));
             }
         }
+        // Mouth close-up, 2× nearest neighbour, centred between landmarks 62 and 66.
+        let (mx, my) = (
+            0.5 * (shape.points[62].x + shape.points[66].x),
+            0.5 * (shape.points[62].y + shape.points[66].y),
+        );
+        let zoom = RgbImage::from_fn(CELL_W, ZOOM_H, |x, y| {
+            let sx = (mx + (x as f64 - CELL_W as f64 / 2.0) / 2.0).floor() as i64;
+            let sy = (my + (y as f64 - ZOOM_H as f64 / 2.0) / 2.0).floor() as i64;
+            if sx >= 0 && sy >= 0 && (sx as u32) < img.width() && (sy as u32) < img.height() {
+                *img.get_pixel(sx as u32, sy as u32)
+            } else {
+                Rgb([255, 255, 255])
+            }
+        });
+        let oy = row * BLOCK_H + 2 * (CELL_H + LABEL_H) + LABEL_H;
+        image::imageops::overlay(&mut sheet, &zoom, (col * CELL_W) as i64, oy as i64);
     }
     {
         let mut buf = sheet.into_raw();

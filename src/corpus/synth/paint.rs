@@ -31,7 +31,7 @@ fn scale(c: [f32; 3], k: f64) -> [f32; 3] {
 pub fn paint(g: &FaceGeometry, width: usize, height: usize, light: &Lighting) -> RgbImage {
     let gain = light.gain;
     let h = height as f64;
-    let mut cv = Canvas::new(width, height, |_x, y| {
+    let mut cv = Canvas::new(width, height, |y| {
         let t = y / h;
         scale([120.0, 138.0, 160.0], gain * (1.05 - 0.25 * t))
     });

@@ -84,16 +84,30 @@ pub fn coverage(poly: &[P], width: usize, height: usize) -> Coverage {
     let wsub = 1.0 / SUB as f64;
     let mut xs: Vec<f64> = Vec::with_capacity(16);
     let n = poly.len();
+    // Edges as (y_top, y_bottom, x at y_top, dx/dy), horizontal ones dropped.
+    let edges: Vec<(f64, f64, f64, f64)> = (0..n)
+        .filter_map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            if a.1 == b.1 {
+                return None;
+            }
+            let (t, u) = if a.1 < b.1 { (a, b) } else { (b, a) };
+            Some((t.1, u.1, t.0, (u.0 - t.0) / (u.1 - t.1)))
+        })
+        .collect();
     for row in 0..h {
         let line = &mut data[row * w..(row + 1) * w];
+        let (row_top, row_bottom) = ((y0 + row) as f64, (y0 + row + 1) as f64);
+        let active: Vec<&(f64, f64, f64, f64)> = edges
+            .iter()
+            .filter(|e| e.0 < row_bottom && e.1 > row_top)
+            .collect();
         for s in 0..SUB {
-            let ys = (y0 + row) as f64 + (s as f64 + 0.5) * wsub;
+            let ys = row_top + (s as f64 + 0.5) * wsub;
             xs.clear();
-            for i in 0..n {
-                let a = poly[i];
-                let b = poly[(i + 1) % n];
-                if (a.1 <= ys && ys < b.1) || (b.1 <= ys && ys < a.1) {
-                    xs.push(a.0 + (ys - a.1) * (b.0 - a.0) / (b.1 - a.1));
+            for e in &active {
+                if e.0 <= ys && ys < e.1 {
+                    xs.push(e.2 + (ys - e.0) * e.3);
                 }
             }
             if xs.len() < 2 {
@@ -127,13 +141,12 @@ pub fn coverage(poly: &[P], width: usize, height: usize) -> Coverage {
 }
 
 impl Canvas {
-    /// A canvas filled with `paint(x, y)` at every pixel centre.
-    pub fn new(width: usize, height: usize, paint: impl Fn(f64, f64) -> [f32; 3]) -> Canvas {
+    /// A canvas filled row by row with `row_colour(y)` at each row's centre.
+    pub fn new(width: usize, height: usize, row_colour: impl Fn(f64) -> [f32; 3]) -> Canvas {
         let mut data = Vec::with_capacity(width * height);
         for y in 0..height {
-            for x in 0..width {
-                data.push(paint(x as f64 + 0.5, y as f64 + 0.5));
-            }
+            let c = row_colour(y as f64 + 0.5);
+            data.extend(std::iter::repeat_n(c, width));
         }
         Canvas {
             width,
@@ -186,19 +199,26 @@ impl Canvas {
     }
 
     /// The canvas as 8-bit RGB with sensor noise of amplitude `noise` grey levels from a hash of
-    /// `noise_seed` and the pixel index (deterministic and cheap).
+    /// `noise_seed` (deterministic and cheap).
     pub fn to_image(&self, noise: f32, noise_seed: u64) -> RgbImage {
-        let mut out = RgbImage::new(self.width as u32, self.height as u32);
-        for (i, (px, src)) in out.pixels_mut().zip(&self.data).enumerate() {
-            let hsh = splitmix(noise_seed ^ (i as u64).wrapping_mul(0xA24B_AED4_963E_E407));
+        let mut raw = vec![0u8; self.width * self.height * 3];
+        let scale = noise / 1023.0;
+        // xorshift64* stream seeded per frame: sequential, cheap and deterministic.
+        let mut state = splitmix(noise_seed) | 1;
+        for (px, src) in raw.chunks_exact_mut(3).zip(&self.data) {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            let hsh = state.wrapping_mul(0x2545_F491_4F6C_DD1D);
             for k in 0..3 {
-                let r1 = ((hsh >> (k * 20)) & 0x3FF) as f32 / 1023.0;
-                let r2 = ((hsh >> (k * 20 + 10)) & 0x3FF) as f32 / 1023.0;
-                let v = src[k] + noise * (r1 + r2 - 1.0);
-                px.0[k] = v.round().clamp(0.0, 255.0) as u8;
+                let r1 = ((hsh >> (k * 20)) & 0x3FF) as f32;
+                let r2 = ((hsh >> (k * 20 + 10)) & 0x3FF) as f32;
+                let v = src[k] + scale * (r1 + r2) - noise;
+                // Round half up; `as u8` saturates, so the clamp is implicit.
+                px[k] = (v + 0.5).max(0.0) as u8;
             }
         }
-        out
+        RgbImage::from_raw(self.width as u32, self.height as u32, raw).expect("buffer size")
     }
 }
 

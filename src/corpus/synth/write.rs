@@ -2,6 +2,7 @@
 //! PNGs, `landmarks/<id>/` `.pts`, `labels/<id>.lab`, `audio/<id>.wav` and the ground-truth
 //! articulator trajectories `truth/<id>.csv`. Every file is written atomically.
 
+use super::face::FaceState;
 use super::{face, ArticulatorTrack, BuiltinCorpus, SynthError, TalkerConfig, ARTICULATOR_NAMES};
 use crate::corpus::manifest::{Manifest, ManifestSentence};
 use crate::corpus::{CorpusSource, Split};
@@ -30,14 +31,15 @@ pub fn pts_string(shape: &Shape) -> String {
     s
 }
 
-/// The truth CSV: one row a frame with its time, phone, articulators and blink.
-pub fn truth_csv(track: &ArticulatorTrack, al: &Alignment, blinks: &[f64]) -> String {
+/// The truth CSV: one row a frame with its time, phone, articulators, blink and head pose
+/// (the similarity from the talker's reference frame to image pixels).
+pub fn truth_csv(track: &ArticulatorTrack, al: &Alignment, states: &[FaceState]) -> String {
     let mut s = String::from("frame,time_s,phone");
     for n in ARTICULATOR_NAMES {
         s.push(',');
         s.push_str(n);
     }
-    s.push_str(",blink\n");
+    s.push_str(",blink,pose_scale,pose_rotation_rad,pose_tx_px,pose_ty_px\n");
     for (k, a) in track.frames.iter().enumerate() {
         let t = k as f64 / track.fps;
         let ph = al
@@ -47,7 +49,13 @@ pub fn truth_csv(track: &ArticulatorTrack, al: &Alignment, blinks: &[f64]) -> St
         for v in a.to_array() {
             s.push_str(&format!(",{v:.5}"));
         }
-        s.push_str(&format!(",{:.4}\n", blinks.get(k).copied().unwrap_or(0.0)));
+        match states.get(k) {
+            Some(st) => s.push_str(&format!(
+                ",{:.4},{:.6},{:.6},{:.4},{:.4}\n",
+                st.blink, st.pose.scale, st.pose.rotation_rad, st.pose.tx_px, st.pose.ty_px
+            )),
+            None => s.push_str(",0,1,0,0,0\n"),
+        }
     }
     s
 }
@@ -134,8 +142,7 @@ pub fn write_corpus_with(
         })?;
         write_bytes_atomic(&wav, &bytes).map_err(io_err(&wav))?;
         let truth = dir.join("truth").join(format!("{id}.csv"));
-        let blinks: Vec<f64> = states.iter().map(|s| s.blink).collect();
-        write_bytes_atomic(&truth, truth_csv(&corpus.truth(i), al, &blinks).as_bytes())
+        write_bytes_atomic(&truth, truth_csv(&corpus.truth(i), al, &states).as_bytes())
             .map_err(io_err(&truth))?;
         manifest.sentences.push(ManifestSentence {
             id: id.clone(),
