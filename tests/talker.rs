@@ -365,3 +365,44 @@ fn corpus_synth_rejects_bad_arguments_with_clear_errors() {
     assert!(ok, "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_voice_is_loud_in_vowels_and_quiet_in_silences_and_voiceless_closures() {
+    let corpus = BuiltinCorpus::new(TalkerConfig::with_sentences(3));
+    let (mut vowel, mut closure, mut sil) = ((0.0, 0), (0.0, 0), (0.0, 0));
+    for i in 0..3 {
+        let audio = corpus.audio(i);
+        let al = corpus.load_alignment(i).unwrap().unwrap();
+        for s in &al.segments {
+            let b = (s.start_s * 16_000.0).round() as usize;
+            let e = (s.end_s * 16_000.0).round() as usize;
+            // Skip the first 10 ms (resonator ring-down of the previous phone).
+            let b = (b + 160).min(e);
+            let acc = match s.phone {
+                p if p.is_vowel() => &mut vowel,
+                Phone::P | Phone::T | Phone::K => {
+                    // Closure only: the burst is in the last 12 ms.
+                    let e2 = e.saturating_sub(200).max(b);
+                    closure.0 += audio.samples[b..e2]
+                        .iter()
+                        .map(|x| (*x as f64).powi(2))
+                        .sum::<f64>();
+                    closure.1 += e2 - b;
+                    continue;
+                }
+                Phone::Sil => &mut sil,
+                _ => continue,
+            };
+            acc.0 += audio.samples[b..e]
+                .iter()
+                .map(|x| (*x as f64).powi(2))
+                .sum::<f64>();
+            acc.1 += e - b;
+        }
+    }
+    let rms = |(e, n): (f64, usize)| (e / n.max(1) as f64).sqrt();
+    let (v, c, s) = (rms(vowel), rms(closure), rms(sil));
+    assert!(v > 0.1, "vowel rms {v}");
+    assert!(c < 0.2 * v, "closure rms {c} vs vowel {v}");
+    assert!(s < 0.2 * v, "silence rms {s} vs vowel {v}");
+}

@@ -137,11 +137,11 @@ pub fn synthesise(al: &Alignment, seed: u64) -> Audio {
         if noise_amp > 0.0 {
             let (fc, bw, _) = frication(p);
             let w: f64 = rng.random_range(-1.0..1.0);
-            sample += noise_amp * fric.step(w, fc, bw) * 2.0;
+            sample += noise_amp * fric.step(w, fc, bw) * 0.9;
         } else {
             fric.step(0.0, 3000.0, 3000.0);
         }
-        out.push((sample * 0.5).clamp(-1.0, 1.0) as f32);
+        out.push((sample * 0.22).tanh() as f32);
     }
     Audio {
         sample_rate: SAMPLE_RATE_HZ,
