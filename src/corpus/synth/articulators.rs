@@ -269,3 +269,66 @@ pub fn track(al: &Alignment, fps: f64) -> ArticulatorTrack {
         frames: sample_track(al, &times),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phonetics::Segment;
+
+    fn timed(phones: &[(Phone, f64)]) -> Alignment {
+        let mut t = 0.0;
+        Alignment::new(
+            phones
+                .iter()
+                .map(|&(phone, d)| {
+                    let s = Segment {
+                        phone,
+                        start_s: t,
+                        end_s: t + d,
+                    };
+                    t += d;
+                    s
+                })
+                .collect(),
+        )
+    }
+
+    fn at(al: &Alignment, t_s: f64) -> Articulators {
+        sample_track(al, &[t_s])[0]
+    }
+
+    #[test]
+    fn lips_round_during_a_consonant_before_a_rounded_vowel() {
+        use Phone::*;
+        let before_uw = timed(&[(Sil, 0.3), (S, 0.1), (T, 0.08), (Uw, 0.15), (Sil, 0.3)]);
+        let before_iy = timed(&[(Sil, 0.3), (S, 0.1), (T, 0.08), (Iy, 0.15), (Sil, 0.3)]);
+        let mid_t = 0.3 + 0.1 + 0.04;
+        let (r, u) = (at(&before_uw, mid_t), at(&before_iy, mid_t));
+        assert!(
+            r.lip_protrusion > u.lip_protrusion + 0.2,
+            "protrusion {r:?} vs {u:?}"
+        );
+        assert!(r.lip_spread < u.lip_spread - 0.3);
+    }
+
+    #[test]
+    fn a_held_target_is_reached_without_overshoot() {
+        let al = timed(&[(Phone::Sil, 0.2), (Phone::Aa, 1.0)]);
+        let times: Vec<f64> = (0..120).map(|k| k as f64 * 0.01).collect();
+        let tr = sample_track(&al, &times);
+        let goal = target(Phone::Aa, false).value[0];
+        assert!(tr.iter().all(|a| a.jaw_open <= goal + 1e-9));
+        assert!(tr
+            .windows(2)
+            .all(|w| w[1].jaw_open >= w[0].jaw_open - 1e-12));
+        assert!((tr.last().unwrap().jaw_open - goal).abs() < 1e-3);
+    }
+
+    #[test]
+    fn bilabials_close_the_lips_even_between_open_vowels() {
+        use Phone::*;
+        let al = timed(&[(Sil, 0.2), (Aa, 0.1), (B, 0.05), (Aa, 0.1), (Sil, 0.2)]);
+        let a = at(&al, 0.2 + 0.1 + 0.025);
+        assert_eq!(a.lip_aperture, 0.0, "{a:?}");
+    }
+}
