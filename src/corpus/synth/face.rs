@@ -81,7 +81,6 @@ struct Mouth {
     tongue: Vec<P>,
     tongue_tip: Vec<P>,
     tip_front: f64,
-    lower_teeth_y: f64,
 }
 
 fn mouth(a: &Articulators) -> Mouth {
@@ -156,7 +155,6 @@ fn mouth(a: &Articulators) -> Mouth {
         tongue,
         tongue_tip,
         tip_front: ((a.tongue_tip - 0.6) / 0.3).clamp(0.0, 1.0),
-        lower_teeth_y,
     }
 }
 
@@ -380,7 +378,6 @@ pub fn geometry(st: &FaceState) -> FaceGeometry {
     cavity.extend_from_slice(&il[..il.len() - 1]);
     let lip_split = (0.0, 0.5 * (inn[2].1 + inn[6].1));
     let lower_lip_centre = (0.0, 0.5 * (inn[6].1 + o[9].1));
-    let _ = m.lower_teeth_y;
     let s = st.pose.scale;
     FaceGeometry {
         landmarks: trv(&lm),

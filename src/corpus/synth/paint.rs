@@ -104,7 +104,6 @@ pub fn paint(g: &FaceGeometry, width: usize, height: usize, light: &Lighting) ->
     let (hx, hy) = g.lower_lip_centre;
     let hl_r2 = (9.0 * rx / 80.0).powi(2);
     let hl_ry2 = (2.5 * ry / 105.0).powi(2);
-    let _ = sx;
     cv.fill(&g.lips, 1.0, move |x, y| {
         let s = shade(x, y);
         if y < sy {
@@ -128,16 +127,14 @@ pub fn paint(g: &FaceGeometry, width: usize, height: usize, light: &Lighting) ->
         let tongue = |_x: f64, _y: f64| scale([204.0, 128.0, 132.0], gain * 0.9);
         cv.fill_clipped(&g.tongue, &cav, 1.0, tongue);
         cv.fill_clipped(&g.tongue_tip, &cav, 1.0 - tip_front, tongue);
-        let tooth = move |x: f64, y: f64, base: f64| {
-            let _ = y;
+        // Ivory with darker gaps between the incisors.
+        let tooth = move |x: f64, base: f64| {
             let gapx = ((x - sx) / (5.6 * rx / 80.0)).fract().abs();
             let gap = (1.0 - (gapx - 0.5).abs() * 2.0).powi(6);
             scale([238.0, 232.0, 214.0], gain * base * (1.0 - 0.25 * gap))
         };
-        cv.fill_clipped(&g.lower_teeth, &cav, 1.0, move |x, y| tooth(x, y, 0.85));
-        cv.fill_clipped(&g.upper_teeth, &cav, 1.0, move |x, y| {
-            tooth(x + 2.8, y, 0.97)
-        });
+        cv.fill_clipped(&g.lower_teeth, &cav, 1.0, move |x, _| tooth(x, 0.85));
+        cv.fill_clipped(&g.upper_teeth, &cav, 1.0, move |x, _| tooth(x + 2.8, 0.97));
         if tip_front > 0.0 {
             cv.fill_clipped(&g.tongue_tip, &cav, tip_front, |_, _| {
                 scale([212.0, 134.0, 138.0], gain)

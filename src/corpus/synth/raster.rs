@@ -294,11 +294,11 @@ pub fn stroke(line: &[P], half_w: impl Fn(usize) -> f64) -> Vec<P> {
     };
     let mut left = Vec::with_capacity(n);
     let mut right = Vec::with_capacity(n);
-    for i in 0..n {
+    for (i, &(x, y)) in line.iter().enumerate() {
         let (nx, ny) = normal(i);
         let w = half_w(i);
-        left.push((line[i].0 + nx * w, line[i].1 + ny * w));
-        right.push((line[i].0 - nx * w, line[i].1 - ny * w));
+        left.push((x + nx * w, y + ny * w));
+        right.push((x - nx * w, y - ny * w));
     }
     right.reverse();
     left.extend(right);
