@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod compare;
+pub mod corpus;
 mod info;
 mod render;
 
@@ -24,6 +25,11 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Print the version and the build's capabilities.
     Version,
+    /// Corpus tools (`corpus synth`: the built-in talker).
+    Corpus {
+        #[command(subcommand)]
+        cmd: corpus::CorpusCommand,
+    },
 }
 
 /// Runs the parsed command.
@@ -36,5 +42,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Corpus { cmd } => corpus::run(cmd),
     }
 }
