@@ -1,0 +1,122 @@
+//! `mouthpiece g2p train|eval`: rebuild and measure the letter-to-sound model.
+
+use anyhow::Context;
+use clap::Subcommand;
+use mouthpiece::phonetics::g2p::{self, G2p, TrainOptions};
+use mouthpiece::phonetics::Lexicon;
+use std::path::PathBuf;
+
+#[derive(Subcommand, Debug)]
+pub enum G2pCommand {
+    /// Train on the dictionary minus the held-out 5% and write the model.
+    Train {
+        /// Output model file.
+        #[arg(short, long, default_value = "lexicon/g2p.bin")]
+        output: PathBuf,
+        /// Dictionary to train on (default: the built-in CMU dictionary).
+        #[arg(long)]
+        lexicon: Option<PathBuf>,
+        /// N-gram order over letter/phone pairs.
+        #[arg(long, default_value_t = 5)]
+        order: usize,
+        /// Drop n-grams (order ≥ 3) seen fewer times than this.
+        #[arg(long, default_value_t = 2)]
+        min_count: u32,
+    },
+    /// Word accuracy and phone error rate on the held-out 5% of the dictionary.
+    Eval {
+        /// Model file (default: the shipped model).
+        #[arg(short, long)]
+        model: Option<PathBuf>,
+        #[arg(long)]
+        lexicon: Option<PathBuf>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
+    Ok(match path {
+        Some(p) => Lexicon::load(p)?,
+        None => Lexicon::builtin(),
+    })
+}
+
+pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
+    match cmd {
+        G2pCommand::Train {
+            output,
+            lexicon: lp,
+            order,
+            min_count,
+        } => {
+            anyhow::ensure!(
+                (2..=12).contains(&order),
+                "--order {order} (expected 2..=12)"
+            );
+            let lex = lexicon(&lp)?;
+            let (train, test) = g2p::split_dictionary(&lex);
+            let t0 = std::time::Instant::now();
+            let opts = TrainOptions {
+                order,
+                min_count,
+                ..TrainOptions::default()
+            };
+            let model = G2p::train(&train, &opts);
+            let bytes = model.to_bytes();
+            mouthpiece::output::write_bytes_atomic(&output, &bytes)
+                .with_context(|| format!("writing {}", output.display()))?;
+            eprintln!(
+                "trained on {} words ({} held out) in {:.1} s: {} n-grams, {} bytes → {}",
+                train.len(),
+                test.len(),
+                t0.elapsed().as_secs_f64(),
+                model.n_ngrams(),
+                bytes.len(),
+                output.display()
+            );
+            Ok(())
+        }
+        G2pCommand::Eval {
+            model,
+            lexicon: lp,
+            json,
+        } => {
+            let lex = lexicon(&lp)?;
+            let m = match model {
+                Some(p) => G2p::load(&p)?,
+                None => G2p::builtin(),
+            };
+            let (_, test) = g2p::split_dictionary(&lex);
+            let t0 = std::time::Instant::now();
+            let e = g2p::evaluate(&m, &test);
+            let secs = t0.elapsed().as_secs_f64();
+            if json {
+                let mut v = serde_json::to_value(&e)?;
+                v["eval_time_s"] = serde_json::json!(secs);
+                println!("{}", serde_json::to_string(&v)?);
+            } else {
+                println!("held-out words:            {}", e.n_words);
+                println!(
+                    "word accuracy:             {:.2}% (any dictionary pronunciation)",
+                    100.0 * e.word_accuracy
+                );
+                println!(
+                    "word accuracy (1st pron):  {:.2}%",
+                    100.0 * e.word_accuracy_first_pron
+                );
+                println!(
+                    "word accuracy with stress: {:.2}%",
+                    100.0 * e.word_accuracy_with_stress
+                );
+                println!(
+                    "phone error rate:          {:.2}%",
+                    100.0 * e.phone_error_rate
+                );
+                println!("time:                      {secs:.1} s");
+            }
+            Ok(())
+        }
+    }
+}
