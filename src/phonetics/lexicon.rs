@@ -1,8 +1,8 @@
 //! The pronunciation lexicon: the CMU dictionary shipped in `lexicon/`, plus user lexicons.
 
 use super::Phone;
-use std::collections::HashMap;
 use std::path::Path;
+use std::sync::{Arc, OnceLock};
 
 /// The CMU dictionary as shipped in the repository (`lexicon/cmudict/cmudict.dict`).
 pub const BUILTIN_CMUDICT: &str = include_str!("../../lexicon/cmudict/cmudict.dict");
@@ -37,10 +37,51 @@ pub enum LexiconError {
     },
 }
 
+const NONE: u32 = u32::MAX;
+
+/// One dictionary line `word PH1 PH2 …` in one of the lexicon's source texts.
+#[derive(Clone, Debug)]
+struct Line {
+    src: u32,
+    /// Byte range of the phones part of the line.
+    start: u32,
+    end: u32,
+    /// The next line with the same word (an alternative pronunciation), or `NONE`.
+    next: u32,
+}
+
+/// One word: where its spelling is, its lines, and its pronunciations once asked for.
+#[derive(Clone, Debug)]
+struct Entry {
+    src: u32,
+    word_start: u32,
+    word_len: u32,
+    first_line: u32,
+    last_line: u32,
+    prons: OnceLock<Vec<Pron>>,
+}
+
 /// Words (lower case) to their pronunciations, in dictionary order.
+///
+/// Loading only checks every line and indexes the words (an open-addressing table over the
+/// source text); a word's `Pron`s are built the first time it is looked up. That keeps a load
+/// of the whole CMU dictionary to one pass over its bytes and a handful of allocations.
 #[derive(Clone, Debug, Default)]
 pub struct Lexicon {
-    entries: HashMap<String, Vec<Pron>>,
+    sources: Vec<Arc<str>>,
+    lines: Vec<Line>,
+    entries: Vec<Entry>,
+    /// Entry indices by word hash (`NONE` = empty slot); length a power of two.
+    table: Vec<u32>,
+    live: usize,
+}
+
+fn word_hash(w: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in w {
+        h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+    }
+    h ^ (h >> 29)
 }
 
 impl Lexicon {
@@ -48,14 +89,6 @@ impl Lexicon {
     pub fn builtin() -> Lexicon {
         Lexicon::parse(BUILTIN_CMUDICT, "lexicon/cmudict/cmudict.dict")
             .expect("the shipped CMU dictionary parses")
-    }
-
-    /// Adds one pronunciation of `word` after those it already has.
-    pub fn insert(&mut self, word: &str, pron: Pron) {
-        self.entries
-            .entry(word.to_lowercase())
-            .or_default()
-            .push(pron);
     }
 
     /// Reads a lexicon file in the CMU format (`word PH1 PH2 …`, `word(2) …` for alternatives,
@@ -68,13 +101,82 @@ impl Lexicon {
         Lexicon::parse(&text, &path.display().to_string())
     }
 
-    /// Parses lexicon text; `source` names it in errors.
-    ///
-    /// Fast path: phones are matched on bytes (no allocation per phone), and a word's
-    /// pronunciations are appended in file order, so `word(2)` follows `word`.
+    /// Parses lexicon text; `source` names it in errors. Words are case-insensitive; a
+    /// word's pronunciations keep file order, so `word(2)` follows `word`.
     pub fn parse(text: &str, source: &str) -> Result<Lexicon, LexiconError> {
-        let mut entries: HashMap<String, Vec<Pron>> = HashMap::with_capacity(140_000);
+        let mut lex = Lexicon::default();
+        lex.add_text(text, source)?;
+        Ok(lex)
+    }
+
+    fn word_of(&self, e: &Entry) -> &str {
+        &self.sources[e.src as usize][e.word_start as usize..(e.word_start + e.word_len) as usize]
+    }
+
+    /// The slot of `word` in the table: where it is, or the empty slot where it would go.
+    fn slot(&self, word: &str) -> usize {
+        let mask = self.table.len() - 1;
+        let mut i = word_hash(word.as_bytes()) as usize & mask;
+        loop {
+            let k = self.table[i];
+            if k == NONE || self.word_of(&self.entries[k as usize]) == word {
+                return i;
+            }
+            i = (i + 1) & mask;
+        }
+    }
+
+    fn grow_for(&mut self, extra: usize) {
+        let need = ((self.live + extra) * 2).next_power_of_two().max(16);
+        if self.table.len() >= need {
+            return;
+        }
+        self.table = vec![NONE; need];
+        let mask = need - 1;
+        for k in 0..self.entries.len() {
+            if self.entries[k].first_line == NONE && self.entries[k].prons.get().is_none() {
+                continue; // replaced entry
+            }
+            let w = self.word_of(&self.entries[k]);
+            let mut i = word_hash(w.as_bytes()) as usize & mask;
+            while self.table[i] != NONE {
+                let other = &self.entries[self.table[i] as usize];
+                if self.word_of(other) == w {
+                    break;
+                }
+                i = (i + 1) & mask;
+            }
+            self.table[i] = k as u32;
+        }
+    }
+
+    fn add_text(&mut self, text: &str, source: &str) -> Result<(), LexiconError> {
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let orig = text;
+        // Error messages quote the file as written, not lower-cased.
+        let orig_token = |i: usize, lowered: &str| -> String {
+            orig.lines()
+                .nth(i)
+                .and_then(|l| {
+                    l.split_ascii_whitespace()
+                        .find(|t| t.to_lowercase() == lowered)
+                })
+                .unwrap_or(lowered)
+                .to_string()
+        };
+        let owned: Arc<str> = if text.bytes().any(|b| b.is_ascii_uppercase()) || !text.is_ascii() {
+            Arc::from(text.to_lowercase())
+        } else {
+            Arc::from(text)
+        };
+        let src = self.sources.len() as u32;
+        self.sources.push(owned.clone());
+        let text: &str = &owned;
+        let n_lines = text.bytes().filter(|&b| b == b'\n').count() + 1;
+        self.grow_for(n_lines);
+        self.lines.reserve(n_lines);
+        self.entries.reserve(n_lines);
+        let base = text.as_ptr() as usize;
         for (i, raw) in text.lines().enumerate() {
             let line = match raw.find('#') {
                 Some(k) => &raw[..k],
@@ -84,67 +186,194 @@ impl Lexicon {
             if line.is_empty() || line.starts_with(";;;") {
                 continue;
             }
-            let mut parts = line.split_ascii_whitespace();
-            let head = parts.next().unwrap_or("");
+            let (head, rest) = line
+                .split_once(|c: char| c.is_ascii_whitespace())
+                .unwrap_or((line, ""));
             let word = match head.find('(') {
                 Some(k) if head.ends_with(')') && k > 0 => &head[..k],
                 _ => head,
             };
-            let mut pron = Pron {
-                phones: Vec::with_capacity(8),
-                stress: Vec::with_capacity(8),
-            };
-            for ph in parts {
-                let (phone, stress) =
-                    parse_arpabet(ph.as_bytes()).ok_or_else(|| LexiconError::UnknownPhone {
+            let mut n = 0;
+            for ph in rest.split_ascii_whitespace() {
+                if parse_arpabet(ph.as_bytes()).is_none() {
+                    return Err(LexiconError::UnknownPhone {
                         path: source.to_string(),
                         line: i + 1,
-                        word: word.to_string(),
-                        phone: ph.to_string(),
-                    })?;
-                pron.phones.push(phone);
-                pron.stress.push(stress);
+                        word: orig_token(i, word),
+                        phone: orig_token(i, ph),
+                    });
+                }
+                n += 1;
             }
-            if pron.phones.is_empty() {
+            if n == 0 {
                 return Err(LexiconError::Malformed {
                     path: source.to_string(),
                     line: i + 1,
-                    text: raw.to_string(),
+                    text: orig.lines().nth(i).unwrap_or(raw).to_string(),
                 });
             }
-            let key = if word.bytes().any(|b| b.is_ascii_uppercase()) || !word.is_ascii() {
-                word.to_lowercase()
-            } else {
-                word.to_string()
-            };
-            entries.entry(key).or_default().push(pron);
+            let rest_start = rest.as_ptr() as usize - base;
+            let l = self.lines.len() as u32;
+            self.lines.push(Line {
+                src,
+                start: rest_start as u32,
+                end: (rest_start + rest.len()) as u32,
+                next: NONE,
+            });
+            if self.live * 2 >= self.table.len() {
+                self.grow_for(1024);
+            }
+            let slot = self.slot(word);
+            match self.table[slot] {
+                NONE => {
+                    self.table[slot] = self.entries.len() as u32;
+                    self.entries.push(Entry {
+                        src,
+                        word_start: (word.as_ptr() as usize - base) as u32,
+                        word_len: word.len() as u32,
+                        first_line: l,
+                        last_line: l,
+                        prons: OnceLock::new(),
+                    });
+                    self.live += 1;
+                }
+                k => {
+                    let e = &mut self.entries[k as usize];
+                    if e.src != src {
+                        // A later text replaces the word (user lexicon over the dictionary).
+                        *e = Entry {
+                            src,
+                            word_start: (word.as_ptr() as usize - base) as u32,
+                            word_len: word.len() as u32,
+                            first_line: l,
+                            last_line: l,
+                            prons: OnceLock::new(),
+                        };
+                    } else {
+                        let last = e.last_line;
+                        e.last_line = l;
+                        self.lines[last as usize].next = l;
+                    }
+                }
+            }
         }
-        Ok(Lexicon { entries })
+        Ok(())
+    }
+
+    fn prons_of<'a>(&'a self, e: &'a Entry) -> &'a [Pron] {
+        e.prons.get_or_init(|| {
+            let mut out = Vec::new();
+            let mut l = e.first_line;
+            while l != NONE {
+                let line = &self.lines[l as usize];
+                let text = &self.sources[line.src as usize][line.start as usize..line.end as usize];
+                let mut pron = Pron {
+                    phones: Vec::new(),
+                    stress: Vec::new(),
+                };
+                for ph in text.split_ascii_whitespace() {
+                    let (p, s) = parse_arpabet(ph.as_bytes()).expect("checked when loaded");
+                    pron.phones.push(p);
+                    pron.stress.push(s);
+                }
+                out.push(pron);
+                l = line.next;
+            }
+            out
+        })
+    }
+
+    /// Adds one pronunciation of `word` after those it already has.
+    pub fn insert(&mut self, word: &str, pron: Pron) {
+        let word = word.to_lowercase();
+        let mut prons = self.lookup(&word).map(|p| p.to_vec()).unwrap_or_default();
+        prons.push(pron);
+        let mut single = Lexicon::default();
+        let src: Arc<str> = Arc::from(word.as_str());
+        single.sources.push(src);
+        single.entries.push(Entry {
+            src: 0,
+            word_start: 0,
+            word_len: word.len() as u32,
+            first_line: NONE,
+            last_line: NONE,
+            prons: OnceLock::from(prons),
+        });
+        single.live = 1;
+        single.grow_for(1);
+        self.override_with(single);
     }
 
     /// Pronunciations of `word` (case-insensitive), the dictionary's first choice first.
     pub fn lookup(&self, word: &str) -> Option<&[Pron]> {
-        self.entries.get(&word.to_lowercase()).map(|v| v.as_slice())
+        if self.table.is_empty() {
+            return None;
+        }
+        let k = if word.bytes().any(|b| b.is_ascii_uppercase()) || !word.is_ascii() {
+            self.table[self.slot(&word.to_lowercase())]
+        } else {
+            self.table[self.slot(word)]
+        };
+        (k != NONE).then(|| self.prons_of(&self.entries[k as usize]))
     }
 
     /// Adds or replaces entries: each word of `other` replaces this lexicon's entry for it.
     pub fn override_with(&mut self, other: Lexicon) {
-        for (w, p) in other.entries {
-            self.entries.insert(w, p);
+        let src_off = self.sources.len() as u32;
+        let line_off = self.lines.len() as u32;
+        self.sources.extend(other.sources.iter().cloned());
+        self.lines.extend(other.lines.iter().map(|l| Line {
+            src: l.src + src_off,
+            start: l.start,
+            end: l.end,
+            next: if l.next == NONE {
+                NONE
+            } else {
+                l.next + line_off
+            },
+        }));
+        self.grow_for(other.live);
+        for k in other.table.iter().copied().filter(|&k| k != NONE) {
+            let e = &other.entries[k as usize];
+            let shift = |x: u32| if x == NONE { NONE } else { x + line_off };
+            let moved = Entry {
+                src: e.src + src_off,
+                word_start: e.word_start,
+                word_len: e.word_len,
+                first_line: shift(e.first_line),
+                last_line: shift(e.last_line),
+                prons: e.prons.clone(),
+            };
+            let w = other.word_of(e).to_string();
+            if self.live * 2 >= self.table.len() {
+                self.grow_for(1024);
+            }
+            let slot = self.slot(&w);
+            if self.table[slot] == NONE {
+                self.table[slot] = self.entries.len() as u32;
+                self.entries.push(moved);
+                self.live += 1;
+            } else {
+                self.entries[self.table[slot] as usize] = moved;
+            }
         }
     }
 
+    /// Number of words.
     pub fn len(&self) -> usize {
-        self.entries.len()
+        self.live
     }
 
     pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
+        self.live == 0
     }
 
     /// All words with their pronunciations (arbitrary order).
     pub fn iter(&self) -> impl Iterator<Item = (&str, &[Pron])> {
-        self.entries.iter().map(|(w, p)| (w.as_str(), p.as_slice()))
+        self.table.iter().filter(|&&k| k != NONE).map(move |&k| {
+            let e = &self.entries[k as usize];
+            (self.word_of(e), self.prons_of(e))
+        })
     }
 }
 
