@@ -552,3 +552,62 @@ fn phones_command_prints_the_dictionary_phones_and_labels_convert_writes_files()
     assert!(!bad.status.success() && !tmp("x.csv").exists());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("overlapping.lab:3"));
 }
+
+#[test]
+fn damaged_label_files_give_errors_not_panics() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let sources: Vec<(Vec<u8>, LabelFormat)> = vec![
+        (
+            std::fs::read(data("real-speech/bobby_phones.TextGrid")).unwrap(),
+            LabelFormat::TextGrid,
+        ),
+        (
+            std::fs::read(data("real-speech/damon_set_test.TextGrid")).unwrap(),
+            LabelFormat::TextGrid,
+        ),
+        (
+            std::fs::read(data("htk/hvite-scores-and-words.lab")).unwrap(),
+            LabelFormat::Lab,
+        ),
+        (
+            std::fs::read(data("htk/two-entries.mlf")).unwrap(),
+            LabelFormat::Mlf,
+        ),
+        (
+            labels::to_csv_string(&bobby()).into_bytes(),
+            LabelFormat::Csv,
+        ),
+        (
+            labels::to_json_string(&bobby()).into_bytes(),
+            LabelFormat::Json,
+        ),
+    ];
+    let opts = [
+        LabelOptions::default(),
+        with_map(PhoneMapping::arpabet_extra()),
+    ];
+    for (src, fmt) in &sources {
+        for _ in 0..150 {
+            let mut b = src.clone();
+            for _ in 0..rng.random_range(1..6) {
+                let i = rng.random_range(0..b.len());
+                match rng.random_range(0..3) {
+                    0 => b[i] = rng.random(),
+                    1 => {
+                        b.remove(i);
+                    }
+                    _ => b.truncate(i),
+                }
+                if b.is_empty() {
+                    break;
+                }
+            }
+            for o in &opts {
+                if let Ok(a) = parse_labels(&b, *fmt, "fuzz", o) {
+                    a.validate(1e-6).unwrap();
+                }
+            }
+        }
+    }
+}
