@@ -2,6 +2,7 @@
 
 use clap::{Args, ValueEnum};
 use mouthpiece::phonetics::{htk, labels, textgrid, DurationModel, Frontend};
+use std::io::Write;
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -47,35 +48,41 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
     let utt = fe.phones(&a.text)?;
     let al = DurationModel::builtin_default().alignment(&utt, a.rate, a.fps);
     let g2p_words = utt.g2p_words();
-    match a.format {
-        Some(PhonesFormat::Lab) => print!("{}", htk::to_lab_string(&al)),
-        Some(PhonesFormat::Textgrid) => print!("{}", textgrid::to_textgrid_string(&al)),
+    let out = match a.format {
+        Some(PhonesFormat::Lab) => htk::to_lab_string(&al),
+        Some(PhonesFormat::Textgrid) => textgrid::to_textgrid_string(&al),
         Some(PhonesFormat::Json) => {
             let mut v: serde_json::Value = serde_json::from_str(&labels::to_json_string(&al))?;
             v["letter_to_sound_words"] = serde_json::json!(g2p_words);
             v["duration_s"] = serde_json::json!(al.duration_s());
-            println!("{}", serde_json::to_string(&v)?);
+            format!("{}\n", serde_json::to_string(&v)?)
         }
         None => {
+            let mut o = String::new();
             for w in &utt.words {
                 let ph: Vec<&str> = w.phones.iter().map(|p| p.name()).collect();
-                println!(
-                    "{:<16} {}{}",
-                    w.text,
-                    ph.join(" "),
-                    if w.from_g2p {
-                        "   (letter-to-sound)"
-                    } else {
-                        ""
-                    }
-                );
+                let mark = if w.from_g2p {
+                    "   (letter-to-sound)"
+                } else {
+                    ""
+                };
+                o.push_str(&format!("{:<16} {}{mark}\n", w.text, ph.join(" ")));
             }
-            println!();
+            o.push('\n');
             for s in &al.segments {
-                println!("{:>8.3} {:>8.3}  {}", s.start_s, s.end_s, s.phone);
+                o.push_str(&format!(
+                    "{:>8.3} {:>8.3}  {}\n",
+                    s.start_s, s.end_s, s.phone
+                ));
             }
-            println!("total {:.3} s", al.duration_s());
+            o.push_str(&format!("total {:.3} s\n", al.duration_s()));
+            o
         }
+    };
+    // A closed pipe (`| head`) is not an error.
+    match std::io::stdout().lock().write_all(out.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => return Err(e.into()),
+        _ => {}
     }
     if !g2p_words.is_empty() && !matches!(a.format, Some(PhonesFormat::Json) | None) {
         eprintln!("from letter-to-sound: {}", g2p_words.join(", "));

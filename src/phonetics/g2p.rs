@@ -389,20 +389,34 @@ impl G2p {
         }
     }
 
-    /// Interpolated Witten–Bell probability of graphone `w` after `hist` (oldest first).
-    fn prob(&self, hist: &[u32], w: u32) -> f64 {
-        let v = self.graphones.len() as f64 + 1.0;
-        let mut p = 1.0 / v;
+    /// `(key, count, distinct successors)` of the contexts ending `hist` (oldest first),
+    /// shortest first, up to the first one never seen in training.
+    fn context_stats(&self, hist: &[u32]) -> Vec<(u64, f64, f64)> {
+        let mut out = Vec::with_capacity(self.order);
         for n in 1..=self.order {
-            let h = &hist[hist.len() + 1 - n..];
-            let ctx = context_key(h);
+            let ctx = context_key(&hist[hist.len() + 1 - n..]);
             let Some(&(total, types)) = self.contexts.get(&ctx) else {
                 break;
             };
+            out.push((ctx, total as f64, types as f64));
+        }
+        out
+    }
+
+    /// Interpolated Witten–Bell probability of graphone `w` in the contexts `ctxs`:
+    /// `p_n(w) = (c(h_n, w) + T(h_n) p_{n-1}(w)) / (c(h_n) + T(h_n))`, from a uniform `p_0`.
+    fn prob_in(&self, ctxs: &[(u64, f64, f64)], w: u32) -> f64 {
+        let mut p = 1.0 / (self.graphones.len() as f64 + 1.0);
+        for &(ctx, total, types) in ctxs {
             let c = self.ngrams.get(&ngram_key(ctx, w)).copied().unwrap_or(0) as f64;
-            p = (c + types as f64 * p) / (total as f64 + types as f64);
+            p = (c + types * p) / (total + types);
         }
         p
+    }
+
+    /// Probability of graphone `w` after `hist` (oldest first).
+    fn prob(&self, hist: &[u32], w: u32) -> f64 {
+        self.prob_in(&self.context_stats(hist), w)
     }
 
     /// The most probable pronunciation of `word` (letters other than a–z and `'` are ignored;
@@ -429,8 +443,10 @@ impl G2p {
         for &l in &letters {
             let mut next: HashMap<Vec<u32>, (f64, Vec<u32>)> = HashMap::new();
             for (hist, lp, seq) in &hyps {
+                // The contexts of this history, shortest first, until one was never seen.
+                let ctxs = self.context_stats(hist);
                 for &g in &self.by_letter[l as usize] {
-                    let s = lp + self.prob(hist, g).ln();
+                    let s = lp + self.prob_in(&ctxs, g).ln();
                     let mut h: Vec<u32> = hist[1..].to_vec();
                     h.push(g);
                     match next.get(&h) {
