@@ -228,6 +228,14 @@ const PHONE_TIER_NAMES: &[&str] = &[
 ];
 const WORD_TIER_NAMES: &[&str] = &["words", "word"];
 
+/// Whether a tier name is one of `names`, also as MFA 1.x writes it per speaker
+/// (`"speaker1 - phones"`).
+fn tier_is(name: &str, names: &[&str]) -> bool {
+    let n = name.trim().to_lowercase();
+    let base = n.rsplit(" - ").next().unwrap_or(&n);
+    names.contains(&base)
+}
+
 /// Reads the phone tier of a TextGrid into an alignment (tier by `opts.tier`, else one named
 /// like `phones`, else the first interval tier), with word spans from a `words` tier.
 pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment, LabelError> {
@@ -237,7 +245,7 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
         Some(name) => intervals.iter().find(|t| &t.name == name).copied(),
         None => intervals
             .iter()
-            .find(|t| PHONE_TIER_NAMES.contains(&t.name.to_lowercase().as_str()))
+            .find(|t| tier_is(&t.name, PHONE_TIER_NAMES))
             .or(intervals.first())
             .copied(),
     };
@@ -287,9 +295,10 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
             });
         }
     }
-    if let Some(w) = intervals.iter().find(|t| {
-        !std::ptr::eq(**t, tier) && WORD_TIER_NAMES.contains(&t.name.to_lowercase().as_str())
-    }) {
+    if let Some(w) = intervals
+        .iter()
+        .find(|t| !std::ptr::eq(**t, tier) && tier_is(&t.name, WORD_TIER_NAMES))
+    {
         let words: Vec<(String, f64, f64)> = w
             .items
             .iter()
@@ -374,4 +383,52 @@ pub fn to_short_textgrid_string(a: &Alignment) -> String {
         ));
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phonetics::{Phone, Segment, WordSpan};
+
+    #[test]
+    fn mfa_speaker_tiers_are_found_by_their_suffix() {
+        let mut a = Alignment::new(vec![
+            Segment {
+                phone: Phone::Sil,
+                start_s: 0.0,
+                end_s: 0.5,
+            },
+            Segment {
+                phone: Phone::B,
+                start_s: 0.5,
+                end_s: 0.6,
+            },
+            Segment {
+                phone: Phone::Oy,
+                start_s: 0.6,
+                end_s: 0.9,
+            },
+        ]);
+        a.words.push(WordSpan {
+            text: "boy".into(),
+            first_segment: 1,
+            end_segment: 3,
+        });
+        let text = to_textgrid_string(&a)
+            .replace("\"phones\"", "\"spk1 - phones\"")
+            .replace("\"words\"", "\"spk1 - words\"");
+        let b = parse(text.as_bytes(), "mfa.TextGrid", &LabelOptions::default()).unwrap();
+        assert_eq!(b, a);
+        assert!(tier_is("Speaker A - Phones", PHONE_TIER_NAMES));
+        assert!(!tier_is("phonetics", PHONE_TIER_NAMES));
+    }
+
+    #[test]
+    fn mfa_ipa_phones_with_aspiration_read_through_the_ipa_table() {
+        let m = crate::phonetics::PhoneMapping::ipa();
+        let p = crate::phonetics::labels::map_label("tʰ", Some(&m), "x", 1).unwrap();
+        assert_eq!(p, vec![Phone::T]);
+        let p = crate::phonetics::labels::map_label("ɑː", Some(&m), "x", 1).unwrap();
+        assert_eq!(p, vec![Phone::Aa]);
+    }
 }
