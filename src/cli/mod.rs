@@ -6,6 +6,9 @@ mod compare;
 pub mod corpus;
 mod info;
 mod render;
+pub mod g2p;
+pub mod labels;
+pub mod phones;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
 #[derive(Parser, Debug)]
@@ -30,6 +33,14 @@ pub enum Command {
         #[command(subcommand)]
         cmd: corpus::CorpusCommand,
     },
+    /// Print the phones and durations `say` would use for TEXT.
+    Phones(phones::PhonesArgs),
+    /// Alignment files: convert between HTK .lab/.mlf, TextGrid, CSV and JSON.
+    #[command(subcommand)]
+    Labels(labels::LabelsCommand),
+    /// Letter-to-sound: train the model from the dictionary, evaluate it on the held-out 5%.
+    #[command(subcommand)]
+    G2p(g2p::G2pCommand),
 }
 
 /// Runs the parsed command.
@@ -43,5 +54,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Corpus { cmd } => corpus::run(cmd),
+        Command::Phones(a) => phones::run(a),
+        Command::Labels(c) => labels::run(c),
+        Command::G2p(c) => g2p::run(c),
     }
 }
