@@ -4,11 +4,11 @@ use clap::{Parser, Subcommand};
 
 mod compare;
 pub mod corpus;
-mod info;
-mod render;
 pub mod g2p;
+mod info;
 pub mod labels;
 pub mod phones;
+mod render;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
 #[derive(Parser, Debug)]

@@ -2,8 +2,11 @@
 //! validation, and the built-in synthetic talker (`synth/`), all behind one small trait so the
 //! rest of the pipeline never cares where frames come from.
 
+pub mod disk;
 pub mod manifest;
 pub mod synth;
+
+pub use disk::DiskCorpus;
 
 use crate::geometry::Shape;
 use crate::media::Audio;
@@ -104,4 +107,15 @@ pub trait CorpusSource: Send + Sync {
     fn total_frames(&self) -> usize {
         self.sentences().iter().map(|s| s.n_frames).sum()
     }
+}
+
+/// Opens a corpus named on the command line: `builtin` / `builtin:N` (the built-in talker in
+/// memory, N sentences, with `seed`), or a corpus folder (or its `corpus.json`).
+pub fn open(spec: &str, seed: u64) -> Result<Box<dyn CorpusSource>, CorpusError> {
+    if let Some(b) = synth::BuiltinCorpus::from_spec(spec, seed) {
+        return b
+            .map(|c| Box::new(c) as Box<dyn CorpusSource>)
+            .map_err(|e| CorpusError::Other(e.to_string()));
+    }
+    Ok(Box::new(DiskCorpus::open(std::path::Path::new(spec))?))
 }

@@ -1,0 +1,297 @@
+//! A corpus folder on disk: `corpus.json`, frame folders, `.pts` folders, label files, WAVs.
+
+use super::manifest::{Manifest, ManifestSentence};
+use super::{CorpusError, CorpusInfo, CorpusSource, Sentence, SentenceInfo};
+use crate::geometry::{pts, Shape};
+use crate::phonetics::{self, Alignment, LabelOptions};
+use image::RgbImage;
+use std::path::{Path, PathBuf};
+
+/// How far (in frames) an alignment's end may be from the sentence's frame count.
+pub const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
+
+/// A validated corpus folder. Opening checks the manifest, that every sentence has as many
+/// landmark files as frames, that every frame has the manifest's size, and that each
+/// alignment covers the frames; the first problem is reported by file name.
+pub struct DiskCorpus {
+    root: PathBuf,
+    info: CorpusInfo,
+    sentences: Vec<SentenceInfo>,
+    entries: Vec<Entry>,
+}
+
+struct Entry {
+    frames: Vec<PathBuf>,
+    landmarks: Vec<PathBuf>,
+    alignment: Option<PathBuf>,
+    audio: Option<PathBuf>,
+}
+
+fn invalid(path: &Path, message: impl Into<String>) -> CorpusError {
+    CorpusError::Invalid {
+        path: path.display().to_string(),
+        message: message.into(),
+    }
+}
+
+fn list_with_extension(dir: &Path, exts: &[&str]) -> Result<Vec<PathBuf>, CorpusError> {
+    let rd = std::fs::read_dir(dir).map_err(|source| CorpusError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str()))
+        })
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+impl DiskCorpus {
+    /// Opens and validates the corpus in `root` (the folder holding `corpus.json`, or the
+    /// manifest file itself).
+    pub fn open(root: &Path) -> Result<DiskCorpus, CorpusError> {
+        let (root, manifest_path) = if root.is_file() {
+            (
+                root.parent().unwrap_or(Path::new(".")).to_path_buf(),
+                root.to_path_buf(),
+            )
+        } else {
+            (root.to_path_buf(), root.join("corpus.json"))
+        };
+        let text = std::fs::read_to_string(&manifest_path).map_err(|source| CorpusError::Io {
+            path: manifest_path.display().to_string(),
+            source,
+        })?;
+        let manifest: Manifest = serde_json::from_str(&text)
+            .map_err(|e| invalid(&manifest_path, format!("not a valid corpus manifest: {e}")))?;
+        if !(manifest.frame_rate > 0.0 && manifest.frame_rate <= 1000.0) {
+            return Err(invalid(
+                &manifest_path,
+                format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
+            ));
+        }
+        if manifest.width == 0 || manifest.height == 0 {
+            return Err(invalid(
+                &manifest_path,
+                format!(
+                    "frame size {}×{} (expected non-zero)",
+                    manifest.width, manifest.height
+                ),
+            ));
+        }
+        if manifest.sentences.is_empty() {
+            return Err(invalid(&manifest_path, "no sentences"));
+        }
+        let info = CorpusInfo {
+            frame_rate: manifest.frame_rate,
+            width: manifest.width,
+            height: manifest.height,
+        };
+        let mut sentences = Vec::new();
+        let mut entries = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        for s in &manifest.sentences {
+            if !seen.insert(s.id.clone()) {
+                return Err(invalid(
+                    &manifest_path,
+                    format!("sentence id {:?} appears twice", s.id),
+                ));
+            }
+            let entry = Self::check_sentence(&root, &info, s)?;
+            sentences.push(SentenceInfo {
+                id: s.id.clone(),
+                text: s.text.clone(),
+                split: s.split(),
+                n_frames: entry.frames.len(),
+            });
+            entries.push(entry);
+        }
+        Ok(DiskCorpus {
+            root,
+            info,
+            sentences,
+            entries,
+        })
+    }
+
+    fn check_sentence(
+        root: &Path,
+        info: &CorpusInfo,
+        s: &ManifestSentence,
+    ) -> Result<Entry, CorpusError> {
+        let frames_dir = root.join(&s.frames);
+        let lm_dir = root.join(&s.landmarks);
+        let frames = list_with_extension(&frames_dir, &["png", "jpg", "jpeg", "ppm"])?;
+        let landmarks = list_with_extension(&lm_dir, &["pts"])?;
+        if frames.is_empty() {
+            return Err(invalid(
+                &frames_dir,
+                format!("sentence {:?}: no PNG/JPEG frames", s.id),
+            ));
+        }
+        if frames.len() != landmarks.len() {
+            let k = frames
+                .iter()
+                .zip(&landmarks)
+                .position(|(f, l)| stem(f) != stem(l))
+                .unwrap_or(frames.len().min(landmarks.len()));
+            let which = match (frames.get(k), landmarks.get(k)) {
+                (Some(f), _) if frames.len() > landmarks.len() => {
+                    format!("frame {} has no landmark file", f.display())
+                }
+                (_, Some(l)) => format!("landmark file {} has no frame", l.display()),
+                (Some(f), None) => format!("frame {} has no landmark file", f.display()),
+                (None, None) => String::new(),
+            };
+            return Err(invalid(
+                &lm_dir,
+                format!(
+                    "sentence {:?}: {} frames but {} landmark files; first mismatch: {which}",
+                    s.id,
+                    frames.len(),
+                    landmarks.len()
+                ),
+            ));
+        }
+        for f in &frames {
+            let (w, h) = image::image_dimensions(f)
+                .map_err(|e| invalid(f, format!("cannot read image: {e}")))?;
+            if (w, h) != (info.width, info.height) {
+                return Err(invalid(
+                    f,
+                    format!(
+                        "frame is {w}×{h}, but corpus.json says {}×{}",
+                        info.width, info.height
+                    ),
+                ));
+            }
+        }
+        let alignment = s.alignment.as_ref().map(|a| root.join(a));
+        if let Some(a) = &alignment {
+            let al = read_alignment(a)?;
+            let covered = al.end_s() * info.frame_rate;
+            if (covered - frames.len() as f64).abs() > ALIGNMENT_TOLERANCE_FRAMES + 0.5 {
+                return Err(invalid(
+                    a,
+                    format!("alignment ends at {:.3} s = {covered:.1} frames, but sentence {:?} has {} frames at {} fps (out of step)", al.end_s(), s.id, frames.len(), info.frame_rate),
+                ));
+            }
+        }
+        let audio = s.audio.as_ref().map(|a| root.join(a));
+        if let Some(a) = &audio {
+            if !a.is_file() {
+                return Err(invalid(
+                    a,
+                    format!("sentence {:?}: audio file missing", s.id),
+                ));
+            }
+        }
+        Ok(Entry {
+            frames,
+            landmarks,
+            alignment,
+            audio,
+        })
+    }
+
+    /// The folder the corpus lives in.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    fn entry(&self, index: usize) -> Result<&Entry, CorpusError> {
+        self.entries
+            .get(index)
+            .ok_or(CorpusError::NoSuchSentence(index))
+    }
+
+    fn read_frame(path: &Path) -> Result<RgbImage, CorpusError> {
+        crate::media::read_image(path).map_err(|e| CorpusError::Other(e.to_string()))
+    }
+
+    fn read_shape(path: &Path) -> Result<Shape, CorpusError> {
+        pts::read_pts(path).map_err(|e| CorpusError::Other(e.to_string()))
+    }
+}
+
+fn read_alignment(path: &Path) -> Result<Alignment, CorpusError> {
+    phonetics::read_labels(path, &LabelOptions::default())
+        .map_err(|e| CorpusError::Other(e.to_string()))
+}
+
+impl CorpusSource for DiskCorpus {
+    fn info(&self) -> &CorpusInfo {
+        &self.info
+    }
+
+    fn sentences(&self) -> &[SentenceInfo] {
+        &self.sentences
+    }
+
+    fn load(&self, index: usize) -> Result<Sentence, CorpusError> {
+        use rayon::prelude::*;
+        let e = self.entry(index)?;
+        let frames = e
+            .frames
+            .par_iter()
+            .map(|f| Self::read_frame(f))
+            .collect::<Result<Vec<_>, _>>()?;
+        let shapes = self.load_shapes(index)?;
+        let alignment = self.load_alignment(index)?;
+        let audio = match &e.audio {
+            Some(a) => {
+                Some(crate::media::read_wav(a).map_err(|e| CorpusError::Other(e.to_string()))?)
+            }
+            None => None,
+        };
+        Ok(Sentence {
+            info: self.sentences[index].clone(),
+            frames,
+            shapes,
+            alignment,
+            audio,
+        })
+    }
+
+    fn load_shapes(&self, index: usize) -> Result<Vec<Shape>, CorpusError> {
+        self.entry(index)?
+            .landmarks
+            .iter()
+            .map(|p| Self::read_shape(p))
+            .collect()
+    }
+
+    fn load_alignment(&self, index: usize) -> Result<Option<Alignment>, CorpusError> {
+        self.entry(index)?
+            .alignment
+            .as_deref()
+            .map(read_alignment)
+            .transpose()
+    }
+
+    fn load_frame(&self, index: usize, frame: usize) -> Result<(RgbImage, Shape), CorpusError> {
+        let e = self.entry(index)?;
+        let (f, l) = match (e.frames.get(frame), e.landmarks.get(frame)) {
+            (Some(f), Some(l)) => (f, l),
+            _ => {
+                return Err(CorpusError::Other(format!(
+                    "sentence {:?}: frame {frame} out of range (it has {})",
+                    self.sentences[index].id,
+                    e.frames.len()
+                )))
+            }
+        };
+        Ok((Self::read_frame(f)?, Self::read_shape(l)?))
+    }
+}
