@@ -1,2 +1,573 @@
-//! The low-bandwidth codec: bit I/O, the paper's two-class quantiser, better modes, and the
-//! phone-stream mode.
+//! The low-bandwidth codec (paper §2 and §4): bit I/O, the paper's two-class quantiser, better
+//! rate–distortion modes with prediction and adaptive range coding, and the phone-stream mode
+//! that sends phones and durations for the trajectory generator to turn back into c(t).
+//!
+//! Every stream carries a header (magic, version, the model's fingerprint, t, fps, mode and
+//! its settings, frame count) and a CRC-32; decoding checks all of it and returns a
+//! [`CodecError`] naming what is wrong and where, never a panic or a silently wrong face.
+//! Appearance and pose are coded in separate payloads so their rates are reported apart.
+
+pub mod bits;
+pub mod paper;
+pub mod phones;
+pub mod pose;
+pub mod range;
+pub mod rd;
+pub mod stream;
+pub mod synthetic;
+
+use crate::model::params::{FrameParams, Params};
+use crate::phonetics::Alignment;
+use nalgebra::DVector;
+use serde::Serialize;
+use std::fmt;
+use std::str::FromStr;
+use stream::{ByteSink, ByteSource, Header};
+
+/// How the appearance parameters are coded.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Mode {
+    /// 32-bit floats: the paper's uncompressed reference (11.2 kbit/s at t = 14, 25 Hz).
+    Float32,
+    /// The paper's first mode: one-digit accuracy, 4 or 10 bits a parameter plus a class bit.
+    Paper1,
+    /// The paper's second mode: a small fixed set of integers, 2 or 4 bits plus a class bit.
+    Paper2,
+    /// Reverse water-filling step, AR(2) prediction, adaptive range coding, at a target rate
+    /// for the appearance parameters in kbit/s.
+    Rd { kbps: f64 },
+    /// Phones and durations only (optionally with a coarse residual); see [`encode_phones`].
+    Phones { residual: bool },
+}
+
+impl Mode {
+    /// The mode's name as written in stats and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Float32 => "float32",
+            Mode::Paper1 => "paper1",
+            Mode::Paper2 => "paper2",
+            Mode::Rd { .. } => "rd",
+            Mode::Phones { residual: false } => "phones",
+            Mode::Phones { residual: true } => "phones+residual",
+        }
+    }
+
+    fn code(&self) -> u8 {
+        match self {
+            Mode::Float32 => 0,
+            Mode::Paper1 => 1,
+            Mode::Paper2 => 2,
+            Mode::Rd { .. } => 3,
+            Mode::Phones { .. } => 4,
+        }
+    }
+}
+
+impl fmt::Display for Mode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Mode::Rd { kbps } => write!(f, "rd:{kbps}"),
+            m => f.write_str(m.name()),
+        }
+    }
+}
+
+/// Default target of `rd` when no rate is given: below the paper's 1.7 kbit/s mode two.
+pub const DEFAULT_RD_KBPS: f64 = 1.2;
+
+impl FromStr for Mode {
+    type Err = String;
+    /// `float32 | paper1 | paper2 | rd | rd:KBPS | phones | phones+residual`.
+    fn from_str(s: &str) -> Result<Mode, String> {
+        let s = s.trim().to_ascii_lowercase();
+        if let Some(r) = s.strip_prefix("rd:") {
+            let kbps: f64 = r
+                .parse()
+                .map_err(|_| format!("rate {r:?} in {s:?} is not a number (kbit/s)"))?;
+            if !(kbps.is_finite() && kbps > 0.0) {
+                return Err(format!("rate {kbps} kbit/s must be positive"));
+            }
+            return Ok(Mode::Rd { kbps });
+        }
+        match s.as_str() {
+            "float32" => Ok(Mode::Float32),
+            "paper1" => Ok(Mode::Paper1),
+            "paper2" => Ok(Mode::Paper2),
+            "rd" => Ok(Mode::Rd {
+                kbps: DEFAULT_RD_KBPS,
+            }),
+            "phones" => Ok(Mode::Phones { residual: false }),
+            "phones+residual" => Ok(Mode::Phones { residual: true }),
+            _ => Err(format!(
+                "unknown codec mode {s:?} (expected float32, paper1, paper2, rd, rd:KBPS, phones or phones+residual)"
+            )),
+        }
+    }
+}
+
+/// What the codec needs from the model: per-mode standard deviations of c, the model's
+/// fingerprint (so a stream is never decoded with another model) and the frame rate.
+#[derive(Clone, Copy, Debug)]
+pub struct CodecContext<'a> {
+    pub mode_sd: &'a [f64],
+    pub fingerprint: u64,
+    pub fps: f64,
+}
+
+/// Sizes of a stream, split into what the paper counts (appearance) and the rest.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StreamStats {
+    pub frames: usize,
+    pub fps: f64,
+    /// Whole stream, header and CRC included.
+    pub bits: u64,
+    pub appearance_bits: u64,
+    pub pose_bits: u64,
+    /// Header, settings, payload lengths and CRC.
+    pub header_bits: u64,
+    pub mode: String,
+}
+
+impl StreamStats {
+    fn duration_s(&self) -> f64 {
+        self.frames as f64 / self.fps
+    }
+
+    /// Appearance bits per second, the figure the paper reports (0 for an empty stream).
+    pub fn bitrate_bps(&self) -> f64 {
+        if self.frames == 0 {
+            0.0
+        } else {
+            self.appearance_bits as f64 / self.duration_s()
+        }
+    }
+
+    /// Pose bits per second.
+    pub fn pose_bitrate_bps(&self) -> f64 {
+        if self.frames == 0 {
+            0.0
+        } else {
+            self.pose_bits as f64 / self.duration_s()
+        }
+    }
+
+    /// All bits of the stream per frame.
+    pub fn bits_per_frame(&self) -> f64 {
+        if self.frames == 0 {
+            0.0
+        } else {
+            self.bits as f64 / self.frames as f64
+        }
+    }
+
+    /// Compression factor of the appearance parameters against 32-bit floats.
+    pub fn compression_vs_float32(&self, t: usize) -> f64 {
+        (self.frames * t * 32) as f64 / self.appearance_bits.max(1) as f64
+    }
+}
+
+/// An encoded stream and its sizes.
+#[derive(Clone, Debug)]
+pub struct Encoded {
+    pub bytes: Vec<u8>,
+    pub stats: StreamStats,
+}
+
+/// A decoded stream.
+#[derive(Clone, Debug)]
+pub struct Decoded {
+    pub params: Params,
+    pub stats: StreamStats,
+    /// The phones on the frame grid, for phone streams.
+    pub alignment: Option<Alignment>,
+}
+
+/// Everything that can go wrong encoding or decoding; decoding errors name the byte (or bit)
+/// offset and what was expected there.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CodecError {
+    #[error(
+        "not a mouthpiece face stream: starts with {found:02x?}, expected \"MPFS\" (4d 50 46 53)"
+    )]
+    BadMagic { found: Vec<u8> },
+    #[error("stream format version {found}, but this build reads version {expected}")]
+    Version { found: u16, expected: u16 },
+    #[error(
+        "stream truncated: {what} at byte {byte_offset} needs {needed} bytes, {available} left"
+    )]
+    Truncated {
+        what: &'static str,
+        byte_offset: usize,
+        needed: usize,
+        available: usize,
+    },
+    #[error("stream damaged or truncated: CRC-32 at byte {byte_offset} is {stored:08x} but the data gives {computed:08x}")]
+    Checksum {
+        byte_offset: usize,
+        stored: u32,
+        computed: u32,
+    },
+    #[error("stream was made with model {stream:016x}, not with this model ({model:016x})")]
+    WrongModel { stream: u64, model: u64 },
+    #[error("stream has t = {stream} appearance parameters but the model has {model}")]
+    ModeCount { stream: usize, model: usize },
+    #[error("malformed stream at byte {byte_offset}: {what}")]
+    Malformed { what: String, byte_offset: usize },
+    #[error("malformed {payload} payload (starting at stream byte {byte_offset}) at frame {frame}: {what}")]
+    Payload {
+        payload: &'static str,
+        byte_offset: usize,
+        frame: usize,
+        what: String,
+    },
+    #[error("cannot encode: {0}")]
+    Input(String),
+    #[error("a phone stream needs a trajectory generator to decode (use decode_with)")]
+    NeedsRegenerator,
+    #[error("trajectory generator: {0}")]
+    Regenerator(String),
+}
+
+/// Turns a decoded alignment back into appearance parameters (the animate stage's trajectory
+/// generator, seen through a small trait so the codec does not depend on it).
+pub trait Regenerator {
+    /// One c vector (length t) for each of `n_frames` frames.
+    fn generate(&self, alignment: &Alignment, n_frames: usize)
+        -> Result<Vec<DVector<f64>>, String>;
+}
+
+/// A track as a dense row-major `n × t` array.
+pub struct Track {
+    pub n: usize,
+    pub t: usize,
+    pub c: Vec<f64>,
+}
+
+fn check_context(ctx: &CodecContext) -> Result<(), CodecError> {
+    if ctx.mode_sd.is_empty() || ctx.mode_sd.len() > stream::MAX_MODES as usize {
+        return Err(CodecError::Input(format!(
+            "the model has {} modes (expected 1..={})",
+            ctx.mode_sd.len(),
+            stream::MAX_MODES
+        )));
+    }
+    if let Some((k, s)) = ctx
+        .mode_sd
+        .iter()
+        .enumerate()
+        .find(|(_, s)| !(s.is_finite() && **s > 0.0))
+    {
+        return Err(CodecError::Input(format!(
+            "mode {} standard deviation is {s} (expected positive and finite)",
+            k + 1
+        )));
+    }
+    if !(ctx.fps.is_finite() && ctx.fps > 0.0 && ctx.fps <= 1000.0) {
+        return Err(CodecError::Input(format!(
+            "frame rate {} (expected 0 < fps <= 1000)",
+            ctx.fps
+        )));
+    }
+    Ok(())
+}
+
+/// The dense form of a track, checked against the context (t, finite values, frame count).
+pub fn track_of(params: &Params, ctx: &CodecContext) -> Result<Track, CodecError> {
+    check_context(ctx)?;
+    let t = ctx.mode_sd.len();
+    let n = params.frames.len();
+    if n > stream::MAX_FRAMES as usize {
+        return Err(CodecError::Input(format!(
+            "{n} frames (a stream holds at most {})",
+            stream::MAX_FRAMES
+        )));
+    }
+    let mut c = Vec::with_capacity(n * t);
+    for (k, f) in params.frames.iter().enumerate() {
+        if f.c.len() != t {
+            return Err(CodecError::Input(format!(
+                "frame {k} has {} appearance parameters, the model has {t}",
+                f.c.len()
+            )));
+        }
+        if let Some(j) = f.c.iter().position(|v| !v.is_finite()) {
+            return Err(CodecError::Input(format!(
+                "frame {k} parameter c{} is not finite",
+                j + 1
+            )));
+        }
+        c.extend(f.c.iter());
+    }
+    Ok(Track { n, t, c })
+}
+
+fn header_for(params_name: &str, ctx: &CodecContext, n: usize, mode: &Mode) -> Header {
+    Header {
+        fingerprint: ctx.fingerprint,
+        t: ctx.mode_sd.len() as u16,
+        fps: ctx.fps,
+        frames: n as u32,
+        mode: mode.code(),
+        sentence: params_name.to_string(),
+    }
+}
+
+fn stats_of(
+    bytes_len: usize,
+    appearance: usize,
+    pose: usize,
+    frames: usize,
+    fps: f64,
+    mode: &str,
+) -> StreamStats {
+    let bits = bytes_len as u64 * 8;
+    let appearance_bits = appearance as u64 * 8;
+    let pose_bits = pose as u64 * 8;
+    StreamStats {
+        frames,
+        fps,
+        bits,
+        appearance_bits,
+        pose_bits,
+        header_bits: bits - appearance_bits - pose_bits,
+        mode: mode.to_string(),
+    }
+}
+
+fn params_of(name: &str, c: &[f64], t: usize, poses: &[crate::geometry::Pose]) -> Params {
+    Params {
+        sentence: name.to_string(),
+        frames: poses
+            .iter()
+            .enumerate()
+            .map(|(k, p)| FrameParams {
+                pose: *p,
+                c: DVector::from_column_slice(&c[k * t..(k + 1) * t]),
+            })
+            .collect(),
+    }
+}
+
+/// Encodes and returns the stream with what the decoder will output.
+fn encode_full(
+    params: &Params,
+    ctx: &CodecContext,
+    mode: &Mode,
+) -> Result<(Encoded, Params), CodecError> {
+    let track = track_of(params, ctx)?;
+    let poses: Vec<_> = params.frames.iter().map(|f| f.pose).collect();
+    let mut sink = ByteSink::default();
+    header_for(&params.sentence, ctx, track.n, mode).write(&mut sink);
+    let (appearance, recon) = match mode {
+        Mode::Float32 => paper::encode_float32(&track),
+        Mode::Paper1 | Mode::Paper2 => {
+            let which = if *mode == Mode::Paper1 {
+                paper::Variant::One
+            } else {
+                paper::Variant::Two
+            };
+            sink.f32(paper::UNITS_PER_SD as f32);
+            paper::encode(&track, ctx.mode_sd, which, paper::UNITS_PER_SD)
+        }
+        Mode::Rd { kbps } => {
+            if !(kbps.is_finite() && *kbps > 0.0) {
+                return Err(CodecError::Input(format!(
+                    "target rate {kbps} kbit/s must be positive"
+                )));
+            }
+            let settings = rd::settings_for_rate(&track, ctx.mode_sd, ctx.fps, *kbps);
+            settings.write(&mut sink);
+            rd::encode(&track, &settings)
+        }
+        Mode::Phones { .. } => {
+            return Err(CodecError::Input(
+                "the phone mode codes an alignment: use encode_phones".into(),
+            ))
+        }
+    };
+    let pose_coding = if *mode == Mode::Float32 {
+        pose::PoseCoding::Raw
+    } else {
+        pose::PoseCoding::dpcm_for(&poses)?
+    };
+    pose_coding.write(&mut sink);
+    let (pose_bytes, pose_recon) = pose::encode(&poses, &pose_coding)?;
+    let bytes = stream::finish(sink, &appearance, &pose_bytes);
+    let stats = stats_of(
+        bytes.len(),
+        appearance.len(),
+        pose_bytes.len(),
+        track.n,
+        ctx.fps,
+        mode.name(),
+    );
+    let recon = params_of(&params.sentence, &recon, track.t, &pose_recon);
+    Ok((Encoded { bytes, stats }, recon))
+}
+
+/// Encodes a parameter track in `mode` (not `Phones`: see [`encode_phones`]).
+pub fn encode(params: &Params, ctx: &CodecContext, mode: &Mode) -> Result<Encoded, CodecError> {
+    encode_full(params, ctx, mode).map(|(e, _)| e)
+}
+
+/// What [`decode`] will return for `encode(params, ctx, mode)`, computed by the encoder's own
+/// quantisation loop; equal to the decoder's output bit for bit.
+pub fn reconstruct(params: &Params, ctx: &CodecContext, mode: &Mode) -> Result<Params, CodecError> {
+    encode_full(params, ctx, mode).map(|(_, r)| r)
+}
+
+/// Encodes an alignment as a phone stream: phones (adaptively entropy coded) and their
+/// durations in frames; with `residual`, also a coarse code of that track (the difference
+/// between the true c(t) and the generator's output on [`phones::on_frames`]) and its pose.
+pub fn encode_phones(
+    alignment: &Alignment,
+    residual: Option<&Params>,
+    ctx: &CodecContext,
+) -> Result<Encoded, CodecError> {
+    check_context(ctx)?;
+    phones::encode(alignment, residual, ctx)
+}
+
+/// Decodes a stream of any mode but `Phones`.
+pub fn decode(bytes: &[u8], ctx: &CodecContext) -> Result<Decoded, CodecError> {
+    decode_with(bytes, ctx, None)
+}
+
+/// Decodes any stream; phone streams need `regen` to turn phones back into c(t).
+pub fn decode_with(
+    bytes: &[u8],
+    ctx: &CodecContext,
+    regen: Option<&dyn Regenerator>,
+) -> Result<Decoded, CodecError> {
+    let body = stream::check_envelope(bytes)?;
+    let mut r = ByteSource::new(body, 6);
+    let header = Header::read(&mut r)?;
+    if header.fingerprint != ctx.fingerprint {
+        return Err(CodecError::WrongModel {
+            stream: header.fingerprint,
+            model: ctx.fingerprint,
+        });
+    }
+    if header.t as usize != ctx.mode_sd.len() {
+        return Err(CodecError::ModeCount {
+            stream: header.t as usize,
+            model: ctx.mode_sd.len(),
+        });
+    }
+    let n = header.frames as usize;
+    let t = header.t as usize;
+    let mode_sd = ctx.mode_sd;
+    enum Settings {
+        Float32,
+        Paper(paper::Variant, f64),
+        Rd(rd::RdSettings),
+        Phones(phones::PhoneSettings),
+    }
+    let settings = match header.mode {
+        0 => Settings::Float32,
+        1 | 2 => {
+            let units = r.f32("paper scaling")?;
+            if !(units.is_finite() && units > 0.0) {
+                return Err(r.bad(4, format!("paper scaling {units} (expected > 0)")));
+            }
+            let v = if header.mode == 1 {
+                paper::Variant::One
+            } else {
+                paper::Variant::Two
+            };
+            Settings::Paper(v, units as f64)
+        }
+        3 => Settings::Rd(rd::RdSettings::read(&mut r, t)?),
+        4 => Settings::Phones(phones::PhoneSettings::read(&mut r, t, n)?),
+        m => {
+            return Err(r.bad(
+                0,
+                format!("mode code {m} (expected 0..=4: float32, paper1, paper2, rd, phones)"),
+            ))
+        }
+    };
+    let pose_coding = pose::PoseCoding::read(&mut r)?;
+    let (appearance, pose_payload, start) = stream::payloads(&mut r)?;
+    let pose_start = start + appearance.len();
+    let poses = pose::decode(pose_payload, &pose_coding, n, pose_start)?;
+    let mut alignment = None;
+    let (c, mode_name) = match settings {
+        Settings::Float32 => (paper::decode_float32(appearance, n, t, start)?, "float32"),
+        Settings::Paper(v, units) => (
+            paper::decode(appearance, n, t, mode_sd, v, units, start)?,
+            if v == paper::Variant::One {
+                "paper1"
+            } else {
+                "paper2"
+            },
+        ),
+        Settings::Rd(s) => (rd::decode(appearance, n, t, &s, start)?, "rd"),
+        Settings::Phones(s) => {
+            let regen = regen.ok_or(CodecError::NeedsRegenerator)?;
+            let (c, al) = phones::decode(appearance, &s, n, t, header.fps, regen, start)?;
+            alignment = Some(al);
+            (
+                c,
+                if s.residual.is_some() {
+                    "phones+residual"
+                } else {
+                    "phones"
+                },
+            )
+        }
+    };
+    let stats = stats_of(
+        bytes.len(),
+        appearance.len(),
+        pose_payload.len(),
+        n,
+        header.fps,
+        mode_name,
+    );
+    Ok(Decoded {
+        params: params_of(&header.sentence, &c, t, &poses),
+        stats,
+        alignment,
+    })
+}
+
+/// How far a decoded track is from the original.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ParamError {
+    /// Mean over frames and modes of |Δc_k| / sd_k.
+    pub mean_abs_sd: f64,
+    /// Σ Δc² / (frames · Σ sd²): the share of the model's variance lost; tracks image error
+    /// because the combined model's modes are orthonormal-ish in image space.
+    pub weighted_sq_err: f64,
+    /// −10 log10 of `weighted_sq_err`.
+    pub snr_db: f64,
+}
+
+/// Compares two tracks of equal shape (the shorter one bounds the comparison).
+pub fn param_error(reference: &Params, decoded: &Params, mode_sd: &[f64]) -> ParamError {
+    let mut abs_sd = 0.0;
+    let mut sq = 0.0;
+    let mut count = 0usize;
+    let mut frames = 0usize;
+    for (a, b) in reference.frames.iter().zip(&decoded.frames) {
+        frames += 1;
+        for ((x, y), sd) in a.c.iter().zip(b.c.iter()).zip(mode_sd) {
+            abs_sd += (x - y).abs() / sd;
+            sq += (x - y) * (x - y);
+            count += 1;
+        }
+    }
+    let total_var: f64 = mode_sd.iter().map(|s| s * s).sum();
+    let w = if frames == 0 {
+        0.0
+    } else {
+        sq / (frames as f64 * total_var)
+    };
+    ParamError {
+        mean_abs_sd: abs_sd / count.max(1) as f64,
+        weighted_sq_err: w,
+        snr_db: -10.0 * w.max(1e-300).log10(),
+    }
+}

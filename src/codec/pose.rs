@@ -1,0 +1,190 @@
+//! Pose coding: raw 32-bit floats (for the float32 reference), or first-order DPCM with fixed
+//! steps (0.1 % of the first frame's scale, 2^-10 rad, 1/8 px) and adaptive range coding.
+//! Pose changes slowly, so this costs little; it is reported apart from the appearance.
+
+use super::range::{IntModel, RangeDecoder, RangeEncoder, MAX_MAGNITUDE};
+use super::stream::{ByteSink, ByteSource};
+use super::CodecError;
+use crate::geometry::Pose;
+
+pub const ROTATION_STEP_RAD: f64 = 1.0 / 1024.0;
+pub const TRANSLATION_STEP_PX: f64 = 0.125;
+pub const SCALE_STEP_REL: f64 = 1.0 / 1024.0;
+
+/// How the pose payload is coded.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PoseCoding {
+    Raw,
+    /// DPCM around the first frame's scale `scale_ref`.
+    Dpcm {
+        scale_ref: f32,
+    },
+    /// No pose sent: the decoder outputs the identity pose.
+    Absent,
+}
+
+impl PoseCoding {
+    /// DPCM settings for a track (the scale must be positive and finite).
+    pub fn dpcm_for(poses: &[Pose]) -> Result<PoseCoding, CodecError> {
+        check(poses)?;
+        let s0 = poses.first().map_or(1.0, |p| p.scale) as f32;
+        if !(s0.is_finite() && s0 > 0.0) {
+            return Err(CodecError::Input(format!(
+                "frame 0 pose scale {s0} (expected positive)"
+            )));
+        }
+        Ok(PoseCoding::Dpcm { scale_ref: s0 })
+    }
+
+    pub fn write(&self, s: &mut ByteSink) {
+        match self {
+            PoseCoding::Raw => s.u8(0),
+            PoseCoding::Dpcm { scale_ref } => {
+                s.u8(1);
+                s.f32(*scale_ref);
+            }
+            PoseCoding::Absent => s.u8(2),
+        }
+    }
+
+    pub fn read(r: &mut ByteSource) -> Result<PoseCoding, CodecError> {
+        match r.u8("pose coding")? {
+            0 => Ok(PoseCoding::Raw),
+            1 => {
+                let s = r.f32("pose scale reference")?;
+                if !(s.is_finite() && s > 0.0) {
+                    return Err(r.bad(4, format!("pose scale reference {s} (expected > 0)")));
+                }
+                Ok(PoseCoding::Dpcm { scale_ref: s })
+            }
+            2 => Ok(PoseCoding::Absent),
+            k => Err(r.bad(1, format!("pose coding {k} (expected 0, 1 or 2)"))),
+        }
+    }
+}
+
+fn check(poses: &[Pose]) -> Result<(), CodecError> {
+    for (k, p) in poses.iter().enumerate() {
+        if p.to_array()
+            .iter()
+            .any(|v| !v.is_finite() || v.abs() > 1e30)
+        {
+            return Err(CodecError::Input(format!("frame {k} pose is not finite")));
+        }
+    }
+    Ok(())
+}
+
+fn steps(scale_ref: f32) -> [f64; 4] {
+    [
+        scale_ref as f64 * SCALE_STEP_REL,
+        ROTATION_STEP_RAD,
+        TRANSLATION_STEP_PX,
+        TRANSLATION_STEP_PX,
+    ]
+}
+
+/// Encodes poses; returns the payload and the poses the decoder will output.
+pub fn encode(poses: &[Pose], coding: &PoseCoding) -> Result<(Vec<u8>, Vec<Pose>), CodecError> {
+    check(poses)?;
+    match coding {
+        PoseCoding::Absent => Ok((Vec::new(), vec![Pose::IDENTITY; poses.len()])),
+        PoseCoding::Raw => {
+            let mut out = Vec::with_capacity(poses.len() * 16);
+            let mut rec = Vec::with_capacity(poses.len());
+            for p in poses {
+                let a = p.to_array().map(|v| v as f32);
+                for v in a {
+                    out.extend_from_slice(&v.to_le_bytes());
+                }
+                rec.push(Pose::from_array(a.map(|v| v as f64)));
+            }
+            Ok((out, rec))
+        }
+        PoseCoding::Dpcm { scale_ref } => {
+            let step = steps(*scale_ref);
+            let mut prev = [*scale_ref as f64, 0.0, 0.0, 0.0];
+            let mut last_q = [0i64; 4];
+            let mut models: [IntModel; 4] = Default::default();
+            let mut enc = RangeEncoder::new();
+            let mut rec = Vec::with_capacity(poses.len());
+            for p in poses {
+                let v = p.to_array();
+                for j in 0..4 {
+                    let q = ((v[j] - prev[j]) / step[j])
+                        .round()
+                        .clamp(-(MAX_MAGNITUDE as f64), MAX_MAGNITUDE as f64)
+                        as i64;
+                    models[j].put(&mut enc, q, (last_q[j] != 0) as usize);
+                    last_q[j] = q;
+                    prev[j] += q as f64 * step[j];
+                }
+                rec.push(Pose::from_array(prev));
+            }
+            Ok((enc.finish(), rec))
+        }
+    }
+}
+
+/// Decodes `n` poses from the payload starting at stream byte `start`.
+pub fn decode(
+    payload: &[u8],
+    coding: &PoseCoding,
+    n: usize,
+    start: usize,
+) -> Result<Vec<Pose>, CodecError> {
+    let bad = |frame: usize, what: String| CodecError::Payload {
+        payload: "pose",
+        byte_offset: start,
+        frame,
+        what,
+    };
+    match coding {
+        PoseCoding::Absent => {
+            if !payload.is_empty() {
+                return Err(bad(0, "a stream without pose has a pose payload".into()));
+            }
+            Ok(vec![Pose::IDENTITY; n])
+        }
+        PoseCoding::Raw => {
+            if payload.len() != 16 * n {
+                return Err(bad(
+                    0,
+                    format!("{} bytes, expected 16 a frame = {}", payload.len(), 16 * n),
+                ));
+            }
+            Ok(payload
+                .chunks_exact(16)
+                .map(|c| {
+                    let f = |i: usize| {
+                        f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap()) as f64
+                    };
+                    Pose::from_array([f(0), f(1), f(2), f(3)])
+                })
+                .collect())
+        }
+        PoseCoding::Dpcm { scale_ref } => {
+            let step = steps(*scale_ref);
+            let mut prev = [*scale_ref as f64, 0.0, 0.0, 0.0];
+            let mut last_q = [0i64; 4];
+            let mut models: [IntModel; 4] = Default::default();
+            let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, format!("{e:?}")))?;
+            let mut out = Vec::with_capacity(n);
+            for k in 0..n {
+                for j in 0..4 {
+                    let q = models[j]
+                        .get(&mut dec, (last_q[j] != 0) as usize)
+                        .map_err(|e| bad(k, format!("{e:?}")))?;
+                    last_q[j] = q;
+                    prev[j] += q as f64 * step[j];
+                }
+                if prev.iter().any(|v| !v.is_finite()) {
+                    return Err(bad(k, "pose is not finite".into()));
+                }
+                out.push(Pose::from_array(prev));
+            }
+            dec.check().map_err(|e| bad(n, format!("{e:?}")))?;
+            Ok(out)
+        }
+    }
+}

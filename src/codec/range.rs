@@ -1,0 +1,394 @@
+//! Adaptive binary range coder (the LZMA construction: 11-bit probabilities, shift-5
+//! adaptation, carry propagation through a cached byte) and the binarisations the codec uses:
+//! signed integers as zero flag, sign and an Exp-Golomb magnitude whose prefix bits are
+//! adaptive, suffix bits sent raw.
+//!
+//! The encoder and the bit counter share one [`BinSink`] trait so the rate search can measure
+//! a setting by running the real encoder.
+
+const PROB_BITS: u32 = 11;
+const PROB_ONE: u16 = 1 << PROB_BITS;
+const ADAPT_SHIFT: u32 = 5;
+const TOP: u32 = 1 << 24;
+
+/// Largest Exp-Golomb prefix a valid stream uses (magnitudes below 2^40).
+pub const MAX_PREFIX: u32 = 40;
+const N_PREFIX_CTX: usize = 18;
+
+/// An adaptive probability that the next bit is 0, in units of 2^-11.
+#[derive(Clone, Copy, Debug)]
+pub struct Prob(u16);
+
+impl Default for Prob {
+    fn default() -> Self {
+        Prob(PROB_ONE / 2)
+    }
+}
+
+impl Prob {
+    fn update(&mut self, bit: bool) {
+        if bit {
+            self.0 -= self.0 >> ADAPT_SHIFT;
+        } else {
+            self.0 += (PROB_ONE - self.0) >> ADAPT_SHIFT;
+        }
+    }
+}
+
+/// Where coded binary decisions go.
+pub trait BinSink {
+    fn bit(&mut self, p: &mut Prob, bit: bool);
+    /// `n` equiprobable bits of `value`, most significant first.
+    fn direct(&mut self, value: u64, n: u32);
+}
+
+/// Range encoder writing bytes.
+#[derive(Debug)]
+pub struct RangeEncoder {
+    low: u64,
+    range: u32,
+    cache: u8,
+    cache_size: u64,
+    out: Vec<u8>,
+}
+
+impl Default for RangeEncoder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl RangeEncoder {
+    pub fn new() -> Self {
+        RangeEncoder {
+            low: 0,
+            range: u32::MAX,
+            cache: 0,
+            cache_size: 1,
+            out: Vec::new(),
+        }
+    }
+
+    fn shift_low(&mut self) {
+        if (self.low as u32) < 0xFF00_0000 || (self.low >> 32) != 0 {
+            let carry = (self.low >> 32) as u8;
+            let mut temp = self.cache;
+            loop {
+                self.out.push(temp.wrapping_add(carry));
+                temp = 0xFF;
+                self.cache_size -= 1;
+                if self.cache_size == 0 {
+                    break;
+                }
+            }
+            self.cache = ((self.low >> 24) & 0xFF) as u8;
+        }
+        self.cache_size += 1;
+        self.low = (self.low & 0x00FF_FFFF) << 8;
+    }
+
+    fn normalise(&mut self) {
+        while self.range < TOP {
+            self.range <<= 8;
+            self.shift_low();
+        }
+    }
+
+    /// Flushes the coder state and returns the bytes.
+    pub fn finish(mut self) -> Vec<u8> {
+        for _ in 0..5 {
+            self.shift_low();
+        }
+        self.out
+    }
+}
+
+impl BinSink for RangeEncoder {
+    fn bit(&mut self, p: &mut Prob, bit: bool) {
+        let bound = (self.range >> PROB_BITS) * p.0 as u32;
+        if bit {
+            self.low += bound as u64;
+            self.range -= bound;
+        } else {
+            self.range = bound;
+        }
+        p.update(bit);
+        self.normalise();
+    }
+
+    fn direct(&mut self, value: u64, n: u32) {
+        for i in (0..n).rev() {
+            self.range >>= 1;
+            if (value >> i) & 1 == 1 {
+                self.low += self.range as u64;
+            }
+            self.normalise();
+        }
+    }
+}
+
+/// The data ran out or does not start like a range-coded payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RangeError {
+    /// The first byte of a payload is always 0.
+    BadStart,
+    /// The decoder needed bytes beyond the payload (byte offset of the first missing one).
+    Exhausted { byte_offset: usize },
+    /// An Exp-Golomb prefix longer than any valid stream writes.
+    PrefixTooLong,
+}
+
+/// Range decoder over a byte slice.
+#[derive(Debug)]
+pub struct RangeDecoder<'a> {
+    data: &'a [u8],
+    pos: usize,
+    code: u32,
+    range: u32,
+    overrun: bool,
+}
+
+impl<'a> RangeDecoder<'a> {
+    pub fn new(data: &'a [u8]) -> Result<Self, RangeError> {
+        if data.len() < 5 {
+            return Err(RangeError::Exhausted {
+                byte_offset: data.len(),
+            });
+        }
+        if data[0] != 0 {
+            return Err(RangeError::BadStart);
+        }
+        let code = u32::from_be_bytes([data[1], data[2], data[3], data[4]]);
+        Ok(RangeDecoder {
+            data,
+            pos: 5,
+            code,
+            range: u32::MAX,
+            overrun: false,
+        })
+    }
+
+    fn next_byte(&mut self) -> u8 {
+        match self.data.get(self.pos) {
+            Some(&b) => {
+                self.pos += 1;
+                b
+            }
+            None => {
+                self.overrun = true;
+                0
+            }
+        }
+    }
+
+    fn normalise(&mut self) {
+        while self.range < TOP {
+            self.range <<= 8;
+            self.code = (self.code << 8) | self.next_byte() as u32;
+        }
+    }
+
+    /// Fails if any decision so far needed bytes past the payload.
+    pub fn check(&self) -> Result<(), RangeError> {
+        if self.overrun {
+            Err(RangeError::Exhausted {
+                byte_offset: self.data.len(),
+            })
+        } else {
+            Ok(())
+        }
+    }
+
+    pub fn bit(&mut self, p: &mut Prob) -> bool {
+        let bound = (self.range >> PROB_BITS).wrapping_mul(p.0 as u32);
+        let bit = if self.code < bound {
+            self.range = bound;
+            false
+        } else {
+            self.code = self.code.wrapping_sub(bound);
+            self.range = self.range.wrapping_sub(bound);
+            true
+        };
+        p.update(bit);
+        self.normalise();
+        bit
+    }
+
+    pub fn direct(&mut self, n: u32) -> u64 {
+        let mut v = 0u64;
+        for _ in 0..n {
+            self.range >>= 1;
+            let bit = self.code >= self.range;
+            if bit {
+                self.code = self.code.wrapping_sub(self.range);
+            }
+            v = (v << 1) | bit as u64;
+            self.normalise();
+        }
+        v
+    }
+}
+
+/// Counts the ideal code length of decisions without producing bytes (for rate searches).
+#[derive(Debug, Default)]
+pub struct BitCounter {
+    /// Accumulated cost in 1/65536 bit.
+    cost: u64,
+}
+
+impl BitCounter {
+    pub fn bits(&self) -> f64 {
+        self.cost as f64 / 65536.0
+    }
+}
+
+/// −log2(i / 2048) in 1/65536 bit, for every probability the models can hold.
+fn cost_table() -> &'static [u32; PROB_ONE as usize + 1] {
+    static TABLE: std::sync::OnceLock<[u32; PROB_ONE as usize + 1]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [0u32; PROB_ONE as usize + 1];
+        for (i, v) in t.iter_mut().enumerate().skip(1) {
+            *v = (-(i as f64 / PROB_ONE as f64).log2() * 65536.0) as u32;
+        }
+        t[0] = 32 * 65536;
+        t
+    })
+}
+
+impl BinSink for BitCounter {
+    fn bit(&mut self, p: &mut Prob, bit: bool) {
+        let table = cost_table();
+        let p0 = p.0 as usize;
+        self.cost += table[if bit { PROB_ONE as usize - p0 } else { p0 }] as u64;
+        p.update(bit);
+    }
+
+    fn direct(&mut self, _value: u64, n: u32) {
+        self.cost += n as u64 * 65536;
+    }
+}
+
+/// Adaptive model for signed integers; `ctx` picks one of two zero-flag contexts.
+#[derive(Clone, Debug, Default)]
+pub struct IntModel {
+    zero: [Prob; 2],
+    sign: Prob,
+    prefix: [Prob; N_PREFIX_CTX],
+}
+
+impl IntModel {
+    /// Codes `v` (|v| < 2^40).
+    pub fn put<S: BinSink>(&mut self, s: &mut S, v: i64, ctx: usize) {
+        s.bit(&mut self.zero[ctx & 1], v != 0);
+        if v == 0 {
+            return;
+        }
+        s.bit(&mut self.sign, v < 0);
+        self.put_magnitude(s, v.unsigned_abs());
+    }
+
+    /// Codes an unsigned `m ≥ 1`, m < 2^40.
+    pub fn put_magnitude<S: BinSink>(&mut self, s: &mut S, m: u64) {
+        let n = 63 - m.leading_zeros();
+        for i in 0..n {
+            s.bit(&mut self.prefix[(i as usize).min(N_PREFIX_CTX - 1)], true);
+        }
+        s.bit(&mut self.prefix[(n as usize).min(N_PREFIX_CTX - 1)], false);
+        s.direct(m - (1u64 << n), n);
+    }
+
+    pub fn get(&mut self, d: &mut RangeDecoder, ctx: usize) -> Result<i64, RangeError> {
+        if !d.bit(&mut self.zero[ctx & 1]) {
+            return Ok(0);
+        }
+        let neg = d.bit(&mut self.sign);
+        let m = self.get_magnitude(d)? as i64;
+        Ok(if neg { -m } else { m })
+    }
+
+    pub fn get_magnitude(&mut self, d: &mut RangeDecoder) -> Result<u64, RangeError> {
+        let mut n = 0u32;
+        while d.bit(&mut self.prefix[(n as usize).min(N_PREFIX_CTX - 1)]) {
+            n += 1;
+            if n >= MAX_PREFIX {
+                return Err(RangeError::PrefixTooLong);
+            }
+        }
+        Ok((1u64 << n) + d.direct(n))
+    }
+}
+
+/// Largest integer magnitude the integer models carry.
+pub const MAX_MAGNITUDE: i64 = (1i64 << MAX_PREFIX) - 1;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn skewed_bits_and_integers_round_trip_and_compress() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let bits: Vec<bool> = (0..20_000).map(|_| rng.random_bool(0.05)).collect();
+        let ints: Vec<i64> = (0..5_000)
+            .map(|_| (rng.random_range(-300i64..300)) / rng.random_range(1i64..50))
+            .chain([MAX_MAGNITUDE, -MAX_MAGNITUDE, 0])
+            .collect();
+        let mut enc = RangeEncoder::new();
+        let mut p = Prob::default();
+        let mut m = IntModel::default();
+        for &b in &bits {
+            enc.bit(&mut p, b);
+        }
+        for (i, &v) in ints.iter().enumerate() {
+            m.put(&mut enc, v, i);
+        }
+        enc.direct(0x2A5, 10);
+        let bytes = enc.finish();
+        let mut d = RangeDecoder::new(&bytes).unwrap();
+        let mut p = Prob::default();
+        let mut m = IntModel::default();
+        for &b in &bits {
+            assert_eq!(d.bit(&mut p), b);
+        }
+        for (i, &v) in ints.iter().enumerate() {
+            assert_eq!(m.get(&mut d, i).unwrap(), v);
+        }
+        assert_eq!(d.direct(10), 0x2A5);
+        d.check().unwrap();
+        // 20,000 bits at p = 0.05 hold about 5,700 bits of information.
+        assert!(bytes.len() < 20_000 / 8, "{} bytes", bytes.len());
+    }
+
+    #[test]
+    fn bit_counter_agrees_with_the_encoder_within_a_percent() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let ints: Vec<i64> = (0..20_000).map(|_| rng.random_range(-20i64..=20)).collect();
+        let mut enc = RangeEncoder::new();
+        let mut cnt = BitCounter::default();
+        let (mut m1, mut m2) = (IntModel::default(), IntModel::default());
+        for &v in &ints {
+            m1.put(&mut enc, v, 0);
+            m2.put(&mut cnt, v, 0);
+        }
+        let real = enc.finish().len() as f64 * 8.0;
+        assert!(
+            (real - cnt.bits()).abs() / real < 0.01,
+            "{real} vs {}",
+            cnt.bits()
+        );
+    }
+
+    #[test]
+    fn a_payload_not_starting_with_zero_is_refused() {
+        assert_eq!(
+            RangeDecoder::new(&[1, 0, 0, 0, 0]).unwrap_err(),
+            RangeError::BadStart
+        );
+        assert!(matches!(
+            RangeDecoder::new(&[0, 0]).unwrap_err(),
+            RangeError::Exhausted { .. }
+        ));
+    }
+}

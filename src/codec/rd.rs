@@ -1,0 +1,248 @@
+//! The rate–distortion mode: one uniform step Δ for every mode that is sent (reverse
+//! water-filling: with squared error in c as the distortion — the combined model's modes are
+//! orthonormal-ish in image space — every mode gets distortion θ = Δ²/12, and a mode whose
+//! variance sd_k² is below θ is not sent at all and decodes as its mean 0), closed-loop AR(2)
+//! prediction along time per mode (coefficients fitted by least squares, sent in Q12), and an
+//! adaptive range coder for the quantised prediction errors. [`settings_for_rate`] searches Δ
+//! for a target rate by running the coder's bit counter.
+
+use super::range::{BinSink, BitCounter, IntModel, RangeDecoder, RangeEncoder, MAX_MAGNITUDE};
+use super::stream::{ByteSink, ByteSource};
+use super::{CodecError, Track};
+
+/// Fixed-point scale of the predictor coefficients.
+const Q12: f64 = 4096.0;
+/// Encoder-only rounding offset: values within (1 − offset) steps of zero quantise to 0
+/// (0.5 is plain rounding; a little less trades a small distortion rise for fewer bits).
+pub const ROUNDING_OFFSET: f64 = 0.5;
+
+/// The coded settings of an `rd` stream.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RdSettings {
+    pub step: f32,
+    /// Per mode: `None` if not sent, else the predictor `(a1, a2)` in Q12.
+    pub predictors: Vec<Option<(i16, i16)>>,
+}
+
+impl RdSettings {
+    pub fn write(&self, s: &mut ByteSink) {
+        s.f32(self.step);
+        for p in &self.predictors {
+            match p {
+                None => s.u8(0),
+                Some((a1, a2)) => {
+                    s.u8(1);
+                    s.i16(*a1);
+                    s.i16(*a2);
+                }
+            }
+        }
+    }
+
+    pub fn read(r: &mut ByteSource, t: usize) -> Result<RdSettings, CodecError> {
+        let step = r.f32("rd step")?;
+        if !(step.is_finite() && step > 0.0) {
+            return Err(r.bad(4, format!("rd step {step} (expected positive and finite)")));
+        }
+        let mut predictors = Vec::with_capacity(t);
+        for k in 0..t {
+            match r.u8("rd mode flag")? {
+                0 => predictors.push(None),
+                1 => {
+                    let a1 = r.i16("rd predictor a1")?;
+                    let a2 = r.i16("rd predictor a2")?;
+                    predictors.push(Some((a1, a2)));
+                }
+                f => return Err(r.bad(1, format!("mode {} flag {f} (expected 0 or 1)", k + 1))),
+            }
+        }
+        Ok(RdSettings { step, predictors })
+    }
+}
+
+/// Least-squares AR(2) coefficients of column `k`, kept stable and in Q12.
+fn fit_ar2(track: &Track, k: usize) -> (i16, i16) {
+    let (n, t) = (track.n, track.t);
+    let x = |i: usize| track.c[i * t + k];
+    let (mut r11, mut r12, mut r22, mut r01, mut r02) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in 2..n {
+        let (x0, x1, x2) = (x(i), x(i - 1), x(i - 2));
+        r11 += x1 * x1;
+        r12 += x1 * x2;
+        r22 += x2 * x2;
+        r01 += x0 * x1;
+        r02 += x0 * x2;
+    }
+    let det = r11 * r22 - r12 * r12;
+    let (a1, a2) = if det > 1e-12 * (r11 * r22).max(1e-300) {
+        ((r01 * r22 - r02 * r12) / det, (r02 * r11 - r01 * r12) / det)
+    } else if r11 > 0.0 {
+        (r01 / r11, 0.0)
+    } else {
+        (0.0, 0.0)
+    };
+    let a2 = a2.clamp(-0.98, 0.98);
+    let a1 = a1.clamp(-1.98, 1.98);
+    ((a1 * Q12).round() as i16, (a2 * Q12).round() as i16)
+}
+
+/// Settings for step `step`: modes with sd² ≤ Δ²/12 are dropped.
+pub fn settings_for_step(track: &Track, mode_sd: &[f64], step: f64) -> RdSettings {
+    let step = step as f32;
+    let theta = (step as f64).powi(2) / 12.0;
+    RdSettings {
+        step,
+        predictors: (0..track.t)
+            .map(|k| (mode_sd[k] * mode_sd[k] > theta).then(|| fit_ar2(track, k)))
+            .collect(),
+    }
+}
+
+/// The closed-loop quantiser shared by encoder, bit counter and (mirrored) decoder.
+fn code<S: BinSink>(track: &Track, s: &RdSettings, sink: &mut S) -> Vec<f64> {
+    let (n, t) = (track.n, track.t);
+    let step = s.step as f64;
+    let coeffs: Vec<Option<(f64, f64)>> = s
+        .predictors
+        .iter()
+        .map(|p| p.map(|(a, b)| (a as f64 / Q12, b as f64 / Q12)))
+        .collect();
+    let mut models = vec![IntModel::default(); t];
+    let mut last_q = vec![0i64; t];
+    let mut rec = vec![0.0; n * t];
+    for i in 0..n {
+        for k in 0..t {
+            let Some((a1, a2)) = coeffs[k] else { continue };
+            let r1 = if i >= 1 { rec[(i - 1) * t + k] } else { 0.0 };
+            let r2 = if i >= 2 { rec[(i - 2) * t + k] } else { 0.0 };
+            let pred = a1 * r1 + a2 * r2;
+            let e = (track.c[i * t + k] - pred) / step;
+            let q = (e.abs() + ROUNDING_OFFSET)
+                .floor()
+                .min(MAX_MAGNITUDE as f64)
+                .copysign(e) as i64;
+            models[k].put(sink, q, (last_q[k] != 0) as usize);
+            last_q[k] = q;
+            rec[i * t + k] = pred + q as f64 * step;
+        }
+    }
+    rec
+}
+
+/// Encodes a track; returns the payload and the values the decoder will output.
+pub fn encode(track: &Track, s: &RdSettings) -> (Vec<u8>, Vec<f64>) {
+    let mut enc = RangeEncoder::new();
+    let rec = code(track, s, &mut enc);
+    (enc.finish(), rec)
+}
+
+/// Estimated payload bits for settings `s` (within about 1 % of the real coder).
+pub fn count_bits(track: &Track, s: &RdSettings) -> f64 {
+    let mut c = BitCounter::default();
+    code(track, s, &mut c);
+    c.bits() + 40.0
+}
+
+/// Searches the step (bisection on log Δ) for the finest one whose appearance rate does not
+/// exceed `kbps`.
+pub fn settings_for_rate(track: &Track, mode_sd: &[f64], fps: f64, kbps: f64) -> RdSettings {
+    let max_sd = mode_sd.iter().cloned().fold(0.0, f64::max);
+    let budget = kbps * 1000.0 * track.n as f64 / fps;
+    let mut lo = (max_sd * 1e-5).ln();
+    let mut hi = (max_sd * 4.0).ln();
+    let mut best = settings_for_step(track, mode_sd, hi.exp());
+    if count_bits(track, &best) > budget {
+        return best;
+    }
+    for _ in 0..22 {
+        let mid = 0.5 * (lo + hi);
+        let s = settings_for_step(track, mode_sd, mid.exp());
+        if count_bits(track, &s) <= budget {
+            hi = mid;
+            best = s;
+        } else {
+            lo = mid;
+        }
+        if hi - lo < 0.002 {
+            break;
+        }
+    }
+    best
+}
+
+/// Decodes `n × t` values from a payload starting at stream byte `start`.
+pub fn decode(
+    payload: &[u8],
+    n: usize,
+    t: usize,
+    s: &RdSettings,
+    start: usize,
+) -> Result<Vec<f64>, CodecError> {
+    let mut dec = RangeDecoder::new(payload).map_err(|e| CodecError::Payload {
+        payload: "appearance",
+        byte_offset: start,
+        frame: 0,
+        what: format!("{e:?}"),
+    })?;
+    let rec = decode_from(&mut dec, n, t, s, start)?;
+    dec.check().map_err(|e| CodecError::Payload {
+        payload: "appearance",
+        byte_offset: start,
+        frame: n,
+        what: format!("{e:?}"),
+    })?;
+    Ok(rec)
+}
+
+/// Decodes from a range decoder shared with other data (the phone stream's residual).
+pub fn decode_from(
+    dec: &mut RangeDecoder,
+    n: usize,
+    t: usize,
+    s: &RdSettings,
+    start: usize,
+) -> Result<Vec<f64>, CodecError> {
+    let step = s.step as f64;
+    let coeffs: Vec<Option<(f64, f64)>> = s
+        .predictors
+        .iter()
+        .map(|p| p.map(|(a, b)| (a as f64 / Q12, b as f64 / Q12)))
+        .collect();
+    let mut models = vec![IntModel::default(); t];
+    let mut last_q = vec![0i64; t];
+    let mut rec = vec![0.0; n * t];
+    for i in 0..n {
+        for k in 0..t {
+            let Some((a1, a2)) = coeffs[k] else { continue };
+            let r1 = if i >= 1 { rec[(i - 1) * t + k] } else { 0.0 };
+            let r2 = if i >= 2 { rec[(i - 2) * t + k] } else { 0.0 };
+            let pred = a1 * r1 + a2 * r2;
+            let q =
+                models[k]
+                    .get(dec, (last_q[k] != 0) as usize)
+                    .map_err(|e| CodecError::Payload {
+                        payload: "appearance",
+                        byte_offset: start,
+                        frame: i,
+                        what: format!("mode {}: {e:?}", k + 1),
+                    })?;
+            last_q[k] = q;
+            let v = pred + q as f64 * step;
+            if !v.is_finite() {
+                return Err(CodecError::Payload {
+                    payload: "appearance",
+                    byte_offset: start,
+                    frame: i,
+                    what: format!("mode {} decodes to a non-finite value", k + 1),
+                });
+            }
+            rec[i * t + k] = v;
+        }
+    }
+    Ok(rec)
+}
+
+/// Encodes into a range encoder shared with other data (the phone stream's residual).
+pub fn encode_into(track: &Track, s: &RdSettings, enc: &mut RangeEncoder) -> Vec<f64> {
+    code(track, s, enc)
+}

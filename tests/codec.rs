@@ -1,0 +1,464 @@
+//! The codec end to end: round trips (decoder output equals the encoder's reconstruction bit
+//! for bit), the paper's rates, the better modes' quality, the phone stream, and every kind of
+//! bad stream giving its error; plus a deterministic fuzz of the decoder.
+
+use mouthpiece::codec::{self, phones, synthetic, CodecContext, CodecError, Mode, Regenerator};
+use mouthpiece::phonetics::{Alignment, Phone, Segment};
+use mouthpiece::Params;
+use nalgebra::DVector;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const T: usize = 14;
+const FPS: f64 = 25.0;
+const FINGERPRINT: u64 = 0x00C0_FFEE_1234_5678;
+
+fn sd() -> Vec<f64> {
+    synthetic::mode_sd(T)
+}
+
+fn ctx(sd: &[f64]) -> CodecContext<'_> {
+    CodecContext {
+        mode_sd: sd,
+        fingerprint: FINGERPRINT,
+        fps: FPS,
+    }
+}
+
+fn tracks(sd: &[f64]) -> Vec<Params> {
+    (0..4)
+        .map(|i| synthetic::track(&format!("s{i}"), 500, sd, FPS, 40 + i))
+        .collect()
+}
+
+fn all_modes() -> Vec<Mode> {
+    vec![
+        Mode::Float32,
+        Mode::Paper1,
+        Mode::Paper2,
+        Mode::Rd { kbps: 0.9 },
+        Mode::Rd { kbps: 1.8 },
+    ]
+}
+
+/// Mean appearance rate and sd-weighted squared error of a mode over the test tracks.
+fn rate_and_error(mode: &Mode, sd: &[f64]) -> (f64, f64) {
+    let c = ctx(sd);
+    let (mut bits, mut frames, mut err) = (0u64, 0usize, 0.0);
+    for tr in tracks(sd) {
+        let enc = codec::encode(&tr, &c, mode).unwrap();
+        let dec = codec::decode(&enc.bytes, &c).unwrap();
+        bits += enc.stats.appearance_bits;
+        frames += enc.stats.frames;
+        err += codec::param_error(&tr, &dec.params, sd).weighted_sq_err * tr.frames.len() as f64;
+    }
+    (bits as f64 * FPS / frames as f64, err / frames as f64)
+}
+
+#[test]
+fn decoder_output_equals_the_encoders_reconstruction_bit_for_bit() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let tr = &tracks(&sd)[0];
+    for mode in all_modes() {
+        let enc = codec::encode(tr, &c, &mode).unwrap();
+        let dec = codec::decode(&enc.bytes, &c).unwrap();
+        let rec = codec::reconstruct(tr, &c, &mode).unwrap();
+        assert_eq!(dec.params, rec, "{mode}");
+        assert_eq!(dec.stats, enc.stats, "{mode}");
+        assert_eq!(dec.params.sentence, "s0");
+        for (a, b) in dec.params.frames.iter().zip(&rec.frames) {
+            for (x, y) in a.c.iter().zip(b.c.iter()) {
+                assert_eq!(x.to_bits(), y.to_bits(), "{mode}");
+            }
+        }
+    }
+}
+
+#[test]
+fn encoding_is_deterministic() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let tr = &tracks(&sd)[1];
+    for mode in all_modes() {
+        let a = codec::encode(tr, &c, &mode).unwrap();
+        let b = codec::encode(tr, &c, &mode).unwrap();
+        assert_eq!(a.bytes, b.bytes, "{mode}");
+    }
+}
+
+#[test]
+fn float32_costs_the_papers_11_2_kbit_per_second_and_is_exact_to_f32() {
+    let sd = sd();
+    let (rate, err) = rate_and_error(&Mode::Float32, &sd);
+    assert_eq!(rate, 11_200.0);
+    assert!(err < 1e-12, "{err}");
+}
+
+#[test]
+fn paper_modes_land_within_a_quarter_of_the_papers_rates_in_the_papers_quality_order() {
+    let sd = sd();
+    let (r1, e1) = rate_and_error(&Mode::Paper1, &sd);
+    let (r2, e2) = rate_and_error(&Mode::Paper2, &sd);
+    assert!((r1 / 3600.0 - 1.0).abs() <= 0.25, "paper1 {r1} bit/s");
+    assert!((r2 / 1700.0 - 1.0).abs() <= 0.25, "paper2 {r2} bit/s");
+    // paper1 nearly lossless (< 0.1 % of the variance lost), paper2 clearly coarser.
+    assert!(e1 < 1e-3, "paper1 error {e1}");
+    assert!(e2 > 20.0 * e1, "paper2 error {e2} vs paper1 {e1}");
+}
+
+#[test]
+fn rd_meets_its_target_rate_from_below() {
+    let sd = sd();
+    for kbps in [0.3, 0.9, 1.8, 3.0] {
+        let (rate, _) = rate_and_error(&Mode::Rd { kbps }, &sd);
+        assert!(rate <= kbps * 1000.0 * 1.01, "{kbps}: {rate}");
+        assert!(rate >= kbps * 1000.0 * 0.95, "{kbps}: {rate}");
+    }
+}
+
+#[test]
+fn rd_at_0_9_kbit_per_second_beats_paper2_quality() {
+    let sd = sd();
+    let (_, e2) = rate_and_error(&Mode::Paper2, &sd);
+    let (_, e) = rate_and_error(&Mode::Rd { kbps: 0.9 }, &sd);
+    assert!(e < e2, "rd:0.9 {e} vs paper2 {e2}");
+}
+
+#[test]
+fn pose_is_coded_apart_and_cheaply() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let tr = &tracks(&sd)[2];
+    let enc = codec::encode(tr, &c, &Mode::Paper1).unwrap();
+    let s = &enc.stats;
+    assert_eq!(s.bits, s.appearance_bits + s.pose_bits + s.header_bits);
+    assert!(s.pose_bitrate_bps() < 400.0, "{}", s.pose_bitrate_bps());
+    let dec = codec::decode(&enc.bytes, &c).unwrap();
+    for (a, b) in tr.frames.iter().zip(&dec.params.frames) {
+        assert!((a.pose.tx_px - b.pose.tx_px).abs() <= 0.0625 + 1e-9);
+        assert!((a.pose.rotation_rad - b.pose.rotation_rad).abs() <= 0.5 / 1024.0 + 1e-9);
+        assert!((a.pose.scale / b.pose.scale - 1.0).abs() <= 0.6 / 1024.0);
+    }
+}
+
+#[test]
+fn modes_parse_from_their_names() {
+    assert_eq!("paper1".parse::<Mode>().unwrap(), Mode::Paper1);
+    assert_eq!("rd:0.9".parse::<Mode>().unwrap(), Mode::Rd { kbps: 0.9 });
+    assert_eq!(
+        "phones".parse::<Mode>().unwrap(),
+        Mode::Phones { residual: false }
+    );
+    let e = "mpeg".parse::<Mode>().unwrap_err();
+    assert!(e.contains("float32"), "{e}");
+    assert!("rd:-1".parse::<Mode>().is_err());
+}
+
+#[test]
+fn an_empty_track_round_trips() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let tr = Params {
+        sentence: "empty".into(),
+        frames: vec![],
+    };
+    for mode in all_modes() {
+        let enc = codec::encode(&tr, &c, &mode).unwrap();
+        let dec = codec::decode(&enc.bytes, &c).unwrap();
+        assert!(dec.params.frames.is_empty());
+        assert_eq!(enc.stats.bitrate_bps(), 0.0);
+    }
+}
+
+#[test]
+fn bad_input_is_refused_with_the_frame_named() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let mut tr = tracks(&sd)[0].clone();
+    tr.frames[7].c[3] = f64::NAN;
+    let e = codec::encode(&tr, &c, &Mode::Paper1)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("frame 7") && e.contains("c4"), "{e}");
+    let mut tr = tracks(&sd)[0].clone();
+    tr.frames[2].c = DVector::zeros(3);
+    let e = codec::encode(&tr, &c, &Mode::Rd { kbps: 1.0 })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("frame 2"), "{e}");
+}
+
+fn good_stream(sd: &[f64], mode: &Mode) -> Vec<u8> {
+    let tr = synthetic::track("g", 60, sd, FPS, 9);
+    codec::encode(&tr, &ctx(sd), mode).unwrap().bytes
+}
+
+#[test]
+fn a_stream_for_another_model_is_refused() {
+    let sd = sd();
+    let bytes = good_stream(&sd, &Mode::Paper1);
+    let other = CodecContext {
+        fingerprint: 1,
+        ..ctx(&sd)
+    };
+    let e = codec::decode(&bytes, &other).unwrap_err();
+    assert!(matches!(e, CodecError::WrongModel { .. }), "{e}");
+    let sd13 = &sd[..13];
+    let e = codec::decode(&bytes, &ctx(sd13)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CodecError::ModeCount {
+                stream: 14,
+                model: 13
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_foreign_file_is_refused_by_its_magic_number() {
+    let sd = sd();
+    let e = codec::decode(b"\x89PNG\r\n\x1a\n....", &ctx(&sd)).unwrap_err();
+    assert!(matches!(e, CodecError::BadMagic { .. }), "{e}");
+    assert!(e.to_string().contains("MPFS"));
+    let e = codec::decode(b"", &ctx(&sd)).unwrap_err();
+    assert!(matches!(e, CodecError::BadMagic { .. }), "{e}");
+}
+
+#[test]
+fn a_stream_of_another_version_is_refused() {
+    let sd = sd();
+    let mut bytes = good_stream(&sd, &Mode::Paper2);
+    bytes[4] = 9;
+    let e = codec::decode(&bytes, &ctx(&sd)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CodecError::Version {
+                found: 9,
+                expected: 1
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn every_truncation_and_every_flipped_bit_is_detected() {
+    let sd = sd();
+    let c = ctx(&sd);
+    for mode in all_modes() {
+        let bytes = good_stream(&sd, &mode);
+        for len in 0..bytes.len() {
+            assert!(
+                codec::decode(&bytes[..len], &c).is_err(),
+                "{mode} len {len}"
+            );
+        }
+        for bit in 0..bytes.len() * 8 {
+            let mut b = bytes.clone();
+            b[bit / 8] ^= 0x80 >> (bit % 8);
+            assert!(codec::decode(&b, &c).is_err(), "{mode} bit {bit}");
+        }
+    }
+}
+
+#[test]
+fn a_damaged_stream_names_the_checksum_and_its_offset() {
+    let sd = sd();
+    let mut bytes = good_stream(&sd, &Mode::Rd { kbps: 1.0 });
+    let n = bytes.len();
+    bytes[n / 2] ^= 0x10;
+    let e = codec::decode(&bytes, &ctx(&sd)).unwrap_err().to_string();
+    assert!(
+        e.contains("CRC-32") && e.contains(&format!("byte {}", n - 4)),
+        "{e}"
+    );
+}
+
+/// Re-seals a mutated stream with a valid CRC so the parser behind the checksum is exercised.
+fn reseal(b: &mut Vec<u8>) {
+    if b.len() >= 10 {
+        let n = b.len() - 4;
+        let crc = crc32fast::hash(&b[..n]);
+        b[n..].copy_from_slice(&crc.to_le_bytes());
+    }
+}
+
+struct ToyRegen {
+    t: usize,
+}
+
+impl Regenerator for ToyRegen {
+    fn generate(&self, a: &Alignment, n: usize) -> Result<Vec<DVector<f64>>, String> {
+        let seg = a.frame_segments(FPS, n);
+        Ok(seg
+            .iter()
+            .map(|&s| {
+                let p = a.segments[s].phone.index() as f64;
+                DVector::from_fn(self.t, |k, _| (p - 20.0) * 10.0 / (k as f64 + 1.0))
+            })
+            .collect())
+    }
+}
+
+fn fuzz(iterations: usize, seed: u64) -> (usize, usize) {
+    let sd = sd();
+    let c = ctx(&sd);
+    let regen = ToyRegen { t: T };
+    let mut seeds: Vec<Vec<u8>> = all_modes().iter().map(|m| good_stream(&sd, m)).collect();
+    seeds.push(
+        codec::encode_phones(&alignment(40, 3), None, &c)
+            .unwrap()
+            .bytes,
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let (mut errors, mut decoded) = (0, 0);
+    for i in 0..iterations {
+        let mut b = seeds[i % seeds.len()].clone();
+        match rng.random_range(0..4u32) {
+            0 => {
+                let len = rng.random_range(0..b.len());
+                b.truncate(len);
+            }
+            1 => {
+                for _ in 0..rng.random_range(1..4) {
+                    let j = rng.random_range(0..b.len());
+                    b[j] ^= 1 << rng.random_range(0..8);
+                }
+            }
+            2 => {
+                for _ in 0..rng.random_range(1..4) {
+                    let j = rng.random_range(0..b.len());
+                    b[j] = rng.random();
+                }
+                reseal(&mut b);
+            }
+            _ => {
+                let j = rng.random_range(6..b.len());
+                b[j] = rng.random();
+                if rng.random_bool(0.5) {
+                    b.truncate(rng.random_range(j..b.len()).max(10));
+                }
+                reseal(&mut b);
+            }
+        }
+        match codec::decode_with(&b, &c, Some(&regen)) {
+            Err(e) => {
+                assert!(!e.to_string().is_empty());
+                errors += 1;
+            }
+            Ok(d) => {
+                assert_eq!(d.params.frames.len(), d.stats.frames);
+                for f in &d.params.frames {
+                    assert_eq!(f.c.len(), T);
+                    assert!(f.c.iter().all(|v| v.is_finite()));
+                    assert!(f.pose.to_array().iter().all(|v| v.is_finite()));
+                }
+                decoded += 1;
+            }
+        }
+    }
+    (errors, decoded)
+}
+
+#[test]
+fn the_decoder_survives_twenty_thousand_mutated_streams() {
+    let (errors, decoded) = fuzz(20_000, 0xF022);
+    assert_eq!(errors + decoded, 20_000);
+    assert!(errors > 15_000, "{errors} errors, {decoded} decoded");
+}
+
+/// Long fuzz run: `cargo test --test codec -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn the_decoder_survives_two_million_mutated_streams() {
+    let start = std::time::Instant::now();
+    let (errors, decoded) = fuzz(2_000_000, 0xBEEF);
+    println!(
+        "fuzz: 2,000,000 inputs, {errors} errors, {decoded} decoded, {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
+}
+
+/// A speech-like alignment: `n` phones of 40–200 ms between silences.
+fn alignment(n: usize, seed: u64) -> Alignment {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let speech: Vec<Phone> = Phone::ALL
+        .iter()
+        .copied()
+        .filter(|p| !p.is_silence())
+        .collect();
+    let mut segs = Vec::new();
+    let mut t = 0.0;
+    for i in 0..n {
+        let phone = if i == 0 || i + 1 == n {
+            Phone::Sil
+        } else {
+            speech[rng.random_range(0..speech.len())]
+        };
+        let d: f64 = if phone == Phone::Sil {
+            0.3
+        } else {
+            rng.random_range(0.04..0.16)
+        };
+        segs.push(Segment {
+            phone,
+            start_s: t,
+            end_s: t + d,
+        });
+        t += d;
+    }
+    Alignment::new(segs)
+}
+
+#[test]
+fn the_phone_stream_round_trips_its_phones_and_costs_under_300_bits_per_second() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let al = alignment(120, 5);
+    let enc = codec::encode_phones(&al, None, &c).unwrap();
+    let rate = enc.stats.bitrate_bps();
+    // About ten phones a second here: some 8 bits a phone, phone and duration together.
+    assert!((40.0..=300.0).contains(&rate), "{rate} bit/s");
+    let regen = ToyRegen { t: T };
+    let dec = codec::decode_with(&enc.bytes, &c, Some(&regen)).unwrap();
+    let n = al.n_frames(FPS);
+    let on_grid = phones::on_frames(&al, FPS, n).unwrap();
+    assert_eq!(dec.alignment.as_ref().unwrap(), &on_grid);
+    assert_eq!(dec.alignment.unwrap().phones(), al.phones());
+    let expect = regen.generate(&on_grid, n).unwrap();
+    for (f, e) in dec.params.frames.iter().zip(&expect) {
+        assert_eq!(&f.c, e);
+    }
+    let e = codec::decode(&enc.bytes, &c).unwrap_err();
+    assert!(matches!(e, CodecError::NeedsRegenerator), "{e}");
+}
+
+#[test]
+fn the_phone_stream_residual_brings_the_track_closer() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let al = alignment(60, 8);
+    let n = al.n_frames(FPS);
+    let regen = ToyRegen { t: T };
+    let truth = synthetic::track("r", n, &sd, FPS, 77);
+    let grid = phones::on_frames(&al, FPS, n).unwrap();
+    let gen = regen.generate(&grid, n).unwrap();
+    let mut residual = truth.clone();
+    for (f, g) in residual.frames.iter_mut().zip(&gen) {
+        f.c -= g;
+    }
+    let plain = codec::encode_phones(&al, None, &c).unwrap();
+    let with = codec::encode_phones(&al, Some(&residual), &c).unwrap();
+    assert_eq!(with.stats.mode, "phones+residual");
+    let d0 = codec::decode_with(&plain.bytes, &c, Some(&regen)).unwrap();
+    let d1 = codec::decode_with(&with.bytes, &c, Some(&regen)).unwrap();
+    let e0 = codec::param_error(&truth, &d0.params, &sd).weighted_sq_err;
+    let e1 = codec::param_error(&truth, &d1.params, &sd).weighted_sq_err;
+    assert!(e1 < 0.5 * e0, "{e1} vs {e0}");
+    assert!(with.stats.bitrate_bps() > plain.stats.bitrate_bps());
+}
