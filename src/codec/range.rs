@@ -358,7 +358,13 @@ mod tests {
         assert_eq!(d.direct(10), 0x2A5);
         d.check().unwrap();
         // 20,000 bits at p = 0.05 hold about 5,700 bits of information.
-        assert!(bytes.len() < 20_000 / 8, "{} bytes", bytes.len());
+        let mut enc = RangeEncoder::new();
+        let mut p = Prob::default();
+        for &b in &bits {
+            enc.bit(&mut p, b);
+        }
+        let n = enc.finish().len();
+        assert!(n * 8 < 6_500, "{n} bytes");
     }
 
     #[test]
