@@ -462,3 +462,15 @@ fn the_phone_stream_residual_brings_the_track_closer() {
     assert!(e1 < 0.5 * e0, "{e1} vs {e0}");
     assert!(with.stats.bitrate_bps() > plain.stats.bitrate_bps());
 }
+
+#[test]
+fn rd_comes_within_a_tenth_of_paper1_quality_at_1_8_kbit_per_second_and_passes_it_at_2() {
+    let sd = sd();
+    let (r1, e1) = rate_and_error(&Mode::Paper1, &sd);
+    let (r, e) = rate_and_error(&Mode::Rd { kbps: 1.8 }, &sd);
+    let (r2, e2) = rate_and_error(&Mode::Rd { kbps: 2.0 }, &sd);
+    println!("paper1 {r1:.0} bit/s err {e1:.4e}; rd {r:.0} bit/s err {e:.4e}; rd {r2:.0} bit/s err {e2:.4e}");
+    assert!(e < 1.1 * e1, "rd:1.8 {e} vs paper1 {e1}");
+    assert!(e2 < e1, "rd:2.0 {e2} vs paper1 {e1}");
+    assert!(r2 <= 0.61 * r1);
+}

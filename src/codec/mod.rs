@@ -377,9 +377,9 @@ fn encode_full(
                     "target rate {kbps} kbit/s must be positive"
                 )));
             }
-            let settings = rd::settings_for_rate(&track, ctx.mode_sd, ctx.fps, *kbps);
+            let (settings, lambda) = rd::settings_for_rate(&track, ctx.mode_sd, ctx.fps, *kbps);
             settings.write(&mut sink);
-            rd::encode(&track, &settings)
+            rd::encode(&track, &settings, lambda)
         }
         Mode::Phones { .. } => {
             return Err(CodecError::Input(

@@ -115,7 +115,7 @@ pub fn encode(poses: &[Pose], coding: &PoseCoding) -> Result<(Vec<u8>, Vec<Pose>
                         .round()
                         .clamp(-(MAX_MAGNITUDE as f64), MAX_MAGNITUDE as f64)
                         as i64;
-                    models[j].put(&mut enc, q, (last_q[j] != 0) as usize);
+                    models[j].put(&mut enc, q, last_q[j].unsigned_abs() as usize);
                     last_q[j] = q;
                     prev[j] += q as f64 * step[j];
                 }
@@ -173,7 +173,7 @@ pub fn decode(
             for k in 0..n {
                 for j in 0..4 {
                     let q = models[j]
-                        .get(&mut dec, (last_q[j] != 0) as usize)
+                        .get(&mut dec, last_q[j].unsigned_abs() as usize)
                         .map_err(|e| bad(k, format!("{e:?}")))?;
                     last_q[j] = q;
                     prev[j] += q as f64 * step[j];

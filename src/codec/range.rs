@@ -8,32 +8,57 @@
 
 const PROB_BITS: u32 = 11;
 const PROB_ONE: u16 = 1 << PROB_BITS;
-const ADAPT_SHIFT: u32 = 5;
+const ADAPT_SHIFT_MAX: u32 = 6;
 const TOP: u32 = 1 << 24;
 
 /// Largest Exp-Golomb prefix a valid stream uses (magnitudes below 2^40).
 pub const MAX_PREFIX: u32 = 40;
 const N_PREFIX_CTX: usize = 18;
 
-/// An adaptive probability that the next bit is 0, in units of 2^-11.
+/// An adaptive probability that the next bit is 0, in units of 2^-11. It adapts fast at
+/// first (step 1/4) and slower as it sees more bits (down to 1/64), approximating a count-based
+/// estimate early and a sliding window later, so short tracks pay little for learning.
 #[derive(Clone, Copy, Debug)]
-pub struct Prob(u16);
+pub struct Prob(u16, u8);
 
 impl Default for Prob {
     fn default() -> Self {
-        Prob(PROB_ONE / 2)
+        Prob(PROB_ONE / 2, 0)
     }
 }
 
 impl Prob {
     fn update(&mut self, bit: bool) {
+        let shift = ADAPT_SHIFT_BY_COUNT[self.1 as usize];
+        if (self.1 as usize) < ADAPT_SHIFT_BY_COUNT.len() - 1 {
+            self.1 += 1;
+        }
         if bit {
-            self.0 -= self.0 >> ADAPT_SHIFT;
+            self.0 -= self.0 >> shift;
         } else {
-            self.0 += (PROB_ONE - self.0) >> ADAPT_SHIFT;
+            self.0 += (PROB_ONE - self.0) >> shift;
         }
     }
 }
+
+/// Adaptation shift after 0, 1, 2, … observations (the last entry holds from then on).
+const ADAPT_SHIFT_BY_COUNT: [u32; 64] = {
+    let mut t = [ADAPT_SHIFT_MAX; 64];
+    let mut i = 0;
+    while i < 64 {
+        // 2 for the first 2 bits, 3 up to 6, 4 up to 14, 5 up to 30, then 6.
+        let s = match i {
+            0..=1 => 2,
+            2..=5 => 3,
+            6..=13 => 4,
+            14..=29 => 5,
+            _ => ADAPT_SHIFT_MAX,
+        };
+        t[i] = s;
+        i += 1;
+    }
+    t
+};
 
 /// Where coded binary decisions go.
 pub trait BinSink {
@@ -268,54 +293,140 @@ impl BinSink for BitCounter {
     }
 }
 
-/// Adaptive model for signed integers; `ctx` picks one of two zero-flag contexts.
+/// Adaptive model for signed integers. `ctx` (0, 1 or 2: usually the previous value's
+/// magnitude, capped) picks the zero-flag and magnitude-prefix contexts.
 #[derive(Clone, Debug, Default)]
 pub struct IntModel {
-    zero: [Prob; 2],
+    zero: [Prob; 3],
     sign: Prob,
-    prefix: [Prob; N_PREFIX_CTX],
+    prefix: [[Prob; N_PREFIX_CTX]; 3],
+    /// The top two suffix bits of each prefix length, as a binary tree.
+    suffix: [[Prob; 3]; N_PREFIX_CTX],
 }
 
 impl IntModel {
     /// Codes `v` (|v| < 2^40).
     pub fn put<S: BinSink>(&mut self, s: &mut S, v: i64, ctx: usize) {
-        s.bit(&mut self.zero[ctx & 1], v != 0);
+        let ctx = ctx.min(1);
+        s.bit(&mut self.zero[ctx], v != 0);
         if v == 0 {
             return;
         }
         s.bit(&mut self.sign, v < 0);
-        self.put_magnitude(s, v.unsigned_abs());
+        put_prefixed(&mut self.prefix[ctx], &mut self.suffix, s, v.unsigned_abs());
     }
 
     /// Codes an unsigned `m ≥ 1`, m < 2^40.
     pub fn put_magnitude<S: BinSink>(&mut self, s: &mut S, m: u64) {
-        let n = 63 - m.leading_zeros();
-        for i in 0..n {
-            s.bit(&mut self.prefix[(i as usize).min(N_PREFIX_CTX - 1)], true);
+        put_prefixed(&mut self.prefix[0], &mut self.suffix, s, m);
+    }
+
+    /// Cost of coding `v` now, in 1/65536 bit, without adapting.
+    pub fn cost(&self, v: i64, ctx: usize) -> u64 {
+        let ctx = ctx.min(1);
+        let table = cost_table();
+        let c = |p: &Prob, bit: bool| {
+            table[if bit {
+                PROB_ONE as usize - p.0 as usize
+            } else {
+                p.0 as usize
+            }] as u64
+        };
+        let mut total = c(&self.zero[ctx], v != 0);
+        if v == 0 {
+            return total;
         }
-        s.bit(&mut self.prefix[(n as usize).min(N_PREFIX_CTX - 1)], false);
-        s.direct(m - (1u64 << n), n);
+        total += c(&self.sign, v < 0);
+        let m = v.unsigned_abs();
+        let n = 63 - m.leading_zeros();
+        let pre = &self.prefix[ctx];
+        for i in 0..n {
+            total += c(&pre[(i as usize).min(N_PREFIX_CTX - 1)], true);
+        }
+        total += c(&pre[(n as usize).min(N_PREFIX_CTX - 1)], false);
+        let suf = &self.suffix[(n as usize).min(N_PREFIX_CTX - 1)];
+        let rest = m - (1u64 << n);
+        let mut raw = n;
+        if n >= 1 {
+            let b0 = (rest >> (n - 1)) & 1 == 1;
+            total += c(&suf[0], b0);
+            raw -= 1;
+            if n >= 2 {
+                total += c(&suf[1 + b0 as usize], (rest >> (n - 2)) & 1 == 1);
+                raw -= 1;
+            }
+        }
+        total + raw as u64 * 65536
     }
 
     pub fn get(&mut self, d: &mut RangeDecoder, ctx: usize) -> Result<i64, RangeError> {
-        if !d.bit(&mut self.zero[ctx & 1]) {
+        let ctx = ctx.min(1);
+        if !d.bit(&mut self.zero[ctx]) {
             return Ok(0);
         }
         let neg = d.bit(&mut self.sign);
-        let m = self.get_magnitude(d)? as i64;
+        let m = get_prefixed(&mut self.prefix[ctx], &mut self.suffix, d)? as i64;
         Ok(if neg { -m } else { m })
     }
 
     pub fn get_magnitude(&mut self, d: &mut RangeDecoder) -> Result<u64, RangeError> {
-        let mut n = 0u32;
-        while d.bit(&mut self.prefix[(n as usize).min(N_PREFIX_CTX - 1)]) {
-            n += 1;
-            if n >= MAX_PREFIX {
-                return Err(RangeError::PrefixTooLong);
-            }
-        }
-        Ok((1u64 << n) + d.direct(n))
+        get_prefixed(&mut self.prefix[0], &mut self.suffix, d)
     }
+}
+
+fn put_prefixed<S: BinSink>(
+    pre: &mut [Prob; N_PREFIX_CTX],
+    suffix: &mut [[Prob; 3]; N_PREFIX_CTX],
+    s: &mut S,
+    m: u64,
+) {
+    let n = 63 - m.leading_zeros();
+    for i in 0..n {
+        s.bit(&mut pre[(i as usize).min(N_PREFIX_CTX - 1)], true);
+    }
+    let nc = (n as usize).min(N_PREFIX_CTX - 1);
+    s.bit(&mut pre[nc], false);
+    let rest = m - (1u64 << n);
+    let suf = &mut suffix[nc];
+    let mut raw = n;
+    if n >= 1 {
+        let b0 = (rest >> (n - 1)) & 1 == 1;
+        s.bit(&mut suf[0], b0);
+        raw -= 1;
+        if n >= 2 {
+            s.bit(&mut suf[1 + b0 as usize], (rest >> (n - 2)) & 1 == 1);
+            raw -= 1;
+        }
+    }
+    s.direct(rest & ((1u64 << raw) - 1), raw);
+}
+
+fn get_prefixed(
+    pre: &mut [Prob; N_PREFIX_CTX],
+    suffix: &mut [[Prob; 3]; N_PREFIX_CTX],
+    d: &mut RangeDecoder,
+) -> Result<u64, RangeError> {
+    let mut n = 0u32;
+    while d.bit(&mut pre[(n as usize).min(N_PREFIX_CTX - 1)]) {
+        n += 1;
+        if n >= MAX_PREFIX {
+            return Err(RangeError::PrefixTooLong);
+        }
+    }
+    let suf = &mut suffix[(n as usize).min(N_PREFIX_CTX - 1)];
+    let mut rest = 0u64;
+    let mut raw = n;
+    if n >= 1 {
+        let b0 = d.bit(&mut suf[0]);
+        rest = b0 as u64;
+        raw -= 1;
+        if n >= 2 {
+            rest = (rest << 1) | d.bit(&mut suf[1 + b0 as usize]) as u64;
+            raw -= 1;
+        }
+    }
+    rest = (rest << raw) | d.direct(raw);
+    Ok((1u64 << n) + rest)
 }
 
 /// Largest integer magnitude the integer models carry.

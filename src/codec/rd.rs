@@ -12,9 +12,11 @@ use super::{CodecError, Track};
 
 /// Fixed-point scale of the predictor coefficients.
 const Q12: f64 = 4096.0;
-/// Encoder-only rounding offset: values within (1 − offset) steps of zero quantise to 0
-/// (0.5 is plain rounding; a little less trades a small distortion rise for fewer bits).
-pub const ROUNDING_OFFSET: f64 = 0.5;
+/// Lagrange multipliers (in squared steps per bit) the rate search tries for the encoder-only
+/// rate–distortion quantisation: each value takes the nearer level or the next one toward
+/// zero, whichever costs less distortion + λ · bits under the coder's current probabilities.
+/// 0 is plain rounding; (ln 2)/6 ≈ 0.116 is the high-rate optimum.
+pub const LAMBDAS: [f64; 3] = [0.0, 0.06, 0.12];
 
 /// The coded settings of an `rd` stream.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,7 +101,7 @@ pub fn settings_for_step(track: &Track, mode_sd: &[f64], step: f64) -> RdSetting
 }
 
 /// The closed-loop quantiser shared by encoder, bit counter and (mirrored) decoder.
-fn code<S: BinSink>(track: &Track, s: &RdSettings, sink: &mut S) -> Vec<f64> {
+fn code<S: BinSink>(track: &Track, s: &RdSettings, lambda: f64, sink: &mut S) -> Vec<f64> {
     let (n, t) = (track.n, track.t);
     let step = s.step as f64;
     let coeffs: Vec<Option<(f64, f64)>> = s
@@ -117,11 +119,20 @@ fn code<S: BinSink>(track: &Track, s: &RdSettings, sink: &mut S) -> Vec<f64> {
             let r2 = if i >= 2 { rec[(i - 2) * t + k] } else { 0.0 };
             let pred = a1 * r1 + a2 * r2;
             let e = (track.c[i * t + k] - pred) / step;
-            let q = (e.abs() + ROUNDING_OFFSET)
-                .floor()
-                .min(MAX_MAGNITUDE as f64)
-                .copysign(e) as i64;
-            models[k].put(sink, q, (last_q[k] != 0) as usize);
+            let e = e.clamp(-(MAX_MAGNITUDE as f64), MAX_MAGNITUDE as f64);
+            let ctx = last_q[k].unsigned_abs() as usize;
+            let mut q = e.round() as i64;
+            if lambda > 0.0 && q != 0 {
+                let q1 = q - q.signum();
+                let j = |q: i64| {
+                    let d = e - q as f64;
+                    d * d + lambda * models[k].cost(q, ctx) as f64 / 65536.0
+                };
+                if j(q1) < j(q) {
+                    q = q1;
+                }
+            }
+            models[k].put(sink, q, ctx);
             last_q[k] = q;
             rec[i * t + k] = pred + q as f64 * step;
         }
@@ -130,44 +141,65 @@ fn code<S: BinSink>(track: &Track, s: &RdSettings, sink: &mut S) -> Vec<f64> {
 }
 
 /// Encodes a track; returns the payload and the values the decoder will output.
-pub fn encode(track: &Track, s: &RdSettings) -> (Vec<u8>, Vec<f64>) {
+pub fn encode(track: &Track, s: &RdSettings, lambda: f64) -> (Vec<u8>, Vec<f64>) {
     let mut enc = RangeEncoder::new();
-    let rec = code(track, s, &mut enc);
+    let rec = code(track, s, lambda, &mut enc);
     (enc.finish(), rec)
 }
 
-/// Estimated payload bits for settings `s` (within about 1 % of the real coder).
-pub fn count_bits(track: &Track, s: &RdSettings) -> f64 {
+/// Estimated payload bits for settings `s` (within about 1 % of the real coder) and the
+/// reconstruction.
+pub fn count_bits(track: &Track, s: &RdSettings, lambda: f64) -> (f64, Vec<f64>) {
     let mut c = BitCounter::default();
-    code(track, s, &mut c);
-    c.bits() + 40.0
+    let rec = code(track, s, lambda, &mut c);
+    (c.bits() + 40.0, rec)
 }
 
-/// Searches the step (bisection on log Δ) for the finest one whose appearance rate does not
-/// exceed `kbps`.
-pub fn settings_for_rate(track: &Track, mode_sd: &[f64], fps: f64, kbps: f64) -> RdSettings {
+fn squared_error(track: &Track, rec: &[f64]) -> f64 {
+    track
+        .c
+        .iter()
+        .zip(rec)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum()
+}
+
+/// Searches, for each λ in [`LAMBDAS`], the finest step (bisection on log Δ) whose
+/// appearance rate does not exceed `kbps`, and keeps the pair with the least squared error.
+/// Returns the settings and λ.
+pub fn settings_for_rate(track: &Track, mode_sd: &[f64], fps: f64, kbps: f64) -> (RdSettings, f64) {
     let max_sd = mode_sd.iter().cloned().fold(0.0, f64::max);
     let budget = kbps * 1000.0 * track.n as f64 / fps;
-    let mut lo = (max_sd * 1e-5).ln();
-    let mut hi = (max_sd * 4.0).ln();
-    let mut best = settings_for_step(track, mode_sd, hi.exp());
-    if count_bits(track, &best) > budget {
-        return best;
-    }
-    for _ in 0..22 {
-        let mid = 0.5 * (lo + hi);
-        let s = settings_for_step(track, mode_sd, mid.exp());
-        if count_bits(track, &s) <= budget {
-            hi = mid;
-            best = s;
-        } else {
-            lo = mid;
+    let coarsest = settings_for_step(track, mode_sd, max_sd * 4.0);
+    let mut best: Option<(f64, RdSettings, f64)> = None;
+    for &lambda in &LAMBDAS {
+        let (mut lo, mut hi) = ((max_sd * 1e-5).ln(), (max_sd * 4.0).ln());
+        let mut found: Option<(RdSettings, Vec<f64>)> = None;
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            let s = settings_for_step(track, mode_sd, mid.exp());
+            let (bits, rec) = count_bits(track, &s, lambda);
+            if bits <= budget {
+                hi = mid;
+                found = Some((s, rec));
+            } else {
+                lo = mid;
+            }
+            if hi - lo < 0.003 {
+                break;
+            }
         }
-        if hi - lo < 0.002 {
-            break;
+        if let Some((s, rec)) = found {
+            let err = squared_error(track, &rec);
+            if best.as_ref().is_none_or(|b| err < b.0) {
+                best = Some((err, s, lambda));
+            }
         }
     }
-    best
+    match best {
+        Some((_, s, lambda)) => (s, lambda),
+        None => (coarsest, 0.0),
+    }
 }
 
 /// Decodes `n × t` values from a payload starting at stream byte `start`.
@@ -217,15 +249,14 @@ pub fn decode_from(
             let r1 = if i >= 1 { rec[(i - 1) * t + k] } else { 0.0 };
             let r2 = if i >= 2 { rec[(i - 2) * t + k] } else { 0.0 };
             let pred = a1 * r1 + a2 * r2;
-            let q =
-                models[k]
-                    .get(dec, (last_q[k] != 0) as usize)
-                    .map_err(|e| CodecError::Payload {
-                        payload: "appearance",
-                        byte_offset: start,
-                        frame: i,
-                        what: format!("mode {}: {e:?}", k + 1),
-                    })?;
+            let q = models[k]
+                .get(dec, last_q[k].unsigned_abs() as usize)
+                .map_err(|e| CodecError::Payload {
+                    payload: "appearance",
+                    byte_offset: start,
+                    frame: i,
+                    what: format!("mode {}: {e:?}", k + 1),
+                })?;
             last_q[k] = q;
             let v = pred + q as f64 * step;
             if !v.is_finite() {
@@ -244,5 +275,5 @@ pub fn decode_from(
 
 /// Encodes into a range encoder shared with other data (the phone stream's residual).
 pub fn encode_into(track: &Track, s: &RdSettings, enc: &mut RangeEncoder) -> Vec<f64> {
-    code(track, s, enc)
+    code(track, s, 0.0, enc)
 }
