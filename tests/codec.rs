@@ -118,6 +118,26 @@ fn rd_meets_its_target_rate_from_below() {
 }
 
 #[test]
+fn rd_on_a_long_track_searched_on_a_sample_still_meets_its_rate() {
+    let sd = sd();
+    let c = ctx(&sd);
+    let tr = synthetic::track("long", 6000, &sd, FPS, 11);
+    for kbps in [0.5, 1.5] {
+        let enc = codec::encode(&tr, &c, &Mode::Rd { kbps }).unwrap();
+        let rate = enc.stats.bitrate_bps();
+        assert!(
+            rate <= kbps * 1000.0 && rate >= kbps * 900.0,
+            "{kbps}: {rate}"
+        );
+        let dec = codec::decode(&enc.bytes, &c).unwrap();
+        assert_eq!(
+            dec.params,
+            codec::reconstruct(&tr, &c, &Mode::Rd { kbps }).unwrap()
+        );
+    }
+}
+
+#[test]
 fn rd_at_0_9_kbit_per_second_beats_paper2_quality() {
     let sd = sd();
     let (_, e2) = rate_and_error(&Mode::Paper2, &sd);

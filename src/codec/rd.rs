@@ -164,42 +164,112 @@ fn squared_error(track: &Track, rec: &[f64]) -> f64 {
         .sum()
 }
 
-/// Searches, for each λ in [`LAMBDAS`], the finest step (bisection on log Δ) whose
-/// appearance rate does not exceed `kbps`, and keeps the pair with the least squared error.
-/// Returns the settings and λ.
-pub fn settings_for_rate(track: &Track, mode_sd: &[f64], fps: f64, kbps: f64) -> (RdSettings, f64) {
-    let max_sd = mode_sd.iter().cloned().fold(0.0, f64::max);
-    let budget = kbps * 1000.0 * track.n as f64 / fps;
-    let coarsest = settings_for_step(track, mode_sd, max_sd * 4.0);
-    let mut best: Option<(f64, RdSettings, f64)> = None;
-    for &lambda in &LAMBDAS {
-        let (mut lo, mut hi) = ((max_sd * 1e-5).ln(), (max_sd * 4.0).ln());
-        let mut found: Option<(RdSettings, Vec<f64>)> = None;
-        for _ in 0..30 {
-            let mid = 0.5 * (lo + hi);
-            let s = settings_for_step(track, mode_sd, mid.exp());
-            let (bits, rec) = count_bits(track, &s, lambda);
-            if bits <= budget {
-                hi = mid;
-                found = Some((s, rec));
-            } else {
-                lo = mid;
-            }
-            if hi - lo < 0.003 {
+/// Frames the step search looks at: tracks longer than this are searched on
+/// [`SEARCH_BLOCKS`] evenly spread blocks of consecutive frames, then checked at full length.
+pub const SEARCH_FRAMES: usize = 2000;
+const SEARCH_BLOCKS: usize = 8;
+
+fn search_sample(track: &Track) -> Option<Track> {
+    if track.n <= SEARCH_FRAMES {
+        return None;
+    }
+    let block = SEARCH_FRAMES / SEARCH_BLOCKS;
+    let mut c = Vec::with_capacity(SEARCH_FRAMES * track.t);
+    for b in 0..SEARCH_BLOCKS {
+        let start = b * (track.n - block) / (SEARCH_BLOCKS - 1);
+        c.extend_from_slice(&track.c[start * track.t..(start + block) * track.t]);
+    }
+    Some(Track {
+        n: block * SEARCH_BLOCKS,
+        t: track.t,
+        c,
+    })
+}
+
+/// The finest step whose bits fit `budget` for one λ (bracketed secant search on log Δ:
+/// the rate is nearly linear in log Δ), with its squared error.
+fn search_step(
+    track: &Track,
+    mode_sd: &[f64],
+    budget: f64,
+    lambda: f64,
+    max_sd: f64,
+) -> Option<(f64, f64)> {
+    let eval = |ln_step: f64| {
+        let s = settings_for_step(track, mode_sd, ln_step.exp());
+        let (bits, rec) = count_bits(track, &s, lambda);
+        (bits, squared_error(track, &rec))
+    };
+    // Bracket: `lo` too many bits, `hi` within budget.
+    let (mut lo, mut hi) = ((max_sd * 1e-5).ln(), (max_sd * 4.0).ln());
+    let (mut b_lo, _) = eval(lo);
+    let (mut b_hi, mut e_hi) = eval(hi);
+    if b_hi > budget {
+        return None;
+    }
+    if b_lo <= budget {
+        return Some((lo, eval(lo).1));
+    }
+    for _ in 0..14 {
+        // Secant in (ln Δ, bits), kept inside the bracket (bisection when it strays).
+        let mut x = hi - (b_hi - budget) * (hi - lo) / (b_hi - b_lo);
+        if !(x > lo + 0.05 * (hi - lo) && x < hi - 0.05 * (hi - lo)) {
+            x = 0.5 * (lo + hi);
+        }
+        let (b, e) = eval(x);
+        if b <= budget {
+            hi = x;
+            b_hi = b;
+            e_hi = e;
+            if b >= 0.995 * budget {
                 break;
             }
+        } else {
+            lo = x;
+            b_lo = b;
         }
-        if let Some((s, rec)) = found {
-            let err = squared_error(track, &rec);
-            if best.as_ref().is_none_or(|b| err < b.0) {
-                best = Some((err, s, lambda));
+        if hi - lo < 0.002 {
+            break;
+        }
+    }
+    Some((hi, e_hi))
+}
+
+/// Searches, for each λ in [`LAMBDAS`] (in parallel), the finest step whose appearance rate
+/// does not exceed `kbps`, and keeps the pair with the least squared error. Long tracks are
+/// searched on a sample of blocks, then the step is coarsened until the whole track fits.
+/// Returns the settings and λ.
+pub fn settings_for_rate(track: &Track, mode_sd: &[f64], fps: f64, kbps: f64) -> (RdSettings, f64) {
+    use rayon::prelude::*;
+    let max_sd = mode_sd.iter().cloned().fold(0.0, f64::max);
+    let sample = search_sample(track);
+    let probe = sample.as_ref().unwrap_or(track);
+    let budget_of = |n: usize| kbps * 1000.0 * n as f64 / fps;
+    let found: Vec<(f64, f64, f64)> = LAMBDAS
+        .par_iter()
+        .filter_map(|&lambda| {
+            search_step(probe, mode_sd, budget_of(probe.n), lambda, max_sd)
+                .map(|(ln_step, err)| (err, ln_step, lambda))
+        })
+        .collect();
+    let Some(&(_, mut ln_step, lambda)) = found.iter().min_by(|a, b| a.0.total_cmp(&b.0)) else {
+        return (settings_for_step(track, mode_sd, max_sd * 4.0), 0.0);
+    };
+    if sample.is_some() {
+        let budget = budget_of(track.n);
+        for _ in 0..8 {
+            let s = settings_for_step(track, mode_sd, ln_step.exp());
+            let active = s.predictors.iter().filter(|p| p.is_some()).count().max(1);
+            let (bits, _) = count_bits(track, &s, lambda);
+            if bits <= budget {
+                return (s, lambda);
             }
+            // About one bit per active value per halving of the step.
+            let over = (bits - budget) / (active * track.n) as f64;
+            ln_step += (over.max(0.002) * std::f64::consts::LN_2).min(1.0);
         }
     }
-    match best {
-        Some((_, s, lambda)) => (s, lambda),
-        None => (coarsest, 0.0),
-    }
+    (settings_for_step(track, mode_sd, ln_step.exp()), lambda)
 }
 
 /// Decodes `n × t` values from a payload starting at stream byte `start`.
