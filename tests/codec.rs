@@ -494,3 +494,84 @@ fn rd_comes_within_a_tenth_of_paper1_quality_at_1_8_kbit_per_second_and_passes_i
     assert!(e2 < e1, "rd:2.0 {e2} vs paper1 {e1}");
     assert!(r2 <= 0.61 * r1);
 }
+
+/// The intervals of a long-format TextGrid's first tier (empty text = silence), with a
+/// leading silence from time 0 if the tier starts later.
+fn read_phone_tier(text: &str) -> Alignment {
+    let mut segs: Vec<Segment> = Vec::new();
+    let (mut xmin, mut xmax) = (None, None);
+    let mut in_intervals = false;
+    for line in text.lines().map(str::trim) {
+        if line.starts_with("intervals [") {
+            in_intervals = true;
+            continue;
+        }
+        if !in_intervals {
+            continue;
+        }
+        let val = |l: &str| l.split('=').nth(1).unwrap().trim().to_string();
+        if line.starts_with("xmin") {
+            xmin = Some(val(line).parse::<f64>().unwrap());
+        } else if line.starts_with("xmax") {
+            xmax = Some(val(line).parse::<f64>().unwrap());
+        } else if line.starts_with("text") {
+            let t = val(line).trim_matches('"').to_string();
+            let (a, b) = (xmin.take().unwrap(), xmax.take().unwrap());
+            // The file labels one interval "PT" (p then t): such a pair of phones splits the
+            // interval in two halves.
+            let phones: Vec<Phone> = if t.is_empty() {
+                vec![Phone::Sil]
+            } else if let Some(p) = Phone::parse(&t) {
+                vec![p]
+            } else {
+                (1..t.len())
+                    .find_map(|i| Some(vec![Phone::parse(&t[..i])?, Phone::parse(&t[i..])?]))
+                    .unwrap_or_else(|| panic!("label {t:?} is not a phone or a pair of phones"))
+            };
+            let step = (b - a) / phones.len() as f64;
+            for (i, phone) in phones.into_iter().enumerate() {
+                segs.push(Segment {
+                    phone,
+                    start_s: a + i as f64 * step,
+                    end_s: a + (i + 1) as f64 * step,
+                });
+            }
+        }
+    }
+    if segs[0].start_s > 0.0 {
+        let end = segs[0].start_s;
+        segs.insert(
+            0,
+            Segment {
+                phone: Phone::Sil,
+                start_s: 0.0,
+                end_s: end,
+            },
+        );
+    }
+    Alignment::new(segs)
+}
+
+#[test]
+fn the_phone_stream_of_a_real_alignment_costs_about_a_hundred_bits_per_second() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/bobby-phones-arpabet.TextGrid"
+    ))
+    .unwrap();
+    let al = read_phone_tier(&text);
+    let sd = sd();
+    let c = ctx(&sd);
+    let enc = codec::encode_phones(&al, None, &c).unwrap();
+    let rate = enc.stats.bitrate_bps();
+    println!(
+        "bobby: {} phones, {} frames, {} appearance bits, {rate:.0} bit/s, {} bits in all",
+        al.segments.len(),
+        enc.stats.frames,
+        enc.stats.appearance_bits,
+        enc.stats.bits
+    );
+    assert!((50.0..=300.0).contains(&rate), "{rate}");
+    let dec = codec::decode_with(&enc.bytes, &c, Some(&ToyRegen { t: T })).unwrap();
+    assert_eq!(dec.alignment.unwrap().phones(), al.phones());
+}
