@@ -4,7 +4,9 @@
 #[derive(Debug, Default, Clone)]
 pub struct BitWriter {
     bytes: Vec<u8>,
-    n_bits: u64,
+    /// Pending bits, right-aligned; fewer than 8 between calls.
+    acc: u64,
+    acc_bits: u32,
 }
 
 impl BitWriter {
@@ -14,28 +16,37 @@ impl BitWriter {
 
     /// Writes the low `n` bits of `value` (n ≤ 64), most significant first.
     pub fn write(&mut self, value: u64, n: u32) {
-        for i in (0..n).rev() {
-            self.write_bit((value >> i) & 1 == 1);
+        if n > 32 {
+            self.write(value >> 32, n - 32);
+            self.write(value & 0xFFFF_FFFF, 32);
+            return;
         }
+        if n == 0 {
+            return;
+        }
+        let v = value & ((1u64 << n) - 1);
+        self.acc = (self.acc << n) | v;
+        self.acc_bits += n;
+        while self.acc_bits >= 8 {
+            self.acc_bits -= 8;
+            self.bytes.push((self.acc >> self.acc_bits) as u8);
+        }
+        self.acc &= (1u64 << self.acc_bits) - 1;
     }
 
     pub fn write_bit(&mut self, bit: bool) {
-        let byte = (self.n_bits / 8) as usize;
-        if byte == self.bytes.len() {
-            self.bytes.push(0);
-        }
-        if bit {
-            self.bytes[byte] |= 0x80 >> (self.n_bits % 8);
-        }
-        self.n_bits += 1;
+        self.write(bit as u64, 1);
     }
 
     /// Number of bits written so far.
     pub fn bit_len(&self) -> u64 {
-        self.n_bits
+        self.bytes.len() as u64 * 8 + self.acc_bits as u64
     }
 
-    pub fn into_bytes(self) -> Vec<u8> {
+    pub fn into_bytes(mut self) -> Vec<u8> {
+        if self.acc_bits > 0 {
+            self.bytes.push((self.acc << (8 - self.acc_bits)) as u8);
+        }
         self.bytes
     }
 }

@@ -377,9 +377,9 @@ fn encode_full(
                     "target rate {kbps} kbit/s must be positive"
                 )));
             }
-            let (settings, lambda) = rd::settings_for_rate(&track, ctx.mode_sd, ctx.fps, *kbps);
+            let (settings, bytes, rec) = rd::encode_at_rate(&track, ctx.mode_sd, ctx.fps, *kbps);
             settings.write(&mut sink);
-            rd::encode(&track, &settings, lambda)
+            (bytes, rec)
         }
         Mode::Phones { .. } => {
             return Err(CodecError::Input(

@@ -93,9 +93,10 @@ pub fn encode(track: &Track, mode_sd: &[f64], v: Variant, units: f64) -> (Vec<u8
     let mut rec = Vec::with_capacity(track.c.len());
     for (i, &c) in track.c.iter().enumerate() {
         let u = unit[i % track.t];
+        // Word plus class token, written in one call.
         let (outside, word) = quantise(v, c / u);
-        w.write_bit(outside);
-        w.write(word, if outside { w_out } else { w_in });
+        let n = if outside { w_out } else { w_in };
+        w.write(((outside as u64) << n) | word, n + 1);
         rec.push(dequantise(v, outside, word) * u);
     }
     (w.into_bytes(), rec)

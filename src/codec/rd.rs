@@ -15,8 +15,9 @@ const Q12: f64 = 4096.0;
 /// Lagrange multipliers (in squared steps per bit) the rate search tries for the encoder-only
 /// rate–distortion quantisation: each value takes the nearer level or the next one toward
 /// zero, whichever costs less distortion + λ · bits under the coder's current probabilities.
-/// 0 is plain rounding; (ln 2)/6 ≈ 0.116 is the high-rate optimum.
-pub const LAMBDAS: [f64; 3] = [0.0, 0.06, 0.12];
+/// 0 is plain rounding; (ln 2)/6 ≈ 0.116 is the high-rate optimum. Measured on the synthetic
+/// tracks, any λ in 0–0.12 is within 0.1 dB of the best, so two candidates suffice.
+pub const LAMBDAS: [f64; 2] = [0.03, 0.1];
 
 /// The coded settings of an `rd` stream.
 #[derive(Clone, Debug, PartialEq)]
@@ -166,7 +167,7 @@ fn squared_error(track: &Track, rec: &[f64]) -> f64 {
 
 /// Frames the step search looks at: tracks longer than this are searched on
 /// [`SEARCH_BLOCKS`] evenly spread blocks of consecutive frames, then checked at full length.
-pub const SEARCH_FRAMES: usize = 2000;
+pub const SEARCH_FRAMES: usize = 1600;
 const SEARCH_BLOCKS: usize = 8;
 
 fn search_sample(track: &Track) -> Option<Track> {
@@ -236,10 +237,15 @@ fn search_step(
 }
 
 /// Searches, for each λ in [`LAMBDAS`] (in parallel), the finest step whose appearance rate
-/// does not exceed `kbps`, and keeps the pair with the least squared error. Long tracks are
-/// searched on a sample of blocks, then the step is coarsened until the whole track fits.
-/// Returns the settings and λ.
-pub fn settings_for_rate(track: &Track, mode_sd: &[f64], fps: f64, kbps: f64) -> (RdSettings, f64) {
+/// does not exceed `kbps`, keeps the pair with the least squared error, and encodes with it.
+/// Long tracks are searched on a sample of blocks, then the step is coarsened until the whole
+/// track fits. Returns the settings, the payload and the values the decoder will output.
+pub fn encode_at_rate(
+    track: &Track,
+    mode_sd: &[f64],
+    fps: f64,
+    kbps: f64,
+) -> (RdSettings, Vec<u8>, Vec<f64>) {
     use rayon::prelude::*;
     let max_sd = mode_sd.iter().cloned().fold(0.0, f64::max);
     let sample = search_sample(track);
@@ -253,23 +259,26 @@ pub fn settings_for_rate(track: &Track, mode_sd: &[f64], fps: f64, kbps: f64) ->
         })
         .collect();
     let Some(&(_, mut ln_step, lambda)) = found.iter().min_by(|a, b| a.0.total_cmp(&b.0)) else {
-        return (settings_for_step(track, mode_sd, max_sd * 4.0), 0.0);
+        let s = settings_for_step(track, mode_sd, max_sd * 4.0);
+        let (bytes, rec) = encode(track, &s, 0.0);
+        return (s, bytes, rec);
     };
-    if sample.is_some() {
-        let budget = budget_of(track.n);
-        for _ in 0..8 {
-            let s = settings_for_step(track, mode_sd, ln_step.exp());
-            let active = s.predictors.iter().filter(|p| p.is_some()).count().max(1);
-            let (bits, _) = count_bits(track, &s, lambda);
-            if bits <= budget {
-                return (s, lambda);
-            }
-            // About one bit per active value per halving of the step.
-            let over = (bits - budget) / (active * track.n) as f64;
-            ln_step += (over.max(0.002) * std::f64::consts::LN_2).min(1.0);
+    let budget = budget_of(track.n);
+    for _ in 0..8 {
+        let s = settings_for_step(track, mode_sd, ln_step.exp());
+        let (bytes, rec) = encode(track, &s, lambda);
+        let bits = bytes.len() as f64 * 8.0;
+        if sample.is_none() || bits <= budget {
+            return (s, bytes, rec);
         }
+        // About one bit per active value per halving of the step.
+        let active = s.predictors.iter().filter(|p| p.is_some()).count().max(1);
+        let over = (bits - budget) / (active * track.n) as f64;
+        ln_step += (over.max(0.002) * std::f64::consts::LN_2).min(1.0);
     }
-    (settings_for_step(track, mode_sd, ln_step.exp()), lambda)
+    let s = settings_for_step(track, mode_sd, ln_step.exp());
+    let (bytes, rec) = encode(track, &s, lambda);
+    (s, bytes, rec)
 }
 
 /// Decodes `n × t` values from a payload starting at stream byte `start`.
