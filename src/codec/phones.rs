@@ -231,7 +231,7 @@ pub fn decode(
         frame,
         what,
     };
-    let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, format!("{e:?}")))?;
+    let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, e.to_string()))?;
     let mut m = Models::new();
     let mut phones = Vec::with_capacity(s.n_segments as usize);
     let mut ends = Vec::with_capacity(s.n_segments as usize);
@@ -248,7 +248,7 @@ pub fn decode(
             .ok_or_else(|| bad(prev, format!("phone {i}: code {idx} is not a phone")))?;
         let dur = m.dur[class_of(phone)]
             .get_magnitude(&mut dec)
-            .map_err(|e| bad(prev, format!("phone {i} duration: {e:?}")))?;
+            .map_err(|e| bad(prev, format!("phone {i} duration: {e}")))?;
         let e = (prev as u64).saturating_add(dur);
         if e > n as u64 {
             return Err(bad(
@@ -270,7 +270,7 @@ pub fn decode(
         Some(rs) => Some(rd::decode_from(&mut dec, n, t, rs, start)?),
         None => None,
     };
-    dec.check().map_err(|e| bad(n, format!("{e:?}")))?;
+    dec.check().map_err(|e| bad(n, e.to_string()))?;
     let alignment = build_alignment(&phones, &ends, fps);
     let gen = regen
         .generate(&alignment, n)

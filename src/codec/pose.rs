@@ -168,13 +168,14 @@ pub fn decode(
             let mut prev = [*scale_ref as f64, 0.0, 0.0, 0.0];
             let mut last_q = [0i64; 4];
             let mut models: [IntModel; 4] = Default::default();
-            let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, format!("{e:?}")))?;
+            let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, e.to_string()))?;
             let mut out = Vec::with_capacity(n);
             for k in 0..n {
+                dec.check().map_err(|e| bad(k, e.to_string()))?;
                 for j in 0..4 {
                     let q = models[j]
                         .get(&mut dec, last_q[j].unsigned_abs() as usize)
-                        .map_err(|e| bad(k, format!("{e:?}")))?;
+                        .map_err(|e| bad(k, e.to_string()))?;
                     last_q[j] = q;
                     prev[j] += q as f64 * step[j];
                 }
@@ -183,7 +184,7 @@ pub fn decode(
                 }
                 out.push(Pose::from_array(prev));
             }
-            dec.check().map_err(|e| bad(n, format!("{e:?}")))?;
+            dec.check().map_err(|e| bad(n, e.to_string()))?;
             Ok(out)
         }
     }

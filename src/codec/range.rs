@@ -163,6 +163,21 @@ pub enum RangeError {
     PrefixTooLong,
 }
 
+impl std::fmt::Display for RangeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RangeError::BadStart => f.write_str("the payload does not start with the coder's zero byte"),
+            RangeError::Exhausted { byte_offset } => write!(
+                f,
+                "the coded data ends at payload byte {byte_offset} before the frames do (truncated or damaged)"
+            ),
+            RangeError::PrefixTooLong => {
+                f.write_str("an integer code longer than any valid stream writes (40 bits)")
+            }
+        }
+    }
+}
+
 /// Range decoder over a byte slice.
 #[derive(Debug)]
 pub struct RangeDecoder<'a> {

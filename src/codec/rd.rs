@@ -91,12 +91,19 @@ fn fit_ar2(track: &Track, k: usize) -> (i16, i16) {
 
 /// Settings for step `step`: modes with sd² ≤ Δ²/12 are dropped.
 pub fn settings_for_step(track: &Track, mode_sd: &[f64], step: f64) -> RdSettings {
+    let fits: Vec<(i16, i16)> = (0..track.t).map(|k| fit_ar2(track, k)).collect();
+    settings_with(&fits, mode_sd, step)
+}
+
+fn settings_with(fits: &[(i16, i16)], mode_sd: &[f64], step: f64) -> RdSettings {
     let step = step as f32;
     let theta = (step as f64).powi(2) / 12.0;
     RdSettings {
         step,
-        predictors: (0..track.t)
-            .map(|k| (mode_sd[k] * mode_sd[k] > theta).then(|| fit_ar2(track, k)))
+        predictors: fits
+            .iter()
+            .zip(mode_sd)
+            .map(|(&f, sd)| (sd * sd > theta).then_some(f))
             .collect(),
     }
 }
@@ -167,7 +174,7 @@ fn squared_error(track: &Track, rec: &[f64]) -> f64 {
 
 /// Frames the step search looks at: tracks longer than this are searched on
 /// [`SEARCH_BLOCKS`] evenly spread blocks of consecutive frames, then checked at full length.
-pub const SEARCH_FRAMES: usize = 1600;
+pub const SEARCH_FRAMES: usize = 1000;
 const SEARCH_BLOCKS: usize = 8;
 
 fn search_sample(track: &Track) -> Option<Track> {
@@ -195,9 +202,10 @@ fn search_step(
     budget: f64,
     lambda: f64,
     max_sd: f64,
+    fits: &[(i16, i16)],
 ) -> Option<(f64, f64)> {
     let eval = |ln_step: f64| {
-        let s = settings_for_step(track, mode_sd, ln_step.exp());
+        let s = settings_with(fits, mode_sd, ln_step.exp());
         let (bits, rec) = count_bits(track, &s, lambda);
         (bits, squared_error(track, &rec))
     };
@@ -222,7 +230,7 @@ fn search_step(
             hi = x;
             b_hi = b;
             e_hi = e;
-            if b >= 0.995 * budget {
+            if b >= 0.99 * budget {
                 break;
             }
         } else {
@@ -251,10 +259,12 @@ pub fn encode_at_rate(
     let sample = search_sample(track);
     let probe = sample.as_ref().unwrap_or(track);
     let budget_of = |n: usize| kbps * 1000.0 * n as f64 / fps;
+    // Predictors are fitted on the whole track, once.
+    let fits: Vec<(i16, i16)> = (0..track.t).map(|k| fit_ar2(track, k)).collect();
     let found: Vec<(f64, f64, f64)> = LAMBDAS
         .par_iter()
         .filter_map(|&lambda| {
-            search_step(probe, mode_sd, budget_of(probe.n), lambda, max_sd)
+            search_step(probe, mode_sd, budget_of(probe.n), lambda, max_sd, &fits)
                 .map(|(ln_step, err)| (err, ln_step, lambda))
         })
         .collect();
@@ -265,7 +275,7 @@ pub fn encode_at_rate(
     };
     let budget = budget_of(track.n);
     for _ in 0..8 {
-        let s = settings_for_step(track, mode_sd, ln_step.exp());
+        let s = settings_with(&fits, mode_sd, ln_step.exp());
         let (bytes, rec) = encode(track, &s, lambda);
         let bits = bytes.len() as f64 * 8.0;
         if sample.is_none() || bits <= budget {
@@ -276,7 +286,7 @@ pub fn encode_at_rate(
         let over = (bits - budget) / (active * track.n) as f64;
         ln_step += (over.max(0.002) * std::f64::consts::LN_2).min(1.0);
     }
-    let s = settings_for_step(track, mode_sd, ln_step.exp());
+    let s = settings_with(&fits, mode_sd, ln_step.exp());
     let (bytes, rec) = encode(track, &s, lambda);
     (s, bytes, rec)
 }
@@ -293,14 +303,14 @@ pub fn decode(
         payload: "appearance",
         byte_offset: start,
         frame: 0,
-        what: format!("{e:?}"),
+        what: e.to_string(),
     })?;
     let rec = decode_from(&mut dec, n, t, s, start)?;
     dec.check().map_err(|e| CodecError::Payload {
         payload: "appearance",
         byte_offset: start,
         frame: n,
-        what: format!("{e:?}"),
+        what: e.to_string(),
     })?;
     Ok(rec)
 }
@@ -323,6 +333,13 @@ pub fn decode_from(
     let mut last_q = vec![0i64; t];
     let mut rec = vec![0.0; n * t];
     for i in 0..n {
+        // A damaged frame count must not make the decoder run on past its data for long.
+        dec.check().map_err(|e| CodecError::Payload {
+            payload: "appearance",
+            byte_offset: start,
+            frame: i,
+            what: e.to_string(),
+        })?;
         for k in 0..t {
             let Some((a1, a2)) = coeffs[k] else { continue };
             let r1 = if i >= 1 { rec[(i - 1) * t + k] } else { 0.0 };
@@ -334,7 +351,7 @@ pub fn decode_from(
                     payload: "appearance",
                     byte_offset: start,
                     frame: i,
-                    what: format!("mode {}: {e:?}", k + 1),
+                    what: format!("mode {}: {e}", k + 1),
                 })?;
             last_q[k] = q;
             let v = pred + q as f64 * step;
