@@ -153,15 +153,17 @@ pub fn decode(
                     format!("{} bytes, expected 16 a frame = {}", payload.len(), 16 * n),
                 ));
             }
-            Ok(payload
-                .chunks_exact(16)
-                .map(|c| {
-                    let f = |i: usize| {
-                        f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap()) as f64
-                    };
-                    Pose::from_array([f(0), f(1), f(2), f(3)])
-                })
-                .collect())
+            let mut out = Vec::with_capacity(n);
+            for (k, c) in payload.chunks_exact(16).enumerate() {
+                let f =
+                    |i: usize| f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap()) as f64;
+                let a = [f(0), f(1), f(2), f(3)];
+                if a.iter().any(|v| !v.is_finite()) {
+                    return Err(bad(k, "pose is not finite".into()));
+                }
+                out.push(Pose::from_array(a));
+            }
+            Ok(out)
         }
         PoseCoding::Dpcm { scale_ref } => {
             let step = steps(*scale_ref);
