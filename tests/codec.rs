@@ -154,6 +154,10 @@ fn pose_is_coded_apart_and_cheaply() {
     let s = &enc.stats;
     assert_eq!(s.bits, s.appearance_bits + s.pose_bits + s.header_bits);
     assert!(s.pose_bitrate_bps() < 400.0, "{}", s.pose_bitrate_bps());
+    let j = s.report();
+    assert_eq!(j["mode"], "paper1");
+    assert_eq!(j["frames"], 500);
+    assert_eq!(j["bitrate_bps"].as_f64().unwrap(), s.bitrate_bps());
     let dec = codec::decode(&enc.bytes, &c).unwrap();
     for (a, b) in tr.frames.iter().zip(&dec.params.frames) {
         assert!((a.pose.tx_px - b.pose.tx_px).abs() <= 0.0625 + 1e-9);

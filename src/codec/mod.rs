@@ -161,6 +161,24 @@ impl StreamStats {
         }
     }
 
+    /// The figures `encode` and `decode` print (`--json`): `bitrate_bps`, `pose_bitrate_bps`,
+    /// `bits_per_frame`, `bytes_per_frame`, `frames`, `fps`, `mode`, and the bit counts.
+    pub fn report(&self) -> serde_json::Value {
+        serde_json::json!({
+            "bitrate_bps": self.bitrate_bps(),
+            "pose_bitrate_bps": self.pose_bitrate_bps(),
+            "bits_per_frame": self.bits_per_frame(),
+            "bytes_per_frame": self.bits_per_frame() / 8.0,
+            "frames": self.frames,
+            "fps": self.fps,
+            "mode": self.mode,
+            "bits": self.bits,
+            "appearance_bits": self.appearance_bits,
+            "pose_bits": self.pose_bits,
+            "header_bits": self.header_bits,
+        })
+    }
+
     /// Compression factor of the appearance parameters against 32-bit floats.
     pub fn compression_vs_float32(&self, t: usize) -> f64 {
         (self.frames * t * 32) as f64 / self.appearance_bits.max(1) as f64
