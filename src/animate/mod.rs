@@ -1,2 +1,175 @@
 //! Speech animation: phone models (distributions of c, Δc, Δ²c per phone in context) and the
 //! trajectory generator that turns an `Alignment` into a smooth c(t), with its baselines.
+//!
+//! - `features`: the Δ/Δ² windows shared by training and generation.
+//! - `phone_models`: context-dependent state Gaussians tied by phonetic decision trees.
+//! - `mlpg`: maximum-likelihood parameter generation, a banded solve per dimension.
+//! - `baselines`: steps and a spline through phone-centre targets.
+//! - `evaluate`: the synthesis evaluation of all three generators.
+
+pub mod baselines;
+pub mod evaluate;
+pub mod features;
+pub mod mlpg;
+pub mod phone_models;
+
+pub use evaluate::{evaluate, EvalRow, EvalSentence};
+pub use phone_models::{Context, Gaussian, PhoneModelOptions, PhoneModels, TrainExample};
+
+use crate::model::file::DecodeError;
+use crate::phonetics::Alignment;
+use crate::phonetics::AlignmentError;
+use nalgebra::DVector;
+use std::fmt;
+use std::str::FromStr;
+
+/// Errors of training, loading and generation.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum AnimateError {
+    #[error("{what}: {source}")]
+    Alignment {
+        what: String,
+        source: AlignmentError,
+    },
+    #[error("no training data (expected at least one example with frames of c)")]
+    NoTrainingData,
+    #[error("training example {example}: {found} frames of c, but its alignment covers {expected} frames (expected within one frame)")]
+    FrameCount {
+        example: usize,
+        expected: usize,
+        found: usize,
+    },
+    #[error(
+        "training example {example}, frame {frame}: c has {found} modes (expected {expected})"
+    )]
+    ModeCount {
+        example: usize,
+        frame: usize,
+        expected: usize,
+        found: usize,
+    },
+    #[error("training example {example}, frame {frame}: c is not finite")]
+    NotFinite { example: usize, frame: usize },
+    #[error("frame rate {0} (expected a positive, finite number of frames per second)")]
+    BadFps(f64),
+    #[error("phone model options: {0}")]
+    BadOptions(String),
+    #[error("phone model section: {0}")]
+    BadSection(String),
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+    #[error("unknown generator {0:?} (expected mlpg, steps or spline)")]
+    UnknownGenerator(String),
+    #[error(transparent)]
+    Mlpg(#[from] mlpg::NotPositiveDefinite),
+}
+
+/// How a trajectory is made from the models.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Generator {
+    /// Maximum-likelihood parameter generation with Δ and Δ² (smooth, context-dependent).
+    Mlpg,
+    /// Baseline: each phone's target held as a step.
+    Steps,
+    /// Baseline: a Catmull–Rom spline through the phone-centre targets.
+    Spline,
+}
+
+impl fmt::Display for Generator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Generator::Mlpg => "mlpg",
+            Generator::Steps => "steps",
+            Generator::Spline => "spline",
+        })
+    }
+}
+
+impl FromStr for Generator {
+    type Err = AnimateError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "mlpg" => Ok(Generator::Mlpg),
+            "steps" => Ok(Generator::Steps),
+            "spline" => Ok(Generator::Spline),
+            _ => Err(AnimateError::UnknownGenerator(s.to_string())),
+        }
+    }
+}
+
+/// c for each of `n_frames` frames at `fps` (frame `k` shows time `k / fps`; frames past the
+/// alignment's end show its last phone). Errors on an empty or malformed alignment or a bad
+/// frame rate; never panics.
+pub fn generate(
+    models: &PhoneModels,
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+    g: Generator,
+) -> Result<Vec<DVector<f64>>, AnimateError> {
+    if !(fps > 0.0 && fps.is_finite()) {
+        return Err(AnimateError::BadFps(fps));
+    }
+    phone_models::check_alignment(alignment, "alignment to animate")?;
+    if n_frames == 0 {
+        return Ok(Vec::new());
+    }
+    Ok(match g {
+        Generator::Mlpg => mlpg_trajectory(models, alignment, fps, n_frames)?,
+        Generator::Steps => baselines::steps(models, alignment, fps, n_frames),
+        Generator::Spline => baselines::spline(models, alignment, fps, n_frames),
+    })
+}
+
+/// The state Gaussian shown by each frame.
+fn frame_gaussians<'m>(
+    models: &'m PhoneModels,
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+) -> Vec<&'m Gaussian> {
+    let states = models.states();
+    // One tree walk per segment and state, not per frame.
+    let per_seg: Vec<Vec<&Gaussian>> = (0..alignment.segments.len())
+        .map(|i| {
+            let ctx = Context::of(alignment, i);
+            (0..states).map(|s| models.gaussian(&ctx, s)).collect()
+        })
+        .collect();
+    alignment
+        .frame_segments(fps, n_frames)
+        .into_iter()
+        .enumerate()
+        .map(|(k, seg)| {
+            let st = phone_models::state_at(alignment, seg, k as f64 / fps, states);
+            per_seg[seg][st]
+        })
+        .collect()
+}
+
+fn mlpg_trajectory(
+    models: &PhoneModels,
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+) -> Result<Vec<DVector<f64>>, AnimateError> {
+    let gs = frame_gaussians(models, alignment, fps, n_frames);
+    let n = models.n_modes();
+    let mut out = vec![DVector::zeros(n); n_frames];
+    let mut sys = mlpg::BandedSystem::default();
+    let (mut mean, mut prec) = (vec![[0.0; 3]; n_frames], vec![[0.0; 3]; n_frames]);
+    let mut x = Vec::with_capacity(n_frames);
+    for d in 0..n {
+        for (t, g) in gs.iter().enumerate() {
+            for w in 0..3 {
+                mean[t][w] = g.mean[w * n + d];
+                prec[t][w] = 1.0 / g.var[w * n + d];
+            }
+        }
+        mlpg::generate_1d(&mean, &prec, &mut sys, &mut x)?;
+        for (t, v) in x.iter().enumerate() {
+            out[t][d] = *v;
+        }
+    }
+    Ok(out)
+}

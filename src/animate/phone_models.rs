@@ -1,0 +1,809 @@
+//! Context-dependent phone models: for every sub-phone state of a phone in its triphone
+//! context, a diagonal Gaussian of the observation `[c, Δc, Δ²c]`, tied by phonetic
+//! decision-tree clustering (one tree per state position, as in HTS).
+//!
+//! Each tree starts from every triphone context seen in training and splits greedily on the
+//! question (about the left, centre or right phone: identity, place, manner, height, voicing,
+//! rounding, silence, vowel) with the largest log-likelihood gain. A split is kept only when
+//! both halves hold at least `min_count` frames and the gain beats the minimum-description-
+//! length penalty `mdl_factor · (3·dim) · ln N` (the cost of one more Gaussian's `2·3·dim`
+//! parameters over `N` frames). An unseen triphone — even an unseen centre phone — still
+//! reaches a leaf, by the feature questions, so every alignment can be generated.
+
+use super::features::observations;
+use super::AnimateError;
+use crate::model::file::{ByteReader, ByteWriter};
+use crate::phonetics::{Alignment, Phone};
+use crate::phonetics::{Height, Manner, Place};
+use nalgebra::DVector;
+use std::collections::BTreeMap;
+
+/// Version of the `PHMD` section layout written by [`PhoneModels::write_section`].
+pub const SECTION_VERSION: u32 = 1;
+/// Tag of the section in the model container.
+pub const SECTION_TAG: &[u8; 4] = b"PHMD";
+
+/// One training sentence: its alignment and the c of each frame (frame `k` shows time `k/fps`).
+pub struct TrainExample<'a> {
+    pub alignment: &'a Alignment,
+    pub c: &'a [DVector<f64>],
+}
+
+/// Training settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhoneModelOptions {
+    /// Sub-phone states per phone (3: onset, middle, offset), equal thirds of its duration.
+    pub states: usize,
+    /// Fewest frames a cluster may hold.
+    pub min_count: usize,
+    /// Weight of the MDL penalty (1 is plain MDL; smaller grows bigger trees).
+    pub mdl_factor: f64,
+    /// Variance floor as a fraction of each feature's global variance.
+    pub var_floor_ratio: f64,
+}
+
+impl Default for PhoneModelOptions {
+    fn default() -> Self {
+        PhoneModelOptions {
+            states: 3,
+            min_count: 10,
+            mdl_factor: 1.0,
+            var_floor_ratio: 0.002,
+        }
+    }
+}
+
+/// A phone with its neighbours (`sil` outside the alignment).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Context {
+    pub left: Phone,
+    pub centre: Phone,
+    pub right: Phone,
+}
+
+impl Context {
+    /// The context of segment `i` of `alignment`.
+    pub fn of(alignment: &Alignment, i: usize) -> Context {
+        let s = &alignment.segments;
+        Context {
+            left: if i > 0 { s[i - 1].phone } else { Phone::Sil },
+            centre: s[i].phone,
+            right: s.get(i + 1).map_or(Phone::Sil, |x| x.phone),
+        }
+    }
+}
+
+/// Which phone of the triphone a question asks about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Position {
+    Left,
+    Centre,
+    Right,
+}
+
+/// What a question asks about that phone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Test {
+    Is(Phone),
+    Place(Place),
+    Manner(Manner),
+    Height(Height),
+    Voiced,
+    Rounded,
+    Silence,
+    Vowel,
+}
+
+const PLACES: [Place; 12] = [
+    Place::Bilabial,
+    Place::Labiodental,
+    Place::Dental,
+    Place::Alveolar,
+    Place::Postalveolar,
+    Place::Palatal,
+    Place::Velar,
+    Place::Glottal,
+    Place::Front,
+    Place::Central,
+    Place::Back,
+    Place::None,
+];
+const MANNERS: [Manner; 9] = [
+    Manner::Stop,
+    Manner::Fricative,
+    Manner::Affricate,
+    Manner::Nasal,
+    Manner::Liquid,
+    Manner::Glide,
+    Manner::Vowel,
+    Manner::Diphthong,
+    Manner::Silence,
+];
+const HEIGHTS: [Height; 4] = [Height::High, Height::Mid, Height::Low, Height::NotVowel];
+
+/// A yes/no question about a triphone context.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Question {
+    pub position: Position,
+    pub test: Test,
+}
+
+impl Question {
+    /// The answer for `ctx`.
+    pub fn ask(&self, ctx: &Context) -> bool {
+        let p = match self.position {
+            Position::Left => ctx.left,
+            Position::Centre => ctx.centre,
+            Position::Right => ctx.right,
+        };
+        let f = p.features();
+        match self.test {
+            Test::Is(q) => p == q,
+            Test::Place(x) => f.place == x,
+            Test::Manner(x) => f.manner == x,
+            Test::Height(x) => f.height == x && p.is_vowel(),
+            Test::Voiced => f.voiced,
+            Test::Rounded => f.rounded,
+            Test::Silence => p.is_silence(),
+            Test::Vowel => p.is_vowel(),
+        }
+    }
+
+    /// Every question, in a fixed order (feature questions first, so ties favour them).
+    pub fn all() -> Vec<Question> {
+        let mut tests = vec![Test::Silence, Test::Vowel, Test::Voiced, Test::Rounded];
+        tests.extend(PLACES.iter().map(|&p| Test::Place(p)));
+        tests.extend(MANNERS.iter().map(|&m| Test::Manner(m)));
+        tests.extend(HEIGHTS[..3].iter().map(|&h| Test::Height(h)));
+        tests.extend(Phone::ALL.iter().map(|&p| Test::Is(p)));
+        let mut out = Vec::new();
+        for position in [Position::Centre, Position::Left, Position::Right] {
+            out.extend(tests.iter().map(|&test| Question { position, test }));
+        }
+        out
+    }
+
+    /// A short name such as `C-place-bilabial` or `R-is-sil`.
+    pub fn name(&self) -> String {
+        let pos = match self.position {
+            Position::Left => "L",
+            Position::Centre => "C",
+            Position::Right => "R",
+        };
+        let what = match self.test {
+            Test::Is(p) => format!("is-{p}"),
+            Test::Place(x) => format!("place-{x:?}").to_lowercase(),
+            Test::Manner(x) => format!("manner-{x:?}").to_lowercase(),
+            Test::Height(x) => format!("height-{x:?}").to_lowercase(),
+            Test::Voiced => "voiced".into(),
+            Test::Rounded => "rounded".into(),
+            Test::Silence => "silence".into(),
+            Test::Vowel => "vowel".into(),
+        };
+        format!("{pos}-{what}")
+    }
+
+    fn encode(&self, w: &mut ByteWriter) {
+        w.u8(match self.position {
+            Position::Left => 0,
+            Position::Centre => 1,
+            Position::Right => 2,
+        });
+        let (kind, value) = match self.test {
+            Test::Is(p) => (0, p.index()),
+            Test::Place(x) => (1, PLACES.iter().position(|&y| y == x).unwrap_or(0)),
+            Test::Manner(x) => (2, MANNERS.iter().position(|&y| y == x).unwrap_or(0)),
+            Test::Height(x) => (3, HEIGHTS.iter().position(|&y| y == x).unwrap_or(0)),
+            Test::Voiced => (4, 0),
+            Test::Rounded => (5, 0),
+            Test::Silence => (6, 0),
+            Test::Vowel => (7, 0),
+        };
+        w.u8(kind);
+        w.u8(value as u8);
+    }
+
+    fn decode(r: &mut ByteReader) -> Result<Question, AnimateError> {
+        let bad = |what: String| AnimateError::BadSection(what);
+        let position = match r.u8()? {
+            0 => Position::Left,
+            1 => Position::Centre,
+            2 => Position::Right,
+            x => return Err(bad(format!("question position {x} (expected 0–2)"))),
+        };
+        let (kind, v) = (r.u8()?, r.u8()? as usize);
+        let pick = |n: usize| {
+            if v < n {
+                Ok(v)
+            } else {
+                Err(bad(format!(
+                    "question kind {kind} value {v} (expected < {n})"
+                )))
+            }
+        };
+        let test = match kind {
+            0 => Test::Is(Phone::ALL[pick(Phone::ALL.len())?]),
+            1 => Test::Place(PLACES[pick(PLACES.len())?]),
+            2 => Test::Manner(MANNERS[pick(MANNERS.len())?]),
+            3 => Test::Height(HEIGHTS[pick(HEIGHTS.len())?]),
+            4 => Test::Voiced,
+            5 => Test::Rounded,
+            6 => Test::Silence,
+            7 => Test::Vowel,
+            x => return Err(bad(format!("question kind {x} (expected 0–7)"))),
+        };
+        Ok(Question { position, test })
+    }
+}
+
+/// A diagonal Gaussian of `[c, Δc, Δ²c]` (length `3·n_modes`), and the frames it was fitted to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Gaussian {
+    pub mean: Vec<f64>,
+    pub var: Vec<f64>,
+    pub count: u64,
+}
+
+/// A node of a decision tree; children always follow their parent in `nodes`.
+#[derive(Clone, Debug, PartialEq)]
+enum Node {
+    Split {
+        question: Question,
+        yes: u32,
+        no: u32,
+    },
+    Leaf(u32),
+}
+
+/// One state position's tree; `leaves` index the model's Gaussian pool.
+#[derive(Clone, Debug, PartialEq)]
+struct Tree {
+    nodes: Vec<Node>,
+    /// Distinct triphone contexts seen in training for this state.
+    contexts_seen: u32,
+}
+
+impl Tree {
+    fn leaf(&self, ctx: &Context) -> u32 {
+        let mut at = 0usize;
+        loop {
+            match &self.nodes[at] {
+                Node::Leaf(l) => return *l,
+                Node::Split { question, yes, no } => {
+                    at = if question.ask(ctx) { *yes } else { *no } as usize;
+                }
+            }
+        }
+    }
+
+    fn depth(&self, at: usize) -> usize {
+        match &self.nodes[at] {
+            Node::Leaf(_) => 0,
+            Node::Split { yes, no, .. } => {
+                1 + self.depth(*yes as usize).max(self.depth(*no as usize))
+            }
+        }
+    }
+}
+
+/// Trained phone models: decision trees per state, their Gaussians, and phone durations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhoneModels {
+    n_modes: usize,
+    fps: f64,
+    opts: PhoneModelOptions,
+    frames: u64,
+    trees: Vec<Tree>,
+    gaussians: Vec<Gaussian>,
+    /// Mean duration in seconds and count, per phone (`Phone::index`).
+    durations: Vec<(f64, u32)>,
+}
+
+/// Sufficient statistics of a set of observations.
+#[derive(Clone, Debug)]
+struct Stats {
+    n: f64,
+    sum: Vec<f64>,
+    sumsq: Vec<f64>,
+}
+
+impl Stats {
+    fn new(dim: usize) -> Stats {
+        Stats {
+            n: 0.0,
+            sum: vec![0.0; dim],
+            sumsq: vec![0.0; dim],
+        }
+    }
+    fn add_obs(&mut self, o: &DVector<f64>) {
+        self.n += 1.0;
+        for (d, v) in o.iter().enumerate() {
+            self.sum[d] += v;
+            self.sumsq[d] += v * v;
+        }
+    }
+    fn add(&mut self, o: &Stats) {
+        self.n += o.n;
+        for d in 0..self.sum.len() {
+            self.sum[d] += o.sum[d];
+            self.sumsq[d] += o.sumsq[d];
+        }
+    }
+    fn var(&self, d: usize, floor: f64) -> f64 {
+        let m = self.sum[d] / self.n;
+        (self.sumsq[d] / self.n - m * m).max(floor)
+    }
+    /// Log-likelihood under its own ML diagonal Gaussian, without constant terms.
+    fn loglik(&self, floor: &[f64]) -> f64 {
+        if self.n <= 0.0 {
+            return 0.0;
+        }
+        let s: f64 = (0..self.sum.len())
+            .map(|d| self.var(d, floor[d]).ln())
+            .sum();
+        -0.5 * self.n * s
+    }
+    fn gaussian(&self, floor: &[f64]) -> Gaussian {
+        Gaussian {
+            mean: self.sum.iter().map(|s| s / self.n).collect(),
+            var: (0..self.sum.len()).map(|d| self.var(d, floor[d])).collect(),
+            count: self.n as u64,
+        }
+    }
+}
+
+/// The sub-phone state shown by frame time `t_s` inside `seg` (equal shares of its duration).
+pub fn state_at(alignment: &Alignment, seg: usize, t_s: f64, states: usize) -> usize {
+    let s = &alignment.segments[seg];
+    let dur = s.duration_s();
+    let u = if dur > 0.0 {
+        ((t_s - s.start_s) / dur).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
+    ((u * states as f64) as usize).min(states.saturating_sub(1))
+}
+
+/// Checks an alignment for generation or training.
+pub(crate) fn check_alignment(alignment: &Alignment, what: &str) -> Result<(), AnimateError> {
+    alignment
+        .validate(1e-6)
+        .map_err(|source| AnimateError::Alignment {
+            what: what.to_string(),
+            source,
+        })
+}
+
+struct Builder<'a> {
+    items: &'a [(Context, Stats)],
+    floor: &'a [f64],
+    questions: &'a [Question],
+    min_count: f64,
+    threshold: f64,
+    nodes: Vec<Node>,
+    gaussians: &'a mut Vec<Gaussian>,
+}
+
+impl Builder<'_> {
+    fn total(&self, idx: &[usize]) -> Stats {
+        let mut s = Stats::new(self.floor.len());
+        for &i in idx {
+            s.add(&self.items[i].1);
+        }
+        s
+    }
+
+    /// Builds the subtree over `idx`, returning its node index.
+    fn build(&mut self, idx: Vec<usize>) -> u32 {
+        let parent = self.total(&idx);
+        let base = parent.loglik(self.floor);
+        let mut best: Option<(f64, usize)> = None;
+        for (qi, q) in self.questions.iter().enumerate() {
+            let mut yes = Stats::new(self.floor.len());
+            for &i in &idx {
+                if q.ask(&self.items[i].0) {
+                    yes.add(&self.items[i].1);
+                }
+            }
+            if yes.n < self.min_count || parent.n - yes.n < self.min_count {
+                continue;
+            }
+            let mut no = parent.clone();
+            no.n -= yes.n;
+            for d in 0..no.sum.len() {
+                no.sum[d] -= yes.sum[d];
+                no.sumsq[d] -= yes.sumsq[d];
+            }
+            let gain = yes.loglik(self.floor) + no.loglik(self.floor) - base;
+            if gain > self.threshold && best.is_none_or(|(g, _)| gain > g) {
+                best = Some((gain, qi));
+            }
+        }
+        let at = self.nodes.len();
+        match best {
+            None => {
+                self.gaussians.push(parent.gaussian(self.floor));
+                self.nodes
+                    .push(Node::Leaf((self.gaussians.len() - 1) as u32));
+            }
+            Some((_, qi)) => {
+                let question = self.questions[qi];
+                self.nodes.push(Node::Leaf(0)); // replaced below
+                let (y, n): (Vec<usize>, Vec<usize>) = idx
+                    .into_iter()
+                    .partition(|&i| question.ask(&self.items[i].0));
+                let yes = self.build(y);
+                let no = self.build(n);
+                self.nodes[at] = Node::Split { question, yes, no };
+            }
+        }
+        at as u32
+    }
+}
+
+impl PhoneModels {
+    /// Learns the models from aligned training sentences at `fps`.
+    ///
+    /// Errors: no examples, a bad alignment, c of the wrong length (more than one frame away
+    /// from `alignment.n_frames(fps)`), c vectors of differing lengths, non-finite values.
+    pub fn train(
+        examples: &[TrainExample],
+        fps: f64,
+        opts: &PhoneModelOptions,
+    ) -> Result<Self, AnimateError> {
+        if !(fps > 0.0 && fps.is_finite()) {
+            return Err(AnimateError::BadFps(fps));
+        }
+        if opts.states == 0 || opts.states > 255 {
+            return Err(AnimateError::BadOptions(format!(
+                "states = {} (expected 1–255)",
+                opts.states
+            )));
+        }
+        if examples.is_empty() {
+            return Err(AnimateError::NoTrainingData);
+        }
+        let n_modes = examples[0].c.first().map_or(0, |c| c.len());
+        if n_modes == 0 {
+            return Err(AnimateError::NoTrainingData);
+        }
+        let dim = 3 * n_modes;
+        let mut per_state: Vec<BTreeMap<Context, Stats>> = vec![BTreeMap::new(); opts.states];
+        let mut global = Stats::new(dim);
+        let mut dur_sum = vec![(0.0f64, 0u32); Phone::ALL.len()];
+        for (e, ex) in examples.iter().enumerate() {
+            check_alignment(ex.alignment, &format!("training example {e}"))?;
+            let expected = ex.alignment.n_frames(fps);
+            if ex.c.len().abs_diff(expected) > 1 {
+                return Err(AnimateError::FrameCount {
+                    example: e,
+                    expected,
+                    found: ex.c.len(),
+                });
+            }
+            for (k, c) in ex.c.iter().enumerate() {
+                if c.len() != n_modes {
+                    return Err(AnimateError::ModeCount {
+                        example: e,
+                        frame: k,
+                        expected: n_modes,
+                        found: c.len(),
+                    });
+                }
+                if c.iter().any(|v| !v.is_finite()) {
+                    return Err(AnimateError::NotFinite {
+                        example: e,
+                        frame: k,
+                    });
+                }
+            }
+            for s in &ex.alignment.segments {
+                let d = &mut dur_sum[s.phone.index()];
+                d.0 += s.duration_s();
+                d.1 += 1;
+            }
+            let obs = observations(ex.c);
+            for (k, o) in obs.iter().enumerate() {
+                let t = k as f64 / fps;
+                let Some(seg) = ex.alignment.segment_at(t) else {
+                    continue;
+                };
+                let state = state_at(ex.alignment, seg, t, opts.states);
+                let ctx = Context::of(ex.alignment, seg);
+                per_state[state]
+                    .entry(ctx)
+                    .or_insert_with(|| Stats::new(dim))
+                    .add_obs(o);
+                global.add_obs(o);
+            }
+        }
+        if global.n < 2.0 {
+            return Err(AnimateError::NoTrainingData);
+        }
+        let floor: Vec<f64> = (0..dim)
+            .map(|d| (global.var(d, 0.0) * opts.var_floor_ratio).max(1e-12))
+            .collect();
+        let questions = Question::all();
+        let mut gaussians = Vec::new();
+        let mut trees = Vec::new();
+        for (state, map) in per_state.into_iter().enumerate() {
+            let items: Vec<(Context, Stats)> = map.into_iter().collect();
+            if items.is_empty() {
+                return Err(AnimateError::BadOptions(format!(
+                    "no training frame fell in state {state} of {} (phones are too short for that many states at {fps} frames/s)",
+                    opts.states
+                )));
+            }
+            let n_state: f64 = items.iter().map(|(_, s)| s.n).sum();
+            let mut b = Builder {
+                items: &items,
+                floor: &floor,
+                questions: &questions,
+                min_count: opts.min_count.max(1) as f64,
+                threshold: opts.mdl_factor * dim as f64 * n_state.max(2.0).ln(),
+                nodes: Vec::new(),
+                gaussians: &mut gaussians,
+            };
+            b.build((0..items.len()).collect());
+            trees.push(Tree {
+                nodes: b.nodes,
+                contexts_seen: items.len() as u32,
+            });
+        }
+        let durations = dur_sum
+            .iter()
+            .map(|&(s, n)| if n > 0 { (s / n as f64, n) } else { (0.0, 0) })
+            .collect();
+        Ok(PhoneModels {
+            n_modes,
+            fps,
+            opts: opts.clone(),
+            frames: global.n as u64,
+            trees,
+            gaussians,
+            durations,
+        })
+    }
+
+    /// Length of c the models describe.
+    pub fn n_modes(&self) -> usize {
+        self.n_modes
+    }
+
+    /// Sub-phone states per phone.
+    pub fn states(&self) -> usize {
+        self.trees.len()
+    }
+
+    /// Frame rate of the training data.
+    pub fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    /// The Gaussian of `[c, Δc, Δ²c]` for state `state` of the phone in `ctx`.
+    pub fn gaussian(&self, ctx: &Context, state: usize) -> &Gaussian {
+        let tree = &self.trees[state.min(self.trees.len() - 1)];
+        &self.gaussians[tree.leaf(ctx) as usize]
+    }
+
+    /// Mean training duration of `phone` in seconds; for a phone never seen, the mean over
+    /// seen phones of the same manner, else over all phones.
+    pub fn mean_duration_s(&self, phone: Phone) -> f64 {
+        let (d, n) = self.durations[phone.index()];
+        if n > 0 {
+            return d;
+        }
+        let pool = |keep: &dyn Fn(Phone) -> bool| {
+            let (mut s, mut n) = (0.0, 0u32);
+            for p in Phone::ALL.iter().copied().filter(|&p| keep(p)) {
+                let (d, c) = self.durations[p.index()];
+                s += d * c as f64;
+                n += c;
+            }
+            (n > 0).then(|| s / n as f64)
+        };
+        let manner = phone.features().manner;
+        pool(&|p: Phone| p.features().manner == manner)
+            .or_else(|| pool(&|_| true))
+            .unwrap_or(0.1)
+    }
+
+    /// Encodes the models as the payload of the `PHMD` container section.
+    pub fn write_section(&self) -> Vec<u8> {
+        let mut w = ByteWriter::new();
+        w.u32(SECTION_VERSION);
+        w.u32(self.n_modes as u32);
+        w.f64(self.fps);
+        w.u32(self.opts.states as u32);
+        w.u64(self.opts.min_count as u64);
+        w.f64(self.opts.mdl_factor);
+        w.f64(self.opts.var_floor_ratio);
+        w.u64(self.frames);
+        w.f64s(&self.durations.iter().map(|d| d.0).collect::<Vec<_>>());
+        w.u32s(&self.durations.iter().map(|d| d.1).collect::<Vec<_>>());
+        w.u32(self.trees.len() as u32);
+        for t in &self.trees {
+            w.u32(t.contexts_seen);
+            w.u32(t.nodes.len() as u32);
+            for n in &t.nodes {
+                match n {
+                    Node::Leaf(l) => {
+                        w.u8(0);
+                        w.u32(*l);
+                    }
+                    Node::Split { question, yes, no } => {
+                        w.u8(1);
+                        question.encode(&mut w);
+                        w.u32(*yes);
+                        w.u32(*no);
+                    }
+                }
+            }
+        }
+        w.u32(self.gaussians.len() as u32);
+        for g in &self.gaussians {
+            w.f64s(&g.mean);
+            w.f64s(&g.var);
+            w.u64(g.count);
+        }
+        w.into_bytes()
+    }
+
+    /// Decodes a `PHMD` section, checking every index, length and variance.
+    pub fn read_section(bytes: &[u8]) -> Result<Self, AnimateError> {
+        let bad = |s: String| AnimateError::BadSection(s);
+        let mut r = ByteReader::new(bytes, "PHMD");
+        let version = r.u32()?;
+        if version != SECTION_VERSION {
+            return Err(bad(format!(
+                "version {version}, but this build reads version {SECTION_VERSION}"
+            )));
+        }
+        let n_modes = r.u32()? as usize;
+        let fps = r.f64()?;
+        let states = r.u32()? as usize;
+        let opts = PhoneModelOptions {
+            states,
+            min_count: r.u64()? as usize,
+            mdl_factor: r.f64()?,
+            var_floor_ratio: r.f64()?,
+        };
+        let frames = r.u64()?;
+        let dmeans = r.f64s()?;
+        let dcounts = r.u32s()?;
+        if dmeans.len() != Phone::ALL.len() || dcounts.len() != Phone::ALL.len() {
+            return Err(bad(format!(
+                "{} phone durations (expected {})",
+                dmeans.len(),
+                Phone::ALL.len()
+            )));
+        }
+        let n_trees = r.u32()? as usize;
+        if n_modes == 0 || !(fps > 0.0) || n_trees != states || states == 0 || states > 255 {
+            return Err(bad(format!(
+                "header n_modes {n_modes}, fps {fps}, {n_trees} trees for {states} states"
+            )));
+        }
+        let mut trees = Vec::with_capacity(n_trees);
+        for ti in 0..n_trees {
+            let contexts_seen = r.u32()?;
+            let n_nodes = r.u32()? as usize;
+            if n_nodes == 0 || n_nodes > bytes.len() {
+                return Err(bad(format!("tree {ti} has {n_nodes} nodes")));
+            }
+            let mut nodes = Vec::with_capacity(n_nodes);
+            for ni in 0..n_nodes {
+                nodes.push(match r.u8()? {
+                    0 => Node::Leaf(r.u32()?),
+                    1 => {
+                        let question = Question::decode(&mut r)?;
+                        let (yes, no) = (r.u32()?, r.u32()?);
+                        // Children after their parent: no cycles, every walk ends.
+                        for c in [yes, no] {
+                            if c as usize <= ni || c as usize >= n_nodes {
+                                return Err(bad(format!(
+                                    "tree {ti} node {ni} points to node {c} (expected {}..{n_nodes})",
+                                    ni + 1
+                                )));
+                            }
+                        }
+                        Node::Split { question, yes, no }
+                    }
+                    x => return Err(bad(format!("tree {ti} node {ni} kind {x}"))),
+                });
+            }
+            trees.push(Tree {
+                nodes,
+                contexts_seen,
+            });
+        }
+        let n_g = r.u32()? as usize;
+        if n_g > bytes.len() {
+            return Err(bad(format!("{n_g} Gaussians")));
+        }
+        let mut gaussians = Vec::with_capacity(n_g);
+        for gi in 0..n_g {
+            let mean = r.f64s()?;
+            let var = r.f64s()?;
+            let count = r.u64()?;
+            if mean.len() != 3 * n_modes || var.len() != 3 * n_modes {
+                return Err(bad(format!(
+                    "Gaussian {gi} has {} means and {} variances (expected {})",
+                    mean.len(),
+                    var.len(),
+                    3 * n_modes
+                )));
+            }
+            if mean.iter().any(|m| !m.is_finite())
+                || var.iter().any(|v| !(*v > 0.0 && v.is_finite()))
+            {
+                return Err(bad(format!(
+                    "Gaussian {gi} has a non-finite mean or a non-positive variance"
+                )));
+            }
+            gaussians.push(Gaussian { mean, var, count });
+        }
+        for (ti, t) in trees.iter().enumerate() {
+            for n in &t.nodes {
+                if let Node::Leaf(l) = n {
+                    if *l as usize >= n_g {
+                        return Err(bad(format!("tree {ti} leaf {l} of {n_g} Gaussians")));
+                    }
+                }
+            }
+        }
+        if !r.is_done() {
+            return Err(bad("trailing bytes".into()));
+        }
+        Ok(PhoneModels {
+            n_modes,
+            fps,
+            opts,
+            frames,
+            trees,
+            gaussians,
+            durations: dmeans.into_iter().zip(dcounts).collect(),
+        })
+    }
+
+    /// Figures about the models: frames, contexts seen, clusters and tree depth per state,
+    /// and the first questions asked.
+    pub fn summary(&self) -> serde_json::Value {
+        let per_state: Vec<serde_json::Value> = self
+            .trees
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let leaves = t
+                    .nodes
+                    .iter()
+                    .filter(|n| matches!(n, Node::Leaf(_)))
+                    .count();
+                let root = match &t.nodes[0] {
+                    Node::Split { question, .. } => serde_json::Value::from(question.name()),
+                    Node::Leaf(_) => serde_json::Value::Null,
+                };
+                serde_json::json!({
+                    "state": i,
+                    "contexts_seen": t.contexts_seen,
+                    "clusters": leaves,
+                    "tree_depth": t.depth(0),
+                    "root_question": root,
+                })
+            })
+            .collect();
+        let phones_seen = self.durations.iter().filter(|d| d.1 > 0).count();
+        serde_json::json!({
+            "n_modes": self.n_modes,
+            "fps": self.fps,
+            "states": self.trees.len(),
+            "training_frames": self.frames,
+            "phones_seen": phones_seen,
+            "contexts_seen": self.trees.iter().map(|t| t.contexts_seen as u64).sum::<u64>(),
+            "clusters": self.gaussians.len(),
+            "min_count": self.opts.min_count,
+            "mdl_factor": self.opts.mdl_factor,
+            "per_state": per_state,
+        })
+    }
+}
