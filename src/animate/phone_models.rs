@@ -1,14 +1,19 @@
 //! Context-dependent phone models: for every sub-phone state of a phone in its triphone
 //! context, a diagonal Gaussian of the observation `[c, Δc, Δ²c]`, tied by phonetic
-//! decision-tree clustering (one tree per state position, as in HTS).
+//! decision-tree clustering (one tree per centre phone and state, as in HTK's `TB`).
 //!
-//! Each tree starts from every triphone context seen in training and splits greedily on the
-//! question (about the left, centre or right phone: identity, place, manner, height, voicing,
-//! rounding, silence, vowel) with the largest log-likelihood gain. A split is kept only when
-//! both halves hold at least `min_count` frames and the gain beats the minimum-description-
-//! length penalty `mdl_factor · (3·dim) · ln N` (the cost of one more Gaussian's `2·3·dim`
-//! parameters over `N` frames). An unseen triphone — even an unseen centre phone — still
-//! reaches a leaf, by the feature questions, so every alignment can be generated.
+//! Each tree starts from every triphone context of its phone and state seen in training and
+//! splits greedily on the question about the left or right neighbour (identity, place, manner,
+//! height, voicing, rounding, silence, vowel) with the largest log-likelihood gain. A split is
+//! kept only when both halves hold at least `min_count` frames and the gain beats the
+//! minimum-description-length penalty `mdl_factor · (3·dim) · ln N` (the cost of one more
+//! Gaussian's `2·3·dim` parameters over the tree's `N` frames).
+//!
+//! Trees never mix centre phones, so a critical articulation (the closure of /p b m/) is never
+//! averaged with a phone that does not make it. Fallback where data is thin: an unseen
+//! triphone follows the feature questions to a leaf; a phone (or one of its states) with fewer
+//! than `min_count` training frames uses the tree of the nearest phone by articulatory
+//! features ([`feature_distance`]), so every alignment can be generated.
 
 use super::features::observations;
 use super::AnimateError;
@@ -150,6 +155,7 @@ impl Question {
     }
 
     /// Every question, in a fixed order (feature questions first, so ties favour them).
+    /// Questions about the centre phone are not asked: trees are per centre phone.
     pub fn all() -> Vec<Question> {
         let mut tests = vec![Test::Silence, Test::Vowel, Test::Voiced, Test::Rounded];
         tests.extend(PLACES.iter().map(|&p| Test::Place(p)));
@@ -157,7 +163,7 @@ impl Question {
         tests.extend(HEIGHTS[..3].iter().map(|&h| Test::Height(h)));
         tests.extend(Phone::ALL.iter().map(|&p| Test::Is(p)));
         let mut out = Vec::new();
-        for position in [Position::Centre, Position::Left, Position::Right] {
+        for position in [Position::Left, Position::Right] {
             out.extend(tests.iter().map(|&test| Question { position, test }));
         }
         out
@@ -255,12 +261,16 @@ enum Node {
     Leaf(u32),
 }
 
-/// One state position's tree; `leaves` index the model's Gaussian pool.
+/// The tree of one centre phone's state; its leaves index the model's Gaussian pool.
 #[derive(Clone, Debug, PartialEq)]
 struct Tree {
+    phone: Phone,
+    state: u8,
     nodes: Vec<Node>,
-    /// Distinct triphone contexts seen in training for this state.
+    /// Distinct triphone contexts seen in training.
     contexts_seen: u32,
+    /// Training frames.
+    frames: u64,
 }
 
 impl Tree {
@@ -293,10 +303,50 @@ pub struct PhoneModels {
     fps: f64,
     opts: PhoneModelOptions,
     frames: u64,
+    states: usize,
+    /// Sorted by state, then phone.
     trees: Vec<Tree>,
     gaussians: Vec<Gaussian>,
     /// Mean duration in seconds and count, per phone (`Phone::index`).
     durations: Vec<(f64, u32)>,
+    /// `lookup[state][phone]`: index in `trees` of the tree modelling that phone's state
+    /// (its own, or the nearest phone's by features). Derived from `trees`.
+    lookup: Vec<Vec<u32>>,
+}
+
+/// How different two phones are for backoff: place and manner weigh 3, rounding 2, height
+/// and voicing 1, and silence against speech 20.
+pub fn feature_distance(a: Phone, b: Phone) -> u32 {
+    let (fa, fb) = (a.features(), b.features());
+    3 * (fa.place != fb.place) as u32
+        + 3 * (fa.manner != fb.manner) as u32
+        + 2 * (fa.rounded != fb.rounded) as u32
+        + (fa.height != fb.height) as u32
+        + (fa.voiced != fb.voiced) as u32
+        + 20 * (a.is_silence() != b.is_silence()) as u32
+}
+
+/// For every state and phone, the tree to use: the phone's own, else the nearest phone's by
+/// `feature_distance` (ties to the lower phone index). `None` if a state has no tree.
+fn build_lookup(trees: &[Tree], states: usize) -> Option<Vec<Vec<u32>>> {
+    (0..states)
+        .map(|s| {
+            let own: Vec<(Phone, u32)> = trees
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.state as usize == s)
+                .map(|(i, t)| (t.phone, i as u32))
+                .collect();
+            Phone::ALL
+                .iter()
+                .map(|&p| {
+                    own.iter()
+                        .min_by_key(|(q, _)| (*q != p, feature_distance(p, *q), q.index()))
+                        .map(|&(_, i)| i)
+                })
+                .collect::<Option<Vec<u32>>>()
+        })
+        .collect()
 }
 
 /// Sufficient statistics of a set of observations.
@@ -524,32 +574,45 @@ impl PhoneModels {
             .map(|d| (global.var(d, 0.0) * opts.var_floor_ratio).max(1e-12))
             .collect();
         let questions = Question::all();
+        let min_count = opts.min_count.max(1) as f64;
         let mut gaussians = Vec::new();
         let mut trees = Vec::new();
         for (state, map) in per_state.into_iter().enumerate() {
-            let items: Vec<(Context, Stats)> = map.into_iter().collect();
-            if items.is_empty() {
-                return Err(AnimateError::BadOptions(format!(
-                    "no training frame fell in state {state} of {} (phones are too short for that many states at {fps} frames/s)",
-                    opts.states
-                )));
+            // Contexts grouped by centre phone (BTreeMap order keeps this deterministic).
+            let mut by_phone: BTreeMap<Phone, Vec<(Context, Stats)>> = BTreeMap::new();
+            for (ctx, st) in map {
+                by_phone.entry(ctx.centre).or_default().push((ctx, st));
             }
-            let n_state: f64 = items.iter().map(|(_, s)| s.n).sum();
-            let mut b = Builder {
-                items: &items,
-                floor: &floor,
-                questions: &questions,
-                min_count: opts.min_count.max(1) as f64,
-                threshold: opts.mdl_factor * dim as f64 * n_state.max(2.0).ln(),
-                nodes: Vec::new(),
-                gaussians: &mut gaussians,
-            };
-            b.build((0..items.len()).collect());
-            trees.push(Tree {
-                nodes: b.nodes,
-                contexts_seen: items.len() as u32,
-            });
+            for (phone, items) in by_phone {
+                let n_tree: f64 = items.iter().map(|(_, s)| s.n).sum();
+                if n_tree < min_count {
+                    continue; // too thin: backs off to the nearest phone by features
+                }
+                let mut b = Builder {
+                    items: &items,
+                    floor: &floor,
+                    questions: &questions,
+                    min_count,
+                    threshold: opts.mdl_factor * dim as f64 * n_tree.max(2.0).ln(),
+                    nodes: Vec::new(),
+                    gaussians: &mut gaussians,
+                };
+                b.build((0..items.len()).collect());
+                trees.push(Tree {
+                    phone,
+                    state: state as u8,
+                    nodes: b.nodes,
+                    contexts_seen: items.len() as u32,
+                    frames: n_tree as u64,
+                });
+            }
         }
+        let lookup = build_lookup(&trees, opts.states).ok_or_else(|| {
+            AnimateError::BadOptions(format!(
+                "some state of {} has no phone with {} training frames (too little data, or phones too short for that many states at {fps} frames/s)",
+                opts.states, opts.min_count
+            ))
+        })?;
         let durations = dur_sum
             .iter()
             .map(|&(s, n)| if n > 0 { (s / n as f64, n) } else { (0.0, 0) })
@@ -559,9 +622,11 @@ impl PhoneModels {
             fps,
             opts: opts.clone(),
             frames: global.n as u64,
+            states: opts.states,
             trees,
             gaussians,
             durations,
+            lookup,
         })
     }
 
@@ -572,7 +637,7 @@ impl PhoneModels {
 
     /// Sub-phone states per phone.
     pub fn states(&self) -> usize {
-        self.trees.len()
+        self.states
     }
 
     /// Frame rate of the training data.
@@ -582,7 +647,8 @@ impl PhoneModels {
 
     /// The Gaussian of `[c, Δc, Δ²c]` for state `state` of the phone in `ctx`.
     pub fn gaussian(&self, ctx: &Context, state: usize) -> &Gaussian {
-        let tree = &self.trees[state.min(self.trees.len() - 1)];
+        let state = state.min(self.states - 1);
+        let tree = &self.trees[self.lookup[state][ctx.centre.index()] as usize];
         &self.gaussians[tree.leaf(ctx) as usize]
     }
 
@@ -623,7 +689,10 @@ impl PhoneModels {
         w.u32s(&self.durations.iter().map(|d| d.1).collect::<Vec<_>>());
         w.u32(self.trees.len() as u32);
         for t in &self.trees {
+            w.u8(t.phone.index() as u8);
+            w.u8(t.state);
             w.u32(t.contexts_seen);
+            w.u64(t.frames);
             w.u32(t.nodes.len() as u32);
             for n in &t.nodes {
                 match n {
@@ -679,14 +748,25 @@ impl PhoneModels {
             )));
         }
         let n_trees = r.u32()? as usize;
-        if n_modes == 0 || !(fps > 0.0) || n_trees != states || states == 0 || states > 255 {
+        if n_modes == 0 || !(fps > 0.0) || states == 0 || states > 255 || n_trees > bytes.len() {
             return Err(bad(format!(
                 "header n_modes {n_modes}, fps {fps}, {n_trees} trees for {states} states"
             )));
         }
-        let mut trees = Vec::with_capacity(n_trees);
+        let mut trees: Vec<Tree> = Vec::with_capacity(n_trees);
         for ti in 0..n_trees {
+            let (pi, state) = (r.u8()? as usize, r.u8()?);
+            if pi >= Phone::ALL.len() || state as usize >= states {
+                return Err(bad(format!("tree {ti} for phone {pi} state {state}")));
+            }
+            let phone = Phone::ALL[pi];
+            if let Some(prev) = trees.last() {
+                if (prev.state, prev.phone) >= (state, phone) {
+                    return Err(bad(format!("tree {ti} out of order or repeated")));
+                }
+            }
             let contexts_seen = r.u32()?;
+            let frames = r.u64()?;
             let n_nodes = r.u32()? as usize;
             if n_nodes == 0 || n_nodes > bytes.len() {
                 return Err(bad(format!("tree {ti} has {n_nodes} nodes")));
@@ -713,8 +793,11 @@ impl PhoneModels {
                 });
             }
             trees.push(Tree {
+                phone,
+                state,
                 nodes,
                 contexts_seen,
+                frames,
             });
         }
         let n_g = r.u32()? as usize;
@@ -755,54 +838,68 @@ impl PhoneModels {
         if !r.is_done() {
             return Err(bad("trailing bytes".into()));
         }
+        let lookup =
+            build_lookup(&trees, states).ok_or_else(|| bad("a state without any tree".into()))?;
         Ok(PhoneModels {
             n_modes,
             fps,
             opts,
             frames,
+            states,
             trees,
             gaussians,
             durations: dmeans.into_iter().zip(dcounts).collect(),
+            lookup,
         })
     }
 
-    /// Figures about the models: frames, contexts seen, clusters and tree depth per state,
-    /// and the first questions asked.
+    /// Figures about the models: frames, contexts seen, trees and clusters per state, the
+    /// deepest tree, and which phones back off to another phone's models.
     pub fn summary(&self) -> serde_json::Value {
-        let per_state: Vec<serde_json::Value> = self
-            .trees
-            .iter()
-            .enumerate()
-            .map(|(i, t)| {
-                let leaves = t
-                    .nodes
+        let per_state: Vec<serde_json::Value> = (0..self.states)
+            .map(|s| {
+                let trees: Vec<&Tree> = self
+                    .trees
                     .iter()
-                    .filter(|n| matches!(n, Node::Leaf(_)))
-                    .count();
-                let root = match &t.nodes[0] {
-                    Node::Split { question, .. } => serde_json::Value::from(question.name()),
-                    Node::Leaf(_) => serde_json::Value::Null,
-                };
+                    .filter(|t| t.state as usize == s)
+                    .collect();
+                let leaves: usize = trees
+                    .iter()
+                    .map(|t| {
+                        t.nodes
+                            .iter()
+                            .filter(|n| matches!(n, Node::Leaf(_)))
+                            .count()
+                    })
+                    .sum();
                 serde_json::json!({
-                    "state": i,
-                    "contexts_seen": t.contexts_seen,
+                    "state": s,
+                    "trees": trees.len(),
+                    "contexts_seen": trees.iter().map(|t| t.contexts_seen as u64).sum::<u64>(),
                     "clusters": leaves,
-                    "tree_depth": t.depth(0),
-                    "root_question": root,
+                    "max_tree_depth": trees.iter().map(|t| t.depth(0)).max().unwrap_or(0),
                 })
             })
             .collect();
-        let phones_seen = self.durations.iter().filter(|d| d.1 > 0).count();
+        let backoff: serde_json::Map<String, serde_json::Value> = Phone::ALL
+            .iter()
+            .filter_map(|&p| {
+                let t = &self.trees[self.lookup[self.states / 2][p.index()] as usize];
+                (t.phone != p).then(|| (p.name().to_string(), t.phone.name().into()))
+            })
+            .collect();
         serde_json::json!({
             "n_modes": self.n_modes,
             "fps": self.fps,
-            "states": self.trees.len(),
+            "states": self.states,
             "training_frames": self.frames,
-            "phones_seen": phones_seen,
+            "phones_seen": self.durations.iter().filter(|d| d.1 > 0).count(),
             "contexts_seen": self.trees.iter().map(|t| t.contexts_seen as u64).sum::<u64>(),
+            "trees": self.trees.len(),
             "clusters": self.gaussians.len(),
             "min_count": self.opts.min_count,
             "mdl_factor": self.opts.mdl_factor,
+            "middle_state_backoff": backoff,
             "per_state": per_state,
         })
     }

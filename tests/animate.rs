@@ -1,0 +1,397 @@
+//! Speech animation on a toy coarticulating talker: training, generation, the baselines, the
+//! evaluation, the model section and the errors.
+
+mod toy_talker;
+
+use mouthpiece::animate::{
+    evaluate, generate, AnimateError, EvalRow, EvalSentence, Generator, PhoneModelOptions,
+    PhoneModels, TrainExample,
+};
+use mouthpiece::geometry::landmarks::inner_lip_aperture_px;
+use mouthpiece::{Alignment, Phone, Segment};
+use nalgebra::DVector;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::sync::OnceLock;
+use toy_talker::{FPS, N_MODES};
+
+type Corpus = Vec<(Alignment, Vec<DVector<f64>>)>;
+
+fn train_set() -> &'static (Corpus, PhoneModels) {
+    static SET: OnceLock<(Corpus, PhoneModels)> = OnceLock::new();
+    SET.get_or_init(|| {
+        let corpus = toy_talker::corpus(150, 1);
+        let examples: Vec<TrainExample> = corpus
+            .iter()
+            .map(|(a, c)| TrainExample { alignment: a, c })
+            .collect();
+        let models = PhoneModels::train(&examples, FPS, &PhoneModelOptions::default()).unwrap();
+        (corpus, models)
+    })
+}
+
+fn models() -> &'static PhoneModels {
+    &train_set().1
+}
+
+fn held_out_rows() -> &'static Vec<EvalRow> {
+    static ROWS: OnceLock<Vec<EvalRow>> = OnceLock::new();
+    ROWS.get_or_init(|| {
+        let test = toy_talker::corpus(20, 999);
+        let sentences: Vec<EvalSentence> = test
+            .iter()
+            .map(|(a, c)| EvalSentence {
+                alignment: a,
+                truth_c: c,
+            })
+            .collect();
+        evaluate(
+            models(),
+            &sentences,
+            FPS,
+            &toy_talker::shape_of,
+            Some(&toy_talker::render),
+        )
+    })
+}
+
+fn row(g: &str) -> &'static EvalRow {
+    held_out_rows().iter().find(|r| r.generator == g).unwrap()
+}
+
+fn seg(phone: Phone, start_s: f64, end_s: f64) -> Segment {
+    Segment {
+        phone,
+        start_s,
+        end_s,
+    }
+}
+
+#[test]
+fn mlpg_beats_both_baselines_on_every_metric_of_held_out_sentences() {
+    let (m, st, sp) = (row("mlpg"), row("steps"), row("spline"));
+    eprintln!("{:#?}", held_out_rows());
+    for b in [st, sp] {
+        assert!(
+            m.rmse_c < b.rmse_c,
+            "rmse {} vs {} ({})",
+            m.rmse_c,
+            b.rmse_c,
+            b.generator
+        );
+        assert!(
+            m.mouth_lmd_px < b.mouth_lmd_px,
+            "lmd {} vs {}",
+            m.mouth_lmd_px,
+            b.mouth_lmd_px
+        );
+        assert!(
+            m.aperture_corr > b.aperture_corr,
+            "corr {} vs {}",
+            m.aperture_corr,
+            b.aperture_corr
+        );
+        assert!(m.psnr_db > b.psnr_db, "psnr {} vs {}", m.psnr_db, b.psnr_db);
+    }
+    assert!(
+        m.aperture_corr >= 0.9,
+        "aperture correlation {}",
+        m.aperture_corr
+    );
+    assert!(
+        m.mouth_lmd_px <= 1.5,
+        "mouth landmark error {} px",
+        m.mouth_lmd_px
+    );
+}
+
+#[test]
+fn mlpg_closes_the_lips_in_every_held_out_bilabial() {
+    let m = row("mlpg");
+    assert!(m.bilabial_max_aperture_px.is_finite());
+    assert!(
+        m.bilabial_max_aperture_px <= 1.0,
+        "worst bilabial aperture {} px",
+        m.bilabial_max_aperture_px
+    );
+}
+
+#[test]
+fn bilabial_metric_is_the_worst_of_the_per_segment_minima() {
+    let a = Alignment::new(vec![
+        seg(Phone::Sil, 0.0, 0.12),
+        seg(Phone::M, 0.12, 0.24),
+        seg(Phone::Aa, 0.24, 0.36),
+        seg(Phone::B, 0.36, 0.48),
+    ]);
+    // Frames at 25 fps: 0–2 sil, 3–5 m, 6–8 aa, 9–11 b.
+    let ap = vec![vec![
+        5.0, 5.0, 5.0, 3.0, 0.5, 2.0, 6.0, 6.0, 6.0, 4.0, 1.5, 0.2,
+    ]];
+    let worst = mouthpiece::animate::evaluate::bilabial_max_aperture_px(&[&a], &ap, FPS);
+    assert_eq!(worst, 0.5);
+}
+
+#[test]
+fn section_round_trip_is_exact() {
+    let m = models();
+    let bytes = m.write_section();
+    let back = PhoneModels::read_section(&bytes).unwrap();
+    assert_eq!(&back, m);
+    assert_eq!(back.write_section(), bytes);
+}
+
+#[test]
+fn training_is_deterministic() {
+    let corpus = toy_talker::corpus(20, 5);
+    let ex: Vec<TrainExample> = corpus
+        .iter()
+        .map(|(a, c)| TrainExample { alignment: a, c })
+        .collect();
+    let a = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
+    let b = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
+    assert_eq!(a.write_section(), b.write_section());
+}
+
+#[test]
+fn damaged_sections_are_refused_without_panicking() {
+    let bytes = models().write_section();
+    for cut in [0, 3, 10, bytes.len() / 2, bytes.len() - 1] {
+        assert!(
+            PhoneModels::read_section(&bytes[..cut]).is_err(),
+            "cut at {cut}"
+        );
+    }
+    let mut wrong_version = bytes.clone();
+    wrong_version[0] = 7;
+    let err = PhoneModels::read_section(&wrong_version).unwrap_err();
+    assert!(err.to_string().contains("version 7"), "{err}");
+    // Flip bytes all over: every outcome is an error or a model, never a panic.
+    for i in (0..bytes.len()).step_by(97) {
+        let mut b = bytes.clone();
+        b[i] ^= 0xA5;
+        let _ = PhoneModels::read_section(&b);
+    }
+}
+
+#[test]
+fn unseen_phone_and_unseen_triphones_still_generate() {
+    // `zh` never occurs in the toy corpus; `ng` after `sil` is an unseen context too.
+    let a = Alignment::new(vec![
+        seg(Phone::Sil, 0.0, 0.2),
+        seg(Phone::Ng, 0.2, 0.3),
+        seg(Phone::Zh, 0.3, 0.42),
+        seg(Phone::Uw, 0.42, 0.6),
+        seg(Phone::Zh, 0.6, 0.7),
+        seg(Phone::Sil, 0.7, 0.9),
+    ]);
+    for g in [Generator::Mlpg, Generator::Steps, Generator::Spline] {
+        let c = generate(models(), &a, FPS, a.n_frames(FPS), g).unwrap();
+        assert_eq!(c.len(), a.n_frames(FPS));
+        assert!(c
+            .iter()
+            .all(|v| v.len() == N_MODES && v.iter().all(|x| x.is_finite())));
+    }
+    // `zh` backs off by features to the rounded postalveolars: in the same context it is
+    // more rounded than the unrounded alveolar `z`.
+    let with = |p: Phone| {
+        let mut b = a.clone();
+        b.segments[2].phone = p;
+        let c = generate(models(), &b, FPS, b.n_frames(FPS), Generator::Mlpg).unwrap();
+        (8..=10).map(|k| c[k][1]).sum::<f64>() / 3.0 // the frames showing segment 2
+    };
+    let (zh, z) = (with(Phone::Zh), with(Phone::Z));
+    assert!(zh > z + 0.1, "rounding of zh {zh}, of z {z}");
+}
+
+#[test]
+fn generation_covers_exactly_the_requested_frames() {
+    let (corpus, m) = train_set();
+    let (a, _) = &corpus[0];
+    for n in [1, a.n_frames(FPS), a.n_frames(FPS) + 7] {
+        assert_eq!(generate(m, a, FPS, n, Generator::Mlpg).unwrap().len(), n);
+    }
+    assert!(generate(m, a, FPS, 0, Generator::Spline)
+        .unwrap()
+        .is_empty());
+}
+
+#[test]
+fn mlpg_trajectory_is_smoother_than_steps() {
+    let (corpus, m) = train_set();
+    let (a, _) = &corpus[3];
+    let n = a.n_frames(FPS);
+    let jerk = |c: &[DVector<f64>]| -> f64 {
+        c.windows(3)
+            .map(|w| (&w[2] - 2.0 * &w[1] + &w[0]).norm_squared())
+            .sum()
+    };
+    let ml = generate(m, a, FPS, n, Generator::Mlpg).unwrap();
+    let st = generate(m, a, FPS, n, Generator::Steps).unwrap();
+    assert!(jerk(&ml) < jerk(&st), "{} vs {}", jerk(&ml), jerk(&st));
+}
+
+#[test]
+fn models_are_context_dependent_and_summarised() {
+    let s = models().summary();
+    let clusters = s["clusters"].as_u64().unwrap();
+    let contexts = s["contexts_seen"].as_u64().unwrap();
+    assert!(clusters > 3 * 20, "{s}");
+    assert!(clusters < contexts, "{s}");
+    assert_eq!(s["n_modes"], N_MODES);
+    assert_eq!(s["states"], 3);
+    // Clustering by context pays on held-out sentences: the same data with no splits allowed
+    // (one Gaussian per phone and state: monophones) generates worse trajectories.
+    let (corpus, _) = train_set();
+    let ex: Vec<TrainExample> = corpus
+        .iter()
+        .map(|(a, c)| TrainExample { alignment: a, c })
+        .collect();
+    let mono_opts = PhoneModelOptions {
+        mdl_factor: 1e12,
+        ..PhoneModelOptions::default()
+    };
+    let mono = PhoneModels::train(&ex, FPS, &mono_opts).unwrap();
+    assert_eq!(mono.summary()["clusters"], mono.summary()["trees"]);
+    let test = toy_talker::corpus(20, 999);
+    let sentences: Vec<EvalSentence> = test
+        .iter()
+        .map(|(a, c)| EvalSentence {
+            alignment: a,
+            truth_c: c,
+        })
+        .collect();
+    let mono_rows = evaluate(&mono, &sentences, FPS, &toy_talker::shape_of, None);
+    let (tri, mono_mlpg) = (row("mlpg").rmse_c, mono_rows[0].rmse_c);
+    assert!(
+        tri < mono_mlpg,
+        "triphone rmse {tri}, monophone rmse {mono_mlpg}"
+    );
+}
+
+#[test]
+fn mean_durations_come_from_training_and_back_off_for_unseen_phones() {
+    let m = models();
+    let v = m.mean_duration_s(Phone::Aa);
+    assert!((0.09..0.2).contains(&v), "{v}");
+    let zh = m.mean_duration_s(Phone::Zh);
+    assert!((0.045..0.11).contains(&zh), "{zh}");
+}
+
+#[test]
+fn bad_training_input_gives_clear_errors() {
+    let (corpus, _) = train_set();
+    let (a, c) = &corpus[0];
+    let opts = PhoneModelOptions::default();
+    assert!(matches!(
+        PhoneModels::train(&[], FPS, &opts),
+        Err(AnimateError::NoTrainingData)
+    ));
+    let empty = Alignment::default();
+    let err = PhoneModels::train(
+        &[TrainExample {
+            alignment: &empty,
+            c,
+        }],
+        FPS,
+        &opts,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("alignment is empty"), "{err}");
+    let short = &c[..c.len() / 2];
+    let err = PhoneModels::train(
+        &[TrainExample {
+            alignment: a,
+            c: short,
+        }],
+        FPS,
+        &opts,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, AnimateError::FrameCount { example: 0, .. }),
+        "{err}"
+    );
+    let mut mixed = c.clone();
+    mixed[4] = DVector::zeros(N_MODES + 1);
+    let err = PhoneModels::train(
+        &[TrainExample {
+            alignment: a,
+            c: &mixed,
+        }],
+        FPS,
+        &opts,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            AnimateError::ModeCount {
+                frame: 4,
+                expected: 4,
+                found: 5,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("frame 4"), "{err}");
+    let mut nan = c.clone();
+    nan[2][0] = f64::NAN;
+    assert!(matches!(
+        PhoneModels::train(
+            &[TrainExample {
+                alignment: a,
+                c: &nan
+            }],
+            FPS,
+            &opts
+        ),
+        Err(AnimateError::NotFinite { frame: 2, .. })
+    ));
+    assert!(matches!(
+        PhoneModels::train(&[TrainExample { alignment: a, c }], 0.0, &opts),
+        Err(AnimateError::BadFps(_))
+    ));
+}
+
+#[test]
+fn bad_generation_input_gives_clear_errors() {
+    let m = models();
+    let err = generate(m, &Alignment::default(), FPS, 10, Generator::Mlpg).unwrap_err();
+    assert!(err.to_string().contains("empty"), "{err}");
+    let gap = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.1), seg(Phone::B, 0.2, 0.3)]);
+    let err = generate(m, &gap, FPS, 8, Generator::Mlpg).unwrap_err();
+    assert!(err.to_string().contains("segment 1"), "{err}");
+    let ok = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.3)]);
+    assert!(matches!(
+        generate(m, &ok, f64::NAN, 8, Generator::Steps),
+        Err(AnimateError::BadFps(_))
+    ));
+}
+
+#[test]
+fn generator_names_parse_and_print() {
+    for g in [Generator::Mlpg, Generator::Steps, Generator::Spline] {
+        assert_eq!(g.to_string().parse::<Generator>().unwrap(), g);
+    }
+    let err = "hmm".parse::<Generator>().unwrap_err();
+    assert!(err.to_string().contains("mlpg, steps or spline"), "{err}");
+}
+
+#[test]
+fn toy_talker_closes_its_lips_in_bilabials() {
+    // The truth itself must close, or the closure test above would be meaningless.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let a = toy_talker::alignment_of(
+        &[Phone::Sil, Phone::Aa, Phone::B, Phone::Aa, Phone::Sil],
+        &mut rng,
+    );
+    let c = toy_talker::speak(&a, &mut rng);
+    let frames = mouthpiece::animate::evaluate::bilabial_frames(&a, FPS, c.len());
+    let min = frames[0]
+        .iter()
+        .map(|&k| inner_lip_aperture_px(&toy_talker::shape_of(&c[k])))
+        .fold(f64::INFINITY, f64::min);
+    assert!(min < 0.5, "{min}");
+}
