@@ -239,6 +239,8 @@ fn models_are_context_dependent_and_summarised() {
     assert!(clusters > 3 * 20, "{s}");
     assert!(clusters < contexts, "{s}");
     assert_eq!(s["n_modes"], N_MODES);
+    // The one phone the corpus never has backs off to its nearest neighbour by features.
+    assert_eq!(s["middle_state_backoff"], serde_json::json!({ "zh": "sh" }));
     assert_eq!(s["states"], 3);
     // Clustering by context pays on held-out sentences: the same data with no splits allowed
     // (one Gaussian per phone and state: monophones) generates worse trajectories.
@@ -368,6 +370,8 @@ fn bad_generation_input_gives_clear_errors() {
         generate(m, &ok, f64::NAN, 8, Generator::Steps),
         Err(AnimateError::BadFps(_))
     ));
+    let err = generate(m, &ok, 50.0, 8, Generator::Mlpg).unwrap_err();
+    assert!(matches!(err, AnimateError::FpsMismatch { .. }), "{err}");
 }
 
 #[test]

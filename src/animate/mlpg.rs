@@ -136,11 +136,30 @@ pub fn generate_1d(
     sys.reset(n);
     let static_window = [0.0, 1.0, 0.0];
     for t in 0..n {
-        sys.add(t, &static_window, mean[t][0], precision[t][0]);
-        if n > 1 {
-            sys.add(t, &DELTA_WINDOW, mean[t][1], precision[t][1]);
-            sys.add(t, &DELTA2_WINDOW, mean[t][2], precision[t][2]);
+        let (m, p) = (mean[t], precision[t]);
+        if t == 0 || t + 1 >= n {
+            // Edge frames: padded windows, through the general accumulation.
+            sys.add(t, &static_window, m[0], p[0]);
+            if n > 1 {
+                sys.add(t, &DELTA_WINDOW, m[1], p[1]);
+                sys.add(t, &DELTA2_WINDOW, m[2], p[2]);
+            }
+            continue;
         }
+        // Interior frames: the same sums written out for the windows [-½, 0, ½] and [1, -2, 1].
+        debug_assert_eq!(DELTA_WINDOW, [-0.5, 0.0, 0.5]);
+        debug_assert_eq!(DELTA2_WINDOW, [1.0, -2.0, 1.0]);
+        let (p1q, p2) = (0.25 * p[1], p[2]);
+        sys.d0[t - 1] += p1q + p2;
+        sys.d0[t] += p[0] + 4.0 * p2;
+        sys.d0[t + 1] += p1q + p2;
+        sys.d1[t] -= 2.0 * p2;
+        sys.d1[t + 1] -= 2.0 * p2;
+        sys.d2[t + 1] += p2 - p1q;
+        let (b1, b2) = (0.5 * p[1] * m[1], p2 * m[2]);
+        sys.b[t - 1] += b2 - b1;
+        sys.b[t] += p[0] * m[0] - 2.0 * b2;
+        sys.b[t + 1] += b1 + b2;
     }
     sys.solve(out)
 }

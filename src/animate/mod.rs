@@ -52,6 +52,8 @@ pub enum AnimateError {
     NotFinite { example: usize, frame: usize },
     #[error("frame rate {0} (expected a positive, finite number of frames per second)")]
     BadFps(f64),
+    #[error("asked for {asked} frames/s, but the phone models were trained at {trained} frames/s (their Δ and Δ² are per frame)")]
+    FpsMismatch { asked: f64, trained: f64 },
     #[error("phone model options: {0}")]
     BadOptions(String),
     #[error("phone model section: {0}")]
@@ -98,8 +100,8 @@ impl FromStr for Generator {
 }
 
 /// c for each of `n_frames` frames at `fps` (frame `k` shows time `k / fps`; frames past the
-/// alignment's end show its last phone). Errors on an empty or malformed alignment or a bad
-/// frame rate; never panics.
+/// alignment's end show its last phone). `fps` must be the models' training rate. Errors on
+/// an empty or malformed alignment or a bad frame rate; never panics.
 pub fn generate(
     models: &PhoneModels,
     alignment: &Alignment,
@@ -109,6 +111,12 @@ pub fn generate(
 ) -> Result<Vec<DVector<f64>>, AnimateError> {
     if !(fps > 0.0 && fps.is_finite()) {
         return Err(AnimateError::BadFps(fps));
+    }
+    if (fps - models.fps()).abs() > 1e-9 * fps {
+        return Err(AnimateError::FpsMismatch {
+            asked: fps,
+            trained: models.fps(),
+        });
     }
     phone_models::check_alignment(alignment, "alignment to animate")?;
     if n_frames == 0 {
@@ -153,23 +161,28 @@ fn mlpg_trajectory(
     fps: f64,
     n_frames: usize,
 ) -> Result<Vec<DVector<f64>>, AnimateError> {
+    use rayon::prelude::*;
     let gs = frame_gaussians(models, alignment, fps, n_frames);
     let n = models.n_modes();
-    let mut out = vec![DVector::zeros(n); n_frames];
-    let mut sys = mlpg::BandedSystem::default();
-    let (mut mean, mut prec) = (vec![[0.0; 3]; n_frames], vec![[0.0; 3]; n_frames]);
-    let mut x = Vec::with_capacity(n_frames);
-    for d in 0..n {
-        for (t, g) in gs.iter().enumerate() {
-            for w in 0..3 {
-                mean[t][w] = g.mean[w * n + d];
-                prec[t][w] = 1.0 / g.var[w * n + d];
-            }
-        }
-        mlpg::generate_1d(&mean, &prec, &mut sys, &mut x)?;
-        for (t, v) in x.iter().enumerate() {
-            out[t][d] = *v;
-        }
-    }
-    Ok(out)
+    // Dimensions are independent: one banded solve each, in parallel.
+    let columns: Vec<Vec<f64>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || (mlpg::BandedSystem::default(), Vec::new(), Vec::new()),
+            |(sys, mean, prec), d| {
+                mean.clear();
+                prec.clear();
+                for g in &gs {
+                    let (i0, i1, i2) = (d, n + d, 2 * n + d);
+                    mean.push([g.mean[i0], g.mean[i1], g.mean[i2]]);
+                    prec.push([1.0 / g.var[i0], 1.0 / g.var[i1], 1.0 / g.var[i2]]);
+                }
+                let mut x = Vec::with_capacity(n_frames);
+                mlpg::generate_1d(mean, prec, sys, &mut x).map(|_| x)
+            },
+        )
+        .collect::<Result<_, _>>()?;
+    Ok((0..n_frames)
+        .map(|t| DVector::from_iterator(n, columns.iter().map(|col| col[t])))
+        .collect())
 }
