@@ -399,3 +399,59 @@ fn toy_talker_closes_its_lips_in_bilabials() {
         .fold(f64::INFINITY, f64::min);
     assert!(min < 0.5, "{min}");
 }
+
+#[test]
+fn the_closure_gain_keeps_short_bilabials_closed() {
+    // Without the gain (pure ML), smoothing across a one-frame /p b m/ opens the lips more.
+    let (corpus, _) = train_set();
+    let ex: Vec<TrainExample> = corpus
+        .iter()
+        .map(|(a, c)| TrainExample { alignment: a, c })
+        .collect();
+    let ml_opts = PhoneModelOptions {
+        closure_precision_gain: 1.0,
+        ..PhoneModelOptions::default()
+    };
+    let ml = PhoneModels::train(&ex, FPS, &ml_opts).unwrap();
+    let test = toy_talker::corpus(20, 999);
+    let sentences: Vec<EvalSentence> = test
+        .iter()
+        .map(|(a, c)| EvalSentence {
+            alignment: a,
+            truth_c: c,
+        })
+        .collect();
+    let ml_rows = evaluate(&ml, &sentences, FPS, &toy_talker::shape_of, None);
+    let (with_gain, without) = (
+        row("mlpg").bilabial_max_aperture_px,
+        ml_rows[0].bilabial_max_aperture_px,
+    );
+    assert!(
+        with_gain < without,
+        "with gain {with_gain} px, without {without} px"
+    );
+    let bad = PhoneModelOptions {
+        closure_precision_gain: 0.5,
+        ..PhoneModelOptions::default()
+    };
+    assert!(matches!(
+        PhoneModels::train(&ex, FPS, &bad),
+        Err(AnimateError::BadOptions(_))
+    ));
+}
+
+#[test]
+fn a_short_phone_shows_its_middle_state_at_the_frame_nearest_its_centre() {
+    // A 50 ms /b/ from 0.19 s: frames at 0.20 s (onset third by position) and none other.
+    let a = Alignment::new(vec![
+        seg(Phone::Sil, 0.0, 0.19),
+        seg(Phone::B, 0.19, 0.24),
+        seg(Phone::Aa, 0.24, 0.6),
+    ]);
+    let st = mouthpiece::animate::frame_states(&a, FPS, 15, 3);
+    assert_eq!(st[5], (1, 1));
+    // Long phones keep the proportional split: aa covers frames 6–14, thirds 6–8, 9–11, 12–14.
+    assert_eq!(st[6], (2, 0));
+    assert_eq!(st[10], (2, 1));
+    assert_eq!(st[14], (2, 2));
+}

@@ -129,13 +129,53 @@ pub fn generate(
     })
 }
 
-/// The state Gaussian shown by each frame.
+/// The sub-phone state shown by each frame: equal shares of the phone's duration (as in
+/// training), except that the frame nearest each phone's centre always shows the middle
+/// state. That changes only phones shorter than three frames, whose one or two frames could
+/// otherwise all fall in the onset or offset state: a 40 ms /b/ seen at 25 frames/s must still
+/// show its closure (the critical articulation), not the transition into it.
+pub fn frame_states(
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+    states: usize,
+) -> Vec<(usize, usize)> {
+    let segs = alignment.frame_segments(fps, n_frames);
+    let mut out: Vec<(usize, usize)> = segs
+        .iter()
+        .enumerate()
+        .map(|(k, &seg)| {
+            (
+                seg,
+                phone_models::state_at(alignment, seg, k as f64 / fps, states),
+            )
+        })
+        .collect();
+    let mut k = 0;
+    while k < n_frames {
+        let seg = segs[k];
+        let end = (k..n_frames).find(|&j| segs[j] != seg).unwrap_or(n_frames);
+        let mid_s = alignment.segments[seg].mid_s();
+        let nearest = (k..end)
+            .min_by(|&a, &b| {
+                let da = (a as f64 / fps - mid_s).abs();
+                let db = (b as f64 / fps - mid_s).abs();
+                da.total_cmp(&db)
+            })
+            .unwrap_or(k);
+        out[nearest].1 = states / 2;
+        k = end;
+    }
+    out
+}
+
+/// The state Gaussian shown by each frame, and the gain on its static precision.
 fn frame_gaussians<'m>(
     models: &'m PhoneModels,
     alignment: &Alignment,
     fps: f64,
     n_frames: usize,
-) -> Vec<&'m Gaussian> {
+) -> Vec<(&'m Gaussian, f64)> {
     let states = models.states();
     // One tree walk per segment and state, not per frame.
     let per_seg: Vec<Vec<&Gaussian>> = (0..alignment.segments.len())
@@ -144,13 +184,11 @@ fn frame_gaussians<'m>(
             (0..states).map(|s| models.gaussian(&ctx, s)).collect()
         })
         .collect();
-    alignment
-        .frame_segments(fps, n_frames)
+    frame_states(alignment, fps, n_frames, states)
         .into_iter()
-        .enumerate()
-        .map(|(k, seg)| {
-            let st = phone_models::state_at(alignment, seg, k as f64 / fps, states);
-            per_seg[seg][st]
+        .map(|(seg, st)| {
+            let gain = models.static_precision_gain(alignment.segments[seg].phone, st);
+            (per_seg[seg][st], gain)
         })
         .collect()
 }
@@ -172,10 +210,10 @@ fn mlpg_trajectory(
             |(sys, mean, prec), d| {
                 mean.clear();
                 prec.clear();
-                for g in &gs {
+                for (g, gain) in &gs {
                     let (i0, i1, i2) = (d, n + d, 2 * n + d);
                     mean.push([g.mean[i0], g.mean[i1], g.mean[i2]]);
-                    prec.push([1.0 / g.var[i0], 1.0 / g.var[i1], 1.0 / g.var[i2]]);
+                    prec.push([gain / g.var[i0], 1.0 / g.var[i1], 1.0 / g.var[i2]]);
                 }
                 let mut x = Vec::with_capacity(n_frames);
                 mlpg::generate_1d(mean, prec, sys, &mut x).map(|_| x)

@@ -45,6 +45,10 @@ pub struct PhoneModelOptions {
     pub mdl_factor: f64,
     /// Variance floor as a fraction of each feature's global variance.
     pub var_floor_ratio: f64,
+    /// Factor on the static precision of the middle (closure) state of /p b m/ when
+    /// generating: the closure is a critical articulation that smoothing across a short phone
+    /// must not undershoot. 1 leaves the ML model alone.
+    pub closure_precision_gain: f64,
 }
 
 impl Default for PhoneModelOptions {
@@ -54,6 +58,7 @@ impl Default for PhoneModelOptions {
             min_count: 10,
             mdl_factor: 1.0,
             var_floor_ratio: 0.002,
+            closure_precision_gain: 10.0,
         }
     }
 }
@@ -510,6 +515,12 @@ impl PhoneModels {
                 opts.states
             )));
         }
+        if !(opts.closure_precision_gain >= 1.0 && opts.closure_precision_gain.is_finite()) {
+            return Err(AnimateError::BadOptions(format!(
+                "closure_precision_gain = {} (expected a finite number ≥ 1)",
+                opts.closure_precision_gain
+            )));
+        }
         if examples.is_empty() {
             return Err(AnimateError::NoTrainingData);
         }
@@ -652,6 +663,19 @@ impl PhoneModels {
         &self.gaussians[tree.leaf(ctx) as usize]
     }
 
+    /// The factor on the static precision of `state` of `phone` when generating (see
+    /// [`PhoneModelOptions::closure_precision_gain`]).
+    pub fn static_precision_gain(&self, phone: Phone, state: usize) -> f64 {
+        let f = phone.features();
+        let closure =
+            f.place == Place::Bilabial && matches!(f.manner, Manner::Stop | Manner::Nasal);
+        if closure && state == self.states / 2 {
+            self.opts.closure_precision_gain
+        } else {
+            1.0
+        }
+    }
+
     /// Mean training duration of `phone` in seconds; for a phone never seen, the mean over
     /// seen phones of the same manner, else over all phones.
     pub fn mean_duration_s(&self, phone: Phone) -> f64 {
@@ -684,6 +708,7 @@ impl PhoneModels {
         w.u64(self.opts.min_count as u64);
         w.f64(self.opts.mdl_factor);
         w.f64(self.opts.var_floor_ratio);
+        w.f64(self.opts.closure_precision_gain);
         w.u64(self.frames);
         w.f64s(&self.durations.iter().map(|d| d.0).collect::<Vec<_>>());
         w.u32s(&self.durations.iter().map(|d| d.1).collect::<Vec<_>>());
@@ -736,7 +761,11 @@ impl PhoneModels {
             min_count: r.u64()? as usize,
             mdl_factor: r.f64()?,
             var_floor_ratio: r.f64()?,
+            closure_precision_gain: r.f64()?,
         };
+        if !(opts.closure_precision_gain >= 1.0 && opts.closure_precision_gain.is_finite()) {
+            return Err(bad(format!("closure gain {}", opts.closure_precision_gain)));
+        }
         let frames = r.u64()?;
         let dmeans = r.f64s()?;
         let dcounts = r.u32s()?;
@@ -899,6 +928,7 @@ impl PhoneModels {
             "clusters": self.gaussians.len(),
             "min_count": self.opts.min_count,
             "mdl_factor": self.opts.mdl_factor,
+            "closure_precision_gain": self.opts.closure_precision_gain,
             "middle_state_backoff": backoff,
             "per_state": per_state,
         })

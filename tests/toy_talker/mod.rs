@@ -144,7 +144,7 @@ pub fn alignment_of(phones: &[Phone], rng: &mut ChaCha8Rng) -> Alignment {
         } else if p.is_vowel() {
             (0.09, 0.2)
         } else if is_bilabial(p) {
-            (0.06, 0.12)
+            (0.04, 0.12)
         } else {
             (0.045, 0.11)
         };
