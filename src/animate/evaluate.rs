@@ -12,6 +12,11 @@ use image::RgbImage;
 use nalgebra::DVector;
 use rayon::prelude::*;
 
+/// Maps c to the landmark shape in pixels (the appearance model's shape part and pose).
+pub type ShapeFn = dyn Fn(&DVector<f64>) -> Shape + Sync;
+/// Maps c to a rendered frame.
+pub type RenderFn = dyn Fn(&DVector<f64>) -> RgbImage + Sync;
+
 /// One held-out sentence: its true alignment and the true c of each frame.
 pub struct EvalSentence<'a> {
     pub alignment: &'a Alignment,
@@ -88,8 +93,8 @@ pub fn evaluate(
     models: &PhoneModels,
     sentences: &[EvalSentence],
     fps: f64,
-    shape_of: &(dyn Fn(&DVector<f64>) -> Shape + Sync),
-    render: Option<&(dyn Fn(&DVector<f64>) -> RgbImage + Sync)>,
+    shape_of: &ShapeFn,
+    render: Option<&RenderFn>,
 ) -> Vec<EvalRow> {
     const GENERATORS: [Generator; 3] = [Generator::Mlpg, Generator::Steps, Generator::Spline];
     #[derive(Default)]

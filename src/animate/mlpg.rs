@@ -89,7 +89,7 @@ impl BandedSystem {
                 0.0
             };
             let s = self.d0[t] - l1 * l1 - l2 * l2;
-            if !(s > 0.0) || !s.is_finite() {
+            if !s.is_finite() || s <= 0.0 {
                 return Err(NotPositiveDefinite { frame: t });
             }
             self.d0[t] = s.sqrt();

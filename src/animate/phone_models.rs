@@ -777,7 +777,13 @@ impl PhoneModels {
             )));
         }
         let n_trees = r.u32()? as usize;
-        if n_modes == 0 || !(fps > 0.0) || states == 0 || states > 255 || n_trees > bytes.len() {
+        if n_modes == 0
+            || !fps.is_finite()
+            || fps <= 0.0
+            || states == 0
+            || states > 255
+            || n_trees > bytes.len()
+        {
             return Err(bad(format!(
                 "header n_modes {n_modes}, fps {fps}, {n_trees} trees for {states} states"
             )));
