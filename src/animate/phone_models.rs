@@ -940,3 +940,123 @@ impl PhoneModels {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phonetics::Segment;
+
+    fn seg(phone: Phone, start_s: f64, end_s: f64) -> Segment {
+        Segment {
+            phone,
+            start_s,
+            end_s,
+        }
+    }
+
+    #[test]
+    fn questions_answer_from_the_neighbours_features() {
+        let ctx = Context {
+            left: Phone::W,
+            centre: Phone::Iy,
+            right: Phone::Sp,
+        };
+        let q = |position, test| Question { position, test }.ask(&ctx);
+        assert!(q(Position::Left, Test::Rounded));
+        assert!(q(Position::Left, Test::Place(Place::Bilabial)));
+        assert!(!q(Position::Left, Test::Vowel));
+        assert!(q(Position::Right, Test::Silence));
+        assert!(!q(Position::Right, Test::Is(Phone::Sil)));
+        assert!(q(Position::Centre, Test::Height(Height::High)));
+        // Consonants have no vowel height.
+        assert!(!q(Position::Left, Test::Height(Height::NotVowel)));
+    }
+
+    #[test]
+    fn every_question_survives_encoding() {
+        for q in Question::all() {
+            let mut w = ByteWriter::new();
+            q.encode(&mut w);
+            let bytes = w.into_bytes();
+            let back = Question::decode(&mut ByteReader::new(&bytes, "Q")).unwrap();
+            assert_eq!(back, q, "{}", q.name());
+        }
+    }
+
+    #[test]
+    fn backoff_prefers_the_phone_itself_then_the_nearest_by_features() {
+        assert_eq!(feature_distance(Phone::Zh, Phone::Zh), 0);
+        let nearest = |p: Phone| {
+            Phone::ALL
+                .iter()
+                .copied()
+                .filter(|&q| q != p)
+                .min_by_key(|&q| (feature_distance(p, q), q.index()))
+                .unwrap()
+        };
+        assert_eq!(nearest(Phone::Zh), Phone::Sh);
+        assert_eq!(nearest(Phone::B), Phone::P);
+        assert_eq!(nearest(Phone::Sp), Phone::Sil);
+    }
+
+    #[test]
+    fn states_split_a_phone_into_equal_thirds() {
+        let a = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.3), seg(Phone::Aa, 0.3, 0.6)]);
+        assert_eq!(state_at(&a, 1, 0.31, 3), 0);
+        assert_eq!(state_at(&a, 1, 0.45, 3), 1);
+        assert_eq!(state_at(&a, 1, 0.59, 3), 2);
+        assert_eq!(state_at(&a, 1, 0.9, 3), 2);
+        let ctx = Context::of(&a, 0);
+        assert_eq!((ctx.left, ctx.right), (Phone::Sil, Phone::Aa));
+    }
+
+    #[test]
+    fn a_split_is_taken_only_when_it_pays() {
+        // Two left contexts with clearly different c: the tree splits on the left phone.
+        let mut items = Vec::new();
+        for (left, v) in [(Phone::W, 1.0), (Phone::S, -1.0)] {
+            let mut st = Stats::new(3);
+            for k in 0..40 {
+                st.add_obs(&DVector::from_vec(vec![
+                    v + 0.01 * (k % 3) as f64,
+                    0.0,
+                    0.0,
+                ]));
+            }
+            let ctx = Context {
+                left,
+                centre: Phone::Iy,
+                right: Phone::Sil,
+            };
+            items.push((ctx, st));
+        }
+        let floor = vec![1e-6; 3];
+        let questions = Question::all();
+        let mut gaussians = Vec::new();
+        let mut b = Builder {
+            items: &items,
+            floor: &floor,
+            questions: &questions,
+            min_count: 10.0,
+            threshold: 3.0 * 80f64.ln(),
+            nodes: Vec::new(),
+            gaussians: &mut gaussians,
+        };
+        b.build(vec![0, 1]);
+        assert_eq!(b.nodes.len(), 3);
+        assert_eq!(gaussians.len(), 2);
+        // With a minimum count above either half, it stays one cluster.
+        let mut gaussians = Vec::new();
+        let mut b = Builder {
+            items: &items,
+            floor: &floor,
+            questions: &questions,
+            min_count: 41.0,
+            threshold: 0.0,
+            nodes: Vec::new(),
+            gaussians: &mut gaussians,
+        };
+        b.build(vec![0, 1]);
+        assert_eq!(gaussians.len(), 1);
+    }
+}
