@@ -75,16 +75,17 @@ impl BandedSystem {
     /// Solves `A x = b` in place of a banded Cholesky factorisation; `x` gets the solution.
     pub fn solve(&mut self, x: &mut Vec<f64>) -> Result<(), NotPositiveDefinite> {
         let n = self.d0.len();
-        // Factor: L has diagonal l0, sub-diagonals l1, l2 (overwriting d0, d1, d2).
+        // Factor: L's sub-diagonals overwrite d1, d2 and the *reciprocal* of its diagonal
+        // overwrites d0, so the serial recurrences below multiply instead of divide.
         for t in 0..n {
             let l2 = if t >= 2 {
-                self.d2[t] / self.d0[t - 2]
+                self.d2[t] * self.d0[t - 2]
             } else {
                 0.0
             };
             let l1 = if t >= 1 {
                 let prev_l1 = if t >= 2 { self.d1[t - 1] } else { 0.0 };
-                (self.d1[t] - l2 * prev_l1) / self.d0[t - 1]
+                (self.d1[t] - l2 * prev_l1) * self.d0[t - 1]
             } else {
                 0.0
             };
@@ -92,7 +93,7 @@ impl BandedSystem {
             if !s.is_finite() || s <= 0.0 {
                 return Err(NotPositiveDefinite { frame: t });
             }
-            self.d0[t] = s.sqrt();
+            self.d0[t] = 1.0 / s.sqrt();
             self.d1[t] = l1;
             self.d2[t] = l2;
         }
@@ -105,7 +106,7 @@ impl BandedSystem {
             if t >= 2 {
                 v -= self.d2[t] * self.b[t - 2];
             }
-            self.b[t] = v / self.d0[t];
+            self.b[t] = v * self.d0[t];
         }
         // Back substitution Lᵀ x = y.
         x.clear();
@@ -118,7 +119,7 @@ impl BandedSystem {
             if t + 2 < n {
                 v -= self.d2[t + 2] * x[t + 2];
             }
-            x[t] = v / self.d0[t];
+            x[t] = v * self.d0[t];
         }
         Ok(())
     }
