@@ -291,13 +291,15 @@ impl Tree {
         }
     }
 
-    fn depth(&self, at: usize) -> usize {
-        match &self.nodes[at] {
-            Node::Leaf(_) => 0,
-            Node::Split { yes, no, .. } => {
-                1 + self.depth(*yes as usize).max(self.depth(*no as usize))
+    /// Depth of the tree (children follow parents, so one backward pass, no recursion).
+    fn depth(&self) -> usize {
+        let mut d = vec![0usize; self.nodes.len()];
+        for i in (0..self.nodes.len()).rev() {
+            if let Node::Split { yes, no, .. } = &self.nodes[i] {
+                d[i] = 1 + d[*yes as usize].max(d[*no as usize]);
             }
         }
+        d.first().copied().unwrap_or(0)
     }
 }
 
@@ -912,7 +914,7 @@ impl PhoneModels {
                     "trees": trees.len(),
                     "contexts_seen": trees.iter().map(|t| t.contexts_seen as u64).sum::<u64>(),
                     "clusters": leaves,
-                    "max_tree_depth": trees.iter().map(|t| t.depth(0)).max().unwrap_or(0),
+                    "max_tree_depth": trees.iter().map(|t| t.depth()).max().unwrap_or(0),
                 })
             })
             .collect();
