@@ -17,12 +17,6 @@ pub fn clamped(t: usize, offset: isize, n: usize) -> usize {
     (t as isize + offset).clamp(0, n as isize - 1) as usize
 }
 
-/// Applies a 3-tap window centred on frame `t` of a scalar series.
-pub fn apply_window(x: &[f64], t: usize, w: &[f64; 3]) -> f64 {
-    let n = x.len();
-    w[0] * x[clamped(t, -1, n)] + w[1] * x[t] + w[2] * x[clamped(t, 1, n)]
-}
-
 /// The observation vector of every frame: `[c, Δc, Δ²c]` stacked (length `3·dim`).
 pub fn observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
     let n = c.len();
