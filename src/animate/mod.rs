@@ -1,2 +1,226 @@
 //! Speech animation: phone models (distributions of c, Δc, Δ²c per phone in context) and the
 //! trajectory generator that turns an `Alignment` into a smooth c(t), with its baselines.
+//!
+//! - `features`: the Δ/Δ² windows shared by training and generation.
+//! - `phone_models`: context-dependent state Gaussians tied by phonetic decision trees.
+//! - `mlpg`: maximum-likelihood parameter generation, a banded solve per dimension.
+//! - `baselines`: steps and a spline through phone-centre targets.
+//! - `evaluate`: the synthesis evaluation of all three generators.
+
+pub mod baselines;
+pub mod evaluate;
+pub mod features;
+pub mod mlpg;
+pub mod phone_models;
+
+pub use evaluate::{evaluate, EvalRow, EvalSentence};
+pub use phone_models::{Context, Gaussian, PhoneModelOptions, PhoneModels, TrainExample};
+
+use crate::model::file::DecodeError;
+use crate::phonetics::Alignment;
+use crate::phonetics::AlignmentError;
+use nalgebra::DVector;
+use std::fmt;
+use std::str::FromStr;
+
+/// Errors of training, loading and generation.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum AnimateError {
+    #[error("{what}: {source}")]
+    Alignment {
+        what: String,
+        source: AlignmentError,
+    },
+    #[error("no training data (expected at least one example with frames of c)")]
+    NoTrainingData,
+    #[error("training example {example}: {found} frames of c, but its alignment covers {expected} frames (expected within one frame)")]
+    FrameCount {
+        example: usize,
+        expected: usize,
+        found: usize,
+    },
+    #[error(
+        "training example {example}, frame {frame}: c has {found} modes (expected {expected})"
+    )]
+    ModeCount {
+        example: usize,
+        frame: usize,
+        expected: usize,
+        found: usize,
+    },
+    #[error("training example {example}, frame {frame}: c is not finite")]
+    NotFinite { example: usize, frame: usize },
+    #[error("frame rate {0} (expected a positive, finite number of frames per second)")]
+    BadFps(f64),
+    #[error("asked for {asked} frames/s, but the phone models were trained at {trained} frames/s (their Δ and Δ² are per frame)")]
+    FpsMismatch { asked: f64, trained: f64 },
+    #[error("phone model options: {0}")]
+    BadOptions(String),
+    #[error("phone model section: {0}")]
+    BadSection(String),
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+    #[error("unknown generator {0:?} (expected mlpg, steps or spline)")]
+    UnknownGenerator(String),
+    #[error(transparent)]
+    Mlpg(#[from] mlpg::NotPositiveDefinite),
+}
+
+/// How a trajectory is made from the models.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Generator {
+    /// Maximum-likelihood parameter generation with Δ and Δ² (smooth, context-dependent).
+    Mlpg,
+    /// Baseline: each phone's target held as a step.
+    Steps,
+    /// Baseline: a Catmull–Rom spline through the phone-centre targets.
+    Spline,
+}
+
+impl fmt::Display for Generator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Generator::Mlpg => "mlpg",
+            Generator::Steps => "steps",
+            Generator::Spline => "spline",
+        })
+    }
+}
+
+impl FromStr for Generator {
+    type Err = AnimateError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "mlpg" => Ok(Generator::Mlpg),
+            "steps" => Ok(Generator::Steps),
+            "spline" => Ok(Generator::Spline),
+            _ => Err(AnimateError::UnknownGenerator(s.to_string())),
+        }
+    }
+}
+
+/// c for each of `n_frames` frames at `fps` (frame `k` shows time `k / fps`; frames past the
+/// alignment's end show its last phone). `fps` must be the models' training rate. Errors on
+/// an empty or malformed alignment or a bad frame rate; never panics.
+pub fn generate(
+    models: &PhoneModels,
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+    g: Generator,
+) -> Result<Vec<DVector<f64>>, AnimateError> {
+    if !(fps > 0.0 && fps.is_finite()) {
+        return Err(AnimateError::BadFps(fps));
+    }
+    if (fps - models.fps()).abs() > 1e-9 * fps {
+        return Err(AnimateError::FpsMismatch {
+            asked: fps,
+            trained: models.fps(),
+        });
+    }
+    phone_models::check_alignment(alignment, "alignment to animate")?;
+    if n_frames == 0 {
+        return Ok(Vec::new());
+    }
+    Ok(match g {
+        Generator::Mlpg => mlpg_trajectory(models, alignment, fps, n_frames)?,
+        Generator::Steps => baselines::steps(models, alignment, fps, n_frames),
+        Generator::Spline => baselines::spline(models, alignment, fps, n_frames),
+    })
+}
+
+/// The sub-phone state shown by each frame: equal shares of the phone's duration (as in
+/// training), except that the frame nearest each phone's centre always shows the middle
+/// state. That changes only phones shorter than three frames, whose one or two frames could
+/// otherwise all fall in the onset or offset state: a 40 ms /b/ seen at 25 frames/s must still
+/// show its closure (the critical articulation), not the transition into it.
+pub fn frame_states(
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+    states: usize,
+) -> Vec<(usize, usize)> {
+    let segs = alignment.frame_segments(fps, n_frames);
+    let mut out: Vec<(usize, usize)> = segs
+        .iter()
+        .enumerate()
+        .map(|(k, &seg)| {
+            (
+                seg,
+                phone_models::state_at(alignment, seg, k as f64 / fps, states),
+            )
+        })
+        .collect();
+    let mut k = 0;
+    while k < n_frames {
+        let seg = segs[k];
+        let end = (k..n_frames).find(|&j| segs[j] != seg).unwrap_or(n_frames);
+        let mid_s = alignment.segments[seg].mid_s();
+        let nearest = (k..end)
+            .min_by(|&a, &b| {
+                let da = (a as f64 / fps - mid_s).abs();
+                let db = (b as f64 / fps - mid_s).abs();
+                da.total_cmp(&db)
+            })
+            .unwrap_or(k);
+        out[nearest].1 = states / 2;
+        k = end;
+    }
+    out
+}
+
+/// The state Gaussian shown by each frame, and the gain on its static precision.
+fn frame_gaussians<'m>(
+    models: &'m PhoneModels,
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+) -> Vec<(&'m Gaussian, f64)> {
+    let states = models.states();
+    // One tree walk per segment and state, not per frame.
+    let per_seg: Vec<Vec<&Gaussian>> = (0..alignment.segments.len())
+        .map(|i| {
+            let ctx = Context::of(alignment, i);
+            (0..states).map(|s| models.gaussian(&ctx, s)).collect()
+        })
+        .collect();
+    frame_states(alignment, fps, n_frames, states)
+        .into_iter()
+        .map(|(seg, st)| {
+            let gain = models.static_precision_gain(alignment.segments[seg].phone, st);
+            (per_seg[seg][st], gain)
+        })
+        .collect()
+}
+
+fn mlpg_trajectory(
+    models: &PhoneModels,
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+) -> Result<Vec<DVector<f64>>, AnimateError> {
+    use rayon::prelude::*;
+    let gs = frame_gaussians(models, alignment, fps, n_frames);
+    let n = models.n_modes();
+    // Dimensions are independent: one banded solve each, in parallel.
+    let columns: Vec<Vec<f64>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || (mlpg::BandedSystem::default(), Vec::new(), Vec::new()),
+            |(sys, mean, prec), d| {
+                mean.clear();
+                prec.clear();
+                for (g, gain) in &gs {
+                    let (i0, i1, i2) = (d, n + d, 2 * n + d);
+                    mean.push([g.mean[i0], g.mean[i1], g.mean[i2]]);
+                    prec.push([gain / g.var[i0], 1.0 / g.var[i1], 1.0 / g.var[i2]]);
+                }
+                let mut x = Vec::with_capacity(n_frames);
+                mlpg::generate_1d(mean, prec, sys, &mut x).map(|_| x)
+            },
+        )
+        .collect::<Result<_, _>>()?;
+    Ok((0..n_frames)
+        .map(|t| DVector::from_iterator(n, columns.iter().map(|col| col[t])))
+        .collect())
+}
