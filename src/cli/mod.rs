@@ -2,6 +2,8 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod perceptual;
+
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
 #[derive(Parser, Debug)]
 #[command(name = "mouthpiece", version, about)]
@@ -14,6 +16,8 @@ pub struct Cli {
 pub enum Command {
     /// Print the version and the build's capabilities.
     Version,
+    /// The equivalence test: serve its page, analyse its results.
+    Perceptual(perceptual::PerceptualArgs),
 }
 
 /// Runs the parsed command.
@@ -23,5 +27,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Perceptual(args) => perceptual::run(args),
     }
 }

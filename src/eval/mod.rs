@@ -1,4 +1,67 @@
 //! Evaluation: metrics, degradations, the equivalence test (web page + analysis), reports and
 //! plots.
+//!
+//! - [`metrics`]: PSNR, SSIM, region metrics, landmark error, aperture correlation.
+//! - [`degrade`]: the paper's four ways of degrading a reference video on a 0–15 scale.
+//! - [`observer`]: the objective observer, which picks the level a person would.
+//! - [`perceptual`]: the equivalence test — plan, local web page, results file, analysis.
+//! - [`plot`]: line plots with error bars to PNG or SVG, shared by every figure.
 
+pub mod degrade;
 pub mod metrics;
+pub mod observer;
+pub mod perceptual;
+pub mod plot;
+
+pub use degrade::{degrade, Method};
+pub use observer::{observer_level, observer_results, Metric};
+pub use perceptual::analyse::{analyse, Analysis, ModelSummary};
+pub use perceptual::plan::{write_plan, Plan, PlanVideo};
+pub use perceptual::results::{append_result, read_results, write_results, ResultRow};
+pub use perceptual::server::{serve, PerceptualServer};
+pub use plot::{plot_lines, plot_lines_log_x, Series};
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while evaluating.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file was read but its content is not what was expected.
+    #[error("{path}: {message}")]
+    Format { path: PathBuf, message: String },
+    /// The caller asked for something impossible (empty video, bad level, …).
+    #[error("{0}")]
+    Invalid(String),
+    /// An image could not be encoded or decoded.
+    #[error("{path}: image: {message}")]
+    Image { path: PathBuf, message: String },
+    /// Plotting failed.
+    #[error("{path}: plot: {message}")]
+    Plot { path: PathBuf, message: String },
+    /// The web server could not start or failed.
+    #[error("server: {0}")]
+    Server(String),
+}
+
+impl EvalError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> EvalError {
+        EvalError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    pub(crate) fn format(path: impl Into<PathBuf>, message: impl Into<String>) -> EvalError {
+        EvalError::Format {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}

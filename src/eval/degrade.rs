@@ -1,0 +1,312 @@
+//! The paper's four ways of degrading a reference video (section 3): Gaussian spatial blur,
+//! temporal blur, a low-pass morphological filter, and temporal warping. Each takes a level
+//! on the paper's slider scale, 15 = untouched, 0 = worst, degrading monotonically in between.
+
+use image::RgbImage;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::fmt;
+use std::str::FromStr;
+
+/// The top of the slider scale: the reference untouched.
+pub const LEVEL_MAX: f64 = 15.0;
+/// Gaussian blur σ at level 0, as a fraction of the smaller image side.
+pub const BLUR_SIGMA_MAX_FRACTION: f64 = 0.05;
+/// Temporal blur σ at level 0, in frames.
+pub const TEMPORAL_SIGMA_MAX_FRAME: f64 = 4.0;
+/// Largest structuring-element radius at level 0, as a fraction of the smaller image side.
+pub const MORPH_RADIUS_MAX_FRACTION: f64 = 0.04;
+/// Temporal warp at level 0: the largest time jitter, in frames.
+pub const WARP_JITTER_MAX_FRAME: f64 = 3.0;
+/// Temporal warp at level 0: each frame is held for this many frames (the frame rate falls by
+/// this factor).
+pub const WARP_HOLD_PERIOD_FRAME: f64 = 4.0;
+
+/// A way of degrading the reference video.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// Method 1: Gaussian spatial blur of every frame.
+    GaussianBlur,
+    /// Method 2: Gaussian blur along the time axis.
+    TemporalBlur,
+    /// Method 3: alternating open–close by a growing square (a low-pass morphological filter).
+    Morphological,
+    /// Method 4: resampling the time axis with a growing smooth jitter and frame hold.
+    TemporalWarp,
+}
+
+impl Method {
+    /// Every method, in the paper's order.
+    pub const ALL: [Method; 4] = [
+        Method::GaussianBlur,
+        Method::TemporalBlur,
+        Method::Morphological,
+        Method::TemporalWarp,
+    ];
+
+    /// The name used on the command line and in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::GaussianBlur => "blur",
+            Method::TemporalBlur => "temporal-blur",
+            Method::Morphological => "morph",
+            Method::TemporalWarp => "warp",
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Method, String> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.as_str() == s)
+            .ok_or_else(|| {
+                format!("unknown degradation method {s:?} (expected blur, temporal-blur, morph or warp)")
+            })
+    }
+}
+
+/// How strong the degradation is at `level`: 0 at level 15, 1 at level 0 (clamped).
+pub fn strength(level: f64) -> f64 {
+    if level.is_nan() {
+        return 0.0;
+    }
+    ((LEVEL_MAX - level) / LEVEL_MAX).clamp(0.0, 1.0)
+}
+
+/// Degrades `frames` by `method` at `level` (0..=15, 15 = identity). `seed` fixes the random
+/// jitter of the temporal warp (the other methods are not random); the same seed gives the
+/// same jitter pattern at every level, only scaled, so the distortion grows monotonically.
+pub fn degrade(frames: &[RgbImage], method: Method, level: f64, seed: u64) -> Vec<RgbImage> {
+    let s = strength(level);
+    if s == 0.0 || frames.is_empty() {
+        return frames.to_vec();
+    }
+    match method {
+        Method::GaussianBlur => {
+            let side = frames[0].width().min(frames[0].height()) as f64;
+            let sigma = s * BLUR_SIGMA_MAX_FRACTION * side;
+            frames.iter().map(|f| gaussian_blur(f, sigma)).collect()
+        }
+        Method::TemporalBlur => temporal_blur(frames, s * TEMPORAL_SIGMA_MAX_FRAME),
+        Method::Morphological => {
+            let side = frames[0].width().min(frames[0].height()) as f64;
+            let radius = s * MORPH_RADIUS_MAX_FRACTION * side;
+            frames.iter().map(|f| morph_low_pass(f, radius)).collect()
+        }
+        Method::TemporalWarp => {
+            let map = warp_map(frames.len(), s, seed);
+            map.into_iter().map(|k| frames[k].clone()).collect()
+        }
+    }
+}
+
+/// Normalised Gaussian taps for σ (radius ⌈3σ⌉).
+fn gaussian_kernel(sigma: f64) -> Vec<f64> {
+    let r = (3.0 * sigma).ceil().max(1.0) as isize;
+    let k: Vec<f64> = (-r..=r)
+        .map(|i| (-((i * i) as f64) / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let sum: f64 = k.iter().sum();
+    k.into_iter().map(|v| v / sum).collect()
+}
+
+/// One colour plane of an image as f64, for filtering.
+fn planes(img: &RgbImage) -> [Vec<f64>; 3] {
+    let n = (img.width() * img.height()) as usize;
+    let mut out = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    for (i, p) in img.pixels().enumerate() {
+        for c in 0..3 {
+            out[c][i] = p.0[c] as f64;
+        }
+    }
+    out
+}
+
+fn from_planes(w: u32, h: u32, p: &[Vec<f64>; 3]) -> RgbImage {
+    let mut img = RgbImage::new(w, h);
+    for (i, px) in img.pixels_mut().enumerate() {
+        for c in 0..3 {
+            px.0[c] = p[c][i].round().clamp(0.0, 255.0) as u8;
+        }
+    }
+    img
+}
+
+/// Separable Gaussian blur with clamped edges.
+fn gaussian_blur(img: &RgbImage, sigma: f64) -> RgbImage {
+    if sigma < 1e-3 {
+        return img.clone();
+    }
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let k = gaussian_kernel(sigma);
+    let r = (k.len() / 2) as isize;
+    let mut p = planes(img);
+    let mut tmp = vec![0.0; w * h];
+    for plane in p.iter_mut() {
+        for y in 0..h {
+            for x in 0..w {
+                let mut s = 0.0;
+                for (j, kj) in k.iter().enumerate() {
+                    let xx = (x as isize + j as isize - r).clamp(0, w as isize - 1) as usize;
+                    s += kj * plane[y * w + xx];
+                }
+                tmp[y * w + x] = s;
+            }
+        }
+        for y in 0..h {
+            for x in 0..w {
+                let mut s = 0.0;
+                for (j, kj) in k.iter().enumerate() {
+                    let yy = (y as isize + j as isize - r).clamp(0, h as isize - 1) as usize;
+                    s += kj * tmp[yy * w + x];
+                }
+                plane[y * w + x] = s;
+            }
+        }
+    }
+    from_planes(img.width(), img.height(), &p)
+}
+
+/// Gaussian blur along time with clamped ends.
+fn temporal_blur(frames: &[RgbImage], sigma_frame: f64) -> Vec<RgbImage> {
+    if sigma_frame < 1e-3 {
+        return frames.to_vec();
+    }
+    let k = gaussian_kernel(sigma_frame);
+    let r = (k.len() / 2) as isize;
+    let n = frames.len() as isize;
+    (0..n)
+        .map(|t| {
+            let (w, h) = frames[t as usize].dimensions();
+            let mut acc = vec![0.0f64; (w * h * 3) as usize];
+            for (j, kj) in k.iter().enumerate() {
+                let src = &frames[(t + j as isize - r).clamp(0, n - 1) as usize];
+                for (a, v) in acc.iter_mut().zip(src.as_raw()) {
+                    *a += kj * *v as f64;
+                }
+            }
+            let raw = acc
+                .into_iter()
+                .map(|v| v.round().clamp(0.0, 255.0) as u8)
+                .collect();
+            RgbImage::from_raw(w, h, raw).expect("buffer has w*h*3 values")
+        })
+        .collect()
+}
+
+/// Running min (`max == false`) or max over a (2r+1)-square, separably, edges clamped.
+fn square_extreme(plane: &[f64], w: usize, h: usize, r: usize, max: bool) -> Vec<f64> {
+    let pick = |a: f64, b: f64| if max { a.max(b) } else { a.min(b) };
+    let init = if max {
+        f64::NEG_INFINITY
+    } else {
+        f64::INFINITY
+    };
+    let mut tmp = vec![0.0; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let (lo, hi) = (x.saturating_sub(r), (x + r).min(w - 1));
+            tmp[y * w + x] = plane[y * w + lo..=y * w + hi]
+                .iter()
+                .fold(init, |a, &b| pick(a, b));
+        }
+    }
+    let mut out = vec![0.0; w * h];
+    for y in 0..h {
+        let (lo, hi) = (y.saturating_sub(r), (y + r).min(h - 1));
+        for x in 0..w {
+            out[y * w + x] = (lo..=hi).fold(init, |a, yy| pick(a, tmp[yy * w + x]));
+        }
+    }
+    out
+}
+
+/// Open then close by a (2r+1)-square: removes bright then dark detail smaller than the square.
+fn open_close(plane: &[f64], w: usize, h: usize, r: usize) -> Vec<f64> {
+    let opened = square_extreme(&square_extreme(plane, w, h, r, false), w, h, r, true);
+    square_extreme(&square_extreme(&opened, w, h, r, true), w, h, r, false)
+}
+
+/// Alternating sequential open–close filter up to a (possibly fractional) radius: the filter
+/// of radius ⌊r⌋ blended with the one of radius ⌊r⌋ + 1, so the level moves smoothly.
+fn morph_low_pass(img: &RgbImage, radius: f64) -> RgbImage {
+    if radius < 1e-3 {
+        return img.clone();
+    }
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let r0 = radius.floor() as usize;
+    let frac = radius - r0 as f64;
+    let mut out = planes(img);
+    for plane in out.iter_mut() {
+        let mut cur = plane.clone();
+        for r in 1..=r0 {
+            cur = open_close(&cur, w, h, r);
+        }
+        let next = open_close(&cur, w, h, r0 + 1);
+        for i in 0..cur.len() {
+            plane[i] = (1.0 - frac) * cur[i] + frac * next[i];
+        }
+    }
+    from_planes(img.width(), img.height(), &out)
+}
+
+/// The source frame shown at each output frame for a temporal warp of strength `s` (0..=1).
+/// The time axis is first jittered by a smooth wave (three seeded sinusoids, periods 8–40
+/// frames) of amplitude `s · WARP_JITTER_MAX_FRAME`, then pulled back towards the last
+/// multiple of `WARP_HOLD_PERIOD_FRAME` by the fraction `s` (at `s = 1` every frame is held
+/// for the whole period). Each frame's displacement from its own time grows with `s`.
+///
+/// Like every temporal degradation, its effect by a frame metric saturates once the
+/// displacement exceeds the time over which the video changes appreciably.
+pub fn warp_map(n_frames: usize, s: f64, seed: u64) -> Vec<usize> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let waves: Vec<(f64, f64)> = (0..3)
+        .map(|_| {
+            let period = rng.random_range(8.0..40.0);
+            let phase = rng.random_range(0.0..std::f64::consts::TAU);
+            (std::f64::consts::TAU / period, phase)
+        })
+        .collect();
+    let amplitude = s * WARP_JITTER_MAX_FRAME;
+    let last = n_frames.saturating_sub(1) as f64;
+    (0..n_frames)
+        .map(|k| {
+            let t = k as f64;
+            let noise = waves
+                .iter()
+                .map(|(om, ph)| (om * t + ph).sin())
+                .sum::<f64>()
+                / 3.0;
+            let u = t + amplitude * noise;
+            let held = u - s * u.rem_euclid(WARP_HOLD_PERIOD_FRAME);
+            held.round().clamp(0.0, last) as usize
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(m.as_str().parse::<Method>().unwrap(), m);
+        }
+        assert!("sharpen".parse::<Method>().is_err());
+    }
+
+    #[test]
+    fn warp_at_zero_strength_is_the_identity_map() {
+        assert_eq!(warp_map(30, 0.0, 9), (0..30).collect::<Vec<_>>());
+        assert!(warp_map(30, 1.0, 9) != (0..30).collect::<Vec<_>>());
+    }
+}

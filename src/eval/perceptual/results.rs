@@ -1,0 +1,177 @@
+//! The results file of the equivalence test: one CSV line a match, appended and synced as it
+//! happens so a crash loses nothing. People and the objective observer write the same format.
+
+use crate::eval::EvalError;
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::path::Path;
+
+/// The header line of every results file.
+pub const HEADER: &str = "viewer,trial,model,level,unix_time_s,response_s";
+
+/// One match: who, which trial, which model, the slider level chosen, when, and how long the
+/// trial took.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ResultRow {
+    pub viewer: String,
+    pub trial: usize,
+    pub model: String,
+    pub level: f64,
+    pub unix_time_s: f64,
+    pub response_s: f64,
+}
+
+/// Whether `s` can stand in a results file field (non-empty, no comma, quote or line break).
+pub fn valid_name(s: &str) -> bool {
+    !s.is_empty() && s.len() <= 200 && !s.chars().any(|c| c == ',' || c == '"' || c.is_control())
+}
+
+impl ResultRow {
+    /// The row as one CSV line (no newline).
+    pub fn to_line(&self) -> String {
+        format!(
+            "{},{},{},{},{:.3},{:.3}",
+            self.viewer, self.trial, self.model, self.level, self.unix_time_s, self.response_s
+        )
+    }
+
+    fn check(&self) -> Result<(), EvalError> {
+        if !valid_name(&self.viewer) || !valid_name(&self.model) {
+            return Err(EvalError::Invalid(format!(
+                "viewer {:?} / model {:?}: names must be non-empty, without commas, quotes or control characters",
+                self.viewer, self.model
+            )));
+        }
+        if !self.level.is_finite() {
+            return Err(EvalError::Invalid(format!(
+                "level {} is not finite",
+                self.level
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Appends one row to `path` (writing the header first if the file is new or empty) and
+/// syncs it to disk before returning.
+pub fn append_result(path: &Path, row: &ResultRow) -> Result<(), EvalError> {
+    row.check()?;
+    let mut f = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .map_err(|e| EvalError::io(path, e))?;
+    let empty = f.metadata().map_err(|e| EvalError::io(path, e))?.len() == 0;
+    let mut text = String::new();
+    if empty {
+        text.push_str(HEADER);
+        text.push('\n');
+    }
+    text.push_str(&row.to_line());
+    text.push('\n');
+    f.write_all(text.as_bytes())
+        .and_then(|_| f.sync_data())
+        .map_err(|e| EvalError::io(path, e))
+}
+
+/// Writes a whole results file atomically (used by the objective observer).
+pub fn write_results(path: &Path, rows: &[ResultRow]) -> Result<(), EvalError> {
+    for r in rows {
+        r.check()?;
+    }
+    crate::output::write_atomic(path, |w| {
+        writeln!(w, "{HEADER}")?;
+        for r in rows {
+            writeln!(w, "{}", r.to_line())?;
+        }
+        Ok(())
+    })
+    .map_err(|e| EvalError::io(path, e))
+}
+
+/// Reads a results file, naming the line of any malformed row.
+pub fn read_results(path: &Path) -> Result<Vec<ResultRow>, EvalError> {
+    let text = std::fs::read_to_string(path).map_err(|e| EvalError::io(path, e))?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == HEADER => {}
+        Some((_, h)) => {
+            return Err(EvalError::format(
+                path,
+                format!("line 1: expected header {HEADER:?}, found {h:?}"),
+            ))
+        }
+        None => {
+            return Err(EvalError::format(
+                path,
+                "empty file: expected a header line",
+            ))
+        }
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let bad =
+            |what: &str| EvalError::format(path, format!("line {}: {what} in {line:?}", i + 1));
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 6 {
+            return Err(bad(&format!(
+                "expected 6 comma-separated fields, found {}",
+                f.len()
+            )));
+        }
+        let num = |s: &str, name: &str| -> Result<f64, EvalError> {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(&format!("{name} {s:?} is not a number")))
+        };
+        let row = ResultRow {
+            viewer: f[0].to_string(),
+            trial: f[1]
+                .trim()
+                .parse()
+                .map_err(|_| bad(&format!("trial {:?} is not a whole number", f[1])))?,
+            model: f[2].to_string(),
+            level: num(f[3], "level")?,
+            unix_time_s: num(f[4], "unix_time_s")?,
+            response_s: num(f[5], "response_s")?,
+        };
+        if row.viewer.is_empty() || row.model.is_empty() {
+            return Err(bad("empty viewer or model"));
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn appended_rows_read_back() {
+        let dir = std::env::temp_dir().join(format!("mp-results-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.csv");
+        let _ = std::fs::remove_file(&path);
+        let row = |t: usize, l: f64| ResultRow {
+            viewer: "v1".into(),
+            trial: t,
+            model: "t14".into(),
+            level: l,
+            unix_time_s: 1.5,
+            response_s: 2.25,
+        };
+        append_result(&path, &row(0, 7.5)).unwrap();
+        append_result(&path, &row(1, 3.0)).unwrap();
+        assert_eq!(read_results(&path).unwrap(), vec![row(0, 7.5), row(1, 3.0)]);
+        std::fs::write(&path, format!("{HEADER}\nv1,0,t1,abc,0,0\n")).unwrap();
+        let e = read_results(&path).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("level"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
