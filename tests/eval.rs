@@ -415,3 +415,83 @@ fn server_records_matches_and_refuses_bad_ones() {
     let _ = psnr_db;
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn consistency_is_reported_for_every_method_and_metric() {
+    let a = video();
+    let b: Vec<RgbImage> = a.iter().map(image::imageops::flip_horizontal).collect();
+    let mouth = Rect {
+        x0: 16,
+        y0: 34,
+        x1: 48,
+        y1: 56,
+    };
+    let sentence = |v: &Vec<RgbImage>| mouthpiece::eval::ObserverSentence {
+        reference: v.clone(),
+        tests: vec![
+            PlanVideo {
+                model: "t1".into(),
+                frames: degrade(v, Method::GaussianBlur, 5.0, 0),
+            },
+            PlanVideo {
+                model: "t2".into(),
+                frames: degrade(v, Method::GaussianBlur, 12.0, 0),
+            },
+        ],
+        mouth,
+    };
+    let sentences = [sentence(&a), sentence(&b)];
+    let c = mouthpiece::eval::observer_consistency(
+        &sentences,
+        &[Method::GaussianBlur, Method::TemporalWarp],
+        &[Metric::Psnr, Metric::MouthPsnr(Rect::full(1, 1))],
+        0,
+    );
+    assert_eq!(c.len(), 4);
+    let blur_psnr = &c[0];
+    assert_eq!(
+        (blur_psnr.method.as_str(), blur_psnr.metric.as_str()),
+        ("blur", "psnr")
+    );
+    assert!(blur_psnr.mean_sd_level < 0.5, "{blur_psnr:?}");
+    assert!(
+        (blur_psnr.mean_level_by_model[0].1 - 5.0).abs() < 1.0,
+        "{blur_psnr:?}"
+    );
+}
+
+#[test]
+fn analyse_command_prints_one_json_object_and_writes_the_report() {
+    let dir = temp_dir("cli-analyse");
+    let r = dir.join("r.csv");
+    std::fs::write(
+        &r,
+        format!("{HEADER}\nann,0,t1,2,0,0\nann,1,t1,4,0,0\nann,2,t6,9,0,0\n"),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
+        .args(["perceptual", "analyse"])
+        .arg(&r)
+        .arg("-o")
+        .arg(dir.join("report"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["models"][0]["model"], "t1");
+    assert_eq!(v["models"][0]["mean_level"], 3.0);
+    assert!(dir.join("report/quality.svg").is_file() && dir.join("report/quality.png").is_file());
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
+        .args(["perceptual", "analyse", "/nonexistent/r.csv", "-o"])
+        .arg(dir.join("report2"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("/nonexistent/r.csv"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -5,6 +5,7 @@
 use image::RgbImage;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use std::fmt;
 use std::str::FromStr;
 
@@ -93,13 +94,16 @@ pub fn degrade(frames: &[RgbImage], method: Method, level: f64, seed: u64) -> Ve
         Method::GaussianBlur => {
             let side = frames[0].width().min(frames[0].height()) as f64;
             let sigma = s * BLUR_SIGMA_MAX_FRACTION * side;
-            frames.iter().map(|f| gaussian_blur(f, sigma)).collect()
+            frames.par_iter().map(|f| gaussian_blur(f, sigma)).collect()
         }
         Method::TemporalBlur => temporal_blur(frames, s * TEMPORAL_SIGMA_MAX_FRAME),
         Method::Morphological => {
             let side = frames[0].width().min(frames[0].height()) as f64;
             let radius = s * MORPH_RADIUS_MAX_FRACTION * side;
-            frames.iter().map(|f| morph_low_pass(f, radius)).collect()
+            frames
+                .par_iter()
+                .map(|f| morph_low_pass(f, radius))
+                .collect()
         }
         Method::TemporalWarp => {
             let map = warp_map(frames.len(), s, seed);
@@ -202,28 +206,64 @@ fn temporal_blur(frames: &[RgbImage], sigma_frame: f64) -> Vec<RgbImage> {
         .collect()
 }
 
-/// Running min (`max == false`) or max over a (2r+1)-square, separably, edges clamped.
-fn square_extreme(plane: &[f64], w: usize, h: usize, r: usize, max: bool) -> Vec<f64> {
+/// Running min (`max == false`) or max over a window of `2r + 1` values of `line` (the
+/// window cut at the ends), by van Herk / Gil–Werman: a constant number of comparisons per
+/// value whatever `r`.
+fn running_extreme(line: &[f64], r: usize, max: bool, out: &mut [f64]) {
     let pick = |a: f64, b: f64| if max { a.max(b) } else { a.min(b) };
-    let init = if max {
+    let neutral = if max {
         f64::NEG_INFINITY
     } else {
         f64::INFINITY
     };
-    let mut tmp = vec![0.0; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            let (lo, hi) = (x.saturating_sub(r), (x + r).min(w - 1));
-            tmp[y * w + x] = plane[y * w + lo..=y * w + hi]
-                .iter()
-                .fold(init, |a, &b| pick(a, b));
+    let (n, k) = (line.len(), 2 * r + 1);
+    // Padded by r neutral values each side, rounded up to whole blocks of k.
+    let len = (n + 2 * r).div_ceil(k) * k;
+    let at = |i: usize| {
+        if i >= r && i - r < n {
+            line[i - r]
+        } else {
+            neutral
+        }
+    };
+    let mut g = vec![neutral; len];
+    let mut h = vec![neutral; len];
+    for b in (0..len).step_by(k) {
+        g[b] = at(b);
+        for i in b + 1..b + k {
+            g[i] = pick(g[i - 1], at(i));
+        }
+        h[b + k - 1] = at(b + k - 1);
+        for i in (b..b + k - 1).rev() {
+            h[i] = pick(h[i + 1], at(i));
         }
     }
-    let mut out = vec![0.0; w * h];
+    // Output x covers padded indices x ..= x + 2r.
+    for (x, o) in out.iter_mut().enumerate().take(n) {
+        *o = pick(h[x], g[x + 2 * r]);
+    }
+}
+
+/// Running min (`max == false`) or max over a (2r+1)-square, separably, edges cut.
+fn square_extreme(plane: &[f64], w: usize, h: usize, r: usize, max: bool) -> Vec<f64> {
+    let mut tmp = vec![0.0; w * h];
     for y in 0..h {
-        let (lo, hi) = (y.saturating_sub(r), (y + r).min(h - 1));
-        for x in 0..w {
-            out[y * w + x] = (lo..=hi).fold(init, |a, yy| pick(a, tmp[yy * w + x]));
+        running_extreme(
+            &plane[y * w..(y + 1) * w],
+            r,
+            max,
+            &mut tmp[y * w..(y + 1) * w],
+        );
+    }
+    let mut out = vec![0.0; w * h];
+    let (mut col, mut res) = (vec![0.0; h], vec![0.0; h]);
+    for x in 0..w {
+        for y in 0..h {
+            col[y] = tmp[y * w + x];
+        }
+        running_extreme(&col, r, max, &mut res);
+        for y in 0..h {
+            out[y * w + x] = res[y];
         }
     }
     out
@@ -302,6 +342,33 @@ mod tests {
             assert_eq!(m.as_str().parse::<Method>().unwrap(), m);
         }
         assert!("sharpen".parse::<Method>().is_err());
+    }
+
+    #[test]
+    fn running_extreme_matches_the_direct_window() {
+        let line: Vec<f64> = (0..23).map(|i| ((i * 37) % 17) as f64).collect();
+        for r in 0..6 {
+            let mut fast = vec![0.0; line.len()];
+            running_extreme(&line, r, false, &mut fast);
+            let direct: Vec<f64> = (0..line.len())
+                .map(|x| {
+                    let (lo, hi) = (x.saturating_sub(r), (x + r).min(line.len() - 1));
+                    line[lo..=hi].iter().cloned().fold(f64::INFINITY, f64::min)
+                })
+                .collect();
+            assert_eq!(fast, direct, "r = {r}");
+            running_extreme(&line, r, true, &mut fast);
+            let direct_max: Vec<f64> = (0..line.len())
+                .map(|x| {
+                    let (lo, hi) = (x.saturating_sub(r), (x + r).min(line.len() - 1));
+                    line[lo..=hi]
+                        .iter()
+                        .cloned()
+                        .fold(f64::NEG_INFINITY, f64::max)
+                })
+                .collect();
+            assert_eq!(fast, direct_max, "r = {r}");
+        }
     }
 
     #[test]

@@ -14,7 +14,9 @@ pub mod perceptual;
 pub mod plot;
 
 pub use degrade::{degrade, Method};
-pub use observer::{observer_level, observer_results, Metric};
+pub use observer::{
+    observer_consistency, observer_level, observer_results, Consistency, Metric, ObserverSentence,
+};
 pub use perceptual::analyse::{analyse, Analysis, ModelSummary};
 pub use perceptual::plan::{write_plan, Plan, PlanVideo};
 pub use perceptual::results::{append_result, read_results, write_results, ResultRow};

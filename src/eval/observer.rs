@@ -7,6 +7,7 @@ use super::metrics::{self, Rect};
 use super::perceptual::plan::PlanVideo;
 use super::perceptual::results::ResultRow;
 use image::RgbImage;
+use rayon::prelude::*;
 use std::fmt;
 
 /// How the observer measures how far a sequence is from the reference.
@@ -60,6 +61,18 @@ impl Metric {
     }
 }
 
+impl Metric {
+    /// The same kind of metric with its mouth rectangle replaced by `mouth` (whole-frame
+    /// metrics are returned unchanged), for applying one choice across sentences.
+    pub fn with_mouth(self, mouth: Rect) -> Metric {
+        match self {
+            Metric::MouthPsnr(_) => Metric::MouthPsnr(mouth),
+            Metric::MouthSsim(_) => Metric::MouthSsim(mouth),
+            m => m,
+        }
+    }
+}
+
 impl fmt::Display for Metric {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
@@ -82,15 +95,15 @@ pub fn observer_level(
 ) -> f64 {
     let target = metric.distance(reference, test);
     let dist = |level: f64| metric.distance(reference, &degrade(reference, method, level, seed));
-    let top = LEVEL_MAX as i64;
-    let mut above = (LEVEL_MAX, dist(LEVEL_MAX));
-    if target <= above.1 {
+    let top = LEVEL_MAX as usize;
+    // The distance at every whole level, 0..=15, computed in parallel.
+    let grid: Vec<f64> = (0..=top).into_par_iter().map(|l| dist(l as f64)).collect();
+    if target <= grid[top] {
         return LEVEL_MAX;
     }
     for l in (0..top).rev() {
-        let d = dist(l as f64);
-        if d >= target {
-            let (mut lo, mut hi) = (l as f64, above.0);
+        if grid[l] >= target {
+            let (mut lo, mut hi) = (l as f64, (l + 1) as f64);
             for _ in 0..BISECTION_STEPS {
                 let mid = 0.5 * (lo + hi);
                 if dist(mid) >= target {
@@ -101,7 +114,6 @@ pub fn observer_level(
             }
             return 0.5 * (lo + hi);
         }
-        above = (l as f64, d);
     }
     0.0
 }
@@ -128,4 +140,86 @@ pub fn observer_results(
             response_s: 0.0,
         })
         .collect()
+}
+
+/// One sentence for [`observer_consistency`]: its reference video, the test videos (the same
+/// model names in every sentence) and its mouth rectangle.
+pub struct ObserverSentence {
+    pub reference: Vec<RgbImage>,
+    pub tests: Vec<PlanVideo>,
+    pub mouth: Rect,
+}
+
+/// How consistent one observer (method + metric) is across sentences.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Consistency {
+    pub method: String,
+    pub metric: String,
+    /// Per model, the sample s.d. of its level across sentences; then the mean over models.
+    /// Smaller is more consistent (the paper's criterion for preferring method 4).
+    pub mean_sd_level: f64,
+    /// Per model (in the first sentence's order): the mean level across sentences.
+    pub mean_level_by_model: Vec<(String, f64)>,
+}
+
+/// Runs every `method × metric` observer on every sentence and reports, for each, the spread
+/// of a model's level across sentences. Needs at least two sentences for a spread.
+pub fn observer_consistency(
+    sentences: &[ObserverSentence],
+    methods: &[Method],
+    metrics: &[Metric],
+    seed: u64,
+) -> Vec<Consistency> {
+    let models: Vec<String> = sentences
+        .first()
+        .map(|s| s.tests.iter().map(|t| t.model.clone()).collect())
+        .unwrap_or_default();
+    let mut out = Vec::new();
+    for &method in methods {
+        for &metric in metrics {
+            let levels: Vec<Vec<f64>> = models
+                .iter()
+                .map(|m| {
+                    sentences
+                        .iter()
+                        .filter_map(|s| {
+                            let t = s.tests.iter().find(|t| &t.model == m)?;
+                            Some(observer_level(
+                                &s.reference,
+                                &t.frames,
+                                method,
+                                metric.with_mouth(s.mouth),
+                                seed,
+                            ))
+                        })
+                        .collect()
+                })
+                .collect();
+            let sds: Vec<f64> = levels.iter().map(|l| sample_sd(l)).collect();
+            out.push(Consistency {
+                method: method.as_str().to_string(),
+                metric: metric.name().to_string(),
+                mean_sd_level: if sds.is_empty() {
+                    0.0
+                } else {
+                    sds.iter().sum::<f64>() / sds.len() as f64
+                },
+                mean_level_by_model: models
+                    .iter()
+                    .zip(&levels)
+                    .map(|(m, l)| (m.clone(), l.iter().sum::<f64>() / l.len().max(1) as f64))
+                    .collect(),
+            });
+        }
+    }
+    out
+}
+
+/// Sample standard deviation (n − 1); 0 for fewer than two values.
+fn sample_sd(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
 }
