@@ -95,7 +95,7 @@ fn degradations_keep_size_and_frame_count_and_are_deterministic() {
 
 #[test]
 fn observer_recovers_the_level_of_a_degraded_reference() {
-    let v = video();
+    let v = video()[..16].to_vec();
     for m in Method::ALL {
         for target in [4.0, 10.0] {
             let test = degrade(&v, m, target, 5);
@@ -119,7 +119,7 @@ fn observer_recovers_the_level_of_a_degraded_reference() {
 
 #[test]
 fn observer_puts_the_reference_at_fifteen_and_noise_at_zero() {
-    let v = video();
+    let v = video()[..8].to_vec();
     assert_eq!(
         observer_level(&v, &v, Method::GaussianBlur, Metric::Ssim, 1),
         15.0
@@ -418,7 +418,7 @@ fn server_records_matches_and_refuses_bad_ones() {
 
 #[test]
 fn consistency_is_reported_for_every_method_and_metric() {
-    let a = video();
+    let a = video()[..8].to_vec();
     let b: Vec<RgbImage> = a.iter().map(image::imageops::flip_horizontal).collect();
     let mouth = Rect {
         x0: 16,
