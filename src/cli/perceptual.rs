@@ -55,7 +55,7 @@ pub fn run(args: PerceptualArgs) -> anyhow::Result<()> {
                     .join("results.csv")
             });
             let server = PerceptualServer::bind(&plan, port, &results)
-                .with_context(|| format!("cannot serve {}", plan.display()))?;
+                .context("cannot start the equivalence test")?;
             eprintln!(
                 "equivalence test on http://127.0.0.1:{}/ (add ?viewer=NAME); results → {}; Ctrl-C stops",
                 server.port(),

@@ -29,11 +29,10 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
     /// A file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A file was read but its content is not what was expected.
     #[error("{path}: {message}")]
@@ -53,10 +52,10 @@ pub enum EvalError {
 }
 
 impl EvalError {
-    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> EvalError {
+    pub(crate) fn io(path: impl Into<PathBuf>, cause: std::io::Error) -> EvalError {
         EvalError::Io {
             path: path.into(),
-            source,
+            cause,
         }
     }
 

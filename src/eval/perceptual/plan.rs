@@ -17,6 +17,11 @@ pub const PLAN_VERSION: u32 = 1;
 /// The plan's file name inside its folder.
 pub const PLAN_FILE: &str = "plan.json";
 
+/// The slider levels a plan uses unless told otherwise: every whole level 0, 1, …, 15.
+pub fn default_levels() -> Vec<f64> {
+    (0..=LEVEL_MAX as u32).map(f64::from).collect()
+}
+
 /// A test video to be judged: the model's name (as it will appear in results) and its frames.
 pub struct PlanVideo {
     pub model: String,
