@@ -304,12 +304,12 @@ fn bad_results_files_are_reported_with_their_line() {
     let dir = temp_dir("bad-results");
     let p = dir.join("r.csv");
     std::fs::write(&p, "who,what\n").unwrap();
-    assert!(analyse(&[p.clone()])
+    assert!(analyse(std::slice::from_ref(&p))
         .unwrap_err()
         .to_string()
         .contains("line 1"));
     std::fs::write(&p, format!("{HEADER}\nann,0,t1,3,0\n")).unwrap();
-    let e = analyse(&[p.clone()]).unwrap_err().to_string();
+    let e = analyse(std::slice::from_ref(&p)).unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("r.csv"), "{e}");
     std::fs::write(&p, format!("{HEADER}\n")).unwrap();
     assert!(analyse(&[p]).is_err());

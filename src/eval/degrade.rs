@@ -127,8 +127,8 @@ fn planes(img: &RgbImage) -> [Vec<f64>; 3] {
     let n = (img.width() * img.height()) as usize;
     let mut out = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
     for (i, p) in img.pixels().enumerate() {
-        for c in 0..3 {
-            out[c][i] = p.0[c] as f64;
+        for (plane, v) in out.iter_mut().zip(p.0) {
+            plane[i] = v as f64;
         }
     }
     out
@@ -137,8 +137,8 @@ fn planes(img: &RgbImage) -> [Vec<f64>; 3] {
 fn from_planes(w: u32, h: u32, p: &[Vec<f64>; 3]) -> RgbImage {
     let mut img = RgbImage::new(w, h);
     for (i, px) in img.pixels_mut().enumerate() {
-        for c in 0..3 {
-            px.0[c] = p[c][i].round().clamp(0.0, 255.0) as u8;
+        for (v, plane) in px.0.iter_mut().zip(p) {
+            *v = plane[i].round().clamp(0.0, 255.0) as u8;
         }
     }
     img
