@@ -15,7 +15,8 @@ pub mod plot;
 
 pub use degrade::{degrade, Method};
 pub use observer::{
-    observer_consistency, observer_level, observer_results, Consistency, Metric, ObserverSentence,
+    observer_consistency, observer_level, observer_results, Consistency, Metric, ObserverCurve,
+    ObserverSentence,
 };
 pub use perceptual::analyse::{analyse, Analysis, ModelSummary};
 pub use perceptual::plan::{write_plan, Plan, PlanVideo};

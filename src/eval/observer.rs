@@ -79,13 +79,75 @@ impl fmt::Display for Metric {
     }
 }
 
-/// Bisection steps inside the bracketing unit interval (2⁻⁸ of a level).
-const BISECTION_STEPS: usize = 8;
+/// Spacing of the levels at which an [`ObserverCurve`] is sampled.
+pub const CURVE_STEP_LEVEL: f64 = 0.5;
+
+/// The distance of the degraded reference from the reference at levels 0, 0.5, …, 15, for one
+/// reference, method, metric and seed. Built once, it judges any number of test videos at the
+/// cost of one distance each.
+pub struct ObserverCurve<'a> {
+    reference: &'a [RgbImage],
+    metric: Metric,
+    /// `(level, distance)`, ascending in level.
+    samples: Vec<(f64, f64)>,
+}
+
+impl<'a> ObserverCurve<'a> {
+    /// Samples the curve (the degradations run in parallel).
+    pub fn new(reference: &'a [RgbImage], method: Method, metric: Metric, seed: u64) -> Self {
+        let n = (LEVEL_MAX / CURVE_STEP_LEVEL).round() as usize;
+        let samples = (0..=n)
+            .into_par_iter()
+            .map(|i| {
+                let level = i as f64 * CURVE_STEP_LEVEL;
+                let d = metric.distance(reference, &degrade(reference, method, level, seed));
+                (level, d)
+            })
+            .collect();
+        ObserverCurve {
+            reference,
+            metric,
+            samples,
+        }
+    }
+
+    /// The sampled `(level, distance)` pairs.
+    pub fn samples(&self) -> &[(f64, f64)] {
+        &self.samples
+    }
+
+    /// The level whose degraded reference is as far from the reference as `test` is: walking
+    /// down from 15, the first interval where the distance reaches the test's, interpolated
+    /// linearly. Farther than level 0 gives 0; as close as the reference itself gives 15.
+    pub fn level(&self, test: &[RgbImage]) -> f64 {
+        self.level_at_distance(self.metric.distance(self.reference, test))
+    }
+
+    /// As [`Self::level`], for a distance already measured.
+    pub fn level_at_distance(&self, target: f64) -> f64 {
+        let last = self.samples.len() - 1;
+        if target <= self.samples[last].1 {
+            return LEVEL_MAX;
+        }
+        for i in (0..last).rev() {
+            let (lo, dlo) = self.samples[i];
+            let (hi, dhi) = self.samples[i + 1];
+            if dlo >= target {
+                let f = if dlo > dhi {
+                    (dlo - target) / (dlo - dhi)
+                } else {
+                    0.0
+                };
+                return lo + f.clamp(0.0, 1.0) * (hi - lo);
+            }
+        }
+        0.0
+    }
+}
 
 /// The level (0..=15) whose degraded reference is as far from the reference as `test` is,
-/// by `metric`. The distance is sampled at every whole level from 15 down; the first
-/// interval where it reaches the test's distance is refined by bisection. A test farther
-/// than level 0 gives 0; one as close as the reference itself gives 15.
+/// by `metric` (see [`ObserverCurve::level`]). To judge several tests against one reference,
+/// build one [`ObserverCurve`] instead.
 pub fn observer_level(
     reference: &[RgbImage],
     test: &[RgbImage],
@@ -93,29 +155,7 @@ pub fn observer_level(
     metric: Metric,
     seed: u64,
 ) -> f64 {
-    let target = metric.distance(reference, test);
-    let dist = |level: f64| metric.distance(reference, &degrade(reference, method, level, seed));
-    let top = LEVEL_MAX as usize;
-    // The distance at every whole level, 0..=15, computed in parallel.
-    let grid: Vec<f64> = (0..=top).into_par_iter().map(|l| dist(l as f64)).collect();
-    if target <= grid[top] {
-        return LEVEL_MAX;
-    }
-    for l in (0..top).rev() {
-        if grid[l] >= target {
-            let (mut lo, mut hi) = (l as f64, (l + 1) as f64);
-            for _ in 0..BISECTION_STEPS {
-                let mid = 0.5 * (lo + hi);
-                if dist(mid) >= target {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            return 0.5 * (lo + hi);
-        }
-    }
-    0.0
+    ObserverCurve::new(reference, method, metric, seed).level(test)
 }
 
 /// The observer's verdict on each test video, as rows of a results file: viewer `viewer`,
@@ -128,6 +168,7 @@ pub fn observer_results(
     seed: u64,
     viewer: &str,
 ) -> Vec<ResultRow> {
+    let curve = ObserverCurve::new(reference, method, metric, seed);
     tests
         .iter()
         .enumerate()
@@ -135,7 +176,7 @@ pub fn observer_results(
             viewer: viewer.to_string(),
             trial,
             model: t.model.clone(),
-            level: observer_level(reference, &t.frames, method, metric, seed),
+            level: curve.level(&t.frames),
             unix_time_s: 0.0,
             response_s: 0.0,
         })
@@ -177,20 +218,19 @@ pub fn observer_consistency(
     let mut out = Vec::new();
     for &method in methods {
         for &metric in metrics {
+            let curves: Vec<ObserverCurve> = sentences
+                .iter()
+                .map(|s| ObserverCurve::new(&s.reference, method, metric.with_mouth(s.mouth), seed))
+                .collect();
             let levels: Vec<Vec<f64>> = models
                 .iter()
                 .map(|m| {
                     sentences
                         .iter()
-                        .filter_map(|s| {
+                        .zip(&curves)
+                        .filter_map(|(s, c)| {
                             let t = s.tests.iter().find(|t| &t.model == m)?;
-                            Some(observer_level(
-                                &s.reference,
-                                &t.frames,
-                                method,
-                                metric.with_mouth(s.mouth),
-                                seed,
-                            ))
+                            Some(c.level(&t.frames))
                         })
                         .collect()
                 })
@@ -222,4 +262,31 @@ fn sample_sd(v: &[f64]) -> f64 {
     }
     let mean = v.iter().sum::<f64>() / v.len() as f64;
     (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn curve_interpolates_the_first_crossing_below_fifteen() {
+        let reference: Vec<RgbImage> = Vec::new();
+        let curve = ObserverCurve {
+            reference: &reference,
+            metric: Metric::Psnr,
+            // Distance falls with level, but with a bump at level 1.
+            samples: vec![
+                (0.0, 10.0),
+                (1.0, 12.0),
+                (2.0, 6.0),
+                (3.0, 2.0),
+                (15.0, 0.0),
+            ],
+        };
+        assert_eq!(curve.level_at_distance(0.0), 15.0);
+        assert_eq!(curve.level_at_distance(4.0), 2.5);
+        // 11 is first reached walking down at level 1 (12), between 1 and 2.
+        assert!((curve.level_at_distance(11.0) - (1.0 + 1.0 / 6.0)).abs() < 1e-12);
+        assert_eq!(curve.level_at_distance(20.0), 0.0);
+    }
 }
