@@ -208,14 +208,10 @@ fn temporal_blur(frames: &[RgbImage], sigma_frame: f64) -> Vec<RgbImage> {
 
 /// Running min (`max == false`) or max over a window of `2r + 1` values of `line` (the
 /// window cut at the ends), by van Herk / Gil–Werman: a constant number of comparisons per
-/// value whatever `r`.
-fn running_extreme(line: &[f64], r: usize, max: bool, out: &mut [f64]) {
-    let pick = |a: f64, b: f64| if max { a.max(b) } else { a.min(b) };
-    let neutral = if max {
-        f64::NEG_INFINITY
-    } else {
-        f64::INFINITY
-    };
+/// value whatever `r`. Min and max of 8-bit values are exact, so the filter works on bytes.
+fn running_extreme(line: &[u8], r: usize, max: bool, out: &mut [u8]) {
+    let pick = |a: u8, b: u8| if max { a.max(b) } else { a.min(b) };
+    let neutral = if max { u8::MIN } else { u8::MAX };
     let (n, k) = (line.len(), 2 * r + 1);
     // Padded by r neutral values each side, rounded up to whole blocks of k.
     let len = (n + 2 * r).div_ceil(k) * k;
@@ -245,8 +241,8 @@ fn running_extreme(line: &[f64], r: usize, max: bool, out: &mut [f64]) {
 }
 
 /// Running min (`max == false`) or max over a (2r+1)-square, separably, edges cut.
-fn square_extreme(plane: &[f64], w: usize, h: usize, r: usize, max: bool) -> Vec<f64> {
-    let mut tmp = vec![0.0; w * h];
+fn square_extreme(plane: &[u8], w: usize, h: usize, r: usize, max: bool) -> Vec<u8> {
+    let mut tmp = vec![0u8; w * h];
     for y in 0..h {
         running_extreme(
             &plane[y * w..(y + 1) * w],
@@ -255,8 +251,8 @@ fn square_extreme(plane: &[f64], w: usize, h: usize, r: usize, max: bool) -> Vec
             &mut tmp[y * w..(y + 1) * w],
         );
     }
-    let mut out = vec![0.0; w * h];
-    let (mut col, mut res) = (vec![0.0; h], vec![0.0; h]);
+    let mut out = vec![0u8; w * h];
+    let (mut col, mut res) = (vec![0u8; h], vec![0u8; h]);
     for x in 0..w {
         for y in 0..h {
             col[y] = tmp[y * w + x];
@@ -270,7 +266,7 @@ fn square_extreme(plane: &[f64], w: usize, h: usize, r: usize, max: bool) -> Vec
 }
 
 /// Open then close by a (2r+1)-square: removes bright then dark detail smaller than the square.
-fn open_close(plane: &[f64], w: usize, h: usize, r: usize) -> Vec<f64> {
+fn open_close(plane: &[u8], w: usize, h: usize, r: usize) -> Vec<u8> {
     let opened = square_extreme(&square_extreme(plane, w, h, r, false), w, h, r, true);
     square_extreme(&square_extreme(&opened, w, h, r, true), w, h, r, false)
 }
@@ -284,18 +280,18 @@ fn morph_low_pass(img: &RgbImage, radius: f64) -> RgbImage {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let r0 = radius.floor() as usize;
     let frac = radius - r0 as f64;
-    let mut out = planes(img);
-    for plane in out.iter_mut() {
-        let mut cur = plane.clone();
+    let mut out = img.clone();
+    for c in 0..3 {
+        let mut cur: Vec<u8> = img.pixels().map(|p| p.0[c]).collect();
         for r in 1..=r0 {
             cur = open_close(&cur, w, h, r);
         }
         let next = open_close(&cur, w, h, r0 + 1);
-        for i in 0..cur.len() {
-            plane[i] = (1.0 - frac) * cur[i] + frac * next[i];
+        for (i, px) in out.pixels_mut().enumerate() {
+            px.0[c] = ((1.0 - frac) * cur[i] as f64 + frac * next[i] as f64).round() as u8;
         }
     }
-    from_planes(img.width(), img.height(), &out)
+    out
 }
 
 /// The source frame shown at each output frame for a temporal warp of strength `s` (0..=1).
@@ -346,25 +342,22 @@ mod tests {
 
     #[test]
     fn running_extreme_matches_the_direct_window() {
-        let line: Vec<f64> = (0..23).map(|i| ((i * 37) % 17) as f64).collect();
+        let line: Vec<u8> = (0..23).map(|i| ((i * 37) % 17) as u8).collect();
         for r in 0..6 {
-            let mut fast = vec![0.0; line.len()];
+            let mut fast = vec![0u8; line.len()];
             running_extreme(&line, r, false, &mut fast);
-            let direct: Vec<f64> = (0..line.len())
+            let direct: Vec<u8> = (0..line.len())
                 .map(|x| {
                     let (lo, hi) = (x.saturating_sub(r), (x + r).min(line.len() - 1));
-                    line[lo..=hi].iter().cloned().fold(f64::INFINITY, f64::min)
+                    *line[lo..=hi].iter().min().unwrap()
                 })
                 .collect();
             assert_eq!(fast, direct, "r = {r}");
             running_extreme(&line, r, true, &mut fast);
-            let direct_max: Vec<f64> = (0..line.len())
+            let direct_max: Vec<u8> = (0..line.len())
                 .map(|x| {
                     let (lo, hi) = (x.saturating_sub(r), (x + r).min(line.len() - 1));
-                    line[lo..=hi]
-                        .iter()
-                        .cloned()
-                        .fold(f64::NEG_INFINITY, f64::max)
+                    *line[lo..=hi].iter().max().unwrap()
                 })
                 .collect();
             assert_eq!(fast, direct_max, "r = {r}");
