@@ -236,6 +236,7 @@ fn ok(body: Vec<u8>, content_type: &str) -> Response<std::io::Cursor<Vec<u8>>> {
     Response::from_data(body)
         .with_header(header("Content-Type", content_type))
         .with_header(header("Cache-Control", "no-store"))
+        .with_header(header("Connection", "close"))
 }
 
 fn error(code: u16, message: &str) -> Response<std::io::Cursor<Vec<u8>>> {
@@ -243,6 +244,7 @@ fn error(code: u16, message: &str) -> Response<std::io::Cursor<Vec<u8>>> {
     Response::from_data(body.into_bytes())
         .with_status_code(code)
         .with_header(header("Content-Type", "application/json"))
+        .with_header(header("Connection", "close"))
 }
 
 /// Serves the equivalence test of `plan_path` on 127.0.0.1:`port`, appending matches to
