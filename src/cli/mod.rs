@@ -7,6 +7,7 @@ pub mod corpus;
 pub mod g2p;
 mod info;
 pub mod labels;
+pub mod perceptual;
 pub mod phones;
 mod render;
 
@@ -41,6 +42,8 @@ pub enum Command {
     /// Letter-to-sound: train the model from the dictionary, evaluate it on the held-out 5%.
     #[command(subcommand)]
     G2p(g2p::G2pCommand),
+    /// The equivalence test: serve its page, analyse its results.
+    Perceptual(perceptual::PerceptualArgs),
 }
 
 /// Runs the parsed command.
@@ -57,5 +60,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Phones(a) => phones::run(a),
         Command::Labels(c) => labels::run(c),
         Command::G2p(c) => g2p::run(c),
+        Command::Perceptual(args) => perceptual::run(args),
     }
 }
