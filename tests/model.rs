@@ -334,6 +334,27 @@ fn info_and_render_commands_work_on_a_saved_model() {
     let first = image::open(&files[0]).unwrap().to_rgb8();
     assert_eq!(first, m.render(&track.frames[0]));
 
+    // A .y4m output holds the same frames.
+    let y4m = tmp("cli.y4m");
+    let out = std::process::Command::new(exe)
+        .args([
+            "render",
+            path.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            "-o",
+        ])
+        .arg(&y4m)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let video = mouthpiece::media::read_y4m(&y4m).unwrap();
+    assert_eq!(video.frames.len(), 3);
+    assert_eq!(video.frames[0].dimensions(), (150, 225));
+
     // A model with fewer modes than the CSV is refused.
     let small = tmp("cli-small.mpm");
     m.truncated(2).save(&small).unwrap();
