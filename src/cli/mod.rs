@@ -3,7 +3,11 @@
 use clap::{Parser, Subcommand};
 
 mod compare;
+pub mod corpus;
+pub mod g2p;
 mod info;
+pub mod labels;
+pub mod phones;
 mod render;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
@@ -24,6 +28,19 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Print the version and the build's capabilities.
     Version,
+    /// Corpus tools (`corpus synth`: the built-in talker).
+    Corpus {
+        #[command(subcommand)]
+        cmd: corpus::CorpusCommand,
+    },
+    /// Print the phones and durations `say` would use for TEXT.
+    Phones(phones::PhonesArgs),
+    /// Alignment files: convert between HTK .lab/.mlf, TextGrid, CSV and JSON.
+    #[command(subcommand)]
+    Labels(labels::LabelsCommand),
+    /// Letter-to-sound: train the model from the dictionary, evaluate it on the held-out 5%.
+    #[command(subcommand)]
+    G2p(g2p::G2pCommand),
 }
 
 /// Runs the parsed command.
@@ -36,5 +53,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Corpus { cmd } => corpus::run(cmd),
+        Command::Phones(a) => phones::run(a),
+        Command::Labels(c) => labels::run(c),
+        Command::G2p(c) => g2p::run(c),
     }
 }
