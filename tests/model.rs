@@ -371,3 +371,55 @@ fn info_and_render_commands_work_on_a_saved_model() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("5 appearance parameters"));
 }
+
+#[test]
+fn train_and_project_commands_run_on_the_builtin_talker() {
+    let exe = env!("CARGO_BIN_EXE_mouthpiece");
+    let model = tmp("builtin.mpm");
+    let out = std::process::Command::new(exe)
+        .args(["train", "builtin:2", "--modes", "4", "--json", "-o"])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["combined_modes"], 4);
+    let csv = tmp("builtin.csv");
+    let out = std::process::Command::new(exe)
+        .args([
+            "project",
+            model.to_str().unwrap(),
+            "builtin:2",
+            "--json",
+            "-o",
+        ])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let tracks = mouthpiece::model::params::read_csv(&csv).unwrap();
+    assert_eq!(tracks.len(), 2);
+    assert_eq!(
+        tracks.iter().map(|t| t.frames.len()).sum::<usize>() as u64,
+        v["frames"].as_u64().unwrap()
+    );
+    assert!(tracks.iter().all(|t| t.n_modes() == 4));
+
+    let out = std::process::Command::new(exe)
+        .args(["train", "builtin:2", "--variance", "1.5", "-o"])
+        .arg(tmp("never.mpm"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--variance 1.5"));
+    assert!(!tmp("never.mpm").exists());
+}

@@ -8,7 +8,9 @@ pub mod g2p;
 mod info;
 pub mod labels;
 pub mod phones;
+mod project;
 mod render;
+mod train;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
 #[derive(Parser, Debug)]
@@ -22,6 +24,10 @@ pub struct Cli {
 pub enum Command {
     /// PSNR and SSIM between two videos or frame folders.
     Compare(compare::CompareArgs),
+    /// Train the appearance model on a corpus's train split.
+    Train(train::TrainArgs),
+    /// Project every frame of a corpus onto a model: per-frame (pose, c) as CSV.
+    Project(project::ProjectArgs),
     /// Describe a model: modes, variance captured, pixels, training images.
     Info(info::InfoArgs),
     /// Render frames from a parameters CSV.
@@ -43,10 +49,21 @@ pub enum Command {
     G2p(g2p::G2pCommand),
 }
 
+/// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
+pub fn open_corpus(
+    spec: &str,
+    seed: u64,
+) -> anyhow::Result<Box<dyn mouthpiece::corpus::CorpusSource>> {
+    use anyhow::Context;
+    mouthpiece::corpus::open(spec, seed).with_context(|| format!("opening the corpus {spec}"))
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Compare(a) => compare::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Project(a) => project::run(a),
         Command::Info(a) => info::run(a),
         Command::Render(a) => render::run(a),
         Command::Version => {

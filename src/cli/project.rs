@@ -21,7 +21,7 @@ pub enum Which {
 pub struct ProjectArgs {
     /// The model file.
     pub model: PathBuf,
-    /// The corpus to project.
+    /// The corpus to project: a folder with corpus.json, or `builtin[:N]`.
     pub corpus: String,
     /// The parameters CSV to write.
     #[arg(short, long)]
@@ -32,6 +32,9 @@ pub struct ProjectArgs {
     /// Keep only the first T parameters of each frame.
     #[arg(long)]
     pub modes: Option<usize>,
+    /// Seed of a built-in corpus (use the one it was trained with).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
     /// Print one JSON object (`sentences`, `frames`, `modes`).
     #[arg(long)]
     pub json: bool,
@@ -43,7 +46,7 @@ pub fn run(args: ProjectArgs) -> Result<()> {
     if let Some(t) = args.modes {
         model = model.truncated(t);
     }
-    let corpus = super::open_corpus(&args.corpus)?;
+    let corpus = super::open_corpus(&args.corpus, args.seed)?;
     let indices: Vec<usize> = match args.split {
         Which::All => (0..corpus.sentences().len()).collect(),
         Which::Train => corpus.split_indices(Split::Train),

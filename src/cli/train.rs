@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct TrainArgs {
-    /// The corpus (a folder with corpus.json, or another corpus spec).
+    /// The corpus: a folder with corpus.json, or `builtin[:N]`.
     pub corpus: String,
     /// The model file to write (replaced whole: other stages must be retrained on it).
     #[arg(short, long)]
@@ -30,6 +30,7 @@ pub struct TrainArgs {
     /// Train on at most N frames, drawn at random with --seed.
     #[arg(long)]
     pub max_images: Option<usize>,
+    /// Seed for --max-images and for a built-in corpus.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Photometric normalisation of the textures.
@@ -47,7 +48,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     if !(args.sub_variance > 0.0 && args.sub_variance <= 1.0) {
         bail!("--sub-variance {} must be in (0, 1]", args.sub_variance);
     }
-    let corpus = super::open_corpus(&args.corpus)?;
+    let corpus = super::open_corpus(&args.corpus, args.seed)?;
     let opts = TrainOptions {
         modes: args.modes,
         variance: args.variance,
