@@ -334,6 +334,27 @@ fn info_and_render_commands_work_on_a_saved_model() {
     let first = image::open(&files[0]).unwrap().to_rgb8();
     assert_eq!(first, m.render(&track.frames[0]));
 
+    // A .y4m output holds the same frames.
+    let y4m = tmp("cli.y4m");
+    let out = std::process::Command::new(exe)
+        .args([
+            "render",
+            path.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            "-o",
+        ])
+        .arg(&y4m)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let video = mouthpiece::media::read_y4m(&y4m).unwrap();
+    assert_eq!(video.frames.len(), 3);
+    assert_eq!(video.frames[0].dimensions(), (150, 225));
+
     // A model with fewer modes than the CSV is refused.
     let small = tmp("cli-small.mpm");
     m.truncated(2).save(&small).unwrap();
@@ -349,4 +370,56 @@ fn info_and_render_commands_work_on_a_saved_model() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("5 appearance parameters"));
+}
+
+#[test]
+fn train_and_project_commands_run_on_the_builtin_talker() {
+    let exe = env!("CARGO_BIN_EXE_mouthpiece");
+    let model = tmp("builtin.mpm");
+    let out = std::process::Command::new(exe)
+        .args(["train", "builtin:2", "--modes", "4", "--json", "-o"])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["combined_modes"], 4);
+    let csv = tmp("builtin.csv");
+    let out = std::process::Command::new(exe)
+        .args([
+            "project",
+            model.to_str().unwrap(),
+            "builtin:2",
+            "--json",
+            "-o",
+        ])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let tracks = mouthpiece::model::params::read_csv(&csv).unwrap();
+    assert_eq!(tracks.len(), 2);
+    assert_eq!(
+        tracks.iter().map(|t| t.frames.len()).sum::<usize>() as u64,
+        v["frames"].as_u64().unwrap()
+    );
+    assert!(tracks.iter().all(|t| t.n_modes() == 4));
+
+    let out = std::process::Command::new(exe)
+        .args(["train", "builtin:2", "--variance", "1.5", "-o"])
+        .arg(tmp("never.mpm"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--variance 1.5"));
+    assert!(!tmp("never.mpm").exists());
 }
