@@ -659,7 +659,7 @@ pub fn evaluate(model: &G2p, words: &[(String, Vec<Pron>)]) -> G2pEval {
             let p = model.predict(w);
             let exact = refs.iter().any(|r| r.phones == p.phones);
             let first = refs[0].phones == p.phones;
-            let stress = refs.iter().any(|r| *r == p);
+            let stress = refs.contains(&p);
             let (d, n) = refs
                 .iter()
                 .map(|r| (edit_distance(&p.phones, &r.phones), r.phones.len()))
