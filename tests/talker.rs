@@ -290,6 +290,13 @@ fn the_same_seed_writes_byte_identical_corpora() {
     let s1 = c.load(1).unwrap();
     assert_eq!(f1.0, s1.frames[10]);
     assert_eq!(f1.1, s1.shapes[10]);
+    // A bigger corpus with the same seed starts with the same sentences.
+    let bigger = BuiltinCorpus::new(TalkerConfig {
+        sentences: 5,
+        ..cfg
+    });
+    assert_eq!(bigger.sentences()[1], c.sentences()[1]);
+    assert_eq!(bigger.load_shapes(1).unwrap(), c.load_shapes(1).unwrap());
     std::fs::remove_dir_all(&a).unwrap();
     std::fs::remove_dir_all(&b).unwrap();
 }
