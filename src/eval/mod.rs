@@ -7,6 +7,7 @@
 //! - [`perceptual`]: the equivalence test — plan, local web page, results file, analysis.
 //! - [`plot`]: line plots with error bars to PNG or SVG, shared by every figure.
 
+pub mod contact_sheet;
 pub mod degrade;
 pub mod metrics;
 pub mod observer;

@@ -24,7 +24,8 @@ pub struct Series {
 
 static FONT_ONCE: Once = Once::new();
 
-fn register_font() {
+/// Registers the embedded font with plotters (once); every drawing of text needs it.
+pub(crate) fn register_font() {
     FONT_ONCE.call_once(|| {
         // The font is embedded, so it always parses; if not, text would fail visibly later.
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
