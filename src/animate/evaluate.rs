@@ -13,9 +13,9 @@ use nalgebra::DVector;
 use rayon::prelude::*;
 
 /// Maps c to the landmark shape in pixels (the appearance model's shape part and pose).
-pub type ShapeFn = dyn Fn(&DVector<f64>) -> Shape + Sync;
+pub type ShapeFn<'a> = dyn Fn(&DVector<f64>) -> Shape + Sync + 'a;
 /// Maps c to a rendered frame.
-pub type RenderFn = dyn Fn(&DVector<f64>) -> RgbImage + Sync;
+pub type RenderFn<'a> = dyn Fn(&DVector<f64>) -> RgbImage + Sync + 'a;
 
 /// One held-out sentence: its true alignment and the true c of each frame.
 pub struct EvalSentence<'a> {
@@ -93,8 +93,8 @@ pub fn evaluate(
     models: &PhoneModels,
     sentences: &[EvalSentence],
     fps: f64,
-    shape_of: &ShapeFn,
-    render: Option<&RenderFn>,
+    shape_of: &ShapeFn<'_>,
+    render: Option<&RenderFn<'_>>,
 ) -> Vec<EvalRow> {
     const GENERATORS: [Generator; 3] = [Generator::Mlpg, Generator::Steps, Generator::Spline];
     #[derive(Default)]

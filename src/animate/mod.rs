@@ -6,15 +6,20 @@
 //! - `mlpg`: maximum-likelihood parameter generation, a banded solve per dimension.
 //! - `baselines`: steps and a spline through phone-centre targets.
 //! - `evaluate`: the synthesis evaluation of all three generators.
+//! - `talking_head`: the appearance, phone and duration models bundled for `say`/`animate`.
 
 pub mod baselines;
 pub mod evaluate;
 pub mod features;
 pub mod mlpg;
 pub mod phone_models;
+pub mod talking_head;
 
 pub use evaluate::{evaluate, EvalRow, EvalSentence};
 pub use phone_models::{Context, Gaussian, PhoneModelOptions, PhoneModels, TrainExample};
+pub use talking_head::{
+    project_sentences, train_speech, ProjectedSentence, SpeechTrainReport, TalkingHead,
+};
 
 use crate::model::file::DecodeError;
 use crate::phonetics::Alignment;
@@ -64,6 +69,14 @@ pub enum AnimateError {
     UnknownGenerator(String),
     #[error(transparent)]
     Mlpg(#[from] mlpg::NotPositiveDefinite),
+    #[error("{path}: the model file has no phone models (retrain with a corpus that has alignments: `mouthpiece train CORPUS -o MODEL`)")]
+    NoPhoneModels { path: String },
+    #[error("{path}: {message}")]
+    Model { path: String, message: String },
+    #[error("corpus: {0}")]
+    Corpus(String),
+    #[error("text: {0}")]
+    Text(String),
 }
 
 /// How a trajectory is made from the models.

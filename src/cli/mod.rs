@@ -2,8 +2,10 @@
 
 use clap::{Parser, Subcommand};
 
+mod animate;
 mod compare;
 pub mod corpus;
+pub mod eval;
 pub mod g2p;
 mod info;
 pub mod labels;
@@ -11,6 +13,7 @@ pub mod perceptual;
 pub mod phones;
 mod project;
 mod render;
+mod say;
 mod train;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
@@ -50,6 +53,13 @@ pub enum Command {
     G2p(g2p::G2pCommand),
     /// The equivalence test: serve its page, analyse its results.
     Perceptual(perceptual::PerceptualArgs),
+    /// Say TEXT: a talking-face video with the built-in voice, in sync.
+    Say(say::SayArgs),
+    /// A talking face for a phone alignment (.lab, .mlf, .TextGrid), with its recording.
+    Animate(animate::AnimateArgs),
+    /// Evaluations (`eval synthesis`: the trajectory generators on held-out sentences).
+    #[command(subcommand)]
+    Eval(eval::EvalCommand),
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
@@ -78,5 +88,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Labels(c) => labels::run(c),
         Command::G2p(c) => g2p::run(c),
         Command::Perceptual(args) => perceptual::run(args),
+        Command::Say(a) => say::run(a),
+        Command::Animate(a) => animate::run(a),
+        Command::Eval(c) => eval::run(c),
     }
 }

@@ -1,8 +1,12 @@
-//! `mouthpiece train CORPUS -o MODEL`: fit the appearance model to a corpus's train split.
+//! `mouthpiece train CORPUS -o MODEL`: fit the appearance model to a corpus's train split and,
+//! when the corpus has alignments, the phone models (`PHMD`) and the duration model (`DURN`)
+//! on the train frames projected into it, all in the one model file.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use mouthpiece::animate::{train_speech, AnimateError, PhoneModelOptions, SpeechTrainReport};
+use mouthpiece::corpus::CorpusSource;
 use mouthpiece::model::file::Container;
 use mouthpiece::model::{AppearanceModel, TrainOptions};
 use std::io::IsTerminal;
@@ -36,9 +40,96 @@ pub struct TrainArgs {
     /// Photometric normalisation of the textures.
     #[arg(long)]
     pub normalise_light: bool,
-    /// Print one JSON object (the model's info and `train_s`).
+    /// Sub-phone states per phone model (onset, middle, offset).
+    #[arg(long, default_value_t = PhoneModelOptions::default().states)]
+    pub states: usize,
+    /// Fewest frames a phone-model cluster may hold.
+    #[arg(long, default_value_t = PhoneModelOptions::default().min_count)]
+    pub min_count: usize,
+    /// Weight of the decision trees' MDL penalty (smaller grows bigger trees).
+    #[arg(long, default_value_t = PhoneModelOptions::default().mdl_factor)]
+    pub mdl_factor: f64,
+    /// Factor on the static precision of the closure state of /p b m/ when generating.
+    #[arg(long, default_value_t = PhoneModelOptions::default().closure_precision_gain)]
+    pub closure_gain: f64,
+    /// Keep the appearance model already in --output and (re)train only the phone and
+    /// duration models on it (the corpus must be the one it was trained on).
+    #[arg(long)]
+    pub speech_only: bool,
+    /// Print one JSON object (the model's info, `train_s` and `speech`).
     #[arg(long)]
     pub json: bool,
+}
+
+fn phone_options(args: &TrainArgs) -> PhoneModelOptions {
+    PhoneModelOptions {
+        states: args.states,
+        min_count: args.min_count,
+        mdl_factor: args.mdl_factor,
+        closure_precision_gain: args.closure_gain,
+        ..PhoneModelOptions::default()
+    }
+}
+
+/// Trains the speech models on `model` and writes all sections into `file`; `None` when the
+/// corpus has no aligned train sentence (the appearance model alone is written).
+fn speech_sections(
+    model: AppearanceModel,
+    corpus: &dyn CorpusSource,
+    args: &TrainArgs,
+    file: &mut Container,
+) -> Result<Option<SpeechTrainReport>> {
+    match train_speech(model, corpus, &phone_options(args)) {
+        Ok((head, report)) => {
+            head.write_sections(file);
+            Ok(Some(report))
+        }
+        Err(AnimateError::NoTrainingData) => Ok(None),
+        Err(e) => Err(e).context("training the phone models"),
+    }
+}
+
+fn speech_summary(r: &Option<SpeechTrainReport>) -> String {
+    match r {
+        Some(r) => format!(
+            "phone models on {} sentences ({} frames, {} clusters); durations from {} sentences ({} skipped)",
+            r.sentences,
+            r.frames,
+            r.phone_models["clusters"].as_u64().unwrap_or(0),
+            r.duration_sentences,
+            r.duration_skipped
+        ),
+        None => "no alignments in the corpus: no phone models (say/animate need them)".into(),
+    }
+}
+
+fn run_speech_only(args: &TrainArgs) -> Result<()> {
+    let corpus = super::open_corpus(&args.corpus, args.seed)?;
+    let model = AppearanceModel::load(&args.output)
+        .with_context(|| format!("loading {} (--speech-only)", args.output.display()))?;
+    let start = std::time::Instant::now();
+    let mut file = Container::new();
+    model.write_sections(&mut file);
+    let report = speech_sections(model, corpus.as_ref(), args, &mut file)?;
+    if report.is_none() {
+        bail!("{}: no train sentence has an alignment", args.corpus);
+    }
+    file.save(&args.output)
+        .with_context(|| format!("saving {}", args.output.display()))?;
+    let train_s = start.elapsed().as_secs_f64();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({"model": args.output.display().to_string(), "train_s": train_s, "speech": report})
+        );
+    } else {
+        eprintln!(
+            "{} in {train_s:.1} s -> {}",
+            speech_summary(&report),
+            args.output.display()
+        );
+    }
+    Ok(())
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
@@ -47,6 +138,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
     }
     if !(args.sub_variance > 0.0 && args.sub_variance <= 1.0) {
         bail!("--sub-variance {} must be in (0, 1]", args.sub_variance);
+    }
+    if args.speech_only {
+        return run_speech_only(&args);
     }
     let corpus = super::open_corpus(&args.corpus, args.seed)?;
     let opts = TrainOptions {
@@ -80,15 +174,20 @@ pub fn run(args: TrainArgs) -> Result<()> {
         b.finish_and_clear();
     }
     let train_s = start.elapsed().as_secs_f64();
+    let info = model.info();
     // A fresh file: sections of other stages in an old file were made from another model.
     let mut file = Container::new();
     model.write_sections(&mut file);
+    let speech_start = std::time::Instant::now();
+    let speech = speech_sections(model, corpus.as_ref(), &args, &mut file)?;
+    let speech_s = speech_start.elapsed().as_secs_f64();
     file.save(&args.output)
         .with_context(|| format!("saving {}", args.output.display()))?;
-    let info = model.info();
     if args.json {
         let mut v = serde_json::to_value(&info)?;
         v["train_s"] = serde_json::json!(train_s);
+        v["speech_train_s"] = serde_json::json!(speech_s);
+        v["speech"] = serde_json::to_value(&speech)?;
         v["model"] = serde_json::json!(args.output.display().to_string());
         println!("{v}");
     } else {
@@ -102,6 +201,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             info.pixels,
             args.output.display()
         );
+        eprintln!("{} in {speech_s:.1} s", speech_summary(&speech));
     }
     Ok(())
 }

@@ -1,0 +1,233 @@
+//! Everything speaking needs in one value: the appearance model, the phone models and the
+//! duration model, loaded from and saved to one model file; and the training step that
+//! makes the speech part from a corpus with alignments (frames projected into the model).
+
+use super::{generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample};
+use crate::corpus::{CorpusSource, Split};
+use crate::model::file::Container;
+use crate::model::params::FrameParams;
+use crate::model::AppearanceModel;
+use crate::phonetics::duration::SECTION as DURATION_SECTION;
+use crate::phonetics::{Alignment, DurationModel, Frontend, Utterance};
+use nalgebra::DVector;
+use rayon::prelude::*;
+use std::path::Path;
+
+/// The appearance model with the speech models trained on it.
+#[derive(Clone, Debug)]
+pub struct TalkingHead {
+    pub model: AppearanceModel,
+    pub phones: PhoneModels,
+    pub durations: DurationModel,
+}
+
+/// One sentence projected into a model: its id, text, alignment and the c of every frame.
+#[derive(Clone, Debug)]
+pub struct ProjectedSentence {
+    pub id: String,
+    pub text: Option<String>,
+    pub alignment: Alignment,
+    pub c: Vec<DVector<f64>>,
+}
+
+/// What [`train_speech`] trained, for the `train` command's report.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SpeechTrainReport {
+    /// Train sentences with an alignment, and the frames projected from them.
+    pub sentences: usize,
+    pub frames: usize,
+    /// Sentences the duration model learnt from, and skipped (phones not matching the text).
+    pub duration_sentences: usize,
+    pub duration_skipped: usize,
+    /// The phone models' own summary (trees, clusters, backoff).
+    pub phone_models: serde_json::Value,
+}
+
+fn model_error(path: &str, e: impl std::fmt::Display) -> AnimateError {
+    AnimateError::Model {
+        path: path.to_string(),
+        message: e.to_string(),
+    }
+}
+
+impl TalkingHead {
+    /// Reads the three models from a container; `path` names it in errors.
+    pub fn from_container(c: &Container, path: &str) -> Result<Self, AnimateError> {
+        let model = AppearanceModel::from_container(c, path).map_err(|e| model_error(path, e))?;
+        let Some(ph) = c.get(super::phone_models::SECTION_TAG) else {
+            return Err(AnimateError::NoPhoneModels {
+                path: path.to_string(),
+            });
+        };
+        let phones = PhoneModels::read_section(ph)?;
+        if phones.n_modes() != model.n_modes() {
+            return Err(model_error(
+                path,
+                format!(
+                    "the phone models describe {} modes but the appearance model has {} (the file mixes two trainings; retrain)",
+                    phones.n_modes(),
+                    model.n_modes()
+                ),
+            ));
+        }
+        let durations = match c.get(DURATION_SECTION) {
+            Some(b) => DurationModel::read_section(b)?,
+            None => DurationModel::builtin_default(),
+        };
+        Ok(TalkingHead {
+            model,
+            phones,
+            durations,
+        })
+    }
+
+    /// Loads a model file that has phone models (a clear error if it has none: retrain with a
+    /// corpus that has alignments).
+    pub fn load(path: &Path) -> Result<Self, AnimateError> {
+        let name = path.display().to_string();
+        let c = Container::load(path).map_err(|e| model_error(&name, e))?;
+        Self::from_container(&c, &name)
+    }
+
+    /// Puts the three models' sections into `c`.
+    pub fn write_sections(&self, c: &mut Container) {
+        self.model.write_sections(c);
+        c.put(
+            super::phone_models::SECTION_TAG,
+            self.phones.write_section(),
+        );
+        c.put(DURATION_SECTION, self.durations.write_section());
+    }
+
+    /// Saves the three models to `path` (a fresh file, written atomically).
+    pub fn save(&self, path: &Path) -> Result<(), AnimateError> {
+        let mut c = Container::new();
+        self.write_sections(&mut c);
+        c.save(path)
+            .map_err(|e| model_error(&path.display().to_string(), e))
+    }
+
+    /// The frame rate of the models.
+    pub fn fps(&self) -> f64 {
+        self.phones.fps()
+    }
+
+    /// `(pose, c)` for each of `n_frames` frames of `a` (frame `k` shows time `k / fps`), the
+    /// pose being the model's mean pose.
+    pub fn frames_for_alignment(
+        &self,
+        a: &Alignment,
+        n_frames: usize,
+        g: Generator,
+    ) -> Result<Vec<FrameParams>, AnimateError> {
+        let pose = self.model.mean_pose();
+        Ok(generate(&self.phones, a, self.fps(), n_frames, g)?
+            .into_iter()
+            .map(|c| FrameParams { pose, c })
+            .collect())
+    }
+
+    /// The alignment `say` animates for `text`: the front end's phones (with a leading and
+    /// trailing silence from the front end), timed by the duration model at speaking `rate`
+    /// on the model's frame grid.
+    pub fn alignment_for_text(
+        &self,
+        fe: &Frontend,
+        text: &str,
+        rate: f64,
+    ) -> Result<(Alignment, Utterance), AnimateError> {
+        if !(rate.is_finite() && rate > 0.0) {
+            return Err(AnimateError::BadOptions(format!(
+                "speaking rate {rate} (expected a positive number; 1 is normal, 2 twice as fast)"
+            )));
+        }
+        let utt = fe
+            .phones(text)
+            .map_err(|e| AnimateError::Text(e.to_string()))?;
+        let a = self.durations.alignment(&utt, rate, self.fps());
+        Ok((a, utt))
+    }
+}
+
+/// Projects every frame of the sentences of `split` that have an alignment into `model`
+/// (frames of one sentence in parallel). Sentences without an alignment are left out.
+pub fn project_sentences(
+    model: &AppearanceModel,
+    corpus: &dyn CorpusSource,
+    split: Split,
+) -> Result<Vec<ProjectedSentence>, AnimateError> {
+    let mut out = Vec::new();
+    for i in corpus.split_indices(split) {
+        let s = corpus
+            .load(i)
+            .map_err(|e| AnimateError::Corpus(e.to_string()))?;
+        let Some(alignment) = s.alignment else {
+            continue;
+        };
+        if s.frames.len() != s.shapes.len() {
+            return Err(AnimateError::Corpus(format!(
+                "sentence {:?}: {} frames but {} landmark shapes",
+                s.info.id,
+                s.frames.len(),
+                s.shapes.len()
+            )));
+        }
+        let c: Vec<DVector<f64>> = s
+            .frames
+            .par_iter()
+            .zip(s.shapes.par_iter())
+            .map(|(img, shape)| model.project(img, shape).c)
+            .collect();
+        out.push(ProjectedSentence {
+            id: s.info.id,
+            text: s.info.text,
+            alignment,
+            c,
+        });
+    }
+    Ok(out)
+}
+
+/// Trains the phone models (on the projected train frames) and the duration model (on the
+/// train sentences' texts and alignments) for `model`. Errors when the corpus has no
+/// aligned train sentence.
+pub fn train_speech(
+    model: AppearanceModel,
+    corpus: &dyn CorpusSource,
+    opts: &PhoneModelOptions,
+) -> Result<(TalkingHead, SpeechTrainReport), AnimateError> {
+    let train = project_sentences(&model, corpus, Split::Train)?;
+    if train.is_empty() {
+        return Err(AnimateError::NoTrainingData);
+    }
+    let fps = corpus.info().frame_rate;
+    let examples: Vec<TrainExample> = train
+        .iter()
+        .map(|s| TrainExample {
+            alignment: &s.alignment,
+            c: &s.c,
+        })
+        .collect();
+    let phones = PhoneModels::train(&examples, fps, opts)?;
+    let fe = Frontend::builtin();
+    let dur_examples: Vec<(Option<&str>, &Alignment)> = train
+        .iter()
+        .map(|s| (s.text.as_deref(), &s.alignment))
+        .collect();
+    let durations = DurationModel::train(&dur_examples, &fe);
+    let report = SpeechTrainReport {
+        sentences: train.len(),
+        frames: train.iter().map(|s| s.c.len()).sum(),
+        duration_sentences: durations.n_trained,
+        duration_skipped: durations.n_skipped,
+        phone_models: phones.summary(),
+    };
+    Ok((
+        TalkingHead {
+            model,
+            phones,
+            durations,
+        },
+        report,
+    ))
+}

@@ -1,0 +1,124 @@
+//! `mouthpiece animate MODEL --align FILE -o OUT [--audio FILE.wav]`: a face for a phone
+//! alignment (HTK .lab/.mlf, Praat TextGrid, CSV, JSON); the frame for time t shows the phone
+//! the alignment has at t. With audio the video lasts as long as the audio, with it as sound.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mouthpiece::animate::{Generator, TalkingHead};
+use mouthpiece::media::read_wav;
+use mouthpiece::phonetics::{read_labels, LabelOptions, PhoneMapping};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct AnimateArgs {
+    /// The model file (trained on a corpus with alignments).
+    pub model: PathBuf,
+    /// The alignment: .lab, .mlf (first entry), .TextGrid, .csv or .json.
+    #[arg(long)]
+    pub align: PathBuf,
+    /// A WAV recording the alignment belongs to: sets the length and is the sound track.
+    #[arg(long)]
+    pub audio: Option<PathBuf>,
+    /// TextGrid tier (default: a tier named phones/phone/…, else the first interval tier).
+    #[arg(long)]
+    pub tier: Option<String>,
+    /// Symbol table for labels that are not ARPAbet (`SYMBOL PHONE…` lines). Default: ARPAbet
+    /// plus the merged clusters of `lexicon/mappings/arpabet-extra.map` (e.g. praatio's `PT`).
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Trajectory generator: mlpg, steps or spline.
+    #[arg(long, default_value = "mlpg")]
+    pub generator: String,
+    /// Also write the per-frame (pose, c) as CSV.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Print one JSON object (`frames`, `audio_s`, `video_s`, `outputs`, ...).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: AnimateArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    let generator: Generator = a.generator.parse()?;
+    let head = TalkingHead::load(&a.model)?;
+    let mapping = match &a.map {
+        Some(p) => PhoneMapping::load(p)?,
+        None => PhoneMapping::arpabet_extra(),
+    };
+    let opts = LabelOptions {
+        tier: a.tier.clone(),
+        mapping: Some(mapping),
+    };
+    let alignment = read_labels(&a.align, &opts)?;
+    let fps = head.fps();
+    let audio = match &a.audio {
+        Some(p) => Some(read_wav(p).with_context(|| format!("reading {}", p.display()))?),
+        None => None,
+    };
+    let n_frames = match &audio {
+        Some(au) => {
+            let audio_s = au.duration_s();
+            if alignment.end_s() > audio_s + 1.0 / fps {
+                bail!(
+                    "{}: the alignment ends at {:.3} s, past the end of the audio {} ({:.3} s) by more than one frame (1/{fps} s); is it the alignment of that recording?",
+                    a.align.display(),
+                    alignment.end_s(),
+                    a.audio.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+                    audio_s
+                );
+            }
+            (audio_s * fps).round() as usize
+        }
+        None => alignment.n_frames(fps),
+    };
+    let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
+    let mut outputs = super::say::write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
+    let stem = a
+        .align
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "animate".into());
+    outputs.extend(super::say::write_side_outputs(
+        &stem,
+        &frames,
+        &alignment,
+        a.params.as_deref(),
+        None,
+    )?);
+    let elapsed_s = start.elapsed().as_secs_f64();
+    let audio_s = audio.as_ref().map(|au| au.duration_s());
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "frames": n_frames,
+                "fps": fps,
+                "video_s": n_frames as f64 / fps,
+                "audio_s": audio_s,
+                "alignment_end_s": alignment.end_s(),
+                "phones": alignment.segments.len(),
+                "generator": generator.to_string(),
+                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "elapsed_s": elapsed_s,
+            })
+        );
+    } else {
+        eprintln!(
+            "{n_frames} frames ({:.2} s{}) for {} phones in {elapsed_s:.2} s -> {}",
+            n_frames as f64 / fps,
+            audio_s
+                .map(|s| format!(", audio {s:.2} s"))
+                .unwrap_or_default(),
+            alignment.segments.len(),
+            outputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(())
+}

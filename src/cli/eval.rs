@@ -1,0 +1,140 @@
+//! `mouthpiece eval …`: the evaluations, one subcommand each.
+//!
+//! - `eval synthesis MODEL CORPUS`: every trajectory generator against the held-out truth.
+
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
+use mouthpiece::animate::{
+    evaluate, evaluate::bilabial_max_aperture_px, project_sentences, EvalRow, EvalSentence,
+    TalkingHead,
+};
+use mouthpiece::corpus::Split;
+use mouthpiece::eval::metrics::apertures_px;
+use mouthpiece::phonetics::Alignment;
+use mouthpiece::FrameParams;
+use std::path::PathBuf;
+
+#[derive(Subcommand, Debug)]
+pub enum EvalCommand {
+    /// MLPG, steps and spline against the projected frames of the corpus's test sentences.
+    Synthesis(SynthesisArgs),
+}
+
+/// Runs one `eval` subcommand.
+pub fn run(cmd: EvalCommand) -> Result<()> {
+    match cmd {
+        EvalCommand::Synthesis(a) => run_synthesis(a),
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct SynthesisArgs {
+    /// The model file (with phone models).
+    pub model: PathBuf,
+    /// The corpus whose test sentences are the truth: a folder or `builtin[:N]`.
+    pub corpus: String,
+    /// Seed of a built-in corpus (the one the model was trained with).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Skip rendering (no PSNR; faster).
+    #[arg(long)]
+    pub no_render: bool,
+    /// Print one JSON object (`rows`, `truth_bilabial_max_aperture_px`, counts).
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn run_synthesis(a: SynthesisArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    let head = TalkingHead::load(&a.model)?;
+    let corpus = super::open_corpus(&a.corpus, a.seed)?;
+    let test = project_sentences(&head.model, corpus.as_ref(), Split::Test)
+        .with_context(|| format!("projecting the test sentences of {}", a.corpus))?;
+    anyhow::ensure!(
+        !test.is_empty(),
+        "{}: no test sentence with an alignment to evaluate on",
+        a.corpus
+    );
+    let fps = head.fps();
+    let pose = head.model.mean_pose();
+    let model = &head.model;
+    let shape_of = |c: &nalgebra::DVector<f64>| model.shape_of(c, &pose);
+    let render = |c: &nalgebra::DVector<f64>| model.render(&FrameParams { pose, c: c.clone() });
+    let sentences: Vec<EvalSentence> = test
+        .iter()
+        .map(|s| EvalSentence {
+            alignment: &s.alignment,
+            truth_c: &s.c,
+        })
+        .collect();
+    let rows: Vec<EvalRow> = evaluate(
+        &head.phones,
+        &sentences,
+        fps,
+        &shape_of,
+        if a.no_render { None } else { Some(&render) },
+    );
+    // The truth's own closure: projected real frames need not close to exactly 0 px.
+    let als: Vec<&Alignment> = test.iter().map(|s| &s.alignment).collect();
+    let truth_ap: Vec<Vec<f64>> = test
+        .iter()
+        .map(|s| apertures_px(&s.c.iter().map(shape_of).collect::<Vec<_>>()))
+        .collect();
+    let truth_bilabial = bilabial_max_aperture_px(&als, &truth_ap, fps);
+    let frames: usize = test.iter().map(|s| s.c.len()).sum();
+    let bilabials = test
+        .iter()
+        .map(|s| {
+            s.alignment
+                .segments
+                .iter()
+                .filter(|x| {
+                    matches!(
+                        x.phone,
+                        mouthpiece::Phone::P | mouthpiece::Phone::B | mouthpiece::Phone::M
+                    )
+                })
+                .count()
+        })
+        .sum::<usize>();
+    let elapsed_s = start.elapsed().as_secs_f64();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "model": a.model.display().to_string(),
+                "corpus": a.corpus,
+                "test_sentences": test.len(),
+                "test_frames": frames,
+                "bilabial_segments": bilabials,
+                "n_modes": head.phones.n_modes(),
+                "rows": rows,
+                "truth_bilabial_max_aperture_px": truth_bilabial,
+                "elapsed_s": elapsed_s,
+            })
+        );
+    } else {
+        println!(
+            "{} test sentences, {frames} frames, {bilabials} /p b m/ segments, {} modes",
+            test.len(),
+            head.phones.n_modes()
+        );
+        println!(
+            "{:<8} {:>8} {:>13} {:>14} {:>9} {:>17}",
+            "", "rmse_c", "mouth_lmd_px", "aperture_corr", "psnr_db", "bilabial_max_px"
+        );
+        for r in &rows {
+            println!(
+                "{:<8} {:>8.3} {:>13.3} {:>14.3} {:>9.2} {:>17.3}",
+                r.generator,
+                r.rmse_c,
+                r.mouth_lmd_px,
+                r.aperture_corr,
+                r.psnr_db,
+                r.bilabial_max_aperture_px
+            );
+        }
+        println!("truth bilabial_max_px {truth_bilabial:.3}   ({elapsed_s:.1} s)");
+    }
+    Ok(())
+}

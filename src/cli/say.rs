@@ -1,0 +1,145 @@
+//! `mouthpiece say MODEL "TEXT" -o OUT`: text → phones → durations → c(t) → frames → a video
+//! that speaks with the built-in talker's formant voice, in sync.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use mouthpiece::animate::{Generator, TalkingHead};
+use mouthpiece::corpus::synth::voice;
+use mouthpiece::media::{self, Audio};
+use mouthpiece::phonetics::{write_labels, Alignment, Frontend};
+use mouthpiece::{FrameParams, Params};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct SayArgs {
+    /// The model file (trained on a corpus with alignments).
+    pub model: PathBuf,
+    /// The text to say.
+    pub text: String,
+    /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Speaking rate (2 = twice as fast).
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// Also write the per-frame (pose, c) as CSV.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Also write the timed phones (format by extension: .lab, .TextGrid, .csv, .json).
+    #[arg(long)]
+    pub labels: Option<PathBuf>,
+    /// Trajectory generator: mlpg, steps or spline.
+    #[arg(long, default_value = "mlpg")]
+    pub generator: String,
+    /// User lexicon overriding and extending the built-in one (CMU format).
+    #[arg(long)]
+    pub lexicon: Option<PathBuf>,
+    /// Leave out the sound track.
+    #[arg(long)]
+    pub no_audio: bool,
+    /// Seed of the voice's noise sources.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object (`frames`, `duration_s`, `outputs`, ...).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Renders `frames` with the model and writes them (and `audio`) to `out`; prints the ffmpeg
+/// fallback note. Returns the paths written.
+pub(super) fn write_face_video(
+    head: &TalkingHead,
+    frames: &[FrameParams],
+    audio: Option<&Audio>,
+    out: &Path,
+) -> Result<Vec<PathBuf>> {
+    let images: Vec<_> = frames.par_iter().map(|p| head.model.render(p)).collect();
+    let written = media::write_video(out, &images, head.fps(), audio)
+        .with_context(|| format!("writing {}", out.display()))?;
+    if let Some(why) = written.fallback_reason {
+        eprintln!("note: {why}");
+    }
+    Ok(written.paths)
+}
+
+/// Writes the optional side outputs: the parameters CSV and the labels.
+pub(super) fn write_side_outputs(
+    name: &str,
+    frames: &[FrameParams],
+    alignment: &Alignment,
+    params: Option<&Path>,
+    labels: Option<&Path>,
+) -> Result<Vec<PathBuf>> {
+    let mut paths = Vec::new();
+    if let Some(p) = params {
+        let track = Params {
+            sentence: name.to_string(),
+            frames: frames.to_vec(),
+        };
+        mouthpiece::model::params::write_csv(p, &[track])
+            .with_context(|| format!("writing {}", p.display()))?;
+        paths.push(p.to_path_buf());
+    }
+    if let Some(p) = labels {
+        write_labels(p, alignment).with_context(|| format!("writing {}", p.display()))?;
+        paths.push(p.to_path_buf());
+    }
+    Ok(paths)
+}
+
+pub fn run(a: SayArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    let generator: Generator = a.generator.parse()?;
+    let head = TalkingHead::load(&a.model)?;
+    let fe = match &a.lexicon {
+        Some(p) => Frontend::with_user_lexicon(p)
+            .with_context(|| format!("reading the lexicon {}", p.display()))?,
+        None => Frontend::builtin(),
+    };
+    let (alignment, utt) = head.alignment_for_text(&fe, &a.text, a.rate)?;
+    let n_frames = alignment.n_frames(head.fps());
+    let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
+    let audio = (!a.no_audio).then(|| voice::synthesise(&alignment, a.seed));
+    let mut outputs = write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
+    outputs.extend(write_side_outputs(
+        "say",
+        &frames,
+        &alignment,
+        a.params.as_deref(),
+        a.labels.as_deref(),
+    )?);
+    let elapsed_s = start.elapsed().as_secs_f64();
+    let g2p_words = utt.g2p_words();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "frames": n_frames,
+                "fps": head.fps(),
+                "duration_s": alignment.duration_s(),
+                "phones": alignment.segments.len(),
+                "generator": generator.to_string(),
+                "letter_to_sound_words": g2p_words,
+                "audio": audio.is_some(),
+                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "elapsed_s": elapsed_s,
+            })
+        );
+    } else {
+        if !g2p_words.is_empty() {
+            eprintln!("from letter-to-sound: {}", g2p_words.join(", "));
+        }
+        eprintln!(
+            "{n_frames} frames ({:.2} s, {} phones, {generator}) in {elapsed_s:.2} s -> {}",
+            alignment.duration_s(),
+            alignment.segments.len(),
+            outputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(())
+}
