@@ -47,7 +47,10 @@ pub struct PhoneModelOptions {
     pub var_floor_ratio: f64,
     /// Factor on the static precision of the middle (closure) state of /p b m/ when
     /// generating: the closure is a critical articulation that smoothing across a short phone
-    /// must not undershoot. 1 leaves the ML model alone.
+    /// must not undershoot. 1 leaves the ML model alone. The default, 10,000, makes the
+    /// closure frame all but reach the state's mean (tuned with `eval synthesis` on the
+    /// built-in talker: a gain of 10 left the worst held-out /p b m/ 2.3 px open, 1,000
+    /// 0.63 px, 10,000 0.57 px; the other figures moved by under 1%).
     pub closure_precision_gain: f64,
 }
 
@@ -58,7 +61,7 @@ impl Default for PhoneModelOptions {
             min_count: 10,
             mdl_factor: 1.0,
             var_floor_ratio: 0.002,
-            closure_precision_gain: 10.0,
+            closure_precision_gain: 10_000.0,
         }
     }
 }

@@ -21,13 +21,15 @@ pub struct TalkingHead {
     pub durations: DurationModel,
 }
 
-/// One sentence projected into a model: its id, text, alignment and the c of every frame.
+/// One sentence projected into a model: its id, text, alignment, the c of every frame, and
+/// the inner-lip aperture of the corpus's own landmarks (before projection) per frame.
 #[derive(Clone, Debug)]
 pub struct ProjectedSentence {
     pub id: String,
     pub text: Option<String>,
     pub alignment: Alignment,
     pub c: Vec<DVector<f64>>,
+    pub landmark_aperture_px: Vec<f64>,
 }
 
 /// What [`train_speech`] trained, for the `train` command's report.
@@ -183,6 +185,7 @@ pub fn project_sentences(
             text: s.info.text,
             alignment,
             c,
+            landmark_aperture_px: crate::eval::metrics::apertures_px(&s.shapes),
         });
     }
     Ok(out)

@@ -81,6 +81,12 @@ fn run_synthesis(a: SynthesisArgs) -> Result<()> {
         .map(|s| apertures_px(&s.c.iter().map(shape_of).collect::<Vec<_>>()))
         .collect();
     let truth_bilabial = bilabial_max_aperture_px(&als, &truth_ap, fps);
+    // And of the corpus's own landmarks, before projection into the model.
+    let landmark_ap: Vec<Vec<f64>> = test
+        .iter()
+        .map(|s| s.landmark_aperture_px.clone())
+        .collect();
+    let landmark_bilabial = bilabial_max_aperture_px(&als, &landmark_ap, fps);
     let frames: usize = test.iter().map(|s| s.c.len()).sum();
     let bilabials = test
         .iter()
@@ -110,6 +116,7 @@ fn run_synthesis(a: SynthesisArgs) -> Result<()> {
                 "n_modes": head.phones.n_modes(),
                 "rows": rows,
                 "truth_bilabial_max_aperture_px": truth_bilabial,
+                "landmarks_bilabial_max_aperture_px": landmark_bilabial,
                 "elapsed_s": elapsed_s,
             })
         );
@@ -134,7 +141,9 @@ fn run_synthesis(a: SynthesisArgs) -> Result<()> {
                 r.bilabial_max_aperture_px
             );
         }
-        println!("truth bilabial_max_px {truth_bilabial:.3}   ({elapsed_s:.1} s)");
+        println!(
+            "truth (projected) bilabial_max_px {truth_bilabial:.3}, corpus landmarks {landmark_bilabial:.3}   ({elapsed_s:.1} s)"
+        );
     }
     Ok(())
 }
