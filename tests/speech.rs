@@ -274,3 +274,61 @@ fn eval_synthesis_reports_a_row_per_generator() {
     }
     assert!(v["truth_bilabial_max_aperture_px"].is_number() || v["bilabial_segments"] == 0);
 }
+
+#[test]
+fn animate_to_mp4_muxes_the_recording_in_sync_when_ffmpeg_is_installed() {
+    if !mouthpiece::media::ffmpeg_available() {
+        eprintln!("ffmpeg not installed: the .y4m + .wav fallback is what media tests cover");
+        return;
+    }
+    let out = tmp("bobby.mp4");
+    let wav = data("real-speech/bobby.wav");
+    let o = run(&[
+        "animate",
+        model(),
+        "--align",
+        data("real-speech/bobby_phones.TextGrid").to_str().unwrap(),
+        "--audio",
+        wav.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let audio_s = read_wav(&wav).unwrap().duration_s();
+    let video_s = read_video(&out, 25.0).unwrap().frames.len() as f64 / 25.0;
+    let track = mouthpiece::media::read_audio_track(&out, 16_000)
+        .unwrap()
+        .expect("the .mp4 has a sound track");
+    assert!(
+        (video_s - audio_s).abs() <= 1.0 / 25.0,
+        "{video_s} s vs {audio_s} s"
+    );
+    assert!(
+        (track.duration_s() - audio_s).abs() <= 1.0 / 25.0,
+        "track {} s vs {audio_s} s",
+        track.duration_s()
+    );
+}
+
+#[test]
+fn speech_only_retrains_the_phone_models_and_keeps_the_appearance_model() {
+    let path = tmp("speech-only.mpm");
+    std::fs::copy(model(), &path).unwrap();
+    let o = run(&[
+        "train",
+        "builtin:8",
+        "-o",
+        path.to_str().unwrap(),
+        "--speech-only",
+        "--closure-gain",
+        "100",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["speech"]["phone_models"]["closure_precision_gain"], 100.0);
+    let before = TalkingHead::load(Path::new(model())).unwrap();
+    let after = TalkingHead::load(&path).unwrap();
+    assert_eq!(before.model.fingerprint(), after.model.fingerprint());
+    assert_ne!(before.phones, after.phones);
+}

@@ -46,9 +46,15 @@ pub struct SpeechTrainReport {
 }
 
 fn model_error(path: &str, e: impl std::fmt::Display) -> AnimateError {
+    let message = e.to_string();
+    // File errors already start with the path; do not say it twice.
+    let message = match message.strip_prefix(&format!("{path}: ")) {
+        Some(rest) => rest.to_string(),
+        None => message,
+    };
     AnimateError::Model {
         path: path.to_string(),
-        message: e.to_string(),
+        message,
     }
 }
 
