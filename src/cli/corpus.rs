@@ -24,7 +24,7 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = DEFAULT_SENTENCES)]
     pub sentences: usize,
     /// Random seed: the same seed and arguments give byte-identical files.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Frame size as WIDTHxHEIGHT in pixels.
     #[arg(long, default_value = "360x288")]

@@ -34,7 +34,7 @@ pub struct SynthesisArgs {
     /// The corpus whose test sentences are the truth: a folder or `builtin[:N]`.
     pub corpus: String,
     /// Seed of a built-in corpus (the one the model was trained with).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Skip rendering (no PSNR; faster).
     #[arg(long)]

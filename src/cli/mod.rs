@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 mod animate;
 mod compare;
 pub mod corpus;
+mod demo;
 pub mod eval;
 pub mod g2p;
 mod info;
@@ -26,6 +27,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// The whole pipeline on the built-in talker: train, resynthesise, speak the paper's sentence.
+    Demo(demo::DemoArgs),
     /// PSNR and SSIM between two videos or frame folders.
     Compare(compare::CompareArgs),
     /// Train the appearance model on a corpus's train split.
@@ -74,6 +77,7 @@ pub fn open_corpus(
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Demo(a) => demo::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Train(a) => train::run(a),
         Command::Project(a) => project::run(a),

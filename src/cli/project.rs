@@ -33,7 +33,7 @@ pub struct ProjectArgs {
     #[arg(long)]
     pub modes: Option<usize>,
     /// Seed of a built-in corpus (use the one it was trained with).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Print one JSON object (`sentences`, `frames`, `modes`).
     #[arg(long)]

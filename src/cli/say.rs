@@ -39,7 +39,7 @@ pub struct SayArgs {
     #[arg(long)]
     pub no_audio: bool,
     /// Seed of the voice's noise sources.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Print one JSON object (`frames`, `duration_s`, `outputs`, ...).
     #[arg(long)]

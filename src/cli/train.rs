@@ -35,7 +35,7 @@ pub struct TrainArgs {
     #[arg(long)]
     pub max_images: Option<usize>,
     /// Seed for --max-images and for a built-in corpus.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Photometric normalisation of the textures.
     #[arg(long)]

@@ -8,6 +8,10 @@ pub mod synth;
 
 pub use disk::DiskCorpus;
 
+/// The seed of the built-in talker when none is given: every command that takes a corpus uses
+/// it, so `builtin` means the same sentences everywhere.
+pub const DEFAULT_SEED: u64 = 1;
+
 use crate::geometry::Shape;
 use crate::media::Audio;
 use crate::phonetics::Alignment;

@@ -49,7 +49,7 @@ impl Default for TalkerConfig {
     fn default() -> Self {
         TalkerConfig {
             sentences: DEFAULT_SENTENCES,
-            seed: 1,
+            seed: crate::corpus::DEFAULT_SEED,
             width: 360,
             height: 288,
             fps: 25.0,

@@ -1,0 +1,193 @@
+//! `mouthpiece demo`: the whole pipeline on the built-in talker, in one folder — train the
+//! appearance and speech models, resynthesise a held-out sentence, then speak the paper's test
+//! sentence from text.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use mouthpiece::animate::{train_speech, Generator, PhoneModelOptions};
+use mouthpiece::corpus::synth::{voice, BuiltinCorpus, TalkerConfig, PAPER_TEST_SENTENCE};
+use mouthpiece::corpus::{CorpusSource, Split};
+use mouthpiece::eval::contact_sheet::{write_contact_sheet, SheetCell};
+use mouthpiece::eval::metrics;
+use mouthpiece::media;
+use mouthpiece::model::{AppearanceModel, TrainOptions};
+use mouthpiece::phonetics::{Alignment, Frontend};
+use rayon::prelude::*;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Folder for everything the demo writes.
+    #[arg(long, default_value = "demo")]
+    pub out: PathBuf,
+    /// Sentences of the built-in talker (the default gives about 5,000 frames).
+    #[arg(long, default_value_t = mouthpiece::corpus::synth::DEFAULT_SENTENCES)]
+    pub sentences: usize,
+    /// Frames the appearance model is trained on (drawn at random from the train split).
+    #[arg(long, default_value_t = 2000)]
+    pub max_images: usize,
+    /// Seed of the built-in talker and of the training draw.
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
+    pub seed: u64,
+    /// Video format of the outputs: `mp4` (needs ffmpeg; falls back to y4m + wav) or `y4m`.
+    #[arg(long, default_value = "mp4")]
+    pub format: String,
+    /// Print one JSON object with the figures.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn step(json: bool, msg: &str) {
+    if !json {
+        eprintln!("==> {msg}");
+    }
+}
+
+fn progress(len: usize, what: &str) -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let b = ProgressBar::new(len as u64);
+    b.set_style(ProgressStyle::with_template(&format!("    {what} {{bar:40}} {{pos}}/{{len}}")).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    Some(b)
+}
+
+/// Writes a video, printing the ffmpeg fallback note; returns the paths.
+fn write(out: &Path, frames: &[image::RgbImage], fps: f64, audio: Option<&media::Audio>) -> Result<Vec<PathBuf>> {
+    let w = media::write_video(out, frames, fps, audio).with_context(|| format!("writing {}", out.display()))?;
+    if let Some(why) = w.fallback_reason {
+        eprintln!("    note: {why}");
+    }
+    Ok(w.paths)
+}
+
+/// A contact sheet of the frames at the middle of each phone (silences left out), cropped to
+/// the face (the landmark box of `face`, grown by a tenth).
+fn phone_sheet(path: &Path, frames: &[image::RgbImage], face: &mouthpiece::Shape, alignment: &Alignment, fps: f64) -> Result<()> {
+    let (x0, y0, x1, y1) = face.bounds();
+    let m = 0.1 * (x1 - x0);
+    let (w, h) = frames.first().map_or((1, 1), |f| f.dimensions());
+    let cx = (x0 - m).clamp(0.0, w as f64 - 1.0) as u32;
+    let cy = (y0 - m).clamp(0.0, h as f64 - 1.0) as u32;
+    let cw = ((x1 + m).min(w as f64) as u32).saturating_sub(cx).max(1);
+    let ch = ((y1 + m).min(h as f64) as u32).saturating_sub(cy).max(1);
+    let crops: Vec<image::RgbImage> = frames.iter().map(|f| image::imageops::crop_imm(f, cx, cy, cw, ch).to_image()).collect();
+    let frames = &crops;
+    let cells: Vec<SheetCell> = alignment
+        .segments
+        .iter()
+        .filter(|s| !s.phone.is_silence())
+        .filter_map(|s| {
+            let k = (s.mid_s() * fps).floor() as usize;
+            frames.get(k).map(|f| SheetCell { frame: f, caption: format!("{k} /{}/", s.phone), shape: None })
+        })
+        .collect();
+    write_contact_sheet(path, &cells, 10, 120).with_context(|| format!("writing {}", path.display()))
+}
+
+pub fn run(a: DemoArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    let ext = match a.format.as_str() {
+        "mp4" | "y4m" | "webm" => a.format.clone(),
+        other => anyhow::bail!("--format {other:?} (expected mp4, webm or y4m)"),
+    };
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+
+    step(a.json, &format!("the built-in talker: {} sentences (seed {})", a.sentences, a.seed));
+    let corpus = BuiltinCorpus::try_new(TalkerConfig { sentences: a.sentences, seed: a.seed, ..Default::default() })?;
+    let fps = corpus.info().frame_rate;
+    let n_train = corpus.split_indices(Split::Train).len();
+    let n_test = corpus.split_indices(Split::Test).len();
+
+    step(a.json, &format!("training the appearance model on {} of {} frames", a.max_images.min(corpus.total_frames()), corpus.total_frames()));
+    let opts = TrainOptions { max_images: Some(a.max_images), seed: a.seed, ..Default::default() };
+    let bar = progress(0, "sampling textures");
+    let t0 = std::time::Instant::now();
+    let model = AppearanceModel::train_with_progress(&corpus, &opts, &|done, total| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let info = model.info();
+    let train_aam_s = t0.elapsed().as_secs_f64();
+    if !a.json {
+        eprintln!(
+            "    {} shape + {} texture modes → {} combined modes ({:.1}% of the variance), {} pixels, {train_aam_s:.1} s",
+            info.shape_modes,
+            info.texture_modes,
+            info.combined_modes,
+            100.0 * info.combined_variance_captured,
+            info.pixels
+        );
+    }
+
+    step(a.json, &format!("training the phone and duration models on {n_train} aligned sentences"));
+    let t1 = std::time::Instant::now();
+    let (head, report) = train_speech(model, &corpus, &PhoneModelOptions::default())?;
+    let train_speech_s = t1.elapsed().as_secs_f64();
+    let model_path = a.out.join("model.mpce");
+    head.save(&model_path)?;
+    if !a.json {
+        eprintln!("    {} frames projected, durations from {} sentences, {train_speech_s:.1} s → {}", report.frames, report.duration_sentences, model_path.display());
+    }
+
+    // The paper's test sentence is sentence 0 of the built-in talker, held out from training.
+    step(a.json, "resynthesising the held-out paper sentence from its projected frames");
+    let s = corpus.load(0)?;
+    let params: Vec<_> = s.frames.par_iter().zip(s.shapes.par_iter()).map(|(f, sh)| head.model.project(f, sh)).collect();
+    let recon: Vec<_> = params.par_iter().map(|p| head.model.render(p)).collect();
+    let recon_psnr = metrics::sequence_psnr_db(&s.frames, &recon, None);
+    let mouth = |k: usize| metrics::mouth_rect(&s.shapes[k], 0.25, s.frames[k].width(), s.frames[k].height());
+    let recon_mouth_psnr = metrics::sequence_psnr_db(&s.frames, &recon, Some(&mouth));
+    let mut outputs = write(&a.out.join(format!("original.{ext}")), &s.frames, fps, s.audio.as_ref())?;
+    outputs.extend(write(&a.out.join(format!("reconstruction.{ext}")), &recon, fps, s.audio.as_ref())?);
+    if !a.json {
+        eprintln!("    PSNR {recon_psnr:.2} dB over the frame, {recon_mouth_psnr:.2} dB around the mouth ({} frames)", recon.len());
+    }
+
+    step(a.json, &format!("speaking from text: \"{PAPER_TEST_SENTENCE}\""));
+    let t2 = std::time::Instant::now();
+    let (alignment, _) = head.alignment_for_text(&Frontend::builtin(), PAPER_TEST_SENTENCE, 1.0)?;
+    let n = alignment.n_frames(fps);
+    let spoken = head.frames_for_alignment(&alignment, n, Generator::Mlpg)?;
+    let spoken_frames: Vec<_> = spoken.par_iter().map(|p| head.model.render(p)).collect();
+    let audio = voice::synthesise(&alignment, a.seed);
+    let say_s = t2.elapsed().as_secs_f64();
+    outputs.extend(write(&a.out.join(format!("campfire.{ext}")), &spoken_frames, fps, Some(&audio))?);
+    let sheet = a.out.join("campfire-sheet.png");
+    let face = head.model.shape_of(&spoken[0].c, &spoken[0].pose);
+    phone_sheet(&sheet, &spoken_frames, &face, &alignment, fps)?;
+    outputs.push(sheet);
+    mouthpiece::phonetics::write_labels(&a.out.join("campfire.lab"), &alignment)?;
+    outputs.push(a.out.join("campfire.lab"));
+    if !a.json {
+        eprintln!("    {n} frames ({:.2} s of speech) generated and rendered in {say_s:.2} s", alignment.duration_s());
+    }
+
+    let total_s = start.elapsed().as_secs_f64();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "sentences": a.sentences, "train_sentences": n_train, "test_sentences": n_test,
+                "training_images": info.images, "shape_modes": info.shape_modes, "texture_modes": info.texture_modes,
+                "combined_modes": info.combined_modes, "pixels": info.pixels,
+                "reconstruction_psnr_db": recon_psnr, "reconstruction_mouth_psnr_db": recon_mouth_psnr,
+                "say_frames": n, "say_s": say_s, "train_s": train_aam_s + train_speech_s, "total_s": total_s,
+                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            })
+        );
+    } else {
+        eprintln!("done in {total_s:.0} s; wrote:");
+        for p in &outputs {
+            eprintln!("    {}", p.display());
+        }
+    }
+    Ok(())
+}
