@@ -1,6 +1,6 @@
 //! `say` end to end with the model loaded: text → phones → durations → MLPG → rendered frames
-//! + the formant voice → a `.y4m` and `.wav` on disk, for a sentence of about 3 s. Prints the
-//! frames rendered per second against the 25 frames/s of real time.
+//! and the formant voice → a `.y4m` and `.wav` on disk, for a sentence of about 3 s. Prints
+//! the frames rendered per second against the 25 frames/s of real time.
 //!
 //! The model: `MOUTHPIECE_SAY_MODEL=FILE` (e.g. one made by `mouthpiece train builtin`), else a
 //! model trained here on `builtin:8` (300 images, the default 6,000 pixels).
