@@ -50,13 +50,22 @@ fn progress(len: usize, what: &str) -> Option<ProgressBar> {
         return None;
     }
     let b = ProgressBar::new(len as u64);
-    b.set_style(ProgressStyle::with_template(&format!("    {what} {{bar:40}} {{pos}}/{{len}}")).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    b.set_style(
+        ProgressStyle::with_template(&format!("    {what} {{bar:40}} {{pos}}/{{len}}"))
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     Some(b)
 }
 
 /// Writes a video, printing the ffmpeg fallback note; returns the paths.
-fn write(out: &Path, frames: &[image::RgbImage], fps: f64, audio: Option<&media::Audio>) -> Result<Vec<PathBuf>> {
-    let w = media::write_video(out, frames, fps, audio).with_context(|| format!("writing {}", out.display()))?;
+fn write(
+    out: &Path,
+    frames: &[image::RgbImage],
+    fps: f64,
+    audio: Option<&media::Audio>,
+) -> Result<Vec<PathBuf>> {
+    let w = media::write_video(out, frames, fps, audio)
+        .with_context(|| format!("writing {}", out.display()))?;
     if let Some(why) = w.fallback_reason {
         eprintln!("    note: {why}");
     }
@@ -65,7 +74,13 @@ fn write(out: &Path, frames: &[image::RgbImage], fps: f64, audio: Option<&media:
 
 /// A contact sheet of the frames at the middle of each phone (silences left out), cropped to
 /// the face (the landmark box of `face`, grown by a tenth).
-fn phone_sheet(path: &Path, frames: &[image::RgbImage], face: &mouthpiece::Shape, alignment: &Alignment, fps: f64) -> Result<()> {
+fn phone_sheet(
+    path: &Path,
+    frames: &[image::RgbImage],
+    face: &mouthpiece::Shape,
+    alignment: &Alignment,
+    fps: f64,
+) -> Result<()> {
     let (x0, y0, x1, y1) = face.bounds();
     let m = 0.1 * (x1 - x0);
     let (w, h) = frames.first().map_or((1, 1), |f| f.dimensions());
@@ -73,7 +88,10 @@ fn phone_sheet(path: &Path, frames: &[image::RgbImage], face: &mouthpiece::Shape
     let cy = (y0 - m).clamp(0.0, h as f64 - 1.0) as u32;
     let cw = ((x1 + m).min(w as f64) as u32).saturating_sub(cx).max(1);
     let ch = ((y1 + m).min(h as f64) as u32).saturating_sub(cy).max(1);
-    let crops: Vec<image::RgbImage> = frames.iter().map(|f| image::imageops::crop_imm(f, cx, cy, cw, ch).to_image()).collect();
+    let crops: Vec<image::RgbImage> = frames
+        .iter()
+        .map(|f| image::imageops::crop_imm(f, cx, cy, cw, ch).to_image())
+        .collect();
     let frames = &crops;
     let cells: Vec<SheetCell> = alignment
         .segments
@@ -81,10 +99,15 @@ fn phone_sheet(path: &Path, frames: &[image::RgbImage], face: &mouthpiece::Shape
         .filter(|s| !s.phone.is_silence())
         .filter_map(|s| {
             let k = (s.mid_s() * fps).floor() as usize;
-            frames.get(k).map(|f| SheetCell { frame: f, caption: format!("{k} /{}/", s.phone), shape: None })
+            frames.get(k).map(|f| SheetCell {
+                frame: f,
+                caption: format!("{k} /{}/", s.phone),
+                shape: None,
+            })
         })
         .collect();
-    write_contact_sheet(path, &cells, 10, 120).with_context(|| format!("writing {}", path.display()))
+    write_contact_sheet(path, &cells, 10, 120)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn run(a: DemoArgs) -> Result<()> {
@@ -95,14 +118,40 @@ pub fn run(a: DemoArgs) -> Result<()> {
     };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
 
-    step(a.json, &format!("the built-in talker: {} sentences (seed {})", a.sentences, a.seed));
-    let corpus = BuiltinCorpus::try_new(TalkerConfig { sentences: a.sentences, seed: a.seed, ..Default::default() })?;
+    step(
+        a.json,
+        &format!(
+            "the built-in talker: {} sentences (seed {})",
+            a.sentences, a.seed
+        ),
+    );
+    let corpus = BuiltinCorpus::try_new(TalkerConfig {
+        sentences: a.sentences,
+        seed: a.seed,
+        ..Default::default()
+    })?;
     let fps = corpus.info().frame_rate;
     let n_train = corpus.split_indices(Split::Train).len();
     let n_test = corpus.split_indices(Split::Test).len();
 
-    step(a.json, &format!("training the appearance model on {} of {} frames", a.max_images.min(corpus.total_frames()), corpus.total_frames()));
-    let opts = TrainOptions { max_images: Some(a.max_images), seed: a.seed, ..Default::default() };
+    step(
+        a.json,
+        &format!(
+            "training the appearance model on {} of {} frames",
+            a.max_images.min(corpus.total_frames()),
+            corpus.total_frames()
+        ),
+    );
+    // 99.5% per sub-model and combined: at the paper's 95% the shape model keeps 4 modes and
+    // even the projected truth leaves the lips 2 px open in /p b m/ (measured by `eval
+    // synthesis`); 99.5% keeps the closures.
+    let opts = TrainOptions {
+        max_images: Some(a.max_images),
+        seed: a.seed,
+        variance: 0.995,
+        sub_variance: 0.995,
+        ..Default::default()
+    };
     let bar = progress(0, "sampling textures");
     let t0 = std::time::Instant::now();
     let model = AppearanceModel::train_with_progress(&corpus, &opts, &|done, total| {
@@ -127,31 +176,67 @@ pub fn run(a: DemoArgs) -> Result<()> {
         );
     }
 
-    step(a.json, &format!("training the phone and duration models on {n_train} aligned sentences"));
+    step(
+        a.json,
+        &format!("training the phone and duration models on {n_train} aligned sentences"),
+    );
     let t1 = std::time::Instant::now();
     let (head, report) = train_speech(model, &corpus, &PhoneModelOptions::default())?;
     let train_speech_s = t1.elapsed().as_secs_f64();
     let model_path = a.out.join("model.mpce");
     head.save(&model_path)?;
     if !a.json {
-        eprintln!("    {} frames projected, durations from {} sentences, {train_speech_s:.1} s → {}", report.frames, report.duration_sentences, model_path.display());
+        eprintln!(
+            "    {} frames projected, durations from {} sentences, {train_speech_s:.1} s → {}",
+            report.frames,
+            report.duration_sentences,
+            model_path.display()
+        );
     }
 
     // The paper's test sentence is sentence 0 of the built-in talker, held out from training.
-    step(a.json, "resynthesising the held-out paper sentence from its projected frames");
+    step(
+        a.json,
+        "resynthesising the held-out paper sentence from its projected frames",
+    );
     let s = corpus.load(0)?;
-    let params: Vec<_> = s.frames.par_iter().zip(s.shapes.par_iter()).map(|(f, sh)| head.model.project(f, sh)).collect();
+    let params: Vec<_> = s
+        .frames
+        .par_iter()
+        .zip(s.shapes.par_iter())
+        .map(|(f, sh)| head.model.project(f, sh))
+        .collect();
     let recon: Vec<_> = params.par_iter().map(|p| head.model.render(p)).collect();
     let recon_psnr = metrics::sequence_psnr_db(&s.frames, &recon, None);
-    let mouth = |k: usize| metrics::mouth_rect(&s.shapes[k], 0.25, s.frames[k].width(), s.frames[k].height());
+    let mouth = |k: usize| {
+        metrics::mouth_rect(
+            &s.shapes[k],
+            0.25,
+            s.frames[k].width(),
+            s.frames[k].height(),
+        )
+    };
     let recon_mouth_psnr = metrics::sequence_psnr_db(&s.frames, &recon, Some(&mouth));
-    let mut outputs = write(&a.out.join(format!("original.{ext}")), &s.frames, fps, s.audio.as_ref())?;
-    outputs.extend(write(&a.out.join(format!("reconstruction.{ext}")), &recon, fps, s.audio.as_ref())?);
+    let mut outputs = write(
+        &a.out.join(format!("original.{ext}")),
+        &s.frames,
+        fps,
+        s.audio.as_ref(),
+    )?;
+    outputs.extend(write(
+        &a.out.join(format!("reconstruction.{ext}")),
+        &recon,
+        fps,
+        s.audio.as_ref(),
+    )?);
     if !a.json {
         eprintln!("    PSNR {recon_psnr:.2} dB over the frame, {recon_mouth_psnr:.2} dB around the mouth ({} frames)", recon.len());
     }
 
-    step(a.json, &format!("speaking from text: \"{PAPER_TEST_SENTENCE}\""));
+    step(
+        a.json,
+        &format!("speaking from text: \"{PAPER_TEST_SENTENCE}\""),
+    );
     let t2 = std::time::Instant::now();
     let (alignment, _) = head.alignment_for_text(&Frontend::builtin(), PAPER_TEST_SENTENCE, 1.0)?;
     let n = alignment.n_frames(fps);
@@ -159,7 +244,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let spoken_frames: Vec<_> = spoken.par_iter().map(|p| head.model.render(p)).collect();
     let audio = voice::synthesise(&alignment, a.seed);
     let say_s = t2.elapsed().as_secs_f64();
-    outputs.extend(write(&a.out.join(format!("campfire.{ext}")), &spoken_frames, fps, Some(&audio))?);
+    outputs.extend(write(
+        &a.out.join(format!("campfire.{ext}")),
+        &spoken_frames,
+        fps,
+        Some(&audio),
+    )?);
     let sheet = a.out.join("campfire-sheet.png");
     let face = head.model.shape_of(&spoken[0].c, &spoken[0].pose);
     phone_sheet(&sheet, &spoken_frames, &face, &alignment, fps)?;
@@ -167,7 +257,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
     mouthpiece::phonetics::write_labels(&a.out.join("campfire.lab"), &alignment)?;
     outputs.push(a.out.join("campfire.lab"));
     if !a.json {
-        eprintln!("    {n} frames ({:.2} s of speech) generated and rendered in {say_s:.2} s", alignment.duration_s());
+        eprintln!(
+            "    {n} frames ({:.2} s of speech) generated and rendered in {say_s:.2} s",
+            alignment.duration_s()
+        );
     }
 
     let total_s = start.elapsed().as_secs_f64();
