@@ -2,8 +2,10 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod codec;
 mod compare;
 pub mod corpus;
+pub mod eval_codec;
 pub mod g2p;
 mod info;
 pub mod labels;
@@ -50,6 +52,13 @@ pub enum Command {
     G2p(g2p::G2pCommand),
     /// The equivalence test: serve its page, analyse its results.
     Perceptual(perceptual::PerceptualArgs),
+    /// Encode a parameter track (or a corpus sentence, or an alignment) as a face stream.
+    Encode(codec::EncodeArgs),
+    /// Decode a face stream to a parameters CSV or a rendered video.
+    Decode(codec::DecodeArgs),
+    /// The codec's rate–quality table on a corpus's test sentences (moves under `eval codec`).
+    #[command(name = "eval-codec")]
+    EvalCodec(eval_codec::EvalCodecArgs),
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
@@ -78,5 +87,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Labels(c) => labels::run(c),
         Command::G2p(c) => g2p::run(c),
         Command::Perceptual(args) => perceptual::run(args),
+        Command::Encode(a) => codec::run_encode(a),
+        Command::Decode(a) => codec::run_decode(a),
+        Command::EvalCodec(a) => eval_codec::run(a),
     }
 }

@@ -8,11 +8,13 @@
 //! Appearance and pose are coded in separate payloads so their rates are reported apart.
 
 pub mod bits;
+pub mod evaluate;
 pub mod paper;
 pub mod phones;
 pub mod pose;
 pub mod range;
 pub mod rd;
+pub mod regen;
 pub mod stream;
 pub mod synthetic;
 
@@ -246,6 +248,8 @@ pub enum CodecError {
     NeedsRegenerator,
     #[error("trajectory generator: {0}")]
     Regenerator(String),
+    #[error(transparent)]
+    Corpus(#[from] crate::corpus::CorpusError),
 }
 
 /// Turns a decoded alignment back into appearance parameters (the animate stage's trajectory

@@ -1,0 +1,246 @@
+//! `mouthpiece encode` and `mouthpiece decode`: a parameter track (from a CSV, or projected
+//! from a corpus sentence) or an alignment to a face stream, and back to a CSV or a video.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mouthpiece::codec::regen::{
+    context_of, decode_for_model, load_phone_models, residual_for, MlpgRegenerator, NO_PHONE_MODELS,
+};
+use mouthpiece::codec::{self, evaluate::project_sentence, Mode, StreamStats};
+use mouthpiece::media;
+use mouthpiece::model::params::{read_csv, write_csv};
+use mouthpiece::model::AppearanceModel;
+use mouthpiece::phonetics::{read_labels, LabelOptions};
+use mouthpiece::{Alignment, Params};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct EncodeArgs {
+    /// The model file (the stream is tied to it by its fingerprint).
+    pub model: PathBuf,
+    /// Parameters CSV (`sentence,frame,scale,…,c1,…`); or give --corpus and --sentence.
+    pub params: Option<PathBuf>,
+    /// The stream file to write.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// float32, paper1, paper2, rd, rd:KBPS, phones or phones+residual.
+    #[arg(long, default_value = "paper1")]
+    pub mode: String,
+    /// Target appearance rate of `rd` in kbit/s (implies --mode rd when --mode is not given
+    /// as rd:KBPS).
+    #[arg(long)]
+    pub kbps: Option<f64>,
+    /// A corpus (`builtin[:N]` or a folder): project --sentence onto the model and encode it.
+    #[arg(long)]
+    pub corpus: Option<String>,
+    /// The sentence id, in the CSV or the corpus (needed when there are several).
+    #[arg(long)]
+    pub sentence: Option<String>,
+    /// Alignment for the phone modes (.lab, .mlf, .TextGrid, .csv, .json).
+    #[arg(long)]
+    pub align: Option<PathBuf>,
+    /// Seed of a built-in corpus (use the one the model was trained with).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object (bitrate_bps, pose_bitrate_bps, bits_per_frame, bytes_per_frame,
+    /// frames, fps, mode, …).
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct DecodeArgs {
+    /// The model file the stream was made with.
+    pub model: PathBuf,
+    /// The stream file.
+    pub stream: PathBuf,
+    /// A parameters `.csv`, or a video (PNG folder, `.y4m`, or with ffmpeg `.mp4`/`.webm`)
+    /// rendered through the model.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Print one JSON object (bitrate_bps, pose_bitrate_bps, bits_per_frame, bytes_per_frame,
+    /// frames, fps, mode, …).
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn load_model(path: &Path) -> Result<AppearanceModel> {
+    AppearanceModel::load(path).with_context(|| format!("loading the model {}", path.display()))
+}
+
+fn parse_mode(args: &EncodeArgs) -> Result<Mode> {
+    let mut mode: Mode = args
+        .mode
+        .parse()
+        .map_err(|e: String| anyhow::anyhow!("--mode: {e}"))?;
+    if let Some(k) = args.kbps {
+        if !(k.is_finite() && k > 0.0) {
+            bail!("--kbps {k} must be a positive number of kbit/s");
+        }
+        match &mode {
+            Mode::Rd { .. } => mode = Mode::Rd { kbps: k },
+            Mode::Paper1 if args.mode.trim().eq_ignore_ascii_case("paper1") => {
+                // paper1 is only the default: --kbps alone asks for rd.
+                mode = Mode::Rd { kbps: k }
+            }
+            m => bail!("--kbps sets the rate of the rd mode, not of {m}"),
+        }
+    }
+    Ok(mode)
+}
+
+/// The track and (when the corpus has one) alignment of the sentence to encode.
+fn source(
+    args: &EncodeArgs,
+    model: &AppearanceModel,
+) -> Result<(Option<Params>, Option<Alignment>)> {
+    if let Some(spec) = &args.corpus {
+        if args.params.is_some() {
+            bail!("give either a parameters CSV or --corpus, not both");
+        }
+        let id = args
+            .sentence
+            .as_ref()
+            .context("--corpus needs --sentence ID")?;
+        let corpus = super::open_corpus(spec, args.seed)?;
+        let i = corpus
+            .sentences()
+            .iter()
+            .position(|s| &s.id == id)
+            .with_context(|| format!("{spec}: no sentence {id:?}"))?;
+        let s = corpus
+            .load(i)
+            .with_context(|| format!("loading sentence {id:?} of {spec}"))?;
+        let p = project_sentence(model, &s)?;
+        return Ok((Some(p), s.alignment));
+    }
+    let Some(path) = &args.params else {
+        return Ok((None, None));
+    };
+    let mut tracks = read_csv(path)?;
+    if let Some(id) = &args.sentence {
+        tracks.retain(|t| &t.sentence == id);
+        if tracks.is_empty() {
+            bail!("{}: no sentence {id:?}", path.display());
+        }
+    }
+    match tracks.len() {
+        0 => bail!("{}: no frames to encode", path.display()),
+        1 => Ok((tracks.pop(), None)),
+        n => bail!(
+            "{} holds {n} sentences; pick one with --sentence ID",
+            path.display()
+        ),
+    }
+}
+
+fn print_stats(stats: &StreamStats, t: usize, json: bool, verb: &str, path: &Path) {
+    if json {
+        let mut v = stats.report();
+        v["compression_vs_float32"] = serde_json::json!(stats.compression_vs_float32(t));
+        v[verb] = serde_json::json!(path.display().to_string());
+        println!("{v}");
+    } else {
+        println!(
+            "{}: {} frames at {} fps, mode {}: {:.1} bit/s appearance ({:.2}x vs float32), {:.1} bit/s pose, {:.2} bits/frame ({:.2} bytes/frame) -> {}",
+            verb,
+            stats.frames,
+            stats.fps,
+            stats.mode,
+            stats.bitrate_bps(),
+            stats.compression_vs_float32(t),
+            stats.pose_bitrate_bps(),
+            stats.bits_per_frame(),
+            stats.bits_per_frame() / 8.0,
+            path.display()
+        );
+    }
+}
+
+pub fn run_encode(args: EncodeArgs) -> Result<()> {
+    let mode = parse_mode(&args)?;
+    let model = load_model(&args.model)?;
+    let ctx = context_of(&model);
+    let (params, corpus_alignment) = source(&args, &model)?;
+    let encoded = match mode {
+        Mode::Phones { residual } => {
+            let alignment = match (&args.align, corpus_alignment) {
+                (Some(p), _) => read_labels(p, &LabelOptions::default())
+                    .with_context(|| format!("reading the alignment {}", p.display()))?,
+                (None, Some(a)) => a,
+                (None, None) => bail!(
+                    "--mode {mode} needs an alignment: --align FILE, or --corpus … --sentence … with alignments"
+                ),
+            };
+            if residual {
+                let params = params.context(
+                    "--mode phones+residual needs the true track too: a parameters CSV or --corpus … --sentence …",
+                )?;
+                let pm = load_phone_models(&args.model)?
+                    .with_context(|| format!("{}: {NO_PHONE_MODELS}", args.model.display()))?;
+                let regen = MlpgRegenerator {
+                    models: &pm,
+                    fps: model.frame_rate(),
+                };
+                let res = residual_for(&params, &alignment, &regen, model.frame_rate())?;
+                codec::encode_phones(&alignment, Some(&res), &ctx)?
+            } else {
+                codec::encode_phones(&alignment, None, &ctx)?
+            }
+        }
+        m => {
+            let params =
+                params.context("give a parameters CSV, or --corpus CORPUS --sentence ID")?;
+            codec::encode(&params, &ctx, &m)
+                .with_context(|| format!("encoding sentence {:?}", params.sentence))?
+        }
+    };
+    mouthpiece::output::write_bytes_atomic(&args.output, &encoded.bytes)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    print_stats(
+        &encoded.stats,
+        model.n_modes(),
+        args.json,
+        "encoded",
+        &args.output,
+    );
+    Ok(())
+}
+
+pub fn run_decode(args: DecodeArgs) -> Result<()> {
+    let model = load_model(&args.model)?;
+    let bytes = std::fs::read(&args.stream)
+        .with_context(|| format!("reading {}", args.stream.display()))?;
+    let pm = load_phone_models(&args.model)?;
+    let decoded = decode_for_model(&bytes, &model, pm.as_ref())
+        .with_context(|| format!("decoding {}", args.stream.display()))?;
+    let is_csv = args
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    if is_csv {
+        write_csv(&args.output, std::slice::from_ref(&decoded.params))
+            .with_context(|| format!("writing {}", args.output.display()))?;
+    } else {
+        let frames: Vec<_> = decoded
+            .params
+            .frames
+            .par_iter()
+            .map(|p| model.render(p))
+            .collect();
+        let written = media::write_video(&args.output, &frames, model.frame_rate(), None)
+            .with_context(|| format!("writing {}", args.output.display()))?;
+        if let Some(why) = written.fallback_reason {
+            eprintln!("note: {why}");
+        }
+    }
+    print_stats(
+        &decoded.stats,
+        model.n_modes(),
+        args.json,
+        "decoded",
+        &args.output,
+    );
+    Ok(())
+}

@@ -1,0 +1,222 @@
+//! `mouthpiece eval codec MODEL CORPUS [-o DIR] [--json]`: the codec's rate–quality table on
+//! the test sentences (see `mouthpiece::codec::evaluate`), with a CSV and plots in DIR.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mouthpiece::animate::PhoneModelOptions;
+use mouthpiece::codec::evaluate::{rate_quality, train_phone_models, RateOptions, RateRow};
+use mouthpiece::codec::regen::load_phone_models;
+use mouthpiece::eval::{plot_lines_log_x, Method, Series};
+use mouthpiece::model::AppearanceModel;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct EvalCodecArgs {
+    /// The model file.
+    pub model: PathBuf,
+    /// The corpus whose test sentences are coded: a folder with corpus.json, or `builtin[:N]`.
+    pub corpus: String,
+    /// Folder for rate_quality.csv and the plots (PNG + SVG).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Target rates of the rd rows, kbit/s, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = mouthpiece::codec::evaluate::DEFAULT_RD_KBPS)]
+    pub rd_kbps: Vec<f64>,
+    /// Degradation the objective observer compares with (blur, temporal-blur, morph, warp),
+    /// or `none` to skip the observer.
+    #[arg(long, default_value = "warp")]
+    pub observer: String,
+    /// When the model file has no phone models, learn them from the corpus's train split
+    /// (otherwise the phone rows are left out, with a note).
+    #[arg(long)]
+    pub train_phones: bool,
+    /// Use at most N test sentences.
+    #[arg(long)]
+    pub max_sentences: Option<usize>,
+    /// Seed of a built-in corpus and of the observer's degradations.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object: {"rows": [...], "phone_models": ...}.
+    #[arg(long)]
+    pub json: bool,
+}
+
+const CSV_COLUMNS: &str = "mode,family,bitrate_bps,pose_bitrate_bps,bits_per_frame,compression_vs_float32,psnr_vs_uncoded_db,psnr_vs_original_db,param_error_sd,observer_level,sentences,frames";
+
+fn csv_line(r: &RateRow) -> String {
+    format!(
+        "{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.5},{},{},{}",
+        r.mode,
+        r.family,
+        r.bitrate_bps,
+        r.pose_bitrate_bps,
+        r.bits_per_frame,
+        r.compression_vs_float32,
+        r.psnr_vs_uncoded_db,
+        r.psnr_vs_original_db,
+        r.param_error_sd,
+        r.observer_level
+            .map_or(String::new(), |l| format!("{l:.3}")),
+        r.sentences,
+        r.frames
+    )
+}
+
+/// One series per mode family, points in rate order; rows whose PSNR is at the metric's cap
+/// (float32 against the uncoded render) would flatten the plot and are left out of it.
+fn series(rows: &[RateRow], y: impl Fn(&RateRow) -> f64) -> Vec<Series> {
+    let mut out: Vec<Series> = Vec::new();
+    for r in rows {
+        let v = y(r);
+        if !(v.is_finite() && v < 99.0 && r.bitrate_bps > 0.0) {
+            continue;
+        }
+        match out.iter_mut().find(|s| s.name == r.family) {
+            Some(s) => s.points.push((r.bitrate_bps, v, 0.0)),
+            None => out.push(Series {
+                name: r.family.clone(),
+                points: vec![(r.bitrate_bps, v, 0.0)],
+            }),
+        }
+    }
+    for s in &mut out {
+        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    out
+}
+
+fn write_outputs(dir: &Path, rows: &[RateRow]) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let csv = dir.join("rate_quality.csv");
+    mouthpiece::output::write_atomic(&csv, |w| {
+        writeln!(w, "{CSV_COLUMNS}")?;
+        for r in rows {
+            writeln!(w, "{}", csv_line(r))?;
+        }
+        Ok(())
+    })
+    .with_context(|| format!("writing {}", csv.display()))?;
+    let mut written = vec![csv];
+    let plots: [(&str, &str, &dyn Fn(&RateRow) -> f64); 2] = [
+        (
+            "rate_quality_vs_uncoded",
+            "PSNR of decoded vs uncoded render (dB)",
+            &|r| r.psnr_vs_uncoded_db,
+        ),
+        (
+            "rate_quality_vs_original",
+            "PSNR of decoded render vs corpus frames (dB)",
+            &|r| r.psnr_vs_original_db,
+        ),
+    ];
+    for (name, y_label, y) in plots {
+        let s = series(rows, y);
+        for ext in ["png", "svg"] {
+            let p = dir.join(format!("{name}.{ext}"));
+            plot_lines_log_x(
+                &p,
+                "Face codec: rate against quality (test sentences)",
+                "appearance bit/s (log)",
+                y_label,
+                &s,
+            )
+            .with_context(|| format!("writing {}", p.display()))?;
+            written.push(p);
+        }
+    }
+    Ok(written)
+}
+
+fn print_table(rows: &[RateRow]) {
+    println!(
+        "{:<16} {:>10} {:>9} {:>8} {:>7} {:>10} {:>10} {:>8} {:>8}",
+        "mode",
+        "bit/s",
+        "pose b/s",
+        "bits/fr",
+        "compr",
+        "dB vs unc",
+        "dB vs orig",
+        "err sd",
+        "level"
+    );
+    for r in rows {
+        println!(
+            "{:<16} {:>10.1} {:>9.1} {:>8.2} {:>7.2} {:>10.2} {:>10.2} {:>8.4} {:>8}",
+            r.mode,
+            r.bitrate_bps,
+            r.pose_bitrate_bps,
+            r.bits_per_frame,
+            r.compression_vs_float32,
+            r.psnr_vs_uncoded_db,
+            r.psnr_vs_original_db,
+            r.param_error_sd,
+            r.observer_level
+                .map_or("-".to_string(), |l| format!("{l:.2}"))
+        );
+    }
+}
+
+pub fn run(args: EvalCodecArgs) -> Result<()> {
+    let observer = if args.observer.eq_ignore_ascii_case("none") {
+        None
+    } else {
+        Some(
+            args.observer
+                .parse::<Method>()
+                .map_err(|e| anyhow::anyhow!("--observer: {e}"))?,
+        )
+    };
+    if let Some(k) = args.rd_kbps.iter().find(|k| !(k.is_finite() && **k > 0.0)) {
+        bail!("--rd-kbps {k}: rates must be positive kbit/s");
+    }
+    let model = AppearanceModel::load(&args.model)
+        .with_context(|| format!("loading the model {}", args.model.display()))?;
+    let corpus = super::open_corpus(&args.corpus, args.seed)?;
+    let (phone_models, phone_source) = match load_phone_models(&args.model)? {
+        Some(p) => (Some(p), "model file"),
+        None if args.train_phones => (
+            Some(
+                train_phone_models(&model, corpus.as_ref(), &PhoneModelOptions::default())
+                    .context("learning phone models from the train split")?,
+            ),
+            "trained on the corpus train split",
+        ),
+        None => {
+            eprintln!(
+                "note: {} has no phone models; the phone rows are left out (use --train-phones)",
+                args.model.display()
+            );
+            (None, "none")
+        }
+    };
+    let opts = RateOptions {
+        rd_kbps: args.rd_kbps.clone(),
+        observer,
+        seed: args.seed,
+        max_sentences: args.max_sentences,
+    };
+    let rows = rate_quality(&model, corpus.as_ref(), phone_models.as_ref(), &opts)
+        .with_context(|| format!("coding the test sentences of {}", args.corpus))?;
+    let written = match &args.output {
+        Some(dir) => write_outputs(dir, &rows)?,
+        None => Vec::new(),
+    };
+    if args.json {
+        let v = serde_json::json!({
+            "rows": rows,
+            "phone_models": phone_source,
+            "observer": observer.map(|m| m.to_string()),
+            "outputs": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+        });
+        println!("{v}");
+    } else {
+        print_table(&rows);
+        eprintln!("phone models: {phone_source}");
+        for p in &written {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
