@@ -25,7 +25,7 @@ pub struct EvalCodecArgs {
     pub rd_kbps: Vec<f64>,
     /// Degradation the objective observer compares with (blur, temporal-blur, morph, warp),
     /// or `none` to skip the observer.
-    #[arg(long, default_value = "warp")]
+    #[arg(long, default_value = "blur")]
     pub observer: String,
     /// When the model file has no phone models, learn them from the corpus's train split
     /// (otherwise the phone rows are left out, with a note).

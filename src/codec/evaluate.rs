@@ -25,7 +25,11 @@ pub const DEFAULT_RD_KBPS: [f64; 6] = [0.3, 0.6, 0.9, 1.2, 1.8, 2.4];
 pub struct RateOptions {
     /// Target rates of the `rd` rows, kbit/s.
     pub rd_kbps: Vec<f64>,
-    /// Degradation the objective observer compares with; `None` skips the observer.
+    /// Degradation the objective observer compares with; `None` skips the observer. The
+    /// default is the spatial blur: measured on the built-in talker at t = 14, with the
+    /// temporal warp every mode, float32 included, lies farther from the corpus frames than
+    /// the level-0 warp (a render differs from its frame in space, not in time), so every
+    /// level reads 0; the blur places float32 near 11.7 and separates the modes.
     pub observer: Option<Method>,
     /// Seed of the observer's degradations.
     pub seed: u64,
@@ -37,7 +41,7 @@ impl Default for RateOptions {
     fn default() -> Self {
         RateOptions {
             rd_kbps: DEFAULT_RD_KBPS.to_vec(),
-            observer: Some(Method::TemporalWarp),
+            observer: Some(Method::GaussianBlur),
             seed: 0,
             max_sentences: None,
         }

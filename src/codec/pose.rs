@@ -1,4 +1,5 @@
-//! Pose coding: raw 32-bit floats (for the float32 reference), or first-order DPCM with fixed
+//! Pose coding: raw 32-bit floats (for the float32 reference), or DPCM (first-order, or with a
+//! damped second-order prediction, the default) with fixed
 //! steps (0.1 % of the first frame's scale, 2^-10 rad, 1/8 px) and adaptive range coding.
 //! Pose changes slowly, so this costs little; it is reported apart from the appearance.
 
@@ -21,6 +22,23 @@ pub enum PoseCoding {
     },
     /// No pose sent: the decoder outputs the identity pose.
     Absent,
+    /// As `Dpcm`, but each value is predicted by damped linear extrapolation of the last two
+    /// reconstructed poses ([`VELOCITY_GAIN`]): head motion is smooth at 25 Hz, so the
+    /// velocity persists and the residual is smaller than the first difference.
+    Dpcm2 {
+        scale_ref: f32,
+    },
+}
+
+/// Share of the last reconstructed velocity carried into the prediction of `Dpcm2`.
+pub const VELOCITY_GAIN: f64 = 0.75;
+
+fn predict(order2: bool, r1: &[f64; 4], r2: &[f64; 4]) -> [f64; 4] {
+    if order2 {
+        std::array::from_fn(|j| r1[j] + VELOCITY_GAIN * (r1[j] - r2[j]))
+    } else {
+        *r1
+    }
 }
 
 impl PoseCoding {
@@ -33,7 +51,7 @@ impl PoseCoding {
                 "frame 0 pose scale {s0} (expected positive)"
             )));
         }
-        Ok(PoseCoding::Dpcm { scale_ref: s0 })
+        Ok(PoseCoding::Dpcm2 { scale_ref: s0 })
     }
 
     pub fn write(&self, s: &mut ByteSink) {
@@ -44,21 +62,29 @@ impl PoseCoding {
                 s.f32(*scale_ref);
             }
             PoseCoding::Absent => s.u8(2),
+            PoseCoding::Dpcm2 { scale_ref } => {
+                s.u8(3);
+                s.f32(*scale_ref);
+            }
         }
     }
 
     pub fn read(r: &mut ByteSource) -> Result<PoseCoding, CodecError> {
         match r.u8("pose coding")? {
             0 => Ok(PoseCoding::Raw),
-            1 => {
+            k @ (1 | 3) => {
                 let s = r.f32("pose scale reference")?;
                 if !(s.is_finite() && s > 0.0) {
                     return Err(r.bad(4, format!("pose scale reference {s} (expected > 0)")));
                 }
-                Ok(PoseCoding::Dpcm { scale_ref: s })
+                Ok(if k == 1 {
+                    PoseCoding::Dpcm { scale_ref: s }
+                } else {
+                    PoseCoding::Dpcm2 { scale_ref: s }
+                })
             }
             2 => Ok(PoseCoding::Absent),
-            k => Err(r.bad(1, format!("pose coding {k} (expected 0, 1 or 2)"))),
+            k => Err(r.bad(1, format!("pose coding {k} (expected 0, 1, 2 or 3)"))),
         }
     }
 }
@@ -101,25 +127,35 @@ pub fn encode(poses: &[Pose], coding: &PoseCoding) -> Result<(Vec<u8>, Vec<Pose>
             }
             Ok((out, rec))
         }
-        PoseCoding::Dpcm { scale_ref } => {
+        PoseCoding::Dpcm { scale_ref } | PoseCoding::Dpcm2 { scale_ref } => {
+            let order2 = matches!(coding, PoseCoding::Dpcm2 { .. });
             let step = steps(*scale_ref);
-            let mut prev = [*scale_ref as f64, 0.0, 0.0, 0.0];
+            let mut r1 = [*scale_ref as f64, 0.0, 0.0, 0.0];
+            let mut r2 = r1;
             let mut last_q = [0i64; 4];
             let mut models: [IntModel; 4] = Default::default();
             let mut enc = RangeEncoder::new();
             let mut rec = Vec::with_capacity(poses.len());
-            for p in poses {
+            for (k, p) in poses.iter().enumerate() {
                 let v = p.to_array();
+                let mut cur = predict(order2, &r1, &r2);
                 for j in 0..4 {
-                    let q = ((v[j] - prev[j]) / step[j])
+                    let q = ((v[j] - cur[j]) / step[j])
                         .round()
                         .clamp(-(MAX_MAGNITUDE as f64), MAX_MAGNITUDE as f64)
                         as i64;
                     models[j].put(&mut enc, q, last_q[j].unsigned_abs() as usize);
                     last_q[j] = q;
-                    prev[j] += q as f64 * step[j];
+                    cur[j] += q as f64 * step[j];
                 }
-                rec.push(Pose::from_array(prev));
+                if cur.iter().any(|v| !v.is_finite()) {
+                    return Err(CodecError::Input("pose prediction overflowed".into()));
+                }
+                // No velocity before the second frame: frame 0 is predicted from the
+                // scale reference alone.
+                r2 = if k == 0 { cur } else { r1 };
+                r1 = cur;
+                rec.push(Pose::from_array(cur));
             }
             Ok((enc.finish(), rec))
         }
@@ -165,29 +201,72 @@ pub fn decode(
             }
             Ok(out)
         }
-        PoseCoding::Dpcm { scale_ref } => {
+        PoseCoding::Dpcm { scale_ref } | PoseCoding::Dpcm2 { scale_ref } => {
+            let order2 = matches!(coding, PoseCoding::Dpcm2 { .. });
             let step = steps(*scale_ref);
-            let mut prev = [*scale_ref as f64, 0.0, 0.0, 0.0];
+            let mut r1 = [*scale_ref as f64, 0.0, 0.0, 0.0];
+            let mut r2 = r1;
             let mut last_q = [0i64; 4];
             let mut models: [IntModel; 4] = Default::default();
             let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, e.to_string()))?;
             let mut out = Vec::with_capacity(n);
             for k in 0..n {
                 dec.check().map_err(|e| bad(k, e.to_string()))?;
+                let mut cur = predict(order2, &r1, &r2);
                 for j in 0..4 {
                     let q = models[j]
                         .get(&mut dec, last_q[j].unsigned_abs() as usize)
                         .map_err(|e| bad(k, e.to_string()))?;
                     last_q[j] = q;
-                    prev[j] += q as f64 * step[j];
+                    cur[j] += q as f64 * step[j];
                 }
-                if prev.iter().any(|v| !v.is_finite()) {
+                if cur.iter().any(|v| !v.is_finite()) {
                     return Err(bad(k, "pose is not finite".into()));
                 }
-                out.push(Pose::from_array(prev));
+                // No velocity before the second frame: frame 0 is predicted from the
+                // scale reference alone.
+                r2 = if k == 0 { cur } else { r1 };
+                r1 = cur;
+                out.push(Pose::from_array(cur));
             }
             dec.check().map_err(|e| bad(n, e.to_string()))?;
             Ok(out)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A slow sway with a little jitter, like a talking head at 25 Hz.
+    fn sway(n: usize) -> Vec<Pose> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 / 25.0;
+                let j = ((k * 7919) % 13) as f64 / 13.0 - 0.5;
+                Pose::from_array([
+                    2.0 + 0.02 * (0.7 * t).sin(),
+                    0.03 * (1.1 * t).sin(),
+                    180.0 + 6.0 * (0.9 * t).sin() + 0.1 * j,
+                    144.0 + 4.0 * (1.3 * t).cos() - 0.1 * j,
+                ])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn second_order_prediction_costs_less_on_smooth_motion_and_decodes_exactly() {
+        let poses = sway(500);
+        let first = PoseCoding::Dpcm { scale_ref: 2.0 };
+        let second = PoseCoding::Dpcm2 { scale_ref: 2.0 };
+        let (b1, _) = encode(&poses, &first).unwrap();
+        let (b2, rec) = encode(&poses, &second).unwrap();
+        assert!(b2.len() < b1.len(), "{} vs {} bytes", b2.len(), b1.len());
+        let dec = decode(&b2, &second, poses.len(), 0).unwrap();
+        assert_eq!(dec, rec);
+        for (p, r) in poses.iter().zip(&rec) {
+            assert!((p.tx_px - r.tx_px).abs() <= TRANSLATION_STEP_PX / 2.0 + 1e-9);
         }
     }
 }
