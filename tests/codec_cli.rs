@@ -249,6 +249,36 @@ fn phone_streams_encode_from_the_corpus_and_need_phone_models_to_decode() {
         );
         assert!(!tmp("never.csv").exists());
     }
+    // From an alignment file: the same stream as from the corpus sentence.
+    let c = corpus::open(CORPUS, 0).unwrap();
+    let i = c.sentences().iter().position(|x| x.id == "s0005").unwrap();
+    let lab = tmp("s0005.lab");
+    mouthpiece::phonetics::write_labels(&lab, &c.load_alignment(i).unwrap().unwrap()).unwrap();
+    let from_file = tmp("from_lab.mpfs");
+    let e = ok_json(&[
+        "encode",
+        s(&st.with_phones),
+        "--align",
+        s(&lab),
+        "--mode",
+        "phones",
+        "-o",
+        s(&from_file),
+        "--json",
+    ]);
+    assert_eq!(e["mode"], "phones");
+    let a = codec::regen::decode_for_model(
+        &std::fs::read(&from_file).unwrap(),
+        &st.model,
+        codec::regen::load_phone_models(&st.with_phones)
+            .unwrap()
+            .as_ref(),
+    )
+    .unwrap();
+    assert_eq!(a.alignment.unwrap().phones(), {
+        let al = c.load_alignment(i).unwrap().unwrap();
+        al.phones()
+    });
     let out = run(&[
         "encode",
         s(&st.with_phones),
@@ -323,6 +353,9 @@ fn eval_codec_gives_rows_in_the_papers_order_with_a_csv_and_plots() {
         "1",
         "--rd-kbps",
         "0.9,1.8",
+        // The default blur observer costs minutes here; the warp one exercises the same path.
+        "--observer",
+        "warp",
         "-o",
         s(&dir),
         "--json",
