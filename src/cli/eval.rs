@@ -18,12 +18,15 @@ use std::path::PathBuf;
 pub enum EvalCommand {
     /// MLPG, steps and spline against the projected frames of the corpus's test sentences.
     Synthesis(SynthesisArgs),
+    /// Rate against quality for every codec mode on the corpus's test sentences.
+    Codec(super::eval_codec::EvalCodecArgs),
 }
 
 /// Runs one `eval` subcommand.
 pub fn run(cmd: EvalCommand) -> Result<()> {
     match cmd {
         EvalCommand::Synthesis(a) => run_synthesis(a),
+        EvalCommand::Codec(a) => super::eval_codec::run(a),
     }
 }
 

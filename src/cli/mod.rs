@@ -7,6 +7,8 @@ mod compare;
 pub mod corpus;
 mod demo;
 pub mod eval;
+pub mod codec;
+pub mod eval_codec;
 pub mod g2p;
 mod info;
 pub mod labels;
@@ -60,9 +62,13 @@ pub enum Command {
     Say(say::SayArgs),
     /// A talking face for a phone alignment (.lab, .mlf, .TextGrid), with its recording.
     Animate(animate::AnimateArgs),
-    /// Evaluations (`eval synthesis`: the trajectory generators on held-out sentences).
+    /// Evaluations: `synthesis`, `codec`, `modes`, `quality`, `fit`.
     #[command(subcommand)]
     Eval(eval::EvalCommand),
+    /// Encode a parameter track (or a corpus sentence, or an alignment) as a face stream.
+    Encode(codec::EncodeArgs),
+    /// Decode a face stream to a parameters CSV or a rendered video.
+    Decode(codec::DecodeArgs),
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
@@ -95,5 +101,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Say(a) => say::run(a),
         Command::Animate(a) => animate::run(a),
         Command::Eval(c) => eval::run(c),
+        Command::Encode(a) => codec::run_encode(a),
+        Command::Decode(a) => codec::run_decode(a),
     }
 }
