@@ -4,9 +4,12 @@ use clap::{Parser, Subcommand};
 
 mod compare;
 pub mod corpus;
+pub mod degrade;
+pub mod eval_figures;
 pub mod g2p;
 mod info;
 pub mod labels;
+pub mod modes;
 pub mod perceptual;
 pub mod phones;
 mod project;
@@ -50,6 +53,14 @@ pub enum Command {
     G2p(g2p::G2pCommand),
     /// The equivalence test: serve its page, analyse its results.
     Perceptual(perceptual::PerceptualArgs),
+    /// Degrade a video by one of the paper's four methods at a slider level (15 = untouched).
+    Degrade(degrade::DegradeArgs),
+    /// The paper's Figure 4: combined modes for 70/90/92/95% of the variance vs images.
+    EvalModes(eval_figures::EvalModesArgs),
+    /// The paper's Figure 5: the objective observer's level for resynthesis vs modes.
+    EvalQuality(eval_figures::EvalQualityArgs),
+    /// A picture of the first combined modes at -2, 0, +2 s.d.
+    Modes(modes::ModesArgs),
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
@@ -78,5 +89,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Labels(c) => labels::run(c),
         Command::G2p(c) => g2p::run(c),
         Command::Perceptual(args) => perceptual::run(args),
+        Command::Degrade(a) => degrade::run(a),
+        Command::EvalModes(a) => eval_figures::run_modes(a),
+        Command::EvalQuality(a) => eval_figures::run_quality(a),
+        Command::Modes(a) => modes::run(a),
     }
 }

@@ -1,4 +1,5 @@
-//! `mouthpiece perceptual serve|analyse`: the equivalence test's web page and its analysis.
+//! `mouthpiece perceptual plan|serve|analyse`: the equivalence test's videos, its web page and
+//! its analysis.
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
@@ -15,6 +16,9 @@ pub struct PerceptualArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum PerceptualCommand {
+    /// Build a plan: a sentence resynthesised with the model cut to each t, and the original
+    /// degraded at every slider level, pre-rendered in DIR beside DIR/plan.json.
+    Plan(PlanArgs),
     /// Serve a plan's page on 127.0.0.1; matches are appended to the results file at once.
     Serve {
         /// The plan file (`DIR/plan.json`, made by `perceptual plan`).
@@ -44,6 +48,7 @@ pub enum PerceptualCommand {
 /// Runs a `perceptual` subcommand.
 pub fn run(args: PerceptualArgs) -> anyhow::Result<()> {
     match args.command {
+        PerceptualCommand::Plan(a) => run_plan(a),
         PerceptualCommand::Serve {
             plan,
             port,
@@ -97,4 +102,121 @@ pub fn run(args: PerceptualArgs) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `perceptual plan MODEL CORPUS -o DIR`.
+#[derive(Args, Debug)]
+pub struct PlanArgs {
+    /// The model file.
+    pub model: PathBuf,
+    /// The corpus: a folder with corpus.json, or `builtin[:N]`.
+    pub corpus: String,
+    /// The plan folder to write.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Sentence id [default: the first test sentence — the paper's test sentence in the
+    /// built-in talker].
+    #[arg(long)]
+    pub sentence: Option<String>,
+    /// Mode counts t of the test videos (each cut to the model's modes).
+    #[arg(long, value_delimiter = ',', default_values_t = vec![1, 2, 3, 6, 14])]
+    pub modes: Vec<usize>,
+    /// Degradation of the reference: blur | temporal-blur | morph | warp.
+    #[arg(long, default_value_t = mouthpiece::eval::Method::TemporalWarp)]
+    pub method: mouthpiece::eval::Method,
+    /// Times each test video is shown to each viewer.
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Seed of the warp jitter and of a built-in corpus.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn run_plan(a: PlanArgs) -> anyhow::Result<()> {
+    use mouthpiece::corpus::Split;
+    let model = mouthpiece::model::AppearanceModel::load(&a.model)
+        .with_context(|| format!("loading the model {}", a.model.display()))?;
+    if a.modes.is_empty() || a.modes.contains(&0) {
+        anyhow::bail!("--modes {:?}: expected mode counts of at least 1", a.modes);
+    }
+    let corpus = super::open_corpus(&a.corpus, a.seed)?;
+    let index = match &a.sentence {
+        Some(id) => corpus
+            .sentences()
+            .iter()
+            .position(|s| &s.id == id)
+            .with_context(|| format!("{}: no sentence with id {id:?}", a.corpus))?,
+        None => *corpus
+            .split_indices(Split::Test)
+            .first()
+            .with_context(|| format!("{}: no test sentence; name one with --sentence", a.corpus))?,
+    };
+    let s = corpus
+        .load(index)
+        .with_context(|| format!("loading sentence {index} of {}", a.corpus))?;
+    if s.frames.is_empty() || s.frames.len() != s.shapes.len() {
+        anyhow::bail!(
+            "sentence {:?}: {} frames but {} landmark sets",
+            s.info.id,
+            s.frames.len(),
+            s.shapes.len()
+        );
+    }
+    if let Some((k, f)) = s
+        .frames
+        .iter()
+        .enumerate()
+        .find(|(_, f)| f.dimensions() != (model.width(), model.height()))
+    {
+        anyhow::bail!(
+            "sentence {:?}, frame {k}: image is {}x{}, the model was trained on {}x{}",
+            s.info.id,
+            f.width(),
+            f.height(),
+            model.width(),
+            model.height()
+        );
+    }
+    if let Some(k) = s
+        .shapes
+        .iter()
+        .position(|sh| sh.len() != mouthpiece::geometry::N_LANDMARKS)
+    {
+        anyhow::bail!("sentence {:?}, frame {k}: not 68 landmarks", s.info.id);
+    }
+    let tests = mouthpiece::eval::resynth::resynthesise(&model, &s.frames, &s.shapes, &a.modes);
+    let plan = mouthpiece::eval::write_plan(
+        &a.output,
+        &s.frames,
+        corpus.info().frame_rate,
+        &tests,
+        a.method,
+        &mouthpiece::eval::perceptual::plan::default_levels(),
+        a.repeats,
+        a.seed,
+    )?;
+    let path = a.output.join(mouthpiece::eval::perceptual::plan::PLAN_FILE);
+    let models: Vec<&str> = plan.tests.iter().map(|t| t.model.as_str()).collect();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({"plan": path.display().to_string(), "sentence": s.info.id,
+                "frames": s.frames.len(), "models": models, "levels": plan.levels.len(),
+                "method": plan.method, "repeats": plan.repeats})
+        );
+    } else {
+        eprintln!(
+            "plan of sentence {} ({} frames): models {}, {} levels of {} -> {}",
+            s.info.id,
+            s.frames.len(),
+            models.join(" "),
+            plan.levels.len(),
+            plan.method,
+            path.display()
+        );
+    }
+    Ok(())
 }

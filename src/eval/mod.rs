@@ -6,12 +6,20 @@
 //! - [`observer`]: the objective observer, which picks the level a person would.
 //! - [`perceptual`]: the equivalence test — plan, local web page, results file, analysis.
 //! - [`plot`]: line plots with error bars to PNG or SVG, shared by every figure.
+//! - [`resynth`]: a sentence re-rendered from a model truncated to each t.
+//! - [`modes`]: Figure 4, modes needed for a variance fraction vs training images.
+//! - [`quality`]: Figure 5, the observer's level vs modes, and the observer comparison.
+//! - [`modes_grid`]: a picture of the first combined modes at ±2 s.d.
 
 pub mod degrade;
 pub mod metrics;
+pub mod modes;
+pub mod modes_grid;
 pub mod observer;
 pub mod perceptual;
 pub mod plot;
+pub mod quality;
+pub mod resynth;
 
 pub use degrade::{degrade, Method};
 pub use observer::{
@@ -22,7 +30,7 @@ pub use perceptual::analyse::{analyse, Analysis, ModelSummary};
 pub use perceptual::plan::{write_plan, Plan, PlanVideo};
 pub use perceptual::results::{append_result, read_results, write_results, ResultRow};
 pub use perceptual::server::{serve, PerceptualServer};
-pub use plot::{plot_lines, plot_lines_log_x, Series};
+pub use plot::{plot_lines, plot_lines_labelled, plot_lines_log_x, Series};
 
 use std::path::PathBuf;
 

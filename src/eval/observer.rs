@@ -111,6 +111,20 @@ impl<'a> ObserverCurve<'a> {
         }
     }
 
+    /// A curve from distances already measured (`(level, distance)`, ascending in level, the
+    /// last at level 15), for callers that degrade once and measure several metrics.
+    pub fn from_samples(
+        reference: &'a [RgbImage],
+        metric: Metric,
+        samples: Vec<(f64, f64)>,
+    ) -> Self {
+        ObserverCurve {
+            reference,
+            metric,
+            samples,
+        }
+    }
+
     /// The sampled `(level, distance)` pairs.
     pub fn samples(&self) -> &[(f64, f64)] {
         &self.samples
@@ -256,7 +270,7 @@ pub fn observer_consistency(
 }
 
 /// Sample standard deviation (n − 1); 0 for fewer than two values.
-fn sample_sd(v: &[f64]) -> f64 {
+pub(crate) fn sample_sd(v: &[f64]) -> f64 {
     if v.len() < 2 {
         return 0.0;
     }

@@ -86,7 +86,7 @@ fn ranges(series: &[Series], log_x: bool) -> ((f64, f64), (f64, f64)) {
 }
 
 macro_rules! draw_chart {
-    ($root:expr, $xr:expr, $yr:expr, $title:expr, $xl:expr, $yl:expr, $series:expr) => {{
+    ($root:expr, $xr:expr, $yr:expr, $title:expr, $xl:expr, $yl:expr, $series:expr, $labels:expr) => {{
         let root = $root;
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let mut chart = ChartBuilder::on(&root)
@@ -130,6 +130,12 @@ macro_rules! draw_chart {
                 }
             }
         }
+        for (x, y, text) in $labels.iter() {
+            chart
+                .draw_series([EmptyElement::at((*x, *y))
+                    + Text::new(text.clone(), (6, -18), ("sans-serif", 15))])
+                .map_err(|e| e.to_string())?;
+        }
         if $series.len() > 1 || $series.iter().any(|s| !s.name.is_empty()) {
             chart
                 .configure_series_labels()
@@ -151,6 +157,7 @@ fn draw<DB: DrawingBackend>(
     y_label: &str,
     series: &[Series],
     log_x: bool,
+    labels: &[(f64, f64, String)],
 ) -> Result<(), String> {
     let ((x0, x1), (y0, y1)) = ranges(series, log_x);
     if log_x {
@@ -161,10 +168,20 @@ fn draw<DB: DrawingBackend>(
             title,
             x_label,
             y_label,
-            series
+            series,
+            labels
         )
     } else {
-        draw_chart!(root, x0..x1, y0..y1, title, x_label, y_label, series)
+        draw_chart!(
+            root,
+            x0..x1,
+            y0..y1,
+            title,
+            x_label,
+            y_label,
+            series,
+            labels
+        )
     }
 }
 
@@ -175,6 +192,7 @@ fn render(
     y_label: &str,
     series: &[Series],
     log_x: bool,
+    labels: &[(f64, f64, String)],
 ) -> Result<(), EvalError> {
     register_font();
     let (w, h) = PLOT_SIZE_PX;
@@ -187,7 +205,7 @@ fn render(
             let mut buf = vec![255u8; (w * h * 3) as usize];
             {
                 let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-                draw(root, title, x_label, y_label, series, log_x)
+                draw(root, title, x_label, y_label, series, log_x, labels)
                     .map_err(|e| plot_err(path, e))?;
             }
             let img = RgbImage::from_raw(w, h, buf).expect("buffer has w*h*3 bytes");
@@ -203,7 +221,7 @@ fn render(
             let mut svg = String::new();
             {
                 let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-                draw(root, title, x_label, y_label, series, log_x)
+                draw(root, title, x_label, y_label, series, log_x, labels)
                     .map_err(|e| plot_err(path, e))?;
             }
             crate::output::write_bytes_atomic(path, svg.as_bytes())
@@ -221,7 +239,7 @@ pub fn plot_lines(
     y_label: &str,
     series: &[Series],
 ) -> Result<(), EvalError> {
-    render(path, title, x_label, y_label, series, false)
+    render(path, title, x_label, y_label, series, false, &[])
 }
 
 /// As [`plot_lines`] with a logarithmic x axis (points with x ≤ 0 are left out of the range).
@@ -232,5 +250,18 @@ pub fn plot_lines_log_x(
     y_label: &str,
     series: &[Series],
 ) -> Result<(), EvalError> {
-    render(path, title, x_label, y_label, series, true)
+    render(path, title, x_label, y_label, series, true, &[])
+}
+
+/// As [`plot_lines`], with a text label drawn beside each `(x, y, text)` (e.g. the number of
+/// modes at each point of Figure 5).
+pub fn plot_lines_labelled(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    labels: &[(f64, f64, String)],
+) -> Result<(), EvalError> {
+    render(path, title, x_label, y_label, series, false, labels)
 }
