@@ -1,4 +1,4 @@
-//! `encode`, `decode` and `eval-codec` on the built-in talker through a small model: decoded
+//! `encode`, `decode` and `eval codec` on the built-in talker through a small model: decoded
 //! CSVs equal the encoder's reconstruction bit for bit, corpus sentences and phone streams
 //! encode, videos render, bad streams and missing phone models give clear errors, and the
 //! rate–quality table has the paper's order.
@@ -346,7 +346,8 @@ fn eval_codec_gives_rows_in_the_papers_order_with_a_csv_and_plots() {
     let st = setup();
     let dir = tmp("eval");
     let v = ok_json(&[
-        "eval-codec",
+        "eval",
+        "codec",
         s(&st.with_phones),
         CORPUS,
         "--max-sentences",

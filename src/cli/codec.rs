@@ -41,7 +41,7 @@ pub struct EncodeArgs {
     #[arg(long)]
     pub align: Option<PathBuf>,
     /// Seed of a built-in corpus (use the one the model was trained with).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Print one JSON object (bitrate_bps, pose_bitrate_bps, bits_per_frame, bytes_per_frame,
     /// frames, fps, mode, …).

@@ -20,6 +20,10 @@ pub enum EvalCommand {
     Synthesis(SynthesisArgs),
     /// Rate against quality for every codec mode on the corpus's test sentences.
     Codec(super::eval_codec::EvalCodecArgs),
+    /// The paper's Figure 4: combined modes for 70/90/92/95% of the variance vs images.
+    Modes(super::eval_figures::EvalModesArgs),
+    /// The paper's Figure 5: the objective observer's level for resynthesis vs modes.
+    Quality(super::eval_figures::EvalQualityArgs),
 }
 
 /// Runs one `eval` subcommand.
@@ -27,6 +31,8 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
     match cmd {
         EvalCommand::Synthesis(a) => run_synthesis(a),
         EvalCommand::Codec(a) => super::eval_codec::run(a),
+        EvalCommand::Modes(a) => super::eval_figures::run_modes(a),
+        EvalCommand::Quality(a) => super::eval_figures::run_quality(a),
     }
 }
 

@@ -35,7 +35,7 @@ pub struct EvalCodecArgs {
     #[arg(long)]
     pub max_sentences: Option<usize>,
     /// Seed of a built-in corpus and of the observer's degradations.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Print one JSON object: {"rows": [...], "phone_models": ...}.
     #[arg(long)]

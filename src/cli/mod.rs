@@ -9,9 +9,12 @@ mod demo;
 pub mod eval;
 pub mod codec;
 pub mod eval_codec;
+pub mod degrade;
+pub mod eval_figures;
 pub mod g2p;
 mod info;
 pub mod labels;
+pub mod modes;
 pub mod perceptual;
 pub mod phones;
 mod project;
@@ -69,6 +72,10 @@ pub enum Command {
     Encode(codec::EncodeArgs),
     /// Decode a face stream to a parameters CSV or a rendered video.
     Decode(codec::DecodeArgs),
+    /// Degrade a video by one of the paper's four methods at a slider level (15 = untouched).
+    Degrade(degrade::DegradeArgs),
+    /// A picture of the first combined modes at -2, 0, +2 s.d.
+    Modes(modes::ModesArgs),
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
@@ -103,5 +110,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Eval(c) => eval::run(c),
         Command::Encode(a) => codec::run_encode(a),
         Command::Decode(a) => codec::run_decode(a),
+        Command::Degrade(a) => degrade::run(a),
+        Command::Modes(a) => modes::run(a),
     }
 }
