@@ -1,1 +1,444 @@
 //! Fitting the model to an image, and tracking a video from a few labelled frames.
+//!
+//! [`Fitter`] finds the pose and shape parameters that best explain an image (project-out
+//! inverse compositional, coarse to fine, [`ic`]), then `c` by projecting the image at the
+//! fitted landmarks. Starting points come from [`init`]: a shape (the previous frame, a
+//! user's `.pts`), a bounding box, or an automatic search. [`track`] fits every frame of a
+//! video and writes a corpus; [`bootstrap`] trains, tracks and retrains from a few labelled
+//! frames; [`evaluate`] measures fitting error from perturbed true landmarks.
+
+//pub mod bootstrap;
+pub mod evaluate;
+pub mod ic;
+pub mod init;
+pub mod pyramid;
+//pub mod track;
+
+use crate::geometry::{Pose, Shape, N_LANDMARKS};
+use crate::model::params::FrameParams;
+use crate::model::AppearanceModel;
+use image::RgbImage;
+use nalgebra::DVector;
+
+/// Errors of fitting and tracking; each names the input and what was expected.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error("{source_name}: {got} landmarks, the model has {expected}")]
+    PointCount {
+        source_name: String,
+        got: usize,
+        expected: usize,
+    },
+    #[error("{source_name}: image is {got_w}x{got_h}, expected at least 16x16")]
+    ImageTooSmall {
+        source_name: String,
+        got_w: u32,
+        got_h: u32,
+    },
+    #[error("bounding box {x},{y},{w},{h} is not inside the {width}x{height} image")]
+    BoxOutside {
+        x: f64,
+        y: f64,
+        w: f64,
+        h: f64,
+        width: u32,
+        height: u32,
+    },
+    #[error("{0}")]
+    Invalid(String),
+    #[error("{path}: {message}")]
+    Input { path: String, message: String },
+    #[error(transparent)]
+    Corpus(#[from] crate::corpus::CorpusError),
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    #[error(transparent)]
+    Media(#[from] crate::media::MediaError),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+}
+
+/// The fitting algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Project-out inverse compositional on the shape sub-model (texture projected out).
+    ProjectOut,
+    /// Gauss–Newton on pose and the combined parameters `c` with a fixed Jacobian.
+    Combined,
+    /// Combined coarse to fine, then project-out at the finest level.
+    CombinedThenProjectOut,
+}
+
+impl Method {
+    /// Parses `project-out`, `combined` or `combined+po`.
+    pub fn parse(s: &str) -> Result<Method, FitError> {
+        match s {
+            "project-out" | "po" => Ok(Method::ProjectOut),
+            "combined" => Ok(Method::Combined),
+            "combined+po" => Ok(Method::CombinedThenProjectOut),
+            _ => Err(FitError::Invalid(format!(
+                "unknown fitting method {s:?} (expected project-out, combined or combined+po)"
+            ))),
+        }
+    }
+}
+
+/// Settings of a fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitOptions {
+    /// Pyramid levels (1 = full resolution only).
+    pub levels: usize,
+    /// Iterations at most at level `l` (0 = finest): `iterations[l]`, the last value repeating
+    /// for deeper levels.
+    pub iterations: Vec<usize>,
+    /// Stop a level when the mean landmark step falls below this (full-resolution px).
+    pub tolerance_px: f64,
+    /// Shape parameters are kept within ± this many standard deviations.
+    pub limit_sd: f64,
+    /// A fit whose relative residual exceeds this fails its quality test.
+    pub max_residual: f64,
+    /// Weight κ of the Gaussian shape prior (see [`ic::Level::new`]); 0 turns it off.
+    pub prior_weight: f64,
+    pub method: Method,
+    /// Starting points tried at the coarsest level around the given one (1 = just it): the
+    /// start shifted by ±`start_spread` of the face size and scaled by 1 ± `start_spread`;
+    /// the one with the smallest residual after a few iterations goes on.
+    pub starts: usize,
+    pub start_spread: f64,
+}
+
+impl Default for FitOptions {
+    /// Two levels, up to 30 iterations each, 0.005 px tolerance, ±3 sd.
+    fn default() -> Self {
+        FitOptions {
+            levels: 2,
+            iterations: vec![30, 30],
+            tolerance_px: 0.005,
+            limit_sd: 3.0,
+            max_residual: 0.5,
+            prior_weight: 0.3,
+            method: Method::ProjectOut,
+            starts: 9,
+            start_spread: 0.06,
+        }
+    }
+}
+
+/// The outcome of one fit.
+#[derive(Clone, Debug)]
+pub struct FitResult {
+    /// Fitted landmarks, image pixels.
+    pub shape: Shape,
+    /// `(pose, c)` of the image at the fitted landmarks.
+    pub params: FrameParams,
+    /// Iterations used over all levels.
+    pub iterations: usize,
+    /// Whether the finest level's step fell below the tolerance.
+    pub converged: bool,
+    /// RMS residual with texture, brightness and contrast projected out, relative to the
+    /// template's deviation.
+    pub residual: f64,
+}
+
+impl FitResult {
+    /// The fit passed its quality test: converged, finite, residual under the limit.
+    pub fn ok(&self, opts: &FitOptions) -> bool {
+        self.converged && self.residual.is_finite() && self.residual <= opts.max_residual
+    }
+}
+
+/// A model prepared for fitting: one precomputed [`ic::Level`] per pyramid level.
+#[derive(Clone, Debug)]
+pub struct Fitter<'m> {
+    model: &'m AppearanceModel,
+    levels: Vec<ic::Level>,
+    opts: FitOptions,
+    limits: Vec<f64>,
+}
+
+/// Checks that `shape` has the model's landmark count; `source_name` names it in the error.
+pub fn check_points(shape: &Shape, source_name: &str) -> Result<(), FitError> {
+    if shape.len() != N_LANDMARKS {
+        return Err(FitError::PointCount {
+            source_name: source_name.into(),
+            got: shape.len(),
+            expected: N_LANDMARKS,
+        });
+    }
+    Ok(())
+}
+
+impl<'m> Fitter<'m> {
+    /// Precomputes the pyramid levels of `model` (about a second per level at 6,000 pixels).
+    pub fn new(model: &'m AppearanceModel, opts: FitOptions) -> Result<Self, FitError> {
+        if opts.levels == 0 || opts.levels > 5 {
+            return Err(FitError::Invalid(format!(
+                "invalid pyramid levels {} (expected 1 to 5)",
+                opts.levels
+            )));
+        }
+        if opts.iterations.is_empty() || !(opts.tolerance_px > 0.0) || !(opts.limit_sd > 0.0) {
+            return Err(FitError::Invalid(
+                "fit options need iterations, a positive tolerance and a positive limit".into(),
+            ));
+        }
+        let levels = (0..opts.levels)
+            .map(|l| ic::Level::new(model, l, opts.prior_weight))
+            .collect();
+        let limits = model
+            .shape_model()
+            .pca
+            .variances
+            .iter()
+            .map(|v| opts.limit_sd * v.max(0.0).sqrt())
+            .collect();
+        Ok(Fitter {
+            model,
+            levels,
+            opts,
+            limits,
+        })
+    }
+
+    pub fn model(&self) -> &AppearanceModel {
+        self.model
+    }
+
+    pub fn options(&self) -> &FitOptions {
+        &self.opts
+    }
+
+    /// The nearest shape the shape model allows (pose by Procrustes, parameters clamped).
+    pub fn constrain(&self, shape: &Shape) -> (Pose, Shape) {
+        let (pose, _, s) = self.constrain_params(shape);
+        (pose, s)
+    }
+
+    /// [`constrain`](Self::constrain) with the shape parameters.
+    fn constrain_params(&self, shape: &Shape) -> (Pose, DVector<f64>, Shape) {
+        let sm = self.model.shape_model();
+        let (pose, mut b) = sm.pose_and_params(shape);
+        for (v, &l) in b.iter_mut().zip(&self.limits) {
+            *v = v.clamp(-l, l);
+        }
+        let s = sm.shape(&b).transformed(&pose);
+        (pose, b, s)
+    }
+
+    /// Iterates level `level` from `shape` (full-resolution px); returns the shape, the
+    /// iterations used and whether the step fell below the tolerance.
+    pub(crate) fn run_level(
+        &self,
+        image: &RgbImage,
+        level: usize,
+        shape: Shape,
+        max_iter: usize,
+    ) -> (Shape, usize, bool) {
+        let lv = &self.levels[level];
+        let mut buf = Vec::new();
+        let (_, mut b, mut cur) = self.constrain_params(&shape);
+        for it in 0..max_iter {
+            let at = pyramid::to_level(&cur, level);
+            let moved = pyramid::from_level(&lv.step(image, &at, &b, &mut buf), level);
+            let (_, nb, next) = self.constrain_params(&moved);
+            b = nb;
+            if next.points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+                return (cur, it + 1, false);
+            }
+            let step = next.mean_distance(&cur);
+            cur = next;
+            if step < self.opts.tolerance_px {
+                return (cur, it + 1, true);
+            }
+        }
+        (cur, max_iter, false)
+    }
+
+    /// Combined-model iterations at level `level` from `(pose, c)`; returns the new state,
+    /// the iterations used and whether the step fell below the tolerance.
+    pub(crate) fn run_level_combined(
+        &self,
+        image: &RgbImage,
+        level: usize,
+        mut pose: Pose,
+        mut c: DVector<f64>,
+        max_iter: usize,
+    ) -> (Pose, DVector<f64>, usize, bool) {
+        let lv = &self.levels[level];
+        let sd = self.model.mode_sd();
+        let lim = self.opts.limit_sd;
+        let mut buf = Vec::new();
+        let mut cur = self.model.shape_of(&c, &pose);
+        for it in 0..max_iter {
+            let at = pyramid::to_level(&cur, level);
+            let (moved, dc) = lv.combined_step(image, &at, &c, &mut buf);
+            let moved = pyramid::from_level(&moved, level);
+            let mut nc = &c + dc;
+            for (v, s) in nc.iter_mut().zip(sd) {
+                *v = v.clamp(-lim * s, lim * s);
+            }
+            let reference = self.model.shape_of(&nc, &Pose::IDENTITY);
+            let np = crate::geometry::procrustes::similarity_fit(&reference, &moved);
+            let next = reference.transformed(&np);
+            if !np.scale.is_finite()
+                || np.scale <= 0.0
+                || next.points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite())
+            {
+                return (pose, c, it + 1, false);
+            }
+            let step = next.mean_distance(&cur);
+            pose = np;
+            c = nc;
+            cur = next;
+            if step < self.opts.tolerance_px {
+                return (pose, c, it + 1, true);
+            }
+        }
+        (pose, c, max_iter, false)
+    }
+
+    /// The best of `starts` starting points around `shape` after 8 project-out iterations at
+    /// level `level`, by residual.
+    fn best_start(
+        &self,
+        image: &RgbImage,
+        level: usize,
+        shape: &Shape,
+        iterations: &mut usize,
+    ) -> Shape {
+        let b = init::BBox::of(shape);
+        let d = self.opts.start_spread * 0.5 * (b.w + b.h);
+        let c = shape.centroid();
+        let offsets = [
+            (0.0, 0.0, 1.0),
+            (d, 0.0, 1.0),
+            (-d, 0.0, 1.0),
+            (0.0, d, 1.0),
+            (0.0, -d, 1.0),
+            (0.0, 0.0, 1.0 + self.opts.start_spread),
+            (0.0, 0.0, 1.0 - self.opts.start_spread),
+            (d, d, 1.0),
+            (-d, -d, 1.0),
+            (d, -d, 1.0),
+            (-d, d, 1.0),
+        ];
+        let mut best: Option<(f64, Shape)> = None;
+        for &(dx, dy, s) in offsets.iter().take(self.opts.starts) {
+            let pose = Pose {
+                scale: s,
+                rotation_rad: 0.0,
+                tx_px: c.x * (1.0 - s) + dx,
+                ty_px: c.y * (1.0 - s) + dy,
+            };
+            let (fitted, it, _) = self.run_level(image, level, shape.transformed(&pose), 8);
+            *iterations += it;
+            let r = self.levels[level].residual(image, &pyramid::to_level(&fitted, level));
+            if r.is_finite() && best.as_ref().is_none_or(|b| r < b.0) {
+                best = Some((r, fitted));
+            }
+        }
+        best.map_or_else(|| shape.clone(), |b| b.1)
+    }
+
+    /// Fits from `init` (full-resolution px; the model's 68 landmarks), coarse to fine.
+    pub fn fit(&self, image: &RgbImage, init: &Shape) -> Result<FitResult, FitError> {
+        check_points(init, "starting shape")?;
+        let pyr = pyramid::build(image, self.levels.len());
+        self.fit_pyramid(&pyr, init, 0)
+    }
+
+    /// [`fit`](Self::fit) on a prebuilt pyramid, finishing at level `finest`.
+    pub fn fit_pyramid(
+        &self,
+        pyr: &[RgbImage],
+        init: &Shape,
+        finest: usize,
+    ) -> Result<FitResult, FitError> {
+        let img = &pyr[0];
+        if img.width() < pyramid::MIN_SIDE_PX || img.height() < pyramid::MIN_SIDE_PX {
+            return Err(FitError::ImageTooSmall {
+                source_name: "image".into(),
+                got_w: img.width(),
+                got_h: img.height(),
+            });
+        }
+        let top = pyr.len().min(self.levels.len()) - 1;
+        let fl = finest.min(top);
+        let (_, mut shape) = self.constrain(init);
+        let mut iterations = 0;
+        if self.opts.starts > 1 {
+            shape = self.best_start(&pyr[top], top, &shape, &mut iterations);
+        }
+        let mut converged = false;
+        let iters = |l: usize| self.opts.iterations[l.min(self.opts.iterations.len() - 1)];
+        let residual;
+        let params;
+        match self.opts.method {
+            Method::ProjectOut => {
+                for l in (fl..=top).rev() {
+                    let (s, it, conv) = self.run_level(&pyr[l], l, shape, iters(l));
+                    shape = s;
+                    iterations += it;
+                    converged = conv;
+                }
+                residual = self.levels[fl].residual(&pyr[fl], &pyramid::to_level(&shape, fl));
+                params = self.model.project(img, &shape);
+            }
+            Method::Combined | Method::CombinedThenProjectOut => {
+                let start = self.model.project(img, &shape);
+                let (mut pose, mut c) = (start.pose, start.c);
+                let sd = self.model.mode_sd();
+                for (v, s) in c.iter_mut().zip(sd) {
+                    *v = v.clamp(-self.opts.limit_sd * s, self.opts.limit_sd * s);
+                }
+                for l in (fl..=top).rev() {
+                    let (p, nc, it, conv) =
+                        self.run_level_combined(&pyr[l], l, pose, c, iters(l));
+                    pose = p;
+                    c = nc;
+                    iterations += it;
+                    converged = conv;
+                }
+                shape = self.model.shape_of(&c, &pose);
+                if self.opts.method == Method::CombinedThenProjectOut {
+                    let (s, it, conv) = self.run_level(&pyr[fl], fl, shape, iters(fl));
+                    shape = s;
+                    iterations += it;
+                    converged = conv;
+                    params = self.model.project(img, &shape);
+                    residual =
+                        self.levels[fl].residual(&pyr[fl], &pyramid::to_level(&shape, fl));
+                } else {
+                    residual = self.levels[fl].combined_residual(
+                        &pyr[fl],
+                        &pyramid::to_level(&shape, fl),
+                        &c,
+                    );
+                    params = FrameParams { pose, c };
+                }
+            }
+        }
+        Ok(FitResult {
+            shape,
+            params,
+            iterations,
+            converged,
+            residual,
+        })
+    }
+
+    /// The relative residual of `shape` (full-resolution px) at pyramid level `level`.
+    pub fn residual_at(&self, pyr: &[RgbImage], shape: &Shape, level: usize) -> f64 {
+        let l = level.min(pyr.len() - 1).min(self.levels.len() - 1);
+        self.levels[l].residual(&pyr[l], &pyramid::to_level(shape, l))
+    }
+
+    /// Number of pyramid levels prepared.
+    pub fn n_levels(&self) -> usize {
+        self.levels.len()
+    }
+}

@@ -449,6 +449,22 @@ impl AppearanceModel {
             .render_into(&self.frame, &self.background, &p.c, &p.pose, out);
     }
 
+    /// The shape sub-model (PCA of Procrustes-aligned shapes); the fitter searches its
+    /// parameters and the pose.
+    pub fn shape_model(&self) -> &ShapeModel {
+        &self.shape
+    }
+
+    /// The combined model `b ≈ Q c`; the fitter searches `c` through it.
+    pub fn combined_model(&self) -> &CombinedModel {
+        &self.combined
+    }
+
+    /// The texture sub-model; the fitter projects its modes out of the residual.
+    pub fn texture_model(&self) -> &TextureModel {
+        &self.texture
+    }
+
     /// The mean training pose.
     pub fn mean_pose(&self) -> Pose {
         self.mean_pose

@@ -1,0 +1,139 @@
+//! `eval fit`: on a corpus's test sentences, start each frame's fit from its true landmarks
+//! moved by a random similarity of relative size `p`, and measure the point-to-point error.
+
+use super::{init, FitError, Fitter};
+use crate::corpus::{CorpusSource, Split};
+use crate::geometry::landmarks::interocular_px;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
+
+/// A normalised error above this counts as diverged (the reference toolkit's convention).
+pub const DIVERGED_NIE: f64 = 0.2;
+
+/// Figures of `eval fit` (JSON keys as in the issue).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct FitReport {
+    pub frames: usize,
+    pub mean_error_px: f64,
+    pub median_error_px: f64,
+    /// Mean error divided by the distance between the outer eye corners (points 37 and 46).
+    pub mean_error_nie: f64,
+    /// Share of frames with normalised error above [`DIVERGED_NIE`].
+    pub diverged: f64,
+    pub diverged_frames: usize,
+    /// Share of fits that failed their own quality test (not converged or high residual).
+    pub flagged: f64,
+    pub mean_initial_error_px: f64,
+    pub mean_iterations: f64,
+    pub ms_per_fit: f64,
+    pub perturb: f64,
+    pub seed: u64,
+}
+
+/// Per-frame outcome.
+#[derive(Clone, Debug)]
+pub struct FrameError {
+    pub sentence: usize,
+    pub frame: usize,
+    pub initial_px: f64,
+    pub error_px: f64,
+    pub error_nie: f64,
+    pub ok: bool,
+    pub iterations: usize,
+}
+
+/// Fits every test frame (or every frame, if the corpus has no test sentences) from its
+/// perturbed truth; at most `max_frames` frames when given (evenly spaced). Timing is wall
+/// time of the fits alone on one thread.
+pub fn evaluate(
+    fitter: &Fitter,
+    corpus: &dyn CorpusSource,
+    p: f64,
+    seed: u64,
+    max_frames: Option<usize>,
+) -> Result<(FitReport, Vec<FrameError>), FitError> {
+    if !(0.0..=1.0).contains(&p) {
+        return Err(FitError::Invalid(format!(
+            "invalid perturbation {p} (expected 0 to 1)"
+        )));
+    }
+    let mut sents = corpus.split_indices(Split::Test);
+    if sents.is_empty() {
+        sents = (0..corpus.sentences().len()).collect();
+    }
+    let mut all: Vec<(usize, usize)> = Vec::new();
+    for &s in &sents {
+        for f in 0..corpus.sentences()[s].n_frames {
+            all.push((s, f));
+        }
+    }
+    if let Some(m) = max_frames {
+        if m > 0 && m < all.len() {
+            let n = all.len();
+            all = (0..m).map(|i| all[i * n / m]).collect();
+        }
+    }
+    if all.is_empty() {
+        return Err(FitError::Invalid("the corpus has no frames to fit".into()));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(all.len());
+    let mut secs = 0.0;
+    let mut loaded: Option<(usize, crate::corpus::Sentence)> = None;
+    for &(s, f) in &all {
+        if loaded.as_ref().is_none_or(|l| l.0 != s) {
+            loaded = Some((s, corpus.load(s)?));
+        }
+        let sent = &loaded.as_ref().unwrap().1;
+        let name = format!("sentence {}, frame {f}", sent.info.id);
+        let truth = sent
+            .shapes
+            .get(f)
+            .ok_or_else(|| FitError::Invalid(format!("{name}: no landmarks")))?;
+        super::check_points(truth, &name)?;
+        let img = sent
+            .frames
+            .get(f)
+            .ok_or_else(|| FitError::Invalid(format!("{name}: no image")))?;
+        let start = init::perturb(truth, p, &mut rng);
+        let t0 = Instant::now();
+        let r = fitter.fit(img, &start)?;
+        secs += t0.elapsed().as_secs_f64();
+        let e = r.shape.mean_distance(truth);
+        let io = interocular_px(truth).max(1e-9);
+        out.push(FrameError {
+            sentence: s,
+            frame: f,
+            initial_px: start.mean_distance(truth),
+            error_px: e,
+            error_nie: e / io,
+            ok: r.ok(fitter.options()),
+            iterations: r.iterations,
+        });
+    }
+    let n = out.len() as f64;
+    let mut errs: Vec<f64> = out.iter().map(|e| e.error_px).collect();
+    errs.sort_by(|a, b| a.total_cmp(b));
+    let median = if errs.len() % 2 == 1 {
+        errs[errs.len() / 2]
+    } else {
+        0.5 * (errs[errs.len() / 2 - 1] + errs[errs.len() / 2])
+    };
+    let diverged_frames = out.iter().filter(|e| !(e.error_nie <= DIVERGED_NIE)).count();
+    let report = FitReport {
+        frames: out.len(),
+        mean_error_px: errs.iter().sum::<f64>() / n,
+        median_error_px: median,
+        mean_error_nie: out.iter().map(|e| e.error_nie).sum::<f64>() / n,
+        diverged: diverged_frames as f64 / n,
+        diverged_frames,
+        flagged: out.iter().filter(|e| !e.ok).count() as f64 / n,
+        mean_initial_error_px: out.iter().map(|e| e.initial_px).sum::<f64>() / n,
+        mean_iterations: out.iter().map(|e| e.iterations as f64).sum::<f64>() / n,
+        ms_per_fit: 1000.0 * secs / n,
+        perturb: p,
+        seed,
+    };
+    Ok((report, out))
+}

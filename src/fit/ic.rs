@@ -1,0 +1,455 @@
+//! Project-out inverse compositional fitting (Matthews & Baker 2004) of the shape sub-model
+//! and pose, with texture variation, brightness and contrast projected out of the residual.
+//!
+//! Per pyramid level everything that depends only on the model is precomputed: the template
+//! (mean texture) and its gradient on the reference grid, the steepest-descent images
+//! `SD = ∇T · ∂W/∂p` for the 4 similarity and `t_s` shape parameters, their projection
+//! orthogonal to the texture subspace `B = orth[A, 1, ā]`, and the update matrix
+//! `R = (SDᵀSD)⁻¹ SDᵀ`. An iteration then samples the image at the current landmarks,
+//! normalises its mean and deviation to the template's, takes `δp = R (g − T)` and composes the
+//! warp with `W(δp)⁻¹` (landmarks moved by the per-vertex mean of the current triangle affine
+//! maps), then projects the landmarks back onto the shape model within ±`limit_sd` standard
+//! deviations.
+
+use super::pyramid;
+use crate::geometry::warp::ReferenceFrame;
+use crate::geometry::{Pose, Shape};
+use crate::model::AppearanceModel;
+use image::RgbImage;
+use nalgebra::{DMatrix, DVector, Point2};
+
+/// One pyramid level's precomputed fitting data.
+#[derive(Clone, Debug)]
+pub struct Level {
+    pub(crate) frame: ReferenceFrame,
+    /// Template (model mean texture, model units), `3 × n_pixels`.
+    template: Vec<f64>,
+    t_mean: f64,
+    t_sd: f64,
+    /// `n_params × D` update matrix.
+    update: DMatrix<f64>,
+    /// `n_params × t_s`: the shape prior's pull on the increment, `δp += prior · b`.
+    prior: DMatrix<f64>,
+    /// `D × n_b` orthonormal texture subspace (for the residual measure).
+    texture_out: DMatrix<f64>,
+    /// `136 × n_params` landmark derivatives on the grid (similarity, then shape modes).
+    grid_basis: DMatrix<f64>,
+    /// Triangles touching each landmark.
+    vertex_triangles: Vec<Vec<usize>>,
+    /// Combined-model fitting: texture for `c = 0` and its `D × t` basis (model units).
+    c_offset: Vec<f64>,
+    c_basis: DMatrix<f64>,
+    /// `(4 + t) × D` update and `(4 + t) × t` prior matrices of the combined fit.
+    c_update: DMatrix<f64>,
+    c_prior: DMatrix<f64>,
+    /// `136 × (4 + t)` landmark derivatives of the combined fit on the grid.
+    c_grid_basis: DMatrix<f64>,
+}
+
+/// `(H + D)⁻¹` by Cholesky (LU if that fails, zeros if singular).
+fn inverse(mut hess: DMatrix<f64>, diag: &[f64]) -> DMatrix<f64> {
+    let n = hess.nrows();
+    let ridge = 1e-9 * hess.diagonal().max().max(1e-12);
+    for j in 0..n {
+        hess[(j, j)] += ridge + diag[j];
+    }
+    hess.clone()
+        .cholesky()
+        .map(|c| c.inverse())
+        .or_else(|| hess.try_inverse())
+        .unwrap_or_else(|| DMatrix::zeros(n, n))
+}
+
+/// Mean and standard deviation of a texture.
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    (m, var.sqrt().max(1e-9))
+}
+
+/// Spreads a texture over `frame`'s grid (nearest mesh pixel outside the mesh).
+fn to_grid(frame: &ReferenceFrame, tex: &[f64]) -> Vec<f64> {
+    let mut g = vec![0.0; 3 * frame.width * frame.height];
+    for (cell, &src) in g.chunks_exact_mut(3).zip(&frame.fill) {
+        let s = src as usize * 3;
+        cell.copy_from_slice(&tex[s..s + 3]);
+    }
+    g
+}
+
+fn bilinear(grid: &[f64], w: usize, h: usize, x: f64, y: f64, out: &mut [f64]) {
+    let x = x.clamp(0.0, (w - 1) as f64);
+    let y = y.clamp(0.0, (h - 1) as f64);
+    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+    for k in 0..3 {
+        let a = grid[(y0 * w + x0) * 3 + k] * (1.0 - fx) + grid[(y0 * w + x1) * 3 + k] * fx;
+        let b = grid[(y1 * w + x0) * 3 + k] * (1.0 - fx) + grid[(y1 * w + x1) * 3 + k] * fx;
+        out[k] = a * (1.0 - fy) + b * fy;
+    }
+}
+
+/// Gram–Schmidt (twice) of the columns of `m`, dropping columns that are (nearly) dependent.
+fn orthonormal(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut cols: Vec<DVector<f64>> = Vec::new();
+    for j in 0..m.ncols() {
+        let mut v = m.column(j).into_owned();
+        let n0 = v.norm();
+        if n0 < 1e-12 {
+            continue;
+        }
+        for _ in 0..2 {
+            for q in &cols {
+                let d = q.dot(&v);
+                v.axpy(-d, q, 1.0);
+            }
+        }
+        let n = v.norm();
+        if n > 1e-8 * n0 {
+            cols.push(v / n);
+        }
+    }
+    DMatrix::from_columns(&cols)
+}
+
+impl Level {
+    /// Precomputes level `level` (0 = full resolution) of `model`.
+    ///
+    /// `prior_weight` κ weighs a Gaussian prior on the shape parameters: the fit minimises
+    /// `|e|² + (κ σ_T)² Σ b_j²/λ_j` (σ_T the template's deviation, λ_j the mode variances), so
+    /// modes the texture hardly constrains (a brow on the mesh's edge) stay near the mean.
+    pub fn new(model: &AppearanceModel, level: usize, prior_weight: f64) -> Level {
+        let f = pyramid::level_scale(level);
+        let full = model.reference_frame();
+        let mean = model.mean_shape();
+        let g0 = full.to_grid;
+        let frame = if level == 0 {
+            full.clone()
+        } else {
+            let (x0, y0, _, _) = mean.bounds();
+            let s = g0.scale * f;
+            let to_grid = Pose {
+                scale: s,
+                rotation_rad: 0.0,
+                tx_px: 2.0 - s * x0,
+                ty_px: 2.0 - s * y0,
+            };
+            ReferenceFrame::from_parts(&mean, full.triangles.clone(), to_grid)
+        };
+        let d = frame.texture_len();
+        let tm = model.texture_model();
+        // Resample full-resolution textures onto this level's pixels.
+        let resample = |tex: &[f64]| -> Vec<f64> {
+            if level == 0 {
+                return tex.to_vec();
+            }
+            let grid = to_grid(full, tex);
+            let mut out = vec![0.0; d];
+            let (gl, g0s) = (frame.to_grid, g0.scale);
+            for (px, o) in frame.pixels.iter().zip(out.chunks_exact_mut(3)) {
+                let ux = (px.x as f64 - gl.tx_px) / gl.scale;
+                let uy = (px.y as f64 - gl.ty_px) / gl.scale;
+                let (fx, fy) = (g0s * ux + g0.tx_px, g0s * uy + g0.ty_px);
+                bilinear(&grid, full.width, full.height, fx, fy, o);
+            }
+            out
+        };
+        let template = resample(tm.pca.mean.as_slice());
+        let (t_mean, t_sd) = mean_sd(&template);
+        let nb = tm.pca.n_modes();
+        let mut tex = DMatrix::zeros(d, nb + 2);
+        for j in 0..nb {
+            let col = resample(tm.pca.basis.column(j).as_slice());
+            tex.set_column(j, &DVector::from_vec(col));
+        }
+        tex.set_column(nb, &DVector::from_element(d, 1.0));
+        tex.set_column(nb + 1, &DVector::from_vec(template.clone()));
+        let texture_out = orthonormal(&tex);
+
+        // Landmark derivatives on the grid: similarity about the centroid, then shape modes.
+        let sm = model.shape_model();
+        let ts = sm.pca.n_modes();
+        let np = 4 + ts;
+        let s0 = &frame.shape_px;
+        let c = s0.centroid();
+        let nl = s0.len();
+        let mut gb = DMatrix::zeros(2 * nl, np);
+        for (k, p) in s0.points.iter().enumerate() {
+            let (dx, dy) = (p.x - c.x, p.y - c.y);
+            gb[(2 * k, 0)] = dx;
+            gb[(2 * k + 1, 0)] = dy;
+            gb[(2 * k, 1)] = -dy;
+            gb[(2 * k + 1, 1)] = dx;
+            gb[(2 * k, 2)] = 1.0;
+            gb[(2 * k + 1, 3)] = 1.0;
+        }
+        let gs = frame.to_grid.scale;
+        for j in 0..ts {
+            for r in 0..2 * nl {
+                gb[(r, 4 + j)] = sm.pca.basis[(r, j)] * gs;
+            }
+        }
+
+        // Template gradient (central differences on the padded grid).
+        let grid = to_grid(&frame, &template);
+        let (w, h) = (frame.width, frame.height);
+        let at = |x: usize, y: usize, k: usize| grid[(y * w + x) * 3 + k];
+        let mut sd = DMatrix::zeros(d, np);
+        for (i, px) in frame.pixels.iter().enumerate() {
+            let (x, y) = (px.x as usize, px.y as usize);
+            let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let (yu, yd) = (y.saturating_sub(1), (y + 1).min(h - 1));
+            let tri = frame.triangles[px.triangle as usize];
+            for j in 0..np {
+                let mut wx = 0.0;
+                let mut wy = 0.0;
+                for (v, &lam) in tri.iter().zip(&px.bary) {
+                    wx += lam * gb[(2 * *v as usize, j)];
+                    wy += lam * gb[(2 * *v as usize + 1, j)];
+                }
+                for k in 0..3 {
+                    let gx = (at(xr, y, k) - at(xl, y, k)) / (xr - xl).max(1) as f64;
+                    let gy = (at(x, yd, k) - at(x, yu, k)) / (yd - yu).max(1) as f64;
+                    sd[(3 * i + k, j)] = gx * wx + gy * wy;
+                }
+            }
+        }
+        // The combined fit's Jacobian: similarity, then ∂/∂c of (warped image − model texture).
+        let cm = model.combined_model();
+        let t = cm.pca.n_modes();
+        let qs = cm.pca.basis.rows(0, ts) / cm.r;
+        let qa = cm.pca.basis.rows(ts, cm.pca.basis.nrows() - ts).into_owned();
+        let qb = &cm.pca.mean;
+        let full_offset = &tm.pca.mean + &tm.pca.basis * qb.rows(ts, qb.len() - ts);
+        let full_basis = &tm.pca.basis * &qa;
+        let c_offset = resample(full_offset.as_slice());
+        let mut c_basis = DMatrix::zeros(d, t);
+        for j in 0..t {
+            let col = resample(full_basis.column(j).as_slice());
+            c_basis.set_column(j, &DVector::from_vec(col));
+        }
+        let mut jac = DMatrix::zeros(d, 4 + t);
+        jac.columns_mut(0, 4).copy_from(&sd.columns(0, 4));
+        let sdc = sd.columns(4, ts) * &qs - &c_basis;
+        jac.columns_mut(4, t).copy_from(&sdc);
+        let mut c_grid_basis = DMatrix::zeros(2 * nl, 4 + t);
+        c_grid_basis.columns_mut(0, 4).copy_from(&gb.columns(0, 4));
+        c_grid_basis
+            .columns_mut(4, t)
+            .copy_from(&(gb.columns(4, ts) * &qs));
+        let lam_c = (prior_weight * t_sd).powi(2);
+        let mut cdiag = vec![0.0; 4 + t];
+        for (j, v) in cm.pca.variances.iter().enumerate() {
+            cdiag[4 + j] = lam_c / v.max(1e-12);
+        }
+        let jt = jac.transpose();
+        let cinv = inverse(&jt * &jac, &cdiag);
+        let c_update = &cinv * jt;
+        let mut c_prior = DMatrix::zeros(4 + t, t);
+        for j in 0..t {
+            c_prior.set_column(j, &(cinv.column(4 + j) * cdiag[4 + j]));
+        }
+
+        // Project out the texture subspace, then R = (SDᵀSD)⁻¹ SDᵀ.
+        let proj = texture_out.tr_mul(&sd);
+        sd -= &texture_out * proj;
+        let sdt = sd.transpose();
+        let mut hess = &sdt * &sd;
+        let ridge = 1e-9 * hess.diagonal().max().max(1e-12);
+        for j in 0..np {
+            hess[(j, j)] += ridge;
+        }
+        let lam = (prior_weight * t_sd).powi(2);
+        let mut pdiag = vec![0.0; np];
+        for (j, v) in sm.pca.variances.iter().enumerate() {
+            pdiag[4 + j] = lam / v.max(1e-12);
+            hess[(4 + j, 4 + j)] += pdiag[4 + j];
+        }
+        let inv = hess
+            .clone()
+            .cholesky()
+            .map(|c| c.inverse())
+            .or_else(|| hess.clone().try_inverse())
+            .unwrap_or_else(|| DMatrix::zeros(np, np));
+        let update = &inv * sdt;
+        let mut prior = DMatrix::zeros(np, ts);
+        for j in 0..ts {
+            prior.set_column(j, &(inv.column(4 + j) * pdiag[4 + j]));
+        }
+
+        let mut vertex_triangles = vec![Vec::new(); nl];
+        for (ti, t) in frame.triangles.iter().enumerate() {
+            for &v in t {
+                vertex_triangles[v as usize].push(ti);
+            }
+        }
+        Level {
+            frame,
+            template,
+            t_mean,
+            t_sd,
+            update,
+            prior,
+            texture_out,
+            grid_basis: gb,
+            vertex_triangles,
+            c_offset,
+            c_basis,
+            c_update,
+            c_prior,
+            c_grid_basis,
+        }
+    }
+
+    /// The image sampled at `shape` (this level's pixels) with its mean and deviation set to
+    /// the template's, minus the template.
+    fn error(&self, image: &RgbImage, shape: &Shape, buf: &mut Vec<f64>) {
+        buf.resize(self.frame.texture_len(), 0.0);
+        self.frame.sample(image, shape, buf);
+        let (m, s) = mean_sd(buf);
+        let k = self.t_sd / s;
+        for (e, t) in buf.iter_mut().zip(&self.template) {
+            *e = (*e - m) * k + self.t_mean - t;
+        }
+    }
+
+    /// Root-mean-square residual after projecting out the texture subspace, relative to the
+    /// template's standard deviation (0 = the model explains the image exactly).
+    pub fn residual(&self, image: &RgbImage, shape: &Shape) -> f64 {
+        let mut e = Vec::new();
+        self.error(image, shape, &mut e);
+        let ev = DVector::from_vec(e);
+        let b = self.texture_out.tr_mul(&ev);
+        let r = ev - &self.texture_out * b;
+        (r.norm_squared() / r.len().max(1) as f64).sqrt() / self.t_sd
+    }
+
+    /// One inverse compositional step: the landmarks (this level's pixels) after composing the
+    /// current warp with the inverse of the estimated increment.
+    /// `b` is the current shape parameters (for the prior).
+    pub fn step(
+        &self,
+        image: &RgbImage,
+        shape: &Shape,
+        b: &DVector<f64>,
+        buf: &mut Vec<f64>,
+    ) -> Shape {
+        self.error(image, shape, buf);
+        let e = nalgebra::DVectorView::from_slice(buf, buf.len());
+        let mut dp = &self.update * e;
+        dp += &self.prior * b;
+        let ds = &self.grid_basis * dp;
+        self.move_landmarks(shape, &ds, -1.0)
+    }
+
+    /// The model texture for `c` at this level (model units).
+    fn model_texture(&self, c: &DVector<f64>) -> DVector<f64> {
+        let mut t = DVector::from_column_slice(&self.c_offset);
+        t.gemv(1.0, &self.c_basis, c, 1.0);
+        t
+    }
+
+    /// Relative RMS difference between the normalised image texture at `shape` (this level's
+    /// pixels) and the model texture for `c`.
+    pub fn combined_residual(&self, image: &RgbImage, shape: &Shape, c: &DVector<f64>) -> f64 {
+        let mut buf = Vec::new();
+        let t = self.model_texture(c);
+        self.combined_error(image, shape, &t, &mut buf);
+        let n = buf.len().max(1) as f64;
+        (buf.iter().map(|v| v * v).sum::<f64>() / n).sqrt() / self.t_sd
+    }
+
+    fn combined_error(&self, image: &RgbImage, shape: &Shape, t: &DVector<f64>, buf: &mut Vec<f64>) {
+        buf.resize(self.frame.texture_len(), 0.0);
+        self.frame.sample(image, shape, buf);
+        let (m, s) = mean_sd(buf);
+        let (tm, ts) = mean_sd(t.as_slice());
+        let k = ts / s;
+        for (e, tv) in buf.iter_mut().zip(t.iter()) {
+            *e = (*e - m) * k + tm - tv;
+        }
+    }
+
+    /// One combined-model Gauss–Newton step (fixed Jacobian, Cootes et al. 2001, derived
+    /// analytically from the template gradient): the landmarks moved by the similarity and
+    /// shape increment, and the increment of `c`.
+    pub fn combined_step(
+        &self,
+        image: &RgbImage,
+        shape: &Shape,
+        c: &DVector<f64>,
+        buf: &mut Vec<f64>,
+    ) -> (Shape, DVector<f64>) {
+        let t = self.model_texture(c);
+        self.combined_error(image, shape, &t, buf);
+        let e = nalgebra::DVectorView::from_slice(buf, buf.len());
+        let mut dp = &self.c_update * e;
+        dp += &self.c_prior * c;
+        dp.neg_mut();
+        let ds = &self.c_grid_basis * &dp;
+        let moved = self.move_landmarks(shape, &ds, 1.0);
+        (moved, dp.rows(4, dp.len() - 4).into_owned())
+    }
+
+    /// Landmarks (this level's pixels) moved by `sign · ds` (grid coordinates) through the
+    /// per-vertex mean of the current triangle affine maps.
+    fn move_landmarks(&self, shape: &Shape, ds: &DVector<f64>, sign: f64) -> Shape {
+        let s0 = &self.frame.shape_px.points;
+        let lin: Vec<[f64; 4]> = self
+            .frame
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| s0[i as usize]);
+                let [pa, pb, pc] = t.map(|i| shape.points[i as usize]);
+                affine_linear(a, b, c, pa, pb, pc)
+            })
+            .collect();
+        let mut out = shape.clone();
+        for (k, p) in out.points.iter_mut().enumerate() {
+            let ts = &self.vertex_triangles[k];
+            if ts.is_empty() {
+                continue;
+            }
+            let mut m = [0.0; 4];
+            for &t in ts {
+                for q in 0..4 {
+                    m[q] += lin[t][q];
+                }
+            }
+            let n = ts.len() as f64;
+            let (dx, dy) = (ds[2 * k], ds[2 * k + 1]);
+            p.x += sign * (m[0] * dx + m[1] * dy) / n;
+            p.y += sign * (m[2] * dx + m[3] * dy) / n;
+        }
+        out
+    }
+}
+
+/// The 2×2 linear part `[m00 m01; m10 m11]` of the affine map taking triangle `(a, b, c)` to
+/// `(pa, pb, pc)` (identity if the source is degenerate).
+fn affine_linear(
+    a: Point2<f64>,
+    b: Point2<f64>,
+    c: Point2<f64>,
+    pa: Point2<f64>,
+    pb: Point2<f64>,
+    pc: Point2<f64>,
+) -> [f64; 4] {
+    let (u1, u2) = (b - a, c - a);
+    let det = u1.x * u2.y - u2.x * u1.y;
+    if det.abs() < 1e-12 {
+        return [1.0, 0.0, 0.0, 1.0];
+    }
+    let (v1, v2) = (pb - pa, pc - pa);
+    // M = [v1 v2] [u1 u2]⁻¹
+    let inv = [u2.y / det, -u2.x / det, -u1.y / det, u1.x / det];
+    [
+        v1.x * inv[0] + v2.x * inv[2],
+        v1.x * inv[1] + v2.x * inv[3],
+        v1.y * inv[0] + v2.y * inv[2],
+        v1.y * inv[1] + v2.y * inv[3],
+    ]
+}
