@@ -2,7 +2,11 @@
 
 use clap::{Parser, Subcommand};
 
+mod bootstrap;
 mod compare;
+mod eval_fit;
+mod fit;
+mod track;
 pub mod corpus;
 pub mod g2p;
 mod info;
@@ -50,6 +54,17 @@ pub enum Command {
     G2p(g2p::G2pCommand),
     /// The equivalence test: serve its page, analyse its results.
     Perceptual(perceptual::PerceptualArgs),
+    /// Fit the model to images: one .pts a frame.
+    Fit(fit::FitArgs),
+    /// Track a video with a model and write a corpus (failed fits flagged).
+    Track(track::TrackArgs),
+    /// Train on a few labelled frames, track the video, retrain on confident fits, repeat.
+    Bootstrap(bootstrap::BootstrapArgs),
+    /// Evaluations (`eval fit`: fitting error from perturbed landmarks).
+    Eval {
+        #[command(subcommand)]
+        cmd: eval_fit::EvalCommand,
+    },
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
@@ -78,5 +93,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Labels(c) => labels::run(c),
         Command::G2p(c) => g2p::run(c),
         Command::Perceptual(args) => perceptual::run(args),
+        Command::Fit(a) => fit::run(a),
+        Command::Track(a) => track::run(a),
+        Command::Bootstrap(a) => bootstrap::run(a),
+        Command::Eval { cmd } => eval_fit::run(cmd),
     }
 }

@@ -7,12 +7,12 @@
 //! video and writes a corpus; [`bootstrap`] trains, tracks and retrains from a few labelled
 //! frames; [`evaluate`] measures fitting error from perturbed true landmarks.
 
-//pub mod bootstrap;
+pub mod bootstrap;
 pub mod evaluate;
 pub mod ic;
 pub mod init;
 pub mod pyramid;
-//pub mod track;
+pub mod track;
 
 use crate::geometry::{Pose, Shape, N_LANDMARKS};
 use crate::model::params::FrameParams;

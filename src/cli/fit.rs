@@ -1,0 +1,190 @@
+//! `mouthpiece fit MODEL IMAGES -o PTS_DIR [--init PTS_DIR | --bbox X,Y,W,H]`: landmarks for
+//! every image of a folder or video, one `.pts` a frame.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mouthpiece::fit::init::BBox;
+use mouthpiece::fit::track::{start_shape, Start};
+use mouthpiece::fit::{FitOptions, Fitter, Method};
+use mouthpiece::geometry::pts::{read_pts, to_pts_string};
+use mouthpiece::geometry::Shape;
+use mouthpiece::media::{list_images, read_video};
+use mouthpiece::model::AppearanceModel;
+use mouthpiece::output::write_bytes_atomic;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// Fitting settings shared by `fit`, `track`, `bootstrap` and `eval fit`.
+#[derive(Args, Debug, Clone)]
+pub struct FitFlags {
+    /// Pyramid levels (1 = full resolution only).
+    #[arg(long, default_value_t = 2)]
+    pub levels: usize,
+    /// Algorithm: project-out, combined or combined+po.
+    #[arg(long, default_value = "project-out")]
+    pub method: String,
+    /// Starting points tried around each start at the coarsest level.
+    #[arg(long, default_value_t = 9)]
+    pub starts: usize,
+    /// Iterations at most per level.
+    #[arg(long, default_value_t = 30)]
+    pub iterations: usize,
+}
+
+impl FitFlags {
+    pub fn options(&self) -> Result<FitOptions> {
+        Ok(FitOptions {
+            levels: self.levels,
+            iterations: vec![self.iterations],
+            method: Method::parse(&self.method)?,
+            starts: self.starts.max(1),
+            ..FitOptions::default()
+        })
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    /// The model file.
+    pub model: PathBuf,
+    /// A folder of images, a `.y4m`, or any video ffmpeg reads.
+    pub images: PathBuf,
+    /// Folder for the `.pts` files (frame_00000.pts, …).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Starting landmarks: a folder with one `.pts` a frame (name order), or one `.pts` file
+    /// for the first frame.
+    #[arg(long, conflicts_with = "bbox")]
+    pub init: Option<PathBuf>,
+    /// Starting box X,Y,W,H in pixels for the first frame.
+    #[arg(long)]
+    pub bbox: Option<String>,
+    #[command(flatten)]
+    pub flags: FitFlags,
+    /// Print one JSON object (`frames`, `failed`, `failed_frames`, `ms_per_fit`).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Reads starting landmarks: a `.pts` file (one shape) or a folder of them (name order).
+pub fn read_init(path: &Path) -> Result<Vec<Shape>> {
+    let files: Vec<PathBuf> = if path.is_dir() {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(path)
+            .with_context(|| format!("reading {}", path.display()))?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("pts")))
+            .collect();
+        v.sort();
+        v
+    } else {
+        vec![path.to_path_buf()]
+    };
+    if files.is_empty() {
+        bail!("{}: no .pts files", path.display());
+    }
+    let mut out = Vec::new();
+    for f in files {
+        let s = read_pts(&f).with_context(|| format!("reading {}", f.display()))?;
+        mouthpiece::fit::check_points(&s, &f.display().to_string())?;
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// Reads the frames of a folder, `.y4m` or video file, naming it in the error.
+pub fn read_frames(path: &Path) -> Result<mouthpiece::media::Video> {
+    if path.is_dir() && list_images(path).map(|v| v.is_empty()).unwrap_or(true) {
+        bail!("{}: no PNG or JPEG frames in this folder", path.display());
+    }
+    let v = read_video(path, 25.0).with_context(|| format!("reading the video {}", path.display()))?;
+    if v.frames.is_empty() {
+        bail!("{}: the video has no frames", path.display());
+    }
+    Ok(v)
+}
+
+pub fn run(a: FitArgs) -> Result<()> {
+    let model = AppearanceModel::load(&a.model)
+        .with_context(|| format!("loading the model {}", a.model.display()))?;
+    let video = read_frames(&a.images)?;
+    let init = a.init.as_deref().map(read_init).transpose()?;
+    if let Some(i) = &init {
+        if i.len() > 1 && i.len() != video.frames.len() {
+            bail!(
+                "{}: {} .pts files for {} frames (expected one a frame, or a single file)",
+                a.init.as_ref().unwrap().display(),
+                i.len(),
+                video.frames.len()
+            );
+        }
+    }
+    let start = match (&init, &a.bbox) {
+        (Some(i), _) => Start::Shape(i[0].clone()),
+        (None, Some(b)) => Start::BBox(BBox::parse(b)?),
+        (None, None) => Start::Search,
+    };
+    let fitter = Fitter::new(&model, a.flags.options()?)?;
+    let bar = (std::io::stderr().is_terminal() && !a.json)
+        .then(|| indicatif::ProgressBar::new(video.frames.len() as u64));
+    let t0 = std::time::Instant::now();
+    let mut from = start_shape(&fitter, &video.frames[0], &start)?;
+    let mut shapes = Vec::new();
+    let mut failed = Vec::new();
+    for (k, img) in video.frames.iter().enumerate() {
+        if let Some(i) = &init {
+            if i.len() > 1 {
+                from = i[k].clone();
+            }
+        }
+        let r = fitter
+            .fit(img, &from)
+            .with_context(|| format!("{}: frame {k}", a.images.display()))?;
+        if r.ok(fitter.options()) {
+            from = r.shape.clone();
+        } else {
+            failed.push(k);
+        }
+        shapes.push(r.shape);
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    }
+    let ms = 1000.0 * t0.elapsed().as_secs_f64() / video.frames.len() as f64;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("creating {}", a.output.display()))?;
+    for (k, s) in shapes.iter().enumerate() {
+        let p = a.output.join(format!("frame_{k:05}.pts"));
+        write_bytes_atomic(&p, to_pts_string(s).as_bytes())
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "frames": shapes.len(),
+                "failed": failed.len(),
+                "failed_frames": failed,
+                "ms_per_fit": ms,
+                "output": a.output.display().to_string(),
+            })
+        );
+    } else {
+        println!(
+            "fitted {} frames into {} ({:.1} ms a frame); {} failed the quality test{}",
+            shapes.len(),
+            a.output.display(),
+            ms,
+            failed.len(),
+            if failed.is_empty() {
+                String::new()
+            } else {
+                format!(": frames {failed:?}")
+            }
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,134 @@
+//! `mouthpiece track MODEL VIDEO -o CORPUS [--labels FILE] [--audio FILE.wav]`: fits every
+//! frame from the previous one and writes a corpus `train` reads; frames failing the fit's
+//! quality test are listed in `corpus.json` as `flagged_frames`.
+
+use super::fit::{read_frames, read_init, FitFlags};
+use anyhow::{Context, Result};
+use clap::Args;
+use mouthpiece::fit::init::BBox;
+use mouthpiece::fit::track::{track, write_corpus, CorpusOut, Start};
+use mouthpiece::fit::Fitter;
+use mouthpiece::media::{read_audio_track, read_wav, video_kind, VideoKind};
+use mouthpiece::model::AppearanceModel;
+use mouthpiece::phonetics::labels::{read_labels, LabelOptions};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct TrackArgs {
+    /// The model file.
+    pub model: PathBuf,
+    /// A folder of frames, a `.y4m`, or any video ffmpeg reads.
+    pub video: PathBuf,
+    /// The corpus folder to write.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Phone alignment (.lab, .mlf, .TextGrid, …) to store with the sentence.
+    #[arg(long)]
+    pub labels: Option<PathBuf>,
+    /// Sound (.wav); by default the video's sound track when ffmpeg reads one.
+    #[arg(long)]
+    pub audio: Option<PathBuf>,
+    /// Starting landmarks for the first frame (.pts); else --bbox, else an automatic search.
+    #[arg(long, conflicts_with = "bbox")]
+    pub init: Option<PathBuf>,
+    /// Starting box X,Y,W,H in pixels for the first frame.
+    #[arg(long)]
+    pub bbox: Option<String>,
+    /// Sentence id in the corpus.
+    #[arg(long, default_value = "tracked")]
+    pub id: String,
+    /// Frame rate of a folder of frames.
+    #[arg(long, default_value_t = 25.0)]
+    pub fps: f64,
+    #[command(flatten)]
+    pub flags: FitFlags,
+    /// Print one JSON object (`frames`, `flagged`, `flagged_frames`, `ms_per_fit`, …).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: TrackArgs) -> Result<()> {
+    let model = AppearanceModel::load(&a.model)
+        .with_context(|| format!("loading the model {}", a.model.display()))?;
+    let mut video = read_frames(&a.video)?;
+    if video_kind(&a.video) == VideoKind::Folder {
+        video.fps = a.fps;
+    }
+    let alignment = a
+        .labels
+        .as_ref()
+        .map(|p| read_labels(p, &LabelOptions::default()).with_context(|| format!("reading {}", p.display())))
+        .transpose()?;
+    let audio = match &a.audio {
+        Some(p) => Some(read_wav(p).with_context(|| format!("reading {}", p.display()))?),
+        None if video_kind(&a.video) == VideoKind::Ffmpeg => read_audio_track(&a.video, 16_000)
+            .with_context(|| format!("reading the sound track of {}", a.video.display()))?,
+        None => None,
+    };
+    let start = match (&a.init, &a.bbox) {
+        (Some(p), _) => Start::Shape(read_init(p)?.remove(0)),
+        (None, Some(b)) => Start::BBox(BBox::parse(b)?),
+        (None, None) => Start::Search,
+    };
+    let fitter = Fitter::new(&model, a.flags.options()?)?;
+    let bar = (std::io::stderr().is_terminal() && !a.json)
+        .then(|| indicatif::ProgressBar::new(video.frames.len() as u64));
+    let t0 = std::time::Instant::now();
+    let fits = track(&fitter, &video.frames, &start, &|d, _| {
+        if let Some(b) = &bar {
+            b.set_position(d as u64);
+        }
+    })
+    .with_context(|| format!("tracking {}", a.video.display()))?;
+    let ms = 1000.0 * t0.elapsed().as_secs_f64() / video.frames.len() as f64;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let flagged: Vec<usize> = fits
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| !r.ok(fitter.options()))
+        .map(|(k, _)| k)
+        .collect();
+    let shapes: Vec<_> = fits.iter().map(|r| r.shape.clone()).collect();
+    write_corpus(
+        &a.output,
+        &CorpusOut {
+            id: &a.id,
+            frames: &video.frames,
+            shapes: &shapes,
+            fps: video.fps,
+            flagged: flagged.clone(),
+            alignment: alignment.as_ref(),
+            audio: audio.as_ref(),
+        },
+    )
+    .with_context(|| format!("writing the corpus {}", a.output.display()))?;
+    let mean_residual = fits.iter().map(|r| r.residual).sum::<f64>() / fits.len() as f64;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "output": a.output.display().to_string(),
+                "frames": fits.len(),
+                "frame_rate": video.fps,
+                "flagged": flagged.len(),
+                "flagged_frames": flagged,
+                "mean_residual": mean_residual,
+                "ms_per_fit": ms,
+                "alignment": alignment.is_some(),
+                "audio": audio.is_some(),
+            })
+        );
+    } else {
+        println!(
+            "tracked {} frames into {} ({:.1} ms a frame); {} flagged",
+            fits.len(),
+            a.output.display(),
+            ms,
+            flagged.len()
+        );
+    }
+    Ok(())
+}
