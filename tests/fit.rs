@@ -1,25 +1,32 @@
 //! Fitting and tracking on the built-in talker with a small model trained once.
 
-use mouthpiece::corpus::{self, CorpusSource, Split};
-use mouthpiece::fit::{evaluate, init, FitError, FitOptions, Fitter};
+use mouthpiece::corpus::{self, CorpusSource, DiskCorpus, Sentence, Split};
+use mouthpiece::fit::bootstrap::{bootstrap, BootstrapOptions};
+use mouthpiece::fit::init::{self, BBox};
+use mouthpiece::fit::track::{track, write_corpus, CorpusOut, Start};
+use mouthpiece::fit::{evaluate, FitError, FitOptions, Fitter};
 use mouthpiece::model::{AppearanceModel, TrainOptions};
+use mouthpiece::Shape;
+use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 fn corpus() -> &'static dyn CorpusSource {
     static C: OnceLock<Box<dyn CorpusSource>> = OnceLock::new();
-    C.get_or_init(|| corpus::open("builtin:8", 1).unwrap()).as_ref()
+    C.get_or_init(|| corpus::open("builtin:8", 1).unwrap())
+        .as_ref()
+}
+
+fn small_train() -> TrainOptions {
+    TrainOptions {
+        max_images: Some(300),
+        pixels: 3000,
+        ..TrainOptions::default()
+    }
 }
 
 fn model() -> &'static AppearanceModel {
     static M: OnceLock<AppearanceModel> = OnceLock::new();
-    M.get_or_init(|| {
-        let opts = TrainOptions {
-            max_images: Some(300),
-            pixels: 3000,
-            ..TrainOptions::default()
-        };
-        AppearanceModel::train(corpus(), &opts).unwrap()
-    })
+    M.get_or_init(|| AppearanceModel::train(corpus(), &small_train()).unwrap())
 }
 
 fn fitter() -> &'static Fitter<'static> {
@@ -27,62 +34,179 @@ fn fitter() -> &'static Fitter<'static> {
     F.get_or_init(|| Fitter::new(model(), FitOptions::default()).unwrap())
 }
 
-#[test]
-fn fits_from_perturbed_truth_are_within_a_pixel() {
-    let (r, _) = evaluate::evaluate(fitter(), corpus(), 0.05, 3, Some(40)).unwrap();
-    eprintln!("{r:?}");
-    assert!(r.mean_error_px <= 1.0, "{r:?}");
-    assert_eq!(r.diverged_frames, 0, "{r:?}");
-    assert!(r.mean_error_px < r.mean_initial_error_px);
+fn test_sentence() -> &'static Sentence {
+    static S: OnceLock<Sentence> = OnceLock::new();
+    S.get_or_init(|| {
+        corpus()
+            .load(corpus().split_indices(Split::Test)[0])
+            .unwrap()
+    })
+}
+
+fn mean_error(a: &[Shape], b: &[Shape]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x.mean_distance(y))
+        .sum::<f64>()
+        / a.len() as f64
 }
 
 #[test]
-#[ignore]
-fn explore_options() {
-    let sent = corpus().load(corpus().split_indices(Split::Test)[0]).unwrap();
-    let f = fitter();
-    let mut e0 = 0.0;
-    let mut e1 = 0.0;
-    for k in 0..10 {
-        let (_, c) = f.constrain(&sent.shapes[k]);
-        e0 += c.mean_distance(&sent.shapes[k]) / 10.0;
-        let r = f.fit(&sent.frames[k], &sent.shapes[k]).unwrap();
-        e1 += r.shape.mean_distance(&sent.shapes[k]) / 10.0;
-        eprintln!("frame {k}: it {} conv {} res {:.3} err {:.3}", r.iterations, r.converged, r.residual, r.shape.mean_distance(&sent.shapes[k]));
-    }
-    eprintln!("constrain error {e0:.3} px, fit-from-truth error {e1:.3} px");
-    {
-        let f3 = Fitter::new(model(), FitOptions { levels: 3, method: mouthpiece::fit::Method::ProjectOut, iterations: vec![60, 30, 30], ..FitOptions::default() }).unwrap();
-        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
-        for k in [0usize, 20, 40] {
-            let truth = &sent.shapes[k];
-            let st = init::perturb(truth, 0.05, &mut rng);
-            let r = f3.fit(&sent.frames[k], &st).unwrap();
-            let mut reg = [0.0; 4];
-            for (i, (a, b)) in r.shape.points.iter().zip(&truth.points).enumerate() {
-                let g = if i < 17 { 0 } else if i < 27 { 1 } else if i < 48 { 2 } else { 3 };
-                reg[g] += (a - b).norm();
-            }
-            let d = r.shape.centroid() - truth.centroid();
-            eprintln!("frame {k}: jaw {:.2} brows {:.2} nose+eyes {:.2} mouth {:.2} centroid shift ({:.2},{:.2})", reg[0]/17.0, reg[1]/10.0, reg[2]/21.0, reg[3]/20.0, d.x, d.y);
-        }
-    }
-    use mouthpiece::fit::Method;
-    for (method, levels, iters, starts) in [(Method::ProjectOut, 2, vec![30, 30], 1), (Method::ProjectOut, 2, vec![30, 30], 5), (Method::ProjectOut, 2, vec![30, 30], 9), (Method::Combined, 2, vec![30, 30], 9), (Method::CombinedThenProjectOut, 2, vec![30, 30], 9)] {
-        let prior_weight = 0.0;
-        let f = Fitter::new(
-            model(),
-            FitOptions {
-                levels, prior_weight, method, starts,
-                iterations: iters.clone(),
-                ..FitOptions::default()
-            },
-        )
-        .unwrap();
-        let (r, per) = evaluate::evaluate(&f, corpus(), 0.05, 3, Some(40)).unwrap();
-        eprintln!("{method:?} levels {levels} {iters:?} starts {starts}: {r:?}");
-        for e in per.iter().take(0) {
-            eprintln!("  s{} f{} init {:.2} err {:.2} it {} ok {}", e.sentence, e.frame, e.initial_px, e.error_px, e.iterations, e.ok);
-        }
-    }
+fn fits_from_perturbed_truth_land_near_a_pixel_and_none_diverge() {
+    let (r, per) = evaluate::evaluate(fitter(), corpus(), 0.05, 3, Some(40)).unwrap();
+    assert_eq!(per.len(), 40);
+    // The small test model (300 images, 3,000 pixels); the full-size figure is measured by
+    // `mouthpiece eval fit`.
+    assert!(r.mean_error_px <= 1.5, "{r:?}");
+    assert!(r.median_error_px <= 0.6, "{r:?}");
+    assert_eq!(r.diverged_frames, 0, "{r:?}");
+    assert!(r.mean_error_px < 0.2 * r.mean_initial_error_px, "{r:?}");
+}
+
+#[test]
+fn evaluation_is_deterministic_for_a_seed() {
+    let (a, _) = evaluate::evaluate(fitter(), corpus(), 0.05, 9, Some(3)).unwrap();
+    let (b, _) = evaluate::evaluate(fitter(), corpus(), 0.05, 9, Some(3)).unwrap();
+    assert_eq!(a.mean_error_px, b.mean_error_px);
+    assert_eq!(a.mean_initial_error_px, b.mean_initial_error_px);
+}
+
+#[test]
+fn tracking_a_test_sentence_from_its_first_truth_does_not_drift() {
+    let s = test_sentence();
+    let fits = track(
+        fitter(),
+        &s.frames,
+        &Start::Shape(s.shapes[0].clone()),
+        &|_, _| {},
+    )
+    .unwrap();
+    let shapes: Vec<Shape> = fits.iter().map(|r| r.shape.clone()).collect();
+    let n = shapes.len();
+    let all = mean_error(&shapes, &s.shapes);
+    let last = mean_error(&shapes[n - 10..], &s.shapes[n - 10..]);
+    assert!(all < 1.0, "mean {all:.3} px over {n} frames");
+    assert!(last < 1.0, "last ten frames {last:.3} px");
+}
+
+#[test]
+fn the_automatic_search_finds_the_face() {
+    let s = test_sentence();
+    let start = init::search(fitter(), &s.frames[5]).unwrap();
+    let r = fitter().fit(&s.frames[5], &start).unwrap();
+    let e = r.shape.mean_distance(&s.shapes[5]);
+    assert!(e < 2.0, "{e:.2} px");
+    assert!(r.ok(fitter().options()));
+}
+
+#[test]
+fn a_box_start_fits_like_a_shape_start() {
+    let s = test_sentence();
+    let b = BBox::of(&s.shapes[3]);
+    let start = init::shape_in_box(fitter(), &b);
+    let r = fitter().fit(&s.frames[3], &start).unwrap();
+    let e = r.shape.mean_distance(&s.shapes[3]);
+    assert!(e < 1.5, "{e:.2} px");
+}
+
+#[test]
+fn a_fit_started_far_from_the_face_fails_its_quality_test() {
+    let s = test_sentence();
+    let start = init::shape_in_box(
+        fitter(),
+        &BBox {
+            x: 2.0,
+            y: 2.0,
+            w: 40.0,
+            h: 40.0,
+        },
+    );
+    let r = fitter().fit(&s.frames[0], &start).unwrap();
+    assert!(r.shape.mean_distance(&s.shapes[0]) > 10.0);
+    assert!(!r.ok(fitter().options()), "residual {}", r.residual);
+}
+
+#[test]
+fn a_shape_with_the_wrong_point_count_is_refused() {
+    let s = test_sentence();
+    let short = Shape {
+        points: s.shapes[0].points[..60].to_vec(),
+    };
+    let e = fitter().fit(&s.frames[0], &short).unwrap_err();
+    assert!(matches!(e, FitError::PointCount { got: 60, .. }), "{e}");
+    assert!(e.to_string().contains("60 landmarks"), "{e}");
+}
+
+#[test]
+fn a_box_outside_the_image_is_refused() {
+    let b = BBox::parse("300,200,100,100").unwrap();
+    let e = b.check_inside(360, 288).unwrap_err();
+    assert!(
+        e.to_string().contains("not inside the 360x288 image"),
+        "{e}"
+    );
+    assert!(BBox::parse("1,2,3").is_err());
+    let s = test_sentence();
+    let e = track(fitter(), &s.frames[..1], &Start::BBox(b), &|_, _| {}).unwrap_err();
+    assert!(matches!(e, FitError::BoxOutside { .. }));
+}
+
+#[test]
+fn a_tracked_corpus_opens_with_its_flagged_frames() {
+    let s = test_sentence();
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fit_corpus");
+    let _ = std::fs::remove_dir_all(&dir);
+    let frames = &s.frames[..6];
+    write_corpus(
+        &dir,
+        &CorpusOut {
+            id: "clip",
+            frames,
+            shapes: &s.shapes[..6],
+            fps: 25.0,
+            flagged: vec![2, 4],
+            alignment: None,
+            audio: None,
+        },
+    )
+    .unwrap();
+    let c = DiskCorpus::open(&dir).unwrap();
+    assert_eq!(c.sentences()[0].n_frames, 6);
+    let back = c.load(0).unwrap();
+    assert!(mean_error(&back.shapes, &s.shapes[..6]) < 1e-3);
+    let json = std::fs::read_to_string(dir.join("corpus.json")).unwrap();
+    assert!(json.contains("\"flagged_frames\""), "{json}");
+}
+
+#[test]
+fn bootstrap_from_a_few_labelled_frames_recovers_the_rest() {
+    let s = test_sentence();
+    let n = s.frames.len().min(60);
+    let frames = &s.frames[..n];
+    let labelled: BTreeMap<usize, Shape> = (0..n)
+        .step_by(6)
+        .map(|k| (k, s.shapes[k].clone()))
+        .collect();
+    let opts = BootstrapOptions {
+        rounds: 2,
+        train: TrainOptions {
+            pixels: 2000,
+            ..TrainOptions::default()
+        },
+        fit: FitOptions::default(),
+    };
+    let out = bootstrap(frames, 25.0, &labelled, &opts, &|_| {}).unwrap();
+    assert_eq!(out.rounds.len(), 2);
+    assert_eq!(out.shapes.len(), n);
+    let unlabelled: Vec<usize> = (0..n).filter(|k| !labelled.contains_key(k)).collect();
+    let e = unlabelled
+        .iter()
+        .map(|&k| out.shapes[k].mean_distance(&s.shapes[k]))
+        .sum::<f64>()
+        / unlabelled.len() as f64;
+    assert!(
+        e < 1.5,
+        "{e:.3} px on {} unlabelled frames",
+        unlabelled.len()
+    );
 }

@@ -63,7 +63,10 @@ fn read_labelled(dir: &Path) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
             continue;
         }
         let Some(k) = frame_number(&p) else {
-            bail!("{}: expected the frame number at the end of the name", p.display());
+            bail!(
+                "{}: expected the frame number at the end of the name",
+                p.display()
+            );
         };
         let s = read_pts(&p).with_context(|| format!("reading {}", p.display()))?;
         mouthpiece::fit::check_points(&s, &p.display().to_string())?;

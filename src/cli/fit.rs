@@ -97,7 +97,8 @@ pub fn read_frames(path: &Path) -> Result<mouthpiece::media::Video> {
     if path.is_dir() && list_images(path).map(|v| v.is_empty()).unwrap_or(true) {
         bail!("{}: no PNG or JPEG frames in this folder", path.display());
     }
-    let v = read_video(path, 25.0).with_context(|| format!("reading the video {}", path.display()))?;
+    let v =
+        read_video(path, 25.0).with_context(|| format!("reading the video {}", path.display()))?;
     if v.frames.is_empty() {
         bail!("{}: the video has no frames", path.display());
     }

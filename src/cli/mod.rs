@@ -4,10 +4,9 @@ use clap::{Parser, Subcommand};
 
 mod bootstrap;
 mod compare;
+pub mod corpus;
 mod eval_fit;
 mod fit;
-mod track;
-pub mod corpus;
 pub mod g2p;
 mod info;
 pub mod labels;
@@ -15,6 +14,7 @@ pub mod perceptual;
 pub mod phones;
 mod project;
 mod render;
+mod track;
 mod train;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.

@@ -58,7 +58,10 @@ pub fn run(a: TrackArgs) -> Result<()> {
     let alignment = a
         .labels
         .as_ref()
-        .map(|p| read_labels(p, &LabelOptions::default()).with_context(|| format!("reading {}", p.display())))
+        .map(|p| {
+            read_labels(p, &LabelOptions::default())
+                .with_context(|| format!("reading {}", p.display()))
+        })
         .transpose()?;
     let audio = match &a.audio {
         Some(p) => Some(read_wav(p).with_context(|| format!("reading {}", p.display()))?),

@@ -120,7 +120,10 @@ pub fn evaluate(
     } else {
         0.5 * (errs[errs.len() / 2 - 1] + errs[errs.len() / 2])
     };
-    let diverged_frames = out.iter().filter(|e| !(e.error_nie <= DIVERGED_NIE)).count();
+    let diverged_frames = out
+        .iter()
+        .filter(|e| !(e.error_nie <= DIVERGED_NIE))
+        .count();
     let report = FitReport {
         frames: out.len(),
         mean_error_px: errs.iter().sum::<f64>() / n,

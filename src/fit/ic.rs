@@ -220,7 +220,11 @@ impl Level {
         let cm = model.combined_model();
         let t = cm.pca.n_modes();
         let qs = cm.pca.basis.rows(0, ts) / cm.r;
-        let qa = cm.pca.basis.rows(ts, cm.pca.basis.nrows() - ts).into_owned();
+        let qa = cm
+            .pca
+            .basis
+            .rows(ts, cm.pca.basis.nrows() - ts)
+            .into_owned();
         let qb = &cm.pca.mean;
         let full_offset = &tm.pca.mean + &tm.pca.basis * qb.rows(ts, qb.len() - ts);
         let full_basis = &tm.pca.basis * &qa;
@@ -361,7 +365,13 @@ impl Level {
         (buf.iter().map(|v| v * v).sum::<f64>() / n).sqrt() / self.t_sd
     }
 
-    fn combined_error(&self, image: &RgbImage, shape: &Shape, t: &DVector<f64>, buf: &mut Vec<f64>) {
+    fn combined_error(
+        &self,
+        image: &RgbImage,
+        shape: &Shape,
+        t: &DVector<f64>,
+        buf: &mut Vec<f64>,
+    ) {
         buf.resize(self.frame.texture_len(), 0.0);
         self.frame.sample(image, shape, buf);
         let (m, s) = mean_sd(buf);

@@ -25,7 +25,9 @@ impl BBox {
             .split(',')
             .map(|t| t.trim().parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| FitError::Invalid(format!("bounding box {s:?}: expected X,Y,W,H numbers")))?;
+            .map_err(|_| {
+                FitError::Invalid(format!("bounding box {s:?}: expected X,Y,W,H numbers"))
+            })?;
         if v.len() != 4 {
             return Err(FitError::Invalid(format!(
                 "bounding box {s:?}: expected 4 numbers X,Y,W,H, got {}",
@@ -53,7 +55,9 @@ impl BBox {
 
     /// Fails unless the box has a positive size and lies inside a `width × height` image.
     pub fn check_inside(&self, width: u32, height: u32) -> Result<(), FitError> {
-        let ok = [self.x, self.y, self.w, self.h].iter().all(|v| v.is_finite())
+        let ok = [self.x, self.y, self.w, self.h]
+            .iter()
+            .all(|v| v.is_finite())
             && self.w >= 4.0
             && self.h >= 4.0
             && self.x >= 0.0
@@ -132,17 +136,17 @@ pub fn search(fitter: &Fitter, image: &RgbImage) -> Result<Shape, FitError> {
         let ny = ((h - bh) / step).floor().max(0.0) as usize;
         for iy in 0..=ny {
             for ix in 0..=nx {
-                let x = if nx == 0 { (w - bw) / 2.0 } else { ix as f64 * step + (w - bw - nx as f64 * step) / 2.0 };
-                let y = if ny == 0 { (h - bh) / 2.0 } else { iy as f64 * step + (h - bh - ny as f64 * step) / 2.0 };
-                let start = shape_in_box(
-                    fitter,
-                    &BBox {
-                        x,
-                        y,
-                        w: bw,
-                        h: bh,
-                    },
-                );
+                let x = if nx == 0 {
+                    (w - bw) / 2.0
+                } else {
+                    ix as f64 * step + (w - bw - nx as f64 * step) / 2.0
+                };
+                let y = if ny == 0 {
+                    (h - bh) / 2.0
+                } else {
+                    iy as f64 * step + (h - bh - ny as f64 * step) / 2.0
+                };
+                let start = shape_in_box(fitter, &BBox { x, y, w: bw, h: bh });
                 let (shape, _, _) = fitter.run_level(&pyr[top], top, start, 8);
                 let r = fitter.residual_at(&pyr, &shape, top);
                 if r.is_finite() && best.as_ref().is_none_or(|b| r < b.0) {

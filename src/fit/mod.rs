@@ -246,7 +246,11 @@ impl<'m> Fitter<'m> {
             let moved = pyramid::from_level(&lv.step(image, &at, &b, &mut buf), level);
             let (_, nb, next) = self.constrain_params(&moved);
             b = nb;
-            if next.points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite()) {
+            if next
+                .points
+                .iter()
+                .any(|p| !p.x.is_finite() || !p.y.is_finite())
+            {
                 return (cur, it + 1, false);
             }
             let step = next.mean_distance(&cur);
@@ -286,7 +290,10 @@ impl<'m> Fitter<'m> {
             let next = reference.transformed(&np);
             if !np.scale.is_finite()
                 || np.scale <= 0.0
-                || next.points.iter().any(|p| !p.x.is_finite() || !p.y.is_finite())
+                || next
+                    .points
+                    .iter()
+                    .any(|p| !p.x.is_finite() || !p.y.is_finite())
             {
                 return (pose, c, it + 1, false);
             }
@@ -396,8 +403,7 @@ impl<'m> Fitter<'m> {
                     *v = v.clamp(-self.opts.limit_sd * s, self.opts.limit_sd * s);
                 }
                 for l in (fl..=top).rev() {
-                    let (p, nc, it, conv) =
-                        self.run_level_combined(&pyr[l], l, pose, c, iters(l));
+                    let (p, nc, it, conv) = self.run_level_combined(&pyr[l], l, pose, c, iters(l));
                     pose = p;
                     c = nc;
                     iterations += it;
@@ -410,8 +416,7 @@ impl<'m> Fitter<'m> {
                     iterations += it;
                     converged = conv;
                     params = self.model.project(img, &shape);
-                    residual =
-                        self.levels[fl].residual(&pyr[fl], &pyramid::to_level(&shape, fl));
+                    residual = self.levels[fl].residual(&pyr[fl], &pyramid::to_level(&shape, fl));
                 } else {
                     residual = self.levels[fl].combined_residual(
                         &pyr[fl],
