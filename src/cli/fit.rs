@@ -24,7 +24,7 @@ pub struct FitFlags {
     #[arg(long, default_value = "project-out")]
     pub method: String,
     /// Starting points tried around each start at the coarsest level.
-    #[arg(long, default_value_t = 9)]
+    #[arg(long, default_value_t = 13)]
     pub starts: usize,
     /// Iterations at most per level.
     #[arg(long, default_value_t = 30)]

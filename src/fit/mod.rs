@@ -109,6 +109,9 @@ pub struct FitOptions {
     /// the one with the smallest residual after a few iterations goes on.
     pub starts: usize,
     pub start_spread: f64,
+    /// When a fit fails its quality test, the next best starting points are tried, up to
+    /// this many fits in all; the one with the smallest residual is kept.
+    pub retries: usize,
 }
 
 impl Default for FitOptions {
@@ -122,8 +125,9 @@ impl Default for FitOptions {
             max_residual: 0.5,
             prior_weight: 0.3,
             method: Method::ProjectOut,
-            starts: 9,
+            starts: 13,
             start_spread: 0.06,
+            retries: 3,
         }
     }
 }
@@ -308,47 +312,50 @@ impl<'m> Fitter<'m> {
         (pose, c, max_iter, false)
     }
 
-    /// The best of `starts` starting points around `shape` after 8 project-out iterations at
-    /// level `level`, by residual.
-    fn best_start(
+    /// The `starts` starting points around `shape` after 8 project-out iterations at level
+    /// `level`, best (smallest residual) first.
+    fn ranked_starts(
         &self,
         image: &RgbImage,
         level: usize,
         shape: &Shape,
         iterations: &mut usize,
-    ) -> Shape {
+    ) -> Vec<Shape> {
         let b = init::BBox::of(shape);
-        let d = self.opts.start_spread * 0.5 * (b.w + b.h);
+        let sp = self.opts.start_spread;
+        let d = sp * 0.5 * (b.w + b.h);
         let c = shape.centroid();
         let offsets = [
-            (0.0, 0.0, 1.0),
-            (d, 0.0, 1.0),
-            (-d, 0.0, 1.0),
-            (0.0, d, 1.0),
-            (0.0, -d, 1.0),
-            (0.0, 0.0, 1.0 + self.opts.start_spread),
-            (0.0, 0.0, 1.0 - self.opts.start_spread),
-            (d, d, 1.0),
-            (-d, -d, 1.0),
-            (d, -d, 1.0),
-            (-d, d, 1.0),
+            (0.0, 0.0, 1.0, 0.0),
+            (d, 0.0, 1.0, 0.0),
+            (-d, 0.0, 1.0, 0.0),
+            (0.0, d, 1.0, 0.0),
+            (0.0, -d, 1.0, 0.0),
+            (0.0, 0.0, 1.0 + sp, 0.0),
+            (0.0, 0.0, 1.0 - sp, 0.0),
+            (d, d, 1.0, 0.0),
+            (-d, -d, 1.0, 0.0),
+            (d, -d, 1.0, 0.0),
+            (-d, d, 1.0, 0.0),
+            (0.0, 0.0, 1.0, 1.5 * sp),
+            (0.0, 0.0, 1.0, -1.5 * sp),
         ];
-        let mut best: Option<(f64, Shape)> = None;
-        for &(dx, dy, s) in offsets.iter().take(self.opts.starts) {
-            let pose = Pose {
-                scale: s,
-                rotation_rad: 0.0,
-                tx_px: c.x * (1.0 - s) + dx,
-                ty_px: c.y * (1.0 - s) + dy,
-            };
+        let mut all: Vec<(f64, Shape)> = Vec::new();
+        for &(dx, dy, s, r) in offsets.iter().take(self.opts.starts) {
+            let (a, bb) = (s * r.cos(), s * r.sin());
+            let pose = Pose::from_ab(a, bb, c.x - (a * c.x - bb * c.y) + dx, c.y - (bb * c.x + a * c.y) + dy);
             let (fitted, it, _) = self.run_level(image, level, shape.transformed(&pose), 8);
             *iterations += it;
-            let r = self.levels[level].residual(image, &pyramid::to_level(&fitted, level));
-            if r.is_finite() && best.as_ref().is_none_or(|b| r < b.0) {
-                best = Some((r, fitted));
+            let res = self.levels[level].residual(image, &pyramid::to_level(&fitted, level));
+            if res.is_finite() {
+                all.push((res, fitted));
             }
         }
-        best.map_or_else(|| shape.clone(), |b| b.1)
+        all.sort_by(|x, y| x.0.total_cmp(&y.0));
+        if all.is_empty() {
+            all.push((0.0, shape.clone()));
+        }
+        all.into_iter().map(|x| x.1).collect()
     }
 
     /// Fits from `init` (full-resolution px; the model's 68 landmarks), coarse to fine.
@@ -375,11 +382,40 @@ impl<'m> Fitter<'m> {
         }
         let top = pyr.len().min(self.levels.len()) - 1;
         let fl = finest.min(top);
-        let (_, mut shape) = self.constrain(init);
+        let (_, start) = self.constrain(init);
         let mut iterations = 0;
-        if self.opts.starts > 1 {
-            shape = self.best_start(&pyr[top], top, &shape, &mut iterations);
+        let candidates = if self.opts.starts > 1 {
+            self.ranked_starts(&pyr[top], top, &start, &mut iterations)
+        } else {
+            vec![start]
+        };
+        let mut best: Option<FitResult> = None;
+        for cand in candidates.into_iter().take(self.opts.retries.max(1)) {
+            let mut r = self.fit_from(pyr, cand, fl, top)?;
+            r.iterations += iterations;
+            iterations = 0;
+            let better = best.as_ref().is_none_or(|b| r.residual < b.residual);
+            let done = r.ok(&self.opts);
+            if better {
+                best = Some(r);
+            }
+            if done {
+                break;
+            }
         }
+        Ok(best.expect("at least one candidate"))
+    }
+
+    /// One coarse-to-fine fit from `shape` (levels `top` down to `fl`).
+    fn fit_from(
+        &self,
+        pyr: &[RgbImage],
+        mut shape: Shape,
+        fl: usize,
+        top: usize,
+    ) -> Result<FitResult, FitError> {
+        let img = &pyr[0];
+        let mut iterations = 0;
         let mut converged = false;
         let iters = |l: usize| self.opts.iterations[l.min(self.opts.iterations.len() - 1)];
         let residual;
