@@ -30,8 +30,9 @@ pub struct Level {
     update: DMatrix<f64>,
     /// `n_params × t_s`: the shape prior's pull on the increment, `δp += prior · b`.
     prior: DMatrix<f64>,
-    /// `D × n_b` orthonormal texture subspace (for the residual measure).
-    texture_out: DMatrix<f64>,
+    /// Its first [`RESIDUAL_MODES`] texture modes with brightness and contrast: the subspace
+    /// the residual measure projects out (cheap enough to rank many starts).
+    residual_out: DMatrix<f64>,
     /// `136 × n_params` landmark derivatives on the grid (similarity, then shape modes).
     grid_basis: DMatrix<f64>,
     /// Triangles touching each landmark.
@@ -59,6 +60,9 @@ fn inverse(mut hess: DMatrix<f64>, diag: &[f64]) -> DMatrix<f64> {
         .or_else(|| hess.try_inverse())
         .unwrap_or_else(|| DMatrix::zeros(n, n))
 }
+
+/// Texture modes the residual measure projects out (the rest is mostly noise).
+pub const RESIDUAL_MODES: usize = 40;
 
 /// Mean and standard deviation of a texture.
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -167,6 +171,11 @@ impl Level {
         tex.set_column(nb, &DVector::from_element(d, 1.0));
         tex.set_column(nb + 1, &DVector::from_vec(template.clone()));
         let texture_out = orthonormal(&tex);
+        let keep = nb.min(RESIDUAL_MODES);
+        let mut rtex = DMatrix::zeros(d, keep + 2);
+        rtex.columns_mut(0, keep).copy_from(&tex.columns(0, keep));
+        rtex.columns_mut(keep, 2).copy_from(&tex.columns(nb, 2));
+        let residual_out = orthonormal(&rtex);
 
         // Landmark derivatives on the grid: similarity about the centroid, then shape modes.
         let sm = model.shape_model();
@@ -296,7 +305,7 @@ impl Level {
             t_sd,
             update,
             prior,
-            texture_out,
+            residual_out,
             grid_basis: gb,
             vertex_triangles,
             c_offset,
@@ -325,8 +334,8 @@ impl Level {
         let mut e = Vec::new();
         self.error(image, shape, &mut e);
         let ev = DVector::from_vec(e);
-        let b = self.texture_out.tr_mul(&ev);
-        let r = ev - &self.texture_out * b;
+        let b = self.residual_out.tr_mul(&ev);
+        let r = ev - &self.residual_out * b;
         (r.norm_squared() / r.len().max(1) as f64).sqrt() / self.t_sd
     }
 

@@ -343,7 +343,12 @@ impl<'m> Fitter<'m> {
         let mut all: Vec<(f64, Shape)> = Vec::new();
         for &(dx, dy, s, r) in offsets.iter().take(self.opts.starts) {
             let (a, bb) = (s * r.cos(), s * r.sin());
-            let pose = Pose::from_ab(a, bb, c.x - (a * c.x - bb * c.y) + dx, c.y - (bb * c.x + a * c.y) + dy);
+            let pose = Pose::from_ab(
+                a,
+                bb,
+                c.x - (a * c.x - bb * c.y) + dx,
+                c.y - (bb * c.x + a * c.y) + dy,
+            );
             let (fitted, it, _) = self.run_level(image, level, shape.transformed(&pose), 8);
             *iterations += it;
             let res = self.levels[level].residual(image, &pyramid::to_level(&fitted, level));
