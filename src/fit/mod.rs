@@ -6,6 +6,13 @@
 //! user's `.pts`), a bounding box, or an automatic search. [`track`] fits every frame of a
 //! video and writes a corpus; [`bootstrap`] trains, tracks and retrains from a few labelled
 //! frames; [`evaluate`] measures fitting error from perturbed true landmarks.
+//!
+//! Why project-out (measured with `eval fit`, built-in talker, 20 sentences, 6,000-pixel
+//! model, P = 0.05, 326 test frames, 9 starts, no retries): project-out 1.23 px mean, 4
+//! diverged, 27 ms; combined-model Gauss–Newton 1.45 px, 2 diverged, 46 ms; combined then
+//! project-out 1.43 px, 3 diverged, 65 ms. A third pyramid level made every variant worse
+//! (brows on the mesh edge drift at quarter size). Starts mattered most: 13 ranked starts with
+//! up to 3 retries give 0.88 px mean, 0.26 px median, 2 diverged.
 
 pub mod bootstrap;
 pub mod evaluate;
