@@ -24,6 +24,8 @@ pub enum EvalCommand {
     Modes(super::eval_figures::EvalModesArgs),
     /// The paper's Figure 5: the objective observer's level for resynthesis vs modes.
     Quality(super::eval_figures::EvalQualityArgs),
+    /// Fitting error from perturbed true landmarks on the test sentences.
+    Fit(super::eval_fit::EvalFitArgs),
 }
 
 /// Runs one `eval` subcommand.
@@ -33,6 +35,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         EvalCommand::Codec(a) => super::eval_codec::run(a),
         EvalCommand::Modes(a) => super::eval_figures::run_modes(a),
         EvalCommand::Quality(a) => super::eval_figures::run_quality(a),
+        EvalCommand::Fit(a) => super::eval_fit::run(a),
     }
 }
 

@@ -3,14 +3,17 @@
 use clap::{Parser, Subcommand};
 
 mod animate;
+mod bootstrap;
+pub mod codec;
 mod compare;
 pub mod corpus;
+pub mod degrade;
 mod demo;
 pub mod eval;
-pub mod codec;
 pub mod eval_codec;
-pub mod degrade;
 pub mod eval_figures;
+mod eval_fit;
+mod fit;
 pub mod g2p;
 mod info;
 pub mod labels;
@@ -20,6 +23,7 @@ pub mod phones;
 mod project;
 mod render;
 mod say;
+mod track;
 mod train;
 
 /// A talking face from text or phoneme alignments, and a face codec at a few kbit/s.
@@ -76,6 +80,12 @@ pub enum Command {
     Degrade(degrade::DegradeArgs),
     /// A picture of the first combined modes at -2, 0, +2 s.d.
     Modes(modes::ModesArgs),
+    /// Fit the model to images: one .pts a frame.
+    Fit(fit::FitArgs),
+    /// Track a video with a model and write a corpus (failed fits flagged).
+    Track(track::TrackArgs),
+    /// Train on a few labelled frames, track the video, retrain on confident fits, repeat.
+    Bootstrap(bootstrap::BootstrapArgs),
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
@@ -112,5 +122,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Decode(a) => codec::run_decode(a),
         Command::Degrade(a) => degrade::run(a),
         Command::Modes(a) => modes::run(a),
+        Command::Fit(a) => fit::run(a),
+        Command::Track(a) => track::run(a),
+        Command::Bootstrap(a) => bootstrap::run(a),
     }
 }
