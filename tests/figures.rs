@@ -21,7 +21,8 @@ const PIXELS: usize = 1500;
 /// A 6-sentence built-in talker (test sentences 0 and 5).
 fn corpus() -> &'static dyn CorpusSource {
     static C: OnceLock<Box<dyn CorpusSource>> = OnceLock::new();
-    C.get_or_init(|| open("builtin:6", 0).unwrap()).as_ref()
+    C.get_or_init(|| open("builtin:6", mouthpiece::corpus::DEFAULT_SEED).unwrap())
+        .as_ref()
 }
 
 /// A small model of [`corpus`], every combined mode kept, saved to a file for the commands.

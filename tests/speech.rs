@@ -226,7 +226,7 @@ fn an_alignment_past_the_end_of_the_audio_is_an_error() {
 
 #[test]
 fn a_model_without_phone_models_is_refused_clearly() {
-    let corpus = mouthpiece::corpus::open("builtin:2", 0).unwrap();
+    let corpus = mouthpiece::corpus::open("builtin:2", mouthpiece::corpus::DEFAULT_SEED).unwrap();
     let m = AppearanceModel::train(
         corpus.as_ref(),
         &TrainOptions {
