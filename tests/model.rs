@@ -377,7 +377,7 @@ fn train_and_project_commands_run_on_the_builtin_talker() {
     let exe = env!("CARGO_BIN_EXE_mouthpiece");
     let model = tmp("builtin.mpm");
     let out = std::process::Command::new(exe)
-        .args(["train", "builtin:2", "--modes", "4", "--json", "-o"])
+        .args(["train", "builtin:4", "--modes", "4", "--json", "-o"])
         .arg(&model)
         .output()
         .unwrap();
