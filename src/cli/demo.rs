@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use mouthpiece::animate::{train_speech, Generator, PhoneModelOptions};
+use mouthpiece::codec::evaluate::{rate_quality, RateOptions};
 use mouthpiece::corpus::synth::{voice, BuiltinCorpus, TalkerConfig, PAPER_TEST_SENTENCE};
 use mouthpiece::corpus::{CorpusSource, Split};
 use mouthpiece::eval::contact_sheet::{write_contact_sheet, SheetCell};
@@ -263,6 +264,35 @@ pub fn run(a: DemoArgs) -> Result<()> {
         );
     }
 
+    step(
+        a.json,
+        &format!(
+            "coding the held-out sentences at t = {} (the codec's headline rows)",
+            head.model.n_modes()
+        ),
+    );
+    let t3 = std::time::Instant::now();
+    let rate_opts = RateOptions {
+        rd_kbps: vec![0.9, 1.8],
+        observer: None,
+        seed: a.seed,
+        max_sentences: Some(2),
+    };
+    let rows = rate_quality(&head.model, &corpus, Some(&head.phones), &rate_opts)?;
+    if !a.json {
+        eprintln!(
+            "    {:<16} {:>9} {:>10} {:>12}",
+            "mode", "bit/s", "dB vs c", "dB vs frames"
+        );
+        for r in &rows {
+            eprintln!(
+                "    {:<16} {:>9.0} {:>10.2} {:>12.2}",
+                r.mode, r.bitrate_bps, r.psnr_vs_uncoded_db, r.psnr_vs_original_db
+            );
+        }
+        eprintln!("    ({:.1} s; appearance bits only, pose apart; `mouthpiece eval codec` gives the full table)", t3.elapsed().as_secs_f64());
+    }
+
     let total_s = start.elapsed().as_secs_f64();
     if a.json {
         println!(
@@ -272,7 +302,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
                 "training_images": info.images, "shape_modes": info.shape_modes, "texture_modes": info.texture_modes,
                 "combined_modes": info.combined_modes, "pixels": info.pixels,
                 "reconstruction_psnr_db": recon_psnr, "reconstruction_mouth_psnr_db": recon_mouth_psnr,
-                "say_frames": n, "say_s": say_s, "train_s": train_aam_s + train_speech_s, "total_s": total_s,
+                "say_frames": n, "say_s": say_s, "codec_rows": rows, "train_s": train_aam_s + train_speech_s, "total_s": total_s,
                 "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
             })
         );
