@@ -35,20 +35,7 @@ fn invalid(path: &Path, message: impl Into<String>) -> CorpusError {
 }
 
 fn list_with_extension(dir: &Path, exts: &[&str]) -> Result<Vec<PathBuf>, CorpusError> {
-    let rd = std::fs::read_dir(dir).map_err(|source| CorpusError::Io {
-        path: dir.display().to_string(),
-        source,
-    })?;
-    let mut v: Vec<PathBuf> = rd
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str()))
-        })
-        .collect();
-    v.sort();
-    Ok(v)
+    crate::media::list_files(dir, exts).map_err(|e| CorpusError::Other(e.to_string()))
 }
 
 fn stem(p: &Path) -> String {

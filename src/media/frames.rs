@@ -8,13 +8,18 @@ const IMAGE_EXTENSIONS: [&str; 5] = ["png", "jpg", "jpeg", "ppm", "pnm"];
 
 /// The image files of a folder, in file-name order.
 pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, MediaError> {
+    list_files(dir, &IMAGE_EXTENSIONS)
+}
+
+/// The files of a folder whose extension (any case) is one of `exts`, in file-name order.
+pub fn list_files(dir: &Path, exts: &[&str]) -> Result<Vec<PathBuf>, MediaError> {
     let rd = std::fs::read_dir(dir).map_err(|e| MediaError::io(dir, e))?;
     let mut files: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension()
                 .and_then(|e| e.to_str())
-                .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+                .is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str()))
         })
         .collect();
     files.sort();
