@@ -48,7 +48,11 @@ fn models(n_modes: usize) -> PhoneModels {
     let examples: Vec<TrainExample> = corpus
         .iter()
         .zip(&lifted)
-        .map(|((a, _), c)| TrainExample { alignment: a, c })
+        .map(|((a, _), c)| TrainExample {
+            alignment: a,
+            c,
+            aperture_px: None,
+        })
         .collect();
     PhoneModels::train(&examples, FPS, &PhoneModelOptions::default()).unwrap()
 }

@@ -15,7 +15,11 @@ fn main() -> anyhow::Result<()> {
     let test = toy_talker::corpus(20, 999);
     let examples: Vec<TrainExample> = train
         .iter()
-        .map(|(a, c)| TrainExample { alignment: a, c })
+        .map(|(a, c)| TrainExample {
+            alignment: a,
+            c,
+            aperture_px: None,
+        })
         .collect();
     let sentences: Vec<EvalSentence> = test
         .iter()

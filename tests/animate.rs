@@ -3,6 +3,7 @@
 
 mod toy_talker;
 
+use mouthpiece::animate::talking_head::linear_gap;
 use mouthpiece::animate::{
     evaluate, generate, AnimateError, EvalRow, EvalSentence, Generator, PhoneModelOptions,
     PhoneModels, TrainExample,
@@ -23,7 +24,11 @@ fn train_set() -> &'static (Corpus, PhoneModels) {
         let corpus = toy_talker::corpus(150, 1);
         let examples: Vec<TrainExample> = corpus
             .iter()
-            .map(|(a, c)| TrainExample { alignment: a, c })
+            .map(|(a, c)| TrainExample {
+                alignment: a,
+                c,
+                aperture_px: None,
+            })
             .collect();
         let models = PhoneModels::train(&examples, FPS, &PhoneModelOptions::default()).unwrap();
         (corpus, models)
@@ -146,7 +151,11 @@ fn training_is_deterministic() {
     let corpus = toy_talker::corpus(20, 5);
     let ex: Vec<TrainExample> = corpus
         .iter()
-        .map(|(a, c)| TrainExample { alignment: a, c })
+        .map(|(a, c)| TrainExample {
+            alignment: a,
+            c,
+            aperture_px: None,
+        })
         .collect();
     let a = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
     let b = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
@@ -247,7 +256,11 @@ fn models_are_context_dependent_and_summarised() {
     let (corpus, _) = train_set();
     let ex: Vec<TrainExample> = corpus
         .iter()
-        .map(|(a, c)| TrainExample { alignment: a, c })
+        .map(|(a, c)| TrainExample {
+            alignment: a,
+            c,
+            aperture_px: None,
+        })
         .collect();
     let mono_opts = PhoneModelOptions {
         mdl_factor: 1e12,
@@ -294,6 +307,7 @@ fn bad_training_input_gives_clear_errors() {
         &[TrainExample {
             alignment: &empty,
             c,
+            aperture_px: None,
         }],
         FPS,
         &opts,
@@ -305,6 +319,7 @@ fn bad_training_input_gives_clear_errors() {
         &[TrainExample {
             alignment: a,
             c: short,
+            aperture_px: None,
         }],
         FPS,
         &opts,
@@ -320,6 +335,7 @@ fn bad_training_input_gives_clear_errors() {
         &[TrainExample {
             alignment: a,
             c: &mixed,
+            aperture_px: None,
         }],
         FPS,
         &opts,
@@ -344,7 +360,8 @@ fn bad_training_input_gives_clear_errors() {
         PhoneModels::train(
             &[TrainExample {
                 alignment: a,
-                c: &nan
+                c: &nan,
+                aperture_px: None,
             }],
             FPS,
             &opts
@@ -352,7 +369,15 @@ fn bad_training_input_gives_clear_errors() {
         Err(AnimateError::NotFinite { frame: 2, .. })
     ));
     assert!(matches!(
-        PhoneModels::train(&[TrainExample { alignment: a, c }], 0.0, &opts),
+        PhoneModels::train(
+            &[TrainExample {
+                alignment: a,
+                c,
+                aperture_px: None,
+            }],
+            0.0,
+            &opts
+        ),
         Err(AnimateError::BadFps(_))
     ));
 }
@@ -406,7 +431,11 @@ fn the_closure_gain_keeps_short_bilabials_closed() {
     let (corpus, _) = train_set();
     let ex: Vec<TrainExample> = corpus
         .iter()
-        .map(|(a, c)| TrainExample { alignment: a, c })
+        .map(|(a, c)| TrainExample {
+            alignment: a,
+            c,
+            aperture_px: None,
+        })
         .collect();
     let ml_opts = PhoneModelOptions {
         closure_precision_gain: 1.0,
@@ -454,4 +483,150 @@ fn a_short_phone_shows_its_middle_state_at_the_frame_nearest_its_centre() {
     assert_eq!(st[6], (2, 0));
     assert_eq!(st[10], (2, 1));
     assert_eq!(st[14], (2, 2));
+}
+
+/// The toy models trained with the toy face's apertures and its closure geometry, as `train`
+/// does with an appearance model.
+fn closure_set() -> &'static PhoneModels {
+    static SET: OnceLock<PhoneModels> = OnceLock::new();
+    SET.get_or_init(|| {
+        let (corpus, _) = train_set();
+        let apertures: Vec<Vec<f64>> = corpus
+            .iter()
+            .map(|(_, c)| {
+                c.iter()
+                    .map(|c| inner_lip_aperture_px(&toy_talker::shape_of(c)))
+                    .collect()
+            })
+            .collect();
+        let ex: Vec<TrainExample> = corpus
+            .iter()
+            .zip(&apertures)
+            .map(|((a, c), ap)| TrainExample {
+                alignment: a,
+                c,
+                aperture_px: Some(ap),
+            })
+            .collect();
+        let mut m = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
+        let (gradient, gap0) = linear_gap(&toy_talker::shape_of, &[1.0; N_MODES]);
+        m.set_closure_geometry(gradient, gap0).unwrap();
+        m
+    })
+}
+
+#[test]
+fn the_closure_geometry_shuts_every_bilabial_and_keeps_mlpg_ahead() {
+    let m = closure_set();
+    let test = toy_talker::corpus(20, 999);
+    let sentences: Vec<EvalSentence> = test
+        .iter()
+        .map(|(a, c)| EvalSentence {
+            alignment: a,
+            truth_c: c,
+        })
+        .collect();
+    let rows = evaluate(
+        m,
+        &sentences,
+        FPS,
+        &toy_talker::shape_of,
+        Some(&toy_talker::render),
+    );
+    eprintln!("{rows:#?}");
+    let (ml, st, sp) = (&rows[0], &rows[1], &rows[2]);
+    assert!(
+        ml.bilabial_max_aperture_px <= 0.05,
+        "worst bilabial {} px",
+        ml.bilabial_max_aperture_px
+    );
+    assert!(ml.bilabial_max_aperture_px <= row("mlpg").bilabial_max_aperture_px);
+    for b in [st, sp] {
+        assert!(ml.rmse_c < b.rmse_c, "{} vs {}", ml.rmse_c, b.rmse_c);
+        assert!(ml.mouth_lmd_px < b.mouth_lmd_px);
+        assert!(ml.aperture_corr > b.aperture_corr);
+        assert!(ml.psnr_db > b.psnr_db);
+        assert!(ml.bilabial_max_aperture_px <= b.bilabial_max_aperture_px);
+    }
+    // The closure targets were learnt from the apertures, and travel with the section.
+    let summary = m.summary();
+    assert!(
+        summary["closure_tokens"]["b"].as_u64().unwrap() > 10,
+        "{summary}"
+    );
+    assert_eq!(summary["closure_geometry"], true);
+    let bytes = m.write_section();
+    assert_eq!(&PhoneModels::read_section(&bytes).unwrap(), m);
+}
+
+#[test]
+fn the_closure_target_is_shut_and_holds_only_the_modes_that_move_the_lips() {
+    let m = closure_set();
+    let (gradient, gap0) = linear_gap(&toy_talker::shape_of, &[1.0; N_MODES]);
+    // The toy's lips open along mode 0 alone (the others widen or move the mouth).
+    assert!(gradient[0] > 1.0 && gradient[1..].iter().all(|g| g.abs() < 1e-9));
+    for phone in [Phone::P, Phone::B, Phone::M] {
+        let ctx = mouthpiece::animate::Context {
+            left: Phone::Aa,
+            centre: phone,
+            right: Phone::Iy,
+        };
+        let g = m.gaussian(&ctx, m.states() / 2);
+        let t = m.closure_target(phone, g).unwrap();
+        let gap = gap0
+            + gradient
+                .iter()
+                .zip(&t.mean)
+                .map(|(a, v)| a * v)
+                .sum::<f64>();
+        assert!(gap <= 1e-9, "{phone}: gap {gap}");
+        assert!((t.precision_gain[0] - 10_000.0).abs() < 1e-6);
+        assert!(t.precision_gain[1..]
+            .iter()
+            .all(|&k| (k - 1.0).abs() < 1e-9));
+    }
+    assert!(m
+        .closure_target(
+            Phone::Aa,
+            m.gaussian(
+                &mouthpiece::animate::Context {
+                    left: Phone::Sil,
+                    centre: Phone::Aa,
+                    right: Phone::Sil,
+                },
+                1
+            )
+        )
+        .is_none());
+}
+
+#[test]
+fn closure_geometry_of_the_wrong_length_is_refused() {
+    let mut m = models().clone();
+    assert!(matches!(
+        m.set_closure_geometry(vec![1.0; N_MODES + 1], 0.0),
+        Err(AnimateError::BadOptions(_))
+    ));
+    assert!(m
+        .set_closure_geometry(vec![f64::NAN; N_MODES], 0.0)
+        .is_err());
+}
+
+#[test]
+fn a_version_1_section_still_loads() {
+    // Version 1 had no variance prior after the closure gain, and ended after the Gaussians
+    // (version 2 adds the closure targets and the geometry: here none, 4 + 1 bytes).
+    let m = models();
+    let v2 = m.write_section();
+    let gain_end = 4 + 4 + 8 + 4 + 8 + 8 + 8 + 8;
+    let mut v1 = v2[..gain_end].to_vec();
+    v1.extend_from_slice(&v2[gain_end + 8..v2.len() - 5]);
+    v1[..4].copy_from_slice(&1u32.to_le_bytes());
+    let old = PhoneModels::read_section(&v1).unwrap();
+    let a = toy_talker::corpus(1, 42).remove(0).0;
+    let n = a.n_frames(FPS);
+    assert_eq!(
+        generate(&old, &a, FPS, n, Generator::Mlpg).unwrap(),
+        generate(m, &a, FPS, n, Generator::Mlpg).unwrap()
+    );
 }

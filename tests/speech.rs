@@ -75,6 +75,14 @@ fn train_reports_the_phone_and_duration_models_it_saved() {
         "{v}"
     );
     assert_eq!(speech["duration_sentences"], 6, "{v}");
+    // The closure geometry comes from the appearance model; the targets from the landmarks.
+    assert_eq!(speech["phone_models"]["closure_geometry"], true, "{v}");
+    assert!(
+        speech["phone_models"]["closure_tokens"]
+            .as_object()
+            .is_some_and(|t| !t.is_empty()),
+        "{v}"
+    );
     let head = TalkingHead::load(Path::new(model())).unwrap();
     assert_eq!(head.phones.n_modes(), head.model.n_modes());
     assert_eq!(head.durations.n_trained, 6);
@@ -273,6 +281,20 @@ fn eval_synthesis_reports_a_row_per_generator() {
         }
     }
     assert!(v["truth_bilabial_max_aperture_px"].is_number() || v["bilabial_segments"] == 0);
+    // The model trained by `train` knows its face's closure geometry: even from six train
+    // sentences every held-out /p b m/ is generated shut, which neither baseline manages.
+    assert!(v["bilabial_segments"].as_u64().unwrap() > 0, "{v}");
+    let bilabial = |i: usize| rows[i]["bilabial_max_aperture_px"].as_f64().unwrap();
+    assert!(
+        bilabial(0) <= 1.0,
+        "mlpg leaves a bilabial {} px open",
+        bilabial(0)
+    );
+    assert!(
+        bilabial(0) < bilabial(1) && bilabial(0) < bilabial(2),
+        "{v}"
+    );
+    assert_eq!(v["n_modes"], trained().1["combined_modes"], "{v}");
 }
 
 #[test]

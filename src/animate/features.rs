@@ -39,6 +39,28 @@ pub fn observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
         .collect()
 }
 
+/// [`observations`] with the sentence's mean velocity taken out of `Δc`: what phone models
+/// learn from. A slow drift across a whole sentence (lighting, a head turning) is a constant
+/// velocity that has nothing to do with the phones; left in, every state's `Δc` mean carries
+/// a sample of it, and MLPG, which integrates the `Δc` means, turns those samples into drift
+/// of its own. Articulation starts and ends at rest, so its velocity averages to about zero
+/// over a sentence and is left as it was.
+pub fn drift_free_observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
+    let mut obs = observations(c);
+    let n = obs.len();
+    if n == 0 {
+        return obs;
+    }
+    let dim = c[0].len();
+    for d in dim..2 * dim {
+        let mean = obs.iter().map(|o| o[d]).sum::<f64>() / n as f64;
+        for o in obs.iter_mut() {
+            o[d] -= mean;
+        }
+    }
+    obs
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -56,5 +78,29 @@ mod tests {
         // Edges are padded by repetition: half the slope, and a curvature step.
         assert!((o[0][1] - 1.0).abs() < 1e-12);
         assert!((o[0][2] - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_sentence_long_drift_leaves_no_velocity_but_articulation_keeps_its_own() {
+        // A ramp (drift) plus a rise and fall (a gesture from rest back to rest).
+        let gesture = [0.0, 0.0, 1.0, 3.0, 1.0, 0.0, 0.0];
+        let c: Vec<DVector<f64>> = gesture
+            .iter()
+            .enumerate()
+            .map(|(t, g)| DVector::from_vec(vec![0.7 * t as f64, *g]))
+            .collect();
+        let raw = observations(&c);
+        let free = drift_free_observations(&c);
+        let mean = |o: &[DVector<f64>], d: usize| o.iter().map(|x| x[d]).sum::<f64>() / 7.0;
+        assert!(mean(&raw, 2) > 0.5);
+        assert!(mean(&free, 2).abs() < 1e-12);
+        for t in 0..7 {
+            // The gesture's velocity is untouched (it already averages to zero).
+            assert!((free[t][3] - raw[t][3]).abs() < 1e-12);
+            // Static and Δ² features are never changed.
+            for d in [0, 1, 4, 5] {
+                assert_eq!(free[t][d], raw[t][d]);
+            }
+        }
     }
 }

@@ -16,7 +16,9 @@ pub mod phone_models;
 pub mod talking_head;
 
 pub use evaluate::{evaluate, EvalRow, EvalSentence};
-pub use phone_models::{Context, Gaussian, PhoneModelOptions, PhoneModels, TrainExample};
+pub use phone_models::{
+    ClosureTarget, Context, Gaussian, PhoneModelOptions, PhoneModels, TrainExample,
+};
 pub use talking_head::{
     project_sentences, train_speech, ProjectedSentence, SpeechTrainReport, TalkingHead,
 };
@@ -164,6 +166,20 @@ pub fn frame_states(
             )
         })
         .collect();
+    for k in centre_frames(alignment, fps, n_frames)
+        .into_iter()
+        .flatten()
+    {
+        out[k].1 = states / 2;
+    }
+    out
+}
+
+/// For each segment of `alignment`, the frame nearest its centre among the frames that show
+/// it (`None` for a segment too short to be shown by any frame).
+pub fn centre_frames(alignment: &Alignment, fps: f64, n_frames: usize) -> Vec<Option<usize>> {
+    let segs = alignment.frame_segments(fps, n_frames);
+    let mut out = vec![None; alignment.segments.len()];
     let mut k = 0;
     while k < n_frames {
         let seg = segs[k];
@@ -176,19 +192,29 @@ pub fn frame_states(
                 da.total_cmp(&db)
             })
             .unwrap_or(k);
-        out[nearest].1 = states / 2;
+        // A segment shown by two runs of frames keeps the first run's centre.
+        out[seg].get_or_insert(nearest);
         k = end;
     }
     out
 }
 
-/// The state Gaussian shown by each frame, and the gain on its static precision.
-fn frame_gaussians<'m>(
+/// What MLPG is asked to reproduce at one frame: the state Gaussian, the gain on its static
+/// precision, and at a bilabial's centre frame its closure target, which replaces both.
+struct FrameTarget<'m> {
+    gaussian: &'m Gaussian,
+    gain: f64,
+    closure: Option<ClosureTarget>,
+}
+
+/// The target of every frame: its state Gaussian, the closure gain of the middle state of
+/// /p b m/, and at each bilabial's centre frame its closure target.
+fn frame_targets<'m>(
     models: &'m PhoneModels,
     alignment: &Alignment,
     fps: f64,
     n_frames: usize,
-) -> Vec<(&'m Gaussian, f64)> {
+) -> Vec<FrameTarget<'m>> {
     let states = models.states();
     // One tree walk per segment and state, not per frame.
     let per_seg: Vec<Vec<&Gaussian>> = (0..alignment.segments.len())
@@ -197,13 +223,24 @@ fn frame_gaussians<'m>(
             (0..states).map(|s| models.gaussian(&ctx, s)).collect()
         })
         .collect();
-    frame_states(alignment, fps, n_frames, states)
+    let mut out: Vec<FrameTarget> = frame_states(alignment, fps, n_frames, states)
         .into_iter()
-        .map(|(seg, st)| {
-            let gain = models.static_precision_gain(alignment.segments[seg].phone, st);
-            (per_seg[seg][st], gain)
+        .map(|(seg, st)| FrameTarget {
+            gaussian: per_seg[seg][st],
+            gain: models.static_precision_gain(alignment.segments[seg].phone, st),
+            closure: None,
         })
-        .collect()
+        .collect();
+    for (seg, k) in centre_frames(alignment, fps, n_frames)
+        .into_iter()
+        .enumerate()
+    {
+        if let Some(k) = k {
+            let phone = alignment.segments[seg].phone;
+            out[k].closure = models.closure_target(phone, out[k].gaussian);
+        }
+    }
+    out
 }
 
 fn mlpg_trajectory(
@@ -213,7 +250,7 @@ fn mlpg_trajectory(
     n_frames: usize,
 ) -> Result<Vec<DVector<f64>>, AnimateError> {
     use rayon::prelude::*;
-    let gs = frame_gaussians(models, alignment, fps, n_frames);
+    let targets = frame_targets(models, alignment, fps, n_frames);
     let n = models.n_modes();
     // Dimensions are independent: one banded solve each, in parallel.
     let columns: Vec<Vec<f64>> = (0..n)
@@ -223,9 +260,13 @@ fn mlpg_trajectory(
             |(sys, mean, prec), d| {
                 mean.clear();
                 prec.clear();
-                for (g, gain) in &gs {
-                    let (i0, i1, i2) = (d, n + d, 2 * n + d);
-                    mean.push([g.mean[i0], g.mean[i1], g.mean[i2]]);
+                for t in &targets {
+                    let (g, (i0, i1, i2)) = (t.gaussian, (d, n + d, 2 * n + d));
+                    let (m0, gain) = t
+                        .closure
+                        .as_ref()
+                        .map_or((g.mean[i0], t.gain), |c| (c.mean[d], c.precision_gain[d]));
+                    mean.push([m0, g.mean[i1], g.mean[i2]]);
                     prec.push([gain / g.var[i0], 1.0 / g.var[i1], 1.0 / g.var[i2]]);
                 }
                 let mut x = Vec::with_capacity(n_frames);

@@ -15,7 +15,7 @@
 //! than `min_count` training frames uses the tree of the nearest phone by articulatory
 //! features ([`feature_distance`]), so every alignment can be generated.
 
-use super::features::observations;
+use super::features::drift_free_observations;
 use super::AnimateError;
 use crate::model::file::{ByteReader, ByteWriter};
 use crate::phonetics::{Alignment, Phone};
@@ -23,8 +23,12 @@ use crate::phonetics::{Height, Manner, Place};
 use nalgebra::DVector;
 use std::collections::BTreeMap;
 
-/// Version of the `PHMD` section layout written by [`PhoneModels::write_section`].
-pub const SECTION_VERSION: u32 = 1;
+/// Version of the `PHMD` section layout written by [`PhoneModels::write_section`]. Version 2
+/// added the closure targets; version 1 files still load (without them).
+pub const SECTION_VERSION: u32 = 2;
+/// Fewest training tokens of a bilabial for its own closure target; thinner phones share the
+/// target pooled over /p b m/.
+pub const MIN_CLOSURE_TOKENS: u32 = 3;
 /// Tag of the section in the model container.
 pub const SECTION_TAG: &[u8; 4] = b"PHMD";
 
@@ -32,6 +36,27 @@ pub const SECTION_TAG: &[u8; 4] = b"PHMD";
 pub struct TrainExample<'a> {
     pub alignment: &'a Alignment,
     pub c: &'a [DVector<f64>],
+    /// The inner-lip aperture (px) of the talker's own landmarks at each frame, when known. It
+    /// shows when the lips actually meet in each /p b m/, which teaches the closure targets
+    /// ([`PhoneModels::closure_offset`]); without it the closure is the middle state's mean.
+    pub aperture_px: Option<&'a [f64]>,
+}
+
+/// Whether `phone` closes the lips completely (/p b m/): the critical articulation that
+/// generation must reach.
+pub fn is_bilabial_closure(phone: Phone) -> bool {
+    let f = phone.features();
+    f.place == Place::Bilabial && matches!(f.manner, Manner::Stop | Manner::Nasal)
+}
+
+/// The closure target of one bilabial phone: the mean, over its training tokens, of the c at
+/// the frame where the lips were most closed minus the middle-state mean of that token's
+/// context. Adding it to a context's middle-state mean gives that context's closure.
+#[derive(Clone, Debug, PartialEq)]
+struct ClosureOffset {
+    phone: Phone,
+    offset: Vec<f64>,
+    tokens: u32,
 }
 
 /// Training settings.
@@ -45,13 +70,23 @@ pub struct PhoneModelOptions {
     pub mdl_factor: f64,
     /// Variance floor as a fraction of each feature's global variance.
     pub var_floor_ratio: f64,
-    /// Factor on the static precision of the middle (closure) state of /p b m/ when
-    /// generating: the closure is a critical articulation that smoothing across a short phone
-    /// must not undershoot. 1 leaves the ML model alone. The default, 10,000, makes the
-    /// closure frame all but reach the state's mean (tuned with `eval synthesis` on the
-    /// built-in talker: a gain of 10 left the worst held-out /p b m/ 2.3 px open, 1,000
-    /// 0.63 px, 10,000 0.57 px; the other figures moved by under 1%).
+    /// How firmly generation holds the closure of /p b m/: the closure is a critical
+    /// articulation that smoothing across a short phone must not undershoot. With the
+    /// appearance model's closure geometry ([`PhoneModels::set_closure_geometry`], which
+    /// training through `train` always sets), the phone's centre frame is held at its closure
+    /// target with this factor on the static precision of the modes that move the lips;
+    /// without it, every mode of every middle-state frame gets the factor. 1 leaves the ML
+    /// model alone. Default 10,000 (`eval synthesis` on the built-in talker, model of 20
+    /// modes: worst held-out /p b m/ 4.5 px open at 1, 0.36 px at 100, 0.06 px at 1,000,
+    /// under 0.1 px at 10,000).
     pub closure_precision_gain: f64,
+    /// Strength, in frames, of the prior that shrinks each cluster's variances towards the
+    /// variance pooled within clusters, scaled per feature by the share of its variance the
+    /// clusters do not explain (0 keeps the ML variances; see `shrink_variances`). The
+    /// default, 30, was chosen with `eval synthesis` on the built-in talker (default model:
+    /// PSNR 31.15 → 31.38 dB, aperture correlation 0.974 → 0.976, mouth error 0.583 → 0.601 px;
+    /// 10 and 50 gave within 0.02 dB of it).
+    pub var_prior_frames: f64,
 }
 
 impl Default for PhoneModelOptions {
@@ -62,6 +97,7 @@ impl Default for PhoneModelOptions {
             mdl_factor: 1.0,
             var_floor_ratio: 0.002,
             closure_precision_gain: 10_000.0,
+            var_prior_frames: 30.0,
         }
     }
 }
@@ -322,6 +358,27 @@ pub struct PhoneModels {
     /// `lookup[state][phone]`: index in `trees` of the tree modelling that phone's state
     /// (its own, or the nearest phone's by features). Derived from `trees`.
     lookup: Vec<Vec<u32>>,
+    /// Closure targets of the bilabials seen with apertures, in phone order.
+    closures: Vec<ClosureOffset>,
+    /// The inner-lip gap of the appearance model's shape as a linear function of c, when the
+    /// models were trained with their appearance model ([`PhoneModels::set_closure_geometry`]).
+    closure_geometry: Option<ClosureGeometry>,
+}
+
+/// Where the centre frame of a /p b m/ is held ([`PhoneModels::closure_target`]): a static
+/// mean, and a factor on the state's static precision, per mode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosureTarget {
+    pub mean: Vec<f64>,
+    pub precision_gain: Vec<f64>,
+}
+
+/// The inner-lip gap (px, signed: [`crate::geometry::landmarks::inner_lip_gap_px`]) of the
+/// appearance model's shape for c, linearised: `gap(c) ≈ gap_at_zero + Σ gradient[d]·c[d]`.
+#[derive(Clone, Debug, PartialEq)]
+struct ClosureGeometry {
+    gradient: Vec<f64>,
+    gap_at_zero: f64,
 }
 
 /// How different two phones are for backoff: place and manner weigh 3, rounding 2, height
@@ -408,6 +465,49 @@ impl Stats {
             mean: self.sum.iter().map(|s| s / self.n).collect(),
             var: (0..self.sum.len()).map(|d| self.var(d, floor[d])).collect(),
             count: self.n as u64,
+        }
+    }
+}
+
+/// Shrinks every cluster's variances towards the variance pooled within all clusters: the
+/// MAP estimate under a prior centred there and worth `prior_frames · u` frames, where `u` is
+/// the share of that feature's variance the clusters leave unexplained (1 for a feature the
+/// phones do not control, near 0 for one they do).
+///
+/// A cluster of a few frames, often all from one or two sentences, otherwise claims a small
+/// variance in features its phone does not control (lighting drift, head motion); MLPG, which
+/// weighs every frame's mean by its precision, then pulls the whole smooth trajectory of such
+/// a feature towards that one cluster's mean. Features the phones do control keep their
+/// context-specific variances nearly untouched.
+fn shrink_variances(gaussians: &mut [Gaussian], prior_frames: f64) {
+    if prior_frames <= 0.0 || gaussians.is_empty() {
+        return;
+    }
+    let dim = gaussians[0].var.len();
+    let total: f64 = gaussians.iter().map(|g| g.count as f64).sum();
+    if total <= 0.0 {
+        return;
+    }
+    let weighted_mean = |f: &dyn Fn(&Gaussian) -> f64| {
+        gaussians.iter().map(|g| g.count as f64 * f(g)).sum::<f64>() / total
+    };
+    let prior: Vec<(f64, f64)> = (0..dim)
+        .map(|d| {
+            let within = weighted_mean(&|g| g.var[d]);
+            let mean = weighted_mean(&|g| g.mean[d]);
+            let between = weighted_mean(&|g| (g.mean[d] - mean).powi(2));
+            let unexplained = if within + between > 0.0 {
+                within / (within + between)
+            } else {
+                1.0
+            };
+            (within, prior_frames * unexplained)
+        })
+        .collect();
+    for g in gaussians.iter_mut() {
+        let n = g.count as f64;
+        for (v, &(pooled, k)) in g.var.iter_mut().zip(&prior) {
+            *v = (n * *v + k * pooled) / (n + k);
         }
     }
 }
@@ -526,6 +626,12 @@ impl PhoneModels {
                 opts.closure_precision_gain
             )));
         }
+        if !(opts.var_prior_frames >= 0.0 && opts.var_prior_frames.is_finite()) {
+            return Err(AnimateError::BadOptions(format!(
+                "var_prior_frames = {} (expected a finite number ≥ 0)",
+                opts.var_prior_frames
+            )));
+        }
         if examples.is_empty() {
             return Err(AnimateError::NoTrainingData);
         }
@@ -568,7 +674,7 @@ impl PhoneModels {
                 d.0 += s.duration_s();
                 d.1 += 1;
             }
-            let obs = observations(ex.c);
+            let obs = drift_free_observations(ex.c);
             for (k, o) in obs.iter().enumerate() {
                 let t = k as f64 / fps;
                 let Some(seg) = ex.alignment.segment_at(t) else {
@@ -629,11 +735,12 @@ impl PhoneModels {
                 opts.states, opts.min_count
             ))
         })?;
+        shrink_variances(&mut gaussians, opts.var_prior_frames);
         let durations = dur_sum
             .iter()
             .map(|&(s, n)| if n > 0 { (s / n as f64, n) } else { (0.0, 0) })
             .collect();
-        Ok(PhoneModels {
+        let mut models = PhoneModels {
             n_modes,
             fps,
             opts: opts.clone(),
@@ -643,7 +750,176 @@ impl PhoneModels {
             gaussians,
             durations,
             lookup,
+            closures: Vec::new(),
+            closure_geometry: None,
+        };
+        models.closures = models.learn_closures(examples)?;
+        Ok(models)
+    }
+
+    /// The closure target of every bilabial with tokens in `examples` that have apertures:
+    /// per token, the frame of smallest aperture (ties: nearest the phone's centre), its c
+    /// less the token's middle-state mean, averaged.
+    fn learn_closures(
+        &self,
+        examples: &[TrainExample],
+    ) -> Result<Vec<ClosureOffset>, AnimateError> {
+        let mut sums: BTreeMap<Phone, (Vec<f64>, u32)> = BTreeMap::new();
+        for (e, ex) in examples.iter().enumerate() {
+            let Some(ap) = ex.aperture_px else {
+                continue;
+            };
+            if ap.len() != ex.c.len() {
+                return Err(AnimateError::BadOptions(format!(
+                    "training example {e}: {} apertures for {} frames",
+                    ap.len(),
+                    ex.c.len()
+                )));
+            }
+            let segs = ex.alignment.frame_segments(self.fps, ex.c.len());
+            for (i, seg) in ex.alignment.segments.iter().enumerate() {
+                if !is_bilabial_closure(seg.phone) {
+                    continue;
+                }
+                let mid = seg.mid_s();
+                let apex = (0..ex.c.len())
+                    .filter(|&k| segs[k] == i && ap[k].is_finite())
+                    .min_by(|&a, &b| {
+                        let key = |k: usize| (ap[k], (k as f64 / self.fps - mid).abs());
+                        let (ka, kb) = (key(a), key(b));
+                        ka.0.total_cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+                    });
+                let Some(k) = apex else {
+                    continue;
+                };
+                let g = self.gaussian(&Context::of(ex.alignment, i), self.states / 2);
+                let entry = sums
+                    .entry(seg.phone)
+                    .or_insert_with(|| (vec![0.0; self.n_modes], 0));
+                for (d, v) in entry.0.iter_mut().enumerate() {
+                    *v += ex.c[k][d] - g.mean[d];
+                }
+                entry.1 += 1;
+            }
+        }
+        Ok(sums
+            .into_iter()
+            .map(|(phone, (sum, tokens))| ClosureOffset {
+                phone,
+                offset: sum.iter().map(|v| v / tokens as f64).collect(),
+                tokens,
+            })
+            .collect())
+    }
+
+    /// Tells the models how c opens and closes the lips of their appearance model: the signed
+    /// inner-lip gap is `gap_at_zero + gradient·c` (px). With it, every /p b m/ is generated
+    /// closed at its centre frame ([`closure_target`](Self::closure_target)). Errors when the
+    /// gradient's length is not the models' mode count or a value is not finite.
+    pub fn set_closure_geometry(
+        &mut self,
+        gradient: Vec<f64>,
+        gap_at_zero: f64,
+    ) -> Result<(), AnimateError> {
+        if gradient.len() != self.n_modes
+            || !gap_at_zero.is_finite()
+            || gradient.iter().any(|g| !g.is_finite())
+        {
+            return Err(AnimateError::BadOptions(format!(
+                "closure geometry of {} values for {} modes (or not finite)",
+                gradient.len(),
+                self.n_modes
+            )));
+        }
+        self.closure_geometry = Some(ClosureGeometry {
+            gradient,
+            gap_at_zero,
+        });
+        Ok(())
+    }
+
+    /// The static target of the centre frame of bilabial `phone` whose middle state is `g`:
+    /// the state's mean plus the phone's closure offset ([`closure_offset`](Self::closure_offset)),
+    /// then, if the lips would still be apart there, the most likely c under the state's static
+    /// variances whose inner-lip gap is zero (with the closure geometry). `None` when neither
+    /// is known or `phone` is not a bilabial.
+    ///
+    /// The precision gains say how firmly each mode is held there. With the closure geometry,
+    /// [`PhoneModelOptions::closure_precision_gain`] goes to the modes in proportion to their
+    /// share of the gap's variance under the state, so the lips are held shut while modes that
+    /// do not move them (lighting, a head turn, the eyes) stay free; a uniform gain would
+    /// drag those towards one state's mean over the whole smooth trajectory. Without it, every
+    /// mode gets the full gain.
+    pub fn closure_target(&self, phone: Phone, g: &Gaussian) -> Option<ClosureTarget> {
+        if !is_bilabial_closure(phone) {
+            return None;
+        }
+        let offset = self.closure_offset(phone);
+        if offset.is_none() && self.closure_geometry.is_none() {
+            return None;
+        }
+        let n = self.n_modes;
+        let gain = self.opts.closure_precision_gain;
+        let mut mean: Vec<f64> = g.mean[..n].to_vec();
+        if let Some(o) = offset {
+            for (v, d) in mean.iter_mut().zip(o.iter()) {
+                *v += d;
+            }
+        }
+        let mut precision_gain = vec![gain; n];
+        if let Some(geo) = &self.closure_geometry {
+            let var = &g.var[..n];
+            let gap = geo.gap_at_zero
+                + geo
+                    .gradient
+                    .iter()
+                    .zip(&mean)
+                    .map(|(a, v)| a * v)
+                    .sum::<f64>();
+            let spread: f64 = geo.gradient.iter().zip(var).map(|(a, s)| a * a * s).sum();
+            if spread > 0.0 {
+                if gap > 0.0 {
+                    for ((v, a), s) in mean.iter_mut().zip(&geo.gradient).zip(var) {
+                        *v -= s * a * gap / spread;
+                    }
+                }
+                for ((p, a), s) in precision_gain.iter_mut().zip(&geo.gradient).zip(var) {
+                    *p = 1.0 + (gain - 1.0) * a * a * s / spread;
+                }
+            }
+        }
+        Some(ClosureTarget {
+            mean,
+            precision_gain,
         })
+    }
+
+    /// What to add to the static mean of the middle state of bilabial `phone` at the frame of
+    /// its closure: the phone's own closure target with at least [`MIN_CLOSURE_TOKENS`]
+    /// tokens, else the target pooled over every bilabial, else `None` (no apertures in
+    /// training, or not a bilabial).
+    pub fn closure_offset(&self, phone: Phone) -> Option<std::borrow::Cow<'_, [f64]>> {
+        if !is_bilabial_closure(phone) {
+            return None;
+        }
+        if let Some(c) = self
+            .closures
+            .iter()
+            .find(|c| c.phone == phone && c.tokens >= MIN_CLOSURE_TOKENS)
+        {
+            return Some(std::borrow::Cow::Borrowed(&c.offset));
+        }
+        let total: u32 = self.closures.iter().map(|c| c.tokens).sum();
+        if total < MIN_CLOSURE_TOKENS {
+            return None;
+        }
+        let mut pooled = vec![0.0; self.n_modes];
+        for c in &self.closures {
+            for (p, v) in pooled.iter_mut().zip(&c.offset) {
+                *p += v * c.tokens as f64 / total as f64;
+            }
+        }
+        Some(std::borrow::Cow::Owned(pooled))
     }
 
     /// Length of c the models describe.
@@ -671,10 +947,10 @@ impl PhoneModels {
     /// The factor on the static precision of `state` of `phone` when generating (see
     /// [`PhoneModelOptions::closure_precision_gain`]).
     pub fn static_precision_gain(&self, phone: Phone, state: usize) -> f64 {
-        let f = phone.features();
-        let closure =
-            f.place == Place::Bilabial && matches!(f.manner, Manner::Stop | Manner::Nasal);
-        if closure && state == self.states / 2 {
+        // With the closure geometry the closure is held at the phone's centre frame alone,
+        // along the modes that move the lips (`closure_target`).
+        if self.closure_geometry.is_none() && is_bilabial_closure(phone) && state == self.states / 2
+        {
             self.opts.closure_precision_gain
         } else {
             1.0
@@ -714,6 +990,7 @@ impl PhoneModels {
         w.f64(self.opts.mdl_factor);
         w.f64(self.opts.var_floor_ratio);
         w.f64(self.opts.closure_precision_gain);
+        w.f64(self.opts.var_prior_frames);
         w.u64(self.frames);
         w.f64s(&self.durations.iter().map(|d| d.0).collect::<Vec<_>>());
         w.u32s(&self.durations.iter().map(|d| d.1).collect::<Vec<_>>());
@@ -745,6 +1022,20 @@ impl PhoneModels {
             w.f64s(&g.var);
             w.u64(g.count);
         }
+        w.u32(self.closures.len() as u32);
+        for c in &self.closures {
+            w.u8(c.phone.index() as u8);
+            w.u32(c.tokens);
+            w.f64s(&c.offset);
+        }
+        match &self.closure_geometry {
+            None => w.u8(0),
+            Some(geo) => {
+                w.u8(1);
+                w.f64s(&geo.gradient);
+                w.f64(geo.gap_at_zero);
+            }
+        }
         w.into_bytes()
     }
 
@@ -753,21 +1044,28 @@ impl PhoneModels {
         let bad = |s: String| AnimateError::BadSection(s);
         let mut r = ByteReader::new(bytes, "PHMD");
         let version = r.u32()?;
-        if version != SECTION_VERSION {
+        if !(1..=SECTION_VERSION).contains(&version) {
             return Err(bad(format!(
-                "version {version}, but this build reads version {SECTION_VERSION}"
+                "version {version}, but this build reads versions 1 to {SECTION_VERSION}"
             )));
         }
         let n_modes = r.u32()? as usize;
         let fps = r.f64()?;
         let states = r.u32()? as usize;
-        let opts = PhoneModelOptions {
+        let mut opts = PhoneModelOptions {
             states,
             min_count: r.u64()? as usize,
             mdl_factor: r.f64()?,
             var_floor_ratio: r.f64()?,
             closure_precision_gain: r.f64()?,
+            var_prior_frames: 0.0,
         };
+        if version >= 2 {
+            opts.var_prior_frames = r.f64()?;
+            if !(opts.var_prior_frames >= 0.0 && opts.var_prior_frames.is_finite()) {
+                return Err(bad(format!("variance prior {}", opts.var_prior_frames)));
+            }
+        }
         if !(opts.closure_precision_gain >= 1.0 && opts.closure_precision_gain.is_finite()) {
             return Err(bad(format!("closure gain {}", opts.closure_precision_gain)));
         }
@@ -875,6 +1173,64 @@ impl PhoneModels {
                 }
             }
         }
+        let mut closures = Vec::new();
+        let mut closure_geometry = None;
+        if version >= 2 {
+            let n_c = r.u32()? as usize;
+            if n_c > Phone::ALL.len() {
+                return Err(bad(format!("{n_c} closure targets")));
+            }
+            for ci in 0..n_c {
+                let pi = r.u8()? as usize;
+                let tokens = r.u32()?;
+                let offset = r.f64s()?;
+                let phone = Phone::ALL.get(pi).copied();
+                match phone {
+                    Some(phone)
+                        if is_bilabial_closure(phone)
+                            && tokens > 0
+                            && offset.len() == n_modes
+                            && offset.iter().all(|v| v.is_finite())
+                            && closures
+                                .last()
+                                .is_none_or(|c: &ClosureOffset| c.phone < phone) =>
+                    {
+                        closures.push(ClosureOffset {
+                            phone,
+                            offset,
+                            tokens,
+                        })
+                    }
+                    _ => {
+                        return Err(bad(format!(
+                            "closure target {ci} (phone {pi}, {tokens} tokens, {} values)",
+                            offset.len()
+                        )))
+                    }
+                }
+            }
+            closure_geometry = match r.u8()? {
+                0 => None,
+                1 => {
+                    let gradient = r.f64s()?;
+                    let gap_at_zero = r.f64()?;
+                    if gradient.len() != n_modes
+                        || !gap_at_zero.is_finite()
+                        || gradient.iter().any(|g| !g.is_finite())
+                    {
+                        return Err(bad(format!(
+                            "closure geometry of {} values for {n_modes} modes",
+                            gradient.len()
+                        )));
+                    }
+                    Some(ClosureGeometry {
+                        gradient,
+                        gap_at_zero,
+                    })
+                }
+                x => return Err(bad(format!("closure geometry flag {x}"))),
+            };
+        }
         if !r.is_done() {
             return Err(bad("trailing bytes".into()));
         }
@@ -890,6 +1246,8 @@ impl PhoneModels {
             gaussians,
             durations: dmeans.into_iter().zip(dcounts).collect(),
             lookup,
+            closures,
+            closure_geometry,
         })
     }
 
@@ -940,6 +1298,13 @@ impl PhoneModels {
             "min_count": self.opts.min_count,
             "mdl_factor": self.opts.mdl_factor,
             "closure_precision_gain": self.opts.closure_precision_gain,
+            "var_prior_frames": self.opts.var_prior_frames,
+            "closure_tokens": self
+                .closures
+                .iter()
+                .map(|c| (c.phone.name().to_string(), serde_json::Value::from(c.tokens)))
+                .collect::<serde_json::Map<_, _>>(),
+            "closure_geometry": self.closure_geometry.is_some(),
             "middle_state_backoff": backoff,
             "per_state": per_state,
         })
@@ -1013,6 +1378,33 @@ mod tests {
         assert_eq!(state_at(&a, 1, 0.9, 3), 2);
         let ctx = Context::of(&a, 0);
         assert_eq!((ctx.left, ctx.right), (Phone::Sil, Phone::Aa));
+    }
+
+    #[test]
+    fn shrinkage_lifts_thin_clusters_only_in_features_the_phones_do_not_explain() {
+        // Feature 0: the clusters' means differ a lot (phones explain it). Feature 1: same
+        // mean everywhere (a nuisance); the thin cluster claims a tiny variance in both.
+        let mk = |m0: f64, v: [f64; 2], count| Gaussian {
+            mean: vec![m0, 0.0],
+            var: v.to_vec(),
+            count,
+        };
+        let mut gs = vec![
+            mk(-10.0, [1.0, 1.0], 1000),
+            mk(10.0, [1.0, 1.0], 1000),
+            mk(0.0, [0.01, 0.01], 5),
+        ];
+        shrink_variances(&mut gs, 30.0);
+        let thin = &gs[2];
+        // Nuisance: pulled most of the way to the pooled variance (≈ 1).
+        assert!(thin.var[1] > 0.8, "{:?}", thin.var);
+        // Explained by the phones (1% unexplained): a prior of 0.3 frames, so it stays small.
+        assert!(thin.var[0] < 0.1, "{:?}", thin.var);
+        // Big clusters barely move; 0 frames of prior changes nothing.
+        assert!((gs[0].var[1] - 1.0).abs() < 0.01);
+        let mut same = vec![mk(0.0, [0.5, 0.5], 3)];
+        shrink_variances(&mut same, 0.0);
+        assert_eq!(same[0].var, vec![0.5, 0.5]);
     }
 
     #[test]

@@ -197,6 +197,62 @@ pub fn project_sentences(
     Ok(out)
 }
 
+/// The signed inner-lip gap of `model`'s shape (at its mean pose) as a linear function of c,
+/// for [`PhoneModels::set_closure_geometry`] (see [`linear_gap`]).
+pub fn closure_geometry(model: &AppearanceModel) -> (Vec<f64>, f64) {
+    let pose = model.mean_pose();
+    linear_gap(&|c| model.shape_of(c, &pose), model.mode_sd())
+}
+
+/// The signed inner-lip gap ([`inner_lip_gap_px`]) of `shape_of(c)` linearised at c = 0: its
+/// gradient by central differences of `steps[d]` along each mode `d` (one standard deviation
+/// is a good step), and its value at 0. The gap is linear in the landmarks but for the small
+/// turn of the mouth's axis, so for a linear shape model this is close to exact over the
+/// model's range.
+///
+/// [`inner_lip_gap_px`]: crate::geometry::landmarks::inner_lip_gap_px
+pub fn linear_gap(
+    shape_of: &dyn Fn(&DVector<f64>) -> crate::geometry::Shape,
+    steps: &[f64],
+) -> (Vec<f64>, f64) {
+    use crate::geometry::landmarks::inner_lip_gap_px;
+    let n = steps.len();
+    let gap = |c: &DVector<f64>| inner_lip_gap_px(&shape_of(c));
+    let zero = DVector::zeros(n);
+    let gradient = (0..n)
+        .map(|d| {
+            let h = if steps[d] > 1e-9 { steps[d] } else { 1.0 };
+            let (mut up, mut down) = (zero.clone(), zero.clone());
+            up[d] = h;
+            down[d] = -h;
+            (gap(&up) - gap(&down)) / (2.0 * h)
+        })
+        .collect();
+    (gradient, gap(&zero))
+}
+
+/// Phone models for `model` from sentences projected into it ([`project_sentences`]) at
+/// `fps`: closure targets from the landmarks' apertures, closure geometry from `model`.
+pub fn train_phone_models(
+    model: &AppearanceModel,
+    sentences: &[ProjectedSentence],
+    fps: f64,
+    opts: &PhoneModelOptions,
+) -> Result<PhoneModels, AnimateError> {
+    let examples: Vec<TrainExample> = sentences
+        .iter()
+        .map(|s| TrainExample {
+            alignment: &s.alignment,
+            c: &s.c,
+            aperture_px: Some(&s.landmark_aperture_px),
+        })
+        .collect();
+    let mut phones = PhoneModels::train(&examples, fps, opts)?;
+    let (gradient, gap_at_zero) = closure_geometry(model);
+    phones.set_closure_geometry(gradient, gap_at_zero)?;
+    Ok(phones)
+}
+
 /// Trains the phone models (on the projected train frames) and the duration model (on the
 /// train sentences' texts and alignments) for `model`. Errors when the corpus has no
 /// aligned train sentence.
@@ -209,15 +265,7 @@ pub fn train_speech(
     if train.is_empty() {
         return Err(AnimateError::NoTrainingData);
     }
-    let fps = corpus.info().frame_rate;
-    let examples: Vec<TrainExample> = train
-        .iter()
-        .map(|s| TrainExample {
-            alignment: &s.alignment,
-            c: &s.c,
-        })
-        .collect();
-    let phones = PhoneModels::train(&examples, fps, opts)?;
+    let phones = train_phone_models(&model, &train, corpus.info().frame_rate, opts)?;
     let fe = Frontend::builtin();
     let dur_examples: Vec<(Option<&str>, &Alignment)> = train
         .iter()

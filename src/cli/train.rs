@@ -52,6 +52,10 @@ pub struct TrainArgs {
     /// Factor on the static precision of the closure state of /p b m/ when generating.
     #[arg(long, default_value_t = PhoneModelOptions::default().closure_precision_gain)]
     pub closure_gain: f64,
+    /// Strength (frames) of the prior shrinking each phone cluster's variances towards the
+    /// pooled within-cluster variance; 0 keeps the maximum-likelihood variances.
+    #[arg(long, default_value_t = PhoneModelOptions::default().var_prior_frames)]
+    pub var_prior: f64,
     /// Keep the appearance model already in --output and (re)train only the phone and
     /// duration models on it (the corpus must be the one it was trained on).
     #[arg(long)]
@@ -67,6 +71,7 @@ fn phone_options(args: &TrainArgs) -> PhoneModelOptions {
         min_count: args.min_count,
         mdl_factor: args.mdl_factor,
         closure_precision_gain: args.closure_gain,
+        var_prior_frames: args.var_prior,
         ..PhoneModelOptions::default()
     }
 }

@@ -6,13 +6,12 @@
 
 use super::regen::{context_of, decode_for_model, residual_for, MlpgRegenerator};
 use super::{encode, encode_phones, CodecError, Mode};
-use crate::animate::{PhoneModelOptions, PhoneModels, TrainExample};
+use crate::animate::{PhoneModelOptions, PhoneModels};
 use crate::corpus::{CorpusSource, Sentence, Split};
 use crate::eval::{Method, Metric, ObserverCurve};
 use crate::model::params::Params;
 use crate::model::AppearanceModel;
 use image::RgbImage;
-use nalgebra::DVector;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -165,26 +164,15 @@ pub fn train_phone_models(
     corpus: &dyn CorpusSource,
     opts: &PhoneModelOptions,
 ) -> Result<PhoneModels, CodecError> {
-    let mut data = Vec::new();
-    for i in corpus.split_indices(Split::Train) {
-        let s = corpus.load(i)?;
-        if let Some(al) = s.alignment.clone() {
-            let p = project_sentence(model, &s)?;
-            let c: Vec<DVector<f64>> = p.frames.into_iter().map(|f| f.c).collect();
-            data.push((al, c));
-        }
-    }
-    if data.is_empty() {
+    use crate::animate::talking_head;
+    let regen = |e: crate::animate::AnimateError| CodecError::Regenerator(e.to_string());
+    let train = talking_head::project_sentences(model, corpus, Split::Train).map_err(regen)?;
+    if train.is_empty() {
         return Err(CodecError::Input(
             "no train sentence of the corpus has an alignment to learn phone models from".into(),
         ));
     }
-    let examples: Vec<TrainExample> = data
-        .iter()
-        .map(|(a, c)| TrainExample { alignment: a, c })
-        .collect();
-    PhoneModels::train(&examples, model.frame_rate(), opts)
-        .map_err(|e| CodecError::Regenerator(e.to_string()))
+    talking_head::train_phone_models(model, &train, model.frame_rate(), opts).map_err(regen)
 }
 
 /// The modes of the table, in order.

@@ -26,6 +26,14 @@ pub const INNER_LIP_PAIRS: [(usize, usize); 3] = [(61, 67), (62, 66), (63, 65)];
 /// clamped at zero. One implementation shared by the talker's tests, the synthesis evaluation
 /// and the metrics.
 pub fn inner_lip_aperture_px(shape: &Shape) -> f64 {
+    inner_lip_gap_px(shape).max(0.0)
+}
+
+/// [`inner_lip_aperture_px`] before clamping: negative when the lower inner lip is drawn above
+/// the upper one (lips pressed together, or a model's shape overshooting closure). Nearly
+/// linear in the landmarks, which lets speech animation aim a frame at "closed" exactly.
+/// 0 for a shape with fewer than 68 points.
+pub fn inner_lip_gap_px(shape: &Shape) -> f64 {
     let p = &shape.points;
     if p.len() < 68 {
         return 0.0;
@@ -46,7 +54,7 @@ pub fn inner_lip_aperture_px(shape: &Shape) -> f64 {
             d.x * nx + d.y * ny
         })
         .sum();
-    (gaps / INNER_LIP_PAIRS.len() as f64).max(0.0)
+    gaps / INNER_LIP_PAIRS.len() as f64
 }
 
 /// Mouth width in pixels (outer lip corners).
