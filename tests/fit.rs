@@ -64,6 +64,50 @@ fn fits_from_perturbed_truth_land_near_a_pixel_and_none_diverge() {
 }
 
 #[test]
+fn the_blurred_coarse_level_converges_from_ten_pixels_off() {
+    // One start, no retries: what the coarse level alone does from the truth moved by 10 px
+    // (beyond the sharp level's basin on this synthetic face). The blurred model must also
+    // converge to the truth, not beside it.
+    let s = test_sentence();
+    let one = |smooth_px: f64| FitOptions {
+        smooth_px,
+        starts: 1,
+        retries: 1,
+        ..FitOptions::default()
+    };
+    let blurred = Fitter::new(model(), one(1.5)).unwrap();
+    let sharp = Fitter::new(model(), one(0.0)).unwrap();
+    let (mut eb, mut es) = (0.0, 0.0);
+    let mut n = 0.0;
+    for f in (0..s.frames.len()).step_by(10) {
+        for (dx, dy) in [(10.0, 0.0), (0.0, 10.0), (-10.0, 0.0), (0.0, -10.0)] {
+            let p = mouthpiece::Pose {
+                scale: 1.0,
+                rotation_rad: 0.0,
+                tx_px: dx,
+                ty_px: dy,
+            };
+            let start = s.shapes[f].transformed(&p);
+            eb += blurred
+                .fit(&s.frames[f], &start)
+                .unwrap()
+                .shape
+                .mean_distance(&s.shapes[f]);
+            es += sharp
+                .fit(&s.frames[f], &start)
+                .unwrap()
+                .shape
+                .mean_distance(&s.shapes[f]);
+            n += 1.0;
+        }
+    }
+    let (eb, es) = (eb / n, es / n);
+    eprintln!("10 px off: blurred {eb:.3} px, sharp {es:.3} px");
+    assert!(eb < 0.6, "blurred {eb:.3} px, sharp {es:.3} px");
+    assert!(eb < es, "blurred {eb:.3} px, sharp {es:.3} px");
+}
+
+#[test]
 fn evaluation_is_deterministic_for_a_seed() {
     let (a, _) = evaluate::evaluate(fitter(), corpus(), 0.05, 9, Some(3)).unwrap();
     let (b, _) = evaluate::evaluate(fitter(), corpus(), 0.05, 9, Some(3)).unwrap();

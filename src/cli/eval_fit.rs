@@ -23,6 +23,14 @@ pub struct EvalFitArgs {
     /// Fit at most this many frames (evenly spaced over the test sentences).
     #[arg(long)]
     pub max_frames: Option<usize>,
+    /// Also list every frame's outcome (`per_frame` in the JSON: sentence, frame, error,
+    /// residual, iterations, …); without `--json`, the diverged and flagged frames.
+    #[arg(long)]
+    pub per_frame: bool,
+    /// Draw each diverged frame with its true (green) and fitted (red) landmarks into this
+    /// folder as PNG.
+    #[arg(long)]
+    pub draw_diverged: Option<PathBuf>,
     #[command(flatten)]
     pub flags: FitFlags,
     /// Print one JSON object (`mean_error_px`, `median_error_px`, `mean_error_nie`,
@@ -31,28 +39,79 @@ pub struct EvalFitArgs {
     pub json: bool,
 }
 
+/// Marks each landmark of `shape` with a 3×3 cross of `colour` (clipped to the image).
+fn mark(img: &mut image::RgbImage, shape: &mouthpiece::Shape, colour: [u8; 3]) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    for p in &shape.points {
+        if !p.x.is_finite() || !p.y.is_finite() {
+            continue;
+        }
+        let (x, y) = (p.x.round() as i64, p.y.round() as i64);
+        for (dx, dy) in [(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)] {
+            let (u, v) = (x + dx, y + dy);
+            if u >= 0 && v >= 0 && u < w && v < h {
+                img.put_pixel(u as u32, v as u32, image::Rgb(colour));
+            }
+        }
+    }
+}
+
 pub fn run(a: EvalFitArgs) -> Result<()> {
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
     let corpus = super::open_corpus(&a.corpus, a.seed)?;
     let fitter = Fitter::new(&model, a.flags.options()?)?;
-    let (r, _) = evaluate::evaluate(&fitter, corpus.as_ref(), a.perturb, a.seed, a.max_frames)?;
+    let (r, per) = evaluate::evaluate(&fitter, corpus.as_ref(), a.perturb, a.seed, a.max_frames)?;
+    let bad = |e: &evaluate::FrameError| !(e.error_nie <= evaluate::DIVERGED_NIE);
+    if let Some(dir) = &a.draw_diverged {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        for e in per.iter().filter(|e| bad(e)) {
+            let sent = corpus.load(e.sentence)?;
+            let mut img = sent.frames[e.frame].clone();
+            mark(&mut img, &sent.shapes[e.frame], [0, 255, 0]);
+            mark(&mut img, &e.shape, [255, 0, 0]);
+            let p = dir.join(format!("{}_{:04}.png", e.sentence_id, e.frame));
+            img.save(&p)
+                .with_context(|| format!("writing {}", p.display()))?;
+        }
+    }
     if a.json {
         let mut v = serde_json::to_value(&r)?;
         v["method"] = serde_json::to_value(fitter.options().method)?;
+        if a.per_frame {
+            v["per_frame"] = serde_json::to_value(&per)?;
+        }
         println!("{v}");
     } else {
         println!(
-            "{} frames: mean {:.3} px, median {:.3} px, {:.4} of the eye-corner distance; {} diverged ({:.1}%); {:.1} ms a fit (started {:.2} px off)",
+            "{} frames: mean {:.3} px, median {:.3} px, {:.4} of the eye-corner distance; {} diverged ({:.1}%); {:.1}% flagged, {:.1}% not converged; {:.1} ms a fit (started {:.2} px off)",
             r.frames,
             r.mean_error_px,
             r.median_error_px,
             r.mean_error_nie,
             r.diverged_frames,
             100.0 * r.diverged,
+            100.0 * r.flagged,
+            100.0 * r.not_converged,
             r.ms_per_fit,
             r.mean_initial_error_px
         );
+        if a.per_frame {
+            for e in per.iter().filter(|e| bad(e) || !e.ok) {
+                println!(
+                    "  {} frame {}: {:.2} px ({:.3}) from {:.2} px, residual {:.3}, {} iterations{}{}",
+                    e.sentence_id,
+                    e.frame,
+                    e.error_px,
+                    e.error_nie,
+                    e.initial_px,
+                    e.residual,
+                    e.iterations,
+                    if bad(e) { ", diverged" } else { "" },
+                    if e.ok { "" } else { ", flagged" }
+                );
+            }
+        }
     }
     Ok(())
 }

@@ -29,6 +29,12 @@ pub struct FitFlags {
     /// Iterations at most per level.
     #[arg(long, default_value_t = 30)]
     pub iterations: usize,
+    /// Gaussian blur (pixels of that level) of the coarse pyramid levels; 0 = none.
+    #[arg(long, default_value_t = FitOptions::default().smooth_px)]
+    pub smooth: f64,
+    /// A level stops (converged) when the mean landmark step falls below this many pixels.
+    #[arg(long, default_value_t = FitOptions::default().tolerance_px)]
+    pub tolerance: f64,
 }
 
 impl FitFlags {
@@ -38,6 +44,8 @@ impl FitFlags {
             iterations: vec![self.iterations],
             method: Method::parse(&self.method)?,
             starts: self.starts.max(1),
+            smooth_px: self.smooth,
+            tolerance_px: self.tolerance,
             ..FitOptions::default()
         })
     }
@@ -61,7 +69,8 @@ pub struct FitArgs {
     pub bbox: Option<String>,
     #[command(flatten)]
     pub flags: FitFlags,
-    /// Print one JSON object (`frames`, `failed`, `failed_frames`, `ms_per_fit`).
+    /// Print one JSON object (`frames`, `failed`, `failed_frames`, `not_converged_frames`,
+    /// `ms_per_fit`).
     #[arg(long)]
     pub json: bool,
 }
@@ -132,6 +141,7 @@ pub fn run(a: FitArgs) -> Result<()> {
     let mut from = start_shape(&fitter, &video.frames[0], &start)?;
     let mut shapes = Vec::new();
     let mut failed = Vec::new();
+    let mut unsettled = Vec::new();
     for (k, img) in video.frames.iter().enumerate() {
         if let Some(i) = &init {
             if i.len() > 1 {
@@ -145,6 +155,9 @@ pub fn run(a: FitArgs) -> Result<()> {
             from = r.shape.clone();
         } else {
             failed.push(k);
+        }
+        if !r.converged {
+            unsettled.push(k);
         }
         shapes.push(r.shape);
         if let Some(b) = &bar {
@@ -169,13 +182,14 @@ pub fn run(a: FitArgs) -> Result<()> {
                 "frames": shapes.len(),
                 "failed": failed.len(),
                 "failed_frames": failed,
+                "not_converged_frames": unsettled,
                 "ms_per_fit": ms,
                 "output": a.output.display().to_string(),
             })
         );
     } else {
         println!(
-            "fitted {} frames into {} ({:.1} ms a frame); {} failed the quality test{}",
+            "fitted {} frames into {} ({:.1} ms a frame); {} failed the quality test{}; {} did not settle below {} px a step",
             shapes.len(),
             a.output.display(),
             ms,
@@ -184,7 +198,9 @@ pub fn run(a: FitArgs) -> Result<()> {
                 String::new()
             } else {
                 format!(": frames {failed:?}")
-            }
+            },
+            unsettled.len(),
+            fitter.options().tolerance_px
         );
     }
     Ok(())

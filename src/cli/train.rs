@@ -28,6 +28,14 @@ pub struct TrainArgs {
     /// Fraction of variance each sub-model (shape, texture) keeps.
     #[arg(long, default_value_t = TrainOptions::default().sub_variance)]
     pub sub_variance: f64,
+    /// Keep exactly this many shape modes (at most those of non-zero variance) instead of
+    /// --sub-variance's.
+    #[arg(long)]
+    pub shape_modes: Option<usize>,
+    /// Keep exactly this many texture modes (at most those of non-zero variance) instead of
+    /// --sub-variance's.
+    #[arg(long)]
+    pub texture_modes: Option<usize>,
     /// Reference-frame pixels (three texture values each).
     #[arg(long, default_value_t = TrainOptions::default().pixels)]
     pub pixels: usize,
@@ -147,6 +155,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
         modes: args.modes,
         variance: args.variance,
         sub_variance: args.sub_variance,
+        shape_modes: args.shape_modes,
+        texture_modes: args.texture_modes,
         pixels: args.pixels,
         max_images: args.max_images,
         seed: args.seed,

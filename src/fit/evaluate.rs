@@ -22,8 +22,10 @@ pub struct FitReport {
     /// Share of frames with normalised error above [`DIVERGED_NIE`].
     pub diverged: f64,
     pub diverged_frames: usize,
-    /// Share of fits that failed their own quality test (not converged or high residual).
+    /// Share of fits that failed their own quality test (residual over the limit).
     pub flagged: f64,
+    /// Share of fits whose finest level did not settle below the step tolerance.
+    pub not_converged: f64,
     pub mean_initial_error_px: f64,
     pub mean_iterations: f64,
     pub ms_per_fit: f64,
@@ -31,16 +33,24 @@ pub struct FitReport {
     pub seed: u64,
 }
 
-/// Per-frame outcome.
-#[derive(Clone, Debug)]
+/// Per-frame outcome (`eval fit --per-frame` prints these).
+#[derive(Clone, Debug, serde::Serialize)]
 pub struct FrameError {
+    /// Sentence index in the corpus and its id.
     pub sentence: usize,
+    pub sentence_id: String,
     pub frame: usize,
     pub initial_px: f64,
     pub error_px: f64,
     pub error_nie: f64,
     pub ok: bool,
+    pub converged: bool,
+    /// The fit's relative residual (see [`super::FitResult::residual`]).
+    pub residual: f64,
     pub iterations: usize,
+    /// The fitted landmarks, image pixels.
+    #[serde(skip)]
+    pub shape: crate::geometry::Shape,
 }
 
 /// Fits every test frame (or every frame, if the corpus has no test sentences) from its
@@ -104,12 +114,16 @@ pub fn evaluate(
         let io = interocular_px(truth).max(1e-9);
         out.push(FrameError {
             sentence: s,
+            sentence_id: sent.info.id.clone(),
             frame: f,
             initial_px: start.mean_distance(truth),
             error_px: e,
             error_nie: e / io,
             ok: r.ok(fitter.options()),
+            converged: r.converged,
+            residual: r.residual,
             iterations: r.iterations,
+            shape: r.shape,
         });
     }
     let n = out.len() as f64;
@@ -132,6 +146,7 @@ pub fn evaluate(
         diverged: diverged_frames as f64 / n,
         diverged_frames,
         flagged: out.iter().filter(|e| !e.ok).count() as f64 / n,
+        not_converged: out.iter().filter(|e| !e.converged).count() as f64 / n,
         mean_initial_error_px: out.iter().map(|e| e.initial_px).sum::<f64>() / n,
         mean_iterations: out.iter().map(|e| e.iterations as f64).sum::<f64>() / n,
         ms_per_fit: 1000.0 * secs / n,

@@ -82,6 +82,20 @@ fn to_grid(frame: &ReferenceFrame, tex: &[f64]) -> Vec<f64> {
     g
 }
 
+fn bilinear_u8(data: &[u8], w: usize, h: usize, x: f64, y: f64, out: &mut [f64]) {
+    let x = x.clamp(0.0, (w - 1) as f64);
+    let y = y.clamp(0.0, (h - 1) as f64);
+    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+    for k in 0..3 {
+        let at = |xx: usize, yy: usize| data[(yy * w + xx) * 3 + k] as f64;
+        let a = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
+        let b = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
+        out[k] = a * (1.0 - fy) + b * fy;
+    }
+}
+
 fn bilinear(grid: &[f64], w: usize, h: usize, x: f64, y: f64, out: &mut [f64]) {
     let x = x.clamp(0.0, (w - 1) as f64);
     let y = y.clamp(0.0, (h - 1) as f64);
@@ -124,7 +138,11 @@ impl Level {
     /// `prior_weight` κ weighs a Gaussian prior on the shape parameters: the fit minimises
     /// `|e|² + (κ σ_T)² Σ b_j²/λ_j` (σ_T the template's deviation, λ_j the mode variances), so
     /// modes the texture hardly constrains (a brow on the mesh's edge) stay near the mean.
-    pub fn new(model: &AppearanceModel, level: usize, prior_weight: f64) -> Level {
+    ///
+    /// `smooth` is the deviation (grid pixels) of a Gaussian applied to every model texture
+    /// at this level; the images fitted at this level must be blurred to match (see
+    /// [`super::Fitter::pyramid`]).
+    pub fn new(model: &AppearanceModel, level: usize, prior_weight: f64, smooth: f64) -> Level {
         let f = pyramid::level_scale(level);
         let full = model.reference_frame();
         let mean = model.mean_shape();
@@ -144,8 +162,8 @@ impl Level {
         };
         let d = frame.texture_len();
         let tm = model.texture_model();
-        // Resample full-resolution textures onto this level's pixels.
-        let resample = |tex: &[f64]| -> Vec<f64> {
+        // Resample full-resolution textures onto this level's pixels (and smooth them).
+        let resample_raw = |tex: &[f64]| -> Vec<f64> {
             if level == 0 {
                 return tex.to_vec();
             }
@@ -160,12 +178,73 @@ impl Level {
             }
             out
         };
-        let template = resample(tm.pca.mean.as_slice());
+        // Smoothing: every texture is spread over this level's grid, the cells outside the
+        // mesh set to what the image shows there at the model's mean pose (the model's mean
+        // frame for the template, nothing for the modes, which do not reach outside), then
+        // blurred and read back: the model as the blurred image sees it.
+        let outside = if smooth > 0.0 {
+            let mut inside = vec![false; frame.width * frame.height];
+            for px in &frame.pixels {
+                inside[px.y as usize * frame.width + px.x as usize] = true;
+            }
+            let (off, gain) = tm.to_rgb();
+            let bg = model.background();
+            let (bw, bh) = (bg.width() as usize, bg.height() as usize);
+            let mp = model.mean_pose();
+            let tl = frame.to_grid;
+            let mut grid = vec![0.0; 3 * frame.width * frame.height];
+            for y in 0..frame.height {
+                for x in 0..frame.width {
+                    let i = y * frame.width + x;
+                    if inside[i] {
+                        continue;
+                    }
+                    let u = Point2::new(
+                        (x as f64 - tl.tx_px) / tl.scale,
+                        (y as f64 - tl.ty_px) / tl.scale,
+                    );
+                    let p = mp.apply(&u);
+                    let mut rgb = [0.0; 3];
+                    bilinear_u8(bg.as_raw(), bw, bh, p.x, p.y, &mut rgb);
+                    for k in 0..3 {
+                        grid[3 * i + k] = (rgb[k] - off) / gain.max(1e-12);
+                    }
+                }
+            }
+            Some((inside, grid))
+        } else {
+            None
+        };
+        // `mean`: whether the texture is a whole frame (template) or a mode (zero outside).
+        let resample = |tex: &[f64], mean: bool| -> Vec<f64> {
+            let out = resample_raw(tex);
+            let Some((inside, bg)) = &outside else {
+                return out;
+            };
+            let mut grid = to_grid(&frame, &out);
+            for (i, &ins) in inside.iter().enumerate() {
+                if !ins {
+                    for k in 0..3 {
+                        grid[3 * i + k] = if mean { bg[3 * i + k] } else { 0.0 };
+                    }
+                }
+            }
+            pyramid::blur_rgb(&mut grid, frame.width, frame.height, smooth);
+            frame
+                .pixels
+                .iter()
+                .flat_map(|px| {
+                    let i = (px.y as usize * frame.width + px.x as usize) * 3;
+                    [grid[i], grid[i + 1], grid[i + 2]]
+                })
+                .collect()
+        };
+        let template = resample(tm.pca.mean.as_slice(), true);
         let (t_mean, t_sd) = mean_sd(&template);
         let nb = tm.pca.n_modes();
         let mut tex = DMatrix::zeros(d, nb + 2);
         for j in 0..nb {
-            let col = resample(tm.pca.basis.column(j).as_slice());
+            let col = resample(tm.pca.basis.column(j).as_slice(), false);
             tex.set_column(j, &DVector::from_vec(col));
         }
         tex.set_column(nb, &DVector::from_element(d, 1.0));
@@ -237,10 +316,10 @@ impl Level {
         let qb = &cm.pca.mean;
         let full_offset = &tm.pca.mean + &tm.pca.basis * qb.rows(ts, qb.len() - ts);
         let full_basis = &tm.pca.basis * &qa;
-        let c_offset = resample(full_offset.as_slice());
+        let c_offset = resample(full_offset.as_slice(), true);
         let mut c_basis = DMatrix::zeros(d, t);
         for j in 0..t {
-            let col = resample(full_basis.column(j).as_slice());
+            let col = resample(full_basis.column(j).as_slice(), false);
             c_basis.set_column(j, &DVector::from_vec(col));
         }
         let mut jac = DMatrix::zeros(d, 4 + t);

@@ -123,7 +123,7 @@ pub fn perturb<R: Rng + ?Sized>(shape: &Shape, p: f64, rng: &mut R) -> Shape {
 /// candidate with the smallest residual is returned (full-resolution px).
 pub fn search(fitter: &Fitter, image: &RgbImage) -> Result<Shape, FitError> {
     let model = fitter.model();
-    let pyr = super::pyramid::build(image, fitter.n_levels());
+    let pyr = fitter.pyramid(image);
     let top = pyr.len() - 1;
     let mean = model.mean_shape().transformed(&model.mean_pose());
     let mb = BBox::of(&mean);

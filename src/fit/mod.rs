@@ -102,7 +102,8 @@ pub struct FitOptions {
     /// Iterations at most at level `l` (0 = finest): `iterations[l]`, the last value repeating
     /// for deeper levels.
     pub iterations: Vec<usize>,
-    /// Stop a level when the mean landmark step falls below this (full-resolution px).
+    /// Stop a level (converged) when the mean landmark step falls below this
+    /// (full-resolution px).
     pub tolerance_px: f64,
     /// Shape parameters are kept within ± this many standard deviations.
     pub limit_sd: f64,
@@ -119,15 +120,20 @@ pub struct FitOptions {
     /// When a fit fails its quality test, the next best starting points are tried, up to
     /// this many fits in all; the one with the smallest residual is kept.
     pub retries: usize,
+    /// Deviation (pixels of that level's image) of the Gaussian blur at every level but the
+    /// finest; the model's textures there are blurred to match. Widens the basin of
+    /// convergence of the coarse levels; 0 turns it off.
+    pub smooth_px: f64,
 }
 
 impl Default for FitOptions {
-    /// Two levels, up to 30 iterations each, 0.005 px tolerance, ±3 sd.
+    /// Two levels, up to 30 iterations each, 0.01 px tolerance, ±3 sd, coarse level blurred
+    /// by 1.5 px.
     fn default() -> Self {
         FitOptions {
             levels: 2,
             iterations: vec![30, 30],
-            tolerance_px: 0.005,
+            tolerance_px: 0.01,
             limit_sd: 3.0,
             max_residual: 0.5,
             prior_weight: 0.3,
@@ -135,6 +141,7 @@ impl Default for FitOptions {
             starts: 13,
             start_spread: 0.06,
             retries: 3,
+            smooth_px: 1.5,
         }
     }
 }
@@ -148,7 +155,9 @@ pub struct FitResult {
     pub params: FrameParams,
     /// Iterations used over all levels.
     pub iterations: usize,
-    /// Whether the finest level's step fell below the tolerance.
+    /// Whether the finest level's step fell below the tolerance (reported; not part of the
+    /// quality test: a fit that settles within a few hundredths of a pixel and keeps
+    /// moving by that much is a good fit, and its residual says so).
     pub converged: bool,
     /// RMS residual with texture, brightness and contrast projected out, relative to the
     /// template's deviation.
@@ -156,9 +165,11 @@ pub struct FitResult {
 }
 
 impl FitResult {
-    /// The fit passed its quality test: converged, finite, residual under the limit.
+    /// The fit passed its quality test: a finite residual under
+    /// [`FitOptions::max_residual`]. On the built-in talker good fits (under 1 px) have
+    /// 0.06–0.34 and fits a few pixels off 0.45 and more.
     pub fn ok(&self, opts: &FitOptions) -> bool {
-        self.converged && self.residual.is_finite() && self.residual <= opts.max_residual
+        self.residual.is_finite() && self.residual <= opts.max_residual
     }
 }
 
@@ -169,6 +180,8 @@ pub struct Fitter<'m> {
     levels: Vec<ic::Level>,
     opts: FitOptions,
     limits: Vec<f64>,
+    /// Blur (image pixels) of each pyramid level.
+    blur_px: Vec<f64>,
 }
 
 /// Checks that `shape` has the model's landmark count; `source_name` names it in the error.
@@ -197,8 +210,14 @@ impl<'m> Fitter<'m> {
                 "fit options need iterations, a positive tolerance and a positive limit".into(),
             ));
         }
+        // Image pixels per reference-grid pixel at the model's mean pose (the same at every
+        // level): turns the image blur into the model textures' blur.
+        let ratio = model.mean_pose().scale / model.reference_frame().to_grid.scale;
+        let blur_px: Vec<f64> = (0..opts.levels)
+            .map(|l| if l == 0 { 0.0 } else { opts.smooth_px.max(0.0) })
+            .collect();
         let levels = (0..opts.levels)
-            .map(|l| ic::Level::new(model, l, opts.prior_weight))
+            .map(|l| ic::Level::new(model, l, opts.prior_weight, blur_px[l] / ratio.max(1e-9)))
             .collect();
         let limits = model
             .shape_model()
@@ -212,7 +231,18 @@ impl<'m> Fitter<'m> {
             levels,
             opts,
             limits,
+            blur_px,
         })
+    }
+
+    /// The image pyramid this fitter works on: halvings, each coarse level blurred by
+    /// [`FitOptions::smooth_px`].
+    pub fn pyramid(&self, image: &RgbImage) -> Vec<RgbImage> {
+        let mut pyr = pyramid::build(image, self.levels.len());
+        for (l, img) in pyr.iter_mut().enumerate().skip(1) {
+            *img = pyramid::blur(img, self.blur_px[l]);
+        }
+        pyr
     }
 
     pub fn model(&self) -> &AppearanceModel {
@@ -373,11 +403,12 @@ impl<'m> Fitter<'m> {
     /// Fits from `init` (full-resolution px; the model's 68 landmarks), coarse to fine.
     pub fn fit(&self, image: &RgbImage, init: &Shape) -> Result<FitResult, FitError> {
         check_points(init, "starting shape")?;
-        let pyr = pyramid::build(image, self.levels.len());
+        let pyr = self.pyramid(image);
         self.fit_pyramid(&pyr, init, 0)
     }
 
-    /// [`fit`](Self::fit) on a prebuilt pyramid, finishing at level `finest`.
+    /// [`fit`](Self::fit) on a pyramid from [`pyramid`](Self::pyramid), finishing at level
+    /// `finest`.
     pub fn fit_pyramid(
         &self,
         pyr: &[RgbImage],

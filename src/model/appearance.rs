@@ -34,6 +34,12 @@ pub struct TrainOptions {
     pub variance: f64,
     /// Fraction of variance each sub-model (shape, texture) keeps.
     pub sub_variance: f64,
+    /// Keep exactly this many shape modes (at most the number of non-zero variance),
+    /// instead of those `sub_variance` asks for.
+    pub shape_modes: Option<usize>,
+    /// Keep exactly this many texture modes (at most the number of non-zero variance),
+    /// instead of those `sub_variance` asks for.
+    pub texture_modes: Option<usize>,
     /// Target number of reference-frame pixels (the texture has three values a pixel).
     pub pixels: usize,
     /// Train on at most this many frames, drawn at random (with `seed`) from the train split.
@@ -53,6 +59,8 @@ impl Default for TrainOptions {
             modes: None,
             variance: 0.98,
             sub_variance: 0.95,
+            shape_modes: None,
+            texture_modes: None,
             pixels: 6000,
             max_images: None,
             seed: 0,
@@ -215,6 +223,11 @@ impl AppearanceModel {
         if opts.modes == Some(0) {
             return Err(ModelError::Option("--modes must be at least 1".into()));
         }
+        if opts.shape_modes == Some(0) || opts.texture_modes == Some(0) {
+            return Err(ModelError::Option(
+                "--shape-modes and --texture-modes must be at least 1".into(),
+            ));
+        }
         if opts.pixels < 100 {
             return Err(ModelError::Option(format!(
                 "--pixels {} is too small (at least 100)",
@@ -255,7 +268,18 @@ impl AppearanceModel {
             shapes.push(sh.clone());
         }
         let gpa = procrustes::align(&shapes);
-        let shape = ShapeModel::fit(&gpa.aligned, gpa.mean.clone(), sub_variance)?;
+        let mut shape = ShapeModel::fit(
+            &gpa.aligned,
+            gpa.mean.clone(),
+            if opts.shape_modes.is_some() {
+                1.0
+            } else {
+                sub_variance
+            },
+        )?;
+        if let Some(k) = opts.shape_modes {
+            shape.pca = shape.pca.truncated(k);
+        }
         let mean = shape.mean();
         let frame = ReferenceFrame::new(&mean, triangulate(&mean), opts.pixels);
 
@@ -309,7 +333,18 @@ impl AppearanceModel {
         )
         .expect("background buffer has the corpus size");
 
-        let texture = TextureModel::fit(&textures, sub_variance, opts.normalise_light)?;
+        let mut texture = TextureModel::fit(
+            &textures,
+            if opts.texture_modes.is_some() {
+                1.0
+            } else {
+                sub_variance
+            },
+            opts.normalise_light,
+        )?;
+        if let Some(k) = opts.texture_modes {
+            texture.pca = texture.pca.truncated(k);
+        }
         let mut bs = DMatrix::zeros(shape.pca.n_modes(), n);
         let mut ba = DMatrix::zeros(texture.pca.n_modes(), n);
         for j in 0..n {
