@@ -8,12 +8,20 @@
 //! frames; [`evaluate`] measures fitting error from perturbed true landmarks.
 //!
 //! Why project-out (measured with `eval fit`, built-in talker, 20 sentences, 6,000-pixel
-//! model, P = 0.05, 326 test frames, 9 starts, no retries): project-out 1.23 px mean, 4
-//! diverged, 27 ms; combined-model Gauss–Newton 1.45 px, 2 diverged, 46 ms; combined then
+//! model, P = 0.05, 326 test frames, 9 starts, no retries, no blur): project-out 1.23 px mean,
+//! 4 diverged, 27 ms; combined-model Gauss–Newton 1.45 px, 2 diverged, 46 ms; combined then
 //! project-out 1.43 px, 3 diverged, 65 ms. A third pyramid level made every variant worse
-//! (brows on the mesh edge drift at quarter size). Starts mattered most: 13 ranked starts with
-//! up to 3 retries give 0.88 px mean, 0.26 px median, 2 diverged.
-
+//! (brows on the mesh edge drift at quarter size).
+//!
+//! Why the blurred coarse level: on the sharp synthetic face the cost's basin is about 5 px
+//! (relative residual 0.08 at the truth, 0.45 at 5 px), and the frames that diverged did so
+//! from every one of 13 starts. Blurring the coarse level's image by 1.5 px, and the model's
+//! textures to match (over the model's mean frame, so the minimum stays on the truth), took
+//! the coarse level's basin past 12 px. With 13 ranked starts and up to 3 retries on a failed
+//! residual: 0.30 px mean, 0.25 px median, 0 of 326 diverged (seed 1; seeds 2 and 3: 0.32 and
+//! 0.30 px, 0 diverged; 10 and 40 sentences: 0.24 and 0.30 px, 0 diverged); without the blur
+//! 0.88 px and 2 diverged. A 2,000-pixel model with 20 shape and 35 texture modes fits in
+//! about 8 ms on one core (`cargo bench --bench fit`, 48 ms before).
 pub mod bootstrap;
 pub mod evaluate;
 pub mod ic;

@@ -62,7 +62,6 @@ pub fn blur_rgb(buf: &mut [f64], w: usize, h: usize, sigma: f64) {
         return;
     }
     let k = gaussian_taps(sigma);
-    let r = k.len() - 1;
     let mut tmp = vec![0.0; buf.len()];
     for y in 0..h {
         let row = &buf[y * w * 3..(y + 1) * w * 3];
@@ -79,7 +78,6 @@ pub fn blur_rgb(buf: &mut [f64], w: usize, h: usize, sigma: f64) {
             }
         }
     }
-    let _ = r;
     for y in 0..h {
         for x in 0..w {
             for c in 0..3 {
@@ -95,17 +93,57 @@ pub fn blur_rgb(buf: &mut [f64], w: usize, h: usize, sigma: f64) {
 }
 
 /// `img` blurred by a Gaussian of deviation `sigma` pixels (a copy when `sigma` is 0).
+/// Rows then columns, in `f32`, edges clamped.
 pub fn blur(img: &RgbImage, sigma: f64) -> RgbImage {
     if !(sigma > 0.0) {
         return img.clone();
     }
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let mut buf: Vec<f64> = img.as_raw().iter().map(|&v| v as f64).collect();
-    blur_rgb(&mut buf, w, h, sigma);
-    let raw = buf
-        .iter()
-        .map(|v| v.round().clamp(0.0, 255.0) as u8)
-        .collect();
+    let k: Vec<f32> = gaussian_taps(sigma).iter().map(|&v| v as f32).collect();
+    let r = k.len() - 1;
+    let src = img.as_raw();
+    // Horizontal pass into a padded row, then into `tmp`.
+    let mut tmp = vec![0f32; w * h * 3];
+    let mut row = vec![0f32; (w + 2 * r) * 3];
+    for y in 0..h {
+        let s = &src[y * w * 3..(y + 1) * w * 3];
+        for x in 0..w + 2 * r {
+            let xs = x.saturating_sub(r).min(w - 1);
+            for c in 0..3 {
+                row[x * 3 + c] = s[xs * 3 + c] as f32;
+            }
+        }
+        let out = &mut tmp[y * w * 3..(y + 1) * w * 3];
+        for (x, o) in out.chunks_exact_mut(3).enumerate() {
+            let centre = (x + r) * 3;
+            for c in 0..3 {
+                let mut acc = k[0] * row[centre + c];
+                for (i, &kv) in k.iter().enumerate().skip(1) {
+                    acc += kv * (row[centre - 3 * i + c] + row[centre + 3 * i + c]);
+                }
+                o[c] = acc;
+            }
+        }
+    }
+    // Vertical pass, a whole row at a time.
+    let stride = w * 3;
+    let mut acc = vec![0f32; stride];
+    let mut raw = vec![0u8; w * h * 3];
+    for y in 0..h {
+        let line = |yy: usize| &tmp[yy * stride..(yy + 1) * stride];
+        for (a, &v) in acc.iter_mut().zip(line(y)) {
+            *a = k[0] * v;
+        }
+        for (i, &kv) in k.iter().enumerate().skip(1) {
+            let (up, down) = (line(y.saturating_sub(i)), line((y + i).min(h - 1)));
+            for ((a, &u), &d) in acc.iter_mut().zip(up).zip(down) {
+                *a += kv * (u + d);
+            }
+        }
+        for (o, &a) in raw[y * stride..(y + 1) * stride].iter_mut().zip(&acc) {
+            *o = a.round().clamp(0.0, 255.0) as u8;
+        }
+    }
     RgbImage::from_raw(img.width(), img.height(), raw).expect("same size")
 }
 
