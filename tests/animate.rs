@@ -39,25 +39,29 @@ fn models() -> &'static PhoneModels {
     &train_set().1
 }
 
+/// `m`'s rows on the 20 held-out toy sentences (PSNR only when `render`).
+fn held_out_eval(m: &PhoneModels, render: bool) -> Vec<EvalRow> {
+    let test = toy_talker::corpus(20, 999);
+    let sentences: Vec<EvalSentence> = test
+        .iter()
+        .map(|(a, c)| EvalSentence {
+            alignment: a,
+            truth_c: c,
+        })
+        .collect();
+    let renderer: &evaluate::RenderFn = &toy_talker::render;
+    evaluate(
+        m,
+        &sentences,
+        FPS,
+        &toy_talker::shape_of,
+        render.then_some(renderer),
+    )
+}
+
 fn held_out_rows() -> &'static Vec<EvalRow> {
     static ROWS: OnceLock<Vec<EvalRow>> = OnceLock::new();
-    ROWS.get_or_init(|| {
-        let test = toy_talker::corpus(20, 999);
-        let sentences: Vec<EvalSentence> = test
-            .iter()
-            .map(|(a, c)| EvalSentence {
-                alignment: a,
-                truth_c: c,
-            })
-            .collect();
-        evaluate(
-            models(),
-            &sentences,
-            FPS,
-            &toy_talker::shape_of,
-            Some(&toy_talker::render),
-        )
-    })
+    ROWS.get_or_init(|| held_out_eval(models(), true))
 }
 
 fn row(g: &str) -> &'static EvalRow {
@@ -268,15 +272,7 @@ fn models_are_context_dependent_and_summarised() {
     };
     let mono = PhoneModels::train(&ex, FPS, &mono_opts).unwrap();
     assert_eq!(mono.summary()["clusters"], mono.summary()["trees"]);
-    let test = toy_talker::corpus(20, 999);
-    let sentences: Vec<EvalSentence> = test
-        .iter()
-        .map(|(a, c)| EvalSentence {
-            alignment: a,
-            truth_c: c,
-        })
-        .collect();
-    let mono_rows = evaluate(&mono, &sentences, FPS, &toy_talker::shape_of, None);
+    let mono_rows = held_out_eval(&mono, false);
     let (tri, mono_mlpg) = (row("mlpg").rmse_c, mono_rows[0].rmse_c);
     assert!(
         tri < mono_mlpg,
@@ -442,15 +438,7 @@ fn the_closure_gain_keeps_short_bilabials_closed() {
         ..PhoneModelOptions::default()
     };
     let ml = PhoneModels::train(&ex, FPS, &ml_opts).unwrap();
-    let test = toy_talker::corpus(20, 999);
-    let sentences: Vec<EvalSentence> = test
-        .iter()
-        .map(|(a, c)| EvalSentence {
-            alignment: a,
-            truth_c: c,
-        })
-        .collect();
-    let ml_rows = evaluate(&ml, &sentences, FPS, &toy_talker::shape_of, None);
+    let ml_rows = held_out_eval(&ml, false);
     let (with_gain, without) = (
         row("mlpg").bilabial_max_aperture_px,
         ml_rows[0].bilabial_max_aperture_px,
@@ -518,21 +506,7 @@ fn closure_set() -> &'static PhoneModels {
 #[test]
 fn the_closure_geometry_shuts_every_bilabial_and_keeps_mlpg_ahead() {
     let m = closure_set();
-    let test = toy_talker::corpus(20, 999);
-    let sentences: Vec<EvalSentence> = test
-        .iter()
-        .map(|(a, c)| EvalSentence {
-            alignment: a,
-            truth_c: c,
-        })
-        .collect();
-    let rows = evaluate(
-        m,
-        &sentences,
-        FPS,
-        &toy_talker::shape_of,
-        Some(&toy_talker::render),
-    );
+    let rows = held_out_eval(m, true);
     eprintln!("{rows:#?}");
     let (ml, st, sp) = (&rows[0], &rows[1], &rows[2]);
     assert!(

@@ -220,6 +220,34 @@ fn a_tracked_corpus_opens_with_its_flagged_frames() {
     assert!(mean_error(&back.shapes, &s.shapes[..6]) < 1e-3);
     let json = std::fs::read_to_string(dir.join("corpus.json")).unwrap();
     assert!(json.contains("\"flagged_frames\""), "{json}");
+    assert_eq!(c.sentences()[0].flagged_frames, vec![2, 4]);
+    // `train` leaves the flagged frames out of the appearance model.
+    let m = AppearanceModel::train(
+        &c,
+        &TrainOptions {
+            pixels: 1000,
+            ..TrainOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(m.info().images, 4);
+    // A flag past the sentence's last frame is an error naming the file.
+    std::fs::write(
+        dir.join("corpus.json"),
+        json.replace(
+            "\"flagged_frames\": [\n        2,",
+            "\"flagged_frames\": [\n        9,",
+        ),
+    )
+    .unwrap();
+    let e = match DiskCorpus::open(&dir) {
+        Ok(_) => panic!("a flag past the last frame was accepted"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        e.contains("corpus.json") && e.contains("flagged frame 9"),
+        "{e}"
+    );
 }
 
 #[test]

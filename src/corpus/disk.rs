@@ -96,11 +96,22 @@ impl DiskCorpus {
                 ));
             }
             let entry = Self::check_sentence(&root, &info, s)?;
+            if let Some(&bad) = s.flagged_frames.iter().find(|&&k| k >= entry.frames.len()) {
+                return Err(invalid(
+                    &manifest_path,
+                    format!(
+                        "sentence {:?}: flagged frame {bad}, but it has {} frames (0-based)",
+                        s.id,
+                        entry.frames.len()
+                    ),
+                ));
+            }
             sentences.push(SentenceInfo {
                 id: s.id.clone(),
                 text: s.text.clone(),
                 split: s.split(),
                 n_frames: entry.frames.len(),
+                flagged_frames: s.flagged_frames.clone(),
             });
             entries.push(entry);
         }

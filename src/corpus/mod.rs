@@ -40,6 +40,9 @@ pub struct SentenceInfo {
     pub text: Option<String>,
     pub split: Split,
     pub n_frames: usize,
+    /// Frames (0-based) whose landmarks failed a quality test (`track` writes them to
+    /// `corpus.json`); `train` leaves them out of the appearance model.
+    pub flagged_frames: Vec<usize>,
 }
 
 /// A sentence with everything loaded.

@@ -141,6 +141,7 @@ pub fn bootstrap(
             text: None,
             split: Split::Train,
             n_frames: keep.len(),
+            flagged_frames: Vec::new(),
         }],
         frames: keep.iter().map(|(k, _)| frames[*k].clone()).collect(),
         shapes: keep.iter().map(|(_, s)| s.clone()).collect(),

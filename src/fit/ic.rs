@@ -12,7 +12,7 @@
 //! deviations.
 
 use super::pyramid;
-use crate::geometry::warp::ReferenceFrame;
+use crate::geometry::warp::{bilinear_rgb, ReferenceFrame};
 use crate::geometry::{Pose, Shape};
 use crate::model::AppearanceModel;
 use image::RgbImage;
@@ -82,33 +82,6 @@ fn to_grid(frame: &ReferenceFrame, tex: &[f64]) -> Vec<f64> {
     g
 }
 
-fn bilinear_u8(data: &[u8], w: usize, h: usize, x: f64, y: f64, out: &mut [f64]) {
-    let x = x.clamp(0.0, (w - 1) as f64);
-    let y = y.clamp(0.0, (h - 1) as f64);
-    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-    for k in 0..3 {
-        let at = |xx: usize, yy: usize| data[(yy * w + xx) * 3 + k] as f64;
-        let a = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
-        let b = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
-        out[k] = a * (1.0 - fy) + b * fy;
-    }
-}
-
-fn bilinear(grid: &[f64], w: usize, h: usize, x: f64, y: f64, out: &mut [f64]) {
-    let x = x.clamp(0.0, (w - 1) as f64);
-    let y = y.clamp(0.0, (h - 1) as f64);
-    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-    for k in 0..3 {
-        let a = grid[(y0 * w + x0) * 3 + k] * (1.0 - fx) + grid[(y0 * w + x1) * 3 + k] * fx;
-        let b = grid[(y1 * w + x0) * 3 + k] * (1.0 - fx) + grid[(y1 * w + x1) * 3 + k] * fx;
-        out[k] = a * (1.0 - fy) + b * fy;
-    }
-}
-
 /// Gram–Schmidt (twice) of the columns of `m`, dropping columns that are (nearly) dependent.
 fn orthonormal(m: &DMatrix<f64>) -> DMatrix<f64> {
     let mut cols: Vec<DVector<f64>> = Vec::new();
@@ -174,7 +147,7 @@ impl Level {
                 let ux = (px.x as f64 - gl.tx_px) / gl.scale;
                 let uy = (px.y as f64 - gl.ty_px) / gl.scale;
                 let (fx, fy) = (g0s * ux + g0.tx_px, g0s * uy + g0.ty_px);
-                bilinear(&grid, full.width, full.height, fx, fy, o);
+                bilinear_rgb(&grid, full.width, full.height, fx, fy, o);
             }
             out
         };
@@ -205,7 +178,7 @@ impl Level {
                     );
                     let p = mp.apply(&u);
                     let mut rgb = [0.0; 3];
-                    bilinear_u8(bg.as_raw(), bw, bh, p.x, p.y, &mut rgb);
+                    bilinear_rgb(bg.as_raw(), bw, bh, p.x, p.y, &mut rgb);
                     for k in 0..3 {
                         grid[3 * i + k] = (rgb[k] - off) / gain.max(1e-12);
                     }

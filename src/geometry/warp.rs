@@ -213,7 +213,7 @@ impl ReferenceFrame {
             let [a, b, c] = t.map(|i| shape.points[i as usize]);
             let x = px.bary[0] * a.x + px.bary[1] * b.x + px.bary[2] * c.x;
             let y = px.bary[0] * a.y + px.bary[1] * b.y + px.bary[2] * c.y;
-            bilinear_u8(data, w, h, x, y, o);
+            bilinear_rgb(data, w, h, x, y, o);
         }
     }
 
@@ -293,8 +293,17 @@ impl ReferenceFrame {
     }
 }
 
+/// Bilinear lookup of the RGB value at `(x, y)` in an interleaved `w × h` RGB buffer (any
+/// element type), clamped to its edge.
 #[inline]
-fn bilinear_u8(data: &[u8], w: usize, h: usize, x: f64, y: f64, out: &mut [f64]) {
+pub(crate) fn bilinear_rgb<T: Copy + Into<f64>>(
+    data: &[T],
+    w: usize,
+    h: usize,
+    x: f64,
+    y: f64,
+    out: &mut [f64],
+) {
     let x = x.clamp(0.0, (w - 1) as f64);
     let y = y.clamp(0.0, (h - 1) as f64);
     let (x0, y0) = (x.floor() as usize, y.floor() as usize);
@@ -304,9 +313,10 @@ fn bilinear_u8(data: &[u8], w: usize, h: usize, x: f64, y: f64, out: &mut [f64])
     let i01 = (y0 * w + x1) * 3;
     let i10 = (y1 * w + x0) * 3;
     let i11 = (y1 * w + x1) * 3;
+    let v = |i: usize| -> f64 { data[i].into() };
     for k in 0..3 {
-        let top = data[i00 + k] as f64 * (1.0 - fx) + data[i01 + k] as f64 * fx;
-        let bot = data[i10 + k] as f64 * (1.0 - fx) + data[i11 + k] as f64 * fx;
+        let top = v(i00 + k) * (1.0 - fx) + v(i01 + k) * fx;
+        let bot = v(i10 + k) * (1.0 - fx) + v(i11 + k) * fx;
         out[k] = top * (1.0 - fy) + bot * fy;
     }
 }

@@ -162,10 +162,13 @@ impl Projector {
     }
 }
 
+/// The (sentence, frame) pairs of the train split to learn from: every frame but those flagged
+/// by a failed fit, or `max_images` of them drawn at random with `seed`.
 fn frames_to_use(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Vec<(usize, usize)> {
     let mut all = Vec::new();
     for i in corpus.split_indices(Split::Train) {
-        for f in 0..corpus.sentences()[i].n_frames {
+        let s = &corpus.sentences()[i];
+        for f in (0..s.n_frames).filter(|f| !s.flagged_frames.contains(f)) {
             all.push((i, f));
         }
     }

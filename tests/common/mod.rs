@@ -176,6 +176,7 @@ impl TakeoCorpus {
                     Split::Train
                 },
                 n_frames: frames_each,
+                flagged_frames: Vec::new(),
             });
             shapes.push(ss);
             frames.push(ff);

@@ -212,6 +212,7 @@ impl BuiltinCorpus {
                     text: Some(text.text.clone()),
                     split,
                     n_frames: alignment.n_frames(cfg.fps),
+                    flagged_frames: Vec::new(),
                 };
                 Plan {
                     info,
