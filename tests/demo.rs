@@ -3,7 +3,7 @@
 
 #[test]
 fn demo_trains_resynthesises_speaks_and_codes() {
-    let dir = std::env::temp_dir().join(format!("mp-demo-{}", std::process::id()));
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mp-demo");
     let _ = std::fs::remove_dir_all(&dir);
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
         .args([

@@ -43,7 +43,8 @@ fn model() -> &'static (AppearanceModel, PathBuf) {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mouthpiece-figures-{}-{name}", std::process::id()));
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("mouthpiece-figures-{name}"));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

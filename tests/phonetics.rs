@@ -16,7 +16,7 @@ fn data(p: &str) -> PathBuf {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mp-phonetics-{}", std::process::id()));
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mp-phonetics");
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }

@@ -13,7 +13,7 @@ use std::sync::OnceLock;
 const EXE: &str = env!("CARGO_BIN_EXE_mouthpiece");
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mouthpiece-speech-{}", std::process::id()));
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-speech");
     std::fs::create_dir_all(&d).unwrap();
     d.join(name)
 }

@@ -12,7 +12,7 @@ use mouthpiece::phonetics::{Height, Lexicon, Phone};
 use std::path::{Path, PathBuf};
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("mp-talker-{name}-{}", std::process::id()));
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("mp-talker-{name}"));
     let _ = std::fs::remove_dir_all(&d);
     d
 }
