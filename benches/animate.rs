@@ -48,11 +48,7 @@ fn models(n_modes: usize) -> PhoneModels {
     let examples: Vec<TrainExample> = corpus
         .iter()
         .zip(&lifted)
-        .map(|((a, _), c)| TrainExample {
-            alignment: a,
-            c,
-            aperture_px: None,
-        })
+        .map(|((a, _), c)| TrainExample::new(a, c))
         .collect();
     PhoneModels::train(&examples, FPS, &PhoneModelOptions::default()).unwrap()
 }

@@ -13,14 +13,7 @@ use toy_talker::FPS;
 fn main() -> anyhow::Result<()> {
     let train = toy_talker::corpus(150, 1);
     let test = toy_talker::corpus(20, 999);
-    let examples: Vec<TrainExample> = train
-        .iter()
-        .map(|(a, c)| TrainExample {
-            alignment: a,
-            c,
-            aperture_px: None,
-        })
-        .collect();
+    let examples: Vec<TrainExample> = train.iter().map(|(a, c)| TrainExample::new(a, c)).collect();
     let sentences: Vec<EvalSentence> = test
         .iter()
         .map(|(a, c)| EvalSentence {

@@ -24,11 +24,7 @@ fn train_set() -> &'static (Corpus, PhoneModels) {
         let corpus = toy_talker::corpus(150, 1);
         let examples: Vec<TrainExample> = corpus
             .iter()
-            .map(|(a, c)| TrainExample {
-                alignment: a,
-                c,
-                aperture_px: None,
-            })
+            .map(|(a, c)| TrainExample::new(a, c))
             .collect();
         let models = PhoneModels::train(&examples, FPS, &PhoneModelOptions::default()).unwrap();
         (corpus, models)
@@ -155,11 +151,7 @@ fn training_is_deterministic() {
     let corpus = toy_talker::corpus(20, 5);
     let ex: Vec<TrainExample> = corpus
         .iter()
-        .map(|(a, c)| TrainExample {
-            alignment: a,
-            c,
-            aperture_px: None,
-        })
+        .map(|(a, c)| TrainExample::new(a, c))
         .collect();
     let a = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
     let b = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
@@ -260,11 +252,7 @@ fn models_are_context_dependent_and_summarised() {
     let (corpus, _) = train_set();
     let ex: Vec<TrainExample> = corpus
         .iter()
-        .map(|(a, c)| TrainExample {
-            alignment: a,
-            c,
-            aperture_px: None,
-        })
+        .map(|(a, c)| TrainExample::new(a, c))
         .collect();
     let mono_opts = PhoneModelOptions {
         mdl_factor: 1e12,
@@ -299,44 +287,17 @@ fn bad_training_input_gives_clear_errors() {
         Err(AnimateError::NoTrainingData)
     ));
     let empty = Alignment::default();
-    let err = PhoneModels::train(
-        &[TrainExample {
-            alignment: &empty,
-            c,
-            aperture_px: None,
-        }],
-        FPS,
-        &opts,
-    )
-    .unwrap_err();
+    let err = PhoneModels::train(&[TrainExample::new(&empty, c)], FPS, &opts).unwrap_err();
     assert!(err.to_string().contains("alignment is empty"), "{err}");
     let short = &c[..c.len() / 2];
-    let err = PhoneModels::train(
-        &[TrainExample {
-            alignment: a,
-            c: short,
-            aperture_px: None,
-        }],
-        FPS,
-        &opts,
-    )
-    .unwrap_err();
+    let err = PhoneModels::train(&[TrainExample::new(a, short)], FPS, &opts).unwrap_err();
     assert!(
         matches!(err, AnimateError::FrameCount { example: 0, .. }),
         "{err}"
     );
     let mut mixed = c.clone();
     mixed[4] = DVector::zeros(N_MODES + 1);
-    let err = PhoneModels::train(
-        &[TrainExample {
-            alignment: a,
-            c: &mixed,
-            aperture_px: None,
-        }],
-        FPS,
-        &opts,
-    )
-    .unwrap_err();
+    let err = PhoneModels::train(&[TrainExample::new(a, &mixed)], FPS, &opts).unwrap_err();
     assert!(
         matches!(
             err,
@@ -353,27 +314,11 @@ fn bad_training_input_gives_clear_errors() {
     let mut nan = c.clone();
     nan[2][0] = f64::NAN;
     assert!(matches!(
-        PhoneModels::train(
-            &[TrainExample {
-                alignment: a,
-                c: &nan,
-                aperture_px: None,
-            }],
-            FPS,
-            &opts
-        ),
+        PhoneModels::train(&[TrainExample::new(a, &nan)], FPS, &opts),
         Err(AnimateError::NotFinite { frame: 2, .. })
     ));
     assert!(matches!(
-        PhoneModels::train(
-            &[TrainExample {
-                alignment: a,
-                c,
-                aperture_px: None,
-            }],
-            0.0,
-            &opts
-        ),
+        PhoneModels::train(&[TrainExample::new(a, c)], 0.0, &opts),
         Err(AnimateError::BadFps(_))
     ));
 }
@@ -427,11 +372,7 @@ fn the_closure_gain_keeps_short_bilabials_closed() {
     let (corpus, _) = train_set();
     let ex: Vec<TrainExample> = corpus
         .iter()
-        .map(|(a, c)| TrainExample {
-            alignment: a,
-            c,
-            aperture_px: None,
-        })
+        .map(|(a, c)| TrainExample::new(a, c))
         .collect();
     let ml_opts = PhoneModelOptions {
         closure_precision_gain: 1.0,
@@ -491,9 +432,8 @@ fn closure_set() -> &'static PhoneModels {
             .iter()
             .zip(&apertures)
             .map(|((a, c), ap)| TrainExample {
-                alignment: a,
-                c,
                 aperture_px: Some(ap),
+                ..TrainExample::new(a, c)
             })
             .collect();
         let mut m = PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap();
@@ -603,4 +543,60 @@ fn a_version_1_section_still_loads() {
         generate(&old, &a, FPS, n, Generator::Mlpg).unwrap(),
         generate(m, &a, FPS, n, Generator::Mlpg).unwrap()
     );
+}
+
+#[test]
+fn flagged_frames_are_left_out_of_training() {
+    // Wreck three frames of every sentence; flagged, they change nothing that matters.
+    let (corpus, clean) = train_set();
+    let wrecked: Vec<Vec<DVector<f64>>> = corpus
+        .iter()
+        .map(|(_, c)| {
+            let mut c = c.clone();
+            for v in c.iter_mut().skip(10).take(3) {
+                v.fill(1e6);
+            }
+            c
+        })
+        .collect();
+    let train = |flagged: &'static [usize]| {
+        let ex: Vec<TrainExample> = corpus
+            .iter()
+            .zip(&wrecked)
+            .map(|((a, _), c)| TrainExample {
+                flagged_frames: flagged,
+                ..TrainExample::new(a, c)
+            })
+            .collect();
+        PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()).unwrap()
+    };
+    static FLAGS: [usize; 3] = [10, 11, 12];
+    let (with_flags, without) = (train(&FLAGS), train(&[]));
+    let a = &toy_talker::corpus(1, 7)[0].0;
+    let n = a.n_frames(FPS);
+    let gen = |m: &PhoneModels| generate(m, a, FPS, n, Generator::Mlpg).unwrap();
+    let worst = |x: &[DVector<f64>], y: &[DVector<f64>]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).amax())
+            .fold(0.0, f64::max)
+    };
+    let truth = gen(clean);
+    assert!(
+        worst(&gen(&with_flags), &truth) < 0.5,
+        "flagged frames leaked in"
+    );
+    assert!(
+        worst(&gen(&without), &truth) > 100.0,
+        "the wrecked frames should matter"
+    );
+    // Unsorted flags are refused, not silently misread.
+    let ex = [TrainExample {
+        flagged_frames: &[5, 2],
+        ..TrainExample::new(&corpus[0].0, &corpus[0].1)
+    }];
+    assert!(matches!(
+        PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()),
+        Err(AnimateError::BadOptions(_))
+    ));
 }

@@ -212,6 +212,7 @@ fn a_tracked_corpus_opens_with_its_flagged_frames() {
             alignment: None,
             audio: None,
         },
+        false,
     )
     .unwrap();
     let c = DiskCorpus::open(&dir).unwrap();

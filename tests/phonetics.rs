@@ -542,6 +542,17 @@ fn phones_command_prints_the_dictionary_phones_and_labels_convert_writes_files()
         read_labels(&o, &LabelOptions::default()).unwrap().phones(),
         bobby().phones()
     );
+    // Every command reads labels alike: without --map, ARPAbet plus arpabet-extra.map.
+    let o2 = tmp("bobby-default.lab");
+    let st = std::process::Command::new(bin)
+        .args(["labels", "convert"])
+        .arg(data("real-speech/bobby_phones.TextGrid"))
+        .arg("-o")
+        .arg(&o2)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    assert_eq!(std::fs::read(&o2).unwrap(), std::fs::read(&o).unwrap());
     let bad = std::process::Command::new(bin)
         .args(["labels", "convert"])
         .arg(data("htk/overlapping.lab"))

@@ -40,6 +40,21 @@ pub struct TrainExample<'a> {
     /// shows when the lips actually meet in each /p b m/, which teaches the closure targets
     /// ([`PhoneModels::closure_offset`]); without it the closure is the middle state's mean.
     pub aperture_px: Option<&'a [f64]>,
+    /// Frames (0-based, sorted) whose c is not to be trusted, such as fits that failed their
+    /// quality test: no observation is taken whose Δ window touches one.
+    pub flagged_frames: &'a [usize],
+}
+
+impl<'a> TrainExample<'a> {
+    /// A sentence with no apertures and no flagged frames.
+    pub fn new(alignment: &'a Alignment, c: &'a [DVector<f64>]) -> Self {
+        TrainExample {
+            alignment,
+            c,
+            aperture_px: None,
+            flagged_frames: &[],
+        }
+    }
 }
 
 /// Whether `phone` closes the lips completely (/p b m/): the critical articulation that
@@ -669,13 +684,22 @@ impl PhoneModels {
                     });
                 }
             }
+            if !ex.flagged_frames.windows(2).all(|w| w[0] < w[1]) {
+                return Err(AnimateError::BadOptions(format!(
+                    "training example {e}: flagged frames must be sorted and distinct"
+                )));
+            }
             for s in &ex.alignment.segments {
                 let d = &mut dur_sum[s.phone.index()];
                 d.0 += s.duration_s();
                 d.1 += 1;
             }
             let obs = drift_free_observations(ex.c);
+            let flagged = |k: usize| ex.flagged_frames.binary_search(&k).is_ok();
             for (k, o) in obs.iter().enumerate() {
+                if flagged(k) || (k > 0 && flagged(k - 1)) || flagged(k + 1) {
+                    continue;
+                }
                 let t = k as f64 / fps;
                 let Some(seg) = ex.alignment.segment_at(t) else {
                     continue;
@@ -783,7 +807,11 @@ impl PhoneModels {
                 }
                 let mid = seg.mid_s();
                 let apex = (0..ex.c.len())
-                    .filter(|&k| segs[k] == i && ap[k].is_finite())
+                    .filter(|&k| {
+                        segs[k] == i
+                            && ap[k].is_finite()
+                            && ex.flagged_frames.binary_search(&k).is_err()
+                    })
                     .min_by(|&a, &b| {
                         let key = |k: usize| (ap[k], (k as f64 / self.fps - mid).abs());
                         let (ka, kb) = (key(a), key(b));

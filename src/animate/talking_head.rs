@@ -30,6 +30,8 @@ pub struct ProjectedSentence {
     pub alignment: Alignment,
     pub c: Vec<DVector<f64>>,
     pub landmark_aperture_px: Vec<f64>,
+    /// Frames flagged in the corpus (failed fits), sorted: the phone models skip them.
+    pub flagged_frames: Vec<usize>,
 }
 
 /// What [`train_speech`] trained, for the `train` command's report.
@@ -192,6 +194,12 @@ pub fn project_sentences(
             alignment,
             c,
             landmark_aperture_px: crate::eval::metrics::apertures_px(&s.shapes),
+            flagged_frames: {
+                let mut f = s.info.flagged_frames;
+                f.sort_unstable();
+                f.dedup();
+                f
+            },
         });
     }
     Ok(out)
@@ -245,6 +253,7 @@ pub fn train_phone_models(
             alignment: &s.alignment,
             c: &s.c,
             aperture_px: Some(&s.landmark_aperture_px),
+            flagged_frames: &s.flagged_frames,
         })
         .collect();
     let mut phones = PhoneModels::train(&examples, fps, opts)?;

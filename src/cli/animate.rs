@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::animate::{Generator, TalkingHead};
 use mouthpiece::media::read_wav;
-use mouthpiece::phonetics::{read_labels, LabelOptions, PhoneMapping};
+use mouthpiece::phonetics::read_labels;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -19,13 +19,8 @@ pub struct AnimateArgs {
     /// A WAV recording the alignment belongs to: sets the length and is the sound track.
     #[arg(long)]
     pub audio: Option<PathBuf>,
-    /// TextGrid tier (default: a tier named phones/phone/…, else the first interval tier).
-    #[arg(long)]
-    pub tier: Option<String>,
-    /// Symbol table for labels that are not ARPAbet (`SYMBOL PHONE…` lines). Default: ARPAbet
-    /// plus the merged clusters of `lexicon/mappings/arpabet-extra.map` (e.g. praatio's `PT`).
-    #[arg(long)]
-    pub map: Option<PathBuf>,
+    #[command(flatten)]
+    pub labels: super::LabelFlags,
     /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -44,15 +39,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let generator: Generator = a.generator.parse()?;
     let head = TalkingHead::load(&a.model)?;
-    let mapping = match &a.map {
-        Some(p) => PhoneMapping::load(p)?,
-        None => PhoneMapping::arpabet_extra(),
-    };
-    let opts = LabelOptions {
-        tier: a.tier.clone(),
-        mapping: Some(mapping),
-    };
-    let alignment = read_labels(&a.align, &opts)?;
+    let alignment = read_labels(&a.align, &a.labels.options()?)?;
     let fps = head.fps();
     let audio = match &a.audio {
         Some(p) => Some(read_wav(p).with_context(|| format!("reading {}", p.display()))?),

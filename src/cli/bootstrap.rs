@@ -36,6 +36,10 @@ pub struct BootstrapArgs {
     pub model: Option<PathBuf>,
     #[command(flatten)]
     pub flags: FitFlags,
+    /// Write into a non-empty output folder, replacing its corpus.json and this sentence's
+    /// frames and landmarks.
+    #[arg(long)]
+    pub force: bool,
     /// Print one JSON object (`frames`, `labelled`, `flagged`, `rounds`).
     #[arg(long)]
     pub json: bool,
@@ -79,6 +83,7 @@ fn read_labelled(dir: &Path) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
 }
 
 pub fn run(a: BootstrapArgs) -> Result<()> {
+    mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
     let mut video = read_frames(&a.video)?;
     if mouthpiece::media::video_kind(&a.video) == mouthpiece::media::VideoKind::Folder {
         video.fps = a.fps;
@@ -113,6 +118,7 @@ pub fn run(a: BootstrapArgs) -> Result<()> {
             alignment: None,
             audio: None,
         },
+        a.force,
     )
     .with_context(|| format!("writing the corpus {}", a.output.display()))?;
     if let Some(m) = &a.model {

@@ -10,7 +10,7 @@ use mouthpiece::codec::{self, evaluate::project_sentence, Mode, StreamStats};
 use mouthpiece::media;
 use mouthpiece::model::params::{read_csv, write_csv};
 use mouthpiece::model::AppearanceModel;
-use mouthpiece::phonetics::{read_labels, LabelOptions};
+use mouthpiece::phonetics::read_labels;
 use mouthpiece::{Alignment, Params};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -40,6 +40,8 @@ pub struct EncodeArgs {
     /// Alignment for the phone modes (.lab, .mlf, .TextGrid, .csv, .json).
     #[arg(long)]
     pub align: Option<PathBuf>,
+    #[command(flatten)]
+    pub labels: super::LabelFlags,
     /// Seed of a built-in corpus (use the one the model was trained with).
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
@@ -166,7 +168,7 @@ pub fn run_encode(args: EncodeArgs) -> Result<()> {
     let encoded = match mode {
         Mode::Phones { residual } => {
             let alignment = match (&args.align, corpus_alignment) {
-                (Some(p), _) => read_labels(p, &LabelOptions::default())
+                (Some(p), _) => read_labels(p, &args.labels.options()?)
                     .with_context(|| format!("reading the alignment {}", p.display()))?,
                 (None, Some(a)) => a,
                 (None, None) => bail!(

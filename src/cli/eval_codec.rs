@@ -20,8 +20,8 @@ pub struct EvalCodecArgs {
     /// Folder for rate_quality.csv and the plots (PNG + SVG).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Target rates of the rd rows, kbit/s, comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = mouthpiece::codec::evaluate::DEFAULT_RD_KBPS)]
+    /// Target rates of the rd rows, kbit/s, comma-separated [default: 0.3,0.6,0.9,1.2,1.8,2.4].
+    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = mouthpiece::codec::evaluate::DEFAULT_RD_KBPS)]
     pub rd_kbps: Vec<f64>,
     /// Degradation the objective observer compares with (blur, temporal-blur, morph, warp),
     /// or `none` to skip the observer.

@@ -18,14 +18,15 @@ pub struct EvalModesArgs {
     /// Output folder: modes.csv, modes.png, modes.svg.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Training-set sizes (those larger than the train split are left out, and said so).
-    #[arg(long, value_delimiter = ',', default_values_t = vec![50, 100, 200, 500, 1000, 2000])]
+    /// Training-set sizes, comma-separated (those larger than the train split are left out,
+    /// and said so) [default: 50,100,200,500,1000,2000].
+    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = vec![50, 100, 200, 500, 1000, 2000])]
     pub sizes: Vec<usize>,
     /// Random draws per size.
     #[arg(long, default_value_t = 20)]
     pub draws: usize,
-    /// Variance fractions.
-    #[arg(long, value_delimiter = ',', default_values_t = PAPER_FRACTIONS.to_vec())]
+    /// Variance fractions, comma-separated [default: 0.70,0.90,0.92,0.95, the paper's].
+    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = PAPER_FRACTIONS.to_vec())]
     pub fractions: Vec<f64>,
     /// Reference-frame pixels of the textures.
     #[arg(long, default_value_t = TrainOptions::default().pixels)]
@@ -49,8 +50,9 @@ pub struct EvalQualityArgs {
     /// Output folder: quality.csv, observers.csv, observer_results.csv, quality.png/.svg.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// Mode counts t (each cut to the model's modes).
-    #[arg(long, value_delimiter = ',', default_values_t = PAPER_MODES.to_vec())]
+    /// Mode counts t, comma-separated (each cut to the model's modes) [default:
+    /// 1,2,3,6,14,67,207, the paper's].
+    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = PAPER_MODES.to_vec())]
     pub modes: Vec<usize>,
     /// Training images, drawn at random from the train split.
     #[arg(long, default_value_t = 1000)]
@@ -58,8 +60,8 @@ pub struct EvalQualityArgs {
     /// Reference-frame pixels of the model.
     #[arg(long, default_value_t = TrainOptions::default().pixels)]
     pub pixels: usize,
-    /// Degradation methods the observer may use.
-    #[arg(long, value_delimiter = ',', default_values_t = Method::ALL.to_vec())]
+    /// Degradation methods the observer may use, comma-separated [default: all four].
+    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = Method::ALL.to_vec())]
     pub methods: Vec<Method>,
     /// Spacing of the observer curves' levels.
     #[arg(long, default_value_t = 1.0)]

@@ -1,7 +1,7 @@
 //! `mouthpiece labels convert IN -o OUT`: alignment files from one format to another.
 
 use clap::Subcommand;
-use mouthpiece::phonetics::{read_labels, write_labels, LabelOptions, PhoneMapping};
+use mouthpiece::phonetics::{read_labels, write_labels};
 use std::path::PathBuf;
 
 #[derive(Subcommand, Debug)]
@@ -14,7 +14,8 @@ pub enum LabelsCommand {
         /// TextGrid tier to read (default: a tier named phones, else the first).
         #[arg(long)]
         tier: Option<String>,
-        /// Symbol mapping table (e.g. lexicon/mappings/ipa.map) for non-ARPAbet labels.
+        /// Symbol mapping table (e.g. lexicon/mappings/ipa.map) for non-ARPAbet labels;
+        /// default ARPAbet plus lexicon/mappings/arpabet-extra.map (e.g. praatio's `PT`).
         #[arg(long)]
         map: Option<PathBuf>,
     },
@@ -28,8 +29,7 @@ pub fn run(cmd: LabelsCommand) -> anyhow::Result<()> {
             tier,
             map,
         } => {
-            let mapping = map.as_deref().map(PhoneMapping::load).transpose()?;
-            let a = read_labels(&input, &LabelOptions { tier, mapping })?;
+            let a = read_labels(&input, &super::LabelFlags { tier, map }.options()?)?;
             write_labels(&output, &a)?;
             eprintln!(
                 "{} segments, {:.3} s → {}",

@@ -1,6 +1,7 @@
 //! The command line: thin wiring of the stages, one file a subcommand.
 
 use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 
 mod animate;
 mod bootstrap;
@@ -89,6 +90,34 @@ pub enum Command {
 }
 
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
+/// How every command reads a label file: `--tier` and `--map`.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct LabelFlags {
+    /// TextGrid tier (default: a tier named phones/phone/…, else the first interval tier).
+    #[arg(long)]
+    pub tier: Option<String>,
+    /// Symbol table for labels that are not ARPAbet (`SYMBOL PHONE…` lines, e.g.
+    /// lexicon/mappings/ipa.map). Default: ARPAbet plus the merged clusters of
+    /// `lexicon/mappings/arpabet-extra.map` (e.g. praatio's `PT`).
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+}
+
+impl LabelFlags {
+    /// The label options these flags ask for (the default mapping when no `--map`).
+    pub fn options(&self) -> anyhow::Result<mouthpiece::phonetics::LabelOptions> {
+        use mouthpiece::phonetics::PhoneMapping;
+        let mapping = match &self.map {
+            Some(p) => PhoneMapping::load(p)?,
+            None => PhoneMapping::arpabet_extra(),
+        };
+        Ok(mouthpiece::phonetics::LabelOptions {
+            tier: self.tier.clone(),
+            mapping: Some(mapping),
+        })
+    }
+}
+
 pub fn open_corpus(
     spec: &str,
     seed: u64,

@@ -118,8 +118,9 @@ pub struct PlanArgs {
     /// built-in talker].
     #[arg(long)]
     pub sentence: Option<String>,
-    /// Mode counts t of the test videos (each cut to the model's modes).
-    #[arg(long, value_delimiter = ',', default_values_t = vec![1, 2, 3, 6, 14])]
+    /// Mode counts t of the test videos, comma-separated (each cut to the model's modes)
+    /// [default: 1,2,3,6,14].
+    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = vec![1, 2, 3, 6, 14])]
     pub modes: Vec<usize>,
     /// Degradation of the reference: blur | temporal-blur | morph | warp.
     #[arg(long, default_value_t = mouthpiece::eval::Method::TemporalWarp)]

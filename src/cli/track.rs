@@ -10,7 +10,7 @@ use mouthpiece::fit::track::{track, write_corpus, CorpusOut, Start};
 use mouthpiece::fit::Fitter;
 use mouthpiece::media::{read_audio_track, read_wav, video_kind, VideoKind};
 use mouthpiece::model::AppearanceModel;
-use mouthpiece::phonetics::labels::{read_labels, LabelOptions};
+use mouthpiece::phonetics::labels::read_labels;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
@@ -26,6 +26,8 @@ pub struct TrackArgs {
     /// Phone alignment (.lab, .mlf, .TextGrid, …) to store with the sentence.
     #[arg(long)]
     pub labels: Option<PathBuf>,
+    #[command(flatten)]
+    pub label_flags: super::LabelFlags,
     /// Sound (.wav); by default the video's sound track when ffmpeg reads one.
     #[arg(long)]
     pub audio: Option<PathBuf>,
@@ -43,12 +45,18 @@ pub struct TrackArgs {
     pub fps: f64,
     #[command(flatten)]
     pub flags: FitFlags,
-    /// Print one JSON object (`frames`, `flagged`, `flagged_frames`, `ms_per_fit`, …).
+    /// Write into a non-empty output folder, replacing its corpus.json and this sentence's
+    /// frames and landmarks.
+    #[arg(long)]
+    pub force: bool,
+    /// Print one JSON object (`frames`, `flagged`, `flagged_frames`, `not_converged_frames`,
+    /// `ms_per_fit`, …).
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: TrackArgs) -> Result<()> {
+    mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
     let mut video = read_frames(&a.video)?;
@@ -59,7 +67,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
         .labels
         .as_ref()
         .map(|p| {
-            read_labels(p, &LabelOptions::default())
+            read_labels(p, &a.label_flags.options()?)
                 .with_context(|| format!("reading {}", p.display()))
         })
         .transpose()?;
@@ -94,6 +102,14 @@ pub fn run(a: TrackArgs) -> Result<()> {
         .filter(|(_, r)| !r.ok(fitter.options()))
         .map(|(k, _)| k)
         .collect();
+    // Reported, not flagged: a fit still moving by a hundredth of a pixel after its last
+    // iteration is usually a good one (its residual decides).
+    let not_converged: Vec<usize> = fits
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| !r.converged)
+        .map(|(k, _)| k)
+        .collect();
     let shapes: Vec<_> = fits.iter().map(|r| r.shape.clone()).collect();
     write_corpus(
         &a.output,
@@ -106,6 +122,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
             alignment: alignment.as_ref(),
             audio: audio.as_ref(),
         },
+        a.force,
     )
     .with_context(|| format!("writing the corpus {}", a.output.display()))?;
     let mean_residual = fits.iter().map(|r| r.residual).sum::<f64>() / fits.len() as f64;
@@ -118,6 +135,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
                 "frame_rate": video.fps,
                 "flagged": flagged.len(),
                 "flagged_frames": flagged,
+                "not_converged_frames": not_converged,
                 "mean_residual": mean_residual,
                 "ms_per_fit": ms,
                 "alignment": alignment.is_some(),
@@ -126,11 +144,12 @@ pub fn run(a: TrackArgs) -> Result<()> {
         );
     } else {
         println!(
-            "tracked {} frames into {} ({:.1} ms a frame); {} flagged",
+            "tracked {} frames into {} ({:.1} ms a frame); {} flagged, {} still moving at the last iteration",
             fits.len(),
             a.output.display(),
             ms,
-            flagged.len()
+            flagged.len(),
+            not_converged.len()
         );
     }
     Ok(())

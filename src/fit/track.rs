@@ -79,13 +79,48 @@ fn pts_text(shape: &Shape) -> String {
     crate::geometry::pts::to_pts_string(shape)
 }
 
+/// Checks that [`write_corpus`] may write into `dir`: `Ok(true)` when it is absent or empty,
+/// `Ok(false)` when it is not but `force` is given, else an error naming it (call it before
+/// a long tracking run, not only after).
+pub fn check_corpus_folder(dir: &Path, force: bool) -> Result<bool, FitError> {
+    if !dir.exists() {
+        return Ok(true);
+    }
+    let empty = std::fs::read_dir(dir)
+        .map_err(|source| FitError::Io {
+            path: dir.display().to_string(),
+            source,
+        })?
+        .next()
+        .is_none();
+    if !empty && !force {
+        return Err(FitError::Input {
+            path: dir.display().to_string(),
+            message: "the folder is not empty (a corpus there would lose its other sentences); choose a new folder, or pass --force to replace its corpus.json".into(),
+        });
+    }
+    Ok(empty)
+}
+
 /// Writes `corpus.json`, `frames/<id>/`, `landmarks/<id>/`, and `labels/<id>.lab` and
 /// `audio/<id>.wav` when given, into `dir` (each file atomically, the manifest last).
-pub fn write_corpus(dir: &Path, c: &CorpusOut) -> Result<(), FitError> {
+///
+/// `dir` must be absent or empty: a new one-sentence corpus written into an existing corpus
+/// would hide its other sentences and mix old frames with new. With `force` it is written
+/// anyway, replacing `corpus.json` and this sentence's frame and landmark folders.
+pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitError> {
     let io = |p: &Path| {
         let path = p.display().to_string();
         move |source| FitError::Io { path, source }
     };
+    if !check_corpus_folder(dir, force)? {
+        for sub in ["frames", "landmarks"] {
+            let old = dir.join(sub).join(c.id);
+            if old.exists() {
+                std::fs::remove_dir_all(&old).map_err(io(&old))?;
+            }
+        }
+    }
     if c.frames.len() != c.shapes.len() || c.frames.is_empty() {
         return Err(FitError::Invalid(format!(
             "corpus needs one shape a frame, got {} frames and {} shapes",

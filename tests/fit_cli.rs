@@ -1,0 +1,147 @@
+//! `fit` and `track` through the command line: a short clip tracked into a corpus `train`
+//! reads, and the errors a user meets (an existing corpus, a box outside the image, a
+//! missing video, a `.pts` with the wrong point count).
+
+use mouthpiece::corpus::{self, CorpusSource, DiskCorpus, Split};
+use std::path::PathBuf;
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+const EXE: &str = env!("CARGO_BIN_EXE_mouthpiece");
+
+fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fit-cli");
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(EXE).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A small model, and a folder of 6 frames of a held-out sentence with its first `.pts`.
+fn setup() -> &'static (PathBuf, PathBuf, PathBuf) {
+    static S: OnceLock<(PathBuf, PathBuf, PathBuf)> = OnceLock::new();
+    S.get_or_init(|| {
+        let model = scratch("model.mpce");
+        let o = run(&[
+            "train",
+            "builtin:6",
+            "-o",
+            model.to_str().unwrap(),
+            "--max-images",
+            "200",
+            "--pixels",
+            "2000",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let c = corpus::open("builtin:6", corpus::DEFAULT_SEED).unwrap();
+        let s = c.load(c.split_indices(Split::Test)[0]).unwrap();
+        let frames = scratch("clip");
+        let _ = std::fs::remove_dir_all(&frames);
+        std::fs::create_dir_all(&frames).unwrap();
+        for (k, f) in s.frames.iter().take(6).enumerate() {
+            f.save(frames.join(format!("{k:06}.png"))).unwrap();
+        }
+        let pts = scratch("first.pts");
+        std::fs::write(&pts, mouthpiece::geometry::pts::to_pts_string(&s.shapes[0])).unwrap();
+        (model, frames, pts)
+    })
+}
+
+#[test]
+fn track_writes_a_corpus_and_refuses_to_write_over_one() {
+    let (model, frames, pts) = setup();
+    let out = scratch("tracked");
+    let _ = std::fs::remove_dir_all(&out);
+    let args = |extra: &[&'static str]| {
+        let mut v = vec![
+            "track".to_string(),
+            model.to_str().unwrap().into(),
+            frames.to_str().unwrap().into(),
+            "-o".into(),
+            out.to_str().unwrap().into(),
+            "--init".into(),
+            pts.to_str().unwrap().into(),
+            "--json".into(),
+        ];
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let o = Command::new(EXE).args(args(&[])).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 6, "{v}");
+    assert!(v["flagged_frames"].is_array() && v["not_converged_frames"].is_array());
+    let c = DiskCorpus::open(&out).unwrap();
+    assert_eq!(c.sentences().len(), 1);
+    assert_eq!(c.sentences()[0].n_frames, 6);
+    // Again into the same folder: refused before any tracking, naming the folder.
+    let o = Command::new(EXE).args(args(&[])).output().unwrap();
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("tracked") && e.contains("not empty") && e.contains("--force"),
+        "{e}"
+    );
+    // With --force the sentence is replaced, not mixed with the old frames.
+    let o = Command::new(EXE).args(args(&["--force"])).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = DiskCorpus::open(&out).unwrap();
+    assert_eq!(c.sentences()[0].n_frames, 6);
+    // The tracked corpus trains an appearance model.
+    let m = scratch("retrained.mpce");
+    let o = run(&[
+        "train",
+        out.to_str().unwrap(),
+        "-o",
+        m.to_str().unwrap(),
+        "--pixels",
+        "1000",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn fit_errors_name_the_input() {
+    let (model, frames, _) = setup();
+    let out = scratch("pts");
+    let m = model.to_str().unwrap();
+    let f = frames.to_str().unwrap();
+    let o = run(&[
+        "fit",
+        m,
+        f,
+        "-o",
+        out.to_str().unwrap(),
+        "--bbox",
+        "300,250,200,200",
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not inside"), "{}", stderr(&o));
+    let o = run(&["fit", m, "no-such-clip.mp4", "-o", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no-such-clip.mp4"), "{}", stderr(&o));
+    let bad = scratch("five.pts");
+    std::fs::write(
+        &bad,
+        "version: 1\nn_points: 5\n{\n1 1\n2 2\n3 3\n4 4\n5 5\n}\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "fit",
+        m,
+        f,
+        "-o",
+        out.to_str().unwrap(),
+        "--init",
+        bad.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("five.pts") && e.contains("68"), "{e}");
+}
