@@ -354,3 +354,37 @@ fn speech_only_retrains_the_phone_models_and_keeps_the_appearance_model() {
     assert_eq!(before.model.fingerprint(), after.model.fingerprint());
     assert_ne!(before.phones, after.phones);
 }
+
+#[test]
+fn animate_warns_when_the_recording_runs_long_past_its_alignment() {
+    let out = tmp("mismatch.y4m");
+    let o = run(&[
+        "animate",
+        model(),
+        "--align",
+        data("real-speech/bobby_phones.TextGrid").to_str().unwrap(),
+        "--audio",
+        data("real-speech/mary.wav").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("warning") && e.contains("mary.wav"), "{e}");
+    // Its own recording: no warning.
+    let o = run(&[
+        "animate",
+        model(),
+        "--align",
+        data("real-speech/bobby_phones.TextGrid").to_str().unwrap(),
+        "--audio",
+        data("real-speech/bobby.wav").to_str().unwrap(),
+        "-o",
+        tmp("matched.y4m").to_str().unwrap(),
+    ]);
+    assert!(
+        o.status.success() && !stderr(&o).contains("warning"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -57,6 +57,15 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                     audio_s
                 );
             }
+            if audio_s - alignment.end_s() > 0.5 {
+                eprintln!(
+                    "warning: {} ends at {:.3} s but {} lasts {:.3} s; after the alignment the face holds its last phone (is it the alignment of that recording?)",
+                    a.align.display(),
+                    alignment.end_s(),
+                    a.audio.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+                    audio_s
+                );
+            }
             (audio_s * fps).round() as usize
         }
         None => alignment.n_frames(fps),
