@@ -401,3 +401,21 @@ fn eval_codec_gives_rows_in_the_papers_order_with_a_csv_and_plots() {
     let csv = std::fs::read_to_string(dir.join("rate_quality.csv")).unwrap();
     assert_eq!(csv.lines().count(), rows.len() + 1);
 }
+
+#[test]
+fn version_names_the_file_formats_and_whether_ffmpeg_is_there() {
+    let out = run(&["version"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.starts_with(&format!("mouthpiece {}", env!("CARGO_PKG_VERSION"))));
+    assert!(text.contains(&format!(
+        "face streams: version {}",
+        mouthpiece::codec::stream::VERSION
+    )));
+    let ffmpeg = if mouthpiece::media::ffmpeg_available() {
+        "ffmpeg: found"
+    } else {
+        "ffmpeg: not found"
+    };
+    assert!(text.contains(ffmpeg), "{text}");
+}

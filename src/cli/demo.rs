@@ -21,7 +21,12 @@ use std::path::{Path, PathBuf};
 #[derive(Args, Debug)]
 pub struct DemoArgs {
     /// Folder for everything the demo writes (`-o`/`--output` as in every other command).
-    #[arg(short = 'o', long = "output", visible_alias = "out", default_value = "demo")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        visible_alias = "out",
+        default_value = "demo"
+    )]
     pub out: PathBuf,
     /// Sentences of the built-in talker (the default gives about 5,000 frames).
     #[arg(long, default_value_t = mouthpiece::corpus::synth::DEFAULT_SENTENCES)]

@@ -137,6 +137,19 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Version => {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
+            println!(
+                "model files: container version {}, phone models section version {}; face streams: version {}",
+                mouthpiece::model::file::FORMAT_VERSION,
+                mouthpiece::animate::phone_models::SECTION_VERSION,
+                mouthpiece::codec::stream::VERSION
+            );
+            if mouthpiece::media::ffmpeg_available() {
+                println!("ffmpeg: found (.mp4/.webm output with sound, any video as input)");
+            } else {
+                println!(
+                    "ffmpeg: not found (videos are written as .y4m + .wav; apt-get install ffmpeg)"
+                );
+            }
             Ok(())
         }
         Command::Corpus { cmd } => corpus::run(cmd),

@@ -86,6 +86,26 @@ fn ranges(series: &[Series], log_x: bool) -> ((f64, f64), (f64, f64)) {
     (x, pad(y0, y1))
 }
 
+/// An axis tick without a trailing `.0` and with at most three significant decimals, so
+/// neighbouring labels stay short and apart.
+fn tick_label(v: f64) -> String {
+    if v == v.round() && v.abs() < 1e9 {
+        return format!("{v:.0}");
+    }
+    let decimals = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    let s = format!("{v:.decimals$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
+}
+
 macro_rules! draw_chart {
     ($root:expr, $xr:expr, $yr:expr, $title:expr, $xl:expr, $yl:expr, $series:expr, $labels:expr) => {{
         let root = $root;
@@ -99,6 +119,10 @@ macro_rules! draw_chart {
             .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
+            .x_labels(7)
+            .y_labels(8)
+            .x_label_formatter(&|v: &f64| tick_label(*v))
+            .y_label_formatter(&|v: &f64| tick_label(*v))
             .x_desc($xl)
             .y_desc($yl)
             .label_style(("sans-serif", 15))
@@ -265,4 +289,19 @@ pub fn plot_lines_labelled(
     labels: &[(f64, f64, String)],
 ) -> Result<(), EvalError> {
     render(path, title, x_label, y_label, series, false, labels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(400.0), "400");
+        assert_eq!(tick_label(0.25), "0.25");
+        assert_eq!(tick_label(31.5), "31.5");
+        assert_eq!(tick_label(1234.5678), "1235");
+        assert_eq!(tick_label(0.001234), "0.00123");
+        assert_eq!(tick_label(-0.0001), "-0.0001");
+    }
 }
