@@ -155,6 +155,18 @@ pub fn frame_states(
     n_frames: usize,
     states: usize,
 ) -> Vec<(usize, usize)> {
+    frame_layout(alignment, fps, n_frames, states).0
+}
+
+/// [`frame_states`], and for each segment the frame nearest its centre among the frames that
+/// show it (`None` for a segment too short to be shown by any frame), from one pass over the
+/// frames' segments.
+fn frame_layout(
+    alignment: &Alignment,
+    fps: f64,
+    n_frames: usize,
+    states: usize,
+) -> (Vec<(usize, usize)>, Vec<Option<usize>>) {
     let segs = alignment.frame_segments(fps, n_frames);
     let mut out: Vec<(usize, usize)> = segs
         .iter()
@@ -166,20 +178,7 @@ pub fn frame_states(
             )
         })
         .collect();
-    for k in centre_frames(alignment, fps, n_frames)
-        .into_iter()
-        .flatten()
-    {
-        out[k].1 = states / 2;
-    }
-    out
-}
-
-/// For each segment of `alignment`, the frame nearest its centre among the frames that show
-/// it (`None` for a segment too short to be shown by any frame).
-pub fn centre_frames(alignment: &Alignment, fps: f64, n_frames: usize) -> Vec<Option<usize>> {
-    let segs = alignment.frame_segments(fps, n_frames);
-    let mut out = vec![None; alignment.segments.len()];
+    let mut centres = vec![None; alignment.segments.len()];
     let mut k = 0;
     while k < n_frames {
         let seg = segs[k];
@@ -192,11 +191,12 @@ pub fn centre_frames(alignment: &Alignment, fps: f64, n_frames: usize) -> Vec<Op
                 da.total_cmp(&db)
             })
             .unwrap_or(k);
+        out[nearest].1 = states / 2;
         // A segment shown by two runs of frames keeps the first run's centre.
-        out[seg].get_or_insert(nearest);
+        centres[seg].get_or_insert(nearest);
         k = end;
     }
-    out
+    (out, centres)
 }
 
 /// What MLPG is asked to reproduce at one frame: the state Gaussian, the gain on its static
@@ -223,7 +223,8 @@ fn frame_targets<'m>(
             (0..states).map(|s| models.gaussian(&ctx, s)).collect()
         })
         .collect();
-    let mut out: Vec<FrameTarget> = frame_states(alignment, fps, n_frames, states)
+    let (shown, centres) = frame_layout(alignment, fps, n_frames, states);
+    let mut out: Vec<FrameTarget> = shown
         .into_iter()
         .map(|(seg, st)| FrameTarget {
             gaussian: per_seg[seg][st],
@@ -231,10 +232,7 @@ fn frame_targets<'m>(
             closure: None,
         })
         .collect();
-    for (seg, k) in centre_frames(alignment, fps, n_frames)
-        .into_iter()
-        .enumerate()
-    {
+    for (seg, k) in centres.into_iter().enumerate() {
         if let Some(k) = k {
             let phone = alignment.segments[seg].phone;
             out[k].closure = models.closure_target(phone, out[k].gaussian);

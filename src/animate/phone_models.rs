@@ -396,6 +396,19 @@ struct ClosureGeometry {
     gap_at_zero: f64,
 }
 
+impl ClosureGeometry {
+    /// The geometry, when it has one finite gradient value per mode and a finite gap.
+    fn checked(gradient: Vec<f64>, gap_at_zero: f64, n_modes: usize) -> Option<Self> {
+        (gradient.len() == n_modes
+            && gap_at_zero.is_finite()
+            && gradient.iter().all(|g| g.is_finite()))
+        .then_some(ClosureGeometry {
+            gradient,
+            gap_at_zero,
+        })
+    }
+}
+
 /// How different two phones are for backoff: place and manner weigh 3, rounding 2, height
 /// and voicing 1, and silence against speech 20.
 pub fn feature_distance(a: Phone, b: Phone) -> u32 {
@@ -849,20 +862,15 @@ impl PhoneModels {
         gradient: Vec<f64>,
         gap_at_zero: f64,
     ) -> Result<(), AnimateError> {
-        if gradient.len() != self.n_modes
-            || !gap_at_zero.is_finite()
-            || gradient.iter().any(|g| !g.is_finite())
-        {
-            return Err(AnimateError::BadOptions(format!(
-                "closure geometry of {} values for {} modes (or not finite)",
-                gradient.len(),
-                self.n_modes
-            )));
-        }
-        self.closure_geometry = Some(ClosureGeometry {
-            gradient,
-            gap_at_zero,
-        });
+        let n = gradient.len();
+        let geo =
+            ClosureGeometry::checked(gradient, gap_at_zero, self.n_modes).ok_or_else(|| {
+                AnimateError::BadOptions(format!(
+                    "closure geometry of {n} values for {} modes (or not finite)",
+                    self.n_modes
+                ))
+            })?;
+        self.closure_geometry = Some(geo);
         Ok(())
     }
 
@@ -1242,19 +1250,16 @@ impl PhoneModels {
                 1 => {
                     let gradient = r.f64s()?;
                     let gap_at_zero = r.f64()?;
-                    if gradient.len() != n_modes
-                        || !gap_at_zero.is_finite()
-                        || gradient.iter().any(|g| !g.is_finite())
-                    {
-                        return Err(bad(format!(
-                            "closure geometry of {} values for {n_modes} modes",
-                            gradient.len()
-                        )));
-                    }
-                    Some(ClosureGeometry {
-                        gradient,
-                        gap_at_zero,
-                    })
+                    let n = gradient.len();
+                    Some(
+                        ClosureGeometry::checked(gradient, gap_at_zero, n_modes).ok_or_else(
+                            || {
+                                bad(format!(
+                                    "closure geometry of {n} values for {n_modes} modes"
+                                ))
+                            },
+                        )?,
+                    )
                 }
                 x => return Err(bad(format!("closure geometry flag {x}"))),
             };
