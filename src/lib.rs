@@ -16,6 +16,7 @@ pub mod model;
 pub mod output;
 pub mod phonetics;
 pub mod render;
+pub mod speech;
 
 pub use geometry::{Pose, Shape};
 pub use model::params::{FrameParams, Params};

@@ -211,6 +211,7 @@ fn a_tracked_corpus_opens_with_its_flagged_frames() {
             flagged: vec![2, 4],
             alignment: None,
             audio: None,
+            text: None,
         },
         false,
     )

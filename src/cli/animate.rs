@@ -1,11 +1,11 @@
-//! `mouthpiece animate MODEL --align FILE -o OUT [--audio FILE.wav]`: a face for a phone
-//! alignment (HTK .lab/.mlf, Praat TextGrid, CSV, JSON); the frame for time t shows the phone
-//! the alignment has at t. With audio the video lasts as long as the audio, with it as sound.
+//! `mouthpiece animate MODEL (--align FILE | --text "…") -o OUT [--audio FILE]`: a face for a
+//! phone alignment (HTK .lab/.mlf, Praat TextGrid, CSV, JSON), or for a recording and its
+//! words, aligned here (dubbing in one command); the frame for time t shows the phone the
+//! alignment has at t. With audio the video lasts as long as the audio, with it as sound.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::animate::{Generator, TalkingHead};
-use mouthpiece::media::read_wav;
 use mouthpiece::phonetics::read_labels;
 use std::path::PathBuf;
 
@@ -14,11 +14,19 @@ pub struct AnimateArgs {
     /// The model file (trained on a corpus with alignments).
     pub model: PathBuf,
     /// The alignment: .lab, .mlf (first entry), .TextGrid, .csv or .json.
-    #[arg(long)]
-    pub align: PathBuf,
-    /// A WAV recording the alignment belongs to: sets the length and is the sound track.
-    #[arg(long)]
+    #[arg(long, required_unless_present_any = ["text", "transcript"], conflicts_with_all = ["text", "transcript"])]
+    pub align: Option<PathBuf>,
+    /// The recording (WAV, or with ffmpeg any audio or video file): sets the length and is
+    /// the sound track.
+    #[arg(long, required_unless_present = "align")]
     pub audio: Option<PathBuf>,
+    /// What is said in --audio: aligned to it with the model's (voice-adapted) acoustic
+    /// model instead of reading --align.
+    #[command(flatten)]
+    pub transcript: super::align::TranscriptFlags,
+    /// Refuse when the alignment's confidence is below this (0–1).
+    #[arg(long)]
+    pub min_confidence: Option<f64>,
     #[command(flatten)]
     pub labels: super::LabelFlags,
     /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
@@ -39,11 +47,41 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let generator: Generator = a.generator.parse()?;
     let head = TalkingHead::load(&a.model)?;
-    let alignment = read_labels(&a.align, &a.labels.options()?)?;
     let fps = head.fps();
     let audio = match &a.audio {
-        Some(p) => Some(read_wav(p).with_context(|| format!("reading {}", p.display()))?),
+        Some(p) => Some(
+            mouthpiece::speech::audio::read_speech(p)
+                .with_context(|| format!("reading {}", p.display()))?,
+        ),
         None => None,
+    };
+    let (alignment, align_name, confidence) = match (&a.align, a.transcript.text()?) {
+        (Some(p), _) => (
+            read_labels(p, &a.labels.options()?)?,
+            p.display().to_string(),
+            None,
+        ),
+        (None, Some(text)) => {
+            let (Some(au), Some(ap)) = (&audio, &a.audio) else {
+                bail!("--text/--transcript need --audio");
+            };
+            let fe = a.transcript.frontend()?;
+            let am = super::train::acoustic_model_of(&a.model)?;
+            let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
+            let r = aligner.align_text(au, &text, &fe, &ap.display().to_string())?;
+            super::align::report_warnings(&r, ap);
+            if let Some(min) = a.min_confidence {
+                if r.confidence < min {
+                    bail!(
+                        "{}: alignment confidence {:.2} is below --min-confidence {min}; nothing written",
+                        ap.display(),
+                        r.confidence
+                    );
+                }
+            }
+            (r.alignment, format!("the alignment of {}", ap.display()), Some(r.confidence))
+        }
+        (None, None) => bail!("give --align FILE, or --audio with --text/--transcript"),
     };
     let n_frames = match &audio {
         Some(au) => {
@@ -51,7 +89,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
             if alignment.end_s() > audio_s + 1.0 / fps {
                 bail!(
                     "{}: the alignment ends at {:.3} s, past the end of the audio {} ({:.3} s) by more than one frame (1/{fps} s); is it the alignment of that recording?",
-                    a.align.display(),
+                    align_name,
                     alignment.end_s(),
                     a.audio.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
                     audio_s
@@ -60,7 +98,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
             if audio_s - alignment.end_s() > 0.5 {
                 eprintln!(
                     "warning: {} ends at {:.3} s but {} lasts {:.3} s; after the alignment the face holds its last phone (is it the alignment of that recording?)",
-                    a.align.display(),
+                    align_name,
                     alignment.end_s(),
                     a.audio.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
                     audio_s
@@ -74,7 +112,9 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     let mut outputs = super::say::write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
     let stem = a
         .align
-        .file_stem()
+        .as_ref()
+        .or(a.audio.as_ref())
+        .and_then(|p| p.file_stem())
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "animate".into());
     outputs.extend(super::say::write_side_outputs(
@@ -97,6 +137,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                 "alignment_end_s": alignment.end_s(),
                 "phones": alignment.segments.len(),
                 "generator": generator.to_string(),
+                "alignment_confidence": confidence,
                 "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
                 "elapsed_s": elapsed_s,
             })

@@ -117,6 +117,7 @@ pub fn run(a: BootstrapArgs) -> Result<()> {
             flagged: out.flagged.clone(),
             alignment: None,
             audio: None,
+            text: None,
         },
         a.force,
     )

@@ -26,6 +26,8 @@ pub enum EvalCommand {
     Quality(super::eval_figures::EvalQualityArgs),
     /// Fitting error from perturbed true landmarks on the test sentences.
     Fit(super::eval_fit::EvalFitArgs),
+    /// Forced-alignment boundary error against reference labels (a recording or a corpus).
+    Align(super::eval_align::EvalAlignArgs),
 }
 
 /// Runs one `eval` subcommand.
@@ -36,6 +38,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         EvalCommand::Modes(a) => super::eval_figures::run_modes(a),
         EvalCommand::Quality(a) => super::eval_figures::run_quality(a),
         EvalCommand::Fit(a) => super::eval_fit::run(a),
+        EvalCommand::Align(a) => super::eval_align::run(a),
     }
 }
 

@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
+pub mod align;
 mod animate;
 mod bootstrap;
 pub mod codec;
@@ -11,6 +12,7 @@ pub mod corpus;
 pub mod degrade;
 mod demo;
 pub mod eval;
+pub mod eval_align;
 pub mod eval_codec;
 pub mod eval_figures;
 mod eval_fit;
@@ -70,6 +72,8 @@ pub enum Command {
     Say(say::SayArgs),
     /// A talking face for a phone alignment (.lab, .mlf, .TextGrid), with its recording.
     Animate(animate::AnimateArgs),
+    /// Forced alignment: the words and phones of a transcript timed against its speech.
+    Align(align::AlignArgs),
     /// Evaluations: `synthesis`, `codec`, `modes`, `quality`, `fit`.
     #[command(subcommand)]
     Eval(eval::EvalCommand),
@@ -118,6 +122,20 @@ impl LabelFlags {
     }
 }
 
+/// A progress bar for `len` steps on a terminal (none when stderr is not one).
+pub fn progress_bar(len: usize, what: &str) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let b = indicatif::ProgressBar::new(len as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}}"))
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Some(b)
+}
+
 pub fn open_corpus(
     spec: &str,
     seed: u64,
@@ -159,6 +177,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Perceptual(args) => perceptual::run(args),
         Command::Say(a) => say::run(a),
         Command::Animate(a) => animate::run(a),
+        Command::Align(a) => align::run(a),
         Command::Eval(c) => eval::run(c),
         Command::Encode(a) => codec::run_encode(a),
         Command::Decode(a) => codec::run_decode(a),

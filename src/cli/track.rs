@@ -1,4 +1,4 @@
-//! `mouthpiece track MODEL VIDEO -o CORPUS [--labels FILE] [--audio FILE.wav]`: fits every
+//! `mouthpiece track MODEL VIDEO -o CORPUS [--labels FILE | --text "…"] [--audio FILE]`: fits every
 //! frame from the previous one and writes a corpus `train` reads; frames failing the fit's
 //! quality test are listed in `corpus.json` as `flagged_frames`.
 
@@ -8,7 +8,7 @@ use clap::Args;
 use mouthpiece::fit::init::BBox;
 use mouthpiece::fit::track::{track, write_corpus, CorpusOut, Start};
 use mouthpiece::fit::Fitter;
-use mouthpiece::media::{read_audio_track, read_wav, video_kind, VideoKind};
+use mouthpiece::media::{read_audio_track, video_kind, VideoKind};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::phonetics::labels::read_labels;
 use std::io::IsTerminal;
@@ -24,13 +24,18 @@ pub struct TrackArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// Phone alignment (.lab, .mlf, .TextGrid, …) to store with the sentence.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["text", "transcript"])]
     pub labels: Option<PathBuf>,
     #[command(flatten)]
     pub label_flags: super::LabelFlags,
-    /// Sound (.wav); by default the video's sound track when ffmpeg reads one.
+    /// Sound (.wav, or with ffmpeg any audio file); by default the video's sound track when
+    /// ffmpeg reads one.
     #[arg(long)]
     pub audio: Option<PathBuf>,
+    /// What is said: aligned to the sound (forced alignment) to label the sentence with its
+    /// phones and words, and stored as its text.
+    #[command(flatten)]
+    pub transcript: super::align::TranscriptFlags,
     /// Starting landmarks for the first frame (.pts); else --bbox, else an automatic search.
     #[arg(long, conflicts_with = "bbox")]
     pub init: Option<PathBuf>,
@@ -63,7 +68,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
     if video_kind(&a.video) == VideoKind::Folder {
         video.fps = a.fps;
     }
-    let alignment = a
+    let mut alignment = a
         .labels
         .as_ref()
         .map(|p| {
@@ -72,11 +77,36 @@ pub fn run(a: TrackArgs) -> Result<()> {
         })
         .transpose()?;
     let audio = match &a.audio {
-        Some(p) => Some(read_wav(p).with_context(|| format!("reading {}", p.display()))?),
+        Some(p) => Some(
+            mouthpiece::speech::audio::read_speech(p)
+                .with_context(|| format!("reading {}", p.display()))?,
+        ),
         None if video_kind(&a.video) == VideoKind::Ffmpeg => read_audio_track(&a.video, 16_000)
             .with_context(|| format!("reading the sound track of {}", a.video.display()))?,
         None => None,
     };
+    let text = a.transcript.text()?;
+    let mut confidence = None;
+    if let Some(t) = &text {
+        let Some(au) = &audio else {
+            anyhow::bail!(
+                "--text/--transcript need the sound: give --audio, or a video with a sound track"
+            );
+        };
+        let fe = a.transcript.frontend()?;
+        let am = super::train::acoustic_model_of(&a.model)?;
+        let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
+        let name = a
+            .audio
+            .as_ref()
+            .unwrap_or(&a.video)
+            .display()
+            .to_string();
+        let r = aligner.align_text(au, t, &fe, &name)?;
+        super::align::report_warnings(&r, std::path::Path::new(&name));
+        confidence = Some(r.confidence);
+        alignment = Some(r.alignment);
+    }
     let start = match (&a.init, &a.bbox) {
         (Some(p), _) => Start::Shape(read_init(p)?.remove(0)),
         (None, Some(b)) => Start::BBox(BBox::parse(b)?),
@@ -121,6 +151,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
             flagged: flagged.clone(),
             alignment: alignment.as_ref(),
             audio: audio.as_ref(),
+            text: text.as_deref().map(str::trim),
         },
         a.force,
     )
@@ -139,6 +170,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
                 "mean_residual": mean_residual,
                 "ms_per_fit": ms,
                 "alignment": alignment.is_some(),
+                "alignment_confidence": confidence,
                 "audio": audio.is_some(),
             })
         );

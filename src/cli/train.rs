@@ -68,6 +68,10 @@ pub struct TrainArgs {
     /// duration models on it (the corpus must be the one it was trained on).
     #[arg(long)]
     pub speech_only: bool,
+    /// Do not adapt the acoustic model to the corpus's voice (by default, when the train
+    /// sentences have audio and text, the adapted model is stored for align/animate/track).
+    #[arg(long)]
+    pub no_adapt_voice: bool,
     /// Print one JSON object (the model's info, `train_s` and `speech`).
     #[arg(long)]
     pub json: bool,
@@ -102,6 +106,41 @@ fn speech_sections(
     }
 }
 
+/// Adapts the acoustic model to the corpus's voice and stores it in `file`.
+fn voice_section(
+    corpus: &dyn CorpusSource,
+    args: &TrainArgs,
+    file: &mut Container,
+) -> Result<Option<mouthpiece::speech::adapt::TalkerAdaptReport>> {
+    use mouthpiece::speech::adapt::{adapted_section, AdaptOptions, ADAPTED_SECTION};
+    if args.no_adapt_voice {
+        return Ok(None);
+    }
+    let fe = mouthpiece::phonetics::Frontend::builtin();
+    let base = mouthpiece::speech::AcousticModel::builtin();
+    match super::align::adapt_to_corpus(corpus, &base, &fe, &AdaptOptions::default())
+        .context("adapting the acoustic model to the corpus's voice")?
+    {
+        Some((m, report)) => {
+            file.put(ADAPTED_SECTION, adapted_section(&m));
+            Ok(Some(report))
+        }
+        None => Ok(None),
+    }
+}
+
+fn voice_json(r: &Option<mouthpiece::speech::adapt::TalkerAdaptReport>) -> serde_json::Value {
+    match r {
+        Some(r) => serde_json::json!({
+            "recordings": r.recordings,
+            "passes": r.passes,
+            "skipped": r.skipped,
+            "mean_shift_sd": r.last.as_ref().map(|l| l.mean_shift_sd),
+        }),
+        None => serde_json::Value::Null,
+    }
+}
+
 fn speech_summary(r: &Option<SpeechTrainReport>) -> String {
     match r {
         Some(r) => format!(
@@ -127,13 +166,14 @@ fn run_speech_only(args: &TrainArgs) -> Result<()> {
     if report.is_none() {
         bail!("{}: no train sentence has an alignment", args.corpus);
     }
+    let voice = voice_section(corpus.as_ref(), args, &mut file)?;
     file.save(&args.output)
         .with_context(|| format!("saving {}", args.output.display()))?;
     let train_s = start.elapsed().as_secs_f64();
     if args.json {
         println!(
             "{}",
-            serde_json::json!({"model": args.output.display().to_string(), "train_s": train_s, "speech": report})
+            serde_json::json!({"model": args.output.display().to_string(), "train_s": train_s, "speech": report, "voice_adaptation": voice_json(&voice)})
         );
     } else {
         eprintln!(
@@ -143,6 +183,18 @@ fn run_speech_only(args: &TrainArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The acoustic model a talker's model file carries (adapted to their voice by `train`), or
+/// the shipped one when it has none.
+pub fn acoustic_model_of(path: &std::path::Path) -> Result<mouthpiece::speech::AcousticModel> {
+    use mouthpiece::speech::adapt::{read_adapted_section, ADAPTED_SECTION};
+    let c = Container::load(path)?;
+    let base = mouthpiece::speech::AcousticModel::builtin();
+    match c.get(ADAPTED_SECTION) {
+        Some(b) => Ok(read_adapted_section(b, &base, &path.display().to_string())?),
+        None => Ok(base),
+    }
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
@@ -195,6 +247,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     model.write_sections(&mut file);
     let speech_start = std::time::Instant::now();
     let speech = speech_sections(model, corpus.as_ref(), &args, &mut file)?;
+    let voice = voice_section(corpus.as_ref(), &args, &mut file)?;
     let speech_s = speech_start.elapsed().as_secs_f64();
     file.save(&args.output)
         .with_context(|| format!("saving {}", args.output.display()))?;
@@ -203,6 +256,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         v["train_s"] = serde_json::json!(train_s);
         v["speech_train_s"] = serde_json::json!(speech_s);
         v["speech"] = serde_json::to_value(&speech)?;
+        v["voice_adaptation"] = voice_json(&voice);
         v["model"] = serde_json::json!(args.output.display().to_string());
         println!("{v}");
     } else {
@@ -217,6 +271,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
             args.output.display()
         );
         eprintln!("{} in {speech_s:.1} s", speech_summary(&speech));
+        if let Some(v) = &voice {
+            eprintln!(
+                "acoustic model adapted to the voice on {} recordings ({} passes)",
+                v.recordings, v.passes
+            );
+        }
     }
     Ok(())
 }

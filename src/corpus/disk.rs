@@ -247,12 +247,7 @@ impl CorpusSource for DiskCorpus {
             .collect::<Result<Vec<_>, _>>()?;
         let shapes = self.load_shapes(index)?;
         let alignment = self.load_alignment(index)?;
-        let audio = match &e.audio {
-            Some(a) => {
-                Some(crate::media::read_wav(a).map_err(|e| CorpusError::Other(e.to_string()))?)
-            }
-            None => None,
-        };
+        let audio = self.load_audio(index)?;
         Ok(Sentence {
             info: self.sentences[index].clone(),
             frames,
@@ -260,6 +255,15 @@ impl CorpusSource for DiskCorpus {
             alignment,
             audio,
         })
+    }
+
+    fn load_audio(&self, index: usize) -> Result<Option<crate::media::Audio>, CorpusError> {
+        match &self.entry(index)?.audio {
+            Some(a) => Ok(Some(
+                crate::media::read_wav(a).map_err(|e| CorpusError::Other(e.to_string()))?,
+            )),
+            None => Ok(None),
+        }
     }
 
     fn load_shapes(&self, index: usize) -> Result<Vec<Shape>, CorpusError> {

@@ -85,6 +85,10 @@ pub trait CorpusSource: Send + Sync {
     fn load_alignment(&self, index: usize) -> Result<Option<Alignment>, CorpusError> {
         Ok(self.load(index)?.alignment)
     }
+    /// The recording of sentence `index`, if it has one (without loading its frames).
+    fn load_audio(&self, index: usize) -> Result<Option<Audio>, CorpusError> {
+        Ok(self.load(index)?.audio)
+    }
     /// One frame and its landmarks.
     fn load_frame(&self, index: usize, frame: usize) -> Result<(RgbImage, Shape), CorpusError> {
         let s = self.load(index)?;

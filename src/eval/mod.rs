@@ -1,6 +1,7 @@
 //! Evaluation: metrics, degradations, the equivalence test (web page + analysis), reports and
 //! plots.
 //!
+//! - [`alignment`]: phone-boundary error of an alignment against a reference.
 //! - [`metrics`]: PSNR, SSIM, region metrics, landmark error, aperture correlation.
 //! - [`degrade`]: the paper's four ways of degrading a reference video on a 0–15 scale.
 //! - [`observer`]: the objective observer, which picks the level a person would.
@@ -11,6 +12,7 @@
 //! - [`quality`]: Figure 5, the observer's level vs modes, and the observer comparison.
 //! - [`modes_grid`]: a picture of the first combined modes at ±2 s.d.
 
+pub mod alignment;
 pub mod contact_sheet;
 pub mod degrade;
 pub mod metrics;

@@ -72,6 +72,8 @@ pub struct CorpusOut<'a> {
     pub flagged: Vec<usize>,
     pub alignment: Option<&'a Alignment>,
     pub audio: Option<&'a Audio>,
+    /// What is said in the sentence.
+    pub text: Option<&'a str>,
 }
 
 /// `.pts` text of a shape (iBUG format).
@@ -160,7 +162,7 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
         height: h,
         sentences: vec![ManifestSentence {
             id: c.id.to_string(),
-            text: None,
+            text: c.text.map(str::to_string),
             frames: format!("frames/{}", c.id),
             landmarks: format!("landmarks/{}", c.id),
             alignment,

@@ -18,7 +18,12 @@ pub fn read_wav(path: &Path) -> Result<Audio, MediaError> {
                 .collect::<Result<_, _>>()
         }
     }
-    .map_err(|e| MediaError::format(path, format!("damaged WAV data: {e}")))?;
+    .map_err(|e| {
+        MediaError::format(
+            path,
+            format!("damaged WAV data (is the file truncated?): {e}"),
+        )
+    })?;
     let samples = interleaved
         .chunks(ch)
         .map(|c| c.iter().sum::<f32>() / ch as f32)

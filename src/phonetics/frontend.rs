@@ -208,6 +208,21 @@ impl Frontend {
         (!p.phones.is_empty()).then_some((p, true))
     }
 
+    /// Every pronunciation the lexicon gives `word` (the dictionary's first choice first), or
+    /// else the one [`Frontend::word_pron`] makes (`true` when from letter-to-sound).
+    pub fn word_prons(&self, word: &str) -> Option<(Vec<Pron>, bool)> {
+        let w = word.replace(['’', '‘'], "'");
+        let w = w.trim_matches(|c: char| c == '\'' || c == '-');
+        if let Some(p) = self
+            .lexicon
+            .lookup(w)
+            .or_else(|| self.lexicon.lookup(&format!("'{w}")))
+        {
+            return Some((p.to_vec(), false));
+        }
+        self.word_pron(w).map(|(p, g)| (vec![p], g))
+    }
+
     /// Text to phones: words (numbers spelled out), `sil` at both ends, `sp` at punctuation.
     pub fn phones(&self, text: &str) -> Result<Utterance, FrontendError> {
         let mut words = Vec::new();

@@ -389,6 +389,11 @@ impl CorpusSource for BuiltinCorpus {
         Ok(Some(self.plan(index).alignment.clone()))
     }
 
+    fn load_audio(&self, index: usize) -> Result<Option<Audio>, CorpusError> {
+        self.check(index)?;
+        Ok(Some(self.audio(index)))
+    }
+
     fn load_frame(
         &self,
         index: usize,

@@ -1,0 +1,310 @@
+//! `mouthpiece align AUDIO (--text "…" | --transcript FILE) -o OUT`: forced alignment of a
+//! transcript to speech, written as TextGrid (`words` and `phones` tiers), `.lab`, `.mlf`,
+//! `.csv` or `.json`.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use mouthpiece::phonetics::{write_labels, Frontend};
+use mouthpiece::speech::adapt::{adapt_to_talker, AdaptOptions, Recording, TalkerAdaptReport};
+use mouthpiece::speech::align::words_of_text;
+use mouthpiece::speech::{self, AcousticModel, AlignOptions, AlignResult, Aligner};
+use std::path::{Path, PathBuf};
+
+/// Where the words to align come from, and how they are said.
+#[derive(Args, Debug, Clone, Default)]
+pub struct TranscriptFlags {
+    /// What is said in the audio.
+    #[arg(long, conflicts_with = "transcript")]
+    pub text: Option<String>,
+    /// A text file holding what is said in the audio.
+    #[arg(long)]
+    pub transcript: Option<PathBuf>,
+    /// Your own pronunciations (CMU dictionary format), overriding and adding to the built-in.
+    #[arg(long)]
+    pub lexicon: Option<PathBuf>,
+}
+
+impl TranscriptFlags {
+    /// The transcript text, if one was given.
+    pub fn text(&self) -> Result<Option<String>> {
+        if let Some(t) = &self.text {
+            return Ok(Some(t.clone()));
+        }
+        match &self.transcript {
+            Some(p) => {
+                let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+                let t = String::from_utf8(bytes)
+                    .with_context(|| format!("{}: the transcript is not UTF-8 text", p.display()))?;
+                Ok(Some(t))
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// The text front end with the user lexicon, if any.
+    pub fn frontend(&self) -> Result<Frontend> {
+        Ok(match &self.lexicon {
+            Some(p) => Frontend::with_user_lexicon(p)?,
+            None => Frontend::builtin(),
+        })
+    }
+}
+
+/// How the acoustic model is chosen.
+#[derive(Args, Debug, Clone, Default)]
+pub struct AcousticFlags {
+    /// A CMU Sphinx PTM model folder (feat.params, mdef, means, …) instead of the shipped
+    /// US-English one.
+    #[arg(long, value_name = "DIR")]
+    pub acoustic_model: Option<PathBuf>,
+}
+
+impl AcousticFlags {
+    pub fn load(&self) -> Result<AcousticModel> {
+        match &self.acoustic_model {
+            Some(d) => Ok(AcousticModel::load(d)?),
+            None => Ok(AcousticModel::builtin()),
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct AlignArgs {
+    /// The speech: a WAV file, or (with ffmpeg) any audio or video file.
+    pub audio: PathBuf,
+    #[command(flatten)]
+    pub transcript: TranscriptFlags,
+    #[command(flatten)]
+    pub acoustic: AcousticFlags,
+    /// A talker model file (from `train`) whose adapted acoustic model to use.
+    #[arg(long, conflicts_with = "adapt")]
+    pub model: Option<PathBuf>,
+    /// Adapt the acoustic model to the talker first, on a corpus of their recordings (the
+    /// train sentences with audio and text; `builtin` is the built-in talker).
+    #[arg(long, value_name = "CORPUS")]
+    pub adapt: Option<String>,
+    /// Output: .TextGrid, .lab, .mlf, .csv or .json (by extension).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Refuse (write nothing, exit non-zero) when the confidence is below this (0–1).
+    #[arg(long)]
+    pub min_confidence: Option<f64>,
+    /// Search beam in nats (wider is slower and safer).
+    #[arg(long, default_value_t = 300.0)]
+    pub beam: f32,
+    /// Print one JSON object: per-phone times and scores, words, confidence.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Aligns `text` to the audio file at `audio_path` with the shipped (or given) model.
+pub fn align_file(
+    audio_path: &Path,
+    text: &str,
+    fe: &Frontend,
+    model: AcousticModel,
+    options: AlignOptions,
+) -> Result<AlignResult> {
+    let audio = speech::audio::read_speech(audio_path)?;
+    let aligner = Aligner::new(model, options);
+    let r = aligner.align_text(&audio, text, fe, &audio_path.display().to_string())?;
+    Ok(r)
+}
+
+/// Says what a caller should know about a result: low confidence, unsayable tokens,
+/// letter-to-sound words.
+pub fn report_warnings(r: &AlignResult, audio: &Path) {
+    if r.confidence < 0.5 {
+        eprintln!(
+            "warning: {}: the transcript explains the audio poorly (confidence {:.2}; its states score {:.1} nats a frame below the best phones, worst from {:.2} to {:.2} s): is it the right text for this recording?",
+            audio.display(),
+            r.confidence,
+            r.yardstick_gap_nats,
+            r.worst_s.0,
+            r.worst_s.1
+        );
+    }
+    if !r.skipped.is_empty() {
+        eprintln!(
+            "warning: nothing to say for {} (no letters or digits); left out",
+            r.skipped
+                .iter()
+                .map(|s| format!("{s:?}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if !r.letter_to_sound.is_empty() {
+        eprintln!(
+            "note: not in the dictionary, pronounced by letter-to-sound: {} (add them with --lexicon to be sure)",
+            r.letter_to_sound.join(", ")
+        );
+    }
+}
+
+/// The result as the `--json` object.
+pub fn result_json(r: &AlignResult) -> serde_json::Value {
+    let words: Vec<serde_json::Value> = r
+        .alignment
+        .words
+        .iter()
+        .map(|w| {
+            serde_json::json!({
+                "word": w.text,
+                "start_s": r.alignment.segments[w.first_segment].start_s,
+                "end_s": r.alignment.segments[w.end_segment - 1].end_s,
+            })
+        })
+        .collect();
+    let phones: Vec<serde_json::Value> = r
+        .phones
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "phone": p.phone.name(),
+                "start_s": p.start_s,
+                "end_s": p.end_s,
+                "word": p.word,
+                "log_likelihood_per_frame": p.log_likelihood_per_frame,
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "duration_s": r.duration_s,
+        "confidence": r.confidence,
+        "yardstick_gap_nats": r.yardstick_gap_nats,
+        "worst_start_s": r.worst_s.0,
+        "worst_end_s": r.worst_s.1,
+        "log_likelihood_per_frame": r.log_likelihood_per_frame,
+        "words": words,
+        "phones": phones,
+        "letter_to_sound_words": r.letter_to_sound,
+        "skipped_tokens": r.skipped,
+    })
+}
+
+pub fn run(a: AlignArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    let Some(text) = a.transcript.text()? else {
+        bail!("say what is spoken: --text \"…\" or --transcript FILE");
+    };
+    if text.trim().is_empty() {
+        bail!("the transcript is empty: nothing to align");
+    }
+    mouthpiece::phonetics::LabelFormat::of(&a.output)?;
+    let fe = a.transcript.frontend()?;
+    let mut model = match &a.model {
+        Some(m) => super::train::acoustic_model_of(m)?,
+        None => a.acoustic.load()?,
+    };
+    if let Some(spec) = &a.adapt {
+        let corpus = super::open_corpus(spec, mouthpiece::corpus::DEFAULT_SEED)?;
+        match adapt_to_corpus(corpus.as_ref(), &model, &fe, &AdaptOptions::default())? {
+            Some((m, report)) => {
+                eprintln!(
+                    "adapted to the talker of {spec} on {} recordings ({} passes)",
+                    report.recordings, report.passes
+                );
+                model = m;
+            }
+            None => bail!("{spec}: no train sentence has both audio and text to adapt on"),
+        }
+    }
+    let mut options = AlignOptions::default();
+    anyhow::ensure!(a.beam > 0.0, "--beam {} (expected a positive number of nats)", a.beam);
+    options.search.beam = a.beam;
+    let r = align_file(&a.audio, &text, &fe, model, options)?;
+    report_warnings(&r, &a.audio);
+    if let Some(min) = a.min_confidence {
+        if r.confidence < min {
+            bail!(
+                "{}: confidence {:.2} is below --min-confidence {min}; nothing written",
+                a.audio.display(),
+                r.confidence
+            );
+        }
+    }
+    write_labels(&a.output, &r.alignment)?;
+    let elapsed_s = start.elapsed().as_secs_f64();
+    if a.json {
+        let mut v = result_json(&r);
+        v["audio"] = serde_json::json!(a.audio.display().to_string());
+        v["output"] = serde_json::json!(a.output.display().to_string());
+        v["elapsed_s"] = serde_json::json!(elapsed_s);
+        println!("{v}");
+    } else {
+        eprintln!(
+            "{} words, {} phones in {:.2} s of audio (confidence {:.2}) in {elapsed_s:.2} s -> {}",
+            r.alignment.words.len(),
+            r.alignment.segments.len(),
+            r.duration_s,
+            r.confidence,
+            a.output.display()
+        );
+    }
+    Ok(())
+}
+
+/// The sentences of `split` that have audio and text, as recordings to align (with their
+/// reference alignment when the corpus has one); at most `limit`.
+pub fn corpus_recordings(
+    corpus: &dyn mouthpiece::corpus::CorpusSource,
+    split: mouthpiece::corpus::Split,
+    fe: &Frontend,
+    limit: Option<usize>,
+) -> Result<Vec<(Recording, Option<mouthpiece::phonetics::Alignment>)>> {
+    let mut out = Vec::new();
+    for i in corpus.split_indices(split) {
+        if limit.is_some_and(|n| out.len() >= n) {
+            break;
+        }
+        let info = &corpus.sentences()[i];
+        let Some(text) = info.text.clone() else {
+            continue;
+        };
+        let Some(audio) = corpus.load_audio(i)? else {
+            continue;
+        };
+        let (words, _, _) = words_of_text(&text, fe);
+        if words.is_empty() {
+            continue;
+        }
+        out.push((
+            Recording {
+                name: info.id.clone(),
+                audio,
+                words,
+            },
+            corpus.load_alignment(i)?,
+        ));
+    }
+    Ok(out)
+}
+
+/// Adapts the shipped model to the talker of `corpus` from its train sentences with audio
+/// and text; `None` when it has none.
+pub fn adapt_to_corpus(
+    corpus: &dyn mouthpiece::corpus::CorpusSource,
+    base: &AcousticModel,
+    fe: &Frontend,
+    opts: &AdaptOptions,
+) -> Result<Option<(AcousticModel, TalkerAdaptReport)>> {
+    let train: Vec<Recording> =
+        corpus_recordings(corpus, mouthpiece::corpus::Split::Train, fe, None)?
+            .into_iter()
+            .map(|r| r.0)
+            .collect();
+    if train.is_empty() {
+        return Ok(None);
+    }
+    let bar = super::progress_bar(train.len() * opts.passes, "adapting to the voice");
+    let r = adapt_to_talker(base, &train, opts, &|done, _| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(Some(r))
+}

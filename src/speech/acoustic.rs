@@ -1,0 +1,441 @@
+//! The acoustic model: Sphinx's phonetically tied mixtures (one codebook of Gaussians a base
+//! phone, per-senone mixture weights over its phone's codebook) and the likelihood of a
+//! feature frame under any senone.
+
+use super::features::FrontEnd;
+use super::sphinx::{ModelFileError, SphinxFiles, WordPos};
+use crate::phonetics::Phone;
+use std::path::Path;
+
+macro_rules! shipped {
+    ($($name:literal),*) => {
+        /// The shipped US-English model's files (CMU Sphinx, BSD-2; `models/en-us/`).
+        pub const BUILTIN_FILES: &[(&str, &[u8])] = &[
+            $(($name, include_bytes!(concat!("../../models/en-us/", $name)))),*
+        ];
+    };
+}
+shipped!(
+    "feat.params",
+    "mdef",
+    "means",
+    "variances",
+    "sendump",
+    "transition_matrices",
+    "noisedict"
+);
+
+/// Gaussians kept per codebook and stream when scoring a frame (Sphinx's `-topn`).
+pub const DEFAULT_TOP_N: usize = 4;
+
+/// One codebook's Gaussians for one stream, laid out for scoring all densities at once.
+#[derive(Clone, Debug)]
+struct Block {
+    /// `[dimension][density]`.
+    means: Vec<f32>,
+    /// `1 / (2 σ²)`, `[dimension][density]`.
+    half_precision: Vec<f32>,
+    /// `−½ Σ ln(2π σ²)` per density.
+    log_norm: Vec<f32>,
+}
+
+/// The acoustic model, ready to score frames.
+#[derive(Clone, Debug)]
+pub struct AcousticModel {
+    pub files: SphinxFiles,
+    /// Where it came from (`builtin:en-us` or a folder).
+    pub source: String,
+    blocks: Vec<Block>,
+    top_n: usize,
+    /// CRC-32 of the means, variances, weights and transitions as loaded (before adaptation).
+    pub base_fingerprint: u32,
+    /// Whether the means were adapted to a talker.
+    pub adapted: bool,
+}
+
+/// The `top_n` best Gaussians of every codebook and stream for one frame.
+#[derive(Clone, Debug)]
+pub struct FrameScores {
+    top_n: usize,
+    n_stream: usize,
+    /// `[codebook][stream][k]`: density index and ln density.
+    index: Vec<u16>,
+    score: Vec<f32>,
+}
+
+impl AcousticModel {
+    /// The shipped US-English model (compiled into the program, no files needed).
+    pub fn builtin() -> AcousticModel {
+        let files = SphinxFiles::parse("builtin:en-us", |name| {
+            BUILTIN_FILES
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, b)| b.to_vec())
+                .ok_or_else(|| ModelFileError::new(name, "not shipped"))
+        })
+        .expect("the shipped acoustic model is valid (tested)");
+        AcousticModel::from_files(files, "builtin:en-us".into())
+    }
+
+    /// A Sphinx PTM model from a folder holding `feat.params mdef means variances sendump
+    /// transition_matrices noisedict`.
+    pub fn load(dir: &Path) -> Result<AcousticModel, ModelFileError> {
+        let d = dir.display().to_string();
+        let files = SphinxFiles::parse(&d, |name| {
+            let p = dir.join(name);
+            std::fs::read(&p).map_err(|e| ModelFileError::new(&p.display().to_string(), e.to_string()))
+        })?;
+        Ok(AcousticModel::from_files(files, d))
+    }
+
+    /// A model over parsed files.
+    pub fn from_files(files: SphinxFiles, source: String) -> AcousticModel {
+        let mut h = crc32fast::Hasher::new();
+        for v in [&files.means, &files.variances, &files.mixture_weights, &files.transitions] {
+            for x in v.iter() {
+                h.update(&x.to_le_bytes());
+            }
+        }
+        let base_fingerprint = h.finalize();
+        let mut m = AcousticModel {
+            blocks: Vec::new(),
+            files,
+            source,
+            top_n: DEFAULT_TOP_N,
+            base_fingerprint,
+            adapted: false,
+        };
+        m.rebuild();
+        m
+    }
+
+    /// Recomputes the scoring layout from `files` (after the means change).
+    pub(crate) fn rebuild(&mut self) {
+        let shape = &self.files.shape;
+        let nd = shape.n_density;
+        let dim = shape.dim();
+        let mut blocks = Vec::with_capacity(shape.n_codebook * shape.stream_len.len());
+        for cb in 0..shape.n_codebook {
+            let mut offset = 0;
+            for &len in &shape.stream_len {
+                let base = cb * nd * dim + offset * nd;
+                let mut means = vec![0f32; len * nd];
+                let mut half_precision = vec![0f32; len * nd];
+                let mut log_norm = vec![0f32; nd];
+                for g in 0..nd {
+                    let mut ln = 0f64;
+                    for d in 0..len {
+                        let i = base + g * len + d;
+                        let v = self.files.variances[i] as f64;
+                        means[d * nd + g] = self.files.means[i];
+                        half_precision[d * nd + g] = (0.5 / v) as f32;
+                        ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln();
+                    }
+                    log_norm[g] = ln as f32;
+                }
+                blocks.push(Block {
+                    means,
+                    half_precision,
+                    log_norm,
+                });
+                offset += len;
+            }
+        }
+        self.blocks = blocks;
+    }
+
+    /// A front end computing this model's features.
+    pub fn front_end(&self) -> FrontEnd {
+        FrontEnd::new(&self.files.params)
+    }
+
+    /// Sets how many Gaussians a codebook keeps per frame (at least 1).
+    pub fn set_top_n(&mut self, n: usize) {
+        self.top_n = n.clamp(1, self.files.shape.n_density);
+    }
+
+    pub fn n_codebooks(&self) -> usize {
+        self.files.shape.n_codebook
+    }
+
+    fn n_stream(&self) -> usize {
+        self.files.shape.stream_len.len()
+    }
+
+    /// Empty scores to fill with [`AcousticModel::score_frame`].
+    pub fn new_frame_scores(&self) -> FrameScores {
+        let n = self.n_codebooks() * self.n_stream() * self.top_n;
+        FrameScores {
+            top_n: self.top_n,
+            n_stream: self.n_stream(),
+            index: vec![0; n],
+            score: vec![f32::NEG_INFINITY; n],
+        }
+    }
+
+    /// Scores feature vector `x` under the codebooks for which `wanted(codebook)` holds,
+    /// keeping each one's best Gaussians.
+    pub fn score_frame(&self, x: &[f32], wanted: impl Fn(usize) -> bool, out: &mut FrameScores) {
+        let nd = self.files.shape.n_density;
+        let ns = self.n_stream();
+        let k = self.top_n;
+        let mut acc = vec![0f32; nd];
+        for cb in 0..self.n_codebooks() {
+            if !wanted(cb) {
+                continue;
+            }
+            let mut offset = 0;
+            for s in 0..ns {
+                let len = self.files.shape.stream_len[s];
+                let b = &self.blocks[cb * ns + s];
+                let slot = (cb * ns + s) * k;
+                gaussian_scores(
+                    &x[offset..offset + len],
+                    b,
+                    nd,
+                    &mut acc,
+                    &mut out.index[slot..slot + k],
+                    &mut out.score[slot..slot + k],
+                );
+                offset += len;
+            }
+        }
+    }
+
+    /// Scores several frames at once under the wanted codebooks (each codebook's Gaussians
+    /// are read from memory once for all the frames, which is what limits the speed).
+    pub fn score_frames(
+        &self,
+        frames: &[&[f32]],
+        wanted: impl Fn(usize) -> bool,
+        outs: &mut [FrameScores],
+    ) {
+        let nd = self.files.shape.n_density;
+        let ns = self.n_stream();
+        let k = self.top_n;
+        let mut acc = vec![0f32; nd];
+        for cb in 0..self.n_codebooks() {
+            if !wanted(cb) {
+                continue;
+            }
+            let mut offset = 0;
+            for s in 0..ns {
+                let len = self.files.shape.stream_len[s];
+                let b = &self.blocks[cb * ns + s];
+                let slot = (cb * ns + s) * k;
+                for (x, out) in frames.iter().zip(outs.iter_mut()) {
+                    gaussian_scores(
+                        &x[offset..offset + len],
+                        b,
+                        nd,
+                        &mut acc,
+                        &mut out.index[slot..slot + k],
+                        &mut out.score[slot..slot + k],
+                    );
+                }
+                offset += len;
+            }
+        }
+    }
+
+    /// ln p(frame | senone) from a frame's codebook scores (its phone's codebook must have
+    /// been scored).
+    pub fn senone_score(&self, senone: usize, fs: &FrameScores) -> f32 {
+        let cb = self.files.mdef.sen_to_ci[senone] as usize;
+        let nd = self.files.shape.n_density;
+        let ns = fs.n_stream;
+        let k = fs.top_n;
+        let w = &self.files.mixture_weights[senone * ns * nd..(senone + 1) * ns * nd];
+        let mut total = 0f32;
+        for s in 0..ns {
+            let slot = (cb * ns + s) * k;
+            let idx = &fs.index[slot..slot + k];
+            let sc = &fs.score[slot..slot + k];
+            let mut best = f32::NEG_INFINITY;
+            let mut terms = [0f32; 16];
+            let kk = k.min(16);
+            for j in 0..kk {
+                let v = w[s * nd + idx[j] as usize] + sc[j];
+                terms[j] = v;
+                best = best.max(v);
+            }
+            let mut sum = 0f32;
+            for &t in &terms[..kk] {
+                sum += (t - best).exp();
+            }
+            total += best + sum.ln();
+        }
+        total
+    }
+
+    /// The posterior of each kept Gaussian of `senone`'s stream `stream` for the frame
+    /// (density index, probability), from the frame's codebook scores.
+    pub fn gaussian_posteriors(&self, senone: usize, stream: usize, fs: &FrameScores) -> Vec<(usize, f64)> {
+        let cb = self.files.mdef.sen_to_ci[senone] as usize;
+        let nd = self.files.shape.n_density;
+        let ns = fs.n_stream;
+        let k = fs.top_n;
+        let w = &self.files.mixture_weights[(senone * ns + stream) * nd..(senone * ns + stream + 1) * nd];
+        let slot = (cb * ns + stream) * k;
+        let terms: Vec<(usize, f64)> = (0..k)
+            .map(|j| {
+                let g = fs.index[slot + j] as usize;
+                (g, (w[g] + fs.score[slot + j]) as f64)
+            })
+            .filter(|(_, v)| v.is_finite())
+            .collect();
+        let best = terms.iter().map(|t| t.1).fold(f64::NEG_INFINITY, f64::max);
+        let sum: f64 = terms.iter().map(|t| (t.1 - best).exp()).sum();
+        terms
+            .into_iter()
+            .map(|(g, v)| (g, (v - best).exp() / sum))
+            .collect()
+    }
+
+    /// The model's base phone id for one of our phones (`sil`/`sp` → `SIL`).
+    pub fn ci_of(&self, p: Phone) -> usize {
+        let name = if p.is_silence() {
+            "SIL".to_string()
+        } else {
+            p.name().to_ascii_uppercase()
+        };
+        self.files
+            .mdef
+            .ci_id(&name)
+            .unwrap_or(self.files.mdef.sil)
+    }
+
+    /// The model phone for `base` between `left` and `right` (base ids) at `pos`.
+    pub fn phone_in_context(&self, base: usize, left: usize, right: usize, pos: WordPos) -> usize {
+        self.files.mdef.triphone(base, left, right, pos)
+    }
+}
+
+/// ln N(x; μ, σ²) of every density of a block (into the scratch `out`), and the best `k`
+/// of them (see [`top_k`]).
+fn gaussian_scores(x: &[f32], b: &Block, nd: usize, out: &mut [f32], idx: &mut [u16], score: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has the features the function was compiled for.
+            unsafe { gaussian_scores_avx2(x, b, nd, out, idx, score) };
+            return;
+        }
+    }
+    gaussian_scores_portable(x, b, nd, out);
+    top_k(out, idx, score);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn gaussian_scores_avx2(x: &[f32], b: &Block, nd: usize, out: &mut [f32], idx: &mut [u16], score: &mut [f32]) {
+    gaussian_scores_portable(x, b, nd, out);
+    top_k(out, idx, score);
+}
+
+/// Thirty-two densities at a time, their sums kept in registers across the dimensions.
+#[inline(always)]
+fn gaussian_scores_portable(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
+    const W: usize = 32;
+    let chunks = nd / W;
+    for c in 0..chunks {
+        let g0 = c * W;
+        let mut a = [0f32; W];
+        a.copy_from_slice(&b.log_norm[g0..g0 + W]);
+        for (d, &xd) in x.iter().enumerate() {
+            let i = d * nd + g0;
+            let (Some(m), Some(p)) = (
+                b.means.get(i..i + W).and_then(|s| <&[f32; W]>::try_from(s).ok()),
+                b.half_precision.get(i..i + W).and_then(|s| <&[f32; W]>::try_from(s).ok()),
+            ) else {
+                continue;
+            };
+            for j in 0..W {
+                let diff = xd - m[j];
+                a[j] -= diff * diff * p[j];
+            }
+        }
+        out[g0..g0 + W].copy_from_slice(&a);
+    }
+    for g in chunks * W..nd {
+        let mut a = b.log_norm[g];
+        for (d, &xd) in x.iter().enumerate() {
+            let diff = xd - b.means[d * nd + g];
+            a -= diff * diff * b.half_precision[d * nd + g];
+        }
+        out[g] = a;
+    }
+}
+
+/// The largest value and its index, lane by lane so the compiler vectorises it (scores are
+/// never NaN).
+#[inline(always)]
+fn argmax(v: &[f32]) -> (f32, usize) {
+    let mut lanes = [f32::NEG_INFINITY; 8];
+    let mut at = [0u32; 8];
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    for (ci, c) in chunks.enumerate() {
+        let base = (ci * 8) as u32;
+        for j in 0..8 {
+            let better = c[j] > lanes[j];
+            lanes[j] = if better { c[j] } else { lanes[j] };
+            at[j] = if better { base + j as u32 } else { at[j] };
+        }
+    }
+    let mut m = (f32::NEG_INFINITY, 0usize);
+    for j in 0..8 {
+        if lanes[j] > m.0 {
+            m = (lanes[j], at[j] as usize);
+        }
+    }
+    let start = v.len() - rest.len();
+    for (i, &x) in rest.iter().enumerate() {
+        if x > m.0 {
+            m = (x, start + i);
+        }
+    }
+    m
+}
+
+/// Gaussians further than this (nats) below a block's best are left out of its top list:
+/// their share of any mixture is below e^-20.
+const TOP_SPAN_NATS: f32 = 20.0;
+
+/// The `k` largest values of `v` (indices and values), best first; values more than
+/// `TOP_SPAN_NATS` below the best are dropped (their slots hold −∞). `v` is used as scratch.
+#[inline(always)]
+fn top_k(v: &mut [f32], idx: &mut [u16], score: &mut [f32]) {
+    let mut floor = f32::NEG_INFINITY;
+    for j in 0..idx.len() {
+        let (m, i) = argmax(v);
+        if j == 0 {
+            floor = m - TOP_SPAN_NATS;
+        }
+        if m < floor || m == f32::NEG_INFINITY {
+            for r in j..idx.len() {
+                score[r] = f32::NEG_INFINITY;
+                idx[r] = 0;
+            }
+            return;
+        }
+        score[j] = m;
+        idx[j] = i as u16;
+        v[i] = f32::NEG_INFINITY;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn top_k_keeps_the_best_in_order() {
+        let mut v = [0.5, 3.0, -1.0, 2.0, 7.0, 2.5];
+        let mut idx = [0u16; 3];
+        let mut sc = [0f32; 3];
+        top_k(&mut v, &mut idx, &mut sc);
+        assert_eq!(idx, [4, 1, 5]);
+        assert_eq!(sc, [7.0, 3.0, 2.5]);
+    }
+}

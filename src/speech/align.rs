@@ -1,0 +1,428 @@
+//! Forced alignment: a transcript's words (every dictionary pronunciation, letter-to-sound for
+//! the rest) aligned to speech audio, giving phone and word times with scores.
+
+use super::acoustic::AcousticModel;
+use super::adapt::{adapt_means, path_senones, AdaptStats};
+use super::audio;
+use super::features::FrontEnd;
+use super::graph::{NodeKind, PhoneGraph, WordChoice};
+use super::viterbi::{best_path, SearchError, SearchOptions};
+use super::SpeechError;
+use crate::media::Audio;
+use crate::phonetics::frontend::{spell_numbers, tokenize};
+use crate::phonetics::{Alignment, Frontend, Phone, Segment, WordSpan};
+
+/// The yardstick gap (nats per frame) at which confidence is ½: on the shipped recordings a
+/// matching transcript falls 0.4–1.2 nats below the yardstick, another sentence's 4–9.
+pub const CONFIDENCE_MIDPOINT_NATS: f64 = 2.5;
+/// How quickly confidence falls around the midpoint (nats).
+pub const CONFIDENCE_WIDTH_NATS: f64 = 0.5;
+
+/// Confidence (0–1) of an alignment whose states fall `gap` nats per frame below the
+/// yardstick.
+pub fn confidence_of_gap(gap: f64) -> f64 {
+    1.0 / (1.0 + ((gap - CONFIDENCE_MIDPOINT_NATS) / CONFIDENCE_WIDTH_NATS).exp())
+}
+
+/// How to align.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlignOptions {
+    pub search: SearchOptions,
+    /// Passes of self-adaptation: align, adapt the means to this recording, align again.
+    pub self_adapt_passes: usize,
+    /// MAP prior weight (frames) for self-adaptation.
+    pub self_adapt_tau: f64,
+    /// Frame grids, each shifted by a fraction of a frame, whose boundaries are averaged.
+    pub subframe_passes: usize,
+}
+
+impl Default for AlignOptions {
+    fn default() -> Self {
+        AlignOptions {
+            search: SearchOptions::default(),
+            self_adapt_passes: 0,
+            self_adapt_tau: 50.0,
+            subframe_passes: 1,
+        }
+    }
+}
+
+/// One aligned phone with its score.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhoneScore {
+    pub phone: Phone,
+    pub start_s: f64,
+    pub end_s: f64,
+    /// The word it belongs to (index into the result's words), `None` for silence.
+    pub word: Option<usize>,
+    /// Mean acoustic ln likelihood per 10 ms of its frames.
+    pub log_likelihood_per_frame: f64,
+}
+
+/// What forced alignment found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AlignResult {
+    /// Phones (with `sil`/`sp` where the talker paused) and word spans, tiling the audio.
+    pub alignment: Alignment,
+    pub phones: Vec<PhoneScore>,
+    /// The words aligned, as spoken (numbers spelled out, lower case).
+    pub words: Vec<String>,
+    /// Words whose pronunciation came from letter-to-sound.
+    pub letter_to_sound: Vec<String>,
+    /// Tokens of the text that had nothing to say (no letters or digits).
+    pub skipped: Vec<String>,
+    /// Mean acoustic ln likelihood per 10 ms over the utterance.
+    pub log_likelihood_per_frame: f64,
+    /// The yardstick: mean ln likelihood per 10 ms of the best base-phone state of each
+    /// frame, whatever the text (on a sample of frames).
+    pub free_log_likelihood_per_frame: f64,
+    /// How far (nats per frame) the aligned states fall below the yardstick.
+    pub yardstick_gap_nats: f64,
+    /// How well the transcript explains the audio, 0–1 ([`confidence_of_gap`]); below ½ the
+    /// text most likely does not match the audio.
+    pub confidence: f64,
+    /// The half second where the transcript fits the audio worst (start, end in seconds).
+    pub worst_s: (f64, f64),
+    pub duration_s: f64,
+}
+
+/// The words of `text` with their pronunciations, and the tokens that had none.
+pub fn words_of_text(text: &str, fe: &Frontend) -> (Vec<WordChoice>, Vec<String>, Vec<String>) {
+    let mut words = Vec::new();
+    let mut g2p = Vec::new();
+    let mut skipped = Vec::new();
+    for (token, _) in tokenize(text) {
+        for w in spell_numbers(&token) {
+            match fe.word_prons(&w) {
+                Some((prons, from_g2p)) => {
+                    let prons: Vec<Vec<Phone>> = prons
+                        .into_iter()
+                        .map(|p| p.phones.into_iter().filter(|p| !p.is_silence()).collect())
+                        .filter(|p: &Vec<Phone>| !p.is_empty())
+                        .collect();
+                    if prons.is_empty() {
+                        skipped.push(w);
+                        continue;
+                    }
+                    if from_g2p {
+                        g2p.push(w.to_lowercase());
+                    }
+                    words.push(WordChoice {
+                        text: w.to_lowercase(),
+                        prons,
+                    });
+                }
+                None => skipped.push(w),
+            }
+        }
+    }
+    (words, g2p, skipped)
+}
+
+/// Aligns transcripts to audio with one acoustic model.
+#[derive(Debug)]
+pub struct Aligner {
+    pub model: AcousticModel,
+    front: FrontEnd,
+    pub options: AlignOptions,
+}
+
+impl Aligner {
+    pub fn new(model: AcousticModel, options: AlignOptions) -> Aligner {
+        let front = model.front_end();
+        Aligner {
+            model,
+            front,
+            options,
+        }
+    }
+
+    /// Aligns `text` to `audio` (named `name` in messages).
+    pub fn align_text(
+        &self,
+        audio: &Audio,
+        text: &str,
+        fe: &Frontend,
+        name: &str,
+    ) -> Result<AlignResult, SpeechError> {
+        let (words, g2p, skipped) = words_of_text(text, fe);
+        if words.is_empty() {
+            return Err(SpeechError::NoWords {
+                text: text.to_string(),
+            });
+        }
+        let mut r = self.align_words(audio, &words, name)?;
+        r.letter_to_sound = g2p;
+        r.skipped = skipped;
+        Ok(r)
+    }
+
+    /// Aligns `words` to `audio` and returns the adaptation statistics of the aligned frames.
+    pub fn align_for_adaptation(
+        &self,
+        audio: &Audio,
+        words: &[WordChoice],
+        name: &str,
+    ) -> Result<AdaptStats, SpeechError> {
+        audio::check(audio, name)?;
+        let rate = self.model.files.params.sample_rate_hz as u32;
+        let audio = audio::resample(audio, rate);
+        let feats = self.front.features(&audio.samples);
+        let graph = PhoneGraph::for_words(words, &self.model);
+        let opts = SearchOptions {
+            frame_factor: 1,
+            ..self.options.search.clone()
+        };
+        let (path, _) = best_path(&graph, &self.model, &feats, &opts).map_err(|source| {
+            SpeechError::Search {
+                path: name.to_string(),
+                duration_s: audio.duration_s(),
+                source,
+            }
+        })?;
+        let senones = path_senones(&graph, &self.model, &feats, &path);
+        let mut stats = AdaptStats::new(&self.model);
+        stats.accumulate(&self.model, &feats, &senones, 1);
+        Ok(stats)
+    }
+
+    /// Aligns `words` (in order, each with its pronunciations) to `audio`.
+    pub fn align_words(
+        &self,
+        audio: &Audio,
+        words: &[WordChoice],
+        name: &str,
+    ) -> Result<AlignResult, SpeechError> {
+        audio::check(audio, name)?;
+        audio::check_not_silent(audio, name)?;
+        let rate = self.model.files.params.sample_rate_hz as u32;
+        let audio = audio::resample(audio, rate);
+        let factor = self.options.search.frame_factor.max(1);
+        let feats = self.front.features_oversampled(&audio.samples, factor);
+        let graph = PhoneGraph::for_words(words, &self.model);
+        // The beam can cut every path that reaches the end in time; widen it before giving up.
+        let search = |model: &AcousticModel| {
+            let mut opts = self.options.search.clone();
+            let mut last = None;
+            for widen in [1.0f32, 3.0, f32::INFINITY] {
+                opts.beam = self.options.search.beam * widen;
+                match best_path(&graph, model, &feats, &opts) {
+                    Ok(r) => return Ok(r),
+                    Err(e @ SearchError::TooShort { .. }) => {
+                        last = Some(e);
+                        break;
+                    }
+                    Err(e) => last = Some(e),
+                }
+            }
+            Err(SpeechError::Search {
+                path: name.to_string(),
+                duration_s: audio.duration_s(),
+                source: last.expect("at least one search ran"),
+            })
+        };
+        let (mut path, _) = search(&self.model)?;
+        let mut adapted: Option<AcousticModel> = None;
+        for _ in 0..self.options.self_adapt_passes {
+            let model = adapted.as_ref().unwrap_or(&self.model);
+            let senones = path_senones(&graph, model, &feats, &path);
+            let mut stats = AdaptStats::new(model);
+            stats.accumulate(model, &feats, &senones, factor);
+            let mut m = self.model.clone();
+            adapt_means(&mut m, &stats, self.options.self_adapt_tau);
+            path = search(&m)?.0;
+            adapted = Some(m);
+        }
+        let duration_s = audio.duration_s();
+        let shift_s = 1.0 / feats.frame_rate_hz;
+        // A boundary before frame k sits half a shift before that frame's window centre.
+        let boundary = |k: usize| -> f64 {
+            if k == 0 {
+                0.0
+            } else if k >= feats.n_frames() {
+                duration_s
+            } else {
+                (feats.first_centre_s + (k as f64 - 0.5) * shift_s).clamp(0.0, duration_s)
+            }
+        };
+        // Boundary times of the path: at the frame grid, then averaged over grids shifted by
+        // fractions of a frame (the same phones, re-aligned on each).
+        let mut bounds: Vec<f64> = path.iter().map(|p| boundary(p.start)).collect();
+        bounds.push(duration_s);
+        let k = self.options.subframe_passes.max(1);
+        if k > 1 && path.len() > 1 {
+            let model = adapted.as_ref().unwrap_or(&self.model);
+            let line = linear_graph(&graph, &path);
+            let shift = self.model.files.params.frame_shift() / factor;
+            let mut sums = bounds.clone();
+            let mut counts = vec![1usize; bounds.len()];
+            for o in 1..k {
+                let skip = o * shift / k;
+                if skip >= audio.samples.len() {
+                    break;
+                }
+                let f = self.front.features_oversampled(&audio.samples[skip..], factor);
+                let Ok((p2, _)) = best_path(&line, model, &f, &self.options.search) else {
+                    continue;
+                };
+                if p2.len() != path.len() {
+                    continue;
+                }
+                let off = skip as f64 / rate as f64;
+                for (i, q) in p2.iter().enumerate().skip(1) {
+                    let b = f.first_centre_s + (q.start as f64 - 0.5) / f.frame_rate_hz + off;
+                    sums[i] += b;
+                    counts[i] += 1;
+                }
+            }
+            for i in 1..path.len() {
+                bounds[i] = (sums[i] / counts[i] as f64).clamp(0.0, duration_s);
+            }
+            for i in 1..bounds.len() {
+                if bounds[i] < bounds[i - 1] {
+                    bounds[i] = bounds[i - 1];
+                }
+            }
+        }
+        let mut phones = Vec::with_capacity(path.len());
+        let mut segments = Vec::with_capacity(path.len());
+        let mut spans: Vec<WordSpan> = Vec::new();
+        let mut total_acoustic = 0f64;
+        for (i, p) in path.iter().enumerate() {
+            let node = &graph.nodes[p.node as usize];
+            let (start_s, end_s) = (bounds[i], bounds[i + 1]);
+            let frames = (p.end - p.start).max(1) as f64 / factor as f64;
+            total_acoustic += p.acoustic as f64 / factor as f64;
+            let word = match node.kind {
+                NodeKind::Phone { word, .. } => Some(word as usize),
+                NodeKind::Silence { .. } => None,
+            };
+            if end_s <= start_s {
+                continue;
+            }
+            if let Some(w) = word {
+                match spans.last_mut() {
+                    Some(s) if s.text == words[w].text && s.end_segment == segments.len() && is_same_word(&phones, w) => {
+                        s.end_segment += 1
+                    }
+                    _ => spans.push(WordSpan {
+                        text: words[w].text.clone(),
+                        first_segment: segments.len(),
+                        end_segment: segments.len() + 1,
+                    }),
+                }
+            }
+            phones.push(PhoneScore {
+                phone: node.phone,
+                start_s,
+                end_s,
+                word,
+                log_likelihood_per_frame: p.acoustic as f64 / factor as f64 / frames,
+            });
+            segments.push(Segment {
+                phone: node.phone,
+                start_s,
+                end_s,
+            });
+        }
+        let mut alignment = Alignment::new(segments);
+        alignment.words = spans;
+        let n10 = feats.n_frames() as f64 / factor as f64;
+        let model = adapted.as_ref().unwrap_or(&self.model);
+        let (gap, free_per_frame, worst_s) = yardstick_gap(model, &feats, &graph, &path, factor);
+
+        Ok(AlignResult {
+            alignment,
+            phones,
+            words: words.iter().map(|w| w.text.clone()).collect(),
+            letter_to_sound: Vec::new(),
+            skipped: Vec::new(),
+            log_likelihood_per_frame: total_acoustic / n10.max(1.0),
+            free_log_likelihood_per_frame: free_per_frame,
+            confidence: confidence_of_gap(gap),
+            yardstick_gap_nats: gap,
+            worst_s,
+            duration_s,
+        })
+    }
+}
+
+/// Frames (at the model's rate) between the frames the yardstick looks at.
+const YARDSTICK_STRIDE: usize = 4;
+
+/// How far, in nats per frame, the aligned states score below the best base-phone state on
+/// a sample of frames, and the yardstick's own mean.
+fn yardstick_gap(
+    am: &AcousticModel,
+    feats: &super::features::Features,
+    graph: &PhoneGraph,
+    path: &[super::viterbi::PathPhone],
+    factor: usize,
+) -> (f64, f64, (f64, f64)) {
+    let senones = path_senones(graph, am, feats, path);
+    let n_ci_sen = am.files.mdef.n_ci_sen;
+    let mut fs = am.new_frame_scores();
+    let (mut gap, mut best_sum, mut n) = (0f64, 0f64, 0usize);
+    let mut samples = Vec::new();
+    for t in (0..feats.n_frames()).step_by(YARDSTICK_STRIDE * factor.max(1)) {
+        am.score_frame(feats.frame(t), |_| true, &mut fs);
+        let forced = am.senone_score(senones[t] as usize, &fs) as f64;
+        let best = (0..n_ci_sen)
+            .map(|s| am.senone_score(s, &fs) as f64)
+            .fold(forced, f64::max);
+        gap += best - forced;
+        best_sum += best;
+        n += 1;
+        samples.push((feats.first_centre_s + t as f64 / feats.frame_rate_hz, best - forced));
+    }
+    let n = n.max(1) as f64;
+    (gap / n, best_sum / n, worst_window(&samples, WORST_WINDOW_S))
+}
+
+/// Length of the stretch reported as fitting the transcript worst.
+const WORST_WINDOW_S: f64 = 0.5;
+
+/// The `len_s` stretch of `(time, gap)` samples with the largest mean gap: (start, end).
+fn worst_window(samples: &[(f64, f64)], len_s: f64) -> (f64, f64) {
+    let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
+    let mut j = 0;
+    let mut sum = 0.0;
+    for i in 0..samples.len() {
+        while j < samples.len() && samples[j].0 < samples[i].0 + len_s {
+            sum += samples[j].1;
+            j += 1;
+        }
+        let mean = sum / (j - i) as f64;
+        if mean > best.0 {
+            best = (mean, samples[i].0, samples[j - 1].0);
+        }
+        sum -= samples[i].1;
+    }
+    (best.1, best.2)
+}
+
+/// The graph of one path's nodes in a row.
+fn linear_graph(graph: &PhoneGraph, path: &[super::viterbi::PathPhone]) -> PhoneGraph {
+    let n = path.len();
+    let nodes = path
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let mut node = graph.nodes[p.node as usize].clone();
+            node.next = if i + 1 < n { vec![(i + 1) as u32] } else { vec![] };
+            node.next_weight.clear();
+            node
+        })
+        .collect();
+    let mut finals = vec![false; n];
+    finals[n - 1] = true;
+    PhoneGraph {
+        nodes,
+        starts: vec![0],
+        finals,
+    }
+}
+
+fn is_same_word(phones: &[PhoneScore], w: usize) -> bool {
+    phones.last().is_some_and(|p| p.word == Some(w))
+}

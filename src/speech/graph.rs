@@ -1,0 +1,330 @@
+//! The alignment graph: the words of a transcript, each with its alternative pronunciations,
+//! optional silence between words and at both ends, expanded into context-dependent phones
+//! (a node a triphone in its word position; a word's first and last phones copied once for
+//! each phone that can precede or follow them).
+
+use super::acoustic::AcousticModel;
+use super::sphinx::WordPos;
+use crate::phonetics::Phone;
+use std::collections::HashMap;
+
+/// A word to align and the ways it may be said.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WordChoice {
+    pub text: String,
+    /// Alternative pronunciations (phones without pauses), at least one, none empty.
+    pub prons: Vec<Vec<Phone>>,
+}
+
+/// What a node of the graph stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeKind {
+    /// Phone `index` of pronunciation `pron` of word `word`.
+    Phone { word: u32, pron: u16, index: u16 },
+    /// Silence before word `before` (`before == n_words` after the last word).
+    Silence { before: u32 },
+}
+
+/// One HMM of the graph.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    /// The phone written to the alignment.
+    pub phone: Phone,
+    /// The acoustic model's phone (a triphone where it has one).
+    pub model_phone: u32,
+    pub kind: NodeKind,
+    /// Nodes that may follow this one.
+    pub next: Vec<u32>,
+    /// ln weight of each move in `next` (a language model's), or empty for none.
+    pub next_weight: Vec<f32>,
+}
+
+/// A graph of phone HMMs with its entry and exit nodes.
+#[derive(Clone, Debug, Default)]
+pub struct PhoneGraph {
+    pub nodes: Vec<Node>,
+    /// Nodes a path may start in.
+    pub starts: Vec<u32>,
+    /// Whether a path may end after each node.
+    pub finals: Vec<bool>,
+}
+
+impl PhoneGraph {
+    /// The graph for `words` in order, with optional silence between words and at both ends.
+    pub fn for_words(words: &[WordChoice], am: &AcousticModel) -> PhoneGraph {
+        let sil = am.files.mdef.sil;
+        let ci = |p: Phone| am.ci_of(p);
+        let n = words.len();
+        let mut g = PhoneGraph::default();
+        // Silence nodes at every junction 0..=n.
+        let sil_nodes: Vec<u32> = (0..=n)
+            .map(|j| {
+                g.push(Node {
+                    phone: if j == 0 || j == n { Phone::Sil } else { Phone::Sp },
+                    model_phone: sil as u32,
+                    kind: NodeKind::Silence { before: j as u32 },
+                    next: Vec::new(),
+                    next_weight: Vec::new(),
+                })
+            })
+            .collect();
+        // Per word: its entry nodes by left context and its exit nodes by right context,
+        // each exit with the phone it ends on.
+        let mut entries: Vec<Vec<(usize, u32, usize)>> = Vec::with_capacity(n); // (left ci, node, first ci)
+        let mut exits: Vec<Vec<(usize, u32, usize)>> = Vec::with_capacity(n); // (right ci, node, last ci)
+        for (w, word) in words.iter().enumerate() {
+            let mut lefts: Vec<usize> = vec![sil];
+            if w > 0 {
+                for p in &words[w - 1].prons {
+                    lefts.push(ci(*p.last().expect("non-empty pronunciation")));
+                }
+            }
+            let mut rights: Vec<usize> = vec![sil];
+            if w + 1 < n {
+                for p in &words[w + 1].prons {
+                    rights.push(ci(p[0]));
+                }
+            }
+            dedup(&mut lefts);
+            dedup(&mut rights);
+            let mut ins = Vec::new();
+            let mut outs = Vec::new();
+            for (k, pron) in word.prons.iter().enumerate() {
+                let cis: Vec<usize> = pron.iter().map(|&p| ci(p)).collect();
+                let m = cis.len();
+                let kind = |index: usize| NodeKind::Phone {
+                    word: w as u32,
+                    pron: k as u16,
+                    index: index as u16,
+                };
+                if m == 1 {
+                    for &l in &lefts {
+                        for &r in &rights {
+                            let pid = am.phone_in_context(cis[0], l, r, WordPos::Single);
+                            let node = g.push(Node {
+                                phone: pron[0],
+                                model_phone: pid as u32,
+                                kind: kind(0),
+                                next: Vec::new(),
+                    next_weight: Vec::new(),
+                            });
+                            ins.push((l, node, cis[0]));
+                            outs.push((r, node, cis[0]));
+                        }
+                    }
+                    continue;
+                }
+                // Inner phones, shared by every entry and exit copy.
+                let inner: Vec<u32> = (1..m - 1)
+                    .map(|i| {
+                        let pid =
+                            am.phone_in_context(cis[i], cis[i - 1], cis[i + 1], WordPos::Internal);
+                        g.push(Node {
+                            phone: pron[i],
+                            model_phone: pid as u32,
+                            kind: kind(i),
+                            next: Vec::new(),
+                    next_weight: Vec::new(),
+                        })
+                    })
+                    .collect();
+                for w2 in inner.windows(2) {
+                    g.nodes[w2[0] as usize].next.push(w2[1]);
+                }
+                let last_copies: Vec<u32> = rights
+                    .iter()
+                    .map(|&r| {
+                        let pid = am.phone_in_context(cis[m - 1], cis[m - 2], r, WordPos::End);
+                        let node = g.push(Node {
+                            phone: pron[m - 1],
+                            model_phone: pid as u32,
+                            kind: kind(m - 1),
+                            next: Vec::new(),
+                    next_weight: Vec::new(),
+                        });
+                        outs.push((r, node, cis[m - 1]));
+                        node
+                    })
+                    .collect();
+                for &l in &lefts {
+                    let pid = am.phone_in_context(cis[0], l, cis[1], WordPos::Begin);
+                    let node = g.push(Node {
+                        phone: pron[0],
+                        model_phone: pid as u32,
+                        kind: kind(0),
+                        next: Vec::new(),
+                    next_weight: Vec::new(),
+                    });
+                    ins.push((l, node, cis[0]));
+                    if let Some(&first_inner) = inner.first() {
+                        g.nodes[node as usize].next.push(first_inner);
+                    } else {
+                        g.nodes[node as usize].next.extend(&last_copies);
+                    }
+                }
+                if let Some(&last_inner) = inner.last() {
+                    g.nodes[last_inner as usize].next.extend(&last_copies);
+                }
+            }
+            entries.push(ins);
+            exits.push(outs);
+        }
+        // Junctions.
+        for j in 0..=n {
+            let s = sil_nodes[j];
+            if j < n {
+                // Silence → the next word's entries that follow silence.
+                let to: Vec<u32> = entries[j]
+                    .iter()
+                    .filter(|(l, _, _)| *l == sil)
+                    .map(|e| e.1)
+                    .collect();
+                g.nodes[s as usize].next.extend(&to);
+                if j == 0 {
+                    g.starts.push(s);
+                    g.starts.extend(&to);
+                }
+            }
+            if j > 0 {
+                for &(r, node, last) in &exits[j - 1] {
+                    if r == sil {
+                        g.nodes[node as usize].next.push(s);
+                        continue;
+                    }
+                    // Straight into the next word, through the copy that expects `last`.
+                    let to: Vec<u32> = entries[j]
+                        .iter()
+                        .filter(|(l, _, first)| *l == last && *first == r)
+                        .map(|e| e.1)
+                        .collect();
+                    g.nodes[node as usize].next.extend(to);
+                }
+            }
+        }
+        g.finals = vec![false; g.nodes.len()];
+        g.finals[sil_nodes[n] as usize] = true;
+        if n > 0 {
+            for &(r, node, _) in &exits[n - 1] {
+                if r == sil {
+                    g.finals[node as usize] = true;
+                }
+            }
+        } else {
+            g.starts.push(sil_nodes[0]);
+        }
+        for node in &mut g.nodes {
+            dedup(&mut node.next);
+        }
+        g
+    }
+
+    fn push(&mut self, n: Node) -> u32 {
+        self.nodes.push(n);
+        (self.nodes.len() - 1) as u32
+    }
+
+    /// Fewest frames any path through the graph needs (each HMM state emits at least once).
+    pub fn min_frames(&self, states_per_node: usize) -> usize {
+        // Shortest path in nodes from a start to a final node (the graph is acyclic).
+        let n = self.nodes.len();
+        let mut dist = vec![usize::MAX; n];
+        let mut queue = std::collections::VecDeque::new();
+        for &s in &self.starts {
+            dist[s as usize] = 1;
+            queue.push_back(s);
+        }
+        while let Some(u) = queue.pop_front() {
+            let d = dist[u as usize];
+            for &v in &self.nodes[u as usize].next {
+                if dist[v as usize] == usize::MAX {
+                    dist[v as usize] = d + 1;
+                    queue.push_back(v);
+                }
+            }
+        }
+        (0..n)
+            .filter(|&i| self.finals[i])
+            .map(|i| dist[i])
+            .min()
+            .unwrap_or(usize::MAX)
+            .saturating_mul(states_per_node)
+    }
+}
+
+fn dedup<T: Ord + Copy + std::hash::Hash>(v: &mut Vec<T>) {
+    let mut seen = HashMap::new();
+    v.retain(|x| seen.insert(*x, ()).is_none());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::OnceLock;
+
+    pub(crate) fn am() -> &'static AcousticModel {
+        static AM: OnceLock<AcousticModel> = OnceLock::new();
+        AM.get_or_init(AcousticModel::builtin)
+    }
+
+    fn word(text: &str, prons: &[&[Phone]]) -> WordChoice {
+        WordChoice {
+            text: text.into(),
+            prons: prons.iter().map(|p| p.to_vec()).collect(),
+        }
+    }
+
+    /// Every path's phone sequence (small graphs only).
+    fn paths(g: &PhoneGraph) -> Vec<Vec<Phone>> {
+        fn walk(g: &PhoneGraph, n: u32, cur: &mut Vec<Phone>, out: &mut Vec<Vec<Phone>>) {
+            cur.push(g.nodes[n as usize].phone);
+            if g.finals[n as usize] {
+                out.push(cur.clone());
+            }
+            for &m in &g.nodes[n as usize].next {
+                walk(g, m, cur, out);
+            }
+            cur.pop();
+        }
+        let mut out = Vec::new();
+        for &s in &g.starts {
+            walk(g, s, &mut Vec::new(), &mut out);
+        }
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    #[test]
+    fn optional_silence_and_alternatives_give_every_path() {
+        use Phone::*;
+        let words = [
+            word("the", &[&[Dh, Ah], &[Dh, Iy]]),
+            word("boy", &[&[B, Oy]]),
+        ];
+        let g = PhoneGraph::for_words(&words, am());
+        let p = paths(&g);
+        // 2 pronunciations × silence or not at 3 junctions = 16 paths.
+        assert_eq!(p.len(), 16, "{p:?}");
+        assert!(p.contains(&vec![Dh, Ah, B, Oy]));
+        assert!(p.contains(&vec![Sil, Dh, Iy, Sp, B, Oy, Sil]));
+        assert_eq!(g.min_frames(3), 4 * 3);
+    }
+
+    #[test]
+    fn word_edges_take_triphones_of_their_neighbours() {
+        use Phone::*;
+        let words = [word("a", &[&[Ah]]), word("cat", &[&[K, Ae, T]])];
+        let g = PhoneGraph::for_words(&words, am());
+        let mdef = &am().files.mdef;
+        // Some node for "a" is a context-dependent phone (not the base AH).
+        assert!(g
+            .nodes
+            .iter()
+            .any(|n| n.phone == Ah && !mdef.is_ci(n.model_phone as usize)));
+        // Every path is a valid sequence.
+        for p in paths(&g) {
+            let core: Vec<Phone> = p.into_iter().filter(|p| !p.is_silence()).collect();
+            assert_eq!(core, vec![Ah, K, Ae, T]);
+        }
+    }
+}

@@ -1,0 +1,300 @@
+//! The binary model definition (`mdef`, "BMDF"): the base phones, every triphone with its
+//! word position, and the senone sequence and transition matrix of each.
+
+use super::ModelFileError;
+use std::collections::HashMap;
+
+const NATIVE: u32 = 0x4644_4d42; // "BMDF" read little-endian
+const FORMAT_VERSION: u32 = 1;
+
+/// Where a phone sits in its word, as the triphone table distinguishes it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum WordPos {
+    Internal = 0,
+    Begin = 1,
+    End = 2,
+    Single = 3,
+}
+
+impl WordPos {
+    pub(crate) const ALL: [WordPos; 4] = [
+        WordPos::Internal,
+        WordPos::Begin,
+        WordPos::End,
+        WordPos::Single,
+    ];
+}
+
+/// One phone of the table: its senone sequence and transition matrix.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PhoneEntry {
+    pub ssid: u32,
+    pub tmat: u32,
+}
+
+/// The model definition.
+#[derive(Clone, Debug)]
+pub struct Mdef {
+    /// Base (context-independent) phone names, in id order (`AA`, …, `SIL`, `+NSN+`, …).
+    pub ci_names: Vec<String>,
+    /// Whether each base phone is a filler (silence, noise).
+    pub ci_filler: Vec<bool>,
+    /// Every phone: base phones first, then triphones.
+    pub phones: Vec<PhoneEntry>,
+    /// Emitting states per phone.
+    pub n_emit_state: usize,
+    /// Senone ids of each senone sequence, `n_emit_state` a sequence.
+    pub sseq: Vec<u16>,
+    pub n_sen: usize,
+    pub n_ci_sen: usize,
+    pub n_tmat: usize,
+    /// Base phone id of silence.
+    pub sil: usize,
+    /// The base phone each senone belongs to (its Gaussian codebook in a PTM model).
+    pub sen_to_ci: Vec<u16>,
+    triphones: HashMap<u32, u32>,
+}
+
+fn key(base: usize, left: usize, right: usize, pos: WordPos) -> u32 {
+    (pos as u32) << 24 | (base as u32) << 16 | (left as u32) << 8 | right as u32
+}
+
+struct Cursor<'a> {
+    b: &'a [u8],
+    pos: usize,
+    file: &'a str,
+}
+
+impl Cursor<'_> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&[u8], ModelFileError> {
+        let end = self.pos.checked_add(n).filter(|&e| e <= self.b.len());
+        match end {
+            Some(e) => {
+                let s = &self.b[self.pos..e];
+                self.pos = e;
+                Ok(s)
+            }
+            None => Err(ModelFileError::new(
+                self.file,
+                format!("truncated at byte {} ({what})", self.pos),
+            )),
+        }
+    }
+    fn u32(&mut self, what: &str) -> Result<u32, ModelFileError> {
+        let s = self.take(4, what)?;
+        Ok(u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+    }
+    fn count(&mut self, what: &str, max: usize) -> Result<usize, ModelFileError> {
+        let v = self.u32(what)? as i32;
+        if v < 0 || v as usize > max {
+            return Err(ModelFileError::new(
+                self.file,
+                format!("{what} is {v}, expected 0 to {max}"),
+            ));
+        }
+        Ok(v as usize)
+    }
+}
+
+impl Mdef {
+    /// Reads a little-endian binary mdef.
+    pub fn parse(bytes: &[u8], file: &str) -> Result<Mdef, ModelFileError> {
+        let err = |m: String| ModelFileError::new(file, m);
+        let mut c = Cursor {
+            b: bytes,
+            pos: 0,
+            file,
+        };
+        let magic = c.u32("magic")?;
+        if magic != NATIVE {
+            return Err(err(if magic.swap_bytes() == NATIVE {
+                "big-endian binary mdef files are not supported".into()
+            } else {
+                "not a binary Sphinx model definition (no BMDF mark); text mdef files are not read"
+                    .into()
+            }));
+        }
+        let version = c.u32("version")?;
+        if version > FORMAT_VERSION {
+            return Err(err(format!(
+                "mdef format version {version}, this build reads version {FORMAT_VERSION}"
+            )));
+        }
+        let hdr_len = c.count("header length", 1 << 20)?;
+        c.take(hdr_len, "format description")?;
+        let n_ci = c.count("base phone count", 255)?;
+        let n_phone = c.count("phone count", 1 << 24)?;
+        let n_emit_state = c.count("emitting states", 16)?;
+        let n_ci_sen = c.count("base senone count", 1 << 16)?;
+        let n_sen = c.count("senone count", 1 << 16)?;
+        let n_tmat = c.count("transition matrix count", 1 << 16)?;
+        let n_sseq = c.count("senone sequence count", 1 << 24)?;
+        let _n_ctx = c.count("context width", 8)?;
+        let n_cd_tree = c.count("tree node count", 1 << 26)?;
+        let sil_field = c.u32("silence id")?;
+        if n_emit_state == 0 {
+            return Err(err(
+                "phones with different state counts are not supported".into(),
+            ));
+        }
+        if n_ci == 0 || n_phone < n_ci {
+            return Err(err(format!(
+                "{n_phone} phones for {n_ci} base phones"
+            )));
+        }
+        let names_start = c.pos;
+        let mut ci_names = Vec::with_capacity(n_ci);
+        for i in 0..n_ci {
+            let rest = &bytes[c.pos.min(bytes.len())..];
+            let end = rest
+                .iter()
+                .position(|&b| b == 0)
+                .ok_or_else(|| err(format!("truncated in the name of base phone {i}")))?;
+            ci_names.push(String::from_utf8_lossy(&rest[..end]).into_owned());
+            c.pos += end + 1;
+        }
+        let rel = c.pos - names_start;
+        c.pos = names_start + ((rel + 3) & !3);
+        c.take(n_cd_tree.saturating_mul(8), "triphone tree")?;
+        let mut phones = Vec::with_capacity(n_phone);
+        let mut info = Vec::with_capacity(n_phone);
+        let table = c.take(n_phone.saturating_mul(12), "phone table")?;
+        for e in table.chunks_exact(12) {
+            let ssid = u32::from_le_bytes([e[0], e[1], e[2], e[3]]);
+            let tmat = u32::from_le_bytes([e[4], e[5], e[6], e[7]]);
+            phones.push(PhoneEntry { ssid, tmat });
+            info.push([e[8], e[9], e[10], e[11]]);
+        }
+        let sseq_size = c.count("senone sequence table size", 1 << 28)?;
+        if sseq_size != n_sseq * n_emit_state {
+            return Err(err(format!(
+                "senone sequence table holds {sseq_size} ids, expected {n_sseq} × {n_emit_state}"
+            )));
+        }
+        let raw = c.take(sseq_size * 2, "senone sequences")?;
+        let sseq: Vec<u16> = raw
+            .chunks_exact(2)
+            .map(|b| u16::from_le_bytes([b[0], b[1]]))
+            .collect();
+        if let Some(bad) = sseq.iter().find(|&&s| s as usize >= n_sen) {
+            return Err(err(format!("senone id {bad} out of range (n_sen {n_sen})")));
+        }
+        for (i, p) in phones.iter().enumerate() {
+            if p.ssid as usize >= n_sseq || p.tmat as usize >= n_tmat {
+                return Err(err(format!(
+                    "phone {i} names senone sequence {} and transition matrix {} (there are {n_sseq} and {n_tmat})",
+                    p.ssid, p.tmat
+                )));
+            }
+        }
+        let ci_filler: Vec<bool> = info[..n_ci].iter().map(|i| i[0] != 0).collect();
+        let mut triphones = HashMap::with_capacity(n_phone - n_ci);
+        for (pid, i) in info.iter().enumerate().skip(n_ci) {
+            let pos = match i[0] {
+                0 => WordPos::Internal,
+                1 => WordPos::Begin,
+                2 => WordPos::End,
+                3 => WordPos::Single,
+                w => return Err(err(format!("phone {pid} has word position {w}"))),
+            };
+            let (b, l, r) = (i[1] as usize, i[2] as usize, i[3] as usize);
+            if b >= n_ci || l >= n_ci || r >= n_ci {
+                return Err(err(format!("phone {pid} has a context outside the base phones")));
+            }
+            triphones.insert(key(b, l, r, pos), pid as u32);
+        }
+        let sil = ci_names
+            .iter()
+            .position(|n| n == "SIL")
+            .unwrap_or(sil_field as usize);
+        if sil >= n_ci {
+            return Err(err("no SIL phone".into()));
+        }
+        // The base phone of each senone, from the sequences that use it (as Sphinx does).
+        let mut sen_to_ci = vec![u16::MAX; n_sen];
+        for (pid, p) in phones.iter().enumerate() {
+            let ci = if pid < n_ci { pid } else { info[pid][1] as usize };
+            for j in 0..n_emit_state {
+                let s = sseq[p.ssid as usize * n_emit_state + j] as usize;
+                if sen_to_ci[s] == u16::MAX {
+                    sen_to_ci[s] = ci as u16;
+                }
+            }
+        }
+        if let Some(s) = sen_to_ci.iter().position(|&c| c == u16::MAX) {
+            return Err(err(format!("senone {s} belongs to no phone")));
+        }
+        Ok(Mdef {
+            ci_names,
+            ci_filler,
+            phones,
+            n_emit_state,
+            sseq,
+            n_sen,
+            n_ci_sen,
+            n_tmat,
+            sil,
+            sen_to_ci,
+            triphones,
+        })
+    }
+
+    /// The id of base phone `name`.
+    pub fn ci_id(&self, name: &str) -> Option<usize> {
+        self.ci_names.iter().position(|n| n == name)
+    }
+
+    /// The senones of phone `pid`, one an emitting state.
+    pub fn senones(&self, pid: usize) -> &[u16] {
+        let s = self.phones[pid].ssid as usize * self.n_emit_state;
+        &self.sseq[s..s + self.n_emit_state]
+    }
+
+    fn exact(&self, base: usize, left: usize, right: usize, pos: WordPos) -> Option<usize> {
+        let map = |p: usize| if self.ci_filler[p] { self.sil } else { p };
+        self.triphones
+            .get(&key(base, map(left), map(right), pos))
+            .map(|&p| p as usize)
+    }
+
+    /// The phone to use for `base` between `left` and `right` at `pos`: the triphone if the
+    /// table has it, else the same triphone at another word position, else with silence for
+    /// a context at a word edge, else the base phone — Sphinx's own back-off order.
+    pub fn triphone(&self, base: usize, left: usize, right: usize, pos: WordPos) -> usize {
+        if self.ci_filler[base] {
+            return base;
+        }
+        if let Some(p) = self.exact(base, left, right, pos) {
+            return p;
+        }
+        if let Some(p) = WordPos::ALL
+            .iter()
+            .filter(|&&q| q != pos)
+            .find_map(|&q| self.exact(base, left, right, q))
+        {
+            return p;
+        }
+        let edge_l = matches!(pos, WordPos::Begin | WordPos::Single);
+        let edge_r = matches!(pos, WordPos::End | WordPos::Single);
+        let l = if self.ci_filler[left] || edge_l { self.sil } else { left };
+        let r = if self.ci_filler[right] || edge_r { self.sil } else { right };
+        if (l, r) != (left, right) {
+            if let Some(p) = self.exact(base, l, r, pos) {
+                return p;
+            }
+            if let Some(p) = WordPos::ALL
+                .iter()
+                .filter(|&&q| q != pos)
+                .find_map(|&q| self.exact(base, l, r, q))
+            {
+                return p;
+            }
+        }
+        base
+    }
+
+    /// Whether phone `pid` is a base phone.
+    pub fn is_ci(&self, pid: usize) -> bool {
+        pid < self.ci_names.len()
+    }
+}

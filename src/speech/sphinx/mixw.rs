@@ -1,0 +1,126 @@
+//! Mixture weights from `sendump`: for every senone and stream, a weight per Gaussian of its
+//! base phone's codebook, stored as 8-bit negated logarithms.
+
+use super::ModelFileError;
+
+/// ln of Sphinx's log base (1.0001) times 2^10: one quantisation step of `sendump`, in nats.
+pub const SENDUMP_STEP_NATS: f32 = 0.102_394_88;
+
+struct Cursor<'a> {
+    b: &'a [u8],
+    pos: usize,
+    file: &'a str,
+}
+
+impl Cursor<'_> {
+    fn i32(&mut self, what: &str) -> Result<i32, ModelFileError> {
+        let s = self.b.get(self.pos..self.pos + 4).ok_or_else(|| {
+            ModelFileError::new(self.file, format!("truncated at byte {} ({what})", self.pos))
+        })?;
+        self.pos += 4;
+        Ok(i32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+    }
+    fn string(&mut self, n: usize, what: &str, terminated: bool) -> Result<String, ModelFileError> {
+        let s = self.b.get(self.pos..self.pos + n).ok_or_else(|| {
+            ModelFileError::new(self.file, format!("truncated at byte {} ({what})", self.pos))
+        })?;
+        self.pos += n;
+        if terminated && s.last() != Some(&0) {
+            return Err(ModelFileError::new(
+                self.file,
+                format!("{what} at byte {} is not NUL-terminated", self.pos - n),
+            ));
+        }
+        let s = s.strip_suffix(&[0]).unwrap_or(s);
+        Ok(String::from_utf8_lossy(s).into_owned())
+    }
+}
+
+/// Reads `sendump` into ln weights laid out `[senone][stream][density]`.
+pub fn read_sendump(
+    bytes: &[u8],
+    file: &str,
+    n_stream: usize,
+    n_density: usize,
+    n_sen: usize,
+) -> Result<Vec<f32>, ModelFileError> {
+    let err = |m: String| ModelFileError::new(file, m);
+    let mut c = Cursor { b: bytes, pos: 0, file };
+    let title_len = c.i32("title length")?;
+    if !(1..1000).contains(&title_len) {
+        return Err(err(format!(
+            "title length {title_len} is out of range: not a little-endian sendump file"
+        )));
+    }
+    c.string(title_len as usize, "title", true)?;
+    let mut clusters = 0usize;
+    let mut bits = 8usize;
+    let mut header_streams = n_stream;
+    let mut header_density = n_density;
+    let mut header_sen = n_sen;
+    let mut strings = 0;
+    loop {
+        let n = c.i32("header string length")?;
+        if n == 0 {
+            break;
+        }
+        if !(1..1000).contains(&n) {
+            return Err(err(format!("header string length {n} at byte {}", c.pos - 4)));
+        }
+        strings += 1;
+        if strings > 1000 {
+            return Err(err("more than 1000 header strings".into()));
+        }
+        // Sphinx only requires the first two to be NUL-terminated.
+        let s = c.string(n as usize, "header string", strings == 1)?;
+        let mut parts = s.split_whitespace();
+        let (name, value) = (parts.next().unwrap_or(""), parts.next());
+        let value = value.and_then(|v| v.parse::<usize>().ok());
+        match (name, value) {
+            ("feature_count", Some(v)) => header_streams = v,
+            ("mixture_count", Some(v)) => header_density = v,
+            ("model_count", Some(v)) => header_sen = v,
+            ("cluster_count", Some(v)) => clusters = v,
+            ("cluster_bits", Some(v)) => bits = v,
+            _ => {}
+        }
+    }
+    if clusters != 0 || bits != 8 {
+        return Err(err(format!(
+            "clustered or {bits}-bit mixture weights (cluster_count {clusters}) are not supported"
+        )));
+    }
+    let rows = c.i32("row count")?;
+    let cols = c.i32("column count")?;
+    if header_streams != n_stream
+        || header_density != n_density
+        || header_sen != n_sen
+        || rows as usize != n_density
+        || cols as usize != n_sen
+    {
+        return Err(err(format!(
+            "holds {header_streams} streams × {rows} densities × {cols} senones, the model has {n_stream} × {n_density} × {n_sen}"
+        )));
+    }
+    let n = n_stream * n_density * n_sen;
+    let data = bytes
+        .get(c.pos..c.pos + n)
+        .ok_or_else(|| err(format!("truncated: {n} weights expected after byte {}", c.pos)))?;
+    if c.pos + n != bytes.len() {
+        return Err(err(format!(
+            "{} unexpected bytes after the weights",
+            bytes.len() - c.pos - n
+        )));
+    }
+    // On disk: [stream][density][senone]; we want each senone's weights together.
+    let mut out = vec![0f32; n];
+    for s in 0..n_stream {
+        for d in 0..n_density {
+            let row = &data[(s * n_density + d) * n_sen..][..n_sen];
+            for (sen, &q) in row.iter().enumerate() {
+                out[(sen * n_stream + s) * n_density + d] = -(q as f32) * SENDUMP_STEP_NATS;
+            }
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,457 @@
+//! Hearing end to end: the shipped acoustic model loads, the front end computes Sphinx's own
+//! cepstra, forced alignment lands near the hand labels of real recordings, confidence tells
+//! a wrong transcript, adaptation to the built-in voice lowers its boundary error, and bad
+//! input gives clear errors with no output left behind.
+
+use mouthpiece::eval::alignment::{boundary_errors, summarise, BoundaryError};
+use mouthpiece::media::{read_wav, Audio};
+use mouthpiece::phonetics::{read_labels, Frontend, LabelOptions, PhoneMapping};
+use mouthpiece::speech::{AcousticModel, AlignOptions, Aligner};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+const EXE: &str = env!("CARGO_BIN_EXE_mouthpiece");
+
+fn tmp(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-align");
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/real-speech")
+        .join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(EXE).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn aligner() -> &'static Aligner {
+    static A: OnceLock<Aligner> = OnceLock::new();
+    A.get_or_init(|| Aligner::new(AcousticModel::builtin(), AlignOptions::default()))
+}
+
+fn frontend() -> &'static Frontend {
+    static F: OnceLock<Frontend> = OnceLock::new();
+    F.get_or_init(Frontend::builtin)
+}
+
+/// The three praatio recordings: audio, hand labels, their symbol table, the words.
+fn recordings() -> Vec<(&'static str, &'static str, PhoneMapping, &'static str)> {
+    vec![
+        ("bobby.wav", "bobby_phones.TextGrid", PhoneMapping::arpabet_extra(), "Bobby ripped the ledger"),
+        ("mary.wav", "mary.TextGrid", PhoneMapping::ipa(), "Mary rolled the barrel"),
+        ("damon_set_test.wav", "damon_set_test.TextGrid", PhoneMapping::sampa(), "Damon fried the omelet"),
+    ]
+}
+
+#[test]
+fn front_end_reproduces_sphinx_cepstra() {
+    // Reference: PocketSphinx 5.1.1's own front end on the same 16 kHz file (see the header
+    // of the fixture).
+    let text = std::fs::read_to_string(data("damon_sphinx_cepstra.txt")).unwrap();
+    let want: Vec<Vec<f32>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let audio = read_wav(&data("damon_set_test.wav")).unwrap();
+    assert_eq!(audio.sample_rate, 16000);
+    let am = AcousticModel::builtin();
+    let got = am.front_end().cepstra(&audio.samples);
+    assert_eq!(got.len() / 13, want.len(), "frame count");
+    let mut worst = 0f32;
+    for (t, row) in want.iter().enumerate() {
+        for (i, v) in row.iter().enumerate() {
+            worst = worst.max((got[t * 13 + i] - v).abs());
+        }
+    }
+    assert!(worst < 2e-3, "largest difference from Sphinx's cepstra: {worst}");
+}
+
+#[test]
+fn the_shipped_model_has_triphones_and_ptm_codebooks() {
+    let am = AcousticModel::builtin();
+    let m = &am.files.mdef;
+    assert_eq!(m.ci_names.len(), 42);
+    assert!(m.phones.len() > 100_000, "{} phones", m.phones.len());
+    assert_eq!(m.n_sen, 5126);
+    assert_eq!(am.files.shape.n_codebook, 42);
+    assert_eq!(am.files.shape.stream_len, vec![13, 13, 13]);
+    // "cat": K AE T — the AE between K and T is a triphone of its own.
+    let (k, ae, t) = (m.ci_id("K").unwrap(), m.ci_id("AE").unwrap(), m.ci_id("T").unwrap());
+    let p = m.triphone(ae, k, t, mouthpiece::speech::sphinx::WordPos::Internal);
+    assert!(!m.is_ci(p));
+}
+
+#[test]
+fn real_recordings_align_near_their_hand_labels() {
+    let mut all: Vec<BoundaryError> = Vec::new();
+    for (wav, tg, map, text) in recordings() {
+        let audio = read_wav(&data(wav)).unwrap();
+        let r = aligner().align_text(&audio, text, frontend(), wav).unwrap();
+        let hand = read_labels(
+            &data(tg),
+            &LabelOptions {
+                tier: None,
+                mapping: Some(map),
+            },
+        )
+        .unwrap();
+        let e = boundary_errors(&hand, &r.alignment);
+        let s = summarise(&e);
+        eprintln!(
+            "{wav}: {} boundaries, mean {:.1} ms, median {:.1} ms, within 25 ms {:.0}%, confidence {:.2}",
+            s.boundaries,
+            s.mean_abs_s * 1e3,
+            s.median_abs_s * 1e3,
+            s.within_25ms * 100.0,
+            r.confidence
+        );
+        assert!(r.confidence > 0.7, "{wav}: confidence {}", r.confidence);
+        assert_eq!(r.alignment.words.len(), 4, "{wav}");
+        r.alignment.validate(1e-9).unwrap();
+        assert!((r.alignment.end_s() - audio.duration_s()).abs() < 1e-6);
+        all.extend(e);
+    }
+    let s = summarise(&all);
+    eprintln!(
+        "all: {} boundaries ({} unmatched), mean {:.1} ms, median {:.1} ms, within 20 ms {:.0}%, within 25 ms {:.0}%",
+        s.boundaries,
+        s.unmatched,
+        s.mean_abs_s * 1e3,
+        s.median_abs_s * 1e3,
+        s.within_20ms * 100.0,
+        s.within_25ms * 100.0
+    );
+    // Measured 16.3 ms mean, 12.9 ms median, 85% within 25 ms on the 46 boundaries; the
+    // bounds leave room for float noise, not for a regression.
+    assert_eq!(s.boundaries, 46);
+    assert!(s.mean_abs_s < 0.0175, "mean {}", s.mean_abs_s);
+    assert!(s.median_abs_s < 0.014, "median {}", s.median_abs_s);
+    assert!(s.within_25ms >= 0.84, "within 25 ms {}", s.within_25ms);
+}
+
+#[test]
+fn a_wrong_transcript_has_low_confidence() {
+    let audio = read_wav(&data("bobby.wav")).unwrap();
+    let right = aligner()
+        .align_text(&audio, "bobby ripped the ledger", frontend(), "bobby")
+        .unwrap();
+    let wrong = aligner()
+        .align_text(&audio, "mary rolled the barrel", frontend(), "bobby")
+        .unwrap();
+    assert!(right.confidence > 0.9, "{}", right.confidence);
+    assert!(wrong.confidence < 0.1, "{}", wrong.confidence);
+}
+
+#[test]
+fn stereo_and_other_rates_align_like_the_original() {
+    // bobby at 48 kHz mono, and the same at 22.05 kHz as two channels.
+    let audio = read_wav(&data("bobby.wav")).unwrap();
+    let r1 = aligner()
+        .align_text(&audio, "bobby ripped the ledger", frontend(), "bobby")
+        .unwrap();
+    let low = mouthpiece::speech::audio::resample(&audio, 22_050);
+    let path = tmp("bobby-stereo-22k.wav");
+    {
+        let spec = hound::WavSpec {
+            channels: 2,
+            sample_rate: 22_050,
+            bits_per_sample: 24,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut w = hound::WavWriter::create(&path, spec).unwrap();
+        for s in &low.samples {
+            let v = (s * 8_388_000.0) as i32;
+            w.write_sample(v).unwrap();
+            w.write_sample(v).unwrap();
+        }
+        w.finalize().unwrap();
+    }
+    let again = mouthpiece::speech::audio::read_speech(&path).unwrap();
+    let r2 = aligner()
+        .align_text(&again, "bobby ripped the ledger", frontend(), "stereo")
+        .unwrap();
+    let e = summarise(&boundary_errors(&r1.alignment, &r2.alignment));
+    assert!(e.mean_abs_s < 0.004, "{e:?}");
+}
+
+#[test]
+fn align_writes_textgrid_with_words_and_phones_and_json() {
+    let out = tmp("bobby.TextGrid");
+    let _ = std::fs::remove_file(&out);
+    let o = run(&[
+        "align",
+        data("bobby.wav").to_str().unwrap(),
+        "--text",
+        "Bobby ripped the ledger.",
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["confidence"].as_f64().unwrap() > 0.7, "{v}");
+    let words: Vec<&str> = v["words"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["word"].as_str().unwrap())
+        .collect();
+    assert_eq!(words, ["bobby", "ripped", "the", "ledger"]);
+    let phones = v["phones"].as_array().unwrap();
+    assert!(phones.len() >= 14);
+    for p in phones {
+        assert!(p["end_s"].as_f64() > p["start_s"].as_f64());
+        assert!(p["log_likelihood_per_frame"].as_f64().unwrap().is_finite());
+    }
+    // The TextGrid reads back with both tiers.
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.contains("\"words\"") && text.contains("\"phones\""), "{text}");
+    let back = read_labels(&out, &LabelOptions::default()).unwrap();
+    assert_eq!(back.words.len(), 4);
+    // Every other format too.
+    for ext in ["lab", "mlf", "csv", "json"] {
+        let p = tmp(&format!("bobby.{ext}"));
+        let o = run(&[
+            "align",
+            data("bobby.wav").to_str().unwrap(),
+            "--text",
+            "bobby ripped the ledger",
+            "-o",
+            p.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{ext}: {}", stderr(&o));
+        let a = read_labels(&p, &LabelOptions::default()).unwrap();
+        assert!(a.segments.len() >= 14, "{ext}");
+    }
+}
+
+#[test]
+fn transcript_files_and_user_lexicons_are_read() {
+    let t = tmp("damon.txt");
+    std::fs::write(&t, "Damon fried the omelet\n").unwrap();
+    let lex = tmp("damon.dict");
+    // A made-up pronunciation of "damon" the dictionary does not have.
+    std::fs::write(&lex, "damon D EY M IH N\n").unwrap();
+    let out = tmp("damon.json");
+    let o = run(&[
+        "align",
+        data("damon_set_test.wav").to_str().unwrap(),
+        "--transcript",
+        t.to_str().unwrap(),
+        "--lexicon",
+        lex.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let names: Vec<&str> = v["phones"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["phone"].as_str().unwrap())
+        .collect();
+    assert!(names.windows(3).any(|w| w == ["m", "ih", "n"]), "{names:?}");
+}
+
+#[test]
+fn a_wrong_transcript_is_refused_with_min_confidence() {
+    let out = tmp("refused.lab");
+    let _ = std::fs::remove_file(&out);
+    let o = run(&[
+        "align",
+        data("bobby.wav").to_str().unwrap(),
+        "--text",
+        "mary rolled the barrel",
+        "-o",
+        out.to_str().unwrap(),
+        "--min-confidence",
+        "0.5",
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("bobby.wav") && e.contains("confidence"), "{e}");
+    assert!(!out.exists());
+    // Without the option it warns and names where it fits worst.
+    let o = run(&[
+        "align",
+        data("bobby.wav").to_str().unwrap(),
+        "--text",
+        "mary rolled the barrel",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert!(stderr(&o).contains("warning") && stderr(&o).contains(" s)"), "{}", stderr(&o));
+}
+
+fn write_wav(path: &Path, audio: &Audio) {
+    mouthpiece::media::write_wav(path, audio).unwrap();
+}
+
+#[test]
+fn bad_input_gives_clear_errors_and_no_output() {
+    let out = tmp("bad.lab");
+    let silent = tmp("silent.wav");
+    write_wav(
+        &silent,
+        &Audio {
+            sample_rate: 16000,
+            samples: vec![0.0; 16000],
+        },
+    );
+    let short = tmp("short.wav");
+    write_wav(
+        &short,
+        &Audio {
+            sample_rate: 16000,
+            samples: (0..800).map(|i| (i as f32 * 0.3).sin() * 0.3).collect(),
+        },
+    );
+    let one_hz = tmp("one-hz.wav");
+    write_wav(
+        &one_hz,
+        &Audio {
+            sample_rate: 1,
+            samples: vec![0.1; 50],
+        },
+    );
+    let truncated = tmp("truncated.wav");
+    let bytes = std::fs::read(data("bobby.wav")).unwrap();
+    std::fs::write(&truncated, &bytes[..3001]).unwrap();
+    let cases: Vec<(PathBuf, &str, &str)> = vec![
+        (silent.clone(), "hello world", "silent"),
+        (short.clone(), "hello there my old friend", "too short"),
+        (one_hz.clone(), "hello", "sample rate 1 Hz"),
+        (truncated.clone(), "hello", "truncated"),
+        (data("bobby.wav"), "   ", "empty"),
+        (data("bobby.wav"), "@@ ## !!", "no words"),
+        (tmp("missing.wav"), "hello", "missing.wav"),
+    ];
+    for (audio, text, want) in cases {
+        let _ = std::fs::remove_file(&out);
+        let o = run(&[
+            "align",
+            audio.to_str().unwrap(),
+            "--text",
+            text,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{want}: succeeded");
+        assert!(e.contains(want), "{want}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+        if !matches!(want, "empty" | "no words") {
+            let name = audio.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(e.contains(&name), "{want}: the error should name the file: {e}");
+        }
+        assert!(!out.exists(), "{want}: left an output file");
+    }
+    // A format the writer does not know is refused before any work.
+    let o = run(&[
+        "align",
+        data("bobby.wav").to_str().unwrap(),
+        "--text",
+        "bobby",
+        "-o",
+        tmp("out.xyz").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+}
+
+#[test]
+fn damaged_model_files_are_refused_with_their_name() {
+    let dir = tmp("damaged-model");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, bytes) in mouthpiece::speech::acoustic::BUILTIN_FILES {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    assert!(AcousticModel::load(&dir).is_ok());
+    for name in ["means", "mdef", "sendump", "transition_matrices", "variances"] {
+        let good = std::fs::read(dir.join(name)).unwrap();
+        // Truncated, then one flipped byte in the middle.
+        std::fs::write(dir.join(name), &good[..good.len() / 2]).unwrap();
+        let e = AcousticModel::load(&dir).unwrap_err().to_string();
+        assert!(e.contains(name), "{name}: {e}");
+        let mut bad = good.clone();
+        let mid = bad.len() / 2;
+        bad[mid] ^= 0x40;
+        std::fs::write(dir.join(name), &bad).unwrap();
+        if let Err(e) = AcousticModel::load(&dir) {
+            assert!(e.to_string().contains(name), "{name}: {e}");
+        }
+        std::fs::write(dir.join(name), &good).unwrap();
+    }
+}
+
+#[test]
+fn adapting_to_the_built_in_voice_lowers_its_boundary_error() {
+    let o = run(&["eval", "align", "builtin:16", "--adapt", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let before = v["base"]["mean_abs_s"].as_f64().unwrap();
+    let after = v["adapted"]["mean_abs_s"].as_f64().unwrap();
+    eprintln!("built-in voice: mean boundary error {before:.4} s → {after:.4} s after adaptation");
+    assert!(after < 0.85 * before, "{v}");
+}
+
+#[test]
+fn a_model_trained_on_a_voiced_corpus_carries_its_adapted_acoustic_model() {
+    let model = tmp("voiced.mpce");
+    let o = run(&[
+        "train",
+        "builtin:8",
+        "-o",
+        model.to_str().unwrap(),
+        "--max-images",
+        "200",
+        "--pixels",
+        "2000",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["voice_adaptation"]["recordings"].as_u64().unwrap() >= 5, "{v}");
+    // animate aligns the recording itself (dubbing in one command) with that model.
+    let video = tmp("dubbed.y4m");
+    let o = run(&[
+        "animate",
+        model.to_str().unwrap(),
+        "--audio",
+        data("bobby.wav").to_str().unwrap(),
+        "--text",
+        "bobby ripped the ledger",
+        "-o",
+        video.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 30, "{v}");
+    assert!(v["alignment_confidence"].as_f64().unwrap() > 0.5, "{v}");
+    // align reads the adapted model from the file.
+    let lab = tmp("with-model.lab");
+    let o = run(&[
+        "align",
+        data("bobby.wav").to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--text",
+        "bobby ripped the ledger",
+        "-o",
+        lab.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
