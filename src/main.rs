@@ -7,7 +7,9 @@ fn main() -> std::process::ExitCode {
     match cli::run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", error_message(&e));
+            let message = error_message(&e);
+            cli::progress::report_failure(&message);
+            eprintln!("error: {message}");
             std::process::ExitCode::FAILURE
         }
     }

@@ -7,8 +7,10 @@
 //! - `baselines`: steps and a spline through phone-centre targets.
 //! - `evaluate`: the synthesis evaluation of all three generators.
 //! - `talking_head`: the appearance, phone and duration models bundled for `say`/`animate`.
+//! - `cues`: Rhubarb-compatible mouth cues for 2D animation, read off the articulator trajectory.
 
 pub mod baselines;
+pub mod cues;
 pub mod evaluate;
 pub mod features;
 pub mod mlpg;
@@ -38,6 +40,8 @@ pub enum AnimateError {
         what: String,
         source: AlignmentError,
     },
+    #[error("{0}")]
+    Cues(String),
     #[error("no training data (expected at least one example with frames of c)")]
     NoTrainingData,
     #[error("training example {example}: {found} frames of c, but its alignment covers {expected} frames (expected within one frame)")]

@@ -89,8 +89,9 @@ pub struct AlignArgs {
     /// Refuse (write nothing, exit non-zero) when the confidence is below this (0–1).
     #[arg(long)]
     pub min_confidence: Option<f64>,
-    /// Search beam in nats (wider is slower and safer).
-    #[arg(long, default_value_t = 300.0)]
+    /// Search beam in nats (wider is slower and safer; it is widened by itself when no
+    /// path survives).
+    #[arg(long, default_value_t = mouthpiece::speech::SearchOptions::default().beam)]
     pub beam: f32,
     /// Print one JSON object: per-phone times and scores, words, confidence.
     #[arg(long)]

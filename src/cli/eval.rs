@@ -28,6 +28,8 @@ pub enum EvalCommand {
     Fit(super::eval_fit::EvalFitArgs),
     /// Forced-alignment boundary error against reference labels (a recording or a corpus).
     Align(super::eval_align::EvalAlignArgs),
+    /// Mouth cues against the shapes Rhubarb's rules give a reference alignment.
+    Cues(super::eval_cues::EvalCuesArgs),
 }
 
 /// Runs one `eval` subcommand.
@@ -39,6 +41,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         EvalCommand::Quality(a) => super::eval_figures::run_quality(a),
         EvalCommand::Fit(a) => super::eval_fit::run(a),
         EvalCommand::Align(a) => super::eval_align::run(a),
+        EvalCommand::Cues(a) => super::eval_cues::run(a),
     }
 }
 

@@ -1,4 +1,5 @@
-//! `mouthpiece g2p train|eval`: rebuild and measure the letter-to-sound model.
+//! `mouthpiece g2p train|eval|bigram`: rebuild and measure the letter-to-sound model; estimate
+//! the phone bigram recognition uses.
 
 use anyhow::Context;
 use clap::Subcommand;
@@ -23,6 +24,14 @@ pub enum G2pCommand {
         #[arg(long, default_value_t = 2)]
         min_count: u32,
     },
+    /// Estimate the phone bigram (for recognition without a transcript) from the dictionary.
+    Bigram {
+        /// Output table.
+        #[arg(short, long, default_value = "lexicon/phone-bigram.tsv")]
+        output: PathBuf,
+        #[arg(long)]
+        lexicon: Option<PathBuf>,
+    },
     /// Word accuracy and phone error rate on the held-out 5% of the dictionary.
     Eval {
         /// Model file (default: the shipped model).
@@ -45,6 +54,13 @@ fn lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
 
 pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
     match cmd {
+        G2pCommand::Bigram { output, lexicon: lp } => {
+            let lm = mouthpiece::phonetics::phone_lm::PhoneBigram::from_lexicon(&lexicon(&lp)?);
+            mouthpiece::output::write_bytes_atomic(&output, lm.to_tsv().as_bytes())
+                .with_context(|| format!("writing {}", output.display()))?;
+            eprintln!("phone bigram over {} symbols -> {}", lm.phones.len(), output.display());
+            Ok(())
+        }
         G2pCommand::Train {
             output,
             lexicon: lp,

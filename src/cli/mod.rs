@@ -3,17 +3,21 @@
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
+pub use progress::{Progress, ProgressFlags};
+
 pub mod align;
 mod animate;
 mod bootstrap;
 pub mod codec;
 mod compare;
 pub mod corpus;
+pub mod cues;
 pub mod degrade;
 mod demo;
 pub mod eval;
 pub mod eval_align;
 pub mod eval_codec;
+pub mod eval_cues;
 pub mod eval_figures;
 mod eval_fit;
 mod fit;
@@ -23,6 +27,7 @@ pub mod labels;
 pub mod modes;
 pub mod perceptual;
 pub mod phones;
+pub mod progress;
 mod project;
 mod render;
 mod say;
@@ -74,6 +79,8 @@ pub enum Command {
     Animate(animate::AnimateArgs),
     /// Forced alignment: the words and phones of a transcript timed against its speech.
     Align(align::AlignArgs),
+    /// Rhubarb-compatible mouth cues (A–F, G H X) for 2D animation: TSV, JSON, XML or DAT.
+    Cues(cues::CuesArgs),
     /// Evaluations: `synthesis`, `codec`, `modes`, `quality`, `fit`.
     #[command(subcommand)]
     Eval(eval::EvalCommand),
@@ -178,6 +185,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Say(a) => say::run(a),
         Command::Animate(a) => animate::run(a),
         Command::Align(a) => align::run(a),
+        Command::Cues(a) => cues::run(a),
         Command::Eval(c) => eval::run(c),
         Command::Encode(a) => codec::run_encode(a),
         Command::Decode(a) => codec::run_decode(a),

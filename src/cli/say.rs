@@ -38,6 +38,11 @@ pub struct SayArgs {
     /// Leave out the sound track.
     #[arg(long)]
     pub no_audio: bool,
+    /// The voice: `builtin` (the talker's formant voice, timed by the model's durations) or
+    /// `espeak[:VOICE]` (the espeak-ng program, e.g. `espeak:en-gb`; the face is aligned to
+    /// its speech). Without espeak-ng installed, says so and uses the built-in voice.
+    #[arg(long, default_value = "builtin")]
+    pub voice: String,
     /// Seed of the voice's noise sources.
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
@@ -97,10 +102,51 @@ pub fn run(a: SayArgs) -> Result<()> {
             .with_context(|| format!("reading the lexicon {}", p.display()))?,
         None => Frontend::builtin(),
     };
+    let espeak_voice = match a.voice.as_str() {
+        "builtin" => None,
+        "espeak" => Some("en-us".to_string()),
+        v => match v.strip_prefix("espeak:") {
+            Some(name) => Some(name.to_string()),
+            None => anyhow::bail!(
+                "--voice {v:?}: expected builtin, espeak or espeak:VOICE (e.g. espeak:en-gb)"
+            ),
+        },
+    };
+    let espeak_voice = espeak_voice.filter(|_| {
+        let ok = media::espeak_available();
+        if !ok {
+            eprintln!(
+                "note: --voice {} needs espeak-ng, which is not installed ({}); speaking with the built-in voice",
+                a.voice,
+                media::ESPEAK_HINT
+            );
+        }
+        ok
+    });
     let (alignment, utt) = head.alignment_for_text(&fe, &a.text, a.rate)?;
-    let n_frames = alignment.n_frames(head.fps());
+    let (alignment, audio, confidence) = match &espeak_voice {
+        Some(v) => {
+            let spoken = media::espeak_say(&a.text, v, a.rate)?;
+            let aligner = mouthpiece::speech::Aligner::new(
+                mouthpiece::speech::AcousticModel::builtin(),
+                Default::default(),
+            );
+            let r = aligner
+                .align_text(&spoken, &a.text, &fe, &format!("espeak-ng -v {v}"))
+                .context("aligning the face to espeak-ng's speech")?;
+            (r.alignment, Some(spoken), Some(r.confidence))
+        }
+        None => {
+            let audio = (!a.no_audio).then(|| voice::synthesise(&alignment, a.seed));
+            (alignment, audio, None)
+        }
+    };
+    let audio = audio.filter(|_| !a.no_audio);
+    let n_frames = match &audio {
+        Some(au) => (au.duration_s() * head.fps()).round() as usize,
+        None => alignment.n_frames(head.fps()),
+    };
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
-    let audio = (!a.no_audio).then(|| voice::synthesise(&alignment, a.seed));
     let mut outputs = write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
     outputs.extend(write_side_outputs(
         "say",
@@ -122,6 +168,8 @@ pub fn run(a: SayArgs) -> Result<()> {
                 "generator": generator.to_string(),
                 "letter_to_sound_words": g2p_words,
                 "audio": audio.is_some(),
+                "voice": espeak_voice.as_ref().map_or("builtin".to_string(), |v| format!("espeak:{v}")),
+                "alignment_confidence": confidence,
                 "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
                 "elapsed_s": elapsed_s,
             })

@@ -2,6 +2,7 @@
 //! plots.
 //!
 //! - [`alignment`]: phone-boundary error of an alignment against a reference.
+//! - [`cues`]: mouth cues against the shapes Rhubarb Lip Sync's rules give a reference alignment.
 //! - [`metrics`]: PSNR, SSIM, region metrics, landmark error, aperture correlation.
 //! - [`degrade`]: the paper's four ways of degrading a reference video on a 0–15 scale.
 //! - [`observer`]: the objective observer, which picks the level a person would.
@@ -14,6 +15,7 @@
 
 pub mod alignment;
 pub mod contact_sheet;
+pub mod cues;
 pub mod degrade;
 pub mod metrics;
 pub mod modes;

@@ -1,11 +1,13 @@
 //! Media in and out: PNG/JPEG frame folders, Y4M, WAV (hound), and anything else through the
 //! `ffmpeg` program when it is installed. The output path's extension decides the format.
 
+mod espeak;
 mod ffmpeg;
 mod frames;
 mod wav;
 mod y4m;
 
+pub use espeak::{espeak_available, espeak_say, ESPEAK_HINT};
 pub use ffmpeg::{ffmpeg_available, read_audio_track, FFMPEG_HINT};
 pub use frames::{
     frame_file_name, list_files, list_images, read_frame_folder, read_image, write_frame_folder,

@@ -8,6 +8,7 @@ pub mod g2p;
 pub mod htk;
 pub mod labels;
 pub mod lexicon;
+pub mod phone_lm;
 mod phone;
 pub mod textgrid;
 pub mod viseme;

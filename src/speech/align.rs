@@ -348,7 +348,7 @@ impl Aligner {
 }
 
 /// Frames (at the model's rate) between the frames the yardstick looks at.
-const YARDSTICK_STRIDE: usize = 4;
+const YARDSTICK_STRIDE: usize = 8;
 
 /// How far, in nats per frame, the aligned states score below the best base-phone state on
 /// a sample of frames, and the yardstick's own mean.

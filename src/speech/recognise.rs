@@ -71,3 +71,83 @@ pub fn yardstick_options(factor: usize) -> SearchOptions {
         phone_penalty: -2.0,
     }
 }
+
+/// How to recognise phones with no transcript.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecogniseOptions {
+    /// Weight of the phone bigram's ln probabilities against the acoustic scores.
+    pub lm_weight: f32,
+    /// Added (nats) at every phone: negative favours fewer, longer phones.
+    pub phone_penalty: f32,
+    pub beam: f32,
+}
+
+impl Default for RecogniseOptions {
+    fn default() -> Self {
+        RecogniseOptions {
+            lm_weight: 6.0,
+            phone_penalty: -4.0,
+            beam: 80.0,
+        }
+    }
+}
+
+/// The best phone sequence of `audio` (named `name`) under the bigram `lm`, as an alignment
+/// tiling the audio (`sil` for pauses; adjacent silences merged).
+pub fn recognise_phones(
+    am: &AcousticModel,
+    audio: &crate::media::Audio,
+    lm: &crate::phonetics::phone_lm::PhoneBigram,
+    opts: &RecogniseOptions,
+    name: &str,
+) -> Result<crate::phonetics::Alignment, super::SpeechError> {
+    use crate::phonetics::{Alignment, Segment};
+    super::audio::check(audio, name)?;
+    super::audio::check_not_silent(audio, name)?;
+    let rate = am.files.params.sample_rate_hz as u32;
+    let audio = super::audio::resample(audio, rate);
+    let feats = am.front_end().features(&audio.samples);
+    let phones = loop_phones();
+    let w = opts.lm_weight;
+    let graph = phone_loop(am, &phones, |a, b| w * lm.log_prob(a, b) as f32);
+    let search = SearchOptions {
+        beam: opts.beam,
+        frame_factor: 1,
+        phone_penalty: opts.phone_penalty,
+    };
+    let (path, _) = best_path(&graph, am, &feats, &search).map_err(|source| {
+        super::SpeechError::Search {
+            path: name.to_string(),
+            duration_s: audio.duration_s(),
+            source,
+        }
+    })?;
+    let duration_s = audio.duration_s();
+    let shift_s = 1.0 / feats.frame_rate_hz;
+    let boundary = |k: usize| -> f64 {
+        if k == 0 {
+            0.0
+        } else if k >= feats.n_frames() {
+            duration_s
+        } else {
+            (feats.first_centre_s + (k as f64 - 0.5) * shift_s).clamp(0.0, duration_s)
+        }
+    };
+    let mut segments: Vec<Segment> = Vec::new();
+    for p in &path {
+        let phone = graph.nodes[p.node as usize].phone;
+        let (start_s, end_s) = (boundary(p.start), boundary(p.end));
+        if end_s <= start_s {
+            continue;
+        }
+        match segments.last_mut() {
+            Some(last) if last.phone.is_silence() && phone.is_silence() => last.end_s = end_s,
+            _ => segments.push(Segment {
+                phone,
+                start_s,
+                end_s,
+            }),
+        }
+    }
+    Ok(Alignment::new(segments))
+}

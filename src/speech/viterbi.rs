@@ -27,7 +27,7 @@ pub struct SearchOptions {
 impl Default for SearchOptions {
     fn default() -> Self {
         SearchOptions {
-            beam: 300.0,
+            beam: 150.0,
             frame_factor: 1,
             phone_penalty: 0.0,
         }

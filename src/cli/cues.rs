@@ -1,0 +1,196 @@
+//! `mouthpiece cues INPUT -o cues.{tsv,json,xml,dat}`: Rhubarb-compatible mouth cues for 2D
+//! animation, from an alignment file, or from audio with its text (forced alignment) or
+//! without (phone recognition).
+
+use anyhow::{Context, Result};
+use clap::Args;
+use mouthpiece::animate::cues::formats::CueFileOptions;
+use mouthpiece::animate::cues::{cues_from_frames, frame_shapes, write_cues, CueFormat, CueTrack, ShapeSet};
+use mouthpiece::phonetics::phone_lm::PhoneBigram;
+use mouthpiece::phonetics::{read_labels, Alignment, LabelFormat};
+use mouthpiece::speech::recognise::{recognise_phones, RecogniseOptions};
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct CuesArgs {
+    /// An alignment (.lab, .mlf, .TextGrid, .csv, .json), or speech audio (WAV, or with ffmpeg
+    /// any audio or video file).
+    pub input: PathBuf,
+    /// Output: .tsv, .json, .xml or .dat (Moho switch data), by extension.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// What is said in the audio (forced alignment); without it the phones are recognised.
+    #[arg(long, conflicts_with = "dialog")]
+    pub text: Option<String>,
+    /// A text file of what is said (Rhubarb's --dialogFile).
+    #[arg(long, value_name = "FILE")]
+    pub dialog: Option<PathBuf>,
+    /// Your own pronunciations (CMU format).
+    #[arg(long)]
+    pub lexicon: Option<PathBuf>,
+    /// The extended shapes your drawings have (Rhubarb's --extendedShapes): any of G, H, X.
+    #[arg(long, default_value = "GHX")]
+    pub extended_shapes: String,
+    /// Frame rate of a .dat file (24–100).
+    #[arg(long, default_value_t = 24.0)]
+    pub fps: f64,
+    /// Preston Blair shape names in a .dat file (MBP, etc, E, AI, O, U, FV, L, rest).
+    #[arg(long)]
+    pub dat_preston_blair: bool,
+    /// A talker model file whose voice-adapted acoustic model to use.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub labels: super::LabelFlags,
+    #[command(flatten)]
+    pub progress: super::ProgressFlags,
+    /// Print one JSON object (cues, duration, how the phones were found).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// How the phones behind the cues were found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PhoneSource {
+    AlignmentFile,
+    ForcedAlignment,
+    Recognition,
+}
+
+impl PhoneSource {
+    fn name(self) -> &'static str {
+        match self {
+            PhoneSource::AlignmentFile => "alignment file",
+            PhoneSource::ForcedAlignment => "forced alignment",
+            PhoneSource::Recognition => "phone recognition",
+        }
+    }
+}
+
+/// Whether `path` names an alignment file rather than audio.
+fn is_alignment(path: &Path) -> bool {
+    LabelFormat::of(path).is_ok()
+}
+
+/// The phones of `input` (and the audio duration when it is audio).
+pub fn phones_of(
+    input: &Path,
+    text: Option<&str>,
+    fe: &mouthpiece::phonetics::Frontend,
+    model: mouthpiece::speech::AcousticModel,
+    labels: &super::LabelFlags,
+    progress: &super::Progress,
+) -> Result<(Alignment, f64, PhoneSource)> {
+    if is_alignment(input) {
+        let al = read_labels(input, &labels.options()?)?;
+        let d = al.end_s();
+        return Ok((al, d, PhoneSource::AlignmentFile));
+    }
+    progress.step("reading audio", 0.0);
+    let audio = mouthpiece::speech::audio::read_speech(input)?;
+    let name = input.display().to_string();
+    match text {
+        Some(t) => {
+            progress.step("aligning", 0.3);
+            let aligner = mouthpiece::speech::Aligner::new(model, Default::default());
+            let r = aligner.align_text(&audio, t, fe, &name)?;
+            super::align::report_warnings(&r, input);
+            Ok((r.alignment, audio.duration_s(), PhoneSource::ForcedAlignment))
+        }
+        None => {
+            progress.step("recognising phones", 0.3);
+            let al = recognise_phones(
+                &model,
+                &audio,
+                &PhoneBigram::builtin(),
+                &RecogniseOptions::default(),
+                &name,
+            )?;
+            Ok((al, audio.duration_s(), PhoneSource::Recognition))
+        }
+    }
+}
+
+/// The cues of an alignment lasting `duration_s`.
+pub fn cues_of(al: &Alignment, duration_s: f64, shapes: &ShapeSet) -> CueTrack {
+    let duration_cs = (duration_s * 100.0 + 1e-6).floor().max(0.0) as u32;
+    cues_from_frames(&frame_shapes(al, duration_cs), shapes)
+}
+
+pub fn run(a: CuesArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    let progress = a.progress.start("cues", &a.input);
+    let format = CueFormat::of(&a.output)?;
+    let shapes: ShapeSet = a.extended_shapes.parse()?;
+    if format == CueFormat::Dat {
+        anyhow::ensure!(
+            (24.0..=100.0).contains(&a.fps),
+            "--fps {} (a .dat takes 24 to 100 frames a second, as Rhubarb's Moho export)",
+            a.fps
+        );
+    }
+    let text = match (&a.text, &a.dialog) {
+        (Some(t), _) => Some(t.clone()),
+        (None, Some(p)) => Some(
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+        ),
+        (None, None) => None,
+    };
+    if let Some(t) = &text {
+        anyhow::ensure!(!t.trim().is_empty(), "the dialog text is empty");
+    }
+    let fe = match &a.lexicon {
+        Some(p) => mouthpiece::phonetics::Frontend::with_user_lexicon(p)?,
+        None => mouthpiece::phonetics::Frontend::builtin(),
+    };
+    let model = match &a.model {
+        Some(m) => super::train::acoustic_model_of(m)?,
+        None => mouthpiece::speech::AcousticModel::builtin(),
+    };
+    let (al, duration_s, source) =
+        phones_of(&a.input, text.as_deref(), &fe, model, &a.labels, &progress)?;
+    progress.step("animating", 0.9);
+    let track = cues_of(&al, duration_s, &shapes);
+    let sound_file = std::path::absolute(&a.input)
+        .unwrap_or_else(|_| a.input.clone())
+        .display()
+        .to_string();
+    write_cues(
+        &a.output,
+        &track,
+        &CueFileOptions {
+            sound_file,
+            shapes,
+            dat_fps: a.fps,
+            dat_preston_blair: a.dat_preston_blair,
+        },
+    )?;
+    progress.done();
+    let elapsed_s = start.elapsed().as_secs_f64();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "input": a.input.display().to_string(),
+                "output": a.output.display().to_string(),
+                "phones_from": source.name(),
+                "duration_s": duration_s,
+                "cues": track.cues.iter().map(|c| serde_json::json!({
+                    "start_s": c.start_cs as f64 / 100.0,
+                    "end_s": c.end_cs as f64 / 100.0,
+                    "value": c.shape.to_string(),
+                })).collect::<Vec<_>>(),
+                "elapsed_s": elapsed_s,
+            })
+        );
+    } else if !progress.is_json() {
+        eprintln!(
+            "{} cues for {:.2} s ({}) in {elapsed_s:.2} s -> {}",
+            track.cues.len(),
+            duration_s,
+            source.name(),
+            a.output.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,96 @@
+//! `mouthpiece eval cues --audio X --reference LABELS --text "…"`: how often our mouth cues
+//! show the shape Rhubarb Lip Sync's own rules give the reference (hand) alignment, frame by
+//! frame — from the reference alignment itself, from the audio with its text, and from the
+//! audio alone.
+
+use anyhow::Result;
+use clap::Args;
+use mouthpiece::animate::cues::ShapeSet;
+use mouthpiece::eval::cues::{frame_agreement, rhubarb_reference};
+use mouthpiece::phonetics::read_labels;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct EvalCuesArgs {
+    /// The recording.
+    #[arg(long)]
+    pub audio: PathBuf,
+    /// Its reference (hand) alignment.
+    #[arg(long)]
+    pub reference: PathBuf,
+    /// What is said (for the forced-alignment row).
+    #[arg(long)]
+    pub text: Option<String>,
+    #[command(flatten)]
+    pub labels: super::LabelFlags,
+    /// The extended shapes in use.
+    #[arg(long, default_value = "GHX")]
+    pub extended_shapes: String,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: EvalCuesArgs) -> Result<()> {
+    let shapes: ShapeSet = a.extended_shapes.parse()?;
+    let hand = read_labels(&a.reference, &a.labels.options()?)?;
+    let audio = mouthpiece::speech::audio::read_speech(&a.audio)?;
+    let duration_s = audio.duration_s();
+    let duration_cs = (duration_s * 100.0 + 1e-6).floor() as u32;
+    let reference = rhubarb_reference(&hand, duration_cs, &shapes);
+    let fe = mouthpiece::phonetics::Frontend::builtin();
+    let none = super::Progress::none();
+    let mut rows = vec![(
+        "reference alignment",
+        super::cues::cues_of(&hand, duration_s, &shapes),
+    )];
+    if let Some(t) = &a.text {
+        let (al, d, _) = super::cues::phones_of(
+            &a.audio,
+            Some(t),
+            &fe,
+            mouthpiece::speech::AcousticModel::builtin(),
+            &a.labels,
+            &none,
+        )?;
+        rows.push(("audio and text", super::cues::cues_of(&al, d, &shapes)));
+    }
+    let (al, d, _) = super::cues::phones_of(
+        &a.audio,
+        None,
+        &fe,
+        mouthpiece::speech::AcousticModel::builtin(),
+        &a.labels,
+        &none,
+    )?;
+    rows.push(("audio only", super::cues::cues_of(&al, d, &shapes)));
+    let results: Vec<(&str, f64, f64)> = rows
+        .iter()
+        .map(|(name, track)| {
+            let (all, basic) = frame_agreement(track, &reference);
+            (*name, all, basic)
+        })
+        .collect();
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "audio": a.audio.display().to_string(),
+                "frames": reference.len(),
+                "rows": results.iter().map(|(n, all, basic)| serde_json::json!({
+                    "from": n, "agreement": all, "agreement_basic": basic,
+                })).collect::<Vec<_>>(),
+            })
+        );
+    } else {
+        for (n, all, basic) in &results {
+            eprintln!(
+                "{n:<20} {:5.1}% of {} frames ({:.1}% counting basic shapes only)",
+                all * 100.0,
+                reference.len(),
+                basic * 100.0
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,412 @@
+//! Mouth cues end to end: every format reads back (XML with a real XML parser, JSON with
+//! serde) and is laid out the way Rhubarb writes it, cues come from alignments, from audio
+//! with its text and from audio alone, agree with Rhubarb's own rules on the real recordings,
+//! and bad input gives clear errors.
+
+use mouthpiece::animate::cues::formats::{cue_file_string, CueFileOptions};
+use mouthpiece::animate::cues::{Cue, CueFormat, CueTrack, MouthShape, ShapeSet};
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+const EXE: &str = env!("CARGO_BIN_EXE_mouthpiece");
+
+fn tmp(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-cues");
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/real-speech")
+        .join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(EXE).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Reads a cue file back as (start, end, shape) in seconds, whatever its format.
+fn read_back(path: &PathBuf) -> (f64, Vec<(f64, f64, String)>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    match path.extension().unwrap().to_str().unwrap() {
+        "json" => {
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let d = v["metadata"]["duration"].as_f64().unwrap();
+            assert!(v["metadata"]["soundFile"].as_str().unwrap().starts_with('/'));
+            let cues = v["mouthCues"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| {
+                    (
+                        c["start"].as_f64().unwrap(),
+                        c["end"].as_f64().unwrap(),
+                        c["value"].as_str().unwrap().to_string(),
+                    )
+                })
+                .collect();
+            (d, cues)
+        }
+        "xml" => {
+            let doc = roxmltree::Document::parse(&text).unwrap();
+            let root = doc.root_element();
+            assert_eq!(root.tag_name().name(), "rhubarbResult");
+            let d: f64 = root
+                .descendants()
+                .find(|n| n.has_tag_name("duration"))
+                .unwrap()
+                .text()
+                .unwrap()
+                .parse()
+                .unwrap();
+            let cues = root
+                .descendants()
+                .filter(|n| n.has_tag_name("mouthCue"))
+                .map(|n| {
+                    (
+                        n.attribute("start").unwrap().parse().unwrap(),
+                        n.attribute("end").unwrap().parse().unwrap(),
+                        n.text().unwrap().to_string(),
+                    )
+                })
+                .collect();
+            (d, cues)
+        }
+        "tsv" => {
+            let rows: Vec<(f64, String)> = text
+                .lines()
+                .map(|l| {
+                    let (t, s) = l.split_once('\t').unwrap();
+                    (t.parse().unwrap(), s.to_string())
+                })
+                .collect();
+            let d = rows.last().unwrap().0;
+            let cues = rows
+                .windows(2)
+                .map(|w| (w[0].0, w[1].0, w[0].1.clone()))
+                .collect();
+            (d, cues)
+        }
+        e => panic!("{e}"),
+    }
+}
+
+#[test]
+fn a_track_is_written_exactly_as_rhubarb_writes_it() {
+    use MouthShape::*;
+    // Rhubarb 1.14 on "HH 5–12 cs, AY 12–40 cs" in 60 cs of audio writes these files.
+    let track = CueTrack {
+        duration_cs: 60,
+        cues: vec![
+            Cue { start_cs: 0, end_cs: 5, shape: X },
+            Cue { start_cs: 5, end_cs: 26, shape: D },
+            Cue { start_cs: 26, end_cs: 40, shape: B },
+            Cue { start_cs: 40, end_cs: 60, shape: X },
+        ],
+    };
+    let opts = CueFileOptions {
+        sound_file: "/home/anna/hi.wav".into(),
+        shapes: ShapeSet::default(),
+        dat_fps: 24.0,
+        dat_preston_blair: false,
+    };
+    let rhubarb_json = r#"{
+  "metadata": {
+    "soundFile": "/home/anna/hi.wav",
+    "duration": 0.60
+  },
+  "mouthCues": [
+    { "start": 0.00, "end": 0.05, "value": "X" },
+    { "start": 0.05, "end": 0.26, "value": "D" },
+    { "start": 0.26, "end": 0.40, "value": "B" },
+    { "start": 0.40, "end": 0.60, "value": "X" }
+  ]
+}
+"#;
+    let rhubarb_xml = r#"<?xml version="1.0" encoding="utf-8"?>
+<rhubarbResult>
+  <metadata>
+    <soundFile>/home/anna/hi.wav</soundFile>
+    <duration>0.60</duration>
+  </metadata>
+  <mouthCues>
+    <mouthCue start="0.00" end="0.05">X</mouthCue>
+    <mouthCue start="0.05" end="0.26">D</mouthCue>
+    <mouthCue start="0.26" end="0.40">B</mouthCue>
+    <mouthCue start="0.40" end="0.60">X</mouthCue>
+  </mouthCues>
+</rhubarbResult>
+"#;
+    assert_eq!(cue_file_string(&track, CueFormat::Json, &opts).unwrap(), rhubarb_json);
+    assert_eq!(cue_file_string(&track, CueFormat::Xml, &opts).unwrap(), rhubarb_xml);
+    assert_eq!(
+        cue_file_string(&track, CueFormat::Tsv, &opts).unwrap(),
+        "0.00\tX\n0.05\tD\n0.26\tB\n0.40\tX\n0.60\tX\n"
+    );
+    assert_eq!(
+        cue_file_string(&track, CueFormat::Dat, &opts).unwrap(),
+        "MohoSwitch1\n1 X\n2 D\n7 B\n10 X\n15 X\n"
+    );
+}
+
+#[test]
+fn cues_from_audio_and_text_read_back_in_every_format() {
+    let mut tracks = Vec::new();
+    for ext in ["tsv", "json", "xml"] {
+        let out = tmp(&format!("bobby.{ext}"));
+        let o = run(&[
+            "cues",
+            data("bobby.wav").to_str().unwrap(),
+            "--text",
+            "Bobby ripped the ledger",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{ext}: {}", stderr(&o));
+        let (d, cues) = read_back(&out);
+        assert!((d - 1.19).abs() < 1e-9, "{ext}: duration {d}");
+        assert_eq!(cues[0].0, 0.0);
+        assert!((cues.last().unwrap().1 - d).abs() < 1e-9);
+        for w in cues.windows(2) {
+            assert_eq!(w[0].1, w[1].0, "{ext}: cues must tile the audio");
+            assert_ne!(w[0].2, w[1].2);
+        }
+        for c in &cues {
+            assert!(
+                c.2 == "X" || c.1 - c.0 >= 0.08 - 1e-9,
+                "{ext}: cue {c:?} shorter than Rhubarb's 0.08 s"
+            );
+            assert!("ABCDEFGHX".contains(c.2.as_str()));
+        }
+        // The /b/ of "Bobby" and the /p/ of "ripped" close the lips.
+        assert!(cues.iter().filter(|c| c.2 == "A").count() >= 2, "{cues:?}");
+        tracks.push(cues);
+    }
+    assert_eq!(tracks[0], tracks[1]);
+    assert_eq!(tracks[1], tracks[2]);
+}
+
+#[test]
+fn basic_shapes_only_and_dat_frames() {
+    let out = tmp("basic.tsv");
+    let o = run(&[
+        "cues",
+        data("bobby_phones.TextGrid").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--extended-shapes",
+        "",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(!text.contains('X') && !text.contains('G') && !text.contains('H'), "{text}");
+    let dat = tmp("bobby.dat");
+    let o = run(&[
+        "cues",
+        data("bobby_phones.TextGrid").to_str().unwrap(),
+        "-o",
+        dat.to_str().unwrap(),
+        "--fps",
+        "30",
+        "--dat-preston-blair",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&dat).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("MohoSwitch1"));
+    let frames: Vec<u32> = lines
+        .map(|l| {
+            let (f, name) = l.split_once(' ').unwrap();
+            assert!(["MBP", "etc", "E", "AI", "O", "U", "FV", "L", "rest"].contains(&name), "{l}");
+            f.parse().unwrap()
+        })
+        .collect();
+    assert_eq!(frames[0], 1);
+    assert!(frames.windows(2).all(|w| w[1] > w[0]), "{frames:?}");
+    // 1.19 s at 30 fps ends on frame 1 + 35.
+    assert_eq!(*frames.last().unwrap(), 36);
+}
+
+#[test]
+fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
+    let mut totals = [(0.0, 0.0); 3];
+    let mut n = 0.0;
+    for (wav, tg, map, text) in [
+        ("bobby.wav", "bobby_phones.TextGrid", None, "bobby ripped the ledger"),
+        ("mary.wav", "mary.TextGrid", Some("ipa.map"), "mary rolled the barrel"),
+        ("damon_set_test.wav", "damon_set_test.TextGrid", Some("sampa.map"), "damon fried the omelet"),
+    ] {
+        let mut args = vec![
+            "eval".to_string(),
+            "cues".into(),
+            "--audio".into(),
+            data(wav).display().to_string(),
+            "--reference".into(),
+            data(tg).display().to_string(),
+            "--text".into(),
+            text.into(),
+            "--json".into(),
+        ];
+        if let Some(m) = map {
+            args.push("--map".into());
+            args.push(
+                PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                    .join("lexicon/mappings")
+                    .join(m)
+                    .display()
+                    .to_string(),
+            );
+        }
+        let a: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+        let o = run(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let frames = v["frames"].as_f64().unwrap();
+        n += frames;
+        for (i, row) in v["rows"].as_array().unwrap().iter().enumerate() {
+            eprintln!(
+                "{wav}: from {}: {:.1}% ({:.1}% basic)",
+                row["from"],
+                100.0 * row["agreement"].as_f64().unwrap(),
+                100.0 * row["agreement_basic"].as_f64().unwrap()
+            );
+            totals[i].0 += frames * row["agreement"].as_f64().unwrap();
+            totals[i].1 += frames * row["agreement_basic"].as_f64().unwrap();
+        }
+    }
+    let share: Vec<f64> = totals.iter().map(|t| t.0 / n).collect();
+    eprintln!(
+        "all {n} frames: reference alignment {:.1}%, audio and text {:.1}%, audio only {:.1}%",
+        share[0] * 100.0,
+        share[1] * 100.0,
+        share[2] * 100.0
+    );
+    // Measured 73.2%, 67.8% and 57.5%; Rhubarb 1.14 scores 46–57% on bobby.
+    assert!(share[0] > 0.70, "{share:?}");
+    assert!(share[1] > 0.64, "{share:?}");
+    assert!(share[2] > 0.50, "{share:?}");
+}
+
+#[test]
+fn progress_json_is_one_object_a_line() {
+    let out = tmp("progress.tsv");
+    let o = run(&[
+        "cues",
+        data("mary.wav").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--progress",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> = stderr(&o)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect();
+    assert_eq!(lines.first().unwrap()["type"], "start");
+    assert_eq!(lines.last().unwrap()["type"], "success");
+    let values: Vec<f64> = lines
+        .iter()
+        .filter(|l| l["type"] == "progress")
+        .map(|l| l["value"].as_f64().unwrap())
+        .collect();
+    assert!(values.windows(2).all(|w| w[1] >= w[0]) && !values.is_empty());
+    // A failure is reported the same way.
+    let o = run(&[
+        "cues",
+        tmp("missing.wav").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--progress",
+        "json",
+    ]);
+    assert!(!o.status.success());
+    let last = stderr(&o)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .last()
+        .unwrap();
+    assert_eq!(last["type"], "failure");
+    assert!(last["reason"].as_str().unwrap().contains("missing.wav"));
+}
+
+#[test]
+fn bad_cue_requests_are_refused_clearly() {
+    let wav = data("bobby.wav");
+    for (args, want) in [
+        (vec!["-o", "x.mp3"], "unknown cue format"),
+        (vec!["-o", "x.dat", "--fps", "12"], "24 to 100"),
+        (vec!["-o", "x.tsv", "--extended-shapes", "GQ"], "not a mouth shape"),
+        (vec!["-o", "x.tsv", "--text", "  "], "empty"),
+    ] {
+        let mut a = vec!["cues", wav.to_str().unwrap()];
+        let out;
+        let mut args = args.clone();
+        if args[0] == "-o" {
+            out = tmp(args[1]).display().to_string();
+            args[1] = &out;
+        }
+        a.extend(args);
+        let o = run(&a);
+        assert!(!o.status.success(), "{want}");
+        assert!(stderr(&o).contains(want), "{want}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn say_speaks_with_espeak_when_it_is_installed() {
+    let have = Command::new("espeak-ng").arg("--version").output().is_ok();
+    if !have {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "espeak-ng must be installed in CI (.ci/run installs it)"
+        );
+        eprintln!("SKIP: espeak-ng is not installed");
+        return;
+    }
+    // A small model: the built-in talker, few images.
+    let model = tmp("say-espeak.mpce");
+    if !model.exists() {
+        let o = run(&[
+            "train", "builtin:8", "-o", model.to_str().unwrap(), "--max-images", "150",
+            "--pixels", "1500", "--no-adapt-voice",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let out = tmp("espeak.y4m");
+    let labels = tmp("espeak.lab");
+    let o = run(&[
+        "say",
+        model.to_str().unwrap(),
+        "Bring the map to the meeting.",
+        "--voice",
+        "espeak:en-us",
+        "-o",
+        out.to_str().unwrap(),
+        "--labels",
+        labels.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["voice"], "espeak:en-us");
+    // The video lasts as long as the speech, to the frame.
+    let wav = out.with_extension("wav");
+    let audio = mouthpiece::media::read_wav(&wav).unwrap();
+    let frames = v["frames"].as_f64().unwrap();
+    assert!((frames / 25.0 - audio.duration_s()).abs() <= 0.5 / 25.0 + 1e-9, "{v}");
+    // The face says every word's phones, in order.
+    let al = mouthpiece::phonetics::read_labels(&labels, &Default::default()).unwrap();
+    let core: Vec<&str> = al
+        .segments
+        .iter()
+        .filter(|s| !s.phone.is_silence())
+        .map(|s| s.phone.name())
+        .collect();
+    assert_eq!(core[..4], ["b", "r", "ih", "ng"], "{core:?}");
+}
