@@ -7,6 +7,7 @@
 
 pub mod animate;
 pub mod codec;
+pub mod container;
 pub mod corpus;
 pub mod eval;
 pub mod fit;

@@ -5,8 +5,8 @@ mod common;
 
 use common::{Breakage, TakeoCorpus};
 use image::RgbImage;
+use mouthpiece::container::{Container, FileError};
 use mouthpiece::eval::metrics::psnr_masked_db;
-use mouthpiece::model::file::{Container, FileError};
 use mouthpiece::model::{AppearanceModel, ModelError, TrainOptions};
 use mouthpiece::{FrameParams, Shape};
 use std::sync::OnceLock;

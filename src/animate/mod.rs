@@ -23,7 +23,7 @@ pub use talking_head::{
     project_sentences, train_speech, ProjectedSentence, SpeechTrainReport, TalkingHead,
 };
 
-use crate::model::file::DecodeError;
+use crate::container::DecodeError;
 use crate::phonetics::Alignment;
 use crate::phonetics::AlignmentError;
 use nalgebra::DVector;

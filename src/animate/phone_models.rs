@@ -17,7 +17,7 @@
 
 use super::features::drift_free_observations;
 use super::AnimateError;
-use crate::model::file::{ByteReader, ByteWriter};
+use crate::container::{ByteReader, ByteWriter};
 use crate::phonetics::{Alignment, Phone};
 use crate::phonetics::{Height, Manner, Place};
 use nalgebra::DVector;

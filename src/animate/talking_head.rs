@@ -3,8 +3,8 @@
 //! makes the speech part from a corpus with alignments (frames projected into the model).
 
 use super::{generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample};
+use crate::container::Container;
 use crate::corpus::{CorpusSource, Split};
-use crate::model::file::Container;
 use crate::model::params::FrameParams;
 use crate::model::AppearanceModel;
 use crate::phonetics::duration::SECTION as DURATION_SECTION;

@@ -139,7 +139,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             println!(
                 "model files: container version {}, phone models section version {}; face streams: version {}",
-                mouthpiece::model::file::FORMAT_VERSION,
+                mouthpiece::container::FORMAT_VERSION,
                 mouthpiece::animate::phone_models::SECTION_VERSION,
                 mouthpiece::codec::stream::VERSION
             );

@@ -4,7 +4,7 @@
 
 use super::{CodecContext, CodecError, Decoded, Regenerator};
 use crate::animate::{self, Generator, PhoneModels};
-use crate::model::file::Container;
+use crate::container::Container;
 use crate::model::params::{FrameParams, Params};
 use crate::model::AppearanceModel;
 use crate::phonetics::Alignment;

@@ -14,6 +14,7 @@ pub const DEFAULT_SEED: u64 = 1;
 
 use crate::geometry::Shape;
 use crate::media::Audio;
+use crate::model::{DataError, TrainingSentence, TrainingSet};
 use crate::phonetics::Alignment;
 use image::RgbImage;
 
@@ -113,6 +114,37 @@ pub trait CorpusSource: Send + Sync {
     /// Total frames over all sentences.
     fn total_frames(&self) -> usize {
         self.sentences().iter().map(|s| s.n_frames).sum()
+    }
+}
+
+/// A corpus trains an appearance model on its train split: every frame of its train
+/// sentences but the flagged ones.
+impl<T: CorpusSource + ?Sized> TrainingSet for T {
+    fn training_frame_rate(&self) -> f64 {
+        self.info().frame_rate
+    }
+    fn training_frame_size(&self) -> (u32, u32) {
+        (self.info().width, self.info().height)
+    }
+    fn training_sentences(&self) -> Vec<TrainingSentence> {
+        self.split_indices(Split::Train)
+            .into_iter()
+            .map(|index| {
+                let s = &self.sentences()[index];
+                TrainingSentence {
+                    index,
+                    id: s.id.clone(),
+                    n_frames: s.n_frames,
+                    flagged_frames: s.flagged_frames.clone(),
+                }
+            })
+            .collect()
+    }
+    fn training_shapes(&self, index: usize) -> Result<Vec<Shape>, DataError> {
+        Ok(self.load_shapes(index)?)
+    }
+    fn training_frames(&self, index: usize) -> Result<Vec<RgbImage>, DataError> {
+        Ok(self.load(index)?.frames)
     }
 }
 

@@ -3,44 +3,39 @@
 //! repeat. Labelled frames keep their labels; tracking restarts from each labelled frame.
 
 use super::{FitError, FitOptions, FitResult, Fitter};
-use crate::corpus::{CorpusError, CorpusInfo, CorpusSource, Sentence, SentenceInfo, Split};
 use crate::geometry::Shape;
-use crate::model::{AppearanceModel, TrainOptions};
+use crate::model::{AppearanceModel, DataError, TrainOptions, TrainingSentence, TrainingSet};
 use image::RgbImage;
 use std::collections::BTreeMap;
 
-/// Frames with landmarks held in memory as a one-sentence training corpus.
-struct MemCorpus {
-    info: CorpusInfo,
-    sentences: Vec<SentenceInfo>,
+/// Frames with landmarks held in memory: one sentence to train on.
+struct MemFrames {
+    fps: f64,
+    size: (u32, u32),
     frames: Vec<RgbImage>,
     shapes: Vec<Shape>,
 }
 
-impl CorpusSource for MemCorpus {
-    fn info(&self) -> &CorpusInfo {
-        &self.info
+impl TrainingSet for MemFrames {
+    fn training_frame_rate(&self) -> f64 {
+        self.fps
     }
-    fn sentences(&self) -> &[SentenceInfo] {
-        &self.sentences
+    fn training_frame_size(&self) -> (u32, u32) {
+        self.size
     }
-    fn load(&self, index: usize) -> Result<Sentence, CorpusError> {
-        if index != 0 {
-            return Err(CorpusError::NoSuchSentence(index));
-        }
-        Ok(Sentence {
-            info: self.sentences[0].clone(),
-            frames: self.frames.clone(),
-            shapes: self.shapes.clone(),
-            alignment: None,
-            audio: None,
-        })
+    fn training_sentences(&self) -> Vec<TrainingSentence> {
+        vec![TrainingSentence {
+            index: 0,
+            id: "bootstrap".into(),
+            n_frames: self.frames.len(),
+            flagged_frames: Vec::new(),
+        }]
     }
-    fn load_shapes(&self, index: usize) -> Result<Vec<Shape>, CorpusError> {
-        if index != 0 {
-            return Err(CorpusError::NoSuchSentence(index));
-        }
+    fn training_shapes(&self, _index: usize) -> Result<Vec<Shape>, DataError> {
         Ok(self.shapes.clone())
+    }
+    fn training_frames(&self, _index: usize) -> Result<Vec<RgbImage>, DataError> {
+        Ok(self.frames.clone())
     }
 }
 
@@ -130,19 +125,9 @@ pub fn bootstrap(
         super::check_points(s, &format!("labelled frame {k}"))?;
     }
     let (w, h) = first.dimensions();
-    let make = |keep: &[(usize, Shape)]| MemCorpus {
-        info: CorpusInfo {
-            frame_rate: fps,
-            width: w,
-            height: h,
-        },
-        sentences: vec![SentenceInfo {
-            id: "bootstrap".into(),
-            text: None,
-            split: Split::Train,
-            n_frames: keep.len(),
-            flagged_frames: Vec::new(),
-        }],
+    let make = |keep: &[(usize, Shape)]| MemFrames {
+        fps,
+        size: (w, h),
         frames: keep.iter().map(|(k, _)| frames[*k].clone()).collect(),
         shapes: keep.iter().map(|(_, s)| s.clone()).collect(),
     };

@@ -1,13 +1,13 @@
-//! The public appearance model: training from a corpus, projection of a frame to `(pose, c)`,
+//! The public appearance model: training from a [`TrainingSet`], projection of a frame to `(pose, c)`,
 //! synthesis and rendering of `(pose, c)`, truncation, and its section of the model file.
 
 use super::combined::CombinedModel;
-use super::file::{ByteReader, ByteWriter, Container, DecodeError, FileError};
 use super::params::FrameParams;
 use super::pca::PcaError;
 use super::shape_model::ShapeModel;
 use super::texture_model::TextureModel;
-use crate::corpus::{CorpusError, CorpusSource, Split};
+use super::training::{TrainingSentence, TrainingSet};
+use crate::container::{ByteReader, ByteWriter, Container, DecodeError, FileError};
 use crate::geometry::procrustes::{self, pose_for};
 use crate::geometry::triangulation::triangulate;
 use crate::geometry::warp::ReferenceFrame;
@@ -72,8 +72,9 @@ impl Default for TrainOptions {
 /// Errors training, loading or saving a model.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
+    /// The training set could not read a sentence.
     #[error(transparent)]
-    Corpus(#[from] CorpusError),
+    Data(super::training::DataError),
     #[error(transparent)]
     File(#[from] FileError),
     #[error("{path}: {source}")]
@@ -162,12 +163,12 @@ impl Projector {
     }
 }
 
-/// The (sentence, frame) pairs of the train split to learn from: every frame but those flagged
-/// by a failed fit, or `max_images` of them drawn at random with `seed`.
-fn frames_to_use(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Vec<(usize, usize)> {
+/// The (sentence, frame) pairs to learn from (sentences by their position in `sentences`):
+/// every frame but those flagged by a failed fit, or `max_images` of them drawn at random
+/// with `seed`.
+fn frames_to_use(sentences: &[TrainingSentence], opts: &TrainOptions) -> Vec<(usize, usize)> {
     let mut all = Vec::new();
-    for i in corpus.split_indices(Split::Train) {
-        let s = &corpus.sentences()[i];
+    for (i, s) in sentences.iter().enumerate() {
         for f in (0..s.n_frames).filter(|f| !s.flagged_frames.contains(f)) {
             all.push((i, f));
         }
@@ -206,14 +207,17 @@ fn check_shape(shape: &Shape, sentence: &str, frame: usize) -> Result<(), ModelE
 }
 
 impl AppearanceModel {
-    /// Trains on the corpus's train split (see [`TrainOptions`]).
-    pub fn train(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Result<Self, ModelError> {
-        Self::train_with_progress(corpus, opts, &|_, _| {})
+    /// Trains on a training set, such as a corpus's train split (see [`TrainOptions`]).
+    pub fn train<D: TrainingSet + ?Sized>(
+        data: &D,
+        opts: &TrainOptions,
+    ) -> Result<Self, ModelError> {
+        Self::train_with_progress(data, opts, &|_, _| {})
     }
 
     /// [`train`](Self::train), calling `progress(done, total)` as frames are sampled.
-    pub fn train_with_progress(
-        corpus: &dyn CorpusSource,
+    pub fn train_with_progress<D: TrainingSet + ?Sized>(
+        data: &D,
         opts: &TrainOptions,
         progress: &(dyn Fn(usize, usize) + Sync),
     ) -> Result<Self, ModelError> {
@@ -239,8 +243,9 @@ impl AppearanceModel {
         }
         let keep_all = opts.variance >= 1.0;
         let sub_variance = if keep_all { 1.0 } else { opts.sub_variance };
-        let info = corpus.info().clone();
-        let use_frames = frames_to_use(corpus, opts);
+        let frame_rate = data.training_frame_rate();
+        let sentences = data.training_sentences();
+        let use_frames = frames_to_use(&sentences, opts);
         if use_frames.is_empty() {
             return Err(ModelError::NoTrainingData);
         }
@@ -254,9 +259,13 @@ impl AppearanceModel {
         let mut cur: Option<(usize, Vec<Shape>)> = None;
         for &(s, f) in &use_frames {
             if cur.as_ref().is_none_or(|c| c.0 != s) {
-                cur = Some((s, corpus.load_shapes(s)?));
+                cur = Some((
+                    s,
+                    data.training_shapes(sentences[s].index)
+                        .map_err(ModelError::Data)?,
+                ));
             }
-            let id = &corpus.sentences()[s].id;
+            let id = &sentences[s].id;
             let sh = cur
                 .as_ref()
                 .unwrap()
@@ -289,16 +298,18 @@ impl AppearanceModel {
         // Textures and the background, one sentence at a time.
         let d = frame.texture_len();
         let mut textures = DMatrix::<f64>::zeros(d, n);
-        let (w, h) = (info.width, info.height);
+        let (w, h) = data.training_frame_size();
         let mut bg_sum = vec![0u64; (w * h * 3) as usize];
         let mut start = 0;
         while start < n {
             let s = use_frames[start].0;
             let end = start + use_frames[start..].iter().take_while(|x| x.0 == s).count();
-            let sent = corpus.load(s)?;
-            let id = sent.info.id.clone();
+            let images = data
+                .training_frames(sentences[s].index)
+                .map_err(ModelError::Data)?;
+            let id = sentences[s].id.clone();
             for &(_, f) in &use_frames[start..end] {
-                let img = sent.frames.get(f).ok_or_else(|| ModelError::BadFrame {
+                let img = images.get(f).ok_or_else(|| ModelError::BadFrame {
                     sentence: id.clone(),
                     frame: f,
                     message: "no image for this frame".into(),
@@ -322,7 +333,7 @@ impl AppearanceModel {
                 .par_chunks_mut(d)
                 .zip(&use_frames[start..end])
                 .zip(&shapes[start..end])
-                .for_each(|((col, &(_, f)), sh)| frame.sample(&sent.frames[f], sh, col));
+                .for_each(|((col, &(_, f)), sh)| frame.sample(&images[f], sh, col));
             start = end;
             progress(start, n);
         }
@@ -334,7 +345,7 @@ impl AppearanceModel {
                 .map(|&v| ((v as f64 / n as f64).round()) as u8)
                 .collect(),
         )
-        .expect("background buffer has the corpus size");
+        .expect("background buffer has the frames' size");
 
         let mut texture = TextureModel::fit(
             &textures,
@@ -371,16 +382,7 @@ impl AppearanceModel {
             ty_px: gpa.poses.iter().map(|p| p.ty_px).sum::<f64>() * k,
         };
         Ok(Self::assemble(
-            info.frame_rate,
-            w,
-            h,
-            n,
-            shape,
-            texture,
-            combined,
-            frame,
-            background,
-            mean_pose,
+            frame_rate, w, h, n, shape, texture, combined, frame, background, mean_pose,
         ))
     }
 
@@ -577,10 +579,7 @@ impl AppearanceModel {
 
     /// Reads the model from a container; `path` names it in errors.
     pub fn from_container(c: &Container, path: &str) -> Result<Self, ModelError> {
-        let bytes = c.get(SECTION).ok_or_else(|| FileError::MissingSection {
-            path: path.into(),
-            tag: String::from_utf8_lossy(SECTION).into_owned(),
-        })?;
+        let bytes = c.section(SECTION, path)?;
         let dec = |source: DecodeError| ModelError::Decode {
             path: path.into(),
             source,

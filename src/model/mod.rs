@@ -1,12 +1,13 @@
 //! The appearance model (paper §2): PCA, the shape model, the shape-free texture model, the
-//! combined model `b ≈ Q c`, truncation, and saving/loading in one versioned file.
+//! combined model `b ≈ Q c`, truncation, and its section of the model file ([`crate::container`]).
 
 pub mod appearance;
 pub mod combined;
-pub mod file;
 pub mod params;
 pub mod pca;
 pub mod shape_model;
 pub mod texture_model;
+pub mod training;
 
 pub use appearance::{AppearanceModel, ModelError, ModelInfo, TrainOptions};
+pub use training::{DataError, TrainingSentence, TrainingSet};

@@ -7,7 +7,7 @@
 //! nalgebra's `tr_mul` measured 50× slower) and the symmetric eigen-decomposition faer's
 //! `self_adjoint_eigen` (measured 12× faster than nalgebra's at N = 4,000).
 
-use super::file::{ByteReader, ByteWriter, DecodeError};
+use crate::container::{ByteReader, ByteWriter, DecodeError};
 use nalgebra::{DMatrix, DVector};
 
 /// Errors of a PCA.

@@ -8,7 +8,7 @@
 
 use super::frontend::{Frontend, PhoneContext, Utterance, WordPosition};
 use super::{Alignment, Phone, Segment, WordSpan};
-use crate::model::file::{ByteReader, ByteWriter, DecodeError};
+use crate::container::{ByteReader, ByteWriter, DecodeError};
 
 /// Section tag for the model container.
 pub const SECTION: &[u8; 4] = b"DURN";

@@ -9,7 +9,7 @@
 
 use super::lexicon::{Lexicon, Pron};
 use super::Phone;
-use crate::model::file::{ByteReader, ByteWriter, Container, DecodeError, FileError};
+use crate::container::{ByteReader, ByteWriter, Container, DecodeError, FileError};
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 use std::path::Path;
@@ -596,22 +596,14 @@ impl G2p {
     /// Reads a model from container bytes.
     pub fn from_bytes(bytes: &[u8], path: &str) -> Result<G2p, G2pError> {
         let c = Container::from_bytes(bytes, path)?;
-        let s = c.get(SECTION).ok_or_else(|| FileError::MissingSection {
-            path: path.into(),
-            tag: "G2PN".into(),
-        })?;
-        G2p::read_section(s, path)
+        G2p::read_section(c.section(SECTION, path)?, path)
     }
 
     /// Reads a model file.
     pub fn load(path: &Path) -> Result<G2p, G2pError> {
         let c = Container::load(path)?;
         let p = path.display().to_string();
-        let s = c.get(SECTION).ok_or_else(|| FileError::MissingSection {
-            path: p.clone(),
-            tag: "G2PN".into(),
-        })?;
-        G2p::read_section(s, &p)
+        G2p::read_section(c.section(SECTION, &p)?, &p)
     }
 
     /// Number of n-grams stored.

@@ -1,4 +1,5 @@
-//! The versioned binary container that models (and anything saved with them) live in.
+//! The versioned binary container that models (and anything saved with them) live in: a leaf
+//! utility below every stage, which each stage fills with its own sections.
 //!
 //! Layout: magic `MPCE`, format version (u32 LE), a sequence of sections
 //! (`tag: [u8; 4]`, `len: u64 LE`, payload), then a CRC-32 of everything before it. Each stage
@@ -51,11 +52,20 @@ impl Container {
         self.sections.push((*tag, payload));
     }
 
+    /// The payload of section `tag`, if present.
     pub fn get(&self, tag: &[u8; 4]) -> Option<&[u8]> {
         self.sections
             .iter()
             .find(|(t, _)| t == tag)
             .map(|(_, p)| p.as_slice())
+    }
+
+    /// The payload of section `tag`, or [`FileError::MissingSection`] naming `path`.
+    pub fn section(&self, tag: &[u8; 4], path: &str) -> Result<&[u8], FileError> {
+        self.get(tag).ok_or_else(|| FileError::MissingSection {
+            path: path.into(),
+            tag: String::from_utf8_lossy(tag).into_owned(),
+        })
     }
 
     pub fn to_bytes(&self) -> Vec<u8> {
