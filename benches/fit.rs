@@ -13,7 +13,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use mouthpiece::corpus::Split;
 use mouthpiece::corpus::{self, CorpusError, CorpusInfo, CorpusSource, Sentence, SentenceInfo};
-use mouthpiece::fit::{evaluate, init, FitOptions, Fitter};
+use mouthpiece::eval::fit as evaluate;
+use mouthpiece::fit::{init, FitOptions, Fitter};
 use mouthpiece::model::{AppearanceModel, TrainOptions};
 use mouthpiece::Shape;
 use rand::SeedableRng;

@@ -7,7 +7,8 @@
 #[path = "../tests/toy_talker/mod.rs"]
 mod toy_talker;
 
-use mouthpiece::animate::{evaluate, EvalSentence, PhoneModelOptions, PhoneModels, TrainExample};
+use mouthpiece::animate::{PhoneModelOptions, PhoneModels, TrainExample};
+use mouthpiece::eval::synthesis::{evaluate, EvalSentence};
 use toy_talker::FPS;
 
 fn main() -> anyhow::Result<()> {

@@ -5,9 +5,9 @@ mod toy_talker;
 
 use mouthpiece::animate::talking_head::linear_gap;
 use mouthpiece::animate::{
-    evaluate, generate, AnimateError, EvalRow, EvalSentence, Generator, PhoneModelOptions,
-    PhoneModels, TrainExample,
+    generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample,
 };
+use mouthpiece::eval::synthesis::{self, evaluate, EvalRow, EvalSentence};
 use mouthpiece::geometry::landmarks::inner_lip_aperture_px;
 use mouthpiece::{Alignment, Phone, Segment};
 use nalgebra::DVector;
@@ -45,7 +45,7 @@ fn held_out_eval(m: &PhoneModels, render: bool) -> Vec<EvalRow> {
             truth_c: c,
         })
         .collect();
-    let renderer: &evaluate::RenderFn = &toy_talker::render;
+    let renderer: &synthesis::RenderFn = &toy_talker::render;
     evaluate(
         m,
         &sentences,
@@ -133,7 +133,7 @@ fn bilabial_metric_is_the_worst_of_the_per_segment_minima() {
     let ap = vec![vec![
         5.0, 5.0, 5.0, 3.0, 0.5, 2.0, 6.0, 6.0, 6.0, 4.0, 1.5, 0.2,
     ]];
-    let worst = mouthpiece::animate::evaluate::bilabial_max_aperture_px(&[&a], &ap, FPS);
+    let worst = synthesis::bilabial_max_aperture_px(&[&a], &ap, FPS);
     assert_eq!(worst, 0.5);
 }
 
@@ -358,7 +358,7 @@ fn toy_talker_closes_its_lips_in_bilabials() {
         &mut rng,
     );
     let c = toy_talker::speak(&a, &mut rng);
-    let frames = mouthpiece::animate::evaluate::bilabial_frames(&a, FPS, c.len());
+    let frames = synthesis::bilabial_frames(&a, FPS, c.len());
     let min = frames[0]
         .iter()
         .map(|&k| inner_lip_aperture_px(&toy_talker::shape_of(&c[k])))

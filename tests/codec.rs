@@ -317,7 +317,11 @@ struct ToyRegen {
 }
 
 impl Regenerator for ToyRegen {
-    fn generate(&self, a: &Alignment, n: usize) -> Result<Vec<DVector<f64>>, String> {
+    fn generate(
+        &self,
+        a: &Alignment,
+        n: usize,
+    ) -> Result<Vec<DVector<f64>>, codec::RegeneratorError> {
         let seg = a.frame_segments(FPS, n);
         Ok(seg
             .iter()

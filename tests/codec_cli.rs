@@ -4,8 +4,8 @@
 //! rate–quality table has the paper's order.
 
 use mouthpiece::animate::phone_models::SECTION_TAG;
+use mouthpiece::animate::train_phone_models_from;
 use mouthpiece::animate::PhoneModelOptions;
-use mouthpiece::codec::evaluate::{project_sentence, train_phone_models};
 use mouthpiece::codec::regen::context_of;
 use mouthpiece::codec::{self, Mode};
 use mouthpiece::container::Container;
@@ -59,7 +59,8 @@ fn setup() -> &'static Setup {
     S.get_or_init(|| {
         let c = corpus::open(CORPUS, 0).unwrap();
         let model = train(0);
-        let pm = train_phone_models(&model, c.as_ref(), &PhoneModelOptions::default()).unwrap();
+        let pm =
+            train_phone_models_from(&model, c.as_ref(), &PhoneModelOptions::default()).unwrap();
         let mut file = Container::new();
         model.write_sections(&mut file);
         let without_phones = tmp("model.mpm");
@@ -70,7 +71,10 @@ fn setup() -> &'static Setup {
         let other = tmp("other.mpm");
         train(7).save(&other).unwrap();
         let test = c.split_indices(Split::Test);
-        let params = project_sentence(&model, &c.load(test[0]).unwrap()).unwrap();
+        let s = c.load(test[0]).unwrap();
+        let params = model
+            .project_sequence(&s.info.id, &s.frames, &s.shapes)
+            .unwrap();
         let csv = tmp("s0.csv");
         write_csv(&csv, std::slice::from_ref(&params)).unwrap();
         Setup {
@@ -267,12 +271,14 @@ fn phone_streams_encode_from_the_corpus_and_need_phone_models_to_decode() {
         "--json",
     ]);
     assert_eq!(e["mode"], "phones");
+    let pm = mouthpiece::animate::PhoneModels::load(&st.with_phones)
+        .unwrap()
+        .unwrap();
+    let regen = pm.regenerator(st.model.frame_rate());
     let a = codec::regen::decode_for_model(
         &std::fs::read(&from_file).unwrap(),
         &st.model,
-        codec::regen::load_phone_models(&st.with_phones)
-            .unwrap()
-            .as_ref(),
+        Some(&regen),
     )
     .unwrap();
     assert_eq!(a.alignment.unwrap().phones(), {

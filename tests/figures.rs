@@ -124,7 +124,7 @@ fn figure_four_points_are_the_mean_and_sd_of_their_draws_and_reproducible() {
 fn resynthesis_gets_closer_to_the_original_with_more_modes() {
     let (m, _) = model();
     let (frames, shapes) = test_sentence(20);
-    let videos = resynthesise(m, &frames, &shapes, &[1, 3, 1000]);
+    let videos = resynthesise(m, "s", &frames, &shapes, &[1, 3, 1000]).unwrap();
     let names: Vec<&str> = videos.iter().map(|v| v.model.as_str()).collect();
     assert_eq!(names[..2], ["t1", "t3"]);
     assert_eq!(names[2], format!("t{}", m.n_modes()));

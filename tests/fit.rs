@@ -1,10 +1,11 @@
 //! Fitting and tracking on the built-in talker with a small model trained once.
 
 use mouthpiece::corpus::{self, CorpusSource, DiskCorpus, Sentence, Split};
+use mouthpiece::eval::fit as evaluate;
 use mouthpiece::fit::bootstrap::{bootstrap, BootstrapOptions};
 use mouthpiece::fit::init::{self, BBox};
 use mouthpiece::fit::track::{track, write_corpus, CorpusOut, Start};
-use mouthpiece::fit::{evaluate, FitError, FitOptions, Fitter};
+use mouthpiece::fit::{FitError, FitOptions, Fitter};
 use mouthpiece::model::{AppearanceModel, TrainOptions};
 use mouthpiece::Shape;
 use std::collections::BTreeMap;

@@ -5,22 +5,20 @@
 //! - `phone_models`: context-dependent state Gaussians tied by phonetic decision trees.
 //! - `mlpg`: maximum-likelihood parameter generation, a banded solve per dimension.
 //! - `baselines`: steps and a spline through phone-centre targets.
-//! - `evaluate`: the synthesis evaluation of all three generators.
 //! - `talking_head`: the appearance, phone and duration models bundled for `say`/`animate`.
 
 pub mod baselines;
-pub mod evaluate;
 pub mod features;
 pub mod mlpg;
 pub mod phone_models;
 pub mod talking_head;
 
-pub use evaluate::{evaluate, EvalRow, EvalSentence};
 pub use phone_models::{
     ClosureTarget, Context, Gaussian, PhoneModelOptions, PhoneModels, TrainExample,
 };
 pub use talking_head::{
-    project_sentences, train_speech, ProjectedSentence, SpeechTrainReport, TalkingHead,
+    project_sentences, train_phone_models_from, train_speech, ProjectedSentence, SpeechTrainReport,
+    TalkingHead,
 };
 
 use crate::container::DecodeError;
@@ -31,7 +29,7 @@ use std::fmt;
 use std::str::FromStr;
 
 /// Errors of training, loading and generation.
-#[derive(Debug, Clone, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum AnimateError {
     #[error("{what}: {source}")]
     Alignment {
@@ -40,6 +38,8 @@ pub enum AnimateError {
     },
     #[error("no training data (expected at least one example with frames of c)")]
     NoTrainingData,
+    #[error("no train sentence of the corpus has an alignment to learn phone models from")]
+    NoAlignedSentences,
     #[error("training example {example}: {found} frames of c, but its alignment covers {expected} frames (expected within one frame)")]
     FrameCount {
         example: usize,
@@ -67,6 +67,15 @@ pub enum AnimateError {
     BadSection(String),
     #[error(transparent)]
     Decode(#[from] DecodeError),
+    #[error(transparent)]
+    File(#[from] crate::container::FileError),
+    /// A section of the model file at `path` is wrong; the source says how.
+    #[error("{path}")]
+    InFile {
+        path: String,
+        #[source]
+        source: Box<AnimateError>,
+    },
     #[error("unknown generator {0:?} (expected mlpg, steps or spline)")]
     UnknownGenerator(String),
     #[error(transparent)]
@@ -142,6 +151,17 @@ pub fn generate(
         Generator::Steps => baselines::steps(models, alignment, fps, n_frames),
         Generator::Spline => baselines::spline(models, alignment, fps, n_frames),
     })
+}
+
+impl PhoneModels {
+    /// MLPG generation from these models at `fps` as a function of (alignment, frame count):
+    /// what the codec's phone stream decodes with (it is a `codec::Regenerator`).
+    pub fn regenerator(
+        &self,
+        fps: f64,
+    ) -> impl Fn(&Alignment, usize) -> Result<Vec<DVector<f64>>, AnimateError> + '_ {
+        move |alignment, n_frames| generate(self, alignment, fps, n_frames, Generator::Mlpg)
+    }
 }
 
 /// The sub-phone state shown by each frame: equal shares of the phone's duration (as in

@@ -1075,6 +1075,20 @@ impl PhoneModels {
         w.into_bytes()
     }
 
+    /// The phone models in the `PHMD` section of the model file at `path`, or `None` when the
+    /// file has no such section (a model trained without alignments).
+    pub fn load(path: &std::path::Path) -> Result<Option<Self>, AnimateError> {
+        let c = crate::container::Container::load(path)?;
+        c.get(SECTION_TAG)
+            .map(|bytes| {
+                Self::read_section(bytes).map_err(|e| AnimateError::InFile {
+                    path: path.display().to_string(),
+                    source: Box::new(e),
+                })
+            })
+            .transpose()
+    }
+
     /// Decodes a `PHMD` section, checking every index, length and variance.
     pub fn read_section(bytes: &[u8]) -> Result<Self, AnimateError> {
         let bad = |s: String| AnimateError::BadSection(s);

@@ -5,12 +5,12 @@
 use super::{generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample};
 use crate::container::Container;
 use crate::corpus::{CorpusSource, Split};
+use crate::geometry::landmarks::apertures_px;
 use crate::model::params::FrameParams;
 use crate::model::AppearanceModel;
 use crate::phonetics::duration::SECTION as DURATION_SECTION;
 use crate::phonetics::{Alignment, DurationModel, Frontend, Utterance};
 use nalgebra::DVector;
-use rayon::prelude::*;
 use std::path::Path;
 
 /// The appearance model with the speech models trained on it.
@@ -174,26 +174,19 @@ pub fn project_sentences(
         let Some(alignment) = s.alignment else {
             continue;
         };
-        if s.frames.len() != s.shapes.len() {
-            return Err(AnimateError::Corpus(format!(
-                "sentence {:?}: {} frames but {} landmark shapes",
-                s.info.id,
-                s.frames.len(),
-                s.shapes.len()
-            )));
-        }
-        let c: Vec<DVector<f64>> = s
+        let c: Vec<DVector<f64>> = model
+            .project_sequence(&s.info.id, &s.frames, &s.shapes)
+            .map_err(|e| AnimateError::Corpus(e.to_string()))?
             .frames
-            .par_iter()
-            .zip(s.shapes.par_iter())
-            .map(|(img, shape)| model.project(img, shape).c)
+            .into_iter()
+            .map(|f| f.c)
             .collect();
         out.push(ProjectedSentence {
             id: s.info.id,
             text: s.info.text,
             alignment,
             c,
-            landmark_aperture_px: crate::eval::metrics::apertures_px(&s.shapes),
+            landmark_aperture_px: apertures_px(&s.shapes),
             flagged_frames: {
                 let mut f = s.info.flagged_frames;
                 f.sort_unstable();
@@ -260,6 +253,21 @@ pub fn train_phone_models(
     let (gradient, gap_at_zero) = closure_geometry(model);
     phones.set_closure_geometry(gradient, gap_at_zero)?;
     Ok(phones)
+}
+
+/// Phone models for `model` from the train sentences of `corpus` that have an alignment (as
+/// [`train_speech`] trains them), for a model file without phone models. Errors when no train
+/// sentence has an alignment.
+pub fn train_phone_models_from(
+    model: &AppearanceModel,
+    corpus: &dyn CorpusSource,
+    opts: &PhoneModelOptions,
+) -> Result<PhoneModels, AnimateError> {
+    let train = project_sentences(model, corpus, Split::Train)?;
+    if train.is_empty() {
+        return Err(AnimateError::NoAlignedSentences);
+    }
+    train_phone_models(model, &train, model.frame_rate(), opts)
 }
 
 /// Trains the phone models (on the projected train frames) and the duration model (on the

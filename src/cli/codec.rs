@@ -3,10 +3,11 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use mouthpiece::animate::PhoneModels;
 use mouthpiece::codec::regen::{
-    context_of, decode_for_model, load_phone_models, residual_for, MlpgRegenerator, NO_PHONE_MODELS,
+    context_of, decode_for_model, encode_phone_stream, NO_PHONE_MODELS,
 };
-use mouthpiece::codec::{self, evaluate::project_sentence, Mode, StreamStats};
+use mouthpiece::codec::{self, Mode, Regenerator, StreamStats};
 use mouthpiece::media;
 use mouthpiece::model::params::{read_csv, write_csv};
 use mouthpiece::model::AppearanceModel;
@@ -114,7 +115,7 @@ fn source(
         let s = corpus
             .load(i)
             .with_context(|| format!("loading sentence {id:?} of {spec}"))?;
-        let p = project_sentence(model, &s)?;
+        let p = model.project_sequence(&s.info.id, &s.frames, &s.shapes)?;
         return Ok((Some(p), s.alignment));
     }
     let Some(path) = &args.params else {
@@ -179,16 +180,12 @@ pub fn run_encode(args: EncodeArgs) -> Result<()> {
                 let params = params.context(
                     "--mode phones+residual needs the true track too: a parameters CSV or --corpus … --sentence …",
                 )?;
-                let pm = load_phone_models(&args.model)?
+                let pm = PhoneModels::load(&args.model)?
                     .with_context(|| format!("{}: {NO_PHONE_MODELS}", args.model.display()))?;
-                let regen = MlpgRegenerator {
-                    models: &pm,
-                    fps: model.frame_rate(),
-                };
-                let res = residual_for(&params, &alignment, &regen, model.frame_rate())?;
-                codec::encode_phones(&alignment, Some(&res), &ctx)?
+                let regen = pm.regenerator(model.frame_rate());
+                encode_phone_stream(&alignment, Some((&params, &regen)), &ctx)?
             } else {
-                codec::encode_phones(&alignment, None, &ctx)?
+                encode_phone_stream(&alignment, None, &ctx)?
             }
         }
         m => {
@@ -214,9 +211,14 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
     let model = load_model(&args.model)?;
     let bytes = std::fs::read(&args.stream)
         .with_context(|| format!("reading {}", args.stream.display()))?;
-    let pm = load_phone_models(&args.model)?;
-    let decoded = decode_for_model(&bytes, &model, pm.as_ref())
-        .with_context(|| format!("decoding {}", args.stream.display()))?;
+    let pm = PhoneModels::load(&args.model)?;
+    let regen = pm.as_ref().map(|m| m.regenerator(model.frame_rate()));
+    let decoded = decode_for_model(
+        &bytes,
+        &model,
+        regen.as_ref().map(|r| r as &dyn Regenerator),
+    )
+    .with_context(|| format!("decoding {}", args.stream.display()))?;
     let is_csv = args
         .output
         .extension()

@@ -4,12 +4,10 @@
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
-use mouthpiece::animate::{
-    evaluate, evaluate::bilabial_max_aperture_px, project_sentences, EvalRow, EvalSentence,
-    TalkingHead,
-};
+use mouthpiece::animate::{project_sentences, TalkingHead};
 use mouthpiece::corpus::Split;
-use mouthpiece::eval::metrics::apertures_px;
+use mouthpiece::eval::synthesis::{bilabial_max_aperture_px, evaluate, EvalRow, EvalSentence};
+use mouthpiece::geometry::landmarks::apertures_px;
 use mouthpiece::phonetics::Alignment;
 use mouthpiece::FrameParams;
 use std::path::PathBuf;

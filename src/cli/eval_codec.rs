@@ -1,11 +1,11 @@
 //! `mouthpiece eval codec MODEL CORPUS [-o DIR] [--json]`: the codec's rate–quality table on
-//! the test sentences (see `mouthpiece::codec::evaluate`), with a CSV and plots in DIR.
+//! the test sentences (see `mouthpiece::eval::codec`), with a CSV and plots in DIR.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::animate::PhoneModelOptions;
-use mouthpiece::codec::evaluate::{rate_quality, train_phone_models, RateOptions, RateRow};
-use mouthpiece::codec::regen::load_phone_models;
+use mouthpiece::animate::{train_phone_models_from, PhoneModels};
+use mouthpiece::eval::codec::{rate_quality, RateOptions, RateRow};
 use mouthpiece::eval::{plot_lines_log_x, Method, Series};
 use mouthpiece::model::AppearanceModel;
 use std::io::Write;
@@ -21,7 +21,7 @@ pub struct EvalCodecArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Target rates of the rd rows, kbit/s, comma-separated [default: 0.3,0.6,0.9,1.2,1.8,2.4].
-    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = mouthpiece::codec::evaluate::DEFAULT_RD_KBPS)]
+    #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = mouthpiece::eval::codec::DEFAULT_RD_KBPS)]
     pub rd_kbps: Vec<f64>,
     /// Degradation the objective observer compares with (blur, temporal-blur, morph, warp),
     /// or `none` to skip the observer.
@@ -174,11 +174,11 @@ pub fn run(args: EvalCodecArgs) -> Result<()> {
     let model = AppearanceModel::load(&args.model)
         .with_context(|| format!("loading the model {}", args.model.display()))?;
     let corpus = super::open_corpus(&args.corpus, args.seed)?;
-    let (phone_models, phone_source) = match load_phone_models(&args.model)? {
+    let (phone_models, phone_source) = match PhoneModels::load(&args.model)? {
         Some(p) => (Some(p), "model file"),
         None if args.train_phones => (
             Some(
-                train_phone_models(&model, corpus.as_ref(), &PhoneModelOptions::default())
+                train_phone_models_from(&model, corpus.as_ref(), &PhoneModelOptions::default())
                     .context("learning phone models from the train split")?,
             ),
             "trained on the corpus train split",

@@ -4,7 +4,8 @@
 use super::fit::FitFlags;
 use anyhow::{Context, Result};
 use clap::Args;
-use mouthpiece::fit::{evaluate, Fitter};
+use mouthpiece::eval::fit as evaluate;
+use mouthpiece::fit::Fitter;
 use mouthpiece::model::AppearanceModel;
 use std::path::PathBuf;
 

@@ -158,37 +158,12 @@ fn run_plan(a: PlanArgs) -> anyhow::Result<()> {
     let s = corpus
         .load(index)
         .with_context(|| format!("loading sentence {index} of {}", a.corpus))?;
-    if s.frames.is_empty() || s.frames.len() != s.shapes.len() {
-        anyhow::bail!(
-            "sentence {:?}: {} frames but {} landmark sets",
-            s.info.id,
-            s.frames.len(),
-            s.shapes.len()
-        );
+    if s.frames.is_empty() {
+        anyhow::bail!("sentence {:?}: no frames", s.info.id);
     }
-    if let Some((k, f)) = s
-        .frames
-        .iter()
-        .enumerate()
-        .find(|(_, f)| f.dimensions() != (model.width(), model.height()))
-    {
-        anyhow::bail!(
-            "sentence {:?}, frame {k}: image is {}x{}, the model was trained on {}x{}",
-            s.info.id,
-            f.width(),
-            f.height(),
-            model.width(),
-            model.height()
-        );
-    }
-    if let Some(k) = s
-        .shapes
-        .iter()
-        .position(|sh| sh.len() != mouthpiece::geometry::N_LANDMARKS)
-    {
-        anyhow::bail!("sentence {:?}, frame {k}: not 68 landmarks", s.info.id);
-    }
-    let tests = mouthpiece::eval::resynth::resynthesise(&model, &s.frames, &s.shapes, &a.modes);
+    let tests = mouthpiece::eval::resynth::resynthesise(
+        &model, &s.info.id, &s.frames, &s.shapes, &a.modes,
+    )?;
     let plan = mouthpiece::eval::write_plan(
         &a.output,
         &s.frames,

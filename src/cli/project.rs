@@ -6,8 +6,6 @@ use clap::{Args, ValueEnum};
 use mouthpiece::corpus::Split;
 use mouthpiece::model::params::write_csv;
 use mouthpiece::model::AppearanceModel;
-use mouthpiece::Params;
-use rayon::prelude::*;
 use std::path::PathBuf;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -57,44 +55,7 @@ pub fn run(args: ProjectArgs) -> Result<()> {
         let s = corpus
             .load(i)
             .with_context(|| format!("loading sentence {i} of {}", args.corpus))?;
-        if s.frames.len() != s.shapes.len() {
-            anyhow::bail!(
-                "sentence {:?}: {} frames but {} landmark sets",
-                s.info.id,
-                s.frames.len(),
-                s.shapes.len()
-            );
-        }
-        for (k, (f, sh)) in s.frames.iter().zip(&s.shapes).enumerate() {
-            if f.dimensions() != (model.width(), model.height()) {
-                anyhow::bail!(
-                    "sentence {:?}, frame {k}: image is {}x{}, the model was trained on {}x{}",
-                    s.info.id,
-                    f.width(),
-                    f.height(),
-                    model.width(),
-                    model.height()
-                );
-            }
-            if sh.len() != mouthpiece::geometry::N_LANDMARKS {
-                anyhow::bail!(
-                    "sentence {:?}, frame {k}: {} landmarks, expected {}",
-                    s.info.id,
-                    sh.len(),
-                    mouthpiece::geometry::N_LANDMARKS
-                );
-            }
-        }
-        let frames = s
-            .frames
-            .par_iter()
-            .zip(&s.shapes)
-            .map(|(f, sh)| model.project(f, sh))
-            .collect();
-        tracks.push(Params {
-            sentence: s.info.id.clone(),
-            frames,
-        });
+        tracks.push(model.project_sequence(&s.info.id, &s.frames, &s.shapes)?);
     }
     write_csv(&args.output, &tracks)
         .with_context(|| format!("writing {}", args.output.display()))?;

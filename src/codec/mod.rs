@@ -8,7 +8,6 @@
 //! Appearance and pose are coded in separate payloads so their rates are reported apart.
 
 pub mod bits;
-pub mod evaluate;
 pub mod paper;
 pub mod phones;
 pub mod pose;
@@ -246,18 +245,50 @@ pub enum CodecError {
     Input(String),
     #[error("a phone stream needs a trajectory generator to decode (use decode_with)")]
     NeedsRegenerator,
-    #[error("trajectory generator: {0}")]
-    Regenerator(String),
-    #[error(transparent)]
-    Corpus(#[from] crate::corpus::CorpusError),
+    #[error("trajectory generator: {}", regen::NO_PHONE_MODELS)]
+    NoPhoneModels,
+    /// The trajectory generator failed; its error is the source.
+    #[error("trajectory generator")]
+    Regenerator(#[source] RegeneratorError),
+    #[error("trajectory generator: returned {found} frames, expected {expected}")]
+    RegeneratorFrames { found: usize, expected: usize },
+    #[error("trajectory generator: frame {frame} has {found} parameters, expected {expected}")]
+    RegeneratorModes {
+        frame: usize,
+        found: usize,
+        expected: usize,
+    },
 }
 
-/// Turns a decoded alignment back into appearance parameters (the animate stage's trajectory
-/// generator, seen through a small trait so the codec does not depend on it).
+/// What a [`Regenerator`] fails with, kept whole as the source of
+/// [`CodecError::Regenerator`].
+pub type RegeneratorError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Turns a decoded alignment back into appearance parameters: the animate stage's trajectory
+/// generator (`PhoneModels::regenerator`), seen through this small trait so the codec does
+/// not depend on it.
 pub trait Regenerator {
     /// One c vector (length t) for each of `n_frames` frames.
-    fn generate(&self, alignment: &Alignment, n_frames: usize)
-        -> Result<Vec<DVector<f64>>, String>;
+    fn generate(
+        &self,
+        alignment: &Alignment,
+        n_frames: usize,
+    ) -> Result<Vec<DVector<f64>>, RegeneratorError>;
+}
+
+/// A function from an alignment and a frame count to c(t) is a regenerator.
+impl<F, E> Regenerator for F
+where
+    F: Fn(&Alignment, usize) -> Result<Vec<DVector<f64>>, E>,
+    E: Into<RegeneratorError>,
+{
+    fn generate(
+        &self,
+        alignment: &Alignment,
+        n_frames: usize,
+    ) -> Result<Vec<DVector<f64>>, RegeneratorError> {
+        self(alignment, n_frames).map_err(Into::into)
+    }
 }
 
 /// A track as a dense row-major `n × t` array.

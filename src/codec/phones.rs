@@ -9,6 +9,7 @@ use super::stream::{ByteSink, ByteSource};
 use super::{pose, CodecContext, CodecError, Encoded, Regenerator};
 use crate::model::params::Params;
 use crate::phonetics::{Alignment, Phone, Segment};
+use nalgebra::DVector;
 
 /// Residual step in units of the largest mode s.d.: coarse, so only the first few modes of
 /// the residual are sent (reverse water-filling drops modes with sd_k < 0.29 · this · sd_1).
@@ -215,6 +216,33 @@ pub fn encode(
     Ok(Encoded { bytes, stats })
 }
 
+/// `regen`'s c(t) for `alignment` (on the frame grid), checked to hold `n` frames of `t`
+/// parameters.
+pub fn regenerate(
+    regen: &dyn Regenerator,
+    alignment: &Alignment,
+    n: usize,
+    t: usize,
+) -> Result<Vec<DVector<f64>>, CodecError> {
+    let gen = regen
+        .generate(alignment, n)
+        .map_err(CodecError::Regenerator)?;
+    if gen.len() != n {
+        return Err(CodecError::RegeneratorFrames {
+            found: gen.len(),
+            expected: n,
+        });
+    }
+    if let Some((frame, v)) = gen.iter().enumerate().find(|(_, v)| v.len() != t) {
+        return Err(CodecError::RegeneratorModes {
+            frame,
+            found: v.len(),
+            expected: t,
+        });
+    }
+    Ok(gen)
+}
+
 /// Decodes the phone payload (and residual) and regenerates c(t).
 pub fn decode(
     payload: &[u8],
@@ -272,23 +300,9 @@ pub fn decode(
     };
     dec.check().map_err(|e| bad(n, e.to_string()))?;
     let alignment = build_alignment(&phones, &ends, fps);
-    let gen = regen
-        .generate(&alignment, n)
-        .map_err(CodecError::Regenerator)?;
-    if gen.len() != n {
-        return Err(CodecError::Regenerator(format!(
-            "returned {} frames, expected {n}",
-            gen.len()
-        )));
-    }
+    let gen = regenerate(regen, &alignment, n, t)?;
     let mut c = Vec::with_capacity(n * t);
-    for (k, v) in gen.iter().enumerate() {
-        if v.len() != t {
-            return Err(CodecError::Regenerator(format!(
-                "frame {k} has {} parameters, expected {t}",
-                v.len()
-            )));
-        }
+    for v in &gen {
         c.extend(v.iter());
     }
     if let Some(r) = residual {

@@ -1,15 +1,12 @@
 //! The codec seen from a trained model: the [`CodecContext`] of an [`AppearanceModel`], the
-//! phone-stream [`Regenerator`] that wraps the animate stage's MLPG trajectory generator, the
-//! phone models stored in a model file, and the residual a `phones+residual` stream carries.
+//! phone stream encoded with (or without) the residual a `phones+residual` stream carries, and
+//! decoding for a model. The trajectory generator comes in as a [`Regenerator`] (the animate
+//! stage's `PhoneModels::regenerator`), so the codec never depends on it.
 
-use super::{CodecContext, CodecError, Decoded, Regenerator};
-use crate::animate::{self, Generator, PhoneModels};
-use crate::container::Container;
+use super::{CodecContext, CodecError, Decoded, Encoded, Regenerator};
 use crate::model::params::{FrameParams, Params};
 use crate::model::AppearanceModel;
 use crate::phonetics::Alignment;
-use nalgebra::DVector;
-use std::path::Path;
 
 /// The codec context of a model: its mode s.d.s, fingerprint and frame rate.
 pub fn context_of(model: &AppearanceModel) -> CodecContext<'_> {
@@ -17,35 +14,6 @@ pub fn context_of(model: &AppearanceModel) -> CodecContext<'_> {
         mode_sd: model.mode_sd(),
         fingerprint: model.fingerprint(),
         fps: model.frame_rate(),
-    }
-}
-
-/// The phone models in the `PHMD` section of the model file at `path`, or `None` when the
-/// file has no such section (a model trained without alignments).
-pub fn load_phone_models(path: &Path) -> Result<Option<PhoneModels>, CodecError> {
-    let c = Container::load(path).map_err(|e| CodecError::Regenerator(e.to_string()))?;
-    match c.get(animate::phone_models::SECTION_TAG) {
-        None => Ok(None),
-        Some(bytes) => PhoneModels::read_section(bytes)
-            .map(Some)
-            .map_err(|e| CodecError::Regenerator(format!("{}: {e}", path.display()))),
-    }
-}
-
-/// What a phone stream decodes with: `animate::generate(.., Generator::Mlpg)` at `fps`.
-pub struct MlpgRegenerator<'a> {
-    pub models: &'a PhoneModels,
-    pub fps: f64,
-}
-
-impl Regenerator for MlpgRegenerator<'_> {
-    fn generate(
-        &self,
-        alignment: &Alignment,
-        n_frames: usize,
-    ) -> Result<Vec<DVector<f64>>, String> {
-        animate::generate(self.models, alignment, self.fps, n_frames, Generator::Mlpg)
-            .map_err(|e| e.to_string())
     }
 }
 
@@ -62,24 +30,18 @@ pub fn residual_for(
     fps: f64,
 ) -> Result<Params, CodecError> {
     let n = params.frames.len();
+    let t = params.frames.first().map_or(0, |f| f.c.len());
     let grid = super::phones::on_frames(alignment, fps, n)?;
-    let gen = regen.generate(&grid, n).map_err(CodecError::Regenerator)?;
-    if gen.len() != n {
-        return Err(CodecError::Regenerator(format!(
-            "returned {} frames, expected {n}",
-            gen.len()
-        )));
-    }
+    let gen = super::phones::regenerate(regen, &grid, n, t)?;
     let frames = params
         .frames
         .iter()
         .zip(&gen)
         .enumerate()
         .map(|(k, (f, g))| {
-            if g.len() != f.c.len() {
-                return Err(CodecError::Regenerator(format!(
-                    "frame {k}: the phone models give {} parameters, the track has {}",
-                    g.len(),
+            if f.c.len() != t {
+                return Err(CodecError::Input(format!(
+                    "frame {k} has {} appearance parameters, frame 0 has {t}",
                     f.c.len()
                 )));
             }
@@ -95,24 +57,34 @@ pub fn residual_for(
     })
 }
 
-/// Decodes a stream of any mode for `model`; phone streams use `phone_models` (an error
-/// saying the model needs retraining when absent), and a phone stream without a residual,
-/// which sends no pose, is given the model's mean pose.
+/// Encodes `alignment` as a phone stream; with `residual = Some((track, regen))`, a
+/// `phones+residual` stream that also codes the true `track` minus what `regen` makes of the
+/// alignment ([`residual_for`]).
+pub fn encode_phone_stream(
+    alignment: &Alignment,
+    residual: Option<(&Params, &dyn Regenerator)>,
+    ctx: &CodecContext,
+) -> Result<Encoded, CodecError> {
+    match residual {
+        None => super::encode_phones(alignment, None, ctx),
+        Some((track, regen)) => {
+            let res = residual_for(track, alignment, regen, ctx.fps)?;
+            super::encode_phones(alignment, Some(&res), ctx)
+        }
+    }
+}
+
+/// Decodes a stream of any mode for `model`; phone streams use `regen` (an error saying the
+/// model needs retraining when absent), and a phone stream without a residual, which sends no
+/// pose, is given the model's mean pose.
 pub fn decode_for_model(
     bytes: &[u8],
     model: &AppearanceModel,
-    phone_models: Option<&PhoneModels>,
+    regen: Option<&dyn Regenerator>,
 ) -> Result<Decoded, CodecError> {
     let ctx = context_of(model);
-    let regen = phone_models.map(|m| MlpgRegenerator {
-        models: m,
-        fps: model.frame_rate(),
-    });
-    let mut d = match super::decode_with(bytes, &ctx, regen.as_ref().map(|r| r as &dyn Regenerator))
-    {
-        Err(CodecError::NeedsRegenerator) => {
-            return Err(CodecError::Regenerator(NO_PHONE_MODELS.into()))
-        }
+    let mut d = match super::decode_with(bytes, &ctx, regen) {
+        Err(CodecError::NeedsRegenerator) => return Err(CodecError::NoPhoneModels),
         r => r?,
     };
     if d.stats.mode == "phones" {

@@ -257,17 +257,9 @@ pub fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) -> f64 
     }
 }
 
-/// Inner-lip aperture of each shape, in pixels.
-pub fn apertures_px(shapes: &[Shape]) -> Vec<f64> {
-    shapes
-        .iter()
-        .map(landmarks::inner_lip_aperture_px)
-        .collect()
-}
-
 /// Correlation over time of the inner-lip aperture of two shape sequences.
 pub fn aperture_correlation(a: &[Shape], b: &[Shape]) -> f64 {
-    pearson(&apertures_px(a), &apertures_px(b))
+    pearson(&landmarks::apertures_px(a), &landmarks::apertures_px(b))
 }
 
 #[cfg(test)]

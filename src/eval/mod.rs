@@ -10,9 +10,16 @@
 //! - [`modes`]: Figure 4, modes needed for a variance fraction vs training images.
 //! - [`quality`]: Figure 5, the observer's level vs modes, and the observer comparison.
 //! - [`modes_grid`]: a picture of the first combined modes at ±2 s.d.
+//! - [`synthesis`]: the trajectory generators against held-out sentences (`eval synthesis`).
+//! - [`codec`]: the codec's rate–quality table (`eval codec`).
+//! - [`fit`]: fitting error from perturbed true landmarks (`eval fit`).
+//!
+//! Every stage's evaluation lives here, so no lower stage imports `eval`.
 
+pub mod codec;
 pub mod contact_sheet;
 pub mod degrade;
+pub mod fit;
 pub mod metrics;
 pub mod modes;
 pub mod modes_grid;
@@ -21,6 +28,7 @@ pub mod perceptual;
 pub mod plot;
 pub mod quality;
 pub mod resynth;
+pub mod synthesis;
 
 pub use degrade::{degrade, Method};
 pub use observer::{
@@ -59,6 +67,16 @@ pub enum EvalError {
     /// The web server could not start or failed.
     #[error("server: {0}")]
     Server(String),
+    #[error(transparent)]
+    Corpus(#[from] crate::corpus::CorpusError),
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    #[error(transparent)]
+    Animate(#[from] crate::animate::AnimateError),
+    #[error(transparent)]
+    Codec(#[from] crate::codec::CodecError),
+    #[error(transparent)]
+    Fit(#[from] crate::fit::FitError),
 }
 
 impl EvalError {

@@ -210,12 +210,10 @@ pub fn quality_figure(
         let s = corpus
             .load(i)
             .map_err(|e| EvalError::Invalid(format!("sentence {i}: {e}")))?;
-        if s.frames.is_empty() || s.frames.len() != s.shapes.len() {
+        if s.frames.is_empty() {
             return Err(EvalError::Invalid(format!(
-                "sentence {}: {} frames, {} landmark sets",
-                s.info.id,
-                s.frames.len(),
-                s.shapes.len()
+                "sentence {}: no frames",
+                s.info.id
             )));
         }
         let mouth = sentence_mouth_rect(&s.shapes, w, h);
@@ -225,10 +223,12 @@ pub fn quality_figure(
             Metric::MouthPsnr(mouth),
             Metric::MouthSsim(mouth),
         ];
-        let videos: Vec<Vec<RgbImage>> = resynthesise(&model, &s.frames, &s.shapes, &ts)
-            .into_iter()
-            .map(|v| v.frames)
-            .collect();
+        let videos: Vec<Vec<RgbImage>> =
+            resynthesise(&model, &s.info.id, &s.frames, &s.shapes, &ts)
+                .map_err(|e| EvalError::Invalid(e.to_string()))?
+                .into_iter()
+                .map(|v| v.frames)
+                .collect();
         table.push(sentence_levels(
             &s.frames,
             &videos,

@@ -5,7 +5,7 @@
 
 use super::perceptual::plan::PlanVideo;
 use crate::geometry::Shape;
-use crate::model::AppearanceModel;
+use crate::model::{AppearanceModel, ModelError};
 use image::RgbImage;
 use rayon::prelude::*;
 
@@ -27,20 +27,18 @@ pub fn reachable_modes(model: &AppearanceModel, modes: &[usize]) -> Vec<usize> {
     out
 }
 
-/// The frames re-rendered with each t of `modes` (see [`reachable_modes`]), one video a t,
-/// named by [`model_name`]. `frames` and `shapes` pair up frame by frame.
+/// The frames of sentence `id` re-rendered with each t of `modes` (see [`reachable_modes`]),
+/// one video a t, named by [`model_name`]. `frames` and `shapes` pair up frame by frame
+/// (checked by [`AppearanceModel::project_sequence`]).
 pub fn resynthesise(
     model: &AppearanceModel,
+    id: &str,
     frames: &[RgbImage],
     shapes: &[Shape],
     modes: &[usize],
-) -> Vec<PlanVideo> {
-    let params: Vec<_> = frames
-        .par_iter()
-        .zip(shapes)
-        .map(|(f, s)| model.project(f, s))
-        .collect();
-    reachable_modes(model, modes)
+) -> Result<Vec<PlanVideo>, ModelError> {
+    let params = model.project_sequence(id, frames, shapes)?.frames;
+    Ok(reachable_modes(model, modes)
         .into_iter()
         .map(|t| {
             let frames = params
@@ -56,5 +54,5 @@ pub fn resynthesise(
                 frames,
             }
         })
-        .collect()
+        .collect())
 }

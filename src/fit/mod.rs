@@ -5,7 +5,7 @@
 //! fitted landmarks. Starting points come from [`init`]: a shape (the previous frame, a
 //! user's `.pts`), a bounding box, or an automatic search. [`track`] fits every frame of a
 //! video and writes a corpus; [`bootstrap`] trains, tracks and retrains from a few labelled
-//! frames; [`evaluate`] measures fitting error from perturbed true landmarks.
+//! frames (`eval::fit` measures fitting error from perturbed true landmarks).
 //!
 //! Why project-out (measured with `eval fit`, built-in talker, 20 sentences, 6,000-pixel
 //! model, P = 0.05, 326 test frames, 9 starts, no retries, no blur): project-out 1.23 px mean,
@@ -23,7 +23,6 @@
 //! 0.88 px and 2 diverged. A 2,000-pixel model with 20 shape and 35 texture modes fits in
 //! about 8 ms on one core (`cargo bench --bench fit`, 48 ms before).
 pub mod bootstrap;
-pub mod evaluate;
 pub mod ic;
 pub mod init;
 pub mod pyramid;

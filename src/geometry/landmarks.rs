@@ -29,6 +29,11 @@ pub fn inner_lip_aperture_px(shape: &Shape) -> f64 {
     inner_lip_gap_px(shape).max(0.0)
 }
 
+/// [`inner_lip_aperture_px`] of each shape, in pixels.
+pub fn apertures_px(shapes: &[Shape]) -> Vec<f64> {
+    shapes.iter().map(inner_lip_aperture_px).collect()
+}
+
 /// [`inner_lip_aperture_px`] before clamping: negative when the lower inner lip is drawn above
 /// the upper one (lips pressed together, or a model's shape overshooting closure). Nearly
 /// linear in the landmarks, which lets speech animation aim a frame at "closed" exactly.

@@ -2,7 +2,7 @@
 //! synthesis and rendering of `(pose, c)`, truncation, and its section of the model file.
 
 use super::combined::CombinedModel;
-use super::params::FrameParams;
+use super::params::{FrameParams, Params};
 use super::pca::PcaError;
 use super::shape_model::ShapeModel;
 use super::texture_model::TextureModel;
@@ -86,6 +86,12 @@ pub enum ModelError {
         sentence: String,
         frame: usize,
         message: String,
+    },
+    #[error("sentence {sentence:?}: {frames} frames but {shapes} landmark sets")]
+    FrameCount {
+        sentence: String,
+        frames: usize,
+        shapes: usize,
     },
     #[error("the corpus has no training frames (no sentence with split \"train\" and frames)")]
     NoTrainingData,
@@ -448,7 +454,8 @@ impl AppearanceModel {
     }
 
     /// `(pose, c)` of an image with known landmarks (image pixels). `shape` must have the
-    /// model's 68 landmarks (callers check; a shorter one panics).
+    /// model's 68 landmarks (a shorter one panics: [`project_sequence`](Self::project_sequence)
+    /// checks).
     pub fn project(&self, image: &RgbImage, shape: &Shape) -> FrameParams {
         let pose = pose_for(&self.shape.reference, shape);
         let mut x = shape.transformed(&pose.inverse()).to_vector();
@@ -461,6 +468,55 @@ impl AppearanceModel {
         c += self.proj.texture.tr_mul(&g);
         c += &self.proj.offset;
         FrameParams { pose, c }
+    }
+
+    /// `(pose, c)` of every frame of a sentence (frames in parallel), after checking that
+    /// there is one landmark set a frame, that every image has the model's size and that every
+    /// shape has the model's 68 landmarks. `sentence` names the result and the errors
+    /// ([`ModelError::FrameCount`], [`ModelError::BadFrame`]).
+    pub fn project_sequence(
+        &self,
+        sentence: &str,
+        frames: &[RgbImage],
+        shapes: &[Shape],
+    ) -> Result<Params, ModelError> {
+        if frames.len() != shapes.len() {
+            return Err(ModelError::FrameCount {
+                sentence: sentence.into(),
+                frames: frames.len(),
+                shapes: shapes.len(),
+            });
+        }
+        for (k, (f, sh)) in frames.iter().zip(shapes).enumerate() {
+            let bad = |message: String| ModelError::BadFrame {
+                sentence: sentence.into(),
+                frame: k,
+                message,
+            };
+            if f.dimensions() != (self.width, self.height) {
+                return Err(bad(format!(
+                    "image is {}x{}, the model was trained on {}x{}",
+                    f.width(),
+                    f.height(),
+                    self.width,
+                    self.height
+                )));
+            }
+            if sh.len() != N_LANDMARKS {
+                return Err(bad(format!(
+                    "{} landmarks, expected {N_LANDMARKS}",
+                    sh.len()
+                )));
+            }
+        }
+        Ok(Params {
+            sentence: sentence.to_string(),
+            frames: frames
+                .par_iter()
+                .zip(shapes)
+                .map(|(f, sh)| self.project(f, sh))
+                .collect(),
+        })
     }
 
     /// Landmarks in image pixels for `(c, pose)`.

@@ -4,12 +4,11 @@
 //! observer's level (reference = the corpus frames), so rates sit beside the paper's
 //! 14.3 (uncoded) / 13.6 (mode one) / 11.0 (mode two).
 
-use super::regen::{context_of, decode_for_model, residual_for, MlpgRegenerator};
-use super::{encode, encode_phones, CodecError, Mode};
-use crate::animate::{PhoneModelOptions, PhoneModels};
-use crate::corpus::{CorpusSource, Sentence, Split};
-use crate::eval::{Method, Metric, ObserverCurve};
-use crate::model::params::Params;
+use super::{EvalError, Method, Metric, ObserverCurve};
+use crate::animate::PhoneModels;
+use crate::codec::regen::{context_of, decode_for_model, encode_phone_stream};
+use crate::codec::{encode, Mode, Regenerator};
+use crate::corpus::{CorpusSource, Split};
 use crate::model::AppearanceModel;
 use image::RgbImage;
 use rayon::prelude::*;
@@ -116,65 +115,6 @@ fn psnr(sse: f64, n: u64) -> f64 {
     (10.0 * (255.0f64 * 255.0 / mse.max(1e-10)).log10()).min(100.0)
 }
 
-/// Projects every frame of a loaded sentence (checking sizes and landmark counts).
-pub fn project_sentence(model: &AppearanceModel, s: &Sentence) -> Result<Params, CodecError> {
-    if s.frames.len() != s.shapes.len() {
-        return Err(CodecError::Input(format!(
-            "sentence {:?}: {} frames but {} landmark sets",
-            s.info.id,
-            s.frames.len(),
-            s.shapes.len()
-        )));
-    }
-    for (k, (f, sh)) in s.frames.iter().zip(&s.shapes).enumerate() {
-        if f.dimensions() != (model.width(), model.height()) {
-            return Err(CodecError::Input(format!(
-                "sentence {:?}, frame {k}: image is {}x{}, the model was trained on {}x{}",
-                s.info.id,
-                f.width(),
-                f.height(),
-                model.width(),
-                model.height()
-            )));
-        }
-        if sh.len() != crate::geometry::N_LANDMARKS {
-            return Err(CodecError::Input(format!(
-                "sentence {:?}, frame {k}: {} landmarks, expected {}",
-                s.info.id,
-                sh.len(),
-                crate::geometry::N_LANDMARKS
-            )));
-        }
-    }
-    Ok(Params {
-        sentence: s.info.id.clone(),
-        frames: s
-            .frames
-            .par_iter()
-            .zip(&s.shapes)
-            .map(|(f, sh)| model.project(f, sh))
-            .collect(),
-    })
-}
-
-/// Phone models learnt from the projections of the corpus's train sentences (those with an
-/// alignment), for a model file without a `PHMD` section.
-pub fn train_phone_models(
-    model: &AppearanceModel,
-    corpus: &dyn CorpusSource,
-    opts: &PhoneModelOptions,
-) -> Result<PhoneModels, CodecError> {
-    use crate::animate::talking_head;
-    let regen = |e: crate::animate::AnimateError| CodecError::Regenerator(e.to_string());
-    let train = talking_head::project_sentences(model, corpus, Split::Train).map_err(regen)?;
-    if train.is_empty() {
-        return Err(CodecError::Input(
-            "no train sentence of the corpus has an alignment to learn phone models from".into(),
-        ));
-    }
-    talking_head::train_phone_models(model, &train, model.frame_rate(), opts).map_err(regen)
-}
-
 /// The modes of the table, in order.
 pub fn table_modes(opts: &RateOptions, phones: bool) -> Vec<Mode> {
     let mut m = vec![Mode::Float32, Mode::Paper1, Mode::Paper2];
@@ -204,22 +144,26 @@ pub fn rate_quality(
     corpus: &dyn CorpusSource,
     phone_models: Option<&PhoneModels>,
     opts: &RateOptions,
-) -> Result<Vec<RateRow>, CodecError> {
+) -> Result<Vec<RateRow>, EvalError> {
     let ctx = context_of(model);
     let t = model.n_modes();
     let fps = model.frame_rate();
     let modes = table_modes(opts, phone_models.is_some());
+    let regen = phone_models.map(|m| m.regenerator(fps));
+    let regen = regen.as_ref().map(|r| r as &dyn Regenerator);
     let mut accs = vec![Acc::default(); modes.len()];
     let mut test = corpus.split_indices(Split::Test);
     if let Some(m) = opts.max_sentences {
         test.truncate(m);
     }
     if test.is_empty() {
-        return Err(CodecError::Input("the corpus has no test sentences".into()));
+        return Err(EvalError::Invalid(
+            "the corpus has no test sentences".into(),
+        ));
     }
     for &i in &test {
         let s = corpus.load(i)?;
-        let uncoded = project_sentence(model, &s)?;
+        let uncoded = model.project_sequence(&s.info.id, &s.frames, &s.shapes)?;
         let uncoded_render: Vec<RgbImage> =
             uncoded.frames.par_iter().map(|p| model.render(p)).collect();
         let curve = opts
@@ -228,24 +172,18 @@ pub fn rate_quality(
         for (mode, acc) in modes.iter().zip(accs.iter_mut()) {
             let enc = match mode {
                 Mode::Phones { residual } => {
-                    let pm = phone_models.expect("phone rows only with phone models");
+                    let regen = regen.expect("phone rows only with phone models");
                     let al = s.alignment.as_ref().ok_or_else(|| {
-                        CodecError::Input(format!(
+                        EvalError::Invalid(format!(
                             "test sentence {:?} has no alignment for the phone mode",
                             s.info.id
                         ))
                     })?;
-                    if *residual {
-                        let regen = MlpgRegenerator { models: pm, fps };
-                        let res = residual_for(&uncoded, al, &regen, fps)?;
-                        encode_phones(al, Some(&res), &ctx)?
-                    } else {
-                        encode_phones(al, None, &ctx)?
-                    }
+                    encode_phone_stream(al, residual.then_some((&uncoded, regen)), &ctx)?
                 }
                 m => encode(&uncoded, &ctx, m)?,
             };
-            let dec = decode_for_model(&enc.bytes, model, phone_models)?;
+            let dec = decode_for_model(&enc.bytes, model, regen)?;
             let render: Vec<RgbImage> = dec
                 .params
                 .frames
@@ -254,7 +192,7 @@ pub fn rate_quality(
                 .collect();
             let (su, nu) = sse(&uncoded_render, &render);
             let (so, no) = sse(&s.frames, &render);
-            let pe = super::param_error(&uncoded, &dec.params, model.mode_sd());
+            let pe = crate::codec::param_error(&uncoded, &dec.params, model.mode_sd());
             let n_cmp = uncoded.frames.len().min(dec.params.frames.len());
             acc.appearance_bits += dec.stats.appearance_bits;
             acc.pose_bits += dec.stats.pose_bits;

@@ -1,11 +1,9 @@
 //! The synthesis evaluation: every generator against the truth of held-out sentences, in
 //! parameter space, in landmark space (through the appearance model's shape) and in pixels.
 
-use super::{generate, Generator, PhoneModels};
-use crate::eval::metrics::{
-    apertures_px, landmark_error_px, pearson, sequence_psnr_db, PSNR_CAP_DB,
-};
-use crate::geometry::landmarks::MOUTH;
+use super::metrics::{landmark_error_px, pearson, sequence_psnr_db, PSNR_CAP_DB};
+use crate::animate::{generate, Generator, PhoneModels};
+use crate::geometry::landmarks::{apertures_px, MOUTH};
 use crate::geometry::Shape;
 use crate::phonetics::{Alignment, Phone};
 use image::RgbImage;

@@ -1,8 +1,9 @@
 //! `eval fit`: on a corpus's test sentences, start each frame's fit from its true landmarks
 //! moved by a random similarity of relative size `p`, and measure the point-to-point error.
 
-use super::{init, FitError, Fitter};
+use super::EvalError;
 use crate::corpus::{CorpusSource, Split};
+use crate::fit::{check_points, init, Fitter};
 use crate::geometry::landmarks::interocular_px;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -45,7 +46,7 @@ pub struct FrameError {
     pub error_nie: f64,
     pub ok: bool,
     pub converged: bool,
-    /// The fit's relative residual (see [`super::FitResult::residual`]).
+    /// The fit's relative residual (see [`crate::fit::FitResult::residual`]).
     pub residual: f64,
     pub iterations: usize,
     /// The fitted landmarks, image pixels.
@@ -62,9 +63,9 @@ pub fn evaluate(
     p: f64,
     seed: u64,
     max_frames: Option<usize>,
-) -> Result<(FitReport, Vec<FrameError>), FitError> {
+) -> Result<(FitReport, Vec<FrameError>), EvalError> {
     if !(0.0..=1.0).contains(&p) {
-        return Err(FitError::Invalid(format!(
+        return Err(EvalError::Invalid(format!(
             "invalid perturbation {p} (expected 0 to 1)"
         )));
     }
@@ -85,7 +86,7 @@ pub fn evaluate(
         }
     }
     if all.is_empty() {
-        return Err(FitError::Invalid("the corpus has no frames to fit".into()));
+        return Err(EvalError::Invalid("the corpus has no frames to fit".into()));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(all.len());
@@ -100,12 +101,12 @@ pub fn evaluate(
         let truth = sent
             .shapes
             .get(f)
-            .ok_or_else(|| FitError::Invalid(format!("{name}: no landmarks")))?;
-        super::check_points(truth, &name)?;
+            .ok_or_else(|| EvalError::Invalid(format!("{name}: no landmarks")))?;
+        check_points(truth, &name)?;
         let img = sent
             .frames
             .get(f)
-            .ok_or_else(|| FitError::Invalid(format!("{name}: no image")))?;
+            .ok_or_else(|| EvalError::Invalid(format!("{name}: no image")))?;
         let start = init::perturb(truth, p, &mut rng);
         let t0 = Instant::now();
         let r = fitter.fit(img, &start)?;
