@@ -316,3 +316,50 @@ fn print_the_stage_graph() {
         println!("{from:>10} -> {}", tos.join(", "));
     }
 }
+
+/// Inside `phonetics/labels/`, low to high: each file may use only the files of lower rows
+/// (through `super::X`); the formats never use each other or the dispatch in `mod.rs`.
+const LABEL_FILES: &[&[&str]] = &[
+    &["error"],
+    &["text", "mapping"],
+    &["segments"],
+    &["htk", "textgrid", "csv", "json"],
+];
+
+#[test]
+fn label_formats_use_only_the_files_below_them() {
+    let dir = src_dir().join("phonetics/labels");
+    let row = |name: &str| LABEL_FILES.iter().position(|r| r.contains(&name));
+    let mut wrong = Vec::new();
+    for names in LABEL_FILES {
+        for name in *names {
+            let text = std::fs::read_to_string(dir.join(format!("{name}.rs"))).unwrap();
+            // Paths one `super::` up name siblings or items of mod.rs; the unit tests at the
+            // end of a file (`mod tests`) are left out.
+            let text = strip_comments(&text);
+            let text = text.split("#[cfg(test)]").next().unwrap_or_default();
+            let mut used = BTreeSet::new();
+            for (i, _) in text.match_indices("super::") {
+                if text[..i].ends_with(|c: char| is_ident_char(c) || c == ':') {
+                    continue;
+                }
+                let rest = &text[i + "super::".len()..];
+                if rest.starts_with("super::") {
+                    continue;
+                }
+                if rest.trim_start().starts_with('{') {
+                    used.extend(group_heads(rest));
+                } else {
+                    used.insert(ident(rest).to_string());
+                }
+            }
+            for u in used {
+                match row(&u) {
+                    Some(r) if r < row(name).unwrap() => {}
+                    _ => wrong.push(format!("phonetics/labels/{name}.rs uses super::{u}")),
+                }
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}

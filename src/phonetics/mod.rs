@@ -1,21 +1,21 @@
-//! Phonetics: the phone set, the lexicon, letter-to-sound, alignment files (HTK `.lab`/`.mlf`,
-//! Praat TextGrid, CSV/JSON), the text front end and duration models.
+//! Phonetics: the phone set, the lexicon, letter-to-sound, alignment files (`labels/`: HTK
+//! `.lab`/`.mlf`, Praat TextGrid, CSV/JSON), the text front end and duration models.
 
 mod alignment;
 pub mod duration;
 pub mod frontend;
 pub mod g2p;
-pub mod htk;
 pub mod labels;
 pub mod lexicon;
 mod phone;
-pub mod textgrid;
 pub mod viseme;
 
 pub use alignment::{Alignment, AlignmentError, Segment, WordSpan};
 pub use duration::DurationModel;
 pub use frontend::{Frontend, FrontendError, PhoneContext, UttWord, Utterance, WordPosition};
 pub use g2p::G2p;
-pub use labels::{read_labels, write_labels, LabelError, LabelFormat, LabelOptions, PhoneMapping};
+pub use labels::{
+    htk, read_labels, textgrid, write_labels, LabelError, LabelFormat, LabelOptions, PhoneMapping,
+};
 pub use lexicon::{Lexicon, Pron};
 pub use phone::{Features, Height, Manner, Phone, Place, UnknownPhone};

@@ -7,8 +7,10 @@
 //! auxiliary labels are ignored; only the first label level (before `///`) is read. Times with
 //! a decimal point are taken as seconds (as wavesurfer writes `.lab` files).
 
-use super::labels::{build_alignment, LabelError, PhoneMapping, RawSegment};
-use super::Alignment;
+use super::error::LabelError;
+use super::mapping::PhoneMapping;
+use super::segments::{build_alignment, transcription, RawSegment};
+use crate::phonetics::Alignment;
 
 /// HTK time units per second (100 ns).
 pub const HTK_UNITS_PER_S: f64 = 1e7;
@@ -227,24 +229,9 @@ fn parse_lines(
     }
     let any_time = rows.iter().any(|r| r.2.is_some());
     if !any_time {
-        // A transcription: default durations, from time zero.
-        let mut t = 0.0;
-        let mut raw = Vec::new();
-        for (n, label, _, _) in &rows {
-            let phones = super::labels::map_label(label, mapping, source, *n)?;
-            let d: f64 = phones
-                .iter()
-                .map(|p| super::duration::default_duration_s(*p))
-                .sum();
-            let d = (d * HTK_UNITS_PER_S).round() / HTK_UNITS_PER_S;
-            raw.push(RawSegment {
-                label: label.clone(),
-                start_s: t,
-                end_s: t + d,
-                line: *n,
-            });
-            t = ((t + d) * HTK_UNITS_PER_S).round() / HTK_UNITS_PER_S;
-        }
+        // A transcription: default durations, from time zero, on HTK's time grid.
+        let labels: Vec<(usize, String)> = rows.into_iter().map(|(n, l, _, _)| (n, l)).collect();
+        let raw = transcription(&labels, mapping, source, HTK_UNITS_PER_S)?;
         return build_alignment(&raw, mapping, source, None);
     }
     // A missing start is the previous end; a missing end is the next start.

@@ -4,10 +4,11 @@
 //! quoted string or a `<flag>` is commentary (`xmin =`, `item [1]:`), so the long format
 //! reduces to the short one's sequence of values.
 
-use super::labels::{
-    build_alignment, decode_text, words_from_intervals, LabelError, LabelOptions, RawSegment,
-};
-use super::Alignment;
+use super::error::LabelError;
+use super::mapping::LabelOptions;
+use super::segments::{build_alignment, words_from_intervals, RawSegment, TIME_TOLERANCE_S};
+use super::text::decode_text;
+use crate::phonetics::{Alignment, Phone, Segment};
 
 /// One tier of a TextGrid: intervals `(text, xmin, xmax, line)`, or points for a TextTier.
 #[derive(Clone, Debug, PartialEq)]
@@ -279,17 +280,13 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
         })
         .collect();
     let mut a = build_alignment(&raw, opts.mapping.as_ref(), path, Some(tier.xmin))?;
-    if tier.xmax > a.end_s() + super::labels::TIME_TOLERANCE_S {
+    if tier.xmax > a.end_s() + TIME_TOLERANCE_S {
         let end = a.end_s();
-        if let Some(last) = a
-            .segments
-            .last_mut()
-            .filter(|s| s.phone == super::Phone::Sil)
-        {
+        if let Some(last) = a.segments.last_mut().filter(|s| s.phone == Phone::Sil) {
             last.end_s = tier.xmax;
         } else {
-            a.segments.push(super::Segment {
-                phone: super::Phone::Sil,
+            a.segments.push(Segment {
+                phone: Phone::Sil,
                 start_s: end,
                 end_s: tier.xmax,
             });
@@ -388,7 +385,7 @@ pub fn to_short_textgrid_string(a: &Alignment) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::phonetics::{Phone, Segment, WordSpan};
+    use crate::phonetics::WordSpan;
 
     #[test]
     fn mfa_speaker_tiers_are_found_by_their_suffix() {
@@ -425,10 +422,10 @@ mod tests {
 
     #[test]
     fn mfa_ipa_phones_with_aspiration_read_through_the_ipa_table() {
-        let m = crate::phonetics::PhoneMapping::ipa();
-        let p = crate::phonetics::labels::map_label("tʰ", Some(&m), "x", 1).unwrap();
+        let m = super::super::PhoneMapping::ipa();
+        let p = super::super::map_label("tʰ", Some(&m), "x", 1).unwrap();
         assert_eq!(p, vec![Phone::T]);
-        let p = crate::phonetics::labels::map_label("ɑː", Some(&m), "x", 1).unwrap();
+        let p = super::super::map_label("ɑː", Some(&m), "x", 1).unwrap();
         assert_eq!(p, vec![Phone::Aa]);
     }
 }

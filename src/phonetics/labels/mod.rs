@@ -1,0 +1,116 @@
+//! Alignment files: reading and writing by extension (`.lab`/`.rec` and `.mlf` in [`htk`],
+//! `.TextGrid` in [`textgrid`], `.csv` in [`csv`], `.json` in [`json`]). Every format reads
+//! its intervals and leaves the rest to the files below it: [`segments`] turns intervals into
+//! an alignment, [`mapping`] turns labels into phones, [`text`] decodes the bytes, [`error`]
+//! says what went wrong. A format never uses this dispatch or another format.
+
+pub mod csv;
+mod error;
+pub mod htk;
+pub mod json;
+pub mod mapping;
+pub mod segments;
+pub mod text;
+pub mod textgrid;
+
+pub use csv::{parse_csv, to_csv_string};
+pub use error::LabelError;
+pub use json::{parse_json, to_json_string};
+pub use mapping::{map_label, LabelOptions, PhoneMapping, ARPABET_EXTRA_MAP, IPA_MAP, SAMPA_MAP};
+pub use segments::{build_alignment, words_from_intervals, RawSegment, TIME_TOLERANCE_S};
+pub use text::decode_text;
+
+use crate::phonetics::Alignment;
+use std::path::Path;
+
+/// The label formats, chosen by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LabelFormat {
+    Lab,
+    Mlf,
+    TextGrid,
+    Csv,
+    Json,
+}
+
+impl LabelFormat {
+    /// The format of `path` by its extension (case-insensitive).
+    pub fn of(path: &Path) -> Result<LabelFormat, LabelError> {
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        Ok(match ext.as_str() {
+            "lab" | "rec" => LabelFormat::Lab,
+            "mlf" => LabelFormat::Mlf,
+            "textgrid" => LabelFormat::TextGrid,
+            "csv" => LabelFormat::Csv,
+            "json" => LabelFormat::Json,
+            _ => {
+                return Err(LabelError::UnknownFormat {
+                    path: path.display().to_string(),
+                })
+            }
+        })
+    }
+}
+
+/// Reads an alignment from a label file, the format chosen by extension (`.mlf`: its first
+/// entry).
+pub fn read_labels(path: &Path, opts: &LabelOptions) -> Result<Alignment, LabelError> {
+    let format = LabelFormat::of(path)?;
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| LabelError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    parse_labels(&bytes, format, &name, opts)
+}
+
+/// Parses label file bytes of a known format; `name` names the source in errors.
+pub fn parse_labels(
+    bytes: &[u8],
+    format: LabelFormat,
+    name: &str,
+    opts: &LabelOptions,
+) -> Result<Alignment, LabelError> {
+    let m = opts.mapping.as_ref();
+    match format {
+        LabelFormat::TextGrid => textgrid::parse(bytes, name, opts),
+        _ => {
+            let text = decode_text(bytes, name)?;
+            match format {
+                LabelFormat::Lab => htk::parse_lab_mapped(&text, name, m),
+                LabelFormat::Mlf => htk::parse_mlf_mapped(&text, name, m)?
+                    .into_iter()
+                    .next()
+                    .map(|(_, a)| a)
+                    .ok_or_else(|| LabelError::Empty { path: name.into() }),
+                LabelFormat::Csv => csv::parse_csv(&text, name, m),
+                _ => json::parse_json(&text, name, m),
+            }
+        }
+    }
+}
+
+/// Writes an alignment in the format of `path`'s extension, atomically (`.mlf`: one entry named
+/// after the file stem).
+pub fn write_labels(path: &Path, a: &Alignment) -> Result<(), LabelError> {
+    let text = match LabelFormat::of(path)? {
+        LabelFormat::Lab => htk::to_lab_string(a),
+        LabelFormat::Mlf => {
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "labels".into());
+            htk::to_mlf_string(&[(stem, a.clone())])
+        }
+        LabelFormat::TextGrid => textgrid::to_textgrid_string(a),
+        LabelFormat::Csv => csv::to_csv_string(a),
+        LabelFormat::Json => json::to_json_string(a),
+    };
+    crate::output::write_bytes_atomic(path, text.as_bytes()).map_err(|source| LabelError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
