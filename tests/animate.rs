@@ -239,14 +239,16 @@ fn mlpg_trajectory_is_smoother_than_steps() {
 #[test]
 fn models_are_context_dependent_and_summarised() {
     let s = models().summary();
-    let clusters = s["clusters"].as_u64().unwrap();
-    let contexts = s["contexts_seen"].as_u64().unwrap();
-    assert!(clusters > 3 * 20, "{s}");
-    assert!(clusters < contexts, "{s}");
-    assert_eq!(s["n_modes"], N_MODES);
+    let (clusters, contexts) = (s.clusters as u64, s.contexts_seen);
+    assert!(clusters > 3 * 20, "{s:?}");
+    assert!(clusters < contexts, "{s:?}");
+    assert_eq!(s.n_modes, N_MODES);
     // The one phone the corpus never has backs off to its nearest neighbour by features.
-    assert_eq!(s["middle_state_backoff"], serde_json::json!({ "zh": "sh" }));
-    assert_eq!(s["states"], 3);
+    assert_eq!(
+        s.middle_state_backoff,
+        std::collections::BTreeMap::from([("zh".to_string(), "sh".to_string())])
+    );
+    assert_eq!(s.states, 3);
     // Clustering by context pays on held-out sentences: the same data with no splits allowed
     // (one Gaussian per phone and state: monophones) generates worse trajectories.
     let (corpus, _) = train_set();
@@ -259,7 +261,7 @@ fn models_are_context_dependent_and_summarised() {
         ..PhoneModelOptions::default()
     };
     let mono = PhoneModels::train(&ex, FPS, &mono_opts).unwrap();
-    assert_eq!(mono.summary()["clusters"], mono.summary()["trees"]);
+    assert_eq!(mono.summary().clusters, mono.summary().trees);
     let mono_rows = held_out_eval(&mono, false);
     let (tri, mono_mlpg) = (row("mlpg").rmse_c, mono_rows[0].rmse_c);
     assert!(
@@ -464,11 +466,8 @@ fn the_closure_geometry_shuts_every_bilabial_and_keeps_mlpg_ahead() {
     }
     // The closure targets were learnt from the apertures, and travel with the section.
     let summary = m.summary();
-    assert!(
-        summary["closure_tokens"]["b"].as_u64().unwrap() > 10,
-        "{summary}"
-    );
-    assert_eq!(summary["closure_geometry"], true);
+    assert!(summary.closure_tokens["b"] > 10, "{summary:?}");
+    assert!(summary.closure_geometry);
     let bytes = m.write_section();
     assert_eq!(&PhoneModels::read_section(&bytes).unwrap(), m);
 }

@@ -2,6 +2,7 @@
 //! duration model, loaded from and saved to one model file; and the training step that
 //! makes the speech part from a corpus with alignments (frames projected into the model).
 
+use super::phone_models::PhoneModelSummary;
 use super::{generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample};
 use crate::container::Container;
 use crate::corpus::{CorpusSource, Split};
@@ -44,7 +45,7 @@ pub struct SpeechTrainReport {
     pub duration_sentences: usize,
     pub duration_skipped: usize,
     /// The phone models' own summary (trees, clusters, backoff).
-    pub phone_models: serde_json::Value,
+    pub phone_models: PhoneModelSummary,
 }
 
 fn model_error(path: &str, e: impl std::fmt::Display) -> AnimateError {

@@ -108,7 +108,7 @@ fn speech_summary(r: &Option<SpeechTrainReport>) -> String {
             "phone models on {} sentences ({} frames, {} clusters); durations from {} sentences ({} skipped)",
             r.sentences,
             r.frames,
-            r.phone_models["clusters"].as_u64().unwrap_or(0),
+            r.phone_models.clusters,
             r.duration_sentences,
             r.duration_skipped
         ),
