@@ -2,6 +2,7 @@
 //! temporal blur, a low-pass morphological filter, and temporal warping. Each takes a level
 //! on the paper's slider scale, 15 = untouched, 0 = worst, degrading monotonically in between.
 
+use crate::geometry::blur::{blur_image, gaussian_taps};
 use image::RgbImage;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -94,7 +95,7 @@ pub fn degrade(frames: &[RgbImage], method: Method, level: f64, seed: u64) -> Ve
         Method::GaussianBlur => {
             let side = frames[0].width().min(frames[0].height()) as f64;
             let sigma = s * BLUR_SIGMA_MAX_FRACTION * side;
-            frames.par_iter().map(|f| gaussian_blur(f, sigma)).collect()
+            frames.par_iter().map(|f| blur_image(f, sigma)).collect()
         }
         Method::TemporalBlur => temporal_blur(frames, s * TEMPORAL_SIGMA_MAX_FRAME),
         Method::Morphological => {
@@ -167,75 +168,14 @@ pub fn degrade_levels(
         .collect()
 }
 
-/// Normalised Gaussian taps for σ (radius ⌈3σ⌉).
-fn gaussian_kernel(sigma: f64) -> Vec<f64> {
-    let r = (3.0 * sigma).ceil().max(1.0) as isize;
-    let k: Vec<f64> = (-r..=r)
-        .map(|i| (-((i * i) as f64) / (2.0 * sigma * sigma)).exp())
-        .collect();
-    let sum: f64 = k.iter().sum();
-    k.into_iter().map(|v| v / sum).collect()
-}
-
-/// Separable Gaussian blur with clamped edges. Both passes are written as sums of shifted,
-/// weighted rows (one multiply–add per tap over a contiguous row), which the compiler
-/// vectorises: about 8× faster than a per-pixel dot product at the large σ of low levels.
-fn gaussian_blur(img: &RgbImage, sigma: f64) -> RgbImage {
-    if sigma < 1e-3 {
-        return img.clone();
-    }
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let k: Vec<f32> = gaussian_kernel(sigma)
-        .into_iter()
-        .map(|v| v as f32)
-        .collect();
-    let r = k.len() / 2;
-    let raw = img.as_raw();
-    let mut out = vec![0u8; w * h * 3];
-    let mut padded = vec![0f32; w + 2 * r];
-    let mut tmp = vec![0f32; w * h];
-    let mut acc = vec![0f32; w];
-    for c in 0..3 {
-        // Horizontal: each row padded by clamping, then accumulated tap by tap.
-        for y in 0..h {
-            let row = &raw[y * w * 3..(y + 1) * w * 3];
-            for (i, p) in padded.iter_mut().enumerate() {
-                let x = i.saturating_sub(r).min(w - 1);
-                *p = row[x * 3 + c] as f32;
-            }
-            let t = &mut tmp[y * w..(y + 1) * w];
-            t.iter_mut().for_each(|v| *v = 0.0);
-            for (j, &kj) in k.iter().enumerate() {
-                for (o, &p) in t.iter_mut().zip(&padded[j..j + w]) {
-                    *o += kj * p;
-                }
-            }
-        }
-        // Vertical: each output row a weighted sum of clamped input rows.
-        for y in 0..h {
-            acc.iter_mut().for_each(|v| *v = 0.0);
-            for (j, &kj) in k.iter().enumerate() {
-                let yy = (y + j).saturating_sub(r).min(h - 1);
-                for (o, &p) in acc.iter_mut().zip(&tmp[yy * w..(yy + 1) * w]) {
-                    *o += kj * p;
-                }
-            }
-            let orow = &mut out[y * w * 3..(y + 1) * w * 3];
-            for (x, &v) in acc.iter().enumerate() {
-                orow[x * 3 + c] = v.round().clamp(0.0, 255.0) as u8;
-            }
-        }
-    }
-    RgbImage::from_raw(img.width(), img.height(), out).expect("buffer has w*h*3 values")
-}
-
 /// Gaussian blur along time with clamped ends.
 fn temporal_blur(frames: &[RgbImage], sigma_frame: f64) -> Vec<RgbImage> {
     if sigma_frame < 1e-3 {
         return frames.to_vec();
     }
-    let k = gaussian_kernel(sigma_frame);
-    let r = (k.len() / 2) as isize;
+    let taps = gaussian_taps(sigma_frame);
+    let r = (taps.len() - 1) as isize;
+    let k: Vec<f64> = (-r..=r).map(|i| taps[i.unsigned_abs()]).collect();
     let n = frames.len() as isize;
     (0..n)
         .map(|t| {

@@ -1,6 +1,7 @@
 //! Objective metrics shared by every evaluation: PSNR and SSIM over a frame or a region,
 //! landmark error, and lip-aperture correlation. One implementation for all callers.
 
+use crate::geometry::blur::{blur_in_place, gaussian_taps};
 use crate::geometry::{landmarks, Shape};
 use image::RgbImage;
 use std::ops::Range;
@@ -153,35 +154,10 @@ fn luma(img: &RgbImage, r: Rect) -> (Vec<f64>, usize, usize) {
     (out, w, h)
 }
 
-/// Separable Gaussian blur (σ = 1.5, 11 taps, edges clamped), as in Wang et al.'s SSIM.
+/// SSIM's Gaussian window (σ = 1.5, 11 taps, edges clamped), as in Wang et al.
 fn gauss(v: &[f64], w: usize, h: usize) -> Vec<f64> {
-    const R: isize = 5;
-    let k: Vec<f64> = (-R..=R)
-        .map(|i| (-(i * i) as f64 / (2.0 * 1.5 * 1.5)).exp())
-        .collect();
-    let ks: f64 = k.iter().sum();
-    let mut tmp = vec![0.0; v.len()];
-    for y in 0..h {
-        for x in 0..w {
-            let mut s = 0.0;
-            for (j, kj) in k.iter().enumerate() {
-                let xx = (x as isize + j as isize - R).clamp(0, w as isize - 1) as usize;
-                s += kj * v[y * w + xx];
-            }
-            tmp[y * w + x] = s / ks;
-        }
-    }
-    let mut out = vec![0.0; v.len()];
-    for y in 0..h {
-        for x in 0..w {
-            let mut s = 0.0;
-            for (j, kj) in k.iter().enumerate() {
-                let yy = (y as isize + j as isize - R).clamp(0, h as isize - 1) as usize;
-                s += kj * tmp[yy * w + x];
-            }
-            out[y * w + x] = s / ks;
-        }
-    }
+    let mut out = v.to_vec();
+    blur_in_place(&mut out, w, h, 1, &gaussian_taps(1.5));
     out
 }
 

@@ -19,6 +19,7 @@ use crate::geometry::triangulation::triangulate;
 use crate::geometry::warp::ReferenceFrame;
 use crate::geometry::{Shape, N_LANDMARKS};
 use crate::model::combined::CombinedModel;
+use crate::model::pca;
 use crate::model::shape_model::ShapeModel;
 use nalgebra::DMatrix;
 use rand::SeedableRng;
@@ -28,8 +29,6 @@ use serde::Serialize;
 
 /// The variance fractions of the paper's Figure 4.
 pub const PAPER_FRACTIONS: [f64; 4] = [0.70, 0.90, 0.92, 0.95];
-/// Eigenvalues below this fraction of the largest are numerical zero (as in the model's PCA).
-const RANK_TOLERANCE: f64 = 1e-11;
 
 /// Every training frame of a corpus as shape + a column of the textures' Gram matrix.
 pub struct TexturePool {
@@ -121,12 +120,9 @@ impl TexturePool {
                 .for_each(|((out, &f), sh)| frame.sample(&sent.frames[f], sh, out));
             col += fs.len();
         }
-        let xf = faer::MatRef::from_column_major_slice(x.as_slice(), d, n);
-        let gf = xf.transpose() * xf;
-        let gram = DMatrix::from_fn(n, n, |i, j| gf[(i, j)]);
         Ok(TexturePool {
             shapes,
-            gram,
+            gram: pca::gram(&x),
             texture_len: d,
         })
     }
@@ -166,20 +162,12 @@ impl TexturePool {
         }
         let denom = (n - 1) as f64;
         let texture_total = g.trace() / denom;
-        let gf = faer::Mat::<f64>::from_fn(n, n, |i, j| g[(i, j)]);
-        let evd = gf.self_adjoint_eigen(faer::Side::Lower).map_err(|_| {
+        let (vals, vecs) = pca::sym_eigen(&g).map_err(|_| {
             EvalError::Invalid("texture eigen-decomposition did not converge".into())
         })?;
-        let s = evd.S().column_vector();
-        let u = evd.U();
-        let vals: Vec<f64> = (0..n).rev().map(|i| s[i]).collect();
-        let top = vals[0].max(0.0);
-        let rank = vals
-            .iter()
-            .take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0)
-            .count();
-        let ka = modes_for(&vals[..rank], g.trace(), sub_variance);
-        let ba = DMatrix::from_fn(ka, n, |k, j| vals[k].sqrt() * u[(j, n - 1 - k)]);
+        let rank = pca::rank(&vals);
+        let ka = pca::modes_for_fraction(&vals[..rank], g.trace(), sub_variance);
+        let ba = DMatrix::from_fn(ka, n, |k, j| vals[k].sqrt() * vecs[(j, k)]);
 
         // Shape: its own Procrustes and PCA, as training does.
         let shapes: Vec<Shape> = pick.iter().map(|&k| self.shapes[k].clone()).collect();
@@ -198,21 +186,6 @@ impl TexturePool {
             .map(|&f| combined.pca.modes_for(f))
             .collect())
     }
-}
-
-/// Leading values of `vals` (decreasing) needed for `fraction` of `total` (all if never).
-fn modes_for(vals: &[f64], total: f64, fraction: f64) -> usize {
-    if fraction >= 1.0 || total <= 0.0 {
-        return vals.len();
-    }
-    let mut acc = 0.0;
-    for (k, v) in vals.iter().enumerate() {
-        acc += v;
-        if acc >= fraction * total {
-            return k + 1;
-        }
-    }
-    vals.len()
 }
 
 /// One point of Figure 4.

@@ -12,6 +12,7 @@
 //! deviations.
 
 use super::pyramid;
+use crate::geometry::blur::{blur_in_place, gaussian_taps};
 use crate::geometry::warp::{bilinear_rgb, ReferenceFrame};
 use crate::geometry::{Pose, Shape};
 use crate::model::AppearanceModel;
@@ -202,7 +203,13 @@ impl Level {
                     }
                 }
             }
-            pyramid::blur_rgb(&mut grid, frame.width, frame.height, smooth);
+            blur_in_place(
+                &mut grid,
+                frame.width,
+                frame.height,
+                3,
+                &gaussian_taps(smooth),
+            );
             frame
                 .pixels
                 .iter()

@@ -247,7 +247,7 @@ impl<'m> Fitter<'m> {
     pub fn pyramid(&self, image: &RgbImage) -> Vec<RgbImage> {
         let mut pyr = pyramid::build(image, self.levels.len());
         for (l, img) in pyr.iter_mut().enumerate().skip(1) {
-            *img = pyramid::blur(img, self.blur_px[l]);
+            *img = crate::geometry::blur::blur_image(img, self.blur_px[l]);
         }
         pyr
     }

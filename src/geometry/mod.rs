@@ -1,6 +1,8 @@
 //! Geometry: landmark shapes, the `.pts` format, Procrustes alignment, Delaunay triangulation
-//! of the mean shape, and the piecewise-affine warp between shapes.
+//! of the mean shape, the piecewise-affine warp between shapes, and the separable Gaussian blur
+//! of images.
 
+pub mod blur;
 pub mod landmarks;
 pub mod procrustes;
 pub mod pts;

@@ -41,8 +41,44 @@ const DIRECT_MAX_DIM: usize = 512;
 /// Eigenvalues below this fraction of the largest are numerical zero (the data's rank).
 const RANK_TOLERANCE: f64 = 1e-11;
 
-/// Symmetric eigen-decomposition by faer, eigenvalues in decreasing order.
-fn sym_eigen(m: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), PcaError> {
+/// The Gram matrix `Xᵀ X` of the columns of `x`, through faer on a view of `x`: no transposed
+/// copy of the data (faer and nalgebra's `X.transpose() * &X` measured alike, 2.3–2.8 s at
+/// 18,000 × 1,000 under load; `tr_mul` was 50× slower).
+pub fn gram(x: &DMatrix<f64>) -> DMatrix<f64> {
+    let (d, n) = x.shape();
+    let xf = faer::MatRef::from_column_major_slice(x.as_slice(), d, n);
+    let gf = xf.transpose() * xf;
+    DMatrix::from_fn(n, n, |i, j| gf[(i, j)])
+}
+
+/// How many of the decreasing eigenvalues `vals` are not numerical zero: those above
+/// `RANK_TOLERANCE` (10⁻¹¹) times the largest, and positive.
+pub fn rank(vals: &[f64]) -> usize {
+    let top = vals.first().copied().unwrap_or(0.0).max(0.0);
+    vals.iter()
+        .take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0)
+        .count()
+}
+
+/// The fewest leading values of `variances` (decreasing) that sum to `fraction` of `total`;
+/// all of them when `fraction >= 1`, `total` is not positive, or they never get there.
+pub fn modes_for_fraction(variances: &[f64], total: f64, fraction: f64) -> usize {
+    if fraction >= 1.0 || total <= 0.0 {
+        return variances.len();
+    }
+    let mut acc = 0.0;
+    for (k, v) in variances.iter().enumerate() {
+        acc += v;
+        if acc >= fraction * total {
+            return k + 1;
+        }
+    }
+    variances.len()
+}
+
+/// Symmetric eigen-decomposition by faer (its `self_adjoint_eigen`), eigenvalues in
+/// decreasing order with their eigenvectors as columns.
+pub fn sym_eigen(m: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), PcaError> {
     let n = m.nrows();
     let fm = faer::Mat::<f64>::from_fn(n, n, |i, j| m[(i, j)]);
     let evd = fm
@@ -79,18 +115,8 @@ impl Pca {
         let denom = (n - 1) as f64;
         let total_variance = x.iter().map(|v| v * v).sum::<f64>() / denom;
         let (vals, mut basis) = if d > n.max(DIRECT_MAX_DIM) {
-            // Gram matrix through faer on a view of X: no transposed copy of the data (faer
-            // and nalgebra's `X.transpose() * &X` measured alike here, 2.3–2.8 s at
-            // 18,000 × 1,000 under load; `tr_mul` was 50× slower).
-            let xf = faer::MatRef::from_column_major_slice(x.as_slice(), d, n);
-            let gf = xf.transpose() * xf;
-            let g = DMatrix::from_fn(n, n, |i, j| gf[(i, j)]);
-            let (vals, v) = sym_eigen(&g)?;
-            let top = vals.first().copied().unwrap_or(0.0).max(0.0);
-            let k = vals
-                .iter()
-                .take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0)
-                .count();
+            let (vals, v) = sym_eigen(&gram(&x))?;
+            let k = rank(&vals);
             let vk = v.columns(0, k).into_owned();
             let mut u = &x * vk;
             for (j, mut col) in u.column_iter_mut().enumerate() {
@@ -100,11 +126,7 @@ impl Pca {
         } else {
             let c = &x * x.transpose();
             let (vals, v) = sym_eigen(&c)?;
-            let top = vals.first().copied().unwrap_or(0.0).max(0.0);
-            let k = vals
-                .iter()
-                .take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0)
-                .count();
+            let k = rank(&vals);
             (vals[..k].to_vec(), v.columns(0, k).into_owned())
         };
         for mut col in basis.column_iter_mut() {
@@ -139,17 +161,7 @@ impl Pca {
     /// The smallest number of leading modes capturing `fraction` of the total variance;
     /// `fraction >= 1` keeps every mode.
     pub fn modes_for(&self, fraction: f64) -> usize {
-        if fraction >= 1.0 || self.total_variance <= 0.0 {
-            return self.n_modes();
-        }
-        let mut acc = 0.0;
-        for (k, v) in self.variances.iter().enumerate() {
-            acc += v;
-            if acc >= fraction * self.total_variance {
-                return k + 1;
-            }
-        }
-        self.n_modes()
+        modes_for_fraction(&self.variances, self.total_variance, fraction)
     }
 
     /// The first `k` modes only.
