@@ -5,8 +5,8 @@ use super::fit::{read_frames, FitFlags};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::fit::bootstrap::{bootstrap, BootstrapOptions};
+use mouthpiece::fit::init::read_pts_folder;
 use mouthpiece::fit::track::{write_corpus, CorpusOut};
-use mouthpiece::geometry::pts::read_pts;
 use mouthpiece::model::TrainOptions;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -61,23 +61,14 @@ fn frame_number(p: &Path) -> Option<usize> {
 
 fn read_labelled(dir: &Path) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
     let mut out = BTreeMap::new();
-    for e in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
-        let p = e?.path();
-        if !p.extension().is_some_and(|x| x.eq_ignore_ascii_case("pts")) {
-            continue;
-        }
+    for (p, s) in read_pts_folder(dir)? {
         let Some(k) = frame_number(&p) else {
             bail!(
                 "{}: expected the frame number at the end of the name",
                 p.display()
             );
         };
-        let s = read_pts(&p).with_context(|| format!("reading {}", p.display()))?;
-        mouthpiece::fit::check_points(&s, &p.display().to_string())?;
         out.insert(k, s);
-    }
-    if out.is_empty() {
-        bail!("{}: no .pts files", dir.display());
     }
     Ok(out)
 }

@@ -5,7 +5,6 @@ use clap::{Args, Subcommand};
 use mouthpiece::corpus::synth::BuiltinCorpus;
 use mouthpiece::corpus::synth::{write_corpus_with, TalkerConfig, DEFAULT_SENTENCES};
 use mouthpiece::corpus::{CorpusSource, Split};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Subcommand, Debug)]
@@ -75,22 +74,10 @@ fn synth(a: SynthArgs) -> anyhow::Result<()> {
     if a.output.is_file() {
         bail!("{}: is a file, expected a folder", a.output.display());
     }
-    let bar = if std::io::stderr().is_terminal() && !a.json {
-        let b = indicatif::ProgressBar::new(cfg.sentences as u64);
-        b.set_message("sentences");
-        Some(b)
-    } else {
-        None
-    };
+    let bar = super::Progress::new("sentences", cfg.sentences, a.json);
     let start = std::time::Instant::now();
-    write_corpus_with(&cfg, &a.output, a.force, |done, _| {
-        if let Some(b) = &bar {
-            b.set_position(done as u64);
-        }
-    })?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    write_corpus_with(&cfg, &a.output, a.force, |done, total| bar.set(done, total))?;
+    bar.finish();
     let elapsed_s = start.elapsed().as_secs_f64();
     let corpus = BuiltinCorpus::try_new(cfg)?;
     let frames = corpus.total_frames();

@@ -4,7 +4,6 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use mouthpiece::animate::{train_speech, Generator, PhoneModelOptions};
 use mouthpiece::corpus::synth::{voice, BuiltinCorpus, TalkerConfig, PAPER_TEST_SENTENCE};
 use mouthpiece::corpus::{CorpusSource, Split};
@@ -15,7 +14,6 @@ use mouthpiece::media;
 use mouthpiece::model::{AppearanceModel, TrainOptions};
 use mouthpiece::phonetics::{Alignment, Frontend};
 use rayon::prelude::*;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -49,18 +47,6 @@ fn step(json: bool, msg: &str) {
     if !json {
         eprintln!("==> {msg}");
     }
-}
-
-fn progress(len: usize, what: &str) -> Option<ProgressBar> {
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let b = ProgressBar::new(len as u64);
-    b.set_style(
-        ProgressStyle::with_template(&format!("    {what} {{bar:40}} {{pos}}/{{len}}"))
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    Some(b)
 }
 
 /// Writes a video, printing the ffmpeg fallback note; returns the paths.
@@ -158,17 +144,11 @@ pub fn run(a: DemoArgs) -> Result<()> {
         sub_variance: 0.995,
         ..Default::default()
     };
-    let bar = progress(0, "sampling textures");
+    let bar = super::Progress::new("    sampling textures", 0, a.json);
     let t0 = std::time::Instant::now();
-    let model = AppearanceModel::train_with_progress(&corpus, &opts, &|done, total| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
-        }
-    })?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let model =
+        AppearanceModel::train_with_progress(&corpus, &opts, &|done, total| bar.set(done, total))?;
+    bar.finish();
     let info = model.info();
     let train_aam_s = t0.elapsed().as_secs_f64();
     if !a.json {

@@ -72,8 +72,7 @@ pub fn run(a: EvalFitArgs) -> Result<()> {
             mark(&mut img, &sent.shapes[e.frame], [0, 255, 0]);
             mark(&mut img, &e.shape, [255, 0, 0]);
             let p = dir.join(format!("{}_{:04}.png", e.sentence_id, e.frame));
-            img.save(&p)
-                .with_context(|| format!("writing {}", p.display()))?;
+            mouthpiece::media::write_png(&p, &img)?;
         }
     }
     if a.json {

@@ -3,15 +3,14 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use mouthpiece::fit::init::BBox;
-use mouthpiece::fit::track::{start_shape, Start};
+use mouthpiece::fit::init::{read_pts_folder, BBox};
+use mouthpiece::fit::track::{track, Start};
 use mouthpiece::fit::{FitOptions, Fitter, Method};
 use mouthpiece::geometry::pts::{read_pts, to_pts_string};
 use mouthpiece::geometry::Shape;
 use mouthpiece::media::{list_images, read_video};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::output::write_bytes_atomic;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// Fitting settings shared by `fit`, `track`, `bootstrap` and `eval fit`.
@@ -77,28 +76,12 @@ pub struct FitArgs {
 
 /// Reads starting landmarks: a `.pts` file (one shape) or a folder of them (name order).
 pub fn read_init(path: &Path) -> Result<Vec<Shape>> {
-    let files: Vec<PathBuf> = if path.is_dir() {
-        let mut v: Vec<PathBuf> = std::fs::read_dir(path)
-            .with_context(|| format!("reading {}", path.display()))?
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("pts")))
-            .collect();
-        v.sort();
-        v
-    } else {
-        vec![path.to_path_buf()]
-    };
-    if files.is_empty() {
-        bail!("{}: no .pts files", path.display());
+    if path.is_dir() {
+        return Ok(read_pts_folder(path)?.into_iter().map(|(_, s)| s).collect());
     }
-    let mut out = Vec::new();
-    for f in files {
-        let s = read_pts(&f).with_context(|| format!("reading {}", f.display()))?;
-        mouthpiece::fit::check_points(&s, &f.display().to_string())?;
-        out.push(s);
-    }
-    Ok(out)
+    let s = read_pts(path).with_context(|| format!("reading {}", path.display()))?;
+    mouthpiece::fit::check_points(&s, &path.display().to_string())?;
+    Ok(vec![s])
 }
 
 /// Reads the frames of a folder, `.y4m` or video file, naming it in the error.
@@ -129,45 +112,24 @@ pub fn run(a: FitArgs) -> Result<()> {
             );
         }
     }
-    let start = match (&init, &a.bbox) {
-        (Some(i), _) => Start::Shape(i[0].clone()),
+    let start = match (init, &a.bbox) {
+        (Some(mut i), _) if i.len() == 1 => Start::Shape(i.remove(0)),
+        (Some(i), _) => Start::PerFrame(i),
         (None, Some(b)) => Start::BBox(BBox::parse(b)?),
         (None, None) => Start::Search,
     };
     let fitter = Fitter::new(&model, a.flags.options()?)?;
-    let bar = (std::io::stderr().is_terminal() && !a.json)
-        .then(|| indicatif::ProgressBar::new(video.frames.len() as u64));
+    let bar = super::Progress::new("fitting", video.frames.len(), a.json);
     let t0 = std::time::Instant::now();
-    let mut from = start_shape(&fitter, &video.frames[0], &start)?;
-    let mut shapes = Vec::new();
-    let mut failed = Vec::new();
-    let mut unsettled = Vec::new();
-    for (k, img) in video.frames.iter().enumerate() {
-        if let Some(i) = &init {
-            if i.len() > 1 {
-                from = i[k].clone();
-            }
-        }
-        let r = fitter
-            .fit(img, &from)
-            .with_context(|| format!("{}: frame {k}", a.images.display()))?;
-        if r.ok(fitter.options()) {
-            from = r.shape.clone();
-        } else {
-            failed.push(k);
-        }
-        if !r.converged {
-            unsettled.push(k);
-        }
-        shapes.push(r.shape);
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
-    }
+    let fits = track(&fitter, &video.frames, &start, &|d, n| bar.set(d, n))
+        .with_context(|| a.images.display().to_string())?;
     let ms = 1000.0 * t0.elapsed().as_secs_f64() / video.frames.len() as f64;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    bar.finish();
+    let failed: Vec<usize> = (0..fits.len())
+        .filter(|&k| !fits[k].ok(fitter.options()))
+        .collect();
+    let unsettled: Vec<usize> = (0..fits.len()).filter(|&k| !fits[k].converged).collect();
+    let shapes: Vec<Shape> = fits.into_iter().map(|r| r.shape).collect();
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("creating {}", a.output.display()))?;
     for (k, s) in shapes.iter().enumerate() {

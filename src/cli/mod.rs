@@ -89,7 +89,41 @@ pub enum Command {
     Bootstrap(bootstrap::BootstrapArgs),
 }
 
-/// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
+/// A progress bar on stderr, `WHAT [bar] done/total`: drawn only on a terminal and when the
+/// command is not printing JSON; otherwise every call does nothing.
+pub struct Progress(Option<indicatif::ProgressBar>);
+
+impl Progress {
+    /// A bar for `len` steps (0 when the total is not known yet: [`set`](Self::set) gives it).
+    pub fn new(what: &str, len: usize, quiet: bool) -> Progress {
+        use std::io::IsTerminal;
+        if quiet || !std::io::stderr().is_terminal() {
+            return Progress(None);
+        }
+        let b = indicatif::ProgressBar::new(len as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}}"))
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Progress(Some(b))
+    }
+
+    /// `done` of `total` steps.
+    pub fn set(&self, done: usize, total: usize) {
+        if let Some(b) = &self.0 {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        }
+    }
+
+    /// Removes the bar.
+    pub fn finish(&self) {
+        if let Some(b) = &self.0 {
+            b.finish_and_clear();
+        }
+    }
+}
+
 /// How every command reads a label file: `--tier` and `--map`.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct LabelFlags {
@@ -118,6 +152,7 @@ impl LabelFlags {
     }
 }
 
+/// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
 pub fn open_corpus(
     spec: &str,
     seed: u64,

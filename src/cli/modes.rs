@@ -29,14 +29,7 @@ pub fn run(a: ModesArgs) -> Result<()> {
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
     let grid = modes_grid(&model, a.count);
-    let mut bytes = Vec::new();
-    grid.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .context("encoding the PNG")?;
-    mouthpiece::output::write_bytes_atomic(&a.output, &bytes)
-        .with_context(|| format!("writing {}", a.output.display()))?;
+    mouthpiece::media::write_png(&a.output, &grid)?;
     let rows = a.count.min(model.n_modes());
     if a.json {
         println!(

@@ -11,7 +11,6 @@ use mouthpiece::fit::Fitter;
 use mouthpiece::media::{read_audio_track, read_wav, video_kind, VideoKind};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::phonetics::labels::read_labels;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -83,19 +82,12 @@ pub fn run(a: TrackArgs) -> Result<()> {
         (None, None) => Start::Search,
     };
     let fitter = Fitter::new(&model, a.flags.options()?)?;
-    let bar = (std::io::stderr().is_terminal() && !a.json)
-        .then(|| indicatif::ProgressBar::new(video.frames.len() as u64));
+    let bar = super::Progress::new("tracking", video.frames.len(), a.json);
     let t0 = std::time::Instant::now();
-    let fits = track(&fitter, &video.frames, &start, &|d, _| {
-        if let Some(b) = &bar {
-            b.set_position(d as u64);
-        }
-    })
-    .with_context(|| format!("tracking {}", a.video.display()))?;
+    let fits = track(&fitter, &video.frames, &start, &|d, n| bar.set(d, n))
+        .with_context(|| format!("tracking {}", a.video.display()))?;
     let ms = 1000.0 * t0.elapsed().as_secs_f64() / video.frames.len() as f64;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    bar.finish();
     let flagged: Vec<usize> = fits
         .iter()
         .enumerate()

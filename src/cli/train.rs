@@ -4,12 +4,10 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use mouthpiece::animate::{train_speech, AnimateError, PhoneModelOptions, SpeechTrainReport};
 use mouthpiece::container::Container;
 use mouthpiece::corpus::CorpusSource;
 use mouthpiece::model::{AppearanceModel, TrainOptions};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -167,27 +165,13 @@ pub fn run(args: TrainArgs) -> Result<()> {
         seed: args.seed,
         normalise_light: args.normalise_light,
     };
-    let bar = if std::io::stderr().is_terminal() {
-        let b = ProgressBar::new(0);
-        b.set_style(
-            ProgressStyle::with_template("sampling textures {bar:40} {pos}/{len} frames")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        Some(b)
-    } else {
-        None
-    };
+    let bar = super::Progress::new("sampling textures", 0, args.json);
     let start = std::time::Instant::now();
     let model = AppearanceModel::train_with_progress(corpus.as_ref(), &opts, &|done, total| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
-        }
+        bar.set(done, total)
     })
     .with_context(|| format!("training on {}", args.corpus))?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+    bar.finish();
     let train_s = start.elapsed().as_secs_f64();
     let info = model.info();
     // A fresh file: sections of other stages in an old file were made from another model.

@@ -84,20 +84,7 @@ pub fn write_contact_sheet(
     cell_width: u32,
 ) -> Result<(), EvalError> {
     let sheet = contact_sheet(cells, cols, cell_width)?;
-    let mut bytes = Vec::new();
-    sheet
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| EvalError::Image {
-            path: path.into(),
-            message: e.to_string(),
-        })?;
-    crate::output::write_bytes_atomic(path, &bytes).map_err(|cause| EvalError::Io {
-        path: path.into(),
-        cause,
-    })
+    Ok(crate::media::write_png(path, &sheet)?)
 }
 
 #[cfg(test)]

@@ -68,6 +68,8 @@ pub enum EvalError {
     #[error("server: {0}")]
     Server(String),
     #[error(transparent)]
+    Media(#[from] crate::media::MediaError),
+    #[error(transparent)]
     Corpus(#[from] crate::corpus::CorpusError),
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),

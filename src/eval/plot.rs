@@ -234,13 +234,7 @@ fn render(
                     .map_err(|e| plot_err(path, e))?;
             }
             let img = RgbImage::from_raw(w, h, buf).expect("buffer has w*h*3 bytes");
-            let mut bytes = Vec::new();
-            img.write_to(
-                &mut std::io::Cursor::new(&mut bytes),
-                image::ImageFormat::Png,
-            )
-            .map_err(|e| plot_err(path, e))?;
-            crate::output::write_bytes_atomic(path, &bytes).map_err(|e| EvalError::io(path, e))
+            Ok(crate::media::write_png(path, &img)?)
         }
         Some("svg") => {
             let mut svg = String::new();

@@ -2,12 +2,33 @@
 //! evaluation), and an automatic search for the face over positions and scales at the
 //! coarsest pyramid level.
 
-use super::{FitError, Fitter};
-use crate::geometry::{Pose, Shape};
+use super::{check_points, FitError, Fitter};
+use crate::geometry::{pts, Pose, Shape};
 use image::RgbImage;
 use nalgebra::Point2;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use std::path::{Path, PathBuf};
+
+/// Every `.pts` file of the folder `dir` (any case of the extension) in file-name order, each
+/// checked to hold the model's 68 landmarks: the starting or labelled shapes a user gives.
+pub fn read_pts_folder(dir: &Path) -> Result<Vec<(PathBuf, Shape)>, FitError> {
+    let files = crate::media::list_files(dir, &["pts"])?;
+    if files.is_empty() {
+        return Err(FitError::Input {
+            path: dir.display().to_string(),
+            message: "no .pts files".into(),
+        });
+    }
+    files
+        .into_iter()
+        .map(|f| {
+            let s = pts::read_pts(&f)?;
+            check_points(&s, &f.display().to_string())?;
+            Ok((f, s))
+        })
+        .collect()
+}
 
 /// A box in image pixels: left, top, width, height.
 #[derive(Clone, Copy, Debug, PartialEq)]

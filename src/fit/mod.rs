@@ -62,8 +62,15 @@ pub enum FitError {
     Invalid(String),
     #[error("{path}: {message}")]
     Input { path: String, message: String },
+    /// Fitting frame `frame` of a video failed; the source says why.
+    #[error("frame {frame}")]
+    Frame {
+        frame: usize,
+        #[source]
+        source: Box<FitError>,
+    },
     #[error(transparent)]
-    Corpus(#[from] crate::corpus::CorpusError),
+    Pts(#[from] crate::geometry::pts::PtsError),
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
     #[error(transparent)]

@@ -18,6 +18,8 @@ use std::path::Path;
 pub enum Start {
     /// Landmarks (a user's `.pts`, or the truth).
     Shape(Shape),
+    /// Landmarks for every frame (a user's `.pts` a frame): each frame starts from its own.
+    PerFrame(Vec<Shape>),
     /// The mean shape placed in a box.
     BBox(BBox),
     /// The automatic face search.
@@ -31,6 +33,13 @@ pub fn start_shape(fitter: &Fitter, image: &RgbImage, start: &Start) -> Result<S
             super::check_points(s, "starting shape")?;
             Ok(s.clone())
         }
+        Start::PerFrame(shapes) => {
+            let s = shapes
+                .first()
+                .ok_or_else(|| FitError::Invalid("no starting shapes".into()))?;
+            super::check_points(s, "starting shape")?;
+            Ok(s.clone())
+        }
         Start::BBox(b) => {
             b.check_inside(image.width(), image.height())?;
             Ok(init::shape_in_box(fitter, b))
@@ -40,7 +49,9 @@ pub fn start_shape(fitter: &Fitter, image: &RgbImage, start: &Start) -> Result<S
 }
 
 /// Fits every frame in order; `progress(done, total)` after each. A frame starts from the
-/// last fit that passed its quality test (the first frame from `start`).
+/// last fit that passed its quality test (the first frame from `start`), or with
+/// [`Start::PerFrame`] from its own shape. A failed fit's error names its frame
+/// ([`FitError::Frame`]).
 pub fn track(
     fitter: &Fitter,
     frames: &[RgbImage],
@@ -50,10 +61,27 @@ pub fn track(
     let Some(first) = frames.first() else {
         return Err(FitError::Invalid("the video has no frames".into()));
     };
+    let per_frame = match start {
+        Start::PerFrame(shapes) if shapes.len() != frames.len() => {
+            return Err(FitError::Invalid(format!(
+                "{} starting shapes for {} frames (expected one a frame)",
+                shapes.len(),
+                frames.len()
+            )))
+        }
+        Start::PerFrame(shapes) => Some(shapes),
+        _ => None,
+    };
     let mut from = start_shape(fitter, first, start)?;
     let mut out = Vec::with_capacity(frames.len());
     for (k, img) in frames.iter().enumerate() {
-        let r = fitter.fit(img, &from)?;
+        if let Some(shapes) = per_frame {
+            from = shapes[k].clone();
+        }
+        let r = fitter.fit(img, &from).map_err(|e| FitError::Frame {
+            frame: k,
+            source: Box::new(e),
+        })?;
         if r.ok(fitter.options()) {
             from = r.shape.clone();
         }

@@ -62,6 +62,15 @@ pub fn read_frame_folder(dir: &Path) -> Result<Vec<RgbImage>, MediaError> {
     Ok(out)
 }
 
+/// Writes `img` as a PNG file at `path`, atomically (see [`crate::output::write_atomic`]).
+pub fn write_png(path: &Path, img: &RgbImage) -> Result<(), MediaError> {
+    crate::output::write_atomic(path, |w| {
+        img.write_to(w, image::ImageFormat::Png)
+            .map_err(std::io::Error::other)
+    })
+    .map_err(|e| MediaError::io(path, e))
+}
+
 /// File name of frame `k` in folders this project writes.
 pub fn frame_file_name(k: usize) -> String {
     format!("frame_{k:05}.png")

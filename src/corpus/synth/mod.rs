@@ -104,6 +104,8 @@ pub enum SynthError {
     NotEmpty { path: String },
     #[error("{path}: {message}")]
     Encode { path: String, message: String },
+    #[error(transparent)]
+    Media(#[from] crate::media::MediaError),
 }
 
 /// The nuisance variation of one sentence: head motion, lighting drift, blinks.

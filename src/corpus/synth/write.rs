@@ -123,11 +123,7 @@ pub fn write_corpus_with(
             .try_for_each(|(k, st)| -> Result<(), SynthError> {
                 let img = corpus.render_frame(i, k, st);
                 let png = frames_dir.join(format!("{k:06}.png"));
-                write_atomic(&png, |w| {
-                    img.write_to(w, image::ImageFormat::Png)
-                        .map_err(std::io::Error::other)
-                })
-                .map_err(io_err(&png))?;
+                crate::media::write_png(&png, &img)?;
                 let pts = lm_dir.join(format!("{k:06}.pts"));
                 write_bytes_atomic(&pts, pts_string(&face::landmarks(st)).as_bytes())
                     .map_err(io_err(&pts))

@@ -109,19 +109,6 @@ pub fn unpack_sheet(
         .collect()
 }
 
-fn write_png(path: &Path, img: &RgbImage) -> Result<(), EvalError> {
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| EvalError::Image {
-        path: path.into(),
-        message: e.to_string(),
-    })?;
-    crate::output::write_bytes_atomic(path, &bytes).map_err(|e| EvalError::io(path, e))
-}
-
 fn check_frames(what: &str, frames: &[RgbImage], w: u32, h: u32) -> Result<(), EvalError> {
     if frames.is_empty() {
         return Err(EvalError::Invalid(format!("{what}: no frames")));
@@ -205,7 +192,7 @@ pub fn write_plan(
         .map(|(i, &level)| {
             let frames = degrade(reference, method, level, seed);
             let file = format!("reference-{i:02}.png");
-            write_png(&dir.join(&file), &sprite_sheet(&frames, columns))?;
+            crate::media::write_png(&dir.join(&file), &sprite_sheet(&frames, columns))?;
             Ok(ReferenceLevel {
                 level,
                 sheet: Sheet {
@@ -220,7 +207,7 @@ pub fn write_plan(
         .enumerate()
         .map(|(i, t)| {
             let file = format!("test-{i:02}.png");
-            write_png(&dir.join(&file), &sprite_sheet(&t.frames, columns))?;
+            crate::media::write_png(&dir.join(&file), &sprite_sheet(&t.frames, columns))?;
             Ok(TestVideo {
                 model: t.model.clone(),
                 sheet: Sheet {
