@@ -59,11 +59,11 @@ fn bobby_reads_with_pt_split_into_p_and_t_and_the_leading_gap_as_silence() {
 
 #[test]
 fn bobby_without_a_mapping_names_the_file_line_and_label_pt() {
-    let e = read_labels(
-        &data("real-speech/bobby_phones.TextGrid"),
-        &LabelOptions::default(),
-    )
-    .unwrap_err();
+    let plain = LabelOptions {
+        tier: None,
+        mapping: None,
+    };
+    let e = read_labels(&data("real-speech/bobby_phones.TextGrid"), &plain).unwrap_err();
     let msg = e.to_string();
     assert!(
         matches!(e, LabelError::UnknownLabel { line: 46, .. }),

@@ -413,3 +413,34 @@ fn the_voice_is_loud_in_vowels_and_quiet_in_silences_and_voiceless_closures() {
     assert!(c < 0.2 * v, "closure rms {c} vs vowel {v}");
     assert!(s < 0.2 * v, "silence rms {s} vs vowel {v}");
 }
+
+#[test]
+fn a_corpus_reads_its_labels_as_every_command_does_praatio_pt_included() {
+    let cfg = TalkerConfig {
+        sentences: 2,
+        seed: 3,
+        width: 96,
+        height: 80,
+        fps: 25.0,
+    };
+    let dir = temp_dir("pt-labels");
+    write_corpus(&cfg, &dir).unwrap();
+    let m: Manifest =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("corpus.json")).unwrap()).unwrap();
+    // Relabel the first speech segment of sentence 1 as praatio's merged /p t/.
+    let lab = dir.join(m.sentences[1].alignment.as_ref().unwrap());
+    let text = std::fs::read_to_string(&lab).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let k = lines
+        .iter()
+        .position(|l| !l.ends_with(" sil") && !l.ends_with(" sp"))
+        .unwrap();
+    let mut f: Vec<&str> = lines[k].split_whitespace().collect();
+    f[2] = "PT";
+    lines[k] = f.join(" ");
+    std::fs::write(&lab, lines.join("\n") + "\n").unwrap();
+    let c = mouthpiece::corpus::DiskCorpus::open(&dir).unwrap();
+    let phones = c.load_alignment(1).unwrap().unwrap().phones();
+    assert_eq!(&phones[k..k + 2], &[Phone::P, Phone::T]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}

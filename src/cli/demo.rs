@@ -8,11 +8,11 @@ use mouthpiece::animate::{train_speech, Generator, PhoneModelOptions};
 use mouthpiece::corpus::synth::{voice, BuiltinCorpus, TalkerConfig, PAPER_TEST_SENTENCE};
 use mouthpiece::corpus::{CorpusSource, Split};
 use mouthpiece::eval::codec::{rate_quality, RateOptions};
-use mouthpiece::eval::contact_sheet::{write_contact_sheet, SheetCell};
+use mouthpiece::eval::contact_sheet::write_phone_sheet;
 use mouthpiece::eval::metrics;
 use mouthpiece::media;
 use mouthpiece::model::{AppearanceModel, TrainOptions};
-use mouthpiece::phonetics::{Alignment, Frontend};
+use mouthpiece::phonetics::Frontend;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -62,44 +62,6 @@ fn write(
         eprintln!("    note: {why}");
     }
     Ok(w.paths)
-}
-
-/// A contact sheet of the frames at the middle of each phone (silences left out), cropped to
-/// the face (the landmark box of `face`, grown by a tenth).
-fn phone_sheet(
-    path: &Path,
-    frames: &[image::RgbImage],
-    face: &mouthpiece::Shape,
-    alignment: &Alignment,
-    fps: f64,
-) -> Result<()> {
-    let (x0, y0, x1, y1) = face.bounds();
-    let m = 0.1 * (x1 - x0);
-    let (w, h) = frames.first().map_or((1, 1), |f| f.dimensions());
-    let cx = (x0 - m).clamp(0.0, w as f64 - 1.0) as u32;
-    let cy = (y0 - m).clamp(0.0, h as f64 - 1.0) as u32;
-    let cw = ((x1 + m).min(w as f64) as u32).saturating_sub(cx).max(1);
-    let ch = ((y1 + m).min(h as f64) as u32).saturating_sub(cy).max(1);
-    let crops: Vec<image::RgbImage> = frames
-        .iter()
-        .map(|f| image::imageops::crop_imm(f, cx, cy, cw, ch).to_image())
-        .collect();
-    let frames = &crops;
-    let cells: Vec<SheetCell> = alignment
-        .segments
-        .iter()
-        .filter(|s| !s.phone.is_silence())
-        .filter_map(|s| {
-            let k = (s.mid_s() * fps).floor() as usize;
-            frames.get(k).map(|f| SheetCell {
-                frame: f,
-                caption: format!("{k} /{}/", s.phone),
-                shape: None,
-            })
-        })
-        .collect();
-    write_contact_sheet(path, &cells, 10, 120)
-        .with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn run(a: DemoArgs) -> Result<()> {
@@ -238,7 +200,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     )?);
     let sheet = a.out.join("campfire-sheet.png");
     let face = head.model.shape_of(&spoken[0].c, &spoken[0].pose);
-    phone_sheet(&sheet, &spoken_frames, &face, &alignment, fps)?;
+    write_phone_sheet(&sheet, &spoken_frames, &face, &alignment, fps)
+        .with_context(|| format!("writing {}", sheet.display()))?;
     outputs.push(sheet);
     mouthpiece::phonetics::write_labels(&a.out.join("campfire.lab"), &alignment)?;
     outputs.push(a.out.join("campfire.lab"));

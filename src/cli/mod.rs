@@ -138,17 +138,18 @@ pub struct LabelFlags {
 }
 
 impl LabelFlags {
-    /// The label options these flags ask for (the default mapping when no `--map`).
+    /// The label options these flags ask for (the phonetics stage's default mapping when no
+    /// `--map`, the one a corpus's alignments are read with).
     pub fn options(&self) -> anyhow::Result<mouthpiece::phonetics::LabelOptions> {
-        use mouthpiece::phonetics::PhoneMapping;
-        let mapping = match &self.map {
-            Some(p) => PhoneMapping::load(p)?,
-            None => PhoneMapping::arpabet_extra(),
-        };
-        Ok(mouthpiece::phonetics::LabelOptions {
+        use mouthpiece::phonetics::{LabelOptions, PhoneMapping};
+        let mut opts = LabelOptions {
             tier: self.tier.clone(),
-            mapping: Some(mapping),
-        })
+            ..LabelOptions::default()
+        };
+        if let Some(p) = &self.map {
+            opts.mapping = Some(PhoneMapping::load(p)?);
+        }
+        Ok(opts)
     }
 }
 

@@ -3,6 +3,7 @@
 
 use super::EvalError;
 use crate::geometry::Shape;
+use crate::phonetics::Alignment;
 use image::{imageops, Rgb, RgbImage};
 use plotters::prelude::*;
 use std::path::Path;
@@ -85,6 +86,43 @@ pub fn write_contact_sheet(
 ) -> Result<(), EvalError> {
     let sheet = contact_sheet(cells, cols, cell_width)?;
     Ok(crate::media::write_png(path, &sheet)?)
+}
+
+/// A contact sheet of the frames at the middle of each phone of `alignment` (silences left
+/// out, frames at `fps`), each captioned with its frame and phone and cropped to the face: the
+/// landmark box of `face` grown by a tenth of its width. Ten to a row, 120 pixels wide.
+pub fn write_phone_sheet(
+    path: &Path,
+    frames: &[RgbImage],
+    face: &Shape,
+    alignment: &Alignment,
+    fps: f64,
+) -> Result<(), EvalError> {
+    let (x0, y0, x1, y1) = face.bounds();
+    let m = 0.1 * (x1 - x0);
+    let (w, h) = frames.first().map_or((1, 1), |f| f.dimensions());
+    let cx = (x0 - m).clamp(0.0, w as f64 - 1.0) as u32;
+    let cy = (y0 - m).clamp(0.0, h as f64 - 1.0) as u32;
+    let cw = ((x1 + m).min(w as f64) as u32).saturating_sub(cx).max(1);
+    let ch = ((y1 + m).min(h as f64) as u32).saturating_sub(cy).max(1);
+    let crops: Vec<RgbImage> = frames
+        .iter()
+        .map(|f| imageops::crop_imm(f, cx, cy, cw, ch).to_image())
+        .collect();
+    let cells: Vec<SheetCell> = alignment
+        .segments
+        .iter()
+        .filter(|s| !s.phone.is_silence())
+        .filter_map(|s| {
+            let k = (s.mid_s() * fps).floor() as usize;
+            crops.get(k).map(|f| SheetCell {
+                frame: f,
+                caption: format!("{k} /{}/", s.phone),
+                shape: None,
+            })
+        })
+        .collect();
+    write_contact_sheet(path, &cells, 10, 120)
 }
 
 #[cfg(test)]

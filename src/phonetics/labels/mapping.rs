@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 /// How to read labels: which TextGrid tier, and an optional symbol mapping.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct LabelOptions {
     /// TextGrid tier name (default: a tier called phones/phone/phons/phonemes/segments, else
     /// the first interval tier).
@@ -16,6 +16,19 @@ pub struct LabelOptions {
     /// Symbol table for labels that are not ARPAbet (IPA, SAMPA, or corpus oddities); `None`
     /// reads plain ARPAbet with the silence labels.
     pub mapping: Option<PhoneMapping>,
+}
+
+impl Default for LabelOptions {
+    /// A tier named like `phones` (else the first interval tier), and ARPAbet with the merged
+    /// clusters of `lexicon/mappings/arpabet-extra.map` (such as praatio's `PT`): how every
+    /// reader of label files — the commands' `--align`/`--labels`, and a corpus's alignments —
+    /// reads them unless told otherwise.
+    fn default() -> Self {
+        LabelOptions {
+            tier: None,
+            mapping: Some(PhoneMapping::arpabet_extra()),
+        }
+    }
 }
 
 /// A table from label symbols to one or more phones (a multi-phone entry splits its interval
