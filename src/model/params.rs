@@ -56,14 +56,80 @@ pub fn csv_header(t: usize) -> String {
     h
 }
 
-/// Writes tracks to CSV (atomically). Values are printed with full round-trip precision.
+/// A sentence id as a CSV field: as it is, or in double quotes (inner quotes doubled) when it
+/// holds a comma or a quote or starts or ends with white space, which a reader would lose.
+fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.contains([',', '"']) || s.trim() != s {
+        format!("\"{}\"", s.replace('"', "\"\"")).into()
+    } else {
+        s.into()
+    }
+}
+
+/// The fields of one CSV line: unquoted fields trimmed, quoted ones (`"…"`, `""` for a quote)
+/// kept exactly. `Err` names what is wrong.
+fn csv_fields(line: &str) -> Result<Vec<String>, String> {
+    let mut out = Vec::new();
+    let mut rest = line;
+    loop {
+        let trimmed = rest.trim_start();
+        if let Some(body) = trimmed.strip_prefix('"') {
+            let mut field = String::new();
+            let mut chars = body.char_indices();
+            let after = loop {
+                match chars.next() {
+                    Some((i, '"')) if body[i + 1..].starts_with('"') => {
+                        field.push('"');
+                        chars.next();
+                    }
+                    Some((i, '"')) => break &body[i + 1..],
+                    Some((_, c)) => field.push(c),
+                    None => return Err(format!("field {} has no closing quote", out.len() + 1)),
+                }
+            };
+            out.push(field);
+            let after = after.trim_start();
+            match after.strip_prefix(',') {
+                Some(r) => rest = r,
+                None if after.is_empty() => return Ok(out),
+                None => {
+                    return Err(format!(
+                        "field {} has text after its closing quote",
+                        out.len()
+                    ))
+                }
+            }
+        } else {
+            match rest.split_once(',') {
+                Some((f, r)) => {
+                    out.push(f.trim().to_string());
+                    rest = r;
+                }
+                None => {
+                    out.push(rest.trim().to_string());
+                    return Ok(out);
+                }
+            }
+        }
+    }
+}
+
+/// Writes tracks to CSV (atomically). Values are printed with full round-trip precision;
+/// a sentence id with a comma or a quote is quoted. An id with a line break is refused.
 pub fn write_csv(path: &Path, tracks: &[Params]) -> std::io::Result<()> {
+    if let Some(t) = tracks.iter().find(|t| t.sentence.contains(['\n', '\r'])) {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("sentence id {:?} holds a line break", t.sentence),
+        ));
+    }
     let t = tracks.iter().map(|p| p.n_modes()).max().unwrap_or(0);
     crate::output::write_atomic(path, |w| {
         writeln!(w, "{}", csv_header(t))?;
         for track in tracks {
+            let id = csv_field(&track.sentence);
             for (k, f) in track.frames.iter().enumerate() {
-                write!(w, "{},{}", track.sentence, k)?;
+                write!(w, "{id},{k}")?;
                 for v in f.pose.to_array() {
                     write!(w, ",{v}")?;
                 }
@@ -125,7 +191,7 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<Params>, ParamsError> {
     let mut tracks: Vec<Params> = Vec::new();
     for (i, line) in lines {
         let ln = i + 1;
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        let fields = csv_fields(line).map_err(|m| bad(ln, m))?;
         if fields.len() != cols.len() {
             return Err(bad(
                 ln,
@@ -136,7 +202,7 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<Params>, ParamsError> {
                 ),
             ));
         }
-        let sentence = fields[0].to_string();
+        let sentence = fields[0].clone();
         let frame: usize = fields[1].parse().map_err(|_| {
             bad(
                 ln,
@@ -216,6 +282,32 @@ mod tests {
         write_csv(&path, std::slice::from_ref(&track)).unwrap();
         let back = read_csv(&path).unwrap();
         assert_eq!(back, vec![track]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn sentence_ids_with_commas_and_quotes_survive_the_round_trip() {
+        let track = |id: &str| Params {
+            sentence: id.into(),
+            frames: vec![FrameParams {
+                pose: Pose {
+                    scale: 1.0,
+                    rotation_rad: 0.0,
+                    tx_px: 1.0,
+                    ty_px: 2.0,
+                },
+                c: DVector::from_vec(vec![0.5]),
+            }],
+        };
+        let tracks = vec![
+            track("take 1, left"),
+            track("say \"hi\""),
+            track(" padded "),
+        ];
+        let dir = std::env::temp_dir().join(format!("mp-params-q-{}", std::process::id()));
+        let path = dir.join("p.csv");
+        write_csv(&path, &tracks).unwrap();
+        assert_eq!(read_csv(&path).unwrap(), tracks);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
