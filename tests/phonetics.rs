@@ -622,3 +622,30 @@ fn damaged_label_files_give_errors_not_panics() {
         }
     }
 }
+
+#[test]
+fn json_word_spans_survive_merged_silences() {
+    let text = r#"{"segments": [
+        {"phone": "sil", "start_s": 0.0, "end_s": 0.2},
+        {"phone": "sil", "start_s": 0.2, "end_s": 0.3},
+        {"phone": "b", "start_s": 0.3, "end_s": 0.4},
+        {"phone": "oy", "start_s": 0.4, "end_s": 0.6},
+        {"phone": "sil", "start_s": 0.6, "end_s": 0.8}],
+      "words": [{"text": "boy", "first_segment": 2, "end_segment": 4}]}"#;
+    let a = parse_labels(
+        text.as_bytes(),
+        LabelFormat::Json,
+        "boy.json",
+        &LabelOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(a.phones(), [Phone::Sil, Phone::B, Phone::Oy, Phone::Sil]);
+    assert_eq!(
+        a.words,
+        [mouthpiece::phonetics::WordSpan {
+            text: "boy".into(),
+            first_segment: 1,
+            end_segment: 3,
+        }]
+    );
+}

@@ -2,8 +2,8 @@
 
 use super::error::LabelError;
 use super::mapping::PhoneMapping;
-use super::segments::{build_alignment, RawSegment};
-use crate::phonetics::{Alignment, WordSpan};
+use super::segments::{build_alignment, words_from_intervals, RawSegment};
+use crate::phonetics::Alignment;
 
 #[derive(serde::Serialize, serde::Deserialize)]
 struct JsonSegment {
@@ -81,17 +81,17 @@ pub fn parse_json(
         })
         .collect();
     let mut a = build_alignment(&raw, mapping, path, None)?;
-    if a.segments.len() == raw.len() {
-        a.words = j
-            .words
-            .into_iter()
-            .filter(|w| w.first_segment < w.end_segment && w.end_segment <= raw.len())
-            .map(|w| WordSpan {
-                text: w.text,
-                first_segment: w.first_segment,
-                end_segment: w.end_segment,
-            })
-            .collect();
-    }
+    // Words name the file's segments; building may merge silences, split a multi-phone label
+    // or drop an empty interval, so they are placed again by their time span.
+    let words: Vec<(String, f64, f64)> = j
+        .words
+        .into_iter()
+        .filter(|w| w.first_segment < w.end_segment && w.end_segment <= raw.len())
+        .map(|w| {
+            let (s, e) = (raw[w.first_segment].start_s, raw[w.end_segment - 1].end_s);
+            (w.text, s, e)
+        })
+        .collect();
+    a.words = words_from_intervals(&a, &words);
     Ok(a)
 }
