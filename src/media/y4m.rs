@@ -1,5 +1,6 @@
 //! YUV4MPEG2 (`.y4m`) in and out. Written as 4:4:4 (`C444`), BT.601 limited range; read in
-//! 4:4:4, 4:2:2 and 4:2:0 (any siting), 8-bit, and mono.
+//! 4:4:4, 4:2:2 and 4:2:0 (any siting) and mono, 8 bits a sample or 9 to 16 (`C420p10`,
+//! brought to 8 bits).
 
 use super::{MediaError, Video};
 use image::{Rgb, RgbImage};
@@ -85,6 +86,20 @@ pub fn write_y4m(path: &Path, frames: &[RgbImage], fps: f64) -> Result<(), Media
         .map_err(|e| MediaError::io(path, e))
 }
 
+/// The chroma layout (`444`, `422`, `420` or `mono`) and the bits a sample of a Y4M colour
+/// space such as `420jpeg`, `420p10`, `444` or `mono16`; `None` for one this reader does not
+/// know (`444alpha`, more than 16 bits).
+fn colour_space(cs: &str) -> Option<(&'static str, u32)> {
+    let (sub, rest) = ["444", "422", "420", "mono"]
+        .into_iter()
+        .find_map(|p| cs.strip_prefix(p).map(|r| (p, r)))?;
+    let depth = match rest {
+        "" | "jpeg" | "paldv" | "mpeg2" => 8,
+        r => r.strip_prefix('p').unwrap_or(r).parse().ok()?,
+    };
+    (8..=16).contains(&depth).then_some((sub, depth))
+}
+
 /// Reads a `.y4m` file.
 pub fn read_y4m(path: &Path) -> Result<Video, MediaError> {
     let bytes = std::fs::read(path).map_err(|e| MediaError::io(path, e))?;
@@ -134,20 +149,29 @@ pub fn parse_y4m(bytes: &[u8], source: &str) -> Result<Video, MediaError> {
     if w == 0 || h == 0 || w > 16384 || h > 16384 {
         return Err(err(format!("frame size {w}×{h} (expected 1..=16384 each)")));
     }
-    let (cw, ch, mono) = if cs.starts_with("444") {
-        (w, h, false)
-    } else if cs.starts_with("422") {
-        (w.div_ceil(2), h, false)
-    } else if cs.starts_with("420") {
-        (w.div_ceil(2), h.div_ceil(2), false)
-    } else if cs.starts_with("mono") {
-        (0, 0, true)
-    } else {
-        return Err(err(format!(
-            "colour space C{cs} not supported (expected 444, 422, 420 or mono, 8-bit)"
-        )));
+    let (sub, depth) = colour_space(&cs).ok_or_else(|| {
+        err(format!(
+            "colour space C{cs} not supported (expected 444, 422, 420 or mono, 8 to 16 bits, as in C420jpeg or C420p10)"
+        ))
+    })?;
+    let (cw, ch, mono) = match sub {
+        "444" => (w, h, false),
+        "422" => (w.div_ceil(2), h, false),
+        "420" => (w.div_ceil(2), h.div_ceil(2), false),
+        _ => (0, 0, true),
     };
-    let frame_len = w * h + 2 * cw * ch;
+    // Samples above 8 bits are 16-bit little-endian words, brought to 8 bits by rounding.
+    let bytes_per_sample = if depth > 8 { 2 } else { 1 };
+    let sample = |p: &[u8], i: usize| -> u8 {
+        if bytes_per_sample == 1 {
+            p[i]
+        } else {
+            let v = u16::from_le_bytes([p[2 * i], p[2 * i + 1]]) as u32;
+            ((v + (1 << (depth - 9))) >> (depth - 8)).min(255) as u8
+        }
+    };
+    let (luma_len, chroma_len) = (w * h * bytes_per_sample, cw * ch * bytes_per_sample);
+    let frame_len = luma_len + 2 * chroma_len;
     let mut at = nl + 1;
     let mut frames = Vec::new();
     while at < bytes.len() {
@@ -172,18 +196,19 @@ pub fn parse_y4m(bytes: &[u8], source: &str) -> Result<Video, MediaError> {
         }
         let d = &bytes[at..at + frame_len];
         let (yp, up, vp) = (
-            &d[..w * h],
-            &d[w * h..w * h + cw * ch],
-            &d[w * h + cw * ch..],
+            &d[..luma_len],
+            &d[luma_len..luma_len + chroma_len],
+            &d[luma_len + chroma_len..],
         );
         let img = RgbImage::from_fn(w as u32, h as u32, |x, y| {
             let (x, y) = (x as usize, y as usize);
-            let yy = yp[y * w + x];
+            let yy = sample(yp, y * w + x);
             if mono {
                 return Rgb(yuv_to_rgb(yy, 128, 128));
             }
             let (cx, cy) = (x * cw / w, y * ch / h);
-            Rgb(yuv_to_rgb(yy, up[cy * cw + cx], vp[cy * cw + cx]))
+            let c = cy * cw + cx;
+            Rgb(yuv_to_rgb(yy, sample(up, c), sample(vp, c)))
         });
         frames.push(img);
         at += frame_len;
@@ -225,6 +250,34 @@ mod tests {
             .to_string();
         assert!(e.contains("frame 1 truncated"), "{e}");
         assert!(parse_y4m(b"RIFF....", "x").is_err());
+    }
+
+    #[test]
+    fn ten_bit_420_is_read_as_ten_bit() {
+        // 4x2 frames of 10-bit 4:2:0, limited range: white (Y 940) on the left half, black
+        // (Y 64) on the right, neutral chroma (512); samples are 16-bit little-endian.
+        let (w, h) = (4usize, 2usize);
+        let mut b =
+            format!("YUV4MPEG2 W{w} H{h} F25:1 Ip A1:1 C420p10 XYSCSS=420P10\n").into_bytes();
+        for _ in 0..2 {
+            b.extend_from_slice(b"FRAME\n");
+            for _y in 0..h {
+                for x in 0..w {
+                    let v: u16 = if x < 2 { 940 } else { 64 };
+                    b.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+            for _ in 0..2 * (w / 2) * (h / 2) {
+                b.extend_from_slice(&512u16.to_le_bytes());
+            }
+        }
+        let v = parse_y4m(&b, "ten.y4m").unwrap();
+        assert_eq!(v.frames.len(), 2);
+        assert_eq!(v.frames[1].get_pixel(0, 1).0, [255, 255, 255]);
+        assert_eq!(v.frames[1].get_pixel(3, 0).0, [0, 0, 0]);
+        // A layout this reader does not know is refused, not misread.
+        let alpha = b"YUV4MPEG2 W2 H2 F25:1 C444alpha\nFRAME\n".to_vec();
+        assert!(parse_y4m(&alpha, "a.y4m").is_err());
     }
 
     #[test]
