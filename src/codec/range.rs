@@ -1,7 +1,10 @@
-//! Adaptive binary range coder (the LZMA construction: 11-bit probabilities, shift-5
-//! adaptation, carry propagation through a cached byte) and the binarisations the codec uses:
-//! signed integers as zero flag, sign and an Exp-Golomb magnitude whose prefix bits are
-//! adaptive, suffix bits sent raw.
+//! Adaptive binary range coder (the LZMA construction: 11-bit probabilities, carry
+//! propagation through a cached byte) with count-based adaptation: a probability moves by
+//! 1/4 of the way at first and ever more slowly, down to 1/64 after 30 bits
+//! (`ADAPT_SHIFT_BY_COUNT`). On top of it, the binarisations the codec uses: signed integers as
+//! a zero flag (two contexts), a sign and an Exp-Golomb magnitude whose prefix bits are
+//! adaptive (one model per prefix position, up to 18), the top two suffix bits adaptive as a
+//! binary tree per prefix length, and the remaining suffix bits sent raw.
 //!
 //! The encoder and the bit counter share one [`BinSink`] trait so the rate search can measure
 //! a setting by running the real encoder.
@@ -308,8 +311,8 @@ impl BinSink for BitCounter {
     }
 }
 
-/// Adaptive model for signed integers. `ctx` (0, 1 or 2: usually the previous value's
-/// magnitude, capped) picks the zero-flag and magnitude-prefix contexts.
+/// Adaptive model for signed integers. `ctx` (usually the previous value's magnitude) picks
+/// the zero-flag and magnitude-prefix contexts: 0, or any larger value as 1.
 #[derive(Clone, Debug, Default)]
 pub struct IntModel {
     zero: [Prob; 3],
