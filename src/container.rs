@@ -14,7 +14,7 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Errors reading a container or one of its sections.
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,

@@ -19,5 +19,19 @@ pub mod phonetics;
 pub mod render;
 
 pub use geometry::{Pose, Shape};
+
+/// An error and its causes (its [`source`](std::error::Error::source) chain) joined by ": ":
+/// every error of this crate says its own part and returns the error it wraps, so this is
+/// the whole message, as in `corpus.json: No such file or directory (os error 2)`.
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        out.push_str(": ");
+        out.push_str(&c.to_string());
+        cause = c.source();
+    }
+    out
+}
 pub use model::params::{FrameParams, Params};
 pub use phonetics::{Alignment, Phone, Segment};

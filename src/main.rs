@@ -13,20 +13,7 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-/// The error and its causes joined by ": ", leaving out a cause whose text the message
-/// already ends with (many of our errors say their source themselves, as in
-/// "corpus.json: No such file or directory").
+/// The error and its causes joined by ": " (see [`mouthpiece::error_chain`]).
 fn error_message(e: &anyhow::Error) -> String {
-    let mut out = String::new();
-    for cause in e.chain() {
-        let text = cause.to_string();
-        if out.ends_with(&text) {
-            continue;
-        }
-        if !out.is_empty() {
-            out.push_str(": ");
-        }
-        out.push_str(&text);
-    }
-    out
+    mouthpiece::error_chain(e.as_ref())
 }

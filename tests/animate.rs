@@ -290,7 +290,8 @@ fn bad_training_input_gives_clear_errors() {
     ));
     let empty = Alignment::default();
     let err = PhoneModels::train(&[TrainExample::new(&empty, c)], FPS, &opts).unwrap_err();
-    assert!(err.to_string().contains("alignment is empty"), "{err}");
+    let msg = mouthpiece::error_chain(&err);
+    assert!(msg.contains("alignment is empty"), "{msg}");
     let short = &c[..c.len() / 2];
     let err = PhoneModels::train(&[TrainExample::new(a, short)], FPS, &opts).unwrap_err();
     assert!(
@@ -329,10 +330,12 @@ fn bad_training_input_gives_clear_errors() {
 fn bad_generation_input_gives_clear_errors() {
     let m = models();
     let err = generate(m, &Alignment::default(), FPS, 10, Generator::Mlpg).unwrap_err();
-    assert!(err.to_string().contains("empty"), "{err}");
+    let msg = mouthpiece::error_chain(&err);
+    assert!(msg.contains("empty"), "{msg}");
     let gap = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.1), seg(Phone::B, 0.2, 0.3)]);
     let err = generate(m, &gap, FPS, 8, Generator::Mlpg).unwrap_err();
-    assert!(err.to_string().contains("segment 1"), "{err}");
+    let msg = mouthpiece::error_chain(&err);
+    assert!(msg.contains("segment 1"), "{msg}");
     let ok = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.3)]);
     assert!(matches!(
         generate(m, &ok, f64::NAN, 8, Generator::Steps),

@@ -31,7 +31,7 @@ use std::str::FromStr;
 /// Errors of training, loading and generation.
 #[derive(Debug, thiserror::Error)]
 pub enum AnimateError {
-    #[error("{what}: {source}")]
+    #[error("{what}")]
     Alignment {
         what: String,
         source: AlignmentError,
@@ -82,12 +82,18 @@ pub enum AnimateError {
     Mlpg(#[from] mlpg::NotPositiveDefinite),
     #[error("{path}: the model file has no phone models (retrain with a corpus that has alignments: `mouthpiece train CORPUS -o MODEL`)")]
     NoPhoneModels { path: String },
-    #[error("{path}: {message}")]
-    Model { path: String, message: String },
-    #[error("corpus: {0}")]
-    Corpus(String),
-    #[error("text: {0}")]
-    Text(String),
+    #[error("{path}: the phone models describe {phones} modes but the appearance model has {model} (the file mixes two trainings; retrain)")]
+    ModeMismatch {
+        path: String,
+        phones: usize,
+        model: usize,
+    },
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    #[error(transparent)]
+    Corpus(#[from] crate::corpus::CorpusError),
+    #[error("text")]
+    Text(#[from] crate::phonetics::FrontendError),
 }
 
 /// How a trajectory is made from the models.

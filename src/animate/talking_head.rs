@@ -48,23 +48,10 @@ pub struct SpeechTrainReport {
     pub phone_models: PhoneModelSummary,
 }
 
-fn model_error(path: &str, e: impl std::fmt::Display) -> AnimateError {
-    let message = e.to_string();
-    // File errors already start with the path; do not say it twice.
-    let message = match message.strip_prefix(&format!("{path}: ")) {
-        Some(rest) => rest.to_string(),
-        None => message,
-    };
-    AnimateError::Model {
-        path: path.to_string(),
-        message,
-    }
-}
-
 impl TalkingHead {
     /// Reads the three models from a container; `path` names it in errors.
     pub fn from_container(c: &Container, path: &str) -> Result<Self, AnimateError> {
-        let model = AppearanceModel::from_container(c, path).map_err(|e| model_error(path, e))?;
+        let model = AppearanceModel::from_container(c, path)?;
         let Some(ph) = c.get(super::phone_models::SECTION_TAG) else {
             return Err(AnimateError::NoPhoneModels {
                 path: path.to_string(),
@@ -72,14 +59,11 @@ impl TalkingHead {
         };
         let phones = PhoneModels::read_section(ph)?;
         if phones.n_modes() != model.n_modes() {
-            return Err(model_error(
-                path,
-                format!(
-                    "the phone models describe {} modes but the appearance model has {} (the file mixes two trainings; retrain)",
-                    phones.n_modes(),
-                    model.n_modes()
-                ),
-            ));
+            return Err(AnimateError::ModeMismatch {
+                path: path.to_string(),
+                phones: phones.n_modes(),
+                model: model.n_modes(),
+            });
         }
         let durations = match c.get(DURATION_SECTION) {
             Some(b) => DurationModel::read_section(b)?,
@@ -96,7 +80,7 @@ impl TalkingHead {
     /// corpus that has alignments).
     pub fn load(path: &Path) -> Result<Self, AnimateError> {
         let name = path.display().to_string();
-        let c = Container::load(path).map_err(|e| model_error(&name, e))?;
+        let c = Container::load(path)?;
         Self::from_container(&c, &name)
     }
 
@@ -114,8 +98,7 @@ impl TalkingHead {
     pub fn save(&self, path: &Path) -> Result<(), AnimateError> {
         let mut c = Container::new();
         self.write_sections(&mut c);
-        c.save(path)
-            .map_err(|e| model_error(&path.display().to_string(), e))
+        Ok(c.save(path)?)
     }
 
     /// The frame rate of the models.
@@ -152,9 +135,7 @@ impl TalkingHead {
                 "speaking rate {rate} (expected a positive number; 1 is normal, 2 twice as fast)"
             )));
         }
-        let utt = fe
-            .phones(text)
-            .map_err(|e| AnimateError::Text(e.to_string()))?;
+        let utt = fe.phones(text)?;
         let a = self.durations.alignment(&utt, rate, self.fps());
         Ok((a, utt))
     }
@@ -169,15 +150,12 @@ pub fn project_sentences(
 ) -> Result<Vec<ProjectedSentence>, AnimateError> {
     let mut out = Vec::new();
     for i in corpus.split_indices(split) {
-        let s = corpus
-            .load(i)
-            .map_err(|e| AnimateError::Corpus(e.to_string()))?;
+        let s = corpus.load(i)?;
         let Some(alignment) = s.alignment else {
             continue;
         };
         let c: Vec<DVector<f64>> = model
-            .project_sequence(&s.info.id, &s.frames, &s.shapes)
-            .map_err(|e| AnimateError::Corpus(e.to_string()))?
+            .project_sequence(&s.info.id, &s.frames, &s.shapes)?
             .frames
             .into_iter()
             .map(|f| f.c)

@@ -243,6 +243,8 @@ pub enum CodecError {
     },
     #[error("cannot encode: {0}")]
     Input(String),
+    #[error("cannot encode: alignment")]
+    Alignment(#[source] crate::phonetics::AlignmentError),
     #[error("a phone stream needs a trajectory generator to decode (use decode_with)")]
     NeedsRegenerator,
     #[error("trajectory generator: {}", regen::NO_PHONE_MODELS)]

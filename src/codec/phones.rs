@@ -76,7 +76,7 @@ pub fn frame_ends(
 ) -> Result<Vec<usize>, CodecError> {
     alignment
         .validate(0.5 / fps)
-        .map_err(|e| CodecError::Input(format!("alignment: {e}")))?;
+        .map_err(CodecError::Alignment)?;
     let m = alignment.segments.len();
     let start = (alignment.start_s() * fps).round().max(0.0) as usize;
     if start != 0 {

@@ -35,7 +35,7 @@ fn invalid(path: &Path, message: impl Into<String>) -> CorpusError {
 }
 
 fn list_with_extension(dir: &Path, exts: &[&str]) -> Result<Vec<PathBuf>, CorpusError> {
-    crate::media::list_files(dir, exts).map_err(|e| CorpusError::Other(e.to_string()))
+    Ok(crate::media::list_files(dir, exts)?)
 }
 
 fn stem(p: &Path) -> String {
@@ -215,17 +215,16 @@ impl DiskCorpus {
     }
 
     fn read_frame(path: &Path) -> Result<RgbImage, CorpusError> {
-        crate::media::read_image(path).map_err(|e| CorpusError::Other(e.to_string()))
+        Ok(crate::media::read_image(path)?)
     }
 
     fn read_shape(path: &Path) -> Result<Shape, CorpusError> {
-        pts::read_pts(path).map_err(|e| CorpusError::Other(e.to_string()))
+        Ok(pts::read_pts(path)?)
     }
 }
 
 fn read_alignment(path: &Path) -> Result<Alignment, CorpusError> {
-    phonetics::read_labels(path, &LabelOptions::default())
-        .map_err(|e| CorpusError::Other(e.to_string()))
+    Ok(phonetics::read_labels(path, &LabelOptions::default())?)
 }
 
 impl CorpusSource for DiskCorpus {
@@ -248,9 +247,7 @@ impl CorpusSource for DiskCorpus {
         let shapes = self.load_shapes(index)?;
         let alignment = self.load_alignment(index)?;
         let audio = match &e.audio {
-            Some(a) => {
-                Some(crate::media::read_wav(a).map_err(|e| CorpusError::Other(e.to_string()))?)
-            }
+            Some(a) => Some(crate::media::read_wav(a)?),
             None => None,
         };
         Ok(Sentence {
@@ -283,11 +280,11 @@ impl CorpusSource for DiskCorpus {
         let (f, l) = match (e.frames.get(frame), e.landmarks.get(frame)) {
             (Some(f), Some(l)) => (f, l),
             _ => {
-                return Err(CorpusError::Other(format!(
-                    "sentence {:?}: frame {frame} out of range (it has {})",
-                    self.sentences[index].id,
-                    e.frames.len()
-                )))
+                return Err(CorpusError::NoSuchFrame {
+                    sentence: self.sentences[index].id.clone(),
+                    frame,
+                    frames: e.frames.len(),
+                })
             }
         };
         Ok((Self::read_frame(f)?, Self::read_shape(l)?))

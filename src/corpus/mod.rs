@@ -61,15 +61,27 @@ pub struct Sentence {
 pub enum CorpusError {
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,
     },
     #[error("sentence index {0} out of range")]
     NoSuchSentence(usize),
-    #[error("{0}")]
-    Other(String),
+    #[error("sentence {sentence:?}: frame {frame} out of range (it has {frames})")]
+    NoSuchFrame {
+        sentence: String,
+        frame: usize,
+        frames: usize,
+    },
+    #[error(transparent)]
+    Media(#[from] crate::media::MediaError),
+    #[error(transparent)]
+    Pts(#[from] crate::geometry::pts::PtsError),
+    #[error(transparent)]
+    Labels(#[from] crate::phonetics::LabelError),
+    #[error(transparent)]
+    Synth(#[from] synth::SynthError),
 }
 
 /// A source of sentences: a corpus folder on disk, or the built-in talker in memory.
@@ -95,9 +107,11 @@ pub trait CorpusSource: Send + Sync {
             s.shapes.into_iter().nth(frame),
         ) {
             (Some(f), Some(p)) => Ok((f, p)),
-            _ => Err(CorpusError::Other(format!(
-                "sentence {index}: frame {frame} out of range (it has {n})"
-            ))),
+            _ => Err(CorpusError::NoSuchFrame {
+                sentence: s.info.id,
+                frame,
+                frames: n,
+            }),
         }
     }
 
@@ -152,9 +166,7 @@ impl<T: CorpusSource + ?Sized> TrainingSet for T {
 /// memory, N sentences, with `seed`), or a corpus folder (or its `corpus.json`).
 pub fn open(spec: &str, seed: u64) -> Result<Box<dyn CorpusSource>, CorpusError> {
     if let Some(b) = synth::BuiltinCorpus::from_spec(spec, seed) {
-        return b
-            .map(|c| Box::new(c) as Box<dyn CorpusSource>)
-            .map_err(|e| CorpusError::Other(e.to_string()));
+        return Ok(Box::new(b?));
     }
     Ok(Box::new(DiskCorpus::open(std::path::Path::new(spec))?))
 }

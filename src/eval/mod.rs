@@ -47,9 +47,10 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
     /// A file could not be read or written.
-    #[error("{path}: {cause}")]
+    #[error("{path}")]
     Io {
         path: PathBuf,
+        #[source]
         cause: std::io::Error,
     },
     /// A file was read but its content is not what was expected.
@@ -67,6 +68,23 @@ pub enum EvalError {
     /// The web server could not start or failed.
     #[error("server: {0}")]
     Server(String),
+    /// A sentence of the corpus could not be loaded.
+    #[error("sentence {sentence}")]
+    Sentence {
+        sentence: String,
+        #[source]
+        source: crate::corpus::CorpusError,
+    },
+    /// A PCA of the evaluation failed (`what` says which).
+    #[error("{what}")]
+    Pca {
+        what: &'static str,
+        #[source]
+        source: crate::model::pca::PcaError,
+    },
+    /// Training the model an evaluation measures failed.
+    #[error("training the model")]
+    Training(#[source] crate::model::ModelError),
     #[error(transparent)]
     Media(#[from] crate::media::MediaError),
     #[error(transparent)]

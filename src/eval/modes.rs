@@ -80,7 +80,10 @@ impl TexturePool {
             let id = &corpus.sentences()[*s].id;
             let sh = corpus
                 .load_shapes(*s)
-                .map_err(|e| EvalError::Invalid(format!("sentence {id}: {e}")))?;
+                .map_err(|source| EvalError::Sentence {
+                    sentence: id.clone(),
+                    source,
+                })?;
             for &f in fs {
                 let p = sh.get(f).ok_or_else(|| {
                     EvalError::Invalid(format!("sentence {id}, frame {f}: no landmarks"))
@@ -105,9 +108,10 @@ impl TexturePool {
         let mut col = 0;
         for (s, fs) in &frames_of {
             let id = &corpus.sentences()[*s].id;
-            let sent = corpus
-                .load(*s)
-                .map_err(|e| EvalError::Invalid(format!("sentence {id}: {e}")))?;
+            let sent = corpus.load(*s).map_err(|source| EvalError::Sentence {
+                sentence: id.clone(),
+                source,
+            })?;
             if let Some(&f) = fs.iter().find(|&&f| f >= sent.frames.len()) {
                 return Err(EvalError::Invalid(format!(
                     "sentence {id}, frame {f}: no image for this frame"
@@ -172,15 +176,22 @@ impl TexturePool {
         // Shape: its own Procrustes and PCA, as training does.
         let shapes: Vec<Shape> = pick.iter().map(|&k| self.shapes[k].clone()).collect();
         let gpa = procrustes::align(&shapes);
-        let shape = ShapeModel::fit(&gpa.aligned, gpa.mean.clone(), sub_variance)
-            .map_err(|e| EvalError::Invalid(format!("shape PCA: {e}")))?;
+        let shape =
+            ShapeModel::fit(&gpa.aligned, gpa.mean.clone(), sub_variance).map_err(|source| {
+                EvalError::Pca {
+                    what: "shape PCA",
+                    source,
+                }
+            })?;
         let mut bs = DMatrix::zeros(shape.pca.n_modes(), n);
         for (j, a) in gpa.aligned.iter().enumerate() {
             bs.set_column(j, &shape.params(a));
         }
         let r = CombinedModel::weight(shape.pca.total_variance, texture_total);
-        let combined = CombinedModel::fit(&bs, &ba, r)
-            .map_err(|e| EvalError::Invalid(format!("combined PCA: {e}")))?;
+        let combined = CombinedModel::fit(&bs, &ba, r).map_err(|source| EvalError::Pca {
+            what: "combined PCA",
+            source,
+        })?;
         Ok(fractions
             .iter()
             .map(|&f| combined.pca.modes_for(f))

@@ -197,8 +197,7 @@ pub fn quality_figure(
         seed: opts.seed,
         ..TrainOptions::default()
     };
-    let model = AppearanceModel::train(corpus, &train)
-        .map_err(|e| EvalError::Invalid(format!("training the model: {e}")))?;
+    let model = AppearanceModel::train(corpus, &train).map_err(EvalError::Training)?;
     let ts = reachable_modes(&model, &opts.modes);
     let cumulative = model.info().combined_cumulative_variance;
     let (w, h) = (model.width(), model.height());
@@ -207,9 +206,10 @@ pub fn quality_figure(
     // table[sentence][method][metric][t]
     let mut table = Vec::new();
     for (k, &i) in test.iter().enumerate() {
-        let s = corpus
-            .load(i)
-            .map_err(|e| EvalError::Invalid(format!("sentence {i}: {e}")))?;
+        let s = corpus.load(i).map_err(|source| EvalError::Sentence {
+            sentence: i.to_string(),
+            source,
+        })?;
         if s.frames.is_empty() {
             return Err(EvalError::Invalid(format!(
                 "sentence {}: no frames",
@@ -224,8 +224,7 @@ pub fn quality_figure(
             Metric::MouthSsim(mouth),
         ];
         let videos: Vec<Vec<RgbImage>> =
-            resynthesise(&model, &s.info.id, &s.frames, &s.shapes, &ts)
-                .map_err(|e| EvalError::Invalid(e.to_string()))?
+            resynthesise(&model, &s.info.id, &s.frames, &s.shapes, &ts)?
                 .into_iter()
                 .map(|v| v.frames)
                 .collect();

@@ -75,7 +75,7 @@ pub enum FitError {
     Model(#[from] crate::model::ModelError),
     #[error(transparent)]
     Media(#[from] crate::media::MediaError),
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,

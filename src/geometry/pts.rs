@@ -8,7 +8,7 @@ use std::path::Path;
 /// Errors reading a `.pts` file; each names the file and the line.
 #[derive(Debug, thiserror::Error)]
 pub enum PtsError {
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,

@@ -40,7 +40,7 @@ pub struct Video {
 /// Errors of media I/O; each names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum MediaError {
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,

@@ -77,7 +77,7 @@ pub enum ModelError {
     Data(super::training::DataError),
     #[error(transparent)]
     File(#[from] FileError),
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Decode { path: String, source: DecodeError },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
@@ -99,7 +99,7 @@ pub enum ModelError {
     TooFewFrames(usize),
     #[error("invalid option: {0}")]
     Option(String),
-    #[error("PCA failed: {0}")]
+    #[error("PCA failed")]
     Pca(#[from] PcaError),
 }
 

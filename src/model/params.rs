@@ -30,7 +30,7 @@ impl Params {
 /// Errors reading a parameters CSV.
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsError {
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,

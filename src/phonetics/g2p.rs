@@ -127,7 +127,7 @@ pub struct G2p {
 pub enum G2pError {
     #[error(transparent)]
     File(#[from] FileError),
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Decode { path: String, source: DecodeError },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },

@@ -17,7 +17,7 @@ pub struct Pron {
 /// Errors reading a lexicon.
 #[derive(Debug, thiserror::Error)]
 pub enum LexiconError {
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,

@@ -95,7 +95,7 @@ impl TalkerConfig {
 pub enum SynthError {
     #[error("{0}")]
     Config(String),
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,
@@ -398,11 +398,10 @@ impl CorpusSource for BuiltinCorpus {
     ) -> Result<(image::RgbImage, Shape), CorpusError> {
         self.check(index)?;
         let states = self.face_states(index);
-        let st = states.get(frame).ok_or_else(|| {
-            CorpusError::Other(format!(
-                "sentence {index}: frame {frame} out of range (it has {})",
-                states.len()
-            ))
+        let st = states.get(frame).ok_or_else(|| CorpusError::NoSuchFrame {
+            sentence: self.sentences()[index].id.clone(),
+            frame,
+            frames: states.len(),
         })?;
         Ok((self.render_frame(index, frame, st), face::landmarks(st)))
     }

@@ -3,7 +3,7 @@
 /// Errors reading or writing label files; each names the file and, where there is one, the line.
 #[derive(Debug, thiserror::Error)]
 pub enum LabelError {
-    #[error("{path}: {source}")]
+    #[error("{path}")]
     Io {
         path: String,
         source: std::io::Error,
