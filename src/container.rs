@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-pub const MAGIC: &[u8; 4] = b"MPCE";
+pub(crate) const MAGIC: &[u8; 4] = b"MPCE";
 pub const FORMAT_VERSION: u32 = 1;
 
 /// Errors reading a container or one of its sections.
@@ -145,7 +145,7 @@ impl Container {
 
 /// Little-endian encoder for section payloads.
 #[derive(Default)]
-pub struct ByteWriter {
+pub(crate) struct ByteWriter {
     pub buf: Vec<u8>,
 }
 
@@ -165,23 +165,10 @@ impl ByteWriter {
     pub fn f64(&mut self, v: f64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
-    pub fn f32(&mut self, v: f32) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    pub fn str(&mut self, s: &str) {
-        self.u64(s.len() as u64);
-        self.buf.extend_from_slice(s.as_bytes());
-    }
     pub fn f64s(&mut self, v: &[f64]) {
         self.u64(v.len() as u64);
         for x in v {
             self.f64(*x);
-        }
-    }
-    pub fn f32s(&mut self, v: &[f32]) {
-        self.u64(v.len() as u64);
-        for x in v {
-            self.f32(*x);
         }
     }
     pub fn u32s(&mut self, v: &[u32]) {
@@ -201,7 +188,7 @@ impl ByteWriter {
 }
 
 /// Decoder matching [`ByteWriter`]; every read checks bounds and names what it was reading.
-pub struct ByteReader<'a> {
+pub(crate) struct ByteReader<'a> {
     data: &'a [u8],
     at: usize,
     what: &'static str,
@@ -245,9 +232,6 @@ impl<'a> ByteReader<'a> {
     pub fn f64(&mut self) -> Result<f64, DecodeError> {
         Ok(f64::from_le_bytes(self.take(8, "f64")?.try_into().unwrap()))
     }
-    pub fn f32(&mut self) -> Result<f32, DecodeError> {
-        Ok(f32::from_le_bytes(self.take(4, "f32")?.try_into().unwrap()))
-    }
     fn len(&mut self, elem: usize, what: &str) -> Result<usize, DecodeError> {
         let n = self.u64()? as usize;
         if n.checked_mul(elem)
@@ -261,29 +245,12 @@ impl<'a> ByteReader<'a> {
         }
         Ok(n)
     }
-    pub fn str(&mut self) -> Result<String, DecodeError> {
-        let n = self.len(1, "string")?;
-        let b = self.take(n, "string")?;
-        String::from_utf8(b.to_vec()).map_err(|_| DecodeError {
-            section: self.what,
-            offset: self.at,
-            what: "UTF-8 string".into(),
-        })
-    }
     pub fn f64s(&mut self) -> Result<Vec<f64>, DecodeError> {
         let n = self.len(8, "f64 array")?;
         Ok(self
             .take(n * 8, "f64 array")?
             .chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-            .collect())
-    }
-    pub fn f32s(&mut self) -> Result<Vec<f32>, DecodeError> {
-        let n = self.len(4, "f32 array")?;
-        Ok(self
-            .take(n * 4, "f32 array")?
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
             .collect())
     }
     pub fn u32s(&mut self) -> Result<Vec<u32>, DecodeError> {
@@ -322,13 +289,13 @@ mod tests {
         let mut c = Container::new();
         let mut w = ByteWriter::new();
         w.f64s(&[1.0, -2.5]);
-        w.str("hello");
+        w.bytes(b"hello");
         c.put(b"TEST", w.into_bytes());
         let bytes = c.to_bytes();
         let back = Container::from_bytes(&bytes, "x").unwrap();
         let mut r = ByteReader::new(back.get(b"TEST").unwrap(), "TEST");
         assert_eq!(r.f64s().unwrap(), vec![1.0, -2.5]);
-        assert_eq!(r.str().unwrap(), "hello");
+        assert_eq!(r.bytes().unwrap(), b"hello");
         assert!(r.is_done());
 
         let mut damaged = bytes.clone();

@@ -12,7 +12,7 @@ use nalgebra::DVector;
 use splines::{Interpolation, Key, Spline};
 
 /// The target c of every segment: its middle state's static mean in context.
-pub fn phone_targets(models: &PhoneModels, alignment: &Alignment) -> Vec<DVector<f64>> {
+pub(crate) fn phone_targets(models: &PhoneModels, alignment: &Alignment) -> Vec<DVector<f64>> {
     let mid = models.states() / 2;
     let n = models.n_modes();
     (0..alignment.segments.len())

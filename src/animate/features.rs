@@ -8,17 +8,17 @@
 use nalgebra::DVector;
 
 /// The Δ window over offsets −1, 0, +1.
-pub const DELTA_WINDOW: [f64; 3] = [-0.5, 0.0, 0.5];
+pub(crate) const DELTA_WINDOW: [f64; 3] = [-0.5, 0.0, 0.5];
 /// The Δ² window over offsets −1, 0, +1.
-pub const DELTA2_WINDOW: [f64; 3] = [1.0, -2.0, 1.0];
+pub(crate) const DELTA2_WINDOW: [f64; 3] = [1.0, -2.0, 1.0];
 
 /// Index `t + offset` clamped to `0..n` (the edge padding of every window).
-pub fn clamped(t: usize, offset: isize, n: usize) -> usize {
+pub(crate) fn clamped(t: usize, offset: isize, n: usize) -> usize {
     (t as isize + offset).clamp(0, n as isize - 1) as usize
 }
 
 /// The observation vector of every frame: `[c, Δc, Δ²c]` stacked (length `3·dim`).
-pub fn observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
+pub(crate) fn observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
     let n = c.len();
     if n == 0 {
         return Vec::new();
@@ -45,7 +45,7 @@ pub fn observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
 /// a sample of it, and MLPG, which integrates the `Δc` means, turns those samples into drift
 /// of its own. Articulation starts and ends at rest, so its velocity averages to about zero
 /// over a sentence and is left as it was.
-pub fn drift_free_observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
+pub(crate) fn drift_free_observations(c: &[DVector<f64>]) -> Vec<DVector<f64>> {
     let mut obs = observations(c);
     let n = obs.len();
     if n == 0 {

@@ -17,7 +17,7 @@ pub struct NotPositiveDefinite {
 
 /// The pentadiagonal system `A x = b`, `A` stored by its diagonal and two sub-diagonals.
 #[derive(Clone, Debug, Default)]
-pub struct BandedSystem {
+pub(crate) struct BandedSystem {
     /// `A[t][t]`.
     pub d0: Vec<f64>,
     /// `A[t][t−1]` (entry 0 unused).
@@ -29,7 +29,7 @@ pub struct BandedSystem {
 
 impl BandedSystem {
     /// Zeroed system for `n` frames (reuses the allocation).
-    pub fn reset(&mut self, n: usize) {
+    pub(crate) fn reset(&mut self, n: usize) {
         for v in [&mut self.d0, &mut self.d1, &mut self.d2, &mut self.b] {
             v.clear();
             v.resize(n, 0.0);
@@ -73,7 +73,7 @@ impl BandedSystem {
     }
 
     /// Solves `A x = b` in place of a banded Cholesky factorisation; `x` gets the solution.
-    pub fn solve(&mut self, x: &mut Vec<f64>) -> Result<(), NotPositiveDefinite> {
+    pub(crate) fn solve(&mut self, x: &mut Vec<f64>) -> Result<(), NotPositiveDefinite> {
         let n = self.d0.len();
         // Factor: L's sub-diagonals overwrite d1, d2 and the *reciprocal* of its diagonal
         // overwrites d0, so the serial recurrences below multiply instead of divide.
@@ -127,7 +127,7 @@ impl BandedSystem {
 
 /// The most likely trajectory of one dimension. `mean[t]` and `precision[t]` hold the static,
 /// Δ and Δ² Gaussians of frame `t`; `sys` is scratch space reused across calls.
-pub fn generate_1d(
+pub(crate) fn generate_1d(
     mean: &[[f64; 3]],
     precision: &[[f64; 3]],
     sys: &mut BandedSystem,

@@ -50,7 +50,7 @@ pub struct SpeechTrainReport {
 
 impl TalkingHead {
     /// Reads the three models from a container; `path` names it in errors.
-    pub fn from_container(c: &Container, path: &str) -> Result<Self, AnimateError> {
+    pub(crate) fn from_container(c: &Container, path: &str) -> Result<Self, AnimateError> {
         let model = AppearanceModel::from_container(c, path)?;
         let Some(ph) = c.get(super::phone_models::SECTION_TAG) else {
             return Err(AnimateError::NoPhoneModels {
@@ -213,7 +213,7 @@ pub fn linear_gap(
 
 /// Phone models for `model` from sentences projected into it ([`project_sentences`]) at
 /// `fps`: closure targets from the landmarks' apertures, closure geometry from `model`.
-pub fn train_phone_models(
+pub(crate) fn train_phone_models(
     model: &AppearanceModel,
     sentences: &[ProjectedSentence],
     fps: f64,

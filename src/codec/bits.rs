@@ -2,7 +2,7 @@
 
 /// Appends bits, most significant first, into whole bytes (the last byte zero-padded).
 #[derive(Debug, Default, Clone)]
-pub struct BitWriter {
+pub(crate) struct BitWriter {
     bytes: Vec<u8>,
     /// Pending bits, right-aligned; fewer than 8 between calls.
     acc: u64,
@@ -34,12 +34,14 @@ impl BitWriter {
         self.acc &= (1u64 << self.acc_bits) - 1;
     }
 
-    pub fn write_bit(&mut self, bit: bool) {
+    #[cfg(test)]
+    pub(crate) fn write_bit(&mut self, bit: bool) {
         self.write(bit as u64, 1);
     }
 
     /// Number of bits written so far.
-    pub fn bit_len(&self) -> u64 {
+    #[cfg(test)]
+    pub(crate) fn bit_len(&self) -> u64 {
         self.bytes.len() as u64 * 8 + self.acc_bits as u64
     }
 
@@ -53,14 +55,14 @@ impl BitWriter {
 
 /// Reading past the end of the data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct OutOfBits {
+pub(crate) struct OutOfBits {
     /// Bit offset of the read that failed.
     pub bit_offset: u64,
 }
 
 /// Reads bits, most significant first, from a byte slice.
 #[derive(Debug, Clone)]
-pub struct BitReader<'a> {
+pub(crate) struct BitReader<'a> {
     bytes: &'a [u8],
     pos: u64,
 }
@@ -75,7 +77,7 @@ impl<'a> BitReader<'a> {
         self.pos
     }
 
-    pub fn read_bit(&mut self) -> Result<bool, OutOfBits> {
+    pub(crate) fn read_bit(&mut self) -> Result<bool, OutOfBits> {
         let byte = (self.pos / 8) as usize;
         let b = *self.bytes.get(byte).ok_or(OutOfBits {
             bit_offset: self.pos,

@@ -329,7 +329,7 @@ fn check_context(ctx: &CodecContext) -> Result<(), CodecError> {
 }
 
 /// The dense form of a track, checked against the context (t, finite values, frame count).
-pub fn track_of(params: &Params, ctx: &CodecContext) -> Result<Track, CodecError> {
+pub(crate) fn track_of(params: &Params, ctx: &CodecContext) -> Result<Track, CodecError> {
     check_context(ctx)?;
     let t = ctx.mode_sd.len();
     let n = params.frames.len();

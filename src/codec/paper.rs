@@ -18,7 +18,7 @@ use super::bits::{BitReader, BitWriter};
 use super::{CodecError, Track};
 
 /// Scaled units per standard deviation of a mode.
-pub const UNITS_PER_SD: f64 = 3.0;
+pub(crate) const UNITS_PER_SD: f64 = 3.0;
 
 /// Which of the paper's two modes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -157,7 +157,7 @@ pub fn decode(
 }
 
 /// 32-bit floats, big-endian, frame after frame.
-pub fn encode_float32(track: &Track) -> (Vec<u8>, Vec<f64>) {
+pub(crate) fn encode_float32(track: &Track) -> (Vec<u8>, Vec<f64>) {
     let mut out = Vec::with_capacity(track.c.len() * 4);
     let mut rec = Vec::with_capacity(track.c.len());
     for &c in &track.c {
@@ -168,7 +168,7 @@ pub fn encode_float32(track: &Track) -> (Vec<u8>, Vec<f64>) {
     (out, rec)
 }
 
-pub fn decode_float32(
+pub(crate) fn decode_float32(
     payload: &[u8],
     n: usize,
     t: usize,

@@ -13,10 +13,10 @@ use nalgebra::DVector;
 
 /// Residual step in units of the largest mode s.d.: coarse, so only the first few modes of
 /// the residual are sent (reverse water-filling drops modes with sd_k < 0.29 · this · sd_1).
-pub const RESIDUAL_STEP_SD: f64 = 1.0;
+pub(crate) const RESIDUAL_STEP_SD: f64 = 1.0;
 
 /// Largest number of phones a stream may declare.
-pub const MAX_SEGMENTS: u32 = 1 << 20;
+pub(crate) const MAX_SEGMENTS: u32 = 1 << 20;
 
 /// The coded settings of a phone stream.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,7 +37,11 @@ impl PhoneSettings {
         }
     }
 
-    pub fn read(r: &mut ByteSource, t: usize, frames: usize) -> Result<PhoneSettings, CodecError> {
+    pub(crate) fn read(
+        r: &mut ByteSource,
+        t: usize,
+        frames: usize,
+    ) -> Result<PhoneSettings, CodecError> {
         let n_segments = r.u32("number of phones")?;
         if n_segments == 0 || n_segments as usize > frames.max(1) || n_segments > MAX_SEGMENTS {
             return Err(r.bad(
@@ -69,7 +73,7 @@ fn class_of(p: Phone) -> usize {
 
 /// The end frame of each segment on the frame grid: every phone keeps at least one frame and
 /// the last ends at `n_frames`.
-pub fn frame_ends(
+pub(crate) fn frame_ends(
     alignment: &Alignment,
     fps: f64,
     n_frames: usize,
@@ -218,7 +222,7 @@ pub fn encode(
 
 /// `regen`'s c(t) for `alignment` (on the frame grid), checked to hold `n` frames of `t`
 /// parameters.
-pub fn regenerate(
+pub(crate) fn regenerate(
     regen: &dyn Regenerator,
     alignment: &Alignment,
     n: usize,

@@ -8,9 +8,9 @@ use super::stream::{ByteSink, ByteSource};
 use super::CodecError;
 use crate::geometry::Pose;
 
-pub const ROTATION_STEP_RAD: f64 = 1.0 / 1024.0;
-pub const TRANSLATION_STEP_PX: f64 = 0.125;
-pub const SCALE_STEP_REL: f64 = 1.0 / 1024.0;
+pub(crate) const ROTATION_STEP_RAD: f64 = 1.0 / 1024.0;
+pub(crate) const TRANSLATION_STEP_PX: f64 = 0.125;
+pub(crate) const SCALE_STEP_REL: f64 = 1.0 / 1024.0;
 
 /// How the pose payload is coded.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,7 +31,7 @@ pub enum PoseCoding {
 }
 
 /// Share of the last reconstructed velocity carried into the prediction of `Dpcm2`.
-pub const VELOCITY_GAIN: f64 = 0.75;
+pub(crate) const VELOCITY_GAIN: f64 = 0.75;
 
 fn predict(order2: bool, r1: &[f64; 4], r2: &[f64; 4]) -> [f64; 4] {
     if order2 {
@@ -43,7 +43,7 @@ fn predict(order2: bool, r1: &[f64; 4], r2: &[f64; 4]) -> [f64; 4] {
 
 impl PoseCoding {
     /// DPCM settings for a track (the scale must be positive and finite).
-    pub fn dpcm_for(poses: &[Pose]) -> Result<PoseCoding, CodecError> {
+    pub(crate) fn dpcm_for(poses: &[Pose]) -> Result<PoseCoding, CodecError> {
         check(poses)?;
         let s0 = poses.first().map_or(1.0, |p| p.scale) as f32;
         if !(s0.is_finite() && s0 > 0.0) {
@@ -69,7 +69,7 @@ impl PoseCoding {
         }
     }
 
-    pub fn read(r: &mut ByteSource) -> Result<PoseCoding, CodecError> {
+    pub(crate) fn read(r: &mut ByteSource) -> Result<PoseCoding, CodecError> {
         match r.u8("pose coding")? {
             0 => Ok(PoseCoding::Raw),
             k @ (1 | 3) => {

@@ -15,14 +15,14 @@ const ADAPT_SHIFT_MAX: u32 = 6;
 const TOP: u32 = 1 << 24;
 
 /// Largest Exp-Golomb prefix a valid stream uses (magnitudes below 2^40).
-pub const MAX_PREFIX: u32 = 40;
+pub(crate) const MAX_PREFIX: u32 = 40;
 const N_PREFIX_CTX: usize = 18;
 
 /// An adaptive probability that the next bit is 0, in units of 2^-11. It adapts fast at
 /// first (step 1/4) and slower as it sees more bits (down to 1/64), approximating a count-based
 /// estimate early and a sliding window later, so short tracks pay little for learning.
 #[derive(Clone, Copy, Debug)]
-pub struct Prob(u16, u8);
+pub(crate) struct Prob(u16, u8);
 
 impl Default for Prob {
     fn default() -> Self {
@@ -64,7 +64,7 @@ const ADAPT_SHIFT_BY_COUNT: [u32; 64] = {
 };
 
 /// Where coded binary decisions go.
-pub trait BinSink {
+pub(crate) trait BinSink {
     fn bit(&mut self, p: &mut Prob, bit: bool);
     /// `n` equiprobable bits of `value`, most significant first.
     fn direct(&mut self, value: u64, n: u32);
@@ -72,7 +72,7 @@ pub trait BinSink {
 
 /// Range encoder writing bytes.
 #[derive(Debug)]
-pub struct RangeEncoder {
+pub(crate) struct RangeEncoder {
     low: u64,
     range: u32,
     cache: u8,
@@ -157,7 +157,7 @@ impl BinSink for RangeEncoder {
 
 /// The data ran out or does not start like a range-coded payload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RangeError {
+pub(crate) enum RangeError {
     /// The first byte of a payload is always 0.
     BadStart,
     /// The decoder needed bytes beyond the payload (byte offset of the first missing one).
@@ -183,7 +183,7 @@ impl std::fmt::Display for RangeError {
 
 /// Range decoder over a byte slice.
 #[derive(Debug)]
-pub struct RangeDecoder<'a> {
+pub(crate) struct RangeDecoder<'a> {
     data: &'a [u8],
     pos: usize,
     code: u32,
@@ -257,7 +257,7 @@ impl<'a> RangeDecoder<'a> {
         bit
     }
 
-    pub fn direct(&mut self, n: u32) -> u64 {
+    pub(crate) fn direct(&mut self, n: u32) -> u64 {
         let mut v = 0u64;
         for _ in 0..n {
             self.range >>= 1;
@@ -274,7 +274,7 @@ impl<'a> RangeDecoder<'a> {
 
 /// Counts the ideal code length of decisions without producing bytes (for rate searches).
 #[derive(Debug, Default)]
-pub struct BitCounter {
+pub(crate) struct BitCounter {
     /// Accumulated cost in 1/65536 bit.
     cost: u64,
 }
@@ -314,7 +314,7 @@ impl BinSink for BitCounter {
 /// Adaptive model for signed integers. `ctx` (usually the previous value's magnitude) picks
 /// the zero-flag and magnitude-prefix contexts: 0, or any larger value as 1.
 #[derive(Clone, Debug, Default)]
-pub struct IntModel {
+pub(crate) struct IntModel {
     zero: [Prob; 3],
     sign: Prob,
     prefix: [[Prob; N_PREFIX_CTX]; 3],
@@ -335,7 +335,7 @@ impl IntModel {
     }
 
     /// Codes an unsigned `m ≥ 1`, m < 2^40.
-    pub fn put_magnitude<S: BinSink>(&mut self, s: &mut S, m: u64) {
+    pub(crate) fn put_magnitude<S: BinSink>(&mut self, s: &mut S, m: u64) {
         put_prefixed(&mut self.prefix[0], &mut self.suffix, s, m);
     }
 
@@ -387,7 +387,7 @@ impl IntModel {
         Ok(if neg { -m } else { m })
     }
 
-    pub fn get_magnitude(&mut self, d: &mut RangeDecoder) -> Result<u64, RangeError> {
+    pub(crate) fn get_magnitude(&mut self, d: &mut RangeDecoder) -> Result<u64, RangeError> {
         get_prefixed(&mut self.prefix[0], &mut self.suffix, d)
     }
 }
@@ -448,7 +448,7 @@ fn get_prefixed(
 }
 
 /// Largest integer magnitude the integer models carry.
-pub const MAX_MAGNITUDE: i64 = (1i64 << MAX_PREFIX) - 1;
+pub(crate) const MAX_MAGNITUDE: i64 = (1i64 << MAX_PREFIX) - 1;
 
 #[cfg(test)]
 mod tests {

@@ -17,7 +17,7 @@ const Q12: f64 = 4096.0;
 /// zero, whichever costs less distortion + λ · bits under the coder's current probabilities.
 /// 0 is plain rounding; (ln 2)/6 ≈ 0.116 is the high-rate optimum. Measured on the synthetic
 /// tracks, any λ in 0–0.12 is within 0.1 dB of the best, so two candidates suffice.
-pub const LAMBDAS: [f64; 2] = [0.03, 0.1];
+pub(crate) const LAMBDAS: [f64; 2] = [0.03, 0.1];
 
 /// The coded settings of an `rd` stream.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,7 +42,7 @@ impl RdSettings {
         }
     }
 
-    pub fn read(r: &mut ByteSource, t: usize) -> Result<RdSettings, CodecError> {
+    pub(crate) fn read(r: &mut ByteSource, t: usize) -> Result<RdSettings, CodecError> {
         let step = r.f32("rd step")?;
         if !(step.is_finite() && step > 0.0) {
             return Err(r.bad(4, format!("rd step {step} (expected positive and finite)")));
@@ -90,7 +90,7 @@ fn fit_ar2(track: &Track, k: usize) -> (i16, i16) {
 }
 
 /// Settings for step `step`: modes with sd² ≤ Δ²/12 are dropped.
-pub fn settings_for_step(track: &Track, mode_sd: &[f64], step: f64) -> RdSettings {
+pub(crate) fn settings_for_step(track: &Track, mode_sd: &[f64], step: f64) -> RdSettings {
     let fits: Vec<(i16, i16)> = (0..track.t).map(|k| fit_ar2(track, k)).collect();
     settings_with(&fits, mode_sd, step)
 }
@@ -157,7 +157,7 @@ pub fn encode(track: &Track, s: &RdSettings, lambda: f64) -> (Vec<u8>, Vec<f64>)
 
 /// Estimated payload bits for settings `s` (within about 1 % of the real coder) and the
 /// reconstruction.
-pub fn count_bits(track: &Track, s: &RdSettings, lambda: f64) -> (f64, Vec<f64>) {
+pub(crate) fn count_bits(track: &Track, s: &RdSettings, lambda: f64) -> (f64, Vec<f64>) {
     let mut c = BitCounter::default();
     let rec = code(track, s, lambda, &mut c);
     (c.bits() + 40.0, rec)
@@ -174,7 +174,7 @@ fn squared_error(track: &Track, rec: &[f64]) -> f64 {
 
 /// Frames the step search looks at: tracks longer than this are searched on
 /// [`SEARCH_BLOCKS`] evenly spread blocks of consecutive frames, then checked at full length.
-pub const SEARCH_FRAMES: usize = 1000;
+pub(crate) const SEARCH_FRAMES: usize = 1000;
 const SEARCH_BLOCKS: usize = 8;
 
 fn search_sample(track: &Track) -> Option<Track> {
@@ -248,7 +248,7 @@ fn search_step(
 /// does not exceed `kbps`, keeps the pair with the least squared error, and encodes with it.
 /// Long tracks are searched on a sample of blocks, then the step is coarsened until the whole
 /// track fits. Returns the settings, the payload and the values the decoder will output.
-pub fn encode_at_rate(
+pub(crate) fn encode_at_rate(
     track: &Track,
     mode_sd: &[f64],
     fps: f64,
@@ -316,7 +316,7 @@ pub fn decode(
 }
 
 /// Decodes from a range decoder shared with other data (the phone stream's residual).
-pub fn decode_from(
+pub(crate) fn decode_from(
     dec: &mut RangeDecoder,
     n: usize,
     t: usize,
@@ -370,6 +370,6 @@ pub fn decode_from(
 }
 
 /// Encodes into a range encoder shared with other data (the phone stream's residual).
-pub fn encode_into(track: &Track, s: &RdSettings, enc: &mut RangeEncoder) -> Vec<f64> {
+pub(crate) fn encode_into(track: &Track, s: &RdSettings, enc: &mut RangeEncoder) -> Vec<f64> {
     code(track, s, 0.0, enc)
 }

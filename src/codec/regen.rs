@@ -23,7 +23,7 @@ pub const NO_PHONE_MODELS: &str =
 
 /// The residual a `phones+residual` stream codes: the true track minus what the decoder's
 /// generator makes from the alignment on the frame grid; poses are the true ones.
-pub fn residual_for(
+pub(crate) fn residual_for(
     params: &Params,
     alignment: &Alignment,
     regen: &dyn Regenerator,

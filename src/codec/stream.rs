@@ -11,15 +11,15 @@
 
 use super::CodecError;
 
-pub const MAGIC: &[u8; 4] = b"MPFS";
+pub(crate) const MAGIC: &[u8; 4] = b"MPFS";
 pub const VERSION: u16 = 1;
 /// Bytes before the CRC-protected body can be checked: magic + version.
 const PREFIX_LEN: usize = 6;
 
 /// Largest frame count a stream may declare (about 11.6 hours at 25 Hz).
-pub const MAX_FRAMES: u32 = 1 << 20;
+pub(crate) const MAX_FRAMES: u32 = 1 << 20;
 /// Largest number of appearance parameters a stream may declare.
-pub const MAX_MODES: u16 = 1024;
+pub(crate) const MAX_MODES: u16 = 1024;
 
 /// Little-endian field writer.
 #[derive(Debug, Default)]
@@ -34,7 +34,7 @@ impl ByteSink {
     pub fn u16(&mut self, v: u16) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
-    pub fn i16(&mut self, v: i16) {
+    pub(crate) fn i16(&mut self, v: i16) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
     pub fn u32(&mut self, v: u32) {
@@ -53,7 +53,7 @@ impl ByteSink {
 
 /// Little-endian field reader whose errors name the field and its byte offset.
 #[derive(Debug)]
-pub struct ByteSource<'a> {
+pub(crate) struct ByteSource<'a> {
     bytes: &'a [u8],
     pub pos: usize,
 }
@@ -82,7 +82,7 @@ impl<'a> ByteSource<'a> {
     pub fn u16(&mut self, what: &'static str) -> Result<u16, CodecError> {
         Ok(u16::from_le_bytes(self.take(2, what)?.try_into().unwrap()))
     }
-    pub fn i16(&mut self, what: &'static str) -> Result<i16, CodecError> {
+    pub(crate) fn i16(&mut self, what: &'static str) -> Result<i16, CodecError> {
         Ok(i16::from_le_bytes(self.take(2, what)?.try_into().unwrap()))
     }
     pub fn u32(&mut self, what: &'static str) -> Result<u32, CodecError> {
@@ -108,7 +108,7 @@ impl<'a> ByteSource<'a> {
 
 /// The fixed part of the header.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Header {
+pub(crate) struct Header {
     pub fingerprint: u64,
     pub t: u16,
     pub fps: f64,
@@ -186,7 +186,7 @@ pub fn finish(mut s: ByteSink, appearance: &[u8], pose: &[u8]) -> Vec<u8> {
 }
 
 /// Checks magic, version and CRC; returns the protected body (without the CRC).
-pub fn check_envelope(bytes: &[u8]) -> Result<&[u8], CodecError> {
+pub(crate) fn check_envelope(bytes: &[u8]) -> Result<&[u8], CodecError> {
     if bytes.len() < 4 || &bytes[..4] != MAGIC {
         let mut found = [0u8; 4];
         for (f, b) in found.iter_mut().zip(bytes) {
@@ -226,7 +226,9 @@ pub fn check_envelope(bytes: &[u8]) -> Result<&[u8], CodecError> {
 }
 
 /// Reads the two payload lengths and splits the rest of the body into the payloads.
-pub fn payloads<'a>(r: &mut ByteSource<'a>) -> Result<(&'a [u8], &'a [u8], usize), CodecError> {
+pub(crate) fn payloads<'a>(
+    r: &mut ByteSource<'a>,
+) -> Result<(&'a [u8], &'a [u8], usize), CodecError> {
     let a = r.u32("appearance payload length")? as usize;
     let p = r.u32("pose payload length")? as usize;
     let start = r.pos;

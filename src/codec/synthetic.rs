@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 /// s.d. of the first mode (combined-model units of a few hundred, as AAM parameters are).
-pub const SD1: f64 = 300.0;
+pub(crate) const SD1: f64 = 300.0;
 
 /// `SD1 · k^-0.9` for k = 1..=t.
 pub fn mode_sd(t: usize) -> Vec<f64> {

@@ -8,7 +8,7 @@ use image::RgbImage;
 use std::path::{Path, PathBuf};
 
 /// How far (in frames) an alignment's end may be from the sentence's frame count.
-pub const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
+pub(crate) const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
 
 /// A validated corpus folder. Opening checks the manifest, that every sentence has as many
 /// landmark files as frames, that every frame has the manifest's size, and that each

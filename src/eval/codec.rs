@@ -116,7 +116,7 @@ fn psnr(sse: f64, n: u64) -> f64 {
 }
 
 /// The modes of the table, in order.
-pub fn table_modes(opts: &RateOptions, phones: bool) -> Vec<Mode> {
+pub(crate) fn table_modes(opts: &RateOptions, phones: bool) -> Vec<Mode> {
     let mut m = vec![Mode::Float32, Mode::Paper1, Mode::Paper2];
     m.extend(opts.rd_kbps.iter().map(|&kbps| Mode::Rd { kbps }));
     if phones {

@@ -78,7 +78,7 @@ pub fn contact_sheet(
 }
 
 /// Writes a contact sheet PNG atomically.
-pub fn write_contact_sheet(
+pub(crate) fn write_contact_sheet(
     path: &Path,
     cells: &[SheetCell],
     cols: usize,

@@ -13,16 +13,16 @@ use std::str::FromStr;
 /// The top of the slider scale: the reference untouched.
 pub const LEVEL_MAX: f64 = 15.0;
 /// Gaussian blur σ at level 0, as a fraction of the smaller image side.
-pub const BLUR_SIGMA_MAX_FRACTION: f64 = 0.05;
+pub(crate) const BLUR_SIGMA_MAX_FRACTION: f64 = 0.05;
 /// Temporal blur σ at level 0, in frames.
-pub const TEMPORAL_SIGMA_MAX_FRAME: f64 = 4.0;
+pub(crate) const TEMPORAL_SIGMA_MAX_FRAME: f64 = 4.0;
 /// Largest structuring-element radius at level 0, as a fraction of the smaller image side.
-pub const MORPH_RADIUS_MAX_FRACTION: f64 = 0.04;
+pub(crate) const MORPH_RADIUS_MAX_FRACTION: f64 = 0.04;
 /// Temporal warp at level 0: the largest time jitter, in frames.
-pub const WARP_JITTER_MAX_FRAME: f64 = 3.0;
+pub(crate) const WARP_JITTER_MAX_FRAME: f64 = 3.0;
 /// Temporal warp at level 0: each frame is held for this many frames (the frame rate falls by
 /// this factor).
-pub const WARP_HOLD_PERIOD_FRAME: f64 = 4.0;
+pub(crate) const WARP_HOLD_PERIOD_FRAME: f64 = 4.0;
 
 /// A way of degrading the reference video.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -76,7 +76,7 @@ impl FromStr for Method {
 }
 
 /// How strong the degradation is at `level`: 0 at level 15, 1 at level 0 (clamped).
-pub fn strength(level: f64) -> f64 {
+pub(crate) fn strength(level: f64) -> f64 {
     if level.is_nan() {
         return 0.0;
     }
@@ -117,7 +117,7 @@ pub fn degrade(frames: &[RgbImage], method: Method, level: f64, seed: u64) -> Ve
 /// filter is a chain (the filter at radius r + 1 is one more open–close of the one at r), so
 /// here it is run once per frame up to the largest radius and every level read off the chain;
 /// the other methods simply degrade once a level.
-pub fn degrade_levels(
+pub(crate) fn degrade_levels(
     frames: &[RgbImage],
     method: Method,
     levels: &[f64],
@@ -292,7 +292,7 @@ fn morph_low_pass(img: &RgbImage, radius: f64) -> RgbImage {
 ///
 /// Like every temporal degradation, its effect by a frame metric saturates once the
 /// displacement exceeds the time over which the video changes appreciably.
-pub fn warp_map(n_frames: usize, s: f64, seed: u64) -> Vec<usize> {
+pub(crate) fn warp_map(n_frames: usize, s: f64, seed: u64) -> Vec<usize> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let waves: Vec<(f64, f64)> = (0..3)
         .map(|_| {

@@ -7,7 +7,7 @@ use image::RgbImage;
 use std::ops::Range;
 
 /// PSNR reported for identical images (keeps JSON finite).
-pub const PSNR_CAP_DB: f64 = 100.0;
+pub(crate) const PSNR_CAP_DB: f64 = 100.0;
 
 /// An axis-aligned pixel rectangle `[x0, x1) × [y0, y1)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -103,7 +103,7 @@ pub fn psnr_db(a: &RgbImage, b: &RgbImage) -> f64 {
 }
 
 /// PSNR in dB inside `r`.
-pub fn psnr_rect_db(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
+pub(crate) fn psnr_rect_db(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
     let (s, n) = sse(a, b, r);
     psnr_from_mse(if n == 0 { 0.0 } else { s / n as f64 })
 }
@@ -168,7 +168,7 @@ pub fn ssim(a: &RgbImage, b: &RgbImage) -> f64 {
 }
 
 /// Mean SSIM inside `r`.
-pub fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
+pub(crate) fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
     let r = r.clipped(a.width().min(b.width()), a.height().min(b.height()));
     if r.area() == 0 {
         return 1.0;
@@ -194,7 +194,7 @@ pub fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
 }
 
 /// Pearson correlation of two equally long series (0 when either is constant).
-pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn pearson(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     if n < 2 {
         return 0.0;
@@ -216,7 +216,7 @@ pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Mean point-to-point distance in pixels over the landmarks in `points`, across frames.
-pub fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) -> f64 {
+pub(crate) fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
     for (sa, sb) in a.iter().zip(b) {
         for i in points.clone() {
@@ -231,11 +231,6 @@ pub fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) -> f64 
     } else {
         s / n as f64
     }
-}
-
-/// Correlation over time of the inner-lip aperture of two shape sequences.
-pub fn aperture_correlation(a: &[Shape], b: &[Shape]) -> f64 {
-    pearson(&landmarks::apertures_px(a), &landmarks::apertures_px(b))
 }
 
 #[cfg(test)]

@@ -64,7 +64,7 @@ impl Metric {
 impl Metric {
     /// The same kind of metric with its mouth rectangle replaced by `mouth` (whole-frame
     /// metrics are returned unchanged), for applying one choice across sentences.
-    pub fn with_mouth(self, mouth: Rect) -> Metric {
+    pub(crate) fn with_mouth(self, mouth: Rect) -> Metric {
         match self {
             Metric::MouthPsnr(_) => Metric::MouthPsnr(mouth),
             Metric::MouthSsim(_) => Metric::MouthSsim(mouth),
@@ -80,7 +80,7 @@ impl fmt::Display for Metric {
 }
 
 /// Spacing of the levels at which an [`ObserverCurve`] is sampled.
-pub const CURVE_STEP_LEVEL: f64 = 0.5;
+pub(crate) const CURVE_STEP_LEVEL: f64 = 0.5;
 
 /// The distance of the degraded reference from the reference at levels 0, 0.5, …, 15, for one
 /// reference, method, metric and seed. Built once, it judges any number of test videos at the
@@ -113,7 +113,7 @@ impl<'a> ObserverCurve<'a> {
 
     /// A curve from distances already measured (`(level, distance)`, ascending in level, the
     /// last at level 15), for callers that degrade once and measure several metrics.
-    pub fn from_samples(
+    pub(crate) fn from_samples(
         reference: &'a [RgbImage],
         metric: Metric,
         samples: Vec<(f64, f64)>,
@@ -138,7 +138,7 @@ impl<'a> ObserverCurve<'a> {
     }
 
     /// As [`Self::level`], for a distance already measured.
-    pub fn level_at_distance(&self, target: f64) -> f64 {
+    pub(crate) fn level_at_distance(&self, target: f64) -> f64 {
         let last = self.samples.len() - 1;
         if target <= self.samples[last].1 {
             return LEVEL_MAX;

@@ -12,7 +12,7 @@ use std::sync::Once;
 /// The font every plot uses (DejaVu licence beside it in `assets/fonts/`).
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// Plot size in pixels.
-pub const PLOT_SIZE_PX: (u32, u32) = (800, 560);
+pub(crate) const PLOT_SIZE_PX: (u32, u32) = (800, 560);
 
 /// One line of a plot: a name for the legend and points `(x, y, err)`, drawn with a vertical
 /// bar from `y − err` to `y + err` (err 0 draws no bar).

@@ -24,11 +24,11 @@ use serde::Serialize;
 
 /// An observer must spread the models' mean levels over at least this many levels to be
 /// chosen (see the module docs).
-pub const MIN_DISCRIMINATING_RANGE_LEVEL: f64 = 3.0;
+pub(crate) const MIN_DISCRIMINATING_RANGE_LEVEL: f64 = 3.0;
 /// The paper's mode counts for Figure 5.
 pub const PAPER_MODES: [usize; 7] = [1, 2, 3, 6, 14, 67, 207];
 /// Margin of the mouth rectangle, as a fraction of the mouth width.
-pub const MOUTH_MARGIN: f64 = 0.3;
+pub(crate) const MOUTH_MARGIN: f64 = 0.3;
 
 /// What Figure 5 is run with.
 #[derive(Clone, Debug)]
@@ -98,7 +98,7 @@ pub struct QualityFigure {
 }
 
 /// The box around the mouth over all of a sentence's frames.
-pub fn sentence_mouth_rect(shapes: &[Shape], width: u32, height: u32) -> Rect {
+pub(crate) fn sentence_mouth_rect(shapes: &[Shape], width: u32, height: u32) -> Rect {
     let mut r: Option<Rect> = None;
     for s in shapes {
         let m = mouth_rect(s, MOUTH_MARGIN, width, height);

@@ -10,13 +10,13 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 /// The name a resynthesis with `t` modes gets in plans and results (`t14`).
-pub fn model_name(t: usize) -> String {
+pub(crate) fn model_name(t: usize) -> String {
     format!("t{t}")
 }
 
 /// The mode counts of `modes` the model can show: each clamped to the model's modes, in the
 /// given order, duplicates (after clamping) dropped.
-pub fn reachable_modes(model: &AppearanceModel, modes: &[usize]) -> Vec<usize> {
+pub(crate) fn reachable_modes(model: &AppearanceModel, modes: &[usize]) -> Vec<usize> {
     let mut out: Vec<usize> = Vec::new();
     for &t in modes {
         let t = t.min(model.n_modes());

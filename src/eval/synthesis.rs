@@ -11,7 +11,7 @@ use nalgebra::DVector;
 use rayon::prelude::*;
 
 /// Maps c to the landmark shape in pixels (the appearance model's shape part and pose).
-pub type ShapeFn<'a> = dyn Fn(&DVector<f64>) -> Shape + Sync + 'a;
+pub(crate) type ShapeFn<'a> = dyn Fn(&DVector<f64>) -> Shape + Sync + 'a;
 /// Maps c to a rendered frame.
 pub type RenderFn<'a> = dyn Fn(&DVector<f64>) -> RgbImage + Sync + 'a;
 

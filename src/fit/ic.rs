@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, DVector, Point2};
 
 /// One pyramid level's precomputed fitting data.
 #[derive(Clone, Debug)]
-pub struct Level {
+pub(crate) struct Level {
     pub(crate) frame: ReferenceFrame,
     /// Template (model mean texture, model units), `3 × n_pixels`.
     template: Vec<f64>,
@@ -63,7 +63,7 @@ fn inverse(mut hess: DMatrix<f64>, diag: &[f64]) -> DMatrix<f64> {
 }
 
 /// Texture modes the residual measure projects out (the rest is mostly noise).
-pub const RESIDUAL_MODES: usize = 40;
+pub(crate) const RESIDUAL_MODES: usize = 40;
 
 /// Mean and standard deviation of a texture.
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -425,7 +425,12 @@ impl Level {
 
     /// Relative RMS difference between the normalised image texture at `shape` (this level's
     /// pixels) and the model texture for `c`.
-    pub fn combined_residual(&self, image: &RgbImage, shape: &Shape, c: &DVector<f64>) -> f64 {
+    pub(crate) fn combined_residual(
+        &self,
+        image: &RgbImage,
+        shape: &Shape,
+        c: &DVector<f64>,
+    ) -> f64 {
         let mut buf = Vec::new();
         let t = self.model_texture(c);
         self.combined_error(image, shape, &t, &mut buf);
@@ -453,7 +458,7 @@ impl Level {
     /// One combined-model Gauss–Newton step (fixed Jacobian, Cootes et al. 2001, derived
     /// analytically from the template gradient): the landmarks moved by the similarity and
     /// shape increment, and the increment of `c`.
-    pub fn combined_step(
+    pub(crate) fn combined_step(
         &self,
         image: &RgbImage,
         shape: &Shape,

@@ -23,7 +23,7 @@
 //! 0.88 px and 2 diverged. A 2,000-pixel model with 20 shape and 35 texture modes fits in
 //! about 8 ms on one core (`cargo bench --bench fit`, 48 ms before).
 pub mod bootstrap;
-pub mod ic;
+pub(crate) mod ic;
 pub mod init;
 pub mod pyramid;
 pub mod track;
@@ -268,7 +268,7 @@ impl<'m> Fitter<'m> {
     }
 
     /// The nearest shape the shape model allows (pose by Procrustes, parameters clamped).
-    pub fn constrain(&self, shape: &Shape) -> (Pose, Shape) {
+    pub(crate) fn constrain(&self, shape: &Shape) -> (Pose, Shape) {
         let (pose, _, s) = self.constrain_params(shape);
         (pose, s)
     }
@@ -423,7 +423,7 @@ impl<'m> Fitter<'m> {
 
     /// [`fit`](Self::fit) on a pyramid from [`pyramid`](Self::pyramid), finishing at level
     /// `finest`.
-    pub fn fit_pyramid(
+    pub(crate) fn fit_pyramid(
         &self,
         pyr: &[RgbImage],
         init: &Shape,
@@ -530,13 +530,8 @@ impl<'m> Fitter<'m> {
     }
 
     /// The relative residual of `shape` (full-resolution px) at pyramid level `level`.
-    pub fn residual_at(&self, pyr: &[RgbImage], shape: &Shape, level: usize) -> f64 {
+    pub(crate) fn residual_at(&self, pyr: &[RgbImage], shape: &Shape, level: usize) -> f64 {
         let l = level.min(pyr.len() - 1).min(self.levels.len() - 1);
         self.levels[l].residual(&pyr[l], &pyramid::to_level(shape, l))
-    }
-
-    /// Number of pyramid levels prepared.
-    pub fn n_levels(&self) -> usize {
-        self.levels.len()
     }
 }

@@ -7,10 +7,10 @@ use image::RgbImage;
 use nalgebra::Point2;
 
 /// Smallest side a pyramid level may have; coarser levels are not built.
-pub const MIN_SIDE_PX: u32 = 16;
+pub(crate) const MIN_SIDE_PX: u32 = 16;
 
 /// Half-size image, each pixel the mean of a 2×2 block.
-pub fn half(img: &RgbImage) -> RgbImage {
+pub(crate) fn half(img: &RgbImage) -> RgbImage {
     let (w, h) = ((img.width() / 2).max(1), (img.height() / 2).max(1));
     let (sw, sh) = (img.width(), img.height());
     let src = img.as_raw();
@@ -45,12 +45,12 @@ pub fn build(img: &RgbImage, levels: usize) -> Vec<RgbImage> {
 }
 
 /// Scale factor of pyramid level `level` (1, ½, ¼, …).
-pub fn level_scale(level: usize) -> f64 {
+pub(crate) fn level_scale(level: usize) -> f64 {
     0.5f64.powi(level as i32)
 }
 
 /// Full-resolution landmarks to level `level`'s pixel coordinates.
-pub fn to_level(shape: &Shape, level: usize) -> Shape {
+pub(crate) fn to_level(shape: &Shape, level: usize) -> Shape {
     let f = level_scale(level);
     let o = (f - 1.0) / 2.0;
     Shape {
@@ -63,7 +63,7 @@ pub fn to_level(shape: &Shape, level: usize) -> Shape {
 }
 
 /// Level `level`'s pixel coordinates back to full resolution.
-pub fn from_level(shape: &Shape, level: usize) -> Shape {
+pub(crate) fn from_level(shape: &Shape, level: usize) -> Shape {
     let f = level_scale(level);
     let o = (f - 1.0) / 2.0;
     Shape {

@@ -27,7 +27,11 @@ pub enum Start {
 }
 
 /// The first frame's starting shape for `start`, checking it against the image.
-pub fn start_shape(fitter: &Fitter, image: &RgbImage, start: &Start) -> Result<Shape, FitError> {
+pub(crate) fn start_shape(
+    fitter: &Fitter,
+    image: &RgbImage,
+    start: &Start,
+) -> Result<Shape, FitError> {
     match start {
         Start::Shape(s) => {
             super::check_points(s, "starting shape")?;
@@ -102,11 +106,6 @@ pub struct CorpusOut<'a> {
     pub audio: Option<&'a Audio>,
 }
 
-/// `.pts` text of a shape (iBUG format).
-fn pts_text(shape: &Shape) -> String {
-    crate::geometry::pts::to_pts_string(shape)
-}
-
 /// Checks that [`write_corpus`] may write into `dir`: `Ok(true)` when it is absent or empty,
 /// `Ok(false)` when it is not but `force` is given, else an error naming it (call it before
 /// a long tracking run, not only after).
@@ -162,7 +161,7 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
     std::fs::create_dir_all(&lm).map_err(io(&lm))?;
     for (k, s) in c.shapes.iter().enumerate() {
         let p = lm.join(format!("{k:06}.pts"));
-        write_bytes_atomic(&p, pts_text(s).as_bytes()).map_err(io(&p))?;
+        crate::geometry::pts::write_pts(&p, s).map_err(io(&p))?;
     }
     let alignment = match c.alignment {
         Some(al) => {

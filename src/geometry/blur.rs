@@ -10,7 +10,9 @@ use image::RgbImage;
 use std::ops::{Add, AddAssign, Mul};
 
 /// A sample type the blur works in (`f32` for images, `f64` for textures and statistics).
-pub trait Sample: Copy + Default + Add<Output = Self> + Mul<Output = Self> + AddAssign {
+pub(crate) trait Sample:
+    Copy + Default + Add<Output = Self> + Mul<Output = Self> + AddAssign
+{
     /// `v` rounded to this type.
     fn from_f64(v: f64) -> Self;
 }
@@ -29,7 +31,7 @@ impl Sample for f64 {
 
 /// Normalised Gaussian taps `k[0..=r]` (one side, `k[0]` the centre) for deviation `sigma`,
 /// radius `r = max(⌈3σ⌉, 1)`: `k[i] ∝ exp(−i²/2σ²)`, `k[0] + 2 Σ k[1..] = 1`.
-pub fn gaussian_taps(sigma: f64) -> Vec<f64> {
+pub(crate) fn gaussian_taps(sigma: f64) -> Vec<f64> {
     let r = (3.0 * sigma).ceil().max(1.0) as usize;
     let mut k: Vec<f64> = (0..=r)
         .map(|i| (-0.5 * (i as f64 / sigma).powi(2)).exp())
@@ -41,7 +43,13 @@ pub fn gaussian_taps(sigma: f64) -> Vec<f64> {
 
 /// Blurs `buf`, `h` rows of `w` pixels of `channels` interleaved values, in place with the
 /// one-sided `taps` ([`gaussian_taps`]); edges clamped. Nothing happens to an empty buffer.
-pub fn blur_in_place<T: Sample>(buf: &mut [T], w: usize, h: usize, channels: usize, taps: &[f64]) {
+pub(crate) fn blur_in_place<T: Sample>(
+    buf: &mut [T],
+    w: usize,
+    h: usize,
+    channels: usize,
+    taps: &[f64],
+) {
     let c = channels;
     if w == 0 || h == 0 || c == 0 || taps.is_empty() {
         return;
@@ -90,7 +98,7 @@ pub fn blur_in_place<T: Sample>(buf: &mut [T], w: usize, h: usize, channels: usi
 
 /// `img` blurred by a Gaussian of deviation `sigma` pixels (a copy when `sigma` is not
 /// positive), in `f32`, rounded back to 8 bits.
-pub fn blur_image(img: &RgbImage, sigma: f64) -> RgbImage {
+pub(crate) fn blur_image(img: &RgbImage, sigma: f64) -> RgbImage {
     if !(sigma > 0.0) {
         return img.clone();
     }

@@ -3,9 +3,9 @@
 use super::Shape;
 use std::ops::Range;
 
-pub const JAW: Range<usize> = 0..17;
-pub const RIGHT_BROW: Range<usize> = 17..22;
-pub const LEFT_BROW: Range<usize> = 22..27;
+pub(crate) const JAW: Range<usize> = 0..17;
+pub(crate) const RIGHT_BROW: Range<usize> = 17..22;
+pub(crate) const LEFT_BROW: Range<usize> = 22..27;
 pub const NOSE: Range<usize> = 27..36;
 pub const RIGHT_EYE: Range<usize> = 36..42;
 pub const LEFT_EYE: Range<usize> = 42..48;
@@ -14,12 +14,12 @@ pub const OUTER_LIP: Range<usize> = 48..60;
 /// Inner lip margin, 8 points: corner 60, upper 61–63, corner 64, lower 65–67.
 pub const INNER_LIP: Range<usize> = 60..68;
 /// The 20 mouth landmarks (outer and inner lip margins).
-pub const MOUTH: Range<usize> = 48..68;
+pub(crate) const MOUTH: Range<usize> = 48..68;
 /// Outer eye corners used to normalise fitting errors (iBUG points 37 and 46, 1-based).
-pub const OUTER_EYE_CORNERS: (usize, usize) = (36, 45);
+pub(crate) const OUTER_EYE_CORNERS: (usize, usize) = (36, 45);
 
 /// Pairs of inner-lip points facing each other across the mouth (upper, lower).
-pub const INNER_LIP_PAIRS: [(usize, usize); 3] = [(61, 67), (62, 66), (63, 65)];
+pub(crate) const INNER_LIP_PAIRS: [(usize, usize); 3] = [(61, 67), (62, 66), (63, 65)];
 
 /// Inner-lip aperture in pixels: the mean gap between facing upper and lower inner-lip points,
 /// measured along the mouth's own vertical axis (perpendicular to the corner-to-corner line),
@@ -38,7 +38,7 @@ pub fn apertures_px(shapes: &[Shape]) -> Vec<f64> {
 /// the upper one (lips pressed together, or a model's shape overshooting closure). Nearly
 /// linear in the landmarks, which lets speech animation aim a frame at "closed" exactly.
 /// 0 for a shape with fewer than 68 points.
-pub fn inner_lip_gap_px(shape: &Shape) -> f64 {
+pub(crate) fn inner_lip_gap_px(shape: &Shape) -> f64 {
     let p = &shape.points;
     if p.len() < 68 {
         return 0.0;
@@ -62,17 +62,8 @@ pub fn inner_lip_gap_px(shape: &Shape) -> f64 {
     gaps / INNER_LIP_PAIRS.len() as f64
 }
 
-/// Mouth width in pixels (outer lip corners).
-pub fn mouth_width_px(shape: &Shape) -> f64 {
-    let p = &shape.points;
-    if p.len() < 68 {
-        return 0.0;
-    }
-    (p[54] - p[48]).norm()
-}
-
 /// Distance between the outer eye corners, the usual normaliser of landmark error.
-pub fn interocular_px(shape: &Shape) -> f64 {
+pub(crate) fn interocular_px(shape: &Shape) -> f64 {
     let p = &shape.points;
     if p.len() < 68 {
         return 0.0;

@@ -19,7 +19,7 @@ pub struct Procrustes {
 }
 
 /// The similarity `T` minimising `Σ |T(from_i) − to_i|²`.
-pub fn similarity_fit(from: &Shape, to: &Shape) -> Pose {
+pub(crate) fn similarity_fit(from: &Shape, to: &Shape) -> Pose {
     let cf = from.centroid();
     let ct = to.centroid();
     let (mut sa, mut sb, mut ss) = (0.0, 0.0, 0.0);

@@ -20,7 +20,7 @@ impl Shape {
     }
 
     /// A shape from an interleaved vector `x1, y1, x2, y2, …` (the layout the PCA uses).
-    pub fn from_vector(v: &DVector<f64>) -> Self {
+    pub(crate) fn from_vector(v: &DVector<f64>) -> Self {
         assert!(v.len() % 2 == 0, "shape vector length must be even");
         Shape {
             points: v
@@ -32,7 +32,7 @@ impl Shape {
     }
 
     /// The interleaved vector `x1, y1, x2, y2, …`.
-    pub fn to_vector(&self) -> DVector<f64> {
+    pub(crate) fn to_vector(&self) -> DVector<f64> {
         DVector::from_iterator(
             self.points.len() * 2,
             self.points.iter().flat_map(|p| [p.x, p.y]),
@@ -122,10 +122,10 @@ impl Pose {
     };
 
     /// Names of the four pose columns, in CSV order.
-    pub const COLUMNS: [&'static str; 4] = ["scale", "rotation_rad", "tx_px", "ty_px"];
+    pub(crate) const COLUMNS: [&'static str; 4] = ["scale", "rotation_rad", "tx_px", "ty_px"];
 
     /// The transform from its parameters `(a, b) = s·(cos θ, sin θ)` and translation.
-    pub fn from_ab(a: f64, b: f64, tx_px: f64, ty_px: f64) -> Self {
+    pub(crate) fn from_ab(a: f64, b: f64, tx_px: f64, ty_px: f64) -> Self {
         Pose {
             scale: (a * a + b * b).sqrt(),
             rotation_rad: b.atan2(a),
@@ -135,7 +135,7 @@ impl Pose {
     }
 
     /// `(a, b) = s·(cos θ, sin θ)`.
-    pub fn ab(&self) -> (f64, f64) {
+    pub(crate) fn ab(&self) -> (f64, f64) {
         (
             self.scale * self.rotation_rad.cos(),
             self.scale * self.rotation_rad.sin(),
@@ -166,7 +166,8 @@ impl Pose {
     }
 
     /// `self ∘ other`: apply `other` first, then `self`.
-    pub fn compose(&self, other: &Pose) -> Pose {
+    #[cfg(test)]
+    pub(crate) fn compose(&self, other: &Pose) -> Pose {
         let t = self.apply(&Point2::new(other.tx_px, other.ty_px));
         Pose {
             scale: self.scale * other.scale,
@@ -180,7 +181,7 @@ impl Pose {
         [self.scale, self.rotation_rad, self.tx_px, self.ty_px]
     }
 
-    pub fn from_array(a: [f64; 4]) -> Self {
+    pub(crate) fn from_array(a: [f64; 4]) -> Self {
         Pose {
             scale: a[0],
             rotation_rad: a[1],

@@ -9,7 +9,7 @@ use nalgebra::Point2;
 use spade::{DelaunayTriangulation, Triangulation as _};
 
 /// Triangles as landmark index triples.
-pub type Triangles = Vec<[u32; 3]>;
+pub(crate) type Triangles = Vec<[u32; 3]>;
 
 /// Smallest interior angle (degrees) a triangle with all three corners on the outline may have.
 const MIN_OUTLINE_ANGLE_DEG: f64 = 4.0;

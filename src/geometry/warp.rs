@@ -58,7 +58,7 @@ fn mesh_area(shape: &Shape, tris: &Triangles) -> f64 {
 
 /// Barycentric coordinates of `p` in triangle `(a, b, c)`, or `None` if degenerate.
 #[inline]
-pub fn barycentric(
+pub(crate) fn barycentric(
     a: Point2<f64>,
     b: Point2<f64>,
     c: Point2<f64>,
@@ -95,7 +95,7 @@ impl ReferenceFrame {
     }
 
     /// Rebuilds a frame from its stored numbers (the grid placement and the mesh).
-    pub fn from_parts(mean: &Shape, triangles: Triangles, to_grid: Pose) -> ReferenceFrame {
+    pub(crate) fn from_parts(mean: &Shape, triangles: Triangles, to_grid: Pose) -> ReferenceFrame {
         Self::rasterise_with(mean, triangles, to_grid)
     }
 

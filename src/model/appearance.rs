@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use std::path::Path;
 
 /// The container section holding the appearance model.
-pub const SECTION: &[u8; 4] = b"AAM1";
+pub(crate) const SECTION: &[u8; 4] = b"AAM1";
 /// Version of the layout inside [`SECTION`].
 const SECTION_VERSION: u32 = 1;
 
@@ -524,13 +524,6 @@ impl AppearanceModel {
         self.synth.shape_px(c, pose)
     }
 
-    /// The shape-free texture (RGB 0–255, reference pixels in raster order) for `c`.
-    pub fn texture_of(&self, c: &DVector<f64>) -> Vec<f32> {
-        let mut t = Vec::new();
-        self.synth.texture_into(c, &mut t);
-        t
-    }
-
     /// The frame for `p`: the texture warped into the shape over the mean training frame.
     pub fn render(&self, p: &FrameParams) -> RgbImage {
         let mut out = self.background.clone();
@@ -547,17 +540,17 @@ impl AppearanceModel {
 
     /// The shape sub-model (PCA of Procrustes-aligned shapes); the fitter searches its
     /// parameters and the pose.
-    pub fn shape_model(&self) -> &ShapeModel {
+    pub(crate) fn shape_model(&self) -> &ShapeModel {
         &self.shape
     }
 
     /// The combined model `b ≈ Q c`; the fitter searches `c` through it.
-    pub fn combined_model(&self) -> &CombinedModel {
+    pub(crate) fn combined_model(&self) -> &CombinedModel {
         &self.combined
     }
 
     /// The texture sub-model; the fitter projects its modes out of the residual.
-    pub fn texture_model(&self) -> &TextureModel {
+    pub(crate) fn texture_model(&self) -> &TextureModel {
         &self.texture
     }
 
@@ -587,7 +580,7 @@ impl AppearanceModel {
     }
 
     /// The mean shape in the normalised reference frame.
-    pub fn mean_shape(&self) -> Shape {
+    pub(crate) fn mean_shape(&self) -> Shape {
         self.shape.mean()
     }
 
@@ -634,7 +627,7 @@ impl AppearanceModel {
     }
 
     /// Reads the model from a container; `path` names it in errors.
-    pub fn from_container(c: &Container, path: &str) -> Result<Self, ModelError> {
+    pub(crate) fn from_container(c: &Container, path: &str) -> Result<Self, ModelError> {
         let bytes = c.section(SECTION, path)?;
         let dec = |source: DecodeError| ModelError::Decode {
             path: path.into(),

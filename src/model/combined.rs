@@ -3,11 +3,11 @@
 //! shape and a unit of texture weigh alike in the third PCA.
 
 use super::pca::{Pca, PcaError};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 /// The third PCA over concatenated, weighted sub-model parameters.
 #[derive(Clone, Debug, PartialEq)]
-pub struct CombinedModel {
+pub(crate) struct CombinedModel {
     /// The shape weight `r` of `W_s = r I`.
     pub r: f64,
     /// Number of shape parameters at the top of `b`.
@@ -18,7 +18,7 @@ pub struct CombinedModel {
 
 impl CombinedModel {
     /// `r` from the sub-models' total variances (over the parameters kept).
-    pub fn weight(shape_variance: f64, texture_variance: f64) -> f64 {
+    pub(crate) fn weight(shape_variance: f64, texture_variance: f64) -> f64 {
         if shape_variance > 0.0 {
             (texture_variance / shape_variance).sqrt()
         } else {
@@ -37,23 +37,5 @@ impl CombinedModel {
             shape_modes: ts,
             pca: Pca::fit(&b)?,
         })
-    }
-
-    /// `c` for sub-model parameters.
-    pub fn params(&self, bs: &DVector<f64>, ba: &DVector<f64>) -> DVector<f64> {
-        let mut b = DVector::zeros(bs.len() + ba.len());
-        b.rows_mut(0, bs.len()).copy_from(&(bs * self.r));
-        b.rows_mut(bs.len(), ba.len()).copy_from(ba);
-        self.pca.project(&b)
-    }
-
-    /// Sub-model parameters `(b_s, b_a)` for `c`.
-    pub fn split(&self, c: &DVector<f64>) -> (DVector<f64>, DVector<f64>) {
-        let b = self.pca.reconstruct(c);
-        let ts = self.shape_modes;
-        (
-            b.rows(0, ts) / self.r,
-            b.rows(ts, b.len() - ts).into_owned(),
-        )
     }
 }

@@ -4,10 +4,11 @@
 pub mod appearance;
 pub mod combined;
 pub mod params;
-pub mod pca;
-pub mod shape_model;
-pub mod texture_model;
+pub(crate) mod pca;
+pub(crate) mod shape_model;
+pub(crate) mod texture_model;
 pub mod training;
 
 pub use appearance::{AppearanceModel, ModelError, ModelInfo, TrainOptions};
+pub use pca::PcaError;
 pub use training::{DataError, TrainingSentence, TrainingSet};

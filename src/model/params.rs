@@ -44,7 +44,7 @@ pub enum ParamsError {
 }
 
 /// The CSV header for `t` appearance parameters.
-pub fn csv_header(t: usize) -> String {
+pub(crate) fn csv_header(t: usize) -> String {
     let mut h = String::from("sentence,frame");
     for c in Pose::COLUMNS {
         h.push(',');

@@ -23,7 +23,7 @@ pub enum PcaError {
 
 /// A fitted PCA: `x ≈ mean + basis · b`, `b = basisᵀ (x − mean)`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Pca {
+pub(crate) struct Pca {
     pub mean: DVector<f64>,
     /// D × k, orthonormal columns, in order of decreasing variance.
     pub basis: DMatrix<f64>,
@@ -62,7 +62,7 @@ pub fn rank(vals: &[f64]) -> usize {
 
 /// The fewest leading values of `variances` (decreasing) that sum to `fraction` of `total`;
 /// all of them when `fraction >= 1`, `total` is not positive, or they never get there.
-pub fn modes_for_fraction(variances: &[f64], total: f64, fraction: f64) -> usize {
+pub(crate) fn modes_for_fraction(variances: &[f64], total: f64, fraction: f64) -> usize {
     if fraction >= 1.0 || total <= 0.0 {
         return variances.len();
     }
@@ -78,7 +78,7 @@ pub fn modes_for_fraction(variances: &[f64], total: f64, fraction: f64) -> usize
 
 /// Symmetric eigen-decomposition by faer (its `self_adjoint_eigen`), eigenvalues in
 /// decreasing order with their eigenvectors as columns.
-pub fn sym_eigen(m: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), PcaError> {
+pub(crate) fn sym_eigen(m: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), PcaError> {
     let n = m.nrows();
     let fm = faer::Mat::<f64>::from_fn(n, n, |i, j| m[(i, j)]);
     let evd = fm
@@ -160,7 +160,7 @@ impl Pca {
 
     /// The smallest number of leading modes capturing `fraction` of the total variance;
     /// `fraction >= 1` keeps every mode.
-    pub fn modes_for(&self, fraction: f64) -> usize {
+    pub(crate) fn modes_for(&self, fraction: f64) -> usize {
         modes_for_fraction(&self.variances, self.total_variance, fraction)
     }
 

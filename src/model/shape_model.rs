@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, DVector};
 
 /// Shape PCA in the normalised reference frame (the aligned mean has unit norm).
 #[derive(Clone, Debug, PartialEq)]
-pub struct ShapeModel {
+pub(crate) struct ShapeModel {
     pub pca: Pca,
     /// The Procrustes mean every shape is aligned to (unit norm; the PCA mean is the plain
     /// average of the aligned shapes, a hair smaller).
@@ -37,7 +37,7 @@ impl ShapeModel {
     }
 
     /// The pose of an image shape (reference frame → image) and its shape parameters.
-    pub fn pose_and_params(&self, shape: &Shape) -> (Pose, DVector<f64>) {
+    pub(crate) fn pose_and_params(&self, shape: &Shape) -> (Pose, DVector<f64>) {
         let pose = pose_for(&self.reference, shape);
         let aligned = shape.transformed(&pose.inverse());
         (pose, self.params(&aligned))

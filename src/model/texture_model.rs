@@ -8,7 +8,7 @@ use nalgebra::{DMatrix, DVector};
 
 /// Texture PCA over RGB values (0–255) of the reference pixels.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TextureModel {
+pub(crate) struct TextureModel {
     pub pca: Pca,
     pub normalise_light: bool,
     /// Mean over the training set of each texture's mean value (used when normalising).
@@ -60,7 +60,7 @@ impl TextureModel {
     }
 
     /// Applies the photometric normalisation (if the model uses it) in place.
-    pub fn normalise(&self, texture: &mut [f64]) {
+    pub(crate) fn normalise(&self, texture: &mut [f64]) {
         if self.normalise_light {
             let (m, s) = level_gain(texture);
             texture.iter_mut().for_each(|v| *v = (*v - m) / s);
@@ -75,7 +75,7 @@ impl TextureModel {
     }
 
     /// `(offset, scale)` turning the model's values into 0–255 RGB: `rgb = offset + scale · g`.
-    pub fn to_rgb(&self) -> (f64, f64) {
+    pub(crate) fn to_rgb(&self) -> (f64, f64) {
         if self.normalise_light {
             (self.level, self.gain)
         } else {

@@ -11,7 +11,7 @@ use super::{Alignment, Phone, Segment, WordSpan};
 use crate::container::{ByteReader, ByteWriter, DecodeError};
 
 /// Section tag for the model container.
-pub const SECTION: &[u8; 4] = b"DURN";
+pub(crate) const SECTION: &[u8; 4] = b"DURN";
 const SECTION_VERSION: u32 = 1;
 
 /// A phone's inherent duration at a normal rate (Klatt 1979, stressed, non-final), in
@@ -327,7 +327,11 @@ impl DurationModel {
 
 /// Contexts for each segment of `a`, if its phones are the front end's phones of `text` with
 /// pauses (`sil`/`sp`) anywhere between words.
-pub fn match_alignment(fe: &Frontend, text: &str, a: &Alignment) -> Option<Vec<PhoneContext>> {
+pub(crate) fn match_alignment(
+    fe: &Frontend,
+    text: &str,
+    a: &Alignment,
+) -> Option<Vec<PhoneContext>> {
     let utt = fe.phones(text).ok()?;
     let speech: Vec<Phone> = a
         .segments

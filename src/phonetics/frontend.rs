@@ -74,7 +74,7 @@ impl Utterance {
     }
 
     /// Builds an utterance from words, with `sp` after the words whose index is in `breaks`.
-    pub fn from_words(words: Vec<UttWord>, breaks: &[usize]) -> Utterance {
+    pub(crate) fn from_words(words: Vec<UttWord>, breaks: &[usize]) -> Utterance {
         let mut phones = vec![pause(Phone::Sil)];
         for (wi, w) in words.iter().enumerate() {
             let n = w.phones.len();
@@ -144,13 +144,6 @@ impl Frontend {
         }
     }
 
-    /// A front end over `lexicon` and `g2p`.
-    pub fn with_g2p(lexicon: Lexicon, g2p: G2p) -> Self {
-        let cell = OnceLock::new();
-        let _ = cell.set(g2p);
-        Frontend { lexicon, g2p: cell }
-    }
-
     /// The built-in dictionary overridden and extended by the user lexicon at `path`.
     pub fn with_user_lexicon(path: &Path) -> Result<Self, FrontendError> {
         let user = Lexicon::load(path)?;
@@ -167,7 +160,7 @@ impl Frontend {
     /// The pronunciation of one word: the lexicon's first, else letter-to-sound
     /// (`true` when from letter-to-sound). Hyphenated words not in the lexicon are said part
     /// by part; short all-capital words not in it are spelled as letters.
-    pub fn word_pron(&self, word: &str) -> Option<(Pron, bool)> {
+    pub(crate) fn word_pron(&self, word: &str) -> Option<(Pron, bool)> {
         let w = word.replace(['’', '‘'], "'");
         let w = w.trim_matches(|c: char| c == '\'' || c == '-');
         if w.is_empty() {
@@ -247,7 +240,7 @@ fn append(a: &mut Pron, b: &Pron) {
 }
 
 /// Splits text into word tokens, each with whether a phrase break (punctuation) follows it.
-pub fn tokenize(text: &str) -> Vec<(String, bool)> {
+pub(crate) fn tokenize(text: &str) -> Vec<(String, bool)> {
     let mut out: Vec<(String, bool)> = Vec::new();
     let mut cur = String::new();
     let flush = |cur: &mut String, out: &mut Vec<(String, bool)>| {
@@ -337,7 +330,7 @@ fn below_1000(n: u64, out: &mut Vec<String>) {
 }
 
 /// A cardinal number in words (`1999` → nineteen ninety nine when `year_style`).
-pub fn number_words(n: u64, year_style: bool) -> Vec<String> {
+pub(crate) fn number_words(n: u64, year_style: bool) -> Vec<String> {
     let mut out = Vec::new();
     if year_style && (1100..=2099).contains(&n) && !(2000..=2009).contains(&n) {
         below_100(n / 100, &mut out);
@@ -395,7 +388,7 @@ fn ordinal(w: &str) -> String {
 
 /// Spells the digits of a token as words (`1999`, `3.5`, `1,000`, `21st`, `B2`); other tokens
 /// are returned unchanged.
-pub fn spell_numbers(token: &str) -> Vec<String> {
+pub(crate) fn spell_numbers(token: &str) -> Vec<String> {
     if !token.chars().any(|c| c.is_ascii_digit()) {
         return vec![token.to_string()];
     }

@@ -15,9 +15,9 @@ use std::hash::{BuildHasherDefault, Hasher};
 use std::path::Path;
 
 /// The shipped model (`lexicon/g2p.bin`), rebuilt by `mouthpiece g2p train`.
-pub const BUILTIN_MODEL: &[u8] = include_bytes!("../../lexicon/g2p.bin");
+pub(crate) const BUILTIN_MODEL: &[u8] = include_bytes!("../../lexicon/g2p.bin");
 /// Section tag of the model inside its container.
-pub const SECTION: &[u8; 4] = b"G2PN";
+pub(crate) const SECTION: &[u8; 4] = b"G2PN";
 const SECTION_VERSION: u32 = 1;
 
 /// Hasher for keys that are already well mixed 64-bit hashes.
@@ -84,7 +84,7 @@ const N_LETTERS: usize = 27;
 
 /// Lower-cases a word and folds accented Latin letters to their base letters; other
 /// characters are dropped.
-pub fn normalise_word(word: &str) -> Vec<u8> {
+pub(crate) fn normalise_word(word: &str) -> Vec<u8> {
     let mut out = Vec::new();
     for c in word.chars().flat_map(char::to_lowercase) {
         let c = match c {
@@ -156,7 +156,7 @@ impl Default for TrainOptions {
 
 /// Whether `word` is in the held-out 5% (a fixed hash of its spelling, so the split does not
 /// depend on dictionary order).
-pub fn is_held_out(word: &str) -> bool {
+pub(crate) fn is_held_out(word: &str) -> bool {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in word.bytes() {
         h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
@@ -165,7 +165,7 @@ pub fn is_held_out(word: &str) -> bool {
 }
 
 /// Dictionary words usable for training or testing: letters and apostrophes only.
-pub fn trainable_words(lex: &Lexicon) -> Vec<(String, Vec<Pron>)> {
+pub(crate) fn trainable_words(lex: &Lexicon) -> Vec<(String, Vec<Pron>)> {
     let mut v: Vec<(String, Vec<Pron>)> = lex
         .iter()
         .filter(|(w, _)| !w.is_empty() && w.chars().all(|c| c.is_ascii_lowercase() || c == '\''))
@@ -429,7 +429,7 @@ impl G2p {
     }
 
     /// Up to `n` best pronunciations of `word`, best first.
-    pub fn predict_n(&self, word: &str, n: usize) -> Vec<Pron> {
+    pub(crate) fn predict_n(&self, word: &str, n: usize) -> Vec<Pron> {
         let letters = normalise_word(word);
         if letters.is_empty() {
             return Vec::new();

@@ -5,7 +5,7 @@ use std::path::Path;
 use std::sync::{Arc, OnceLock};
 
 /// The CMU dictionary as shipped in the repository (`lexicon/cmudict/cmudict.dict`).
-pub const BUILTIN_CMUDICT: &str = include_str!("../../lexicon/cmudict/cmudict.dict");
+pub(crate) const BUILTIN_CMUDICT: &str = include_str!("../../lexicon/cmudict/cmudict.dict");
 
 /// One pronunciation: phones with the vowel stress digit kept apart (`None` for consonants).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -318,7 +318,7 @@ impl Lexicon {
     }
 
     /// Adds or replaces entries: each word of `other` replaces this lexicon's entry for it.
-    pub fn override_with(&mut self, other: Lexicon) {
+    pub(crate) fn override_with(&mut self, other: Lexicon) {
         let src_off = self.sources.len() as u32;
         let line_off = self.lines.len() as u32;
         self.sources.extend(other.sources.iter().cloned());
@@ -379,7 +379,7 @@ impl Lexicon {
 
 /// Parses one ARPAbet phone with an optional stress digit (`AA1`, `aa`, `ZH`) without
 /// allocating; `sil`/`sp` are not pronunciation phones and are refused.
-pub fn parse_arpabet(b: &[u8]) -> Option<(Phone, Option<u8>)> {
+pub(crate) fn parse_arpabet(b: &[u8]) -> Option<(Phone, Option<u8>)> {
     use Phone::*;
     let (body, stress) = match b.last() {
         Some(d @ b'0'..=b'2') => (&b[..b.len() - 1], Some(d - b'0')),

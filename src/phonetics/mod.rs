@@ -3,7 +3,7 @@
 
 mod alignment;
 pub mod duration;
-pub mod frontend;
+pub(crate) mod frontend;
 pub mod g2p;
 pub mod labels;
 pub mod lexicon;

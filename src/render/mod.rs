@@ -13,7 +13,7 @@ use std::cell::RefCell;
 
 /// Linear maps from `c` to the reference-frame shape and to the texture.
 #[derive(Clone, Debug)]
-pub struct Synthesiser {
+pub(crate) struct Synthesiser {
     /// Reference shape for `c = 0` (interleaved x, y).
     pub shape_offset: DVector<f64>,
     /// 2·n_landmarks × t.
@@ -32,7 +32,7 @@ thread_local! {
 impl Synthesiser {
     /// The shape in the normalised reference frame for `c` (shorter `c` is zero-padded,
     /// longer is cut).
-    pub fn reference_shape(&self, c: &DVector<f64>) -> Shape {
+    pub(crate) fn reference_shape(&self, c: &DVector<f64>) -> Shape {
         let mut v = self.shape_offset.clone();
         for j in 0..self.modes.min(c.len()) {
             v.axpy(c[j], &self.shape_basis.column(j), 1.0);
@@ -59,7 +59,7 @@ impl Synthesiser {
     }
 
     /// The texture for `c` into `out` (length D).
-    pub fn texture_into(&self, c: &DVector<f64>, out: &mut Vec<f32>) {
+    pub(crate) fn texture_into(&self, c: &DVector<f64>, out: &mut Vec<f32>) {
         out.clear();
         out.extend_from_slice(&self.texture_offset);
         let d = self.texture_offset.len();

@@ -198,7 +198,7 @@ impl PhoneModels {
     /// its closure: the phone's own closure target with at least [`MIN_CLOSURE_TOKENS`]
     /// tokens, else the target pooled over every bilabial, else `None` (no apertures in
     /// training, or not a bilabial).
-    pub fn closure_offset(&self, phone: Phone) -> Option<std::borrow::Cow<'_, [f64]>> {
+    pub(crate) fn closure_offset(&self, phone: Phone) -> Option<std::borrow::Cow<'_, [f64]>> {
         if !is_bilabial_closure(phone) {
             return None;
         }

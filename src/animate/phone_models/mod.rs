@@ -149,7 +149,7 @@ pub struct PhoneModels {
 }
 
 /// The sub-phone state shown by frame time `t_s` inside `seg` (equal shares of its duration).
-pub fn state_at(alignment: &Alignment, seg: usize, t_s: f64, states: usize) -> usize {
+pub(crate) fn state_at(alignment: &Alignment, seg: usize, t_s: f64, states: usize) -> usize {
     let s = &alignment.segments[seg];
     let dur = s.duration_s();
     let u = if dur > 0.0 {
@@ -195,7 +195,7 @@ impl PhoneModels {
 
     /// The factor on the static precision of `state` of `phone` when generating (see
     /// [`PhoneModelOptions::closure_precision_gain`]).
-    pub fn static_precision_gain(&self, phone: Phone, state: usize) -> f64 {
+    pub(crate) fn static_precision_gain(&self, phone: Phone, state: usize) -> f64 {
         // With the closure geometry the closure is held at the phone's centre frame alone,
         // along the modes that move the lips (`closure_target`).
         if self.closure_geometry.is_none() && is_bilabial_closure(phone) && state == self.states / 2

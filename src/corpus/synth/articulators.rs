@@ -11,7 +11,7 @@
 use crate::phonetics::{Alignment, Phone};
 
 /// Number of articulators.
-pub const N_ARTICULATORS: usize = 7;
+pub(crate) const N_ARTICULATORS: usize = 7;
 
 /// Articulator names, in the order of `Articulators::to_array` (also the truth CSV columns).
 pub const ARTICULATOR_NAMES: [&str; N_ARTICULATORS] = [
@@ -51,7 +51,7 @@ impl Articulators {
         ]
     }
 
-    pub fn from_array(a: [f64; N_ARTICULATORS]) -> Self {
+    pub(crate) fn from_array(a: [f64; N_ARTICULATORS]) -> Self {
         Articulators {
             jaw_open: a[0],
             lip_aperture: a[1],
@@ -64,7 +64,7 @@ impl Articulators {
     }
 
     /// The state with every value clamped to its physical range (lips cannot overlap).
-    pub fn clamped(&self) -> Self {
+    pub(crate) fn clamped(&self) -> Self {
         let mut a = self.to_array();
         for (i, v) in a.iter_mut().enumerate() {
             *v = if i == 2 {
@@ -231,7 +231,7 @@ fn timeline(al: &Alignment) -> Vec<Span> {
 
 /// Integrates the dynamics over the alignment and samples the (clamped) state at `times_s`,
 /// which must be in increasing order.
-pub fn sample_track(al: &Alignment, times_s: &[f64]) -> Vec<Articulators> {
+pub(crate) fn sample_track(al: &Alignment, times_s: &[f64]) -> Vec<Articulators> {
     let spans = timeline(al);
     let mut out = Vec::with_capacity(times_s.len());
     if spans.is_empty() {

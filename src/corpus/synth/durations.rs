@@ -8,10 +8,10 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 /// Sample rate of the talker's voice; segment boundaries are multiples of one sample.
-pub const SAMPLE_RATE_HZ: u32 = 16_000;
+pub(crate) const SAMPLE_RATE_HZ: u32 = 16_000;
 
 /// Intrinsic duration of a phone in seconds (unstressed, mid-phrase, rate 1).
-pub fn intrinsic_duration_s(p: Phone) -> f64 {
+pub(crate) fn intrinsic_duration_s(p: Phone) -> f64 {
     let f = p.features();
     match f.manner {
         Manner::Vowel => match f.height {
@@ -50,7 +50,7 @@ fn round_to_sample(t_s: f64) -> f64 {
 /// Times a planned text: silence at both ends, short pauses after some words, and each
 /// phone's duration from its class, stress, phrase position and the sentence's speaking rate.
 /// The result tiles `[0, end]` with boundaries on whole samples.
-pub fn time_sentence(text: &PlannedText, rng: &mut ChaCha8Rng) -> Alignment {
+pub(crate) fn time_sentence(text: &PlannedText, rng: &mut ChaCha8Rng) -> Alignment {
     let rate = rng.random_range(0.85..1.18); // > 1 = slower
     let mut items: Vec<(Phone, f64)> = Vec::new();
     let mut words = Vec::new();

@@ -10,8 +10,8 @@
 pub mod articulators;
 pub mod durations;
 pub mod face;
-pub mod paint;
-pub mod raster;
+pub(crate) mod paint;
+pub(crate) mod raster;
 pub mod sentences;
 pub mod voice;
 mod write;
@@ -237,7 +237,7 @@ impl BuiltinCorpus {
 
     /// `builtin` or `builtin:N` (N sentences) as a corpus with `seed`; `None` if `spec` is
     /// not of that form.
-    pub fn from_spec(spec: &str, seed: u64) -> Option<Result<BuiltinCorpus, SynthError>> {
+    pub(crate) fn from_spec(spec: &str, seed: u64) -> Option<Result<BuiltinCorpus, SynthError>> {
         let rest = spec.strip_prefix("builtin")?;
         let n = if rest.is_empty() {
             DEFAULT_SENTENCES
@@ -284,7 +284,7 @@ impl BuiltinCorpus {
     }
 
     /// Per frame: the face state (articulators + nuisance) of sentence `index`.
-    pub fn face_states(&self, index: usize) -> Vec<FaceState> {
+    pub(crate) fn face_states(&self, index: usize) -> Vec<FaceState> {
         let track = self.truth(index);
         let p = self.plan(index);
         let nu = &p.nuisance;
@@ -331,7 +331,12 @@ impl BuiltinCorpus {
     }
 
     /// Renders frame `frame` of sentence `index` from its state.
-    pub fn render_frame(&self, index: usize, frame: usize, state: &FaceState) -> image::RgbImage {
+    pub(crate) fn render_frame(
+        &self,
+        index: usize,
+        frame: usize,
+        state: &FaceState,
+    ) -> image::RgbImage {
         let g = face::geometry(state);
         paint::paint(
             &g,

@@ -8,7 +8,7 @@ use image::RgbImage;
 
 /// The frame's lighting: a light direction drifting left/right and an overall gain.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Lighting {
+pub(crate) struct Lighting {
     /// Horizontal light direction component in [-0.6, 0.6].
     pub light_x: f64,
     /// Overall brightness factor (≈ 1).
@@ -28,7 +28,7 @@ fn scale(c: [f32; 3], k: f64) -> [f32; 3] {
 }
 
 /// Renders a frame.
-pub fn paint(g: &FaceGeometry, width: usize, height: usize, light: &Lighting) -> RgbImage {
+pub(crate) fn paint(g: &FaceGeometry, width: usize, height: usize, light: &Lighting) -> RgbImage {
     let gain = light.gain;
     let h = height as f64;
     let mut cv = Canvas::new(width, height, |y| {

@@ -10,7 +10,7 @@ pub type P = (f64, f64);
 const SUB: usize = 6;
 
 /// A float RGB image (0–255 per channel) being drawn.
-pub struct Canvas {
+pub(crate) struct Canvas {
     pub width: usize,
     pub height: usize,
     pub data: Vec<[f32; 3]>,
@@ -18,7 +18,7 @@ pub struct Canvas {
 
 /// Per-pixel coverage of a shape inside its bounding box, in [0, 1].
 #[derive(Clone, Debug)]
-pub struct Coverage {
+pub(crate) struct Coverage {
     pub x0: usize,
     pub y0: usize,
     pub w: usize,
@@ -156,7 +156,12 @@ impl Canvas {
     }
 
     /// Blends `paint` over the canvas with the given coverage times `alpha`.
-    pub fn composite(&mut self, cov: &Coverage, alpha: f32, paint: impl Fn(f64, f64) -> [f32; 3]) {
+    pub(crate) fn composite(
+        &mut self,
+        cov: &Coverage,
+        alpha: f32,
+        paint: impl Fn(f64, f64) -> [f32; 3],
+    ) {
         for yy in 0..cov.h {
             let y = cov.y0 + yy;
             for xx in 0..cov.w {
@@ -187,7 +192,7 @@ impl Canvas {
     }
 
     /// Fills a polygon clipped to `clip`.
-    pub fn fill_clipped(
+    pub(crate) fn fill_clipped(
         &mut self,
         poly: &[P],
         clip: &Coverage,
@@ -223,7 +228,7 @@ impl Canvas {
 }
 
 /// SplitMix64 finaliser: a fast, well-mixed hash.
-pub fn splitmix(mut z: u64) -> u64 {
+pub(crate) fn splitmix(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -268,7 +273,7 @@ pub fn spline(pts: &[P], closed: bool, per_seg: usize) -> Vec<P> {
 }
 
 /// An ellipse as a polygon.
-pub fn ellipse(c: P, rx: f64, ry: f64, angle: f64, n: usize) -> Vec<P> {
+pub(crate) fn ellipse(c: P, rx: f64, ry: f64, angle: f64, n: usize) -> Vec<P> {
     let (ca, sa) = (angle.cos(), angle.sin());
     (0..n)
         .map(|k| {
@@ -280,7 +285,7 @@ pub fn ellipse(c: P, rx: f64, ry: f64, angle: f64, n: usize) -> Vec<P> {
 }
 
 /// A polyline thickened into a polygon of half-width `half_w(i)` at vertex `i`.
-pub fn stroke(line: &[P], half_w: impl Fn(usize) -> f64) -> Vec<P> {
+pub(crate) fn stroke(line: &[P], half_w: impl Fn(usize) -> f64) -> Vec<P> {
     let n = line.len();
     if n < 2 {
         return Vec::new();

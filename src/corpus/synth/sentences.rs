@@ -48,7 +48,7 @@ word work world would write yard year yellow yes yesterday yet you young your zo
 
 /// One planned sentence text with its words and phones (first pronunciation, stress kept).
 #[derive(Clone, Debug, PartialEq)]
-pub struct PlannedText {
+pub(crate) struct PlannedText {
     /// The text as written (first letter capitalised, words separated by single spaces).
     pub text: String,
     /// Words in lower case.
@@ -89,7 +89,7 @@ fn plan_words(lex: &Lexicon, words: &[&str]) -> Option<PlannedText> {
 /// the candidate (of a few dozen random word strings drawn with a generator seeded by
 /// `(seed, index)`) adding the most diphones not yet covered. The choice of sentence `i` depends
 /// only on the seed and sentences `0..i`, so a larger corpus extends a smaller one.
-pub fn choose_sentences(lex: &Lexicon, n: usize, seed: u64) -> Vec<PlannedText> {
+pub(crate) fn choose_sentences(lex: &Lexicon, n: usize, seed: u64) -> Vec<PlannedText> {
     let pool: Vec<&str> = WORD_POOL
         .split_whitespace()
         .filter(|w| lex.lookup(w).is_some())
@@ -130,7 +130,7 @@ pub fn choose_sentences(lex: &Lexicon, n: usize, seed: u64) -> Vec<PlannedText> 
 }
 
 /// All phones of a planned text, word after word.
-pub fn flat(t: &PlannedText) -> Vec<Phone> {
+pub(crate) fn flat(t: &PlannedText) -> Vec<Phone> {
     t.prons
         .iter()
         .flat_map(|(p, _)| p.iter().copied())
@@ -138,7 +138,8 @@ pub fn flat(t: &PlannedText) -> Vec<Phone> {
 }
 
 /// Distinct diphones (including silence at the ends) covered by a set of texts.
-pub fn diphone_coverage(texts: &[PlannedText]) -> usize {
+#[cfg(test)]
+pub(crate) fn diphone_coverage(texts: &[PlannedText]) -> usize {
     let mut s = HashSet::new();
     for t in texts {
         s.extend(diphones(&flat(t)));

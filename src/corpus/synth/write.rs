@@ -22,7 +22,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> SynthError + '_ {
 }
 
 /// The `.pts` text of a shape (iBUG format, pixel coordinates).
-pub fn pts_string(shape: &Shape) -> String {
+pub(crate) fn pts_string(shape: &Shape) -> String {
     let mut s = format!("version: 1\nn_points: {}\n{{\n", shape.len());
     for p in &shape.points {
         s.push_str(&format!("{:.4} {:.4}\n", p.x, p.y));
@@ -33,7 +33,7 @@ pub fn pts_string(shape: &Shape) -> String {
 
 /// The truth CSV: one row a frame with its time, phone, articulators, blink and head pose
 /// (the similarity from the talker's reference frame to image pixels).
-pub fn truth_csv(track: &ArticulatorTrack, al: &Alignment, states: &[FaceState]) -> String {
+pub(crate) fn truth_csv(track: &ArticulatorTrack, al: &Alignment, states: &[FaceState]) -> String {
     let mut s = String::from("frame,time_s,phone");
     for n in ARTICULATOR_NAMES {
         s.push(',');

@@ -33,7 +33,7 @@ pub struct Analysis {
 }
 
 /// The first run of digits in a name, as a number (`t14` → 14).
-pub fn name_number(name: &str) -> Option<f64> {
+pub(crate) fn name_number(name: &str) -> Option<f64> {
     let start = name.find(|c: char| c.is_ascii_digit())?;
     let digits: String = name[start..]
         .chars()

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The plan file format version.
-pub const PLAN_VERSION: u32 = 1;
+pub(crate) const PLAN_VERSION: u32 = 1;
 /// The plan's file name inside its folder.
 pub const PLAN_FILE: &str = "plan.json";
 
@@ -83,7 +83,7 @@ fn columns_for(n: usize) -> u32 {
 }
 
 /// Packs frames into one sprite sheet image.
-pub fn sprite_sheet(frames: &[RgbImage], columns: u32) -> RgbImage {
+pub(crate) fn sprite_sheet(frames: &[RgbImage], columns: u32) -> RgbImage {
     let (w, h) = frames[0].dimensions();
     let rows = (frames.len() as u32).div_ceil(columns);
     let mut sheet = RgbImage::new(w * columns, h * rows);

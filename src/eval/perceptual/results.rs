@@ -22,13 +22,13 @@ pub struct ResultRow {
 }
 
 /// Whether `s` can stand in a results file field (non-empty, no comma, quote or line break).
-pub fn valid_name(s: &str) -> bool {
+pub(crate) fn valid_name(s: &str) -> bool {
     !s.is_empty() && s.len() <= 200 && !s.chars().any(|c| c == ',' || c == '"' || c.is_control())
 }
 
 impl ResultRow {
     /// The row as one CSV line (no newline).
-    pub fn to_line(&self) -> String {
+    pub(crate) fn to_line(&self) -> String {
         format!(
             "{},{},{},{},{:.3},{:.3}",
             self.viewer, self.trial, self.model, self.level, self.unix_time_s, self.response_s

@@ -15,7 +15,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use tiny_http::{Header, Method, Request, Response, Server};
 
 /// The page: HTML, CSS and script in one file, embedded in the binary.
-pub const PAGE_HTML: &str = include_str!("page.html");
+pub(crate) const PAGE_HTML: &str = include_str!("page.html");
 
 /// Largest request body accepted (a match is a few hundred bytes).
 const MAX_BODY_BYTES: u64 = 16 * 1024;

@@ -13,10 +13,10 @@ use super::segments::{build_alignment, transcription, RawSegment};
 use crate::phonetics::Alignment;
 
 /// HTK time units per second (100 ns).
-pub const HTK_UNITS_PER_S: f64 = 1e7;
+pub(crate) const HTK_UNITS_PER_S: f64 = 1e7;
 
 /// Converts seconds to HTK units, rounded to the nearest unit.
-pub fn seconds_to_htk(t_s: f64) -> i64 {
+pub(crate) fn seconds_to_htk(t_s: f64) -> i64 {
     (t_s * HTK_UNITS_PER_S).round() as i64
 }
 
@@ -52,7 +52,7 @@ pub fn parse_lab(text: &str, source: &str) -> Result<Alignment, LabelError> {
 }
 
 /// Parses `.lab` text, mapping labels through `mapping` when given.
-pub fn parse_lab_mapped(
+pub(crate) fn parse_lab_mapped(
     text: &str,
     source: &str,
     mapping: Option<&PhoneMapping>,
@@ -69,7 +69,7 @@ pub fn parse_mlf(text: &str, source: &str) -> Result<Vec<(String, Alignment)>, L
 }
 
 /// Parses a master label file, mapping labels through `mapping` when given.
-pub fn parse_mlf_mapped(
+pub(crate) fn parse_mlf_mapped(
     text: &str,
     source: &str,
     mapping: Option<&PhoneMapping>,

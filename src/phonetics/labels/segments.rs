@@ -86,7 +86,7 @@ pub fn build_alignment(
 /// Intervals for labels that carry no times (a transcription): from time zero, each label
 /// lasts the inherent durations of its phones ([`default_duration_s`]), every time rounded to
 /// a grid of `units_per_s` (HTK's 10⁷). `labels` are `(line, label)`.
-pub fn transcription(
+pub(crate) fn transcription(
     labels: &[(usize, String)],
     mapping: Option<&PhoneMapping>,
     path: &str,
