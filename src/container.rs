@@ -3,45 +3,75 @@
 //!
 //! Layout: magic `MPCE`, format version (u32 LE), a sequence of sections
 //! (`tag: [u8; 4]`, `len: u64 LE`, payload), then a CRC-32 of everything before it. Each stage
-//! encodes its own section with [`ByteWriter`] and decodes it with [`ByteReader`]; a file of
+//! encodes its own section with `ByteWriter` and decodes it with `ByteReader`; a file of
 //! another version or with a bad checksum is refused with a clear message.
 
 use std::path::Path;
 
 pub(crate) const MAGIC: &[u8; 4] = b"MPCE";
+/// Version of the container layout this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
 /// Errors reading a container or one of its sections.
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
+    /// The file could not be read or written.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// The file does not start with the magic number `MPCE`.
     #[error("{path}: not a mouthpiece model file (bad magic number)")]
-    BadMagic { path: String },
+    BadMagic {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// The file has another container version than this build reads.
     #[error("{path}: format version {found}, but this build reads version {expected}; retrain or convert the model")]
     Version {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The version in the file.
         found: u32,
+        /// The version this build reads.
         expected: u32,
     },
+    /// The file's CRC-32 does not match its bytes (damaged or truncated).
     #[error("{path}: checksum mismatch (the file is damaged or truncated)")]
-    Checksum { path: String },
+    Checksum {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// A section header is cut or claims more bytes than the file holds.
     #[error("{path}: truncated or malformed: {what}")]
-    Malformed { path: String, what: String },
+    Malformed {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is cut or claims too much.
+        what: String,
+    },
+    /// The file has no section with the tag asked for.
     #[error("{path}: no {tag:?} section (the model was saved without it)")]
-    MissingSection { path: String, tag: String },
+    MissingSection {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// The section's four-letter tag.
+        tag: String,
+    },
 }
 
 /// A container being assembled or one that was read.
 #[derive(Clone, Debug, Default)]
 pub struct Container {
+    /// The sections in file order: tag and payload.
     pub sections: Vec<([u8; 4], Vec<u8>)>,
 }
 
 impl Container {
+    /// An empty container.
     pub fn new() -> Self {
         Self::default()
     }
@@ -68,6 +98,7 @@ impl Container {
         })
     }
 
+    /// The container's bytes: magic, version, sections, CRC-32.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::new();
         out.extend_from_slice(MAGIC);
@@ -127,6 +158,7 @@ impl Container {
         Ok(Container { sections })
     }
 
+    /// Writes the container to `path` atomically.
     pub fn save(&self, path: &Path) -> Result<(), FileError> {
         crate::output::write_bytes_atomic(path, &self.to_bytes()).map_err(|source| FileError::Io {
             path: path.display().to_string(),
@@ -134,6 +166,7 @@ impl Container {
         })
     }
 
+    /// Reads and checks the container at `path` (magic, version, checksum, section headers).
     pub fn load(path: &Path) -> Result<Container, FileError> {
         let bytes = std::fs::read(path).map_err(|source| FileError::Io {
             path: path.display().to_string(),
@@ -198,8 +231,11 @@ pub(crate) struct ByteReader<'a> {
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("section {section}: truncated or malformed at byte {offset} ({what})")]
 pub struct DecodeError {
+    /// The section's tag.
     pub section: &'static str,
+    /// Byte offset in the section.
     pub offset: usize,
+    /// What is cut or claims too much.
     pub what: String,
 }
 

@@ -5,6 +5,8 @@
 //! One module a pipeline stage; stages exchange plain values (`Shape`, `RgbImage`, `Params`,
 //! `Alignment`, models) and never reach into each other's internals.
 
+#![warn(missing_docs)]
+
 pub mod animate;
 pub mod codec;
 pub mod container;

@@ -12,6 +12,7 @@ use super::features::{clamped, DELTA2_WINDOW, DELTA_WINDOW};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("MLPG system is not positive definite at frame {frame} (precisions must be finite and the static ones positive)")]
 pub struct NotPositiveDefinite {
+    /// The first frame whose system was not positive definite.
     pub frame: usize,
 }
 

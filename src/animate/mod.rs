@@ -31,67 +31,113 @@ use std::str::FromStr;
 /// Errors of training, loading and generation.
 #[derive(Debug, thiserror::Error)]
 pub enum AnimateError {
+    /// An alignment given for training or generation is malformed (`what` says which one).
     #[error("{what}")]
     Alignment {
+        /// Which alignment ("training example 3", "alignment to animate").
         what: String,
+        /// The error underneath.
         source: AlignmentError,
     },
+    /// Training got no example with frames of c.
     #[error("no training data (expected at least one example with frames of c)")]
     NoTrainingData,
+    /// No train sentence of the corpus has an alignment to learn phone models from.
     #[error("no train sentence of the corpus has an alignment to learn phone models from")]
     NoAlignedSentences,
+    /// A training example's c has more than one frame more or fewer than its alignment covers.
     #[error("training example {example}: {found} frames of c, but its alignment covers {expected} frames (expected within one frame)")]
     FrameCount {
+        /// The training example, counted from 0.
         example: usize,
+        /// Frames (or modes) expected.
         expected: usize,
+        /// Frames (or modes) found.
         found: usize,
     },
     #[error(
         "training example {example}, frame {frame}: c has {found} modes (expected {expected})"
     )]
+    /// A frame of a training example has c of another length than the first frame.
     ModeCount {
+        /// The training example, counted from 0.
         example: usize,
+        /// The frame, counted from 0.
         frame: usize,
+        /// Frames (or modes) expected.
         expected: usize,
+        /// Frames (or modes) found.
         found: usize,
     },
+    /// A frame of a training example has a non-finite value in c.
     #[error("training example {example}, frame {frame}: c is not finite")]
-    NotFinite { example: usize, frame: usize },
+    NotFinite {
+        /// The training example, counted from 0.
+        example: usize,
+        /// The frame, counted from 0.
+        frame: usize,
+    },
+    /// The frame rate is not a positive, finite number.
     #[error("frame rate {0} (expected a positive, finite number of frames per second)")]
     BadFps(f64),
+    /// Generation was asked for at another frame rate than the models were trained at.
     #[error("asked for {asked} frames/s, but the phone models were trained at {trained} frames/s (their Δ and Δ² are per frame)")]
-    FpsMismatch { asked: f64, trained: f64 },
+    FpsMismatch {
+        /// The rate asked for, frames per second.
+        asked: f64,
+        /// The rate the models were trained at, frames per second.
+        trained: f64,
+    },
+    /// A training or generation setting is out of range (the text says which).
     #[error("phone model options: {0}")]
     BadOptions(String),
+    /// The phone models' section of a model file is inconsistent (the text says where).
     #[error("phone model section: {0}")]
     BadSection(String),
+    /// The phone models' section is truncated or malformed.
     #[error(transparent)]
     Decode(#[from] DecodeError),
+    /// The model file could not be read.
     #[error(transparent)]
     File(#[from] crate::container::FileError),
     /// A section of the model file at `path` is wrong; the source says how.
     #[error("{path}")]
     InFile {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         #[source]
         source: Box<AnimateError>,
     },
+    /// A generator name other than `mlpg`, `steps` or `spline`.
     #[error("unknown generator {0:?} (expected mlpg, steps or spline)")]
     UnknownGenerator(String),
+    /// MLPG's banded system was not positive definite.
     #[error(transparent)]
     Mlpg(#[from] mlpg::NotPositiveDefinite),
+    /// The model file has no phone models (it was trained without alignments).
     #[error("{path}: the model file has no phone models (retrain with a corpus that has alignments: `mouthpiece train CORPUS -o MODEL`)")]
-    NoPhoneModels { path: String },
+    NoPhoneModels {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// The model file's phone models and appearance model come from two trainings.
     #[error("{path}: the phone models describe {phones} modes but the appearance model has {model} (the file mixes two trainings; retrain)")]
     ModeMismatch {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// Modes the phone models describe.
         phones: usize,
+        /// Modes of the appearance model.
         model: usize,
     },
+    /// The appearance model could not be loaded or could not project a sentence.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// A corpus sentence could not be loaded.
     #[error(transparent)]
     Corpus(#[from] crate::corpus::CorpusError),
+    /// The text front end could not turn the text into phones.
     #[error("text")]
     Text(#[from] crate::phonetics::FrontendError),
 }

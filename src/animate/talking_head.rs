@@ -17,8 +17,11 @@ use std::path::Path;
 /// The appearance model with the speech models trained on it.
 #[derive(Clone, Debug)]
 pub struct TalkingHead {
+    /// The appearance model.
     pub model: AppearanceModel,
+    /// The phone models trained on it.
     pub phones: PhoneModels,
+    /// The duration model.
     pub durations: DurationModel,
 }
 
@@ -26,10 +29,15 @@ pub struct TalkingHead {
 /// the inner-lip aperture of the corpus's own landmarks (before projection) per frame.
 #[derive(Clone, Debug)]
 pub struct ProjectedSentence {
+    /// The sentence's id in the corpus.
     pub id: String,
+    /// The sentence's text, when known.
     pub text: Option<String>,
+    /// The phones with their times.
     pub alignment: Alignment,
+    /// c of every frame, projected into the model.
     pub c: Vec<DVector<f64>>,
+    /// The inner-lip aperture of the corpus's own landmarks at every frame, pixels.
     pub landmark_aperture_px: Vec<f64>,
     /// Frames flagged in the corpus (failed fits), sorted: the phone models skip them.
     pub flagged_frames: Vec<usize>,
@@ -40,9 +48,11 @@ pub struct ProjectedSentence {
 pub struct SpeechTrainReport {
     /// Train sentences with an alignment, and the frames projected from them.
     pub sentences: usize,
+    /// Frames projected from those sentences.
     pub frames: usize,
     /// Sentences the duration model learnt from, and skipped (phones not matching the text).
     pub duration_sentences: usize,
+    /// Train sentences the duration model skipped (their phones do not match their text).
     pub duration_skipped: usize,
     /// The phone models' own summary (trees, clusters, backoff).
     pub phone_models: PhoneModelSummary,
@@ -184,13 +194,11 @@ pub fn closure_geometry(model: &AppearanceModel) -> (Vec<f64>, f64) {
     linear_gap(&|c| model.shape_of(c, &pose), model.mode_sd())
 }
 
-/// The signed inner-lip gap ([`inner_lip_gap_px`]) of `shape_of(c)` linearised at c = 0: its
+/// The signed inner-lip gap (`geometry::landmarks::inner_lip_gap_px`) of `shape_of(c)` linearised at c = 0: its
 /// gradient by central differences of `steps[d]` along each mode `d` (one standard deviation
 /// is a good step), and its value at 0. The gap is linear in the landmarks but for the small
 /// turn of the mouth's axis, so for a linear shape model this is close to exact over the
 /// model's range.
-///
-/// [`inner_lip_gap_px`]: crate::geometry::landmarks::inner_lip_gap_px
 pub fn linear_gap(
     shape_of: &dyn Fn(&DVector<f64>) -> crate::geometry::Shape,
     steps: &[f64],

@@ -36,9 +36,15 @@ pub enum Mode {
     Paper2,
     /// Reverse water-filling step, AR(2) prediction, adaptive range coding, at a target rate
     /// for the appearance parameters in kbit/s.
-    Rd { kbps: f64 },
+    Rd {
+        /// Target rate of the appearance parameters in kbit/s.
+        kbps: f64,
+    },
     /// Phones and durations only (optionally with a coarse residual); see [`encode_phones`].
-    Phones { residual: bool },
+    Phones {
+        /// Whether a coarse residual track is sent too.
+        residual: bool,
+    },
 }
 
 impl Mode {
@@ -111,22 +117,30 @@ impl FromStr for Mode {
 /// fingerprint (so a stream is never decoded with another model) and the frame rate.
 #[derive(Clone, Copy, Debug)]
 pub struct CodecContext<'a> {
+    /// Standard deviation of each c over the model's training set.
     pub mode_sd: &'a [f64],
+    /// The model's fingerprint ([`AppearanceModel::fingerprint`](crate::model::AppearanceModel::fingerprint)).
     pub fingerprint: u64,
+    /// Frames per second.
     pub fps: f64,
 }
 
 /// Sizes of a stream, split into what the paper counts (appearance) and the rest.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StreamStats {
+    /// Frames in the stream.
     pub frames: usize,
+    /// Frames per second.
     pub fps: f64,
     /// Whole stream, header and CRC included.
     pub bits: u64,
+    /// Bits of the appearance payload (what the paper counts).
     pub appearance_bits: u64,
+    /// Bits of the pose payload.
     pub pose_bits: u64,
     /// Header, settings, payload lengths and CRC.
     pub header_bits: u64,
+    /// The mode's name ([`Mode::name`]).
     pub mode: String,
 }
 
@@ -189,14 +203,18 @@ impl StreamStats {
 /// An encoded stream and its sizes.
 #[derive(Clone, Debug)]
 pub struct Encoded {
+    /// The stream's bytes.
     pub bytes: Vec<u8>,
+    /// The stream's sizes.
     pub stats: StreamStats,
 }
 
 /// A decoded stream.
 #[derive(Clone, Debug)]
 pub struct Decoded {
+    /// The decoded track.
     pub params: Params,
+    /// The stream's sizes.
     pub stats: StreamStats,
     /// The phones on the frame grid, for phone streams.
     pub alignment: Option<Alignment>,
@@ -210,54 +228,110 @@ pub enum CodecError {
     #[error(
         "not a mouthpiece face stream: starts with {found:02x?}, expected \"MPFS\" (4d 50 46 53)"
     )]
-    BadMagic { found: Vec<u8> },
+    /// The bytes do not start with the stream's magic number `MPFS`.
+    BadMagic {
+        /// The value found.
+        found: Vec<u8>,
+    },
+    /// The stream has another format version than this build reads.
     #[error("stream format version {found}, but this build reads version {expected}")]
-    Version { found: u16, expected: u16 },
+    Version {
+        /// The value found.
+        found: u16,
+        /// The value expected.
+        expected: u16,
+    },
     #[error(
         "stream truncated: {what} at byte {byte_offset} needs {needed} bytes, {available} left"
     )]
+    /// The stream ends inside a field.
     Truncated {
+        /// What was being read, or what is wrong.
         what: &'static str,
+        /// Byte offset in the stream.
         byte_offset: usize,
+        /// Bytes the field needs.
         needed: usize,
+        /// Bytes left in the stream.
         available: usize,
     },
+    /// The stream's CRC-32 does not match its bytes (damaged or cut).
     #[error("stream damaged or truncated: CRC-32 at byte {byte_offset} is {stored:08x} but the data gives {computed:08x}")]
     Checksum {
+        /// Byte offset in the stream.
         byte_offset: usize,
+        /// The CRC-32 stored in the stream.
         stored: u32,
+        /// The CRC-32 of the data.
         computed: u32,
     },
+    /// The stream was made with another model (fingerprints differ).
     #[error("stream was made with model {stream:016x}, not with this model ({model:016x})")]
-    WrongModel { stream: u64, model: u64 },
+    WrongModel {
+        /// What the stream says.
+        stream: u64,
+        /// What the model has.
+        model: u64,
+    },
+    /// The stream has another number of appearance parameters than the model.
     #[error("stream has t = {stream} appearance parameters but the model has {model}")]
-    ModeCount { stream: usize, model: usize },
+    ModeCount {
+        /// What the stream says.
+        stream: usize,
+        /// What the model has.
+        model: usize,
+    },
+    /// A header or settings field holds an impossible value.
     #[error("malformed stream at byte {byte_offset}: {what}")]
-    Malformed { what: String, byte_offset: usize },
+    Malformed {
+        /// What was being read, or what is wrong.
+        what: String,
+        /// Byte offset in the stream.
+        byte_offset: usize,
+    },
+    /// A payload does not decode (a bad code or too few bits) at some frame.
     #[error("malformed {payload} payload (starting at stream byte {byte_offset}) at frame {frame}: {what}")]
     Payload {
+        /// Which payload (appearance or pose).
         payload: &'static str,
+        /// Byte offset in the stream.
         byte_offset: usize,
+        /// The frame, counted from 0.
         frame: usize,
+        /// What was being read, or what is wrong.
         what: String,
     },
+    /// What was given to encode is not codable (the text says why).
     #[error("cannot encode: {0}")]
     Input(String),
+    /// The alignment given to the phone mode is malformed.
     #[error("cannot encode: alignment")]
     Alignment(#[source] crate::phonetics::AlignmentError),
+    /// A phone stream was decoded without a trajectory generator.
     #[error("a phone stream needs a trajectory generator to decode (use decode_with)")]
     NeedsRegenerator,
+    /// A phone stream was decoded for a model file without phone models.
     #[error("trajectory generator: {}", regen::NO_PHONE_MODELS)]
     NoPhoneModels,
     /// The trajectory generator failed; its error is the source.
     #[error("trajectory generator")]
     Regenerator(#[source] RegeneratorError),
+    /// The trajectory generator returned another number of frames than asked for.
     #[error("trajectory generator: returned {found} frames, expected {expected}")]
-    RegeneratorFrames { found: usize, expected: usize },
+    RegeneratorFrames {
+        /// The value found.
+        found: usize,
+        /// The value expected.
+        expected: usize,
+    },
+    /// The trajectory generator returned a frame of another length than the model's t.
     #[error("trajectory generator: frame {frame} has {found} parameters, expected {expected}")]
     RegeneratorModes {
+        /// The frame, counted from 0.
         frame: usize,
+        /// The value found.
         found: usize,
+        /// The value expected.
         expected: usize,
     },
 }
@@ -295,8 +369,11 @@ where
 
 /// A track as a dense row-major `n × t` array.
 pub struct Track {
+    /// Frames.
     pub n: usize,
+    /// Parameters a frame.
     pub t: usize,
+    /// The parameters, row-major: frame `k`'s are `c[k·t..(k+1)·t]`.
     pub c: Vec<f64>,
 }
 

@@ -23,7 +23,9 @@ pub(crate) const UNITS_PER_SD: f64 = 3.0;
 /// Which of the paper's two modes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variant {
+    /// Mode one: one-digit accuracy, 4 or 10 bits a parameter plus a class bit.
     One,
+    /// Mode two: a small fixed set of integers, 2 or 4 bits plus a class bit.
     Two,
 }
 

@@ -21,11 +21,14 @@ pub(crate) const MAX_SEGMENTS: u32 = 1 << 20;
 /// The coded settings of a phone stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhoneSettings {
+    /// Number of phones.
     pub n_segments: u32,
+    /// The coarse residual's settings, when the stream has one.
     pub residual: Option<RdSettings>,
 }
 
 impl PhoneSettings {
+    /// Writes the settings into the stream header.
     pub fn write(&self, s: &mut ByteSink) {
         s.u32(self.n_segments);
         match &self.residual {
@@ -152,6 +155,7 @@ impl Models {
     }
 }
 
+/// Encodes `alignment` (and the residual track, when given) as a phone stream's appearance payload and settings.
 pub fn encode(
     alignment: &Alignment,
     residual: Option<&Params>,

@@ -15,17 +15,20 @@ pub(crate) const SCALE_STEP_REL: f64 = 1.0 / 1024.0;
 /// How the pose payload is coded.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PoseCoding {
+    /// Four 32-bit floats a frame.
     Raw,
     /// DPCM around the first frame's scale `scale_ref`.
     Dpcm {
+        /// The scale the DPCM of the log scale starts from.
         scale_ref: f32,
     },
     /// No pose sent: the decoder outputs the identity pose.
     Absent,
     /// As `Dpcm`, but each value is predicted by damped linear extrapolation of the last two
-    /// reconstructed poses ([`VELOCITY_GAIN`]): head motion is smooth at 25 Hz, so the
+    /// reconstructed poses (`VELOCITY_GAIN`): head motion is smooth at 25 Hz, so the
     /// velocity persists and the residual is smaller than the first difference.
     Dpcm2 {
+        /// The scale the DPCM of the log scale starts from.
         scale_ref: f32,
     },
 }
@@ -54,6 +57,7 @@ impl PoseCoding {
         Ok(PoseCoding::Dpcm2 { scale_ref: s0 })
     }
 
+    /// Writes the pose coding into the stream header.
     pub fn write(&self, s: &mut ByteSink) {
         match self {
             PoseCoding::Raw => s.u8(0),

@@ -6,7 +6,7 @@
 //! adaptive (one model per prefix position, up to 18), the top two suffix bits adaptive as a
 //! binary tree per prefix length, and the remaining suffix bits sent raw.
 //!
-//! The encoder and the bit counter share one [`BinSink`] trait so the rate search can measure
+//! The encoder and the bit counter share one `BinSink` trait so the rate search can measure
 //! a setting by running the real encoder.
 
 const PROB_BITS: u32 = 11;

@@ -3,7 +3,7 @@
 //! orthonormal-ish in image space — every mode gets distortion θ = Δ²/12, and a mode whose
 //! variance sd_k² is below θ is not sent at all and decodes as its mean 0), closed-loop AR(2)
 //! prediction along time per mode (coefficients fitted by least squares, sent in Q12), and an
-//! adaptive range coder for the quantised prediction errors. [`settings_for_rate`] searches Δ
+//! adaptive range coder for the quantised prediction errors. `settings_for_rate` searches Δ
 //! for a target rate by running the coder's bit counter.
 
 use super::range::{BinSink, BitCounter, IntModel, RangeDecoder, RangeEncoder, MAX_MAGNITUDE};
@@ -22,12 +22,14 @@ pub(crate) const LAMBDAS: [f64; 2] = [0.03, 0.1];
 /// The coded settings of an `rd` stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RdSettings {
+    /// Quantiser step in units of the largest mode s.d.
     pub step: f32,
     /// Per mode: `None` if not sent, else the predictor `(a1, a2)` in Q12.
     pub predictors: Vec<Option<(i16, i16)>>,
 }
 
 impl RdSettings {
+    /// Writes the settings into the stream header.
     pub fn write(&self, s: &mut ByteSink) {
         s.f32(self.step);
         for p in &self.predictors {

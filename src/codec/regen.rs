@@ -59,7 +59,7 @@ pub(crate) fn residual_for(
 
 /// Encodes `alignment` as a phone stream; with `residual = Some((track, regen))`, a
 /// `phones+residual` stream that also codes the true `track` minus what `regen` makes of the
-/// alignment ([`residual_for`]).
+/// alignment (`residual_for`).
 pub fn encode_phone_stream(
     alignment: &Alignment,
     residual: Option<(&Params, &dyn Regenerator)>,

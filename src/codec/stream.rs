@@ -12,6 +12,7 @@
 use super::CodecError;
 
 pub(crate) const MAGIC: &[u8; 4] = b"MPFS";
+/// Version of the stream format this build writes and reads.
 pub const VERSION: u16 = 1;
 /// Bytes before the CRC-protected body can be checked: magic + version.
 const PREFIX_LEN: usize = 6;
@@ -24,28 +25,35 @@ pub(crate) const MAX_MODES: u16 = 1024;
 /// Little-endian field writer.
 #[derive(Debug, Default)]
 pub struct ByteSink {
+    /// The stream's bytes.
     pub bytes: Vec<u8>,
 }
 
 impl ByteSink {
+    /// Appends a byte.
     pub fn u8(&mut self, v: u8) {
         self.bytes.push(v);
     }
+    /// Appends a little-endian `u16`.
     pub fn u16(&mut self, v: u16) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
     pub(crate) fn i16(&mut self, v: i16) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
+    /// Appends a little-endian `u32`.
     pub fn u32(&mut self, v: u32) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
+    /// Appends a little-endian `u64`.
     pub fn u64(&mut self, v: u64) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
+    /// Appends a little-endian `f32`.
     pub fn f32(&mut self, v: f32) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
+    /// Appends a little-endian `f64`.
     pub fn f64(&mut self, v: f64) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }

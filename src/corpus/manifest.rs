@@ -6,16 +6,22 @@ use serde::{Deserialize, Serialize};
 /// The manifest at the root of a corpus folder; paths are relative to that folder.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
+    /// Frames per second.
     pub frame_rate: f64,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// The sentences, in order.
     pub sentences: Vec<ManifestSentence>,
 }
 
 /// One sentence of a manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ManifestSentence {
+    /// The sentence's id.
     pub id: String,
+    /// The sentence's text, when known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub text: Option<String>,
     /// Folder of PNG/JPEG frames, taken in file-name order.
@@ -25,8 +31,10 @@ pub struct ManifestSentence {
     /// HTK `.lab` (or any label file the phonetics stage reads).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub alignment: Option<String>,
+    /// The sentence's recording (`.wav`), relative to the corpus folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub audio: Option<String>,
+    /// `train` (the default) or `test`.
     #[serde(default, skip_serializing_if = "is_train")]
     pub split: Option<Split>,
     /// Frames whose landmarks failed a quality test (0-based), written by `track`.
@@ -39,6 +47,7 @@ fn is_train(s: &Option<Split>) -> bool {
 }
 
 impl ManifestSentence {
+    /// The sentence's split (`train` when the manifest gives none).
     pub fn split(&self) -> Split {
         self.split.unwrap_or(Split::Train)
     }

@@ -22,24 +22,33 @@ use image::RgbImage;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Split {
+    /// For training.
     Train,
+    /// Held out for evaluation.
     Test,
 }
 
 /// Corpus-wide facts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CorpusInfo {
+    /// Frames per second.
     pub frame_rate: f64,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
 }
 
 /// What is known about a sentence without loading its frames.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SentenceInfo {
+    /// The sentence's id.
     pub id: String,
+    /// The sentence's text, when known.
     pub text: Option<String>,
+    /// Whether it is for training or for evaluation.
     pub split: Split,
+    /// Number of frames.
     pub n_frames: usize,
     /// Frames (0-based) whose landmarks failed a quality test (`track` writes them to
     /// `corpus.json`); `train` leaves them out of the appearance model.
@@ -49,44 +58,69 @@ pub struct SentenceInfo {
 /// A sentence with everything loaded.
 #[derive(Clone, Debug)]
 pub struct Sentence {
+    /// What is known about the sentence without loading it.
     pub info: SentenceInfo,
+    /// The sentence's frames, in order.
     pub frames: Vec<RgbImage>,
+    /// The landmarks of every frame, image pixels.
     pub shapes: Vec<Shape>,
+    /// The phones with their times, when the corpus has them.
     pub alignment: Option<Alignment>,
+    /// The recording, when the corpus has one.
     pub audio: Option<Audio>,
 }
 
 /// Errors of corpus loading; each names the file and what was expected.
 #[derive(Debug, thiserror::Error)]
 pub enum CorpusError {
+    /// A corpus file exists but is not what the corpus needs (the text says what).
     #[error("{path}: {message}")]
-    Invalid { path: String, message: String },
+    Invalid {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// A corpus file could not be read.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// A sentence index beyond the corpus.
     #[error("sentence index {0} out of range")]
     NoSuchSentence(usize),
+    /// A frame index beyond its sentence.
     #[error("sentence {sentence:?}: frame {frame} out of range (it has {frames})")]
     NoSuchFrame {
+        /// The sentence's id.
         sentence: String,
+        /// The frame asked for.
         frame: usize,
+        /// Frames the sentence has.
         frames: usize,
     },
+    /// A frame or sound file could not be read.
     #[error(transparent)]
     Media(#[from] crate::media::MediaError),
+    /// A landmark file could not be read.
     #[error(transparent)]
     Pts(#[from] crate::geometry::pts::PtsError),
+    /// An alignment file could not be read.
     #[error(transparent)]
     Labels(#[from] crate::phonetics::LabelError),
+    /// The built-in talker's settings are invalid.
     #[error(transparent)]
     Synth(#[from] synth::SynthError),
 }
 
 /// A source of sentences: a corpus folder on disk, or the built-in talker in memory.
 pub trait CorpusSource: Send + Sync {
+    /// Corpus-wide facts: frame rate and frame size.
     fn info(&self) -> &CorpusInfo;
+    /// What is known about every sentence without loading it, in corpus order.
     fn sentences(&self) -> &[SentenceInfo];
     /// Loads sentence `index` whole: frames, landmarks, alignment, audio.
     fn load(&self, index: usize) -> Result<Sentence, CorpusError>;

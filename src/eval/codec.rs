@@ -55,6 +55,7 @@ pub struct RateRow {
     pub family: String,
     /// Appearance bits per second (what the paper reports).
     pub bitrate_bps: f64,
+    /// Pose bits per second.
     pub pose_bitrate_bps: f64,
     /// Every bit of the streams (header, pose, CRC included) per frame.
     pub bits_per_frame: f64,
@@ -68,7 +69,9 @@ pub struct RateRow {
     pub param_error_sd: f64,
     /// Mean over sentences of the objective observer's level (0–15), if measured.
     pub observer_level: Option<f64>,
+    /// Test sentences coded.
     pub sentences: usize,
+    /// Frames coded.
     pub frames: usize,
 }
 
@@ -136,7 +139,7 @@ fn family(mode: &Mode) -> &'static str {
 }
 
 /// The rate–quality table on the test sentences of `corpus`: every mode of
-/// [`table_modes`] (the phone rows only with `phone_models`), each stream encoded and then
+/// `table_modes` (the phone rows only with `phone_models`), each stream encoded and then
 /// decoded from its bytes. Errors: no test sentence, frames that do not fit the model, a test
 /// sentence without an alignment when the phone rows are asked for, a codec error.
 pub fn rate_quality(

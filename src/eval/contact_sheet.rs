@@ -10,7 +10,9 @@ use std::path::Path;
 
 /// One cell of a sheet.
 pub struct SheetCell<'a> {
+    /// The frame.
     pub frame: &'a RgbImage,
+    /// The text above it.
     pub caption: String,
     /// Landmarks to draw over the frame (pixel coordinates of the frame).
     pub shape: Option<&'a Shape>,

@@ -15,22 +15,31 @@ pub const DIVERGED_NIE: f64 = 0.2;
 /// Figures of `eval fit` (JSON keys as in the issue).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FitReport {
+    /// Frames fitted.
     pub frames: usize,
+    /// Mean point-to-point error, pixels.
     pub mean_error_px: f64,
+    /// Median point-to-point error, pixels.
     pub median_error_px: f64,
     /// Mean error divided by the distance between the outer eye corners (points 37 and 46).
     pub mean_error_nie: f64,
     /// Share of frames with normalised error above [`DIVERGED_NIE`].
     pub diverged: f64,
+    /// Frames whose normalised error is above [`DIVERGED_NIE`].
     pub diverged_frames: usize,
     /// Share of fits that failed their own quality test (residual over the limit).
     pub flagged: f64,
     /// Share of fits whose finest level did not settle below the step tolerance.
     pub not_converged: f64,
+    /// Mean error of the perturbed starts, pixels.
     pub mean_initial_error_px: f64,
+    /// Mean iterations a fit, all levels.
     pub mean_iterations: f64,
+    /// Wall time a fit, milliseconds.
     pub ms_per_fit: f64,
+    /// Relative size of the perturbation.
     pub perturb: f64,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
 }
 
@@ -39,15 +48,23 @@ pub struct FitReport {
 pub struct FrameError {
     /// Sentence index in the corpus and its id.
     pub sentence: usize,
+    /// The sentence's id.
     pub sentence_id: String,
+    /// The frame in its sentence, counted from 0.
     pub frame: usize,
+    /// Error of the start, pixels.
     pub initial_px: f64,
+    /// Error of the fit, pixels.
     pub error_px: f64,
+    /// Error of the fit over the outer-eye-corner distance.
     pub error_nie: f64,
+    /// Whether the fit passed its quality test.
     pub ok: bool,
+    /// Whether the finest level settled below the step tolerance.
     pub converged: bool,
     /// The fit's relative residual (see [`crate::fit::FitResult::residual`]).
     pub residual: f64,
+    /// Iterations, all levels.
     pub iterations: usize,
     /// The fitted landmarks, image pixels.
     #[serde(skip)]

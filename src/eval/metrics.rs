@@ -12,9 +12,13 @@ pub(crate) const PSNR_CAP_DB: f64 = 100.0;
 /// An axis-aligned pixel rectangle `[x0, x1) × [y0, y1)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Rect {
+    /// Left edge (inclusive), pixels.
     pub x0: u32,
+    /// Top edge (inclusive), pixels.
     pub y0: u32,
+    /// Right edge (exclusive), pixels.
     pub x1: u32,
+    /// Bottom edge (exclusive), pixels.
     pub y1: u32,
 }
 
@@ -39,6 +43,7 @@ impl Rect {
         }
     }
 
+    /// Pixels inside the rectangle.
     pub fn area(&self) -> u64 {
         (self.x1.saturating_sub(self.x0)) as u64 * (self.y1.saturating_sub(self.y0)) as u64
     }

@@ -2,7 +2,7 @@
 //! plots.
 //!
 //! - [`metrics`]: PSNR, SSIM, region metrics, landmark error, aperture correlation.
-//! - [`degrade`]: the paper's four ways of degrading a reference video on a 0–15 scale.
+//! - [`degrade`](mod@degrade): the paper's four ways of degrading a reference video on a 0–15 scale.
 //! - [`observer`]: the objective observer, which picks the level a person would.
 //! - [`perceptual`]: the equivalence test — plan, local web page, results file, analysis.
 //! - [`plot`]: line plots with error bars to PNG or SVG, shared by every figure.
@@ -49,52 +49,79 @@ pub enum EvalError {
     /// A file could not be read or written.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: PathBuf,
+        /// The error underneath.
         #[source]
         cause: std::io::Error,
     },
     /// A file was read but its content is not what was expected.
     #[error("{path}: {message}")]
-    Format { path: PathBuf, message: String },
+    Format {
+        /// The file (or the name of the source) it is about.
+        path: PathBuf,
+        /// What is wrong, in words.
+        message: String,
+    },
     /// The caller asked for something impossible (empty video, bad level, …).
     #[error("{0}")]
     Invalid(String),
     /// An image could not be encoded or decoded.
     #[error("{path}: image: {message}")]
-    Image { path: PathBuf, message: String },
+    Image {
+        /// The file (or the name of the source) it is about.
+        path: PathBuf,
+        /// What is wrong, in words.
+        message: String,
+    },
     /// Plotting failed.
     #[error("{path}: plot: {message}")]
-    Plot { path: PathBuf, message: String },
+    Plot {
+        /// The file (or the name of the source) it is about.
+        path: PathBuf,
+        /// What is wrong, in words.
+        message: String,
+    },
     /// The web server could not start or failed.
     #[error("server: {0}")]
     Server(String),
     /// A sentence of the corpus could not be loaded.
     #[error("sentence {sentence}")]
     Sentence {
+        /// The sentence (its index or id).
         sentence: String,
+        /// The error underneath.
         #[source]
         source: crate::corpus::CorpusError,
     },
     /// A PCA of the evaluation failed (`what` says which).
     #[error("{what}")]
     Pca {
+        /// Which PCA.
         what: &'static str,
+        /// The error underneath.
         #[source]
         source: crate::model::pca::PcaError,
     },
     /// Training the model an evaluation measures failed.
     #[error("training the model")]
     Training(#[source] crate::model::ModelError),
+    /// A frame, video or image could not be read or written.
     #[error(transparent)]
     Media(#[from] crate::media::MediaError),
+    /// The corpus could not be read.
     #[error(transparent)]
     Corpus(#[from] crate::corpus::CorpusError),
+    /// The model could not be loaded or could not project a sentence.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// The speech models failed.
     #[error(transparent)]
     Animate(#[from] crate::animate::AnimateError),
+    /// Encoding or decoding a stream failed.
     #[error(transparent)]
     Codec(#[from] crate::codec::CodecError),
+    /// Fitting failed.
     #[error(transparent)]
     Fit(#[from] crate::fit::FitError),
 }

@@ -7,7 +7,7 @@
 //! matrix, double-centred: its eigen-decomposition gives the texture PCA's variances and each
 //! frame's texture parameters (`b_a[k, j] = √λ_k v_kj`, the snapshot identity), so no texture
 //! is touched again. Shapes (136 values) get their own Procrustes and PCA per draw, and the
-//! combined PCA is fitted by the model code ([`CombinedModel::fit`]) exactly as `train` does.
+//! combined PCA is fitted by the model code (`CombinedModel::fit`) exactly as `train` does.
 //! The one difference from training on the draw alone is the shared reference frame: its
 //! shape is the mean of all frames rather than of the draw's, which moves sample positions by
 //! a fraction of a pixel.
@@ -202,8 +202,11 @@ impl TexturePool {
 /// One point of Figure 4.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ModesPoint {
+    /// Training images.
     pub images: usize,
+    /// Variance fraction.
     pub fraction: f64,
+    /// Mean over draws of the modes needed.
     pub mean_modes: f64,
     /// Sample standard deviation over draws (0 for one draw).
     pub sd_modes: f64,
@@ -214,13 +217,19 @@ pub struct ModesPoint {
 /// Figure 4's numbers.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ModesFigure {
+    /// Frames in the pool the draws come from.
     pub pool_frames: usize,
+    /// Values of a shape-free texture (3 a reference pixel).
     pub texture_values: usize,
+    /// Draws per size.
     pub draws: usize,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
+    /// Variance fraction each sub-model kept.
     pub sub_variance: f64,
     /// Sizes asked for but larger than the pool (left out).
     pub skipped_sizes: Vec<usize>,
+    /// One point a size and fraction.
     pub points: Vec<ModesPoint>,
 }
 

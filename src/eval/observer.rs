@@ -200,15 +200,20 @@ pub fn observer_results(
 /// One sentence for [`observer_consistency`]: its reference video, the test videos (the same
 /// model names in every sentence) and its mouth rectangle.
 pub struct ObserverSentence {
+    /// The original frames.
     pub reference: Vec<RgbImage>,
+    /// The test videos to match against degradations of the original.
     pub tests: Vec<PlanVideo>,
+    /// The mouth region (for the mouth metrics).
     pub mouth: Rect,
 }
 
 /// How consistent one observer (method + metric) is across sentences.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Consistency {
+    /// The degradation method's name.
     pub method: String,
+    /// The image metric's name.
     pub metric: String,
     /// Per model, the sample s.d. of its level across sentences; then the mean over models.
     /// Smaller is more consistent (the paper's criterion for preferring method 4).

@@ -18,7 +18,9 @@ pub(crate) const PLOT_SIZE_PX: (u32, u32) = (800, 560);
 /// bar from `y − err` to `y + err` (err 0 draws no bar).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Series {
+    /// The legend's text.
     pub name: String,
+    /// `(x, y, error bar)` points, in x order.
     pub points: Vec<(f64, f64, f64)>,
 }
 

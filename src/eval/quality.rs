@@ -6,7 +6,7 @@
 //! made once and measured by all metrics); the figure uses the observer whose levels for a
 //! model vary least across sentences (the paper's reason for preferring method 4), among
 //! those that tell the models apart (model means spanning at least
-//! [`MIN_DISCRIMINATING_RANGE_LEVEL`]) — a degenerate observer that gives every video the
+//! `MIN_DISCRIMINATING_RANGE_LEVEL`) — a degenerate observer that gives every video the
 //! same level would otherwise win.
 
 use super::degrade::{degrade_levels, Method, LEVEL_MAX};
@@ -33,11 +33,15 @@ pub(crate) const MOUTH_MARGIN: f64 = 0.3;
 /// What Figure 5 is run with.
 #[derive(Clone, Debug)]
 pub struct QualityOptions {
+    /// Mode counts t.
     pub modes: Vec<usize>,
     /// Training images, drawn at random from the train split.
     pub images: usize,
+    /// Reference-frame pixels of the textures.
     pub pixels: usize,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
+    /// Degradations the observer may use.
     pub methods: Vec<Method>,
     /// Spacing of the observer curves' levels.
     pub level_step: f64,
@@ -62,7 +66,9 @@ impl Default for QualityOptions {
 /// One observer's consistency across the test sentences.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ObserverSpread {
+    /// The degradation method's name.
     pub method: String,
+    /// The image metric's name.
     pub metric: String,
     /// Per t, the sample s.d. of the level across sentences; then the mean over t.
     pub mean_sd_level: f64,
@@ -75,9 +81,11 @@ pub struct ObserverSpread {
 /// One point of Figure 5.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct QualityPoint {
+    /// Combined modes of the resynthesis.
     pub t: usize,
     /// Fraction of the combined variance the first t modes capture.
     pub variance_fraction: f64,
+    /// Mean slider level the viewers (or the observer) matched.
     pub mean_level: f64,
     /// Standard error of the mean over sentences.
     pub se_level: f64,
@@ -88,12 +96,19 @@ pub struct QualityPoint {
 /// Figure 5's numbers and the observer table behind them.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct QualityFigure {
+    /// Training images of the model.
     pub images: usize,
+    /// Modes of the trained model.
     pub model_modes: usize,
+    /// Ids of the test sentences.
     pub sentences: Vec<String>,
+    /// The degradation method's name.
     pub method: String,
+    /// The image metric's name.
     pub metric: String,
+    /// How the observers (method × metric) agree.
     pub observers: Vec<ObserverSpread>,
+    /// One point a mode count.
     pub points: Vec<QualityPoint>,
 }
 

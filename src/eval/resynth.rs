@@ -27,8 +27,8 @@ pub(crate) fn reachable_modes(model: &AppearanceModel, modes: &[usize]) -> Vec<u
     out
 }
 
-/// The frames of sentence `id` re-rendered with each t of `modes` (see [`reachable_modes`]),
-/// one video a t, named by [`model_name`]. `frames` and `shapes` pair up frame by frame
+/// The frames of sentence `id` re-rendered with each t of `modes` (see `reachable_modes`),
+/// one video a t, named by `model_name`. `frames` and `shapes` pair up frame by frame
 /// (checked by [`AppearanceModel::project_sequence`]).
 pub fn resynthesise(
     model: &AppearanceModel,

@@ -17,7 +17,9 @@ pub type RenderFn<'a> = dyn Fn(&DVector<f64>) -> RgbImage + Sync + 'a;
 
 /// One held-out sentence: its true alignment and the true c of each frame.
 pub struct EvalSentence<'a> {
+    /// The true alignment.
     pub alignment: &'a Alignment,
+    /// The true c of every frame.
     pub truth_c: &'a [DVector<f64>],
 }
 

@@ -44,24 +44,34 @@ impl TrainingSet for MemFrames {
 pub struct BootstrapOptions {
     /// Track-and-retrain rounds after the first model.
     pub rounds: usize,
+    /// Training settings of every model on the way.
     pub train: TrainOptions,
+    /// Fitting settings.
     pub fit: FitOptions,
 }
 
 /// One round's figures.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct RoundReport {
+    /// The round, counted from 0.
     pub round: usize,
+    /// Frames the round's model was trained on.
     pub training_frames: usize,
+    /// Frames that failed the fit's quality test.
     pub flagged_frames: usize,
+    /// Mean relative residual of the fits.
     pub mean_residual: f64,
 }
 
 /// The outcome: every frame's landmarks, the flagged frames and per-round figures.
 pub struct Bootstrapped {
+    /// Landmarks of every frame: labelled frames keep theirs.
     pub shapes: Vec<Shape>,
+    /// Frames (0-based) that failed the last round's quality test.
     pub flagged: Vec<usize>,
+    /// Each round's figures.
     pub rounds: Vec<RoundReport>,
+    /// The last model trained.
     pub model: AppearanceModel,
 }
 

@@ -33,9 +33,13 @@ pub fn read_pts_folder(dir: &Path) -> Result<Vec<(PathBuf, Shape)>, FitError> {
 /// A box in image pixels: left, top, width, height.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BBox {
+    /// Left edge in pixels.
     pub x: f64,
+    /// Top edge in pixels.
     pub y: f64,
+    /// Width in pixels.
     pub w: f64,
+    /// Height in pixels.
     pub h: f64,
 }
 

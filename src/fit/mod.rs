@@ -1,7 +1,7 @@
 //! Fitting the model to an image, and tracking a video from a few labelled frames.
 //!
 //! [`Fitter`] finds the pose and shape parameters that best explain an image (project-out
-//! inverse compositional, coarse to fine, [`ic`]), then `c` by projecting the image at the
+//! inverse compositional, coarse to fine, `ic`), then `c` by projecting the image at the
 //! fitted landmarks. Starting points come from [`init`]: a shape (the previous frame, a
 //! user's `.pts`), a bounding box, or an automatic search. [`track`] fits every frame of a
 //! video and writes a corpus; [`bootstrap`] trains, tracks and retrains from a few labelled
@@ -37,47 +37,77 @@ use nalgebra::DVector;
 /// Errors of fitting and tracking; each names the input and what was expected.
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
+    /// A shape has another number of landmarks than the model.
     #[error("{source_name}: {got} landmarks, the model has {expected}")]
     PointCount {
+        /// What the shape is (a file name, or a description such as "starting shape").
         source_name: String,
+        /// Landmarks of the shape.
         got: usize,
+        /// Landmarks of the model.
         expected: usize,
     },
+    /// The image is smaller than 16×16 pixels.
     #[error("{source_name}: image is {got_w}x{got_h}, expected at least 16x16")]
     ImageTooSmall {
+        /// What the shape is (a file name, or a description such as "starting shape").
         source_name: String,
+        /// The image's width in pixels.
         got_w: u32,
+        /// The image's height in pixels.
         got_h: u32,
     },
+    /// A starting box is not inside the image.
     #[error("bounding box {x},{y},{w},{h} is not inside the {width}x{height} image")]
     BoxOutside {
+        /// The box's left edge, pixels.
         x: f64,
+        /// The box's top edge, pixels.
         y: f64,
+        /// The box's width, pixels.
         w: f64,
+        /// The box's height, pixels.
         h: f64,
+        /// The image's width, pixels.
         width: u32,
+        /// The image's height, pixels.
         height: u32,
     },
+    /// A setting or an argument is out of range (the text says which).
     #[error("{0}")]
     Invalid(String),
+    /// An input file or folder is not usable (the text says why).
     #[error("{path}: {message}")]
-    Input { path: String, message: String },
+    Input {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
     /// Fitting frame `frame` of a video failed; the source says why.
     #[error("frame {frame}")]
     Frame {
+        /// The frame, counted from 0.
         frame: usize,
+        /// The error underneath.
         #[source]
         source: Box<FitError>,
     },
+    /// A landmark file could not be read.
     #[error(transparent)]
     Pts(#[from] crate::geometry::pts::PtsError),
+    /// The model could not be trained or loaded.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// A frame or sound file could not be read or written.
     #[error(transparent)]
     Media(#[from] crate::media::MediaError),
+    /// A file or folder could not be read or written.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
 }
@@ -123,13 +153,16 @@ pub struct FitOptions {
     pub limit_sd: f64,
     /// A fit whose relative residual exceeds this fails its quality test.
     pub max_residual: f64,
-    /// Weight κ of the Gaussian shape prior (see [`ic::Level::new`]); 0 turns it off.
+    /// Weight κ of the Gaussian shape prior (see `ic::Level::new`); 0 turns it off.
     pub prior_weight: f64,
+    /// The fitting algorithm.
     pub method: Method,
     /// Starting points tried at the coarsest level around the given one (1 = just it): the
     /// start shifted by ±`start_spread` of the face size and scaled by 1 ± `start_spread`;
     /// the one with the smallest residual after a few iterations goes on.
     pub starts: usize,
+    /// Relative spread of the starting points: shifts of ± this fraction of the face size,
+    /// scales of 1 ± it.
     pub start_spread: f64,
     /// When a fit fails its quality test, the next best starting points are tried, up to
     /// this many fits in all; the one with the smallest residual is kept.
@@ -187,7 +220,7 @@ impl FitResult {
     }
 }
 
-/// A model prepared for fitting: one precomputed [`ic::Level`] per pyramid level.
+/// A model prepared for fitting: one precomputed `ic::Level` per pyramid level.
 #[derive(Clone, Debug)]
 pub struct Fitter<'m> {
     model: &'m AppearanceModel,
@@ -259,10 +292,12 @@ impl<'m> Fitter<'m> {
         pyr
     }
 
+    /// The model being fitted.
     pub fn model(&self) -> &AppearanceModel {
         self.model
     }
 
+    /// The fitter's settings.
     pub fn options(&self) -> &FitOptions {
         &self.opts
     }

@@ -31,7 +31,7 @@ pub(crate) fn half(img: &RgbImage) -> RgbImage {
 }
 
 /// The image and its halvings: `levels` images at most, fewer if a side would drop below
-/// [`MIN_SIDE_PX`]. Index 0 is the full image.
+/// `MIN_SIDE_PX`. Index 0 is the full image.
 pub fn build(img: &RgbImage, levels: usize) -> Vec<RgbImage> {
     let mut out = vec![img.clone()];
     while out.len() < levels.max(1) {

@@ -97,12 +97,19 @@ pub fn track(
 
 /// What goes into a one-sentence corpus written by `track` or `bootstrap`.
 pub struct CorpusOut<'a> {
+    /// The sentence's id.
     pub id: &'a str,
+    /// The frames.
     pub frames: &'a [RgbImage],
+    /// Landmarks of every frame.
     pub shapes: &'a [Shape],
+    /// Frames per second.
     pub fps: f64,
+    /// Frames (0-based) that failed the fit's quality test.
     pub flagged: Vec<usize>,
+    /// The phones with their times, when known.
     pub alignment: Option<&'a Alignment>,
+    /// The recording, when known.
     pub audio: Option<&'a Audio>,
 }
 

@@ -1,7 +1,7 @@
 //! Separable Gaussian blur, the one implementation behind the fitter's coarse pyramid levels
 //! (images and model textures), the paper's blur degradation and SSIM's window.
 //!
-//! With taps `k[0..=r]` (`k[0]` the centre, [`gaussian_taps`]) a pass computes, along rows and
+//! With taps `k[0..=r]` (`k[0]` the centre, `gaussian_taps`) a pass computes, along rows and
 //! then along columns, `y[x] = k[0]·v[x] + Σᵢ k[i]·(v[x − i] + v[x + i])`, the edges clamped.
 //! Each pass works a whole row at a time (one multiply–add a tap over a contiguous slice), which
 //! the compiler vectorises.

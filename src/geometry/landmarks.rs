@@ -6,8 +6,11 @@ use std::ops::Range;
 pub(crate) const JAW: Range<usize> = 0..17;
 pub(crate) const RIGHT_BROW: Range<usize> = 17..22;
 pub(crate) const LEFT_BROW: Range<usize> = 22..27;
+/// The nose bridge and base, 9 points.
 pub const NOSE: Range<usize> = 27..36;
+/// The right eye (the subject's right, on the image's left), 6 points.
 pub const RIGHT_EYE: Range<usize> = 36..42;
+/// The left eye, 6 points.
 pub const LEFT_EYE: Range<usize> = 42..48;
 /// Outer lip margin, 12 points clockwise from the left mouth corner (48) in the image.
 pub const OUTER_LIP: Range<usize> = 48..60;

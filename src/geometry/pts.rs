@@ -8,15 +8,22 @@ use std::path::Path;
 /// Errors reading a `.pts` file; each names the file and the line.
 #[derive(Debug, thiserror::Error)]
 pub enum PtsError {
+    /// The file could not be read.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// The file is not a `.pts` of the expected points (the text says what).
     #[error("{path}:{line}: {message}")]
     Malformed {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// What is wrong, in words.
         message: String,
     },
 }

@@ -8,6 +8,7 @@ pub const N_LANDMARKS: usize = 68;
 /// A set of landmarks in pixel coordinates (origin top-left, y down).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shape {
+    /// The points, in order.
     pub points: Vec<Point2<f64>>,
 }
 
@@ -39,10 +40,12 @@ impl Shape {
         )
     }
 
+    /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()
     }
 
+    /// Whether there are no points.
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }
@@ -104,6 +107,7 @@ pub struct Pose {
     pub rotation_rad: f64,
     /// Translation in pixels.
     pub tx_px: f64,
+    /// Vertical translation, pixels.
     pub ty_px: f64,
 }
 
@@ -114,6 +118,7 @@ impl Default for Pose {
 }
 
 impl Pose {
+    /// The pose that changes nothing.
     pub const IDENTITY: Pose = Pose {
         scale: 1.0,
         rotation_rad: 0.0,
@@ -142,6 +147,7 @@ impl Pose {
         )
     }
 
+    /// The point `p` moved by the pose.
     pub fn apply(&self, p: &Point2<f64>) -> Point2<f64> {
         let (a, b) = self.ab();
         Point2::new(
@@ -177,6 +183,7 @@ impl Pose {
         }
     }
 
+    /// `[scale, rotation_rad, tx_px, ty_px]`.
     pub fn to_array(&self) -> [f64; 4] {
         [self.scale, self.rotation_rad, self.tx_px, self.ty_px]
     }

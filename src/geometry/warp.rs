@@ -13,8 +13,11 @@ use nalgebra::Point2;
 /// One reference pixel inside the mesh.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefPixel {
+    /// Column in the reference grid.
     pub x: u32,
+    /// Row in the reference grid.
     pub y: u32,
+    /// The triangle of the mesh it lies in.
     pub triangle: u32,
     /// Barycentric weights of the triangle's three corners.
     pub bary: [f64; 3],
@@ -23,12 +26,15 @@ pub struct RefPixel {
 /// The shape-free frame: a pixel grid, the mean shape placed on it, the mesh and the pixels.
 #[derive(Clone, Debug)]
 pub struct ReferenceFrame {
+    /// Width of the reference grid, pixels.
     pub width: usize,
+    /// Height of the reference grid, pixels.
     pub height: usize,
     /// Maps the model's normalised reference coordinates to reference-grid pixels.
     pub to_grid: Pose,
     /// The mean shape in grid pixels.
     pub shape_px: Shape,
+    /// Triangles of the mesh, as landmark indices.
     pub triangles: Triangles,
     /// Pixels inside the mesh, in raster order.
     pub pixels: Vec<RefPixel>,

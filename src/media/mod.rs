@@ -20,11 +20,14 @@ use std::path::{Path, PathBuf};
 /// Mono audio samples in [-1, 1].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Audio {
+    /// Samples per second.
     pub sample_rate: u32,
+    /// The samples.
     pub samples: Vec<f32>,
 }
 
 impl Audio {
+    /// Length in seconds.
     pub fn duration_s(&self) -> f64 {
         self.samples.len() as f64 / self.sample_rate.max(1) as f64
     }
@@ -33,24 +36,47 @@ impl Audio {
 /// Frames with their rate.
 #[derive(Clone, Debug)]
 pub struct Video {
+    /// The frames, in order.
     pub frames: Vec<RgbImage>,
+    /// Frames per second.
     pub fps: f64,
 }
 
 /// Errors of media I/O; each names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum MediaError {
+    /// The file could not be read or written.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// The file is not in the format its name says, or is damaged.
     #[error("{path}: {message}")]
-    Format { path: String, message: String },
+    Format {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// Reading or writing this file needs the `ffmpeg` program, which is not installed.
     #[error("{path}: {message}\n{hint}", hint = FFMPEG_HINT)]
-    NeedsFfmpeg { path: String, message: String },
+    NeedsFfmpeg {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// The `ffmpeg` program failed.
     #[error("{path}: ffmpeg failed: {message}")]
-    Ffmpeg { path: String, message: String },
+    Ffmpeg {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
 }
 
 impl MediaError {
@@ -73,6 +99,7 @@ impl MediaError {
 pub enum VideoKind {
     /// A folder of numbered PNG files.
     Folder,
+    /// A `.y4m` file (YUV4MPEG2).
     Y4m,
     /// Anything ffmpeg writes or reads (`.mp4`, `.webm`, `.mkv`, `.avi`, `.mov`, …).
     Ffmpeg,

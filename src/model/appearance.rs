@@ -44,6 +44,7 @@ pub struct TrainOptions {
     pub pixels: usize,
     /// Train on at most this many frames, drawn at random (with `seed`) from the train split.
     pub max_images: Option<usize>,
+    /// Seed of the draw of `max_images`.
     pub seed: u64,
     /// Photometric normalisation of the textures before their PCA.
     pub normalise_light: bool,
@@ -75,30 +76,55 @@ pub enum ModelError {
     /// The training set could not read a sentence.
     #[error(transparent)]
     Data(super::training::DataError),
+    /// The model file could not be read or written.
     #[error(transparent)]
     File(#[from] FileError),
+    /// The model's section is truncated or malformed.
     #[error("{path}")]
-    Decode { path: String, source: DecodeError },
+    Decode {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// The error underneath.
+        source: DecodeError,
+    },
+    /// The model's section decodes but is inconsistent (the text says how).
     #[error("{path}: {message}")]
-    Invalid { path: String, message: String },
-    #[error("sentence {sentence:?}, frame {frame}: {message}")]
-    BadFrame {
-        sentence: String,
-        frame: usize,
+    Invalid {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
         message: String,
     },
+    /// A frame to train on or to project does not fit (the text says why).
+    #[error("sentence {sentence:?}, frame {frame}: {message}")]
+    BadFrame {
+        /// The sentence's id.
+        sentence: String,
+        /// The frame, counted from 0.
+        frame: usize,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// A sentence has another number of landmark sets than frames.
     #[error("sentence {sentence:?}: {frames} frames but {shapes} landmark sets")]
     FrameCount {
+        /// The sentence's id.
         sentence: String,
+        /// Frames of the sentence.
         frames: usize,
+        /// Landmark sets of the sentence.
         shapes: usize,
     },
+    /// The training set has no frames.
     #[error("the corpus has no training frames (no sentence with split \"train\" and frames)")]
     NoTrainingData,
+    /// The training set has fewer than 2 frames.
     #[error("training needs at least 2 frames, the train split has {0}")]
     TooFewFrames(usize),
+    /// A training option is out of range.
     #[error("invalid option: {0}")]
     Option(String),
+    /// A PCA of the training data failed.
     #[error("PCA failed")]
     Pca(#[from] PcaError),
 }
@@ -106,25 +132,43 @@ pub enum ModelError {
 /// What `mouthpiece info` reports.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ModelInfo {
+    /// Modes of the shape model.
     pub shape_modes: usize,
+    /// Modes of the texture model.
     pub texture_modes: usize,
+    /// Modes of the combined model (t).
     pub combined_modes: usize,
+    /// Pixels of the reference frame.
     pub pixels: usize,
+    /// Values of a shape-free texture (3 a reference pixel).
     pub texture_values: usize,
+    /// Training images.
     pub images: usize,
+    /// Share of the shape variance the shape modes keep.
     pub shape_variance_captured: f64,
+    /// Share of the texture variance the texture modes keep.
     pub texture_variance_captured: f64,
+    /// Share of the combined variance the combined modes keep.
     pub combined_variance_captured: f64,
     /// Cumulative fraction of the combined variance after each mode.
     pub combined_cumulative_variance: Vec<f64>,
+    /// The weight r of the shape parameters in the combined model.
     pub shape_weight_r: f64,
+    /// Whether the textures were photometrically normalised.
     pub normalise_light: bool,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// Frames per second of the training video.
     pub frame_rate: f64,
+    /// Width of the reference frame, pixels.
     pub reference_width: usize,
+    /// Height of the reference frame, pixels.
     pub reference_height: usize,
+    /// Triangles of the mesh.
     pub triangles: usize,
+    /// The model's fingerprint, 16 hex digits.
     pub fingerprint: String,
 }
 
@@ -559,12 +603,15 @@ impl AppearanceModel {
         self.mean_pose
     }
 
+    /// Frames per second of the training video.
     pub fn frame_rate(&self) -> f64 {
         self.frame_rate
     }
+    /// Width in pixels of the frames the model renders.
     pub fn width(&self) -> u32 {
         self.width
     }
+    /// Height in pixels of the frames the model renders.
     pub fn height(&self) -> u32 {
         self.height
     }

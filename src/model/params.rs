@@ -9,14 +9,18 @@ use std::path::Path;
 /// One frame's full description.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FrameParams {
+    /// Similarity transform from the reference frame to the image.
     pub pose: Pose,
+    /// The appearance parameters.
     pub c: DVector<f64>,
 }
 
 /// The parameter track of one sentence.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Params {
+    /// The sentence's id.
     pub sentence: String,
+    /// One entry a frame, in order.
     pub frames: Vec<FrameParams>,
 }
 
@@ -30,15 +34,22 @@ impl Params {
 /// Errors reading a parameters CSV.
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsError {
+    /// The file could not be read.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// A line of the CSV is not what the header says (the text says what).
     #[error("{path}:{line}: {message}")]
     Malformed {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// What is wrong, in words.
         message: String,
     },
 }

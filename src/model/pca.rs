@@ -13,10 +13,18 @@ use nalgebra::{DMatrix, DVector};
 /// Errors of a PCA.
 #[derive(Debug, thiserror::Error)]
 pub enum PcaError {
+    /// Fewer than 2 examples.
     #[error("PCA needs at least 2 examples, got {0}")]
     TooFew(usize),
+    /// A value of the data is not finite.
     #[error("PCA data contain a non-finite value (example {example}, value {index})")]
-    NonFinite { example: usize, index: usize },
+    NonFinite {
+        /// The example (column), counted from 0.
+        example: usize,
+        /// The value (row), counted from 0.
+        index: usize,
+    },
+    /// The symmetric eigen-decomposition did not converge.
     #[error("the eigen-decomposition did not converge")]
     NoConvergence,
 }

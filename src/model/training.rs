@@ -17,6 +17,7 @@ pub struct TrainingSentence {
     pub index: usize,
     /// Its name in error messages.
     pub id: String,
+    /// Number of frames.
     pub n_frames: usize,
     /// Frames (0-based) to leave out, such as fits that failed their quality test.
     pub flagged_frames: Vec<usize>,

@@ -5,12 +5,16 @@ use super::Phone;
 /// One labelled interval.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Segment {
+    /// Its phone.
     pub phone: Phone,
+    /// Start time in seconds.
     pub start_s: f64,
+    /// End time in seconds.
     pub end_s: f64,
 }
 
 impl Segment {
+    /// Length in seconds.
     pub fn duration_s(&self) -> f64 {
         self.end_s - self.start_s
     }
@@ -24,14 +28,18 @@ impl Segment {
 /// A word spanning segments `first..last+1` of an alignment (optional; from a words tier or text).
 #[derive(Clone, Debug, PartialEq)]
 pub struct WordSpan {
+    /// The word.
     pub text: String,
+    /// Its first segment.
     pub first_segment: usize,
+    /// One past its last segment.
     pub end_segment: usize,
 }
 
 /// Phones with times, in order, tiling `[start, end]` without gaps or overlaps.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Alignment {
+    /// The phones in time order, tiling the alignment.
     pub segments: Vec<Segment>,
     /// Word spans when known.
     pub words: Vec<WordSpan>,
@@ -40,25 +48,37 @@ pub struct Alignment {
 /// What is wrong with an alignment's times.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AlignmentError {
+    /// The alignment has no segments.
     #[error("alignment is empty")]
     Empty,
+    /// A segment does not end after it starts.
     #[error("segment {index} ({phone}) ends at {end_s} s, not after its start {start_s} s")]
     NonPositive {
+        /// The segment, counted from 0.
         index: usize,
+        /// Its phone.
         phone: Phone,
+        /// Start time in seconds.
         start_s: f64,
+        /// End time in seconds.
         end_s: f64,
     },
+    /// A segment does not start where the previous one ends.
     #[error("segment {index} ({phone}) starts at {start_s} s but the previous one ends at {prev_end_s} s (expected the segments to tile time without gaps or overlaps)")]
     NotContiguous {
+        /// The segment, counted from 0.
         index: usize,
+        /// Its phone.
         phone: Phone,
+        /// Start time in seconds.
         start_s: f64,
+        /// End of the previous segment in seconds.
         prev_end_s: f64,
     },
 }
 
 impl Alignment {
+    /// An alignment of `segments` without word spans.
     pub fn new(segments: Vec<Segment>) -> Self {
         Alignment {
             segments,
@@ -66,18 +86,22 @@ impl Alignment {
         }
     }
 
+    /// Start of the first segment in seconds (0 when empty).
     pub fn start_s(&self) -> f64 {
         self.segments.first().map_or(0.0, |s| s.start_s)
     }
 
+    /// End of the last segment in seconds (0 when empty).
     pub fn end_s(&self) -> f64 {
         self.segments.last().map_or(0.0, |s| s.end_s)
     }
 
+    /// Length in seconds.
     pub fn duration_s(&self) -> f64 {
         self.end_s() - self.start_s()
     }
 
+    /// The phones of the segments, in order.
     pub fn phones(&self) -> Vec<Phone> {
         self.segments.iter().map(|s| s.phone).collect()
     }

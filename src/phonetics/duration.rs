@@ -81,12 +81,15 @@ pub struct DurationModel {
     pub log_mean: Vec<f64>,
     /// Additive log effects of stress class (4), word position (5), phrase-final (2).
     pub stress_effect: Vec<f64>,
+    /// Effect of the position in the word (initial, medial, final), ln s.
     pub position_effect: Vec<f64>,
+    /// Effect of phrase-final position, ln s.
     pub final_effect: Vec<f64>,
     /// Shortest segment in seconds before frame rounding.
     pub min_duration_s: f64,
     /// Examples trained on, and skipped because their phones did not match the text.
     pub n_trained: usize,
+    /// Sentences training skipped (phones not matching their text).
     pub n_skipped: usize,
 }
 

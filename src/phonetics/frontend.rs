@@ -13,6 +13,7 @@ use std::sync::OnceLock;
 pub struct UttWord {
     /// The word as spoken (numbers spelled out, lower case).
     pub text: String,
+    /// The word's phones.
     pub phones: Vec<Phone>,
     /// Stress digit per phone (`None` for consonants).
     pub stress: Vec<Option<u8>>,
@@ -23,8 +24,11 @@ pub struct UttWord {
 /// Where a phone sits in its word.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum WordPosition {
+    /// The first phone of a word of several.
     Initial,
+    /// Neither the first nor the last phone of its word.
     Medial,
+    /// The last phone of a word of several.
     Final,
     /// The word's only phone.
     Single,
@@ -42,10 +46,13 @@ impl WordPosition {
 /// One phone of an utterance in context.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhoneContext {
+    /// The phone.
     pub phone: Phone,
+    /// Lexical stress (0 unstressed, 1 primary, 2 secondary), for vowels.
     pub stress: Option<u8>,
     /// Index into `Utterance::words` (`None` for pauses).
     pub word: Option<usize>,
+    /// Where the phone sits in its word.
     pub position: WordPosition,
     /// In the last syllable (from its vowel on) of the last word before a pause.
     pub phrase_final: bool,
@@ -54,7 +61,9 @@ pub struct PhoneContext {
 /// The words and phones of a text.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Utterance {
+    /// The words.
     pub words: Vec<UttWord>,
+    /// The phones of the utterance, silences included.
     pub phones: Vec<PhoneContext>,
 }
 
@@ -117,8 +126,10 @@ fn pause(p: Phone) -> PhoneContext {
 /// Errors of the text front end.
 #[derive(Debug, thiserror::Error)]
 pub enum FrontendError {
+    /// The user lexicon could not be read.
     #[error(transparent)]
     Lexicon(#[from] LexiconError),
+    /// The text has no words to say.
     #[error("no words to say in {0:?}")]
     NoWords(String),
 }
@@ -126,6 +137,7 @@ pub enum FrontendError {
 /// The text front end: a lexicon and a letter-to-sound model (loaded on first use).
 #[derive(Debug)]
 pub struct Frontend {
+    /// The pronunciation dictionary.
     pub lexicon: Lexicon,
     g2p: OnceLock<G2p>,
 }

@@ -125,12 +125,25 @@ pub struct G2p {
 /// Errors loading a model.
 #[derive(Debug, thiserror::Error)]
 pub enum G2pError {
+    /// The model file could not be read.
     #[error(transparent)]
     File(#[from] FileError),
+    /// The letter-to-sound section is truncated or malformed.
     #[error("{path}")]
-    Decode { path: String, source: DecodeError },
+    Decode {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// The error underneath.
+        source: DecodeError,
+    },
+    /// The letter-to-sound section decodes but is inconsistent (the text says how).
     #[error("{path}: {message}")]
-    Invalid { path: String, message: String },
+    Invalid {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
 }
 
 /// Training settings.
@@ -615,6 +628,7 @@ impl G2p {
 /// Held-out figures of a model.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct G2pEval {
+    /// Words evaluated.
     pub n_words: usize,
     /// Fraction of words whose predicted phones (stress stripped) equal one of the
     /// dictionary's pronunciations.

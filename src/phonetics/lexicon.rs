@@ -10,29 +10,43 @@ pub(crate) const BUILTIN_CMUDICT: &str = include_str!("../../lexicon/cmudict/cmu
 /// One pronunciation: phones with the vowel stress digit kept apart (`None` for consonants).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Pron {
+    /// The phones.
     pub phones: Vec<Phone>,
+    /// Lexical stress of each phone (vowels only).
     pub stress: Vec<Option<u8>>,
 }
 
 /// Errors reading a lexicon.
 #[derive(Debug, thiserror::Error)]
 pub enum LexiconError {
+    /// The file could not be read.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// A pronunciation holds a symbol that is not a phone of the phone set.
     #[error("{path}:{line}: unknown phone {phone:?} in the pronunciation of {word:?}")]
     UnknownPhone {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The word.
         word: String,
+        /// The symbol that is not a phone.
         phone: String,
     },
+    /// A line is not `WORD PH1 PH2 …`.
     #[error("{path}:{line}: expected `WORD PH1 PH2 …`, found {text:?}")]
     Malformed {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The line.
         text: String,
     },
 }
@@ -364,6 +378,7 @@ impl Lexicon {
         self.live
     }
 
+    /// Whether the lexicon has no words.
     pub fn is_empty(&self) -> bool {
         self.live == 0
     }

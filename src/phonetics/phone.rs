@@ -8,7 +8,7 @@ macro_rules! phones {
     ($($v:ident => $s:literal),* $(,)?) => {
         /// One phone of the project's phone set.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-        pub enum Phone { $($v),* }
+        pub enum Phone { $(#[doc = concat!("`", $s, "` (ARPAbet as in the CMU dictionary, or HTK's silences)")] $v),* }
 
         impl Phone {
             /// Every phone, in a fixed order (the order of `index`).
@@ -34,17 +34,27 @@ phones! {
 /// Where the main constriction is made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Place {
+    /// Both lips (/p b m w/).
     Bilabial,
+    /// Lower lip and upper teeth (/f v/).
     Labiodental,
+    /// Tongue and teeth (/th dh/).
     Dental,
+    /// Tongue and the ridge behind the teeth (/t d n s z l/).
     Alveolar,
+    /// Just behind the ridge (/sh zh ch jh r/).
     Postalveolar,
+    /// The hard palate (/y/).
     Palatal,
+    /// The soft palate (/k g ng/).
     Velar,
+    /// The glottis (/hh/).
     Glottal,
     /// Vowels: front, central, back.
     Front,
+    /// A central vowel.
     Central,
+    /// A back vowel.
     Back,
     /// Silence and pauses.
     None,
@@ -53,32 +63,49 @@ pub enum Place {
 /// How the sound is made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Manner {
+    /// A plosive.
     Stop,
+    /// A fricative.
     Fricative,
+    /// An affricate.
     Affricate,
+    /// A nasal.
     Nasal,
+    /// A liquid (/l r/).
     Liquid,
+    /// A glide (/w y/).
     Glide,
+    /// A monophthong.
     Vowel,
+    /// A diphthong.
     Diphthong,
+    /// `sil` or `sp`.
     Silence,
 }
 
 /// Vowel height (open/close); consonants are `NotVowel`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Height {
+    /// A high (close) vowel.
     High,
+    /// A mid vowel.
     Mid,
+    /// A low (open) vowel.
     Low,
+    /// Not a vowel.
     NotVowel,
 }
 
 /// The features of one phone.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Features {
+    /// Place of articulation.
     pub place: Place,
+    /// Manner of articulation.
     pub manner: Manner,
+    /// Vowel height (`NotVowel` for consonants).
     pub height: Height,
+    /// Whether the vocal folds vibrate.
     pub voiced: bool,
     /// Lip rounding (rounded vowels, w, and the lip-protruded postalveolars).
     pub rounded: bool,
@@ -103,6 +130,7 @@ impl Phone {
         matches!(self, Phone::Sil | Phone::Sp)
     }
 
+    /// Whether it is a vowel or a diphthong.
     pub fn is_vowel(self) -> bool {
         matches!(self.features().manner, Manner::Vowel | Manner::Diphthong)
     }

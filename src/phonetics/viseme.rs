@@ -17,8 +17,11 @@ pub struct VisemeTable {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{source_name}:{line}: {message}")]
 pub struct VisemeError {
+    /// The table's name (its path).
     pub source_name: String,
+    /// The line, counted from 1.
     pub line: usize,
+    /// What is wrong, in words.
     pub message: String,
 }
 

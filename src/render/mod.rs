@@ -1,6 +1,6 @@
 //! Rendering: `c` (and a pose) to shape + texture to image — the synthesis hot path.
 //!
-//! [`Synthesiser`] folds the combined and sub-model bases into two linear maps of `c`, one to
+//! `Synthesiser` folds the combined and sub-model bases into two linear maps of `c`, one to
 //! the landmarks (136 × t) and one to the shape-free texture (D × t, f32), so a frame costs
 //! one small matrix–vector product each, a copy of the background, and the piecewise-affine
 //! warp of the texture into the shape.

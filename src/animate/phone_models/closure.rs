@@ -32,7 +32,9 @@ pub(super) struct ClosureOffset {
 /// mean, and a factor on the state's static precision, per mode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClosureTarget {
+    /// The static target of each mode.
     pub mean: Vec<f64>,
+    /// The factor on each mode's static precision.
     pub precision_gain: Vec<f64>,
 }
 
@@ -139,13 +141,13 @@ impl PhoneModels {
     }
 
     /// The static target of the centre frame of bilabial `phone` whose middle state is `g`:
-    /// the state's mean plus the phone's closure offset ([`closure_offset`](Self::closure_offset)),
+    /// the state's mean plus the phone's closure offset (`closure_offset`),
     /// then, if the lips would still be apart there, the most likely c under the state's static
     /// variances whose inner-lip gap is zero (with the closure geometry). `None` when neither
     /// is known or `phone` is not a bilabial.
     ///
     /// The precision gains say how firmly each mode is held there. With the closure geometry,
-    /// [`PhoneModelOptions::closure_precision_gain`] goes to the modes in proportion to their
+    /// [`PhoneModelOptions::closure_precision_gain`](super::PhoneModelOptions::closure_precision_gain) goes to the modes in proportion to their
     /// share of the gap's variance under the state, so the lips are held shut while modes that
     /// do not move them (lighting, a head turn, the eyes) stay free; a uniform gain would
     /// drag those towards one state's mean over the whole smooth trajectory. Without it, every

@@ -120,8 +120,11 @@ impl Default for PhoneModelOptions {
 /// A diagonal Gaussian of `[c, Δc, Δ²c]` (length `3·n_modes`), and the frames it was fitted to.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Gaussian {
+    /// Mean of `[c, Δc, Δ²c]`.
     pub mean: Vec<f64>,
+    /// Variance of each value of `[c, Δc, Δ²c]`.
     pub var: Vec<f64>,
+    /// Training frames the Gaussian was fitted to.
     pub count: u64,
 }
 
@@ -291,8 +294,11 @@ impl PhoneModels {
 /// `speech.phone_models`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct PhoneModelSummary {
+    /// Length of c.
     pub n_modes: usize,
+    /// Frame rate of the training data.
     pub fps: f64,
+    /// Sub-phone states per phone.
     pub states: usize,
     /// Observations the models were trained on.
     pub training_frames: u64,
@@ -300,12 +306,17 @@ pub struct PhoneModelSummary {
     pub phones_seen: usize,
     /// Distinct triphone contexts over all states.
     pub contexts_seen: u64,
+    /// Decision trees.
     pub trees: usize,
     /// Gaussians (tree leaves) over all trees.
     pub clusters: usize,
+    /// The fewest frames a cluster could hold.
     pub min_count: usize,
+    /// Weight of the MDL penalty.
     pub mdl_factor: f64,
+    /// Factor on the static precision of the /p b m/ closures.
     pub closure_precision_gain: f64,
+    /// Strength (frames) of the variance shrinkage.
     pub var_prior_frames: f64,
     /// Training tokens of each bilabial's closure target.
     pub closure_tokens: BTreeMap<String, u32>,
@@ -313,16 +324,22 @@ pub struct PhoneModelSummary {
     pub closure_geometry: bool,
     /// Phones whose middle state uses another phone's tree, and that phone.
     pub middle_state_backoff: BTreeMap<String, String>,
+    /// The trees of each state.
     pub per_state: Vec<StateSummary>,
 }
 
 /// One sub-phone state's trees in a [`PhoneModelSummary`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct StateSummary {
+    /// The state, counted from 0.
     pub state: usize,
+    /// Decision trees.
     pub trees: usize,
+    /// Triphone contexts seen in training.
     pub contexts_seen: u64,
+    /// Gaussians (tree leaves).
     pub clusters: usize,
+    /// Depth of the deepest tree.
     pub max_tree_depth: usize,
 }
 

@@ -9,8 +9,11 @@ use crate::phonetics::{Alignment, Height, Manner, Phone, Place};
 /// A phone with its neighbours (`sil` outside the alignment).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Context {
+    /// The phone before (`sil` at the start).
     pub left: Phone,
+    /// The phone.
     pub centre: Phone,
+    /// The phone after (`sil` at the end).
     pub right: Phone,
 }
 
@@ -29,21 +32,32 @@ impl Context {
 /// Which phone of the triphone a question asks about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Position {
+    /// The phone before the centre phone (`sil` at the start).
     Left,
+    /// The phone itself.
     Centre,
+    /// The phone after the centre phone (`sil` at the end).
     Right,
 }
 
 /// What a question asks about that phone.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Test {
+    /// Whether it is this phone.
     Is(Phone),
+    /// Whether it has this place of articulation.
     Place(Place),
+    /// Whether it has this manner of articulation.
     Manner(Manner),
+    /// Whether it is a vowel of this height.
     Height(Height),
+    /// Whether it is voiced.
     Voiced,
+    /// Whether the lips are rounded.
     Rounded,
+    /// Whether it is `sil` or `sp`.
     Silence,
+    /// Whether it is a vowel or diphthong.
     Vowel,
 }
 
@@ -77,7 +91,9 @@ const HEIGHTS: [Height; 4] = [Height::High, Height::Mid, Height::Low, Height::No
 /// A yes/no question about a triphone context.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Question {
+    /// Which phone of the triphone.
     pub position: Position,
+    /// What is asked about it.
     pub test: Test,
 }
 

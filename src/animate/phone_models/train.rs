@@ -14,11 +14,13 @@ use std::collections::BTreeMap;
 
 /// One training sentence: its alignment and the c of each frame (frame `k` shows time `k/fps`).
 pub struct TrainExample<'a> {
+    /// The sentence's phones with their times.
     pub alignment: &'a Alignment,
+    /// c of every frame; frame `k` shows time `k / fps`.
     pub c: &'a [DVector<f64>],
     /// The inner-lip aperture (px) of the talker's own landmarks at each frame, when known. It
     /// shows when the lips actually meet in each /p b m/, which teaches the closure targets
-    /// ([`PhoneModels::closure_offset`]); without it the closure is the middle state's mean.
+    /// (`PhoneModels::closure_offset`); without it the closure is the middle state's mean.
     pub aperture_px: Option<&'a [f64]>,
     /// Frames (0-based, sorted) whose c is not to be trusted, such as fits that failed their
     /// quality test: no observation is taken whose Δ window touches one.

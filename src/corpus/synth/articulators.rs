@@ -29,16 +29,24 @@ pub const ARTICULATOR_NAMES: [&str; N_ARTICULATORS] = [
 /// (negative = rounded).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Articulators {
+    /// Jaw opening, 0 (closed) to 1.
     pub jaw_open: f64,
+    /// Gap between the lips, 0 (pressed together) to 1.
     pub lip_aperture: f64,
+    /// Spreading of the mouth corners, 0 to 1.
     pub lip_spread: f64,
+    /// Rounding and protrusion of the lips, 0 to 1.
     pub lip_protrusion: f64,
+    /// Lower lip raised to the upper teeth (/f v/), 0 to 1.
     pub lower_lip_to_teeth: f64,
+    /// Tongue tip raised and forward (/th dh/, alveolars), 0 to 1.
     pub tongue_tip: f64,
+    /// How much of the teeth shows, 0 to 1.
     pub teeth_visibility: f64,
 }
 
 impl Articulators {
+    /// The values in the order of `ARTICULATOR_NAMES`.
     pub fn to_array(&self) -> [f64; N_ARTICULATORS] {
         [
             self.jaw_open,
@@ -80,14 +88,18 @@ impl Articulators {
 /// Ground-truth articulator values, one per frame (frame `k` at time `k / fps`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ArticulatorTrack {
+    /// Frames per second.
     pub fps: f64,
+    /// The articulators at every frame.
     pub frames: Vec<Articulators>,
 }
 
 /// A phone's target and criticality per articulator (criticality in [0, 1]).
 #[derive(Clone, Copy, Debug)]
 pub struct Target {
+    /// The target of each articulator.
     pub value: [f64; N_ARTICULATORS],
+    /// How much each target matters (1 must be reached, 0 free).
     pub criticality: [f64; N_ARTICULATORS],
 }
 

@@ -12,6 +12,7 @@ use crate::geometry::{Pose, Shape};
 /// Everything that sets one frame's geometry.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FaceState {
+    /// The articulators.
     pub art: Articulators,
     /// 0 = eyes open, 1 = closed.
     pub blink: f64,
@@ -26,40 +27,60 @@ pub struct FaceState {
 /// Outlines of one frame in image pixels, plus the landmarks.
 #[derive(Clone, Debug)]
 pub struct FaceGeometry {
+    /// The 68 iBUG landmarks, pixels.
     pub landmarks: Vec<P>,
+    /// Outline of the head.
     pub head: Vec<P>,
+    /// Outline of the hair.
     pub hair: Vec<P>,
+    /// Outlines of the ears.
     pub ears: [Vec<P>; 2],
+    /// Outline of the neck.
     pub neck: Vec<P>,
+    /// Outline of the shirt.
     pub shirt: Vec<P>,
+    /// Outlines of the brows.
     pub brows: [Vec<P>; 2],
     /// Sclera outlines (upper lid spline then lower lid spline).
     pub eyes: [Vec<P>; 2],
     /// Upper lid lines (for the lash line stroke).
     pub upper_lids: [Vec<P>; 2],
+    /// Outlines of the irises.
     pub irises: [Vec<P>; 2],
+    /// Outlines of the pupils.
     pub pupils: [Vec<P>; 2],
+    /// Outline of the base of the nose.
     pub nose_base: Vec<P>,
+    /// Outlines of the nostrils.
     pub nostrils: [Vec<P>; 2],
+    /// The sides of the nose.
     pub nose_sides: [Vec<P>; 2],
     /// Outer lip margin (closed).
     pub lips: Vec<P>,
     /// The mouth opening: inner lip margin (closed; degenerate when the lips touch).
     pub cavity: Vec<P>,
+    /// Outline of the upper teeth.
     pub upper_teeth: Vec<P>,
+    /// Outline of the lower teeth.
     pub lower_teeth: Vec<P>,
+    /// Outline of the tongue.
     pub tongue: Vec<P>,
+    /// Outline of the tongue tip.
     pub tongue_tip: Vec<P>,
     /// Whether the tongue tip is between the teeth (drawn in front of them).
     pub tongue_tip_front: f64,
     /// Image-space y of the boundary between upper and lower lip at the mouth centre, and the
     /// lower lip's centre (for the highlight); the head's centre and radii for shading.
     pub lip_split: P,
+    /// Centre of the lower lip (for its highlight).
     pub lower_lip_centre: P,
+    /// Centre of the head's ellipse.
     pub head_centre: P,
+    /// Radii of the head's ellipse, pixels.
     pub head_radii: (f64, f64),
     /// Inner-lip splines separately (upper 60→64, lower 64→60), for tests.
     pub inner_upper: Vec<P>,
+    /// Inner margin of the lower lip.
     pub inner_lower: Vec<P>,
 }
 

@@ -37,10 +37,15 @@ pub const DEFAULT_SENTENCES: usize = 53;
 /// Settings of the built-in talker.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TalkerConfig {
+    /// Number of sentences.
     pub sentences: usize,
+    /// Seed of everything random: the same seed gives the same talker.
     pub seed: u64,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// Frames per second.
     pub fps: f64,
 }
 
@@ -93,17 +98,32 @@ impl TalkerConfig {
 /// Errors of the talker.
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
+    /// A setting is out of range (the text says which).
     #[error("{0}")]
     Config(String),
+    /// A file or folder could not be written.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// The output folder is not empty (and writing was not forced).
     #[error("{path}: output folder is not empty (use --force to write into it anyway)")]
-    NotEmpty { path: String },
+    NotEmpty {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// A file could not be encoded (the text says why).
     #[error("{path}: {message}")]
-    Encode { path: String, message: String },
+    Encode {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// A frame or sound file could not be written.
     #[error(transparent)]
     Media(#[from] crate::media::MediaError),
 }
@@ -259,6 +279,7 @@ impl BuiltinCorpus {
         }))
     }
 
+    /// The talker's settings.
     pub fn config(&self) -> &TalkerConfig {
         &self.cfg
     }

@@ -11,11 +11,13 @@ use std::path::{Path, PathBuf};
 /// One model's figures.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ModelSummary {
+    /// The test video's name.
     pub model: String,
     /// Matches pooled (viewers × repeats).
     pub n: usize,
     /// Distinct viewers.
     pub viewers: usize,
+    /// Mean slider level the viewers (or the observer) matched.
     pub mean_level: f64,
     /// Sample standard deviation (n − 1); 0 when n < 2.
     pub sd_level: f64,
@@ -26,7 +28,9 @@ pub struct ModelSummary {
 /// The analysis of one or more results files.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Analysis {
+    /// The results files read.
     pub files: Vec<PathBuf>,
+    /// Matches read.
     pub n_matches: usize,
     /// Models ordered by the number in their name (e.g. `t1, t2, t14`), then by name.
     pub models: Vec<ModelSummary>,

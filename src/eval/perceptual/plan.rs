@@ -24,7 +24,9 @@ pub fn default_levels() -> Vec<f64> {
 
 /// A test video to be judged: the model's name (as it will appear in results) and its frames.
 pub struct PlanVideo {
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
+    /// The frames.
     pub frames: Vec<RgbImage>,
 }
 
@@ -33,45 +35,59 @@ pub struct PlanVideo {
 pub struct Sheet {
     /// File name inside the plan folder.
     pub file: String,
+    /// Frames in the video.
     pub n_frames: usize,
 }
 
 /// The reference degraded to one slider level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ReferenceLevel {
+    /// Slider level, 0 (most degraded) to 15 (untouched).
     pub level: f64,
+    /// Where the frames are in the plan's contact sheet.
     pub sheet: Sheet,
 }
 
 /// A test video of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TestVideo {
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
+    /// Where the frames are in the plan's contact sheet.
     pub sheet: Sheet,
 }
 
 /// `plan.json`: everything the page needs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
+    /// Version of the plan's layout.
     pub version: u32,
+    /// Frames per second of the videos.
     pub fps: f64,
+    /// The degradation of the reference.
     pub method: String,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
     /// How many times each test video is shown to each viewer.
     pub repeats: usize,
+    /// Frame width in pixels.
     pub frame_width_px: u32,
+    /// Frame height in pixels.
     pub frame_height_px: u32,
     /// Frames per row in every sprite sheet.
     pub columns: u32,
     /// Ascending slider levels.
     pub levels: Vec<ReferenceLevel>,
+    /// The test videos.
     pub tests: Vec<TestVideo>,
 }
 
 /// One trial as shown to a viewer.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Trial {
+    /// The trial, counted from 0.
     pub trial: usize,
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
     /// Index into `Plan::levels` where the slider starts (random, so no position is favoured).
     pub start_index: usize,

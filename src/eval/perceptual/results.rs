@@ -13,11 +13,17 @@ pub const HEADER: &str = "viewer,trial,model,level,unix_time_s,response_s";
 /// trial took.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResultRow {
+    /// Who matched.
     pub viewer: String,
+    /// The trial, counted from 0.
     pub trial: usize,
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
+    /// Slider level, 0 (most degraded) to 15 (untouched).
     pub level: f64,
+    /// When, seconds since 1970.
     pub unix_time_s: f64,
+    /// How long the match took, seconds.
     pub response_s: f64,
 }
 

@@ -3,56 +3,102 @@
 /// Errors reading or writing label files; each names the file and, where there is one, the line.
 #[derive(Debug, thiserror::Error)]
 pub enum LabelError {
+    /// The file could not be read or written.
     #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// A line does not follow the format (the text says what was expected).
     #[error("{path}:{line}: {message}")]
     Syntax {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// What is wrong, in words.
         message: String,
     },
+    /// A label is neither in the mapping (when there is one), nor ARPAbet, nor a silence label.
     #[error("{path}:{line}: unknown label {label:?} (expected ARPAbet as in the CMU dictionary, optionally with stress, or sil/sp/empty; pass a mapping file with --map to read other symbols)")]
     UnknownLabel {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The label as written in the file.
         label: String,
     },
+    /// A label is not in the mapping table (which has no ARPAbet fallback).
     #[error("{path}:{line}: symbol {label:?} is not in the mapping table {mapping}")]
     NotInMapping {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The label as written in the file.
         label: String,
+        /// The mapping table's name (its path).
         mapping: String,
     },
+    /// A segment ends before it starts (or a time is not finite).
     #[error("{path}:{line}: segment {label:?} ends at {end_s} s, before its start {start_s} s")]
     Reversed {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The label as written in the file.
         label: String,
+        /// Start time in seconds.
         start_s: f64,
+        /// End time in seconds.
         end_s: f64,
     },
+    /// A segment starts before the previous one ends.
     #[error("{path}:{line}: segment {label:?} starts at {start_s} s, before the previous segment ends at {prev_end_s} s (segments must be sorted and must not overlap)")]
     Overlap {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The label as written in the file.
         label: String,
+        /// Start time in seconds.
         start_s: f64,
+        /// End of the previous segment in seconds.
         prev_end_s: f64,
     },
+    /// A TextGrid has no tier of the name asked for (or no interval tier).
     #[error("{path}: no tier named {tier:?} (tiers: {available})")]
     NoTier {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The tier asked for.
         tier: String,
+        /// The tiers the file has.
         available: String,
     },
+    /// The file has no segments.
     #[error("{path}: no segments")]
-    Empty { path: String },
+    Empty {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// The file's extension is not a label format.
     #[error("{path}: unknown label file type (expected .lab, .mlf, .TextGrid, .csv or .json)")]
-    UnknownFormat { path: String },
+    UnknownFormat {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// The bytes are neither UTF-8 nor UTF-16.
     #[error("{path}: {message}")]
-    Encoding { path: String, message: String },
+    Encoding {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
 }

@@ -39,7 +39,9 @@ impl Default for LabelOptions {
 pub struct PhoneMapping {
     /// Name of the table in error messages (its path).
     pub name: String,
+    /// Symbol ↦ phones.
     pub table: HashMap<String, Vec<Phone>>,
+    /// Whether symbols absent from the table are read as ARPAbet.
     pub fallback_arpabet: bool,
 }
 

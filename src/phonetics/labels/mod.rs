@@ -1,7 +1,7 @@
 //! Alignment files: reading and writing by extension (`.lab`/`.rec` and `.mlf` in [`htk`],
 //! `.TextGrid` in [`textgrid`], `.csv` in [`csv`], `.json` in [`json`]). Every format reads
 //! its intervals and leaves the rest to the files below it: [`segments`] turns intervals into
-//! an alignment, [`mapping`] turns labels into phones, [`text`] decodes the bytes, [`error`]
+//! an alignment, [`mapping`] turns labels into phones, [`text`] decodes the bytes, `error`
 //! says what went wrong. A format never uses this dispatch or another format.
 
 pub mod csv;
@@ -26,10 +26,15 @@ use std::path::Path;
 /// The label formats, chosen by file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LabelFormat {
+    /// HTK `.lab` (and `.rec`).
     Lab,
+    /// HTK master label file `.mlf`.
     Mlf,
+    /// Praat `.TextGrid`, long or short format.
     TextGrid,
+    /// `start_s,end_s,phone` rows.
     Csv,
+    /// `{"segments": […], "words": […]}`.
     Json,
 }
 

@@ -15,8 +15,11 @@ pub const TIME_TOLERANCE_S: f64 = 1e-6;
 /// One interval as read from a file, before mapping and checking.
 #[derive(Clone, Debug)]
 pub struct RawSegment {
+    /// The label as written.
     pub label: String,
+    /// Start in seconds.
     pub start_s: f64,
+    /// End in seconds.
     pub end_s: f64,
     /// Line of the file it came from (1-based).
     pub line: usize,

@@ -13,10 +13,15 @@ use crate::phonetics::{Alignment, Phone, Segment};
 /// One tier of a TextGrid: intervals `(text, xmin, xmax, line)`, or points for a TextTier.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tier {
+    /// The tier's name.
     pub name: String,
+    /// Whether it is an IntervalTier (else a TextTier of points).
     pub is_interval: bool,
+    /// Start of the tier, seconds.
     pub xmin: f64,
+    /// End of the tier, seconds.
     pub xmax: f64,
+    /// Intervals `(text, xmin, xmax, line)`; a point has xmin = xmax.
     pub items: Vec<(String, f64, f64, usize)>,
 }
 
