@@ -97,7 +97,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                 "alignment_end_s": alignment.end_s(),
                 "phones": alignment.segments.len(),
                 "generator": generator.to_string(),
-                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "outputs": super::path_strings(&outputs),
                 "elapsed_s": elapsed_s,
             })
         );
@@ -109,11 +109,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                 .map(|s| format!(", audio {s:.2} s"))
                 .unwrap_or_default(),
             alignment.segments.len(),
-            outputs
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
+            super::path_strings(&outputs).join(", ")
         );
     }
     Ok(())

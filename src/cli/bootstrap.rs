@@ -75,10 +75,7 @@ fn read_labelled(dir: &Path) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
 
 pub fn run(a: BootstrapArgs) -> Result<()> {
     mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
-    let mut video = read_frames(&a.video)?;
-    if mouthpiece::media::video_kind(&a.video) == mouthpiece::media::VideoKind::Folder {
-        video.fps = a.fps;
-    }
+    let video = read_frames(&a.video, a.fps)?;
     let labelled = read_labelled(&a.labelled)?;
     let opts = BootstrapOptions {
         rounds: a.rounds,

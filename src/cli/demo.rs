@@ -251,7 +251,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
                 "combined_modes": info.combined_modes, "pixels": info.pixels,
                 "reconstruction_psnr_db": recon_psnr, "reconstruction_mouth_psnr_db": recon_mouth_psnr,
                 "say_frames": n, "say_s": say_s, "codec_rows": rows, "train_s": train_aam_s + train_speech_s, "total_s": total_s,
-                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "outputs": super::path_strings(&outputs),
             })
         );
     } else {

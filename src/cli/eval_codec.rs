@@ -208,7 +208,7 @@ pub fn run(args: EvalCodecArgs) -> Result<()> {
             "rows": rows,
             "phone_models": phone_source,
             "observer": observer.map(|m| m.to_string()),
-            "outputs": written.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "outputs": super::path_strings(&written),
         });
         println!("{v}");
     } else {

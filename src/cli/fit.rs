@@ -84,13 +84,14 @@ pub fn read_init(path: &Path) -> Result<Vec<Shape>> {
     Ok(vec![s])
 }
 
-/// Reads the frames of a folder, `.y4m` or video file, naming it in the error.
-pub fn read_frames(path: &Path) -> Result<mouthpiece::media::Video> {
+/// Reads the frames of a folder (at `folder_fps`), `.y4m` or video file, naming it in the
+/// error.
+pub fn read_frames(path: &Path, folder_fps: f64) -> Result<mouthpiece::media::Video> {
     if path.is_dir() && list_images(path).map(|v| v.is_empty()).unwrap_or(true) {
         bail!("{}: no PNG or JPEG frames in this folder", path.display());
     }
-    let v =
-        read_video(path, 25.0).with_context(|| format!("reading the video {}", path.display()))?;
+    let v = read_video(path, folder_fps)
+        .with_context(|| format!("reading the video {}", path.display()))?;
     if v.frames.is_empty() {
         bail!("{}: the video has no frames", path.display());
     }
@@ -100,7 +101,7 @@ pub fn read_frames(path: &Path) -> Result<mouthpiece::media::Video> {
 pub fn run(a: FitArgs) -> Result<()> {
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
-    let video = read_frames(&a.images)?;
+    let video = read_frames(&a.images, 25.0)?;
     let init = a.init.as_deref().map(read_init).transpose()?;
     if let Some(i) = &init {
         if i.len() > 1 && i.len() != video.frames.len() {

@@ -124,6 +124,11 @@ impl Progress {
     }
 }
 
+/// The paths as text, for `--json` lists and for messages (joined with ", ").
+pub fn path_strings(paths: &[PathBuf]) -> Vec<String> {
+    paths.iter().map(|p| p.display().to_string()).collect()
+}
+
 /// How every command reads a label file: `--tier` and `--map`.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct LabelFlags {

@@ -84,7 +84,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let v = serde_json::json!({
             "frames": n,
             "sentences": tracks.len(),
-            "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "outputs": super::path_strings(&outputs),
         });
         println!("{v}");
     } else {

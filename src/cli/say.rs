@@ -122,7 +122,7 @@ pub fn run(a: SayArgs) -> Result<()> {
                 "generator": generator.to_string(),
                 "letter_to_sound_words": g2p_words,
                 "audio": audio.is_some(),
-                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "outputs": super::path_strings(&outputs),
                 "elapsed_s": elapsed_s,
             })
         );
@@ -134,11 +134,7 @@ pub fn run(a: SayArgs) -> Result<()> {
             "{n_frames} frames ({:.2} s, {} phones, {generator}) in {elapsed_s:.2} s -> {}",
             alignment.duration_s(),
             alignment.segments.len(),
-            outputs
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
+            super::path_strings(&outputs).join(", ")
         );
     }
     Ok(())

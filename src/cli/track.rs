@@ -58,10 +58,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
     mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
-    let mut video = read_frames(&a.video)?;
-    if video_kind(&a.video) == VideoKind::Folder {
-        video.fps = a.fps;
-    }
+    let video = read_frames(&a.video, a.fps)?;
     let alignment = a
         .labels
         .as_ref()
