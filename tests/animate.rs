@@ -5,9 +5,9 @@ mod toy_talker;
 
 use mouthpiece::animate::talking_head::linear_gap;
 use mouthpiece::animate::{
-    evaluate, generate, AnimateError, EvalRow, EvalSentence, Generator, PhoneModelOptions,
-    PhoneModels, TrainExample,
+    generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample,
 };
+use mouthpiece::eval::synthesis::{self, evaluate, EvalRow, EvalSentence};
 use mouthpiece::geometry::landmarks::inner_lip_aperture_px;
 use mouthpiece::{Alignment, Phone, Segment};
 use nalgebra::DVector;
@@ -45,7 +45,7 @@ fn held_out_eval(m: &PhoneModels, render: bool) -> Vec<EvalRow> {
             truth_c: c,
         })
         .collect();
-    let renderer: &evaluate::RenderFn = &toy_talker::render;
+    let renderer: &synthesis::RenderFn = &toy_talker::render;
     evaluate(
         m,
         &sentences,
@@ -133,7 +133,7 @@ fn bilabial_metric_is_the_worst_of_the_per_segment_minima() {
     let ap = vec![vec![
         5.0, 5.0, 5.0, 3.0, 0.5, 2.0, 6.0, 6.0, 6.0, 4.0, 1.5, 0.2,
     ]];
-    let worst = mouthpiece::animate::evaluate::bilabial_max_aperture_px(&[&a], &ap, FPS);
+    let worst = synthesis::bilabial_max_aperture_px(&[&a], &ap, FPS);
     assert_eq!(worst, 0.5);
 }
 
@@ -239,14 +239,16 @@ fn mlpg_trajectory_is_smoother_than_steps() {
 #[test]
 fn models_are_context_dependent_and_summarised() {
     let s = models().summary();
-    let clusters = s["clusters"].as_u64().unwrap();
-    let contexts = s["contexts_seen"].as_u64().unwrap();
-    assert!(clusters > 3 * 20, "{s}");
-    assert!(clusters < contexts, "{s}");
-    assert_eq!(s["n_modes"], N_MODES);
+    let (clusters, contexts) = (s.clusters as u64, s.contexts_seen);
+    assert!(clusters > 3 * 20, "{s:?}");
+    assert!(clusters < contexts, "{s:?}");
+    assert_eq!(s.n_modes, N_MODES);
     // The one phone the corpus never has backs off to its nearest neighbour by features.
-    assert_eq!(s["middle_state_backoff"], serde_json::json!({ "zh": "sh" }));
-    assert_eq!(s["states"], 3);
+    assert_eq!(
+        s.middle_state_backoff,
+        std::collections::BTreeMap::from([("zh".to_string(), "sh".to_string())])
+    );
+    assert_eq!(s.states, 3);
     // Clustering by context pays on held-out sentences: the same data with no splits allowed
     // (one Gaussian per phone and state: monophones) generates worse trajectories.
     let (corpus, _) = train_set();
@@ -259,7 +261,7 @@ fn models_are_context_dependent_and_summarised() {
         ..PhoneModelOptions::default()
     };
     let mono = PhoneModels::train(&ex, FPS, &mono_opts).unwrap();
-    assert_eq!(mono.summary()["clusters"], mono.summary()["trees"]);
+    assert_eq!(mono.summary().clusters, mono.summary().trees);
     let mono_rows = held_out_eval(&mono, false);
     let (tri, mono_mlpg) = (row("mlpg").rmse_c, mono_rows[0].rmse_c);
     assert!(
@@ -288,7 +290,8 @@ fn bad_training_input_gives_clear_errors() {
     ));
     let empty = Alignment::default();
     let err = PhoneModels::train(&[TrainExample::new(&empty, c)], FPS, &opts).unwrap_err();
-    assert!(err.to_string().contains("alignment is empty"), "{err}");
+    let msg = mouthpiece::error_chain(&err);
+    assert!(msg.contains("alignment is empty"), "{msg}");
     let short = &c[..c.len() / 2];
     let err = PhoneModels::train(&[TrainExample::new(a, short)], FPS, &opts).unwrap_err();
     assert!(
@@ -327,10 +330,12 @@ fn bad_training_input_gives_clear_errors() {
 fn bad_generation_input_gives_clear_errors() {
     let m = models();
     let err = generate(m, &Alignment::default(), FPS, 10, Generator::Mlpg).unwrap_err();
-    assert!(err.to_string().contains("empty"), "{err}");
+    let msg = mouthpiece::error_chain(&err);
+    assert!(msg.contains("empty"), "{msg}");
     let gap = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.1), seg(Phone::B, 0.2, 0.3)]);
     let err = generate(m, &gap, FPS, 8, Generator::Mlpg).unwrap_err();
-    assert!(err.to_string().contains("segment 1"), "{err}");
+    let msg = mouthpiece::error_chain(&err);
+    assert!(msg.contains("segment 1"), "{msg}");
     let ok = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.3)]);
     assert!(matches!(
         generate(m, &ok, f64::NAN, 8, Generator::Steps),
@@ -358,7 +363,7 @@ fn toy_talker_closes_its_lips_in_bilabials() {
         &mut rng,
     );
     let c = toy_talker::speak(&a, &mut rng);
-    let frames = mouthpiece::animate::evaluate::bilabial_frames(&a, FPS, c.len());
+    let frames = synthesis::bilabial_frames(&a, FPS, c.len());
     let min = frames[0]
         .iter()
         .map(|&k| inner_lip_aperture_px(&toy_talker::shape_of(&c[k])))
@@ -464,11 +469,8 @@ fn the_closure_geometry_shuts_every_bilabial_and_keeps_mlpg_ahead() {
     }
     // The closure targets were learnt from the apertures, and travel with the section.
     let summary = m.summary();
-    assert!(
-        summary["closure_tokens"]["b"].as_u64().unwrap() > 10,
-        "{summary}"
-    );
-    assert_eq!(summary["closure_geometry"], true);
+    assert!(summary.closure_tokens["b"] > 10, "{summary:?}");
+    assert!(summary.closure_geometry);
     let bytes = m.write_section();
     assert_eq!(&PhoneModels::read_section(&bytes).unwrap(), m);
 }

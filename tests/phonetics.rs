@@ -59,11 +59,11 @@ fn bobby_reads_with_pt_split_into_p_and_t_and_the_leading_gap_as_silence() {
 
 #[test]
 fn bobby_without_a_mapping_names_the_file_line_and_label_pt() {
-    let e = read_labels(
-        &data("real-speech/bobby_phones.TextGrid"),
-        &LabelOptions::default(),
-    )
-    .unwrap_err();
+    let plain = LabelOptions {
+        tier: None,
+        mapping: None,
+    };
+    let e = read_labels(&data("real-speech/bobby_phones.TextGrid"), &plain).unwrap_err();
     let msg = e.to_string();
     assert!(
         matches!(e, LabelError::UnknownLabel { line: 46, .. }),
@@ -621,4 +621,31 @@ fn damaged_label_files_give_errors_not_panics() {
             }
         }
     }
+}
+
+#[test]
+fn json_word_spans_survive_merged_silences() {
+    let text = r#"{"segments": [
+        {"phone": "sil", "start_s": 0.0, "end_s": 0.2},
+        {"phone": "sil", "start_s": 0.2, "end_s": 0.3},
+        {"phone": "b", "start_s": 0.3, "end_s": 0.4},
+        {"phone": "oy", "start_s": 0.4, "end_s": 0.6},
+        {"phone": "sil", "start_s": 0.6, "end_s": 0.8}],
+      "words": [{"text": "boy", "first_segment": 2, "end_segment": 4}]}"#;
+    let a = parse_labels(
+        text.as_bytes(),
+        LabelFormat::Json,
+        "boy.json",
+        &LabelOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(a.phones(), [Phone::Sil, Phone::B, Phone::Oy, Phone::Sil]);
+    assert_eq!(
+        a.words,
+        [mouthpiece::phonetics::WordSpan {
+            text: "boy".into(),
+            first_segment: 1,
+            end_segment: 3,
+        }]
+    );
 }

@@ -2,22 +2,26 @@
 //! duration model, loaded from and saved to one model file; and the training step that
 //! makes the speech part from a corpus with alignments (frames projected into the model).
 
+use super::phone_models::PhoneModelSummary;
 use super::{generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample};
+use crate::container::Container;
 use crate::corpus::{CorpusSource, Split};
-use crate::model::file::Container;
+use crate::geometry::landmarks::apertures_px;
 use crate::model::params::FrameParams;
 use crate::model::AppearanceModel;
 use crate::phonetics::duration::SECTION as DURATION_SECTION;
 use crate::phonetics::{Alignment, DurationModel, Frontend, Utterance};
 use nalgebra::DVector;
-use rayon::prelude::*;
 use std::path::Path;
 
 /// The appearance model with the speech models trained on it.
 #[derive(Clone, Debug)]
 pub struct TalkingHead {
+    /// The appearance model.
     pub model: AppearanceModel,
+    /// The phone models trained on it.
     pub phones: PhoneModels,
+    /// The duration model.
     pub durations: DurationModel,
 }
 
@@ -25,10 +29,15 @@ pub struct TalkingHead {
 /// the inner-lip aperture of the corpus's own landmarks (before projection) per frame.
 #[derive(Clone, Debug)]
 pub struct ProjectedSentence {
+    /// The sentence's id in the corpus.
     pub id: String,
+    /// The sentence's text, when known.
     pub text: Option<String>,
+    /// The phones with their times.
     pub alignment: Alignment,
+    /// c of every frame, projected into the model.
     pub c: Vec<DVector<f64>>,
+    /// The inner-lip aperture of the corpus's own landmarks at every frame, pixels.
     pub landmark_aperture_px: Vec<f64>,
     /// Frames flagged in the corpus (failed fits), sorted: the phone models skip them.
     pub flagged_frames: Vec<usize>,
@@ -39,31 +48,20 @@ pub struct ProjectedSentence {
 pub struct SpeechTrainReport {
     /// Train sentences with an alignment, and the frames projected from them.
     pub sentences: usize,
+    /// Frames projected from those sentences.
     pub frames: usize,
     /// Sentences the duration model learnt from, and skipped (phones not matching the text).
     pub duration_sentences: usize,
+    /// Train sentences the duration model skipped (their phones do not match their text).
     pub duration_skipped: usize,
     /// The phone models' own summary (trees, clusters, backoff).
-    pub phone_models: serde_json::Value,
-}
-
-fn model_error(path: &str, e: impl std::fmt::Display) -> AnimateError {
-    let message = e.to_string();
-    // File errors already start with the path; do not say it twice.
-    let message = match message.strip_prefix(&format!("{path}: ")) {
-        Some(rest) => rest.to_string(),
-        None => message,
-    };
-    AnimateError::Model {
-        path: path.to_string(),
-        message,
-    }
+    pub phone_models: PhoneModelSummary,
 }
 
 impl TalkingHead {
     /// Reads the three models from a container; `path` names it in errors.
-    pub fn from_container(c: &Container, path: &str) -> Result<Self, AnimateError> {
-        let model = AppearanceModel::from_container(c, path).map_err(|e| model_error(path, e))?;
+    pub(crate) fn from_container(c: &Container, path: &str) -> Result<Self, AnimateError> {
+        let model = AppearanceModel::from_container(c, path)?;
         let Some(ph) = c.get(super::phone_models::SECTION_TAG) else {
             return Err(AnimateError::NoPhoneModels {
                 path: path.to_string(),
@@ -71,14 +69,11 @@ impl TalkingHead {
         };
         let phones = PhoneModels::read_section(ph)?;
         if phones.n_modes() != model.n_modes() {
-            return Err(model_error(
-                path,
-                format!(
-                    "the phone models describe {} modes but the appearance model has {} (the file mixes two trainings; retrain)",
-                    phones.n_modes(),
-                    model.n_modes()
-                ),
-            ));
+            return Err(AnimateError::ModeMismatch {
+                path: path.to_string(),
+                phones: phones.n_modes(),
+                model: model.n_modes(),
+            });
         }
         let durations = match c.get(DURATION_SECTION) {
             Some(b) => DurationModel::read_section(b)?,
@@ -95,7 +90,7 @@ impl TalkingHead {
     /// corpus that has alignments).
     pub fn load(path: &Path) -> Result<Self, AnimateError> {
         let name = path.display().to_string();
-        let c = Container::load(path).map_err(|e| model_error(&name, e))?;
+        let c = Container::load(path)?;
         Self::from_container(&c, &name)
     }
 
@@ -113,8 +108,7 @@ impl TalkingHead {
     pub fn save(&self, path: &Path) -> Result<(), AnimateError> {
         let mut c = Container::new();
         self.write_sections(&mut c);
-        c.save(path)
-            .map_err(|e| model_error(&path.display().to_string(), e))
+        Ok(c.save(path)?)
     }
 
     /// The frame rate of the models.
@@ -151,9 +145,7 @@ impl TalkingHead {
                 "speaking rate {rate} (expected a positive number; 1 is normal, 2 twice as fast)"
             )));
         }
-        let utt = fe
-            .phones(text)
-            .map_err(|e| AnimateError::Text(e.to_string()))?;
+        let utt = fe.phones(text)?;
         let a = self.durations.alignment(&utt, rate, self.fps());
         Ok((a, utt))
     }
@@ -168,32 +160,22 @@ pub fn project_sentences(
 ) -> Result<Vec<ProjectedSentence>, AnimateError> {
     let mut out = Vec::new();
     for i in corpus.split_indices(split) {
-        let s = corpus
-            .load(i)
-            .map_err(|e| AnimateError::Corpus(e.to_string()))?;
+        let s = corpus.load(i)?;
         let Some(alignment) = s.alignment else {
             continue;
         };
-        if s.frames.len() != s.shapes.len() {
-            return Err(AnimateError::Corpus(format!(
-                "sentence {:?}: {} frames but {} landmark shapes",
-                s.info.id,
-                s.frames.len(),
-                s.shapes.len()
-            )));
-        }
-        let c: Vec<DVector<f64>> = s
+        let c: Vec<DVector<f64>> = model
+            .project_sequence(&s.info.id, &s.frames, &s.shapes)?
             .frames
-            .par_iter()
-            .zip(s.shapes.par_iter())
-            .map(|(img, shape)| model.project(img, shape).c)
+            .into_iter()
+            .map(|f| f.c)
             .collect();
         out.push(ProjectedSentence {
             id: s.info.id,
             text: s.info.text,
             alignment,
             c,
-            landmark_aperture_px: crate::eval::metrics::apertures_px(&s.shapes),
+            landmark_aperture_px: apertures_px(&s.shapes),
             flagged_frames: {
                 let mut f = s.info.flagged_frames;
                 f.sort_unstable();
@@ -212,13 +194,11 @@ pub fn closure_geometry(model: &AppearanceModel) -> (Vec<f64>, f64) {
     linear_gap(&|c| model.shape_of(c, &pose), model.mode_sd())
 }
 
-/// The signed inner-lip gap ([`inner_lip_gap_px`]) of `shape_of(c)` linearised at c = 0: its
+/// The signed inner-lip gap (`geometry::landmarks::inner_lip_gap_px`) of `shape_of(c)` linearised at c = 0: its
 /// gradient by central differences of `steps[d]` along each mode `d` (one standard deviation
 /// is a good step), and its value at 0. The gap is linear in the landmarks but for the small
 /// turn of the mouth's axis, so for a linear shape model this is close to exact over the
 /// model's range.
-///
-/// [`inner_lip_gap_px`]: crate::geometry::landmarks::inner_lip_gap_px
 pub fn linear_gap(
     shape_of: &dyn Fn(&DVector<f64>) -> crate::geometry::Shape,
     steps: &[f64],
@@ -241,7 +221,7 @@ pub fn linear_gap(
 
 /// Phone models for `model` from sentences projected into it ([`project_sentences`]) at
 /// `fps`: closure targets from the landmarks' apertures, closure geometry from `model`.
-pub fn train_phone_models(
+pub(crate) fn train_phone_models(
     model: &AppearanceModel,
     sentences: &[ProjectedSentence],
     fps: f64,
@@ -260,6 +240,21 @@ pub fn train_phone_models(
     let (gradient, gap_at_zero) = closure_geometry(model);
     phones.set_closure_geometry(gradient, gap_at_zero)?;
     Ok(phones)
+}
+
+/// Phone models for `model` from the train sentences of `corpus` that have an alignment (as
+/// [`train_speech`] trains them), for a model file without phone models. Errors when no train
+/// sentence has an alignment.
+pub fn train_phone_models_from(
+    model: &AppearanceModel,
+    corpus: &dyn CorpusSource,
+    opts: &PhoneModelOptions,
+) -> Result<PhoneModels, AnimateError> {
+    let train = project_sentences(model, corpus, Split::Train)?;
+    if train.is_empty() {
+        return Err(AnimateError::NoAlignedSentences);
+    }
+    train_phone_models(model, &train, model.frame_rate(), opts)
 }
 
 /// Trains the phone models (on the projected train frames) and the duration model (on the

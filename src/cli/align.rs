@@ -298,14 +298,8 @@ pub fn adapt_to_corpus(
     if train.is_empty() {
         return Ok(None);
     }
-    let bar = super::progress_bar(train.len() * opts.passes, "adapting to the voice");
-    let r = adapt_to_talker(base, &train, opts, &|done, _| {
-        if let Some(b) = &bar {
-            b.set_position(done as u64);
-        }
-    })?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let bar = super::Progress::new("adapting to the voice", train.len() * opts.passes, false);
+    let r = adapt_to_talker(base, &train, opts, &|done, total| bar.set(done, total))?;
+    bar.finish();
     Ok(Some(r))
 }

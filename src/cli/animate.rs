@@ -138,7 +138,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                 "phones": alignment.segments.len(),
                 "generator": generator.to_string(),
                 "alignment_confidence": confidence,
-                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "outputs": super::path_strings(&outputs),
                 "elapsed_s": elapsed_s,
             })
         );
@@ -150,11 +150,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                 .map(|s| format!(", audio {s:.2} s"))
                 .unwrap_or_default(),
             alignment.segments.len(),
-            outputs
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
+            super::path_strings(&outputs).join(", ")
         );
     }
     Ok(())

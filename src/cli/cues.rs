@@ -79,7 +79,7 @@ pub fn phones_of(
     fe: &mouthpiece::phonetics::Frontend,
     model: mouthpiece::speech::AcousticModel,
     labels: &super::LabelFlags,
-    progress: &super::Progress,
+    progress: &super::Reporter,
 ) -> Result<(Alignment, f64, PhoneSource)> {
     if is_alignment(input) {
         let al = read_labels(input, &labels.options()?)?;

@@ -4,18 +4,16 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use mouthpiece::animate::{train_speech, Generator, PhoneModelOptions};
-use mouthpiece::codec::evaluate::{rate_quality, RateOptions};
 use mouthpiece::corpus::synth::{voice, BuiltinCorpus, TalkerConfig, PAPER_TEST_SENTENCE};
 use mouthpiece::corpus::{CorpusSource, Split};
-use mouthpiece::eval::contact_sheet::{write_contact_sheet, SheetCell};
+use mouthpiece::eval::codec::{rate_quality, RateOptions};
+use mouthpiece::eval::contact_sheet::write_phone_sheet;
 use mouthpiece::eval::metrics;
 use mouthpiece::media;
 use mouthpiece::model::{AppearanceModel, TrainOptions};
-use mouthpiece::phonetics::{Alignment, Frontend};
+use mouthpiece::phonetics::Frontend;
 use rayon::prelude::*;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -51,18 +49,6 @@ fn step(json: bool, msg: &str) {
     }
 }
 
-fn progress(len: usize, what: &str) -> Option<ProgressBar> {
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let b = ProgressBar::new(len as u64);
-    b.set_style(
-        ProgressStyle::with_template(&format!("    {what} {{bar:40}} {{pos}}/{{len}}"))
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    Some(b)
-}
-
 /// Writes a video, printing the ffmpeg fallback note; returns the paths.
 fn write(
     out: &Path,
@@ -76,44 +62,6 @@ fn write(
         eprintln!("    note: {why}");
     }
     Ok(w.paths)
-}
-
-/// A contact sheet of the frames at the middle of each phone (silences left out), cropped to
-/// the face (the landmark box of `face`, grown by a tenth).
-fn phone_sheet(
-    path: &Path,
-    frames: &[image::RgbImage],
-    face: &mouthpiece::Shape,
-    alignment: &Alignment,
-    fps: f64,
-) -> Result<()> {
-    let (x0, y0, x1, y1) = face.bounds();
-    let m = 0.1 * (x1 - x0);
-    let (w, h) = frames.first().map_or((1, 1), |f| f.dimensions());
-    let cx = (x0 - m).clamp(0.0, w as f64 - 1.0) as u32;
-    let cy = (y0 - m).clamp(0.0, h as f64 - 1.0) as u32;
-    let cw = ((x1 + m).min(w as f64) as u32).saturating_sub(cx).max(1);
-    let ch = ((y1 + m).min(h as f64) as u32).saturating_sub(cy).max(1);
-    let crops: Vec<image::RgbImage> = frames
-        .iter()
-        .map(|f| image::imageops::crop_imm(f, cx, cy, cw, ch).to_image())
-        .collect();
-    let frames = &crops;
-    let cells: Vec<SheetCell> = alignment
-        .segments
-        .iter()
-        .filter(|s| !s.phone.is_silence())
-        .filter_map(|s| {
-            let k = (s.mid_s() * fps).floor() as usize;
-            frames.get(k).map(|f| SheetCell {
-                frame: f,
-                caption: format!("{k} /{}/", s.phone),
-                shape: None,
-            })
-        })
-        .collect();
-    write_contact_sheet(path, &cells, 10, 120)
-        .with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn run(a: DemoArgs) -> Result<()> {
@@ -158,17 +106,11 @@ pub fn run(a: DemoArgs) -> Result<()> {
         sub_variance: 0.995,
         ..Default::default()
     };
-    let bar = progress(0, "sampling textures");
+    let bar = super::Progress::new("    sampling textures", 0, a.json);
     let t0 = std::time::Instant::now();
-    let model = AppearanceModel::train_with_progress(&corpus, &opts, &|done, total| {
-        if let Some(b) = &bar {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
-        }
-    })?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let model =
+        AppearanceModel::train_with_progress(&corpus, &opts, &|done, total| bar.set(done, total))?;
+    bar.finish();
     let info = model.info();
     let train_aam_s = t0.elapsed().as_secs_f64();
     if !a.json {
@@ -258,7 +200,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
     )?);
     let sheet = a.out.join("campfire-sheet.png");
     let face = head.model.shape_of(&spoken[0].c, &spoken[0].pose);
-    phone_sheet(&sheet, &spoken_frames, &face, &alignment, fps)?;
+    write_phone_sheet(&sheet, &spoken_frames, &face, &alignment, fps)
+        .with_context(|| format!("writing {}", sheet.display()))?;
     outputs.push(sheet);
     mouthpiece::phonetics::write_labels(&a.out.join("campfire.lab"), &alignment)?;
     outputs.push(a.out.join("campfire.lab"));
@@ -308,7 +251,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
                 "combined_modes": info.combined_modes, "pixels": info.pixels,
                 "reconstruction_psnr_db": recon_psnr, "reconstruction_mouth_psnr_db": recon_mouth_psnr,
                 "say_frames": n, "say_s": say_s, "codec_rows": rows, "train_s": train_aam_s + train_speech_s, "total_s": total_s,
-                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "outputs": super::path_strings(&outputs),
             })
         );
     } else {

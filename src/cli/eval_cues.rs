@@ -39,7 +39,7 @@ pub fn run(a: EvalCuesArgs) -> Result<()> {
     let duration_cs = (duration_s * 100.0 + 1e-6).floor() as u32;
     let reference = rhubarb_reference(&hand, duration_cs, &shapes);
     let fe = mouthpiece::phonetics::Frontend::builtin();
-    let none = super::Progress::none();
+    let none = super::Reporter::none();
     let mut rows = vec![(
         "reference alignment",
         super::cues::cues_of(&hand, duration_s, &shapes),

@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
-pub use progress::{Progress, ProgressFlags};
+pub use progress::{ProgressFlags, Reporter};
 
 pub mod align;
 mod animate;
@@ -100,7 +100,46 @@ pub enum Command {
     Bootstrap(bootstrap::BootstrapArgs),
 }
 
-/// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
+/// A progress bar on stderr, `WHAT [bar] done/total`: drawn only on a terminal and when the
+/// command is not printing JSON; otherwise every call does nothing.
+pub struct Progress(Option<indicatif::ProgressBar>);
+
+impl Progress {
+    /// A bar for `len` steps (0 when the total is not known yet: [`set`](Self::set) gives it).
+    pub fn new(what: &str, len: usize, quiet: bool) -> Progress {
+        use std::io::IsTerminal;
+        if quiet || !std::io::stderr().is_terminal() {
+            return Progress(None);
+        }
+        let b = indicatif::ProgressBar::new(len as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}}"))
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Progress(Some(b))
+    }
+
+    /// `done` of `total` steps.
+    pub fn set(&self, done: usize, total: usize) {
+        if let Some(b) = &self.0 {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        }
+    }
+
+    /// Removes the bar.
+    pub fn finish(&self) {
+        if let Some(b) = &self.0 {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// The paths as text, for `--json` lists and for messages (joined with ", ").
+pub fn path_strings(paths: &[PathBuf]) -> Vec<String> {
+    paths.iter().map(|p| p.display().to_string()).collect()
+}
+
 /// How every command reads a label file: `--tier` and `--map`.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct LabelFlags {
@@ -115,34 +154,22 @@ pub struct LabelFlags {
 }
 
 impl LabelFlags {
-    /// The label options these flags ask for (the default mapping when no `--map`).
+    /// The label options these flags ask for (the phonetics stage's default mapping when no
+    /// `--map`, the one a corpus's alignments are read with).
     pub fn options(&self) -> anyhow::Result<mouthpiece::phonetics::LabelOptions> {
-        use mouthpiece::phonetics::PhoneMapping;
-        let mapping = match &self.map {
-            Some(p) => PhoneMapping::load(p)?,
-            None => PhoneMapping::arpabet_extra(),
-        };
-        Ok(mouthpiece::phonetics::LabelOptions {
+        use mouthpiece::phonetics::{LabelOptions, PhoneMapping};
+        let mut opts = LabelOptions {
             tier: self.tier.clone(),
-            mapping: Some(mapping),
-        })
+            ..LabelOptions::default()
+        };
+        if let Some(p) = &self.map {
+            opts.mapping = Some(PhoneMapping::load(p)?);
+        }
+        Ok(opts)
     }
 }
 
-/// A progress bar for `len` steps on a terminal (none when stderr is not one).
-pub fn progress_bar(len: usize, what: &str) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !std::io::stderr().is_terminal() {
-        return None;
-    }
-    let b = indicatif::ProgressBar::new(len as u64);
-    b.set_style(
-        indicatif::ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}}"))
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    Some(b)
-}
-
+/// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
 pub fn open_corpus(
     spec: &str,
     seed: u64,
@@ -164,7 +191,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             println!(
                 "model files: container version {}, phone models section version {}; face streams: version {}",
-                mouthpiece::model::file::FORMAT_VERSION,
+                mouthpiece::container::FORMAT_VERSION,
                 mouthpiece::animate::phone_models::SECTION_VERSION,
                 mouthpiece::codec::stream::VERSION
             );

@@ -26,7 +26,7 @@ enum Mode {
 }
 
 /// A command's progress reporter.
-pub struct Progress {
+pub struct Reporter {
     mode: Mode,
     bar: Option<indicatif::ProgressBar>,
     last: std::cell::Cell<f64>,
@@ -40,7 +40,7 @@ fn line(v: serde_json::Value) {
 
 impl ProgressFlags {
     /// Starts reporting for `command` on `file`.
-    pub fn start(&self, command: &str, file: &Path) -> Progress {
+    pub fn start(&self, command: &str, file: &Path) -> Reporter {
         let mode = match self.progress.as_str() {
             "json" => Mode::Json,
             "bar" => Mode::Bar,
@@ -64,7 +64,7 @@ impl ProgressFlags {
                 "file": file.display().to_string(),
             }));
         }
-        Progress {
+        Reporter {
             mode,
             bar,
             last: std::cell::Cell::new(-1.0),
@@ -72,10 +72,10 @@ impl ProgressFlags {
     }
 }
 
-impl Progress {
+impl Reporter {
     /// A reporter that says nothing.
-    pub fn none() -> Progress {
-        Progress {
+    pub fn none() -> Reporter {
+        Reporter {
             mode: Mode::None,
             bar: None,
             last: std::cell::Cell::new(-1.0),

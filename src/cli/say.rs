@@ -170,7 +170,7 @@ pub fn run(a: SayArgs) -> Result<()> {
                 "audio": audio.is_some(),
                 "voice": espeak_voice.as_ref().map_or("builtin".to_string(), |v| format!("espeak:{v}")),
                 "alignment_confidence": confidence,
-                "outputs": outputs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+                "outputs": super::path_strings(&outputs),
                 "elapsed_s": elapsed_s,
             })
         );
@@ -182,11 +182,7 @@ pub fn run(a: SayArgs) -> Result<()> {
             "{n_frames} frames ({:.2} s, {} phones, {generator}) in {elapsed_s:.2} s -> {}",
             alignment.duration_s(),
             alignment.segments.len(),
-            outputs
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
+            super::path_strings(&outputs).join(", ")
         );
     }
     Ok(())

@@ -8,7 +8,6 @@
 //! Appearance and pose are coded in separate payloads so their rates are reported apart.
 
 pub mod bits;
-pub mod evaluate;
 pub mod paper;
 pub mod phones;
 pub mod pose;
@@ -37,9 +36,15 @@ pub enum Mode {
     Paper2,
     /// Reverse water-filling step, AR(2) prediction, adaptive range coding, at a target rate
     /// for the appearance parameters in kbit/s.
-    Rd { kbps: f64 },
+    Rd {
+        /// Target rate of the appearance parameters in kbit/s.
+        kbps: f64,
+    },
     /// Phones and durations only (optionally with a coarse residual); see [`encode_phones`].
-    Phones { residual: bool },
+    Phones {
+        /// Whether a coarse residual track is sent too.
+        residual: bool,
+    },
 }
 
 impl Mode {
@@ -112,22 +117,30 @@ impl FromStr for Mode {
 /// fingerprint (so a stream is never decoded with another model) and the frame rate.
 #[derive(Clone, Copy, Debug)]
 pub struct CodecContext<'a> {
+    /// Standard deviation of each c over the model's training set.
     pub mode_sd: &'a [f64],
+    /// The model's fingerprint ([`AppearanceModel::fingerprint`](crate::model::AppearanceModel::fingerprint)).
     pub fingerprint: u64,
+    /// Frames per second.
     pub fps: f64,
 }
 
 /// Sizes of a stream, split into what the paper counts (appearance) and the rest.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StreamStats {
+    /// Frames in the stream.
     pub frames: usize,
+    /// Frames per second.
     pub fps: f64,
     /// Whole stream, header and CRC included.
     pub bits: u64,
+    /// Bits of the appearance payload (what the paper counts).
     pub appearance_bits: u64,
+    /// Bits of the pose payload.
     pub pose_bits: u64,
     /// Header, settings, payload lengths and CRC.
     pub header_bits: u64,
+    /// The mode's name ([`Mode::name`]).
     pub mode: String,
 }
 
@@ -190,14 +203,18 @@ impl StreamStats {
 /// An encoded stream and its sizes.
 #[derive(Clone, Debug)]
 pub struct Encoded {
+    /// The stream's bytes.
     pub bytes: Vec<u8>,
+    /// The stream's sizes.
     pub stats: StreamStats,
 }
 
 /// A decoded stream.
 #[derive(Clone, Debug)]
 pub struct Decoded {
+    /// The decoded track.
     pub params: Params,
+    /// The stream's sizes.
     pub stats: StreamStats,
     /// The phones on the frame grid, for phone streams.
     pub alignment: Option<Alignment>,
@@ -211,59 +228,152 @@ pub enum CodecError {
     #[error(
         "not a mouthpiece face stream: starts with {found:02x?}, expected \"MPFS\" (4d 50 46 53)"
     )]
-    BadMagic { found: Vec<u8> },
+    /// The bytes do not start with the stream's magic number `MPFS`.
+    BadMagic {
+        /// The value found.
+        found: Vec<u8>,
+    },
+    /// The stream has another format version than this build reads.
     #[error("stream format version {found}, but this build reads version {expected}")]
-    Version { found: u16, expected: u16 },
+    Version {
+        /// The value found.
+        found: u16,
+        /// The value expected.
+        expected: u16,
+    },
     #[error(
         "stream truncated: {what} at byte {byte_offset} needs {needed} bytes, {available} left"
     )]
+    /// The stream ends inside a field.
     Truncated {
+        /// What was being read, or what is wrong.
         what: &'static str,
+        /// Byte offset in the stream.
         byte_offset: usize,
+        /// Bytes the field needs.
         needed: usize,
+        /// Bytes left in the stream.
         available: usize,
     },
+    /// The stream's CRC-32 does not match its bytes (damaged or cut).
     #[error("stream damaged or truncated: CRC-32 at byte {byte_offset} is {stored:08x} but the data gives {computed:08x}")]
     Checksum {
+        /// Byte offset in the stream.
         byte_offset: usize,
+        /// The CRC-32 stored in the stream.
         stored: u32,
+        /// The CRC-32 of the data.
         computed: u32,
     },
+    /// The stream was made with another model (fingerprints differ).
     #[error("stream was made with model {stream:016x}, not with this model ({model:016x})")]
-    WrongModel { stream: u64, model: u64 },
+    WrongModel {
+        /// What the stream says.
+        stream: u64,
+        /// What the model has.
+        model: u64,
+    },
+    /// The stream has another number of appearance parameters than the model.
     #[error("stream has t = {stream} appearance parameters but the model has {model}")]
-    ModeCount { stream: usize, model: usize },
+    ModeCount {
+        /// What the stream says.
+        stream: usize,
+        /// What the model has.
+        model: usize,
+    },
+    /// A header or settings field holds an impossible value.
     #[error("malformed stream at byte {byte_offset}: {what}")]
-    Malformed { what: String, byte_offset: usize },
+    Malformed {
+        /// What was being read, or what is wrong.
+        what: String,
+        /// Byte offset in the stream.
+        byte_offset: usize,
+    },
+    /// A payload does not decode (a bad code or too few bits) at some frame.
     #[error("malformed {payload} payload (starting at stream byte {byte_offset}) at frame {frame}: {what}")]
     Payload {
+        /// Which payload (appearance or pose).
         payload: &'static str,
+        /// Byte offset in the stream.
         byte_offset: usize,
+        /// The frame, counted from 0.
         frame: usize,
+        /// What was being read, or what is wrong.
         what: String,
     },
+    /// What was given to encode is not codable (the text says why).
     #[error("cannot encode: {0}")]
     Input(String),
+    /// The alignment given to the phone mode is malformed.
+    #[error("cannot encode: alignment")]
+    Alignment(#[source] crate::phonetics::AlignmentError),
+    /// A phone stream was decoded without a trajectory generator.
     #[error("a phone stream needs a trajectory generator to decode (use decode_with)")]
     NeedsRegenerator,
-    #[error("trajectory generator: {0}")]
-    Regenerator(String),
-    #[error(transparent)]
-    Corpus(#[from] crate::corpus::CorpusError),
+    /// A phone stream was decoded for a model file without phone models.
+    #[error("trajectory generator: {}", regen::NO_PHONE_MODELS)]
+    NoPhoneModels,
+    /// The trajectory generator failed; its error is the source.
+    #[error("trajectory generator")]
+    Regenerator(#[source] RegeneratorError),
+    /// The trajectory generator returned another number of frames than asked for.
+    #[error("trajectory generator: returned {found} frames, expected {expected}")]
+    RegeneratorFrames {
+        /// The value found.
+        found: usize,
+        /// The value expected.
+        expected: usize,
+    },
+    /// The trajectory generator returned a frame of another length than the model's t.
+    #[error("trajectory generator: frame {frame} has {found} parameters, expected {expected}")]
+    RegeneratorModes {
+        /// The frame, counted from 0.
+        frame: usize,
+        /// The value found.
+        found: usize,
+        /// The value expected.
+        expected: usize,
+    },
 }
 
-/// Turns a decoded alignment back into appearance parameters (the animate stage's trajectory
-/// generator, seen through a small trait so the codec does not depend on it).
+/// What a [`Regenerator`] fails with, kept whole as the source of
+/// [`CodecError::Regenerator`].
+pub type RegeneratorError = Box<dyn std::error::Error + Send + Sync>;
+
+/// Turns a decoded alignment back into appearance parameters: the animate stage's trajectory
+/// generator (`PhoneModels::regenerator`), seen through this small trait so the codec does
+/// not depend on it.
 pub trait Regenerator {
     /// One c vector (length t) for each of `n_frames` frames.
-    fn generate(&self, alignment: &Alignment, n_frames: usize)
-        -> Result<Vec<DVector<f64>>, String>;
+    fn generate(
+        &self,
+        alignment: &Alignment,
+        n_frames: usize,
+    ) -> Result<Vec<DVector<f64>>, RegeneratorError>;
+}
+
+/// A function from an alignment and a frame count to c(t) is a regenerator.
+impl<F, E> Regenerator for F
+where
+    F: Fn(&Alignment, usize) -> Result<Vec<DVector<f64>>, E>,
+    E: Into<RegeneratorError>,
+{
+    fn generate(
+        &self,
+        alignment: &Alignment,
+        n_frames: usize,
+    ) -> Result<Vec<DVector<f64>>, RegeneratorError> {
+        self(alignment, n_frames).map_err(Into::into)
+    }
 }
 
 /// A track as a dense row-major `n × t` array.
 pub struct Track {
+    /// Frames.
     pub n: usize,
+    /// Parameters a frame.
     pub t: usize,
+    /// The parameters, row-major: frame `k`'s are `c[k·t..(k+1)·t]`.
     pub c: Vec<f64>,
 }
 
@@ -296,7 +406,7 @@ fn check_context(ctx: &CodecContext) -> Result<(), CodecError> {
 }
 
 /// The dense form of a track, checked against the context (t, finite values, frame count).
-pub fn track_of(params: &Params, ctx: &CodecContext) -> Result<Track, CodecError> {
+pub(crate) fn track_of(params: &Params, ctx: &CodecContext) -> Result<Track, CodecError> {
     check_context(ctx)?;
     let t = ctx.mode_sd.len();
     let n = params.frames.len();

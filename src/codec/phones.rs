@@ -9,22 +9,26 @@ use super::stream::{ByteSink, ByteSource};
 use super::{pose, CodecContext, CodecError, Encoded, Regenerator};
 use crate::model::params::Params;
 use crate::phonetics::{Alignment, Phone, Segment};
+use nalgebra::DVector;
 
 /// Residual step in units of the largest mode s.d.: coarse, so only the first few modes of
 /// the residual are sent (reverse water-filling drops modes with sd_k < 0.29 · this · sd_1).
-pub const RESIDUAL_STEP_SD: f64 = 1.0;
+pub(crate) const RESIDUAL_STEP_SD: f64 = 1.0;
 
 /// Largest number of phones a stream may declare.
-pub const MAX_SEGMENTS: u32 = 1 << 20;
+pub(crate) const MAX_SEGMENTS: u32 = 1 << 20;
 
 /// The coded settings of a phone stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhoneSettings {
+    /// Number of phones.
     pub n_segments: u32,
+    /// The coarse residual's settings, when the stream has one.
     pub residual: Option<RdSettings>,
 }
 
 impl PhoneSettings {
+    /// Writes the settings into the stream header.
     pub fn write(&self, s: &mut ByteSink) {
         s.u32(self.n_segments);
         match &self.residual {
@@ -36,7 +40,11 @@ impl PhoneSettings {
         }
     }
 
-    pub fn read(r: &mut ByteSource, t: usize, frames: usize) -> Result<PhoneSettings, CodecError> {
+    pub(crate) fn read(
+        r: &mut ByteSource,
+        t: usize,
+        frames: usize,
+    ) -> Result<PhoneSettings, CodecError> {
         let n_segments = r.u32("number of phones")?;
         if n_segments == 0 || n_segments as usize > frames.max(1) || n_segments > MAX_SEGMENTS {
             return Err(r.bad(
@@ -68,14 +76,14 @@ fn class_of(p: Phone) -> usize {
 
 /// The end frame of each segment on the frame grid: every phone keeps at least one frame and
 /// the last ends at `n_frames`.
-pub fn frame_ends(
+pub(crate) fn frame_ends(
     alignment: &Alignment,
     fps: f64,
     n_frames: usize,
 ) -> Result<Vec<usize>, CodecError> {
     alignment
         .validate(0.5 / fps)
-        .map_err(|e| CodecError::Input(format!("alignment: {e}")))?;
+        .map_err(CodecError::Alignment)?;
     let m = alignment.segments.len();
     let start = (alignment.start_s() * fps).round().max(0.0) as usize;
     if start != 0 {
@@ -147,6 +155,7 @@ impl Models {
     }
 }
 
+/// Encodes `alignment` (and the residual track, when given) as a phone stream's appearance payload and settings.
 pub fn encode(
     alignment: &Alignment,
     residual: Option<&Params>,
@@ -215,6 +224,33 @@ pub fn encode(
     Ok(Encoded { bytes, stats })
 }
 
+/// `regen`'s c(t) for `alignment` (on the frame grid), checked to hold `n` frames of `t`
+/// parameters.
+pub(crate) fn regenerate(
+    regen: &dyn Regenerator,
+    alignment: &Alignment,
+    n: usize,
+    t: usize,
+) -> Result<Vec<DVector<f64>>, CodecError> {
+    let gen = regen
+        .generate(alignment, n)
+        .map_err(CodecError::Regenerator)?;
+    if gen.len() != n {
+        return Err(CodecError::RegeneratorFrames {
+            found: gen.len(),
+            expected: n,
+        });
+    }
+    if let Some((frame, v)) = gen.iter().enumerate().find(|(_, v)| v.len() != t) {
+        return Err(CodecError::RegeneratorModes {
+            frame,
+            found: v.len(),
+            expected: t,
+        });
+    }
+    Ok(gen)
+}
+
 /// Decodes the phone payload (and residual) and regenerates c(t).
 pub fn decode(
     payload: &[u8],
@@ -272,23 +308,9 @@ pub fn decode(
     };
     dec.check().map_err(|e| bad(n, e.to_string()))?;
     let alignment = build_alignment(&phones, &ends, fps);
-    let gen = regen
-        .generate(&alignment, n)
-        .map_err(CodecError::Regenerator)?;
-    if gen.len() != n {
-        return Err(CodecError::Regenerator(format!(
-            "returned {} frames, expected {n}",
-            gen.len()
-        )));
-    }
+    let gen = regenerate(regen, &alignment, n, t)?;
     let mut c = Vec::with_capacity(n * t);
-    for (k, v) in gen.iter().enumerate() {
-        if v.len() != t {
-            return Err(CodecError::Regenerator(format!(
-                "frame {k} has {} parameters, expected {t}",
-                v.len()
-            )));
-        }
+    for v in &gen {
         c.extend(v.iter());
     }
     if let Some(r) = residual {

@@ -8,30 +8,33 @@ use super::stream::{ByteSink, ByteSource};
 use super::CodecError;
 use crate::geometry::Pose;
 
-pub const ROTATION_STEP_RAD: f64 = 1.0 / 1024.0;
-pub const TRANSLATION_STEP_PX: f64 = 0.125;
-pub const SCALE_STEP_REL: f64 = 1.0 / 1024.0;
+pub(crate) const ROTATION_STEP_RAD: f64 = 1.0 / 1024.0;
+pub(crate) const TRANSLATION_STEP_PX: f64 = 0.125;
+pub(crate) const SCALE_STEP_REL: f64 = 1.0 / 1024.0;
 
 /// How the pose payload is coded.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PoseCoding {
+    /// Four 32-bit floats a frame.
     Raw,
     /// DPCM around the first frame's scale `scale_ref`.
     Dpcm {
+        /// The scale the DPCM of the log scale starts from.
         scale_ref: f32,
     },
     /// No pose sent: the decoder outputs the identity pose.
     Absent,
     /// As `Dpcm`, but each value is predicted by damped linear extrapolation of the last two
-    /// reconstructed poses ([`VELOCITY_GAIN`]): head motion is smooth at 25 Hz, so the
+    /// reconstructed poses (`VELOCITY_GAIN`): head motion is smooth at 25 Hz, so the
     /// velocity persists and the residual is smaller than the first difference.
     Dpcm2 {
+        /// The scale the DPCM of the log scale starts from.
         scale_ref: f32,
     },
 }
 
 /// Share of the last reconstructed velocity carried into the prediction of `Dpcm2`.
-pub const VELOCITY_GAIN: f64 = 0.75;
+pub(crate) const VELOCITY_GAIN: f64 = 0.75;
 
 fn predict(order2: bool, r1: &[f64; 4], r2: &[f64; 4]) -> [f64; 4] {
     if order2 {
@@ -43,7 +46,7 @@ fn predict(order2: bool, r1: &[f64; 4], r2: &[f64; 4]) -> [f64; 4] {
 
 impl PoseCoding {
     /// DPCM settings for a track (the scale must be positive and finite).
-    pub fn dpcm_for(poses: &[Pose]) -> Result<PoseCoding, CodecError> {
+    pub(crate) fn dpcm_for(poses: &[Pose]) -> Result<PoseCoding, CodecError> {
         check(poses)?;
         let s0 = poses.first().map_or(1.0, |p| p.scale) as f32;
         if !(s0.is_finite() && s0 > 0.0) {
@@ -54,6 +57,7 @@ impl PoseCoding {
         Ok(PoseCoding::Dpcm2 { scale_ref: s0 })
     }
 
+    /// Writes the pose coding into the stream header.
     pub fn write(&self, s: &mut ByteSink) {
         match self {
             PoseCoding::Raw => s.u8(0),
@@ -69,7 +73,7 @@ impl PoseCoding {
         }
     }
 
-    pub fn read(r: &mut ByteSource) -> Result<PoseCoding, CodecError> {
+    pub(crate) fn read(r: &mut ByteSource) -> Result<PoseCoding, CodecError> {
         match r.u8("pose coding")? {
             0 => Ok(PoseCoding::Raw),
             k @ (1 | 3) => {

@@ -1,9 +1,12 @@
-//! Adaptive binary range coder (the LZMA construction: 11-bit probabilities, shift-5
-//! adaptation, carry propagation through a cached byte) and the binarisations the codec uses:
-//! signed integers as zero flag, sign and an Exp-Golomb magnitude whose prefix bits are
-//! adaptive, suffix bits sent raw.
+//! Adaptive binary range coder (the LZMA construction: 11-bit probabilities, carry
+//! propagation through a cached byte) with count-based adaptation: a probability moves by
+//! 1/4 of the way at first and ever more slowly, down to 1/64 after 30 bits
+//! (`ADAPT_SHIFT_BY_COUNT`). On top of it, the binarisations the codec uses: signed integers as
+//! a zero flag (two contexts), a sign and an Exp-Golomb magnitude whose prefix bits are
+//! adaptive (one model per prefix position, up to 18), the top two suffix bits adaptive as a
+//! binary tree per prefix length, and the remaining suffix bits sent raw.
 //!
-//! The encoder and the bit counter share one [`BinSink`] trait so the rate search can measure
+//! The encoder and the bit counter share one `BinSink` trait so the rate search can measure
 //! a setting by running the real encoder.
 
 const PROB_BITS: u32 = 11;
@@ -12,14 +15,14 @@ const ADAPT_SHIFT_MAX: u32 = 6;
 const TOP: u32 = 1 << 24;
 
 /// Largest Exp-Golomb prefix a valid stream uses (magnitudes below 2^40).
-pub const MAX_PREFIX: u32 = 40;
+pub(crate) const MAX_PREFIX: u32 = 40;
 const N_PREFIX_CTX: usize = 18;
 
 /// An adaptive probability that the next bit is 0, in units of 2^-11. It adapts fast at
 /// first (step 1/4) and slower as it sees more bits (down to 1/64), approximating a count-based
 /// estimate early and a sliding window later, so short tracks pay little for learning.
 #[derive(Clone, Copy, Debug)]
-pub struct Prob(u16, u8);
+pub(crate) struct Prob(u16, u8);
 
 impl Default for Prob {
     fn default() -> Self {
@@ -61,7 +64,7 @@ const ADAPT_SHIFT_BY_COUNT: [u32; 64] = {
 };
 
 /// Where coded binary decisions go.
-pub trait BinSink {
+pub(crate) trait BinSink {
     fn bit(&mut self, p: &mut Prob, bit: bool);
     /// `n` equiprobable bits of `value`, most significant first.
     fn direct(&mut self, value: u64, n: u32);
@@ -69,7 +72,7 @@ pub trait BinSink {
 
 /// Range encoder writing bytes.
 #[derive(Debug)]
-pub struct RangeEncoder {
+pub(crate) struct RangeEncoder {
     low: u64,
     range: u32,
     cache: u8,
@@ -154,7 +157,7 @@ impl BinSink for RangeEncoder {
 
 /// The data ran out or does not start like a range-coded payload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RangeError {
+pub(crate) enum RangeError {
     /// The first byte of a payload is always 0.
     BadStart,
     /// The decoder needed bytes beyond the payload (byte offset of the first missing one).
@@ -180,7 +183,7 @@ impl std::fmt::Display for RangeError {
 
 /// Range decoder over a byte slice.
 #[derive(Debug)]
-pub struct RangeDecoder<'a> {
+pub(crate) struct RangeDecoder<'a> {
     data: &'a [u8],
     pos: usize,
     code: u32,
@@ -254,7 +257,7 @@ impl<'a> RangeDecoder<'a> {
         bit
     }
 
-    pub fn direct(&mut self, n: u32) -> u64 {
+    pub(crate) fn direct(&mut self, n: u32) -> u64 {
         let mut v = 0u64;
         for _ in 0..n {
             self.range >>= 1;
@@ -271,7 +274,7 @@ impl<'a> RangeDecoder<'a> {
 
 /// Counts the ideal code length of decisions without producing bytes (for rate searches).
 #[derive(Debug, Default)]
-pub struct BitCounter {
+pub(crate) struct BitCounter {
     /// Accumulated cost in 1/65536 bit.
     cost: u64,
 }
@@ -308,10 +311,10 @@ impl BinSink for BitCounter {
     }
 }
 
-/// Adaptive model for signed integers. `ctx` (0, 1 or 2: usually the previous value's
-/// magnitude, capped) picks the zero-flag and magnitude-prefix contexts.
+/// Adaptive model for signed integers. `ctx` (usually the previous value's magnitude) picks
+/// the zero-flag and magnitude-prefix contexts: 0, or any larger value as 1.
 #[derive(Clone, Debug, Default)]
-pub struct IntModel {
+pub(crate) struct IntModel {
     zero: [Prob; 3],
     sign: Prob,
     prefix: [[Prob; N_PREFIX_CTX]; 3],
@@ -332,7 +335,7 @@ impl IntModel {
     }
 
     /// Codes an unsigned `m ≥ 1`, m < 2^40.
-    pub fn put_magnitude<S: BinSink>(&mut self, s: &mut S, m: u64) {
+    pub(crate) fn put_magnitude<S: BinSink>(&mut self, s: &mut S, m: u64) {
         put_prefixed(&mut self.prefix[0], &mut self.suffix, s, m);
     }
 
@@ -384,7 +387,7 @@ impl IntModel {
         Ok(if neg { -m } else { m })
     }
 
-    pub fn get_magnitude(&mut self, d: &mut RangeDecoder) -> Result<u64, RangeError> {
+    pub(crate) fn get_magnitude(&mut self, d: &mut RangeDecoder) -> Result<u64, RangeError> {
         get_prefixed(&mut self.prefix[0], &mut self.suffix, d)
     }
 }
@@ -445,7 +448,7 @@ fn get_prefixed(
 }
 
 /// Largest integer magnitude the integer models carry.
-pub const MAX_MAGNITUDE: i64 = (1i64 << MAX_PREFIX) - 1;
+pub(crate) const MAX_MAGNITUDE: i64 = (1i64 << MAX_PREFIX) - 1;
 
 #[cfg(test)]
 mod tests {

@@ -3,7 +3,7 @@
 //! orthonormal-ish in image space — every mode gets distortion θ = Δ²/12, and a mode whose
 //! variance sd_k² is below θ is not sent at all and decodes as its mean 0), closed-loop AR(2)
 //! prediction along time per mode (coefficients fitted by least squares, sent in Q12), and an
-//! adaptive range coder for the quantised prediction errors. [`settings_for_rate`] searches Δ
+//! adaptive range coder for the quantised prediction errors. `settings_for_rate` searches Δ
 //! for a target rate by running the coder's bit counter.
 
 use super::range::{BinSink, BitCounter, IntModel, RangeDecoder, RangeEncoder, MAX_MAGNITUDE};
@@ -17,17 +17,19 @@ const Q12: f64 = 4096.0;
 /// zero, whichever costs less distortion + λ · bits under the coder's current probabilities.
 /// 0 is plain rounding; (ln 2)/6 ≈ 0.116 is the high-rate optimum. Measured on the synthetic
 /// tracks, any λ in 0–0.12 is within 0.1 dB of the best, so two candidates suffice.
-pub const LAMBDAS: [f64; 2] = [0.03, 0.1];
+pub(crate) const LAMBDAS: [f64; 2] = [0.03, 0.1];
 
 /// The coded settings of an `rd` stream.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RdSettings {
+    /// Quantiser step in units of the largest mode s.d.
     pub step: f32,
     /// Per mode: `None` if not sent, else the predictor `(a1, a2)` in Q12.
     pub predictors: Vec<Option<(i16, i16)>>,
 }
 
 impl RdSettings {
+    /// Writes the settings into the stream header.
     pub fn write(&self, s: &mut ByteSink) {
         s.f32(self.step);
         for p in &self.predictors {
@@ -42,7 +44,7 @@ impl RdSettings {
         }
     }
 
-    pub fn read(r: &mut ByteSource, t: usize) -> Result<RdSettings, CodecError> {
+    pub(crate) fn read(r: &mut ByteSource, t: usize) -> Result<RdSettings, CodecError> {
         let step = r.f32("rd step")?;
         if !(step.is_finite() && step > 0.0) {
             return Err(r.bad(4, format!("rd step {step} (expected positive and finite)")));
@@ -90,7 +92,7 @@ fn fit_ar2(track: &Track, k: usize) -> (i16, i16) {
 }
 
 /// Settings for step `step`: modes with sd² ≤ Δ²/12 are dropped.
-pub fn settings_for_step(track: &Track, mode_sd: &[f64], step: f64) -> RdSettings {
+pub(crate) fn settings_for_step(track: &Track, mode_sd: &[f64], step: f64) -> RdSettings {
     let fits: Vec<(i16, i16)> = (0..track.t).map(|k| fit_ar2(track, k)).collect();
     settings_with(&fits, mode_sd, step)
 }
@@ -157,7 +159,7 @@ pub fn encode(track: &Track, s: &RdSettings, lambda: f64) -> (Vec<u8>, Vec<f64>)
 
 /// Estimated payload bits for settings `s` (within about 1 % of the real coder) and the
 /// reconstruction.
-pub fn count_bits(track: &Track, s: &RdSettings, lambda: f64) -> (f64, Vec<f64>) {
+pub(crate) fn count_bits(track: &Track, s: &RdSettings, lambda: f64) -> (f64, Vec<f64>) {
     let mut c = BitCounter::default();
     let rec = code(track, s, lambda, &mut c);
     (c.bits() + 40.0, rec)
@@ -174,7 +176,7 @@ fn squared_error(track: &Track, rec: &[f64]) -> f64 {
 
 /// Frames the step search looks at: tracks longer than this are searched on
 /// [`SEARCH_BLOCKS`] evenly spread blocks of consecutive frames, then checked at full length.
-pub const SEARCH_FRAMES: usize = 1000;
+pub(crate) const SEARCH_FRAMES: usize = 1000;
 const SEARCH_BLOCKS: usize = 8;
 
 fn search_sample(track: &Track) -> Option<Track> {
@@ -248,7 +250,7 @@ fn search_step(
 /// does not exceed `kbps`, keeps the pair with the least squared error, and encodes with it.
 /// Long tracks are searched on a sample of blocks, then the step is coarsened until the whole
 /// track fits. Returns the settings, the payload and the values the decoder will output.
-pub fn encode_at_rate(
+pub(crate) fn encode_at_rate(
     track: &Track,
     mode_sd: &[f64],
     fps: f64,
@@ -316,7 +318,7 @@ pub fn decode(
 }
 
 /// Decodes from a range decoder shared with other data (the phone stream's residual).
-pub fn decode_from(
+pub(crate) fn decode_from(
     dec: &mut RangeDecoder,
     n: usize,
     t: usize,
@@ -370,6 +372,6 @@ pub fn decode_from(
 }
 
 /// Encodes into a range encoder shared with other data (the phone stream's residual).
-pub fn encode_into(track: &Track, s: &RdSettings, enc: &mut RangeEncoder) -> Vec<f64> {
+pub(crate) fn encode_into(track: &Track, s: &RdSettings, enc: &mut RangeEncoder) -> Vec<f64> {
     code(track, s, 0.0, enc)
 }

@@ -8,7 +8,7 @@ use image::RgbImage;
 use std::path::{Path, PathBuf};
 
 /// How far (in frames) an alignment's end may be from the sentence's frame count.
-pub const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
+pub(crate) const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
 
 /// A validated corpus folder. Opening checks the manifest, that every sentence has as many
 /// landmark files as frames, that every frame has the manifest's size, and that each
@@ -35,7 +35,7 @@ fn invalid(path: &Path, message: impl Into<String>) -> CorpusError {
 }
 
 fn list_with_extension(dir: &Path, exts: &[&str]) -> Result<Vec<PathBuf>, CorpusError> {
-    crate::media::list_files(dir, exts).map_err(|e| CorpusError::Other(e.to_string()))
+    Ok(crate::media::list_files(dir, exts)?)
 }
 
 fn stem(p: &Path) -> String {
@@ -215,17 +215,16 @@ impl DiskCorpus {
     }
 
     fn read_frame(path: &Path) -> Result<RgbImage, CorpusError> {
-        crate::media::read_image(path).map_err(|e| CorpusError::Other(e.to_string()))
+        Ok(crate::media::read_image(path)?)
     }
 
     fn read_shape(path: &Path) -> Result<Shape, CorpusError> {
-        pts::read_pts(path).map_err(|e| CorpusError::Other(e.to_string()))
+        Ok(pts::read_pts(path)?)
     }
 }
 
 fn read_alignment(path: &Path) -> Result<Alignment, CorpusError> {
-    phonetics::read_labels(path, &LabelOptions::default())
-        .map_err(|e| CorpusError::Other(e.to_string()))
+    Ok(phonetics::read_labels(path, &LabelOptions::default())?)
 }
 
 impl CorpusSource for DiskCorpus {
@@ -259,9 +258,7 @@ impl CorpusSource for DiskCorpus {
 
     fn load_audio(&self, index: usize) -> Result<Option<crate::media::Audio>, CorpusError> {
         match &self.entry(index)?.audio {
-            Some(a) => Ok(Some(
-                crate::media::read_wav(a).map_err(|e| CorpusError::Other(e.to_string()))?,
-            )),
+            Some(a) => Ok(Some(crate::media::read_wav(a)?)),
             None => Ok(None),
         }
     }
@@ -287,11 +284,11 @@ impl CorpusSource for DiskCorpus {
         let (f, l) = match (e.frames.get(frame), e.landmarks.get(frame)) {
             (Some(f), Some(l)) => (f, l),
             _ => {
-                return Err(CorpusError::Other(format!(
-                    "sentence {:?}: frame {frame} out of range (it has {})",
-                    self.sentences[index].id,
-                    e.frames.len()
-                )))
+                return Err(CorpusError::NoSuchFrame {
+                    sentence: self.sentences[index].id.clone(),
+                    frame,
+                    frames: e.frames.len(),
+                })
             }
         };
         Ok((Self::read_frame(f)?, Self::read_shape(l)?))

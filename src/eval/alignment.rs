@@ -13,6 +13,7 @@ pub const SLIVER_S: f64 = 0.001;
 pub struct BoundaryError {
     /// The reference phones either side.
     pub left: Phone,
+    /// The reference phone after the boundary.
     pub right: Phone,
     /// Reference time of the boundary.
     pub reference_s: f64,
@@ -30,12 +31,17 @@ pub struct BoundaryStats {
     /// Of those, the ones whose phones ours does not have in order (compared with our
     /// nearest boundary instead).
     pub unmatched: usize,
+    /// Mean absolute error, seconds.
     pub mean_abs_s: f64,
+    /// Median absolute error, seconds.
     pub median_abs_s: f64,
     /// Mean signed error (ours later than the reference is positive).
     pub bias_s: f64,
+    /// Share within 10 ms.
     pub within_10ms: f64,
+    /// Share within 20 ms.
     pub within_20ms: f64,
+    /// Share within 25 ms.
     pub within_25ms: f64,
 }
 

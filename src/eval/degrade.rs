@@ -2,6 +2,7 @@
 //! temporal blur, a low-pass morphological filter, and temporal warping. Each takes a level
 //! on the paper's slider scale, 15 = untouched, 0 = worst, degrading monotonically in between.
 
+use crate::geometry::blur::{blur_image, gaussian_taps};
 use image::RgbImage;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -12,16 +13,16 @@ use std::str::FromStr;
 /// The top of the slider scale: the reference untouched.
 pub const LEVEL_MAX: f64 = 15.0;
 /// Gaussian blur σ at level 0, as a fraction of the smaller image side.
-pub const BLUR_SIGMA_MAX_FRACTION: f64 = 0.05;
+pub(crate) const BLUR_SIGMA_MAX_FRACTION: f64 = 0.05;
 /// Temporal blur σ at level 0, in frames.
-pub const TEMPORAL_SIGMA_MAX_FRAME: f64 = 4.0;
+pub(crate) const TEMPORAL_SIGMA_MAX_FRAME: f64 = 4.0;
 /// Largest structuring-element radius at level 0, as a fraction of the smaller image side.
-pub const MORPH_RADIUS_MAX_FRACTION: f64 = 0.04;
+pub(crate) const MORPH_RADIUS_MAX_FRACTION: f64 = 0.04;
 /// Temporal warp at level 0: the largest time jitter, in frames.
-pub const WARP_JITTER_MAX_FRAME: f64 = 3.0;
+pub(crate) const WARP_JITTER_MAX_FRAME: f64 = 3.0;
 /// Temporal warp at level 0: each frame is held for this many frames (the frame rate falls by
 /// this factor).
-pub const WARP_HOLD_PERIOD_FRAME: f64 = 4.0;
+pub(crate) const WARP_HOLD_PERIOD_FRAME: f64 = 4.0;
 
 /// A way of degrading the reference video.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -75,7 +76,7 @@ impl FromStr for Method {
 }
 
 /// How strong the degradation is at `level`: 0 at level 15, 1 at level 0 (clamped).
-pub fn strength(level: f64) -> f64 {
+pub(crate) fn strength(level: f64) -> f64 {
     if level.is_nan() {
         return 0.0;
     }
@@ -94,7 +95,7 @@ pub fn degrade(frames: &[RgbImage], method: Method, level: f64, seed: u64) -> Ve
         Method::GaussianBlur => {
             let side = frames[0].width().min(frames[0].height()) as f64;
             let sigma = s * BLUR_SIGMA_MAX_FRACTION * side;
-            frames.par_iter().map(|f| gaussian_blur(f, sigma)).collect()
+            frames.par_iter().map(|f| blur_image(f, sigma)).collect()
         }
         Method::TemporalBlur => temporal_blur(frames, s * TEMPORAL_SIGMA_MAX_FRAME),
         Method::Morphological => {
@@ -116,7 +117,7 @@ pub fn degrade(frames: &[RgbImage], method: Method, level: f64, seed: u64) -> Ve
 /// filter is a chain (the filter at radius r + 1 is one more open–close of the one at r), so
 /// here it is run once per frame up to the largest radius and every level read off the chain;
 /// the other methods simply degrade once a level.
-pub fn degrade_levels(
+pub(crate) fn degrade_levels(
     frames: &[RgbImage],
     method: Method,
     levels: &[f64],
@@ -167,75 +168,14 @@ pub fn degrade_levels(
         .collect()
 }
 
-/// Normalised Gaussian taps for σ (radius ⌈3σ⌉).
-fn gaussian_kernel(sigma: f64) -> Vec<f64> {
-    let r = (3.0 * sigma).ceil().max(1.0) as isize;
-    let k: Vec<f64> = (-r..=r)
-        .map(|i| (-((i * i) as f64) / (2.0 * sigma * sigma)).exp())
-        .collect();
-    let sum: f64 = k.iter().sum();
-    k.into_iter().map(|v| v / sum).collect()
-}
-
-/// Separable Gaussian blur with clamped edges. Both passes are written as sums of shifted,
-/// weighted rows (one multiply–add per tap over a contiguous row), which the compiler
-/// vectorises: about 8× faster than a per-pixel dot product at the large σ of low levels.
-fn gaussian_blur(img: &RgbImage, sigma: f64) -> RgbImage {
-    if sigma < 1e-3 {
-        return img.clone();
-    }
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let k: Vec<f32> = gaussian_kernel(sigma)
-        .into_iter()
-        .map(|v| v as f32)
-        .collect();
-    let r = k.len() / 2;
-    let raw = img.as_raw();
-    let mut out = vec![0u8; w * h * 3];
-    let mut padded = vec![0f32; w + 2 * r];
-    let mut tmp = vec![0f32; w * h];
-    let mut acc = vec![0f32; w];
-    for c in 0..3 {
-        // Horizontal: each row padded by clamping, then accumulated tap by tap.
-        for y in 0..h {
-            let row = &raw[y * w * 3..(y + 1) * w * 3];
-            for (i, p) in padded.iter_mut().enumerate() {
-                let x = i.saturating_sub(r).min(w - 1);
-                *p = row[x * 3 + c] as f32;
-            }
-            let t = &mut tmp[y * w..(y + 1) * w];
-            t.iter_mut().for_each(|v| *v = 0.0);
-            for (j, &kj) in k.iter().enumerate() {
-                for (o, &p) in t.iter_mut().zip(&padded[j..j + w]) {
-                    *o += kj * p;
-                }
-            }
-        }
-        // Vertical: each output row a weighted sum of clamped input rows.
-        for y in 0..h {
-            acc.iter_mut().for_each(|v| *v = 0.0);
-            for (j, &kj) in k.iter().enumerate() {
-                let yy = (y + j).saturating_sub(r).min(h - 1);
-                for (o, &p) in acc.iter_mut().zip(&tmp[yy * w..(yy + 1) * w]) {
-                    *o += kj * p;
-                }
-            }
-            let orow = &mut out[y * w * 3..(y + 1) * w * 3];
-            for (x, &v) in acc.iter().enumerate() {
-                orow[x * 3 + c] = v.round().clamp(0.0, 255.0) as u8;
-            }
-        }
-    }
-    RgbImage::from_raw(img.width(), img.height(), out).expect("buffer has w*h*3 values")
-}
-
 /// Gaussian blur along time with clamped ends.
 fn temporal_blur(frames: &[RgbImage], sigma_frame: f64) -> Vec<RgbImage> {
     if sigma_frame < 1e-3 {
         return frames.to_vec();
     }
-    let k = gaussian_kernel(sigma_frame);
-    let r = (k.len() / 2) as isize;
+    let taps = gaussian_taps(sigma_frame);
+    let r = (taps.len() - 1) as isize;
+    let k: Vec<f64> = (-r..=r).map(|i| taps[i.unsigned_abs()]).collect();
     let n = frames.len() as isize;
     (0..n)
         .map(|t| {
@@ -352,7 +292,7 @@ fn morph_low_pass(img: &RgbImage, radius: f64) -> RgbImage {
 ///
 /// Like every temporal degradation, its effect by a frame metric saturates once the
 /// displacement exceeds the time over which the video changes appreciably.
-pub fn warp_map(n_frames: usize, s: f64, seed: u64) -> Vec<usize> {
+pub(crate) fn warp_map(n_frames: usize, s: f64, seed: u64) -> Vec<usize> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let waves: Vec<(f64, f64)> = (0..3)
         .map(|_| {

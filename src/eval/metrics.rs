@@ -1,19 +1,24 @@
 //! Objective metrics shared by every evaluation: PSNR and SSIM over a frame or a region,
 //! landmark error, and lip-aperture correlation. One implementation for all callers.
 
+use crate::geometry::blur::{blur_in_place, gaussian_taps};
 use crate::geometry::{landmarks, Shape};
 use image::RgbImage;
 use std::ops::Range;
 
 /// PSNR reported for identical images (keeps JSON finite).
-pub const PSNR_CAP_DB: f64 = 100.0;
+pub(crate) const PSNR_CAP_DB: f64 = 100.0;
 
 /// An axis-aligned pixel rectangle `[x0, x1) × [y0, y1)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Rect {
+    /// Left edge (inclusive), pixels.
     pub x0: u32,
+    /// Top edge (inclusive), pixels.
     pub y0: u32,
+    /// Right edge (exclusive), pixels.
     pub x1: u32,
+    /// Bottom edge (exclusive), pixels.
     pub y1: u32,
 }
 
@@ -38,6 +43,7 @@ impl Rect {
         }
     }
 
+    /// Pixels inside the rectangle.
     pub fn area(&self) -> u64 {
         (self.x1.saturating_sub(self.x0)) as u64 * (self.y1.saturating_sub(self.y0)) as u64
     }
@@ -102,7 +108,7 @@ pub fn psnr_db(a: &RgbImage, b: &RgbImage) -> f64 {
 }
 
 /// PSNR in dB inside `r`.
-pub fn psnr_rect_db(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
+pub(crate) fn psnr_rect_db(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
     let (s, n) = sse(a, b, r);
     psnr_from_mse(if n == 0 { 0.0 } else { s / n as f64 })
 }
@@ -153,35 +159,10 @@ fn luma(img: &RgbImage, r: Rect) -> (Vec<f64>, usize, usize) {
     (out, w, h)
 }
 
-/// Separable Gaussian blur (σ = 1.5, 11 taps, edges clamped), as in Wang et al.'s SSIM.
+/// SSIM's Gaussian window (σ = 1.5, 11 taps, edges clamped), as in Wang et al.
 fn gauss(v: &[f64], w: usize, h: usize) -> Vec<f64> {
-    const R: isize = 5;
-    let k: Vec<f64> = (-R..=R)
-        .map(|i| (-(i * i) as f64 / (2.0 * 1.5 * 1.5)).exp())
-        .collect();
-    let ks: f64 = k.iter().sum();
-    let mut tmp = vec![0.0; v.len()];
-    for y in 0..h {
-        for x in 0..w {
-            let mut s = 0.0;
-            for (j, kj) in k.iter().enumerate() {
-                let xx = (x as isize + j as isize - R).clamp(0, w as isize - 1) as usize;
-                s += kj * v[y * w + xx];
-            }
-            tmp[y * w + x] = s / ks;
-        }
-    }
-    let mut out = vec![0.0; v.len()];
-    for y in 0..h {
-        for x in 0..w {
-            let mut s = 0.0;
-            for (j, kj) in k.iter().enumerate() {
-                let yy = (y as isize + j as isize - R).clamp(0, h as isize - 1) as usize;
-                s += kj * tmp[yy * w + x];
-            }
-            out[y * w + x] = s / ks;
-        }
-    }
+    let mut out = v.to_vec();
+    blur_in_place(&mut out, w, h, 1, &gaussian_taps(1.5));
     out
 }
 
@@ -192,7 +173,7 @@ pub fn ssim(a: &RgbImage, b: &RgbImage) -> f64 {
 }
 
 /// Mean SSIM inside `r`.
-pub fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
+pub(crate) fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
     let r = r.clipped(a.width().min(b.width()), a.height().min(b.height()));
     if r.area() == 0 {
         return 1.0;
@@ -218,7 +199,7 @@ pub fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
 }
 
 /// Pearson correlation of two equally long series (0 when either is constant).
-pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn pearson(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     if n < 2 {
         return 0.0;
@@ -240,7 +221,7 @@ pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Mean point-to-point distance in pixels over the landmarks in `points`, across frames.
-pub fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) -> f64 {
+pub(crate) fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) -> f64 {
     let (mut s, mut n) = (0.0, 0usize);
     for (sa, sb) in a.iter().zip(b) {
         for i in points.clone() {
@@ -255,19 +236,6 @@ pub fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) -> f64 
     } else {
         s / n as f64
     }
-}
-
-/// Inner-lip aperture of each shape, in pixels.
-pub fn apertures_px(shapes: &[Shape]) -> Vec<f64> {
-    shapes
-        .iter()
-        .map(landmarks::inner_lip_aperture_px)
-        .collect()
-}
-
-/// Correlation over time of the inner-lip aperture of two shape sequences.
-pub fn aperture_correlation(a: &[Shape], b: &[Shape]) -> f64 {
-    pearson(&apertures_px(a), &apertures_px(b))
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@
 //! matrix, double-centred: its eigen-decomposition gives the texture PCA's variances and each
 //! frame's texture parameters (`b_a[k, j] = √λ_k v_kj`, the snapshot identity), so no texture
 //! is touched again. Shapes (136 values) get their own Procrustes and PCA per draw, and the
-//! combined PCA is fitted by the model code ([`CombinedModel::fit`]) exactly as `train` does.
+//! combined PCA is fitted by the model code (`CombinedModel::fit`) exactly as `train` does.
 //! The one difference from training on the draw alone is the shared reference frame: its
 //! shape is the mean of all frames rather than of the draw's, which moves sample positions by
 //! a fraction of a pixel.
@@ -19,6 +19,7 @@ use crate::geometry::triangulation::triangulate;
 use crate::geometry::warp::ReferenceFrame;
 use crate::geometry::{Shape, N_LANDMARKS};
 use crate::model::combined::CombinedModel;
+use crate::model::pca;
 use crate::model::shape_model::ShapeModel;
 use nalgebra::DMatrix;
 use rand::SeedableRng;
@@ -28,8 +29,6 @@ use serde::Serialize;
 
 /// The variance fractions of the paper's Figure 4.
 pub const PAPER_FRACTIONS: [f64; 4] = [0.70, 0.90, 0.92, 0.95];
-/// Eigenvalues below this fraction of the largest are numerical zero (as in the model's PCA).
-const RANK_TOLERANCE: f64 = 1e-11;
 
 /// Every training frame of a corpus as shape + a column of the textures' Gram matrix.
 pub struct TexturePool {
@@ -81,7 +80,10 @@ impl TexturePool {
             let id = &corpus.sentences()[*s].id;
             let sh = corpus
                 .load_shapes(*s)
-                .map_err(|e| EvalError::Invalid(format!("sentence {id}: {e}")))?;
+                .map_err(|source| EvalError::Sentence {
+                    sentence: id.clone(),
+                    source,
+                })?;
             for &f in fs {
                 let p = sh.get(f).ok_or_else(|| {
                     EvalError::Invalid(format!("sentence {id}, frame {f}: no landmarks"))
@@ -106,9 +108,10 @@ impl TexturePool {
         let mut col = 0;
         for (s, fs) in &frames_of {
             let id = &corpus.sentences()[*s].id;
-            let sent = corpus
-                .load(*s)
-                .map_err(|e| EvalError::Invalid(format!("sentence {id}: {e}")))?;
+            let sent = corpus.load(*s).map_err(|source| EvalError::Sentence {
+                sentence: id.clone(),
+                source,
+            })?;
             if let Some(&f) = fs.iter().find(|&&f| f >= sent.frames.len()) {
                 return Err(EvalError::Invalid(format!(
                     "sentence {id}, frame {f}: no image for this frame"
@@ -121,12 +124,9 @@ impl TexturePool {
                 .for_each(|((out, &f), sh)| frame.sample(&sent.frames[f], sh, out));
             col += fs.len();
         }
-        let xf = faer::MatRef::from_column_major_slice(x.as_slice(), d, n);
-        let gf = xf.transpose() * xf;
-        let gram = DMatrix::from_fn(n, n, |i, j| gf[(i, j)]);
         Ok(TexturePool {
             shapes,
-            gram,
+            gram: pca::gram(&x),
             texture_len: d,
         })
     }
@@ -166,33 +166,32 @@ impl TexturePool {
         }
         let denom = (n - 1) as f64;
         let texture_total = g.trace() / denom;
-        let gf = faer::Mat::<f64>::from_fn(n, n, |i, j| g[(i, j)]);
-        let evd = gf.self_adjoint_eigen(faer::Side::Lower).map_err(|_| {
+        let (vals, vecs) = pca::sym_eigen(&g).map_err(|_| {
             EvalError::Invalid("texture eigen-decomposition did not converge".into())
         })?;
-        let s = evd.S().column_vector();
-        let u = evd.U();
-        let vals: Vec<f64> = (0..n).rev().map(|i| s[i]).collect();
-        let top = vals[0].max(0.0);
-        let rank = vals
-            .iter()
-            .take_while(|&&l| l > top * RANK_TOLERANCE && l > 0.0)
-            .count();
-        let ka = modes_for(&vals[..rank], g.trace(), sub_variance);
-        let ba = DMatrix::from_fn(ka, n, |k, j| vals[k].sqrt() * u[(j, n - 1 - k)]);
+        let rank = pca::rank(&vals);
+        let ka = pca::modes_for_fraction(&vals[..rank], g.trace(), sub_variance);
+        let ba = DMatrix::from_fn(ka, n, |k, j| vals[k].sqrt() * vecs[(j, k)]);
 
         // Shape: its own Procrustes and PCA, as training does.
         let shapes: Vec<Shape> = pick.iter().map(|&k| self.shapes[k].clone()).collect();
         let gpa = procrustes::align(&shapes);
-        let shape = ShapeModel::fit(&gpa.aligned, gpa.mean.clone(), sub_variance)
-            .map_err(|e| EvalError::Invalid(format!("shape PCA: {e}")))?;
+        let shape =
+            ShapeModel::fit(&gpa.aligned, gpa.mean.clone(), sub_variance).map_err(|source| {
+                EvalError::Pca {
+                    what: "shape PCA",
+                    source,
+                }
+            })?;
         let mut bs = DMatrix::zeros(shape.pca.n_modes(), n);
         for (j, a) in gpa.aligned.iter().enumerate() {
             bs.set_column(j, &shape.params(a));
         }
         let r = CombinedModel::weight(shape.pca.total_variance, texture_total);
-        let combined = CombinedModel::fit(&bs, &ba, r)
-            .map_err(|e| EvalError::Invalid(format!("combined PCA: {e}")))?;
+        let combined = CombinedModel::fit(&bs, &ba, r).map_err(|source| EvalError::Pca {
+            what: "combined PCA",
+            source,
+        })?;
         Ok(fractions
             .iter()
             .map(|&f| combined.pca.modes_for(f))
@@ -200,26 +199,14 @@ impl TexturePool {
     }
 }
 
-/// Leading values of `vals` (decreasing) needed for `fraction` of `total` (all if never).
-fn modes_for(vals: &[f64], total: f64, fraction: f64) -> usize {
-    if fraction >= 1.0 || total <= 0.0 {
-        return vals.len();
-    }
-    let mut acc = 0.0;
-    for (k, v) in vals.iter().enumerate() {
-        acc += v;
-        if acc >= fraction * total {
-            return k + 1;
-        }
-    }
-    vals.len()
-}
-
 /// One point of Figure 4.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ModesPoint {
+    /// Training images.
     pub images: usize,
+    /// Variance fraction.
     pub fraction: f64,
+    /// Mean over draws of the modes needed.
     pub mean_modes: f64,
     /// Sample standard deviation over draws (0 for one draw).
     pub sd_modes: f64,
@@ -230,13 +217,19 @@ pub struct ModesPoint {
 /// Figure 4's numbers.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ModesFigure {
+    /// Frames in the pool the draws come from.
     pub pool_frames: usize,
+    /// Values of a shape-free texture (3 a reference pixel).
     pub texture_values: usize,
+    /// Draws per size.
     pub draws: usize,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
+    /// Variance fraction each sub-model kept.
     pub sub_variance: f64,
     /// Sizes asked for but larger than the pool (left out).
     pub skipped_sizes: Vec<usize>,
+    /// One point a size and fraction.
     pub points: Vec<ModesPoint>,
 }
 

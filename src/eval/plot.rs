@@ -12,13 +12,15 @@ use std::sync::Once;
 /// The font every plot uses (DejaVu licence beside it in `assets/fonts/`).
 const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 /// Plot size in pixels.
-pub const PLOT_SIZE_PX: (u32, u32) = (800, 560);
+pub(crate) const PLOT_SIZE_PX: (u32, u32) = (800, 560);
 
 /// One line of a plot: a name for the legend and points `(x, y, err)`, drawn with a vertical
 /// bar from `y − err` to `y + err` (err 0 draws no bar).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Series {
+    /// The legend's text.
     pub name: String,
+    /// `(x, y, error bar)` points, in x order.
     pub points: Vec<(f64, f64, f64)>,
 }
 
@@ -234,13 +236,7 @@ fn render(
                     .map_err(|e| plot_err(path, e))?;
             }
             let img = RgbImage::from_raw(w, h, buf).expect("buffer has w*h*3 bytes");
-            let mut bytes = Vec::new();
-            img.write_to(
-                &mut std::io::Cursor::new(&mut bytes),
-                image::ImageFormat::Png,
-            )
-            .map_err(|e| plot_err(path, e))?;
-            crate::output::write_bytes_atomic(path, &bytes).map_err(|e| EvalError::io(path, e))
+            Ok(crate::media::write_png(path, &img)?)
         }
         Some("svg") => {
             let mut svg = String::new();

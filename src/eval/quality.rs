@@ -6,7 +6,7 @@
 //! made once and measured by all metrics); the figure uses the observer whose levels for a
 //! model vary least across sentences (the paper's reason for preferring method 4), among
 //! those that tell the models apart (model means spanning at least
-//! [`MIN_DISCRIMINATING_RANGE_LEVEL`]) — a degenerate observer that gives every video the
+//! `MIN_DISCRIMINATING_RANGE_LEVEL`) — a degenerate observer that gives every video the
 //! same level would otherwise win.
 
 use super::degrade::{degrade_levels, Method, LEVEL_MAX};
@@ -24,20 +24,24 @@ use serde::Serialize;
 
 /// An observer must spread the models' mean levels over at least this many levels to be
 /// chosen (see the module docs).
-pub const MIN_DISCRIMINATING_RANGE_LEVEL: f64 = 3.0;
+pub(crate) const MIN_DISCRIMINATING_RANGE_LEVEL: f64 = 3.0;
 /// The paper's mode counts for Figure 5.
 pub const PAPER_MODES: [usize; 7] = [1, 2, 3, 6, 14, 67, 207];
 /// Margin of the mouth rectangle, as a fraction of the mouth width.
-pub const MOUTH_MARGIN: f64 = 0.3;
+pub(crate) const MOUTH_MARGIN: f64 = 0.3;
 
 /// What Figure 5 is run with.
 #[derive(Clone, Debug)]
 pub struct QualityOptions {
+    /// Mode counts t.
     pub modes: Vec<usize>,
     /// Training images, drawn at random from the train split.
     pub images: usize,
+    /// Reference-frame pixels of the textures.
     pub pixels: usize,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
+    /// Degradations the observer may use.
     pub methods: Vec<Method>,
     /// Spacing of the observer curves' levels.
     pub level_step: f64,
@@ -62,7 +66,9 @@ impl Default for QualityOptions {
 /// One observer's consistency across the test sentences.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ObserverSpread {
+    /// The degradation method's name.
     pub method: String,
+    /// The image metric's name.
     pub metric: String,
     /// Per t, the sample s.d. of the level across sentences; then the mean over t.
     pub mean_sd_level: f64,
@@ -75,9 +81,11 @@ pub struct ObserverSpread {
 /// One point of Figure 5.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct QualityPoint {
+    /// Combined modes of the resynthesis.
     pub t: usize,
     /// Fraction of the combined variance the first t modes capture.
     pub variance_fraction: f64,
+    /// Mean slider level the viewers (or the observer) matched.
     pub mean_level: f64,
     /// Standard error of the mean over sentences.
     pub se_level: f64,
@@ -88,17 +96,24 @@ pub struct QualityPoint {
 /// Figure 5's numbers and the observer table behind them.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct QualityFigure {
+    /// Training images of the model.
     pub images: usize,
+    /// Modes of the trained model.
     pub model_modes: usize,
+    /// Ids of the test sentences.
     pub sentences: Vec<String>,
+    /// The degradation method's name.
     pub method: String,
+    /// The image metric's name.
     pub metric: String,
+    /// How the observers (method × metric) agree.
     pub observers: Vec<ObserverSpread>,
+    /// One point a mode count.
     pub points: Vec<QualityPoint>,
 }
 
 /// The box around the mouth over all of a sentence's frames.
-pub fn sentence_mouth_rect(shapes: &[Shape], width: u32, height: u32) -> Rect {
+pub(crate) fn sentence_mouth_rect(shapes: &[Shape], width: u32, height: u32) -> Rect {
     let mut r: Option<Rect> = None;
     for s in shapes {
         let m = mouth_rect(s, MOUTH_MARGIN, width, height);
@@ -197,8 +212,7 @@ pub fn quality_figure(
         seed: opts.seed,
         ..TrainOptions::default()
     };
-    let model = AppearanceModel::train(corpus, &train)
-        .map_err(|e| EvalError::Invalid(format!("training the model: {e}")))?;
+    let model = AppearanceModel::train(corpus, &train).map_err(EvalError::Training)?;
     let ts = reachable_modes(&model, &opts.modes);
     let cumulative = model.info().combined_cumulative_variance;
     let (w, h) = (model.width(), model.height());
@@ -207,15 +221,14 @@ pub fn quality_figure(
     // table[sentence][method][metric][t]
     let mut table = Vec::new();
     for (k, &i) in test.iter().enumerate() {
-        let s = corpus
-            .load(i)
-            .map_err(|e| EvalError::Invalid(format!("sentence {i}: {e}")))?;
-        if s.frames.is_empty() || s.frames.len() != s.shapes.len() {
+        let s = corpus.load(i).map_err(|source| EvalError::Sentence {
+            sentence: i.to_string(),
+            source,
+        })?;
+        if s.frames.is_empty() {
             return Err(EvalError::Invalid(format!(
-                "sentence {}: {} frames, {} landmark sets",
-                s.info.id,
-                s.frames.len(),
-                s.shapes.len()
+                "sentence {}: no frames",
+                s.info.id
             )));
         }
         let mouth = sentence_mouth_rect(&s.shapes, w, h);
@@ -225,10 +238,11 @@ pub fn quality_figure(
             Metric::MouthPsnr(mouth),
             Metric::MouthSsim(mouth),
         ];
-        let videos: Vec<Vec<RgbImage>> = resynthesise(&model, &s.frames, &s.shapes, &ts)
-            .into_iter()
-            .map(|v| v.frames)
-            .collect();
+        let videos: Vec<Vec<RgbImage>> =
+            resynthesise(&model, &s.info.id, &s.frames, &s.shapes, &ts)?
+                .into_iter()
+                .map(|v| v.frames)
+                .collect();
         table.push(sentence_levels(
             &s.frames,
             &videos,

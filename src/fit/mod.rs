@@ -1,11 +1,11 @@
 //! Fitting the model to an image, and tracking a video from a few labelled frames.
 //!
 //! [`Fitter`] finds the pose and shape parameters that best explain an image (project-out
-//! inverse compositional, coarse to fine, [`ic`]), then `c` by projecting the image at the
+//! inverse compositional, coarse to fine, `ic`), then `c` by projecting the image at the
 //! fitted landmarks. Starting points come from [`init`]: a shape (the previous frame, a
 //! user's `.pts`), a bounding box, or an automatic search. [`track`] fits every frame of a
 //! video and writes a corpus; [`bootstrap`] trains, tracks and retrains from a few labelled
-//! frames; [`evaluate`] measures fitting error from perturbed true landmarks.
+//! frames (`eval::fit` measures fitting error from perturbed true landmarks).
 //!
 //! Why project-out (measured with `eval fit`, built-in talker, 20 sentences, 6,000-pixel
 //! model, P = 0.05, 326 test frames, 9 starts, no retries, no blur): project-out 1.23 px mean,
@@ -23,8 +23,7 @@
 //! 0.88 px and 2 diverged. A 2,000-pixel model with 20 shape and 35 texture modes fits in
 //! about 8 ms on one core (`cargo bench --bench fit`, 48 ms before).
 pub mod bootstrap;
-pub mod evaluate;
-pub mod ic;
+pub(crate) mod ic;
 pub mod init;
 pub mod pyramid;
 pub mod track;
@@ -38,40 +37,77 @@ use nalgebra::DVector;
 /// Errors of fitting and tracking; each names the input and what was expected.
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
+    /// A shape has another number of landmarks than the model.
     #[error("{source_name}: {got} landmarks, the model has {expected}")]
     PointCount {
+        /// What the shape is (a file name, or a description such as "starting shape").
         source_name: String,
+        /// Landmarks of the shape.
         got: usize,
+        /// Landmarks of the model.
         expected: usize,
     },
+    /// The image is smaller than 16×16 pixels.
     #[error("{source_name}: image is {got_w}x{got_h}, expected at least 16x16")]
     ImageTooSmall {
+        /// What the shape is (a file name, or a description such as "starting shape").
         source_name: String,
+        /// The image's width in pixels.
         got_w: u32,
+        /// The image's height in pixels.
         got_h: u32,
     },
+    /// A starting box is not inside the image.
     #[error("bounding box {x},{y},{w},{h} is not inside the {width}x{height} image")]
     BoxOutside {
+        /// The box's left edge, pixels.
         x: f64,
+        /// The box's top edge, pixels.
         y: f64,
+        /// The box's width, pixels.
         w: f64,
+        /// The box's height, pixels.
         h: f64,
+        /// The image's width, pixels.
         width: u32,
+        /// The image's height, pixels.
         height: u32,
     },
+    /// A setting or an argument is out of range (the text says which).
     #[error("{0}")]
     Invalid(String),
+    /// An input file or folder is not usable (the text says why).
     #[error("{path}: {message}")]
-    Input { path: String, message: String },
+    Input {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// Fitting frame `frame` of a video failed; the source says why.
+    #[error("frame {frame}")]
+    Frame {
+        /// The frame, counted from 0.
+        frame: usize,
+        /// The error underneath.
+        #[source]
+        source: Box<FitError>,
+    },
+    /// A landmark file could not be read.
     #[error(transparent)]
-    Corpus(#[from] crate::corpus::CorpusError),
+    Pts(#[from] crate::geometry::pts::PtsError),
+    /// The model could not be trained or loaded.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// A frame or sound file could not be read or written.
     #[error(transparent)]
     Media(#[from] crate::media::MediaError),
-    #[error("{path}: {source}")]
+    /// A file or folder could not be read or written.
+    #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
 }
@@ -117,13 +153,16 @@ pub struct FitOptions {
     pub limit_sd: f64,
     /// A fit whose relative residual exceeds this fails its quality test.
     pub max_residual: f64,
-    /// Weight κ of the Gaussian shape prior (see [`ic::Level::new`]); 0 turns it off.
+    /// Weight κ of the Gaussian shape prior (see `ic::Level::new`); 0 turns it off.
     pub prior_weight: f64,
+    /// The fitting algorithm.
     pub method: Method,
     /// Starting points tried at the coarsest level around the given one (1 = just it): the
     /// start shifted by ±`start_spread` of the face size and scaled by 1 ± `start_spread`;
     /// the one with the smallest residual after a few iterations goes on.
     pub starts: usize,
+    /// Relative spread of the starting points: shifts of ± this fraction of the face size,
+    /// scales of 1 ± it.
     pub start_spread: f64,
     /// When a fit fails its quality test, the next best starting points are tried, up to
     /// this many fits in all; the one with the smallest residual is kept.
@@ -181,7 +220,7 @@ impl FitResult {
     }
 }
 
-/// A model prepared for fitting: one precomputed [`ic::Level`] per pyramid level.
+/// A model prepared for fitting: one precomputed `ic::Level` per pyramid level.
 #[derive(Clone, Debug)]
 pub struct Fitter<'m> {
     model: &'m AppearanceModel,
@@ -248,21 +287,23 @@ impl<'m> Fitter<'m> {
     pub fn pyramid(&self, image: &RgbImage) -> Vec<RgbImage> {
         let mut pyr = pyramid::build(image, self.levels.len());
         for (l, img) in pyr.iter_mut().enumerate().skip(1) {
-            *img = pyramid::blur(img, self.blur_px[l]);
+            *img = crate::geometry::blur::blur_image(img, self.blur_px[l]);
         }
         pyr
     }
 
+    /// The model being fitted.
     pub fn model(&self) -> &AppearanceModel {
         self.model
     }
 
+    /// The fitter's settings.
     pub fn options(&self) -> &FitOptions {
         &self.opts
     }
 
     /// The nearest shape the shape model allows (pose by Procrustes, parameters clamped).
-    pub fn constrain(&self, shape: &Shape) -> (Pose, Shape) {
+    pub(crate) fn constrain(&self, shape: &Shape) -> (Pose, Shape) {
         let (pose, _, s) = self.constrain_params(shape);
         (pose, s)
     }
@@ -417,7 +458,7 @@ impl<'m> Fitter<'m> {
 
     /// [`fit`](Self::fit) on a pyramid from [`pyramid`](Self::pyramid), finishing at level
     /// `finest`.
-    pub fn fit_pyramid(
+    pub(crate) fn fit_pyramid(
         &self,
         pyr: &[RgbImage],
         init: &Shape,
@@ -524,13 +565,8 @@ impl<'m> Fitter<'m> {
     }
 
     /// The relative residual of `shape` (full-resolution px) at pyramid level `level`.
-    pub fn residual_at(&self, pyr: &[RgbImage], shape: &Shape, level: usize) -> f64 {
+    pub(crate) fn residual_at(&self, pyr: &[RgbImage], shape: &Shape, level: usize) -> f64 {
         let l = level.min(pyr.len() - 1).min(self.levels.len() - 1);
         self.levels[l].residual(&pyr[l], &pyramid::to_level(shape, l))
-    }
-
-    /// Number of pyramid levels prepared.
-    pub fn n_levels(&self) -> usize {
-        self.levels.len()
     }
 }

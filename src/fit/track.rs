@@ -18,6 +18,8 @@ use std::path::Path;
 pub enum Start {
     /// Landmarks (a user's `.pts`, or the truth).
     Shape(Shape),
+    /// Landmarks for every frame (a user's `.pts` a frame): each frame starts from its own.
+    PerFrame(Vec<Shape>),
     /// The mean shape placed in a box.
     BBox(BBox),
     /// The automatic face search.
@@ -25,9 +27,20 @@ pub enum Start {
 }
 
 /// The first frame's starting shape for `start`, checking it against the image.
-pub fn start_shape(fitter: &Fitter, image: &RgbImage, start: &Start) -> Result<Shape, FitError> {
+pub(crate) fn start_shape(
+    fitter: &Fitter,
+    image: &RgbImage,
+    start: &Start,
+) -> Result<Shape, FitError> {
     match start {
         Start::Shape(s) => {
+            super::check_points(s, "starting shape")?;
+            Ok(s.clone())
+        }
+        Start::PerFrame(shapes) => {
+            let s = shapes
+                .first()
+                .ok_or_else(|| FitError::Invalid("no starting shapes".into()))?;
             super::check_points(s, "starting shape")?;
             Ok(s.clone())
         }
@@ -40,7 +53,9 @@ pub fn start_shape(fitter: &Fitter, image: &RgbImage, start: &Start) -> Result<S
 }
 
 /// Fits every frame in order; `progress(done, total)` after each. A frame starts from the
-/// last fit that passed its quality test (the first frame from `start`).
+/// last fit that passed its quality test (the first frame from `start`), or with
+/// [`Start::PerFrame`] from its own shape. A failed fit's error names its frame
+/// ([`FitError::Frame`]).
 pub fn track(
     fitter: &Fitter,
     frames: &[RgbImage],
@@ -50,10 +65,27 @@ pub fn track(
     let Some(first) = frames.first() else {
         return Err(FitError::Invalid("the video has no frames".into()));
     };
+    let per_frame = match start {
+        Start::PerFrame(shapes) if shapes.len() != frames.len() => {
+            return Err(FitError::Invalid(format!(
+                "{} starting shapes for {} frames (expected one a frame)",
+                shapes.len(),
+                frames.len()
+            )))
+        }
+        Start::PerFrame(shapes) => Some(shapes),
+        _ => None,
+    };
     let mut from = start_shape(fitter, first, start)?;
     let mut out = Vec::with_capacity(frames.len());
     for (k, img) in frames.iter().enumerate() {
-        let r = fitter.fit(img, &from)?;
+        if let Some(shapes) = per_frame {
+            from = shapes[k].clone();
+        }
+        let r = fitter.fit(img, &from).map_err(|e| FitError::Frame {
+            frame: k,
+            source: Box::new(e),
+        })?;
         if r.ok(fitter.options()) {
             from = r.shape.clone();
         }
@@ -65,20 +97,22 @@ pub fn track(
 
 /// What goes into a one-sentence corpus written by `track` or `bootstrap`.
 pub struct CorpusOut<'a> {
+    /// The sentence's id.
     pub id: &'a str,
+    /// The frames.
     pub frames: &'a [RgbImage],
+    /// Landmarks of every frame.
     pub shapes: &'a [Shape],
+    /// Frames per second.
     pub fps: f64,
+    /// Frames (0-based) that failed the fit's quality test.
     pub flagged: Vec<usize>,
+    /// The phones with their times, when known.
     pub alignment: Option<&'a Alignment>,
+    /// The recording, when known.
     pub audio: Option<&'a Audio>,
     /// What is said in the sentence.
     pub text: Option<&'a str>,
-}
-
-/// `.pts` text of a shape (iBUG format).
-fn pts_text(shape: &Shape) -> String {
-    crate::geometry::pts::to_pts_string(shape)
 }
 
 /// Checks that [`write_corpus`] may write into `dir`: `Ok(true)` when it is absent or empty,
@@ -136,7 +170,7 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
     std::fs::create_dir_all(&lm).map_err(io(&lm))?;
     for (k, s) in c.shapes.iter().enumerate() {
         let p = lm.join(format!("{k:06}.pts"));
-        write_bytes_atomic(&p, pts_text(s).as_bytes()).map_err(io(&p))?;
+        crate::geometry::pts::write_pts(&p, s).map_err(io(&p))?;
     }
     let alignment = match c.alignment {
         Some(al) => {

@@ -8,6 +8,7 @@ pub const N_LANDMARKS: usize = 68;
 /// A set of landmarks in pixel coordinates (origin top-left, y down).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shape {
+    /// The points, in order.
     pub points: Vec<Point2<f64>>,
 }
 
@@ -20,7 +21,7 @@ impl Shape {
     }
 
     /// A shape from an interleaved vector `x1, y1, x2, y2, …` (the layout the PCA uses).
-    pub fn from_vector(v: &DVector<f64>) -> Self {
+    pub(crate) fn from_vector(v: &DVector<f64>) -> Self {
         assert!(v.len() % 2 == 0, "shape vector length must be even");
         Shape {
             points: v
@@ -32,17 +33,19 @@ impl Shape {
     }
 
     /// The interleaved vector `x1, y1, x2, y2, …`.
-    pub fn to_vector(&self) -> DVector<f64> {
+    pub(crate) fn to_vector(&self) -> DVector<f64> {
         DVector::from_iterator(
             self.points.len() * 2,
             self.points.iter().flat_map(|p| [p.x, p.y]),
         )
     }
 
+    /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()
     }
 
+    /// Whether there are no points.
     pub fn is_empty(&self) -> bool {
         self.points.is_empty()
     }
@@ -104,6 +107,7 @@ pub struct Pose {
     pub rotation_rad: f64,
     /// Translation in pixels.
     pub tx_px: f64,
+    /// Vertical translation, pixels.
     pub ty_px: f64,
 }
 
@@ -114,6 +118,7 @@ impl Default for Pose {
 }
 
 impl Pose {
+    /// The pose that changes nothing.
     pub const IDENTITY: Pose = Pose {
         scale: 1.0,
         rotation_rad: 0.0,
@@ -122,10 +127,10 @@ impl Pose {
     };
 
     /// Names of the four pose columns, in CSV order.
-    pub const COLUMNS: [&'static str; 4] = ["scale", "rotation_rad", "tx_px", "ty_px"];
+    pub(crate) const COLUMNS: [&'static str; 4] = ["scale", "rotation_rad", "tx_px", "ty_px"];
 
     /// The transform from its parameters `(a, b) = s·(cos θ, sin θ)` and translation.
-    pub fn from_ab(a: f64, b: f64, tx_px: f64, ty_px: f64) -> Self {
+    pub(crate) fn from_ab(a: f64, b: f64, tx_px: f64, ty_px: f64) -> Self {
         Pose {
             scale: (a * a + b * b).sqrt(),
             rotation_rad: b.atan2(a),
@@ -135,13 +140,14 @@ impl Pose {
     }
 
     /// `(a, b) = s·(cos θ, sin θ)`.
-    pub fn ab(&self) -> (f64, f64) {
+    pub(crate) fn ab(&self) -> (f64, f64) {
         (
             self.scale * self.rotation_rad.cos(),
             self.scale * self.rotation_rad.sin(),
         )
     }
 
+    /// The point `p` moved by the pose.
     pub fn apply(&self, p: &Point2<f64>) -> Point2<f64> {
         let (a, b) = self.ab();
         Point2::new(
@@ -166,7 +172,8 @@ impl Pose {
     }
 
     /// `self ∘ other`: apply `other` first, then `self`.
-    pub fn compose(&self, other: &Pose) -> Pose {
+    #[cfg(test)]
+    pub(crate) fn compose(&self, other: &Pose) -> Pose {
         let t = self.apply(&Point2::new(other.tx_px, other.ty_px));
         Pose {
             scale: self.scale * other.scale,
@@ -176,11 +183,12 @@ impl Pose {
         }
     }
 
+    /// `[scale, rotation_rad, tx_px, ty_px]`.
     pub fn to_array(&self) -> [f64; 4] {
         [self.scale, self.rotation_rad, self.tx_px, self.ty_px]
     }
 
-    pub fn from_array(a: [f64; 4]) -> Self {
+    pub(crate) fn from_array(a: [f64; 4]) -> Self {
         Pose {
             scale: a[0],
             rotation_rad: a[1],

@@ -13,8 +13,11 @@ use nalgebra::Point2;
 /// One reference pixel inside the mesh.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefPixel {
+    /// Column in the reference grid.
     pub x: u32,
+    /// Row in the reference grid.
     pub y: u32,
+    /// The triangle of the mesh it lies in.
     pub triangle: u32,
     /// Barycentric weights of the triangle's three corners.
     pub bary: [f64; 3],
@@ -23,12 +26,15 @@ pub struct RefPixel {
 /// The shape-free frame: a pixel grid, the mean shape placed on it, the mesh and the pixels.
 #[derive(Clone, Debug)]
 pub struct ReferenceFrame {
+    /// Width of the reference grid, pixels.
     pub width: usize,
+    /// Height of the reference grid, pixels.
     pub height: usize,
     /// Maps the model's normalised reference coordinates to reference-grid pixels.
     pub to_grid: Pose,
     /// The mean shape in grid pixels.
     pub shape_px: Shape,
+    /// Triangles of the mesh, as landmark indices.
     pub triangles: Triangles,
     /// Pixels inside the mesh, in raster order.
     pub pixels: Vec<RefPixel>,
@@ -58,7 +64,7 @@ fn mesh_area(shape: &Shape, tris: &Triangles) -> f64 {
 
 /// Barycentric coordinates of `p` in triangle `(a, b, c)`, or `None` if degenerate.
 #[inline]
-pub fn barycentric(
+pub(crate) fn barycentric(
     a: Point2<f64>,
     b: Point2<f64>,
     c: Point2<f64>,
@@ -95,7 +101,7 @@ impl ReferenceFrame {
     }
 
     /// Rebuilds a frame from its stored numbers (the grid placement and the mesh).
-    pub fn from_parts(mean: &Shape, triangles: Triangles, to_grid: Pose) -> ReferenceFrame {
+    pub(crate) fn from_parts(mean: &Shape, triangles: Triangles, to_grid: Pose) -> ReferenceFrame {
         Self::rasterise_with(mean, triangles, to_grid)
     }
 

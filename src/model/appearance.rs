@@ -1,13 +1,13 @@
-//! The public appearance model: training from a corpus, projection of a frame to `(pose, c)`,
+//! The public appearance model: training from a [`TrainingSet`], projection of a frame to `(pose, c)`,
 //! synthesis and rendering of `(pose, c)`, truncation, and its section of the model file.
 
 use super::combined::CombinedModel;
-use super::file::{ByteReader, ByteWriter, Container, DecodeError, FileError};
-use super::params::FrameParams;
+use super::params::{FrameParams, Params};
 use super::pca::PcaError;
 use super::shape_model::ShapeModel;
 use super::texture_model::TextureModel;
-use crate::corpus::{CorpusError, CorpusSource, Split};
+use super::training::{TrainingSentence, TrainingSet};
+use crate::container::{ByteReader, ByteWriter, Container, DecodeError, FileError};
 use crate::geometry::procrustes::{self, pose_for};
 use crate::geometry::triangulation::triangulate;
 use crate::geometry::warp::ReferenceFrame;
@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use std::path::Path;
 
 /// The container section holding the appearance model.
-pub const SECTION: &[u8; 4] = b"AAM1";
+pub(crate) const SECTION: &[u8; 4] = b"AAM1";
 /// Version of the layout inside [`SECTION`].
 const SECTION_VERSION: u32 = 1;
 
@@ -44,6 +44,7 @@ pub struct TrainOptions {
     pub pixels: usize,
     /// Train on at most this many frames, drawn at random (with `seed`) from the train split.
     pub max_images: Option<usize>,
+    /// Seed of the draw of `max_images`.
     pub seed: u64,
     /// Photometric normalisation of the textures before their PCA.
     pub normalise_light: bool,
@@ -72,52 +73,102 @@ impl Default for TrainOptions {
 /// Errors training, loading or saving a model.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
+    /// The training set could not read a sentence.
     #[error(transparent)]
-    Corpus(#[from] CorpusError),
+    Data(super::training::DataError),
+    /// The model file could not be read or written.
     #[error(transparent)]
     File(#[from] FileError),
-    #[error("{path}: {source}")]
-    Decode { path: String, source: DecodeError },
+    /// The model's section is truncated or malformed.
+    #[error("{path}")]
+    Decode {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// The error underneath.
+        source: DecodeError,
+    },
+    /// The model's section decodes but is inconsistent (the text says how).
     #[error("{path}: {message}")]
-    Invalid { path: String, message: String },
-    #[error("sentence {sentence:?}, frame {frame}: {message}")]
-    BadFrame {
-        sentence: String,
-        frame: usize,
+    Invalid {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
         message: String,
     },
+    /// A frame to train on or to project does not fit (the text says why).
+    #[error("sentence {sentence:?}, frame {frame}: {message}")]
+    BadFrame {
+        /// The sentence's id.
+        sentence: String,
+        /// The frame, counted from 0.
+        frame: usize,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// A sentence has another number of landmark sets than frames.
+    #[error("sentence {sentence:?}: {frames} frames but {shapes} landmark sets")]
+    FrameCount {
+        /// The sentence's id.
+        sentence: String,
+        /// Frames of the sentence.
+        frames: usize,
+        /// Landmark sets of the sentence.
+        shapes: usize,
+    },
+    /// The training set has no frames.
     #[error("the corpus has no training frames (no sentence with split \"train\" and frames)")]
     NoTrainingData,
+    /// The training set has fewer than 2 frames.
     #[error("training needs at least 2 frames, the train split has {0}")]
     TooFewFrames(usize),
+    /// A training option is out of range.
     #[error("invalid option: {0}")]
     Option(String),
-    #[error("PCA failed: {0}")]
+    /// A PCA of the training data failed.
+    #[error("PCA failed")]
     Pca(#[from] PcaError),
 }
 
 /// What `mouthpiece info` reports.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct ModelInfo {
+    /// Modes of the shape model.
     pub shape_modes: usize,
+    /// Modes of the texture model.
     pub texture_modes: usize,
+    /// Modes of the combined model (t).
     pub combined_modes: usize,
+    /// Pixels of the reference frame.
     pub pixels: usize,
+    /// Values of a shape-free texture (3 a reference pixel).
     pub texture_values: usize,
+    /// Training images.
     pub images: usize,
+    /// Share of the shape variance the shape modes keep.
     pub shape_variance_captured: f64,
+    /// Share of the texture variance the texture modes keep.
     pub texture_variance_captured: f64,
+    /// Share of the combined variance the combined modes keep.
     pub combined_variance_captured: f64,
     /// Cumulative fraction of the combined variance after each mode.
     pub combined_cumulative_variance: Vec<f64>,
+    /// The weight r of the shape parameters in the combined model.
     pub shape_weight_r: f64,
+    /// Whether the textures were photometrically normalised.
     pub normalise_light: bool,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// Frames per second of the training video.
     pub frame_rate: f64,
+    /// Width of the reference frame, pixels.
     pub reference_width: usize,
+    /// Height of the reference frame, pixels.
     pub reference_height: usize,
+    /// Triangles of the mesh.
     pub triangles: usize,
+    /// The model's fingerprint, 16 hex digits.
     pub fingerprint: String,
 }
 
@@ -162,12 +213,12 @@ impl Projector {
     }
 }
 
-/// The (sentence, frame) pairs of the train split to learn from: every frame but those flagged
-/// by a failed fit, or `max_images` of them drawn at random with `seed`.
-fn frames_to_use(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Vec<(usize, usize)> {
+/// The (sentence, frame) pairs to learn from (sentences by their position in `sentences`):
+/// every frame but those flagged by a failed fit, or `max_images` of them drawn at random
+/// with `seed`.
+fn frames_to_use(sentences: &[TrainingSentence], opts: &TrainOptions) -> Vec<(usize, usize)> {
     let mut all = Vec::new();
-    for i in corpus.split_indices(Split::Train) {
-        let s = &corpus.sentences()[i];
+    for (i, s) in sentences.iter().enumerate() {
         for f in (0..s.n_frames).filter(|f| !s.flagged_frames.contains(f)) {
             all.push((i, f));
         }
@@ -206,14 +257,17 @@ fn check_shape(shape: &Shape, sentence: &str, frame: usize) -> Result<(), ModelE
 }
 
 impl AppearanceModel {
-    /// Trains on the corpus's train split (see [`TrainOptions`]).
-    pub fn train(corpus: &dyn CorpusSource, opts: &TrainOptions) -> Result<Self, ModelError> {
-        Self::train_with_progress(corpus, opts, &|_, _| {})
+    /// Trains on a training set, such as a corpus's train split (see [`TrainOptions`]).
+    pub fn train<D: TrainingSet + ?Sized>(
+        data: &D,
+        opts: &TrainOptions,
+    ) -> Result<Self, ModelError> {
+        Self::train_with_progress(data, opts, &|_, _| {})
     }
 
     /// [`train`](Self::train), calling `progress(done, total)` as frames are sampled.
-    pub fn train_with_progress(
-        corpus: &dyn CorpusSource,
+    pub fn train_with_progress<D: TrainingSet + ?Sized>(
+        data: &D,
         opts: &TrainOptions,
         progress: &(dyn Fn(usize, usize) + Sync),
     ) -> Result<Self, ModelError> {
@@ -239,8 +293,9 @@ impl AppearanceModel {
         }
         let keep_all = opts.variance >= 1.0;
         let sub_variance = if keep_all { 1.0 } else { opts.sub_variance };
-        let info = corpus.info().clone();
-        let use_frames = frames_to_use(corpus, opts);
+        let frame_rate = data.training_frame_rate();
+        let sentences = data.training_sentences();
+        let use_frames = frames_to_use(&sentences, opts);
         if use_frames.is_empty() {
             return Err(ModelError::NoTrainingData);
         }
@@ -254,9 +309,13 @@ impl AppearanceModel {
         let mut cur: Option<(usize, Vec<Shape>)> = None;
         for &(s, f) in &use_frames {
             if cur.as_ref().is_none_or(|c| c.0 != s) {
-                cur = Some((s, corpus.load_shapes(s)?));
+                cur = Some((
+                    s,
+                    data.training_shapes(sentences[s].index)
+                        .map_err(ModelError::Data)?,
+                ));
             }
-            let id = &corpus.sentences()[s].id;
+            let id = &sentences[s].id;
             let sh = cur
                 .as_ref()
                 .unwrap()
@@ -289,16 +348,18 @@ impl AppearanceModel {
         // Textures and the background, one sentence at a time.
         let d = frame.texture_len();
         let mut textures = DMatrix::<f64>::zeros(d, n);
-        let (w, h) = (info.width, info.height);
+        let (w, h) = data.training_frame_size();
         let mut bg_sum = vec![0u64; (w * h * 3) as usize];
         let mut start = 0;
         while start < n {
             let s = use_frames[start].0;
             let end = start + use_frames[start..].iter().take_while(|x| x.0 == s).count();
-            let sent = corpus.load(s)?;
-            let id = sent.info.id.clone();
+            let images = data
+                .training_frames(sentences[s].index)
+                .map_err(ModelError::Data)?;
+            let id = sentences[s].id.clone();
             for &(_, f) in &use_frames[start..end] {
-                let img = sent.frames.get(f).ok_or_else(|| ModelError::BadFrame {
+                let img = images.get(f).ok_or_else(|| ModelError::BadFrame {
                     sentence: id.clone(),
                     frame: f,
                     message: "no image for this frame".into(),
@@ -322,7 +383,7 @@ impl AppearanceModel {
                 .par_chunks_mut(d)
                 .zip(&use_frames[start..end])
                 .zip(&shapes[start..end])
-                .for_each(|((col, &(_, f)), sh)| frame.sample(&sent.frames[f], sh, col));
+                .for_each(|((col, &(_, f)), sh)| frame.sample(&images[f], sh, col));
             start = end;
             progress(start, n);
         }
@@ -334,7 +395,7 @@ impl AppearanceModel {
                 .map(|&v| ((v as f64 / n as f64).round()) as u8)
                 .collect(),
         )
-        .expect("background buffer has the corpus size");
+        .expect("background buffer has the frames' size");
 
         let mut texture = TextureModel::fit(
             &textures,
@@ -371,16 +432,7 @@ impl AppearanceModel {
             ty_px: gpa.poses.iter().map(|p| p.ty_px).sum::<f64>() * k,
         };
         Ok(Self::assemble(
-            info.frame_rate,
-            w,
-            h,
-            n,
-            shape,
-            texture,
-            combined,
-            frame,
-            background,
-            mean_pose,
+            frame_rate, w, h, n, shape, texture, combined, frame, background, mean_pose,
         ))
     }
 
@@ -446,7 +498,8 @@ impl AppearanceModel {
     }
 
     /// `(pose, c)` of an image with known landmarks (image pixels). `shape` must have the
-    /// model's 68 landmarks (callers check; a shorter one panics).
+    /// model's 68 landmarks (a shorter one panics: [`project_sequence`](Self::project_sequence)
+    /// checks).
     pub fn project(&self, image: &RgbImage, shape: &Shape) -> FrameParams {
         let pose = pose_for(&self.shape.reference, shape);
         let mut x = shape.transformed(&pose.inverse()).to_vector();
@@ -461,16 +514,58 @@ impl AppearanceModel {
         FrameParams { pose, c }
     }
 
+    /// `(pose, c)` of every frame of a sentence (frames in parallel), after checking that
+    /// there is one landmark set a frame, that every image has the model's size and that every
+    /// shape has the model's 68 landmarks. `sentence` names the result and the errors
+    /// ([`ModelError::FrameCount`], [`ModelError::BadFrame`]).
+    pub fn project_sequence(
+        &self,
+        sentence: &str,
+        frames: &[RgbImage],
+        shapes: &[Shape],
+    ) -> Result<Params, ModelError> {
+        if frames.len() != shapes.len() {
+            return Err(ModelError::FrameCount {
+                sentence: sentence.into(),
+                frames: frames.len(),
+                shapes: shapes.len(),
+            });
+        }
+        for (k, (f, sh)) in frames.iter().zip(shapes).enumerate() {
+            let bad = |message: String| ModelError::BadFrame {
+                sentence: sentence.into(),
+                frame: k,
+                message,
+            };
+            if f.dimensions() != (self.width, self.height) {
+                return Err(bad(format!(
+                    "image is {}x{}, the model was trained on {}x{}",
+                    f.width(),
+                    f.height(),
+                    self.width,
+                    self.height
+                )));
+            }
+            if sh.len() != N_LANDMARKS {
+                return Err(bad(format!(
+                    "{} landmarks, expected {N_LANDMARKS}",
+                    sh.len()
+                )));
+            }
+        }
+        Ok(Params {
+            sentence: sentence.to_string(),
+            frames: frames
+                .par_iter()
+                .zip(shapes)
+                .map(|(f, sh)| self.project(f, sh))
+                .collect(),
+        })
+    }
+
     /// Landmarks in image pixels for `(c, pose)`.
     pub fn shape_of(&self, c: &DVector<f64>, pose: &Pose) -> Shape {
         self.synth.shape_px(c, pose)
-    }
-
-    /// The shape-free texture (RGB 0–255, reference pixels in raster order) for `c`.
-    pub fn texture_of(&self, c: &DVector<f64>) -> Vec<f32> {
-        let mut t = Vec::new();
-        self.synth.texture_into(c, &mut t);
-        t
     }
 
     /// The frame for `p`: the texture warped into the shape over the mean training frame.
@@ -489,17 +584,17 @@ impl AppearanceModel {
 
     /// The shape sub-model (PCA of Procrustes-aligned shapes); the fitter searches its
     /// parameters and the pose.
-    pub fn shape_model(&self) -> &ShapeModel {
+    pub(crate) fn shape_model(&self) -> &ShapeModel {
         &self.shape
     }
 
     /// The combined model `b ≈ Q c`; the fitter searches `c` through it.
-    pub fn combined_model(&self) -> &CombinedModel {
+    pub(crate) fn combined_model(&self) -> &CombinedModel {
         &self.combined
     }
 
     /// The texture sub-model; the fitter projects its modes out of the residual.
-    pub fn texture_model(&self) -> &TextureModel {
+    pub(crate) fn texture_model(&self) -> &TextureModel {
         &self.texture
     }
 
@@ -508,12 +603,15 @@ impl AppearanceModel {
         self.mean_pose
     }
 
+    /// Frames per second of the training video.
     pub fn frame_rate(&self) -> f64 {
         self.frame_rate
     }
+    /// Width in pixels of the frames the model renders.
     pub fn width(&self) -> u32 {
         self.width
     }
+    /// Height in pixels of the frames the model renders.
     pub fn height(&self) -> u32 {
         self.height
     }
@@ -529,7 +627,7 @@ impl AppearanceModel {
     }
 
     /// The mean shape in the normalised reference frame.
-    pub fn mean_shape(&self) -> Shape {
+    pub(crate) fn mean_shape(&self) -> Shape {
         self.shape.mean()
     }
 
@@ -576,11 +674,8 @@ impl AppearanceModel {
     }
 
     /// Reads the model from a container; `path` names it in errors.
-    pub fn from_container(c: &Container, path: &str) -> Result<Self, ModelError> {
-        let bytes = c.get(SECTION).ok_or_else(|| FileError::MissingSection {
-            path: path.into(),
-            tag: String::from_utf8_lossy(SECTION).into_owned(),
-        })?;
+    pub(crate) fn from_container(c: &Container, path: &str) -> Result<Self, ModelError> {
+        let bytes = c.section(SECTION, path)?;
         let dec = |source: DecodeError| ModelError::Decode {
             path: path.into(),
             source,

@@ -8,10 +8,10 @@
 
 use super::frontend::{Frontend, PhoneContext, Utterance, WordPosition};
 use super::{Alignment, Phone, Segment, WordSpan};
-use crate::model::file::{ByteReader, ByteWriter, DecodeError};
+use crate::container::{ByteReader, ByteWriter, DecodeError};
 
 /// Section tag for the model container.
-pub const SECTION: &[u8; 4] = b"DURN";
+pub(crate) const SECTION: &[u8; 4] = b"DURN";
 const SECTION_VERSION: u32 = 1;
 
 /// A phone's inherent duration at a normal rate (Klatt 1979, stressed, non-final), in
@@ -81,12 +81,15 @@ pub struct DurationModel {
     pub log_mean: Vec<f64>,
     /// Additive log effects of stress class (4), word position (5), phrase-final (2).
     pub stress_effect: Vec<f64>,
+    /// Effect of the position in the word (initial, medial, final), ln s.
     pub position_effect: Vec<f64>,
+    /// Effect of phrase-final position, ln s.
     pub final_effect: Vec<f64>,
     /// Shortest segment in seconds before frame rounding.
     pub min_duration_s: f64,
     /// Examples trained on, and skipped because their phones did not match the text.
     pub n_trained: usize,
+    /// Sentences training skipped (phones not matching their text).
     pub n_skipped: usize,
 }
 
@@ -327,7 +330,11 @@ impl DurationModel {
 
 /// Contexts for each segment of `a`, if its phones are the front end's phones of `text` with
 /// pauses (`sil`/`sp`) anywhere between words.
-pub fn match_alignment(fe: &Frontend, text: &str, a: &Alignment) -> Option<Vec<PhoneContext>> {
+pub(crate) fn match_alignment(
+    fe: &Frontend,
+    text: &str,
+    a: &Alignment,
+) -> Option<Vec<PhoneContext>> {
     let utt = fe.phones(text).ok()?;
     let speech: Vec<Phone> = a
         .segments

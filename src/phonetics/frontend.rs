@@ -13,6 +13,7 @@ use std::sync::OnceLock;
 pub struct UttWord {
     /// The word as spoken (numbers spelled out, lower case).
     pub text: String,
+    /// The word's phones.
     pub phones: Vec<Phone>,
     /// Stress digit per phone (`None` for consonants).
     pub stress: Vec<Option<u8>>,
@@ -23,8 +24,11 @@ pub struct UttWord {
 /// Where a phone sits in its word.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum WordPosition {
+    /// The first phone of a word of several.
     Initial,
+    /// Neither the first nor the last phone of its word.
     Medial,
+    /// The last phone of a word of several.
     Final,
     /// The word's only phone.
     Single,
@@ -42,10 +46,13 @@ impl WordPosition {
 /// One phone of an utterance in context.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhoneContext {
+    /// The phone.
     pub phone: Phone,
+    /// Lexical stress (0 unstressed, 1 primary, 2 secondary), for vowels.
     pub stress: Option<u8>,
     /// Index into `Utterance::words` (`None` for pauses).
     pub word: Option<usize>,
+    /// Where the phone sits in its word.
     pub position: WordPosition,
     /// In the last syllable (from its vowel on) of the last word before a pause.
     pub phrase_final: bool,
@@ -54,7 +61,9 @@ pub struct PhoneContext {
 /// The words and phones of a text.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Utterance {
+    /// The words.
     pub words: Vec<UttWord>,
+    /// The phones of the utterance, silences included.
     pub phones: Vec<PhoneContext>,
 }
 
@@ -74,7 +83,7 @@ impl Utterance {
     }
 
     /// Builds an utterance from words, with `sp` after the words whose index is in `breaks`.
-    pub fn from_words(words: Vec<UttWord>, breaks: &[usize]) -> Utterance {
+    pub(crate) fn from_words(words: Vec<UttWord>, breaks: &[usize]) -> Utterance {
         let mut phones = vec![pause(Phone::Sil)];
         for (wi, w) in words.iter().enumerate() {
             let n = w.phones.len();
@@ -117,8 +126,10 @@ fn pause(p: Phone) -> PhoneContext {
 /// Errors of the text front end.
 #[derive(Debug, thiserror::Error)]
 pub enum FrontendError {
+    /// The user lexicon could not be read.
     #[error(transparent)]
     Lexicon(#[from] LexiconError),
+    /// The text has no words to say.
     #[error("no words to say in {0:?}")]
     NoWords(String),
 }
@@ -126,6 +137,7 @@ pub enum FrontendError {
 /// The text front end: a lexicon and a letter-to-sound model (loaded on first use).
 #[derive(Debug)]
 pub struct Frontend {
+    /// The pronunciation dictionary.
     pub lexicon: Lexicon,
     g2p: OnceLock<G2p>,
 }
@@ -144,13 +156,6 @@ impl Frontend {
         }
     }
 
-    /// A front end over `lexicon` and `g2p`.
-    pub fn with_g2p(lexicon: Lexicon, g2p: G2p) -> Self {
-        let cell = OnceLock::new();
-        let _ = cell.set(g2p);
-        Frontend { lexicon, g2p: cell }
-    }
-
     /// The built-in dictionary overridden and extended by the user lexicon at `path`.
     pub fn with_user_lexicon(path: &Path) -> Result<Self, FrontendError> {
         let user = Lexicon::load(path)?;
@@ -167,7 +172,7 @@ impl Frontend {
     /// The pronunciation of one word: the lexicon's first, else letter-to-sound
     /// (`true` when from letter-to-sound). Hyphenated words not in the lexicon are said part
     /// by part; short all-capital words not in it are spelled as letters.
-    pub fn word_pron(&self, word: &str) -> Option<(Pron, bool)> {
+    pub(crate) fn word_pron(&self, word: &str) -> Option<(Pron, bool)> {
         let w = word.replace(['’', '‘'], "'");
         let w = w.trim_matches(|c: char| c == '\'' || c == '-');
         if w.is_empty() {
@@ -209,7 +214,7 @@ impl Frontend {
     }
 
     /// Every pronunciation the lexicon gives `word` (the dictionary's first choice first), or
-    /// else the one [`Frontend::word_pron`] makes (`true` when from letter-to-sound).
+    /// else the one letter-to-sound (or spelling) makes (`true` when from letter-to-sound).
     pub fn word_prons(&self, word: &str) -> Option<(Vec<Pron>, bool)> {
         let w = word.replace(['’', '‘'], "'");
         let w = w.trim_matches(|c: char| c == '\'' || c == '-');
@@ -262,7 +267,7 @@ fn append(a: &mut Pron, b: &Pron) {
 }
 
 /// Splits text into word tokens, each with whether a phrase break (punctuation) follows it.
-pub fn tokenize(text: &str) -> Vec<(String, bool)> {
+pub(crate) fn tokenize(text: &str) -> Vec<(String, bool)> {
     let mut out: Vec<(String, bool)> = Vec::new();
     let mut cur = String::new();
     let flush = |cur: &mut String, out: &mut Vec<(String, bool)>| {
@@ -352,7 +357,7 @@ fn below_1000(n: u64, out: &mut Vec<String>) {
 }
 
 /// A cardinal number in words (`1999` → nineteen ninety nine when `year_style`).
-pub fn number_words(n: u64, year_style: bool) -> Vec<String> {
+pub(crate) fn number_words(n: u64, year_style: bool) -> Vec<String> {
     let mut out = Vec::new();
     if year_style && (1100..=2099).contains(&n) && !(2000..=2009).contains(&n) {
         below_100(n / 100, &mut out);
@@ -410,7 +415,7 @@ fn ordinal(w: &str) -> String {
 
 /// Spells the digits of a token as words (`1999`, `3.5`, `1,000`, `21st`, `B2`); other tokens
 /// are returned unchanged.
-pub fn spell_numbers(token: &str) -> Vec<String> {
+pub(crate) fn spell_numbers(token: &str) -> Vec<String> {
     if !token.chars().any(|c| c.is_ascii_digit()) {
         return vec![token.to_string()];
     }

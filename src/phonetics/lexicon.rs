@@ -5,34 +5,48 @@ use std::path::Path;
 use std::sync::{Arc, OnceLock};
 
 /// The CMU dictionary as shipped in the repository (`lexicon/cmudict/cmudict.dict`).
-pub const BUILTIN_CMUDICT: &str = include_str!("../../lexicon/cmudict/cmudict.dict");
+pub(crate) const BUILTIN_CMUDICT: &str = include_str!("../../lexicon/cmudict/cmudict.dict");
 
 /// One pronunciation: phones with the vowel stress digit kept apart (`None` for consonants).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Pron {
+    /// The phones.
     pub phones: Vec<Phone>,
+    /// Lexical stress of each phone (vowels only).
     pub stress: Vec<Option<u8>>,
 }
 
 /// Errors reading a lexicon.
 #[derive(Debug, thiserror::Error)]
 pub enum LexiconError {
-    #[error("{path}: {source}")]
+    /// The file could not be read.
+    #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// A pronunciation holds a symbol that is not a phone of the phone set.
     #[error("{path}:{line}: unknown phone {phone:?} in the pronunciation of {word:?}")]
     UnknownPhone {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The word.
         word: String,
+        /// The symbol that is not a phone.
         phone: String,
     },
+    /// A line is not `WORD PH1 PH2 …`.
     #[error("{path}:{line}: expected `WORD PH1 PH2 …`, found {text:?}")]
     Malformed {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The line of the file, counted from 1.
         line: usize,
+        /// The line.
         text: String,
     },
 }
@@ -318,7 +332,7 @@ impl Lexicon {
     }
 
     /// Adds or replaces entries: each word of `other` replaces this lexicon's entry for it.
-    pub fn override_with(&mut self, other: Lexicon) {
+    pub(crate) fn override_with(&mut self, other: Lexicon) {
         let src_off = self.sources.len() as u32;
         let line_off = self.lines.len() as u32;
         self.sources.extend(other.sources.iter().cloned());
@@ -364,6 +378,7 @@ impl Lexicon {
         self.live
     }
 
+    /// Whether the lexicon has no words.
     pub fn is_empty(&self) -> bool {
         self.live == 0
     }
@@ -379,7 +394,7 @@ impl Lexicon {
 
 /// Parses one ARPAbet phone with an optional stress digit (`AA1`, `aa`, `ZH`) without
 /// allocating; `sil`/`sp` are not pronunciation phones and are refused.
-pub fn parse_arpabet(b: &[u8]) -> Option<(Phone, Option<u8>)> {
+pub(crate) fn parse_arpabet(b: &[u8]) -> Option<(Phone, Option<u8>)> {
     use Phone::*;
     let (body, stress) = match b.last() {
         Some(d @ b'0'..=b'2') => (&b[..b.len() - 1], Some(d - b'0')),

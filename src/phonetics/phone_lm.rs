@@ -25,8 +25,11 @@ pub struct PhoneBigram {
 #[derive(Debug, thiserror::Error)]
 #[error("{source_name}: line {line}: {message}")]
 pub struct PhoneLmError {
+    /// The table's file or name.
     pub source_name: String,
+    /// The line (from 1).
     pub line: usize,
+    /// What is wrong there.
     pub message: String,
 }
 

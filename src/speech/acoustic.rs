@@ -42,6 +42,7 @@ struct Block {
 /// The acoustic model, ready to score frames.
 #[derive(Clone, Debug)]
 pub struct AcousticModel {
+    /// The parsed model files.
     pub files: SphinxFiles,
     /// Where it came from (`builtin:en-us` or a folder).
     pub source: String,
@@ -154,6 +155,7 @@ impl AcousticModel {
         self.top_n = n.clamp(1, self.files.shape.n_density);
     }
 
+    /// Gaussian codebooks (one a base phone).
     pub fn n_codebooks(&self) -> usize {
         self.files.shape.n_codebook
     }

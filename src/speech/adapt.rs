@@ -20,6 +20,7 @@ pub struct AdaptStats {
 }
 
 impl AdaptStats {
+    /// Empty statistics for `am`.
     pub fn new(am: &AcousticModel) -> AdaptStats {
         let s = &am.files.shape;
         let n_g = s.n_codebook * s.stream_len.len() * s.n_density;
@@ -228,10 +229,10 @@ const ADAPTED_VERSION: u32 = 1;
 /// The adapted means of `am` as a model-file section (the base model is named by its
 /// fingerprint, so only what adaptation changed is stored).
 pub fn adapted_section(am: &AcousticModel) -> Vec<u8> {
-    let mut w = crate::model::file::ByteWriter::new();
+    let mut w = crate::container::ByteWriter::new();
     w.u32(ADAPTED_VERSION);
     w.u32(am.base_fingerprint);
-    w.str(&am.source);
+    w.bytes(am.source.as_bytes());
     w.f32s(&am.files.means);
     w.into_bytes()
 }
@@ -247,7 +248,7 @@ pub fn read_adapted_section(
         path: path.to_string(),
         message: m,
     };
-    let mut r = crate::model::file::ByteReader::new(bytes, "ACMD");
+    let mut r = crate::container::ByteReader::new(bytes, "ACMD");
     let v = r.u32().map_err(|e| err(e.to_string()))?;
     if v != ADAPTED_VERSION {
         return Err(err(format!(
@@ -255,7 +256,7 @@ pub fn read_adapted_section(
         )));
     }
     let fp = r.u32().map_err(|e| err(e.to_string()))?;
-    let source = r.str().map_err(|e| err(e.to_string()))?;
+    let source = String::from_utf8_lossy(&r.bytes().map_err(|e| err(e.to_string()))?).into_owned();
     if fp != base.base_fingerprint {
         return Err(err(format!(
             "the acoustic model was adapted from {source} (fingerprint {fp:08x}), not from {} ({:08x})",
@@ -301,8 +302,11 @@ impl Default for AdaptOptions {
 /// One recording of the talker with what is said in it.
 #[derive(Clone, Debug)]
 pub struct Recording {
+    /// Its name in messages.
     pub name: String,
+    /// The speech.
     pub audio: crate::media::Audio,
+    /// What is said, with the pronunciations to allow.
     pub words: Vec<super::graph::WordChoice>,
 }
 
@@ -365,11 +369,13 @@ pub fn adapt_to_talker(
 /// What talker adaptation did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TalkerAdaptReport {
+    /// Passes run.
     pub passes: usize,
     /// Recordings used in the last pass.
     pub recordings: usize,
     /// Recordings that could not be aligned (with why).
     pub skipped: Vec<String>,
+    /// What the last pass changed.
     pub last: Option<AdaptReport>,
 }
 

@@ -27,6 +27,7 @@ pub fn confidence_of_gap(gap: f64) -> f64 {
 /// How to align.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AlignOptions {
+    /// The Viterbi search.
     pub search: SearchOptions,
     /// Passes of self-adaptation: align, adapt the means to this recording, align again.
     pub self_adapt_passes: usize,
@@ -50,8 +51,11 @@ impl Default for AlignOptions {
 /// One aligned phone with its score.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhoneScore {
+    /// The phone.
     pub phone: Phone,
+    /// Start, seconds.
     pub start_s: f64,
+    /// End, seconds.
     pub end_s: f64,
     /// The word it belongs to (index into the result's words), `None` for silence.
     pub word: Option<usize>,
@@ -64,6 +68,7 @@ pub struct PhoneScore {
 pub struct AlignResult {
     /// Phones (with `sil`/`sp` where the talker paused) and word spans, tiling the audio.
     pub alignment: Alignment,
+    /// Every aligned phone with its score.
     pub phones: Vec<PhoneScore>,
     /// The words aligned, as spoken (numbers spelled out, lower case).
     pub words: Vec<String>,
@@ -83,6 +88,7 @@ pub struct AlignResult {
     pub confidence: f64,
     /// The half second where the transcript fits the audio worst (start, end in seconds).
     pub worst_s: (f64, f64),
+    /// Length of the audio, seconds.
     pub duration_s: f64,
 }
 
@@ -122,12 +128,15 @@ pub fn words_of_text(text: &str, fe: &Frontend) -> (Vec<WordChoice>, Vec<String>
 /// Aligns transcripts to audio with one acoustic model.
 #[derive(Debug)]
 pub struct Aligner {
+    /// The acoustic model.
     pub model: AcousticModel,
     front: FrontEnd,
+    /// How to align.
     pub options: AlignOptions,
 }
 
 impl Aligner {
+    /// An aligner with `model`.
     pub fn new(model: AcousticModel, options: AlignOptions) -> Aligner {
         let front = model.front_end();
         Aligner {

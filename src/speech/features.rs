@@ -23,6 +23,7 @@ pub struct Features {
 }
 
 impl Features {
+    /// Frames held.
     pub fn n_frames(&self) -> usize {
         self.data.len() / self.dim.max(1)
     }

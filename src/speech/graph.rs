@@ -11,6 +11,7 @@ use std::collections::HashMap;
 /// A word to align and the ways it may be said.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WordChoice {
+    /// The word as spoken.
     pub text: String,
     /// Alternative pronunciations (phones without pauses), at least one, none empty.
     pub prons: Vec<Vec<Phone>>,
@@ -20,9 +21,19 @@ pub struct WordChoice {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NodeKind {
     /// Phone `index` of pronunciation `pron` of word `word`.
-    Phone { word: u32, pron: u16, index: u16 },
+    Phone {
+        /// The word.
+        word: u32,
+        /// Its pronunciation.
+        pron: u16,
+        /// The phone in it.
+        index: u16,
+    },
     /// Silence before word `before` (`before == n_words` after the last word).
-    Silence { before: u32 },
+    Silence {
+        /// The word it comes before.
+        before: u32,
+    },
 }
 
 /// One HMM of the graph.
@@ -32,6 +43,7 @@ pub struct Node {
     pub phone: Phone,
     /// The acoustic model's phone (a triphone where it has one).
     pub model_phone: u32,
+    /// What the node stands for.
     pub kind: NodeKind,
     /// Nodes that may follow this one.
     pub next: Vec<u32>,
@@ -42,6 +54,7 @@ pub struct Node {
 /// A graph of phone HMMs with its entry and exit nodes.
 #[derive(Clone, Debug, Default)]
 pub struct PhoneGraph {
+    /// The HMMs.
     pub nodes: Vec<Node>,
     /// Nodes a path may start in.
     pub starts: Vec<u32>,

@@ -26,20 +26,42 @@ use crate::media::MediaError;
 /// Errors of the speech stage; each names the file (and the time) it is about.
 #[derive(Debug, thiserror::Error)]
 pub enum SpeechError {
+    /// Reading an audio file failed.
     #[error(transparent)]
     Media(#[from] MediaError),
+    /// The audio cannot be used (rate, length, silence).
     #[error("{path}: {message}")]
-    Audio { path: String, message: String },
+    Audio {
+        /// The audio file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// An acoustic-model file is wrong.
     #[error(transparent)]
     Model(#[from] sphinx::ModelFileError),
+    /// A talker's adapted acoustic model cannot be used.
     #[error("{path}: {message}")]
-    Adapted { path: String, message: String },
+    Adapted {
+        /// The model file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The text has nothing to say.
     #[error("no words to align in {text:?} (nothing with letters or digits)")]
-    NoWords { text: String },
+    NoWords {
+        /// The text given.
+        text: String,
+    },
+    /// No alignment was found.
     #[error("{path} ({duration_s:.2} s): {source}")]
     Search {
+        /// The audio.
         path: String,
+        /// Its length.
         duration_s: f64,
+        /// Why the search failed.
         #[source]
         source: SearchError,
     },

@@ -79,6 +79,7 @@ pub struct RecogniseOptions {
     pub lm_weight: f32,
     /// Added (nats) at every phone: negative favours fewer, longer phones.
     pub phone_penalty: f32,
+    /// Search beam, nats.
     pub beam: f32,
 }
 

@@ -38,9 +38,13 @@ impl Default for SearchOptions {
 /// path score (acoustic plus transitions, in nats).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathPhone {
+    /// The graph node.
     pub node: u32,
+    /// First frame.
     pub start: usize,
+    /// One past its last frame.
     pub end: usize,
+    /// Its share of the path score.
     pub score: f32,
     /// Acoustic score alone (unweighted ln likelihood of its frames).
     pub acoustic: f32,
@@ -49,10 +53,20 @@ pub struct PathPhone {
 /// Why no path was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SearchError {
+    /// The audio has fewer frames than the shortest path needs.
     #[error("the audio has {frames} frames but the phones need at least {needed}: it is too short for the text")]
-    TooShort { frames: usize, needed: usize },
+    TooShort {
+        /// Frames of audio.
+        frames: usize,
+        /// Frames the phones need.
+        needed: usize,
+    },
+    /// The beam lost every path.
     #[error("no path through the phones survived the search beam at frame {frame}: the audio does not match the text")]
-    NoPath { frame: usize },
+    NoPath {
+        /// Where.
+        frame: usize,
+    },
 }
 
 #[derive(Clone, Copy)]

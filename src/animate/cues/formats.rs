@@ -9,17 +9,26 @@ use std::path::Path;
 /// A cue file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CueFormat {
+    /// Tab-separated start times and shapes, a last line at the end.
     Tsv,
+    /// Rhubarb's JSON: `metadata` and `mouthCues`.
     Json,
+    /// Rhubarb's XML: `rhubarbResult`.
     Xml,
+    /// Moho switch data.
     Dat,
 }
 
 /// A format that cannot be written, or a bad DAT frame rate.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CueFormatError {
+    /// The extension names no cue format.
     #[error("{path}: unknown cue format (expected .tsv, .json, .xml or .dat)")]
-    UnknownFormat { path: String },
+    UnknownFormat {
+        /// The output path.
+        path: String,
+    },
+    /// A DAT frame rate outside 24–100.
     #[error("DAT frame rate {0} (Rhubarb's Moho export takes 24 to 100 frames a second)")]
     FrameRate(f64),
 }
@@ -49,6 +58,7 @@ impl CueFormat {
 pub struct CueFileOptions {
     /// `metadata.soundFile` (JSON, XML): Rhubarb writes the absolute path of its input.
     pub sound_file: String,
+    /// The shapes the animator drew.
     pub shapes: ShapeSet,
     /// DAT frames per second (24–100, Rhubarb's default 24).
     pub dat_fps: f64,
@@ -196,14 +206,13 @@ pub fn write_cues(
     track: &CueTrack,
     opts: &CueFileOptions,
 ) -> Result<(), super::super::AnimateError> {
-    let text = cue_file_string(track, CueFormat::of(path).map_err(cue_err)?, opts).map_err(cue_err)?;
-    crate::output::write_bytes_atomic(path, text.as_bytes()).map_err(|e| {
-        super::super::AnimateError::Cues(format!("{}: {e}", path.display()))
+    let text = cue_file_string(track, CueFormat::of(path)?, opts)?;
+    crate::output::write_bytes_atomic(path, text.as_bytes()).map_err(|source| {
+        super::super::AnimateError::CueWrite {
+            path: path.display().to_string(),
+            source,
+        }
     })
-}
-
-fn cue_err(e: CueFormatError) -> super::super::AnimateError {
-    super::super::AnimateError::Cues(e.to_string())
 }
 
 #[cfg(test)]

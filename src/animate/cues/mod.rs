@@ -45,6 +45,7 @@ pub enum MouthShape {
 }
 
 impl MouthShape {
+    /// Every shape, in Rhubarb's order.
     pub const ALL: [MouthShape; 9] = [
         MouthShape::A,
         MouthShape::B,
@@ -86,8 +87,11 @@ impl fmt::Display for MouthShape {
 /// Which extended shapes (G, H, X) the animator drew; the basic A–F are always there.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ShapeSet {
+    /// G: upper teeth on the lower lip.
     pub g: bool,
+    /// H: the tongue behind the teeth.
     pub h: bool,
+    /// X: the mouth at rest.
     pub x: bool,
 }
 
@@ -150,15 +154,20 @@ impl FromStr for ShapeSet {
 /// One mouth cue: a shape from `start_cs` to `end_cs` (hundredths of a second).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Cue {
+    /// Start, in hundredths of a second.
     pub start_cs: u32,
+    /// End (exclusive), in hundredths of a second.
     pub end_cs: u32,
+    /// The shape shown.
     pub shape: MouthShape,
 }
 
 /// Cues tiling `[0, duration_cs)`, as Rhubarb writes them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CueTrack {
+    /// Length of the audio, in hundredths of a second.
     pub duration_cs: u32,
+    /// The cues in order, tiling the duration.
     pub cues: Vec<Cue>,
 }
 

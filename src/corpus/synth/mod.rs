@@ -10,8 +10,8 @@
 pub mod articulators;
 pub mod durations;
 pub mod face;
-pub mod paint;
-pub mod raster;
+pub(crate) mod paint;
+pub(crate) mod raster;
 pub mod sentences;
 pub mod voice;
 mod write;
@@ -37,10 +37,15 @@ pub const DEFAULT_SENTENCES: usize = 53;
 /// Settings of the built-in talker.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TalkerConfig {
+    /// Number of sentences.
     pub sentences: usize,
+    /// Seed of everything random: the same seed gives the same talker.
     pub seed: u64,
+    /// Frame width in pixels.
     pub width: u32,
+    /// Frame height in pixels.
     pub height: u32,
+    /// Frames per second.
     pub fps: f64,
 }
 
@@ -93,17 +98,34 @@ impl TalkerConfig {
 /// Errors of the talker.
 #[derive(Debug, thiserror::Error)]
 pub enum SynthError {
+    /// A setting is out of range (the text says which).
     #[error("{0}")]
     Config(String),
-    #[error("{path}: {source}")]
+    /// A file or folder could not be written.
+    #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// The output folder is not empty (and writing was not forced).
     #[error("{path}: output folder is not empty (use --force to write into it anyway)")]
-    NotEmpty { path: String },
+    NotEmpty {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// A file could not be encoded (the text says why).
     #[error("{path}: {message}")]
-    Encode { path: String, message: String },
+    Encode {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// A frame or sound file could not be written.
+    #[error(transparent)]
+    Media(#[from] crate::media::MediaError),
 }
 
 /// The nuisance variation of one sentence: head motion, lighting drift, blinks.
@@ -235,7 +257,7 @@ impl BuiltinCorpus {
 
     /// `builtin` or `builtin:N` (N sentences) as a corpus with `seed`; `None` if `spec` is
     /// not of that form.
-    pub fn from_spec(spec: &str, seed: u64) -> Option<Result<BuiltinCorpus, SynthError>> {
+    pub(crate) fn from_spec(spec: &str, seed: u64) -> Option<Result<BuiltinCorpus, SynthError>> {
         let rest = spec.strip_prefix("builtin")?;
         let n = if rest.is_empty() {
             DEFAULT_SENTENCES
@@ -257,6 +279,7 @@ impl BuiltinCorpus {
         }))
     }
 
+    /// The talker's settings.
     pub fn config(&self) -> &TalkerConfig {
         &self.cfg
     }
@@ -282,7 +305,7 @@ impl BuiltinCorpus {
     }
 
     /// Per frame: the face state (articulators + nuisance) of sentence `index`.
-    pub fn face_states(&self, index: usize) -> Vec<FaceState> {
+    pub(crate) fn face_states(&self, index: usize) -> Vec<FaceState> {
         let track = self.truth(index);
         let p = self.plan(index);
         let nu = &p.nuisance;
@@ -329,7 +352,12 @@ impl BuiltinCorpus {
     }
 
     /// Renders frame `frame` of sentence `index` from its state.
-    pub fn render_frame(&self, index: usize, frame: usize, state: &FaceState) -> image::RgbImage {
+    pub(crate) fn render_frame(
+        &self,
+        index: usize,
+        frame: usize,
+        state: &FaceState,
+    ) -> image::RgbImage {
         let g = face::geometry(state);
         paint::paint(
             &g,
@@ -401,11 +429,10 @@ impl CorpusSource for BuiltinCorpus {
     ) -> Result<(image::RgbImage, Shape), CorpusError> {
         self.check(index)?;
         let states = self.face_states(index);
-        let st = states.get(frame).ok_or_else(|| {
-            CorpusError::Other(format!(
-                "sentence {index}: frame {frame} out of range (it has {})",
-                states.len()
-            ))
+        let st = states.get(frame).ok_or_else(|| CorpusError::NoSuchFrame {
+            sentence: self.sentences()[index].id.clone(),
+            frame,
+            frames: states.len(),
         })?;
         Ok((self.render_frame(index, frame, st), face::landmarks(st)))
     }

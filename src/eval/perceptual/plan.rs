@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The plan file format version.
-pub const PLAN_VERSION: u32 = 1;
+pub(crate) const PLAN_VERSION: u32 = 1;
 /// The plan's file name inside its folder.
 pub const PLAN_FILE: &str = "plan.json";
 
@@ -24,7 +24,9 @@ pub fn default_levels() -> Vec<f64> {
 
 /// A test video to be judged: the model's name (as it will appear in results) and its frames.
 pub struct PlanVideo {
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
+    /// The frames.
     pub frames: Vec<RgbImage>,
 }
 
@@ -33,45 +35,59 @@ pub struct PlanVideo {
 pub struct Sheet {
     /// File name inside the plan folder.
     pub file: String,
+    /// Frames in the video.
     pub n_frames: usize,
 }
 
 /// The reference degraded to one slider level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ReferenceLevel {
+    /// Slider level, 0 (most degraded) to 15 (untouched).
     pub level: f64,
+    /// Where the frames are in the plan's contact sheet.
     pub sheet: Sheet,
 }
 
 /// A test video of the plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TestVideo {
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
+    /// Where the frames are in the plan's contact sheet.
     pub sheet: Sheet,
 }
 
 /// `plan.json`: everything the page needs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
+    /// Version of the plan's layout.
     pub version: u32,
+    /// Frames per second of the videos.
     pub fps: f64,
+    /// The degradation of the reference.
     pub method: String,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
     /// How many times each test video is shown to each viewer.
     pub repeats: usize,
+    /// Frame width in pixels.
     pub frame_width_px: u32,
+    /// Frame height in pixels.
     pub frame_height_px: u32,
     /// Frames per row in every sprite sheet.
     pub columns: u32,
     /// Ascending slider levels.
     pub levels: Vec<ReferenceLevel>,
+    /// The test videos.
     pub tests: Vec<TestVideo>,
 }
 
 /// One trial as shown to a viewer.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Trial {
+    /// The trial, counted from 0.
     pub trial: usize,
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
     /// Index into `Plan::levels` where the slider starts (random, so no position is favoured).
     pub start_index: usize,
@@ -83,7 +99,7 @@ fn columns_for(n: usize) -> u32 {
 }
 
 /// Packs frames into one sprite sheet image.
-pub fn sprite_sheet(frames: &[RgbImage], columns: u32) -> RgbImage {
+pub(crate) fn sprite_sheet(frames: &[RgbImage], columns: u32) -> RgbImage {
     let (w, h) = frames[0].dimensions();
     let rows = (frames.len() as u32).div_ceil(columns);
     let mut sheet = RgbImage::new(w * columns, h * rows);
@@ -107,19 +123,6 @@ pub fn unpack_sheet(
             image::imageops::crop_imm(sheet, (k % columns) * w, (k / columns) * h, w, h).to_image()
         })
         .collect()
-}
-
-fn write_png(path: &Path, img: &RgbImage) -> Result<(), EvalError> {
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| EvalError::Image {
-        path: path.into(),
-        message: e.to_string(),
-    })?;
-    crate::output::write_bytes_atomic(path, &bytes).map_err(|e| EvalError::io(path, e))
 }
 
 fn check_frames(what: &str, frames: &[RgbImage], w: u32, h: u32) -> Result<(), EvalError> {
@@ -205,7 +208,7 @@ pub fn write_plan(
         .map(|(i, &level)| {
             let frames = degrade(reference, method, level, seed);
             let file = format!("reference-{i:02}.png");
-            write_png(&dir.join(&file), &sprite_sheet(&frames, columns))?;
+            crate::media::write_png(&dir.join(&file), &sprite_sheet(&frames, columns))?;
             Ok(ReferenceLevel {
                 level,
                 sheet: Sheet {
@@ -220,7 +223,7 @@ pub fn write_plan(
         .enumerate()
         .map(|(i, t)| {
             let file = format!("test-{i:02}.png");
-            write_png(&dir.join(&file), &sprite_sheet(&t.frames, columns))?;
+            crate::media::write_png(&dir.join(&file), &sprite_sheet(&t.frames, columns))?;
             Ok(TestVideo {
                 model: t.model.clone(),
                 sheet: Sheet {

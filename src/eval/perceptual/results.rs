@@ -13,22 +13,28 @@ pub const HEADER: &str = "viewer,trial,model,level,unix_time_s,response_s";
 /// trial took.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResultRow {
+    /// Who matched.
     pub viewer: String,
+    /// The trial, counted from 0.
     pub trial: usize,
+    /// The model's name (`t14`: resynthesis with 14 modes).
     pub model: String,
+    /// Slider level, 0 (most degraded) to 15 (untouched).
     pub level: f64,
+    /// When, seconds since 1970.
     pub unix_time_s: f64,
+    /// How long the match took, seconds.
     pub response_s: f64,
 }
 
 /// Whether `s` can stand in a results file field (non-empty, no comma, quote or line break).
-pub fn valid_name(s: &str) -> bool {
+pub(crate) fn valid_name(s: &str) -> bool {
     !s.is_empty() && s.len() <= 200 && !s.chars().any(|c| c == ',' || c == '"' || c.is_control())
 }
 
 impl ResultRow {
     /// The row as one CSV line (no newline).
-    pub fn to_line(&self) -> String {
+    pub(crate) fn to_line(&self) -> String {
         format!(
             "{},{},{},{},{:.3},{:.3}",
             self.viewer, self.trial, self.model, self.level, self.unix_time_s, self.response_s

@@ -10,7 +10,9 @@ pub const VARIANCE_FLOOR: f32 = 1e-4;
 /// The dimensions of a Gaussian parameter file.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct GaudenShape {
+    /// Codebooks.
     pub n_codebook: usize,
+    /// Gaussians a codebook and stream.
     pub n_density: usize,
     /// Dimensions of each feature stream.
     pub stream_len: Vec<usize>,

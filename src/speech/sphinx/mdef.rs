@@ -10,9 +10,13 @@ const FORMAT_VERSION: u32 = 1;
 /// Where a phone sits in its word, as the triphone table distinguishes it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum WordPos {
+    /// Inside a word.
     Internal = 0,
+    /// First in a word.
     Begin = 1,
+    /// Last in a word.
     End = 2,
+    /// The word's only phone.
     Single = 3,
 }
 
@@ -28,7 +32,9 @@ impl WordPos {
 /// One phone of the table: its senone sequence and transition matrix.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PhoneEntry {
+    /// Its senone sequence.
     pub ssid: u32,
+    /// Its transition matrix.
     pub tmat: u32,
 }
 
@@ -45,8 +51,11 @@ pub struct Mdef {
     pub n_emit_state: usize,
     /// Senone ids of each senone sequence, `n_emit_state` a sequence.
     pub sseq: Vec<u16>,
+    /// Senones in all.
     pub n_sen: usize,
+    /// Senones of the base phones (the first ones).
     pub n_ci_sen: usize,
+    /// Transition matrices.
     pub n_tmat: usize,
     /// Base phone id of silence.
     pub sil: usize,

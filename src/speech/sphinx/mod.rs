@@ -20,7 +20,9 @@ pub use tmat::{read_tmat, TRANSITION_FLOOR};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{file}: {message}")]
 pub struct ModelFileError {
+    /// The file.
     pub file: String,
+    /// What is wrong with it.
     pub message: String,
 }
 
@@ -36,8 +38,11 @@ impl ModelFileError {
 /// The parsed files of one Sphinx continuous or PTM model.
 #[derive(Clone, Debug)]
 pub struct SphinxFiles {
+    /// `feat.params`.
     pub params: FeatParams,
+    /// The model definition.
     pub mdef: Mdef,
+    /// The dimensions of the Gaussian files.
     pub shape: GaudenShape,
     /// `[codebook][stream][density][dimension]`.
     pub means: Vec<f32>,

@@ -21,27 +21,44 @@ pub enum Cmn {
     Batch,
     /// A running mean, started from `cmninit`.
     Live,
+    /// No normalisation.
     None,
 }
 
 /// The front-end parameters, with Sphinx's defaults for what the file leaves out.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeatParams {
+    /// Audio rate the model expects (`-samprate`).
     pub sample_rate_hz: f64,
+    /// Frames a second (`-frate`).
     pub frame_rate_hz: f64,
+    /// Analysis window (`-wlen`).
     pub window_s: f64,
+    /// Pre-emphasis coefficient (`-alpha`).
     pub pre_emphasis: f64,
+    /// FFT size (`-nfft`).
     pub n_fft: usize,
+    /// Mel filters (`-nfilt`).
     pub n_filters: usize,
+    /// Lowest filter edge (`-lowerf`).
     pub lower_hz: f64,
+    /// Highest filter edge (`-upperf`).
     pub upper_hz: f64,
+    /// Cepstra kept (`-ncep`).
     pub n_cep: usize,
+    /// Sine lifter length, 0 for none (`-lifter`).
     pub lifter: usize,
+    /// Cepstral transform (`-transform`).
     pub transform: Transform,
+    /// Filters of unit area (`-unit_area`).
     pub unit_area: bool,
+    /// Filter corners on FFT bins (`-round_filters`).
     pub round_filters: bool,
+    /// Cepstral mean normalisation (`-cmn`).
     pub cmn: Cmn,
+    /// Starting mean for live normalisation (`-cmninit`).
     pub cmn_init: Vec<f32>,
+    /// Remove each frame's mean (`-remove_dc`).
     pub remove_dc: bool,
     /// Sphinx's spectral noise removal (`-remove_noise`).
     pub remove_noise: bool,

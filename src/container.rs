@@ -1,46 +1,77 @@
-//! The versioned binary container that models (and anything saved with them) live in.
+//! The versioned binary container that models (and anything saved with them) live in: a leaf
+//! utility below every stage, which each stage fills with its own sections.
 //!
 //! Layout: magic `MPCE`, format version (u32 LE), a sequence of sections
 //! (`tag: [u8; 4]`, `len: u64 LE`, payload), then a CRC-32 of everything before it. Each stage
-//! encodes its own section with [`ByteWriter`] and decodes it with [`ByteReader`]; a file of
+//! encodes its own section with `ByteWriter` and decodes it with `ByteReader`; a file of
 //! another version or with a bad checksum is refused with a clear message.
 
 use std::path::Path;
 
-pub const MAGIC: &[u8; 4] = b"MPCE";
+pub(crate) const MAGIC: &[u8; 4] = b"MPCE";
+/// Version of the container layout this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
 
 /// Errors reading a container or one of its sections.
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
-    #[error("{path}: {source}")]
+    /// The file could not be read or written.
+    #[error("{path}")]
     Io {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The error underneath.
         source: std::io::Error,
     },
+    /// The file does not start with the magic number `MPCE`.
     #[error("{path}: not a mouthpiece model file (bad magic number)")]
-    BadMagic { path: String },
+    BadMagic {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// The file has another container version than this build reads.
     #[error("{path}: format version {found}, but this build reads version {expected}; retrain or convert the model")]
     Version {
+        /// The file (or the name of the source) it is about.
         path: String,
+        /// The version in the file.
         found: u32,
+        /// The version this build reads.
         expected: u32,
     },
+    /// The file's CRC-32 does not match its bytes (damaged or truncated).
     #[error("{path}: checksum mismatch (the file is damaged or truncated)")]
-    Checksum { path: String },
+    Checksum {
+        /// The file (or the name of the source) it is about.
+        path: String,
+    },
+    /// A section header is cut or claims more bytes than the file holds.
     #[error("{path}: truncated or malformed: {what}")]
-    Malformed { path: String, what: String },
+    Malformed {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is cut or claims too much.
+        what: String,
+    },
+    /// The file has no section with the tag asked for.
     #[error("{path}: no {tag:?} section (the model was saved without it)")]
-    MissingSection { path: String, tag: String },
+    MissingSection {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// The section's four-letter tag.
+        tag: String,
+    },
 }
 
 /// A container being assembled or one that was read.
 #[derive(Clone, Debug, Default)]
 pub struct Container {
+    /// The sections in file order: tag and payload.
     pub sections: Vec<([u8; 4], Vec<u8>)>,
 }
 
 impl Container {
+    /// An empty container.
     pub fn new() -> Self {
         Self::default()
     }
@@ -51,6 +82,7 @@ impl Container {
         self.sections.push((*tag, payload));
     }
 
+    /// The payload of section `tag`, if present.
     pub fn get(&self, tag: &[u8; 4]) -> Option<&[u8]> {
         self.sections
             .iter()
@@ -58,6 +90,15 @@ impl Container {
             .map(|(_, p)| p.as_slice())
     }
 
+    /// The payload of section `tag`, or [`FileError::MissingSection`] naming `path`.
+    pub fn section(&self, tag: &[u8; 4], path: &str) -> Result<&[u8], FileError> {
+        self.get(tag).ok_or_else(|| FileError::MissingSection {
+            path: path.into(),
+            tag: String::from_utf8_lossy(tag).into_owned(),
+        })
+    }
+
+    /// The container's bytes: magic, version, sections, CRC-32.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::new();
         out.extend_from_slice(MAGIC);
@@ -117,6 +158,7 @@ impl Container {
         Ok(Container { sections })
     }
 
+    /// Writes the container to `path` atomically.
     pub fn save(&self, path: &Path) -> Result<(), FileError> {
         crate::output::write_bytes_atomic(path, &self.to_bytes()).map_err(|source| FileError::Io {
             path: path.display().to_string(),
@@ -124,6 +166,7 @@ impl Container {
         })
     }
 
+    /// Reads and checks the container at `path` (magic, version, checksum, section headers).
     pub fn load(path: &Path) -> Result<Container, FileError> {
         let bytes = std::fs::read(path).map_err(|source| FileError::Io {
             path: path.display().to_string(),
@@ -135,7 +178,7 @@ impl Container {
 
 /// Little-endian encoder for section payloads.
 #[derive(Default)]
-pub struct ByteWriter {
+pub(crate) struct ByteWriter {
     pub buf: Vec<u8>,
 }
 
@@ -155,29 +198,22 @@ impl ByteWriter {
     pub fn f64(&mut self, v: f64) {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
-    pub fn f32(&mut self, v: f32) {
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    pub fn str(&mut self, s: &str) {
-        self.u64(s.len() as u64);
-        self.buf.extend_from_slice(s.as_bytes());
-    }
     pub fn f64s(&mut self, v: &[f64]) {
         self.u64(v.len() as u64);
         for x in v {
             self.f64(*x);
         }
     }
-    pub fn f32s(&mut self, v: &[f32]) {
-        self.u64(v.len() as u64);
-        for x in v {
-            self.f32(*x);
-        }
-    }
     pub fn u32s(&mut self, v: &[u32]) {
         self.u64(v.len() as u64);
         for x in v {
             self.u32(*x);
+        }
+    }
+    pub fn f32s(&mut self, v: &[f32]) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.buf.extend_from_slice(&x.to_le_bytes());
         }
     }
     /// A length-prefixed byte string.
@@ -191,7 +227,7 @@ impl ByteWriter {
 }
 
 /// Decoder matching [`ByteWriter`]; every read checks bounds and names what it was reading.
-pub struct ByteReader<'a> {
+pub(crate) struct ByteReader<'a> {
     data: &'a [u8],
     at: usize,
     what: &'static str,
@@ -201,8 +237,11 @@ pub struct ByteReader<'a> {
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("section {section}: truncated or malformed at byte {offset} ({what})")]
 pub struct DecodeError {
+    /// The section's tag.
     pub section: &'static str,
+    /// Byte offset in the section.
     pub offset: usize,
+    /// What is cut or claims too much.
     pub what: String,
 }
 
@@ -235,9 +274,6 @@ impl<'a> ByteReader<'a> {
     pub fn f64(&mut self) -> Result<f64, DecodeError> {
         Ok(f64::from_le_bytes(self.take(8, "f64")?.try_into().unwrap()))
     }
-    pub fn f32(&mut self) -> Result<f32, DecodeError> {
-        Ok(f32::from_le_bytes(self.take(4, "f32")?.try_into().unwrap()))
-    }
     fn len(&mut self, elem: usize, what: &str) -> Result<usize, DecodeError> {
         let n = self.u64()? as usize;
         if n.checked_mul(elem)
@@ -251,15 +287,6 @@ impl<'a> ByteReader<'a> {
         }
         Ok(n)
     }
-    pub fn str(&mut self) -> Result<String, DecodeError> {
-        let n = self.len(1, "string")?;
-        let b = self.take(n, "string")?;
-        String::from_utf8(b.to_vec()).map_err(|_| DecodeError {
-            section: self.what,
-            offset: self.at,
-            what: "UTF-8 string".into(),
-        })
-    }
     pub fn f64s(&mut self) -> Result<Vec<f64>, DecodeError> {
         let n = self.len(8, "f64 array")?;
         Ok(self
@@ -268,20 +295,20 @@ impl<'a> ByteReader<'a> {
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
             .collect())
     }
-    pub fn f32s(&mut self) -> Result<Vec<f32>, DecodeError> {
-        let n = self.len(4, "f32 array")?;
-        Ok(self
-            .take(n * 4, "f32 array")?
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-            .collect())
-    }
     pub fn u32s(&mut self) -> Result<Vec<u32>, DecodeError> {
         let n = self.len(4, "u32 array")?;
         Ok(self
             .take(n * 4, "u32 array")?
             .chunks_exact(4)
             .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect())
+    }
+    pub fn f32s(&mut self) -> Result<Vec<f32>, DecodeError> {
+        let n = self.len(4, "f32 array")?;
+        Ok(self
+            .take(n * 4, "f32 array")?
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
             .collect())
     }
     /// A length-prefixed byte string written by [`ByteWriter::bytes`].
@@ -312,13 +339,13 @@ mod tests {
         let mut c = Container::new();
         let mut w = ByteWriter::new();
         w.f64s(&[1.0, -2.5]);
-        w.str("hello");
+        w.bytes(b"hello");
         c.put(b"TEST", w.into_bytes());
         let bytes = c.to_bytes();
         let back = Container::from_bytes(&bytes, "x").unwrap();
         let mut r = ByteReader::new(back.get(b"TEST").unwrap(), "TEST");
         assert_eq!(r.f64s().unwrap(), vec![1.0, -2.5]);
-        assert_eq!(r.str().unwrap(), "hello");
+        assert_eq!(r.bytes().unwrap(), b"hello");
         assert!(r.is_done());
 
         let mut damaged = bytes.clone();

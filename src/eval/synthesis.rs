@@ -1,11 +1,9 @@
 //! The synthesis evaluation: every generator against the truth of held-out sentences, in
 //! parameter space, in landmark space (through the appearance model's shape) and in pixels.
 
-use super::{generate, Generator, PhoneModels};
-use crate::eval::metrics::{
-    apertures_px, landmark_error_px, pearson, sequence_psnr_db, PSNR_CAP_DB,
-};
-use crate::geometry::landmarks::MOUTH;
+use super::metrics::{landmark_error_px, pearson, sequence_psnr_db, PSNR_CAP_DB};
+use crate::animate::{generate, Generator, PhoneModels};
+use crate::geometry::landmarks::{apertures_px, MOUTH};
 use crate::geometry::Shape;
 use crate::phonetics::{Alignment, Phone};
 use image::RgbImage;
@@ -13,13 +11,15 @@ use nalgebra::DVector;
 use rayon::prelude::*;
 
 /// Maps c to the landmark shape in pixels (the appearance model's shape part and pose).
-pub type ShapeFn<'a> = dyn Fn(&DVector<f64>) -> Shape + Sync + 'a;
+pub(crate) type ShapeFn<'a> = dyn Fn(&DVector<f64>) -> Shape + Sync + 'a;
 /// Maps c to a rendered frame.
 pub type RenderFn<'a> = dyn Fn(&DVector<f64>) -> RgbImage + Sync + 'a;
 
 /// One held-out sentence: its true alignment and the true c of each frame.
 pub struct EvalSentence<'a> {
+    /// The true alignment.
     pub alignment: &'a Alignment,
+    /// The true c of every frame.
     pub truth_c: &'a [DVector<f64>],
 }
 

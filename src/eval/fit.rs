@@ -1,8 +1,9 @@
 //! `eval fit`: on a corpus's test sentences, start each frame's fit from its true landmarks
 //! moved by a random similarity of relative size `p`, and measure the point-to-point error.
 
-use super::{init, FitError, Fitter};
+use super::EvalError;
 use crate::corpus::{CorpusSource, Split};
+use crate::fit::{check_points, init, Fitter};
 use crate::geometry::landmarks::interocular_px;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -14,22 +15,31 @@ pub const DIVERGED_NIE: f64 = 0.2;
 /// Figures of `eval fit` (JSON keys as in the issue).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct FitReport {
+    /// Frames fitted.
     pub frames: usize,
+    /// Mean point-to-point error, pixels.
     pub mean_error_px: f64,
+    /// Median point-to-point error, pixels.
     pub median_error_px: f64,
     /// Mean error divided by the distance between the outer eye corners (points 37 and 46).
     pub mean_error_nie: f64,
     /// Share of frames with normalised error above [`DIVERGED_NIE`].
     pub diverged: f64,
+    /// Frames whose normalised error is above [`DIVERGED_NIE`].
     pub diverged_frames: usize,
     /// Share of fits that failed their own quality test (residual over the limit).
     pub flagged: f64,
     /// Share of fits whose finest level did not settle below the step tolerance.
     pub not_converged: f64,
+    /// Mean error of the perturbed starts, pixels.
     pub mean_initial_error_px: f64,
+    /// Mean iterations a fit, all levels.
     pub mean_iterations: f64,
+    /// Wall time a fit, milliseconds.
     pub ms_per_fit: f64,
+    /// Relative size of the perturbation.
     pub perturb: f64,
+    /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
 }
 
@@ -38,15 +48,23 @@ pub struct FitReport {
 pub struct FrameError {
     /// Sentence index in the corpus and its id.
     pub sentence: usize,
+    /// The sentence's id.
     pub sentence_id: String,
+    /// The frame in its sentence, counted from 0.
     pub frame: usize,
+    /// Error of the start, pixels.
     pub initial_px: f64,
+    /// Error of the fit, pixels.
     pub error_px: f64,
+    /// Error of the fit over the outer-eye-corner distance.
     pub error_nie: f64,
+    /// Whether the fit passed its quality test.
     pub ok: bool,
+    /// Whether the finest level settled below the step tolerance.
     pub converged: bool,
-    /// The fit's relative residual (see [`super::FitResult::residual`]).
+    /// The fit's relative residual (see [`crate::fit::FitResult::residual`]).
     pub residual: f64,
+    /// Iterations, all levels.
     pub iterations: usize,
     /// The fitted landmarks, image pixels.
     #[serde(skip)]
@@ -62,9 +80,9 @@ pub fn evaluate(
     p: f64,
     seed: u64,
     max_frames: Option<usize>,
-) -> Result<(FitReport, Vec<FrameError>), FitError> {
+) -> Result<(FitReport, Vec<FrameError>), EvalError> {
     if !(0.0..=1.0).contains(&p) {
-        return Err(FitError::Invalid(format!(
+        return Err(EvalError::Invalid(format!(
             "invalid perturbation {p} (expected 0 to 1)"
         )));
     }
@@ -85,7 +103,7 @@ pub fn evaluate(
         }
     }
     if all.is_empty() {
-        return Err(FitError::Invalid("the corpus has no frames to fit".into()));
+        return Err(EvalError::Invalid("the corpus has no frames to fit".into()));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::with_capacity(all.len());
@@ -100,12 +118,12 @@ pub fn evaluate(
         let truth = sent
             .shapes
             .get(f)
-            .ok_or_else(|| FitError::Invalid(format!("{name}: no landmarks")))?;
-        super::check_points(truth, &name)?;
+            .ok_or_else(|| EvalError::Invalid(format!("{name}: no landmarks")))?;
+        check_points(truth, &name)?;
         let img = sent
             .frames
             .get(f)
-            .ok_or_else(|| FitError::Invalid(format!("{name}: no image")))?;
+            .ok_or_else(|| EvalError::Invalid(format!("{name}: no image")))?;
         let start = init::perturb(truth, p, &mut rng);
         let t0 = Instant::now();
         let r = fitter.fit(img, &start)?;
