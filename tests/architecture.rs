@@ -323,6 +323,7 @@ const LABEL_FILES: &[&[&str]] = &[
     &["error"],
     &["text", "mapping"],
     &["segments"],
+    &["words"],
     &["htk", "textgrid", "csv", "json"],
 ];
 

@@ -280,13 +280,17 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
         }
     }
     let share: Vec<f64> = totals.iter().map(|t| t.0 / n).collect();
+    let basic: Vec<f64> = totals.iter().map(|t| t.1 / n).collect();
     eprintln!(
-        "all {n} frames: reference alignment {:.1}%, audio and text {:.1}%, audio only {:.1}%",
+        "all {n} frames: reference alignment {:.1}% ({:.1}% basic), audio and text {:.1}% ({:.1}%), audio only {:.1}% ({:.1}%)",
         share[0] * 100.0,
+        basic[0] * 100.0,
         share[1] * 100.0,
-        share[2] * 100.0
+        basic[1] * 100.0,
+        share[2] * 100.0,
+        basic[2] * 100.0
     );
-    // Measured 73.2%, 67.8% and 57.5%; Rhubarb 1.14 scores 46–57% on bobby.
+    // Measured 73.2%, 67.7% and 53.3%; Rhubarb 1.14 scores 46–57% on bobby.
     assert!(share[0] > 0.70, "{share:?}");
     assert!(share[1] > 0.64, "{share:?}");
     assert!(share[2] > 0.50, "{share:?}");

@@ -649,3 +649,27 @@ fn json_word_spans_survive_merged_silences() {
         }]
     );
 }
+
+#[test]
+fn a_words_only_textgrid_is_said_by_the_lexicon_in_its_times() {
+    let a = read_labels(&data("real-speech/bobby_words.TextGrid"), &LabelOptions::default()).unwrap();
+    assert_eq!(
+        names(&a),
+        "sil b aa b iy r ih p t dh ah l eh jh er sil"
+    );
+    a.validate(1e-9).unwrap();
+    let words: Vec<&str> = a.words.iter().map(|w| w.text.as_str()).collect();
+    assert_eq!(words, ["bobby", "ripped", "the", "ledger"]);
+    // Each word keeps its interval: "ripped" 0.4116–0.6577 s.
+    let ripped = &a.words[1];
+    assert!((a.segments[ripped.first_segment].start_s - 0.41156462585).abs() < 1e-9);
+    assert!((a.segments[ripped.end_segment - 1].end_s - 0.6576881808447274).abs() < 1e-9);
+    // A word with nothing to say is refused with its line.
+    let bad = std::fs::read_to_string(data("real-speech/bobby_words.TextGrid"))
+        .unwrap()
+        .replace("\"LEDGER\"", "\"@@@\"");
+    let p = tmp("bad_words.TextGrid");
+    std::fs::write(&p, bad).unwrap();
+    let e = read_labels(&p, &LabelOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("bad_words.TextGrid:") && e.contains("\"@@@\""), "{e}");
+}

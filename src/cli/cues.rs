@@ -139,9 +139,11 @@ pub fn run(a: CuesArgs) -> Result<()> {
     if let Some(t) = &text {
         anyhow::ensure!(!t.trim().is_empty(), "the dialog text is empty");
     }
-    let fe = match &a.lexicon {
-        Some(p) => mouthpiece::phonetics::Frontend::with_user_lexicon(p)?,
-        None => mouthpiece::phonetics::Frontend::builtin(),
+    // The dictionary is read only when there is text to say.
+    let fe = match (&a.lexicon, &text) {
+        (Some(p), _) => mouthpiece::phonetics::Frontend::with_user_lexicon(p)?,
+        (None, Some(_)) => mouthpiece::phonetics::Frontend::builtin(),
+        (None, None) => mouthpiece::phonetics::Frontend::new(mouthpiece::phonetics::Lexicon::default()),
     };
     let model = match &a.model {
         Some(m) => super::train::acoustic_model_of(m)?,

@@ -14,7 +14,8 @@ pub enum PhonesFormat {
 
 #[derive(Args, Debug)]
 pub struct PhonesArgs {
-    /// The text to say.
+    /// The text to say, or a label file (a TextGrid with only a `words` tier has its words
+    /// said by the lexicon, in their times).
     pub text: String,
     /// Output format (default: a readable table).
     #[arg(long, value_enum)]
@@ -45,8 +46,28 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
         Some(p) => Frontend::with_user_lexicon(p)?,
         None => Frontend::builtin(),
     };
-    let utt = fe.phones(&a.text)?;
-    let al = DurationModel::builtin_default().alignment(&utt, a.rate, a.fps);
+    let as_file = std::path::Path::new(&a.text);
+    let (utt, al) = if as_file.is_file() && labels::LabelFormat::of(as_file).is_ok() {
+        let al = labels::read_labels(as_file, &Default::default())?;
+        let words = al
+            .words
+            .iter()
+            .map(|w| mouthpiece::phonetics::UttWord {
+                text: w.text.clone(),
+                phones: al.segments[w.first_segment..w.end_segment]
+                    .iter()
+                    .map(|s| s.phone)
+                    .collect(),
+                stress: vec![None; w.end_segment - w.first_segment],
+                from_g2p: false,
+            })
+            .collect();
+        (mouthpiece::phonetics::Utterance { words, phones: Vec::new() }, al)
+    } else {
+        let utt = fe.phones(&a.text)?;
+        let al = DurationModel::builtin_default().alignment(&utt, a.rate, a.fps);
+        (utt, al)
+    };
     let g2p_words = utt.g2p_words();
     let out = match a.format {
         Some(PhonesFormat::Lab) => htk::to_lab_string(&al),

@@ -48,8 +48,7 @@ pub struct AcousticModel {
     pub source: String,
     blocks: Vec<Block>,
     top_n: usize,
-    /// CRC-32 of the means, variances, weights and transitions as loaded (before adaptation).
-    pub base_fingerprint: u32,
+    fingerprint: std::sync::OnceLock<u32>,
     /// Whether the means were adapted to a talker.
     pub adapted: bool,
 }
@@ -71,7 +70,7 @@ impl AcousticModel {
             BUILTIN_FILES
                 .iter()
                 .find(|(n, _)| *n == name)
-                .map(|(_, b)| b.to_vec())
+                .map(|(_, b)| std::borrow::Cow::Borrowed(*b))
                 .ok_or_else(|| ModelFileError::new(name, "not shipped"))
         })
         .expect("the shipped acoustic model is valid (tested)");
@@ -84,30 +83,40 @@ impl AcousticModel {
         let d = dir.display().to_string();
         let files = SphinxFiles::parse(&d, |name| {
             let p = dir.join(name);
-            std::fs::read(&p).map_err(|e| ModelFileError::new(&p.display().to_string(), e.to_string()))
+            std::fs::read(&p)
+                .map(std::borrow::Cow::Owned)
+                .map_err(|e| ModelFileError::new(&p.display().to_string(), e.to_string()))
         })?;
         Ok(AcousticModel::from_files(files, d))
     }
 
     /// A model over parsed files.
     pub fn from_files(files: SphinxFiles, source: String) -> AcousticModel {
-        let mut h = crc32fast::Hasher::new();
-        for v in [&files.means, &files.variances, &files.mixture_weights, &files.transitions] {
-            for x in v.iter() {
-                h.update(&x.to_le_bytes());
-            }
-        }
-        let base_fingerprint = h.finalize();
         let mut m = AcousticModel {
             blocks: Vec::new(),
             files,
             source,
             top_n: DEFAULT_TOP_N,
-            base_fingerprint,
+            fingerprint: std::sync::OnceLock::new(),
             adapted: false,
         };
         m.rebuild();
         m
+    }
+
+    /// A CRC-32 naming the base model: of its variances, mixture weights and transitions,
+    /// which adaptation (of the means) leaves alone.
+    pub fn base_fingerprint(&self) -> u32 {
+        *self.fingerprint.get_or_init(|| {
+            let mut h = crc32fast::Hasher::new();
+            for v in [&self.files.variances, &self.files.transitions] {
+                for x in v.iter() {
+                    h.update(&x.to_le_bytes());
+                }
+            }
+            h.update(self.files.mixture_weights.bytes());
+            h.finalize()
+        })
     }
 
     /// Recomputes the scoring layout from `files` (after the means change).
@@ -244,10 +253,9 @@ impl AcousticModel {
     /// been scored).
     pub fn senone_score(&self, senone: usize, fs: &FrameScores) -> f32 {
         let cb = self.files.mdef.sen_to_ci[senone] as usize;
-        let nd = self.files.shape.n_density;
         let ns = fs.n_stream;
         let k = fs.top_n;
-        let w = &self.files.mixture_weights[senone * ns * nd..(senone + 1) * ns * nd];
+        let w = &self.files.mixture_weights;
         let mut total = 0f32;
         for s in 0..ns {
             let slot = (cb * ns + s) * k;
@@ -257,7 +265,7 @@ impl AcousticModel {
             let mut terms = [0f32; 16];
             let kk = k.min(16);
             for j in 0..kk {
-                let v = w[s * nd + idx[j] as usize] + sc[j];
+                let v = w.ln(senone, s, idx[j] as usize) + sc[j];
                 terms[j] = v;
                 best = best.max(v);
             }
@@ -274,15 +282,14 @@ impl AcousticModel {
     /// (density index, probability), from the frame's codebook scores.
     pub fn gaussian_posteriors(&self, senone: usize, stream: usize, fs: &FrameScores) -> Vec<(usize, f64)> {
         let cb = self.files.mdef.sen_to_ci[senone] as usize;
-        let nd = self.files.shape.n_density;
         let ns = fs.n_stream;
         let k = fs.top_n;
-        let w = &self.files.mixture_weights[(senone * ns + stream) * nd..(senone * ns + stream + 1) * nd];
+        let w = &self.files.mixture_weights;
         let slot = (cb * ns + stream) * k;
         let terms: Vec<(usize, f64)> = (0..k)
             .map(|j| {
                 let g = fs.index[slot + j] as usize;
-                (g, (w[g] + fs.score[slot + j]) as f64)
+                (g, (w.ln(senone, stream, g) + fs.score[slot + j]) as f64)
             })
             .filter(|(_, v)| v.is_finite())
             .collect();

@@ -231,7 +231,7 @@ const ADAPTED_VERSION: u32 = 1;
 pub fn adapted_section(am: &AcousticModel) -> Vec<u8> {
     let mut w = crate::container::ByteWriter::new();
     w.u32(ADAPTED_VERSION);
-    w.u32(am.base_fingerprint);
+    w.u32(am.base_fingerprint());
     w.bytes(am.source.as_bytes());
     w.f32s(&am.files.means);
     w.into_bytes()
@@ -257,10 +257,10 @@ pub fn read_adapted_section(
     }
     let fp = r.u32().map_err(|e| err(e.to_string()))?;
     let source = String::from_utf8_lossy(&r.bytes().map_err(|e| err(e.to_string()))?).into_owned();
-    if fp != base.base_fingerprint {
+    if fp != base.base_fingerprint() {
         return Err(err(format!(
             "the acoustic model was adapted from {source} (fingerprint {fp:08x}), not from {} ({:08x})",
-            base.source, base.base_fingerprint
+            base.source, base.base_fingerprint()
         )));
     }
     let means = r.f32s().map_err(|e| err(e.to_string()))?;

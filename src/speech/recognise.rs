@@ -86,8 +86,10 @@ pub struct RecogniseOptions {
 impl Default for RecogniseOptions {
     fn default() -> Self {
         RecogniseOptions {
-            lm_weight: 6.0,
-            phone_penalty: -4.0,
+            // Chosen on twenty espeak-ng sentences with their phoneme events (phone error 62%
+            // there, against 66–80% for weights 6–8), not on the test recordings.
+            lm_weight: 3.0,
+            phone_penalty: 0.0,
             beam: 80.0,
         }
     }

@@ -10,6 +10,7 @@ pub mod htk;
 pub mod json;
 pub mod mapping;
 pub mod segments;
+mod words;
 pub mod text;
 pub mod textgrid;
 

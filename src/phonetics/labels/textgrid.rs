@@ -7,6 +7,7 @@
 use super::error::LabelError;
 use super::mapping::LabelOptions;
 use super::segments::{build_alignment, words_from_intervals, RawSegment, TIME_TOLERANCE_S};
+use super::words::{expand_words, WordInterval};
 use super::text::decode_text;
 use crate::phonetics::{Alignment, Phone, Segment};
 
@@ -243,10 +244,27 @@ fn tier_is(name: &str, names: &[&str]) -> bool {
 }
 
 /// Reads the phone tier of a TextGrid into an alignment (tier by `opts.tier`, else one named
-/// like `phones`, else the first interval tier), with word spans from a `words` tier.
+/// like `phones`, else the first interval tier), with word spans from a `words` tier; a
+/// TextGrid with a `words` tier and no phone tier has its words said by the lexicon.
 pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment, LabelError> {
     let tiers = parse_tiers(bytes, path)?;
     let intervals: Vec<&Tier> = tiers.iter().filter(|t| t.is_interval).collect();
+    // Only words: say each one as the lexicon does.
+    if opts.tier.is_none() && !intervals.iter().any(|t| tier_is(&t.name, PHONE_TIER_NAMES)) {
+        if let Some(w) = intervals.iter().find(|t| tier_is(&t.name, WORD_TIER_NAMES)) {
+            let words: Vec<WordInterval> = w
+                .items
+                .iter()
+                .map(|(text, a, b, line)| WordInterval {
+                    text: text.clone(),
+                    start_s: *a,
+                    end_s: *b,
+                    line: *line,
+                })
+                .collect();
+            return expand_words(&words, &crate::phonetics::Frontend::builtin(), path);
+        }
+    }
     let pick = match &opts.tier {
         Some(name) => intervals.iter().find(|t| &t.name == name).copied(),
         None => intervals
@@ -315,8 +333,8 @@ fn quote(s: &str) -> String {
     format!("\"{}\"", s.replace('"', "\"\""))
 }
 
-/// The alignment as a long-format TextGrid: a `phones` tier, and a `words` tier when the
-/// alignment has word spans (gaps between words as empty intervals).
+/// The alignment as a long-format TextGrid: a `phones` tier, and above it a `words` tier when
+/// the alignment has word spans (gaps between words as empty intervals), as MFA writes them.
 pub fn to_textgrid_string(a: &Alignment) -> String {
     let (x0, x1) = (a.start_s(), a.end_s());
     let mut tiers: Vec<(&str, Vec<(String, f64, f64)>)> = vec![(
@@ -343,7 +361,8 @@ pub fn to_textgrid_string(a: &Alignment) -> String {
         if x1 > t {
             w.push((String::new(), t, x1));
         }
-        tiers.push(("words", w));
+        // MFA's order: words above phones.
+        tiers.insert(0, ("words", w));
     }
     let mut o = String::new();
     o.push_str("File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\n");

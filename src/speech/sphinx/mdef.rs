@@ -2,7 +2,6 @@
 //! word position, and the senone sequence and transition matrix of each.
 
 use super::ModelFileError;
-use std::collections::HashMap;
 
 const NATIVE: u32 = 0x4644_4d42; // "BMDF" read little-endian
 const FORMAT_VERSION: u32 = 1;
@@ -61,11 +60,17 @@ pub struct Mdef {
     pub sil: usize,
     /// The base phone each senone belongs to (its Gaussian codebook in a PTM model).
     pub sen_to_ci: Vec<u16>,
-    triphones: HashMap<u32, u32>,
+    /// The file's context tree: word position, then base, left and right phone.
+    tree: Vec<TreeNode>,
 }
 
-fn key(base: usize, left: usize, right: usize, pos: WordPos) -> u32 {
-    (pos as u32) << 24 | (base as u32) << 16 | (left as u32) << 8 | right as u32
+/// A node of the context tree: its context value and its children (or, at a leaf, the
+/// phone id).
+#[derive(Clone, Copy, Debug)]
+struct TreeNode {
+    ctx: i16,
+    n_down: i16,
+    down_or_pid: i32,
 }
 
 struct Cursor<'a> {
@@ -164,7 +169,15 @@ impl Mdef {
         }
         let rel = c.pos - names_start;
         c.pos = names_start + ((rel + 3) & !3);
-        c.take(n_cd_tree.saturating_mul(8), "triphone tree")?;
+        let tree_bytes = c.take(n_cd_tree.saturating_mul(8), "triphone tree")?;
+        let tree: Vec<TreeNode> = tree_bytes
+            .chunks_exact(8)
+            .map(|b| TreeNode {
+                ctx: i16::from_le_bytes([b[0], b[1]]),
+                n_down: i16::from_le_bytes([b[2], b[3]]),
+                down_or_pid: i32::from_le_bytes([b[4], b[5], b[6], b[7]]),
+            })
+            .collect();
         let mut phones = Vec::with_capacity(n_phone);
         let mut info = Vec::with_capacity(n_phone);
         let table = c.take(n_phone.saturating_mul(12), "phone table")?;
@@ -197,20 +210,17 @@ impl Mdef {
             }
         }
         let ci_filler: Vec<bool> = info[..n_ci].iter().map(|i| i[0] != 0).collect();
-        let mut triphones = HashMap::with_capacity(n_phone - n_ci);
-        for (pid, i) in info.iter().enumerate().skip(n_ci) {
-            let pos = match i[0] {
-                0 => WordPos::Internal,
-                1 => WordPos::Begin,
-                2 => WordPos::End,
-                3 => WordPos::Single,
-                w => return Err(err(format!("phone {pid} has word position {w}"))),
+        for (i, t) in tree.iter().enumerate() {
+            let ok = if t.n_down == 0 {
+                // A leaf: a phone id (or none).
+                t.down_or_pid < n_phone as i32
+            } else {
+                t.n_down > 0
+                    && (t.down_or_pid as usize).saturating_add(t.n_down as usize) <= n_cd_tree
             };
-            let (b, l, r) = (i[1] as usize, i[2] as usize, i[3] as usize);
-            if b >= n_ci || l >= n_ci || r >= n_ci {
-                return Err(err(format!("phone {pid} has a context outside the base phones")));
+            if !ok {
+                return Err(err(format!("triphone tree node {i} points outside the file")));
             }
-            triphones.insert(key(b, l, r, pos), pid as u32);
         }
         let sil = ci_names
             .iter()
@@ -244,7 +254,7 @@ impl Mdef {
             n_tmat,
             sil,
             sen_to_ci,
-            triphones,
+            tree,
         })
     }
 
@@ -261,9 +271,18 @@ impl Mdef {
 
     fn exact(&self, base: usize, left: usize, right: usize, pos: WordPos) -> Option<usize> {
         let map = |p: usize| if self.ci_filler[p] { self.sil } else { p };
-        self.triphones
-            .get(&key(base, map(left), map(right), pos))
-            .map(|&p| p as usize)
+        // Walk the file's tree: word position, base phone, left, right.
+        let ctx = [pos as i16, base as i16, map(left) as i16, map(right) as i16];
+        let (mut at, mut len) = (0usize, WordPos::ALL.len().min(self.tree.len()));
+        for (level, want) in ctx.iter().enumerate() {
+            let node = self.tree.get(at..at + len)?.iter().find(|n| n.ctx == *want)?;
+            if node.n_down == 0 {
+                return (level == 3 && node.down_or_pid >= 0).then_some(node.down_or_pid as usize);
+            }
+            at = node.down_or_pid as usize;
+            len = node.n_down as usize;
+        }
+        None
     }
 
     /// The phone to use for `base` between `left` and `right` at `pos`: the triphone if the

@@ -36,14 +36,37 @@ impl Cursor<'_> {
     }
 }
 
-/// Reads `sendump` into ln weights laid out `[senone][stream][density]`.
+/// Mixture weights as stored: for each stream and density, one byte per senone, the
+/// negated ln weight in steps of [`SENDUMP_STEP_NATS`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct MixtureWeights {
+    q: Vec<u8>,
+    n_stream: usize,
+    n_density: usize,
+    n_sen: usize,
+}
+
+impl MixtureWeights {
+    /// ln weight of density `g` of stream `stream` in senone `sen`.
+    #[inline]
+    pub fn ln(&self, sen: usize, stream: usize, g: usize) -> f32 {
+        -(self.q[(stream * self.n_density + g) * self.n_sen + sen] as f32) * SENDUMP_STEP_NATS
+    }
+
+    /// The stored bytes (`[stream][density][senone]`).
+    pub fn bytes(&self) -> &[u8] {
+        &self.q
+    }
+}
+
+/// Reads `sendump`.
 pub fn read_sendump(
     bytes: &[u8],
     file: &str,
     n_stream: usize,
     n_density: usize,
     n_sen: usize,
-) -> Result<Vec<f32>, ModelFileError> {
+) -> Result<MixtureWeights, ModelFileError> {
     let err = |m: String| ModelFileError::new(file, m);
     let mut c = Cursor { b: bytes, pos: 0, file };
     let title_len = c.i32("title length")?;
@@ -112,15 +135,10 @@ pub fn read_sendump(
             bytes.len() - c.pos - n
         )));
     }
-    // On disk: [stream][density][senone]; we want each senone's weights together.
-    let mut out = vec![0f32; n];
-    for s in 0..n_stream {
-        for d in 0..n_density {
-            let row = &data[(s * n_density + d) * n_sen..][..n_sen];
-            for (sen, &q) in row.iter().enumerate() {
-                out[(sen * n_stream + s) * n_density + d] = -(q as f32) * SENDUMP_STEP_NATS;
-            }
-        }
-    }
-    Ok(out)
+    Ok(MixtureWeights {
+        q: data.to_vec(),
+        n_stream,
+        n_density,
+        n_sen,
+    })
 }

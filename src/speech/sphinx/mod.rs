@@ -12,7 +12,7 @@ mod tmat;
 
 pub use gauden::{read_gauden, GaudenShape, VARIANCE_FLOOR};
 pub use mdef::{Mdef, PhoneEntry, WordPos};
-pub use mixw::{read_sendump, SENDUMP_STEP_NATS};
+pub use mixw::{read_sendump, MixtureWeights, SENDUMP_STEP_NATS};
 pub use params::{Cmn, FeatParams, Transform};
 pub use tmat::{read_tmat, TRANSITION_FLOOR};
 
@@ -48,8 +48,8 @@ pub struct SphinxFiles {
     pub means: Vec<f32>,
     /// Same layout as `means`.
     pub variances: Vec<f32>,
-    /// ln mixture weights, `[senone][stream][density]`.
-    pub mixture_weights: Vec<f32>,
+    /// The mixture weights of every senone.
+    pub mixture_weights: MixtureWeights,
     /// Emitting states per HMM.
     pub n_state: usize,
     /// ln transition probabilities, `[matrix][from][to]` with `n_state + 1` destinations.
@@ -60,10 +60,11 @@ pub struct SphinxFiles {
 
 impl SphinxFiles {
     /// Parses a model from its files; `read(name)` returns the bytes of the file `name`
-    /// (`feat.params`, `mdef`, …) and `dir` is the folder they came from, for messages.
-    pub fn parse(
+    /// (`feat.params`, `mdef`, …), borrowed or owned, and `dir` is the folder they came
+    /// from, for messages.
+    pub fn parse<'a>(
         dir: &str,
-        read: impl Fn(&str) -> Result<Vec<u8>, ModelFileError>,
+        read: impl Fn(&str) -> Result<std::borrow::Cow<'a, [u8]>, ModelFileError>,
     ) -> Result<SphinxFiles, ModelFileError> {
         let name = |f: &str| format!("{dir}/{f}");
         let params_name = name("feat.params");
