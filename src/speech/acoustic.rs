@@ -187,30 +187,7 @@ impl AcousticModel {
     /// Scores feature vector `x` under the codebooks for which `wanted(codebook)` holds,
     /// keeping each one's best Gaussians.
     pub fn score_frame(&self, x: &[f32], wanted: impl Fn(usize) -> bool, out: &mut FrameScores) {
-        let nd = self.files.shape.n_density;
-        let ns = self.n_stream();
-        let k = self.top_n;
-        let mut acc = vec![0f32; nd];
-        for cb in 0..self.n_codebooks() {
-            if !wanted(cb) {
-                continue;
-            }
-            let mut offset = 0;
-            for s in 0..ns {
-                let len = self.files.shape.stream_len[s];
-                let b = &self.blocks[cb * ns + s];
-                let slot = (cb * ns + s) * k;
-                gaussian_scores(
-                    &x[offset..offset + len],
-                    b,
-                    nd,
-                    &mut acc,
-                    &mut out.index[slot..slot + k],
-                    &mut out.score[slot..slot + k],
-                );
-                offset += len;
-            }
-        }
+        self.score_frames(&[x], wanted, std::slice::from_mut(out));
     }
 
     /// Scores several frames at once under the wanted codebooks (each codebook's Gaussians

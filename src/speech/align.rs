@@ -243,17 +243,7 @@ impl Aligner {
             adapted = Some(m);
         }
         let duration_s = audio.duration_s();
-        let shift_s = 1.0 / feats.frame_rate_hz;
-        // A boundary before frame k sits half a shift before that frame's window centre.
-        let boundary = |k: usize| -> f64 {
-            if k == 0 {
-                0.0
-            } else if k >= feats.n_frames() {
-                duration_s
-            } else {
-                (feats.first_centre_s + (k as f64 - 0.5) * shift_s).clamp(0.0, duration_s)
-            }
-        };
+        let boundary = |k: usize| feats.boundary_s(k, duration_s);
         // Boundary times of the path: at the frame grid, then averaged over grids shifted by
         // fractions of a frame (the same phones, re-aligned on each).
         let mut bounds: Vec<f64> = path.iter().map(|p| boundary(p.start)).collect();

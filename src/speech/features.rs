@@ -28,6 +28,18 @@ impl Features {
         self.data.len() / self.dim.max(1)
     }
 
+    /// The time (s) of the boundary before frame `k`: half a shift before that frame's window
+    /// centre; 0 before the first frame and `duration_s` after the last.
+    pub fn boundary_s(&self, k: usize, duration_s: f64) -> f64 {
+        if k == 0 {
+            0.0
+        } else if k >= self.n_frames() {
+            duration_s
+        } else {
+            (self.first_centre_s + (k as f64 - 0.5) / self.frame_rate_hz).clamp(0.0, duration_s)
+        }
+    }
+
     /// Frame `t`'s vector.
     pub fn frame(&self, t: usize) -> &[f32] {
         &self.data[t * self.dim..(t + 1) * self.dim]

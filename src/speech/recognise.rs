@@ -126,16 +126,7 @@ pub fn recognise_phones(
         }
     })?;
     let duration_s = audio.duration_s();
-    let shift_s = 1.0 / feats.frame_rate_hz;
-    let boundary = |k: usize| -> f64 {
-        if k == 0 {
-            0.0
-        } else if k >= feats.n_frames() {
-            duration_s
-        } else {
-            (feats.first_centre_s + (k as f64 - 0.5) * shift_s).clamp(0.0, duration_s)
-        }
-    };
+    let boundary = |k: usize| feats.boundary_s(k, duration_s);
     let mut segments: Vec<Segment> = Vec::new();
     for p in &path {
         let phone = graph.nodes[p.node as usize].phone;
