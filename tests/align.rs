@@ -455,3 +455,60 @@ fn a_model_trained_on_a_voiced_corpus_carries_its_adapted_acoustic_model() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// Edit distance between two phone sequences.
+fn edit_distance(a: &[mouthpiece::phonetics::Phone], b: &[mouthpiece::phonetics::Phone]) -> usize {
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, pa) in a.iter().enumerate() {
+        let mut diag = row[0];
+        row[0] = i + 1;
+        for (j, pb) in b.iter().enumerate() {
+            let up = row[j + 1];
+            row[j + 1] = (diag + (pa != pb) as usize).min(up + 1).min(row[j] + 1);
+            diag = up;
+        }
+    }
+    row[b.len()]
+}
+
+#[test]
+fn triphone_recognition_beats_the_base_phone_loop_on_real_speech() {
+    use mouthpiece::phonetics::phone_lm::PhoneBigram;
+    use mouthpiece::speech::recognise::{recognise_phones, RecogniseOptions};
+    let am = AcousticModel::builtin();
+    let lm = PhoneBigram::builtin();
+    let tri = RecogniseOptions::default();
+    let base = RecogniseOptions {
+        triphones: false,
+        ..tri.clone()
+    };
+    let (mut err_tri, mut err_base, mut n) = (0, 0, 0);
+    for (wav, tg, mapping, _) in recordings() {
+        let audio = read_wav(&data(wav)).unwrap();
+        let hand = read_labels(
+            &data(tg),
+            &LabelOptions {
+                tier: None,
+                mapping: Some(mapping),
+            },
+        )
+        .unwrap();
+        let speech = |a: &mouthpiece::phonetics::Alignment| -> Vec<_> {
+            a.segments
+                .iter()
+                .map(|s| s.phone)
+                .filter(|p| !p.is_silence())
+                .collect()
+        };
+        let truth = speech(&hand);
+        for (opts, errs) in [(&tri, &mut err_tri), (&base, &mut err_base)] {
+            let got = recognise_phones(&am, &audio, &lm, opts, wav).unwrap();
+            *errs += edit_distance(&speech(&got), &truth);
+        }
+        n += truth.len();
+    }
+    eprintln!("phone errors: triphones {err_tri}/{n}, base phones {err_base}/{n}");
+    // Measured 15/44 and 19/44.
+    assert!(err_tri < err_base, "triphones {err_tri}, base {err_base}");
+    assert!((err_tri as f64) / (n as f64) < 0.40, "{err_tri}/{n}");
+}

@@ -290,10 +290,11 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
         share[2] * 100.0,
         basic[2] * 100.0
     );
-    // Measured 73.2%, 67.7% and 53.3%; Rhubarb 1.14 scores 46–57% on bobby.
+    // Measured 73.2%, 67.7% and 59.8% (53.3% with a base-phone loop); Rhubarb 1.14 scores
+    // 46–57% on bobby.
     assert!(share[0] > 0.70, "{share:?}");
     assert!(share[1] > 0.64, "{share:?}");
-    assert!(share[2] > 0.50, "{share:?}");
+    assert!(share[2] > 0.57, "{share:?}");
 }
 
 #[test]

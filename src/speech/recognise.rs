@@ -69,6 +69,8 @@ pub fn yardstick_options(factor: usize) -> SearchOptions {
         beam: 60.0,
         frame_factor: factor,
         phone_penalty: -2.0,
+        max_active: 0,
+        exit_beam: f32::INFINITY,
     }
 }
 
@@ -81,16 +83,30 @@ pub struct RecogniseOptions {
     pub phone_penalty: f32,
     /// Search beam, nats.
     pub beam: f32,
+    /// Use every context-dependent phone HMM ([`triphone_loop`]) rather than the base phones.
+    pub triphones: bool,
+    /// States kept a frame (0: no limit).
+    pub max_active: usize,
+    /// Phone exits followed only within this many nats of the frame's best exit.
+    pub exit_beam: f32,
 }
 
 impl Default for RecogniseOptions {
     fn default() -> Self {
         RecogniseOptions {
-            // Chosen on twenty espeak-ng sentences with their phoneme events (phone error 62%
-            // there, against 66–80% for weights 6–8), not on the test recordings.
+            // Chosen for the base-phone loop on twenty espeak-ng sentences with their phoneme
+            // events (phone error 62% there, against 66–80% for weights 6–8); with triphones,
+            // weights 1–4 and penalties −2…2 give the same 34% on the recorded sentences.
             lm_weight: 3.0,
             phone_penalty: 0.0,
-            beam: 80.0,
+            // The triphone loop: phone error 34% (15/44) on the three recorded sentences
+            // against 43% for base phones. Beam 30–80 and 1,000–10,000 states give the same
+            // phones there; the exit beam changes none on a 15 s concatenation of them and
+            // saves 14% of the instructions (callgrind, mary.wav).
+            beam: 60.0,
+            triphones: true,
+            max_active: 1000,
+            exit_beam: 20.0,
         }
     }
 }
@@ -112,19 +128,25 @@ pub fn recognise_phones(
     let feats = am.front_end().features(&audio.samples);
     let phones = loop_phones();
     let w = opts.lm_weight;
-    let graph = phone_loop(am, &phones, |a, b| w * lm.log_prob(a, b) as f32);
+    let lm_weight = |a: Phone, b: Phone| w * lm.log_prob(a, b) as f32;
+    let graph = if opts.triphones {
+        triphone_loop(am, lm_weight)
+    } else {
+        phone_loop(am, &phones, lm_weight)
+    };
     let search = SearchOptions {
         beam: opts.beam,
         frame_factor: 1,
         phone_penalty: opts.phone_penalty,
+        max_active: opts.max_active,
+        exit_beam: opts.exit_beam,
     };
-    let (path, _) = best_path(&graph, am, &feats, &search).map_err(|source| {
-        super::SpeechError::Search {
+    let (path, _) =
+        best_path(&graph, am, &feats, &search).map_err(|source| super::SpeechError::Search {
             path: name.to_string(),
             duration_s: audio.duration_s(),
             source,
-        }
-    })?;
+        })?;
     let duration_s = audio.duration_s();
     let boundary = |k: usize| feats.boundary_s(k, duration_s);
     let mut segments: Vec<Segment> = Vec::new();
@@ -144,4 +166,103 @@ pub fn recognise_phones(
         }
     }
     Ok(Alignment::new(segments))
+}
+
+/// A loop over every context-dependent phone HMM of the model (as Sphinx's all-phone search
+/// builds it): one node a distinct senone sequence, joined where the contexts agree — a
+/// triphone's right context is the next phone's base, and its base the next one's left
+/// context; base phones join anything. `weight(prev, next)` weighs each move.
+pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -> PhoneGraph {
+    use std::collections::HashMap;
+    let mdef = &am.files.mdef;
+    let n_ci = mdef.ci_names.len();
+    // Our phone for each base phone (fillers other than silence are left out).
+    let ours: Vec<Option<Phone>> = mdef
+        .ci_names
+        .iter()
+        .map(|n| {
+            if n == "SIL" {
+                Some(Phone::Sil)
+            } else {
+                Phone::parse(n).filter(|p| !p.is_silence())
+            }
+        })
+        .collect();
+    let ctx_of = |c: usize| if mdef.ci_filler[c] { mdef.sil } else { c };
+    // Distinct HMMs: (senone sequence, transition matrix, base) -> node, with the left and
+    // right contexts each may take (bit masks over base phones; base phones take all).
+    let mut key_to_node: HashMap<(u32, u32, usize), usize> = HashMap::new();
+    let mut nodes: Vec<(usize, u64, u64, u32)> = Vec::new(); // (base, lc mask, rc mask, pid)
+    let all: u64 = if n_ci >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << n_ci) - 1
+    };
+    for pid in 0..mdef.phones.len() {
+        let (base, lc, rc) = match mdef.context(pid) {
+            None => (pid, all, all),
+            Some((b, l, r, _)) => (b, 1u64 << ctx_of(l), 1u64 << ctx_of(r)),
+        };
+        if base >= n_ci || ours[base].is_none() {
+            continue;
+        }
+        let e = mdef.phones[pid];
+        let i = *key_to_node
+            .entry((e.ssid, e.tmat, base))
+            .or_insert_with(|| {
+                nodes.push((base, 0, 0, pid as u32));
+                nodes.len() - 1
+            });
+        nodes[i].1 |= lc;
+        nodes[i].2 |= rc;
+    }
+    // Who can follow whom: index the nodes by (base, a left context they take).
+    let mut by_base_left: Vec<Vec<u32>> = vec![Vec::new(); n_ci * n_ci];
+    for (i, &(base, lc, _, _)) in nodes.iter().enumerate() {
+        for l in 0..n_ci {
+            if lc >> l & 1 == 1 {
+                by_base_left[base * n_ci + l].push(i as u32);
+            }
+        }
+    }
+    let graph_nodes: Vec<Node> = nodes
+        .iter()
+        .map(|&(base, _, rc, pid)| {
+            let phone = ours[base].expect("kept above");
+            let mut next = Vec::new();
+            let mut next_weight = Vec::new();
+            for r in 0..n_ci {
+                if rc >> r & 1 == 0 {
+                    continue;
+                }
+                let Some(rp) = ours[r] else { continue };
+                let w = weight(phone, rp);
+                for &q in &by_base_left[r * n_ci + ctx_of(base)] {
+                    next.push(q);
+                    next_weight.push(w);
+                }
+            }
+            Node {
+                phone,
+                model_phone: pid,
+                kind: if phone.is_silence() {
+                    NodeKind::Silence { before: 0 }
+                } else {
+                    NodeKind::Phone {
+                        word: 0,
+                        pron: 0,
+                        index: 0,
+                    }
+                },
+                next,
+                next_weight,
+            }
+        })
+        .collect();
+    let n = graph_nodes.len();
+    PhoneGraph {
+        nodes: graph_nodes,
+        starts: (0..n as u32).collect(),
+        finals: vec![true; n],
+    }
 }

@@ -22,6 +22,10 @@ pub struct SearchOptions {
     pub frame_factor: usize,
     /// Added (in nats) each time a phone is entered: negative favours fewer phones.
     pub phone_penalty: f32,
+    /// At most this many states survive a frame (0: no limit), the best ones.
+    pub max_active: usize,
+    /// Phone exits more than this many nats below the frame's best exit are not followed.
+    pub exit_beam: f32,
 }
 
 impl Default for SearchOptions {
@@ -30,6 +34,8 @@ impl Default for SearchOptions {
             beam: 150.0,
             frame_factor: 1,
             phone_penalty: 0.0,
+            max_active: 0,
+            exit_beam: f32::INFINITY,
         }
     }
 }
@@ -160,6 +166,7 @@ pub fn best_path(
     let mut active: Vec<u32> = Vec::new();
     let mut next_active: Vec<u32> = Vec::new();
     let mut hist: Vec<Hist> = Vec::new();
+    let mut scratch: Vec<f32> = Vec::new();
     let n_cb = am.n_codebooks();
     let mut cb_needed = vec![false; n_cb];
     let mut sen_stamp = vec![u32::MAX; am.files.mdef.n_sen];
@@ -237,7 +244,14 @@ pub fn best_path(
             score[st as usize] = f32::NEG_INFINITY;
         }
         active.clear();
-        let floor = best - opts.beam;
+        let mut floor = best - opts.beam;
+        if opts.max_active > 0 && next_active.len() > opts.max_active {
+            scratch.clear();
+            scratch.extend(next_active.iter().map(|&st| next_score[st as usize]));
+            let k = opts.max_active - 1;
+            scratch.select_nth_unstable_by(k, |a, b| b.total_cmp(a));
+            floor = floor.max(scratch[k]);
+        }
         for &st in &next_active {
             let s = st as usize;
             if next_score[s] >= floor {
@@ -255,8 +269,16 @@ pub fn best_path(
         if t + 1 == n_frames {
             break;
         }
-        // Transitions into frame t + 1.
+        // Transitions into frame t + 1. Phone exits far below the best exit are not expanded
+        // (each fans out to every successor of its node).
         let tn = (t + 1) as u32;
+        let mut best_exit = f32::NEG_INFINITY;
+        for &st in &active {
+            let s = st as usize;
+            let node = s / ns;
+            best_exit = best_exit.max(score[s] + h.trans[(node * ns + s % ns) * nd + ns]);
+        }
+        let exit_floor = best_exit - opts.exit_beam;
         for &st in &active {
             let s = st as usize;
             let node = s / ns;
@@ -282,7 +304,7 @@ pub fn best_path(
                         next_hist[d] = hist_of[s];
                         entered[d] = false;
                     }
-                } else {
+                } else if cand >= exit_floor {
                     let cand = cand + opts.phone_penalty;
                     let gn = &graph.nodes[node];
                     for (i, &m) in gn.next.iter().enumerate() {

@@ -62,6 +62,9 @@ pub struct Mdef {
     pub sen_to_ci: Vec<u16>,
     /// The file's context tree: word position, then base, left and right phone.
     tree: Vec<TreeNode>,
+    /// Each phone's attribute bytes: a base phone's filler flag; a triphone's word
+    /// position, base, left and right phone.
+    info: Vec<[u8; 4]>,
 }
 
 /// A node of the context tree: its context value and its children (or, at a leaf, the
@@ -255,6 +258,7 @@ impl Mdef {
             sil,
             sen_to_ci,
             tree,
+            info,
         })
     }
 
@@ -319,6 +323,16 @@ impl Mdef {
             }
         }
         base
+    }
+
+    /// A triphone's base, left and right phone and word position (`None` for base phones).
+    pub fn context(&self, pid: usize) -> Option<(usize, usize, usize, WordPos)> {
+        if self.is_ci(pid) {
+            return None;
+        }
+        let i = self.info.get(pid)?;
+        let pos = *WordPos::ALL.get(i[0] as usize)?;
+        Some((i[1] as usize, i[2] as usize, i[3] as usize, pos))
     }
 
     /// Whether phone `pid` is a base phone.
