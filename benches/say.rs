@@ -8,10 +8,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use mouthpiece::animate::{train_speech, Generator, PhoneModelOptions, TalkingHead};
 use mouthpiece::corpus::synth::voice;
-use mouthpiece::media::write_video;
+use mouthpiece::media::write_rendered;
 use mouthpiece::model::{AppearanceModel, TrainOptions};
 use mouthpiece::phonetics::Frontend;
-use rayon::prelude::*;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -37,9 +36,8 @@ fn say(head: &TalkingHead, fe: &Frontend, out: &Path) -> usize {
     let (a, _) = head.alignment_for_text(fe, TEXT, 1.0).unwrap();
     let n = a.n_frames(head.fps());
     let frames = head.frames_for_alignment(&a, n, Generator::Mlpg).unwrap();
-    let images: Vec<_> = frames.par_iter().map(|p| head.model.render(p)).collect();
     let audio = voice::synthesise(&a, 0);
-    write_video(out, &images, head.fps(), Some(&audio)).unwrap();
+    write_rendered(out, n, head.fps(), Some(&audio), |k| head.model.render(&frames[k])).unwrap();
     n
 }
 

@@ -107,3 +107,84 @@ fn mp4_with_sound_round_trips_frame_count_when_ffmpeg_is_installed() {
         .contains(".part")));
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// The names in `d`, sorted.
+fn names(d: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = d
+        .read_dir()
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn streamed_frames_equal_the_whole_write_and_sound_lands_beside_them() {
+    let d = scratch("stream");
+    let a = Audio {
+        sample_rate: 16000,
+        samples: vec![0.1; 16000 * 70 / 25],
+    };
+    let all = frames(70);
+    media::write_video(&d.join("whole.y4m"), &all, 25.0, Some(&a)).unwrap();
+    let w = media::write_rendered(&d.join("streamed.y4m"), 70, 25.0, Some(&a), |k| {
+        all[k].clone()
+    })
+    .unwrap();
+    assert_eq!(w.paths, vec![d.join("streamed.y4m"), d.join("streamed.wav")]);
+    assert_eq!(
+        std::fs::read(d.join("whole.y4m")).unwrap(),
+        std::fs::read(d.join("streamed.y4m")).unwrap()
+    );
+    let w = media::write_rendered(&d.join("folder"), 70, 25.0, Some(&a), |k| all[k].clone())
+        .unwrap();
+    assert_eq!(w.paths, vec![d.join("folder"), d.join("folder/audio.wav")]);
+    assert_eq!(media::read_video(&d.join("folder"), 25.0).unwrap().frames, all);
+    assert_eq!(
+        names(&d),
+        ["folder", "streamed.wav", "streamed.y4m", "whole.wav", "whole.y4m"]
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn an_unfinished_or_failed_video_leaves_nothing_behind() {
+    let d = scratch("unfinished");
+    let mut targets = vec![d.join("a.y4m"), d.join("frames")];
+    if media::ffmpeg_available() {
+        targets.push(d.join("a.mp4"));
+    }
+    let a = Audio {
+        sample_rate: 16000,
+        samples: vec![0.0; 1600],
+    };
+    for t in &targets {
+        // Dropped part way (an error upstream, or a panic in the renderer).
+        let mut w = media::VideoWriter::create(t, 25.0, Some(&a)).unwrap();
+        for f in frames(3) {
+            w.push(&f).unwrap();
+        }
+        drop(w);
+        // A frame of another size.
+        let mut w = media::VideoWriter::create(t, 25.0, Some(&a)).unwrap();
+        w.push(&frames(1)[0]).unwrap();
+        let e = w.push(&RgbImage::new(8, 8)).unwrap_err().to_string();
+        assert!(e.contains("frame 1 is 8×8, but frame 0 is 32×24"), "{e}");
+        drop(w);
+        // No frames at all.
+        let e = media::VideoWriter::create(t, 25.0, None)
+            .unwrap()
+            .finish()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no frames"), "{e}");
+        assert!(names(&d).is_empty(), "{}: {:?}", t.display(), names(&d));
+    }
+    let e = media::VideoWriter::create(&d.join("b.y4m"), 0.0, None)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("b.y4m") && e.contains("frame rate"), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}

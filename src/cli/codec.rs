@@ -8,12 +8,10 @@ use mouthpiece::codec::regen::{
     context_of, decode_for_model, encode_phone_stream, NO_PHONE_MODELS,
 };
 use mouthpiece::codec::{self, Mode, Regenerator, StreamStats};
-use mouthpiece::media;
 use mouthpiece::model::params::{read_csv, write_csv};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::phonetics::read_labels;
 use mouthpiece::{Alignment, Params};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -227,17 +225,13 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
         write_csv(&args.output, std::slice::from_ref(&decoded.params))
             .with_context(|| format!("writing {}", args.output.display()))?;
     } else {
-        let frames: Vec<_> = decoded
-            .params
-            .frames
-            .par_iter()
-            .map(|p| model.render(p))
-            .collect();
-        let written = media::write_video(&args.output, &frames, model.frame_rate(), None)
-            .with_context(|| format!("writing {}", args.output.display()))?;
-        if let Some(why) = written.fallback_reason {
-            eprintln!("note: {why}");
-        }
+        super::write_rendered_video(
+            &model,
+            &decoded.params.frames,
+            model.frame_rate(),
+            None,
+            &args.output,
+        )?;
     }
     print_stats(
         &decoded.stats,

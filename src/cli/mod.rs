@@ -135,6 +135,27 @@ impl Progress {
     }
 }
 
+/// Renders `frames` with `model` and writes them (and `audio`) to `out` as they are made,
+/// in memory independent of their number; prints the ffmpeg fallback note. Returns the paths
+/// written.
+pub fn write_rendered_video(
+    model: &mouthpiece::model::AppearanceModel,
+    frames: &[mouthpiece::FrameParams],
+    fps: f64,
+    audio: Option<&mouthpiece::media::Audio>,
+    out: &std::path::Path,
+) -> anyhow::Result<Vec<PathBuf>> {
+    use anyhow::Context;
+    let written = mouthpiece::media::write_rendered(out, frames.len(), fps, audio, |k| {
+        model.render(&frames[k])
+    })
+    .with_context(|| format!("writing {}", out.display()))?;
+    if let Some(why) = written.fallback_reason {
+        eprintln!("note: {why}");
+    }
+    Ok(written.paths)
+}
+
 /// The paths as text, for `--json` lists and for messages (joined with ", ").
 pub fn path_strings(paths: &[PathBuf]) -> Vec<String> {
     paths.iter().map(|p| p.display().to_string()).collect()

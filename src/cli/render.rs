@@ -6,7 +6,6 @@ use mouthpiece::media;
 use mouthpiece::model::params::read_csv;
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::Params;
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -28,13 +27,7 @@ pub struct RenderArgs {
 }
 
 fn render_track(model: &AppearanceModel, track: &Params, out: &Path) -> Result<Vec<PathBuf>> {
-    let frames: Vec<_> = track.frames.par_iter().map(|p| model.render(p)).collect();
-    let written = media::write_video(out, &frames, model.frame_rate(), None)
-        .with_context(|| format!("writing {}", out.display()))?;
-    if let Some(why) = written.fallback_reason {
-        eprintln!("note: {why}");
-    }
-    Ok(written.paths)
+    super::write_rendered_video(model, &track.frames, model.frame_rate(), None, out)
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {

@@ -8,7 +8,6 @@ use mouthpiece::corpus::synth::voice;
 use mouthpiece::media::{self, Audio};
 use mouthpiece::phonetics::{write_labels, Alignment, Frontend};
 use mouthpiece::{FrameParams, Params};
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -51,21 +50,15 @@ pub struct SayArgs {
     pub json: bool,
 }
 
-/// Renders `frames` with the model and writes them (and `audio`) to `out`; prints the ffmpeg
-/// fallback note. Returns the paths written.
+/// Renders `frames` with the talker's model and writes them (and `audio`) to `out`, frame by
+/// frame. Returns the paths written.
 pub(super) fn write_face_video(
     head: &TalkingHead,
     frames: &[FrameParams],
     audio: Option<&Audio>,
     out: &Path,
 ) -> Result<Vec<PathBuf>> {
-    let images: Vec<_> = frames.par_iter().map(|p| head.model.render(p)).collect();
-    let written = media::write_video(out, &images, head.fps(), audio)
-        .with_context(|| format!("writing {}", out.display()))?;
-    if let Some(why) = written.fallback_reason {
-        eprintln!("note: {why}");
-    }
-    Ok(written.paths)
+    super::write_rendered_video(&head.model, frames, head.fps(), audio, out)
 }
 
 /// Writes the optional side outputs: the parameters CSV and the labels.

@@ -186,13 +186,7 @@ fn run_speech_only(args: &TrainArgs) -> Result<()> {
 /// The acoustic model a talker's model file carries (adapted to their voice by `train`), or
 /// the shipped one when it has none.
 pub fn acoustic_model_of(path: &std::path::Path) -> Result<mouthpiece::speech::AcousticModel> {
-    use mouthpiece::speech::adapt::{read_adapted_section, ADAPTED_SECTION};
-    let c = Container::load(path)?;
-    let base = mouthpiece::speech::AcousticModel::builtin();
-    match c.get(ADAPTED_SECTION) {
-        Some(b) => Ok(read_adapted_section(b, &base, &path.display().to_string())?),
-        None => Ok(base),
-    }
+    Ok(mouthpiece::speech::adapt::acoustic_model_of_file(path)?)
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {

@@ -2,10 +2,10 @@
 //! through a temporary WAV. Keeps the build free of C libraries.
 
 use super::{parse_y4m, Audio, MediaError, Video};
-use image::RgbImage;
-use std::io::Write;
+use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::thread::JoinHandle;
 use std::sync::OnceLock;
 
 /// How to get ffmpeg, for error messages.
@@ -134,106 +134,148 @@ fn temp_with_extension(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{stem}.part{}.{ext}", std::process::id()))
 }
 
-/// Encodes frames (and audio) to `path` with ffmpeg, choosing codecs by the extension
-/// (`.webm`: VP9 + Opus; otherwise H.264 + AAC). Written to a temporary name, then renamed.
-pub(super) fn write_with_ffmpeg(
-    path: &Path,
-    frames: &[RgbImage],
-    fps: f64,
-    audio: Option<&Audio>,
-) -> Result<(), MediaError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| MediaError::io(dir, e))?;
-    }
-    let tmp = temp_with_extension(path);
-    let wav_tmp = tmp.with_extension("wav");
-    let webm = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("webm"));
-    let result = (|| {
-        let mut args: Vec<String> = vec![
-            "-y".into(),
-            "-v".into(),
-            "error".into(),
-            "-f".into(),
-            "yuv4mpegpipe".into(),
-            "-i".into(),
-            "-".into(),
-        ];
-        if let Some(a) = audio {
-            super::write_wav(&wav_tmp, a)?;
-            args.extend(["-i".into(), wav_tmp.to_string_lossy().into_owned()]);
+/// An ffmpeg process encoding Y4M from its standard input into a temporary file beside the
+/// target (`.webm`: VP9 + Opus; otherwise H.264 + AAC), with the sound from a temporary WAV.
+/// Dropped without [`finish`](Self::finish), it stops ffmpeg and removes both.
+pub(super) struct Encoder {
+    child: Child,
+    stdin: Option<BufWriter<ChildStdin>>,
+    stderr: Option<JoinHandle<Vec<u8>>>,
+    tmp: PathBuf,
+    wav_tmp: Option<PathBuf>,
+}
+
+impl Encoder {
+    /// Starts ffmpeg for `path` (the frame rate comes in the Y4M header), muxing `audio` if given.
+    pub(super) fn start(path: &Path, audio: Option<&Audio>) -> Result<Self, MediaError> {
+        let tmp = temp_with_extension(path);
+        let wav_tmp = match audio {
+            Some(a) => {
+                let w = tmp.with_extension("wav");
+                super::write_wav(&w, a)?;
+                Some(w)
+            }
+            None => None,
+        };
+        let webm = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("webm"));
+        let mut args: Vec<String> = ["-y", "-v", "error", "-f", "yuv4mpegpipe"]
+            .map(String::from)
+            .into();
+        args.extend(["-i".into(), "-".into()]);
+        if let Some(w) = &wav_tmp {
+            args.extend(["-i".into(), w.to_string_lossy().into_owned()]);
         }
-        if webm {
-            args.extend(
-                [
-                    "-c:v",
-                    "libvpx-vp9",
-                    "-b:v",
-                    "0",
-                    "-crf",
-                    "30",
-                    "-pix_fmt",
-                    "yuv420p",
-                ]
-                .map(String::from),
-            );
-            if audio.is_some() {
-                args.extend(["-c:a", "libopus"].map(String::from));
-            }
+        let (video, sound): (&[&str], &[&str]) = if webm {
+            (
+                &["-c:v", "libvpx-vp9", "-b:v", "0", "-crf", "30", "-pix_fmt", "yuv420p"],
+                &["-c:a", "libopus"],
+            )
         } else {
-            args.extend(
-                [
-                    "-c:v",
-                    "libx264",
-                    "-crf",
-                    "18",
-                    "-pix_fmt",
-                    "yuv420p",
-                    "-movflags",
-                    "+faststart",
-                ]
-                .map(String::from),
-            );
-            if audio.is_some() {
-                args.extend(["-c:a", "aac", "-b:a", "128k"].map(String::from));
-            }
+            (
+                &["-c:v", "libx264", "-preset", "veryfast", "-crf", "18", "-pix_fmt", "yuv420p", "-movflags", "+faststart"],
+                &["-c:a", "aac", "-b:a", "128k"],
+            )
+        };
+        args.extend(video.iter().map(|s| s.to_string()));
+        if wav_tmp.is_some() {
+            args.extend(sound.iter().map(|s| s.to_string()));
         }
         args.push(tmp.to_string_lossy().into_owned());
-        let mut child = Command::new("ffmpeg")
+        let spawned = Command::new("ffmpeg")
             .args(&args)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|e| MediaError::Ffmpeg {
-                path: path.display().to_string(),
-                message: e.to_string(),
-            })?;
-        let data = super::y4m_bytes(frames, fps);
-        let mut stdin = child.stdin.take().expect("stdin is piped");
-        let writer = std::thread::spawn(move || stdin.write_all(&data));
-        let out = child.wait_with_output().map_err(|e| MediaError::Ffmpeg {
+            .spawn();
+        let mut child = match spawned {
+            Ok(c) => c,
+            Err(e) => {
+                if let Some(w) = &wav_tmp {
+                    let _ = std::fs::remove_file(w);
+                }
+                return Err(MediaError::Ffmpeg {
+                    path: path.display().to_string(),
+                    message: e.to_string(),
+                });
+            }
+        };
+        let stdin = child.stdin.take().map(|s| BufWriter::with_capacity(1 << 20, s));
+        // Drained beside the pipe, so a talkative ffmpeg never blocks on a full stderr.
+        let stderr = child.stderr.take().map(|mut e| {
+            std::thread::spawn(move || {
+                let mut buf = Vec::new();
+                let _ = e.read_to_end(&mut buf);
+                buf
+            })
+        });
+        Ok(Encoder {
+            child,
+            stdin,
+            stderr,
+            tmp,
+            wav_tmp,
+        })
+    }
+
+    /// Sends Y4M bytes to ffmpeg; if it has stopped, the error is what ffmpeg said.
+    pub(super) fn write(&mut self, bytes: &[u8]) -> Result<(), MediaError> {
+        let Some(stdin) = self.stdin.as_mut() else {
+            return Err(self.failure("ffmpeg's input is closed".into()));
+        };
+        if let Err(e) = stdin.write_all(bytes) {
+            self.stdin = None;
+            let _ = self.child.wait();
+            return Err(self.failure(e.to_string()));
+        }
+        Ok(())
+    }
+
+    /// ffmpeg's own words (or `fallback`) as an error about the output file.
+    fn failure(&mut self, fallback: String) -> MediaError {
+        let said = self
+            .stderr
+            .take()
+            .and_then(|h| h.join().ok())
+            .map(|b| String::from_utf8_lossy(&b).trim().to_string())
+            .filter(|s| !s.is_empty());
+        MediaError::Ffmpeg {
+            path: self.tmp.display().to_string(),
+            message: said.unwrap_or(fallback),
+        }
+    }
+
+    /// Ends the input, waits for ffmpeg and renames its output to `path`.
+    pub(super) fn finish(mut self, path: &Path) -> Result<(), MediaError> {
+        if let Some(mut stdin) = self.stdin.take() {
+            stdin.flush().map_err(|e| self.failure(e.to_string()))?;
+        }
+        let status = self.child.wait().map_err(|e| MediaError::Ffmpeg {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
-        let wrote = writer.join().map_err(|_| MediaError::Ffmpeg {
-            path: path.display().to_string(),
-            message: "writer thread panicked".into(),
-        })?;
-        if !out.status.success() {
-            let msg = String::from_utf8_lossy(&out.stderr);
-            return Err(MediaError::Ffmpeg {
-                path: path.display().to_string(),
-                message: msg.trim().to_string(),
-            });
+        if !status.success() {
+            let mut e = self.failure(format!("exited with {status}"));
+            if let MediaError::Ffmpeg { path: p, .. } = &mut e {
+                *p = path.display().to_string();
+            }
+            return Err(e);
         }
-        wrote.map_err(|e| MediaError::io(path, e))?;
-        std::fs::rename(&tmp, path).map_err(|e| MediaError::io(path, e))
-    })();
-    let _ = std::fs::remove_file(&wav_tmp);
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        std::fs::rename(&self.tmp, path).map_err(|e| MediaError::io(path, e))
     }
-    result
+}
+
+impl Drop for Encoder {
+    fn drop(&mut self) {
+        self.stdin = None;
+        if self.child.try_wait().ok().flatten().is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+        let _ = std::fs::remove_file(&self.tmp);
+        if let Some(w) = &self.wav_tmp {
+            let _ = std::fs::remove_file(w);
+        }
+    }
 }

@@ -80,31 +80,20 @@ pub fn frame_file_name(k: usize) -> String {
 /// folder first and moved in only when all succeeded; stale `frame_*.png` files of an earlier
 /// run in `dir` are removed.
 pub fn write_frame_folder(dir: &Path, frames: &[RgbImage]) -> Result<(), MediaError> {
-    let tmp = crate::output::temp_path(dir);
-    let result = (|| {
-        std::fs::create_dir_all(&tmp).map_err(|e| MediaError::io(&tmp, e))?;
-        for (k, f) in frames.iter().enumerate() {
-            let p = tmp.join(frame_file_name(k));
-            f.save(&p)
-                .map_err(|e| MediaError::format(&p, e.to_string()))?;
-        }
-        std::fs::create_dir_all(dir).map_err(|e| MediaError::io(dir, e))?;
-        for e in std::fs::read_dir(dir)
-            .map_err(|e| MediaError::io(dir, e))?
-            .flatten()
-        {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with("frame_") && name.ends_with(".png") {
-                std::fs::remove_file(e.path()).map_err(|err| MediaError::io(&e.path(), err))?;
-            }
-        }
-        for k in 0..frames.len() {
-            let name = frame_file_name(k);
-            std::fs::rename(tmp.join(&name), dir.join(&name))
-                .map_err(|e| MediaError::io(&dir.join(&name), e))?;
-        }
-        Ok(())
-    })();
-    let _ = std::fs::remove_dir_all(&tmp);
-    result
+    let mut w = super::VideoWriter::create(&folder_path(dir), 25.0, None)?;
+    for f in frames {
+        w.push(f)?;
+    }
+    w.finish().map(|_| ())
+}
+
+/// `dir` as a path [`super::video_kind`] reads as a folder, even with a dot in its name.
+fn folder_path(dir: &Path) -> std::path::PathBuf {
+    if dir.is_dir() || dir.extension().is_none() {
+        dir.to_path_buf()
+    } else {
+        let mut s = dir.as_os_str().to_owned();
+        s.push("/");
+        s.into()
+    }
 }

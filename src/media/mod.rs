@@ -5,6 +5,7 @@ mod espeak;
 mod ffmpeg;
 mod frames;
 mod wav;
+mod writer;
 mod y4m;
 
 pub use espeak::{espeak_available, espeak_say, ESPEAK_HINT};
@@ -14,6 +15,7 @@ pub use frames::{
     write_png,
 };
 pub use wav::{read_wav, write_wav};
+pub use writer::{write_rendered, VideoWriter};
 pub use y4m::{parse_y4m, read_y4m, write_y4m, y4m_bytes};
 
 use image::RgbImage;
@@ -149,52 +151,17 @@ pub struct Written {
 
 /// Writes frames (and optionally a sound track) to `path`, the format chosen by its extension.
 /// A PNG folder or a `.y4m` gets the audio as a `.wav` beside it; `.mp4`/`.webm` get it muxed by
-/// ffmpeg. Without ffmpeg, a `.mp4` request writes `NAME.y4m` + `NAME.wav` and says so.
+/// ffmpeg. Without ffmpeg, a `.mp4` request writes `NAME.y4m` + `NAME.wav` and says so. For
+/// long videos, [`write_rendered`] or [`VideoWriter`] write frames as they are made.
 pub fn write_video(
     path: &Path,
     frames: &[RgbImage],
     fps: f64,
     audio: Option<&Audio>,
 ) -> Result<Written, MediaError> {
-    let mut paths = vec![];
-    let mut fallback_reason = None;
-    match video_kind(path) {
-        VideoKind::Folder => {
-            write_frame_folder(path, frames)?;
-            paths.push(path.to_path_buf());
-        }
-        VideoKind::Y4m => {
-            write_y4m(path, frames, fps)?;
-            paths.push(path.to_path_buf());
-        }
-        VideoKind::Ffmpeg => {
-            if ffmpeg_available() {
-                ffmpeg::write_with_ffmpeg(path, frames, fps, audio)?;
-                return Ok(Written {
-                    paths: vec![path.to_path_buf()],
-                    fallback_reason: None,
-                });
-            }
-            let y4m = path.with_extension("y4m");
-            write_y4m(&y4m, frames, fps)?;
-            paths.push(y4m);
-            fallback_reason = Some(format!(
-                "{}: ffmpeg is not installed, so wrote a .y4m (+ .wav) pair instead. {FFMPEG_HINT}",
-                path.display()
-            ));
-        }
+    let mut w = VideoWriter::create(path, fps, audio)?;
+    for f in frames {
+        w.push(f)?;
     }
-    if let Some(a) = audio {
-        let wav = if path.extension().is_none() {
-            path.join("audio.wav")
-        } else {
-            path.with_extension("wav")
-        };
-        write_wav(&wav, a)?;
-        paths.push(wav);
-    }
-    Ok(Written {
-        paths,
-        fallback_reason,
-    })
+    w.finish()
 }

@@ -391,3 +391,14 @@ impl AdaptStats {
         self.frames += other.frames;
     }
 }
+
+/// The acoustic model for the talker of a model file: the voice adapted to it by `train`
+/// when the file has one, else the shipped model.
+pub fn acoustic_model_of_file(path: &std::path::Path) -> Result<AcousticModel, super::SpeechError> {
+    let c = crate::container::Container::load(path)?;
+    let base = AcousticModel::builtin();
+    match c.get(ADAPTED_SECTION) {
+        Some(b) => read_adapted_section(b, &base, &path.display().to_string()),
+        None => Ok(base),
+    }
+}

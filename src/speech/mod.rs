@@ -40,6 +40,9 @@ pub enum SpeechError {
     /// An acoustic-model file is wrong.
     #[error(transparent)]
     Model(#[from] sphinx::ModelFileError),
+    /// A model file holding a talker's adapted acoustic model cannot be read.
+    #[error(transparent)]
+    File(#[from] crate::container::FileError),
     /// A talker's adapted acoustic model cannot be used.
     #[error("{path}: {message}")]
     Adapted {
