@@ -31,6 +31,7 @@ pub mod progress;
 mod project;
 mod render;
 mod say;
+pub mod text_input;
 mod track;
 mod train;
 

@@ -1,7 +1,8 @@
-//! `mouthpiece phones "TEXT"`: the phones and durations `say` would use.
+//! `mouthpiece phones "TEXT"`: the phones and durations `say` would use; `--explain` shows
+//! how each token was read and where each pronunciation came from.
 
 use clap::{Args, ValueEnum};
-use mouthpiece::phonetics::{htk, labels, textgrid, DurationModel, Frontend};
+use mouthpiece::phonetics::{htk, labels, textgrid, DurationModel, Explained, Frontend, PronSource};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -14,12 +15,25 @@ pub enum PhonesFormat {
 
 #[derive(Args, Debug)]
 pub struct PhonesArgs {
-    /// The text to say, or a label file (a TextGrid with only a `words` tier has its words
-    /// said by the lexicon, in their times).
-    pub text: String,
+    /// The text to say (`-`: read it from standard input), or a label file (a TextGrid with
+    /// only a `words` tier has its words said by the lexicon, in their times).
+    #[arg(required_unless_present = "text_file", conflicts_with = "text_file")]
+    pub text: Option<String>,
+    /// A file holding the text to say (`-`: standard input).
+    #[arg(long, value_name = "FILE")]
+    pub text_file: Option<PathBuf>,
     /// Output format (default: a readable table).
     #[arg(long, value_enum)]
     pub format: Option<PhonesFormat>,
+    /// Print one JSON object (the same as `--format json`; with `--explain`, the tokens).
+    #[arg(long)]
+    pub json: bool,
+    /// Show each token, the words it was read as (and by which rule), and where each
+    /// word's pronunciation came from (user lexicon, dictionary, rule, letter-to-sound).
+    #[arg(long)]
+    pub explain: bool,
+    #[command(flatten)]
+    pub labels: super::LabelFlags,
     /// Speaking rate (2 = twice as fast).
     #[arg(long, default_value_t = 1.0)]
     pub rate: f64,
@@ -46,9 +60,26 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
         Some(p) => Frontend::with_user_lexicon(p)?,
         None => Frontend::builtin(),
     };
-    let as_file = std::path::Path::new(&a.text);
-    let (utt, al) = if as_file.is_file() && labels::LabelFormat::of(as_file).is_ok() {
-        let al = labels::read_labels(as_file, &Default::default())?;
+    let format = match (a.json, a.format) {
+        (true, None | Some(PhonesFormat::Json)) => Some(PhonesFormat::Json),
+        (true, Some(f)) => anyhow::bail!("--json and --format {f:?} ask for two outputs; give one"),
+        (false, f) => f,
+    };
+    let label_file = a
+        .text
+        .as_deref()
+        .map(std::path::Path::new)
+        .filter(|p| p.is_file() && labels::LabelFormat::of(p).is_ok());
+    let text = match label_file {
+        Some(_) => String::new(),
+        None => super::text_input::required_text(a.text.as_deref(), a.text_file.as_deref())?,
+    };
+    if a.explain {
+        anyhow::ensure!(label_file.is_none(), "--explain reads text, not a label file");
+        return explain(&fe, &text, format.is_some());
+    }
+    let (utt, al) = if let Some(as_file) = label_file {
+        let al = labels::read_labels(as_file, &a.labels.options()?)?;
         let words = al
             .words
             .iter()
@@ -59,17 +90,17 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
                     .map(|s| s.phone)
                     .collect(),
                 stress: vec![None; w.end_segment - w.first_segment],
-                from_g2p: false,
+                source: PronSource::Dictionary,
             })
             .collect();
         (mouthpiece::phonetics::Utterance { words, phones: Vec::new() }, al)
     } else {
-        let utt = fe.phones(&a.text)?;
+        let utt = fe.phones(&text)?;
         let al = DurationModel::builtin_default().alignment(&utt, a.rate, a.fps);
         (utt, al)
     };
     let g2p_words = utt.g2p_words();
-    let out = match a.format {
+    let out = match format {
         Some(PhonesFormat::Lab) => htk::to_lab_string(&al),
         Some(PhonesFormat::Textgrid) => textgrid::to_textgrid_string(&al),
         Some(PhonesFormat::Json) => {
@@ -82,7 +113,7 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
             let mut o = String::new();
             for w in &utt.words {
                 let ph: Vec<&str> = w.phones.iter().map(|p| p.name()).collect();
-                let mark = if w.from_g2p {
+                let mark = if w.source == PronSource::LetterToSound {
                     "   (letter-to-sound)"
                 } else {
                     ""
@@ -100,13 +131,59 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
             o
         }
     };
-    // A closed pipe (`| head`) is not an error.
-    match std::io::stdout().lock().write_all(out.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => return Err(e.into()),
-        _ => {}
-    }
-    if !g2p_words.is_empty() && !matches!(a.format, Some(PhonesFormat::Json) | None) {
+    print(&out)?;
+    if !g2p_words.is_empty() && !matches!(format, Some(PhonesFormat::Json) | None) {
         eprintln!("from letter-to-sound: {}", g2p_words.join(", "));
     }
     Ok(())
+}
+
+/// Writes `out` to standard output; a closed pipe (`| head`) is not an error.
+fn print(out: &str) -> anyhow::Result<()> {
+    match std::io::stdout().lock().write_all(out.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}
+
+/// `--explain`: each token, what it was read as and by which rule, and each word's phones
+/// with where they came from; as a table, or one JSON object.
+fn explain(fe: &Frontend, text: &str, json: bool) -> anyhow::Result<()> {
+    let explained: Vec<Explained> = fe.explain(text);
+    if json {
+        let tokens: Vec<serde_json::Value> = explained
+            .iter()
+            .map(|e| {
+                serde_json::json!({
+                    "token": e.token.written,
+                    "read_as": e.token.words.iter().map(|w| w.text.as_str()).collect::<Vec<_>>(),
+                    "how": e.token.how.iter().map(|h| h.name()).collect::<Vec<_>>(),
+                    "break_after": e.token.break_after,
+                    "words": e.words.iter().map(|w| serde_json::json!({
+                        "word": w.text,
+                        "phones": w.phones.iter().map(|p| p.name()).collect::<Vec<_>>(),
+                        "from": w.source.name(),
+                    })).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        return print(&format!("{}\n", serde_json::json!({ "tokens": tokens })));
+    }
+    let mut o = String::new();
+    for e in &explained {
+        let how: Vec<&str> = e.token.how.iter().map(|h| h.name()).collect();
+        let read: Vec<&str> = e.token.words.iter().map(|w| w.text.as_str()).collect();
+        o.push_str(&format!(
+            "{:<18} -> {}   [{}]{}\n",
+            e.token.written,
+            if read.is_empty() { "(nothing to say)".to_string() } else { read.join(" ") },
+            how.join(", "),
+            if e.token.break_after { "  | pause" } else { "" }
+        ));
+        for w in &e.words {
+            let ph: Vec<&str> = w.phones.iter().map(|p| p.name()).collect();
+            o.push_str(&format!("    {:<16} {:<28} {}\n", w.text, ph.join(" "), w.source.name()));
+        }
+    }
+    print(&o)
 }

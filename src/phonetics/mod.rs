@@ -3,7 +3,7 @@
 
 mod alignment;
 pub mod duration;
-pub(crate) mod frontend;
+pub mod frontend;
 pub mod g2p;
 pub mod labels;
 pub mod lexicon;
@@ -13,7 +13,9 @@ pub mod viseme;
 
 pub use alignment::{Alignment, AlignmentError, Segment, WordSpan};
 pub use duration::DurationModel;
-pub use frontend::{Frontend, FrontendError, PhoneContext, UttWord, Utterance, WordPosition};
+pub use frontend::{
+    Explained, Frontend, FrontendError, PhoneContext, PronSource, UttWord, Utterance, WordPosition,
+};
 pub use g2p::G2p;
 pub use labels::{
     htk, read_labels, textgrid, write_labels, LabelError, LabelFormat, LabelOptions, PhoneMapping,

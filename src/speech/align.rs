@@ -9,7 +9,7 @@ use super::graph::{NodeKind, PhoneGraph, WordChoice};
 use super::viterbi::{best_path, SearchError, SearchOptions};
 use super::SpeechError;
 use crate::media::Audio;
-use crate::phonetics::frontend::{spell_numbers, tokenize};
+use crate::phonetics::PronSource;
 use crate::phonetics::{Alignment, Frontend, Phone, Segment, WordSpan};
 
 /// The yardstick gap (nats per frame) at which confidence is ½: on the shipped recordings a
@@ -97,28 +97,31 @@ pub fn words_of_text(text: &str, fe: &Frontend) -> (Vec<WordChoice>, Vec<String>
     let mut words = Vec::new();
     let mut g2p = Vec::new();
     let mut skipped = Vec::new();
-    for (token, _) in tokenize(text) {
-        for w in spell_numbers(&token) {
-            match fe.word_prons(&w) {
-                Some((prons, from_g2p)) => {
+    for token in fe.normalise(text) {
+        if token.words.is_empty() {
+            skipped.push(token.written.clone());
+        }
+        for w in &token.words {
+            match fe.prons_of(w) {
+                Some((prons, source)) => {
                     let prons: Vec<Vec<Phone>> = prons
                         .into_iter()
                         .map(|p| p.phones.into_iter().filter(|p| !p.is_silence()).collect())
                         .filter(|p: &Vec<Phone>| !p.is_empty())
                         .collect();
                     if prons.is_empty() {
-                        skipped.push(w);
+                        skipped.push(w.text.clone());
                         continue;
                     }
-                    if from_g2p {
-                        g2p.push(w.to_lowercase());
+                    if source == PronSource::LetterToSound {
+                        g2p.push(w.text.clone());
                     }
                     words.push(WordChoice {
-                        text: w.to_lowercase(),
+                        text: w.text.clone(),
                         prons,
                     });
                 }
-                None => skipped.push(w),
+                None => skipped.push(w.text.clone()),
             }
         }
     }

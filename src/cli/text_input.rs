@@ -1,0 +1,81 @@
+//! Where every command's text comes from: `--text "…"`, `--text-file FILE`, or `-` (standard
+//! input) in place of either. One helper, so every command reads text the same way.
+
+use anyhow::{bail, Context, Result};
+use std::io::Read;
+use std::path::Path;
+
+/// The text of a `--text`-style value: itself, or standard input when it is `-`.
+pub fn text_arg(value: &str) -> Result<String> {
+    if value == "-" {
+        return read_stdin();
+    }
+    Ok(value.to_string())
+}
+
+/// The text of a file (`-`: standard input), UTF-8 with an optional byte-order mark; an error
+/// names the file and the byte where it stops being UTF-8.
+pub fn text_file(path: &Path) -> Result<String> {
+    if path == Path::new("-") {
+        return read_stdin();
+    }
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    decode(bytes, &path.display().to_string())
+}
+
+/// The text from either source (`--text` wins when both are given; clap refuses both).
+pub fn text_from(text: Option<&str>, file: Option<&Path>) -> Result<Option<String>> {
+    match (text, file) {
+        (Some(t), _) => text_arg(t).map(Some),
+        (None, Some(p)) => text_file(p).map(Some),
+        (None, None) => Ok(None),
+    }
+}
+
+/// Like [`text_from`], but one of the two is needed and the text must have something in it.
+pub fn required_text(text: Option<&str>, file: Option<&Path>) -> Result<String> {
+    let Some(t) = text_from(text, file)? else {
+        bail!("give the text: TEXT, --text-file FILE, or - to read it from standard input");
+    };
+    if t.trim().is_empty() {
+        let stdin = text == Some("-") || text.is_none() && file == Some(Path::new("-"));
+        let from = match file {
+            _ if stdin => "standard input".to_string(),
+            Some(p) if text.is_none() => p.display().to_string(),
+            _ => "the text".to_string(),
+        };
+        bail!("{from}: no text to say (it is empty)");
+    }
+    Ok(t)
+}
+
+fn read_stdin() -> Result<String> {
+    let mut bytes = Vec::new();
+    std::io::stdin()
+        .read_to_end(&mut bytes)
+        .context("reading the text from standard input")?;
+    decode(bytes, "standard input")
+}
+
+fn decode(bytes: Vec<u8>, name: &str) -> Result<String> {
+    match String::from_utf8(bytes) {
+        Ok(s) => Ok(s.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(s)),
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            bail!("{name}: not UTF-8 text (line {line}, byte {at})")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_that_is_not_utf8_is_named_with_its_line_and_byte() {
+        let e = decode(b"ok\nbad \xff here".to_vec(), "t.txt").unwrap_err().to_string();
+        assert_eq!(e, "t.txt: not UTF-8 text (line 2, byte 7)");
+        assert_eq!(decode("\u{feff}hi".as_bytes().to_vec(), "b").unwrap(), "hi");
+    }
+}
