@@ -2,7 +2,7 @@
 //! transcript to speech, written as TextGrid (`words` and `phones` tiers), `.lab`, `.mlf`,
 //! `.csv` or `.json`.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::Args;
 use mouthpiece::phonetics::{write_labels, Frontend};
 use mouthpiece::speech::adapt::{adapt_to_talker, AdaptOptions, Recording, TalkerAdaptReport};
@@ -13,11 +13,11 @@ use std::path::{Path, PathBuf};
 /// Where the words to align come from, and how they are said.
 #[derive(Args, Debug, Clone, Default)]
 pub struct TranscriptFlags {
-    /// What is said in the audio.
+    /// What is said in the audio (`-`: read it from standard input).
     #[arg(long, conflicts_with = "transcript")]
     pub text: Option<String>,
-    /// A text file holding what is said in the audio.
-    #[arg(long)]
+    /// A text file holding what is said in the audio (`-`: standard input).
+    #[arg(long, visible_alias = "text-file", value_name = "FILE")]
     pub transcript: Option<PathBuf>,
     /// Your own pronunciations (CMU dictionary format), overriding and adding to the built-in.
     #[arg(long)]
@@ -27,18 +27,7 @@ pub struct TranscriptFlags {
 impl TranscriptFlags {
     /// The transcript text, if one was given.
     pub fn text(&self) -> Result<Option<String>> {
-        if let Some(t) = &self.text {
-            return Ok(Some(t.clone()));
-        }
-        match &self.transcript {
-            Some(p) => {
-                let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
-                let t = String::from_utf8(bytes)
-                    .with_context(|| format!("{}: the transcript is not UTF-8 text", p.display()))?;
-                Ok(Some(t))
-            }
-            None => Ok(None),
-        }
+        super::text_input::text_from(self.text.as_deref(), self.transcript.as_deref())
     }
 
     /// The text front end with the user lexicon, if any.

@@ -2,7 +2,7 @@
 //! animation, from an alignment file, or from audio with its text (forced alignment) or
 //! without (phone recognition).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use mouthpiece::animate::cues::formats::CueFileOptions;
 use mouthpiece::animate::cues::{cues_from_frames, frame_shapes, write_cues, CueFormat, CueTrack, ShapeSet};
@@ -19,11 +19,12 @@ pub struct CuesArgs {
     /// Output: .tsv, .json, .xml or .dat (Moho switch data), by extension.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// What is said in the audio (forced alignment); without it the phones are recognised.
+    /// What is said in the audio (forced alignment; `-`: read it from standard input);
+    /// without it the phones are recognised.
     #[arg(long, conflicts_with = "dialog")]
     pub text: Option<String>,
-    /// A text file of what is said (Rhubarb's --dialogFile).
-    #[arg(long, value_name = "FILE")]
+    /// A text file of what is said (Rhubarb's --dialogFile; `-`: standard input).
+    #[arg(long, visible_alias = "text-file", value_name = "FILE")]
     pub dialog: Option<PathBuf>,
     /// Your own pronunciations (CMU format).
     #[arg(long)]
@@ -129,13 +130,7 @@ pub fn run(a: CuesArgs) -> Result<()> {
             a.fps
         );
     }
-    let text = match (&a.text, &a.dialog) {
-        (Some(t), _) => Some(t.clone()),
-        (None, Some(p)) => Some(
-            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
-        ),
-        (None, None) => None,
-    };
+    let text = super::text_input::text_from(a.text.as_deref(), a.dialog.as_deref())?;
     if let Some(t) = &text {
         anyhow::ensure!(!t.trim().is_empty(), "the dialog text is empty");
     }

@@ -18,9 +18,12 @@ pub struct EvalCuesArgs {
     /// Its reference (hand) alignment.
     #[arg(long)]
     pub reference: PathBuf,
-    /// What is said (for the forced-alignment row).
-    #[arg(long)]
+    /// What is said (for the forced-alignment row; `-`: read it from standard input).
+    #[arg(long, conflicts_with = "text_file")]
     pub text: Option<String>,
+    /// A file holding what is said (`-`: standard input).
+    #[arg(long, value_name = "FILE")]
+    pub text_file: Option<PathBuf>,
     #[command(flatten)]
     pub labels: super::LabelFlags,
     /// The extended shapes in use.
@@ -44,7 +47,7 @@ pub fn run(a: EvalCuesArgs) -> Result<()> {
         "reference alignment",
         super::cues::cues_of(&hand, duration_s, &shapes),
     )];
-    if let Some(t) = &a.text {
+    if let Some(t) = &super::text_input::text_from(a.text.as_deref(), a.text_file.as_deref())? {
         let (al, d, _) = super::cues::phones_of(
             &a.audio,
             Some(t),

@@ -15,8 +15,12 @@ use std::path::{Path, PathBuf};
 pub struct SayArgs {
     /// The model file (trained on a corpus with alignments).
     pub model: PathBuf,
-    /// The text to say.
-    pub text: String,
+    /// The text to say (`-`: read it from standard input).
+    #[arg(required_unless_present = "text_file", conflicts_with = "text_file")]
+    pub text: Option<String>,
+    /// A file holding the text to say (`-`: standard input).
+    #[arg(long, value_name = "FILE")]
+    pub text_file: Option<PathBuf>,
     /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -96,6 +100,7 @@ pub(super) fn write_side_outputs(
 pub fn run(a: SayArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let generator: Generator = a.generator.parse()?;
+    let text = super::text_input::required_text(a.text.as_deref(), a.text_file.as_deref())?;
     let head = TalkingHead::load(&a.model)?;
     let fe = match &a.lexicon {
         Some(p) => Frontend::with_user_lexicon(p)
@@ -123,16 +128,16 @@ pub fn run(a: SayArgs) -> Result<()> {
         }
         ok
     });
-    let (alignment, utt) = head.alignment_for_text(&fe, &a.text, a.rate)?;
+    let (alignment, utt) = head.alignment_for_text(&fe, &text, a.rate)?;
     let (alignment, audio, confidence) = match &espeak_voice {
         Some(v) => {
-            let spoken = media::espeak_say(&a.text, v, a.rate)?;
+            let spoken = media::espeak_say(&text, v, a.rate)?;
             let aligner = mouthpiece::speech::Aligner::new(
                 mouthpiece::speech::AcousticModel::builtin(),
                 Default::default(),
             );
             let r = aligner
-                .align_text(&spoken, &a.text, &fe, &format!("espeak-ng -v {v}"))
+                .align_text(&spoken, &text, &fe, &format!("espeak-ng -v {v}"))
                 .context("aligning the face to espeak-ng's speech")?;
             (r.alignment, Some(spoken), Some(r.confidence))
         }
