@@ -73,3 +73,144 @@ fn real_world_sentences_are_read_as_people_say_them() {
     );
     assert!(share >= 0.9, "only {:.1}% read right", 100.0 * share);
 }
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mouthpiece-text-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn mouthpiece(args: &[&str], stdin: Option<&str>) -> std::process::Output {
+    use std::io::Write;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
+        .args(args)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut input = child.stdin.take().unwrap();
+    input.write_all(stdin.unwrap_or("").as_bytes()).unwrap();
+    drop(input);
+    child.wait_with_output().unwrap()
+}
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn phones_reads_text_from_stdin_and_files_and_explains_where_each_pronunciation_came_from() {
+    let said = |v: &serde_json::Value| -> Vec<String> {
+        v["segments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["phone"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let direct = json(&mouthpiece(&["phones", "Dr. Smith paid $5.50", "--json"], None));
+    let piped = json(&mouthpiece(&["phones", "-", "--json"], Some("Dr. Smith paid $5.50\n")));
+    let file = tmp("say.txt");
+    std::fs::write(&file, "\u{feff}Dr. Smith paid $5.50\n").unwrap();
+    let from_file = json(&mouthpiece(
+        &["phones", "--text-file", file.to_str().unwrap(), "--format", "json"],
+        None,
+    ));
+    assert_eq!(said(&direct), said(&piped));
+    assert_eq!(said(&direct), said(&from_file));
+    // `--json` is `--format json`; asking for two outputs is refused.
+    let both = mouthpiece(&["phones", "hi", "--json", "--format", "lab"], None);
+    assert!(!both.status.success());
+
+    // The user lexicon wins over the normaliser: `$5` as written.
+    let lex = tmp("user.dict");
+    std::fs::write(&lex, "$5 F AY1 V B AH1 K S\n").unwrap();
+    let v = json(&mouthpiece(
+        &["phones", "--explain", "--json", "--lexicon", lex.to_str().unwrap(), "Dr. Who owes me $5, naïvely"],
+        None,
+    ));
+    let tokens = v["tokens"].as_array().unwrap();
+    let find = |t: &str| tokens.iter().find(|x| x["token"] == t).unwrap_or_else(|| panic!("{t}: {v}"));
+    assert_eq!(find("Dr.")["read_as"], serde_json::json!(["doctor"]));
+    assert_eq!(find("Dr.")["words"][0]["from"], "dictionary");
+    assert_eq!(find("$5,")["how"], serde_json::json!(["user lexicon"]));
+    assert_eq!(find("$5,")["words"][0]["from"], "user lexicon");
+    assert_eq!(find("$5,")["break_after"], true);
+    assert_eq!(find("naïvely")["how"], serde_json::json!(["accents folded"]));
+    let table = mouthpiece(&["phones", "--explain", "U.S. zingwheel"], None);
+    let table = String::from_utf8_lossy(&table.stdout).to_string();
+    assert!(table.contains("letters") && table.contains("rule"), "{table}");
+    assert!(table.contains("letter-to-sound"), "{table}");
+
+    // Empty input and bad bytes are errors that say where.
+    let empty = mouthpiece(&["phones", "-"], Some("  \n"));
+    assert!(String::from_utf8_lossy(&empty.stderr).contains("standard input: no text"));
+    std::fs::write(&file, b"fine\nnot \xff utf8").unwrap();
+    let bad = mouthpiece(&["phones", "--text-file", file.to_str().unwrap()], None);
+    let e = String::from_utf8_lossy(&bad.stderr).to_string();
+    assert!(!bad.status.success() && e.contains("say.txt: not UTF-8 text (line 2"), "{e}");
+}
+
+#[test]
+fn map_takes_the_built_in_tables_by_name() {
+    use mouthpiece::phonetics::{read_labels, LabelOptions, PhoneMapping};
+    let mary = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/real-speech/mary.TextGrid");
+    let o = tmp("mary.lab");
+    let out = mouthpiece(
+        &["labels", "convert", mary.to_str().unwrap(), "-o", o.to_str().unwrap(), "--map", "ipa"],
+        None,
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let want = read_labels(
+        &mary,
+        &LabelOptions {
+            tier: None,
+            mapping: Some(PhoneMapping::ipa()),
+        },
+    )
+    .unwrap();
+    assert_eq!(read_labels(&o, &LabelOptions::default()).unwrap().phones(), want.phones());
+    // Without the table the IPA symbols are refused, naming the file.
+    let refused = mouthpiece(&["labels", "convert", mary.to_str().unwrap(), "-o", o.to_str().unwrap(), "--map", "arpabet"], None);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("mary.TextGrid"));
+    let missing = mouthpiece(&["labels", "convert", mary.to_str().unwrap(), "-o", o.to_str().unwrap(), "--map", "ipa.map"], None);
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("ipa.map"));
+}
+
+#[test]
+fn non_speech_labels_rest_the_mouth_unless_asked_to_be_silence() {
+    use mouthpiece::phonetics::{read_labels, LabelOptions, Phone};
+    let lab = tmp("noise.lab");
+    std::fs::write(
+        &lab,
+        "0 2000000 sil\n2000000 4000000 aa\n4000000 6000000 spn\n6000000 8000000 b\n\
+         8000000 10000000 <unk>\n10000000 12000000 iy\n12000000 14000000 NOISE\n\
+         14000000 16000000 m\n16000000 18000000 laugh\n18000000 20000000 aa\n20000000 22000000 sil\n",
+    )
+    .unwrap();
+    let rest = read_labels(&lab, &LabelOptions::default()).unwrap();
+    let names = |a: &mouthpiece::phonetics::Alignment| {
+        a.phones().iter().map(|p| p.name()).collect::<Vec<_>>().join(" ")
+    };
+    assert_eq!(names(&rest), "sil aa sp b sp iy sp m sp aa sil");
+    assert_eq!(rest.phones()[2], Phone::Sp);
+    for (flag, want) in [
+        ("rest", "sil aa sp b sp iy sp m sp aa sil"),
+        ("silence", "sil aa sil b sil iy sil m sil aa sil"),
+    ] {
+        let o = tmp(&format!("noise-{flag}.csv"));
+        let out = mouthpiece(
+            &["labels", "convert", lab.to_str().unwrap(), "-o", o.to_str().unwrap(), "--non-speech", flag],
+            None,
+        );
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(names(&read_labels(&o, &LabelOptions::default()).unwrap()), want, "{flag}");
+    }
+}

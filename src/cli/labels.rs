@@ -11,13 +11,8 @@ pub enum LabelsCommand {
         input: PathBuf,
         #[arg(short, long)]
         output: PathBuf,
-        /// TextGrid tier to read (default: a tier named phones, else the first).
-        #[arg(long)]
-        tier: Option<String>,
-        /// Symbol mapping table (e.g. lexicon/mappings/ipa.map) for non-ARPAbet labels;
-        /// default ARPAbet plus lexicon/mappings/arpabet-extra.map (e.g. praatio's `PT`).
-        #[arg(long)]
-        map: Option<PathBuf>,
+        #[command(flatten)]
+        labels: super::LabelFlags,
     },
 }
 
@@ -26,10 +21,9 @@ pub fn run(cmd: LabelsCommand) -> anyhow::Result<()> {
         LabelsCommand::Convert {
             input,
             output,
-            tier,
-            map,
+            labels,
         } => {
-            let a = read_labels(&input, &super::LabelFlags { tier, map }.options()?)?;
+            let a = read_labels(&input, &labels.options()?)?;
             write_labels(&output, &a)?;
             eprintln!(
                 "{} segments, {:.3} s → {}",

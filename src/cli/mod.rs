@@ -147,11 +147,28 @@ pub struct LabelFlags {
     /// TextGrid tier (default: a tier named phones/phone/…, else the first interval tier).
     #[arg(long)]
     pub tier: Option<String>,
-    /// Symbol table for labels that are not ARPAbet (`SYMBOL PHONE…` lines, e.g.
-    /// lexicon/mappings/ipa.map). Default: ARPAbet plus the merged clusters of
-    /// `lexicon/mappings/arpabet-extra.map` (e.g. praatio's `PT`).
-    #[arg(long)]
+    /// Symbol table for labels that are not ARPAbet: `ipa`, `sampa` (SAMPA/X-SAMPA) or
+    /// `arpabet` by name (the tables built in), or the path of a file of `SYMBOL PHONE…`
+    /// lines (write `./ipa` for a file of that name). Default: `arpabet`, ARPAbet plus the
+    /// merged clusters of `lexicon/mappings/arpabet-extra.map` (e.g. praatio's `PT`).
+    #[arg(long, value_name = "NAME|FILE")]
     pub map: Option<PathBuf>,
+    /// How non-speech labels (MFA's `spn`, `<unk>`, `noise`, `laugh`, `<noise>`, `<laugh>`,
+    /// `nsn`) are read: `rest` as `sp`, a pause inside speech that keeps the mouth at rest
+    /// between the sounds around it; `silence` as `sil`, the silence at the ends of an
+    /// utterance. `sil`, `sp` and empty intervals are silence either way.
+    #[arg(long, value_enum, default_value_t = NonSpeech::Rest)]
+    pub non_speech: NonSpeech,
+}
+
+/// How non-speech labels are read (`--non-speech`).
+#[derive(clap::ValueEnum, Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum NonSpeech {
+    /// As `sp`: the mouth at rest.
+    #[default]
+    Rest,
+    /// As `sil`.
+    Silence,
 }
 
 impl LabelFlags {
@@ -164,7 +181,24 @@ impl LabelFlags {
             ..LabelOptions::default()
         };
         if let Some(p) = &self.map {
-            opts.mapping = Some(PhoneMapping::load(p)?);
+            opts.mapping = Some(match p.to_str() {
+                Some("ipa") => PhoneMapping::ipa(),
+                Some("sampa") => PhoneMapping::sampa(),
+                Some("arpabet") => PhoneMapping::arpabet_extra(),
+                _ => PhoneMapping::load(p)?,
+            });
+        }
+        if let Some(m) = opts.mapping.as_mut() {
+            let phone = match self.non_speech {
+                NonSpeech::Rest => mouthpiece::phonetics::Phone::Sp,
+                NonSpeech::Silence => mouthpiece::phonetics::Phone::Sil,
+            };
+            for label in mouthpiece::phonetics::labels::mapping::NON_SPEECH_LABELS {
+                // A table's own entry for the label wins.
+                for l in [label.to_string(), label.to_uppercase()] {
+                    m.table.entry(l).or_insert_with(|| vec![phone]);
+                }
+            }
         }
         Ok(opts)
     }

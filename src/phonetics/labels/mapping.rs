@@ -150,14 +150,23 @@ impl PhoneMapping {
     }
 }
 
-/// Labels that mean silence in the formats users bring: MFA's empty intervals and `sil`/`sp`/
-/// `spn` (spoken noise, no speech gesture for the face), TIMIT's `h#`/`pau`, `<sil>`.
+/// Non-speech labels of the formats users bring: MFA's `spn` (spoken noise) and `<unk>`,
+/// Kaldi's `nsn`, and noises and laughter. Read as `sp` — a pause inside speech, the mouth at
+/// rest — unless a mapping table says otherwise (the command line's `--non-speech silence`
+/// maps them to `sil`).
+pub const NON_SPEECH_LABELS: &[&str] =
+    &["spn", "<unk>", "unk", "nsn", "noise", "<noise>", "laugh", "<laugh>", "[noise]", "[laughter]"];
+
+/// Labels that mean silence in the formats users bring: MFA's empty intervals and `sil`/`sp`,
+/// TIMIT's `h#`/`pau`, `<sil>`; and the non-speech labels (as `sp`).
 fn silence_label(label: &str) -> Option<Phone> {
-    match label.to_ascii_lowercase().as_str() {
-        "" | "sil" | "silence" | "<sil>" | "sils" | "spn" | "pau" | "h#" | "#" | "<eps>" => {
+    let l = label.to_ascii_lowercase();
+    match l.as_str() {
+        "" | "sil" | "silence" | "<sil>" | "sils" | "pau" | "h#" | "#" | "<eps>" => {
             Some(Phone::Sil)
         }
         "sp" | "<sp>" => Some(Phone::Sp),
+        _ if NON_SPEECH_LABELS.contains(&l.as_str()) => Some(Phone::Sp),
         _ => None,
     }
 }
