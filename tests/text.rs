@@ -214,3 +214,56 @@ fn non_speech_labels_rest_the_mouth_unless_asked_to_be_silence() {
         assert_eq!(names(&read_labels(&o, &LabelOptions::default()).unwrap()), want, "{flag}");
     }
 }
+
+#[test]
+fn fps_resamples_the_trajectory_for_every_command_that_writes_video() {
+    let model = tmp("fps.mpce");
+    let o = mouthpiece(
+        &[
+            "train", "builtin:8", "-o", model.to_str().unwrap(), "--max-images", "150", "--pixels",
+            "1500", "--no-adapt-voice",
+        ],
+        None,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = model.to_str().unwrap();
+    let say = |fps: Option<&str>, stem: &str| {
+        let video = tmp(&format!("{stem}.y4m"));
+        let params = tmp(&format!("{stem}.csv"));
+        let mut args = vec![
+            "say", m, "-", "-o", video.to_str().unwrap(), "--no-audio", "--json", "--params",
+            params.to_str().unwrap(),
+        ];
+        if let Some(f) = fps {
+            args.extend(["--fps", f]);
+        }
+        let v = json(&mouthpiece(&args, Some("Bring the map to the meeting.")));
+        (v, video, params)
+    };
+    let (v25, _, p25) = say(None, "say25");
+    let (v30, video30, p30) = say(Some("30"), "say30");
+    assert_eq!(v25["fps"], 25.0);
+    assert_eq!(v30["fps"], 30.0);
+    let (n25, n30) = (v25["frames"].as_u64().unwrap(), v30["frames"].as_u64().unwrap());
+    assert_eq!(n30, (n25 as f64 * 30.0 / 25.0).round() as u64);
+    let written = mouthpiece::media::read_video(&video30, 30.0).unwrap();
+    assert_eq!(written.frames.len() as u64, n30);
+    assert!((written.fps - 30.0).abs() < 1e-9, "{}", written.fps);
+    // Interpolated, not repeated: frame 6 at 30 fps is frame 5 at 25 fps (t = 0.2 s), and
+    // frame 1 at 30 fps lies between frames 0 and 1 at 25 fps.
+    let t25 = &mouthpiece::model::params::read_csv(&p25).unwrap()[0].frames;
+    let t30 = &mouthpiece::model::params::read_csv(&p30).unwrap()[0].frames;
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * (1.0 + a.abs());
+    for k in 0..t25[0].c.len() {
+        assert!(close(t30[6].c[k], t25[5].c[k]), "mode {k}");
+        let w = 25.0 / 30.0;
+        assert!(close(t30[1].c[k], t25[0].c[k] + (t25[1].c[k] - t25[0].c[k]) * w), "mode {k}");
+    }
+    // render takes --fps too, and a bad rate is refused.
+    let r = tmp("render50.y4m");
+    let o = mouthpiece(&["render", m, p25.to_str().unwrap(), "-o", r.to_str().unwrap(), "--fps", "50"], None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(mouthpiece::media::read_video(&r, 50.0).unwrap().frames.len(), 2 * t25.len());
+    let bad = mouthpiece(&["render", m, p25.to_str().unwrap(), "-o", r.to_str().unwrap(), "--fps", "0"], None);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--fps 0"));
+}

@@ -38,6 +38,8 @@ pub struct AnimateArgs {
     /// Also write the per-frame (pose, c) as CSV.
     #[arg(long)]
     pub params: Option<PathBuf>,
+    #[command(flatten)]
+    pub video: super::VideoFlags,
     /// Print one JSON object (`frames`, `audio_s`, `video_s`, `outputs`, ...).
     #[arg(long)]
     pub json: bool,
@@ -109,7 +111,10 @@ pub fn run(a: AnimateArgs) -> Result<()> {
         None => alignment.n_frames(fps),
     };
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
-    let mut outputs = super::say::write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
+    let (frames, fps) = a.video.resample(frames, fps)?;
+    let n_frames = frames.len();
+    let mut outputs =
+        super::say::write_face_video(&head, &frames, fps, audio.as_ref(), &a.output)?;
     let stem = a
         .align
         .as_ref()

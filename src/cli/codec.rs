@@ -62,6 +62,9 @@ pub struct DecodeArgs {
     /// rendered through the model.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Frame rate of a video output (a `.csv` keeps the stream's frames).
+    #[command(flatten)]
+    pub video: super::VideoFlags,
     /// Print one JSON object (bitrate_bps, pose_bitrate_bps, bits_per_frame, bytes_per_frame,
     /// frames, fps, mode, …).
     #[arg(long)]
@@ -227,13 +230,11 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
         write_csv(&args.output, std::slice::from_ref(&decoded.params))
             .with_context(|| format!("writing {}", args.output.display()))?;
     } else {
-        let frames: Vec<_> = decoded
-            .params
-            .frames
-            .par_iter()
-            .map(|p| model.render(p))
-            .collect();
-        let written = media::write_video(&args.output, &frames, model.frame_rate(), None)
+        let (params, fps) = args
+            .video
+            .resample(decoded.params.frames.clone(), model.frame_rate())?;
+        let frames: Vec<_> = params.par_iter().map(|p| model.render(p)).collect();
+        let written = media::write_video(&args.output, &frames, fps, None)
             .with_context(|| format!("writing {}", args.output.display()))?;
         if let Some(why) = written.fallback_reason {
             eprintln!("note: {why}");

@@ -204,6 +204,37 @@ impl LabelFlags {
     }
 }
 
+/// `--fps` of every command that writes video.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct VideoFlags {
+    /// Frame rate of the video written (e.g. 24 or 30): the trajectory c(t) is resampled in
+    /// time, each frame interpolated between the model's frames around it (not repeated
+    /// frames). Default: the model's frame rate.
+    #[arg(long)]
+    pub fps: Option<f64>,
+}
+
+impl VideoFlags {
+    /// `frames` (a track at `model_fps`) at the asked frame rate, and that rate; the track
+    /// itself when no `--fps` was given.
+    pub fn resample(
+        &self,
+        frames: Vec<mouthpiece::FrameParams>,
+        model_fps: f64,
+    ) -> anyhow::Result<(Vec<mouthpiece::FrameParams>, f64)> {
+        match self.fps {
+            None => Ok((frames, model_fps)),
+            Some(f) => {
+                anyhow::ensure!(
+                    f.is_finite() && (1.0..=240.0).contains(&f),
+                    "--fps {f} (expected a frame rate from 1 to 240)"
+                );
+                Ok((mouthpiece::model::params::resample(&frames, model_fps, f), f))
+            }
+        }
+    }
+}
+
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
 pub fn open_corpus(
     spec: &str,

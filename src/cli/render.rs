@@ -22,14 +22,22 @@ pub struct RenderArgs {
     /// Render only this sentence.
     #[arg(long)]
     pub sentence: Option<String>,
+    #[command(flatten)]
+    pub video: super::VideoFlags,
     /// Print one JSON object (`frames`, `sentences`, `outputs`).
     #[arg(long)]
     pub json: bool,
 }
 
-fn render_track(model: &AppearanceModel, track: &Params, out: &Path) -> Result<Vec<PathBuf>> {
-    let frames: Vec<_> = track.frames.par_iter().map(|p| model.render(p)).collect();
-    let written = media::write_video(out, &frames, model.frame_rate(), None)
+fn render_track(
+    model: &AppearanceModel,
+    track: &Params,
+    video: &super::VideoFlags,
+    out: &Path,
+) -> Result<Vec<PathBuf>> {
+    let (params, fps) = video.resample(track.frames.clone(), model.frame_rate())?;
+    let frames: Vec<_> = params.par_iter().map(|p| model.render(p)).collect();
+    let written = media::write_video(out, &frames, fps, None)
         .with_context(|| format!("writing {}", out.display()))?;
     if let Some(why) = written.fallback_reason {
         eprintln!("note: {why}");
@@ -77,7 +85,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         } else {
             args.output.clone()
         };
-        outputs.extend(render_track(&model, t, &out)?);
+        outputs.extend(render_track(&model, t, &args.video, &out)?);
     }
     let n: usize = tracks.iter().map(|t| t.frames.len()).sum();
     if args.json {

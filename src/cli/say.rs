@@ -50,21 +50,24 @@ pub struct SayArgs {
     /// Seed of the voice's noise sources.
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
+    #[command(flatten)]
+    pub video: super::VideoFlags,
     /// Print one JSON object (`frames`, `duration_s`, `outputs`, ...).
     #[arg(long)]
     pub json: bool,
 }
 
-/// Renders `frames` with the model and writes them (and `audio`) to `out`; prints the ffmpeg
-/// fallback note. Returns the paths written.
+/// Renders `frames` (at `fps`) with the model and writes them (and `audio`) to `out`; prints
+/// the ffmpeg fallback note. Returns the paths written.
 pub(super) fn write_face_video(
     head: &TalkingHead,
     frames: &[FrameParams],
+    fps: f64,
     audio: Option<&Audio>,
     out: &Path,
 ) -> Result<Vec<PathBuf>> {
     let images: Vec<_> = frames.par_iter().map(|p| head.model.render(p)).collect();
-    let written = media::write_video(out, &images, head.fps(), audio)
+    let written = media::write_video(out, &images, fps, audio)
         .with_context(|| format!("writing {}", out.display()))?;
     if let Some(why) = written.fallback_reason {
         eprintln!("note: {why}");
@@ -152,7 +155,9 @@ pub fn run(a: SayArgs) -> Result<()> {
         None => alignment.n_frames(head.fps()),
     };
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
-    let mut outputs = write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
+    let (frames, fps) = a.video.resample(frames, head.fps())?;
+    let n_frames = frames.len();
+    let mut outputs = write_face_video(&head, &frames, fps, audio.as_ref(), &a.output)?;
     outputs.extend(write_side_outputs(
         "say",
         &frames,
@@ -167,7 +172,7 @@ pub fn run(a: SayArgs) -> Result<()> {
             "{}",
             serde_json::json!({
                 "frames": n_frames,
-                "fps": head.fps(),
+                "fps": fps,
                 "duration_s": alignment.duration_s(),
                 "phones": alignment.segments.len(),
                 "generator": generator.to_string(),

@@ -31,6 +31,38 @@ impl Params {
     }
 }
 
+/// The track `frames`, sampled at `from_fps`, resampled in time to `to_fps`: frame `k` of the
+/// result shows time `k / to_fps`, its pose and `c` interpolated linearly between the two
+/// input frames around that time (the last frame held past the end). The result covers the
+/// same duration: `round(len · to_fps / from_fps)` frames (at least one for a non-empty
+/// track). The same rate returns the frames unchanged.
+pub fn resample(frames: &[FrameParams], from_fps: f64, to_fps: f64) -> Vec<FrameParams> {
+    if frames.is_empty() || (from_fps - to_fps).abs() <= 1e-9 * from_fps {
+        return frames.to_vec();
+    }
+    let n = ((frames.len() as f64 * to_fps / from_fps).round() as usize).max(1);
+    let last = frames.len() - 1;
+    (0..n)
+        .map(|k| {
+            let x = k as f64 / to_fps * from_fps;
+            let i = (x.floor() as usize).min(last);
+            let j = (i + 1).min(last);
+            let w = (x - i as f64).clamp(0.0, 1.0);
+            let (a, b) = (&frames[i], &frames[j]);
+            let mix = |p: f64, q: f64| p + (q - p) * w;
+            FrameParams {
+                pose: Pose {
+                    scale: mix(a.pose.scale, b.pose.scale),
+                    rotation_rad: mix(a.pose.rotation_rad, b.pose.rotation_rad),
+                    tx_px: mix(a.pose.tx_px, b.pose.tx_px),
+                    ty_px: mix(a.pose.ty_px, b.pose.ty_px),
+                },
+                c: &a.c + (&b.c - &a.c) * w,
+            }
+        })
+        .collect()
+}
+
 /// Errors reading a parameters CSV.
 #[derive(Debug, thiserror::Error)]
 pub enum ParamsError {
@@ -271,6 +303,25 @@ pub fn parse_csv(text: &str, source: &str) -> Result<Vec<Params>, ParamsError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resampling_interpolates_between_frames_and_keeps_the_duration() {
+        let f = |c: f64| FrameParams {
+            pose: Pose::IDENTITY,
+            c: DVector::from_vec(vec![c, -c]),
+        };
+        let track: Vec<FrameParams> = (0..25).map(|k| f(k as f64)).collect();
+        let out = resample(&track, 25.0, 30.0);
+        assert_eq!(out.len(), 30);
+        // Frame 6 at 30 fps is t = 0.2 s = frame 5 at 25 fps; frame 1 is t = 1/30 s.
+        assert!((out[6].c[0] - 5.0).abs() < 1e-12);
+        assert!((out[1].c[0] - 25.0 / 30.0).abs() < 1e-12);
+        assert!((out[1].c[1] + 25.0 / 30.0).abs() < 1e-12);
+        // Not a repeated frame: every output frame differs from the one before.
+        assert!(out.windows(2).all(|w| w[1].c[0] > w[0].c[0]));
+        assert_eq!(resample(&track, 25.0, 12.5).len(), 13);
+        assert_eq!(resample(&track, 25.0, 25.0), track);
+    }
 
     #[test]
     fn csv_round_trip_is_exact() {
