@@ -789,7 +789,11 @@ fn read_wordish(core: &str, knows: &Knows) -> (Vec<NormWord>, Vec<Reading>) {
                     how.push(Reading::Dotted);
                 }
             }
-            c if SYMBOLS.iter().any(|(s, _)| s.starts_with(c)) && c != '\'' => {
+            // A symbol inside a word (`R&D`, `2+2`) is said; a run of symbols alone is not.
+            c if SYMBOLS.iter().any(|(s, _)| s.starts_with(c))
+                && c != '\''
+                && core.chars().any(char::is_alphanumeric) =>
+            {
                 push_part(&mut part, &mut ws, &mut how);
                 if let Some((_, w)) = SYMBOLS.iter().find(|(s, _)| s.starts_with(c)) {
                     ws.extend(words(w));
@@ -1324,6 +1328,7 @@ mod tests {
         assert_eq!(said("a 4.5-magnitude quake"), "a four point five magnitude quake");
         assert_eq!(said("Mon.–Fri., Jan-Mar"), "monday to friday january to march");
         assert_eq!(said("the well-made 50-50"), "the well-made fifty fifty");
+        assert_eq!(said("@@ ## !! & +"), "and plus");
     }
 
     #[test]
