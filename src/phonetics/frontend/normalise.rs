@@ -1128,7 +1128,12 @@ fn read_numeric(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
     let next = cs.get(i + 1).filter(|_| !c.break_after);
     let prev = i.checked_sub(1).map(|k| &cs[k]).filter(|p| !p.break_after || p.trail == ".");
     let core = c.core.as_str();
-    let done = |ws: Vec<NormWord>, how: Vec<Reading>, used: usize| {
+    // After `a`/`an` an amount is an adjective: `a $5 bill`, `a 10 km run` (singular unit).
+    let adjective = prev.is_some_and(|p| matches!(p.core.to_lowercase().as_str(), "a" | "an"));
+    let done = |mut ws: Vec<NormWord>, how: Vec<Reading>, used: usize| {
+        if adjective && matches!(how[..], [Reading::Currency] | [Reading::Unit]) {
+            singular_unit(&mut ws);
+        }
         let brk = cs[i + used - 1].break_after;
         (
             Token {
@@ -1250,6 +1255,28 @@ fn read_numeric(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
     done(ws, how, 1)
 }
 
+/// Makes the plural unit that ends `ws` singular (`five dollars` → five dollar, `ten miles per
+/// hour` → ten mile per hour); amounts with cents are left alone.
+fn singular_unit(ws: &mut Vec<NormWord>) {
+    if ws.iter().any(|w| w.text == "and") {
+        return;
+    }
+    let plurals = CURRENCIES
+        .iter()
+        .map(|c| (c.2, c.1))
+        .chain(UNITS.iter().map(|u| (u.2, u.1)));
+    for (many, one) in plurals {
+        let tail: Vec<&str> = many.split_whitespace().collect();
+        if ws.len() > tail.len()
+            && ws[ws.len() - tail.len()..].iter().map(|w| w.text.as_str()).eq(tail.iter().copied())
+        {
+            ws.truncate(ws.len() - tail.len());
+            ws.extend(words(one));
+            return;
+        }
+    }
+}
+
 /// `5-10`, `1990-1995`, `$5-10`, `$5-$10`, `5-10km`, `10%-20%`: both ends with `to` between,
 /// a unit said once at the end when only the second end has it.
 fn range(a: &str, b: &str) -> Option<Vec<NormWord>> {
@@ -1329,6 +1356,10 @@ mod tests {
         assert_eq!(said("Mon.–Fri., Jan-Mar"), "monday to friday january to march");
         assert_eq!(said("the well-made 50-50"), "the well-made fifty fifty");
         assert_eq!(said("@@ ## !! & +"), "and plus");
+        assert_eq!(said("a $5 bill, an $8 fee"), "a five dollar bill an eight dollar fee");
+        assert_eq!(said("a $5 million deal"), "a five million dollar deal");
+        assert_eq!(said("a 10 km run in a 60mph zone"), "a ten kilometer run in a sixty mile per hour zone");
+        assert_eq!(said("a $1.50 coffee costs $5"), "a one dollar and fifty cents coffee costs five dollars");
     }
 
     #[test]
