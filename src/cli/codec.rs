@@ -60,6 +60,9 @@ pub struct DecodeArgs {
     /// rendered through the model.
     #[arg(short, long)]
     pub output: PathBuf,
+    /// Frame rate of a video output (a `.csv` keeps the stream's frames).
+    #[command(flatten)]
+    pub video: super::VideoFlags,
     /// Print one JSON object (bitrate_bps, pose_bitrate_bps, bits_per_frame, bytes_per_frame,
     /// frames, fps, mode, …).
     #[arg(long)]
@@ -225,13 +228,10 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
         write_csv(&args.output, std::slice::from_ref(&decoded.params))
             .with_context(|| format!("writing {}", args.output.display()))?;
     } else {
-        super::write_rendered_video(
-            &model,
-            &decoded.params.frames,
-            model.frame_rate(),
-            None,
-            &args.output,
-        )?;
+        let (params, fps) = args
+            .video
+            .resample(decoded.params.frames.clone(), model.frame_rate())?;
+        super::write_rendered_video(&model, &params, fps, None, &args.output)?;
     }
     print_stats(
         &decoded.stats,

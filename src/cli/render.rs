@@ -21,13 +21,21 @@ pub struct RenderArgs {
     /// Render only this sentence.
     #[arg(long)]
     pub sentence: Option<String>,
+    #[command(flatten)]
+    pub video: super::VideoFlags,
     /// Print one JSON object (`frames`, `sentences`, `outputs`).
     #[arg(long)]
     pub json: bool,
 }
 
-fn render_track(model: &AppearanceModel, track: &Params, out: &Path) -> Result<Vec<PathBuf>> {
-    super::write_rendered_video(model, &track.frames, model.frame_rate(), None, out)
+fn render_track(
+    model: &AppearanceModel,
+    track: &Params,
+    video: &super::VideoFlags,
+    out: &Path,
+) -> Result<Vec<PathBuf>> {
+    let (params, fps) = video.resample(track.frames.clone(), model.frame_rate())?;
+    super::write_rendered_video(model, &params, fps, None, out)
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
@@ -70,7 +78,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         } else {
             args.output.clone()
         };
-        outputs.extend(render_track(&model, t, &out)?);
+        outputs.extend(render_track(&model, t, &args.video, &out)?);
     }
     let n: usize = tracks.iter().map(|t| t.frames.len()).sum();
     if args.json {

@@ -14,8 +14,12 @@ use std::path::{Path, PathBuf};
 pub struct SayArgs {
     /// The model file (trained on a corpus with alignments).
     pub model: PathBuf,
-    /// The text to say.
-    pub text: String,
+    /// The text to say (`-`: read it from standard input).
+    #[arg(required_unless_present = "text_file", conflicts_with = "text_file")]
+    pub text: Option<String>,
+    /// A file holding the text to say (`-`: standard input).
+    #[arg(long, value_name = "FILE")]
+    pub text_file: Option<PathBuf>,
     /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -45,20 +49,23 @@ pub struct SayArgs {
     /// Seed of the voice's noise sources.
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
+    #[command(flatten)]
+    pub video: super::VideoFlags,
     /// Print one JSON object (`frames`, `duration_s`, `outputs`, ...).
     #[arg(long)]
     pub json: bool,
 }
 
-/// Renders `frames` with the talker's model and writes them (and `audio`) to `out`, frame by
-/// frame. Returns the paths written.
+/// Renders `frames` (at `fps`) with the talker's model and writes them (and `audio`) to `out`,
+/// frame by frame. Returns the paths written.
 pub(super) fn write_face_video(
     head: &TalkingHead,
     frames: &[FrameParams],
+    fps: f64,
     audio: Option<&Audio>,
     out: &Path,
 ) -> Result<Vec<PathBuf>> {
-    super::write_rendered_video(&head.model, frames, head.fps(), audio, out)
+    super::write_rendered_video(&head.model, frames, fps, audio, out)
 }
 
 /// Writes the optional side outputs: the parameters CSV and the labels.
@@ -89,6 +96,7 @@ pub(super) fn write_side_outputs(
 pub fn run(a: SayArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let generator: Generator = a.generator.parse()?;
+    let text = super::text_input::required_text(a.text.as_deref(), a.text_file.as_deref())?;
     let head = TalkingHead::load(&a.model)?;
     let fe = match &a.lexicon {
         Some(p) => Frontend::with_user_lexicon(p)
@@ -116,16 +124,16 @@ pub fn run(a: SayArgs) -> Result<()> {
         }
         ok
     });
-    let (alignment, utt) = head.alignment_for_text(&fe, &a.text, a.rate)?;
+    let (alignment, utt) = head.alignment_for_text(&fe, &text, a.rate)?;
     let (alignment, audio, confidence) = match &espeak_voice {
         Some(v) => {
-            let spoken = media::espeak_say(&a.text, v, a.rate)?;
+            let spoken = media::espeak_say(&text, v, a.rate)?;
             let aligner = mouthpiece::speech::Aligner::new(
                 mouthpiece::speech::AcousticModel::builtin(),
                 Default::default(),
             );
             let r = aligner
-                .align_text(&spoken, &a.text, &fe, &format!("espeak-ng -v {v}"))
+                .align_text(&spoken, &text, &fe, &format!("espeak-ng -v {v}"))
                 .context("aligning the face to espeak-ng's speech")?;
             (r.alignment, Some(spoken), Some(r.confidence))
         }
@@ -140,7 +148,9 @@ pub fn run(a: SayArgs) -> Result<()> {
         None => alignment.n_frames(head.fps()),
     };
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
-    let mut outputs = write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
+    let (frames, fps) = a.video.resample(frames, head.fps())?;
+    let n_frames = frames.len();
+    let mut outputs = write_face_video(&head, &frames, fps, audio.as_ref(), &a.output)?;
     outputs.extend(write_side_outputs(
         "say",
         &frames,
@@ -155,7 +165,7 @@ pub fn run(a: SayArgs) -> Result<()> {
             "{}",
             serde_json::json!({
                 "frames": n_frames,
-                "fps": head.fps(),
+                "fps": fps,
                 "duration_s": alignment.duration_s(),
                 "phones": alignment.segments.len(),
                 "generator": generator.to_string(),
