@@ -152,6 +152,16 @@ impl Container {
                     ),
                 });
             }
+            if sections.iter().any(|(t, _)| *t == tag) {
+                return Err(FileError::Malformed {
+                    path: p(),
+                    what: format!(
+                        "section {:?} appears twice (at byte {})",
+                        String::from_utf8_lossy(&tag),
+                        at - 12
+                    ),
+                });
+            }
             sections.push((tag, body[at..at + len].to_vec()));
             at += len;
         }

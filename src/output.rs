@@ -1,12 +1,21 @@
 //! Writing output files safely: to a temporary name beside the target, then renamed into
-//! place, so a failed command never leaves a half-written file behind.
+//! place, so a failed command never leaves a half-written file behind; temporary files of
+//! killed runs are removed by the next run that writes into their folder. And the one check
+//! of names (sentence ids) that become file names.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-/// The temporary name used while `path` is being written.
+/// The temporary name used while `path` is being written. The first call for a folder in
+/// a process also removes the temporaries killed runs left there
+/// ([`remove_stale_temporaries`]).
 pub(crate) fn temp_path(path: &Path) -> PathBuf {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    clean_once(dir);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -14,8 +23,75 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.part{}", std::process::id()))
 }
 
+/// The process id a temporary file name `.NAME.partPID` was made by, if it is one.
+fn temp_owner(file_name: &str) -> Option<u32> {
+    let rest = file_name.strip_prefix('.')?;
+    let (_, pid) = rest.rsplit_once(".part")?;
+    if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    pid.parse().ok()
+}
+
+/// Whether process `pid` is still running (`/proc/PID` exists). Where there is no `/proc`,
+/// every process counts as running, so nothing is removed.
+fn process_alive(pid: u32) -> bool {
+    let proc_root = Path::new("/proc");
+    if !proc_root.join("self").exists() {
+        return true;
+    }
+    proc_root.join(pid.to_string()).exists()
+}
+
+/// Removes the temporary files and folders (`.NAME.partPID`) of processes that no longer run
+/// from `dir`; returns what it removed. Every atomic write calls it once per folder and
+/// process, so a killed run's leftovers go the next time anything is written beside them.
+pub fn remove_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
+    let me = std::process::id();
+    let mut removed = Vec::new();
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return removed;
+    };
+    for e in rd.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().and_then(temp_owner) else {
+            continue;
+        };
+        if pid == me || process_alive(pid) {
+            continue;
+        }
+        let p = e.path();
+        // A file of write_atomic, or a folder of media::write_frame_folder.
+        let gone = match e.file_type() {
+            Ok(t) if t.is_file() => std::fs::remove_file(&p).is_ok(),
+            Ok(t) if t.is_dir() => std::fs::remove_dir_all(&p).is_ok(),
+            _ => false,
+        };
+        if gone {
+            removed.push(p);
+        }
+    }
+    removed
+}
+
+/// Cleans `dir` of stale temporaries the first time this process writes into it.
+fn clean_once(dir: &Path) {
+    use std::collections::HashSet;
+    use std::sync::Mutex;
+    static CLEANED: Mutex<Option<HashSet<PathBuf>>> = Mutex::new(None);
+    let key = dir.to_path_buf();
+    {
+        let mut g = CLEANED.lock().unwrap_or_else(|e| e.into_inner());
+        if !g.get_or_insert_with(HashSet::new).insert(key) {
+            return;
+        }
+    }
+    remove_stale_temporaries(dir);
+}
+
 /// Writes `path` through `write`, atomically: on any error the target is untouched and the
-/// temporary file removed.
+/// temporary file removed. The first write into a folder also removes the temporaries that
+/// killed runs left there ([`remove_stale_temporaries`]).
 pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&mut BufWriter<File>) -> io::Result<()>,
@@ -44,6 +120,51 @@ pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     write_atomic(path, |w| w.write_all(bytes))
 }
 
+/// The longest sentence id (in bytes) that may become a file name.
+pub const MAX_NAME_BYTES: usize = 128;
+
+/// A name that cannot safely become a file name inside an output folder.
+#[derive(Debug, thiserror::Error)]
+#[error("{name:?} is not a safe name: {why} (use letters, digits, `_`, `-`, `+` and `.`, not first, at most {MAX_NAME_BYTES} bytes)")]
+pub struct UnsafeName {
+    /// The name as given.
+    pub name: String,
+    /// What is wrong with it, in words.
+    pub why: &'static str,
+}
+
+/// Checks that `name` (a sentence id) is safe as one file or folder name inside an output
+/// folder: non-empty, at most [`MAX_NAME_BYTES`], only letters, digits, `_`, `-`, `+` and `.`,
+/// not starting with `.` or `-`. So no `/`, `\`, `..`, drive letters, control characters or
+/// hidden files. Every place a sentence id becomes a file name checks it with this.
+pub fn check_safe_name(name: &str) -> Result<(), UnsafeName> {
+    let why = if name.is_empty() {
+        Some("it is empty")
+    } else if name.len() > MAX_NAME_BYTES {
+        Some("it is too long")
+    } else if name.starts_with('.') {
+        Some("it starts with `.`")
+    } else if name.starts_with('-') {
+        Some("it starts with `-`")
+    } else if name.contains(['/', '\\']) {
+        Some("it holds a path separator")
+    } else if !name
+        .chars()
+        .all(|c| c.is_alphanumeric() || matches!(c, '_' | '-' | '+' | '.'))
+    {
+        Some("it holds a character other than a letter, digit, `_`, `-`, `+` or `.`")
+    } else {
+        None
+    };
+    match why {
+        None => Ok(()),
+        Some(why) => Err(UnsafeName {
+            name: name.to_string(),
+            why,
+        }),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -61,6 +182,42 @@ mod tests {
         assert!(!temp_path(&target).exists());
         write_bytes_atomic(&target, b"whole").unwrap();
         assert_eq!(std::fs::read(&target).unwrap(), b"whole");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn names_that_climb_or_hide_are_not_safe() {
+        for bad in ["", "../escaped", "a/b", "a\\b", "..", ".hidden", "-rf", "a b", "x\n"] {
+            assert!(check_safe_name(bad).is_err(), "{bad:?}");
+        }
+        for good in ["s001", "take_2", "bbaf2n", "a.b-c+d", "été"] {
+            assert!(check_safe_name(good).is_ok(), "{good:?}");
+        }
+    }
+
+    #[test]
+    fn temporaries_of_dead_processes_are_removed_and_live_ones_kept() {
+        let dir = std::env::temp_dir().join(format!("mp-stale-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // A pid above the kernel's pid_max (2^22) never runs.
+        let dead = dir.join(".out.csv.part4194999");
+        let mine = dir.join(format!(".out.csv.part{}", std::process::id()));
+        let other = dir.join(".out.csv.partial");
+        let frames = dir.join(".frames.part4194998");
+        for p in [&dead, &mine, &other] {
+            std::fs::write(p, b"half").unwrap();
+        }
+        std::fs::create_dir_all(&frames).unwrap();
+        std::fs::write(frames.join("frame_00000.png"), b"half").unwrap();
+        let mut removed = remove_stale_temporaries(&dir);
+        removed.sort();
+        assert_eq!(removed, vec![frames.clone(), dead.clone()]);
+        assert!(!dead.exists() && !frames.exists() && mine.exists() && other.exists());
+        // write_atomic cleans a folder the first time it writes there.
+        std::fs::write(&dead, b"half").unwrap();
+        std::fs::remove_file(&mine).unwrap();
+        write_bytes_atomic(&dir.join("out.csv"), b"whole").unwrap();
+        assert!(!dead.exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

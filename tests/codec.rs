@@ -219,6 +219,19 @@ fn good_stream(sd: &[f64], mode: &Mode) -> Vec<u8> {
 }
 
 #[test]
+fn an_absurd_frame_rate_is_refused() {
+    let sd = sd();
+    // "MPFS" | version u16 | fingerprint u64 | t u16 | fps f64 at byte 16.
+    for fps in [1e-300, 0.0, -25.0, f64::NAN, 1e9] {
+        let mut bytes = good_stream(&sd, &Mode::Paper2);
+        bytes[16..24].copy_from_slice(&fps.to_le_bytes());
+        reseal(&mut bytes);
+        let e = codec::decode(&bytes, &ctx(&sd)).unwrap_err().to_string();
+        assert!(e.contains("frame rate"), "{fps}: {e}");
+    }
+}
+
+#[test]
 fn a_stream_for_another_model_is_refused() {
     let sd = sd();
     let bytes = good_stream(&sd, &Mode::Paper1);
@@ -333,7 +346,15 @@ impl Regenerator for ToyRegen {
     }
 }
 
-fn fuzz(iterations: usize, seed: u64) -> (usize, usize) {
+/// What the fuzz saw: every input ends as an error or a decoded track (a panic fails the
+/// test); `parsed_errors` counts the errors found behind a valid checksum, by the parser.
+struct FuzzCounts {
+    errors: usize,
+    parsed_errors: usize,
+    decoded: usize,
+}
+
+fn fuzz(iterations: usize, seed: u64) -> FuzzCounts {
     let sd = sd();
     let c = ctx(&sd);
     let regen = ToyRegen { t: T };
@@ -344,7 +365,7 @@ fn fuzz(iterations: usize, seed: u64) -> (usize, usize) {
             .bytes,
     );
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (mut errors, mut decoded) = (0, 0);
+    let (mut errors, mut parsed_errors, mut decoded) = (0, 0, 0);
     for i in 0..iterations {
         let mut b = seeds[i % seeds.len()].clone();
         match rng.random_range(0..4u32) {
@@ -378,6 +399,14 @@ fn fuzz(iterations: usize, seed: u64) -> (usize, usize) {
             Err(e) => {
                 assert!(!e.to_string().is_empty());
                 errors += 1;
+                if !matches!(
+                    e,
+                    CodecError::Checksum { .. }
+                        | CodecError::BadMagic { .. }
+                        | CodecError::Truncated { .. }
+                ) {
+                    parsed_errors += 1;
+                }
             }
             Ok(d) => {
                 assert_eq!(d.params.frames.len(), d.stats.frames);
@@ -390,14 +419,25 @@ fn fuzz(iterations: usize, seed: u64) -> (usize, usize) {
             }
         }
     }
-    (errors, decoded)
+    FuzzCounts {
+        errors,
+        parsed_errors,
+        decoded,
+    }
 }
 
 #[test]
 fn the_decoder_survives_twenty_thousand_mutated_streams() {
-    let (errors, decoded) = fuzz(20_000, 0xF022);
-    assert_eq!(errors + decoded, 20_000);
+    let FuzzCounts {
+        errors,
+        parsed_errors,
+        decoded,
+    } = fuzz(20_000, 0xF022);
+    // Most mutations are caught; the resealed ones reach the parser behind the checksum,
+    // which refuses some and decodes others to finite tracks (checked inside `fuzz`).
     assert!(errors > 15_000, "{errors} errors, {decoded} decoded");
+    assert!(parsed_errors > 500, "{parsed_errors} parser errors of {errors}");
+    assert!(decoded > 0, "no mutated stream decoded: the reseal does not reach the parser");
 }
 
 /// Long fuzz run: `cargo test --test codec -- --ignored --nocapture`.
@@ -405,11 +445,16 @@ fn the_decoder_survives_twenty_thousand_mutated_streams() {
 #[ignore]
 fn the_decoder_survives_two_million_mutated_streams() {
     let start = std::time::Instant::now();
-    let (errors, decoded) = fuzz(2_000_000, 0xBEEF);
+    let FuzzCounts {
+        errors,
+        parsed_errors,
+        decoded,
+    } = fuzz(2_000_000, 0xBEEF);
     println!(
-        "fuzz: 2,000,000 inputs, {errors} errors, {decoded} decoded, {:.1} s",
+        "fuzz: 2,000,000 inputs, {errors} errors ({parsed_errors} behind a valid checksum), {decoded} decoded, {:.1} s",
         start.elapsed().as_secs_f64()
     );
+    assert!(parsed_errors > 0 && decoded > 0);
 }
 
 /// A speech-like alignment: `n` phones of 40–200 ms between silences.

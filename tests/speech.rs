@@ -300,7 +300,12 @@ fn eval_synthesis_reports_a_row_per_generator() {
 #[test]
 fn animate_to_mp4_muxes_the_recording_in_sync_when_ffmpeg_is_installed() {
     if !mouthpiece::media::ffmpeg_available() {
-        eprintln!("ffmpeg not installed: the .y4m + .wav fallback is what media tests cover");
+        // In CI (`.ci/run` installs ffmpeg) a missing tool is a failure, never a pass.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but ffmpeg is not installed: this test must run there"
+        );
+        eprintln!("SKIP: ffmpeg not installed; the .y4m + .wav fallback is what media tests cover");
         return;
     }
     let out = tmp("bobby.mp4");
@@ -387,4 +392,24 @@ fn animate_warns_when_the_recording_runs_long_past_its_alignment() {
         "{}",
         stderr(&o)
     );
+}
+
+#[test]
+fn a_one_millisecond_alignment_makes_no_empty_video() {
+    let lab = tmp("tiny.lab");
+    std::fs::write(&lab, "0 10000 aa\n").unwrap();
+    let out = tmp("tiny.y4m");
+    let _ = std::fs::remove_file(&out);
+    let o = run(&[
+        "animate",
+        model(),
+        "--align",
+        lab.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let err = stderr(&o);
+    assert!(!o.status.success(), "a 1 ms alignment animated: {err}");
+    assert!(err.contains("tiny.lab") && err.contains("no frame"), "{err}");
+    assert!(!out.exists());
 }

@@ -108,6 +108,13 @@ pub fn run(a: AnimateArgs) -> Result<()> {
         }
         None => alignment.n_frames(fps),
     };
+    if n_frames == 0 {
+        bail!(
+            "{align_name}: the alignment ends at {:.4} s, which is no frame at {fps} fps (at least {:.4} s needed); nothing written",
+            alignment.end_s(),
+            0.5 / fps
+        );
+    }
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
     let mut outputs = super::say::write_face_video(&head, &frames, audio.as_ref(), &a.output)?;
     let stem = a

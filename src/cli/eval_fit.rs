@@ -71,6 +71,8 @@ pub fn run(a: EvalFitArgs) -> Result<()> {
             let mut img = sent.frames[e.frame].clone();
             mark(&mut img, &sent.shapes[e.frame], [0, 255, 0]);
             mark(&mut img, &e.shape, [255, 0, 0]);
+            mouthpiece::output::check_safe_name(&e.sentence_id)
+                .context("a drawing of --draw-diverged is named after its sentence id")?;
             let p = dir.join(format!("{}_{:04}.png", e.sentence_id, e.frame));
             mouthpiece::media::write_png(&p, &img)?;
         }

@@ -1,7 +1,7 @@
 //! `mouthpiece labels convert IN -o OUT`: alignment files from one format to another.
 
 use clap::Subcommand;
-use mouthpiece::phonetics::{read_labels, write_labels};
+use mouthpiece::phonetics::labels::{read_label_entries, write_label_entries};
 use std::path::PathBuf;
 
 #[derive(Subcommand, Debug)]
@@ -29,14 +29,17 @@ pub fn run(cmd: LabelsCommand) -> anyhow::Result<()> {
             tier,
             map,
         } => {
-            let a = read_labels(&input, &super::LabelFlags { tier, map }.options()?)?;
-            write_labels(&output, &a)?;
-            eprintln!(
-                "{} segments, {:.3} s → {}",
-                a.segments.len(),
-                a.duration_s(),
-                output.display()
-            );
+            let opts = super::LabelFlags { tier, map }.options()?;
+            let entries = read_label_entries(&input, &opts)?;
+            write_label_entries(&output, &entries, &input.display().to_string())?;
+            let segments: usize = entries.iter().map(|(_, a)| a.segments.len()).sum();
+            let seconds: f64 = entries.iter().map(|(_, a)| a.duration_s()).sum();
+            let of = if entries.len() > 1 {
+                format!(" in {} entries", entries.len())
+            } else {
+                String::new()
+            };
+            eprintln!("{segments} segments{of}, {seconds:.3} s → {}", output.display());
             Ok(())
         }
     }

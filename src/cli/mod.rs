@@ -40,7 +40,14 @@ mod train;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
+    /// Let a corpus's corpus.json name files outside its folder (absolute paths, `..`);
+    /// refused by default.
+    #[arg(long, global = true)]
+    pub allow_outside: bool,
 }
+
+/// Whether `--allow-outside` was given (set once by [`run`], read by [`open_corpus`]).
+static ALLOW_OUTSIDE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
@@ -175,11 +182,19 @@ pub fn open_corpus(
     seed: u64,
 ) -> anyhow::Result<Box<dyn mouthpiece::corpus::CorpusSource>> {
     use anyhow::Context;
-    mouthpiece::corpus::open(spec, seed).with_context(|| format!("opening the corpus {spec}"))
+    use mouthpiece::corpus::PathPolicy;
+    let policy = if ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed) {
+        PathPolicy::AllowOutside
+    } else {
+        PathPolicy::Inside
+    };
+    mouthpiece::corpus::open_with(spec, seed, policy)
+        .with_context(|| format!("opening the corpus {spec}"))
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    ALLOW_OUTSIDE.store(cli.allow_outside, std::sync::atomic::Ordering::Relaxed);
     match cli.command {
         Command::Demo(a) => demo::run(a),
         Command::Compare(a) => compare::run(a),

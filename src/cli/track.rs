@@ -60,6 +60,7 @@ pub struct TrackArgs {
 }
 
 pub fn run(a: TrackArgs) -> Result<()> {
+    mouthpiece::output::check_safe_name(&a.id).context("--id names the sentence's folders")?;
     mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;

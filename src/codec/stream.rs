@@ -14,6 +14,11 @@ use super::CodecError;
 pub(crate) const MAGIC: &[u8; 4] = b"MPFS";
 /// Version of the stream format this build writes and reads.
 pub const VERSION: u16 = 1;
+/// The slowest frame rate a stream may carry (frames a second): the decoder refuses slower
+/// (a frame rate of 1e-300 would be no video, and frame times would overflow).
+pub const MIN_FPS: f64 = 0.1;
+/// The fastest frame rate a stream may carry (frames a second).
+pub const MAX_FPS: f64 = 1000.0;
 /// Bytes before the CRC-protected body can be checked: magic + version.
 const PREFIX_LEN: usize = 6;
 
@@ -147,8 +152,11 @@ impl Header {
             return Err(r.bad(2, format!("t = {t} (expected 1..={MAX_MODES})")));
         }
         let fps = r.f64("frame rate")?;
-        if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-            return Err(r.bad(8, format!("frame rate {fps} (expected 0 < fps <= 1000)")));
+        if !(fps.is_finite() && (MIN_FPS..=MAX_FPS).contains(&fps)) {
+            return Err(r.bad(
+                8,
+                format!("frame rate {fps} (expected {MIN_FPS} <= fps <= {MAX_FPS})"),
+            ));
         }
         let frames = r.u32("frame count")?;
         if frames > MAX_FRAMES {

@@ -38,16 +38,135 @@ fn list_with_extension(dir: &Path, exts: &[&str]) -> Result<Vec<PathBuf>, Corpus
     Ok(crate::media::list_files(dir, exts)?)
 }
 
+/// The key a frame and its landmark file pair by: the number a file stem ends in
+/// (`frame_00012.png` ↔ `000012.pts`, as `track` writes them), else the whole stem
+/// (`take3.png` ↔ `take3.pts`).
+fn pair_key(p: &Path) -> String {
+    let s = stem(p);
+    let digits = s.len() - s.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    if digits == 0 {
+        return format!("name {s}");
+    }
+    let n = s[s.len() - digits..].trim_start_matches('0');
+    format!("number {}", if n.is_empty() { "0" } else { n })
+}
+
+/// The landmark files in the order of `frames`, each frame's found by [`pair_key`]; a frame
+/// without one, or a key two files share, is an error naming the file.
+fn pair_by_name(
+    frames: &[PathBuf],
+    landmarks: Vec<PathBuf>,
+    lm_dir: &Path,
+    id: &str,
+) -> Result<Vec<PathBuf>, CorpusError> {
+    use std::collections::HashMap;
+    if frames.iter().zip(&landmarks).all(|(f, l)| stem(f) == stem(l)) {
+        return Ok(landmarks);
+    }
+    let mut by_key: HashMap<String, PathBuf> = HashMap::new();
+    for l in landmarks {
+        if let Some(other) = by_key.insert(pair_key(&l), l.clone()) {
+            return Err(invalid(
+                &l,
+                format!(
+                    "sentence {id:?}: landmark files {} and {} have the same frame number",
+                    other.display(),
+                    l.display()
+                ),
+            ));
+        }
+    }
+    let mut out = Vec::with_capacity(frames.len());
+    let mut lonely = None;
+    for f in frames {
+        match by_key.remove(&pair_key(f)) {
+            Some(l) => out.push(l),
+            None => lonely = lonely.or(Some(f)),
+        }
+    }
+    if let Some(f) = lonely {
+        let mut left: Vec<String> = by_key
+            .values()
+            .map(|l| l.file_name().unwrap_or_default().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        let unpaired = if left.is_empty() {
+            String::new()
+        } else {
+            format!(" (landmark files without a frame: {})", left.join(", "))
+        };
+        return Err(invalid(
+            lm_dir,
+            format!(
+                "sentence {id:?}: frame {} has no landmark file of its name or number{unpaired}; frames and landmarks pair by file name",
+                f.display()
+            ),
+        ));
+    }
+    Ok(out)
+}
+
 fn stem(p: &Path) -> String {
     p.file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default()
 }
 
+/// Whether a manifest may name files outside its corpus folder.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PathPolicy {
+    /// Paths must be relative and stay inside the corpus folder: no absolute path, no `..`
+    /// component (the default: a corpus from elsewhere cannot make a command read, and
+    /// report on, arbitrary files).
+    #[default]
+    Inside,
+    /// Any path is taken (`--allow-outside`): for corpora that share frames or recordings
+    /// with a neighbouring folder.
+    AllowOutside,
+}
+
+/// Checks one manifest path (`field` of sentence `id`) against `policy`.
+fn check_manifest_path(
+    manifest: &Path,
+    id: &str,
+    field: &str,
+    value: &str,
+    policy: PathPolicy,
+) -> Result<(), CorpusError> {
+    if policy == PathPolicy::AllowOutside {
+        return Ok(());
+    }
+    use std::path::Component;
+    let p = Path::new(value);
+    let why = if p.is_absolute() || value.starts_with(['/', '\\']) {
+        Some("is absolute")
+    } else if p
+        .components()
+        .any(|c| matches!(c, Component::ParentDir | Component::Prefix(_) | Component::RootDir))
+        || value.split(['/', '\\']).any(|c| c == "..")
+    {
+        Some("climbs out of the corpus folder with `..`")
+    } else {
+        None
+    };
+    match why {
+        None => Ok(()),
+        Some(why) => Err(invalid(
+            manifest,
+            format!("sentence {id:?}: {field} {value:?} {why}; paths must stay inside the corpus folder (pass --allow-outside to permit it)"),
+        )),
+    }
+}
+
 impl DiskCorpus {
     /// Opens and validates the corpus in `root` (the folder holding `corpus.json`, or the
-    /// manifest file itself).
+    /// manifest file itself); its paths must stay inside the folder ([`PathPolicy::Inside`]).
     pub fn open(root: &Path) -> Result<DiskCorpus, CorpusError> {
+        Self::open_with(root, PathPolicy::Inside)
+    }
+
+    /// [`open`](Self::open) with a choice of whether manifest paths may leave the folder.
+    pub fn open_with(root: &Path, policy: PathPolicy) -> Result<DiskCorpus, CorpusError> {
         let (root, manifest_path) = if root.is_file() {
             (
                 root.parent().unwrap_or(Path::new(".")).to_path_buf(),
@@ -94,6 +213,15 @@ impl DiskCorpus {
                     &manifest_path,
                     format!("sentence id {:?} appears twice", s.id),
                 ));
+            }
+            crate::output::check_safe_name(&s.id)
+                .map_err(|e| invalid(&manifest_path, format!("sentence id: {e}")))?;
+            check_manifest_path(&manifest_path, &s.id, "frames", &s.frames, policy)?;
+            check_manifest_path(&manifest_path, &s.id, "landmarks", &s.landmarks, policy)?;
+            for (field, v) in [("alignment", &s.alignment), ("audio", &s.audio)] {
+                if let Some(v) = v {
+                    check_manifest_path(&manifest_path, &s.id, field, v, policy)?;
+                }
             }
             let entry = Self::check_sentence(&root, &info, s)?;
             if let Some(&bad) = s.flagged_frames.iter().find(|&&k| k >= entry.frames.len()) {
@@ -162,6 +290,9 @@ impl DiskCorpus {
                 ),
             ));
         }
+        // Frames and landmarks pair by name, never by position alone: a renamed file would
+        // otherwise shift every later frame onto the wrong landmarks.
+        let landmarks = pair_by_name(&frames, landmarks, &lm_dir, &s.id)?;
         for f in &frames {
             let (w, h) = image::image_dimensions(f)
                 .map_err(|e| invalid(f, format!("cannot read image: {e}")))?;

@@ -3,8 +3,10 @@
 use super::Split;
 use serde::{Deserialize, Serialize};
 
-/// The manifest at the root of a corpus folder; paths are relative to that folder.
+/// The manifest at the root of a corpus folder; paths are relative to that folder. Unknown
+/// keys are refused (a typo such as `alignmnet` would otherwise be silently ignored).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Manifest {
     /// Frames per second.
     pub frame_rate: f64,
@@ -16,8 +18,9 @@ pub struct Manifest {
     pub sentences: Vec<ManifestSentence>,
 }
 
-/// One sentence of a manifest.
+/// One sentence of a manifest (unknown keys refused).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ManifestSentence {
     /// The sentence's id.
     pub id: String,

@@ -6,7 +6,7 @@ pub mod disk;
 pub mod manifest;
 pub mod synth;
 
-pub use disk::DiskCorpus;
+pub use disk::{DiskCorpus, PathPolicy};
 
 /// The seed of the built-in talker when none is given: every command that takes a corpus uses
 /// it, so `builtin` means the same sentences everywhere.
@@ -203,8 +203,20 @@ impl<T: CorpusSource + ?Sized> TrainingSet for T {
 /// Opens a corpus named on the command line: `builtin` / `builtin:N` (the built-in talker in
 /// memory, N sentences, with `seed`), or a corpus folder (or its `corpus.json`).
 pub fn open(spec: &str, seed: u64) -> Result<Box<dyn CorpusSource>, CorpusError> {
+    open_with(spec, seed, PathPolicy::Inside)
+}
+
+/// [`open`] with a choice of whether a corpus folder's manifest may name files outside it.
+pub fn open_with(
+    spec: &str,
+    seed: u64,
+    policy: PathPolicy,
+) -> Result<Box<dyn CorpusSource>, CorpusError> {
     if let Some(b) = synth::BuiltinCorpus::from_spec(spec, seed) {
         return Ok(Box::new(b?));
     }
-    Ok(Box::new(DiskCorpus::open(std::path::Path::new(spec))?))
+    Ok(Box::new(DiskCorpus::open_with(
+        std::path::Path::new(spec),
+        policy,
+    )?))
 }

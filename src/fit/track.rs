@@ -149,6 +149,10 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
         let path = p.display().to_string();
         move |source| FitError::Io { path, source }
     };
+    crate::output::check_safe_name(c.id).map_err(|e| FitError::Input {
+        path: dir.display().to_string(),
+        message: format!("sentence id: {e}"),
+    })?;
     if !check_corpus_folder(dir, force)? {
         for sub in ["frames", "landmarks"] {
             let old = dir.join(sub).join(c.id);

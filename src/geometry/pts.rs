@@ -5,6 +5,10 @@
 use super::{Shape, N_LANDMARKS};
 use std::path::Path;
 
+/// The largest coordinate (pixels, either side of zero) a `.pts` file may hold: far beyond
+/// any image, small enough that squares and sums of a shape stay finite.
+pub const MAX_COORDINATE_PX: f64 = 1e6;
+
 /// Errors reading a `.pts` file; each names the file and the line.
 #[derive(Debug, thiserror::Error)]
 pub enum PtsError {
@@ -111,10 +115,18 @@ pub fn parse_pts(text: &str, source: &str, expected: Option<usize>) -> Result<Sh
             }
         };
         let num = |s: &str| -> Result<f64, PtsError> {
-            s.parse::<f64>()
+            let v = s
+                .parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| bad(ln, format!("{s:?} is not a finite number")))
+                .ok_or_else(|| bad(ln, format!("{s:?} is not a finite number")))?;
+            if v.abs() > MAX_COORDINATE_PX {
+                return Err(bad(
+                    ln,
+                    format!("coordinate {v} is further than {MAX_COORDINATE_PX} px from the origin (not a landmark of any image)"),
+                ));
+            }
+            Ok(v)
         };
         points.push((num(x)?, num(y)?));
     }
@@ -145,6 +157,17 @@ pub fn parse_pts(text: &str, source: &str, expected: Option<usize>) -> Result<Sh
                 ),
             ));
         }
+    }
+    if points.len() >= 2 && points.iter().all(|p| *p == points[0]) {
+        return Err(bad(
+            last_line,
+            format!(
+                "all {} points are the same ({} {}): a degenerate shape, not landmarks",
+                points.len(),
+                points[0].0,
+                points[0].1
+            ),
+        ));
     }
     Ok(Shape::from_xy(&points))
 }
@@ -208,6 +231,16 @@ mod tests {
         let text = "version: 1\nn_points: 2\n{\n1 2\n3 x\n}\n";
         let err = parse_pts(text, "b.pts", None).unwrap_err().to_string();
         assert!(err.contains("b.pts:5"), "{err}");
+    }
+
+    #[test]
+    fn absurd_or_degenerate_points_are_refused_naming_the_file() {
+        let far = format!("n_points: 68\n{{\n1e300 2\n{}}}\n", body(67));
+        let err = parse_pts(&far, "far.pts", Some(68)).unwrap_err().to_string();
+        assert!(err.contains("far.pts:3"), "{err}");
+        let same = format!("n_points: 68\n{{\n{}}}\n", "5 5\n".repeat(68));
+        let err = parse_pts(&same, "same.pts", Some(68)).unwrap_err().to_string();
+        assert!(err.contains("same.pts") && err.contains("degenerate"), "{err}");
     }
 
     #[test]

@@ -24,6 +24,11 @@ pub(crate) const SECTION: &[u8; 4] = b"AAM1";
 /// Version of the layout inside [`SECTION`].
 const SECTION_VERSION: u32 = 1;
 
+/// The slowest frame rate a model file may hold (frames a second); slower is no video.
+pub const MIN_FRAME_RATE: f64 = 0.1;
+/// The fastest frame rate a model file may hold (frames a second).
+pub const MAX_FRAME_RATE: f64 = 1000.0;
+
 /// Training options. `variance` truncates the combined model (unless `modes` is given);
 /// `variance >= 1` also keeps every mode of every sub-model.
 #[derive(Clone, Debug, PartialEq)]
@@ -553,13 +558,23 @@ impl AppearanceModel {
                 )));
             }
         }
+        let projected: Vec<FrameParams> = frames
+            .par_iter()
+            .zip(shapes)
+            .map(|(f, sh)| self.project(f, sh))
+            .collect();
+        if let Some(k) = projected.iter().position(|p| !p.is_finite()) {
+            return Err(ModelError::BadFrame {
+                sentence: sentence.into(),
+                frame: k,
+                message: "its projection is not finite (degenerate landmarks: all points \
+                          together, or coordinates far outside the image?)"
+                    .into(),
+            });
+        }
         Ok(Params {
             sentence: sentence.to_string(),
-            frames: frames
-                .par_iter()
-                .zip(shapes)
-                .map(|(f, sh)| self.project(f, sh))
-                .collect(),
+            frames: projected,
         })
     }
 
@@ -715,6 +730,24 @@ impl AppearanceModel {
         let bg = r.bytes().map_err(dec)?;
         if !r.is_done() {
             return Err(invalid("trailing bytes after the appearance model".into()));
+        }
+        if !(frame_rate.is_finite() && (MIN_FRAME_RATE..=MAX_FRAME_RATE).contains(&frame_rate)) {
+            return Err(invalid(format!(
+                "frame rate {frame_rate} (expected {MIN_FRAME_RATE} to {MAX_FRAME_RATE} frames a second)"
+            )));
+        }
+        let named = [
+            ("light level", level),
+            ("light gain", gain),
+            ("shape weight", rw),
+        ];
+        if let Some((what, v)) = named.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(invalid(format!("{what} is {v}")));
+        }
+        if let Some(v) = reference.iter().chain(&mp).find(|v| !v.is_finite()) {
+            return Err(invalid(format!(
+                "reference shape or mean pose holds {v}"
+            )));
         }
         if spca.mean.len() != 2 * N_LANDMARKS || reference.len() != 2 * N_LANDMARKS {
             return Err(invalid(format!(

@@ -24,6 +24,13 @@ pub struct Params {
     pub frames: Vec<FrameParams>,
 }
 
+impl FrameParams {
+    /// Whether the pose and every parameter are finite numbers.
+    pub fn is_finite(&self) -> bool {
+        self.pose.to_array().iter().all(|v| v.is_finite()) && self.c.iter().all(|v| v.is_finite())
+    }
+}
+
 impl Params {
     /// Number of appearance parameters per frame (0 for an empty track).
     pub fn n_modes(&self) -> usize {
@@ -133,6 +140,17 @@ pub fn write_csv(path: &Path, tracks: &[Params]) -> std::io::Result<()> {
             std::io::ErrorKind::InvalidInput,
             format!("sentence id {:?} holds a line break", t.sentence),
         ));
+    }
+    for t in tracks {
+        if let Some(k) = t.frames.iter().position(|f| !f.is_finite()) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!(
+                    "sentence {:?}, frame {k}: a parameter is not finite; nothing written",
+                    t.sentence
+                ),
+            ));
+        }
     }
     let t = tracks.iter().map(|p| p.n_modes()).max().unwrap_or(0);
     crate::output::write_atomic(path, |w| {

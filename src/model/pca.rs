@@ -219,6 +219,27 @@ impl Pca {
                 variances.len()
             )));
         }
+        if let Some(i) = mean.iter().position(|v| !v.is_finite()) {
+            return Err(r.error(format!("PCA mean value {i} is {}", mean[i])));
+        }
+        if let Some(i) = basis.iter().position(|v| !v.is_finite()) {
+            return Err(r.error(format!(
+                "PCA basis number {i} (mode {}) is {}",
+                i / mean.len().max(1),
+                basis[i]
+            )));
+        }
+        if let Some(i) = variances.iter().position(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(r.error(format!(
+                "PCA variance of mode {i} is {} (expected finite and >= 0)",
+                variances[i]
+            )));
+        }
+        if !(total_variance.is_finite() && total_variance >= 0.0) {
+            return Err(r.error(format!(
+                "PCA total variance is {total_variance} (expected finite and >= 0)"
+            )));
+        }
         Ok(Pca {
             basis: DMatrix::from_vec(mean.len(), k, basis),
             mean: DVector::from_vec(mean),

@@ -43,12 +43,16 @@ pub fn parse_csv(
                 })
         };
         let (start_s, end_s) = (num(0)?, num(1)?);
-        let label = cols
-            .get(2)
-            .copied()
-            .unwrap_or("")
-            .trim_matches('"')
-            .to_string();
+        // A row without its phone column is an error: an empty label would read as silence.
+        // (An explicitly empty field, `0,1,` or `0,1,""`, is a silence as in the other formats.)
+        let Some(label) = cols.get(2) else {
+            return Err(LabelError::Syntax {
+                path: path.into(),
+                line: i + 1,
+                message: "expected `start_s,end_s,phone`, but the row has no phone column".into(),
+            });
+        };
+        let label = label.trim_matches('"').to_string();
         raw.push(RawSegment {
             label,
             start_s,

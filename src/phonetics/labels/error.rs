@@ -1,4 +1,8 @@
-//! The one error type of label reading and writing.
+//! The one error type of label reading and writing, and the bound on the times it checks.
+
+/// The largest time (seconds, either side of zero) a label file may hold: a day. Longer
+/// would be no recording, and animating it would ask for more frames than memory holds.
+pub const MAX_TIME_S: f64 = 86_400.0;
 
 /// Errors reading or writing label files; each names the file and, where there is one, the line.
 #[derive(Debug, thiserror::Error)]
@@ -57,6 +61,20 @@ pub enum LabelError {
         /// End time in seconds.
         end_s: f64,
     },
+    /// A time is not finite, or further from zero than [`MAX_TIME_S`] (a day): no recording
+    /// is that long, and such a time would ask later stages for an impossible number of
+    /// frames.
+    #[error("{path}:{line}: {what} {value} s is not a usable time (times must be finite and within ±{MAX_TIME_S} s)")]
+    BadTime {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// The line of the file, counted from 1 (a JSON file: the segment, counted from 1).
+        line: usize,
+        /// Which time it is, in words (`"the end"`, `"the tier's xmax"`).
+        what: String,
+        /// The time as read.
+        value: f64,
+    },
     /// A segment starts before the previous one ends.
     #[error("{path}:{line}: segment {label:?} starts at {start_s} s, before the previous segment ends at {prev_end_s} s (segments must be sorted and must not overlap)")]
     Overlap {
@@ -86,6 +104,18 @@ pub enum LabelError {
     Empty {
         /// The file (or the name of the source) it is about.
         path: String,
+    },
+    /// A master label file holds several entries, and the output format holds one.
+    #[error("{path} holds {count} entries ({names}); a .{format} file holds one: convert to .mlf to keep them all, or split the file")]
+    ManyEntries {
+        /// The master label file.
+        path: String,
+        /// How many entries it holds.
+        count: usize,
+        /// The first few entry names.
+        names: String,
+        /// The output's extension.
+        format: String,
     },
     /// The file's extension is not a label format.
     #[error("{path}: unknown label file type (expected .lab, .mlf, .TextGrid, .csv or .json)")]

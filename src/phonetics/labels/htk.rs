@@ -140,8 +140,9 @@ pub(crate) fn parse_mlf_mapped(
     Ok(out)
 }
 
-/// Splits one label line into fields, honouring `"…"`/`'…'` quotes and backslash escapes.
-fn fields(line: &str) -> Vec<String> {
+/// Splits one label line into fields, honouring `"…"`/`'…'` quotes and backslash escapes;
+/// `Err(column)` (1-based, in characters) when a quote opened there is never closed.
+fn fields(line: &str) -> Result<Vec<String>, usize> {
     let mut out = Vec::new();
     let mut chars = line.chars().peekable();
     while let Some(&c) = chars.peek() {
@@ -151,7 +152,9 @@ fn fields(line: &str) -> Vec<String> {
         }
         let mut f = String::new();
         if c == '"' || c == '\'' {
+            let column = line.chars().count() - chars.clone().count() + 1;
             chars.next();
+            let mut closed = false;
             while let Some(d) = chars.next() {
                 match d {
                     '\\' => {
@@ -159,9 +162,15 @@ fn fields(line: &str) -> Vec<String> {
                             f.push(e);
                         }
                     }
-                    _ if d == c => break,
+                    _ if d == c => {
+                        closed = true;
+                        break;
+                    }
                     _ => f.push(d),
                 }
+            }
+            if !closed {
+                return Err(column);
             }
         } else {
             while let Some(&d) = chars.peek() {
@@ -174,7 +183,7 @@ fn fields(line: &str) -> Vec<String> {
         }
         out.push(f);
     }
-    out
+    Ok(out)
 }
 
 fn parse_time(s: &str) -> Option<f64> {
@@ -200,7 +209,24 @@ fn parse_lines(
         if t == "///" {
             break; // later label levels are alternatives, not read
         }
-        let f = fields(t);
+        let f = fields(t).map_err(|column| LabelError::Syntax {
+            path: source.into(),
+            line: n,
+            message: format!("the quote at column {column} is never closed"),
+        })?;
+        // A time field that reads as a number but not a finite one (`1e999`, `inf`).
+        for x in f.iter().take(2) {
+            if let Ok(v) = x.parse::<f64>() {
+                if !v.is_finite() && x.bytes().any(|b| b.is_ascii_digit()) {
+                    return Err(LabelError::BadTime {
+                        path: source.into(),
+                        line: n,
+                        what: "a time".into(),
+                        value: v,
+                    });
+                }
+            }
+        }
         let (start, end, label) = match (
             f.first().and_then(|x| parse_time(x)),
             f.get(1).and_then(|x| parse_time(x)),
@@ -288,8 +314,12 @@ mod tests {
 
     #[test]
     fn quoted_fields_keep_spaces_and_escapes() {
-        assert_eq!(fields(r#"0 10 "s p" 1.5"#), vec!["0", "10", "s p", "1.5"]);
-        assert_eq!(fields(r"0 10 'a\'b'"), vec!["0", "10", "a'b"]);
+        assert_eq!(
+            fields(r#"0 10 "s p" 1.5"#).unwrap(),
+            vec!["0", "10", "s p", "1.5"]
+        );
+        assert_eq!(fields(r"0 10 'a\'b'").unwrap(), vec!["0", "10", "a'b"]);
+        assert_eq!(fields(r#"0 10 "s p"#), Err(6));
     }
 
     #[test]

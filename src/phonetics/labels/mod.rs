@@ -18,7 +18,10 @@ pub use csv::{parse_csv, to_csv_string};
 pub use error::LabelError;
 pub use json::{parse_json, to_json_string};
 pub use mapping::{map_label, LabelOptions, PhoneMapping, ARPABET_EXTRA_MAP, IPA_MAP, SAMPA_MAP};
-pub use segments::{build_alignment, words_from_intervals, RawSegment, TIME_TOLERANCE_S};
+pub use segments::{
+    build_alignment, check_alignment_times, check_time, words_from_intervals, RawSegment,
+    MAX_TIME_S, TIME_TOLERANCE_S,
+};
 pub use text::decode_text;
 
 use crate::phonetics::Alignment;
@@ -99,17 +102,86 @@ pub fn parse_labels(
     }
 }
 
+/// Reads every entry of a label file as `(name, alignment)`: a `.mlf` gives all its entries,
+/// any other format one entry named after the file stem.
+pub fn read_label_entries(
+    path: &Path,
+    opts: &LabelOptions,
+) -> Result<Vec<(String, Alignment)>, LabelError> {
+    let format = LabelFormat::of(path)?;
+    let name = path.display().to_string();
+    if format != LabelFormat::Mlf {
+        return Ok(vec![(file_stem(path), read_labels(path, opts)?)]);
+    }
+    let bytes = std::fs::read(path).map_err(|source| LabelError::Io {
+        path: name.clone(),
+        source,
+    })?;
+    let text = decode_text(&bytes, &name)?;
+    let entries = htk::parse_mlf_mapped(&text, &name, opts.mapping.as_ref())?;
+    if entries.is_empty() {
+        return Err(LabelError::Empty { path: name });
+    }
+    Ok(entries)
+}
+
+/// Writes entries read by [`read_label_entries`] in the format of `path`'s extension: a `.mlf`
+/// holds them all; any other format takes exactly one, and several are refused
+/// ([`LabelError::ManyEntries`]) rather than all but the first dropped. `source` names the
+/// file they came from.
+pub fn write_label_entries(
+    path: &Path,
+    entries: &[(String, Alignment)],
+    source: &str,
+) -> Result<(), LabelError> {
+    let format = LabelFormat::of(path)?;
+    match (format, entries) {
+        (_, []) => Err(LabelError::Empty {
+            path: source.into(),
+        }),
+        (LabelFormat::Mlf, _) if entries.len() > 1 => {
+            for (_, a) in entries {
+                check_alignment_times(a, &path.display().to_string())?;
+            }
+            crate::output::write_bytes_atomic(path, htk::to_mlf_string(entries).as_bytes())
+                .map_err(|source| LabelError::Io {
+                    path: path.display().to_string(),
+                    source,
+                })
+        }
+        (_, [(_, a)]) => write_labels(path, a),
+        _ => {
+            let mut names: Vec<&str> = entries.iter().take(3).map(|(n, _)| n.as_str()).collect();
+            if entries.len() > 3 {
+                names.push("…");
+            }
+            Err(LabelError::ManyEntries {
+                path: source.into(),
+                count: entries.len(),
+                names: names.join(", "),
+                format: path
+                    .extension()
+                    .map(|e| e.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+            })
+        }
+    }
+}
+
+fn file_stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "labels".into())
+}
+
 /// Writes an alignment in the format of `path`'s extension, atomically (`.mlf`: one entry named
 /// after the file stem).
 pub fn write_labels(path: &Path, a: &Alignment) -> Result<(), LabelError> {
+    check_alignment_times(a, &path.display().to_string())?;
     let text = match LabelFormat::of(path)? {
         LabelFormat::Lab => htk::to_lab_string(a),
         LabelFormat::Mlf => {
-            let stem = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "labels".into());
-            htk::to_mlf_string(&[(stem, a.clone())])
+            htk::to_mlf_string(&[(file_stem(path), a.clone())])
         }
         LabelFormat::TextGrid => textgrid::to_textgrid_string(a),
         LabelFormat::Csv => csv::to_csv_string(a),

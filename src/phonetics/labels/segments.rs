@@ -12,6 +12,33 @@ use crate::phonetics::{Alignment, Phone, Segment, WordSpan};
 /// text, so neighbours may differ in the last bits.
 pub const TIME_TOLERANCE_S: f64 = 1e-6;
 
+pub use super::error::MAX_TIME_S;
+
+/// `value` when it is a usable time (finite, within ±[`MAX_TIME_S`]), else
+/// [`LabelError::BadTime`] naming `path`, `line` and `what` the time is.
+pub fn check_time(value: f64, path: &str, line: usize, what: &str) -> Result<f64, LabelError> {
+    if value.is_finite() && value.abs() <= MAX_TIME_S {
+        Ok(value)
+    } else {
+        Err(LabelError::BadTime {
+            path: path.into(),
+            line,
+            what: what.into(),
+            value,
+        })
+    }
+}
+
+/// Checks every time of an alignment (before it is written, so no writer prints `inf` or a
+/// saturated integer).
+pub fn check_alignment_times(a: &Alignment, path: &str) -> Result<(), LabelError> {
+    for (i, s) in a.segments.iter().enumerate() {
+        check_time(s.start_s, path, i + 1, "the start of a segment")?;
+        check_time(s.end_s, path, i + 1, "the end of a segment")?;
+    }
+    Ok(())
+}
+
 /// One interval as read from a file, before mapping and checking.
 #[derive(Clone, Debug)]
 pub struct RawSegment {
@@ -35,10 +62,14 @@ pub fn build_alignment(
     origin_s: Option<f64>,
 ) -> Result<Alignment, LabelError> {
     let mut segs: Vec<Segment> = Vec::with_capacity(raw.len());
+    if let Some(o) = origin_s {
+        check_time(o, path, raw.first().map_or(1, |r| r.line), "the start of the labels")?;
+    }
     let mut prev_end = origin_s;
     for r in raw {
-        if !(r.start_s.is_finite() && r.end_s.is_finite()) || r.end_s < r.start_s - TIME_TOLERANCE_S
-        {
+        check_time(r.start_s, path, r.line, &format!("the start of {:?}", r.label))?;
+        check_time(r.end_s, path, r.line, &format!("the end of {:?}", r.label))?;
+        if r.end_s < r.start_s - TIME_TOLERANCE_S {
             return Err(LabelError::Reversed {
                 path: path.into(),
                 line: r.line,

@@ -6,7 +6,9 @@
 
 use super::error::LabelError;
 use super::mapping::LabelOptions;
-use super::segments::{build_alignment, words_from_intervals, RawSegment, TIME_TOLERANCE_S};
+use super::segments::{
+    build_alignment, check_time, words_from_intervals, RawSegment, TIME_TOLERANCE_S,
+};
 use super::words::{expand_words, WordInterval};
 use super::text::decode_text;
 use crate::phonetics::{Alignment, Phone, Segment};
@@ -145,6 +147,12 @@ impl Cursor<'_> {
             _ => Err(self.err(what)),
         }
     }
+    /// A number that is a time (finite, within a day of zero: `check_time`).
+    fn time(&mut self, what: &str) -> Result<f64, LabelError> {
+        let line = self.line();
+        let v = self.num(what)?;
+        check_time(v, self.path, line, what)
+    }
     fn count(&mut self, what: &str) -> Result<usize, LabelError> {
         let v = self.num(what)?;
         if v < 0.0 || v.fract() != 0.0 || v > 1e8 {
@@ -183,8 +191,8 @@ pub fn parse_tiers(bytes: &[u8], path: &str) -> Result<Vec<Tier>, LabelError> {
         c.pos -= 1;
         return Err(c.err("the object class \"TextGrid\""));
     }
-    c.num("the TextGrid's xmin")?;
-    c.num("the TextGrid's xmax")?;
+    c.time("the TextGrid's xmin")?;
+    c.time("the TextGrid's xmax")?;
     match c.toks.get(c.pos) {
         Some((Tok::Flag(f), _)) if f == "exists" => c.pos += 1,
         Some((Tok::Flag(_), _)) => return Ok(Vec::new()),
@@ -203,18 +211,18 @@ pub fn parse_tiers(bytes: &[u8], path: &str) -> Result<Vec<Tier>, LabelError> {
             }
         };
         let (name, _) = c.string("the tier name")?;
-        let xmin = c.num("the tier's xmin")?;
-        let xmax = c.num("the tier's xmax")?;
+        let xmin = c.time("the tier's xmin")?;
+        let xmax = c.time("the tier's xmax")?;
         let m = c.count("the number of intervals")?;
         let mut items = Vec::with_capacity(m.min(100_000));
         for _ in 0..m {
             if is_interval {
-                let a = c.num("an interval's xmin")?;
-                let b = c.num("an interval's xmax")?;
+                let a = c.time("an interval's xmin")?;
+                let b = c.time("an interval's xmax")?;
                 let (t, l) = c.string("an interval's text")?;
                 items.push((t, a, b, l));
             } else {
-                let a = c.num("a point's time")?;
+                let a = c.time("a point's time")?;
                 let (t, l) = c.string("a point's mark")?;
                 items.push((t, a, a, l));
             }
