@@ -338,6 +338,7 @@ fn server_records_matches_and_refuses_bad_ones() {
     let results = dir.join("results.csv");
     let server = PerceptualServer::bind(&dir.join("plan.json"), 0, &results).unwrap();
     let port = server.port();
+    let server_token = server.token().to_string();
     let stop = Arc::new(AtomicBool::new(false));
     let handle = {
         let stop = stop.clone();
@@ -363,10 +364,68 @@ fn server_records_matches_and_refuses_bad_ones() {
         404
     );
     let good = r#"{"viewer":"ann","trial":0,"model":"t3","level":7.5,"response_s":4.0}"#;
+    let token = server_token.as_str();
+    // The page carries the session token; a match without it, with a wrong one, from another
+    // page or to another host name is refused and not written.
+    assert!(page.contains(token), "the page does not carry the session token");
     assert_eq!(
         eval_http::request(port, "POST", "/api/match", Some(good)).0,
+        403
+    );
+    assert_eq!(
+        eval_http::request_token(port, "POST", "/api/match", "0123", Some(good)).0,
+        403
+    );
+    let host = format!("127.0.0.1:{port}");
+    let forged = eval_http::request_with(
+        port,
+        "POST",
+        "/api/match",
+        &[
+            ("Host", &host),
+            ("Origin", "http://evil.example"),
+            ("X-Mouthpiece-Token", token),
+        ],
+        Some(good),
+    );
+    assert_eq!(forged.0, 403);
+    let rebound = eval_http::request_with(
+        port,
+        "GET",
+        "/plan.json",
+        &[("Host", &format!("evil.example:{port}"))],
+        None,
+    );
+    assert_eq!(rebound.0, 403);
+    assert!(!results.exists(), "a refused match was written");
+    let own_origin = format!("http://localhost:{port}");
+    let (code, _) = eval_http::request_with(
+        port,
+        "GET",
+        "/plan.json",
+        &[("Host", &format!("localhost:{port}")), ("Origin", &own_origin)],
+        None,
+    );
+    assert_eq!(code, 200);
+    // A client that stalls mid-body holds up no one else.
+    let mut stalled = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    {
+        use std::io::Write;
+        write!(
+            stalled,
+            "POST /api/match HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nX-Mouthpiece-Token: {token}\r\nContent-Length: 5000\r\n\r\n{{"
+        )
+        .unwrap();
+        stalled.flush().unwrap();
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let t0 = std::time::Instant::now();
+    assert_eq!(
+        eval_http::request_token(port, "POST", "/api/match", token, Some(good)).0,
         200
     );
+    assert!(t0.elapsed().as_secs_f64() < 5.0, "blocked behind the stalled client");
+    drop(stalled);
     // The row is on disk as soon as the answer comes back.
     let rows = read_results(&results).unwrap();
     assert_eq!(rows.len(), 1);
@@ -381,16 +440,16 @@ fn server_records_matches_and_refuses_bad_ones() {
     );
     assert!(rows[0].unix_time_s > 1.0e9 && rows[0].response_s == 4.0);
     assert_eq!(
-        eval_http::request(port, "POST", "/api/match", Some(good)).0,
+        eval_http::request_token(port, "POST", "/api/match", token, Some(good)).0,
         409
     );
     let off_scale = r#"{"viewer":"ann","trial":1,"model":"t3","level":7.0,"response_s":1.0}"#;
     assert_eq!(
-        eval_http::request(port, "POST", "/api/match", Some(off_scale)).0,
+        eval_http::request_token(port, "POST", "/api/match", token, Some(off_scale)).0,
         400
     );
     assert_eq!(
-        eval_http::request(port, "POST", "/api/match", Some("nonsense")).0,
+        eval_http::request_token(port, "POST", "/api/match", token, Some("nonsense")).0,
         400
     );
     assert_eq!(
@@ -399,8 +458,17 @@ fn server_records_matches_and_refuses_bad_ones() {
     );
     stop.store(true, Ordering::SeqCst);
     handle.join().unwrap().unwrap();
-    // A restarted server knows what is done, so the viewer resumes.
+    // Power lost mid-append: a torn last line. The restarted server drops it, says so, and
+    // knows what is done, so the viewer resumes.
+    {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new().append(true).open(&results).unwrap();
+        f.write_all(b"ann,1,t3,7.").unwrap();
+    }
     let server = PerceptualServer::bind(&dir.join("plan.json"), 0, &results).unwrap();
+    assert_eq!(server.warnings().len(), 1);
+    assert!(server.warnings()[0].contains("line 3"), "{:?}", server.warnings());
+    assert_eq!(read_results(&results).unwrap().len(), 1);
     let port = server.port();
     let stop = Arc::new(AtomicBool::new(false));
     let handle = {

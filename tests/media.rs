@@ -78,7 +78,7 @@ fn missing_and_garbage_files_name_the_path() {
 fn mp4_with_sound_round_trips_frame_count_when_ffmpeg_is_installed() {
     if !media::ffmpeg_available() {
         assert!(std::env::var_os("CI").is_none(), "CI must install ffmpeg");
-        eprintln!("SKIPPED: ffmpeg not installed");
+        eprintln!("SKIP: ffmpeg not installed");
         return;
     }
     let d = scratch("mp4");

@@ -142,7 +142,7 @@ fn page_in_headless_chromium_records_a_slider_match() {
         if std::env::var_os("CI").is_some() {
             panic!("CI is set but chromium and/or chromedriver are not installed (Debian: apt-get install chromium chromium-driver)");
         }
-        eprintln!("\n*** SKIPPED page_in_headless_chromium_records_a_slider_match: chromium or chromedriver not found (apt-get install chromium chromium-driver) ***\n");
+        eprintln!("SKIP: page_in_headless_chromium_records_a_slider_match: chromium or chromedriver not found (apt-get install chromium chromium-driver)");
         return;
     };
 

@@ -61,6 +61,9 @@ pub fn run(args: PerceptualArgs) -> anyhow::Result<()> {
             });
             let server = PerceptualServer::bind(&plan, port, &results)
                 .context("cannot start the equivalence test")?;
+            for w in server.warnings() {
+                eprintln!("warning: {w}");
+            }
             eprintln!(
                 "equivalence test on http://127.0.0.1:{}/ (add ?viewer=NAME); results → {}; Ctrl-C stops",
                 server.port(),

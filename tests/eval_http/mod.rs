@@ -1,5 +1,6 @@
 //! A tiny HTTP/1.1 client over std::net for the eval tests (the local server and
 //! chromedriver's WebDriver API), so the tests need no HTTP crate.
+#![allow(dead_code)]
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -13,11 +14,47 @@ pub fn request(port: u16, method: &str, path: &str, body: Option<&str>) -> (u16,
 
 /// As [`request`], returning the body as bytes.
 pub fn request_bytes(port: u16, method: &str, path: &str, body: Option<&str>) -> (u16, Vec<u8>) {
+    let host = format!("127.0.0.1:{port}");
+    request_with(port, method, path, &[("Host", &host)], body)
+}
+
+/// As [`request`] with the given headers (`Host` among them, or none is sent) and the session
+/// token `token` as `X-Mouthpiece-Token`.
+pub fn request_token(
+    port: u16,
+    method: &str,
+    path: &str,
+    token: &str,
+    body: Option<&str>,
+) -> (u16, String) {
+    let host = format!("127.0.0.1:{port}");
+    let (status, bytes) = request_with(
+        port,
+        method,
+        path,
+        &[("Host", &host), ("X-Mouthpiece-Token", token)],
+        body,
+    );
+    (status, String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Sends one request with exactly `headers` (plus Connection, Content-Type, Content-Length).
+pub fn request_with(
+    port: u16,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: Option<&str>,
+) -> (u16, Vec<u8>) {
     let mut s = TcpStream::connect(("127.0.0.1", port)).expect("connect to the local server");
     s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
     let body = body.unwrap_or("");
+    let extra: String = headers
+        .iter()
+        .map(|(k, v)| format!("{k}: {v}\r\n"))
+        .collect();
     let req = format!(
-        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nConnection: close\r\n\
+        "{method} {path} HTTP/1.1\r\n{extra}Connection: close\r\n\
          Content-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
         body.len()
     );

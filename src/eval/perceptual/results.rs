@@ -154,6 +154,54 @@ pub fn read_results(path: &Path) -> Result<Vec<ResultRow>, EvalError> {
     Ok(rows)
 }
 
+/// Reads a results file to resume from, recovering from a torn last line: every row is
+/// written with its line break in one write, so a last line without one is the remains of a
+/// write cut short (power loss, kill -9). That line is removed from the file (saved beside it
+/// as `NAME.torn`) so new rows append cleanly, and the second value says what was dropped.
+/// A damaged line anywhere else is still an error.
+pub fn recover_results(path: &Path) -> Result<(Vec<ResultRow>, Option<String>), EvalError> {
+    let bytes = std::fs::read(path).map_err(|e| EvalError::io(path, e))?;
+    let cut = match bytes.last() {
+        None | Some(b'\n') => None,
+        Some(_) => Some(bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1)),
+    };
+    let Some(cut) = cut else {
+        return Ok((read_results(path)?, None));
+    };
+    let line = bytes[..cut].iter().filter(|&&b| b == b'\n').count() + 1;
+    let torn = &bytes[cut..];
+    let aside = path.with_file_name(format!(
+        "{}.torn",
+        path.file_name().unwrap_or_default().to_string_lossy()
+    ));
+    crate::output::write_bytes_atomic(&aside, torn).map_err(|e| EvalError::io(&aside, e))?;
+    if cut == 0 {
+        // Not even the header is whole: start the file again.
+        std::fs::remove_file(path).map_err(|e| EvalError::io(path, e))?;
+    } else {
+        let f = OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(|e| EvalError::io(path, e))?;
+        f.set_len(cut as u64)
+            .and_then(|_| f.sync_all())
+            .map_err(|e| EvalError::io(path, e))?;
+    }
+    let rows = if cut == 0 {
+        Vec::new()
+    } else {
+        read_results(path)?
+    };
+    let warning = format!(
+        "{}: line {line} was torn ({} bytes without a line break, from a write cut short); dropped it and kept the {} complete rows before it (the torn bytes are in {})",
+        path.display(),
+        torn.len(),
+        rows.len(),
+        aside.display()
+    );
+    Ok((rows, Some(warning)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,6 +226,39 @@ mod tests {
         std::fs::write(&path, format!("{HEADER}\nv1,0,t1,abc,0,0\n")).unwrap();
         let e = read_results(&path).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("level"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_torn_last_line_is_dropped_and_the_rest_kept() {
+        let dir = std::env::temp_dir().join(format!("mp-torn-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.csv");
+        let row = |t: usize| ResultRow {
+            viewer: "v1".into(),
+            trial: t,
+            model: "t14".into(),
+            level: 7.5,
+            unix_time_s: 1.5,
+            response_s: 2.25,
+        };
+        let _ = std::fs::remove_file(&path);
+        append_result(&path, &row(0)).unwrap();
+        append_result(&path, &row(1)).unwrap();
+        let mut f = OpenOptions::new().append(true).open(&path).unwrap();
+        f.write_all(b"v1,2,t1").unwrap();
+        drop(f);
+        assert!(read_results(&path).is_err());
+        let (rows, warning) = recover_results(&path).unwrap();
+        assert_eq!(rows.len(), 2);
+        let w = warning.unwrap();
+        assert!(w.contains("line 4") && w.contains("7 bytes"), "{w}");
+        assert_eq!(std::fs::read(dir.join("r.csv.torn")).unwrap(), b"v1,2,t1");
+        append_result(&path, &row(2)).unwrap();
+        assert_eq!(read_results(&path).unwrap().len(), 3);
+        // A whole file reads as it is.
+        let (rows, warning) = recover_results(&path).unwrap();
+        assert_eq!((rows.len(), warning), (3, None));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
