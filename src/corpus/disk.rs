@@ -158,6 +158,48 @@ fn check_manifest_path(
     }
 }
 
+/// Parses and checks the text of a `corpus.json` (`path` names it in errors) without
+/// touching the files it names: the keys (unknown ones refused), frame rate and size, that
+/// there are sentences, that ids are safe names and unique, and that paths follow `policy`.
+pub fn parse_manifest(text: &str, path: &Path, policy: PathPolicy) -> Result<Manifest, CorpusError> {
+        let manifest: Manifest = serde_json::from_str(&text)
+            .map_err(|e| invalid(&path, format!("not a valid corpus manifest: {e}")))?;
+        if !(manifest.frame_rate > 0.0 && manifest.frame_rate <= 1000.0) {
+            return Err(invalid(
+                &path,
+                format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
+            ));
+        }
+        if manifest.width == 0 || manifest.height == 0 {
+            return Err(invalid(
+                &path,
+                format!(
+                    "frame size {}×{} (expected non-zero)",
+                    manifest.width, manifest.height
+                ),
+            ));
+        }
+        if manifest.sentences.is_empty() {
+            return Err(invalid(&path, "no sentences"));
+        }
+    let mut seen = std::collections::HashSet::new();
+    for s in &manifest.sentences {
+        crate::output::check_safe_name(&s.id)
+            .map_err(|e| invalid(path, format!("sentence id: {e}")))?;
+        if !seen.insert(s.id.as_str()) {
+            return Err(invalid(path, format!("sentence id {:?} appears twice", s.id)));
+        }
+        check_manifest_path(path, &s.id, "frames", &s.frames, policy)?;
+        check_manifest_path(path, &s.id, "landmarks", &s.landmarks, policy)?;
+        for (field, v) in [("alignment", &s.alignment), ("audio", &s.audio)] {
+            if let Some(v) = v {
+                check_manifest_path(path, &s.id, field, v, policy)?;
+            }
+        }
+    }
+    Ok(manifest)
+}
+
 impl DiskCorpus {
     /// Opens and validates the corpus in `root` (the folder holding `corpus.json`, or the
     /// manifest file itself); its paths must stay inside the folder ([`PathPolicy::Inside`]).
@@ -179,26 +221,7 @@ impl DiskCorpus {
             path: manifest_path.display().to_string(),
             source,
         })?;
-        let manifest: Manifest = serde_json::from_str(&text)
-            .map_err(|e| invalid(&manifest_path, format!("not a valid corpus manifest: {e}")))?;
-        if !(manifest.frame_rate > 0.0 && manifest.frame_rate <= 1000.0) {
-            return Err(invalid(
-                &manifest_path,
-                format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
-            ));
-        }
-        if manifest.width == 0 || manifest.height == 0 {
-            return Err(invalid(
-                &manifest_path,
-                format!(
-                    "frame size {}×{} (expected non-zero)",
-                    manifest.width, manifest.height
-                ),
-            ));
-        }
-        if manifest.sentences.is_empty() {
-            return Err(invalid(&manifest_path, "no sentences"));
-        }
+        let manifest = parse_manifest(&text, &manifest_path, policy)?;
         let info = CorpusInfo {
             frame_rate: manifest.frame_rate,
             width: manifest.width,
@@ -206,23 +229,7 @@ impl DiskCorpus {
         };
         let mut sentences = Vec::new();
         let mut entries = Vec::new();
-        let mut seen = std::collections::HashSet::new();
         for s in &manifest.sentences {
-            if !seen.insert(s.id.clone()) {
-                return Err(invalid(
-                    &manifest_path,
-                    format!("sentence id {:?} appears twice", s.id),
-                ));
-            }
-            crate::output::check_safe_name(&s.id)
-                .map_err(|e| invalid(&manifest_path, format!("sentence id: {e}")))?;
-            check_manifest_path(&manifest_path, &s.id, "frames", &s.frames, policy)?;
-            check_manifest_path(&manifest_path, &s.id, "landmarks", &s.landmarks, policy)?;
-            for (field, v) in [("alignment", &s.alignment), ("audio", &s.audio)] {
-                if let Some(v) = v {
-                    check_manifest_path(&manifest_path, &s.id, field, v, policy)?;
-                }
-            }
             let entry = Self::check_sentence(&root, &info, s)?;
             if let Some(&bad) = s.flagged_frames.iter().find(|&&k| k >= entry.frames.len()) {
                 return Err(invalid(

@@ -42,7 +42,7 @@ pub use observer::{
 pub use perceptual::analyse::{analyse, Analysis, ModelSummary};
 pub use perceptual::plan::{write_plan, Plan, PlanVideo};
 pub use perceptual::results::{append_result, read_results, write_results, ResultRow};
-pub use perceptual::server::{serve, PerceptualServer};
+pub use perceptual::server::{serve, ApiReply, ApiRequest, PerceptualServer, RequestHandler};
 pub use plot::{plot_lines, plot_lines_labelled, plot_lines_log_x, Series};
 
 use std::path::PathBuf;

@@ -13,7 +13,7 @@ pub use frames::{
     frame_file_name, list_files, list_images, read_frame_folder, read_image, write_frame_folder,
     write_png,
 };
-pub use wav::{read_wav, write_wav};
+pub use wav::{parse_wav, read_wav, write_wav};
 pub use y4m::{parse_y4m, read_y4m, write_y4m, y4m_bytes};
 
 use image::RgbImage;

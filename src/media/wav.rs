@@ -5,9 +5,32 @@ use std::path::Path;
 
 /// Reads a WAV file, mixing channels to mono, as samples in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Audio, MediaError> {
-    let mut r = hound::WavReader::open(path)
+    let f = std::fs::File::open(path).map_err(|e| MediaError::io(path, e))?;
+    let size = f.metadata().map_err(|e| MediaError::io(path, e))?.len();
+    decode(std::io::BufReader::new(f), size, path)
+}
+
+/// Parses WAV bytes as [`read_wav`] reads a file; `source` names them in errors.
+pub fn parse_wav(bytes: &[u8], source: &str) -> Result<Audio, MediaError> {
+    decode(std::io::Cursor::new(bytes), bytes.len() as u64, Path::new(source))
+}
+
+/// Decodes a WAV of `size` bytes. A header claiming more samples than the bytes hold is
+/// refused before anything is allocated for them.
+fn decode<R: std::io::Read>(reader: R, size: u64, path: &Path) -> Result<Audio, MediaError> {
+    let mut r = hound::WavReader::new(reader)
         .map_err(|e| MediaError::format(path, format!("not a readable WAV file: {e}")))?;
     let spec = r.spec();
+    let bytes_per_sample = u64::from(spec.bits_per_sample).div_ceil(8).max(1);
+    let claimed = u64::from(r.len());
+    if claimed.saturating_mul(bytes_per_sample) > size {
+        return Err(MediaError::format(
+            path,
+            format!(
+                "the header claims {claimed} samples of {bytes_per_sample} bytes, more than the {size} bytes of the file (is it truncated?)"
+            ),
+        ));
+    }
     let ch = spec.channels.max(1) as usize;
     let interleaved: Vec<f32> = match spec.sample_format {
         hound::SampleFormat::Float => r.samples::<f32>().collect::<Result<_, _>>(),

@@ -832,6 +832,13 @@ impl AppearanceModel {
         Ok(())
     }
 
+    /// Reads a model from the bytes of a model file (as [`load`](Self::load) reads the
+    /// file); `source` names them in errors.
+    pub fn from_bytes(bytes: &[u8], source: &str) -> Result<Self, ModelError> {
+        let c = Container::from_bytes(bytes, source)?;
+        Self::from_container(&c, source)
+    }
+
     /// Loads a model file.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
         let c = Container::load(path)?;
