@@ -187,7 +187,17 @@ mod tests {
 
     #[test]
     fn names_that_climb_or_hide_are_not_safe() {
-        for bad in ["", "../escaped", "a/b", "a\\b", "..", ".hidden", "-rf", "a b", "x\n"] {
+        for bad in [
+            "",
+            "../escaped",
+            "a/b",
+            "a\\b",
+            "..",
+            ".hidden",
+            "-rf",
+            "a b",
+            "x\n",
+        ] {
             assert!(check_safe_name(bad).is_err(), "{bad:?}");
         }
         for good in ["s001", "take_2", "bbaf2n", "a.b-c+d", "été"] {

@@ -436,8 +436,14 @@ fn the_decoder_survives_twenty_thousand_mutated_streams() {
     // Most mutations are caught; the resealed ones reach the parser behind the checksum,
     // which refuses some and decodes others to finite tracks (checked inside `fuzz`).
     assert!(errors > 15_000, "{errors} errors, {decoded} decoded");
-    assert!(parsed_errors > 500, "{parsed_errors} parser errors of {errors}");
-    assert!(decoded > 0, "no mutated stream decoded: the reseal does not reach the parser");
+    assert!(
+        parsed_errors > 500,
+        "{parsed_errors} parser errors of {errors}"
+    );
+    assert!(
+        decoded > 0,
+        "no mutated stream decoded: the reseal does not reach the parser"
+    );
 }
 
 /// Long fuzz run: `cargo test --test codec -- --ignored --nocapture`.

@@ -367,7 +367,10 @@ fn server_records_matches_and_refuses_bad_ones() {
     let token = server_token.as_str();
     // The page carries the session token; a match without it, with a wrong one, from another
     // page or to another host name is refused and not written.
-    assert!(page.contains(token), "the page does not carry the session token");
+    assert!(
+        page.contains(token),
+        "the page does not carry the session token"
+    );
     assert_eq!(
         eval_http::request(port, "POST", "/api/match", Some(good)).0,
         403
@@ -403,7 +406,10 @@ fn server_records_matches_and_refuses_bad_ones() {
         port,
         "GET",
         "/plan.json",
-        &[("Host", &format!("localhost:{port}")), ("Origin", &own_origin)],
+        &[
+            ("Host", &format!("localhost:{port}")),
+            ("Origin", &own_origin),
+        ],
         None,
     );
     assert_eq!(code, 200);
@@ -424,7 +430,10 @@ fn server_records_matches_and_refuses_bad_ones() {
         eval_http::request_token(port, "POST", "/api/match", token, Some(good)).0,
         200
     );
-    assert!(t0.elapsed().as_secs_f64() < 5.0, "blocked behind the stalled client");
+    assert!(
+        t0.elapsed().as_secs_f64() < 5.0,
+        "blocked behind the stalled client"
+    );
     drop(stalled);
     // The row is on disk as soon as the answer comes back.
     let rows = read_results(&results).unwrap();
@@ -462,12 +471,19 @@ fn server_records_matches_and_refuses_bad_ones() {
     // knows what is done, so the viewer resumes.
     {
         use std::io::Write;
-        let mut f = std::fs::OpenOptions::new().append(true).open(&results).unwrap();
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&results)
+            .unwrap();
         f.write_all(b"ann,1,t3,7.").unwrap();
     }
     let server = PerceptualServer::bind(&dir.join("plan.json"), 0, &results).unwrap();
     assert_eq!(server.warnings().len(), 1);
-    assert!(server.warnings()[0].contains("line 3"), "{:?}", server.warnings());
+    assert!(
+        server.warnings()[0].contains("line 3"),
+        "{:?}",
+        server.warnings()
+    );
     assert_eq!(read_results(&results).unwrap().len(), 1);
     let port = server.port();
     let stop = Arc::new(AtomicBool::new(false));

@@ -55,7 +55,10 @@ fn json_mlf_csv_and_lab_times_beyond_a_day_are_refused() {
     assert!(matches!(e, LabelError::BadTime { line: 1, .. }), "{e}");
     for csv in ["0,inf,AA\n", "0,1e308,AA\n", "-1e300,1,AA\n"] {
         let e = parse(csv, LabelFormat::Csv, "big.csv").unwrap_err();
-        assert!(matches!(e, LabelError::BadTime { line: 1, .. }), "{csv}: {e}");
+        assert!(
+            matches!(e, LabelError::BadTime { line: 1, .. }),
+            "{csv}: {e}"
+        );
     }
     // A long but real file still reads.
     let a = parse("0,3600,AA\n", LabelFormat::Csv, "hour.csv").unwrap();
@@ -82,8 +85,12 @@ fn an_alignment_with_an_infinite_time_is_not_written() {
 
 #[test]
 fn a_csv_row_without_its_phone_is_an_error() {
-    let e = parse("start_s,end_s,phone\n0,0.5,AA\n0.5,1.0\n", LabelFormat::Csv, "short.csv")
-        .unwrap_err();
+    let e = parse(
+        "start_s,end_s,phone\n0,0.5,AA\n0.5,1.0\n",
+        LabelFormat::Csv,
+        "short.csv",
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("short.csv:3"), "{e}");
     assert!(e.to_string().contains("no phone"), "{e}");
 }
@@ -113,7 +120,10 @@ fn labels_convert_keeps_every_mlf_entry_or_refuses() {
         csv.to_str().unwrap(),
     ]);
     assert!(!ok, "converting two entries to one CSV succeeded");
-    assert!(err.contains("2 entries") && err.contains("one, two"), "{err}");
+    assert!(
+        err.contains("2 entries") && err.contains("one, two"),
+        "{err}"
+    );
     assert!(!csv.exists());
     let out = tmp("two-out.mlf");
     let (ok, err) = mp(&[
@@ -238,7 +248,10 @@ fn a_sentence_id_that_climbs_out_is_refused_everywhere() {
     let dir = small_corpus("climb-id");
     edit_manifest(&dir, |v| v["sentences"][0]["id"] = "../escaped".into());
     let e = open_err(&dir);
-    assert!(e.contains("../escaped") && e.contains("not a safe name"), "{e}");
+    assert!(
+        e.contains("../escaped") && e.contains("not a safe name"),
+        "{e}"
+    );
     // The corpus writer of `track` refuses it before touching anything.
     let out = tmp("climb-track");
     let _ = std::fs::remove_dir_all(&out);
@@ -272,7 +285,10 @@ fn a_sentence_id_that_climbs_out_is_refused_everywhere() {
         "--id",
         "../../x",
     ]);
-    assert!(!ok && err.contains("--id") && err.contains("not a safe name"), "{err}");
+    assert!(
+        !ok && err.contains("--id") && err.contains("not a safe name"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -283,12 +299,21 @@ fn corpus_paths_outside_the_folder_are_refused_unless_allowed() {
         v["sentences"][0]["frames"] = "../outside/frames/clip".into();
     });
     let e = open_err(&dir);
-    assert!(e.contains("climbs out") && e.contains("--allow-outside"), "{e}");
+    assert!(
+        e.contains("climbs out") && e.contains("--allow-outside"),
+        "{e}"
+    );
     let c = DiskCorpus::open_with(&dir, PathPolicy::AllowOutside).unwrap();
     assert_eq!(c.sentences()[0].n_frames, 3);
     // The command line refuses it too, and takes `--allow-outside`.
     let model = tmp("outside.model");
-    let args = [dir.to_str().unwrap(), "-o", model.to_str().unwrap(), "--pixels", "500"];
+    let args = [
+        dir.to_str().unwrap(),
+        "-o",
+        model.to_str().unwrap(),
+        "--pixels",
+        "500",
+    ];
     let (ok, err) = mp(&[&["train"][..], &args].concat());
     assert!(!ok && err.contains("climbs out"), "{err}");
     let (ok, err) = mp(&[&["train", "--allow-outside"][..], &args].concat());
@@ -301,7 +326,10 @@ fn corpus_paths_outside_the_folder_are_refused_unless_allowed() {
         v["sentences"][0]["alignment"] = secret.to_str().unwrap().into();
     });
     let e = open_err(&dir);
-    assert!(e.contains("is absolute") && !e.contains("TOP-SECRET"), "{e}");
+    assert!(
+        e.contains("is absolute") && !e.contains("TOP-SECRET"),
+        "{e}"
+    );
 }
 
 // ---- item 8: model numbers ----

@@ -58,7 +58,10 @@ fn check_alignment(a: &Alignment) {
     let mut prev = f64::NEG_INFINITY;
     for s in &a.segments {
         assert!(s.start_s.is_finite() && s.end_s.is_finite(), "{s:?}");
-        assert!(s.start_s.abs() <= MAX_TIME_S && s.end_s.abs() <= MAX_TIME_S, "{s:?}");
+        assert!(
+            s.start_s.abs() <= MAX_TIME_S && s.end_s.abs() <= MAX_TIME_S,
+            "{s:?}"
+        );
         assert!(s.end_s >= s.start_s && s.start_s >= prev - 1e-6, "{s:?}");
         prev = s.end_s;
     }
@@ -163,7 +166,11 @@ pub fn server(data: &[u8]) {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let frames: Vec<image::RgbImage> = (0..4)
-            .map(|k| image::RgbImage::from_fn(16, 16, |x, y| image::Rgb([(x * 9 + k) as u8, (y * 7) as u8, 90])))
+            .map(|k| {
+                image::RgbImage::from_fn(16, 16, |x, y| {
+                    image::Rgb([(x * 9 + k) as u8, (y * 7) as u8, 90])
+                })
+            })
             .collect();
         let tests = vec![mouthpiece::eval::PlanVideo {
             model: "t3".into(),
@@ -189,7 +196,9 @@ pub fn server(data: &[u8]) {
     let url = lines.next().unwrap_or("/");
     let (mut host, mut origin, mut token) = (None, None, None);
     for l in lines {
-        let Some((k, v)) = l.split_once(':') else { continue };
+        let Some((k, v)) = l.split_once(':') else {
+            continue;
+        };
         let v = v.trim();
         match k.trim().to_ascii_lowercase().as_str() {
             "host" => host = Some(v),

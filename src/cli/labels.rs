@@ -39,7 +39,10 @@ pub fn run(cmd: LabelsCommand) -> anyhow::Result<()> {
             } else {
                 String::new()
             };
-            eprintln!("{segments} segments{of}, {seconds:.3} s → {}", output.display());
+            eprintln!(
+                "{segments} segments{of}, {seconds:.3} s → {}",
+                output.display()
+            );
             Ok(())
         }
     }

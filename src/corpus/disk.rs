@@ -60,7 +60,11 @@ fn pair_by_name(
     id: &str,
 ) -> Result<Vec<PathBuf>, CorpusError> {
     use std::collections::HashMap;
-    if frames.iter().zip(&landmarks).all(|(f, l)| stem(f) == stem(l)) {
+    if frames
+        .iter()
+        .zip(&landmarks)
+        .all(|(f, l)| stem(f) == stem(l))
+    {
         return Ok(landmarks);
     }
     let mut by_key: HashMap<String, PathBuf> = HashMap::new();
@@ -87,7 +91,12 @@ fn pair_by_name(
     if let Some(f) = lonely {
         let mut left: Vec<String> = by_key
             .values()
-            .map(|l| l.file_name().unwrap_or_default().to_string_lossy().into_owned())
+            .map(|l| {
+                l.file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned()
+            })
             .collect();
         left.sort();
         let unpaired = if left.is_empty() {
@@ -140,10 +149,12 @@ fn check_manifest_path(
     let p = Path::new(value);
     let why = if p.is_absolute() || value.starts_with(['/', '\\']) {
         Some("is absolute")
-    } else if p
-        .components()
-        .any(|c| matches!(c, Component::ParentDir | Component::Prefix(_) | Component::RootDir))
-        || value.split(['/', '\\']).any(|c| c == "..")
+    } else if p.components().any(|c| {
+        matches!(
+            c,
+            Component::ParentDir | Component::Prefix(_) | Component::RootDir
+        )
+    }) || value.split(['/', '\\']).any(|c| c == "..")
     {
         Some("climbs out of the corpus folder with `..`")
     } else {
@@ -161,33 +172,40 @@ fn check_manifest_path(
 /// Parses and checks the text of a `corpus.json` (`path` names it in errors) without
 /// touching the files it names: the keys (unknown ones refused), frame rate and size, that
 /// there are sentences, that ids are safe names and unique, and that paths follow `policy`.
-pub fn parse_manifest(text: &str, path: &Path, policy: PathPolicy) -> Result<Manifest, CorpusError> {
-        let manifest: Manifest = serde_json::from_str(&text)
-            .map_err(|e| invalid(&path, format!("not a valid corpus manifest: {e}")))?;
-        if !(manifest.frame_rate > 0.0 && manifest.frame_rate <= 1000.0) {
-            return Err(invalid(
-                &path,
-                format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
-            ));
-        }
-        if manifest.width == 0 || manifest.height == 0 {
-            return Err(invalid(
-                &path,
-                format!(
-                    "frame size {}×{} (expected non-zero)",
-                    manifest.width, manifest.height
-                ),
-            ));
-        }
-        if manifest.sentences.is_empty() {
-            return Err(invalid(&path, "no sentences"));
-        }
+pub fn parse_manifest(
+    text: &str,
+    path: &Path,
+    policy: PathPolicy,
+) -> Result<Manifest, CorpusError> {
+    let manifest: Manifest = serde_json::from_str(&text)
+        .map_err(|e| invalid(&path, format!("not a valid corpus manifest: {e}")))?;
+    if !(manifest.frame_rate > 0.0 && manifest.frame_rate <= 1000.0) {
+        return Err(invalid(
+            &path,
+            format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
+        ));
+    }
+    if manifest.width == 0 || manifest.height == 0 {
+        return Err(invalid(
+            &path,
+            format!(
+                "frame size {}×{} (expected non-zero)",
+                manifest.width, manifest.height
+            ),
+        ));
+    }
+    if manifest.sentences.is_empty() {
+        return Err(invalid(&path, "no sentences"));
+    }
     let mut seen = std::collections::HashSet::new();
     for s in &manifest.sentences {
         crate::output::check_safe_name(&s.id)
             .map_err(|e| invalid(path, format!("sentence id: {e}")))?;
         if !seen.insert(s.id.as_str()) {
-            return Err(invalid(path, format!("sentence id {:?} appears twice", s.id)));
+            return Err(invalid(
+                path,
+                format!("sentence id {:?} appears twice", s.id),
+            ));
         }
         check_manifest_path(path, &s.id, "frames", &s.frames, policy)?;
         check_manifest_path(path, &s.id, "landmarks", &s.landmarks, policy)?;

@@ -236,11 +236,18 @@ mod tests {
     #[test]
     fn absurd_or_degenerate_points_are_refused_naming_the_file() {
         let far = format!("n_points: 68\n{{\n1e300 2\n{}}}\n", body(67));
-        let err = parse_pts(&far, "far.pts", Some(68)).unwrap_err().to_string();
+        let err = parse_pts(&far, "far.pts", Some(68))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("far.pts:3"), "{err}");
         let same = format!("n_points: 68\n{{\n{}}}\n", "5 5\n".repeat(68));
-        let err = parse_pts(&same, "same.pts", Some(68)).unwrap_err().to_string();
-        assert!(err.contains("same.pts") && err.contains("degenerate"), "{err}");
+        let err = parse_pts(&same, "same.pts", Some(68))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("same.pts") && err.contains("degenerate"),
+            "{err}"
+        );
     }
 
     #[test]

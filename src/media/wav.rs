@@ -12,7 +12,11 @@ pub fn read_wav(path: &Path) -> Result<Audio, MediaError> {
 
 /// Parses WAV bytes as [`read_wav`] reads a file; `source` names them in errors.
 pub fn parse_wav(bytes: &[u8], source: &str) -> Result<Audio, MediaError> {
-    decode(std::io::Cursor::new(bytes), bytes.len() as u64, Path::new(source))
+    decode(
+        std::io::Cursor::new(bytes),
+        bytes.len() as u64,
+        Path::new(source),
+    )
 }
 
 /// Decodes a WAV of `size` bytes. A header claiming more samples than the bytes hold is

@@ -745,9 +745,7 @@ impl AppearanceModel {
             return Err(invalid(format!("{what} is {v}")));
         }
         if let Some(v) = reference.iter().chain(&mp).find(|v| !v.is_finite()) {
-            return Err(invalid(format!(
-                "reference shape or mean pose holds {v}"
-            )));
+            return Err(invalid(format!("reference shape or mean pose holds {v}")));
         }
         if spca.mean.len() != 2 * N_LANDMARKS || reference.len() != 2 * N_LANDMARKS {
             return Err(invalid(format!(

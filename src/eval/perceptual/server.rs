@@ -114,7 +114,11 @@ fn session_token() -> String {
 
 /// Equal without an early exit (the time taken says nothing of where they differ).
 fn same_secret(a: &str, b: &str) -> bool {
-    a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+    a.len() == b.len()
+        && a.bytes()
+            .zip(b.bytes())
+            .fold(0u8, |acc, (x, y)| acc | (x ^ y))
+            == 0
 }
 
 fn header(name: &str, value: &str) -> Header {
@@ -196,7 +200,8 @@ impl RequestHandler {
         let port = self.port.to_string();
         ["127.0.0.1", "localhost"].iter().any(|name| {
             host.strip_prefix(name).is_some_and(|rest| {
-                rest.strip_prefix(':') == Some(port.as_str()) || (rest.is_empty() && self.port == 80)
+                rest.strip_prefix(':') == Some(port.as_str())
+                    || (rest.is_empty() && self.port == 80)
             })
         })
     }
@@ -225,7 +230,10 @@ impl RequestHandler {
             ("GET", "/plan.json") => ok(self.plan_json.clone(), "application/json"),
             ("GET", "/api/trials") => self.trials(query),
             ("POST", "/api/match") => {
-                if !req.token.is_some_and(|t| same_secret(t.trim(), &self.token)) {
+                if !req
+                    .token
+                    .is_some_and(|t| same_secret(t.trim(), &self.token))
+                {
                     return error(
                         403,
                         "missing or wrong session token (reload the page the server gave)",
@@ -376,7 +384,10 @@ impl PerceptualServer {
             let Some(req) = req else { continue };
             if in_flight.fetch_add(1, Ordering::SeqCst) >= MAX_IN_FLIGHT {
                 in_flight.fetch_sub(1, Ordering::SeqCst);
-                let _ = req.respond(to_response(error(503, "too many requests at once; try again")));
+                let _ = req.respond(to_response(error(
+                    503,
+                    "too many requests at once; try again",
+                )));
                 continue;
             }
             let handler = self.handler.clone();
@@ -408,7 +419,10 @@ fn answer(handler: &RequestHandler, mut req: Request) {
     let mut body = Vec::new();
     if method == "POST" {
         if let Err(e) = req.as_reader().take(MAX_BODY_BYTES).read_to_end(&mut body) {
-            let _ = req.respond(to_response(error(400, &format!("unreadable body: {}", e.kind()))));
+            let _ = req.respond(to_response(error(
+                400,
+                &format!("unreadable body: {}", e.kind()),
+            )));
             return;
         }
     }

@@ -63,11 +63,21 @@ pub fn build_alignment(
 ) -> Result<Alignment, LabelError> {
     let mut segs: Vec<Segment> = Vec::with_capacity(raw.len());
     if let Some(o) = origin_s {
-        check_time(o, path, raw.first().map_or(1, |r| r.line), "the start of the labels")?;
+        check_time(
+            o,
+            path,
+            raw.first().map_or(1, |r| r.line),
+            "the start of the labels",
+        )?;
     }
     let mut prev_end = origin_s;
     for r in raw {
-        check_time(r.start_s, path, r.line, &format!("the start of {:?}", r.label))?;
+        check_time(
+            r.start_s,
+            path,
+            r.line,
+            &format!("the start of {:?}", r.label),
+        )?;
         check_time(r.end_s, path, r.line, &format!("the end of {:?}", r.label))?;
         if r.end_s < r.start_s - TIME_TOLERANCE_S {
             return Err(LabelError::Reversed {

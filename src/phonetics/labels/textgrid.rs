@@ -9,8 +9,8 @@ use super::mapping::LabelOptions;
 use super::segments::{
     build_alignment, check_time, words_from_intervals, RawSegment, TIME_TOLERANCE_S,
 };
-use super::words::{expand_words, WordInterval};
 use super::text::decode_text;
+use super::words::{expand_words, WordInterval};
 use crate::phonetics::{Alignment, Phone, Segment};
 
 /// One tier of a TextGrid: intervals `(text, xmin, xmax, line)`, or points for a TextTier.
