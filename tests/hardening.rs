@@ -415,3 +415,12 @@ fn a_model_file_with_a_duplicate_section_is_refused() {
     let e = load_err(&p);
     assert!(e.contains("appears twice"), "{e}");
 }
+
+#[test]
+fn an_interval_starting_before_an_empty_one_is_an_overlap() {
+    // Found by fuzzing (fuzz/corpus/lab/found-overlap-after-empty.lab): the empty `sp` at
+    // 0.1 s was skipped without moving the end, so `b` from 0.01 s overlapped the silence.
+    let lab = "0 100000 sil\n1000000 1000000 sp\n100000 b\n1500000 2000000 oy\n";
+    let e = parse(lab, LabelFormat::Lab, "o.lab").unwrap_err();
+    assert!(matches!(e, LabelError::Overlap { line: 3, .. }), "{e}");
+}

@@ -107,7 +107,10 @@ pub fn build_alignment(
         }
         let phones = map_label(&r.label, mapping, path, r.line)?;
         if r.end_s - start <= TIME_TOLERANCE_S {
-            continue; // an empty interval carries no time
+            // An empty interval carries no time, but the gap before it is filled: the next
+            // interval continues from here (found by fuzzing: it began at the old end).
+            prev_end = Some(start.max(r.end_s));
+            continue;
         }
         let n = phones.len() as f64;
         for (k, p) in phones.iter().enumerate() {
