@@ -125,7 +125,14 @@ pub fn corpus_json(data: &[u8]) {
     if let Ok(m) = parse_manifest(&text, Path::new("corpus.json"), PathPolicy::Inside) {
         assert!(m.frame_rate.is_finite() && m.frame_rate > 0.0);
         for s in &m.sentences {
-            assert!(!s.id.contains('/') && !s.frames.contains(".."));
+            assert!(!s.id.contains('/'));
+            let climbs = |p: &str| {
+                Path::new(p).is_absolute()
+                    || Path::new(p)
+                        .components()
+                        .any(|c| matches!(c, std::path::Component::ParentDir))
+            };
+            assert!(!climbs(&s.frames) && !climbs(&s.landmarks), "{s:?}");
         }
     }
 }

@@ -123,7 +123,8 @@ pub fn parse_y4m(bytes: &[u8], source: &str) -> Result<Video, MediaError> {
     }
     let (mut w, mut h, mut fps, mut cs) = (0usize, 0usize, 25.0, "420jpeg".to_string());
     for t in tokens {
-        let (k, v) = t.split_at(t.len().min(1));
+        // The key is the first character, which need not be one byte (found by fuzzing).
+        let (k, v) = t.split_at(t.chars().next().map_or(0, char::len_utf8));
         match k {
             "W" => w = v.parse().map_err(|_| err(format!("bad width {v:?}")))?,
             "H" => h = v.parse().map_err(|_| err(format!("bad height {v:?}")))?,
@@ -278,6 +279,12 @@ mod tests {
         // A layout this reader does not know is refused, not misread.
         let alpha = b"YUV4MPEG2 W2 H2 F25:1 C444alpha\nFRAME\n".to_vec();
         assert!(parse_y4m(&alpha, "a.y4m").is_err());
+    }
+
+    #[test]
+    fn a_header_token_starting_with_a_multibyte_character_is_an_error() {
+        let e = parse_y4m("YUV4MPEG2 W8 H6 \u{716}x F25:1\nFRAME\n".as_bytes(), "m.y4m");
+        assert!(e.is_err());
     }
 
     #[test]
