@@ -1,7 +1,7 @@
 //! `mouthpiece labels convert IN -o OUT`: alignment files from one format to another.
 
 use clap::Subcommand;
-use mouthpiece::phonetics::{read_labels, write_labels};
+use mouthpiece::phonetics::labels::{read_label_entries, write_label_entries};
 use std::path::PathBuf;
 
 #[derive(Subcommand, Debug)]
@@ -23,12 +23,18 @@ pub fn run(cmd: LabelsCommand) -> anyhow::Result<()> {
             output,
             labels,
         } => {
-            let a = read_labels(&input, &labels.options()?)?;
-            write_labels(&output, &a)?;
+            let opts = labels.options()?;
+            let entries = read_label_entries(&input, &opts)?;
+            write_label_entries(&output, &entries, &input.display().to_string())?;
+            let segments: usize = entries.iter().map(|(_, a)| a.segments.len()).sum();
+            let seconds: f64 = entries.iter().map(|(_, a)| a.duration_s()).sum();
+            let of = if entries.len() > 1 {
+                format!(" in {} entries", entries.len())
+            } else {
+                String::new()
+            };
             eprintln!(
-                "{} segments, {:.3} s → {}",
-                a.segments.len(),
-                a.duration_s(),
+                "{segments} segments{of}, {seconds:.3} s → {}",
                 output.display()
             );
             Ok(())

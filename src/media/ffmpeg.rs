@@ -122,16 +122,15 @@ pub fn read_audio_track(path: &Path, sample_rate: u32) -> Result<Option<Audio>, 
     }))
 }
 
+/// The temporary name for `path` (see [`crate::output::temp_path`], which also clears a
+/// killed run's leftovers) with `path`'s extension again, so ffmpeg picks the container.
 fn temp_with_extension(path: &Path) -> PathBuf {
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let ext = path
-        .extension()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{stem}.part{}.{ext}", std::process::id()))
+    let mut t = crate::output::temp_path(path).into_os_string();
+    if let Some(ext) = path.extension() {
+        t.push(".");
+        t.push(ext);
+    }
+    t.into()
 }
 
 /// An ffmpeg process encoding Y4M from its standard input into a temporary file beside the
