@@ -424,3 +424,43 @@ fn an_interval_starting_before_an_empty_one_is_an_overlap() {
     let e = parse(lab, LabelFormat::Lab, "o.lab").unwrap_err();
     assert!(matches!(e, LabelError::Overlap { line: 3, .. }), "{e}");
 }
+
+#[test]
+fn overlapping_words_of_a_words_only_tier_are_refused_and_gaps_are_pauses() {
+    // Found by fuzzing (fuzz/corpus/textgrid/found-overlapping-words.TextGrid): a words-only
+    // tier was said word by word without checking that each word starts after the last.
+    let tier = |intervals: &[(f64, f64, &str)]| {
+        let mut t = format!(
+            "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = 2\ntiers? <exists>\nsize = 1\nitem []:\n    item [1]:\n        class = \"IntervalTier\"\n        name = \"words\"\n        xmin = 0\n        xmax = 2\n        intervals: size = {}\n",
+            intervals.len()
+        );
+        for (i, (a, b, w)) in intervals.iter().enumerate() {
+            t += &format!(
+                "        intervals [{}]:\n            xmin = {a}\n            xmax = {b}\n            text = \"{w}\"\n",
+                i + 1
+            );
+        }
+        t
+    };
+    let e = parse(
+        &tier(&[(0.0, 0.8, "bobby"), (0.4, 0.9, "ripped")]),
+        LabelFormat::TextGrid,
+        "w.TextGrid",
+    )
+    .unwrap_err();
+    assert!(matches!(e, LabelError::Overlap { .. }), "{e}");
+    assert!(e.to_string().contains("w.TextGrid:"), "{e}");
+    let a = parse(
+        &tier(&[(0.0, 0.5, "bobby"), (0.7, 1.0, "ripped")]),
+        LabelFormat::TextGrid,
+        "w.TextGrid",
+    )
+    .unwrap();
+    let pause = a
+        .segments
+        .iter()
+        .find(|s| s.phone.is_silence())
+        .expect("the gap is a pause");
+    assert!((pause.start_s - 0.5).abs() < 1e-9 && (pause.end_s - 0.7).abs() < 1e-9, "{pause:?}");
+    assert!(a.segments.windows(2).all(|w| (w[1].start_s - w[0].end_s).abs() < 1e-9));
+}

@@ -3,6 +3,7 @@
 //! proportion to their usual durations; empty intervals are pauses.
 
 use super::error::LabelError;
+use super::segments::TIME_TOLERANCE_S;
 use crate::phonetics::duration::default_duration_s;
 use crate::phonetics::{Alignment, Frontend, Phone, Segment, WordSpan};
 
@@ -22,7 +23,32 @@ pub(crate) fn expand_words(
 ) -> Result<Alignment, LabelError> {
     let mut segments: Vec<Segment> = Vec::new();
     let mut spans = Vec::new();
+    let mut prev_end: Option<f64> = None;
     for w in words {
+        // Words must follow one another (found by fuzzing: an overlapping word was taken).
+        if let Some(pe) = prev_end {
+            if w.start_s < pe - TIME_TOLERANCE_S {
+                return Err(LabelError::Overlap {
+                    path: path.into(),
+                    line: w.line,
+                    label: w.text.clone(),
+                    start_s: w.start_s,
+                    prev_end_s: pe,
+                });
+            }
+            if w.start_s > pe + TIME_TOLERANCE_S && w.end_s > w.start_s {
+                // A gap between words is a pause.
+                match segments.last_mut() {
+                    Some(s) if s.phone == Phone::Sil => s.end_s = w.start_s,
+                    _ => segments.push(Segment {
+                        phone: Phone::Sil,
+                        start_s: pe,
+                        end_s: w.start_s,
+                    }),
+                }
+            }
+        }
+        prev_end = Some(prev_end.map_or(w.end_s, |pe: f64| pe.max(w.end_s)));
         if w.end_s <= w.start_s {
             continue;
         }
