@@ -121,7 +121,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     let (frames, fps) = a.video.resample(frames, fps)?;
     let n_frames = frames.len();
     let mut outputs =
-        super::say::write_face_video(&head, &frames, fps, audio.as_ref(), &a.output)?;
+        super::write_rendered_video(&head.model, &frames, fps, audio.as_ref(), &a.output)?;
     let stem = a
         .align
         .as_ref()

@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use mouthpiece::animate::{Generator, TalkingHead};
 use mouthpiece::corpus::synth::voice;
-use mouthpiece::media::{self, Audio};
+use mouthpiece::media;
 use mouthpiece::phonetics::{write_labels, Alignment, Frontend};
 use mouthpiece::{FrameParams, Params};
 use std::path::{Path, PathBuf};
@@ -54,18 +54,6 @@ pub struct SayArgs {
     /// Print one JSON object (`frames`, `duration_s`, `outputs`, ...).
     #[arg(long)]
     pub json: bool,
-}
-
-/// Renders `frames` (at `fps`) with the talker's model and writes them (and `audio`) to `out`,
-/// frame by frame. Returns the paths written.
-pub(super) fn write_face_video(
-    head: &TalkingHead,
-    frames: &[FrameParams],
-    fps: f64,
-    audio: Option<&Audio>,
-    out: &Path,
-) -> Result<Vec<PathBuf>> {
-    super::write_rendered_video(&head.model, frames, fps, audio, out)
 }
 
 /// Writes the optional side outputs: the parameters CSV and the labels.
@@ -150,7 +138,7 @@ pub fn run(a: SayArgs) -> Result<()> {
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
     let (frames, fps) = a.video.resample(frames, head.fps())?;
     let n_frames = frames.len();
-    let mut outputs = write_face_video(&head, &frames, fps, audio.as_ref(), &a.output)?;
+    let mut outputs = super::write_rendered_video(&head.model, &frames, fps, audio.as_ref(), &a.output)?;
     outputs.extend(write_side_outputs(
         "say",
         &frames,

@@ -80,20 +80,7 @@ pub fn frame_file_name(k: usize) -> String {
 /// folder first and moved in only when all succeeded; stale `frame_*.png` files of an earlier
 /// run in `dir` are removed.
 pub fn write_frame_folder(dir: &Path, frames: &[RgbImage]) -> Result<(), MediaError> {
-    let mut w = super::VideoWriter::create(&folder_path(dir), 25.0, None)?;
-    for f in frames {
-        w.push(f)?;
-    }
-    w.finish().map(|_| ())
-}
-
-/// `dir` as a path [`super::video_kind`] reads as a folder, even with a dot in its name.
-fn folder_path(dir: &Path) -> std::path::PathBuf {
-    if dir.is_dir() || dir.extension().is_none() {
-        dir.to_path_buf()
-    } else {
-        let mut s = dir.as_os_str().to_owned();
-        s.push("/");
-        s.into()
-    }
+    super::VideoWriter::with_kind(dir, super::VideoKind::Folder, 25.0, None)?
+        .write_all(frames)
+        .map(|_| ())
 }

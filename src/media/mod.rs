@@ -159,9 +159,5 @@ pub fn write_video(
     fps: f64,
     audio: Option<&Audio>,
 ) -> Result<Written, MediaError> {
-    let mut w = VideoWriter::create(path, fps, audio)?;
-    for f in frames {
-        w.push(f)?;
-    }
-    w.finish()
+    VideoWriter::create(path, fps, audio)?.write_all(frames)
 }

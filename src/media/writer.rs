@@ -45,13 +45,24 @@ impl<'a> VideoWriter<'a> {
     /// `fps`, with `audio` as its sound track: muxed by ffmpeg, or a `.wav` beside a `.y4m` or
     /// inside a PNG folder.
     pub fn create(path: &Path, fps: f64, audio: Option<&'a Audio>) -> Result<Self, MediaError> {
+        Self::with_kind(path, super::video_kind(path), fps, audio)
+    }
+
+    /// Starts writing `path` as `kind` whatever its name says (a `.y4m` of another name, a
+    /// folder with a dot in its name).
+    pub fn with_kind(
+        path: &Path,
+        kind: VideoKind,
+        fps: f64,
+        audio: Option<&'a Audio>,
+    ) -> Result<Self, MediaError> {
         if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
             return Err(MediaError::format(
                 path,
                 format!("frame rate {fps} is not between 0 and 1000 frames a second"),
             ));
         }
-        let (target, sink, fallback_reason) = match super::video_kind(path) {
+        let (target, sink, fallback_reason) = match kind {
             VideoKind::Folder => (
                 path.to_path_buf(),
                 Sink::Folder {
@@ -161,79 +172,81 @@ impl<'a> VideoWriter<'a> {
         Ok(())
     }
 
+    /// Writes every frame of `frames`, then [`finish`](Self::finish)es.
+    pub fn write_all(mut self, frames: &[RgbImage]) -> Result<Written, MediaError> {
+        for f in frames {
+            self.push(f)?;
+        }
+        self.finish()
+    }
+
     /// Closes the video and moves it (and its sound) into place. A video of no frames is an
-    /// error, and leaves nothing behind.
+    /// error, and leaves nothing behind; on any error, dropping `self` removes what was
+    /// staged.
     pub fn finish(mut self) -> Result<Written, MediaError> {
         if self.frames == 0 {
             return Err(MediaError::format(&self.path, "no frames to write"));
         }
-        let mut paths = Vec::new();
-        let wav = match (&self.sink, self.audio) {
+        let wav_path = match (&self.sink, self.audio) {
             (Sink::Ffmpeg(_), _) | (_, None) => None,
-            (Sink::Folder { .. }, Some(a)) => Some((self.target.join("audio.wav"), a)),
-            (Sink::Y4m { .. }, Some(a)) => Some((self.target.with_extension("wav"), a)),
+            (Sink::Folder { .. }, Some(_)) => Some(self.target.join("audio.wav")),
+            (Sink::Y4m { .. }, Some(_)) => Some(self.target.with_extension("wav")),
         };
-        let wav_path = wav.as_ref().map(|(p, _)| p.clone());
-        let sink = std::mem::replace(&mut self.sink, Sink::Ffmpeg(None));
-        match sink {
-            Sink::Folder { tmp } => {
-                let result = self.finish_folder(&tmp, wav);
-                let _ = std::fs::remove_dir_all(&tmp);
-                result?;
-            }
+        let wav = wav_path.clone().zip(self.audio);
+        match &mut self.sink {
+            Sink::Folder { tmp } => move_frames_in(&self.target, tmp, self.frames, wav)?,
             Sink::Y4m { tmp, file } => {
-                let result = (|| {
-                    let f = file.expect("a frame was written");
-                    let f = f
-                        .into_inner()
-                        .map_err(|e| MediaError::io(&tmp, e.into_error()))?;
-                    f.sync_all().map_err(|e| MediaError::io(&tmp, e))?;
-                    if let Some((p, a)) = wav {
-                        write_wav(&p, a)?;
-                    }
-                    std::fs::rename(&tmp, &self.target)
-                        .map_err(|e| MediaError::io(&self.target, e))
-                })();
-                if result.is_err() {
-                    let _ = std::fs::remove_file(&tmp);
+                let f = file.take().expect("a frame was written");
+                let f = f
+                    .into_inner()
+                    .map_err(|e| MediaError::io(tmp, e.into_error()))?;
+                f.sync_all().map_err(|e| MediaError::io(tmp, e))?;
+                if let Some((p, a)) = wav {
+                    write_wav(&p, a)?;
                 }
-                result?;
+                std::fs::rename(&*tmp, &self.target)
+                    .map_err(|e| MediaError::io(&self.target, e))?;
             }
-            Sink::Ffmpeg(enc) => enc.expect("a frame was written").finish(&self.path)?,
+            Sink::Ffmpeg(enc) => enc.take().expect("a frame was written").finish(&self.path)?,
         }
-        paths.push(self.target.clone());
-        paths.extend(wav_path);
         Ok(Written {
-            paths,
+            paths: std::iter::once(self.target.clone()).chain(wav_path).collect(),
             fallback_reason: self.fallback_reason.take(),
         })
     }
-
-    /// Moves staged frames into the folder, after its sound, removing an earlier run's frames.
-    fn finish_folder(&self, tmp: &Path, wav: Option<(PathBuf, &Audio)>) -> Result<(), MediaError> {
-        let dir = &self.target;
-        std::fs::create_dir_all(dir).map_err(|e| MediaError::io(dir, e))?;
-        if let Some((p, a)) = wav {
-            write_wav(&p, a)?;
-        }
-        for e in std::fs::read_dir(dir)
-            .map_err(|e| MediaError::io(dir, e))?
-            .flatten()
-        {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with("frame_") && name.ends_with(".png") {
-                std::fs::remove_file(e.path()).map_err(|err| MediaError::io(&e.path(), err))?;
-            }
-        }
-        for k in 0..self.frames {
-            let name = frame_file_name(k);
-            std::fs::rename(tmp.join(&name), dir.join(&name))
-                .map_err(|e| MediaError::io(&dir.join(&name), e))?;
-        }
-        Ok(())
-    }
 }
 
+/// Moves `n` frames staged in `tmp` into the folder `dir`, after its sound, removing an
+/// earlier run's frames.
+fn move_frames_in(
+    dir: &Path,
+    tmp: &Path,
+    n: usize,
+    wav: Option<(PathBuf, &Audio)>,
+) -> Result<(), MediaError> {
+    std::fs::create_dir_all(dir).map_err(|e| MediaError::io(dir, e))?;
+    if let Some((p, a)) = wav {
+        write_wav(&p, a)?;
+    }
+    for e in std::fs::read_dir(dir)
+        .map_err(|e| MediaError::io(dir, e))?
+        .flatten()
+    {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with("frame_") && name.ends_with(".png") {
+            std::fs::remove_file(e.path()).map_err(|err| MediaError::io(&e.path(), err))?;
+        }
+    }
+    for k in 0..n {
+        let name = frame_file_name(k);
+        std::fs::rename(tmp.join(&name), dir.join(&name))
+            .map_err(|e| MediaError::io(&dir.join(&name), e))?;
+    }
+    Ok(())
+}
+
+/// Removes whatever is still staged: everything after a failure, the empty staging folder
+/// (or nothing) after success.
 impl Drop for VideoWriter<'_> {
     fn drop(&mut self) {
         match &mut self.sink {
@@ -244,7 +257,7 @@ impl Drop for VideoWriter<'_> {
                 file.take();
                 let _ = std::fs::remove_file(&*tmp);
             }
-            // The encoder cleans up after itself when dropped.
+            // An unfinished encoder cleans up after itself when dropped.
             Sink::Ffmpeg(_) => {}
         }
     }

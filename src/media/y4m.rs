@@ -82,13 +82,12 @@ pub fn y4m_bytes(frames: &[RgbImage], fps: f64) -> Vec<u8> {
     out
 }
 
-/// Writes a `.y4m` atomically, frame by frame. All frames must have one size.
+/// Writes a `.y4m` (whatever `path`'s extension) atomically, frame by frame. All frames must
+/// have one size.
 pub fn write_y4m(path: &Path, frames: &[RgbImage], fps: f64) -> Result<(), MediaError> {
-    let mut w = super::VideoWriter::create(path, fps, None)?;
-    for f in frames {
-        w.push(f)?;
-    }
-    w.finish().map(|_| ())
+    super::VideoWriter::with_kind(path, super::VideoKind::Y4m, fps, None)?
+        .write_all(frames)
+        .map(|_| ())
 }
 
 /// The chroma layout (`444`, `422`, `420` or `mono`) and the bits a sample of a Y4M colour

@@ -126,13 +126,12 @@ pub fn recognise_phones(
     let rate = am.files.params.sample_rate_hz as u32;
     let audio = super::audio::resample(audio, rate);
     let feats = am.front_end().features(&audio.samples);
-    let phones = loop_phones();
     let w = opts.lm_weight;
     let lm_weight = |a: Phone, b: Phone| w * lm.log_prob(a, b) as f32;
     let graph = if opts.triphones {
         triphone_loop(am, lm_weight)
     } else {
-        phone_loop(am, &phones, lm_weight)
+        phone_loop(am, &loop_phones(), lm_weight)
     };
     let search = SearchOptions {
         beam: opts.beam,

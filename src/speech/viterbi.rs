@@ -272,13 +272,18 @@ pub fn best_path(
         // Transitions into frame t + 1. Phone exits far below the best exit are not expanded
         // (each fans out to every successor of its node).
         let tn = (t + 1) as u32;
-        let mut best_exit = f32::NEG_INFINITY;
-        for &st in &active {
-            let s = st as usize;
-            let node = s / ns;
-            best_exit = best_exit.max(score[s] + h.trans[(node * ns + s % ns) * nd + ns]);
-        }
-        let exit_floor = best_exit - opts.exit_beam;
+        let exit_floor = if opts.exit_beam.is_finite() {
+            let mut best_exit = f32::NEG_INFINITY;
+            for &st in &active {
+                let s = st as usize;
+                let node = s / ns;
+                best_exit = best_exit.max(score[s] + h.trans[(node * ns + s % ns) * nd + ns]);
+            }
+            best_exit - opts.exit_beam
+        } else {
+            // Forced alignment follows every exit: no pass over the states for it.
+            f32::NEG_INFINITY
+        };
         for &st in &active {
             let s = st as usize;
             let node = s / ns;
