@@ -62,7 +62,9 @@ fn report() {
     let aligner = Aligner::new(am, AlignOptions::default());
     // Warm the lexicon.
     let (short, short_text) = long_recording(1.0);
-    aligner.align_text(&short, &short_text, &fe, "warm-up").unwrap();
+    aligner
+        .align_text(&short, &short_text, &fe, "warm-up")
+        .unwrap();
     let (audio, text) = long_recording(60.0);
     let mut best = f64::INFINITY;
     for _ in 0..3 {
@@ -81,7 +83,9 @@ fn report() {
     );
     let (long, long_text) = long_recording(600.0);
     let t = Instant::now();
-    let r = aligner.align_text(&long, &long_text, &fe, "10 min").unwrap();
+    let r = aligner
+        .align_text(&long, &long_text, &fe, "10 min")
+        .unwrap();
     println!(
         "align: {:.0} s of speech in {:.2} s ({:.0}× real time), peak resident memory {:.0} MB, confidence {:.2}",
         long.duration_s(),
@@ -94,7 +98,9 @@ fn report() {
 
 fn bench(c: &mut Criterion) {
     // One thread: the figures are per core.
-    let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build_global();
     report();
     let am = AcousticModel::builtin();
     let fe = Frontend::builtin();

@@ -15,7 +15,8 @@ const EXE: &str = env!("CARGO_BIN_EXE_mouthpiece");
 /// Runs `mouthpiece ARGS`; returns wall seconds and the peak resident memory (MB) of it and
 /// of its own children (ffmpeg), as wait4 reports them.
 fn run(args: &[&str]) -> (f64, f64) {
-    let err = std::env::temp_dir().join(format!("mouthpiece-bench-long-{}.err", std::process::id()));
+    let err =
+        std::env::temp_dir().join(format!("mouthpiece-bench-long-{}.err", std::process::id()));
     let t = Instant::now();
     let child = Command::new(EXE)
         .args(args)
@@ -70,7 +71,14 @@ fn main() {
         Err(_) => {
             let m = dir.join("talker.mpce");
             let o = Command::new(EXE)
-                .args(["train", "builtin", "--max-images", "2000", "--no-adapt-voice", "-o"])
+                .args([
+                    "train",
+                    "builtin",
+                    "--max-images",
+                    "2000",
+                    "--no-adapt-voice",
+                    "-o",
+                ])
                 .arg(&m)
                 .output()
                 .unwrap();
@@ -82,7 +90,14 @@ fn main() {
     let text = paragraph(2000);
     // The sound and labels, once, to give animate and encode their inputs.
     run(&[
-        "say", &model, &text, "-o", &p("say.y4m"), "--labels", &p("say.lab"), "--params",
+        "say",
+        &model,
+        &text,
+        "-o",
+        &p("say.y4m"),
+        "--labels",
+        &p("say.lab"),
+        "--params",
         &p("say.csv"),
     ]);
     let seconds = speech_seconds(&dir.join("say.wav"));
@@ -90,11 +105,25 @@ fn main() {
     let (t, rss) = run(&["say", &model, &text, "-o", &p("say.mp4")]);
     rows.push(("say 2,000 words -> mp4", t, rss));
     let (t, rss) = run(&[
-        "animate", &model, "--align", &p("say.lab"), "--audio", &p("say.wav"), "-o",
+        "animate",
+        &model,
+        "--align",
+        &p("say.lab"),
+        "--audio",
+        &p("say.wav"),
+        "-o",
         &p("animate.mp4"),
     ]);
     rows.push(("animate its labels + sound -> mp4", t, rss));
-    run(&["encode", &model, &p("say.csv"), "--mode", "paper1", "-o", &p("say.mpc")]);
+    run(&[
+        "encode",
+        &model,
+        &p("say.csv"),
+        "--mode",
+        "paper1",
+        "-o",
+        &p("say.mpc"),
+    ]);
     let (t, rss) = run(&["decode", &model, &p("say.mpc"), "-o", &p("decode.mp4")]);
     rows.push(("decode its paper1 stream -> mp4", t, rss));
     println!("{seconds:.1} s of speech");

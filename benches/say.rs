@@ -37,7 +37,10 @@ fn say(head: &TalkingHead, fe: &Frontend, out: &Path) -> usize {
     let n = a.n_frames(head.fps());
     let frames = head.frames_for_alignment(&a, n, Generator::Mlpg).unwrap();
     let audio = voice::synthesise(&a, 0);
-    write_rendered(out, n, head.fps(), Some(&audio), |k| head.model.render(&frames[k])).unwrap();
+    write_rendered(out, n, head.fps(), Some(&audio), |k| {
+        head.model.render(&frames[k])
+    })
+    .unwrap();
     n
 }
 

@@ -17,7 +17,10 @@ fn main() -> anyhow::Result<()> {
     };
     let head = TalkingHead::load(Path::new(model))?;
     let audio = read_wav(Path::new(wav))?;
-    let aligner = Aligner::new(acoustic_model_of_file(Path::new(model))?, AlignOptions::default());
+    let aligner = Aligner::new(
+        acoustic_model_of_file(Path::new(model))?,
+        AlignOptions::default(),
+    );
     let aligned = aligner.align_text(&audio, text, &Frontend::builtin(), wav)?;
     println!("alignment confidence {:.2}", aligned.confidence);
     let n = (audio.duration_s() * head.fps()).round() as usize;

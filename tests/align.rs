@@ -46,9 +46,24 @@ fn frontend() -> &'static Frontend {
 /// The three praatio recordings: audio, hand labels, their symbol table, the words.
 fn recordings() -> Vec<(&'static str, &'static str, PhoneMapping, &'static str)> {
     vec![
-        ("bobby.wav", "bobby_phones.TextGrid", PhoneMapping::arpabet_extra(), "Bobby ripped the ledger"),
-        ("mary.wav", "mary.TextGrid", PhoneMapping::ipa(), "Mary rolled the barrel"),
-        ("damon_set_test.wav", "damon_set_test.TextGrid", PhoneMapping::sampa(), "Damon fried the omelet"),
+        (
+            "bobby.wav",
+            "bobby_phones.TextGrid",
+            PhoneMapping::arpabet_extra(),
+            "Bobby ripped the ledger",
+        ),
+        (
+            "mary.wav",
+            "mary.TextGrid",
+            PhoneMapping::ipa(),
+            "Mary rolled the barrel",
+        ),
+        (
+            "damon_set_test.wav",
+            "damon_set_test.TextGrid",
+            PhoneMapping::sampa(),
+            "Damon fried the omelet",
+        ),
     ]
 }
 
@@ -73,7 +88,10 @@ fn front_end_reproduces_sphinx_cepstra() {
             worst = worst.max((got[t * 13 + i] - v).abs());
         }
     }
-    assert!(worst < 2e-3, "largest difference from Sphinx's cepstra: {worst}");
+    assert!(
+        worst < 2e-3,
+        "largest difference from Sphinx's cepstra: {worst}"
+    );
 }
 
 #[test]
@@ -86,7 +104,11 @@ fn the_shipped_model_has_triphones_and_ptm_codebooks() {
     assert_eq!(am.files.shape.n_codebook, 42);
     assert_eq!(am.files.shape.stream_len, vec![13, 13, 13]);
     // "cat": K AE T — the AE between K and T is a triphone of its own.
-    let (k, ae, t) = (m.ci_id("K").unwrap(), m.ci_id("AE").unwrap(), m.ci_id("T").unwrap());
+    let (k, ae, t) = (
+        m.ci_id("K").unwrap(),
+        m.ci_id("AE").unwrap(),
+        m.ci_id("T").unwrap(),
+    );
     let p = m.triphone(ae, k, t, mouthpiece::speech::sphinx::WordPos::Internal);
     assert!(!m.is_ci(p));
 }
@@ -215,7 +237,10 @@ fn align_writes_textgrid_with_words_and_phones_and_json() {
     }
     // The TextGrid reads back with both tiers.
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.contains("\"words\"") && text.contains("\"phones\""), "{text}");
+    assert!(
+        text.contains("\"words\"") && text.contains("\"phones\""),
+        "{text}"
+    );
     let back = read_labels(&out, &LabelOptions::default()).unwrap();
     assert_eq!(back.words.len(), 4);
     // Every other format too.
@@ -293,7 +318,11 @@ fn a_wrong_transcript_is_refused_with_min_confidence() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success());
-    assert!(stderr(&o).contains("warning") && stderr(&o).contains(" s)"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning") && stderr(&o).contains(" s)"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 fn write_wav(path: &Path, audio: &Audio) {
@@ -355,7 +384,10 @@ fn bad_input_gives_clear_errors_and_no_output() {
         assert!(!e.contains("panicked"), "{e}");
         if !matches!(want, "empty" | "no words") {
             let name = audio.file_name().unwrap().to_string_lossy().into_owned();
-            assert!(e.contains(&name), "{want}: the error should name the file: {e}");
+            assert!(
+                e.contains(&name),
+                "{want}: the error should name the file: {e}"
+            );
         }
         assert!(!out.exists(), "{want}: left an output file");
     }
@@ -379,7 +411,13 @@ fn damaged_model_files_are_refused_with_their_name() {
         std::fs::write(dir.join(name), bytes).unwrap();
     }
     assert!(AcousticModel::load(&dir).is_ok());
-    for name in ["means", "mdef", "sendump", "transition_matrices", "variances"] {
+    for name in [
+        "means",
+        "mdef",
+        "sendump",
+        "transition_matrices",
+        "variances",
+    ] {
         let good = std::fs::read(dir.join(name)).unwrap();
         // Truncated, then one flipped byte in the middle.
         std::fs::write(dir.join(name), &good[..good.len() / 2]).unwrap();
@@ -423,7 +461,10 @@ fn a_model_trained_on_a_voiced_corpus_carries_its_adapted_acoustic_model() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!(v["voice_adaptation"]["recordings"].as_u64().unwrap() >= 5, "{v}");
+    assert!(
+        v["voice_adaptation"]["recordings"].as_u64().unwrap() >= 5,
+        "{v}"
+    );
     // animate aligns the recording itself (dubbing in one command) with that model.
     let video = tmp("dubbed.y4m");
     let o = run(&[

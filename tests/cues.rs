@@ -37,7 +37,10 @@ fn read_back(path: &PathBuf) -> (f64, Vec<(f64, f64, String)>) {
         "json" => {
             let v: serde_json::Value = serde_json::from_str(&text).unwrap();
             let d = v["metadata"]["duration"].as_f64().unwrap();
-            assert!(v["metadata"]["soundFile"].as_str().unwrap().starts_with('/'));
+            assert!(v["metadata"]["soundFile"]
+                .as_str()
+                .unwrap()
+                .starts_with('/'));
             let cues = v["mouthCues"]
                 .as_array()
                 .unwrap()
@@ -103,10 +106,26 @@ fn a_track_is_written_exactly_as_rhubarb_writes_it() {
     let track = CueTrack {
         duration_cs: 60,
         cues: vec![
-            Cue { start_cs: 0, end_cs: 5, shape: X },
-            Cue { start_cs: 5, end_cs: 26, shape: D },
-            Cue { start_cs: 26, end_cs: 40, shape: B },
-            Cue { start_cs: 40, end_cs: 60, shape: X },
+            Cue {
+                start_cs: 0,
+                end_cs: 5,
+                shape: X,
+            },
+            Cue {
+                start_cs: 5,
+                end_cs: 26,
+                shape: D,
+            },
+            Cue {
+                start_cs: 26,
+                end_cs: 40,
+                shape: B,
+            },
+            Cue {
+                start_cs: 40,
+                end_cs: 60,
+                shape: X,
+            },
         ],
     };
     let opts = CueFileOptions {
@@ -142,8 +161,14 @@ fn a_track_is_written_exactly_as_rhubarb_writes_it() {
   </mouthCues>
 </rhubarbResult>
 "#;
-    assert_eq!(cue_file_string(&track, CueFormat::Json, &opts).unwrap(), rhubarb_json);
-    assert_eq!(cue_file_string(&track, CueFormat::Xml, &opts).unwrap(), rhubarb_xml);
+    assert_eq!(
+        cue_file_string(&track, CueFormat::Json, &opts).unwrap(),
+        rhubarb_json
+    );
+    assert_eq!(
+        cue_file_string(&track, CueFormat::Xml, &opts).unwrap(),
+        rhubarb_xml
+    );
     assert_eq!(
         cue_file_string(&track, CueFormat::Tsv, &opts).unwrap(),
         "0.00\tX\n0.05\tD\n0.26\tB\n0.40\tX\n0.60\tX\n"
@@ -204,7 +229,10 @@ fn basic_shapes_only_and_dat_frames() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(!text.contains('X') && !text.contains('G') && !text.contains('H'), "{text}");
+    assert!(
+        !text.contains('X') && !text.contains('G') && !text.contains('H'),
+        "{text}"
+    );
     let dat = tmp("bobby.dat");
     let o = run(&[
         "cues",
@@ -222,7 +250,10 @@ fn basic_shapes_only_and_dat_frames() {
     let frames: Vec<u32> = lines
         .map(|l| {
             let (f, name) = l.split_once(' ').unwrap();
-            assert!(["MBP", "etc", "E", "AI", "O", "U", "FV", "L", "rest"].contains(&name), "{l}");
+            assert!(
+                ["MBP", "etc", "E", "AI", "O", "U", "FV", "L", "rest"].contains(&name),
+                "{l}"
+            );
             f.parse().unwrap()
         })
         .collect();
@@ -237,9 +268,24 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
     let mut totals = [(0.0, 0.0); 3];
     let mut n = 0.0;
     for (wav, tg, map, text) in [
-        ("bobby.wav", "bobby_phones.TextGrid", None, "bobby ripped the ledger"),
-        ("mary.wav", "mary.TextGrid", Some("ipa.map"), "mary rolled the barrel"),
-        ("damon_set_test.wav", "damon_set_test.TextGrid", Some("sampa.map"), "damon fried the omelet"),
+        (
+            "bobby.wav",
+            "bobby_phones.TextGrid",
+            None,
+            "bobby ripped the ledger",
+        ),
+        (
+            "mary.wav",
+            "mary.TextGrid",
+            Some("ipa.map"),
+            "mary rolled the barrel",
+        ),
+        (
+            "damon_set_test.wav",
+            "damon_set_test.TextGrid",
+            Some("sampa.map"),
+            "damon fried the omelet",
+        ),
     ] {
         let mut args = vec![
             "eval".to_string(),
@@ -346,7 +392,10 @@ fn bad_cue_requests_are_refused_clearly() {
     for (args, want) in [
         (vec!["-o", "x.mp3"], "unknown cue format"),
         (vec!["-o", "x.dat", "--fps", "12"], "24 to 100"),
-        (vec!["-o", "x.tsv", "--extended-shapes", "GQ"], "not a mouth shape"),
+        (
+            vec!["-o", "x.tsv", "--extended-shapes", "GQ"],
+            "not a mouth shape",
+        ),
         (vec!["-o", "x.tsv", "--text", "  "], "empty"),
     ] {
         let mut a = vec!["cues", wav.to_str().unwrap()];
@@ -378,8 +427,15 @@ fn say_speaks_with_espeak_when_it_is_installed() {
     let model = tmp("say-espeak.mpce");
     if !model.exists() {
         let o = run(&[
-            "train", "builtin:8", "-o", model.to_str().unwrap(), "--max-images", "150",
-            "--pixels", "1500", "--no-adapt-voice",
+            "train",
+            "builtin:8",
+            "-o",
+            model.to_str().unwrap(),
+            "--max-images",
+            "150",
+            "--pixels",
+            "1500",
+            "--no-adapt-voice",
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
@@ -404,7 +460,10 @@ fn say_speaks_with_espeak_when_it_is_installed() {
     let wav = out.with_extension("wav");
     let audio = mouthpiece::media::read_wav(&wav).unwrap();
     let frames = v["frames"].as_f64().unwrap();
-    assert!((frames / 25.0 - audio.duration_s()).abs() <= 0.5 / 25.0 + 1e-9, "{v}");
+    assert!(
+        (frames / 25.0 - audio.duration_s()).abs() <= 0.5 / 25.0 + 1e-9,
+        "{v}"
+    );
     // The face says every word's phones, in order.
     let al = mouthpiece::phonetics::read_labels(&labels, &Default::default()).unwrap();
     let core: Vec<&str> = al

@@ -461,6 +461,12 @@ fn overlapping_words_of_a_words_only_tier_are_refused_and_gaps_are_pauses() {
         .iter()
         .find(|s| s.phone.is_silence())
         .expect("the gap is a pause");
-    assert!((pause.start_s - 0.5).abs() < 1e-9 && (pause.end_s - 0.7).abs() < 1e-9, "{pause:?}");
-    assert!(a.segments.windows(2).all(|w| (w[1].start_s - w[0].end_s).abs() < 1e-9));
+    assert!(
+        (pause.start_s - 0.5).abs() < 1e-9 && (pause.end_s - 0.7).abs() < 1e-9,
+        "{pause:?}"
+    );
+    assert!(a
+        .segments
+        .windows(2)
+        .all(|w| (w[1].start_s - w[0].end_s).abs() < 1e-9));
 }

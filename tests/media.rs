@@ -132,18 +132,30 @@ fn streamed_frames_equal_the_whole_write_and_sound_lands_beside_them() {
         all[k].clone()
     })
     .unwrap();
-    assert_eq!(w.paths, vec![d.join("streamed.y4m"), d.join("streamed.wav")]);
+    assert_eq!(
+        w.paths,
+        vec![d.join("streamed.y4m"), d.join("streamed.wav")]
+    );
     assert_eq!(
         std::fs::read(d.join("whole.y4m")).unwrap(),
         std::fs::read(d.join("streamed.y4m")).unwrap()
     );
-    let w = media::write_rendered(&d.join("folder"), 70, 25.0, Some(&a), |k| all[k].clone())
-        .unwrap();
+    let w =
+        media::write_rendered(&d.join("folder"), 70, 25.0, Some(&a), |k| all[k].clone()).unwrap();
     assert_eq!(w.paths, vec![d.join("folder"), d.join("folder/audio.wav")]);
-    assert_eq!(media::read_video(&d.join("folder"), 25.0).unwrap().frames, all);
+    assert_eq!(
+        media::read_video(&d.join("folder"), 25.0).unwrap().frames,
+        all
+    );
     assert_eq!(
         names(&d),
-        ["folder", "streamed.wav", "streamed.y4m", "whole.wav", "whole.y4m"]
+        [
+            "folder",
+            "streamed.wav",
+            "streamed.y4m",
+            "whole.wav",
+            "whole.y4m"
+        ]
     );
     std::fs::remove_dir_all(&d).unwrap();
 }

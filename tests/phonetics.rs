@@ -652,11 +652,12 @@ fn json_word_spans_survive_merged_silences() {
 
 #[test]
 fn a_words_only_textgrid_is_said_by_the_lexicon_in_its_times() {
-    let a = read_labels(&data("real-speech/bobby_words.TextGrid"), &LabelOptions::default()).unwrap();
-    assert_eq!(
-        names(&a),
-        "sil b aa b iy r ih p t dh ah l eh jh er sil"
-    );
+    let a = read_labels(
+        &data("real-speech/bobby_words.TextGrid"),
+        &LabelOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(names(&a), "sil b aa b iy r ih p t dh ah l eh jh er sil");
     a.validate(1e-9).unwrap();
     let words: Vec<&str> = a.words.iter().map(|w| w.text.as_str()).collect();
     assert_eq!(words, ["bobby", "ripped", "the", "ledger"]);
@@ -670,6 +671,11 @@ fn a_words_only_textgrid_is_said_by_the_lexicon_in_its_times() {
         .replace("\"LEDGER\"", "\"@@@\"");
     let p = tmp("bad_words.TextGrid");
     std::fs::write(&p, bad).unwrap();
-    let e = read_labels(&p, &LabelOptions::default()).unwrap_err().to_string();
-    assert!(e.contains("bad_words.TextGrid:") && e.contains("\"@@@\""), "{e}");
+    let e = read_labels(&p, &LabelOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad_words.TextGrid:") && e.contains("\"@@@\""),
+        "{e}"
+    );
 }

@@ -410,6 +410,9 @@ fn a_one_millisecond_alignment_makes_no_empty_video() {
     ]);
     let err = stderr(&o);
     assert!(!o.status.success(), "a 1 ms alignment animated: {err}");
-    assert!(err.contains("tiny.lab") && err.contains("no frame"), "{err}");
+    assert!(
+        err.contains("tiny.lab") && err.contains("no frame"),
+        "{err}"
+    );
     assert!(!out.exists());
 }

@@ -114,12 +114,24 @@ fn phones_reads_text_from_stdin_and_files_and_explains_where_each_pronunciation_
             .map(|s| s["phone"].as_str().unwrap().to_string())
             .collect()
     };
-    let direct = json(&mouthpiece(&["phones", "Dr. Smith paid $5.50", "--json"], None));
-    let piped = json(&mouthpiece(&["phones", "-", "--json"], Some("Dr. Smith paid $5.50\n")));
+    let direct = json(&mouthpiece(
+        &["phones", "Dr. Smith paid $5.50", "--json"],
+        None,
+    ));
+    let piped = json(&mouthpiece(
+        &["phones", "-", "--json"],
+        Some("Dr. Smith paid $5.50\n"),
+    ));
     let file = tmp("say.txt");
     std::fs::write(&file, "\u{feff}Dr. Smith paid $5.50\n").unwrap();
     let from_file = json(&mouthpiece(
-        &["phones", "--text-file", file.to_str().unwrap(), "--format", "json"],
+        &[
+            "phones",
+            "--text-file",
+            file.to_str().unwrap(),
+            "--format",
+            "json",
+        ],
         None,
     ));
     assert_eq!(said(&direct), said(&piped));
@@ -132,20 +144,38 @@ fn phones_reads_text_from_stdin_and_files_and_explains_where_each_pronunciation_
     let lex = tmp("user.dict");
     std::fs::write(&lex, "$5 F AY1 V B AH1 K S\n").unwrap();
     let v = json(&mouthpiece(
-        &["phones", "--explain", "--json", "--lexicon", lex.to_str().unwrap(), "Dr. Who owes me $5, naïvely"],
+        &[
+            "phones",
+            "--explain",
+            "--json",
+            "--lexicon",
+            lex.to_str().unwrap(),
+            "Dr. Who owes me $5, naïvely",
+        ],
         None,
     ));
     let tokens = v["tokens"].as_array().unwrap();
-    let find = |t: &str| tokens.iter().find(|x| x["token"] == t).unwrap_or_else(|| panic!("{t}: {v}"));
+    let find = |t: &str| {
+        tokens
+            .iter()
+            .find(|x| x["token"] == t)
+            .unwrap_or_else(|| panic!("{t}: {v}"))
+    };
     assert_eq!(find("Dr.")["read_as"], serde_json::json!(["doctor"]));
     assert_eq!(find("Dr.")["words"][0]["from"], "dictionary");
     assert_eq!(find("$5,")["how"], serde_json::json!(["user lexicon"]));
     assert_eq!(find("$5,")["words"][0]["from"], "user lexicon");
     assert_eq!(find("$5,")["break_after"], true);
-    assert_eq!(find("naïvely")["how"], serde_json::json!(["accents folded"]));
+    assert_eq!(
+        find("naïvely")["how"],
+        serde_json::json!(["accents folded"])
+    );
     let table = mouthpiece(&["phones", "--explain", "U.S. zingwheel"], None);
     let table = String::from_utf8_lossy(&table.stdout).to_string();
-    assert!(table.contains("letters") && table.contains("rule"), "{table}");
+    assert!(
+        table.contains("letters") && table.contains("rule"),
+        "{table}"
+    );
     assert!(table.contains("letter-to-sound"), "{table}");
 
     // Empty input and bad bytes are errors that say where.
@@ -154,7 +184,10 @@ fn phones_reads_text_from_stdin_and_files_and_explains_where_each_pronunciation_
     std::fs::write(&file, b"fine\nnot \xff utf8").unwrap();
     let bad = mouthpiece(&["phones", "--text-file", file.to_str().unwrap()], None);
     let e = String::from_utf8_lossy(&bad.stderr).to_string();
-    assert!(!bad.status.success() && e.contains("say.txt: not UTF-8 text (line 2"), "{e}");
+    assert!(
+        !bad.status.success() && e.contains("say.txt: not UTF-8 text (line 2"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -163,10 +196,22 @@ fn map_takes_the_built_in_tables_by_name() {
     let mary = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/real-speech/mary.TextGrid");
     let o = tmp("mary.lab");
     let out = mouthpiece(
-        &["labels", "convert", mary.to_str().unwrap(), "-o", o.to_str().unwrap(), "--map", "ipa"],
+        &[
+            "labels",
+            "convert",
+            mary.to_str().unwrap(),
+            "-o",
+            o.to_str().unwrap(),
+            "--map",
+            "ipa",
+        ],
         None,
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let want = read_labels(
         &mary,
         &LabelOptions {
@@ -175,12 +220,37 @@ fn map_takes_the_built_in_tables_by_name() {
         },
     )
     .unwrap();
-    assert_eq!(read_labels(&o, &LabelOptions::default()).unwrap().phones(), want.phones());
+    assert_eq!(
+        read_labels(&o, &LabelOptions::default()).unwrap().phones(),
+        want.phones()
+    );
     // Without the table the IPA symbols are refused, naming the file.
-    let refused = mouthpiece(&["labels", "convert", mary.to_str().unwrap(), "-o", o.to_str().unwrap(), "--map", "arpabet"], None);
+    let refused = mouthpiece(
+        &[
+            "labels",
+            "convert",
+            mary.to_str().unwrap(),
+            "-o",
+            o.to_str().unwrap(),
+            "--map",
+            "arpabet",
+        ],
+        None,
+    );
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("mary.TextGrid"));
-    let missing = mouthpiece(&["labels", "convert", mary.to_str().unwrap(), "-o", o.to_str().unwrap(), "--map", "ipa.map"], None);
+    let missing = mouthpiece(
+        &[
+            "labels",
+            "convert",
+            mary.to_str().unwrap(),
+            "-o",
+            o.to_str().unwrap(),
+            "--map",
+            "ipa.map",
+        ],
+        None,
+    );
     assert!(String::from_utf8_lossy(&missing.stderr).contains("ipa.map"));
 }
 
@@ -197,7 +267,11 @@ fn non_speech_labels_rest_the_mouth_unless_asked_to_be_silence() {
     .unwrap();
     let rest = read_labels(&lab, &LabelOptions::default()).unwrap();
     let names = |a: &mouthpiece::phonetics::Alignment| {
-        a.phones().iter().map(|p| p.name()).collect::<Vec<_>>().join(" ")
+        a.phones()
+            .iter()
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+            .join(" ")
     };
     assert_eq!(names(&rest), "sil aa sp b sp iy sp m sp aa sil");
     assert_eq!(rest.phones()[2], Phone::Sp);
@@ -207,11 +281,27 @@ fn non_speech_labels_rest_the_mouth_unless_asked_to_be_silence() {
     ] {
         let o = tmp(&format!("noise-{flag}.csv"));
         let out = mouthpiece(
-            &["labels", "convert", lab.to_str().unwrap(), "-o", o.to_str().unwrap(), "--non-speech", flag],
+            &[
+                "labels",
+                "convert",
+                lab.to_str().unwrap(),
+                "-o",
+                o.to_str().unwrap(),
+                "--non-speech",
+                flag,
+            ],
             None,
         );
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        assert_eq!(names(&read_labels(&o, &LabelOptions::default()).unwrap()), want, "{flag}");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            names(&read_labels(&o, &LabelOptions::default()).unwrap()),
+            want,
+            "{flag}"
+        );
     }
 }
 
@@ -220,8 +310,15 @@ fn fps_resamples_the_trajectory_for_every_command_that_writes_video() {
     let model = tmp("fps.mpce");
     let o = mouthpiece(
         &[
-            "train", "builtin:8", "-o", model.to_str().unwrap(), "--max-images", "150", "--pixels",
-            "1500", "--no-adapt-voice",
+            "train",
+            "builtin:8",
+            "-o",
+            model.to_str().unwrap(),
+            "--max-images",
+            "150",
+            "--pixels",
+            "1500",
+            "--no-adapt-voice",
         ],
         None,
     );
@@ -231,7 +328,14 @@ fn fps_resamples_the_trajectory_for_every_command_that_writes_video() {
         let video = tmp(&format!("{stem}.y4m"));
         let params = tmp(&format!("{stem}.csv"));
         let mut args = vec![
-            "say", m, "-", "-o", video.to_str().unwrap(), "--no-audio", "--json", "--params",
+            "say",
+            m,
+            "-",
+            "-o",
+            video.to_str().unwrap(),
+            "--no-audio",
+            "--json",
+            "--params",
             params.to_str().unwrap(),
         ];
         if let Some(f) = fps {
@@ -244,7 +348,10 @@ fn fps_resamples_the_trajectory_for_every_command_that_writes_video() {
     let (v30, video30, p30) = say(Some("30"), "say30");
     assert_eq!(v25["fps"], 25.0);
     assert_eq!(v30["fps"], 30.0);
-    let (n25, n30) = (v25["frames"].as_u64().unwrap(), v30["frames"].as_u64().unwrap());
+    let (n25, n30) = (
+        v25["frames"].as_u64().unwrap(),
+        v30["frames"].as_u64().unwrap(),
+    );
     assert_eq!(n30, (n25 as f64 * 30.0 / 25.0).round() as u64);
     let written = mouthpiece::media::read_video(&video30, 30.0).unwrap();
     assert_eq!(written.frames.len() as u64, n30);
@@ -257,13 +364,44 @@ fn fps_resamples_the_trajectory_for_every_command_that_writes_video() {
     for k in 0..t25[0].c.len() {
         assert!(close(t30[6].c[k], t25[5].c[k]), "mode {k}");
         let w = 25.0 / 30.0;
-        assert!(close(t30[1].c[k], t25[0].c[k] + (t25[1].c[k] - t25[0].c[k]) * w), "mode {k}");
+        assert!(
+            close(t30[1].c[k], t25[0].c[k] + (t25[1].c[k] - t25[0].c[k]) * w),
+            "mode {k}"
+        );
     }
     // render takes --fps too, and a bad rate is refused.
     let r = tmp("render50.y4m");
-    let o = mouthpiece(&["render", m, p25.to_str().unwrap(), "-o", r.to_str().unwrap(), "--fps", "50"], None);
+    let o = mouthpiece(
+        &[
+            "render",
+            m,
+            p25.to_str().unwrap(),
+            "-o",
+            r.to_str().unwrap(),
+            "--fps",
+            "50",
+        ],
+        None,
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(mouthpiece::media::read_video(&r, 50.0).unwrap().frames.len(), 2 * t25.len());
-    let bad = mouthpiece(&["render", m, p25.to_str().unwrap(), "-o", r.to_str().unwrap(), "--fps", "0"], None);
+    assert_eq!(
+        mouthpiece::media::read_video(&r, 50.0)
+            .unwrap()
+            .frames
+            .len(),
+        2 * t25.len()
+    );
+    let bad = mouthpiece(
+        &[
+            "render",
+            m,
+            p25.to_str().unwrap(),
+            "-o",
+            r.to_str().unwrap(),
+            "--fps",
+            "0",
+        ],
+        None,
+    );
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--fps 0"));
 }

@@ -201,7 +201,11 @@ pub fn run(a: AlignArgs) -> Result<()> {
         }
     }
     let mut options = AlignOptions::default();
-    anyhow::ensure!(a.beam > 0.0, "--beam {} (expected a positive number of nats)", a.beam);
+    anyhow::ensure!(
+        a.beam > 0.0,
+        "--beam {} (expected a positive number of nats)",
+        a.beam
+    );
     options.search.beam = a.beam;
     let r = align_file(&a.audio, &text, &fe, model, options)?;
     report_warnings(&r, &a.audio);

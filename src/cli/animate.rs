@@ -81,7 +81,11 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                     );
                 }
             }
-            (r.alignment, format!("the alignment of {}", ap.display()), Some(r.confidence))
+            (
+                r.alignment,
+                format!("the alignment of {}", ap.display()),
+                Some(r.confidence),
+            )
         }
         (None, None) => bail!("give --align FILE, or --audio with --text/--transcript"),
     };

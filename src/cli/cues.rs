@@ -5,7 +5,9 @@
 use anyhow::Result;
 use clap::Args;
 use mouthpiece::animate::cues::formats::CueFileOptions;
-use mouthpiece::animate::cues::{cues_from_frames, frame_shapes, write_cues, CueFormat, CueTrack, ShapeSet};
+use mouthpiece::animate::cues::{
+    cues_from_frames, frame_shapes, write_cues, CueFormat, CueTrack, ShapeSet,
+};
 use mouthpiece::phonetics::phone_lm::PhoneBigram;
 use mouthpiece::phonetics::{read_labels, Alignment, LabelFormat};
 use mouthpiece::speech::recognise::{recognise_phones, RecogniseOptions};
@@ -96,7 +98,11 @@ pub fn phones_of(
             let aligner = mouthpiece::speech::Aligner::new(model, Default::default());
             let r = aligner.align_text(&audio, t, fe, &name)?;
             super::align::report_warnings(&r, input);
-            Ok((r.alignment, audio.duration_s(), PhoneSource::ForcedAlignment))
+            Ok((
+                r.alignment,
+                audio.duration_s(),
+                PhoneSource::ForcedAlignment,
+            ))
         }
         None => {
             progress.step("recognising phones", 0.3);
@@ -138,7 +144,9 @@ pub fn run(a: CuesArgs) -> Result<()> {
     let fe = match (&a.lexicon, &text) {
         (Some(p), _) => mouthpiece::phonetics::Frontend::with_user_lexicon(p)?,
         (None, Some(_)) => mouthpiece::phonetics::Frontend::builtin(),
-        (None, None) => mouthpiece::phonetics::Frontend::new(mouthpiece::phonetics::Lexicon::default()),
+        (None, None) => {
+            mouthpiece::phonetics::Frontend::new(mouthpiece::phonetics::Lexicon::default())
+        }
     };
     let model = match &a.model {
         Some(m) => super::train::acoustic_model_of(m)?,

@@ -85,7 +85,10 @@ pub fn run(a: EvalAlignArgs) -> Result<()> {
             let s = summarise(&errors);
             if let Some(fig) = &a.figure {
                 let au = mouthpiece::speech::audio::read_speech(audio)?;
-                let name = audio.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                let name = audio
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
                 mouthpiece::eval::alignment::draw_alignment_figure(
                     &au,
                     &[("hand", &hand), ("ours", &r.alignment)],
@@ -115,7 +118,11 @@ pub fn run(a: EvalAlignArgs) -> Result<()> {
                         e.left.name(),
                         e.right.name(),
                         e.error_s * 1e3,
-                        if e.matched { "" } else { "  (phones not matched)" }
+                        if e.matched {
+                            ""
+                        } else {
+                            "  (phones not matched)"
+                        }
                     );
                 }
                 print_stats("alignment", &s);
@@ -138,7 +145,10 @@ fn error_json(e: &BoundaryError) -> serde_json::Value {
     })
 }
 
-fn evaluate(model: &AcousticModel, test: &[(Recording, Option<Alignment>)]) -> Result<(BoundaryStats, f64)> {
+fn evaluate(
+    model: &AcousticModel,
+    test: &[(Recording, Option<Alignment>)],
+) -> Result<(BoundaryStats, f64)> {
     use rayon::prelude::*;
     let aligner = Aligner::new(model.clone(), AlignOptions::default());
     let per: Vec<Result<(Vec<BoundaryError>, f64)>> = test
@@ -180,10 +190,11 @@ fn run_corpus(
     let mut after = None;
     let mut adapt_json = serde_json::Value::Null;
     if a.adapt {
-        let train: Vec<Recording> = super::align::corpus_recordings(corpus.as_ref(), Split::Train, fe, None)?
-            .into_iter()
-            .map(|r| r.0)
-            .collect();
+        let train: Vec<Recording> =
+            super::align::corpus_recordings(corpus.as_ref(), Split::Train, fe, None)?
+                .into_iter()
+                .map(|r| r.0)
+                .collect();
         anyhow::ensure!(
             !train.is_empty(),
             "{spec}: no train sentence has audio and text to adapt on"

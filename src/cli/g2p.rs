@@ -54,11 +54,18 @@ fn lexicon(path: &Option<PathBuf>) -> anyhow::Result<Lexicon> {
 
 pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
     match cmd {
-        G2pCommand::Bigram { output, lexicon: lp } => {
+        G2pCommand::Bigram {
+            output,
+            lexicon: lp,
+        } => {
             let lm = mouthpiece::phonetics::phone_lm::PhoneBigram::from_lexicon(&lexicon(&lp)?);
             mouthpiece::output::write_bytes_atomic(&output, lm.to_tsv().as_bytes())
                 .with_context(|| format!("writing {}", output.display()))?;
-            eprintln!("phone bigram over {} symbols -> {}", lm.phones.len(), output.display());
+            eprintln!(
+                "phone bigram over {} symbols -> {}",
+                lm.phones.len(),
+                output.display()
+            );
             Ok(())
         }
         G2pCommand::Train {

@@ -257,7 +257,10 @@ impl VideoFlags {
                     f.is_finite() && (1.0..=240.0).contains(&f),
                     "--fps {f} (expected a frame rate from 1 to 240)"
                 );
-                Ok((mouthpiece::model::params::resample(&frames, model_fps, f), f))
+                Ok((
+                    mouthpiece::model::params::resample(&frames, model_fps, f),
+                    f,
+                ))
             }
         }
     }

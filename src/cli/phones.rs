@@ -2,7 +2,9 @@
 //! how each token was read and where each pronunciation came from.
 
 use clap::{Args, ValueEnum};
-use mouthpiece::phonetics::{htk, labels, textgrid, DurationModel, Explained, Frontend, PronSource};
+use mouthpiece::phonetics::{
+    htk, labels, textgrid, DurationModel, Explained, Frontend, PronSource,
+};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -75,7 +77,10 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
         None => super::text_input::required_text(a.text.as_deref(), a.text_file.as_deref())?,
     };
     if a.explain {
-        anyhow::ensure!(label_file.is_none(), "--explain reads text, not a label file");
+        anyhow::ensure!(
+            label_file.is_none(),
+            "--explain reads text, not a label file"
+        );
         return explain(&fe, &text, format.is_some());
     }
     let (utt, al) = if let Some(as_file) = label_file {
@@ -93,7 +98,13 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
                 source: PronSource::Dictionary,
             })
             .collect();
-        (mouthpiece::phonetics::Utterance { words, phones: Vec::new() }, al)
+        (
+            mouthpiece::phonetics::Utterance {
+                words,
+                phones: Vec::new(),
+            },
+            al,
+        )
     } else {
         let utt = fe.phones(&text)?;
         let al = DurationModel::builtin_default().alignment(&utt, a.rate, a.fps);
@@ -176,13 +187,22 @@ fn explain(fe: &Frontend, text: &str, json: bool) -> anyhow::Result<()> {
         o.push_str(&format!(
             "{:<18} -> {}   [{}]{}\n",
             e.token.written,
-            if read.is_empty() { "(nothing to say)".to_string() } else { read.join(" ") },
+            if read.is_empty() {
+                "(nothing to say)".to_string()
+            } else {
+                read.join(" ")
+            },
             how.join(", "),
             if e.token.break_after { "  | pause" } else { "" }
         ));
         for w in &e.words {
             let ph: Vec<&str> = w.phones.iter().map(|p| p.name()).collect();
-            o.push_str(&format!("    {:<16} {:<28} {}\n", w.text, ph.join(" "), w.source.name()));
+            o.push_str(&format!(
+                "    {:<16} {:<28} {}\n",
+                w.text,
+                ph.join(" "),
+                w.source.name()
+            ));
         }
     }
     print(&o)

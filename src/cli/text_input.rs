@@ -74,7 +74,9 @@ mod tests {
 
     #[test]
     fn a_file_that_is_not_utf8_is_named_with_its_line_and_byte() {
-        let e = decode(b"ok\nbad \xff here".to_vec(), "t.txt").unwrap_err().to_string();
+        let e = decode(b"ok\nbad \xff here".to_vec(), "t.txt")
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "t.txt: not UTF-8 text (line 2, byte 7)");
         assert_eq!(decode("\u{feff}hi".as_bytes().to_vec(), "b").unwrap(), "hi");
     }

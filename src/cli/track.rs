@@ -93,12 +93,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
         let fe = a.transcript.frontend()?;
         let am = super::train::acoustic_model_of(&a.model)?;
         let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
-        let name = a
-            .audio
-            .as_ref()
-            .unwrap_or(&a.video)
-            .display()
-            .to_string();
+        let name = a.audio.as_ref().unwrap_or(&a.video).display().to_string();
         let r = aligner.align_text(au, t, &fe, &name)?;
         super::align::report_warnings(&r, std::path::Path::new(&name));
         confidence = Some(r.confidence);

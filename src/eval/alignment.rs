@@ -200,9 +200,20 @@ mod tests {
     #[test]
     fn matched_boundaries_are_compared_and_extra_phones_skipped() {
         use Phone::*;
-        let hand = al(&[(Sil, 0.0, 0.1), (B, 0.1, 0.2), (Ae, 0.2, 0.4), (Sil, 0.4, 0.5)]);
+        let hand = al(&[
+            (Sil, 0.0, 0.1),
+            (B, 0.1, 0.2),
+            (Ae, 0.2, 0.4),
+            (Sil, 0.4, 0.5),
+        ]);
         // Ours: a different vowel, an inserted schwa, and a boundary 10 ms late.
-        let ours = al(&[(Sil, 0.0, 0.11), (B, 0.11, 0.2), (Eh, 0.2, 0.35), (Ah, 0.35, 0.4), (Sp, 0.4, 0.5)]);
+        let ours = al(&[
+            (Sil, 0.0, 0.11),
+            (B, 0.11, 0.2),
+            (Eh, 0.2, 0.35),
+            (Ah, 0.35, 0.4),
+            (Sp, 0.4, 0.5),
+        ]);
         let e = boundary_errors(&hand, &ours);
         assert_eq!(e.len(), 3, "{e:?}");
         assert!((e[0].error_s - 0.01).abs() < 1e-9);
@@ -217,7 +228,12 @@ mod tests {
     #[test]
     fn slivers_and_split_silences_do_not_count() {
         use Phone::*;
-        let hand = al(&[(Sil, 0.0, 0.1), (Sp, 0.1, 0.2), (T, 0.2, 0.3), (Sil, 0.3, 0.30002)]);
+        let hand = al(&[
+            (Sil, 0.0, 0.1),
+            (Sp, 0.1, 0.2),
+            (T, 0.2, 0.3),
+            (Sil, 0.3, 0.30002),
+        ]);
         let ours = al(&[(Sil, 0.0, 0.21), (T, 0.21, 0.3)]);
         let e = boundary_errors(&hand, &ours);
         assert_eq!(e.len(), 1);
@@ -242,7 +258,11 @@ pub fn draw_alignment_figure(
     };
     let (w, h) = (1400u32, 300 + 70 * tiers.len() as u32 + 60);
     let mut buf = vec![255u8; (w * h * 3) as usize];
-    let colours = [RGBColor(200, 30, 30), RGBColor(20, 70, 200), RGBColor(20, 140, 60)];
+    let colours = [
+        RGBColor(200, 30, 30),
+        RGBColor(20, 70, 200),
+        RGBColor(20, 140, 60),
+    ];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
@@ -292,7 +312,12 @@ pub fn draw_alignment_figure(
                 inp[k] = audio.samples[start + k] as f64 * hw;
             }
             let _ = fft.process(&mut inp, &mut out);
-            frames.push(out[..max_bin].iter().map(|c| (c.norm_sqr() + 1e-12).log10()).collect());
+            frames.push(
+                out[..max_bin]
+                    .iter()
+                    .map(|c| (c.norm_sqr() + 1e-12).log10())
+                    .collect(),
+            );
             start += hop;
         }
         let top = frames
@@ -303,7 +328,10 @@ pub fn draw_alignment_figure(
         for (fi, f) in frames.iter().enumerate() {
             let t0 = (fi * hop) as f64 / rate;
             let t1 = ((fi + 1) * hop) as f64 / rate;
-            let (px0, px1) = (xs(t0 + win as f64 / rate / 2.0 - hop as f64 / rate / 2.0), xs(t1 + win as f64 / rate / 2.0 - hop as f64 / rate / 2.0));
+            let (px0, px1) = (
+                xs(t0 + win as f64 / rate / 2.0 - hop as f64 / rate / 2.0),
+                xs(t1 + win as f64 / rate / 2.0 - hop as f64 / rate / 2.0),
+            );
             for (bi, &v) in f.iter().enumerate() {
                 // 70 dB of range, dark is loud.
                 let g = (1.0 - ((v - top) * 10.0 + 70.0).clamp(0.0, 70.0) / 70.0) * 255.0;
@@ -327,12 +355,19 @@ pub fn draw_alignment_figure(
             let colour = colours[ti % colours.len()];
             let ty0 = 300 + 70 * ti as i32;
             let ty1 = ty0 + 50;
-            root.draw(&Text::new(name.to_string(), (4, ty0 + 16), small.clone().color(&colour)))
-                .map_err(|e| err(&e))?;
+            root.draw(&Text::new(
+                name.to_string(),
+                (4, ty0 + 16),
+                small.clone().color(&colour),
+            ))
+            .map_err(|e| err(&e))?;
             for s in &al.segments {
                 let (a, b) = (xs(s.start_s), xs(s.end_s));
-                root.draw(&Rectangle::new([(a, ty0), (b, ty1)], colour.stroke_width(1)))
-                    .map_err(|e| err(&e))?;
+                root.draw(&Rectangle::new(
+                    [(a, ty0), (b, ty1)],
+                    colour.stroke_width(1),
+                ))
+                .map_err(|e| err(&e))?;
                 let label = s.phone.name();
                 let tw = 8 * label.len() as i32;
                 if b - a > tw {
@@ -361,8 +396,12 @@ pub fn draw_alignment_figure(
             let x = xs(t);
             root.draw(&PathElement::new(vec![(x, ay), (x, ay + 5)], BLACK))
                 .map_err(|e| err(&e))?;
-            root.draw(&Text::new(format!("{t:.1}"), (x - 10, ay + 8), small.clone()))
-                .map_err(|e| err(&e))?;
+            root.draw(&Text::new(
+                format!("{t:.1}"),
+                (x - 10, ay + 8),
+                small.clone(),
+            ))
+            .map_err(|e| err(&e))?;
             t += step;
         }
         root.draw(&Text::new("s", (x1 - 10, ay + 8), small.clone()))

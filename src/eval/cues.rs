@@ -89,16 +89,24 @@ pub fn rhubarb_reference(al: &Alignment, duration_cs: u32, shapes: &ShapeSet) ->
         }
         // The element before: the silence gap since the previous phone, else that phone.
         let gap = (start - prev_end_cs).max(0);
-        let prev_dur = if gap > 0 || first { gap } else { prev_phone_dur(al, s) };
+        let prev_dur = if gap > 0 || first {
+            gap
+        } else {
+            prev_phone_dur(al, s)
+        };
         first = false;
         prev_end_cs = end;
         let v = is_vowel(s.phone);
-        let one = |x: &[MouthShape]| Element { set: set(x), vowel: v };
-        let diph = |write: &mut dyn FnMut(i64, i64, Element), a: &[MouthShape], b: &[MouthShape]| {
-            let f = (d as f64 * 0.6) as i64;
-            write(start, start + f, one(a));
-            write(start + f, end, one(b));
+        let one = |x: &[MouthShape]| Element {
+            set: set(x),
+            vowel: v,
         };
+        let diph =
+            |write: &mut dyn FnMut(i64, i64, Element), a: &[MouthShape], b: &[MouthShape]| {
+                let f = (d as f64 * 0.6) as i64;
+                write(start, start + f, one(a));
+                write(start + f, end, one(b));
+            };
         let mut w = |a: i64, b: i64, e: Element| write(&mut elements, a, b, e);
         use MouthShape as M;
         use Phone::*;
@@ -127,13 +135,38 @@ pub fn rhubarb_reference(al: &Alignment, duration_cs: u32, shapes: &ShapeSet) ->
                     T | D => set(&[M::B, M::F]),
                     _ => set(&[M::B, M::C, M::E, M::F, M::H]),
                 };
-                w(start - occ, start, Element { set: lead, vowel: false });
-                let rest = if matches!(s.phone, P | B) { any } else { any_open };
-                w(start, end, Element { set: rest, vowel: false });
+                w(
+                    start - occ,
+                    start,
+                    Element {
+                        set: lead,
+                        vowel: false,
+                    },
+                );
+                let rest = if matches!(s.phone, P | B) {
+                    any
+                } else {
+                    any_open
+                };
+                w(
+                    start,
+                    end,
+                    Element {
+                        set: rest,
+                        vowel: false,
+                    },
+                );
             }
             Ch | Jh | Th | Dh | S | Z | Sh | Zh => w(start, end, one(&[M::B, M::F])),
             F | V => w(start, end, one(&[M::G])),
-            Hh => w(start, end, Element { set: any, vowel: false }),
+            Hh => w(
+                start,
+                end,
+                Element {
+                    set: any,
+                    vowel: false,
+                },
+            ),
             M => w(start, end, one(&[M::A])),
             N => w(start, end, one(&[M::B, M::C, M::F, M::H])),
             Ng => w(start, end, one(&[M::B, M::C, M::E, M::F])),
@@ -254,7 +287,11 @@ mod tests {
     #[test]
     fn hh_ay_gives_rhubarbs_rough_shapes() {
         // Rhubarb 1.14 (rough pass) on HH 5–12, AY 12–40: HH takes the AY's D by anticipation.
-        let r = rhubarb_reference(&al(&[(Phone::Hh, 5, 12), (Phone::Ay, 12, 40)]), 60, &ShapeSet::default());
+        let r = rhubarb_reference(
+            &al(&[(Phone::Hh, 5, 12), (Phone::Ay, 12, 40)]),
+            60,
+            &ShapeSet::default(),
+        );
         assert_eq!(runs(&r), vec![(0, X), (5, D), (28, B), (40, X)]);
     }
 

@@ -38,7 +38,9 @@ pub fn espeak_say(text: &str, voice: &str, rate: f64) -> Result<Audio, MediaErro
         });
     }
     if voice.is_empty() || voice.starts_with('-') || voice.contains(char::is_whitespace) {
-        return Err(fail(format!("{voice:?} is not a voice name (try en-us, en-gb, en-gb-scotland)")));
+        return Err(fail(format!(
+            "{voice:?} is not a voice name (try en-us, en-gb, en-gb-scotland)"
+        )));
     }
     let wpm = (ESPEAK_WORDS_PER_MINUTE * rate).round().clamp(80.0, 500.0) as u32;
     let out = Command::new("espeak-ng")
@@ -67,7 +69,9 @@ pub fn espeak_say(text: &str, voice: &str, rate: f64) -> Result<Audio, MediaErro
         .map(|i| i + 8)
         .ok_or_else(|| fail("its output has no data chunk".into()))?;
     if bits != 16 || !(4000..=96000).contains(&rate_hz) {
-        return Err(fail(format!("unexpected output format: {bits}-bit at {rate_hz} Hz")));
+        return Err(fail(format!(
+            "unexpected output format: {bits}-bit at {rate_hz} Hz"
+        )));
     }
     let frames: Vec<f32> = b[data.min(b.len())..]
         .chunks_exact(2 * channels)

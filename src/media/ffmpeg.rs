@@ -5,8 +5,8 @@ use super::{parse_y4m, Audio, MediaError, Video};
 use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::thread::JoinHandle;
 use std::sync::OnceLock;
+use std::thread::JoinHandle;
 
 /// How to get ffmpeg, for error messages.
 pub const FFMPEG_HINT: &str = "This needs the ffmpeg program: install it (Debian/Ubuntu: `apt-get install ffmpeg`, macOS: `brew install ffmpeg`), or write a .y4m or a PNG folder instead.";
@@ -168,12 +168,32 @@ impl Encoder {
         }
         let (video, sound): (&[&str], &[&str]) = if webm {
             (
-                &["-c:v", "libvpx-vp9", "-b:v", "0", "-crf", "30", "-pix_fmt", "yuv420p"],
+                &[
+                    "-c:v",
+                    "libvpx-vp9",
+                    "-b:v",
+                    "0",
+                    "-crf",
+                    "30",
+                    "-pix_fmt",
+                    "yuv420p",
+                ],
                 &["-c:a", "libopus"],
             )
         } else {
             (
-                &["-c:v", "libx264", "-preset", "veryfast", "-crf", "18", "-pix_fmt", "yuv420p", "-movflags", "+faststart"],
+                &[
+                    "-c:v",
+                    "libx264",
+                    "-preset",
+                    "veryfast",
+                    "-crf",
+                    "18",
+                    "-pix_fmt",
+                    "yuv420p",
+                    "-movflags",
+                    "+faststart",
+                ],
                 &["-c:a", "aac", "-b:a", "128k"],
             )
         };
@@ -200,7 +220,10 @@ impl Encoder {
                 });
             }
         };
-        let stdin = child.stdin.take().map(|s| BufWriter::with_capacity(1 << 20, s));
+        let stdin = child
+            .stdin
+            .take()
+            .map(|s| BufWriter::with_capacity(1 << 20, s));
         // Drained beside the pipe, so a talkative ffmpeg never blocks on a full stderr.
         let stderr = child.stderr.take().map(|mut e| {
             std::thread::spawn(move || {

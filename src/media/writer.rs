@@ -207,10 +207,15 @@ impl<'a> VideoWriter<'a> {
                 std::fs::rename(&*tmp, &self.target)
                     .map_err(|e| MediaError::io(&self.target, e))?;
             }
-            Sink::Ffmpeg(enc) => enc.take().expect("a frame was written").finish(&self.path)?,
+            Sink::Ffmpeg(enc) => enc
+                .take()
+                .expect("a frame was written")
+                .finish(&self.path)?,
         }
         Ok(Written {
-            paths: std::iter::once(self.target.clone()).chain(wav_path).collect(),
+            paths: std::iter::once(self.target.clone())
+                .chain(wav_path)
+                .collect(),
             fallback_reason: self.fallback_reason.take(),
         })
     }

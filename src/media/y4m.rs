@@ -287,7 +287,10 @@ mod tests {
 
     #[test]
     fn a_header_token_starting_with_a_multibyte_character_is_an_error() {
-        let e = parse_y4m("YUV4MPEG2 W8 H6 \u{716}x F25:1\nFRAME\n".as_bytes(), "m.y4m");
+        let e = parse_y4m(
+            "YUV4MPEG2 W8 H6 \u{716}x F25:1\nFRAME\n".as_bytes(),
+            "m.y4m",
+        );
         assert!(e.is_err());
     }
 

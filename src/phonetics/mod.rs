@@ -7,8 +7,8 @@ pub mod frontend;
 pub mod g2p;
 pub mod labels;
 pub mod lexicon;
-pub mod phone_lm;
 mod phone;
+pub mod phone_lm;
 pub mod viseme;
 
 pub use alignment::{Alignment, AlignmentError, Segment, WordSpan};

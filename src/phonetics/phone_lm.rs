@@ -182,7 +182,10 @@ impl PhoneBigram {
             }
         }
         if log_prob.len() != n {
-            return Err(err(text.lines().count(), format!("{} rows, expected {n}", log_prob.len())));
+            return Err(err(
+                text.lines().count(),
+                format!("{} rows, expected {n}", log_prob.len()),
+            ));
         }
         Ok(PhoneBigram { phones, log_prob })
     }
@@ -197,18 +200,23 @@ mod tests {
         let fresh = PhoneBigram::from_lexicon(&Lexicon::builtin());
         let shipped = PhoneBigram::builtin();
         assert_eq!(fresh.phones, shipped.phones);
-        for (a, b) in fresh.log_prob.iter().flatten().zip(shipped.log_prob.iter().flatten()) {
-            assert!(a == b || (a - b).abs() < 1e-4, "{a} {b}: run `mouthpiece g2p bigram`");
+        for (a, b) in fresh
+            .log_prob
+            .iter()
+            .flatten()
+            .zip(shipped.log_prob.iter().flatten())
+        {
+            assert!(
+                a == b || (a - b).abs() < 1e-4,
+                "{a} {b}: run `mouthpiece g2p bigram`"
+            );
         }
     }
 
     #[test]
     fn rows_are_distributions_and_the_table_round_trips() {
-        let lex = Lexicon::parse(
-            "cat K AE1 T\ncab K AE1 B\nat AE1 T\nbat B AE1 T\n",
-            "test",
-        )
-        .unwrap();
+        let lex =
+            Lexicon::parse("cat K AE1 T\ncab K AE1 B\nat AE1 T\nbat B AE1 T\n", "test").unwrap();
         let lm = PhoneBigram::from_lexicon(&lex);
         for row in &lm.log_prob[..lm.phones.len() - 1] {
             let s: f64 = row.iter().map(|v| v.exp()).sum();
@@ -216,7 +224,12 @@ mod tests {
         }
         assert!(lm.log_prob(Phone::K, Phone::Ae) > lm.log_prob(Phone::K, Phone::Uw));
         let back = PhoneBigram::parse(&lm.to_tsv(), "t").unwrap();
-        for (a, b) in lm.log_prob.iter().flatten().zip(back.log_prob.iter().flatten()) {
+        for (a, b) in lm
+            .log_prob
+            .iter()
+            .flatten()
+            .zip(back.log_prob.iter().flatten())
+        {
             assert!(a == b || (a - b).abs() < 1e-4, "{a} {b}");
         }
     }

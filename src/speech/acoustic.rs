@@ -257,7 +257,12 @@ impl AcousticModel {
 
     /// The posterior of each kept Gaussian of `senone`'s stream `stream` for the frame
     /// (density index, probability), from the frame's codebook scores.
-    pub fn gaussian_posteriors(&self, senone: usize, stream: usize, fs: &FrameScores) -> Vec<(usize, f64)> {
+    pub fn gaussian_posteriors(
+        &self,
+        senone: usize,
+        stream: usize,
+        fs: &FrameScores,
+    ) -> Vec<(usize, f64)> {
         let cb = self.files.mdef.sen_to_ci[senone] as usize;
         let ns = fs.n_stream;
         let k = fs.top_n;
@@ -285,10 +290,7 @@ impl AcousticModel {
         } else {
             p.name().to_ascii_uppercase()
         };
-        self.files
-            .mdef
-            .ci_id(&name)
-            .unwrap_or(self.files.mdef.sil)
+        self.files.mdef.ci_id(&name).unwrap_or(self.files.mdef.sil)
     }
 
     /// The model phone for `base` between `left` and `right` (base ids) at `pos`.
@@ -299,10 +301,18 @@ impl AcousticModel {
 
 /// ln N(x; μ, σ²) of every density of a block (into the scratch `out`), and the best `k`
 /// of them (see [`top_k`]).
-fn gaussian_scores(x: &[f32], b: &Block, nd: usize, out: &mut [f32], idx: &mut [u16], score: &mut [f32]) {
+fn gaussian_scores(
+    x: &[f32],
+    b: &Block,
+    nd: usize,
+    out: &mut [f32],
+    idx: &mut [u16],
+    score: &mut [f32],
+) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             // SAFETY: the CPU has the features the function was compiled for.
             unsafe { gaussian_scores_avx2(x, b, nd, out, idx, score) };
             return;
@@ -314,7 +324,14 @@ fn gaussian_scores(x: &[f32], b: &Block, nd: usize, out: &mut [f32], idx: &mut [
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn gaussian_scores_avx2(x: &[f32], b: &Block, nd: usize, out: &mut [f32], idx: &mut [u16], score: &mut [f32]) {
+unsafe fn gaussian_scores_avx2(
+    x: &[f32],
+    b: &Block,
+    nd: usize,
+    out: &mut [f32],
+    idx: &mut [u16],
+    score: &mut [f32],
+) {
     gaussian_scores_portable(x, b, nd, out);
     top_k(out, idx, score);
 }
@@ -331,8 +348,12 @@ fn gaussian_scores_portable(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
         for (d, &xd) in x.iter().enumerate() {
             let i = d * nd + g0;
             let (Some(m), Some(p)) = (
-                b.means.get(i..i + W).and_then(|s| <&[f32; W]>::try_from(s).ok()),
-                b.half_precision.get(i..i + W).and_then(|s| <&[f32; W]>::try_from(s).ok()),
+                b.means
+                    .get(i..i + W)
+                    .and_then(|s| <&[f32; W]>::try_from(s).ok()),
+                b.half_precision
+                    .get(i..i + W)
+                    .and_then(|s| <&[f32; W]>::try_from(s).ok()),
             ) else {
                 continue;
             };

@@ -33,7 +33,13 @@ impl AdaptStats {
 
     /// Adds the frames of `feats` with their senones (`senones[t]`, one a frame; frames are
     /// `factor` times as dense as the model's, so each counts `1 / factor`).
-    pub fn accumulate(&mut self, am: &AcousticModel, feats: &Features, senones: &[u16], factor: usize) {
+    pub fn accumulate(
+        &mut self,
+        am: &AcousticModel,
+        feats: &Features,
+        senones: &[u16],
+        factor: usize,
+    ) {
         let shape = &am.files.shape;
         let nd = shape.n_density;
         let ns = shape.stream_len.len();
@@ -188,7 +194,10 @@ pub fn path_senones(
         for k in 0..n {
             let t = p.start + k;
             am.score_frame(feats.frame(t), |c| c == cb, &mut fs);
-            let emit: Vec<f32> = sen.iter().map(|&s| am.senone_score(s as usize, &fs)).collect();
+            let emit: Vec<f32> = sen
+                .iter()
+                .map(|&s| am.senone_score(s as usize, &fs))
+                .collect();
             let mut next = vec![f32::NEG_INFINITY; ns];
             if k == 0 {
                 next[0] = emit[0];
@@ -331,7 +340,10 @@ pub fn adapt_to_talker(
             .par_iter()
             .map(|rec| {
                 let r = aligner.align_for_adaptation(&rec.audio, &rec.words, &rec.name);
-                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+                progress(
+                    done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                    total,
+                );
                 r.map_err(|e| format!("{}: {e}", rec.name))
             })
             .collect();

@@ -263,7 +263,9 @@ impl Aligner {
                 if skip >= audio.samples.len() {
                     break;
                 }
-                let f = self.front.features_oversampled(&audio.samples[skip..], factor);
+                let f = self
+                    .front
+                    .features_oversampled(&audio.samples[skip..], factor);
                 let Ok((p2, _)) = best_path(&line, model, &f, &self.options.search) else {
                     continue;
                 };
@@ -304,7 +306,11 @@ impl Aligner {
             }
             if let Some(w) = word {
                 match spans.last_mut() {
-                    Some(s) if s.text == words[w].text && s.end_segment == segments.len() && is_same_word(&phones, w) => {
+                    Some(s)
+                        if s.text == words[w].text
+                            && s.end_segment == segments.len()
+                            && is_same_word(&phones, w) =>
+                    {
                         s.end_segment += 1
                     }
                     _ => spans.push(WordSpan {
@@ -375,10 +381,17 @@ fn yardstick_gap(
         gap += best - forced;
         best_sum += best;
         n += 1;
-        samples.push((feats.first_centre_s + t as f64 / feats.frame_rate_hz, best - forced));
+        samples.push((
+            feats.first_centre_s + t as f64 / feats.frame_rate_hz,
+            best - forced,
+        ));
     }
     let n = n.max(1) as f64;
-    (gap / n, best_sum / n, worst_window(&samples, WORST_WINDOW_S))
+    (
+        gap / n,
+        best_sum / n,
+        worst_window(&samples, WORST_WINDOW_S),
+    )
 }
 
 /// Length of the stretch reported as fitting the transcript worst.
@@ -411,7 +424,11 @@ fn linear_graph(graph: &PhoneGraph, path: &[super::viterbi::PathPhone]) -> Phone
         .enumerate()
         .map(|(i, p)| {
             let mut node = graph.nodes[p.node as usize].clone();
-            node.next = if i + 1 < n { vec![(i + 1) as u32] } else { vec![] };
+            node.next = if i + 1 < n {
+                vec![(i + 1) as u32]
+            } else {
+                vec![]
+            };
             node.next_weight.clear();
             node
         })

@@ -105,12 +105,14 @@ pub fn resample(audio: &Audio, rate_hz: u32) -> Audio {
         let mut out = vec![0f32; cap];
         let (_, n_out) = {
             let mut output = InterleavedSlice::new_mut(&mut out, 1, cap).ok()?;
-            r.process_all_into_buffer(&input, &mut output, n_in, None).ok()?
+            r.process_all_into_buffer(&input, &mut output, n_in, None)
+                .ok()?
         };
         out.truncate(n_out);
         Some(out)
     })();
-    let samples = resampled.unwrap_or_else(|| linear_resample(&audio.samples, audio.sample_rate, rate_hz));
+    let samples =
+        resampled.unwrap_or_else(|| linear_resample(&audio.samples, audio.sample_rate, rate_hz));
     Audio {
         sample_rate: rate_hz,
         samples,
@@ -151,7 +153,11 @@ mod tests {
         let a = tone(48_000, 440.0, 48_000);
         let b = resample(&a, 16_000);
         assert_eq!(b.sample_rate, 16_000);
-        assert!((b.samples.len() as i64 - 16_000).abs() <= 2, "{}", b.samples.len());
+        assert!(
+            (b.samples.len() as i64 - 16_000).abs() <= 2,
+            "{}",
+            b.samples.len()
+        );
         // Same tone, same phase: compare with a 16 kHz tone away from the edges.
         let want = tone(16_000, 440.0, 16_000);
         let err: f32 = (2000..14000)

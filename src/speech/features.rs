@@ -170,7 +170,10 @@ impl FrontEnd {
         let mut power = vec![0f64; self.p.n_fft / 2 + 1];
         let mut logmel = vec![0f64; self.p.n_filters];
         let mut mel = vec![0f64; self.p.n_filters];
-        let mut noise = self.p.remove_noise.then(|| NoiseRemoval::new(self.p.n_filters));
+        let mut noise = self
+            .p
+            .remove_noise
+            .then(|| NoiseRemoval::new(self.p.n_filters));
         for t in 0..n_frames {
             let start = t * shift;
             let len = size.min(n - start.min(n));
@@ -180,7 +183,11 @@ impl FrontEnd {
             for k in 0..len {
                 let i = start + k;
                 let prev = if i == 0 { 0.0 } else { at(i - 1) };
-                frame[k] = if alpha != 0.0 { at(i) - alpha * prev } else { at(i) };
+                frame[k] = if alpha != 0.0 {
+                    at(i) - alpha * prev
+                } else {
+                    at(i)
+                };
             }
             if self.p.remove_dc {
                 let mean = frame[..size].iter().sum::<f64>() / size as f64;
@@ -303,7 +310,8 @@ impl NoiseRemoval {
             self.started = true;
         }
         for i in 0..n {
-            self.power[i] = Self::LAMBDA_POWER * self.power[i] + (1.0 - Self::LAMBDA_POWER) * mel[i];
+            self.power[i] =
+                Self::LAMBDA_POWER * self.power[i] + (1.0 - Self::LAMBDA_POWER) * mel[i];
         }
         Self::lower_envelope(&self.power, &mut self.noise);
         for i in 0..n {

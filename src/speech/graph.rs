@@ -73,7 +73,11 @@ impl PhoneGraph {
         let sil_nodes: Vec<u32> = (0..=n)
             .map(|j| {
                 g.push(Node {
-                    phone: if j == 0 || j == n { Phone::Sil } else { Phone::Sp },
+                    phone: if j == 0 || j == n {
+                        Phone::Sil
+                    } else {
+                        Phone::Sp
+                    },
                     model_phone: sil as u32,
                     kind: NodeKind::Silence { before: j as u32 },
                     next: Vec::new(),
@@ -119,7 +123,7 @@ impl PhoneGraph {
                                 model_phone: pid as u32,
                                 kind: kind(0),
                                 next: Vec::new(),
-                    next_weight: Vec::new(),
+                                next_weight: Vec::new(),
                             });
                             ins.push((l, node, cis[0]));
                             outs.push((r, node, cis[0]));
@@ -137,7 +141,7 @@ impl PhoneGraph {
                             model_phone: pid as u32,
                             kind: kind(i),
                             next: Vec::new(),
-                    next_weight: Vec::new(),
+                            next_weight: Vec::new(),
                         })
                     })
                     .collect();
@@ -153,7 +157,7 @@ impl PhoneGraph {
                             model_phone: pid as u32,
                             kind: kind(m - 1),
                             next: Vec::new(),
-                    next_weight: Vec::new(),
+                            next_weight: Vec::new(),
                         });
                         outs.push((r, node, cis[m - 1]));
                         node
@@ -166,7 +170,7 @@ impl PhoneGraph {
                         model_phone: pid as u32,
                         kind: kind(0),
                         next: Vec::new(),
-                    next_weight: Vec::new(),
+                        next_weight: Vec::new(),
                     });
                     ins.push((l, node, cis[0]));
                     if let Some(&first_inner) = inner.first() {

@@ -133,7 +133,10 @@ pub fn cue_file_string(
                 "    \"soundFile\": \"{}\",\n",
                 json_escape(&opts.sound_file)
             ));
-            o.push_str(&format!("    \"duration\": {}\n  }},\n", secs(track.duration_cs)));
+            o.push_str(&format!(
+                "    \"duration\": {}\n  }},\n",
+                secs(track.duration_cs)
+            ));
             o.push_str("  \"mouthCues\": [\n");
             let lines: Vec<String> = cues
                 .iter()
@@ -149,7 +152,9 @@ pub fn cue_file_string(
             o.push_str("\n  ]\n}\n");
         }
         CueFormat::Xml => {
-            o.push_str("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<rhubarbResult>\n  <metadata>\n");
+            o.push_str(
+                "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<rhubarbResult>\n  <metadata>\n",
+            );
             o.push_str(&format!(
                 "    <soundFile>{}</soundFile>\n",
                 xml_escape(&opts.sound_file)
@@ -226,10 +231,26 @@ mod tests {
         CueTrack {
             duration_cs: 60,
             cues: vec![
-                Cue { start_cs: 0, end_cs: 5, shape: X },
-                Cue { start_cs: 5, end_cs: 26, shape: D },
-                Cue { start_cs: 26, end_cs: 40, shape: B },
-                Cue { start_cs: 40, end_cs: 60, shape: X },
+                Cue {
+                    start_cs: 0,
+                    end_cs: 5,
+                    shape: X,
+                },
+                Cue {
+                    start_cs: 5,
+                    end_cs: 26,
+                    shape: D,
+                },
+                Cue {
+                    start_cs: 26,
+                    end_cs: 40,
+                    shape: B,
+                },
+                Cue {
+                    start_cs: 40,
+                    end_cs: 60,
+                    shape: X,
+                },
             ],
         }
     }
@@ -260,7 +281,10 @@ mod tests {
         let v: serde_json::Value = serde_json::from_str(&j).unwrap();
         assert_eq!(v["mouthCues"][1]["value"], "D");
         let x = cue_file_string(&track(), CueFormat::Xml, &opts()).unwrap();
-        assert!(x.contains("<mouthCue start=\"0.05\" end=\"0.26\">D</mouthCue>"), "{x}");
+        assert!(
+            x.contains("<mouthCue start=\"0.05\" end=\"0.26\">D</mouthCue>"),
+            "{x}"
+        );
         let empty = CueTrack {
             duration_cs: 0,
             cues: vec![],

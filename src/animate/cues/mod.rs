@@ -175,7 +175,9 @@ impl CueTrack {
     /// The shape at centisecond `t` (the last cue's past the end).
     pub fn shape_at(&self, t_cs: u32) -> Option<MouthShape> {
         let i = self.cues.partition_point(|c| c.end_cs <= t_cs);
-        self.cues.get(i.min(self.cues.len().saturating_sub(1))).map(|c| c.shape)
+        self.cues
+            .get(i.min(self.cues.len().saturating_sub(1)))
+            .map(|c| c.shape)
     }
 }
 

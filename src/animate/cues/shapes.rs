@@ -20,7 +20,6 @@ use crate::phonetics::Alignment;
 /// How far ahead (cs) the next phone's shapes are candidates.
 pub const ANTICIPATION_CS: i64 = 20;
 
-
 /// The articulator features of a shape's drawing: aperture, rounding, lip on teeth, tongue.
 pub fn prototype(s: MouthShape) -> [f64; 4] {
     use MouthShape::*;
@@ -59,7 +58,9 @@ pub fn nearest(a: &Articulators, candidates: ShapeMask) -> MouthShape {
         .min_by(|&x, &y| {
             let d = |s: MouthShape| {
                 let p = prototype(s);
-                (0..4).map(|i| WEIGHTS[i] * (f[i] - p[i]).powi(2)).sum::<f64>()
+                (0..4)
+                    .map(|i| WEIGHTS[i] * (f[i] - p[i]).powi(2))
+                    .sum::<f64>()
             };
             d(x).total_cmp(&d(y))
         })
@@ -171,7 +172,10 @@ mod tests {
         let stew = timed(&[(Sil, 0.3), (S, 0.1), (T, 0.1), (Uw, 0.2), (Sil, 0.3)]);
         let steep = timed(&[(Sil, 0.3), (S, 0.1), (T, 0.1), (Iy, 0.2), (Sil, 0.3)]);
         let late_t = 48; // the end of the /t/
-        assert!(matches!(frame_shapes(&stew, 100)[late_t], MouthShape::F | MouthShape::E));
+        assert!(matches!(
+            frame_shapes(&stew, 100)[late_t],
+            MouthShape::F | MouthShape::E
+        ));
         assert_eq!(frame_shapes(&steep, 100)[late_t], MouthShape::B);
     }
 }

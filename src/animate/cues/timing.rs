@@ -236,7 +236,16 @@ mod tests {
 
     #[test]
     fn cues_tile_the_duration_and_none_but_x_is_shorter_than_8_cs() {
-        let f = frames(&[(X, 20), (A, 3), (D, 30), (C, 2), (B, 15), (X, 5), (E, 12), (X, 40)]);
+        let f = frames(&[
+            (X, 20),
+            (A, 3),
+            (D, 30),
+            (C, 2),
+            (B, 15),
+            (X, 5),
+            (E, 12),
+            (X, 40),
+        ]);
         let t = cues_from_frames(&f, &ShapeSet::default());
         assert_eq!(t.cues[0].start_cs, 0);
         assert_eq!(t.cues.last().unwrap().end_cs, f.len() as u32);
@@ -251,7 +260,10 @@ mod tests {
         let a = t.cues.iter().find(|c| c.shape == A).unwrap();
         assert_eq!(a.end_cs - a.start_cs, MIN_CUE_CS);
         // The 5 cs pause between B and E holds the B.
-        assert!(t.cues.iter().all(|c| !(c.shape == X && c.start_cs > 30 && c.end_cs < 80)));
+        assert!(t
+            .cues
+            .iter()
+            .all(|c| !(c.shape == X && c.start_cs > 30 && c.end_cs < 80)));
     }
 
     #[test]

@@ -350,7 +350,8 @@ impl Frontend {
         let mut breaks = Vec::new();
         for e in self.explain(text) {
             words.extend(e.words);
-            if e.token.break_after && !words.is_empty() && breaks.last() != Some(&(words.len() - 1)) {
+            if e.token.break_after && !words.is_empty() && breaks.last() != Some(&(words.len() - 1))
+            {
                 breaks.push(words.len() - 1);
             }
         }

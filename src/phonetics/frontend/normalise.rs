@@ -382,11 +382,15 @@ const FRACTIONS: &[(u64, &str, &str)] = &[
 ];
 
 /// Punctuation that ends a phrase (a pause) when it follows a token.
-const BREAKS: &[char] = &['.', ',', ';', ':', '!', '?', '(', ')', '"', '—', '…', '[', ']'];
+const BREAKS: &[char] = &[
+    '.', ',', ';', ':', '!', '?', '(', ')', '"', '—', '…', '[', ']',
+];
 /// Punctuation peeled off the start of a token.
 const LEADING: &[char] = &['"', '(', '[', '{', '¿', '¡', '*', '_', '<'];
 /// Punctuation peeled off the end of a token.
-const TRAILING: &[char] = &['.', ',', ';', ':', '!', '?', ')', ']', '}', '"', '\'', '*', '_', '>'];
+const TRAILING: &[char] = &[
+    '.', ',', ';', ':', '!', '?', ')', ']', '}', '"', '\'', '*', '_', '>',
+];
 /// Characters kept inside tokens; anything else separates them.
 const KEPT: &str = "'-.,;:!?()[]{}\"$£€¥₹¢%°/&+#@=~*_<>—…";
 
@@ -470,7 +474,11 @@ fn chunks(text: &str) -> Vec<Chunk> {
                 last.break_after = true;
             }
         }
-        if core.is_empty() || !core.chars().any(|c| c.is_alphanumeric() || "$£€¥₹¢%&+=@#°~".contains(c)) {
+        if core.is_empty()
+            || !core
+                .chars()
+                .any(|c| c.is_alphanumeric() || "$£€¥₹¢%&+=@#°~".contains(c))
+        {
             // Punctuation alone (or a stray dash): a pause after the token before.
             if raw.contains(BREAKS) || raw.contains('-') {
                 if let Some(last) = out.last_mut() {
@@ -489,7 +497,8 @@ fn chunks(text: &str) -> Vec<Chunk> {
             break_after: trail.contains(BREAKS),
             sentence_start,
         });
-        sentence_start = trail.contains(['!', '?', '…']) || trail.contains('.') && !is_abbreviation(core);
+        sentence_start =
+            trail.contains(['!', '?', '…']) || trail.contains('.') && !is_abbreviation(core);
     }
     out
 }
@@ -549,7 +558,8 @@ fn is_capitalised(s: &str) -> bool {
 }
 
 fn starts_with_digit(s: &str) -> bool {
-    s.trim_start_matches(['#', '$', '£', '€']).starts_with(|c: char| c.is_ascii_digit())
+    s.trim_start_matches(['#', '$', '£', '€'])
+        .starts_with(|c: char| c.is_ascii_digit())
 }
 
 fn month_of(word: &str) -> Option<usize> {
@@ -625,7 +635,8 @@ fn read_chunk(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
         }
     }
     // Abbreviations.
-    let next_is_name = next.is_some_and(|n| is_capitalised(&n.core) && !c.break_after_ignoring_period());
+    let next_is_name =
+        next.is_some_and(|n| is_capitalised(&n.core) && !c.break_after_ignoring_period());
     if let Some((_, _, abbr)) = ABBREVIATIONS
         .iter()
         .find(|(k, needs_period, _)| *k == lower && (period || !needs_period))
@@ -733,7 +744,9 @@ fn read_wordish(core: &str, knows: &Knows) -> (Vec<NormWord>, Vec<Reading>) {
     // A word, or words joined by hyphens (`well-made`: one word, said part by part when the
     // dictionary does not have it whole).
     let joined_letters = !trimmed.is_empty()
-        && trimmed.split('-').all(|p| !p.is_empty() && p.chars().all(|c| c.is_alphabetic() || c == '\''));
+        && trimmed
+            .split('-')
+            .all(|p| !p.is_empty() && p.chars().all(|c| c.is_alphabetic() || c == '\''));
     if joined_letters
         || (knows.lexicon)(trimmed) && !trimmed.contains(['/', '&', '+', '#', '@', '='])
     {
@@ -821,7 +834,9 @@ fn mixed(s: &str) -> (Vec<NormWord>, Reading) {
         }
         let r = std::mem::take(run);
         if digits {
-            out.extend(strings(plain_number_words(&r).unwrap_or_else(|| digit_words(&r))));
+            out.extend(strings(
+                plain_number_words(&r).unwrap_or_else(|| digit_words(&r)),
+            ));
         } else if r.chars().count() == 1 {
             out.extend(letters(r.chars()));
         } else {
@@ -896,7 +911,8 @@ fn read_number_atom(s: &str) -> Option<(Vec<NormWord>, Reading)> {
     }
     if let Some(w) = plain_number_words(s) {
         let year = s.len() == 4
-            && s.parse::<u64>().is_ok_and(|n| (1100..=2099).contains(&n) && !(2000..=2009).contains(&n));
+            && s.parse::<u64>()
+                .is_ok_and(|n| (1100..=2099).contains(&n) && !(2000..=2009).contains(&n));
         let how = if year {
             Reading::Year
         } else if s.len() > 1 && s.starts_with('0') && !s.starts_with("0.") {
@@ -910,7 +926,10 @@ fn read_number_atom(s: &str) -> Option<(Vec<NormWord>, Reading)> {
     let lower = s.to_lowercase();
     if let Some(d) = lower.strip_suffix("'s").or_else(|| lower.strip_suffix('s')) {
         let d2 = d.strip_prefix('\'').unwrap_or(d);
-        if d2.chars().all(|c| c.is_ascii_digit()) && d2.ends_with('0') && (d2.len() == 4 || d2.len() == 2) {
+        if d2.chars().all(|c| c.is_ascii_digit())
+            && d2.ends_with('0')
+            && (d2.len() == 4 || d2.len() == 2)
+        {
             let n: u64 = d2.parse().ok()?;
             let mut w = number_words(n, d2.len() == 4);
             if let Some(last) = w.last_mut() {
@@ -962,7 +981,9 @@ fn unit_of(unit: &str) -> Option<(&'static str, &'static str)> {
         .find(|(w, _, _)| *w == u)
         .or_else(|| {
             let l = u.to_lowercase();
-            UNITS.iter().find(|(w, _, _)| w.to_lowercase() == l && *w != "L")
+            UNITS
+                .iter()
+                .find(|(w, _, _)| w.to_lowercase() == l && *w != "L")
         })
         .map(|(_, one, many)| (*one, *many))
 }
@@ -983,14 +1004,22 @@ fn time(s: &str) -> Option<Vec<NormWord>> {
     }
     let m = &rest[..2];
     let suffix = &rest[m.len()..];
-    if h.is_empty() || h.len() > 2 || m.len() != 2 || !h.chars().chain(m.chars()).all(|c| c.is_ascii_digit()) {
+    if h.is_empty()
+        || h.len() > 2
+        || m.len() != 2
+        || !h.chars().chain(m.chars()).all(|c| c.is_ascii_digit())
+    {
         return None;
     }
     let (hn, mn): (u64, u64) = (h.parse().ok()?, m.parse().ok()?);
     if hn > 24 || mn > 59 {
         return None;
     }
-    let ampm = if suffix.is_empty() { None } else { Some(am_pm(suffix)?) };
+    let ampm = if suffix.is_empty() {
+        None
+    } else {
+        Some(am_pm(suffix)?)
+    };
     let mut out = strings(number_words(hn, false));
     match mn {
         0 if ampm.is_some() => {}
@@ -1016,7 +1045,8 @@ fn currency(s: &str, scale: Option<&str>) -> Option<Vec<NormWord>> {
             (c, &s[..s.len() - c.len_utf8()])
         }
     };
-    let &(_, one, many, cent_one, cent_many, with_and) = CURRENCIES.iter().find(|cur| cur.0 == sym)?;
+    let &(_, one, many, cent_one, cent_many, with_and) =
+        CURRENCIES.iter().find(|cur| cur.0 == sym)?;
     let split = rest
         .char_indices()
         .find(|&(_, c)| !(c.is_ascii_digit() || c == '.' || c == ','))
@@ -1034,14 +1064,21 @@ fn currency(s: &str, scale: Option<&str>) -> Option<Vec<NormWord>> {
         let plain = a.replace(',', "");
         match plain.parse::<u64>() {
             Ok(n) if !(plain.len() > 1 && plain.starts_with('0')) && plain.len() <= 15 => {
-                Some(number_words(n, plain.len() == 4 && !a.contains(',') && n % 100 == 0 && n % 1000 != 0))
+                Some(number_words(
+                    n,
+                    plain.len() == 4 && !a.contains(',') && n % 100 == 0 && n % 1000 != 0,
+                ))
             }
             _ => plain_number_words(a),
         }
     };
     let mut out = Vec::new();
     if let Some(sc) = scale {
-        let w = if amount.contains('.') { plain_number_words(amount)? } else { no_year(amount)? };
+        let w = if amount.contains('.') {
+            plain_number_words(amount)?
+        } else {
+            no_year(amount)?
+        };
         out.extend(strings(w));
         out.extend(words(sc));
         out.extend(words(many));
@@ -1049,7 +1086,11 @@ fn currency(s: &str, scale: Option<&str>) -> Option<Vec<NormWord>> {
     }
     match amount.split_once('.') {
         Some((int, frac)) if frac.len() == 2 && !cent_one.is_empty() => {
-            let units: u64 = if int.is_empty() { 0 } else { int.replace(',', "").parse().ok()? };
+            let units: u64 = if int.is_empty() {
+                0
+            } else {
+                int.replace(',', "").parse().ok()?
+            };
             let cents: u64 = frac.parse().ok()?;
             if units > 0 || cents == 0 {
                 out.extend(strings(no_year(if int.is_empty() { "0" } else { int })?));
@@ -1077,13 +1118,23 @@ fn currency(s: &str, scale: Option<&str>) -> Option<Vec<NormWord>> {
 /// `15/3/2020` (dates), other `a/b` as two numbers.
 fn slashed(s: &str) -> Option<(Vec<NormWord>, Reading)> {
     let parts: Vec<&str> = s.split('/').collect();
-    if !parts.iter().all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit())) {
+    if !parts
+        .iter()
+        .all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit()))
+    {
         return None;
     }
-    let n: Vec<u64> = parts.iter().map(|p| p.parse().ok()).collect::<Option<_>>()?;
+    let n: Vec<u64> = parts
+        .iter()
+        .map(|p| p.parse().ok())
+        .collect::<Option<_>>()?;
     match n[..] {
         [a, b] => {
-            if let Some(&(_, one, many)) = FRACTIONS.iter().find(|f| f.0 == b).filter(|_| a < b && a > 0) {
+            if let Some(&(_, one, many)) = FRACTIONS
+                .iter()
+                .find(|f| f.0 == b)
+                .filter(|_| a < b && a > 0)
+            {
                 let mut out = strings(number_words(a, false));
                 out.extend(words(if a == 1 { one } else { many }));
                 return Some((out, Reading::Fraction));
@@ -1126,7 +1177,10 @@ fn date_words(month: u64, day: u64, year: u64, two_digit_year: bool) -> Vec<Norm
 fn read_numeric(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
     let c = &cs[i];
     let next = cs.get(i + 1).filter(|_| !c.break_after);
-    let prev = i.checked_sub(1).map(|k| &cs[k]).filter(|p| !p.break_after || p.trail == ".");
+    let prev = i
+        .checked_sub(1)
+        .map(|k| &cs[k])
+        .filter(|p| !p.break_after || p.trail == ".");
     let core = c.core.as_str();
     // After `a`/`an` an amount is an adjective: `a $5 bill`, `a 10 km run` (singular unit).
     let adjective = prev.is_some_and(|p| matches!(p.core.to_lowercase().as_str(), "a" | "an"));
@@ -1173,8 +1227,7 @@ fn read_numeric(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
     }
     // A number with a unit or am/pm after it: `5 km`, `10 %`, `10:30 am`, `5 pm`.
     if let Some(n) = next {
-        let is_amount = plain_number_words(core).is_some()
-            && !core.starts_with('0')
+        let is_amount = plain_number_words(core).is_some() && !core.starts_with('0')
             || core.starts_with('0') && core.starts_with("0.");
         if is_amount {
             if let Some((one, many)) = unit_of(&n.core) {
@@ -1183,7 +1236,11 @@ fn read_numeric(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
                 return done(w, vec![Reading::Unit], 2);
             }
         }
-        if let Some(ampm) = am_pm(&format!("{}{}", n.core, if n.trail.starts_with('.') { "." } else { "" })) {
+        if let Some(ampm) = am_pm(&format!(
+            "{}{}",
+            n.core,
+            if n.trail.starts_with('.') { "." } else { "" }
+        )) {
             let hour = core.parse::<u64>().ok().filter(|h| (1..=12).contains(h));
             let t = match hour {
                 Some(h) => Some(strings(number_words(h, false))),
@@ -1207,16 +1264,25 @@ fn read_numeric(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
     // Hyphens: ranges, telephone numbers, ISO dates, and joined tokens.
     if core.contains('-') && !core.starts_with('-') {
         let parts: Vec<&str> = core.split('-').collect();
-        let all_digits = parts.iter().all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit()));
+        let all_digits = parts
+            .iter()
+            .all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_digit()));
         if all_digits {
             let lens: Vec<usize> = parts.iter().map(|p| p.len()).collect();
             if let [4, 2, 2] = lens[..] {
-                let (y, m, d): (u64, u64, u64) = (parts[0].parse().unwrap_or(0), parts[1].parse().unwrap_or(0), parts[2].parse().unwrap_or(0));
+                let (y, m, d): (u64, u64, u64) = (
+                    parts[0].parse().unwrap_or(0),
+                    parts[1].parse().unwrap_or(0),
+                    parts[2].parse().unwrap_or(0),
+                );
                 if (1..=12).contains(&m) && (1..=31).contains(&d) {
                     return done(date_words(m, d, y, false), vec![Reading::Date], 1);
                 }
             }
-            if parts.len() >= 3 || lens[..] == [3, 4] || parts.iter().any(|p| p.len() > 1 && p.starts_with('0')) {
+            if parts.len() >= 3
+                || lens[..] == [3, 4]
+                || parts.iter().any(|p| p.len() > 1 && p.starts_with('0'))
+            {
                 let mut w = Vec::new();
                 for p in &parts {
                     w.extend(strings(digit_words(p)));
@@ -1227,7 +1293,9 @@ fn read_numeric(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
         if parts.len() == 2 && !parts[0].is_empty() && !parts[1].is_empty() {
             let days: Option<(u64, u64)> = parts[0].parse().ok().zip(parts[1].parse().ok());
             if let Some((a, b)) = days.filter(|&(a, b)| {
-                (1..=31).contains(&a) && (1..=31).contains(&b) && prev.is_some_and(|p| month_of(&p.core).is_some())
+                (1..=31).contains(&a)
+                    && (1..=31).contains(&b)
+                    && prev.is_some_and(|p| month_of(&p.core).is_some())
             }) {
                 let mut w = strings(ordinal_words(a));
                 w.extend(words("to"));
@@ -1268,7 +1336,10 @@ fn singular_unit(ws: &mut Vec<NormWord>) {
     for (many, one) in plurals {
         let tail: Vec<&str> = many.split_whitespace().collect();
         if ws.len() > tail.len()
-            && ws[ws.len() - tail.len()..].iter().map(|w| w.text.as_str()).eq(tail.iter().copied())
+            && ws[ws.len() - tail.len()..]
+                .iter()
+                .map(|w| w.text.as_str())
+                .eq(tail.iter().copied())
         {
             ws.truncate(ws.len() - tail.len());
             ws.extend(words(one));
@@ -1282,18 +1353,33 @@ fn singular_unit(ws: &mut Vec<NormWord>) {
 fn range(a: &str, b: &str) -> Option<Vec<NormWord>> {
     let left = read_number_atom(a)?;
     let right = read_number_atom(b)?;
-    if !matches!(left.1, Reading::Number | Reading::Year | Reading::Currency | Reading::Unit | Reading::Ordinal | Reading::Time | Reading::Decade) {
+    if !matches!(
+        left.1,
+        Reading::Number
+            | Reading::Year
+            | Reading::Currency
+            | Reading::Unit
+            | Reading::Ordinal
+            | Reading::Time
+            | Reading::Decade
+    ) {
         return None;
     }
     let mut out = left.0;
     // `$5-10`: the right end takes the currency of the left.
     let right = if left.1 == Reading::Currency && right.1 != Reading::Currency {
         let sym: String = a.chars().take(1).collect();
-        let sym = if CURRENCIES.iter().any(|c| sym.starts_with(c.0)) { sym } else { a.chars().last().map(String::from).unwrap_or_default() };
+        let sym = if CURRENCIES.iter().any(|c| sym.starts_with(c.0)) {
+            sym
+        } else {
+            a.chars().last().map(String::from).unwrap_or_default()
+        };
         let cur = currency(&format!("{sym}{b}"), None)?;
         // Say the unit once: drop it from the left end when it is the plain unit.
         if let Some(&(_, one, many, _, _, _)) = CURRENCIES.iter().find(|c| sym.starts_with(c.0)) {
-            if out.last().is_some_and(|w| w.text == one || w.text == many) && !out.iter().any(|w| w.text == "and") {
+            if out.last().is_some_and(|w| w.text == one || w.text == many)
+                && !out.iter().any(|w| w.text == "and")
+            {
                 out.pop();
             }
         }
@@ -1325,9 +1411,18 @@ mod tests {
 
     #[test]
     fn abbreviations_are_read_by_their_place() {
-        assert_eq!(said("Dr. Smith lives on Elm Dr."), "doctor smith lives on elm drive");
-        assert_eq!(said("St. John lives on Main St. now"), "saint john lives on main street now");
-        assert_eq!(said("Mr. and Mrs. Jones met Prof. Lee"), "mister and missus jones met professor lee");
+        assert_eq!(
+            said("Dr. Smith lives on Elm Dr."),
+            "doctor smith lives on elm drive"
+        );
+        assert_eq!(
+            said("St. John lives on Main St. now"),
+            "saint john lives on main street now"
+        );
+        assert_eq!(
+            said("Mr. and Mrs. Jones met Prof. Lee"),
+            "mister and missus jones met professor lee"
+        );
         assert_eq!(said("No. 5 or no"), "number five or no");
     }
 
@@ -1341,30 +1436,57 @@ mod tests {
         assert_eq!(said("$5 million"), "five million dollars");
         assert_eq!(said("50¢"), "fifty cents");
         assert_eq!(said("in 1990"), "in nineteen ninety");
-        assert_eq!(said("the 1990s and '80s"), "the nineteen nineties and eighties");
+        assert_eq!(
+            said("the 1990s and '80s"),
+            "the nineteen nineties and eighties"
+        );
         assert_eq!(said("3rd-place"), "third place");
-        assert_eq!(said("5-10 and 1990–1995"), "five to ten and nineteen ninety to nineteen ninety five");
+        assert_eq!(
+            said("5-10 and 1990–1995"),
+            "five to ten and nineteen ninety to nineteen ninety five"
+        );
         assert_eq!(said("$5-10"), "five to ten dollars");
-        assert_eq!(said("5 km, 1 kg, 10%"), "five kilometers one kilogram ten percent");
+        assert_eq!(
+            said("5 km, 1 kg, 10%"),
+            "five kilometers one kilogram ten percent"
+        );
         assert_eq!(said("60mph"), "sixty miles per hour");
         assert_eq!(said("10:30 am and 5pm"), "ten thirty a m and five p m");
         assert_eq!(said("555-1234"), "five five five one two three four");
         assert_eq!(said("March 3, 2020"), "march third twenty twenty");
         assert_eq!(said("1/2"), "one half");
         assert_eq!(said("10-year-old"), "ten year old");
-        assert_eq!(said("a 4.5-magnitude quake"), "a four point five magnitude quake");
-        assert_eq!(said("Mon.–Fri., Jan-Mar"), "monday to friday january to march");
+        assert_eq!(
+            said("a 4.5-magnitude quake"),
+            "a four point five magnitude quake"
+        );
+        assert_eq!(
+            said("Mon.–Fri., Jan-Mar"),
+            "monday to friday january to march"
+        );
         assert_eq!(said("the well-made 50-50"), "the well-made fifty fifty");
         assert_eq!(said("@@ ## !! & +"), "and plus");
-        assert_eq!(said("a $5 bill, an $8 fee"), "a five dollar bill an eight dollar fee");
+        assert_eq!(
+            said("a $5 bill, an $8 fee"),
+            "a five dollar bill an eight dollar fee"
+        );
         assert_eq!(said("a $5 million deal"), "a five million dollar deal");
-        assert_eq!(said("a 10 km run in a 60mph zone"), "a ten kilometer run in a sixty mile per hour zone");
-        assert_eq!(said("a $1.50 coffee costs $5"), "a one dollar and fifty cents coffee costs five dollars");
+        assert_eq!(
+            said("a 10 km run in a 60mph zone"),
+            "a ten kilometer run in a sixty mile per hour zone"
+        );
+        assert_eq!(
+            said("a $1.50 coffee costs $5"),
+            "a one dollar and fifty cents coffee costs five dollars"
+        );
     }
 
     #[test]
     fn unicode_is_folded() {
-        assert_eq!(said("naïve café — “quoted” … it’s"), "naive cafe quoted it's");
+        assert_eq!(
+            said("naïve café — “quoted” … it’s"),
+            "naive cafe quoted it's"
+        );
         assert_eq!(said("cafe\u{301}"), "cafe");
         assert_eq!(said("the U.S. and a.m."), "the u s and a m");
     }

@@ -140,7 +140,11 @@ pub(crate) fn digit_words(digits: &str) -> Vec<String> {
 /// it is not one. Four digits without a comma are read as a year; a leading zero (or more than
 /// fifteen digits) reads the digits one by one.
 pub(crate) fn plain_number_words(s: &str) -> Option<Vec<String>> {
-    if s.is_empty() || !s.chars().all(|c| c.is_ascii_digit() || c == ',' || c == '.') {
+    if s.is_empty()
+        || !s
+            .chars()
+            .all(|c| c.is_ascii_digit() || c == ',' || c == '.')
+    {
         return None;
     }
     if !s.chars().any(|c| c.is_ascii_digit()) || s.matches('.').count() > 1 {
@@ -202,7 +206,10 @@ mod tests {
         assert_eq!(j(ordinal_words(100)), "one hundredth");
         assert_eq!(plural("ninety"), "nineties");
         assert_eq!(j(plain_number_words("1,000").unwrap()), "one thousand");
-        assert_eq!(j(plain_number_words("3.25").unwrap()), "three point two five");
+        assert_eq!(
+            j(plain_number_words("3.25").unwrap()),
+            "three point two five"
+        );
         assert_eq!(j(plain_number_words(".5").unwrap()), "point five");
         assert_eq!(j(plain_number_words("007").unwrap()), "zero zero seven");
         assert_eq!(plain_number_words("1,00"), None);

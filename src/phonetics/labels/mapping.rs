@@ -154,8 +154,18 @@ impl PhoneMapping {
 /// Kaldi's `nsn`, and noises and laughter. Read as `sp` — a pause inside speech, the mouth at
 /// rest — unless a mapping table says otherwise (the command line's `--non-speech silence`
 /// maps them to `sil`).
-pub const NON_SPEECH_LABELS: &[&str] =
-    &["spn", "<unk>", "unk", "nsn", "noise", "<noise>", "laugh", "<laugh>", "[noise]", "[laughter]"];
+pub const NON_SPEECH_LABELS: &[&str] = &[
+    "spn",
+    "<unk>",
+    "unk",
+    "nsn",
+    "noise",
+    "<noise>",
+    "laugh",
+    "<laugh>",
+    "[noise]",
+    "[laughter]",
+];
 
 /// Labels that mean silence in the formats users bring: MFA's empty intervals and `sil`/`sp`,
 /// TIMIT's `h#`/`pau`, `<sil>`; and the non-speech labels (as `sp`).

@@ -10,9 +10,9 @@ pub mod htk;
 pub mod json;
 pub mod mapping;
 pub mod segments;
-mod words;
 pub mod text;
 pub mod textgrid;
+mod words;
 
 pub use csv::{parse_csv, to_csv_string};
 pub use error::LabelError;
@@ -143,11 +143,12 @@ pub fn write_label_entries(
             for (_, a) in entries {
                 check_alignment_times(a, &path.display().to_string())?;
             }
-            crate::output::write_bytes_atomic(path, htk::to_mlf_string(entries).as_bytes())
-                .map_err(|source| LabelError::Io {
+            crate::output::write_bytes_atomic(path, htk::to_mlf_string(entries).as_bytes()).map_err(
+                |source| LabelError::Io {
                     path: path.display().to_string(),
                     source,
-                })
+                },
+            )
         }
         (_, [(_, a)]) => write_labels(path, a),
         _ => {
@@ -180,9 +181,7 @@ pub fn write_labels(path: &Path, a: &Alignment) -> Result<(), LabelError> {
     check_alignment_times(a, &path.display().to_string())?;
     let text = match LabelFormat::of(path)? {
         LabelFormat::Lab => htk::to_lab_string(a),
-        LabelFormat::Mlf => {
-            htk::to_mlf_string(&[(file_stem(path), a.clone())])
-        }
+        LabelFormat::Mlf => htk::to_mlf_string(&[(file_stem(path), a.clone())]),
         LabelFormat::TextGrid => textgrid::to_textgrid_string(a),
         LabelFormat::Csv => csv::to_csv_string(a),
         LabelFormat::Json => json::to_json_string(a),

@@ -151,13 +151,11 @@ impl Mdef {
         let sil_field = c.u32("silence id")?;
         if n_emit_state == 0 {
             return Err(err(
-                "phones with different state counts are not supported".into(),
+                "phones with different state counts are not supported".into()
             ));
         }
         if n_ci == 0 || n_phone < n_ci {
-            return Err(err(format!(
-                "{n_phone} phones for {n_ci} base phones"
-            )));
+            return Err(err(format!("{n_phone} phones for {n_ci} base phones")));
         }
         let names_start = c.pos;
         let mut ci_names = Vec::with_capacity(n_ci);
@@ -222,7 +220,9 @@ impl Mdef {
                     && (t.down_or_pid as usize).saturating_add(t.n_down as usize) <= n_cd_tree
             };
             if !ok {
-                return Err(err(format!("triphone tree node {i} points outside the file")));
+                return Err(err(format!(
+                    "triphone tree node {i} points outside the file"
+                )));
             }
         }
         let sil = ci_names
@@ -235,7 +235,11 @@ impl Mdef {
         // The base phone of each senone, from the sequences that use it (as Sphinx does).
         let mut sen_to_ci = vec![u16::MAX; n_sen];
         for (pid, p) in phones.iter().enumerate() {
-            let ci = if pid < n_ci { pid } else { info[pid][1] as usize };
+            let ci = if pid < n_ci {
+                pid
+            } else {
+                info[pid][1] as usize
+            };
             for j in 0..n_emit_state {
                 let s = sseq[p.ssid as usize * n_emit_state + j] as usize;
                 if sen_to_ci[s] == u16::MAX {
@@ -279,7 +283,11 @@ impl Mdef {
         let ctx = [pos as i16, base as i16, map(left) as i16, map(right) as i16];
         let (mut at, mut len) = (0usize, WordPos::ALL.len().min(self.tree.len()));
         for (level, want) in ctx.iter().enumerate() {
-            let node = self.tree.get(at..at + len)?.iter().find(|n| n.ctx == *want)?;
+            let node = self
+                .tree
+                .get(at..at + len)?
+                .iter()
+                .find(|n| n.ctx == *want)?;
             if node.n_down == 0 {
                 return (level == 3 && node.down_or_pid >= 0).then_some(node.down_or_pid as usize);
             }
@@ -308,8 +316,16 @@ impl Mdef {
         }
         let edge_l = matches!(pos, WordPos::Begin | WordPos::Single);
         let edge_r = matches!(pos, WordPos::End | WordPos::Single);
-        let l = if self.ci_filler[left] || edge_l { self.sil } else { left };
-        let r = if self.ci_filler[right] || edge_r { self.sil } else { right };
+        let l = if self.ci_filler[left] || edge_l {
+            self.sil
+        } else {
+            left
+        };
+        let r = if self.ci_filler[right] || edge_r {
+            self.sil
+        } else {
+            right
+        };
         if (l, r) != (left, right) {
             if let Some(p) = self.exact(base, l, r, pos) {
                 return p;

@@ -15,14 +15,20 @@ struct Cursor<'a> {
 impl Cursor<'_> {
     fn i32(&mut self, what: &str) -> Result<i32, ModelFileError> {
         let s = self.b.get(self.pos..self.pos + 4).ok_or_else(|| {
-            ModelFileError::new(self.file, format!("truncated at byte {} ({what})", self.pos))
+            ModelFileError::new(
+                self.file,
+                format!("truncated at byte {} ({what})", self.pos),
+            )
         })?;
         self.pos += 4;
         Ok(i32::from_le_bytes([s[0], s[1], s[2], s[3]]))
     }
     fn string(&mut self, n: usize, what: &str, terminated: bool) -> Result<String, ModelFileError> {
         let s = self.b.get(self.pos..self.pos + n).ok_or_else(|| {
-            ModelFileError::new(self.file, format!("truncated at byte {} ({what})", self.pos))
+            ModelFileError::new(
+                self.file,
+                format!("truncated at byte {} ({what})", self.pos),
+            )
         })?;
         self.pos += n;
         if terminated && s.last() != Some(&0) {
@@ -68,7 +74,11 @@ pub fn read_sendump(
     n_sen: usize,
 ) -> Result<MixtureWeights, ModelFileError> {
     let err = |m: String| ModelFileError::new(file, m);
-    let mut c = Cursor { b: bytes, pos: 0, file };
+    let mut c = Cursor {
+        b: bytes,
+        pos: 0,
+        file,
+    };
     let title_len = c.i32("title length")?;
     if !(1..1000).contains(&title_len) {
         return Err(err(format!(
@@ -88,7 +98,10 @@ pub fn read_sendump(
             break;
         }
         if !(1..1000).contains(&n) {
-            return Err(err(format!("header string length {n} at byte {}", c.pos - 4)));
+            return Err(err(format!(
+                "header string length {n} at byte {}",
+                c.pos - 4
+            )));
         }
         strings += 1;
         if strings > 1000 {
@@ -126,9 +139,12 @@ pub fn read_sendump(
         )));
     }
     let n = n_stream * n_density * n_sen;
-    let data = bytes
-        .get(c.pos..c.pos + n)
-        .ok_or_else(|| err(format!("truncated: {n} weights expected after byte {}", c.pos)))?;
+    let data = bytes.get(c.pos..c.pos + n).ok_or_else(|| {
+        err(format!(
+            "truncated: {n} weights expected after byte {}",
+            c.pos
+        ))
+    })?;
     if c.pos + n != bytes.len() {
         return Err(err(format!(
             "{} unexpected bytes after the weights",

@@ -68,7 +68,10 @@ impl SphinxFiles {
     ) -> Result<SphinxFiles, ModelFileError> {
         let name = |f: &str| format!("{dir}/{f}");
         let params_name = name("feat.params");
-        let params = FeatParams::parse(&String::from_utf8_lossy(&read("feat.params")?), &params_name)?;
+        let params = FeatParams::parse(
+            &String::from_utf8_lossy(&read("feat.params")?),
+            &params_name,
+        )?;
         let mdef_name = name("mdef");
         let mdef = Mdef::parse(&read("mdef")?, &mdef_name)?;
         let means_name = name("means");

@@ -109,7 +109,9 @@ impl FeatParams {
             let line = line_of(name);
             let err = |m: String| ModelFileError::new(file, format!("line {line}: {m}"));
             let Some(key) = name.strip_prefix('-') else {
-                return Err(err(format!("expected an option like -nfilt, found {name:?}")));
+                return Err(err(format!(
+                    "expected an option like -nfilt, found {name:?}"
+                )));
             };
             let value = words
                 .next()
@@ -126,7 +128,11 @@ impl FeatParams {
                     .parse::<usize>()
                     .ok()
                     .filter(|&v| v <= max)
-                    .ok_or_else(|| err(format!("{name} {value:?} is not a whole number up to {max}")))
+                    .ok_or_else(|| {
+                        err(format!(
+                            "{name} {value:?} is not a whole number up to {max}"
+                        ))
+                    })
             };
             let yes = || match value {
                 "yes" | "true" | "1" => Ok(true),
@@ -200,7 +206,10 @@ impl FeatParams {
         let shift = self.frame_shift();
         let size = self.frame_size();
         if !(self.sample_rate_hz >= 1000.0 && self.sample_rate_hz <= 192_000.0) {
-            return Err(format!("sample rate {} Hz is out of range", self.sample_rate_hz));
+            return Err(format!(
+                "sample rate {} Hz is out of range",
+                self.sample_rate_hz
+            ));
         }
         if shift < 2 || size < shift || size > self.n_fft || !self.n_fft.is_power_of_two() {
             return Err(format!(
@@ -226,12 +235,18 @@ impl FeatParams {
         let mut next = 0;
         for s in &self.streams {
             if s.start != next || s.end <= s.start {
-                return Err(format!("feature streams {:?} do not tile 0..{dim}", self.streams));
+                return Err(format!(
+                    "feature streams {:?} do not tile 0..{dim}",
+                    self.streams
+                ));
             }
             next = s.end;
         }
         if next != dim {
-            return Err(format!("feature streams {:?} do not tile 0..{dim}", self.streams));
+            return Err(format!(
+                "feature streams {:?} do not tile 0..{dim}",
+                self.streams
+            ));
         }
         Ok(())
     }
@@ -293,9 +308,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("feat.params") && e.contains("line 2"), "{e}");
-        let e = FeatParams::parse("-feat s2_4x\n", "feat.params").unwrap_err().to_string();
+        let e = FeatParams::parse("-feat s2_4x\n", "feat.params")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("1s_c_d_dd"), "{e}");
-        let e = FeatParams::parse("-upperf 9000\n", "f").unwrap_err().to_string();
+        let e = FeatParams::parse("-upperf 9000\n", "f")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("half the sample rate"), "{e}");
     }
 }

@@ -73,7 +73,10 @@ impl<'a> S3Reader<'a> {
 
     fn word(&mut self, what: &str) -> Result<u32, ModelFileError> {
         let b = self.body.get(self.pos..self.pos + 4).ok_or_else(|| {
-            ModelFileError::new(self.file, format!("truncated at byte {} ({what})", self.pos))
+            ModelFileError::new(
+                self.file,
+                format!("truncated at byte {} ({what})", self.pos),
+            )
         })?;
         self.pos += 4;
         let mut v = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);

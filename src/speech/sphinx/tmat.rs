@@ -54,7 +54,11 @@ pub fn read_tmat(bytes: &[u8], file: &str) -> Result<(usize, usize, Vec<f32>), M
             }
             let sum: f32 = row.iter().sum();
             for v in row.iter_mut() {
-                *v = if *v > 0.0 { (*v / sum).ln() } else { f32::NEG_INFINITY };
+                *v = if *v > 0.0 {
+                    (*v / sum).ln()
+                } else {
+                    f32::NEG_INFINITY
+                };
             }
         }
     }
