@@ -1,11 +1,16 @@
 //! Trajectory generation speed: MLPG for 10,000 frames (400 s at 25 frames/s), with the toy
-//! talker's 4 modes and with 30 modes (a typical combined appearance model).
+//! talker's 4 modes and with 30 modes (a typical combined appearance model); and streaming
+//! MLPG over the same frames, phones pushed one at a time, one frame of look-ahead (one
+//! thread: the stream is sequential).
 
 #[path = "../tests/toy_talker/mod.rs"]
 mod toy_talker;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use mouthpiece::animate::{generate, Generator, PhoneModelOptions, PhoneModels, TrainExample};
+use mouthpiece::animate::{
+    generate, Generator, PhoneModelOptions, PhoneModels, StreamOptions, TrainExample,
+    TrajectoryStream,
+};
 use mouthpiece::{Alignment, Segment};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -53,6 +58,23 @@ fn models(n_modes: usize) -> PhoneModels {
     PhoneModels::train(&examples, FPS, &PhoneModelOptions::default()).unwrap()
 }
 
+/// Streams `a` phone by phone and counts the frames, stopping after `n_frames`.
+fn stream_frames(m: &PhoneModels, a: &Alignment, n_frames: usize) -> usize {
+    let mut s = TrajectoryStream::new(m, FPS, StreamOptions::default()).unwrap();
+    let mut n = 0;
+    for seg in &a.segments {
+        s.push(seg.phone, seg.duration_s()).unwrap();
+        while let Some(c) = s.next_frame().unwrap() {
+            black_box(c);
+            n += 1;
+        }
+        if n >= n_frames {
+            break;
+        }
+    }
+    n
+}
+
 fn bench(c: &mut Criterion) {
     let a = long_alignment(10_000);
     let mut g = c.benchmark_group("generate_10000_frames");
@@ -67,6 +89,9 @@ fn bench(c: &mut Criterion) {
         });
         g.bench_function(format!("spline_{n_modes}_modes"), |b| {
             b.iter(|| generate(&m, black_box(&a), FPS, 10_000, Generator::Spline).unwrap())
+        });
+        g.bench_function(format!("stream_{n_modes}_modes"), |b| {
+            b.iter(|| stream_frames(&m, black_box(&a), 10_000))
         });
     }
     g.finish();

@@ -5,7 +5,8 @@ mod toy_talker;
 
 use mouthpiece::animate::talking_head::linear_gap;
 use mouthpiece::animate::{
-    generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, TrainExample,
+    generate, AnimateError, Generator, PhoneModelOptions, PhoneModels, StreamOptions, TrainExample,
+    TrajectoryStream,
 };
 use mouthpiece::eval::synthesis::{self, evaluate, EvalRow, EvalSentence};
 use mouthpiece::geometry::landmarks::inner_lip_aperture_px;
@@ -601,4 +602,123 @@ fn flagged_frames_are_left_out_of_training() {
         PhoneModels::train(&ex, FPS, &PhoneModelOptions::default()),
         Err(AnimateError::BadOptions(_))
     ));
+}
+
+/// Every frame of `a` from a stream fed one phone at a time, and for each frame how many
+/// phones had been pushed when it came out (`a.segments.len() + 1` for frames after `finish`).
+fn streamed(
+    m: &PhoneModels,
+    a: &Alignment,
+    opts: StreamOptions,
+) -> (Vec<DVector<f64>>, Vec<usize>) {
+    let mut s = TrajectoryStream::new(m, FPS, opts).unwrap();
+    let (mut out, mut when) = (Vec::new(), Vec::new());
+    for (i, seg) in a.segments.iter().enumerate() {
+        s.push(seg.phone, seg.duration_s()).unwrap();
+        while let Some(c) = s.next_frame().unwrap() {
+            out.push(c);
+            when.push(i + 1);
+        }
+    }
+    s.finish();
+    while let Some(c) = s.next_frame().unwrap() {
+        out.push(c);
+        when.push(a.segments.len() + 1);
+    }
+    (out, when)
+}
+
+#[test]
+fn a_stream_that_sees_the_whole_sentence_is_offline_mlpg() {
+    // The closure set exercises the bilabial closure targets too.
+    let m = closure_set();
+    let everything = StreamOptions {
+        lookahead_frames: 10_000,
+        max_window_frames: 10_000,
+        ..StreamOptions::default()
+    };
+    for (a, _) in toy_talker::corpus(5, 4242).iter() {
+        let (c, when) = streamed(m, a, everything);
+        assert!(when.iter().all(|&w| w == a.segments.len() + 1));
+        let offline = generate(m, a, FPS, c.len(), Generator::Mlpg).unwrap();
+        assert!(c.len() + 1 >= a.n_frames(FPS) && c.len() <= a.n_frames(FPS) + 1);
+        for (k, (x, y)) in c.iter().zip(&offline).enumerate() {
+            assert!(
+                (x - y).amax() < 1e-6 * (1.0 + y.amax()),
+                "frame {k}: {x} vs {y}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_stream_emits_each_frame_once_the_input_reaches_its_look_ahead() {
+    let m = models();
+    let (a, _) = &toy_talker::corpus(1, 77)[0];
+    for lookahead in [0usize, 1, 3] {
+        let opts = StreamOptions {
+            lookahead_frames: lookahead,
+            ..StreamOptions::default()
+        };
+        let (c, when) = streamed(m, a, opts);
+        let offline = generate(m, a, FPS, c.len(), Generator::Mlpg).unwrap();
+        let mut frames_out_early = 0;
+        for (k, &w) in when.iter().enumerate() {
+            if w <= a.segments.len() {
+                frames_out_early += 1;
+                // Out only once the pushed phones reach past frame k + look-ahead ...
+                let end = a.segments[w - 1].end_s;
+                assert!(((k + lookahead) as f64) / FPS < end, "frame {k} early");
+                // ... and as soon as they do: one phone fewer would not have reached.
+                if w >= 2 {
+                    let before = a.segments[w - 2].end_s;
+                    let was_ready = ((k + lookahead) as f64) / FPS < before;
+                    assert!(!was_ready, "frame {k} late");
+                }
+            }
+        }
+        // Most frames come out before the input ends: it streams.
+        assert!(
+            frames_out_early * 10 > c.len() * 8,
+            "{frames_out_early}/{}",
+            c.len()
+        );
+        // Close to offline MLPG (the toy's c spans about ±3).
+        let rms = (c
+            .iter()
+            .zip(&offline)
+            .map(|(x, y)| (x - y).norm_squared())
+            .sum::<f64>()
+            / (c.len() * N_MODES) as f64)
+            .sqrt();
+        assert!(rms < 0.5, "look-ahead {lookahead}: rms {rms} from offline");
+        assert!(c.iter().all(|x| x.iter().all(|v| v.is_finite())));
+    }
+}
+
+#[test]
+fn a_stream_refuses_bad_input_with_clear_errors() {
+    let m = models();
+    let e = TrajectoryStream::new(m, 30.0, StreamOptions::default())
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("trained at 25"), "{e}");
+    let mut s = TrajectoryStream::new(m, FPS, StreamOptions::default()).unwrap();
+    for d in [0.0, -0.1, f64::NAN, f64::INFINITY] {
+        let e = s.push(Phone::Aa, d).unwrap_err().to_string();
+        assert!(e.contains("expected a positive, finite duration"), "{e}");
+    }
+    assert_eq!(s.next_frame().unwrap(), None);
+    s.push(Phone::Aa, 0.2).unwrap();
+    s.finish();
+    let e = s.push(Phone::B, 0.1).unwrap_err().to_string();
+    assert!(e.contains("after the stream was finished"), "{e}");
+    let n = std::iter::from_fn(|| s.next_frame().unwrap()).count();
+    assert_eq!(n, 5);
+    let bad = StreamOptions {
+        lookahead_frames: 5,
+        max_window_frames: 2,
+        ..StreamOptions::default()
+    };
+    assert!(TrajectoryStream::new(m, FPS, bad).is_err());
 }

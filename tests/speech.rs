@@ -416,3 +416,195 @@ fn a_one_millisecond_alignment_makes_no_empty_video() {
     );
     assert!(!out.exists());
 }
+
+/// Runs `stream MODEL ARGS…` with `input` on standard input; its output.
+fn run_stream(args: &[&str], input: &str) -> Output {
+    use std::io::Write;
+    use std::process::Stdio;
+    let mut child = Command::new(EXE)
+        .arg("stream")
+        .arg(model())
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    // A bad line ends the command early: a broken pipe on the rest is expected.
+    let _ = stdin.write_all(input.as_bytes());
+    drop(stdin);
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn stream_writes_frames_while_the_phones_are_still_coming() {
+    use std::io::{BufRead, BufReader, Write};
+    use std::process::Stdio;
+    use std::sync::mpsc;
+    use std::time::Duration;
+    let mut child = Command::new(EXE)
+        .args(["stream", model(), "--format", "json", "--lookahead", "1"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (tx, rx) = mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines() {
+            if tx.send(line.unwrap()).is_err() {
+                break;
+            }
+        }
+    });
+    // 0.2 s of silence and 0.12 s of /hh/: frames 0–7 (0 to 280 ms) are covered; with one
+    // frame of look-ahead frames 0–6 are ready (frame 7 waits for input past 0.32 s).
+    writeln!(stdin, r#"{{"phone": "sil", "duration": 0.2}}"#).unwrap();
+    writeln!(stdin, r#"{{"phone": "HH", "start": 0.2, "end": 0.32}}"#).unwrap();
+    stdin.flush().unwrap();
+    let mut early = Vec::new();
+    for _ in 0..7 {
+        match rx.recv_timeout(Duration::from_secs(60)) {
+            Ok(l) => early.push(l),
+            Err(_) => break,
+        }
+    }
+    // Exactly the ready frames came out with the input still open.
+    assert_eq!(early.len(), 7, "{early:?}");
+    assert!(
+        rx.recv_timeout(Duration::from_millis(500)).is_err(),
+        "a frame came out before its look-ahead was covered"
+    );
+    writeln!(stdin, r#"{{"phone": "AH0", "duration": 0.1}}"#).unwrap();
+    writeln!(stdin, r#"{{"phone": "L", "duration": 0.08}}"#).unwrap();
+    // A gap before `start` is a pause: silence from 0.5 to 0.6 s.
+    writeln!(stdin, r#"{{"phone": "OW1", "start": 0.6, "end": 0.8}}"#).unwrap();
+    drop(stdin);
+    let status = child.wait().unwrap();
+    reader.join().unwrap();
+    let rest: Vec<String> = rx.try_iter().collect();
+    assert!(status.success());
+    let frames: Vec<serde_json::Value> = early
+        .iter()
+        .chain(&rest)
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // Every frame before the end (0.8 s): 20 frames, in order, each with c of every mode.
+    assert_eq!(frames.len(), 20);
+    let n_modes = trained().1["combined_modes"].as_u64().unwrap() as usize;
+    for (k, f) in frames.iter().enumerate() {
+        assert_eq!(f["frame"], k);
+        assert!((f["time_s"].as_f64().unwrap() - k as f64 / 25.0).abs() < 1e-9);
+        let c = f["c"].as_array().unwrap();
+        assert_eq!(c.len(), n_modes);
+        assert!(c.iter().all(|v| v.as_f64().is_some_and(f64::is_finite)));
+    }
+}
+
+#[test]
+fn stream_writes_a_y4m_of_the_models_frames() {
+    let input = [
+        r#"{"phone": "sil", "duration": 0.1}"#,
+        r#"{"phone": "M", "duration": 0.08}"#,
+        r#"{"phone": "AA1", "duration": 0.16}"#,
+        "",
+        r#"{"phone": "sil", "duration": 0.1}"#,
+    ]
+    .join("\n");
+    let o = run_stream(&[], &input);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = mouthpiece::media::parse_y4m(&o.stdout, "stream output").unwrap();
+    assert_eq!(v.frames.len(), 11);
+    let m = AppearanceModel::load(trained().0.as_path()).unwrap();
+    assert_eq!(v.frames[0].dimensions(), (m.width(), m.height()));
+}
+
+#[test]
+fn stream_names_the_line_of_bad_input() {
+    let ok = r#"{"phone": "sil", "duration": 0.2}"#;
+    for (bad, expect) in [
+        (r#"{"phone": "QQ", "duration": 0.1}"#, "unknown phone"),
+        (
+            r#"{"phone": "AA", "duration": -0.1}"#,
+            "expected a positive duration",
+        ),
+        (
+            r#"{"phone": "AA", "start": 0.1, "end": 0.3}"#,
+            "before the previous one ends",
+        ),
+        (
+            r#"{"phone": "AA"}"#,
+            "give the phone's \"duration\" or its \"end\"",
+        ),
+        (
+            r#"{"phone": "AA", "durration": 0.1}"#,
+            "unknown key \"durration\"",
+        ),
+        (
+            r#"{"phone": "AA", "duration": 1e9}"#,
+            "are the times in seconds?",
+        ),
+        (
+            r#"{"phone": "AA", "duration": "0.1"}"#,
+            "expected a finite number of seconds",
+        ),
+        ("[1, 2]", "expected a JSON object"),
+        ("phone AA 0.1", "not a JSON object"),
+    ] {
+        let o = run_stream(&["--format", "json"], &format!("{ok}\n{bad}\n{ok}\n"));
+        assert_eq!(o.status.code(), Some(1), "{bad}");
+        let e = stderr(&o);
+        assert!(e.contains("standard input, line 2"), "{bad}: {e}");
+        assert!(e.contains(expect), "{bad}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+    }
+}
+
+#[test]
+fn eval_stream_measures_each_look_ahead_against_offline_and_plots_it() {
+    let (q, l) = (tmp("stream-quality.svg"), tmp("stream-latency.png"));
+    let o = run(&[
+        "eval",
+        "stream",
+        model(),
+        "builtin:8",
+        "--lookahead",
+        "0,1,3",
+        "--plot",
+        q.to_str().unwrap(),
+        "--latency-plot",
+        l.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    let looks: Vec<&serde_json::Value> = rows.iter().map(|r| &r["lookahead_frames"]).collect();
+    assert_eq!(
+        looks,
+        [&serde_json::Value::Null, &0.into(), &1.into(), &3.into()]
+    );
+    for r in &rows[1..] {
+        for k in [
+            "mouth_lmd_px",
+            "rmse_from_offline_c",
+            "latency_mean_ms",
+            "real_time_factor",
+        ] {
+            assert!(r[k].as_f64().is_some_and(f64::is_finite), "{k} in {r}");
+        }
+        // A frame cannot come out before the input reaches its look-ahead past it.
+        assert!(r["latency_mean_ms"].as_f64().unwrap() >= r["lookahead_ms"].as_f64().unwrap());
+    }
+    // One frame (40 ms) of look-ahead keeps the mouth within 5% of offline MLPG.
+    let pct = rows[2]["mouth_vs_offline_pct"].as_f64().unwrap();
+    assert!(
+        pct < 5.0,
+        "one frame of look-ahead: {pct}% worse than offline"
+    );
+    assert!(std::fs::read_to_string(&q).unwrap().contains("<svg"));
+    assert!(image::open(&l).is_ok());
+}

@@ -40,15 +40,25 @@ impl BandedSystem {
     /// Adds one window observation `Σ_k w_k x[t+k−1] ~ N(mean, 1/precision)` to the system.
     fn add(&mut self, t: usize, w: &[f64; 3], mean: f64, precision: f64) {
         let n = self.d0.len();
-        // Window taps with edge padding; merge taps that land on the same frame.
+        // Window taps with edge padding; `add_taps` merges taps that land on the same frame.
+        let mut taps = [(0usize, 0.0f64); 3];
+        let mut m = 0;
+        for (k, &wk) in w.iter().enumerate() {
+            if wk != 0.0 {
+                taps[m] = (clamped(t, k as isize - 1, n), wk);
+                m += 1;
+            }
+        }
+        self.add_taps(&taps[..m], mean, precision);
+    }
+
+    /// Adds the observation `Σ w·x[i] ~ N(mean, 1/precision)` over `taps` `(i, w)` (at most
+    /// three, spanning at most three consecutive frames; repeated frames are merged).
+    pub(crate) fn add_taps(&mut self, taps: &[(usize, f64)], mean: f64, precision: f64) {
         let mut idx = [0usize; 3];
         let mut cof = [0.0f64; 3];
         let mut m = 0;
-        for (k, &wk) in w.iter().enumerate() {
-            if wk == 0.0 {
-                continue;
-            }
-            let i = clamped(t, k as isize - 1, n);
+        for &(i, wk) in taps {
             if let Some(j) = idx[..m].iter().position(|&x| x == i) {
                 cof[j] += wk;
             } else {

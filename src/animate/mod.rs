@@ -5,6 +5,7 @@
 //! - `phone_models`: context-dependent state Gaussians tied by phonetic decision trees.
 //! - `mlpg`: maximum-likelihood parameter generation, a banded solve per dimension.
 //! - `baselines`: steps and a spline through phone-centre targets.
+//! - `stream`: MLPG for phones that arrive as they become known, with a fixed look-ahead.
 //! - `talking_head`: the appearance, phone and duration models bundled for `say`/`animate`.
 //! - `cues`: Rhubarb-compatible mouth cues for 2D animation, read off the articulator trajectory.
 
@@ -13,11 +14,13 @@ pub mod cues;
 pub mod features;
 pub mod mlpg;
 pub mod phone_models;
+pub mod stream;
 pub mod talking_head;
 
 pub use phone_models::{
     ClosureTarget, Context, Gaussian, PhoneModelOptions, PhoneModels, TrainExample,
 };
+pub use stream::{StreamOptions, TrajectoryStream};
 pub use talking_head::{
     project_sentences, train_phone_models_from, train_speech, ProjectedSentence, SpeechTrainReport,
     TalkingHead,

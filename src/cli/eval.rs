@@ -1,6 +1,7 @@
 //! `mouthpiece eval …`: the evaluations, one subcommand each.
 //!
 //! - `eval synthesis MODEL CORPUS`: every trajectory generator against the held-out truth.
+//! - `eval stream MODEL CORPUS`: streaming MLPG against offline, per look-ahead.
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
@@ -28,6 +29,8 @@ pub enum EvalCommand {
     Align(super::eval_align::EvalAlignArgs),
     /// Mouth cues against the shapes Rhubarb's rules give a reference alignment.
     Cues(super::eval_cues::EvalCuesArgs),
+    /// Streaming MLPG against offline on the test sentences, per look-ahead.
+    Stream(super::eval_stream::EvalStreamArgs),
 }
 
 /// Runs one `eval` subcommand.
@@ -40,6 +43,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         EvalCommand::Fit(a) => super::eval_fit::run(a),
         EvalCommand::Align(a) => super::eval_align::run(a),
         EvalCommand::Cues(a) => super::eval_cues::run(a),
+        EvalCommand::Stream(a) => super::eval_stream::run(a),
     }
 }
 

@@ -20,6 +20,7 @@ pub mod eval_codec;
 pub mod eval_cues;
 pub mod eval_figures;
 mod eval_fit;
+pub mod eval_stream;
 mod fit;
 pub mod g2p;
 mod info;
@@ -31,6 +32,7 @@ pub mod progress;
 mod project;
 mod render;
 mod say;
+mod stream;
 pub mod text_input;
 mod track;
 mod train;
@@ -87,6 +89,8 @@ pub enum Command {
     Animate(animate::AnimateArgs),
     /// Forced alignment: the words and phones of a transcript timed against its speech.
     Align(align::AlignArgs),
+    /// Phones in as JSON lines on standard input, frames out as they are ready (Y4M or c(t)).
+    Stream(stream::StreamArgs),
     /// Rhubarb-compatible mouth cues (A–F, G H X) for 2D animation: TSV, JSON, XML or DAT.
     Cues(cues::CuesArgs),
     /// Evaluations: `synthesis`, `codec`, `modes`, `quality`, `fit`.
@@ -315,6 +319,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::G2p(c) => g2p::run(c),
         Command::Perceptual(args) => perceptual::run(args),
         Command::Say(a) => say::run(a),
+        Command::Stream(a) => stream::run(a),
         Command::Animate(a) => animate::run(a),
         Command::Align(a) => align::run(a),
         Command::Cues(a) => cues::run(a),

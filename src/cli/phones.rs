@@ -13,6 +13,9 @@ pub enum PhonesFormat {
     Lab,
     Textgrid,
     Json,
+    /// One JSON object a phone (`{"phone": "hh", "start": 0.2, "end": 0.28}`): the input
+    /// of `mouthpiece stream`.
+    Jsonl,
 }
 
 #[derive(Args, Debug)]
@@ -120,6 +123,16 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
             v["duration_s"] = serde_json::json!(al.duration_s());
             format!("{}\n", serde_json::to_string(&v)?)
         }
+        Some(PhonesFormat::Jsonl) => al
+            .segments
+            .iter()
+            .map(|s| {
+                format!(
+                    "{}\n",
+                    serde_json::json!({"phone": s.phone.name(), "start": s.start_s, "end": s.end_s})
+                )
+            })
+            .collect(),
         None => {
             let mut o = String::new();
             for w in &utt.words {

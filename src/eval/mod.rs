@@ -13,6 +13,7 @@
 //! - [`quality`]: Figure 5, the observer's level vs modes, and the observer comparison.
 //! - [`modes_grid`]: a picture of the first combined modes at ±2 s.d.
 //! - [`synthesis`]: the trajectory generators against held-out sentences (`eval synthesis`).
+//! - [`stream`](mod@stream): streaming MLPG against offline, per look-ahead (`eval stream`).
 //! - [`codec`]: the codec's rate–quality table (`eval codec`).
 //! - [`fit`]: fitting error from perturbed true landmarks (`eval fit`).
 //!
@@ -32,6 +33,7 @@ pub mod perceptual;
 pub mod plot;
 pub mod quality;
 pub mod resynth;
+pub mod stream;
 pub mod synthesis;
 
 pub use degrade::{degrade, Method};

@@ -16,7 +16,7 @@ pub use frames::{
 };
 pub use wav::{parse_wav, read_wav, write_wav};
 pub use writer::{write_rendered, VideoWriter};
-pub use y4m::{parse_y4m, read_y4m, write_y4m, y4m_bytes};
+pub use y4m::{parse_y4m, read_y4m, write_y4m, y4m_bytes, Y4mStream};
 
 use image::RgbImage;
 use std::path::{Path, PathBuf};

@@ -70,6 +70,52 @@ pub(super) fn y4m_frame(frame: &RgbImage, out: &mut Vec<u8>) {
     }
 }
 
+/// A Y4M stream written frame by frame to any writer (a pipe, standard output), flushed after
+/// each frame so a reader sees it at once. Every frame must have the first frame's size.
+pub struct Y4mStream<W: std::io::Write> {
+    out: W,
+    fps: f64,
+    size: Option<(u32, u32)>,
+    buf: Vec<u8>,
+}
+
+impl<W: std::io::Write> Y4mStream<W> {
+    /// A stream at `fps` frames per second; the header goes out with the first frame.
+    pub fn new(out: W, fps: f64) -> Self {
+        Y4mStream {
+            out,
+            fps,
+            size: None,
+            buf: Vec::new(),
+        }
+    }
+
+    /// Writes one frame (and, before the first, the header), then flushes.
+    pub fn push(&mut self, frame: &RgbImage) -> std::io::Result<()> {
+        let dims = frame.dimensions();
+        match self.size {
+            None => {
+                self.out
+                    .write_all(y4m_header(dims.0, dims.1, self.fps).as_bytes())?;
+                self.size = Some(dims);
+            }
+            Some(size) if size != dims => {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!(
+                        "frame of {}x{} in a {}x{} Y4M stream",
+                        dims.0, dims.1, size.0, size.1
+                    ),
+                ));
+            }
+            Some(_) => {}
+        }
+        y4m_frame(frame, &mut self.buf);
+        self.out.write_all(&self.buf)?;
+        self.out.flush()
+    }
+}
+
 /// The Y4M bytes of `frames` at `fps`.
 pub fn y4m_bytes(frames: &[RgbImage], fps: f64) -> Vec<u8> {
     let (w, h) = frames.first().map_or((0, 0), |f| f.dimensions());

@@ -154,9 +154,14 @@ pub struct PhoneModels {
 /// The sub-phone state shown by frame time `t_s` inside `seg` (equal shares of its duration).
 pub(crate) fn state_at(alignment: &Alignment, seg: usize, t_s: f64, states: usize) -> usize {
     let s = &alignment.segments[seg];
-    let dur = s.duration_s();
+    state_in(s.start_s, s.end_s, t_s, states)
+}
+
+/// The sub-phone state shown at time `t_s` in a phone from `start_s` to `end_s`.
+pub(crate) fn state_in(start_s: f64, end_s: f64, t_s: f64, states: usize) -> usize {
+    let dur = end_s - start_s;
     let u = if dur > 0.0 {
-        ((t_s - s.start_s) / dur).clamp(0.0, 1.0)
+        ((t_s - start_s) / dur).clamp(0.0, 1.0)
     } else {
         0.5
     };
@@ -194,6 +199,92 @@ impl PhoneModels {
         let state = state.min(self.states - 1);
         let tree = &self.trees[self.lookup[state][ctx.centre.index()] as usize];
         &self.gaussians[tree.leaf(ctx) as usize]
+    }
+
+    /// The Gaussian of `state` of `centre` after `left` while the phone after it is not yet
+    /// known (streaming): the Gaussians of every right neighbour seen in training, weighted by
+    /// how often that phone was seen, merged into one by moment matching. Its variances are
+    /// wider where the right context matters, so generation leans on the dynamics there.
+    pub fn gaussian_right_unknown(&self, left: Phone, centre: Phone, state: usize) -> Gaussian {
+        let members: Vec<(f64, &Gaussian)> = self
+            .seen_phones()
+            .map(|(w, right)| {
+                (
+                    w,
+                    self.gaussian(
+                        &Context {
+                            left,
+                            centre,
+                            right,
+                        },
+                        state,
+                    ),
+                )
+            })
+            .collect();
+        let fallback = Context {
+            left,
+            centre,
+            right: Phone::Sil,
+        };
+        self.mixture(&members)
+            .unwrap_or_else(|| self.gaussian(&fallback, state).clone())
+    }
+
+    /// The Gaussian of `state` of whichever phone comes after `left` (streaming: the frames
+    /// just past the input's end): every phone's, weighted by how often it was seen, merged.
+    pub fn gaussian_next_unknown(&self, left: Phone, state: usize) -> Gaussian {
+        let members: Vec<(f64, &Gaussian)> = self
+            .seen_phones()
+            .map(|(w, centre)| {
+                let ctx = Context {
+                    left,
+                    centre,
+                    right: Phone::Sil,
+                };
+                (w, self.gaussian(&ctx, state))
+            })
+            .collect();
+        let fallback = Context {
+            left,
+            centre: Phone::Sil,
+            right: Phone::Sil,
+        };
+        self.mixture(&members)
+            .unwrap_or_else(|| self.gaussian(&fallback, state).clone())
+    }
+
+    /// Every phone seen in training with its count of training segments.
+    fn seen_phones(&self) -> impl Iterator<Item = (f64, Phone)> + '_ {
+        Phone::ALL
+            .iter()
+            .map(|&p| (self.durations[p.index()].1 as f64, p))
+            .filter(|(w, _)| *w > 0.0)
+    }
+
+    /// The moment-matched single Gaussian of a weighted mixture (`None` when it is empty).
+    fn mixture(&self, members: &[(f64, &Gaussian)]) -> Option<Gaussian> {
+        let total: f64 = members.iter().map(|m| m.0).sum();
+        if members.is_empty() || total <= 0.0 {
+            return None;
+        }
+        let dim = 3 * self.n_modes;
+        let mut mean = vec![0.0; dim];
+        for (w, g) in members {
+            for (m, x) in mean.iter_mut().zip(&g.mean) {
+                *m += w / total * x;
+            }
+        }
+        // Within-member variance plus the spread of the members' means (never negative).
+        let mut var = vec![0.0; dim];
+        for (w, g) in members {
+            for i in 0..dim {
+                let dm = g.mean[i] - mean[i];
+                var[i] += w / total * (g.var[i] + dm * dm);
+            }
+        }
+        let count = members.iter().map(|m| m.1.count).max().unwrap_or(0);
+        Some(Gaussian { mean, var, count })
     }
 
     /// The factor on the static precision of `state` of `phone` when generating (see

@@ -1,0 +1,207 @@
+//! `mouthpiece stream MODEL`: phones in as JSON lines on standard input, frames out on
+//! standard output as they are ready (Y4M, or c(t) as JSON lines), with a fixed look-ahead.
+//!
+//! Each input line is one phone: `{"phone": "AA1", "duration": 0.08}`, or with times
+//! `{"phone": "AA", "start": 0.31, "end": 0.39}` (`start` may be left out; a gap before
+//! `start` is filled with silence). Blank lines are skipped. The input's end is the
+//! sentence's end. Frames already written stay written when a later line is bad: the error
+//! names the line and the command exits with status 1.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use mouthpiece::animate::{StreamOptions, TalkingHead, TrajectoryStream};
+use mouthpiece::media::Y4mStream;
+use mouthpiece::phonetics::Phone;
+use mouthpiece::FrameParams;
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+
+/// The longest phone a line may give, seconds (a longer one is surely a unit mistake).
+const MAX_PHONE_S: f64 = 600.0;
+/// Gaps and overlaps between phones smaller than this are rounding, not pauses.
+const TIME_TOLERANCE_S: f64 = 1e-6;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum StreamFormat {
+    /// Rendered frames as a Y4M stream (pipe it to ffplay or ffmpeg).
+    Y4m,
+    /// One JSON object a frame: `{"frame": k, "time_s": t, "c": [...]}`.
+    Json,
+}
+
+#[derive(Args, Debug)]
+pub struct StreamArgs {
+    /// The model file (with phone models).
+    pub model: PathBuf,
+    /// What to write on standard output.
+    #[arg(long, value_enum, default_value = "y4m")]
+    pub format: StreamFormat,
+    /// Frames of look-ahead: a frame is written once the phones received reach this many
+    /// frames past it (1 frame is 40 ms at 25 frames/s; see `eval stream`).
+    #[arg(long, default_value_t = StreamOptions::default().lookahead_frames)]
+    pub lookahead: usize,
+    /// The most frames one solve covers ahead of the frame it writes.
+    #[arg(long, default_value_t = StreamOptions::default().max_window_frames)]
+    pub max_window: usize,
+    /// Frames past the input's end expected to show whatever phone comes next (0: none).
+    #[arg(long, default_value_t = StreamOptions::default().future_frames)]
+    pub future: usize,
+}
+
+/// One input line's phone and where it ends.
+struct PhoneLine {
+    phone: Phone,
+    start_s: Option<f64>,
+    end_s: Option<f64>,
+    duration_s: Option<f64>,
+}
+
+/// Reads one JSON line (`what` names it in errors).
+fn parse_line(line: &str, what: &str) -> Result<PhoneLine> {
+    let v: serde_json::Value =
+        serde_json::from_str(line).with_context(|| format!("{what}: not a JSON object"))?;
+    let Some(obj) = v.as_object() else {
+        bail!("{what}: expected a JSON object such as {{\"phone\": \"AA\", \"duration\": 0.08}}");
+    };
+    for key in obj.keys() {
+        if !matches!(key.as_str(), "phone" | "start" | "end" | "duration") {
+            bail!("{what}: unknown key {key:?} (expected phone, duration, start, end)");
+        }
+    }
+    let name = obj
+        .get("phone")
+        .and_then(|p| p.as_str())
+        .with_context(|| format!("{what}: no \"phone\" string"))?;
+    let phone: Phone = name.parse().with_context(|| what.to_string())?;
+    let number = |key: &str| -> Result<Option<f64>> {
+        match obj.get(key) {
+            None => Ok(None),
+            Some(x) => match x.as_f64() {
+                Some(f) if f.is_finite() => Ok(Some(f)),
+                _ => bail!("{what}: \"{key}\" is {x} (expected a finite number of seconds)"),
+            },
+        }
+    };
+    let (start_s, end_s, duration_s) = (number("start")?, number("end")?, number("duration")?);
+    match (end_s, duration_s) {
+        (None, None) => bail!("{what}: give the phone's \"duration\" or its \"end\""),
+        (Some(_), Some(_)) => bail!("{what}: give \"duration\" or \"end\", not both"),
+        _ => {}
+    }
+    Ok(PhoneLine {
+        phone,
+        start_s,
+        end_s,
+        duration_s,
+    })
+}
+
+pub fn run(a: StreamArgs) -> Result<()> {
+    let head = TalkingHead::load(&a.model)?;
+    let fps = head.fps();
+    let opts = StreamOptions {
+        lookahead_frames: a.lookahead,
+        max_window_frames: a.max_window.max(a.lookahead),
+        future_frames: a.future,
+    };
+    let mut stream = TrajectoryStream::new(&head.phones, fps, opts)?;
+    let pose = head.model.mean_pose();
+    let stdout = std::io::stdout().lock();
+    let mut out = Output::new(a.format, stdout, fps);
+    let emit =
+        |stream: &mut TrajectoryStream, out: &mut Output<std::io::StdoutLock>| -> Result<()> {
+            while let Some(c) = stream.next_frame()? {
+                let k = stream.emitted() - 1;
+                out.frame(k, k as f64 / fps, &c, &|c| {
+                    head.model.render(&FrameParams { pose, c: c.clone() })
+                })?;
+            }
+            Ok(())
+        };
+    let stdin = std::io::stdin().lock();
+    for (i, line) in stdin.lines().enumerate() {
+        let what = format!("standard input, line {}", i + 1);
+        let line = line.with_context(|| what.clone())?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let p = parse_line(&line, &what)?;
+        let now = stream.end_s();
+        if let Some(start) = p.start_s {
+            if start < now - TIME_TOLERANCE_S {
+                bail!("{what}: phone starts at {start} s, before the previous one ends at {now} s");
+            }
+            if start > now + TIME_TOLERANCE_S {
+                stream
+                    .push(Phone::Sil, start - now)
+                    .with_context(|| what.clone())?;
+            }
+        }
+        let begin = stream.end_s();
+        let duration = match (p.duration_s, p.end_s) {
+            (Some(d), _) => d,
+            (None, Some(end)) => end - begin,
+            (None, None) => unreachable!("parse_line asks for one of them"),
+        };
+        if !(duration > 0.0) {
+            bail!(
+                "{what}: phone {} lasts {duration} s (expected a positive duration; it would end at or before {begin} s)",
+                p.phone
+            );
+        }
+        if duration > MAX_PHONE_S {
+            bail!(
+                "{what}: phone {} lasts {duration} s (expected at most {MAX_PHONE_S} s: are the times in seconds?)",
+                p.phone
+            );
+        }
+        stream
+            .push(p.phone, duration)
+            .with_context(|| what.clone())?;
+        emit(&mut stream, &mut out)?;
+    }
+    stream.finish();
+    emit(&mut stream, &mut out)?;
+    out.done()
+}
+
+/// Standard output in the chosen format.
+enum Output<W: Write> {
+    Y4m(Y4mStream<W>),
+    Json(W),
+}
+
+impl<W: Write> Output<W> {
+    fn new(format: StreamFormat, w: W, fps: f64) -> Self {
+        match format {
+            StreamFormat::Y4m => Output::Y4m(Y4mStream::new(w, fps)),
+            StreamFormat::Json => Output::Json(w),
+        }
+    }
+
+    fn frame(
+        &mut self,
+        k: usize,
+        t: f64,
+        c: &nalgebra::DVector<f64>,
+        render: &dyn Fn(&nalgebra::DVector<f64>) -> image::RgbImage,
+    ) -> Result<()> {
+        match self {
+            Output::Y4m(s) => s.push(&render(c)).context("writing standard output")?,
+            Output::Json(w) => {
+                let line = serde_json::json!({
+                    "frame": k,
+                    "time_s": t,
+                    "c": c.iter().copied().collect::<Vec<f64>>(),
+                });
+                writeln!(w, "{line}").context("writing standard output")?;
+                w.flush().context("writing standard output")?;
+            }
+        }
+        Ok(())
+    }
+
+    fn done(self) -> Result<()> {
+        Ok(())
+    }
+}
