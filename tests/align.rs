@@ -88,6 +88,10 @@ fn front_end_reproduces_sphinx_cepstra() {
             worst = worst.max((got[t * 13 + i] - v).abs());
         }
     }
+    eprintln!(
+        "{} frames: largest difference from Sphinx's cepstra {worst:.5}",
+        want.len()
+    );
     assert!(
         worst < 2e-3,
         "largest difference from Sphinx's cepstra: {worst}"
