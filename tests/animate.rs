@@ -722,3 +722,65 @@ fn a_stream_refuses_bad_input_with_clear_errors() {
     };
     assert!(TrajectoryStream::new(m, FPS, bad).is_err());
 }
+
+#[test]
+fn one_short_sentence_still_trains_phone_models_with_notes_on_what_backed_off() {
+    let corpus = toy_talker::corpus(1, 31);
+    let examples: Vec<TrainExample> = corpus
+        .iter()
+        .map(|(a, c)| TrainExample::new(a, c))
+        .collect();
+    let (m, notes) =
+        PhoneModels::train_noting(&examples, FPS, &PhoneModelOptions::default()).unwrap();
+    assert!(!notes.is_empty());
+    assert!(
+        notes
+            .iter()
+            .all(|n| n.contains("no speech phone has 10 training frames")
+                || n.contains("no silence has 10 training frames")),
+        "{notes:?}"
+    );
+    // More than one speech phone got a tree of its own in a thin state, so phones do not
+    // all collapse onto one.
+    assert!(m.summary().clusters > 2 * m.states(), "{:?}", m.summary());
+    // Every phone generates.
+    let mut t = 0.0;
+    let segs: Vec<Segment> = Phone::ALL
+        .iter()
+        .map(|&p| {
+            t += 0.1;
+            seg(p, t - 0.1, t)
+        })
+        .collect();
+    let a = Alignment::new(segs);
+    let c = generate(&m, &a, FPS, a.n_frames(FPS), Generator::Mlpg).unwrap();
+    assert!(c.iter().all(|x| x.iter().all(|v| v.is_finite())));
+    // With a normal amount of data nothing is noted.
+    let (_, none) = PhoneModels::train_noting(
+        &train_set()
+            .0
+            .iter()
+            .map(|(a, c)| TrainExample::new(a, c))
+            .collect::<Vec<_>>(),
+        FPS,
+        &PhoneModelOptions::default(),
+    )
+    .unwrap();
+    assert!(none.is_empty(), "{none:?}");
+}
+
+#[test]
+fn too_few_frames_for_any_state_is_a_clear_error() {
+    let a = Alignment::new(vec![seg(Phone::Sil, 0.0, 0.04), seg(Phone::Aa, 0.04, 0.16)]);
+    let c: Vec<DVector<f64>> = (0..4)
+        .map(|k| DVector::from_element(N_MODES, k as f64))
+        .collect();
+    let e = PhoneModels::train(
+        &[TrainExample::new(&a, &c)],
+        FPS,
+        &PhoneModelOptions::default(),
+    )
+    .unwrap_err();
+    assert!(matches!(e, AnimateError::TooLittleData(_)), "{e:?}");
+    assert!(e.to_string().contains("too little training data"), "{e}");
+}

@@ -608,3 +608,34 @@ fn eval_stream_measures_each_look_ahead_against_offline_and_plots_it() {
     assert!(std::fs::read_to_string(&q).unwrap().contains("<svg"));
     assert!(image::open(&l).is_ok());
 }
+
+#[test]
+fn train_on_one_sentence_warns_and_still_makes_a_model_that_speaks() {
+    let path = tmp("one-sentence.mpm");
+    let p = path.to_str().unwrap();
+    let o = run(&[
+        "train",
+        "builtin:2",
+        "-o",
+        p,
+        "--max-images",
+        "200",
+        "--pixels",
+        "2000",
+        "--no-adapt-voice",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let warnings = v["speech"]["warnings"].as_array().unwrap();
+    assert!(!warnings.is_empty(), "{v}");
+    assert!(
+        stderr(&o).contains("warning: phone models: state"),
+        "{}",
+        stderr(&o)
+    );
+    let out = tmp("one-sentence.y4m");
+    let o = run(&["say", p, "Bring the map", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(y4m_frames(&out) > 10);
+}

@@ -55,6 +55,9 @@ pub enum AnimateError {
         /// The error underneath.
         source: std::io::Error,
     },
+    /// The training data are too thin for phone models (the text says what is missing).
+    #[error("too little training data for phone models: {0}")]
+    TooLittleData(String),
     /// Training got no example with frames of c.
     #[error("no training data (expected at least one example with frames of c)")]
     NoTrainingData,

@@ -56,6 +56,9 @@ pub struct SpeechTrainReport {
     pub duration_skipped: usize,
     /// The phone models' own summary (trees, clusters, backoff).
     pub phone_models: PhoneModelSummary,
+    /// What training had to do because the data were thin (`PhoneModels::train_noting`);
+    /// empty when it needed nothing.
+    pub warnings: Vec<String>,
 }
 
 impl TalkingHead {
@@ -220,13 +223,14 @@ pub fn linear_gap(
 }
 
 /// Phone models for `model` from sentences projected into it ([`project_sentences`]) at
-/// `fps`: closure targets from the landmarks' apertures, closure geometry from `model`.
+/// `fps`: closure targets from the landmarks' apertures, closure geometry from `model`; and
+/// the notes of [`PhoneModels::train_noting`].
 pub(crate) fn train_phone_models(
     model: &AppearanceModel,
     sentences: &[ProjectedSentence],
     fps: f64,
     opts: &PhoneModelOptions,
-) -> Result<PhoneModels, AnimateError> {
+) -> Result<(PhoneModels, Vec<String>), AnimateError> {
     let examples: Vec<TrainExample> = sentences
         .iter()
         .map(|s| TrainExample {
@@ -236,10 +240,10 @@ pub(crate) fn train_phone_models(
             flagged_frames: &s.flagged_frames,
         })
         .collect();
-    let mut phones = PhoneModels::train(&examples, fps, opts)?;
+    let (mut phones, notes) = PhoneModels::train_noting(&examples, fps, opts)?;
     let (gradient, gap_at_zero) = closure_geometry(model);
     phones.set_closure_geometry(gradient, gap_at_zero)?;
-    Ok(phones)
+    Ok((phones, notes))
 }
 
 /// Phone models for `model` from the train sentences of `corpus` that have an alignment (as
@@ -254,7 +258,7 @@ pub fn train_phone_models_from(
     if train.is_empty() {
         return Err(AnimateError::NoAlignedSentences);
     }
-    train_phone_models(model, &train, model.frame_rate(), opts)
+    train_phone_models(model, &train, model.frame_rate(), opts).map(|(m, _)| m)
 }
 
 /// Trains the phone models (on the projected train frames) and the duration model (on the
@@ -269,7 +273,7 @@ pub fn train_speech(
     if train.is_empty() {
         return Err(AnimateError::NoTrainingData);
     }
-    let phones = train_phone_models(&model, &train, corpus.info().frame_rate, opts)?;
+    let (phones, warnings) = train_phone_models(&model, &train, corpus.info().frame_rate, opts)?;
     let fe = Frontend::builtin();
     let dur_examples: Vec<(Option<&str>, &Alignment)> = train
         .iter()
@@ -282,6 +286,7 @@ pub fn train_speech(
         duration_sentences: durations.n_trained,
         duration_skipped: durations.n_skipped,
         phone_models: phones.summary(),
+        warnings,
     };
     Ok((
         TalkingHead {

@@ -87,7 +87,9 @@ fn phone_options(args: &TrainArgs) -> PhoneModelOptions {
 }
 
 /// Trains the speech models on `model` and writes all sections into `file`; `None` when the
-/// corpus has no aligned train sentence (the appearance model alone is written).
+/// corpus has no aligned train sentence, or (with a warning on stderr, unless `--speech-only`
+/// asked for nothing else) when its aligned frames are too few for phone models: the
+/// appearance model alone is written then. Training's notes on thin data go to stderr too.
 fn speech_sections(
     model: AppearanceModel,
     corpus: &dyn CorpusSource,
@@ -96,10 +98,20 @@ fn speech_sections(
 ) -> Result<Option<SpeechTrainReport>> {
     match train_speech(model, corpus, &phone_options(args)) {
         Ok((head, report)) => {
+            for w in &report.warnings {
+                eprintln!("warning: phone models: {w}");
+            }
             head.write_sections(file);
             Ok(Some(report))
         }
         Err(AnimateError::NoTrainingData) => Ok(None),
+        Err(e @ AnimateError::TooLittleData(_)) if !args.speech_only => {
+            eprintln!(
+                "warning: {e}; {} keeps the appearance model only (fit, track, encode work; say and animate need phone models: add aligned sentences and `train --speech-only`)",
+                args.output.display()
+            );
+            Ok(None)
+        }
         Err(e) => Err(e).context("training the phone models"),
     }
 }

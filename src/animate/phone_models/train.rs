@@ -39,6 +39,10 @@ impl<'a> TrainExample<'a> {
     }
 }
 
+/// The fewest frames a phone's state may be trained from when the data are too thin for
+/// `min_count` (below it the Gaussian would have no variance).
+const THINNEST_TREE_FRAMES: f64 = 2.0;
+
 impl PhoneModels {
     /// Learns the models from aligned training sentences at `fps`.
     ///
@@ -49,6 +53,21 @@ impl PhoneModels {
         fps: f64,
         opts: &PhoneModelOptions,
     ) -> Result<Self, AnimateError> {
+        Self::train_noting(examples, fps, opts).map(|(m, _)| m)
+    }
+
+    /// [`train`](Self::train), and what it had to do because the data were thin: when no
+    /// speech phone (or no silence) of a state has `min_count` frames, every one with at least
+    /// 2 still gets a tree, so a short corpus trains rather than failing, and the others back
+    /// off to the nearest of them by features. (On the built-in talker's one- to three-sentence
+    /// corpora, `builtin:2`–`builtin:4`, this gave 1.5–1.7 px of mouth error where one tree for
+    /// the best-covered phone alone gave 2.0–2.6 px.) Each such state is one note, for the user
+    /// to read as a warning.
+    pub fn train_noting(
+        examples: &[TrainExample],
+        fps: f64,
+        opts: &PhoneModelOptions,
+    ) -> Result<(Self, Vec<String>), AnimateError> {
         if !(fps > 0.0 && fps.is_finite()) {
             return Err(AnimateError::BadFps(fps));
         }
@@ -129,15 +148,44 @@ impl PhoneModels {
         let min_count = opts.min_count.max(1) as f64;
         let mut gaussians = Vec::new();
         let mut trees = Vec::new();
+        let mut notes = Vec::new();
         for (state, map) in per_state.into_iter().enumerate() {
             // Contexts grouped by centre phone (BTreeMap order keeps this deterministic).
             let mut by_phone: BTreeMap<Phone, Vec<(Context, Stats)>> = BTreeMap::new();
             for (ctx, st) in map {
                 by_phone.entry(ctx.centre).or_default().push((ctx, st));
             }
+            let frames_of = |items: &[(Context, Stats)]| items.iter().map(|(_, s)| s.n).sum();
+            // When no speech phone (or no silence) of this state reaches min_count, every one
+            // with at least THINNEST_TREE_FRAMES still gets a tree (see `train_noting`).
+            let mut rescued = Vec::new();
+            for silence in [false, true] {
+                let kind: Vec<(Phone, f64)> = by_phone
+                    .iter()
+                    .filter(|(p, _)| p.is_silence() == silence)
+                    .map(|(&p, items)| (p, frames_of(items)))
+                    .collect();
+                if kind.iter().any(|&(_, n)| n >= min_count) {
+                    continue;
+                }
+                let thin: Vec<(Phone, f64)> = kind
+                    .into_iter()
+                    .filter(|&(_, n)| n >= THINNEST_TREE_FRAMES)
+                    .collect();
+                if thin.is_empty() {
+                    continue;
+                }
+                let most = thin.iter().map(|t| t.1).fold(0.0, f64::max);
+                notes.push(format!(
+                    "state {state}: no {} has {min_count} training frames; the {} with {THINNEST_TREE_FRAMES} to {most} are trained from them, and the others back off to the nearest of those",
+                    if silence { "silence" } else { "speech phone" },
+                    thin.len(),
+                ));
+                rescued.extend(thin.into_iter().map(|t| t.0));
+            }
             for (phone, items) in by_phone {
-                let n_tree: f64 = items.iter().map(|(_, s)| s.n).sum();
-                if n_tree < min_count {
+                let n_tree: f64 = frames_of(&items);
+                if n_tree < min_count && !rescued.contains(&phone) {
                     continue; // too thin: backs off to the nearest phone by features
                 }
                 let mut b = Builder {
@@ -160,9 +208,9 @@ impl PhoneModels {
             }
         }
         let lookup = build_lookup(&trees, opts.states).ok_or_else(|| {
-            AnimateError::BadOptions(format!(
-                "some state of {} has no phone with {} training frames (too little data, or phones too short for that many states at {fps} frames/s)",
-                opts.states, opts.min_count
+            AnimateError::TooLittleData(format!(
+                "some state of {} has no phone with even {THINNEST_TREE_FRAMES} training frames ({} frames in all; phones too short for that many states at {fps} frames/s?)",
+                opts.states, global.n
             ))
         })?;
         shrink_variances(&mut gaussians, opts.var_prior_frames);
@@ -184,6 +232,6 @@ impl PhoneModels {
             closure_geometry: None,
         };
         models.closures = models.learn_closures(examples)?;
-        Ok(models)
+        Ok((models, notes))
     }
 }
