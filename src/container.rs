@@ -285,17 +285,32 @@ impl<'a> ByteReader<'a> {
         Ok(f64::from_le_bytes(self.take(8, "f64")?.try_into().unwrap()))
     }
     fn len(&mut self, elem: usize, what: &str) -> Result<usize, DecodeError> {
-        let n = self.u64()? as usize;
-        if n.checked_mul(elem)
-            .is_none_or(|b| b > self.data.len() - self.at)
-        {
+        let n = self.u64()?;
+        self.check_count(n, elem, what)
+    }
+    /// Bytes not read yet.
+    pub fn remaining(&self) -> usize {
+        self.data.len() - self.at
+    }
+    /// Checks a count `n` read from the section (just before the current position) against
+    /// the bytes left: `n` elements of at least `min_bytes` each must fit in them. Call it
+    /// before allocating for `n` elements.
+    pub fn check_count(&self, n: u64, min_bytes: usize, what: &str) -> Result<usize, DecodeError> {
+        let fits = usize::try_from(n)
+            .ok()
+            .and_then(|n| n.checked_mul(min_bytes))
+            .is_some_and(|b| b <= self.remaining());
+        if !fits {
             return Err(DecodeError {
                 section: self.what,
                 offset: self.at,
-                what: format!("{what} of length {n}"),
+                what: format!(
+                    "{what}: {n} claimed, at least {min_bytes} bytes each, but only {} bytes follow",
+                    self.remaining()
+                ),
             });
         }
-        Ok(n)
+        Ok(n as usize)
     }
     pub fn f64s(&mut self) -> Result<Vec<f64>, DecodeError> {
         let n = self.len(8, "f64 array")?;

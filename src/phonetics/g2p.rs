@@ -558,8 +558,11 @@ impl G2p {
         if !(1..=16).contains(&order) {
             return Err(invalid(format!("n-gram order {order} (expected 1..=16)")));
         }
-        let ng = r.u32().map_err(de)? as usize;
-        let mut graphones = Vec::with_capacity(ng.min(1 << 20));
+        // Every count is checked against the bytes left before anything is allocated for it
+        // (a graphone is 3 bytes, a context 16, an n-gram 12).
+        let ng = r.u32().map_err(de)?;
+        let ng = r.check_count(ng.into(), 3, "graphones").map_err(de)?;
+        let mut graphones = Vec::with_capacity(ng);
         let mut by_letter = vec![Vec::new(); N_LETTERS];
         for i in 0..ng {
             let l = r.u8().map_err(de)?;
@@ -573,18 +576,20 @@ impl G2p {
             by_letter[l as usize].push(i as u32);
             graphones.push((l, c));
         }
-        let nc = r.u64().map_err(de)? as usize;
+        let nc = r.u64().map_err(de)?;
+        let nc = r.check_count(nc, 16, "contexts").map_err(de)?;
         let mut contexts = KeyMap::default();
-        contexts.reserve(nc.min(1 << 24));
+        contexts.reserve(nc);
         for _ in 0..nc {
             let k = r.u64().map_err(de)?;
             let a = r.u32().map_err(de)?;
             let t = r.u32().map_err(de)?;
             contexts.insert(k, (a, t));
         }
-        let nn = r.u64().map_err(de)? as usize;
+        let nn = r.u64().map_err(de)?;
+        let nn = r.check_count(nn, 12, "n-grams").map_err(de)?;
         let mut ngrams = KeyMap::default();
-        ngrams.reserve(nn.min(1 << 24));
+        ngrams.reserve(nn);
         for _ in 0..nn {
             let k = r.u64().map_err(de)?;
             let c = r.u32().map_err(de)?;

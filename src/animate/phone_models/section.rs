@@ -127,13 +127,17 @@ impl PhoneModels {
                 Phone::ALL.len()
             )));
         }
-        let n_trees = r.u32()? as usize;
+        // A tree takes at least 23 bytes (phone, state, counts, one 5-byte leaf), a node 5,
+        // a Gaussian 24 (two empty arrays and a count): counts that the bytes left cannot
+        // hold are refused before anything is allocated for them.
+        let n_trees = r.u32()?;
+        let n_trees = r.check_count(n_trees.into(), 23, "trees")?;
         if n_modes == 0
+            || n_modes > 1 << 16
             || !fps.is_finite()
             || fps <= 0.0
             || states == 0
             || states > 255
-            || n_trees > bytes.len()
         {
             return Err(bad(format!(
                 "header n_modes {n_modes}, fps {fps}, {n_trees} trees for {states} states"
@@ -153,8 +157,9 @@ impl PhoneModels {
             }
             let contexts_seen = r.u32()?;
             let frames = r.u64()?;
-            let n_nodes = r.u32()? as usize;
-            if n_nodes == 0 || n_nodes > bytes.len() {
+            let n_nodes = r.u32()?;
+            let n_nodes = r.check_count(n_nodes.into(), 5, "tree nodes")?;
+            if n_nodes == 0 {
                 return Err(bad(format!("tree {ti} has {n_nodes} nodes")));
             }
             let mut nodes = Vec::with_capacity(n_nodes);
@@ -186,10 +191,8 @@ impl PhoneModels {
                 frames,
             });
         }
-        let n_g = r.u32()? as usize;
-        if n_g > bytes.len() {
-            return Err(bad(format!("{n_g} Gaussians")));
-        }
+        let n_g = r.u32()?;
+        let n_g = r.check_count(n_g.into(), 24, "Gaussians")?;
         let mut gaussians = Vec::with_capacity(n_g);
         for gi in 0..n_g {
             let mean = r.f64s()?;
