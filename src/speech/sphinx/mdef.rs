@@ -93,7 +93,11 @@ impl Cursor<'_> {
             }
             None => Err(ModelFileError::new(
                 self.file,
-                format!("truncated at byte {} ({what})", self.pos),
+                format!(
+                    "truncated at byte {} ({what}: needs {n} bytes, the file has {} left)",
+                    self.pos,
+                    self.b.len().saturating_sub(self.pos)
+                ),
             )),
         }
     }
@@ -179,9 +183,10 @@ impl Mdef {
                 down_or_pid: i32::from_le_bytes([b[4], b[5], b[6], b[7]]),
             })
             .collect();
+        // The table must be in the file before anything is allocated for it.
+        let table = c.take(n_phone.saturating_mul(12), "phone table")?;
         let mut phones = Vec::with_capacity(n_phone);
         let mut info = Vec::with_capacity(n_phone);
-        let table = c.take(n_phone.saturating_mul(12), "phone table")?;
         for e in table.chunks_exact(12) {
             let ssid = u32::from_le_bytes([e[0], e[1], e[2], e[3]]);
             let tmat = u32::from_le_bytes([e[4], e[5], e[6], e[7]]);
