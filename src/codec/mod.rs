@@ -621,6 +621,19 @@ pub fn decode_with(
         }
     };
     let pose_coding = pose::PoseCoding::read(&mut r)?;
+    // Only a phone stream without a residual goes without pose (its frame count is the sum
+    // of its phones' durations); in every other stream the pose payload holds a frame's
+    // worth of bits for each of the header's frames, which bounds what is allocated.
+    let pose_optional = matches!(&settings, Settings::Phones(s) if s.residual.is_none());
+    if pose_coding == pose::PoseCoding::Absent && !pose_optional {
+        return Err(r.bad(
+            1,
+            format!(
+                "pose coding 2 (no pose) in a mode {} stream (only phone streams without a residual have no pose)",
+                header.mode
+            ),
+        ));
+    }
     let (appearance, pose_payload, start) = stream::payloads(&mut r)?;
     let pose_start = start + appearance.len();
     let poses = pose::decode(pose_payload, &pose_coding, n, pose_start)?;

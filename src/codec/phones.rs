@@ -267,6 +267,19 @@ pub fn decode(
         frame,
         what,
     };
+    // Every phone takes seven coded decisions at least (six for the phone, one for its
+    // duration): a phone count the payload cannot hold is refused before allocating for it.
+    let most = super::range::max_decisions(payload.len()) / 7;
+    if u64::from(s.n_segments) > most {
+        return Err(bad(
+            0,
+            format!(
+                "the header says {} phones, but a {}-byte phone payload holds at most {most}",
+                s.n_segments,
+                payload.len()
+            ),
+        ));
+    }
     let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, e.to_string()))?;
     let mut m = Models::new();
     let mut phones = Vec::with_capacity(s.n_segments as usize);

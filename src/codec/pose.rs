@@ -212,6 +212,18 @@ pub fn decode(
             let mut r2 = r1;
             let mut last_q = [0i64; 4];
             let mut models: [IntModel; 4] = Default::default();
+            // Every frame takes four coded decisions at least: a frame count the payload
+            // cannot hold is refused before anything is allocated for it.
+            let most = super::range::max_decisions(payload.len()) / 4;
+            if n as u64 > most {
+                return Err(bad(
+                    0,
+                    format!(
+                        "the header says {n} frames, but a {}-byte pose payload holds at most {most}",
+                        payload.len()
+                    ),
+                ));
+            }
             let mut dec = RangeDecoder::new(payload).map_err(|e| bad(0, e.to_string()))?;
             let mut out = Vec::with_capacity(n);
             for k in 0..n {
@@ -257,6 +269,23 @@ mod tests {
                 ])
             })
             .collect()
+    }
+
+    #[test]
+    fn the_cheapest_pose_track_stays_within_the_frame_bound() {
+        // A still head is the cheapest track there is (every decision at its most probable):
+        // the bound on frames a payload can hold must not refuse it.
+        let n = 200_000;
+        let poses = vec![Pose::from_array([2.0, 0.0, 100.0, 100.0]); n];
+        let coding = PoseCoding::Dpcm2 { scale_ref: 2.0 };
+        let (bytes, rec) = encode(&poses, &coding).unwrap();
+        let most = crate::codec::range::max_decisions(bytes.len()) / 4;
+        assert!(most >= n as u64, "{} bytes, bound {most}", bytes.len());
+        assert!(most < 2 * n as u64, "{} bytes, bound {most}", bytes.len());
+        assert_eq!(decode(&bytes, &coding, n, 0).unwrap(), rec);
+        // Claiming ten times the frames is refused before decoding, with the claim.
+        let e = decode(&bytes, &coding, 10 * n, 0).unwrap_err().to_string();
+        assert!(e.contains("2000000 frames"), "{e}");
     }
 
     #[test]

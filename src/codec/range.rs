@@ -14,6 +14,20 @@ const PROB_ONE: u16 = 1 << PROB_BITS;
 const ADAPT_SHIFT_MAX: u32 = 6;
 const TOP: u32 = 1 << 24;
 
+/// The most binary decisions a payload byte can hold, with room to spare. No probability gets
+/// closer to certainty than 1985/2048 (the adaptation stops moving it there: the step of
+/// `Prob::update` at shift 6 rounds to 0), so every decision narrows the range by at least
+/// −log2(1985/2048) ≈ 0.045 bit and a raw bit by 1; a byte is read for every 8 bits of
+/// narrowing, and a decoder that needs a byte past its payload fails `check`. 0.04 bit a
+/// decision gives 200 a byte.
+const MAX_DECISIONS_PER_BYTE: u64 = 200;
+
+/// The most binary decisions a payload of `len` bytes can decode before it runs out (a bound
+/// for refusing header counts that the payload cannot justify, before allocating for them).
+pub(crate) fn max_decisions(len: usize) -> u64 {
+    (len as u64 + 2) * MAX_DECISIONS_PER_BYTE
+}
+
 /// Largest Exp-Golomb prefix a valid stream uses (magnitudes below 2^40).
 pub(crate) const MAX_PREFIX: u32 = 40;
 const N_PREFIX_CTX: usize = 18;
