@@ -185,12 +185,19 @@ pub fn parse_manifest(
             format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
         ));
     }
-    if manifest.width == 0 || manifest.height == 0 {
+    use crate::media::{MAX_FRAME_SIDE, MAX_IMAGE_PIXELS};
+    let (w, h) = (manifest.width, manifest.height);
+    if w == 0
+        || h == 0
+        || w > MAX_FRAME_SIDE
+        || h > MAX_FRAME_SIDE
+        || u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS
+    {
         return Err(invalid(
             &path,
             format!(
-                "frame size {}×{} (expected non-zero)",
-                manifest.width, manifest.height
+                "frame size {w}×{h} (expected 1 to {MAX_FRAME_SIDE} a side, at most {} Mpixel)",
+                MAX_IMAGE_PIXELS >> 20
             ),
         ));
     }

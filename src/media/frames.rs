@@ -26,10 +26,46 @@ pub fn list_files(dir: &Path, exts: &[&str]) -> Result<Vec<PathBuf>, MediaError>
     Ok(files)
 }
 
-/// Reads one image as RGB.
+/// The widest or tallest image (and Y4M frame) this reads, in pixels.
+pub const MAX_FRAME_SIDE: u32 = 16_384;
+/// The most pixels an image may have: 64 Mpixel (192 MB as RGB), twice an 8K UHD frame. A
+/// PNG or JPEG header is a few bytes that can claim any size; a frame of a talking-face
+/// video is far smaller, so a header beyond this is refused before anything is decoded.
+pub const MAX_IMAGE_PIXELS: u64 = 1 << 26;
+
+/// Reads one image as RGB. Its header's size is checked ([`MAX_FRAME_SIDE`],
+/// [`MAX_IMAGE_PIXELS`]) before anything is allocated for it, and the decoder runs under the
+/// `image` crate's limits for that size.
 pub fn read_image(path: &Path) -> Result<RgbImage, MediaError> {
-    let img = image::open(path)
-        .map_err(|e| MediaError::format(path, format!("cannot read image: {e}")))?;
+    let cannot =
+        |e: &dyn std::fmt::Display| MediaError::format(path, format!("cannot read image: {e}"));
+    let open = || -> Result<image::ImageReader<std::io::BufReader<std::fs::File>>, MediaError> {
+        image::ImageReader::open(path)
+            .map_err(|e| MediaError::io(path, e))?
+            .with_guessed_format()
+            .map_err(|e| MediaError::io(path, e))
+    };
+    let (w, h) = open()?.into_dimensions().map_err(|e| cannot(&e))?;
+    let pixels = u64::from(w) * u64::from(h);
+    if w > MAX_FRAME_SIDE || h > MAX_FRAME_SIDE || pixels > MAX_IMAGE_PIXELS {
+        let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        return Err(MediaError::format(
+            path,
+            format!(
+                "the header says {w}×{h} pixels ({} MB as RGB) in a file of {size} bytes; frames larger than {MAX_FRAME_SIDE} a side or {} Mpixel are not read",
+                pixels * 3 / 1_000_000,
+                MAX_IMAGE_PIXELS >> 20
+            ),
+        ));
+    }
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_FRAME_SIDE);
+    limits.max_image_height = Some(MAX_FRAME_SIDE);
+    // Room for the widest pixel type (16-bit RGBA, 8 bytes) of an image of this size.
+    limits.max_alloc = Some(pixels * 8 + (1 << 20));
+    let mut reader = open()?;
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| cannot(&e))?;
     Ok(img.to_rgb8())
 }
 

@@ -9,10 +9,12 @@ mod writer;
 mod y4m;
 
 pub use espeak::{espeak_available, espeak_say, ESPEAK_HINT};
-pub use ffmpeg::{ffmpeg_available, read_audio_track, FFMPEG_HINT};
+pub use ffmpeg::{
+    ffmpeg_available, read_audio_track, FFMPEG_HINT, MAX_AUDIO_TRACK_S, MAX_DECODED_VIDEO_BYTES,
+};
 pub use frames::{
     frame_file_name, list_files, list_images, read_frame_folder, read_image, write_frame_folder,
-    write_png,
+    write_png, MAX_FRAME_SIDE, MAX_IMAGE_PIXELS,
 };
 pub use wav::{parse_wav, read_wav, write_wav};
 pub use writer::{write_rendered, VideoWriter};

@@ -151,8 +151,11 @@ pub fn parse_y4m(bytes: &[u8], source: &str) -> Result<Video, MediaError> {
             _ => {}
         }
     }
-    if w == 0 || h == 0 || w > 16384 || h > 16384 {
-        return Err(err(format!("frame size {w}×{h} (expected 1..=16384 each)")));
+    let side = super::MAX_FRAME_SIDE as usize;
+    if w == 0 || h == 0 || w > side || h > side {
+        return Err(err(format!(
+            "frame size {w}×{h} (expected 1..={side} each)"
+        )));
     }
     let (sub, depth) = colour_space(&cs).ok_or_else(|| {
         err(format!(
@@ -192,11 +195,13 @@ pub fn parse_y4m(bytes: &[u8], source: &str) -> Result<Video, MediaError> {
             )));
         }
         at = end + 1;
+        // Each frame is checked against the bytes left before its image is allocated.
         if bytes.len() - at < frame_len {
             return Err(err(format!(
-                "frame {} truncated: {} of {frame_len} bytes",
+                "frame {} truncated: {} of {frame_len} bytes (the header says {w}×{h} C{cs}; the file has {} bytes)",
                 frames.len(),
-                bytes.len() - at
+                bytes.len() - at,
+                bytes.len()
             )));
         }
         let d = &bytes[at..at + frame_len];
