@@ -257,7 +257,7 @@ pub fn draw_alignment_figure(
         message: e.to_string(),
     };
     let (w, h) = (1400u32, 300 + 70 * tiers.len() as u32 + 60);
-    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let mut buf = vec![255u8; w as usize * h as usize * 3];
     let colours = [
         RGBColor(200, 30, 30),
         RGBColor(20, 70, 200),

@@ -180,7 +180,7 @@ fn temporal_blur(frames: &[RgbImage], sigma_frame: f64) -> Vec<RgbImage> {
     (0..n)
         .map(|t| {
             let (w, h) = frames[t as usize].dimensions();
-            let mut acc = vec![0.0f64; (w * h * 3) as usize];
+            let mut acc = vec![0.0f64; w as usize * h as usize * 3];
             for (j, kj) in k.iter().enumerate() {
                 let src = &frames[(t + j as isize - r).clamp(0, n - 1) as usize];
                 for (a, v) in acc.iter_mut().zip(src.as_raw()) {

@@ -229,7 +229,7 @@ fn render(
         .map(|e| e.to_ascii_lowercase());
     match ext.as_deref() {
         Some("png") => {
-            let mut buf = vec![255u8; (w * h * 3) as usize];
+            let mut buf = vec![255u8; w as usize * h as usize * 3];
             {
                 let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
                 draw(root, title, x_label, y_label, series, log_x, labels)

@@ -21,9 +21,12 @@ pub(crate) fn half(img: &RgbImage) -> RgbImage {
         for x in 0..w {
             let (x0, x1) = ((2 * x).min(sw - 1), (2 * x + 1).min(sw - 1));
             for k in 0..3 {
-                let at = |xx: u32, yy: u32| src[((yy * sw + xx) * 3) as usize + k] as u32;
+                // Offsets in usize: a u32 product overflows on frames above 37837 px square.
+                let at = |xx: u32, yy: u32| {
+                    src[(yy as usize * sw as usize + xx as usize) * 3 + k] as u32
+                };
                 let s = at(x0, y0) + at(x1, y0) + at(x0, y1) + at(x1, y1);
-                dst[((y * w + x) * 3) as usize + k] = ((s + 2) / 4) as u8;
+                dst[(y as usize * w as usize + x as usize) * 3 + k] = ((s + 2) / 4) as u8;
             }
         }
     }

@@ -354,7 +354,16 @@ impl AppearanceModel {
         let d = frame.texture_len();
         let mut textures = DMatrix::<f64>::zeros(d, n);
         let (w, h) = data.training_frame_size();
-        let mut bg_sum = vec![0u64; (w * h * 3) as usize];
+        // In usize: a u32 product overflows above 37837×37837 pixels.
+        let bg_len = (w as usize)
+            .checked_mul(h as usize)
+            .and_then(|p| p.checked_mul(3))
+            .ok_or_else(|| ModelError::BadFrame {
+                sentence: String::new(),
+                frame: 0,
+                message: format!("frame size {w}×{h} is too large"),
+            })?;
+        let mut bg_sum = vec![0u64; bg_len];
         let mut start = 0;
         while start < n {
             let s = use_frames[start].0;
