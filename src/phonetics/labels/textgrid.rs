@@ -199,7 +199,8 @@ pub fn parse_tiers(bytes: &[u8], path: &str) -> Result<Vec<Tier>, LabelError> {
         _ => return Err(c.err("`tiers? <exists>`")),
     }
     let n = c.count("the number of tiers")?;
-    let mut tiers = Vec::with_capacity(n.min(64));
+    // Room only for what the tokens left can hold (a tier takes at least five).
+    let mut tiers = Vec::with_capacity(n.min(c.toks.len().saturating_sub(c.pos) / 5));
     for _ in 0..n {
         let (class, _) = c.string("a tier class (\"IntervalTier\" or \"TextTier\")")?;
         let is_interval = match class.as_str() {
@@ -214,7 +215,8 @@ pub fn parse_tiers(bytes: &[u8], path: &str) -> Result<Vec<Tier>, LabelError> {
         let xmin = c.time("the tier's xmin")?;
         let xmax = c.time("the tier's xmax")?;
         let m = c.count("the number of intervals")?;
-        let mut items = Vec::with_capacity(m.min(100_000));
+        // Room only for what the tokens left can hold (an item takes at least two).
+        let mut items = Vec::with_capacity(m.min(c.toks.len().saturating_sub(c.pos) / 2));
         for _ in 0..m {
             if is_interval {
                 let a = c.time("an interval's xmin")?;
