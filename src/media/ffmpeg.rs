@@ -24,28 +24,149 @@ pub fn ffmpeg_available() -> bool {
     })
 }
 
-fn run_capture(path: &Path, args: &[&str]) -> Result<Vec<u8>, MediaError> {
-    let out = Command::new("ffmpeg")
+/// The most bytes of decoded video read through ffmpeg: 4 GiB. The frames of a video are
+/// held in memory as RGB (and, while reading, as the Y4M ffmpeg sends), and a compressed file
+/// of a few kilobytes can decode to any size, so the file cannot justify what it decodes to;
+/// 4 GiB is 45 minutes of 320×240 at 25 fps, or 40 seconds of 1080p. Longer or larger
+/// videos: cut or scale them with ffmpeg first.
+pub const MAX_DECODED_VIDEO_BYTES: u64 = 4 << 30;
+/// The longest sound track read through ffmpeg, in seconds: 12 hours, a little more than the
+/// longest face stream (`codec` allows 2^20 frames, 11.6 hours at 25 Hz).
+pub const MAX_AUDIO_TRACK_S: u64 = 12 * 3600;
+
+/// Runs ffmpeg with `args` and returns what it writes to its standard output, refusing (and
+/// stopping ffmpeg) as soon as that passes `limit` bytes; `what` names the output in that
+/// error.
+fn run_capture(path: &Path, args: &[&str], limit: u64, what: &str) -> Result<Vec<u8>, MediaError> {
+    let failed = |message: String| MediaError::Ffmpeg {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut child = Command::new("ffmpeg")
         .args(args)
         .stdin(Stdio::null())
-        .output()
-        .map_err(|e| MediaError::Ffmpeg {
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| failed(e.to_string()))?;
+    // Drained beside the pipe, so a talkative ffmpeg never blocks on a full stderr.
+    let stderr = child.stderr.take().map(|mut e| {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            let _ = e.read_to_end(&mut buf);
+            buf
+        })
+    });
+    let mut out = Vec::new();
+    let read = child
+        .stdout
+        .take()
+        .map(|s| s.take(limit + 1).read_to_end(&mut out));
+    if out.len() as u64 > limit {
+        let _ = child.kill();
+        let _ = child.wait();
+        return Err(MediaError::Format {
             path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-    if !out.status.success() {
-        let msg = String::from_utf8_lossy(&out.stderr);
-        return Err(MediaError::Ffmpeg {
-            path: path.display().to_string(),
-            message: msg
-                .trim()
+            message: format!(
+                "decodes to more than {} MB of {what} (the most this reads through ffmpeg)",
+                limit / 1_000_000
+            ),
+        });
+    }
+    let status = child.wait().map_err(|e| failed(e.to_string()))?;
+    let said = stderr.and_then(|h| h.join().ok()).unwrap_or_default();
+    if !status.success() {
+        let msg = String::from_utf8_lossy(&said);
+        return Err(failed(
+            msg.trim()
                 .lines()
                 .last()
                 .unwrap_or("unknown error")
                 .to_string(),
-        });
+        ));
     }
-    Ok(out.stdout)
+    if let Some(Err(e)) = read {
+        return Err(failed(e.to_string()));
+    }
+    Ok(out)
+}
+
+/// What ffprobe says of the first video stream of `path`: width, height and the number of
+/// frames (`nb_frames`, else duration × frame rate), or `None` without ffprobe or when it
+/// cannot tell.
+fn probe_video(path: &Path) -> Option<(u64, u64, Option<u64>)> {
+    let out = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-select_streams",
+            "v:0",
+            "-show_entries",
+            "stream=width,height,nb_frames,duration,r_frame_rate",
+            "-of",
+            "default=noprint_wrappers=1",
+        ])
+        .arg(path)
+        .stdin(Stdio::null())
+        .stderr(Stdio::null())
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let field = |k: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(k)?.strip_prefix('='))
+            .map(str::trim)
+    };
+    let w = field("width")?.parse().ok()?;
+    let h = field("height")?.parse().ok()?;
+    let rate = field("r_frame_rate").and_then(|r| {
+        let (a, b) = r.split_once('/')?;
+        let (a, b): (f64, f64) = (a.parse().ok()?, b.parse().ok()?);
+        (a > 0.0 && b > 0.0).then(|| a / b)
+    });
+    let frames = field("nb_frames")
+        .and_then(|n| n.parse::<u64>().ok())
+        .or_else(|| {
+            let d: f64 = field("duration")?.parse().ok()?;
+            let n = (d * rate?).ceil();
+            (n.is_finite() && n >= 0.0).then_some(n as u64)
+        });
+    Some((w, h, frames))
+}
+
+/// Refuses a video whose ffprobe-reported size or length would decode past the limits, before
+/// ffmpeg decodes anything.
+fn check_probe(path: &Path) -> Result<(), MediaError> {
+    let Some((w, h, frames)) = probe_video(path) else {
+        return Ok(());
+    };
+    let side = u64::from(super::MAX_FRAME_SIDE);
+    if w > side || h > side || w * h > super::MAX_IMAGE_PIXELS {
+        return Err(MediaError::format(
+            path,
+            format!(
+                "ffprobe says its frames are {w}×{h}; frames larger than {side} a side or {} Mpixel are not read",
+                super::MAX_IMAGE_PIXELS >> 20
+            ),
+        ));
+    }
+    if let Some(n) = frames {
+        let bytes = n.saturating_mul(w * h * 3);
+        if bytes > MAX_DECODED_VIDEO_BYTES {
+            return Err(MediaError::format(
+                path,
+                format!(
+                    "ffprobe says it has {n} frames of {w}×{h}, {} MB as RGB, more than the {} MB this reads (cut or scale it with ffmpeg first)",
+                    bytes / 1_000_000,
+                    MAX_DECODED_VIDEO_BYTES / 1_000_000
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Decodes any video ffmpeg reads into RGB frames at the file's own frame rate.
@@ -62,6 +183,7 @@ pub(super) fn read_with_ffmpeg(path: &Path) -> Result<Video, MediaError> {
             message: "cannot read this video format without ffmpeg".into(),
         });
     }
+    check_probe(path)?;
     let p = path.to_string_lossy();
     let bytes = run_capture(
         path,
@@ -78,6 +200,8 @@ pub(super) fn read_with_ffmpeg(path: &Path) -> Result<Video, MediaError> {
             "-1",
             "-",
         ],
+        MAX_DECODED_VIDEO_BYTES,
+        "video",
     )?;
     parse_y4m(&bytes, &p)
 }
@@ -108,6 +232,8 @@ pub fn read_audio_track(path: &Path, sample_rate: u32) -> Result<Option<Audio>, 
             "s16le",
             "-",
         ],
+        MAX_AUDIO_TRACK_S * u64::from(sample_rate) * 2,
+        "sound",
     )?;
     if probe.is_empty() {
         return Ok(None);
