@@ -73,6 +73,18 @@ fn run_capture(path: &Path, args: &[&str], limit: u64, what: &str) -> Result<Vec
             ),
         });
     }
+    if let Some(Err(e)) = read {
+        // Reading failed (memory ran out, say): ffmpeg's broken pipe is not the news.
+        let _ = child.kill();
+        let _ = child.wait();
+        return Err(MediaError::Format {
+            path: path.display().to_string(),
+            message: format!(
+                "reading the {what} ffmpeg decodes after {} MB: {e}",
+                out.len() / 1_000_000
+            ),
+        });
+    }
     let status = child.wait().map_err(|e| failed(e.to_string()))?;
     let said = stderr.and_then(|h| h.join().ok()).unwrap_or_default();
     if !status.success() {
@@ -85,15 +97,12 @@ fn run_capture(path: &Path, args: &[&str], limit: u64, what: &str) -> Result<Vec
                 .to_string(),
         ));
     }
-    if let Some(Err(e)) = read {
-        return Err(failed(e.to_string()));
-    }
     Ok(out)
 }
 
 /// What ffprobe says of the first video stream of `path`: width, height and the number of
-/// frames (`nb_frames`, else duration × frame rate), or `None` without ffprobe or when it
-/// cannot tell.
+/// frames (`nb_frames`, else the stream's or else the file's duration × frame rate), or
+/// `None` without ffprobe or when it cannot tell.
 fn probe_video(path: &Path) -> Option<(u64, u64, Option<u64>)> {
     let out = Command::new("ffprobe")
         .args([
@@ -102,7 +111,7 @@ fn probe_video(path: &Path) -> Option<(u64, u64, Option<u64>)> {
             "-select_streams",
             "v:0",
             "-show_entries",
-            "stream=width,height,nb_frames,duration,r_frame_rate",
+            "stream=width,height,nb_frames,duration,r_frame_rate:format=duration",
             "-of",
             "default=noprint_wrappers=1",
         ])
@@ -130,7 +139,11 @@ fn probe_video(path: &Path) -> Option<(u64, u64, Option<u64>)> {
     let frames = field("nb_frames")
         .and_then(|n| n.parse::<u64>().ok())
         .or_else(|| {
-            let d: f64 = field("duration")?.parse().ok()?;
+            // The stream's duration, else the file's (Matroska has only the latter).
+            let d: f64 = text
+                .lines()
+                .filter_map(|l| l.strip_prefix("duration=")?.trim().parse().ok())
+                .next()?;
             let n = (d * rate?).ceil();
             (n.is_finite() && n >= 0.0).then_some(n as u64)
         });
