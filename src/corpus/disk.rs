@@ -177,11 +177,11 @@ pub fn parse_manifest(
     path: &Path,
     policy: PathPolicy,
 ) -> Result<Manifest, CorpusError> {
-    let manifest: Manifest = serde_json::from_str(&text)
-        .map_err(|e| invalid(&path, format!("not a valid corpus manifest: {e}")))?;
+    let manifest: Manifest = serde_json::from_str(text)
+        .map_err(|e| invalid(path, format!("not a valid corpus manifest: {e}")))?;
     if !(manifest.frame_rate > 0.0 && manifest.frame_rate <= 1000.0) {
         return Err(invalid(
-            &path,
+            path,
             format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
         ));
     }
@@ -194,7 +194,7 @@ pub fn parse_manifest(
         || u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS
     {
         return Err(invalid(
-            &path,
+            path,
             format!(
                 "frame size {w}×{h} (expected 1 to {MAX_FRAME_SIDE} a side, at most {} Mpixel)",
                 MAX_IMAGE_PIXELS >> 20
@@ -202,7 +202,7 @@ pub fn parse_manifest(
         ));
     }
     if manifest.sentences.is_empty() {
-        return Err(invalid(&path, "no sentences"));
+        return Err(invalid(path, "no sentences"));
     }
     let mut seen = std::collections::HashSet::new();
     for s in &manifest.sentences {
