@@ -323,6 +323,7 @@ fn a_sixty_byte_stream_claiming_a_million_frames_is_refused() {
     let p = tmp("bounds-nothing.mpfs");
     std::fs::write(&p, &nothing).unwrap();
     let out = tmp("bounds-nothing.csv");
+    let _ = std::fs::remove_file(&out);
     refused(
         &["decode", s(path), s(&p), "-o", s(&out)],
         &["bounds-nothing.mpfs", "pose coding 2", "mode 3"],
