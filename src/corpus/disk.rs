@@ -177,25 +177,32 @@ pub fn parse_manifest(
     path: &Path,
     policy: PathPolicy,
 ) -> Result<Manifest, CorpusError> {
-    let manifest: Manifest = serde_json::from_str(&text)
-        .map_err(|e| invalid(&path, format!("not a valid corpus manifest: {e}")))?;
+    let manifest: Manifest = serde_json::from_str(text)
+        .map_err(|e| invalid(path, format!("not a valid corpus manifest: {e}")))?;
     if !(manifest.frame_rate > 0.0 && manifest.frame_rate <= 1000.0) {
         return Err(invalid(
-            &path,
+            path,
             format!("frame_rate {} (expected > 0, <= 1000)", manifest.frame_rate),
         ));
     }
-    if manifest.width == 0 || manifest.height == 0 {
+    use crate::media::{MAX_FRAME_SIDE, MAX_IMAGE_PIXELS};
+    let (w, h) = (manifest.width, manifest.height);
+    if w == 0
+        || h == 0
+        || w > MAX_FRAME_SIDE
+        || h > MAX_FRAME_SIDE
+        || u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS
+    {
         return Err(invalid(
-            &path,
+            path,
             format!(
-                "frame size {}×{} (expected non-zero)",
-                manifest.width, manifest.height
+                "frame size {w}×{h} (expected 1 to {MAX_FRAME_SIDE} a side, at most {} Mpixel)",
+                MAX_IMAGE_PIXELS >> 20
             ),
         ));
     }
     if manifest.sentences.is_empty() {
-        return Err(invalid(&path, "no sentences"));
+        return Err(invalid(path, "no sentences"));
     }
     let mut seen = std::collections::HashSet::new();
     for s in &manifest.sentences {
