@@ -525,7 +525,9 @@ fn stream_writes_a_y4m_of_the_models_frames() {
 #[test]
 fn stream_names_the_line_of_bad_input() {
     let ok = r#"{"phone": "sil", "duration": 0.2}"#;
+    let runaway = "x".repeat(70_000);
     for (bad, expect) in [
+        (runaway.as_str(), "longer than 65536 bytes"),
         (r#"{"phone": "QQ", "duration": 0.1}"#, "unknown phone"),
         (
             r#"{"phone": "AA", "duration": -0.1}"#,

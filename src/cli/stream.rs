@@ -13,11 +13,13 @@ use mouthpiece::animate::{StreamOptions, TalkingHead, TrajectoryStream};
 use mouthpiece::media::Y4mStream;
 use mouthpiece::phonetics::Phone;
 use mouthpiece::FrameParams;
-use std::io::{BufRead, Write};
+use std::io::{BufRead, Read, Write};
 use std::path::PathBuf;
 
 /// The longest phone a line may give, seconds (a longer one is surely a unit mistake).
 const MAX_PHONE_S: f64 = 600.0;
+/// The longest input line: a phone's line is tens of bytes, so this only stops runaway input.
+const MAX_LINE_BYTES: usize = 64 * 1024;
 /// Gaps and overlaps between phones smaller than this are rounding, not pauses.
 const TIME_TOLERANCE_S: f64 = 1e-6;
 
@@ -118,14 +120,27 @@ pub fn run(a: StreamArgs) -> Result<()> {
             }
             Ok(())
         };
-    let stdin = std::io::stdin().lock();
-    for (i, line) in stdin.lines().enumerate() {
-        let what = format!("standard input, line {}", i + 1);
-        let line = line.with_context(|| what.clone())?;
+    let mut stdin = std::io::stdin().lock();
+    let mut buf = Vec::new();
+    for i in 1.. {
+        let what = format!("standard input, line {i}");
+        buf.clear();
+        let n = (&mut stdin)
+            .take(MAX_LINE_BYTES as u64 + 1)
+            .read_until(b'\n', &mut buf)
+            .with_context(|| what.clone())?;
+        if n == 0 {
+            break;
+        }
+        if buf.len() > MAX_LINE_BYTES {
+            bail!("{what}: longer than {MAX_LINE_BYTES} bytes (expected one phone a line)");
+        }
+        let line = std::str::from_utf8(&buf)
+            .map_err(|e| anyhow::anyhow!("{what}: not UTF-8 (byte {})", e.valid_up_to() + 1))?;
         if line.trim().is_empty() {
             continue;
         }
-        let p = parse_line(&line, &what)?;
+        let p = parse_line(line, &what)?;
         let now = stream.end_s();
         if let Some(start) = p.start_s {
             if start < now - TIME_TOLERANCE_S {
