@@ -124,8 +124,14 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
     let (frames, fps) = a.video.resample(frames, fps)?;
     let n_frames = frames.len();
-    let mut outputs =
-        super::write_rendered_video(&head.model, &frames, fps, audio.as_ref(), &a.output)?;
+    let mut outputs = super::write_rendered_video(
+        &head.model,
+        &frames,
+        fps,
+        audio.as_ref(),
+        &a.video,
+        &a.output,
+    )?;
     let stem = a
         .align
         .as_ref()

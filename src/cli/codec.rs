@@ -231,7 +231,7 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
         let (params, fps) = args
             .video
             .resample(decoded.params.frames.clone(), model.frame_rate())?;
-        super::write_rendered_video(&model, &params, fps, None, &args.output)?;
+        super::write_rendered_video(&model, &params, fps, None, &args.video, &args.output)?;
     }
     print_stats(
         &decoded.stats,

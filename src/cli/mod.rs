@@ -155,11 +155,22 @@ pub fn write_rendered_video(
     frames: &[mouthpiece::FrameParams],
     fps: f64,
     audio: Option<&mouthpiece::media::Audio>,
+    video: &VideoFlags,
     out: &std::path::Path,
 ) -> anyhow::Result<Vec<PathBuf>> {
     use anyhow::Context;
+    let background = video.background(model, fps)?;
     let written = mouthpiece::media::write_rendered(out, frames.len(), fps, audio, |k| {
-        model.render(&frames[k])
+        match &background {
+            None => model.render(&frames[k]),
+            Some((images, alpha)) => {
+                let bg = &images[k.min(images.len() - 1)];
+                // Sizes were checked when the background was read.
+                model
+                    .render_onto(&frames[k], bg, alpha)
+                    .unwrap_or_else(|_| model.render(&frames[k]))
+            }
+        }
     })
     .with_context(|| format!("writing {}", out.display()))?;
     if let Some(why) = written.fallback_reason {
@@ -244,9 +255,67 @@ pub struct VideoFlags {
     /// frames). Default: the model's frame rate.
     #[arg(long)]
     pub fps: Option<f64>,
+    /// Draw the face onto this instead of the model's mean training frame: an image (a
+    /// still), or a video or frame folder (its frame k behind frame k, its last frame held
+    /// when it is shorter), of the model's frame size: the talker's own footage, for dubbing.
+    /// The face's edge is feathered into it (`--feather`).
+    #[arg(long, value_name = "IMAGE|VIDEO")]
+    pub background: Option<PathBuf>,
+    /// With `--background`: the width of the face's feathered edge, as a fraction of the
+    /// model's reference frame (0: a hard edge).
+    #[arg(long, default_value_t = 0.05)]
+    pub feather: f64,
 }
 
+/// Background frames and the face's edge alpha, for `--background`.
+type Background = (Vec<image::RgbImage>, Vec<f32>);
+
 impl VideoFlags {
+    /// The `--background` frames (checked against the model's frame size) and the edge
+    /// alpha; `None` without `--background`.
+    pub fn background(
+        &self,
+        model: &mouthpiece::model::AppearanceModel,
+        fps: f64,
+    ) -> anyhow::Result<Option<Background>> {
+        use anyhow::Context;
+        let Some(path) = &self.background else {
+            return Ok(None);
+        };
+        anyhow::ensure!(
+            self.feather.is_finite() && (0.0..=0.5).contains(&self.feather),
+            "--feather {} (expected a fraction from 0 to 0.5 of the face's reference frame)",
+            self.feather
+        );
+        let is_image = path.is_file()
+            && path
+                .extension()
+                .and_then(|e| e.to_str())
+                .map(|e| e.to_ascii_lowercase())
+                .is_some_and(|e| matches!(e.as_str(), "png" | "jpg" | "jpeg" | "ppm" | "pnm"));
+        let images = if is_image {
+            vec![mouthpiece::media::read_image(path)?]
+        } else {
+            mouthpiece::media::read_video(path, fps)
+                .with_context(|| format!("reading --background {}", path.display()))?
+                .frames
+        };
+        let Some(first) = images.first() else {
+            anyhow::bail!("--background {}: no frames", path.display());
+        };
+        let want = (model.width(), model.height());
+        anyhow::ensure!(
+            images.iter().all(|i| i.dimensions() == want),
+            "--background {}: {}x{} frames, but the model renders {}x{} (expected the model's frame size)",
+            path.display(),
+            first.width(),
+            first.height(),
+            want.0,
+            want.1
+        );
+        Ok(Some((images, model.edge_alpha(self.feather))))
+    }
+
     /// `frames` (a track at `model_fps`) at the asked frame rate, and that rate; the track
     /// itself when no `--fps` was given.
     pub fn resample(

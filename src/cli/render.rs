@@ -35,7 +35,7 @@ fn render_track(
     out: &Path,
 ) -> Result<Vec<PathBuf>> {
     let (params, fps) = video.resample(track.frames.clone(), model.frame_rate())?;
-    super::write_rendered_video(model, &params, fps, None, out)
+    super::write_rendered_video(model, &params, fps, None, video, out)
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {

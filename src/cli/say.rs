@@ -138,8 +138,14 @@ pub fn run(a: SayArgs) -> Result<()> {
     let frames = head.frames_for_alignment(&alignment, n_frames, generator)?;
     let (frames, fps) = a.video.resample(frames, head.fps())?;
     let n_frames = frames.len();
-    let mut outputs =
-        super::write_rendered_video(&head.model, &frames, fps, audio.as_ref(), &a.output)?;
+    let mut outputs = super::write_rendered_video(
+        &head.model,
+        &frames,
+        fps,
+        audio.as_ref(),
+        &a.video,
+        &a.output,
+    )?;
     outputs.extend(write_side_outputs(
         "say",
         &frames,

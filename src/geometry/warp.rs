@@ -236,6 +236,74 @@ impl ReferenceFrame {
     /// (image pixels): every destination pixel inside a triangle is mapped back to the grid
     /// and sampled bilinearly. Pixels outside the mesh are left as they are.
     pub fn draw(&self, grid: &[f32], shape: &Shape, out: &mut RgbImage) {
+        self.draw_with(grid, None, shape, out)
+    }
+
+    /// [`draw`](Self::draw) blended over what `out` holds by `alpha` (one value 0–1 per grid
+    /// cell, from [`edge_alpha`](Self::edge_alpha)): a feathered edge instead of a seam.
+    pub fn draw_blended(&self, grid: &[f32], alpha: &[f32], shape: &Shape, out: &mut RgbImage) {
+        self.draw_with(grid, Some(alpha), shape, out)
+    }
+
+    /// Per grid cell, how opaque the face is: 1 inside the mesh farther than `feather_px`
+    /// (grid pixels) from its edge, falling linearly to 0 at the edge, 0 outside. A blend by
+    /// it hides the seam where a rendered face meets a background that is not its own.
+    pub fn edge_alpha(&self, feather_px: f64) -> Vec<f32> {
+        let (w, h) = (self.width, self.height);
+        let mut inside = vec![false; w * h];
+        for p in &self.pixels {
+            inside[p.y as usize * w + p.x as usize] = true;
+        }
+        // Cells outside the mesh next to one inside it: the edge.
+        let mut edge = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                if inside[y * w + x] {
+                    continue;
+                }
+                let near_inside =
+                    [(0i64, 1i64), (0, -1), (1, 0), (-1, 0)]
+                        .iter()
+                        .any(|(dx, dy)| {
+                            let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                            nx >= 0
+                                && ny >= 0
+                                && (nx as usize) < w
+                                && (ny as usize) < h
+                                && inside[ny as usize * w + nx as usize]
+                        });
+                if near_inside {
+                    edge.push((x as f64, y as f64));
+                }
+            }
+        }
+        // The grid's own border counts as outside too.
+        for x in 0..w {
+            edge.push((x as f64, -1.0));
+            edge.push((x as f64, h as f64));
+        }
+        for y in 0..h {
+            edge.push((-1.0, y as f64));
+            edge.push((w as f64, y as f64));
+        }
+        let feather = feather_px.max(1e-9);
+        (0..w * h)
+            .map(|i| {
+                if !inside[i] {
+                    return 0.0;
+                }
+                let (x, y) = ((i % w) as f64, (i / w) as f64);
+                let d2 = edge
+                    .iter()
+                    .map(|&(ex, ey)| (ex - x).powi(2) + (ey - y).powi(2))
+                    .fold(f64::INFINITY, f64::min);
+                // Distance from the cell's centre to the edge cell's centre, less half a cell.
+                ((d2.sqrt() - 0.5) / feather).clamp(0.0, 1.0) as f32
+            })
+            .collect()
+    }
+
+    fn draw_with(&self, grid: &[f32], alpha: Option<&[f32]>, shape: &Shape, out: &mut RgbImage) {
         let (w, h) = (out.width() as i64, out.height() as i64);
         let buf: &mut [u8] = out.as_mut();
         for t in &self.triangles {
@@ -276,7 +344,27 @@ impl ReferenceFrame {
                         let u = r0.x + l1 * f1x + l2 * f2x;
                         let v = r0.y + l1 * f1y + l2 * f2y;
                         let o = row + x as usize * 3;
-                        bilinear_grid(grid, self.width, self.height, u, v, &mut buf[o..o + 3]);
+                        match alpha {
+                            None => bilinear_grid(
+                                grid,
+                                self.width,
+                                self.height,
+                                u,
+                                v,
+                                &mut buf[o..o + 3],
+                            ),
+                            Some(a) => {
+                                let a = bilinear_scalar(a, self.width, self.height, u, v);
+                                if a > 0.0 {
+                                    let mut face = [0u8; 3];
+                                    bilinear_grid(grid, self.width, self.height, u, v, &mut face);
+                                    for (b, f) in buf[o..o + 3].iter_mut().zip(face) {
+                                        let v = a * f as f32 + (1.0 - a) * *b as f32;
+                                        *b = (v + 0.5).clamp(0.0, 255.0) as u8;
+                                    }
+                                }
+                            }
+                        }
                     }
                     l1 += l1x;
                     l2 += l2x;
@@ -328,6 +416,18 @@ pub(crate) fn bilinear_rgb<T: Copy + Into<f64>>(
 }
 
 #[inline]
+/// Bilinear sample of a one-value-per-cell grid.
+fn bilinear_scalar(grid: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
+    let x = x.clamp(0.0, (w - 1) as f64) as f32;
+    let y = y.clamp(0.0, (h - 1) as f64) as f32;
+    let (x0, y0) = (x as usize, y as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    let top = grid[y0 * w + x0] + (grid[y0 * w + x1] - grid[y0 * w + x0]) * fx;
+    let bot = grid[y1 * w + x0] + (grid[y1 * w + x1] - grid[y1 * w + x0]) * fx;
+    top + (bot - top) * fy
+}
+
 fn bilinear_grid(grid: &[f32], w: usize, h: usize, x: f64, y: f64, out: &mut [u8]) {
     let x = x.clamp(0.0, (w - 1) as f64) as f32;
     let y = y.clamp(0.0, (h - 1) as f64) as f32;

@@ -132,6 +132,9 @@ pub enum ModelError {
     /// A PCA of the training data failed.
     #[error("PCA failed")]
     Pca(#[from] PcaError),
+    /// An input to rendering does not fit the model (the text says how).
+    #[error("{0}")]
+    BadInput(String),
 }
 
 /// What `mouthpiece info` reports.
@@ -597,6 +600,52 @@ impl AppearanceModel {
         let mut out = self.background.clone();
         self.render_into(p, &mut out);
         out
+    }
+
+    /// The face's opacity over its reference grid for compositing onto another background:
+    /// 1 inside, fading to 0 at the mesh's edge over `feather` of the reference frame's
+    /// width (0.05 is a soft edge a few pixels wide). See [`render_onto`](Self::render_onto).
+    pub fn edge_alpha(&self, feather: f64) -> Vec<f32> {
+        self.frame.edge_alpha(feather * self.frame.width as f64)
+    }
+
+    /// The frame for `p` drawn onto `background` (a still, or the talker's own footage, of
+    /// the model's frame size) instead of the mean training frame, blended by `alpha`
+    /// ([`edge_alpha`](Self::edge_alpha)) so no seam shows where the face meets it. A
+    /// background of another size is an error.
+    pub fn render_onto(
+        &self,
+        p: &FrameParams,
+        background: &RgbImage,
+        alpha: &[f32],
+    ) -> Result<RgbImage, ModelError> {
+        if background.dimensions() != (self.width, self.height) {
+            return Err(ModelError::BadInput(format!(
+                "background of {}x{} for a model of {}x{} frames (expected the model's size)",
+                background.width(),
+                background.height(),
+                self.width,
+                self.height
+            )));
+        }
+        if alpha.len() != self.frame.width * self.frame.height {
+            return Err(ModelError::BadInput(format!(
+                "edge alpha of {} cells for a reference grid of {}x{}",
+                alpha.len(),
+                self.frame.width,
+                self.frame.height
+            )));
+        }
+        let mut out = background.clone();
+        self.synth.render_blended_into(
+            &self.frame,
+            background,
+            &p.c,
+            &p.pose,
+            Some(alpha),
+            &mut out,
+        );
+        Ok(out)
     }
 
     /// [`render`](Self::render) into an existing image (the hot path: no allocation when

@@ -83,6 +83,20 @@ impl Synthesiser {
         pose: &Pose,
         out: &mut RgbImage,
     ) {
+        self.render_blended_into(frame, background, c, pose, None, out)
+    }
+
+    /// [`render_into`](Self::render_into), the face blended over `background` by `alpha`
+    /// (per reference-grid cell, `ReferenceFrame::edge_alpha`) when given.
+    pub fn render_blended_into(
+        &self,
+        frame: &ReferenceFrame,
+        background: &RgbImage,
+        c: &DVector<f64>,
+        pose: &Pose,
+        alpha: Option<&[f32]>,
+        out: &mut RgbImage,
+    ) {
         if out.dimensions() != background.dimensions() {
             *out = background.clone();
         } else {
@@ -94,7 +108,10 @@ impl Synthesiser {
             self.texture_into(c, tex);
             grid.resize(3 * frame.width * frame.height, 0.0);
             frame.fill_grid(tex, grid);
-            frame.draw(grid, &shape, out);
+            match alpha {
+                Some(a) => frame.draw_blended(grid, a, &shape, out),
+                None => frame.draw(grid, &shape, out),
+            }
         });
     }
 }

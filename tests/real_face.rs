@@ -1,0 +1,155 @@
+//! A real face: the carphone clip (`tests/data/real-video/carphone`, a man talking in a car,
+//! 176×144, dlib landmarks; train `a`, test `b`). Compositing: the test frames projected into
+//! a model trained on `a` and drawn onto their own footage with a feathered edge, against
+//! the mean training frame (the default) and a hard edge, measured inside the face.
+//!
+//! `cargo test --test real_face -- --nocapture` prints the figures.
+
+use mouthpiece::corpus::{self, Split};
+use mouthpiece::eval::metrics::psnr_masked_db;
+use mouthpiece::model::{AppearanceModel, TrainOptions};
+use std::path::PathBuf;
+
+fn carphone() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/real-video/carphone")
+        .display()
+        .to_string()
+}
+
+/// Pixels within `margin` px of the mesh drawn at the true landmarks: the face and the seam
+/// around it.
+fn face_mask(m: &AppearanceModel, shape: &mouthpiece::geometry::Shape, margin: i64) -> Vec<bool> {
+    let (w, h) = (m.width() as i64, m.height() as i64);
+    let inside = m.reference_frame().coverage(shape, m.width(), m.height());
+    let mut out = vec![false; inside.len()];
+    for y in 0..h {
+        for x in 0..w {
+            if !inside[(y * w + x) as usize] {
+                continue;
+            }
+            for dy in -margin..=margin {
+                for dx in -margin..=margin {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx >= 0 && ny >= 0 && nx < w && ny < h {
+                        out[(ny * w + nx) as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_face_drawn_onto_its_own_footage_with_a_feathered_edge_shows_no_seam() {
+    let corpus = corpus::open(&carphone(), 0).unwrap();
+    let model = AppearanceModel::train(corpus.as_ref(), &TrainOptions::default()).unwrap();
+    let test = corpus.split_indices(Split::Test);
+    assert_eq!(test.len(), 1);
+    let s = corpus.load(test[0]).unwrap();
+    let params = model
+        .project_sequence(&s.info.id, &s.frames, &s.shapes)
+        .unwrap();
+    let (soft, hard) = (model.edge_alpha(0.05), model.edge_alpha(0.0));
+    // Mean PSNR over frames inside the face (with a 3 px margin for the seam).
+    let mut sums = [0.0f64; 3];
+    for (k, p) in params.frames.iter().enumerate() {
+        let truth = &s.frames[k];
+        let mask = face_mask(&model, &s.shapes[k], 3);
+        let at = |x: u32, y: u32| mask[(y * model.width() + x) as usize];
+        let mean_bg = model.render(p);
+        let own_soft = model.render_onto(p, truth, &soft).unwrap();
+        let own_hard = model.render_onto(p, truth, &hard).unwrap();
+        for (acc, img) in sums.iter_mut().zip([&mean_bg, &own_hard, &own_soft]) {
+            *acc += psnr_masked_db(img, truth, at);
+        }
+    }
+    let n = params.frames.len() as f64;
+    let [mean_bg, own_hard, own_soft] = sums.map(|v| v / n);
+    println!(
+        "carphone b, {} frames, {} modes, face + 3 px: onto the mean frame {mean_bg:.2} dB, onto its own frames hard edge {own_hard:.2} dB, feathered (0.05) {own_soft:.2} dB",
+        params.frames.len(),
+        model.n_modes()
+    );
+    assert!(own_hard > mean_bg, "{own_hard} vs {mean_bg}");
+    assert!(own_soft > own_hard, "{own_soft} vs {own_hard}");
+    // A background of another size is refused, not drawn.
+    let small = image::RgbImage::new(10, 10);
+    let e = model
+        .render_onto(&params.frames[0], &small, &soft)
+        .unwrap_err();
+    assert!(e.to_string().contains("expected the model's size"), "{e}");
+}
+
+#[test]
+fn render_takes_a_background_video_or_still_and_refuses_one_of_another_size() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_mouthpiece");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-real-face");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (model, csv) = (dir.join("car.mpce"), dir.join("b.csv"));
+    let run = |args: &[&str]| Command::new(exe).args(args).output().unwrap();
+    let ok = |o: &std::process::Output| {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr))
+    };
+    let car = carphone();
+    ok(&run(&[
+        "train",
+        &car,
+        "-o",
+        model.to_str().unwrap(),
+        "--no-adapt-voice",
+    ]));
+    ok(&run(&[
+        "project",
+        model.to_str().unwrap(),
+        &car,
+        "--split",
+        "test",
+        "-o",
+        csv.to_str().unwrap(),
+    ]));
+    let frames_b = format!("{car}/frames/b");
+    let out = dir.join("onto-own");
+    ok(&run(&[
+        "render",
+        model.to_str().unwrap(),
+        csv.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--background",
+        &frames_b,
+    ]));
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 36);
+    let still = format!("{car}/frames/b/000001.png");
+    let out = dir.join("onto-still.y4m");
+    ok(&run(&[
+        "render",
+        model.to_str().unwrap(),
+        csv.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--background",
+        &still,
+    ]));
+    let small = dir.join("small.png");
+    image::RgbImage::new(64, 48).save(&small).unwrap();
+    let o = run(&[
+        "render",
+        model.to_str().unwrap(),
+        csv.to_str().unwrap(),
+        "-o",
+        dir.join("never.y4m").to_str().unwrap(),
+        "--background",
+        small.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("small.png") && e.contains("64x48") && e.contains("176x144"),
+        "{e}"
+    );
+    assert!(!dir.join("never.y4m").exists());
+}
