@@ -204,15 +204,7 @@ pub fn generate(
     n_frames: usize,
     g: Generator,
 ) -> Result<Vec<DVector<f64>>, AnimateError> {
-    if !(fps > 0.0 && fps.is_finite()) {
-        return Err(AnimateError::BadFps(fps));
-    }
-    if (fps - models.fps()).abs() > 1e-9 * fps {
-        return Err(AnimateError::FpsMismatch {
-            asked: fps,
-            trained: models.fps(),
-        });
-    }
+    models.check_fps(fps)?;
     phone_models::check_alignment(alignment, "alignment to animate")?;
     if n_frames == 0 {
         return Ok(Vec::new());
@@ -225,6 +217,21 @@ pub fn generate(
 }
 
 impl PhoneModels {
+    /// Checks that generation at `fps` is possible: a positive, finite rate, the one the
+    /// models were trained at (their Δ and Δ² are per frame).
+    pub fn check_fps(&self, fps: f64) -> Result<(), AnimateError> {
+        if !(fps > 0.0 && fps.is_finite()) {
+            return Err(AnimateError::BadFps(fps));
+        }
+        if (fps - self.fps()).abs() > 1e-9 * fps {
+            return Err(AnimateError::FpsMismatch {
+                asked: fps,
+                trained: self.fps(),
+            });
+        }
+        Ok(())
+    }
+
     /// MLPG generation from these models at `fps` as a function of (alignment, frame count):
     /// what the codec's phone stream decodes with (it is a `codec::Regenerator`).
     pub fn regenerator(

@@ -102,15 +102,7 @@ impl<'m> TrajectoryStream<'m> {
         fps: f64,
         opts: StreamOptions,
     ) -> Result<Self, AnimateError> {
-        if !(fps > 0.0 && fps.is_finite()) {
-            return Err(AnimateError::BadFps(fps));
-        }
-        if (fps - models.fps()).abs() > 1e-9 * fps {
-            return Err(AnimateError::FpsMismatch {
-                asked: fps,
-                trained: models.fps(),
-            });
-        }
+        models.check_fps(fps)?;
         if opts.max_window_frames < opts.lookahead_frames {
             return Err(AnimateError::BadOptions(format!(
                 "stream window of {} frames is shorter than its look-ahead of {} frames",

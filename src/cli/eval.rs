@@ -64,17 +64,27 @@ pub struct SynthesisArgs {
     pub json: bool,
 }
 
-fn run_synthesis(a: SynthesisArgs) -> Result<()> {
-    let start = std::time::Instant::now();
-    let head = TalkingHead::load(&a.model)?;
-    let corpus = super::open_corpus(&a.corpus, a.seed)?;
-    let test = project_sentences(&head.model, corpus.as_ref(), Split::Test)
-        .with_context(|| format!("projecting the test sentences of {}", a.corpus))?;
+/// The talking head in `model` and the test sentences of `corpus` with an alignment,
+/// projected into it (an error when there are none).
+pub(super) fn head_and_test_sentences(
+    model: &std::path::Path,
+    corpus: &str,
+    seed: u64,
+) -> Result<(TalkingHead, Vec<mouthpiece::animate::ProjectedSentence>)> {
+    let head = TalkingHead::load(model)?;
+    let source = super::open_corpus(corpus, seed)?;
+    let test = project_sentences(&head.model, source.as_ref(), Split::Test)
+        .with_context(|| format!("projecting the test sentences of {corpus}"))?;
     anyhow::ensure!(
         !test.is_empty(),
-        "{}: no test sentence with an alignment to evaluate on",
-        a.corpus
+        "{corpus}: no test sentence with an alignment to evaluate on"
     );
+    Ok((head, test))
+}
+
+fn run_synthesis(a: SynthesisArgs) -> Result<()> {
+    let start = std::time::Instant::now();
+    let (head, test) = head_and_test_sentences(&a.model, &a.corpus, a.seed)?;
     let fps = head.fps();
     let pose = head.model.mean_pose();
     let model = &head.model;

@@ -1,10 +1,9 @@
 //! `mouthpiece eval stream MODEL CORPUS`: streaming MLPG against offline on the held-out
 //! sentences, one row per look-ahead, with plots of mouth error and latency against it.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
-use mouthpiece::animate::{project_sentences, StreamOptions, TalkingHead};
-use mouthpiece::corpus::Split;
+use mouthpiece::animate::StreamOptions;
 use mouthpiece::eval::stream::{evaluate_stream, StreamRow};
 use mouthpiece::eval::synthesis::EvalSentence;
 use mouthpiece::eval::{plot_lines, Series};
@@ -41,15 +40,7 @@ pub struct EvalStreamArgs {
 }
 
 pub fn run(a: EvalStreamArgs) -> Result<()> {
-    let head = TalkingHead::load(&a.model)?;
-    let corpus = super::open_corpus(&a.corpus, a.seed)?;
-    let test = project_sentences(&head.model, corpus.as_ref(), Split::Test)
-        .with_context(|| format!("projecting the test sentences of {}", a.corpus))?;
-    anyhow::ensure!(
-        !test.is_empty(),
-        "{}: no test sentence with an alignment to evaluate on",
-        a.corpus
-    );
+    let (head, test) = super::eval::head_and_test_sentences(&a.model, &a.corpus, a.seed)?;
     anyhow::ensure!(
         a.max_window >= 1,
         "--max-window {} (expected at least 1 frame)",
