@@ -145,3 +145,62 @@ fn fit_errors_name_the_input() {
     let e = stderr(&o);
     assert!(e.contains("five.pts") && e.contains("68"), "{e}");
 }
+
+#[test]
+fn track_reads_a_video_without_a_sound_track() {
+    if !mouthpiece::media::ffmpeg_available() {
+        assert!(std::env::var_os("CI").is_none(), "CI must install ffmpeg");
+        eprintln!("SKIP: ffmpeg not installed");
+        return;
+    }
+    let (model, frames, pts) = setup();
+    // An .mp4 with only a video stream (ffmpeg used to exit 1 on the optional audio map).
+    let video = scratch("silent.mp4");
+    let imgs = mouthpiece::media::read_frame_folder(frames).unwrap();
+    let w = mouthpiece::media::write_video(&video, &imgs, 25.0, None).unwrap();
+    assert_eq!(w.fallback_reason, None);
+    assert_eq!(
+        mouthpiece::media::read_audio_track(&video, 16_000).unwrap(),
+        None
+    );
+    let out = scratch("tracked-silent");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = run(&[
+        "track",
+        model.to_str().unwrap(),
+        video.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--init",
+        pts.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("silent.mp4") && e.contains("no sound track"),
+        "{e}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 6, "{v}");
+    assert_eq!(v["audio"], false, "{v}");
+    // Asked for explicitly, the missing sound is an error that names the file.
+    let o = run(&[
+        "track",
+        model.to_str().unwrap(),
+        video.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--force",
+        "--init",
+        pts.to_str().unwrap(),
+        "--audio",
+        video.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("silent.mp4") && e.contains("no sound track"),
+        "{e}"
+    );
+}

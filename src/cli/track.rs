@@ -78,8 +78,17 @@ pub fn run(a: TrackArgs) -> Result<()> {
             mouthpiece::speech::audio::read_speech(p)
                 .with_context(|| format!("reading {}", p.display()))?,
         ),
-        None if video_kind(&a.video) == VideoKind::Ffmpeg => read_audio_track(&a.video, 16_000)
-            .with_context(|| format!("reading the sound track of {}", a.video.display()))?,
+        None if video_kind(&a.video) == VideoKind::Ffmpeg => {
+            let track = read_audio_track(&a.video, 16_000)
+                .with_context(|| format!("reading the sound track of {}", a.video.display()))?;
+            if track.is_none() {
+                eprintln!(
+                    "note: {} has no sound track; tracking without sound (give --audio FILE to store one)",
+                    a.video.display()
+                );
+            }
+            track
+        }
         None => None,
     };
     let text = a.transcript.text()?;

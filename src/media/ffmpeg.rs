@@ -91,7 +91,7 @@ pub fn read_audio_track(path: &Path, sample_rate: u32) -> Result<Option<Audio>, 
         });
     }
     let p = path.to_string_lossy();
-    let probe = run_capture(
+    let probe = match run_capture(
         path,
         &[
             "-v",
@@ -108,7 +108,15 @@ pub fn read_audio_track(path: &Path, sample_rate: u32) -> Result<Option<Audio>, 
             "s16le",
             "-",
         ],
-    )?;
+    ) {
+        Ok(b) => b,
+        // With no audio stream the optional map leaves ffmpeg nothing to write and it exits 1
+        // ("Output file #0 does not contain any stream"): that is a video without sound.
+        Err(e) => match has_audio_stream(path) {
+            Some(false) => return Ok(None),
+            _ => return Err(e),
+        },
+    };
     if probe.is_empty() {
         return Ok(None);
     }
@@ -120,6 +128,29 @@ pub fn read_audio_track(path: &Path, sample_rate: u32) -> Result<Option<Audio>, 
         sample_rate,
         samples,
     }))
+}
+
+/// Whether ffmpeg lists an audio stream in `path` (`Stream #0:1: Audio: …` in what it says
+/// about its input); `None` when ffmpeg cannot be run or lists no stream at all (a missing or
+/// unreadable file), so that its error stands.
+fn has_audio_stream(path: &Path) -> Option<bool> {
+    let out = Command::new("ffmpeg")
+        .arg("-hide_banner")
+        .arg("-i")
+        .arg(path)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .output()
+        .ok()?;
+    let said = String::from_utf8_lossy(&out.stderr);
+    let streams: Vec<&str> = said
+        .lines()
+        .filter(|l| l.trim_start().starts_with("Stream #"))
+        .collect();
+    if streams.is_empty() {
+        return None;
+    }
+    Some(streams.iter().any(|l| l.contains(": Audio:")))
 }
 
 /// The temporary name for `path` (see [`crate::output::temp_path`], which also clears a
