@@ -204,3 +204,75 @@ fn track_reads_a_video_without_a_sound_track() {
         "{e}"
     );
 }
+
+#[test]
+fn bootstrap_maps_one_based_label_names_or_asks_which_numbering_is_meant() {
+    let c = corpus::open("builtin:6", corpus::DEFAULT_SEED).unwrap();
+    let s = c.load(c.split_indices(Split::Test)[0]).unwrap();
+    // dlib / 300-W style names: f001.pts is the first frame.
+    let labels = scratch("labels-1based");
+    let _ = std::fs::remove_dir_all(&labels);
+    std::fs::create_dir_all(&labels).unwrap();
+    for k in [0usize, 3, 5] {
+        let text = mouthpiece::geometry::pts::to_pts_string(&s.shapes[k]);
+        std::fs::write(labels.join(format!("f{:03}.pts", k + 1)), text).unwrap();
+    }
+    let label_of = |out: &PathBuf, k: usize| {
+        let c = DiskCorpus::open(out).unwrap();
+        c.load(0).unwrap().shapes[k].clone()
+    };
+    let close = |a: &mouthpiece::Shape, b: &mouthpiece::Shape| {
+        a.points
+            .iter()
+            .zip(&b.points)
+            .all(|(p, q)| (p - q).norm() < 0.01)
+    };
+    // A frame folder numbered from 1: labels go to the frames carrying their numbers.
+    let frames = scratch("clip-1based");
+    let _ = std::fs::remove_dir_all(&frames);
+    std::fs::create_dir_all(&frames).unwrap();
+    for (k, f) in s.frames.iter().take(6).enumerate() {
+        f.save(frames.join(format!("{:06}.png", k + 1))).unwrap();
+    }
+    let out = scratch("bootstrapped-1based");
+    let _ = std::fs::remove_dir_all(&out);
+    let bs = |video: &PathBuf, extra: &[&str]| {
+        let mut v = vec![
+            "bootstrap",
+            video.to_str().unwrap(),
+            "--labelled",
+            labels.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--rounds",
+            "1",
+            "--pixels",
+            "1000",
+            "--force",
+        ];
+        v.extend_from_slice(extra);
+        run(&v)
+    };
+    let o = bs(&frames, &["--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(close(&label_of(&out, 3), &s.shapes[3]));
+    assert!(close(&label_of(&out, 5), &s.shapes[5]));
+    // A video file has no names: numbered from 1 with no 0 is refused, saying what to give.
+    let video = scratch("clip-1based.y4m");
+    mouthpiece::media::write_video(&video, &s.frames[..7], 25.0, None).unwrap();
+    let o = bs(&video, &[]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("numbered from 1") && e.contains("--first-frame 1") && e.contains("f001.pts"),
+        "{e}"
+    );
+    let o = bs(&video, &["--first-frame", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(close(&label_of(&out, 3), &s.shapes[3]));
+    // Said to be 0-based, the same names land one frame later, as asked (f006 is then
+    // frame 6: the video has a seventh frame for it).
+    let o = bs(&video, &["--first-frame", "0", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(close(&label_of(&out, 4), &s.shapes[3]));
+}

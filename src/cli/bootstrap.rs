@@ -15,10 +15,18 @@ use std::path::{Path, PathBuf};
 pub struct BootstrapArgs {
     /// A folder of frames, a `.y4m`, or any video ffmpeg reads.
     pub video: PathBuf,
-    /// Folder of `.pts` files for some frames; each file's name ends in its 0-based frame
-    /// number (`frame_00012.pts`, `12.pts`).
+    /// Folder of `.pts` files for some frames, each name ending in a frame number
+    /// (`frame_00012.pts`, `f012.pts`, `12.pts`). Which frame a number names: with
+    /// --first-frame, number − N; else, when VIDEO is a folder of numbered frames, the frame
+    /// whose file name carries the same number (`000001.pts` → `000001.png`); else 0-based,
+    /// except that labels numbered from 1 with no 0 (dlib's and 300-W's `f001`…) are refused
+    /// until --first-frame says which numbering is meant.
     #[arg(long)]
     pub labelled: PathBuf,
+    /// The number the label files give the video's first frame: 1 for 1-based names
+    /// (dlib, 300-W: `f001.pts` is the first frame), 0 for 0-based ones.
+    #[arg(long, value_name = "N")]
+    pub first_frame: Option<usize>,
     /// The corpus folder to write.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -59,8 +67,15 @@ fn frame_number(p: &Path) -> Option<usize> {
     digits.parse().ok()
 }
 
-fn read_labelled(dir: &Path) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
-    let mut out = BTreeMap::new();
+/// The labelled shapes by the 0-based index of their frame in `video` (`n_frames` frames):
+/// the rule of `--labelled`'s help.
+fn read_labelled(
+    dir: &Path,
+    video: &Path,
+    n_frames: usize,
+    first_frame: Option<usize>,
+) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
+    let mut numbered = Vec::new();
     for (p, s) in read_pts_folder(dir)? {
         let Some(k) = frame_number(&p) else {
             bail!(
@@ -68,7 +83,48 @@ fn read_labelled(dir: &Path) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
                 p.display()
             );
         };
-        out.insert(k, s);
+        numbered.push((p, k, s));
+    }
+    // A folder of numbered frames names its frames itself: label k is the frame named k.
+    let frame_numbers: Option<Vec<usize>> = if video.is_dir() && first_frame.is_none() {
+        mouthpiece::media::list_images(video)
+            .ok()
+            .filter(|f| f.len() == n_frames)
+            .and_then(|f| f.iter().map(|p| frame_number(p)).collect())
+    } else {
+        None
+    };
+    let lowest = numbered.iter().min_by_key(|(_, k, _)| *k).map(|(p, k, _)| {
+        let name = p.file_name().unwrap_or_default().to_string_lossy();
+        (*k, name.into_owned())
+    });
+    if let (None, None, Some((1, name))) = (first_frame, &frame_numbers, &lowest) {
+        bail!(
+            "{}: the labels are numbered from 1 and none is 0, so it is not clear which frame is the first: give --first-frame 1 if {name} is the video's first frame (dlib, 300-W), or --first-frame 0 if the numbers are 0-based",
+            dir.display()
+        );
+    }
+    let mut out = BTreeMap::new();
+    for (p, k, s) in numbered {
+        let index = match (first_frame, &frame_numbers) {
+            (Some(n), _) => k.checked_sub(n).with_context(|| {
+                format!(
+                    "{}: frame number {k} is below --first-frame {n}",
+                    p.display()
+                )
+            })?,
+            (None, Some(names)) => names.iter().position(|&f| f == k).with_context(|| {
+                format!(
+                    "{}: no frame of {} is numbered {k} (its frames are numbered {}…{}); give --first-frame N to count the labels from N instead",
+                    p.display(),
+                    video.display(),
+                    names.first().copied().unwrap_or(0),
+                    names.last().copied().unwrap_or(0),
+                )
+            })?,
+            (None, None) => k,
+        };
+        out.insert(index, s);
     }
     Ok(out)
 }
@@ -76,7 +132,7 @@ fn read_labelled(dir: &Path) -> Result<BTreeMap<usize, mouthpiece::Shape>> {
 pub fn run(a: BootstrapArgs) -> Result<()> {
     mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
     let video = read_frames(&a.video, a.fps)?;
-    let labelled = read_labelled(&a.labelled)?;
+    let labelled = read_labelled(&a.labelled, &a.video, video.frames.len(), a.first_frame)?;
     let opts = BootstrapOptions {
         rounds: a.rounds,
         train: TrainOptions {
