@@ -199,6 +199,22 @@ fn a_corpus_sentence_encodes_at_the_asked_rate_and_decodes_to_a_video() {
         v.frames[0].dimensions(),
         (st.model.width(), st.model.height())
     );
+    // A dot in a folder's name is not an extension: `dec_rd1.2` is a PNG folder (it was taken
+    // for a video with the extension `.2`, and ffmpeg found no format for it).
+    let folder = tmp("dec_rd1.2");
+    let _ = std::fs::remove_dir_all(&folder);
+    let _ = std::fs::remove_file(&folder);
+    let d = ok_json(&[
+        "decode",
+        s(&st.without_phones),
+        s(&stream),
+        "-o",
+        s(&folder),
+        "--json",
+    ]);
+    assert!(folder.is_dir(), "{} is not a folder", folder.display());
+    let pngs = mouthpiece::media::list_images(&folder).unwrap();
+    assert_eq!(pngs.len() as u64, d["frames"].as_u64().unwrap());
 }
 
 #[test]

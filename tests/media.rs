@@ -200,3 +200,30 @@ fn an_unfinished_or_failed_video_leaves_nothing_behind() {
     assert!(e.contains("b.y4m") && e.contains("frame rate"), "{e}");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn only_known_video_extensions_name_a_video_to_write() {
+    use media::{video_kind, VideoKind};
+    let d = scratch("kinds");
+    for (name, kind) in [
+        ("out.y4m", VideoKind::Y4m),
+        ("out.MP4", VideoKind::Ffmpeg),
+        ("out.webm", VideoKind::Ffmpeg),
+        ("out.mkv", VideoKind::Ffmpeg),
+        ("out.mov", VideoKind::Ffmpeg),
+        ("out.avi", VideoKind::Ffmpeg),
+        ("dec_rd0.6", VideoKind::Folder),
+        ("take.2", VideoKind::Folder),
+        ("frames", VideoKind::Folder),
+    ] {
+        assert_eq!(video_kind(&d.join(name)), kind, "{name}");
+    }
+    // An existing file is read by ffmpeg whatever its name; an existing folder is a folder.
+    let f = d.join("clip.3gp");
+    std::fs::write(&f, b"x").unwrap();
+    assert_eq!(video_kind(&f), VideoKind::Ffmpeg);
+    let g = d.join("shot.mp4");
+    std::fs::create_dir_all(&g).unwrap();
+    assert_eq!(video_kind(&g), VideoKind::Folder);
+    std::fs::remove_dir_all(&d).unwrap();
+}

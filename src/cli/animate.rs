@@ -29,7 +29,8 @@ pub struct AnimateArgs {
     pub min_confidence: Option<f64>,
     #[command(flatten)]
     pub labels: super::LabelFlags,
-    /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
+    /// Output: `.y4m`, `.mp4`/`.webm`/`.mkv`/`.mov`/`.avi` (through ffmpeg), or any other name
+    /// (`take.2` too): a folder of PNGs.
     #[arg(short, long)]
     pub output: PathBuf,
     /// Trajectory generator: mlpg, steps or spline.

@@ -56,8 +56,8 @@ pub struct DecodeArgs {
     pub model: PathBuf,
     /// The stream file.
     pub stream: PathBuf,
-    /// A parameters `.csv`, or a video (PNG folder, `.y4m`, or with ffmpeg `.mp4`/`.webm`)
-    /// rendered through the model.
+    /// A parameters `.csv`, or a video rendered through the model: `.y4m`, with ffmpeg `.mp4`,
+    /// `.webm`, `.mkv`, `.mov` or `.avi`, or any other name (`dec_rd0.6` too) a PNG folder.
     #[arg(short, long)]
     pub output: PathBuf,
     /// Frame rate of a video output (a `.csv` keeps the stream's frames).

@@ -14,7 +14,8 @@ pub struct RenderArgs {
     pub model: PathBuf,
     /// Parameters CSV (`sentence,frame,scale,rotation_rad,tx_px,ty_px,c1,…`).
     pub params: PathBuf,
-    /// Output: a folder of PNGs, a `.y4m`, or (with ffmpeg) a video file. With several
+    /// Output: a `.y4m`, a video file (with ffmpeg: `.mp4`, `.webm`, `.mkv`, `.mov`, `.avi`), or
+    /// any other name (`take.2` too): a folder of PNGs. With several
     /// sentences in the CSV and a folder output, each sentence gets a sub-folder.
     #[arg(short, long)]
     pub output: PathBuf,

@@ -20,7 +20,8 @@ pub struct SayArgs {
     /// A file holding the text to say (`-`: standard input).
     #[arg(long, value_name = "FILE")]
     pub text_file: Option<PathBuf>,
-    /// Output: `.y4m`, a folder of PNGs, or `.mp4`/`.webm` (through ffmpeg).
+    /// Output: `.y4m`, `.mp4`/`.webm`/`.mkv`/`.mov`/`.avi` (through ffmpeg), or any other name
+    /// (`take.2` too): a folder of PNGs.
     #[arg(short, long)]
     pub output: PathBuf,
     /// Speaking rate (2 = twice as fast).

@@ -109,21 +109,29 @@ pub enum VideoKind {
     Ffmpeg,
 }
 
-/// What kind of video `path` names: a `.y4m`, a folder (an existing directory, or a path without
-/// an extension, or ending in `/`), or a file for ffmpeg.
+/// The extensions (any case) that name a video file ffmpeg writes: H.264 + AAC, or for `.webm`
+/// VP9 + Opus. With `.y4m`, the only names [`video_kind`] takes for a file that does not exist.
+pub const VIDEO_EXTENSIONS: [&str; 8] = ["mp4", "m4v", "mov", "mkv", "avi", "webm", "ts", "flv"];
+
+/// What kind of video `path` names: an existing directory is a folder and an existing file is
+/// a `.y4m` or a file for ffmpeg (which reads it whatever its name); a path that does not
+/// exist yet (an output) is a `.y4m` or a file for ffmpeg only by one of the
+/// [`VIDEO_EXTENSIONS`], and otherwise a folder of frames: `dec_rd0.6` or `take.2` is a
+/// folder, not a video with the extension `.6`.
 pub fn video_kind(path: &Path) -> VideoKind {
     let s = path.to_string_lossy();
-    if path.is_dir() || s.ends_with('/') || path.extension().is_none() {
+    if path.is_dir() || s.ends_with('/') {
         return VideoKind::Folder;
     }
-    match path
+    let ext = path
         .extension()
         .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-        .as_deref()
-    {
+        .map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
         Some("y4m") => VideoKind::Y4m,
-        _ => VideoKind::Ffmpeg,
+        _ if path.is_file() => VideoKind::Ffmpeg,
+        Some(e) if VIDEO_EXTENSIONS.contains(&e) => VideoKind::Ffmpeg,
+        _ => VideoKind::Folder,
     }
 }
 
