@@ -276,3 +276,42 @@ fn bootstrap_maps_one_based_label_names_or_asks_which_numbering_is_meant() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(close(&label_of(&out, 4), &s.shapes[3]));
 }
+
+#[test]
+fn a_frame_folder_gets_its_rate_from_fps_or_its_corpus_or_says_it_assumes_25() {
+    let (model, frames, pts) = setup();
+    let track = |video: &PathBuf, out: &str, extra: &[&str]| {
+        let out = scratch(out);
+        let _ = std::fs::remove_dir_all(&out);
+        let mut v = vec![
+            "track",
+            model.to_str().unwrap(),
+            video.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--init",
+            pts.to_str().unwrap(),
+            "--json",
+        ];
+        v.extend_from_slice(extra);
+        let o = run(&v);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (j["frame_rate"].as_f64().unwrap(), stderr(&o), out)
+    };
+    // A loose folder: 25 fps, said.
+    let (fps, e, _) = track(frames, "rate-assumed", &[]);
+    assert_eq!(fps, 25.0);
+    assert!(e.contains("assuming 25 fps") && e.contains("--fps"), "{e}");
+    // --fps: taken, nothing said.
+    let (fps, e, out) = track(frames, "rate-given", &["--fps", "29.97"]);
+    assert_eq!(fps, 29.97);
+    assert!(!e.contains("fps"), "{e}");
+    // A corpus's frame folder: the corpus.json's frame_rate, said.
+    let (fps, e, _) = track(&out.join("frames").join("tracked"), "rate-corpus", &[]);
+    assert_eq!(fps, 29.97);
+    assert!(
+        e.contains("29.97 fps from") && e.contains("corpus.json"),
+        "{e}"
+    );
+}

@@ -36,9 +36,10 @@ pub struct BootstrapArgs {
     /// Reference-frame pixels of the models trained on the way.
     #[arg(long, default_value_t = 3000)]
     pub pixels: usize,
-    /// Frame rate of a folder of frames.
-    #[arg(long, default_value_t = 25.0)]
-    pub fps: f64,
+    /// Frame rate of a folder of frames [default: the `frame_rate` of the corpus.json that
+    /// lists the folder, else 25; either said on stderr]. A video file keeps its own.
+    #[arg(long)]
+    pub fps: Option<f64>,
     /// Also save the last model here.
     #[arg(long)]
     pub model: Option<PathBuf>,

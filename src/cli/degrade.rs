@@ -22,9 +22,10 @@ pub struct DegradeArgs {
     /// Seed of the temporal warp's jitter.
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
-    /// Frame rate of a frame folder.
-    #[arg(long, default_value_t = 25.0)]
-    pub fps: f64,
+    /// Frame rate of a folder of frames [default: the `frame_rate` of the corpus.json that
+    /// lists the folder, else 25; either said on stderr]. A video file keeps its own.
+    #[arg(long)]
+    pub fps: Option<f64>,
     /// Print one JSON object (`frames`, `method`, `level`, `output`).
     #[arg(long)]
     pub json: bool,
@@ -34,11 +35,7 @@ pub fn run(a: DegradeArgs) -> Result<()> {
     if !(0.0..=LEVEL_MAX).contains(&a.level) {
         anyhow::bail!("--level {} is outside 0..=15", a.level);
     }
-    let video = mouthpiece::media::read_video(&a.video, a.fps)
-        .with_context(|| format!("reading the video {}", a.video.display()))?;
-    if video.frames.is_empty() {
-        anyhow::bail!("{}: the video has no frames", a.video.display());
-    }
+    let video = super::fit::read_frames(&a.video, a.fps)?;
     let out = degrade(&video.frames, a.method, a.level, a.seed);
     mouthpiece::media::write_video(&a.output, &out, video.fps, None)
         .with_context(|| format!("writing {}", a.output.display()))?;

@@ -8,7 +8,7 @@ use mouthpiece::fit::track::{track, Start};
 use mouthpiece::fit::{FitOptions, Fitter, Method};
 use mouthpiece::geometry::pts::{read_pts, to_pts_string};
 use mouthpiece::geometry::Shape;
-use mouthpiece::media::{list_images, read_video};
+use mouthpiece::media::{list_images, read_video, video_kind, VideoKind};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::output::write_bytes_atomic;
 use std::path::{Path, PathBuf};
@@ -86,22 +86,83 @@ pub fn read_init(path: &Path) -> Result<Vec<Shape>> {
 
 /// Reads the frames of a folder (at `folder_fps`), `.y4m` or video file, naming it in the
 /// error.
-pub fn read_frames(path: &Path, folder_fps: f64) -> Result<mouthpiece::media::Video> {
+/// Reads the frames of a folder, a `.y4m` or a video file. A folder has no frame rate of its
+/// own: it gets `folder_fps` (`--fps`), else [`folder_frame_rate`]'s.
+pub fn read_frames(path: &Path, folder_fps: Option<f64>) -> Result<mouthpiece::media::Video> {
     if path.is_dir() && list_images(path).map(|v| v.is_empty()).unwrap_or(true) {
         bail!("{}: no PNG or JPEG frames in this folder", path.display());
     }
-    let v = read_video(path, folder_fps)
-        .with_context(|| format!("reading the video {}", path.display()))?;
+    let fps = if video_kind(path) == VideoKind::Folder {
+        folder_frame_rate(path, folder_fps)?
+    } else {
+        25.0
+    };
+    let v =
+        read_video(path, fps).with_context(|| format!("reading the video {}", path.display()))?;
     if v.frames.is_empty() {
         bail!("{}: the video has no frames", path.display());
     }
     Ok(v)
 }
 
+/// The frame rate of the folder of frames `dir`: `given` (`--fps`); else the `frame_rate` of a
+/// `corpus.json` in the folder or up to two levels above whose sentence lists it as its
+/// frames (a corpus's `frames/ID`), said on stderr; else 25 fps, said on stderr.
+pub fn folder_frame_rate(dir: &Path, given: Option<f64>) -> Result<f64> {
+    if let Some(f) = given {
+        if !(f.is_finite() && f > 0.0) {
+            bail!("--fps {f} must be a positive number of frames per second");
+        }
+        return Ok(f);
+    }
+    if let Some((fps, manifest)) = corpus_frame_rate(dir) {
+        eprintln!(
+            "note: {} is a folder of frames: {fps} fps from {} (give --fps to override)",
+            dir.display(),
+            manifest.display()
+        );
+        return Ok(fps);
+    }
+    eprintln!(
+        "note: {} is a folder of frames, which has no frame rate: assuming 25 fps (give --fps)",
+        dir.display()
+    );
+    Ok(25.0)
+}
+
+/// `frame_rate` of the nearest `corpus.json` (in `dir` or up to two levels above) with a
+/// sentence whose `frames` is `dir`, and that manifest's path.
+fn corpus_frame_rate(dir: &Path) -> Option<(f64, PathBuf)> {
+    let target = dir.canonicalize().ok()?;
+    for root in target.ancestors().take(3) {
+        let manifest = root.join("corpus.json");
+        let Ok(text) = std::fs::read_to_string(&manifest) else {
+            continue;
+        };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
+            continue;
+        };
+        let lists_it = v["sentences"].as_array().is_some_and(|ss| {
+            ss.iter().any(|s| {
+                s["frames"]
+                    .as_str()
+                    .and_then(|f| root.join(f).canonicalize().ok())
+                    .is_some_and(|f| f == target)
+            })
+        });
+        match v["frame_rate"].as_f64() {
+            Some(fps) if lists_it && fps.is_finite() && fps > 0.0 => return Some((fps, manifest)),
+            _ => {}
+        }
+    }
+    None
+}
+
 pub fn run(a: FitArgs) -> Result<()> {
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
-    let video = read_frames(&a.images, 25.0)?;
+    // Fitting needs no frame rate: no word about a folder's.
+    let video = read_frames(&a.images, Some(25.0))?;
     let init = a.init.as_deref().map(read_init).transpose()?;
     if let Some(i) = &init {
         if i.len() > 1 && i.len() != video.frames.len() {

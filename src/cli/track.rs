@@ -44,9 +44,10 @@ pub struct TrackArgs {
     /// Sentence id in the corpus.
     #[arg(long, default_value = "tracked")]
     pub id: String,
-    /// Frame rate of a folder of frames.
-    #[arg(long, default_value_t = 25.0)]
-    pub fps: f64,
+    /// Frame rate of a folder of frames [default: the `frame_rate` of the corpus.json that
+    /// lists the folder, else 25; either said on stderr]. A video file keeps its own.
+    #[arg(long)]
+    pub fps: Option<f64>,
     #[command(flatten)]
     pub flags: FitFlags,
     /// Write into a non-empty output folder, replacing its corpus.json and this sentence's
