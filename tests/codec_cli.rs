@@ -410,18 +410,41 @@ fn eval_codec_gives_rows_in_the_papers_order_with_a_csv_and_plots() {
         assert!(r["psnr_vs_original_db"].as_f64().unwrap() > 10.0, "{r}");
         let level = r["observer_level"].as_f64().unwrap();
         assert!((0.0..=15.0).contains(&level), "{r}");
+        // The face figures: luma PSNR and SSIM inside the landmarks' hull.
+        assert!(
+            r["face_psnr_vs_original_db"].as_f64().unwrap() > 10.0,
+            "{r}"
+        );
+        for k in ["face_ssim_vs_uncoded", "face_ssim_vs_original"] {
+            let v = r[k].as_f64().unwrap();
+            assert!(v > 0.0 && v <= 1.0, "{k}: {r}");
+        }
     }
+    // The face figures follow the rate as the whole-frame ones do.
+    assert!(get("paper1", "face_psnr_vs_uncoded_db") > get("paper2", "face_psnr_vs_uncoded_db"));
+    assert!(get("rd:1.8", "face_psnr_vs_uncoded_db") > get("rd:0.9", "face_psnr_vs_uncoded_db"));
+    assert!(get("paper1", "face_ssim_vs_uncoded") >= get("paper2", "face_ssim_vs_uncoded"));
+    // The face holds the differences: it is further from the uncoded render than the frame.
+    assert!(get("paper2", "face_psnr_vs_uncoded_db") < get("paper2", "psnr_vs_uncoded_db"));
     for f in [
         "rate_quality.csv",
         "rate_quality_vs_uncoded.png",
         "rate_quality_vs_uncoded.svg",
         "rate_quality_vs_original.png",
         "rate_quality_vs_original.svg",
+        "rate_quality_face_vs_uncoded.png",
+        "rate_quality_face_vs_original.svg",
+        "rate_quality_face_ssim_vs_original.png",
     ] {
         assert!(dir.join(f).exists(), "{f}");
     }
     let csv = std::fs::read_to_string(dir.join("rate_quality.csv")).unwrap();
     assert_eq!(csv.lines().count(), rows.len() + 1);
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for k in ["face_psnr_vs_original_db", "face_ssim_vs_original"] {
+        assert!(header.contains(&k), "{header:?}");
+    }
+    assert!(csv.lines().all(|l| l.split(',').count() == header.len()));
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! `mouthpiece eval codec MODEL CORPUS [-o DIR] [--json]`: the codec's rate–quality table on
-//! the test sentences (see `mouthpiece::eval::codec`), with a CSV and plots in DIR.
+//! the test sentences (see `mouthpiece::eval::codec`), with a CSV and plots in DIR: PSNR over
+//! the whole frame, and luma PSNR and SSIM over the face (the hull of its landmarks).
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -42,11 +43,11 @@ pub struct EvalCodecArgs {
     pub json: bool,
 }
 
-const CSV_COLUMNS: &str = "mode,family,bitrate_bps,pose_bitrate_bps,bits_per_frame,compression_vs_float32,psnr_vs_uncoded_db,psnr_vs_original_db,param_error_sd,observer_level,sentences,frames";
+const CSV_COLUMNS: &str = "mode,family,bitrate_bps,pose_bitrate_bps,bits_per_frame,compression_vs_float32,psnr_vs_uncoded_db,psnr_vs_original_db,face_psnr_vs_uncoded_db,face_psnr_vs_original_db,face_ssim_vs_uncoded,face_ssim_vs_original,param_error_sd,observer_level,sentences,frames";
 
 fn csv_line(r: &RateRow) -> String {
     format!(
-        "{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.5},{},{},{}",
+        "{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.5},{:.5},{:.5},{},{},{}",
         r.mode,
         r.family,
         r.bitrate_bps,
@@ -55,6 +56,10 @@ fn csv_line(r: &RateRow) -> String {
         r.compression_vs_float32,
         r.psnr_vs_uncoded_db,
         r.psnr_vs_original_db,
+        r.face_psnr_vs_uncoded_db,
+        r.face_psnr_vs_original_db,
+        r.face_ssim_vs_uncoded,
+        r.face_ssim_vs_original,
         r.param_error_sd,
         r.observer_level
             .map_or(String::new(), |l| format!("{l:.3}")),
@@ -98,7 +103,7 @@ fn write_outputs(dir: &Path, rows: &[RateRow]) -> Result<Vec<PathBuf>> {
     })
     .with_context(|| format!("writing {}", csv.display()))?;
     let mut written = vec![csv];
-    let plots: [(&str, &str, &dyn Fn(&RateRow) -> f64); 2] = [
+    let plots: [(&str, &str, &dyn Fn(&RateRow) -> f64); 5] = [
         (
             "rate_quality_vs_uncoded",
             "PSNR of decoded vs uncoded render (dB)",
@@ -108,6 +113,21 @@ fn write_outputs(dir: &Path, rows: &[RateRow]) -> Result<Vec<PathBuf>> {
             "rate_quality_vs_original",
             "PSNR of decoded render vs corpus frames (dB)",
             &|r| r.psnr_vs_original_db,
+        ),
+        (
+            "rate_quality_face_vs_uncoded",
+            "face luma PSNR, decoded vs uncoded render (dB)",
+            &|r| r.face_psnr_vs_uncoded_db,
+        ),
+        (
+            "rate_quality_face_vs_original",
+            "face luma PSNR, decoded render vs corpus frames (dB)",
+            &|r| r.face_psnr_vs_original_db,
+        ),
+        (
+            "rate_quality_face_ssim_vs_original",
+            "face SSIM, decoded render vs corpus frames",
+            &|r| r.face_ssim_vs_original,
         ),
     ];
     for (name, y_label, y) in plots {
@@ -130,7 +150,7 @@ fn write_outputs(dir: &Path, rows: &[RateRow]) -> Result<Vec<PathBuf>> {
 
 fn print_table(rows: &[RateRow]) {
     println!(
-        "{:<16} {:>10} {:>9} {:>8} {:>7} {:>10} {:>10} {:>8} {:>8}",
+        "{:<16} {:>10} {:>9} {:>8} {:>7} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8}",
         "mode",
         "bit/s",
         "pose b/s",
@@ -138,12 +158,16 @@ fn print_table(rows: &[RateRow]) {
         "compr",
         "dB vs unc",
         "dB vs orig",
+        "face unc",
+        "face orig",
+        "SSIM unc",
+        "SSIM orig",
         "err sd",
         "level"
     );
     for r in rows {
         println!(
-            "{:<16} {:>10.1} {:>9.1} {:>8.2} {:>7.2} {:>10.2} {:>10.2} {:>8.4} {:>8}",
+            "{:<16} {:>10.1} {:>9.1} {:>8.2} {:>7.2} {:>10.2} {:>10.2} {:>9.2} {:>9.2} {:>9.4} {:>9.4} {:>8.4} {:>8}",
             r.mode,
             r.bitrate_bps,
             r.pose_bitrate_bps,
@@ -151,6 +175,10 @@ fn print_table(rows: &[RateRow]) {
             r.compression_vs_float32,
             r.psnr_vs_uncoded_db,
             r.psnr_vs_original_db,
+            r.face_psnr_vs_uncoded_db,
+            r.face_psnr_vs_original_db,
+            r.face_ssim_vs_uncoded,
+            r.face_ssim_vs_original,
             r.param_error_sd,
             r.observer_level
                 .map_or("-".to_string(), |l| format!("{l:.2}"))
@@ -214,6 +242,9 @@ pub fn run(args: EvalCodecArgs) -> Result<()> {
     } else {
         print_table(&rows);
         eprintln!("phone models: {phone_source}");
+        eprintln!(
+            "dB: RGB PSNR over the whole frame; face: luma PSNR (dB) and SSIM inside the convex hull of each frame's corpus landmarks"
+        );
         for p in &written {
             eprintln!("wrote {}", p.display());
         }

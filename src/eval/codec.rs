@@ -1,9 +1,11 @@
 //! The codec's rate–quality table on a corpus's test sentences: for each mode and rate, the
 //! appearance bit rate, the pose bit rate, the PSNR of the decoded render against the uncoded
-//! render and against the corpus frames, the parameter error in s.d. units and the objective
+//! render and against the corpus frames (over the whole frame, and luma PSNR and SSIM over the
+//! face: the convex hull of each frame's landmarks), the parameter error in s.d. units and the objective
 //! observer's level (reference = the corpus frames), so rates sit beside the paper's
 //! 14.3 (uncoded) / 13.6 (mode one) / 11.0 (mode two).
 
+use super::metrics::{psnr_of_sse, HullRegion};
 use super::{EvalError, Method, Metric, ObserverCurve};
 use crate::animate::PhoneModels;
 use crate::codec::regen::{context_of, decode_for_model, encode_phone_stream};
@@ -65,6 +67,16 @@ pub struct RateRow {
     pub psnr_vs_uncoded_db: f64,
     /// Decoded render against the corpus frames.
     pub psnr_vs_original_db: f64,
+    /// Luma PSNR inside the convex hull of the corpus landmarks of each frame (the face),
+    /// decoded render against the uncoded render, MSE pooled over frames. The whole-frame
+    /// figures are mostly background, which the model renders the same at every rate.
+    pub face_psnr_vs_uncoded_db: f64,
+    /// Luma PSNR inside the landmarks' hull, decoded render against the corpus frames.
+    pub face_psnr_vs_original_db: f64,
+    /// Mean SSIM inside the landmarks' hull, decoded render against the uncoded render.
+    pub face_ssim_vs_uncoded: f64,
+    /// Mean SSIM inside the landmarks' hull, decoded render against the corpus frames.
+    pub face_ssim_vs_original: f64,
     /// Mean |Δc| / sd over frames and modes, against the uncoded parameters.
     pub param_error_sd: f64,
     /// Mean over sentences of the objective observer's level (0–15), if measured.
@@ -85,6 +97,8 @@ struct Acc {
     n_unc: u64,
     sse_orig: f64,
     n_orig: u64,
+    face_unc: Face,
+    face_orig: Face,
     abs_sd: f64,
     n_sd: usize,
     level_sum: f64,
@@ -108,6 +122,56 @@ fn sse(a: &[RgbImage], b: &[RgbImage]) -> (f64, u64) {
             (s, x.as_raw().len().min(y.as_raw().len()) as u64)
         })
         .reduce(|| (0.0, 0), |(s1, n1), (s2, n2)| (s1 + s2, n1 + n2))
+}
+
+/// Face-region sums: luma SSE and pixels inside the hulls, SSIM summed over frames.
+#[derive(Default, Clone, Copy)]
+struct Face {
+    sse: f64,
+    n: u64,
+    ssim_sum: f64,
+    frames: usize,
+}
+
+impl Face {
+    /// `a` against `b` inside each frame's hull.
+    fn of(regions: &[HullRegion], a: &[RgbImage], b: &[RgbImage]) -> Face {
+        regions
+            .par_iter()
+            .zip(a)
+            .zip(b)
+            .map(|((r, x), y)| {
+                let (sse, n) = r.luma_sse(x, y);
+                Face {
+                    sse,
+                    n,
+                    ssim_sum: r.ssim(x, y),
+                    frames: 1,
+                }
+            })
+            .reduce(Face::default, Face::add)
+    }
+
+    fn add(self, o: Face) -> Face {
+        Face {
+            sse: self.sse + o.sse,
+            n: self.n + o.n,
+            ssim_sum: self.ssim_sum + o.ssim_sum,
+            frames: self.frames + o.frames,
+        }
+    }
+
+    fn psnr_db(&self) -> f64 {
+        psnr_of_sse(self.sse, self.n)
+    }
+
+    fn ssim(&self) -> f64 {
+        if self.frames == 0 {
+            f64::NAN
+        } else {
+            self.ssim_sum / self.frames as f64
+        }
+    }
 }
 
 fn psnr(sse: f64, n: u64) -> f64 {
@@ -169,6 +233,12 @@ pub fn rate_quality(
         let uncoded = model.project_sequence(&s.info.id, &s.frames, &s.shapes)?;
         let uncoded_render: Vec<RgbImage> =
             uncoded.frames.par_iter().map(|p| model.render(p)).collect();
+        let regions: Vec<HullRegion> = s
+            .shapes
+            .iter()
+            .zip(&s.frames)
+            .map(|(sh, f)| HullRegion::of_shape(sh, f.width(), f.height()))
+            .collect();
         let curve = opts
             .observer
             .map(|m| ObserverCurve::new(&s.frames, m, Metric::Psnr, opts.seed));
@@ -205,6 +275,10 @@ pub fn rate_quality(
             acc.n_unc += nu;
             acc.sse_orig += so;
             acc.n_orig += no;
+            acc.face_unc = acc
+                .face_unc
+                .add(Face::of(&regions, &uncoded_render, &render));
+            acc.face_orig = acc.face_orig.add(Face::of(&regions, &s.frames, &render));
             acc.abs_sd += pe.mean_abs_sd * (n_cmp * t) as f64;
             acc.n_sd += n_cmp * t;
             if let Some(c) = &curve {
@@ -229,6 +303,10 @@ pub fn rate_quality(
                     / a.appearance_bits.max(1) as f64,
                 psnr_vs_uncoded_db: psnr(a.sse_unc, a.n_unc),
                 psnr_vs_original_db: psnr(a.sse_orig, a.n_orig),
+                face_psnr_vs_uncoded_db: a.face_unc.psnr_db(),
+                face_psnr_vs_original_db: a.face_orig.psnr_db(),
+                face_ssim_vs_uncoded: a.face_unc.ssim(),
+                face_ssim_vs_original: a.face_orig.ssim(),
                 param_error_sd: a.abs_sd / a.n_sd.max(1) as f64,
                 observer_level: (a.level_n > 0).then(|| a.level_sum / a.level_n as f64),
                 sentences: a.sentences,

@@ -4,6 +4,7 @@
 use crate::geometry::blur::{blur_in_place, gaussian_taps};
 use crate::geometry::{landmarks, Shape};
 use image::RgbImage;
+use nalgebra::Point2;
 use std::ops::Range;
 
 /// PSNR reported for identical images (keeps JSON finite).
@@ -174,9 +175,18 @@ pub fn ssim(a: &RgbImage, b: &RgbImage) -> f64 {
 
 /// Mean SSIM inside `r`.
 pub(crate) fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
+    let map = ssim_map(a, b, r);
+    if map.is_empty() {
+        return 1.0;
+    }
+    map.iter().sum::<f64>() / map.len() as f64
+}
+
+/// SSIM at every pixel of `r` (clipped to both images), row by row; empty if nothing is left.
+fn ssim_map(a: &RgbImage, b: &RgbImage, r: Rect) -> Vec<f64> {
     let r = r.clipped(a.width().min(b.width()), a.height().min(b.height()));
     if r.area() == 0 {
-        return 1.0;
+        return Vec::new();
     }
     let (la, w, h) = luma(a, r);
     let (lb, _, _) = luma(b, r);
@@ -186,16 +196,154 @@ pub(crate) fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
     let (ma, mb) = (gauss(&la, w, h), gauss(&lb, w, h));
     let (saa, sbb, sab) = (gauss(&aa, w, h), gauss(&bb, w, h), gauss(&ab, w, h));
     let (c1, c2) = ((0.01f64 * 255.0).powi(2), (0.03f64 * 255.0).powi(2));
-    let mut total = 0.0;
-    for i in 0..la.len() {
-        let (mx, my) = (ma[i], mb[i]);
-        let vx = (saa[i] - mx * mx).max(0.0);
-        let vy = (sbb[i] - my * my).max(0.0);
-        let cxy = sab[i] - mx * my;
-        total +=
-            ((2.0 * mx * my + c1) * (2.0 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2));
+    (0..la.len())
+        .map(|i| {
+            let (mx, my) = (ma[i], mb[i]);
+            let vx = (saa[i] - mx * mx).max(0.0);
+            let vy = (sbb[i] - my * my).max(0.0);
+            let cxy = sab[i] - mx * my;
+            ((2.0 * mx * my + c1) * (2.0 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))
+        })
+        .collect()
+}
+
+/// The convex hull of `points` (Andrew's monotone chain), counter-clockwise, without
+/// repeated or collinear corners.
+pub fn convex_hull(points: &[Point2<f64>]) -> Vec<Point2<f64>> {
+    let mut p: Vec<Point2<f64>> = points
+        .iter()
+        .copied()
+        .filter(|q| q.x.is_finite() && q.y.is_finite())
+        .collect();
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
     }
-    total / la.len() as f64
+    let cross = |o: Point2<f64>, a: Point2<f64>, b: Point2<f64>| {
+        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+    };
+    let mut hull: Vec<Point2<f64>> = Vec::with_capacity(2 * p.len());
+    for pass in [p.clone(), p.iter().rev().copied().collect()] {
+        let start = hull.len();
+        for q in pass {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The pixels of a `width × height` image inside the convex hull of a shape's landmarks: its
+/// bounding box, and for each pixel of the box (row by row) whether its centre is inside.
+#[derive(Clone, Debug)]
+pub struct HullRegion {
+    /// The hull's bounding box, clipped to the image.
+    pub rect: Rect,
+    /// Row by row over `rect`: inside the hull.
+    pub inside: Vec<bool>,
+}
+
+impl HullRegion {
+    /// The region of `shape`'s hull in a `width × height` image (the whole image for fewer
+    /// than 3 distinct landmarks).
+    pub fn of_shape(shape: &Shape, width: u32, height: u32) -> HullRegion {
+        let hull = convex_hull(&shape.points);
+        if hull.len() < 3 {
+            let rect = Rect::full(width, height);
+            return HullRegion {
+                rect,
+                inside: vec![true; rect.area() as usize],
+            };
+        }
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for q in &hull {
+            x0 = x0.min(q.x);
+            y0 = y0.min(q.y);
+            x1 = x1.max(q.x);
+            y1 = y1.max(q.y);
+        }
+        let c = |v: f64, hi: u32| v.clamp(0.0, hi as f64) as u32;
+        let rect = Rect {
+            x0: c(x0.floor(), width),
+            y0: c(y0.floor(), height),
+            x1: c(x1.ceil() + 1.0, width),
+            y1: c(y1.ceil() + 1.0, height),
+        };
+        let mut inside = Vec::with_capacity(rect.area() as usize);
+        for y in rect.y0..rect.y1 {
+            for x in rect.x0..rect.x1 {
+                let q = Point2::new(x as f64, y as f64);
+                inside.push(crate::geometry::triangulation::inside_polygon(&hull, &q));
+            }
+        }
+        HullRegion { rect, inside }
+    }
+
+    /// Pixels inside the hull.
+    pub fn pixels(&self) -> u64 {
+        self.inside.iter().filter(|&&i| i).count() as u64
+    }
+
+    /// Sum of squared luma (BT.601) differences inside the hull, and the pixels summed.
+    pub fn luma_sse(&self, a: &RgbImage, b: &RgbImage) -> (f64, u64) {
+        let r = self.rect;
+        if r.x1 > a.width().min(b.width()) || r.y1 > a.height().min(b.height()) {
+            return (0.0, 0);
+        }
+        let (la, _, _) = luma(a, r);
+        let (lb, _, _) = luma(b, r);
+        let (mut s, mut n) = (0.0, 0u64);
+        for ((x, y), &inside) in la.iter().zip(&lb).zip(&self.inside) {
+            if inside {
+                s += (x - y) * (x - y);
+                n += 1;
+            }
+        }
+        (s, n)
+    }
+
+    /// Luma PSNR in dB inside the hull (peak 255).
+    pub fn psnr_luma_db(&self, a: &RgbImage, b: &RgbImage) -> f64 {
+        let (s, n) = self.luma_sse(a, b);
+        psnr_from_mse(if n == 0 { 0.0 } else { s / n as f64 })
+    }
+
+    /// Mean SSIM (as [`ssim`]) over the pixels inside the hull, the windows computed on its
+    /// bounding box; 1 for an empty region.
+    pub fn ssim(&self, a: &RgbImage, b: &RgbImage) -> f64 {
+        let map = ssim_map(a, b, self.rect);
+        if map.len() != self.inside.len() {
+            return 1.0;
+        }
+        let (mut s, mut n) = (0.0, 0usize);
+        for (v, &inside) in map.iter().zip(&self.inside) {
+            if inside {
+                s += v;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            1.0
+        } else {
+            s / n as f64
+        }
+    }
+}
+
+/// PSNR in dB from a pooled sum of squared differences over `n` values (capped; `NaN` for
+/// none).
+pub(crate) fn psnr_of_sse(sse: f64, n: u64) -> f64 {
+    if n == 0 {
+        f64::NAN
+    } else {
+        psnr_from_mse(sse / n as f64)
+    }
 }
 
 /// Pearson correlation of two equally long series (0 when either is constant).
@@ -278,6 +426,40 @@ mod tests {
         }
         let (sb, sc) = (ssim(&a, &b), ssim(&a, &c));
         assert!(sb < 1.0 && sc < sb, "{sb} {sc}");
+    }
+
+    #[test]
+    fn hull_region_covers_the_polygon_and_measures_only_inside_it() {
+        let pts = [
+            (10.0, 10.0),
+            (30.0, 10.0),
+            (30.0, 30.0),
+            (10.0, 30.0),
+            (20.0, 20.0),
+        ];
+        let shape = Shape {
+            points: pts.iter().map(|&(x, y)| Point2::new(x, y)).collect(),
+        };
+        let hull = convex_hull(&shape.points);
+        assert_eq!(hull.len(), 4, "{hull:?}");
+        let r = HullRegion::of_shape(&shape, 64, 48);
+        let n = r.pixels();
+        assert!((380..=441).contains(&n), "{n}");
+        // A difference outside the hull leaves the face figures untouched.
+        let a = gradient(64, 48, 0);
+        let mut b = a.clone();
+        for y in 0..48 {
+            for x in 40..64 {
+                b.get_pixel_mut(x, y).0 = [0, 0, 0];
+            }
+        }
+        assert_eq!(r.psnr_luma_db(&a, &b), PSNR_CAP_DB);
+        assert!((r.ssim(&a, &b) - 1.0).abs() < 1e-12);
+        assert!(psnr_db(&a, &b) < 20.0);
+        // One inside it is seen.
+        b.get_pixel_mut(20, 20).0 = [255, 255, 255];
+        assert!(r.psnr_luma_db(&a, &b) < 50.0);
+        assert!(r.ssim(&a, &b) < 1.0);
     }
 
     #[test]
