@@ -579,3 +579,76 @@ fn analyse_command_prints_one_json_object_and_writes_the_report() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("/nonexistent/r.csv"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn compare_with_landmarks_measures_the_face_apart_from_the_background() {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("eval-compare-face");
+    let _ = std::fs::remove_dir_all(&d);
+    let pts = d.join("pts");
+    std::fs::create_dir_all(&pts).unwrap();
+    let a = video();
+    // The second video differs only right of x = 48, outside the "face" below.
+    let b: Vec<RgbImage> = a
+        .iter()
+        .map(|f| {
+            let mut g = f.clone();
+            for y in 0..64 {
+                for x in 48..64 {
+                    g.get_pixel_mut(x, y).0 = [0, 0, 0];
+                }
+            }
+            g
+        })
+        .collect();
+    let (pa, pb) = (d.join("a.y4m"), d.join("b.y4m"));
+    mouthpiece::media::write_video(&pa, &a, 25.0, None).unwrap();
+    mouthpiece::media::write_video(&pb, &b, 25.0, None).unwrap();
+    // 68 landmarks on a circle of radius 12 around (24, 32).
+    let shape = mouthpiece::Shape {
+        points: (0..68)
+            .map(|i| {
+                let t = i as f64 * std::f64::consts::TAU / 68.0;
+                nalgebra::Point2::new(24.0 + 12.0 * t.cos(), 32.0 + 12.0 * t.sin())
+            })
+            .collect(),
+    };
+    for k in 0..a.len() {
+        std::fs::write(
+            pts.join(format!("{k:06}.pts")),
+            mouthpiece::geometry::pts::to_pts_string(&shape),
+        )
+        .unwrap();
+    }
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "compare",
+            pa.to_str().unwrap(),
+            pb.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let o = run(&["--landmarks", pts.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["psnr_db"].as_f64().unwrap() < 30.0, "{v}");
+    assert_eq!(v["face_psnr_db"].as_f64().unwrap(), 100.0, "{v}");
+    assert!((v["face_ssim"].as_f64().unwrap() - 1.0).abs() < 1e-9, "{v}");
+    // Without --landmarks, no face figures; with the wrong count, an error naming the folder.
+    let o = run(&[]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v.get("face_psnr_db").is_none(), "{v}");
+    std::fs::remove_file(pts.join("000000.pts")).unwrap();
+    let o = run(&["--landmarks", pts.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("pts") && e.contains("expected one a frame"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}

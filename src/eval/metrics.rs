@@ -338,7 +338,7 @@ impl HullRegion {
 
 /// PSNR in dB from a pooled sum of squared differences over `n` values (capped; `NaN` for
 /// none).
-pub(crate) fn psnr_of_sse(sse: f64, n: u64) -> f64 {
+pub fn psnr_of_sse(sse: f64, n: u64) -> f64 {
     if n == 0 {
         f64::NAN
     } else {
