@@ -44,9 +44,10 @@ pub struct TrackArgs {
     /// Sentence id in the corpus.
     #[arg(long, default_value = "tracked")]
     pub id: String,
-    /// Frame rate of a folder of frames.
-    #[arg(long, default_value_t = 25.0)]
-    pub fps: f64,
+    /// Frame rate of a folder of frames [default: the `frame_rate` of the corpus.json that
+    /// lists the folder, else 25; either said on stderr]. A video file keeps its own.
+    #[arg(long)]
+    pub fps: Option<f64>,
     #[command(flatten)]
     pub flags: FitFlags,
     /// Write into a non-empty output folder, replacing its corpus.json and this sentence's
@@ -78,8 +79,17 @@ pub fn run(a: TrackArgs) -> Result<()> {
             mouthpiece::speech::audio::read_speech(p)
                 .with_context(|| format!("reading {}", p.display()))?,
         ),
-        None if video_kind(&a.video) == VideoKind::Ffmpeg => read_audio_track(&a.video, 16_000)
-            .with_context(|| format!("reading the sound track of {}", a.video.display()))?,
+        None if video_kind(&a.video) == VideoKind::Ffmpeg => {
+            let track = read_audio_track(&a.video, 16_000)
+                .with_context(|| format!("reading the sound track of {}", a.video.display()))?;
+            if track.is_none() {
+                eprintln!(
+                    "note: {} has no sound track; tracking without sound (give --audio FILE to store one)",
+                    a.video.display()
+                );
+            }
+            track
+        }
         None => None,
     };
     let text = a.transcript.text()?;
