@@ -111,40 +111,28 @@ fn render_takes_a_background_video_or_still_and_refuses_one_of_another_size() {
         "-o",
         csv.to_str().unwrap(),
     ]));
-    let frames_b = format!("{car}/frames/b");
+    // `render MODEL CSV -o OUT --background BACKGROUND`.
+    let render_onto = |out: &std::path::Path, background: &str| {
+        run(&[
+            "render",
+            model.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--background",
+            background,
+        ])
+    };
     let out = dir.join("onto-own");
-    ok(&run(&[
-        "render",
-        model.to_str().unwrap(),
-        csv.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--background",
-        &frames_b,
-    ]));
+    ok(&render_onto(&out, &format!("{car}/frames/b")));
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 36);
-    let still = format!("{car}/frames/b/000001.png");
-    let out = dir.join("onto-still.y4m");
-    ok(&run(&[
-        "render",
-        model.to_str().unwrap(),
-        csv.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--background",
-        &still,
-    ]));
+    ok(&render_onto(
+        &dir.join("onto-still.y4m"),
+        &format!("{car}/frames/b/000001.png"),
+    ));
     let small = dir.join("small.png");
     image::RgbImage::new(64, 48).save(&small).unwrap();
-    let o = run(&[
-        "render",
-        model.to_str().unwrap(),
-        csv.to_str().unwrap(),
-        "-o",
-        dir.join("never.y4m").to_str().unwrap(),
-        "--background",
-        small.to_str().unwrap(),
-    ]);
+    let o = render_onto(&dir.join("never.y4m"), small.to_str().unwrap());
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(

@@ -64,8 +64,6 @@ struct Received {
     end_s: f64,
     /// One Gaussian per state, for the right context known so far.
     gaussians: Vec<Gaussian>,
-    /// Whether the phone after it (or the end) is known.
-    right_known: bool,
     /// The frame nearest its centre among the frames that show it, and its closure target.
     centre: Option<usize>,
     closure: Option<ClosureTarget>,
@@ -165,19 +163,19 @@ impl<'m> TrajectoryStream<'m> {
         }
         let left = match self.phones.len().checked_sub(1) {
             Some(prev) => {
-                self.set_right(prev, phone);
+                self.refresh(prev, Some(phone));
                 self.phones[prev].phone
             }
             None => Phone::Sil,
         };
-        let first = self.phones.is_empty() && self.emitted == 0;
+        // Pruning always keeps the last phone, so only the first push finds none.
+        let first = self.phones.is_empty();
         let mut r = Received {
             phone,
             left,
             start_s,
             end_s,
             gaussians: Vec::new(),
-            right_known: false,
             centre: None,
             closure: None,
         };
@@ -200,7 +198,7 @@ impl<'m> TrajectoryStream<'m> {
         }
         self.finished = true;
         if let Some(last) = self.phones.len().checked_sub(1) {
-            self.set_right(last, Phone::Sil);
+            self.refresh(last, Some(Phone::Sil));
         }
     }
 
@@ -213,12 +211,12 @@ impl<'m> TrajectoryStream<'m> {
             return Ok(None);
         }
         let last = (known - 1).min(t + self.opts.max_window_frames);
-        let future = if !self.finished && last + 1 == known {
-            self.opts.future_frames
-        } else {
-            0
+        let reaches_end = last + 1 == known;
+        let future = match (&self.next_onset, reaches_end && !self.finished) {
+            (Some(_), true) => self.opts.future_frames,
+            _ => 0,
         };
-        let c = self.solve(t, last, future, self.finished && last + 1 == known)?;
+        let c = self.solve(t, last, future, reaches_end && self.finished)?;
         self.emitted += 1;
         if self.past.len() == 2 {
             self.past.pop_front();
@@ -226,12 +224,6 @@ impl<'m> TrajectoryStream<'m> {
         self.past.push_back(c.clone());
         self.prune();
         Ok(Some(c))
-    }
-
-    /// Gives the last phone its right context `right` and recomputes its Gaussians.
-    fn set_right(&mut self, i: usize, right: Phone) {
-        self.phones[i].right_known = true;
-        self.refresh(i, Some(right));
     }
 
     /// The Gaussians and closure target of phone `i` for right context `right` (`None`: not

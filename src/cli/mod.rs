@@ -292,7 +292,7 @@ impl VideoFlags {
                 .extension()
                 .and_then(|e| e.to_str())
                 .map(|e| e.to_ascii_lowercase())
-                .is_some_and(|e| matches!(e.as_str(), "png" | "jpg" | "jpeg" | "ppm" | "pnm"));
+                .is_some_and(|e| mouthpiece::media::IMAGE_EXTENSIONS.contains(&e.as_str()));
         let images = if is_image {
             vec![mouthpiece::media::read_image(path)?]
         } else {

@@ -50,12 +50,17 @@ pub struct StreamArgs {
     pub future: usize,
 }
 
-/// One input line's phone and where it ends.
+/// One input line's phone, where it starts (when given) and how it says where it ends.
 struct PhoneLine {
     phone: Phone,
     start_s: Option<f64>,
-    end_s: Option<f64>,
-    duration_s: Option<f64>,
+    until: Until,
+}
+
+/// A phone's `duration`, or its `end` time.
+enum Until {
+    Duration(f64),
+    End(f64),
 }
 
 /// Reads one JSON line (`what` names it in errors).
@@ -84,17 +89,17 @@ fn parse_line(line: &str, what: &str) -> Result<PhoneLine> {
             },
         }
     };
-    let (start_s, end_s, duration_s) = (number("start")?, number("end")?, number("duration")?);
-    match (end_s, duration_s) {
+    let start_s = number("start")?;
+    let until = match (number("end")?, number("duration")?) {
         (None, None) => bail!("{what}: give the phone's \"duration\" or its \"end\""),
         (Some(_), Some(_)) => bail!("{what}: give \"duration\" or \"end\", not both"),
-        _ => {}
-    }
+        (Some(end), None) => Until::End(end),
+        (None, Some(d)) => Until::Duration(d),
+    };
     Ok(PhoneLine {
         phone,
         start_s,
-        end_s,
-        duration_s,
+        until,
     })
 }
 
@@ -153,10 +158,9 @@ pub fn run(a: StreamArgs) -> Result<()> {
             }
         }
         let begin = stream.end_s();
-        let duration = match (p.duration_s, p.end_s) {
-            (Some(d), _) => d,
-            (None, Some(end)) => end - begin,
-            (None, None) => unreachable!("parse_line asks for one of them"),
+        let duration = match p.until {
+            Until::Duration(d) => d,
+            Until::End(end) => end - begin,
         };
         if !(duration > 0.0) {
             bail!(
@@ -177,7 +181,7 @@ pub fn run(a: StreamArgs) -> Result<()> {
     }
     stream.finish();
     emit(&mut stream, &mut out)?;
-    out.done()
+    Ok(())
 }
 
 /// Standard output in the chosen format.
@@ -213,10 +217,6 @@ impl<W: Write> Output<W> {
                 w.flush().context("writing standard output")?;
             }
         }
-        Ok(())
-    }
-
-    fn done(self) -> Result<()> {
         Ok(())
     }
 }

@@ -102,28 +102,28 @@ pub fn evaluate_stream(
 ) -> Result<Vec<StreamRow>, AnimateError> {
     struct Acc {
         gen: Vec<Shape>,
-        truth: Vec<Shape>,
         apertures: Vec<Vec<f64>>,
         se_offline: f64,
         values: usize,
         latency: Vec<f64>,
         cpu_s: f64,
-        frames: usize,
     }
-    let new_acc = || Acc {
-        gen: Vec::new(),
-        truth: Vec::new(),
-        apertures: Vec::new(),
-        se_offline: 0.0,
-        values: 0,
-        latency: Vec::new(),
-        cpu_s: 0.0,
-        frames: 0,
-    };
     let kinds: Vec<Option<usize>> = std::iter::once(None)
         .chain(lookaheads.iter().map(|&l| Some(l)))
         .collect();
-    let mut acc: Vec<Acc> = kinds.iter().map(|_| new_acc()).collect();
+    let mut acc: Vec<Acc> = kinds
+        .iter()
+        .map(|_| Acc {
+            gen: Vec::new(),
+            apertures: Vec::new(),
+            se_offline: 0.0,
+            values: 0,
+            latency: Vec::new(),
+            cpu_s: 0.0,
+        })
+        .collect();
+    // Every kind is compared over the same frames, so the truth is gathered once.
+    let mut truth: Vec<Shape> = Vec::new();
     let mut alignments = Vec::new();
     for s in sentences {
         let n = frames_before(s.alignment.end_s(), fps).min(s.truth_c.len());
@@ -131,21 +131,23 @@ pub fn evaluate_stream(
             continue;
         }
         alignments.push(s.alignment);
-        let truth: Vec<Shape> = s.truth_c[..n].iter().map(shape_of).collect();
+        truth.extend(s.truth_c[..n].iter().map(shape_of));
         let started = Instant::now();
         let offline = generate(models, s.alignment, fps, n, Generator::Mlpg)?;
         let offline_cpu = started.elapsed().as_secs_f64();
         for (kind, a) in kinds.iter().zip(acc.iter_mut()) {
-            let (c, latency, cpu_s) = match kind {
-                None => (offline.clone(), Vec::new(), offline_cpu),
+            let streamed;
+            let (c, cpu_s): (&[DVector<f64>], f64) = match kind {
+                None => (&offline, offline_cpu),
                 Some(l) => {
                     let opts = StreamOptions {
                         lookahead_frames: *l,
                         max_window_frames: base.max_window_frames.max(*l),
                         ..base
                     };
-                    let r = stream_alignment(models, s.alignment, fps, opts)?;
-                    (r.c, r.latency_s, r.cpu_s)
+                    streamed = stream_alignment(models, s.alignment, fps, opts)?;
+                    a.latency.extend(streamed.latency_s.iter().take(n));
+                    (&streamed.c, streamed.cpu_s)
                 }
             };
             let c = &c[..n];
@@ -156,19 +158,18 @@ pub fn evaluate_stream(
             let shapes: Vec<Shape> = c.iter().map(shape_of).collect();
             a.apertures.push(apertures_px(&shapes));
             a.gen.extend(shapes);
-            a.truth.extend(truth.iter().cloned());
-            a.latency.extend(latency.into_iter().take(n));
             a.cpu_s += cpu_s;
-            a.frames += n;
         }
     }
-    let mouth_offline = landmark_error_px(&acc[0].gen, &acc[0].truth, MOUTH);
+    let truth_apertures = apertures_px(&truth);
+    let frames = truth.len();
+    let mouth_offline = landmark_error_px(&acc[0].gen, &truth, MOUTH);
     Ok(kinds
         .iter()
         .zip(acc)
         .map(|(kind, a)| {
-            let mouth = landmark_error_px(&a.gen, &a.truth, MOUTH);
-            let speech_s = a.frames as f64 / fps;
+            let mouth = landmark_error_px(&a.gen, &truth, MOUTH);
+            let speech_s = frames as f64 / fps;
             let (latency_mean_ms, latency_max_ms) = if a.latency.is_empty() {
                 (f64::NAN, f64::NAN)
             } else {
@@ -187,11 +188,11 @@ pub fn evaluate_stream(
                 } else {
                     f64::NAN
                 },
-                aperture_corr: pearson(&apertures_px(&a.gen), &apertures_px(&a.truth)),
+                aperture_corr: pearson(&apertures_px(&a.gen), &truth_apertures),
                 bilabial_max_aperture_px: bilabial_max_aperture_px(&alignments, &a.apertures, fps),
                 latency_mean_ms,
                 latency_max_ms,
-                us_per_frame: 1e6 * a.cpu_s / a.frames.max(1) as f64,
+                us_per_frame: 1e6 * a.cpu_s / frames.max(1) as f64,
                 real_time_factor: speech_s / a.cpu_s.max(1e-12),
             }
         })

@@ -4,7 +4,8 @@ use super::MediaError;
 use image::RgbImage;
 use std::path::{Path, PathBuf};
 
-const IMAGE_EXTENSIONS: [&str; 5] = ["png", "jpg", "jpeg", "ppm", "pnm"];
+/// File extensions read as images (lower case).
+pub const IMAGE_EXTENSIONS: [&str; 5] = ["png", "jpg", "jpeg", "ppm", "pnm"];
 
 /// The image files of a folder, in file-name order.
 pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, MediaError> {

@@ -14,7 +14,7 @@ pub use ffmpeg::{
 };
 pub use frames::{
     frame_file_name, list_files, list_images, read_frame_folder, read_image, write_frame_folder,
-    write_png, MAX_FRAME_SIDE, MAX_IMAGE_PIXELS,
+    write_png, IMAGE_EXTENSIONS, MAX_FRAME_SIDE, MAX_IMAGE_PIXELS,
 };
 pub use wav::{parse_wav, read_wav, write_wav};
 pub use writer::{write_rendered, VideoWriter};
