@@ -257,7 +257,7 @@ fn model() -> (&'static AppearanceModel, &'static Path) {
         let m = AppearanceModel::train(
             &*corpus,
             &TrainOptions {
-                pixels: 400,
+                pixels: Some(400),
                 ..TrainOptions::default()
             },
         )

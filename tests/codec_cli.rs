@@ -45,7 +45,7 @@ fn train(seed: u64) -> AppearanceModel {
         &TrainOptions {
             modes: Some(8),
             sub_variance: 0.995,
-            pixels: 3000,
+            pixels: Some(3000),
             max_images: Some(300),
             seed,
             ..Default::default()

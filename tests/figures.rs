@@ -31,7 +31,7 @@ fn model() -> &'static (AppearanceModel, PathBuf) {
     M.get_or_init(|| {
         let opts = TrainOptions {
             modes: Some(1000),
-            pixels: PIXELS,
+            pixels: Some(PIXELS),
             max_images: Some(250),
             ..TrainOptions::default()
         };
@@ -73,7 +73,7 @@ fn figure_four_on_every_frame_agrees_with_the_trained_model() {
     let got = pool.modes_needed(&all, 0.95, &fractions).unwrap();
     let opts = TrainOptions {
         modes: Some(10_000),
-        pixels: PIXELS,
+        pixels: Some(PIXELS),
         ..TrainOptions::default()
     };
     let trained = AppearanceModel::train(corpus(), &opts).unwrap();

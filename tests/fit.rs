@@ -20,7 +20,7 @@ fn corpus() -> &'static dyn CorpusSource {
 fn small_train() -> TrainOptions {
     TrainOptions {
         max_images: Some(300),
-        pixels: 3000,
+        pixels: Some(3000),
         ..TrainOptions::default()
     }
 }
@@ -228,7 +228,7 @@ fn a_tracked_corpus_opens_with_its_flagged_frames() {
     let m = AppearanceModel::train(
         &c,
         &TrainOptions {
-            pixels: 1000,
+            pixels: Some(1000),
             ..TrainOptions::default()
         },
     )
@@ -265,7 +265,7 @@ fn bootstrap_from_a_few_labelled_frames_recovers_the_rest() {
     let opts = BootstrapOptions {
         rounds: 2,
         train: TrainOptions {
-            pixels: 2000,
+            pixels: Some(2000),
             ..TrainOptions::default()
         },
         fit: FitOptions::default(),

@@ -186,7 +186,7 @@ fn write_seed_corpora() {
     let m = mouthpiece::model::AppearanceModel::train(
         &corpus,
         &mouthpiece::model::TrainOptions {
-            pixels: 120,
+            pixels: Some(120),
             ..Default::default()
         },
     )

@@ -344,7 +344,7 @@ fn model_bytes() -> Vec<u8> {
             let m = AppearanceModel::train(
                 &*corpus,
                 &TrainOptions {
-                    pixels: 800,
+                    pixels: Some(800),
                     ..TrainOptions::default()
                 },
             )

@@ -22,7 +22,7 @@ fn full_model() -> &'static AppearanceModel {
     M.get_or_init(|| {
         let opts = TrainOptions {
             variance: 1.0,
-            pixels: 20_000,
+            pixels: Some(20_000),
             ..TrainOptions::default()
         };
         AppearanceModel::train(corpus(), &opts).unwrap()
@@ -257,7 +257,7 @@ fn bad_training_input_gives_errors_naming_the_frame() {
             ..TrainOptions::default()
         },
         TrainOptions {
-            pixels: 3,
+            pixels: Some(3),
             ..TrainOptions::default()
         },
         TrainOptions {

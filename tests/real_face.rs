@@ -141,3 +141,77 @@ fn render_takes_a_background_video_or_still_and_refuses_one_of_another_size() {
     );
     assert!(!dir.join("never.y4m").exists());
 }
+
+/// `eval fit`'s figures on carphone `b` (5% perturbation, seed 0) for a model of `pixels`
+/// reference pixels (`None`: the default, face-sized) fitted with the default fitter.
+fn carphone_fit(pixels: Option<usize>) -> (AppearanceModel, mouthpiece::eval::fit::FitReport) {
+    use mouthpiece::fit::{FitOptions, Fitter};
+    let corpus = corpus::open(&carphone(), 0).unwrap();
+    let opts = TrainOptions {
+        pixels,
+        ..TrainOptions::default()
+    };
+    let model = AppearanceModel::train(corpus.as_ref(), &opts).unwrap();
+    let report = {
+        let fitter = Fitter::new(&model, FitOptions::default()).unwrap();
+        mouthpiece::eval::fit::evaluate(&fitter, corpus.as_ref(), 0.05, 0, None)
+            .unwrap()
+            .0
+    };
+    (model, report)
+}
+
+#[test]
+fn the_default_model_is_sized_to_the_face_and_fits_the_real_clip_without_diverging() {
+    let (model, r) = carphone_fit(None);
+    // The face covers about 1,960 of the 176×144 frame's pixels; 6,000 was the default.
+    let px = model.reference_frame().n_pixels();
+    println!(
+        "carphone b, default model ({px} pixels): {} frames, mean {:.3} px, median {:.3} px, {} diverged, {} recovered",
+        r.frames, r.mean_error_px, r.median_error_px, r.diverged_frames, r.recovered_frames
+    );
+    assert!((1500..2500).contains(&px), "{px} pixels");
+    assert_eq!(r.frames, 36);
+    assert_eq!(r.diverged_frames, 0);
+    // dlib's landmarks carry about a pixel of noise: 1.05 px measured, 25.4 px before.
+    assert!(r.mean_error_px < 1.3, "{}", r.mean_error_px);
+}
+
+#[test]
+fn the_fitter_does_not_diverge_on_the_real_clip_whatever_the_reference_frame_size() {
+    // Before the fitter weighed the mesh's edge down and scaled its coarse blur to the face,
+    // 3,000 and 6,000 pixels diverged on 2 and 10 of these 36 frames.
+    for pixels in [1000, 6000] {
+        let (_, r) = carphone_fit(Some(pixels));
+        println!(
+            "carphone b, {pixels} pixels: mean {:.3} px, {} diverged",
+            r.mean_error_px, r.diverged_frames
+        );
+        assert_eq!(r.diverged_frames, 0, "{pixels} pixels");
+        assert!(
+            r.mean_error_px < 1.4,
+            "{pixels} pixels: {}",
+            r.mean_error_px
+        );
+    }
+}
+
+#[test]
+fn a_fit_from_the_true_landmarks_of_a_small_face_stays_on_it() {
+    // Frame 1 of carphone `a`: with the full coarse-level blur on its 25-pixel half-size face,
+    // every start ran off the face (70 px away).
+    use mouthpiece::fit::{FitOptions, Fitter};
+    let corpus = corpus::open(&carphone(), 0).unwrap();
+    let model = AppearanceModel::train(corpus.as_ref(), &TrainOptions::default()).unwrap();
+    let fitter = Fitter::new(&model, FitOptions::default()).unwrap();
+    let s = corpus.load(corpus.split_indices(Split::Train)[0]).unwrap();
+    for k in [0, 40, 79] {
+        let r = fitter.fit(&s.frames[k], &s.shapes[k]).unwrap();
+        let e = r.shape.mean_distance(&s.shapes[k]);
+        assert!(
+            e < 1.5 && r.ok(fitter.options()),
+            "frame {k}: {e} px, residual {}",
+            r.residual
+        );
+    }
+}

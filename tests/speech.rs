@@ -239,7 +239,7 @@ fn a_model_without_phone_models_is_refused_clearly() {
         corpus.as_ref(),
         &TrainOptions {
             max_images: Some(40),
-            pixels: 1000,
+            pixels: Some(1000),
             ..Default::default()
         },
     )

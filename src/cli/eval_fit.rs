@@ -86,7 +86,7 @@ pub fn run(a: EvalFitArgs) -> Result<()> {
         println!("{v}");
     } else {
         println!(
-            "{} frames: mean {:.3} px, median {:.3} px, {:.4} of the eye-corner distance; {} diverged ({:.1}%); {:.1}% flagged, {:.1}% not converged; {:.1} ms a fit (started {:.2} px off)",
+            "{} frames: mean {:.3} px, median {:.3} px, {:.4} of the eye-corner distance; {} diverged ({:.1}%); {:.1}% flagged, {:.1}% not converged, {} recovered by the fallback; {:.1} ms a fit (started {:.2} px off)",
             r.frames,
             r.mean_error_px,
             r.median_error_px,
@@ -95,6 +95,7 @@ pub fn run(a: EvalFitArgs) -> Result<()> {
             100.0 * r.diverged,
             100.0 * r.flagged,
             100.0 * r.not_converged,
+            r.recovered_frames,
             r.ms_per_fit,
             r.mean_initial_error_px
         );

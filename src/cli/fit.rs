@@ -34,6 +34,10 @@ pub struct FitFlags {
     /// A level stops (converged) when the mean landmark step falls below this many pixels.
     #[arg(long, default_value_t = FitOptions::default().tolerance_px)]
     pub tolerance: f64,
+    /// Weight of the shape prior (0 = none): how strongly a shape the image hardly
+    /// constrains is kept near the mean.
+    #[arg(long, default_value_t = FitOptions::default().prior_weight)]
+    pub prior: f64,
 }
 
 impl FitFlags {
@@ -45,6 +49,7 @@ impl FitFlags {
             starts: self.starts.max(1),
             smooth_px: self.smooth,
             tolerance_px: self.tolerance,
+            prior_weight: self.prior,
             ..FitOptions::default()
         })
     }

@@ -31,6 +31,9 @@ pub struct FitReport {
     pub flagged: f64,
     /// Share of fits whose finest level did not settle below the step tolerance.
     pub not_converged: f64,
+    /// Fits that failed the quality test and were recovered by the fallback (wider starts
+    /// or the combined-model fit, [`crate::fit::FitOptions::fallback`]).
+    pub recovered_frames: usize,
     /// Mean error of the perturbed starts, pixels.
     pub mean_initial_error_px: f64,
     /// Mean iterations a fit, all levels.
@@ -56,6 +59,8 @@ pub struct FrameError {
     pub initial_px: f64,
     /// Error of the fit, pixels.
     pub error_px: f64,
+    /// The fallback's fit was kept.
+    pub recovered: bool,
     /// Error of the fit over the outer-eye-corner distance.
     pub error_nie: f64,
     /// Whether the fit passed its quality test.
@@ -136,6 +141,7 @@ pub fn evaluate(
             frame: f,
             initial_px: start.mean_distance(truth),
             error_px: e,
+            recovered: r.fell_back,
             error_nie: e / io,
             ok: r.ok(fitter.options()),
             converged: r.converged,
@@ -165,6 +171,7 @@ pub fn evaluate(
         diverged_frames,
         flagged: out.iter().filter(|e| !e.ok).count() as f64 / n,
         not_converged: out.iter().filter(|e| !e.converged).count() as f64 / n,
+        recovered_frames: out.iter().filter(|e| e.recovered).count(),
         mean_initial_error_px: out.iter().map(|e| e.initial_px).sum::<f64>() / n,
         mean_iterations: out.iter().map(|e| e.iterations as f64).sum::<f64>() / n,
         ms_per_fit: 1000.0 * secs / n,

@@ -54,7 +54,7 @@ impl Default for QualityOptions {
         QualityOptions {
             modes: PAPER_MODES.to_vec(),
             images: 1000,
-            pixels: TrainOptions::default().pixels,
+            pixels: crate::model::MAX_FACE_SIZED_PIXELS,
             seed: 0,
             methods: Method::ALL.to_vec(),
             level_step: 1.0,
@@ -207,7 +207,7 @@ pub fn quality_figure(
     }
     let train = TrainOptions {
         modes: opts.modes.iter().copied().max(),
-        pixels: opts.pixels,
+        pixels: Some(opts.pixels),
         max_images: Some(opts.images),
         seed: opts.seed,
         ..TrainOptions::default()

@@ -46,6 +46,128 @@ pub(crate) struct Level {
     c_prior: DMatrix<f64>,
     /// `136 × (4 + t)` landmark derivatives of the combined fit on the grid.
     c_grid_basis: DMatrix<f64>,
+    /// The coarse level's smoothing of sampled textures (`None` at the finest level).
+    blur: Option<GridBlur>,
+    /// Weight of each texture value in the fit: 0 on the mesh's outermost ring, where the
+    /// samples mix the face with whatever is behind it, rising to 1 inside.
+    weights: Vec<f64>,
+}
+
+/// Width (image pixels) of the ring along the mesh's edge that the fit leaves out, and of
+/// the ramp after it.
+const EDGE_RING_PX: f64 = 1.0;
+const EDGE_RAMP_PX: f64 = 1.0;
+
+/// Per texture value (three a pixel), the fit's weight by the pixel's distance from the
+/// mesh's outside: 0 within [`EDGE_RING_PX`], rising linearly over [`EDGE_RAMP_PX`] to 1.
+/// `image_px_per_cell` converts grid distances to image pixels.
+fn edge_weights(frame: &ReferenceFrame, image_px_per_cell: f64) -> Vec<f64> {
+    let (w, h) = (frame.width, frame.height);
+    let mut dist = vec![u32::MAX; w * h];
+    for p in &frame.pixels {
+        dist[p.y as usize * w + p.x as usize] = u32::MAX - 1;
+    }
+    let mut queue = std::collections::VecDeque::new();
+    for (i, d) in dist.iter_mut().enumerate() {
+        if *d == u32::MAX {
+            *d = 0;
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        let (x, y) = (i % w, i / w);
+        let next = dist[i] + 1;
+        for j in [
+            (x > 0).then(|| i - 1),
+            (x + 1 < w).then(|| i + 1),
+            (y > 0).then(|| i - w),
+            (y + 1 < h).then(|| i + w),
+        ]
+        .into_iter()
+        .flatten()
+        {
+            if dist[j] == u32::MAX - 1 {
+                dist[j] = next;
+                queue.push_back(j);
+            }
+        }
+    }
+    frame
+        .pixels
+        .iter()
+        .flat_map(|p| {
+            let d = dist[p.y as usize * w + p.x as usize] as f64 * image_px_per_cell;
+            let v = ((d - EDGE_RING_PX) / EDGE_RAMP_PX).clamp(0.0, 1.0);
+            [v; 3]
+        })
+        .collect()
+}
+
+/// Multiplies row `i` of `m` by `w[i]`.
+fn weigh_rows(m: &mut DMatrix<f64>, w: &[f64]) {
+    for j in 0..m.ncols() {
+        for (v, &k) in m.column_mut(j).iter_mut().zip(w) {
+            *v *= k;
+        }
+    }
+}
+
+/// A Gaussian blur of textures on a reference grid that sees only the mesh's pixels:
+/// `blur(v·m) / blur(m)` with `m` the mesh mask (normalised convolution).
+#[derive(Clone, Debug)]
+struct GridBlur {
+    taps: Vec<f64>,
+    width: usize,
+    height: usize,
+    /// Grid cell of each texture pixel.
+    cells: Vec<usize>,
+    /// `1 / blur(m)` at each texture pixel.
+    inv_weight: Vec<f64>,
+}
+
+impl GridBlur {
+    /// The blur of deviation `sigma` (grid pixels) on `frame`'s grid.
+    fn new(frame: &ReferenceFrame, sigma: f64) -> GridBlur {
+        let taps = gaussian_taps(sigma);
+        let (width, height) = (frame.width, frame.height);
+        let cells: Vec<usize> = frame
+            .pixels
+            .iter()
+            .map(|p| p.y as usize * width + p.x as usize)
+            .collect();
+        let mut mask = vec![0.0f64; width * height];
+        for &c in &cells {
+            mask[c] = 1.0;
+        }
+        blur_in_place(&mut mask, width, height, 1, &taps);
+        let inv_weight = cells.iter().map(|&c| 1.0 / mask[c].max(1e-12)).collect();
+        GridBlur {
+            taps,
+            width,
+            height,
+            cells,
+            inv_weight,
+        }
+    }
+
+    /// Blurs an RGB texture (`3 × n_pixels` values) in place.
+    fn apply(&self, tex: &mut [f64]) {
+        let mut grid = vec![0.0f64; 3 * self.width * self.height];
+        for (&c, v) in self.cells.iter().zip(tex.chunks_exact(3)) {
+            grid[3 * c..3 * c + 3].copy_from_slice(v);
+        }
+        blur_in_place(&mut grid, self.width, self.height, 3, &self.taps);
+        for ((&c, &k), v) in self
+            .cells
+            .iter()
+            .zip(&self.inv_weight)
+            .zip(tex.chunks_exact_mut(3))
+        {
+            for (o, &g) in v.iter_mut().zip(&grid[3 * c..3 * c + 3]) {
+                *o = g * k;
+            }
+        }
+    }
 }
 
 /// `(H + D)⁻¹` by Cholesky (LU if that fails, zeros if singular).
@@ -110,8 +232,10 @@ impl Level {
     /// Precomputes level `level` (0 = full resolution) of `model`.
     ///
     /// `prior_weight` κ weighs a Gaussian prior on the shape parameters: the fit minimises
-    /// `|e|² + (κ σ_T)² Σ b_j²/λ_j` (σ_T the template's deviation, λ_j the mode variances), so
-    /// modes the texture hardly constrains (a brow on the mesh's edge) stay near the mean.
+    /// `|e|² + (κ σ_n)² Σ b_j²/λ_j` (λ_j the mode variances; σ_n the training textures' deviation
+    /// the kept texture modes leave out, divided by the image pixels per grid pixel where the
+    /// grid is the denser), so modes the texture hardly constrains (a brow on the mesh's
+    /// edge) stay near the mean, and more so where the model explains the image less well.
     ///
     /// `smooth` is the deviation (grid pixels) of a Gaussian applied to every model texture
     /// at this level; the images fitted at this level must be blurred to match (see
@@ -152,83 +276,40 @@ impl Level {
             }
             out
         };
-        // Smoothing: every texture is spread over this level's grid, the cells outside the
-        // mesh set to what the image shows there at the model's mean pose (the model's mean
-        // frame for the template, nothing for the modes, which do not reach outside), then
-        // blurred and read back: the model as the blurred image sees it.
-        let outside = if smooth > 0.0 {
-            let mut inside = vec![false; frame.width * frame.height];
-            for px in &frame.pixels {
-                inside[px.y as usize * frame.width + px.x as usize] = true;
+        // Smoothing inside the mesh only (normalised convolution on the grid), the same for
+        // the model's textures here and the image's samples in `error`: what lies around the
+        // face (a moving background, which the model's mean frame does not show) cannot pull
+        // the fit.
+        let blur = (smooth > 0.0).then(|| GridBlur::new(&frame, smooth));
+        let resample = |tex: &[f64]| -> Vec<f64> {
+            let mut out = resample_raw(tex);
+            if let Some(b) = &blur {
+                b.apply(&mut out);
             }
-            let (off, gain) = tm.to_rgb();
-            let bg = model.background();
-            let (bw, bh) = (bg.width() as usize, bg.height() as usize);
-            let mp = model.mean_pose();
-            let tl = frame.to_grid;
-            let mut grid = vec![0.0; 3 * frame.width * frame.height];
-            for y in 0..frame.height {
-                for x in 0..frame.width {
-                    let i = y * frame.width + x;
-                    if inside[i] {
-                        continue;
-                    }
-                    let u = Point2::new(
-                        (x as f64 - tl.tx_px) / tl.scale,
-                        (y as f64 - tl.ty_px) / tl.scale,
-                    );
-                    let p = mp.apply(&u);
-                    let mut rgb = [0.0; 3];
-                    bilinear_rgb(bg.as_raw(), bw, bh, p.x, p.y, &mut rgb);
-                    for k in 0..3 {
-                        grid[3 * i + k] = (rgb[k] - off) / gain.max(1e-12);
-                    }
-                }
-            }
-            Some((inside, grid))
-        } else {
-            None
+            out
         };
-        // `mean`: whether the texture is a whole frame (template) or a mode (zero outside).
-        let resample = |tex: &[f64], mean: bool| -> Vec<f64> {
-            let out = resample_raw(tex);
-            let Some((inside, bg)) = &outside else {
-                return out;
-            };
-            let mut grid = to_grid(&frame, &out);
-            for (i, &ins) in inside.iter().enumerate() {
-                if !ins {
-                    for k in 0..3 {
-                        grid[3 * i + k] = if mean { bg[3 * i + k] } else { 0.0 };
-                    }
-                }
-            }
-            blur_in_place(
-                &mut grid,
-                frame.width,
-                frame.height,
-                3,
-                &gaussian_taps(smooth),
-            );
-            frame
-                .pixels
-                .iter()
-                .flat_map(|px| {
-                    let i = (px.y as usize * frame.width + px.x as usize) * 3;
-                    [grid[i], grid[i + 1], grid[i + 2]]
-                })
-                .collect()
-        };
-        let template = resample(tm.pca.mean.as_slice(), true);
+        let template = resample(tm.pca.mean.as_slice());
         let (t_mean, t_sd) = mean_sd(&template);
+        // The noise the prior is weighed against: the training textures' variance the kept
+        // modes leave out, per value, counted once per image pixel where the grid samples
+        // the image more densely than its pixels.
+        let kept: f64 = tm.pca.variances.iter().sum();
+        let residual_sd = ((tm.pca.total_variance - kept).max(0.0)
+            / tm.pca.mean.len().max(1) as f64)
+            .sqrt()
+            .max(1e-3 * t_sd);
+        let ratio = model.mean_pose().scale / full.to_grid.scale;
+        let noise_sd = residual_sd / ratio.clamp(1e-3, 1.0);
+        let weights = edge_weights(&frame, ratio);
         let nb = tm.pca.n_modes();
         let mut tex = DMatrix::zeros(d, nb + 2);
         for j in 0..nb {
-            let col = resample(tm.pca.basis.column(j).as_slice(), false);
+            let col = resample(tm.pca.basis.column(j).as_slice());
             tex.set_column(j, &DVector::from_vec(col));
         }
         tex.set_column(nb, &DVector::from_element(d, 1.0));
         tex.set_column(nb + 1, &DVector::from_vec(template.clone()));
+        weigh_rows(&mut tex, &weights);
         let texture_out = orthonormal(&tex);
         let keep = nb.min(RESIDUAL_MODES);
         let mut rtex = DMatrix::zeros(d, keep + 2);
@@ -296,22 +377,23 @@ impl Level {
         let qb = &cm.pca.mean;
         let full_offset = &tm.pca.mean + &tm.pca.basis * qb.rows(ts, qb.len() - ts);
         let full_basis = &tm.pca.basis * &qa;
-        let c_offset = resample(full_offset.as_slice(), true);
+        let c_offset = resample(full_offset.as_slice());
         let mut c_basis = DMatrix::zeros(d, t);
         for j in 0..t {
-            let col = resample(full_basis.column(j).as_slice(), false);
+            let col = resample(full_basis.column(j).as_slice());
             c_basis.set_column(j, &DVector::from_vec(col));
         }
         let mut jac = DMatrix::zeros(d, 4 + t);
         jac.columns_mut(0, 4).copy_from(&sd.columns(0, 4));
         let sdc = sd.columns(4, ts) * &qs - &c_basis;
         jac.columns_mut(4, t).copy_from(&sdc);
+        weigh_rows(&mut jac, &weights);
         let mut c_grid_basis = DMatrix::zeros(2 * nl, 4 + t);
         c_grid_basis.columns_mut(0, 4).copy_from(&gb.columns(0, 4));
         c_grid_basis
             .columns_mut(4, t)
             .copy_from(&(gb.columns(4, ts) * &qs));
-        let lam_c = (prior_weight * t_sd).powi(2);
+        let lam_c = (prior_weight * noise_sd).powi(2);
         let mut cdiag = vec![0.0; 4 + t];
         for (j, v) in cm.pca.variances.iter().enumerate() {
             cdiag[4 + j] = lam_c / v.max(1e-12);
@@ -325,6 +407,7 @@ impl Level {
         }
 
         // Project out the texture subspace, then R = (SDᵀSD)⁻¹ SDᵀ.
+        weigh_rows(&mut sd, &weights);
         let proj = texture_out.tr_mul(&sd);
         sd -= &texture_out * proj;
         let sdt = sd.transpose();
@@ -333,7 +416,7 @@ impl Level {
         for j in 0..np {
             hess[(j, j)] += ridge;
         }
-        let lam = (prior_weight * t_sd).powi(2);
+        let lam = (prior_weight * noise_sd).powi(2);
         let mut pdiag = vec![0.0; np];
         for (j, v) in sm.pca.variances.iter().enumerate() {
             pdiag[4 + j] = lam / v.max(1e-12);
@@ -372,18 +455,33 @@ impl Level {
             c_update,
             c_prior,
             c_grid_basis,
+            blur,
+            weights,
+        }
+    }
+
+    /// The number of values the residual counts: the squared weights' sum.
+    fn weight_sq_sum(&self) -> f64 {
+        self.weights.iter().map(|w| w * w).sum::<f64>().max(1.0)
+    }
+
+    /// The image sampled at `shape` (this level's pixels), smoothed as the model is here.
+    fn sample(&self, image: &RgbImage, shape: &Shape, buf: &mut Vec<f64>) {
+        buf.resize(self.frame.texture_len(), 0.0);
+        self.frame.sample(image, shape, buf);
+        if let Some(b) = &self.blur {
+            b.apply(buf);
         }
     }
 
     /// The image sampled at `shape` (this level's pixels) with its mean and deviation set to
     /// the template's, minus the template.
     fn error(&self, image: &RgbImage, shape: &Shape, buf: &mut Vec<f64>) {
-        buf.resize(self.frame.texture_len(), 0.0);
-        self.frame.sample(image, shape, buf);
+        self.sample(image, shape, buf);
         let (m, s) = mean_sd(buf);
         let k = self.t_sd / s;
-        for (e, t) in buf.iter_mut().zip(&self.template) {
-            *e = (*e - m) * k + self.t_mean - t;
+        for ((e, t), w) in buf.iter_mut().zip(&self.template).zip(&self.weights) {
+            *e = ((*e - m) * k + self.t_mean - t) * w;
         }
     }
 
@@ -395,7 +493,7 @@ impl Level {
         let ev = DVector::from_vec(e);
         let b = self.residual_out.tr_mul(&ev);
         let r = ev - &self.residual_out * b;
-        (r.norm_squared() / r.len().max(1) as f64).sqrt() / self.t_sd
+        (r.norm_squared() / self.weight_sq_sum()).sqrt() / self.t_sd
     }
 
     /// One inverse compositional step: the landmarks (this level's pixels) after composing the
@@ -434,8 +532,7 @@ impl Level {
         let mut buf = Vec::new();
         let t = self.model_texture(c);
         self.combined_error(image, shape, &t, &mut buf);
-        let n = buf.len().max(1) as f64;
-        (buf.iter().map(|v| v * v).sum::<f64>() / n).sqrt() / self.t_sd
+        (buf.iter().map(|v| v * v).sum::<f64>() / self.weight_sq_sum()).sqrt() / self.t_sd
     }
 
     fn combined_error(
@@ -445,13 +542,12 @@ impl Level {
         t: &DVector<f64>,
         buf: &mut Vec<f64>,
     ) {
-        buf.resize(self.frame.texture_len(), 0.0);
-        self.frame.sample(image, shape, buf);
+        self.sample(image, shape, buf);
         let (m, s) = mean_sd(buf);
         let (tm, ts) = mean_sd(t.as_slice());
         let k = ts / s;
-        for (e, tv) in buf.iter_mut().zip(t.iter()) {
-            *e = (*e - m) * k + tm - tv;
+        for ((e, tv), w) in buf.iter_mut().zip(t.iter()).zip(&self.weights) {
+            *e = ((*e - m) * k + tm - tv) * w;
         }
     }
 

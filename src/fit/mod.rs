@@ -15,13 +15,31 @@
 //!
 //! Why the blurred coarse level: on the sharp synthetic face the cost's basin is about 5 px
 //! (relative residual 0.08 at the truth, 0.45 at 5 px), and the frames that diverged did so
-//! from every one of 13 starts. Blurring the coarse level's image by 1.5 px, and the model's
-//! textures to match (over the model's mean frame, so the minimum stays on the truth), took
-//! the coarse level's basin past 12 px. With 13 ranked starts and up to 3 retries on a failed
-//! residual: 0.30 px mean, 0.25 px median, 0 of 326 diverged (seed 1; seeds 2 and 3: 0.32 and
-//! 0.30 px, 0 diverged; 10 and 40 sentences: 0.24 and 0.30 px, 0 diverged); without the blur
-//! 0.88 px and 2 diverged. A 2,000-pixel model with 20 shape and 35 texture modes fits in
-//! about 8 ms on one core (`cargo bench --bench fit`, 48 ms before).
+//! from every one of 13 starts. Blurring the coarse level by 1.5 px took its basin past
+//! 12 px. With 13 ranked starts and up to 3 retries on a failed residual: 0.30 px mean,
+//! 0.25 px median, 0 of 326 diverged (seed 1); without the blur 0.88 px and 2 diverged. A
+//! 2,000-pixel model with 20 shape and 35 texture modes fits in about 8 ms on one core
+//! (`cargo bench --bench fit`, 48 ms before).
+//!
+//! What real video changed (carphone, a 50-pixel face in a moving car, `tests/real_face.rs`):
+//! - The blur is done on the samples inside the mesh (normalised convolution), not on the
+//!   image over the model's mean frame: the background around a real face moves, and
+//!   blurring it into the face pulled the coarse level 2.7 px off the truth.
+//! - It shrinks with the face below [`FULL_BLUR_FACE_PX`] at that level: at half size the
+//!   clip's face is 25 pixels, and a full blur left too few independent samples.
+//! - The mesh's outermost image pixel is left out of the fit and the next one weighed in
+//!   gradually (`ic::edge_weights`): those samples mix the face with what is behind it, and
+//!   the fitted scale followed them (1.9% too large at one reference size).
+//! - The shape prior is weighed against the texture noise the model leaves unexplained (not
+//!   the template's contrast), counted once per image pixel, so a model that explains little
+//!   or samples densely leans on the prior more.
+//! - A fit that fails its quality test is retried from starts spread three times as widely,
+//!   then with the combined model; the one that explains the image best is kept.
+//!
+//! With the defaults (a face-sized 1,962-pixel model) carphone `b` fits at 1.05 px mean, 0 of
+//! 36 diverged, about 6 ms a fit (before: 25.4 px, 10 diverged); 1,000 to 8,000 pixels:
+//! 1.01–1.07 px, none diverged. The built-in talker's 7-mode model: 0.301 px (0.296 before),
+//! 0 of 613 diverged.
 pub mod bootstrap;
 pub(crate) mod ic;
 pub mod init;
@@ -138,6 +156,10 @@ impl Method {
     }
 }
 
+/// Face size (pixels across, at a pyramid level) from which a coarse level gets the whole
+/// [`FitOptions::smooth_px`]; smaller faces get proportionally less.
+pub const FULL_BLUR_FACE_PX: f64 = 64.0;
+
 /// Settings of a fit.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FitOptions {
@@ -153,7 +175,8 @@ pub struct FitOptions {
     pub limit_sd: f64,
     /// A fit whose relative residual exceeds this fails its quality test.
     pub max_residual: f64,
-    /// Weight κ of the Gaussian shape prior (see `ic::Level::new`); 0 turns it off.
+    /// Weight κ of the Gaussian shape prior, in units of the texture noise the model leaves
+    /// unexplained (see `ic::Level::new`); 0 turns it off.
     pub prior_weight: f64,
     /// The fitting algorithm.
     pub method: Method,
@@ -171,6 +194,9 @@ pub struct FitOptions {
     /// finest; the model's textures there are blurred to match. Widens the basin of
     /// convergence of the coarse levels; 0 turns it off.
     pub smooth_px: f64,
+    /// When a project-out fit still fails its quality test after the retries, fit again
+    /// with the combined model and keep whichever explains the image better.
+    pub fallback: bool,
 }
 
 impl Default for FitOptions {
@@ -183,12 +209,13 @@ impl Default for FitOptions {
             tolerance_px: 0.01,
             limit_sd: 3.0,
             max_residual: 0.5,
-            prior_weight: 0.3,
+            prior_weight: 14.0,
             method: Method::ProjectOut,
             starts: 13,
             start_spread: 0.06,
             retries: 3,
             smooth_px: 1.5,
+            fallback: true,
         }
     }
 }
@@ -209,6 +236,9 @@ pub struct FitResult {
     /// RMS residual with texture, brightness and contrast projected out, relative to the
     /// template's deviation.
     pub residual: f64,
+    /// The project-out fit failed its quality test and the combined-model fit, which
+    /// explained the image better, was kept ([`FitOptions::fallback`]).
+    pub fell_back: bool,
 }
 
 impl FitResult {
@@ -227,8 +257,6 @@ pub struct Fitter<'m> {
     levels: Vec<ic::Level>,
     opts: FitOptions,
     limits: Vec<f64>,
-    /// Blur (image pixels) of each pyramid level.
-    blur_px: Vec<f64>,
 }
 
 /// Checks that `shape` has the model's landmark count; `source_name` names it in the error.
@@ -260,8 +288,22 @@ impl<'m> Fitter<'m> {
         // Image pixels per reference-grid pixel at the model's mean pose (the same at every
         // level): turns the image blur into the model textures' blur.
         let ratio = model.mean_pose().scale / model.reference_frame().to_grid.scale;
+        // The coarse levels' blur, scaled down where the face there is smaller than
+        // `FULL_BLUR_FACE_PX`: on a small face a full blur leaves too few independent samples
+        // for the modes the fit solves for (carphone's 50-pixel face at half size: fits from
+        // the true landmarks ran off the face).
+        let (x0, y0, x1, y1) = model.mean_shape().bounds();
+        let face_px = 0.5 * ((x1 - x0) + (y1 - y0)) * model.mean_pose().scale;
         let blur_px: Vec<f64> = (0..opts.levels)
-            .map(|l| if l == 0 { 0.0 } else { opts.smooth_px.max(0.0) })
+            .map(|l| {
+                let face_here = face_px * pyramid::level_scale(l);
+                let k = (face_here / FULL_BLUR_FACE_PX).clamp(0.0, 1.0);
+                if l == 0 {
+                    0.0
+                } else {
+                    opts.smooth_px.max(0.0) * k
+                }
+            })
             .collect();
         let levels = (0..opts.levels)
             .map(|l| ic::Level::new(model, l, opts.prior_weight, blur_px[l] / ratio.max(1e-9)))
@@ -278,18 +320,13 @@ impl<'m> Fitter<'m> {
             levels,
             opts,
             limits,
-            blur_px,
         })
     }
 
-    /// The image pyramid this fitter works on: halvings, each coarse level blurred by
-    /// [`FitOptions::smooth_px`].
+    /// The image pyramid this fitter works on: halvings (the coarse levels' smoothing,
+    /// [`FitOptions::smooth_px`], is done on the samples, inside the mesh).
     pub fn pyramid(&self, image: &RgbImage) -> Vec<RgbImage> {
-        let mut pyr = pyramid::build(image, self.levels.len());
-        for (l, img) in pyr.iter_mut().enumerate().skip(1) {
-            *img = crate::geometry::blur::blur_image(img, self.blur_px[l]);
-        }
-        pyr
+        pyramid::build(image, self.levels.len())
     }
 
     /// The model being fitted.
@@ -405,10 +442,10 @@ impl<'m> Fitter<'m> {
         image: &RgbImage,
         level: usize,
         shape: &Shape,
+        sp: f64,
         iterations: &mut usize,
     ) -> Vec<Shape> {
         let b = init::BBox::of(shape);
-        let sp = self.opts.start_spread;
         let d = sp * 0.5 * (b.w + b.h);
         let c = shape.centroid();
         let offsets = [
@@ -477,34 +514,107 @@ impl<'m> Fitter<'m> {
         let (_, start) = self.constrain(init);
         let mut iterations = 0;
         let candidates = if self.opts.starts > 1 {
-            self.ranked_starts(&pyr[top], top, &start, &mut iterations)
+            self.ranked_starts(
+                &pyr[top],
+                top,
+                &start,
+                self.opts.start_spread,
+                &mut iterations,
+            )
         } else {
-            vec![start]
+            vec![start.clone()]
         };
+        let first = candidates[0].clone();
+        let mut best = self.best_of(pyr, candidates, fl, top, &mut iterations)?;
+        if !self.opts.fallback || best.ok(&self.opts) {
+            return Ok(best);
+        }
+        let mut total = best.iterations;
+        // Divergence recovery, first: starts spread three times as widely.
+        if self.opts.starts > 1 {
+            let wide = self.ranked_starts(
+                &pyr[top],
+                top,
+                &start,
+                3.0 * self.opts.start_spread,
+                &mut iterations,
+            );
+            let r = self.best_of(pyr, wide, fl, top, &mut iterations)?;
+            total += r.iterations;
+            if r.residual < best.residual {
+                best = FitResult {
+                    fell_back: true,
+                    ..r
+                };
+            }
+            if best.ok(&self.opts) {
+                best.iterations = total;
+                return Ok(best);
+            }
+        }
+        // Then the simultaneous (combined-model) fit from the best start, kept if it explains
+        // the image better by the same measure.
+        if self.opts.method == Method::ProjectOut {
+            let mut alt = self.fit_from_with(pyr, first, fl, top, Method::Combined)?;
+            alt.residual = self.levels[fl].residual(&pyr[fl], &pyramid::to_level(&alt.shape, fl));
+            total += alt.iterations;
+            if alt.residual < best.residual {
+                alt.fell_back = true;
+                best = alt;
+            }
+        }
+        best.iterations = total;
+        Ok(best)
+    }
+
+    /// Fits from the candidates in turn (at most [`FitOptions::retries`]) until one passes
+    /// the quality test; the one with the smallest residual. `iterations` (spent ranking them)
+    /// is added to the first.
+    fn best_of(
+        &self,
+        pyr: &[RgbImage],
+        candidates: Vec<Shape>,
+        fl: usize,
+        top: usize,
+        iterations: &mut usize,
+    ) -> Result<FitResult, FitError> {
         let mut best: Option<FitResult> = None;
+        let mut spent = 0;
         for cand in candidates.into_iter().take(self.opts.retries.max(1)) {
-            let mut r = self.fit_from(pyr, cand, fl, top)?;
-            r.iterations += iterations;
-            iterations = 0;
-            let better = best.as_ref().is_none_or(|b| r.residual < b.residual);
+            let r = self.fit_from(pyr, cand, fl, top)?;
+            spent += r.iterations;
             let done = r.ok(&self.opts);
-            if better {
+            if best.as_ref().is_none_or(|b| r.residual < b.residual) {
                 best = Some(r);
             }
             if done {
                 break;
             }
         }
-        Ok(best.expect("at least one candidate"))
+        let mut best = best.expect("at least one candidate");
+        best.iterations = spent + std::mem::take(iterations);
+        Ok(best)
     }
 
     /// One coarse-to-fine fit from `shape` (levels `top` down to `fl`).
     fn fit_from(
         &self,
         pyr: &[RgbImage],
+        shape: Shape,
+        fl: usize,
+        top: usize,
+    ) -> Result<FitResult, FitError> {
+        self.fit_from_with(pyr, shape, fl, top, self.opts.method)
+    }
+
+    /// [`fit_from`](Self::fit_from) with another method than the options'.
+    fn fit_from_with(
+        &self,
+        pyr: &[RgbImage],
         mut shape: Shape,
         fl: usize,
         top: usize,
+        method: Method,
     ) -> Result<FitResult, FitError> {
         let img = &pyr[0];
         let mut iterations = 0;
@@ -512,7 +622,7 @@ impl<'m> Fitter<'m> {
         let iters = |l: usize| self.opts.iterations[l.min(self.opts.iterations.len() - 1)];
         let residual;
         let params;
-        match self.opts.method {
+        match method {
             Method::ProjectOut => {
                 for l in (fl..=top).rev() {
                     let (s, it, conv) = self.run_level(&pyr[l], l, shape, iters(l));
@@ -538,7 +648,7 @@ impl<'m> Fitter<'m> {
                     converged = conv;
                 }
                 shape = self.model.shape_of(&c, &pose);
-                if self.opts.method == Method::CombinedThenProjectOut {
+                if method == Method::CombinedThenProjectOut {
                     let (s, it, conv) = self.run_level(&pyr[fl], fl, shape, iters(fl));
                     shape = s;
                     iterations += it;
@@ -561,6 +671,7 @@ impl<'m> Fitter<'m> {
             iterations,
             converged,
             residual,
+            fell_back: false,
         })
     }
 

@@ -45,8 +45,9 @@ pub struct TrainOptions {
     /// Keep exactly this many texture modes (at most the number of non-zero variance),
     /// instead of those `sub_variance` asks for.
     pub texture_modes: Option<usize>,
-    /// Target number of reference-frame pixels (the texture has three values a pixel).
-    pub pixels: usize,
+    /// Reference-frame pixels (the texture has three values a pixel); `None` sizes the frame
+    /// to the training faces ([`face_sized_pixels`]).
+    pub pixels: Option<usize>,
     /// Train on at most this many frames, drawn at random (with `seed`) from the train split.
     pub max_images: Option<usize>,
     /// Seed of the draw of `max_images`.
@@ -59,7 +60,8 @@ impl Default for TrainOptions {
     /// 98% combined variance: on the test corpora the last 2% is mostly landmark and sampling
     /// noise (the paper's Figure 5 finds perceived quality saturating near the top of the
     /// variance range), and it keeps t small for the codec. 95% per sub-model as in the paper;
-    /// 6,000 pixels (18,000 RGB values) as in the paper.
+    /// the reference frame as many pixels as the training faces cover, at most 6,000 (18,000
+    /// RGB values, the paper's).
     fn default() -> Self {
         TrainOptions {
             modes: None,
@@ -67,12 +69,32 @@ impl Default for TrainOptions {
             sub_variance: 0.95,
             shape_modes: None,
             texture_modes: None,
-            pixels: 6000,
+            pixels: None,
             max_images: None,
             seed: 0,
             normalise_light: false,
         }
     }
+}
+
+/// Most reference-frame pixels a face-sized frame gets: the paper's 6,000.
+pub const MAX_FACE_SIZED_PIXELS: usize = 6000;
+/// Fewest reference-frame pixels a face-sized frame gets.
+pub const MIN_FACE_SIZED_PIXELS: usize = 500;
+
+/// The reference-frame size that samples the training faces about once an image pixel: the
+/// mesh's area at the faces' mean scale, within 500 to 6,000 pixels. A frame much larger than
+/// the face samples between image pixels, which adds nothing to the model and made the
+/// fitter diverge on a real clip (carphone, a 2,000-pixel face: 10 of 36 test frames at 6,000
+/// pixels, none at 2,000).
+pub fn face_sized_pixels(mean: &Shape, mean_scale: f64) -> usize {
+    let probe = ReferenceFrame::new(mean, triangulate(mean), MAX_FACE_SIZED_PIXELS);
+    let image_px_per_cell = mean_scale / probe.to_grid.scale.max(1e-12);
+    let face_px = probe.n_pixels() as f64 * image_px_per_cell * image_px_per_cell;
+    if !face_px.is_finite() {
+        return MAX_FACE_SIZED_PIXELS;
+    }
+    (face_px.round() as usize).clamp(MIN_FACE_SIZED_PIXELS, MAX_FACE_SIZED_PIXELS)
 }
 
 /// Errors training, loading or saving a model.
@@ -293,10 +315,9 @@ impl AppearanceModel {
                 "--shape-modes and --texture-modes must be at least 1".into(),
             ));
         }
-        if opts.pixels < 100 {
+        if let Some(p) = opts.pixels.filter(|&p| p < 100) {
             return Err(ModelError::Option(format!(
-                "--pixels {} is too small (at least 100)",
-                opts.pixels
+                "--pixels {p} is too small (at least 100)"
             )));
         }
         let keep_all = opts.variance >= 1.0;
@@ -351,7 +372,11 @@ impl AppearanceModel {
             shape.pca = shape.pca.truncated(k);
         }
         let mean = shape.mean();
-        let frame = ReferenceFrame::new(&mean, triangulate(&mean), opts.pixels);
+        let mean_scale = gpa.poses.iter().map(|p| p.scale).sum::<f64>() / n as f64;
+        let pixels = opts
+            .pixels
+            .unwrap_or_else(|| face_sized_pixels(&mean, mean_scale));
+        let frame = ReferenceFrame::new(&mean, triangulate(&mean), pixels);
 
         // Textures and the background, one sentence at a time.
         let d = frame.texture_len();

@@ -9,6 +9,8 @@ pub(crate) mod shape_model;
 pub(crate) mod texture_model;
 pub mod training;
 
-pub use appearance::{AppearanceModel, ModelError, ModelInfo, TrainOptions};
+pub use appearance::{
+    face_sized_pixels, AppearanceModel, ModelError, ModelInfo, TrainOptions, MAX_FACE_SIZED_PIXELS,
+};
 pub use pca::PcaError;
 pub use training::{DataError, TrainingSentence, TrainingSet};
