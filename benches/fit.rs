@@ -68,7 +68,7 @@ fn benches(c: &mut Criterion) {
     let model = AppearanceModel::train(
         &noisy,
         &TrainOptions {
-            pixels: 2000,
+            pixels: Some(2000),
             max_images: Some(400),
             shape_modes: Some(20),
             texture_modes: Some(35),
