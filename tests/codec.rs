@@ -159,10 +159,17 @@ fn pose_is_coded_apart_and_cheaply() {
     assert_eq!(j["frames"], 500);
     assert_eq!(j["bitrate_bps"].as_f64().unwrap(), s.bitrate_bps());
     let dec = codec::decode(&enc.bytes, &c).unwrap();
+    // Every value within 0.7 of a step (half a step and the dead zone's 0.2) of the
+    // landmark displacement it causes: 1/6 px of translation, and the rotation and scale
+    // that move the landmarks' RMS radius (scale / √68) by as much.
+    let most_px = 0.7 * codec::pose::DEFAULT_STEP_PX + 1e-9;
+    let root_n = 68f64.sqrt();
     for (a, b) in tr.frames.iter().zip(&dec.params.frames) {
-        assert!((a.pose.tx_px - b.pose.tx_px).abs() <= 0.0625 + 1e-9);
-        assert!((a.pose.rotation_rad - b.pose.rotation_rad).abs() <= 0.5 / 1024.0 + 1e-9);
-        assert!((a.pose.scale / b.pose.scale - 1.0).abs() <= 0.6 / 1024.0);
+        let radius = a.pose.scale / root_n;
+        assert!((a.pose.tx_px - b.pose.tx_px).abs() <= most_px);
+        assert!((a.pose.ty_px - b.pose.ty_px).abs() <= most_px);
+        assert!(radius * (a.pose.rotation_rad - b.pose.rotation_rad).abs() <= most_px * 1.001);
+        assert!((a.pose.scale - b.pose.scale).abs() / root_n <= most_px * 1.001);
     }
 }
 

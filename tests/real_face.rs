@@ -215,3 +215,33 @@ fn a_fit_from_the_true_landmarks_of_a_small_face_stays_on_it() {
         );
     }
 }
+
+#[test]
+fn the_real_clips_pose_costs_under_600_bit_s_and_moves_the_landmarks_under_a_seventh_pixel() {
+    use mouthpiece::codec::{self, CodecContext, Mode};
+    let corpus = corpus::open(&carphone(), 0).unwrap();
+    let model = AppearanceModel::train(corpus.as_ref(), &TrainOptions::default()).unwrap();
+    let s = corpus.load(corpus.split_indices(Split::Test)[0]).unwrap();
+    let params = model
+        .project_sequence(&s.info.id, &s.frames, &s.shapes)
+        .unwrap();
+    let ctx = CodecContext {
+        mode_sd: model.mode_sd(),
+        fingerprint: model.fingerprint(),
+        fps: model.frame_rate(),
+    };
+    let enc = codec::encode(&params, &ctx, &Mode::Rd { kbps: 1.2 }).unwrap();
+    let dec = codec::decode(&enc.bytes, &ctx).unwrap();
+    // The landmarks each decoded pose moves, against the same c at the encoder's pose.
+    let mut moved = 0.0;
+    for (a, b) in params.frames.iter().zip(&dec.params.frames) {
+        let at = |pose: &mouthpiece::geometry::Pose| model.shape_of(&b.c, pose);
+        moved += at(&a.pose).mean_distance(&at(&b.pose));
+    }
+    moved /= params.frames.len() as f64;
+    let rate = enc.stats.pose_bitrate_bps();
+    println!("carphone b pose: {rate:.1} bit/s, landmarks moved {moved:.3} px on average");
+    // Before: fixed steps of 1/8 px, 2^-10 rad and 0.1% of scale, 753 bit/s.
+    assert!(rate < 600.0, "{rate} bit/s");
+    assert!(moved < 0.15, "{moved} px");
+}

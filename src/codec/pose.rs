@@ -1,7 +1,15 @@
-//! Pose coding: raw 32-bit floats (for the float32 reference), or DPCM (first-order, or with a
-//! damped second-order prediction, the default) with fixed
-//! steps (0.1 % of the first frame's scale, 2^-10 rad, 1/8 px) and adaptive range coding.
-//! Pose changes slowly, so this costs little; it is reported apart from the appearance.
+//! Pose coding: raw 32-bit floats (for the float32 reference), or DPCM with adaptive range
+//! coding. The default (`Dpcm3`) predicts by damped second-order extrapolation (a value whose
+//! last residual was zero held still), sets every step by how far it moves the landmarks
+//! (1/6 px) and has a dead zone; the older codings
+//! (`Dpcm`, `Dpcm2`: fixed steps of 0.1 % of the first frame's scale, 2^-10 rad and 1/8 px)
+//! still decode. Their rotation and scale steps moved a 20-pixel face's landmarks by 0.02 px,
+//! six times finer than the translation's. On carphone `b` (`eval codec`, rd:1.2) the default
+//! went from 753 to 493 bit/s at the same face PSNR (27.10 dB); on the built-in talker's
+//! 14-mode model (rd:1.8) from 298 to 227 bit/s for 0.07 dB (29.79 against 29.86). The
+//! issue's 150 bit/s is not reached: carphone's head moves 0.6–0.8 px a frame, a shake no
+//! prediction foresees.
+//! It is reported apart from the appearance.
 
 use super::range::{IntModel, RangeDecoder, RangeEncoder, MAX_MAGNITUDE};
 use super::stream::{ByteSink, ByteSource};
@@ -31,7 +39,28 @@ pub enum PoseCoding {
         /// The scale the DPCM of the log scale starts from.
         scale_ref: f32,
     },
+    /// As `Dpcm2` (damped second-order prediction, but a value whose last residual was zero
+    /// is predicted to stay), with every step set by how far it moves the landmarks:
+    /// `step_px` pixels
+    /// of translation, and the rotation and scale steps that move the landmarks' RMS radius
+    /// (`scale_ref / √68` for the unit-norm mean shape) by as much; residuals within
+    /// [`DEADZONE`] of a step of zero are sent as zero, so a still head does not flicker
+    /// between two levels.
+    Dpcm3 {
+        /// The scale the DPCM of the scale starts from.
+        scale_ref: f32,
+        /// Landmark displacement (pixels) of one step of any of the four values.
+        step_px: f32,
+    },
 }
+
+/// Landmark displacement (pixels) of one pose step by default: each value within 0.12 px
+/// (with the dead zone). A quarter of a pixel cost the built-in talker's sharp 150-pixel
+/// face 0.24 dB of face PSNR (a sixth: 0.07 dB); on carphone neither cost any.
+pub const DEFAULT_STEP_PX: f64 = 1.0 / 6.0;
+
+/// Share of a step by which rounding leans towards zero in `Dpcm3`.
+pub(crate) const DEADZONE: f64 = 0.2;
 
 /// Share of the last reconstructed velocity carried into the prediction of `Dpcm2`.
 pub(crate) const VELOCITY_GAIN: f64 = 0.75;
@@ -44,6 +73,19 @@ fn predict(order2: bool, r1: &[f64; 4], r2: &[f64; 4]) -> [f64; 4] {
     }
 }
 
+/// The prediction of `Dpcm3`: as `predict`'s second order, but a value whose last residual
+/// was zero is predicted to stay (a velocity carried on after the head stopped would make it
+/// drift, and the dead zone then step it back: a still head would shimmer).
+fn predict_held(r1: &[f64; 4], r2: &[f64; 4], last_q: &[i64; 4]) -> [f64; 4] {
+    std::array::from_fn(|j| {
+        if last_q[j] == 0 {
+            r1[j]
+        } else {
+            r1[j] + VELOCITY_GAIN * (r1[j] - r2[j])
+        }
+    })
+}
+
 impl PoseCoding {
     /// DPCM settings for a track (the scale must be positive and finite).
     pub(crate) fn dpcm_for(poses: &[Pose]) -> Result<PoseCoding, CodecError> {
@@ -54,7 +96,10 @@ impl PoseCoding {
                 "frame 0 pose scale {s0} (expected positive)"
             )));
         }
-        Ok(PoseCoding::Dpcm2 { scale_ref: s0 })
+        Ok(PoseCoding::Dpcm3 {
+            scale_ref: s0,
+            step_px: DEFAULT_STEP_PX as f32,
+        })
     }
 
     /// Writes the pose coding into the stream header.
@@ -69,6 +114,11 @@ impl PoseCoding {
             PoseCoding::Dpcm2 { scale_ref } => {
                 s.u8(3);
                 s.f32(*scale_ref);
+            }
+            PoseCoding::Dpcm3 { scale_ref, step_px } => {
+                s.u8(4);
+                s.f32(*scale_ref);
+                s.f32(*step_px);
             }
         }
     }
@@ -88,7 +138,21 @@ impl PoseCoding {
                 })
             }
             2 => Ok(PoseCoding::Absent),
-            k => Err(r.bad(1, format!("pose coding {k} (expected 0, 1, 2 or 3)"))),
+            4 => {
+                let scale_ref = r.f32("pose scale reference")?;
+                if !(scale_ref.is_finite() && scale_ref > 0.0) {
+                    return Err(r.bad(
+                        4,
+                        format!("pose scale reference {scale_ref} (expected > 0)"),
+                    ));
+                }
+                let step_px = r.f32("pose step")?;
+                if !(step_px.is_finite() && step_px > 0.0 && step_px <= 64.0) {
+                    return Err(r.bad(4, format!("pose step {step_px} px (expected 0 to 64)")));
+                }
+                Ok(PoseCoding::Dpcm3 { scale_ref, step_px })
+            }
+            k => Err(r.bad(1, format!("pose coding {k} (expected 0 to 4)"))),
         }
     }
 }
@@ -105,13 +169,32 @@ fn check(poses: &[Pose]) -> Result<(), CodecError> {
     Ok(())
 }
 
-fn steps(scale_ref: f32) -> [f64; 4] {
-    [
-        scale_ref as f64 * SCALE_STEP_REL,
-        ROTATION_STEP_RAD,
-        TRANSLATION_STEP_PX,
-        TRANSLATION_STEP_PX,
-    ]
+/// The quantiser of a DPCM coding: steps of (scale, rotation, tx, ty), whether prediction is
+/// second order, and the dead zone.
+fn quantiser(coding: &PoseCoding) -> Option<([f64; 4], bool, f64)> {
+    match *coding {
+        PoseCoding::Dpcm { scale_ref } | PoseCoding::Dpcm2 { scale_ref } => Some((
+            [
+                scale_ref as f64 * SCALE_STEP_REL,
+                ROTATION_STEP_RAD,
+                TRANSLATION_STEP_PX,
+                TRANSLATION_STEP_PX,
+            ],
+            matches!(coding, PoseCoding::Dpcm2 { .. }),
+            0.0,
+        )),
+        PoseCoding::Dpcm3 { scale_ref, step_px } => {
+            // RMS landmark radius of the unit-norm mean shape at scale s: s / √68.
+            let root_n = (crate::geometry::N_LANDMARKS as f64).sqrt();
+            let d = step_px as f64;
+            Some((
+                [d * root_n, d * root_n / scale_ref as f64, d, d],
+                true,
+                DEADZONE,
+            ))
+        }
+        PoseCoding::Raw | PoseCoding::Absent => None,
+    }
 }
 
 /// Encodes poses; returns the payload and the poses the decoder will output.
@@ -131,9 +214,11 @@ pub fn encode(poses: &[Pose], coding: &PoseCoding) -> Result<(Vec<u8>, Vec<Pose>
             }
             Ok((out, rec))
         }
-        PoseCoding::Dpcm { scale_ref } | PoseCoding::Dpcm2 { scale_ref } => {
-            let order2 = matches!(coding, PoseCoding::Dpcm2 { .. });
-            let step = steps(*scale_ref);
+        PoseCoding::Dpcm { scale_ref }
+        | PoseCoding::Dpcm2 { scale_ref }
+        | PoseCoding::Dpcm3 { scale_ref, .. } => {
+            let (step, order2, deadzone) = quantiser(coding).expect("a DPCM coding");
+            let held = matches!(coding, PoseCoding::Dpcm3 { .. });
             let mut r1 = [*scale_ref as f64, 0.0, 0.0, 0.0];
             let mut r2 = r1;
             let mut last_q = [0i64; 4];
@@ -142,9 +227,14 @@ pub fn encode(poses: &[Pose], coding: &PoseCoding) -> Result<(Vec<u8>, Vec<Pose>
             let mut rec = Vec::with_capacity(poses.len());
             for (k, p) in poses.iter().enumerate() {
                 let v = p.to_array();
-                let mut cur = predict(order2, &r1, &r2);
+                let mut cur = if held {
+                    predict_held(&r1, &r2, &last_q)
+                } else {
+                    predict(order2, &r1, &r2)
+                };
                 for j in 0..4 {
-                    let q = ((v[j] - cur[j]) / step[j])
+                    let x = (v[j] - cur[j]) / step[j];
+                    let q = (x.signum() * (x.abs() - deadzone).max(0.0))
                         .round()
                         .clamp(-(MAX_MAGNITUDE as f64), MAX_MAGNITUDE as f64)
                         as i64;
@@ -205,9 +295,11 @@ pub fn decode(
             }
             Ok(out)
         }
-        PoseCoding::Dpcm { scale_ref } | PoseCoding::Dpcm2 { scale_ref } => {
-            let order2 = matches!(coding, PoseCoding::Dpcm2 { .. });
-            let step = steps(*scale_ref);
+        PoseCoding::Dpcm { scale_ref }
+        | PoseCoding::Dpcm2 { scale_ref }
+        | PoseCoding::Dpcm3 { scale_ref, .. } => {
+            let (step, order2, _) = quantiser(coding).expect("a DPCM coding");
+            let held = matches!(coding, PoseCoding::Dpcm3 { .. });
             let mut r1 = [*scale_ref as f64, 0.0, 0.0, 0.0];
             let mut r2 = r1;
             let mut last_q = [0i64; 4];
@@ -228,7 +320,11 @@ pub fn decode(
             let mut out = Vec::with_capacity(n);
             for k in 0..n {
                 dec.check().map_err(|e| bad(k, e.to_string()))?;
-                let mut cur = predict(order2, &r1, &r2);
+                let mut cur = if held {
+                    predict_held(&r1, &r2, &last_q)
+                } else {
+                    predict(order2, &r1, &r2)
+                };
                 for j in 0..4 {
                     let q = models[j]
                         .get(&mut dec, last_q[j].unsigned_abs() as usize)
@@ -301,5 +397,98 @@ mod tests {
         for (p, r) in poses.iter().zip(&rec) {
             assert!((p.tx_px - r.tx_px).abs() <= TRANSLATION_STEP_PX / 2.0 + 1e-9);
         }
+    }
+
+    /// Landmark displacement (RMS over the unit-norm mean shape's radius, pixels) between
+    /// two poses: translation, and rotation and scale at the face's radius.
+    fn displacement_px(a: &Pose, b: &Pose) -> f64 {
+        let radius = a.scale / (crate::geometry::N_LANDMARKS as f64).sqrt();
+        let ds = (a.scale - b.scale) / (crate::geometry::N_LANDMARKS as f64).sqrt();
+        let dr = radius * (a.rotation_rad - b.rotation_rad);
+        let (dx, dy) = (a.tx_px - b.tx_px, a.ty_px - b.ty_px);
+        (dx * dx + dy * dy + ds * ds + dr * dr).sqrt()
+    }
+
+    /// A head the size of carphone's (a 20-pixel landmark radius, scale ≈ 165) moving about
+    /// 0.7 px a frame.
+    fn shaky(n: usize) -> Vec<Pose> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64 / 30.0;
+                let j = ((k * 7919) % 17) as f64 / 17.0 - 0.5;
+                Pose::from_array([
+                    165.0 + 3.0 * (0.8 * t).sin() + 0.5 * j,
+                    0.02 * (1.3 * t).sin(),
+                    90.0 + 5.0 * (2.1 * t).sin() + 0.6 * j,
+                    70.0 + 4.0 * (1.7 * t).cos() - 0.6 * j,
+                ])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn landmark_sized_steps_cost_a_quarter_less_than_fixed_ones_within_a_sixth_pixel_a_value() {
+        let poses = shaky(300);
+        let old = PoseCoding::Dpcm2 { scale_ref: 165.0 };
+        let new = PoseCoding::dpcm_for(&poses).unwrap();
+        assert!(matches!(new, PoseCoding::Dpcm3 { .. }), "{new:?}");
+        let (b_old, _) = encode(&poses, &old).unwrap();
+        let (b_new, rec) = encode(&poses, &new).unwrap();
+        assert!(
+            4 * b_new.len() < 3 * b_old.len(),
+            "{} vs {} bytes",
+            b_new.len(),
+            b_old.len()
+        );
+        assert_eq!(decode(&b_new, &new, poses.len(), 0).unwrap(), rec);
+        // Each of the four values is off by at most (½ + dead zone) of a step.
+        let bound = (0.5 + DEADZONE) * DEFAULT_STEP_PX * 2.0 + 1e-6;
+        let worst = poses
+            .iter()
+            .zip(&rec)
+            .map(|(p, r)| displacement_px(p, r))
+            .fold(0.0, f64::max);
+        assert!(worst <= bound, "{worst} px (bound {bound})");
+    }
+
+    #[test]
+    fn the_coding_adds_no_jitter_a_still_head_stays_still_and_a_noisy_one_no_noisier() {
+        let still = vec![Pose::from_array([165.0, 0.01, 90.3, 70.1]); 200];
+        let coding = PoseCoding::dpcm_for(&still).unwrap();
+        let (bytes, rec) = encode(&still, &coding).unwrap();
+        assert!(
+            rec.windows(2).skip(1).all(|w| w[0] == w[1]),
+            "the decoded head moves"
+        );
+        assert!(bytes.len() * 8 < still.len(), "{} bytes", bytes.len());
+        // ±0.1 px of noise: the decoded track moves no more from frame to frame.
+        let noisy: Vec<Pose> = (0..200)
+            .map(|k| {
+                let j = ((k * 7919) % 11) as f64 / 11.0 - 0.5;
+                Pose::from_array([165.0, 0.0, 90.0 + 0.2 * j, 70.0 - 0.2 * j])
+            })
+            .collect();
+        let (_, rec) = encode(&noisy, &PoseCoding::dpcm_for(&noisy).unwrap()).unwrap();
+        let motion = |t: &[Pose]| {
+            let d: f64 = t[1..]
+                .windows(2)
+                .map(|w| displacement_px(&w[0], &w[1]).powi(2))
+                .sum();
+            (d / (t.len() - 2) as f64).sqrt()
+        };
+        let (m_in, m_out) = (motion(&noisy), motion(&rec));
+        assert!(m_out <= m_in, "decoded {m_out} px a frame, input {m_in}");
+    }
+
+    #[test]
+    fn a_pose_step_out_of_range_is_refused_with_its_value() {
+        let mut s = ByteSink::default();
+        PoseCoding::Dpcm3 {
+            scale_ref: 2.0,
+            step_px: -1.0,
+        }
+        .write(&mut s);
+        let e = PoseCoding::read(&mut ByteSource::new(&s.bytes, 0)).unwrap_err();
+        assert!(e.to_string().contains("pose step -1"), "{e}");
     }
 }
