@@ -245,3 +245,97 @@ fn the_real_clips_pose_costs_under_600_bit_s_and_moves_the_landmarks_under_a_sev
     assert!(rate < 600.0, "{rate} bit/s");
     assert!(moved < 0.15, "{moved} px");
 }
+
+/// Dubbing machinery on a real face (the clip has no sound, so no phone models): each test
+/// frame gets the mouth of the frame 18 later through the lower-face operator, composited
+/// inside the lower-face mask with its colour matched.
+#[test]
+fn a_real_faces_mouth_is_replaced_inside_the_lower_face_and_nothing_else_changes() {
+    use mouthpiece::animate::dub::{DubOptions, Dubber};
+    use mouthpiece::eval::metrics::{mouth_rect, psnr_rect_db};
+    let corpus = corpus::open(&carphone(), 0).unwrap();
+    let model = AppearanceModel::train(corpus.as_ref(), &TrainOptions::default()).unwrap();
+    let s = corpus.load(corpus.split_indices(Split::Test)[0]).unwrap();
+    let tracked = model
+        .project_sequence(&s.info.id, &s.frames, &s.shapes)
+        .unwrap()
+        .frames;
+    let dubber = Dubber::new(&model, DubOptions::default()).unwrap();
+    let plain = Dubber::new(
+        &model,
+        DubOptions {
+            colour_match: false,
+            ..DubOptions::default()
+        },
+    )
+    .unwrap();
+    let n = tracked.len();
+    // A picture: frames 6, 12 and 30, their own face above, dubbed with the later mouth below.
+    let (cw, ch) = (110u32, 90u32);
+    let mut sheet = image::RgbImage::new(3 * cw, 2 * ch);
+    let (mut to_source, mut to_own, mut ceiling, mut ceiling_plain) = (0.0, 0.0, 0.0, 0.0);
+    let mut changed_outside = 0usize;
+    for k in 0..n {
+        let j = (k + 18) % n;
+        let (footage, tk) = (&s.frames[k], &tracked[k]);
+        let src = model.shape_of(&tracked[j].c, &tk.pose);
+        let own = model.shape_of(&tk.c, &tk.pose);
+        let d = dubber
+            .frame(footage, tk, &dubber.params(tk, &tracked[j].c))
+            .unwrap();
+        let mouth = |a: &mouthpiece::geometry::Shape, b: &mouthpiece::geometry::Shape| {
+            (48..68)
+                .map(|i| (a.points[i] - b.points[i]).norm())
+                .sum::<f64>()
+                / 20.0
+        };
+        if let Some(col) = [6, 12, 30].iter().position(|&f| f == k) {
+            for (row, im) in [footage, &d.image].into_iter().enumerate() {
+                let crop = image::imageops::crop_imm(im, 45, 45, cw, ch).to_image();
+                image::imageops::replace(
+                    &mut sheet,
+                    &crop,
+                    (col as u32 * cw) as i64,
+                    (row as u32 * ch) as i64,
+                );
+            }
+        }
+        to_source += mouth(&d.shape, &src) / n as f64;
+        to_own += mouth(&d.shape, &own) / n as f64;
+        changed_outside += d
+            .image
+            .as_raw()
+            .chunks_exact(3)
+            .zip(footage.as_raw().chunks_exact(3))
+            .zip(&d.mask)
+            .filter(|((p, q), &w)| w <= 0.0 && p != q)
+            .count();
+        let rect = mouth_rect(&s.shapes[k], 0.3, footage.width(), footage.height());
+        let same = |dd: &Dubber| {
+            let f = dd.frame(footage, tk, &dd.params(tk, &tk.c)).unwrap();
+            psnr_rect_db(&f.image, footage, rect)
+        };
+        ceiling += same(&dubber) / n as f64;
+        ceiling_plain += same(&plain) / n as f64;
+    }
+    println!(
+        "carphone b, mouth of the frame 18 later: dubbed mouth {to_source:.3} px from it, {to_own:.3} px from the frame's own; own face composited: mouth-box PSNR {ceiling:.2} dB colour-matched, {ceiling_plain:.2} dB not; {changed_outside} pixels changed outside the mask"
+    );
+    let picture = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("carphone-dub.png");
+    image::imageops::resize(
+        &sheet,
+        2 * sheet.width(),
+        2 * sheet.height(),
+        image::imageops::FilterType::Lanczos3,
+    )
+    .save(&picture)
+    .unwrap();
+    println!("wrote {}", picture.display());
+    assert_eq!(changed_outside, 0);
+    assert!(to_source < 0.5 * to_own, "{to_source} vs {to_own}");
+    assert!(
+        ceiling >= ceiling_plain - 0.05,
+        "{ceiling} vs {ceiling_plain}"
+    );
+    assert!(ceiling > 24.0, "{ceiling}");
+}

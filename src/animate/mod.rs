@@ -7,10 +7,12 @@
 //! - `baselines`: steps and a spline through phone-centre targets.
 //! - `stream`: MLPG for phones that arrive as they become known, with a fixed look-ahead.
 //! - `talking_head`: the appearance, phone and duration models bundled for `say`/`animate`.
+//! - `dub`: real footage with its lower face re-animated to new speech.
 //! - `cues`: Rhubarb-compatible mouth cues for 2D animation, read off the articulator trajectory.
 
 pub mod baselines;
 pub mod cues;
+pub mod dub;
 pub mod features;
 pub mod mlpg;
 pub mod phone_models;

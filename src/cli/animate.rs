@@ -6,8 +6,9 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::animate::{Generator, TalkingHead};
-use mouthpiece::phonetics::read_labels;
-use std::path::PathBuf;
+use mouthpiece::media::Audio;
+use mouthpiece::phonetics::{read_labels, Alignment};
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct AnimateArgs {
@@ -58,37 +59,24 @@ pub fn run(a: AnimateArgs) -> Result<()> {
         ),
         None => None,
     };
-    let (alignment, align_name, confidence) = match (&a.align, a.transcript.text()?) {
-        (Some(p), _) => (
-            read_labels(p, &a.labels.options()?)?,
-            p.display().to_string(),
-            None,
-        ),
-        (None, Some(text)) => {
-            let (Some(au), Some(ap)) = (&audio, &a.audio) else {
-                bail!("--text/--transcript need --audio");
-            };
-            let fe = a.transcript.frontend()?;
-            let am = super::train::acoustic_model_of(&a.model)?;
-            let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
-            let r = aligner.align_text(au, &text, &fe, &ap.display().to_string())?;
-            super::align::report_warnings(&r, ap);
-            if let Some(min) = a.min_confidence {
-                if r.confidence < min {
-                    bail!(
-                        "{}: alignment confidence {:.2} is below --min-confidence {min}; nothing written",
-                        ap.display(),
-                        r.confidence
-                    );
-                }
-            }
-            (
-                r.alignment,
-                format!("the alignment of {}", ap.display()),
-                Some(r.confidence),
-            )
-        }
-        (None, None) => bail!("give --align FILE, or --audio with --text/--transcript"),
+    let (alignment, align_name, confidence) = match (&audio, &a.audio) {
+        (Some(au), Some(ap)) => speech_alignment(
+            &a.model,
+            au,
+            ap,
+            a.align.as_deref(),
+            &a.transcript,
+            &a.labels,
+            a.min_confidence,
+        )?,
+        _ => match &a.align {
+            Some(p) => (
+                read_labels(p, &a.labels.options()?)?,
+                p.display().to_string(),
+                None,
+            ),
+            None => bail!("--text/--transcript need --audio"),
+        },
     };
     let n_frames = match &audio {
         Some(au) => {
@@ -177,4 +165,51 @@ pub fn run(a: AnimateArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The phone alignment of a recording: read from `align` when given, else `transcript`'s
+/// words aligned to `audio` (at `audio_path`) with the model's (voice-adapted) acoustic
+/// model, refused below `min_confidence`. Returns the alignment, a name for it in messages,
+/// and the aligner's confidence.
+pub fn speech_alignment(
+    model: &Path,
+    audio: &Audio,
+    audio_path: &Path,
+    align: Option<&Path>,
+    transcript: &super::align::TranscriptFlags,
+    labels: &super::LabelFlags,
+    min_confidence: Option<f64>,
+) -> Result<(Alignment, String, Option<f64>)> {
+    if let Some(p) = align {
+        return Ok((
+            read_labels(p, &labels.options()?)?,
+            p.display().to_string(),
+            None,
+        ));
+    }
+    let Some(text) = transcript.text()? else {
+        bail!(
+            "give --align FILE, or --text/--transcript with what {} says",
+            audio_path.display()
+        );
+    };
+    let fe = transcript.frontend()?;
+    let am = super::train::acoustic_model_of(model)?;
+    let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
+    let r = aligner.align_text(audio, &text, &fe, &audio_path.display().to_string())?;
+    super::align::report_warnings(&r, audio_path);
+    if let Some(min) = min_confidence {
+        if r.confidence < min {
+            bail!(
+                "{}: alignment confidence {:.2} is below --min-confidence {min}; nothing written",
+                audio_path.display(),
+                r.confidence
+            );
+        }
+    }
+    Ok((
+        r.alignment,
+        format!("the alignment of {}", audio_path.display()),
+        Some(r.confidence),
+    ))
 }

@@ -2,6 +2,7 @@
 //!
 //! - `eval synthesis MODEL CORPUS`: every trajectory generator against the held-out truth.
 //! - `eval stream MODEL CORPUS`: streaming MLPG against offline, per look-ahead.
+//! - `eval dub MODEL CORPUS`: self-reenactment of the test sentences by `dub`.
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
@@ -31,6 +32,8 @@ pub enum EvalCommand {
     Cues(super::eval_cues::EvalCuesArgs),
     /// Streaming MLPG against offline on the test sentences, per look-ahead.
     Stream(super::eval_stream::EvalStreamArgs),
+    /// Self-reenactment: test sentences dubbed with their own phones against their frames.
+    Dub(super::eval_dub::EvalDubArgs),
 }
 
 /// Runs one `eval` subcommand.
@@ -44,6 +47,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         EvalCommand::Align(a) => super::eval_align::run(a),
         EvalCommand::Cues(a) => super::eval_cues::run(a),
         EvalCommand::Stream(a) => super::eval_stream::run(a),
+        EvalCommand::Dub(a) => super::eval_dub::run(a),
     }
 }
 

@@ -14,10 +14,12 @@ pub mod corpus;
 pub mod cues;
 pub mod degrade;
 mod demo;
+mod dub;
 pub mod eval;
 pub mod eval_align;
 pub mod eval_codec;
 pub mod eval_cues;
+pub mod eval_dub;
 pub mod eval_figures;
 mod eval_fit;
 pub mod eval_stream;
@@ -87,6 +89,8 @@ pub enum Command {
     Say(say::SayArgs),
     /// A talking face for a phone alignment (.lab, .mlf, .TextGrid), with its recording.
     Animate(animate::AnimateArgs),
+    /// Dub footage: its lower face re-animated to new speech, the rest of each frame kept.
+    Dub(dub::DubArgs),
     /// Forced alignment: the words and phones of a transcript timed against its speech.
     Align(align::AlignArgs),
     /// Phones in as JSON lines on standard input, frames out as they are ready (Y4M or c(t)).
@@ -390,6 +394,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Say(a) => say::run(a),
         Command::Stream(a) => stream::run(a),
         Command::Animate(a) => animate::run(a),
+        Command::Dub(a) => dub::run(a),
         Command::Align(a) => align::run(a),
         Command::Cues(a) => cues::run(a),
         Command::Eval(c) => eval::run(c),

@@ -109,7 +109,7 @@ pub fn psnr_db(a: &RgbImage, b: &RgbImage) -> f64 {
 }
 
 /// PSNR in dB inside `r`.
-pub(crate) fn psnr_rect_db(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
+pub fn psnr_rect_db(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
     let (s, n) = sse(a, b, r);
     psnr_from_mse(if n == 0 { 0.0 } else { s / n as f64 })
 }
@@ -174,7 +174,7 @@ pub fn ssim(a: &RgbImage, b: &RgbImage) -> f64 {
 }
 
 /// Mean SSIM inside `r`.
-pub(crate) fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
+pub fn ssim_rect(a: &RgbImage, b: &RgbImage, r: Rect) -> f64 {
     let map = ssim_map(a, b, r);
     if map.is_empty() {
         return 1.0;

@@ -24,6 +24,7 @@ pub mod codec;
 pub mod contact_sheet;
 pub mod cues;
 pub mod degrade;
+pub mod dub;
 pub mod fit;
 pub mod metrics;
 pub mod modes;

@@ -680,6 +680,65 @@ impl AppearanceModel {
             .render_into(&self.frame, &self.background, &p.c, &p.pose, out);
     }
 
+    /// The shape-free texture (RGB 0–255, the reference frame's pixels in order) that `c`
+    /// renders.
+    pub fn texture_of(&self, c: &DVector<f64>) -> Vec<f32> {
+        let mut t = Vec::new();
+        self.synth.texture_into(c, &mut t);
+        t
+    }
+
+    /// The shape-free texture of `image` at `shape` (image pixels): what projection samples,
+    /// before any light normalisation.
+    pub fn sample_texture(&self, image: &RgbImage, shape: &Shape) -> Vec<f64> {
+        let mut g = vec![0.0; self.frame.texture_len()];
+        self.frame.sample(image, shape, &mut g);
+        g
+    }
+
+    /// Draws a shape-free `texture` (from [`texture_of`](Self::texture_of), perhaps colour
+    /// corrected) at `shape` (image pixels) onto `background`, blended by `alpha`
+    /// ([`edge_alpha`](Self::edge_alpha)). A texture or alpha of another length, or a
+    /// background of another size, is an error.
+    pub fn draw_texture_onto(
+        &self,
+        texture: &[f32],
+        shape: &Shape,
+        background: &RgbImage,
+        alpha: &[f32],
+    ) -> Result<RgbImage, ModelError> {
+        if background.dimensions() != (self.width, self.height) {
+            return Err(ModelError::BadInput(format!(
+                "background of {}x{} for a model of {}x{} frames (expected the model's size)",
+                background.width(),
+                background.height(),
+                self.width,
+                self.height
+            )));
+        }
+        if texture.len() != self.frame.texture_len()
+            || alpha.len() != self.frame.width * self.frame.height
+        {
+            return Err(ModelError::BadInput(format!(
+                "a texture of {} values and an alpha of {} cells for a reference frame of {} values and {} cells",
+                texture.len(),
+                alpha.len(),
+                self.frame.texture_len(),
+                self.frame.width * self.frame.height
+            )));
+        }
+        let mut grid = vec![0.0f32; 3 * self.frame.width * self.frame.height];
+        self.frame.fill_grid(texture, &mut grid);
+        let mut out = background.clone();
+        self.frame.draw_blended(&grid, alpha, shape, &mut out);
+        Ok(out)
+    }
+
+    /// The folded linear maps of `c` (for [`region_operator`](Self::region_operator)).
+    pub(crate) fn synthesiser(&self) -> &crate::render::Synthesiser {
+        &self.synth
+    }
+
     /// The shape sub-model (PCA of Procrustes-aligned shapes); the fitter searches its
     /// parameters and the pose.
     pub(crate) fn shape_model(&self) -> &ShapeModel {

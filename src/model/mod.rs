@@ -5,6 +5,7 @@ pub mod appearance;
 pub mod combined;
 pub mod params;
 pub(crate) mod pca;
+pub mod region;
 pub(crate) mod shape_model;
 pub(crate) mod texture_model;
 pub mod training;
