@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 /// The temporary name used while `path` is being written. The first call for a folder in
 /// a process also removes the temporaries killed runs left there
 /// ([`remove_stale_temporaries`]).
-pub(crate) fn temp_path(path: &Path) -> PathBuf {
+pub fn temp_path(path: &Path) -> PathBuf {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),

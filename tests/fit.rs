@@ -213,6 +213,7 @@ fn a_tracked_corpus_opens_with_its_flagged_frames() {
             alignment: None,
             audio: None,
             text: None,
+            split: None,
         },
         false,
     )

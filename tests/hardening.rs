@@ -193,6 +193,7 @@ fn small_corpus(name: &str) -> PathBuf {
             alignment: None,
             audio: None,
             text: None,
+            split: None,
         },
         false,
     )
@@ -268,6 +269,7 @@ fn a_sentence_id_that_climbs_out_is_refused_everywhere() {
             alignment: None,
             audio: None,
             text: None,
+            split: None,
         },
         false,
     )

@@ -85,6 +85,12 @@ impl<'m> Dubber<'m> {
                 opts.feather
             )));
         }
+        let n = model.reference_frame().shape_px.len();
+        if n != crate::geometry::N_LANDMARKS {
+            return Err(ModelError::BadInput(format!(
+                "dubbing needs a model of the 68-point iBUG scheme (its lower face and mask are named by those points); this one has {n} landmarks"
+            )));
+        }
         let region = model.lower_face_region();
         let operator = model.region_operator(&region);
         Ok(Dubber {

@@ -164,6 +164,7 @@ pub fn run(a: BootstrapArgs) -> Result<()> {
             alignment: None,
             audio: None,
             text: None,
+            split: None,
         },
         a.force,
     )

@@ -4,13 +4,13 @@
 //! its words, the mouth's trajectory generated from the phone models, and the face
 //! composited onto the footage's own frames inside a feathered lower-face mask.
 
-use super::fit::{read_frames, read_init, FitFlags};
+use super::fit::{read_frames, FitFlags};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::animate::dub::{DubOptions, Dubber, DEFAULT_FEATHER};
 use mouthpiece::animate::{Generator, TalkingHead};
-use mouthpiece::fit::init::{read_pts_folder, BBox};
-use mouthpiece::fit::track::{track, Start};
+use mouthpiece::fit::init::read_pts_folder;
+use mouthpiece::fit::track::track;
 use mouthpiece::fit::Fitter;
 use mouthpiece::model::params::{resample, write_csv};
 use mouthpiece::{FrameParams, Params};
@@ -204,11 +204,7 @@ pub fn run(a: DubArgs) -> Result<()> {
             )
         }
         None => {
-            let start_at = match (&a.init, &a.bbox) {
-                (Some(p), _) => Start::Shape(read_init(p)?.remove(0)),
-                (None, Some(b)) => Start::BBox(BBox::parse(b)?),
-                (None, None) => Start::Search,
-            };
+            let start_at = super::fit::tracking_start(a.init.as_deref(), a.bbox.as_deref())?;
             let fitter = Fitter::new(model, a.flags.options()?)?;
             let bar = super::Progress::new("tracking", used, a.json);
             let t0 = std::time::Instant::now();
@@ -254,6 +250,23 @@ pub fn run(a: DubArgs) -> Result<()> {
             dubber.params(&tracked[src], c)
         })
         .collect();
+    // The parameters first: a bad --params path fails before the render, not after it.
+    let mut params_written = None;
+    if let Some(p) = &a.params {
+        write_csv(
+            p,
+            &[Params {
+                sentence: a
+                    .video
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "dub".into()),
+                frames: dubbed.clone(),
+            }],
+        )
+        .with_context(|| format!("writing {}", p.display()))?;
+        params_written = Some(p.clone());
+    }
     let written = mouthpiece::media::write_rendered(&a.output, n_out, fps, Some(&audio), |k| {
         let src = footage_index(k, used, a.footage);
         // Sizes were checked above, so drawing cannot fail; the footage frame stands in if it did.
@@ -267,21 +280,7 @@ pub fn run(a: DubArgs) -> Result<()> {
         eprintln!("note: {why}");
     }
     let mut outputs = written.paths;
-    if let Some(p) = &a.params {
-        write_csv(
-            p,
-            &[Params {
-                sentence: a
-                    .video
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| "dub".into()),
-                frames: dubbed,
-            }],
-        )
-        .with_context(|| format!("writing {}", p.display()))?;
-        outputs.push(p.clone());
-    }
+    outputs.extend(params_written);
     let elapsed_s = start.elapsed().as_secs_f64();
     if a.json {
         println!(

@@ -91,6 +91,20 @@ pub fn read_init(path: &Path) -> Result<Vec<Shape>> {
 
 /// Reads the frames of a folder (at `folder_fps`), `.y4m` or video file, naming it in the
 /// error.
+/// Where tracking starts on the first frame: `--init` landmarks, else a `--bbox`, else an
+/// automatic search (`track`, `dub`, `corpus build`).
+pub fn tracking_start(
+    init: Option<&Path>,
+    bbox: Option<&str>,
+) -> Result<mouthpiece::fit::track::Start> {
+    use mouthpiece::fit::track::Start;
+    Ok(match (init, bbox) {
+        (Some(p), _) => Start::Shape(read_init(p)?.remove(0)),
+        (None, Some(b)) => Start::BBox(BBox::parse(b)?),
+        (None, None) => Start::Search,
+    })
+}
+
 /// Reads the frames of a folder, a `.y4m` or a video file. A folder has no frame rate of its
 /// own: it gets `folder_fps` (`--fps`), else [`folder_frame_rate`]'s.
 pub fn read_frames(path: &Path, folder_fps: Option<f64>) -> Result<mouthpiece::media::Video> {

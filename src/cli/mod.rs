@@ -70,7 +70,7 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Print the version and the build's capabilities.
     Version,
-    /// Corpus tools (`corpus synth`: the built-in talker).
+    /// Corpus tools: `synth` (the built-in talker), `merge`, `info`.
     Corpus {
         #[command(subcommand)]
         cmd: corpus::CorpusCommand,
@@ -343,6 +343,11 @@ impl VideoFlags {
     }
 }
 
+/// Whether `--allow-outside` was given.
+pub fn allow_outside() -> bool {
+    ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Opens a corpus spec (`builtin[:N]` or a corpus folder); `seed` drives the built-in talker.
 pub fn open_corpus(
     spec: &str,
@@ -350,7 +355,7 @@ pub fn open_corpus(
 ) -> anyhow::Result<Box<dyn mouthpiece::corpus::CorpusSource>> {
     use anyhow::Context;
     use mouthpiece::corpus::PathPolicy;
-    let policy = if ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed) {
+    let policy = if allow_outside() {
         PathPolicy::AllowOutside
     } else {
         PathPolicy::Inside

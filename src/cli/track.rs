@@ -2,11 +2,10 @@
 //! frame from the previous one and writes a corpus `train` reads; frames failing the fit's
 //! quality test are listed in `corpus.json` as `flagged_frames`.
 
-use super::fit::{read_frames, read_init, FitFlags};
+use super::fit::{read_frames, FitFlags};
 use anyhow::{Context, Result};
 use clap::Args;
-use mouthpiece::fit::init::BBox;
-use mouthpiece::fit::track::{track, write_corpus, CorpusOut, Start};
+use mouthpiece::fit::track::{append_to_corpus, track, write_corpus, CorpusOut};
 use mouthpiece::fit::Fitter;
 use mouthpiece::media::{read_audio_track, video_kind, VideoKind};
 use mouthpiece::model::AppearanceModel;
@@ -50,10 +49,17 @@ pub struct TrackArgs {
     pub fps: Option<f64>,
     #[command(flatten)]
     pub flags: FitFlags,
-    /// Write into a non-empty output folder, replacing its corpus.json and this sentence's
-    /// frames and landmarks.
-    #[arg(long)]
+    /// Write into a non-empty output folder, replacing the corpus there: the files its
+    /// corpus.json lists (frames, landmarks, labels, audio) are removed first.
+    #[arg(long, conflicts_with = "append")]
     pub force: bool,
+    /// Add the sentence to the corpus already in the output folder (same frame rate and
+    /// size; its --id must be new there).
+    #[arg(long)]
+    pub append: bool,
+    /// The sentence's split in the corpus: train or test.
+    #[arg(long, value_enum, default_value_t = SplitArg::Train)]
+    pub split: SplitArg,
     /// Print one JSON object (`frames`, `flagged`, `flagged_frames`, `not_converged_frames`,
     /// `ms_per_fit`, …).
     #[arg(long)]
@@ -62,10 +68,18 @@ pub struct TrackArgs {
 
 pub fn run(a: TrackArgs) -> Result<()> {
     mouthpiece::output::check_safe_name(&a.id).context("--id names the sentence's folders")?;
-    mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
+    let existing = if a.append {
+        Some(mouthpiece::fit::track::check_can_append(&a.output, &a.id)?)
+    } else {
+        mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
+        None
+    };
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
     let video = read_frames(&a.video, a.fps)?;
+    if let (Some(m), Some(f)) = (&existing, video.frames.first()) {
+        mouthpiece::fit::track::check_same_format(&a.output, m, video.fps, f.width(), f.height())?;
+    }
     let mut alignment = a
         .labels
         .as_ref()
@@ -109,11 +123,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
         confidence = Some(r.confidence);
         alignment = Some(r.alignment);
     }
-    let start = match (&a.init, &a.bbox) {
-        (Some(p), _) => Start::Shape(read_init(p)?.remove(0)),
-        (None, Some(b)) => Start::BBox(BBox::parse(b)?),
-        (None, None) => Start::Search,
-    };
+    let start = super::fit::tracking_start(a.init.as_deref(), a.bbox.as_deref())?;
     let fitter = Fitter::new(&model, a.flags.options()?)?;
     let bar = super::Progress::new("tracking", video.frames.len(), a.json);
     let t0 = std::time::Instant::now();
@@ -136,20 +146,22 @@ pub fn run(a: TrackArgs) -> Result<()> {
         .map(|(k, _)| k)
         .collect();
     let shapes: Vec<_> = fits.iter().map(|r| r.shape.clone()).collect();
-    write_corpus(
-        &a.output,
-        &CorpusOut {
-            id: &a.id,
-            frames: &video.frames,
-            shapes: &shapes,
-            fps: video.fps,
-            flagged: flagged.clone(),
-            alignment: alignment.as_ref(),
-            audio: audio.as_ref(),
-            text: text.as_deref().map(str::trim),
-        },
-        a.force,
-    )
+    let out = CorpusOut {
+        id: &a.id,
+        frames: &video.frames,
+        shapes: &shapes,
+        fps: video.fps,
+        flagged: flagged.clone(),
+        alignment: alignment.as_ref(),
+        audio: audio.as_ref(),
+        text: text.as_deref().map(str::trim),
+        split: Some(a.split.into()),
+    };
+    if a.append {
+        append_to_corpus(&a.output, std::slice::from_ref(&out))
+    } else {
+        write_corpus(&a.output, &out, a.force)
+    }
     .with_context(|| format!("writing the corpus {}", a.output.display()))?;
     let mean_residual = fits.iter().map(|r| r.residual).sum::<f64>() / fits.len() as f64;
     if a.json {
@@ -180,4 +192,22 @@ pub fn run(a: TrackArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `--split`.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SplitArg {
+    /// For training.
+    Train,
+    /// Held out for evaluation.
+    Test,
+}
+
+impl From<SplitArg> for mouthpiece::corpus::Split {
+    fn from(s: SplitArg) -> Self {
+        match s {
+            SplitArg::Train => mouthpiece::corpus::Split::Train,
+            SplitArg::Test => mouthpiece::corpus::Split::Test,
+        }
+    }
 }

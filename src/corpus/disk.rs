@@ -8,7 +8,7 @@ use image::RgbImage;
 use std::path::{Path, PathBuf};
 
 /// How far (in frames) an alignment's end may be from the sentence's frame count.
-pub(crate) const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
+pub const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
 
 /// A validated corpus folder. Opening checks the manifest, that every sentence has as many
 /// landmark files as frames, that every frame has the manifest's size, and that each
@@ -18,6 +18,19 @@ pub struct DiskCorpus {
     info: CorpusInfo,
     sentences: Vec<SentenceInfo>,
     entries: Vec<Entry>,
+}
+
+/// The files of one sentence of a [`DiskCorpus`].
+#[derive(Clone, Copy, Debug)]
+pub struct SentenceFiles<'a> {
+    /// Frames, in order.
+    pub frames: &'a [PathBuf],
+    /// One landmark file a frame, in the frames' order.
+    pub landmarks: &'a [PathBuf],
+    /// The label file, when the sentence has one.
+    pub alignment: Option<&'a Path>,
+    /// The recording, when the sentence has one.
+    pub audio: Option<&'a Path>,
 }
 
 struct Entry {
@@ -369,6 +382,19 @@ impl DiskCorpus {
     /// The folder the corpus lives in.
     pub fn root(&self) -> &Path {
         &self.root
+    }
+
+    /// The files of sentence `index` (below [`CorpusSource::sentences`]'s length; a larger
+    /// one panics), resolved against the corpus folder: its frames in order, their landmark
+    /// files paired by name, its label and audio files.
+    pub fn sentence_files(&self, index: usize) -> SentenceFiles<'_> {
+        let e = &self.entries[index];
+        SentenceFiles {
+            frames: &e.frames,
+            landmarks: &e.landmarks,
+            alignment: e.alignment.as_deref(),
+            audio: e.audio.as_deref(),
+        }
     }
 
     fn entry(&self, index: usize) -> Result<&Entry, CorpusError> {

@@ -1,9 +1,12 @@
 //! Corpora: the on-disk layout (`corpus.json` + frames + `.pts` + `.lab` [+ `.wav`]), loading and
 //! validation, and the built-in synthetic talker (`synth/`), all behind one small trait so the
-//! rest of the pipeline never cares where frames come from.
+//! rest of the pipeline never cares where frames come from. `merge` joins corpus folders;
+//! `summary` counts what one holds (`corpus info`).
 
 pub mod disk;
 pub mod manifest;
+pub mod merge;
+pub mod summary;
 pub mod synth;
 
 pub use disk::{DiskCorpus, PathPolicy};

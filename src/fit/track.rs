@@ -4,7 +4,10 @@
 
 use super::init::{self, BBox};
 use super::{FitError, FitResult, Fitter};
+use crate::corpus::disk::{parse_manifest, PathPolicy, ALIGNMENT_TOLERANCE_FRAMES};
 use crate::corpus::manifest::{Manifest, ManifestSentence};
+use crate::corpus::CorpusSource;
+use crate::corpus::Split;
 use crate::geometry::Shape;
 use crate::media::{write_frame_folder, write_wav, Audio};
 use crate::output::{write_atomic, write_bytes_atomic};
@@ -113,6 +116,8 @@ pub struct CorpusOut<'a> {
     pub audio: Option<&'a Audio>,
     /// What is said in the sentence.
     pub text: Option<&'a str>,
+    /// `train` or `test` (`None`: train).
+    pub split: Option<Split>,
 }
 
 /// Checks that [`write_corpus`] may write into `dir`: `Ok(true)` when it is absent or empty,
@@ -154,13 +159,93 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
         message: format!("sentence id: {e}"),
     })?;
     if !check_corpus_folder(dir, force)? {
-        for sub in ["frames", "landmarks"] {
-            let old = dir.join(sub).join(c.id);
-            if old.exists() {
-                std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        remove_old_sentences(dir, c.id)?;
+    }
+    let sentence = write_sentence_files(dir, c)?;
+    let (w, h) = c.frames[0].dimensions();
+    let manifest = Manifest {
+        frame_rate: c.fps,
+        width: w,
+        height: h,
+        sentences: vec![sentence],
+    };
+    let json = dir.join("corpus.json");
+    write_atomic(&json, |f| {
+        serde_json::to_writer_pretty(&mut *f, &manifest).map_err(std::io::Error::other)?;
+        f.write_all(b"\n")
+    })
+    .map_err(io(&json))?;
+    Ok(())
+}
+
+/// Before `--force` writes a new corpus into `dir`: removes the files its old corpus lists
+/// (every sentence's frame images and `.pts` files, label and audio files), then the folders
+/// they leave empty, so no old sentence is left behind unlisted, and this sentence's folders.
+/// Only files that resolve to a place strictly inside `dir` are touched (no folder is removed
+/// whole, nothing reached through a link out of `dir`); an old corpus that does not open
+/// leaves its files alone.
+fn remove_old_sentences(dir: &Path, id: &str) -> Result<(), FitError> {
+    let io = |p: &Path| {
+        let path = p.display().to_string();
+        move |source| FitError::Io { path, source }
+    };
+    for sub in ["frames", "landmarks"] {
+        let old = dir.join(sub).join(id);
+        if old.is_dir() && !old.is_symlink() {
+            std::fs::remove_dir_all(&old).map_err(io(&old))?;
+        }
+    }
+    let Ok(root) = dir.canonicalize() else {
+        return Ok(());
+    };
+    let Ok(old) = crate::corpus::DiskCorpus::open_with(dir, PathPolicy::Inside) else {
+        return Ok(());
+    };
+    let mut files = Vec::new();
+    for k in 0..old.sentences().len() {
+        let f = old.sentence_files(k);
+        files.extend(f.frames.iter().chain(f.landmarks).cloned());
+        files.extend(
+            f.alignment
+                .into_iter()
+                .chain(f.audio)
+                .map(Path::to_path_buf),
+        );
+    }
+    let mut parents = std::collections::BTreeSet::new();
+    for f in files {
+        let Ok(real) = f.canonicalize() else { continue };
+        if real == root || !real.starts_with(&root) || !real.is_file() {
+            continue;
+        }
+        std::fs::remove_file(&real).map_err(io(&real))?;
+        if let Some(p) = real.parent() {
+            parents.insert(p.to_path_buf());
+        }
+    }
+    // Folders the files leave empty (deepest first), never `dir` itself.
+    for p in parents.iter().rev() {
+        let mut d = p.as_path();
+        while d != root && d.starts_with(&root) {
+            if std::fs::remove_dir(d).is_err() {
+                break;
+            }
+            match d.parent() {
+                Some(up) => d = up,
+                None => break,
             }
         }
     }
+    Ok(())
+}
+
+/// Writes one sentence's frames, landmarks, labels and audio under `dir` and returns its
+/// manifest entry.
+fn write_sentence_files(dir: &Path, c: &CorpusOut) -> Result<ManifestSentence, FitError> {
+    let io = |p: &Path| {
+        let path = p.display().to_string();
+        move |source| FitError::Io { path, source }
+    };
     if c.frames.len() != c.shapes.len() || c.frames.is_empty() {
         return Err(FitError::Invalid(format!(
             "corpus needs one shape a frame, got {} frames and {} shapes",
@@ -168,7 +253,18 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
             c.shapes.len()
         )));
     }
-    let (w, h) = c.frames[0].dimensions();
+    if let Some(al) = c.alignment {
+        let covered = al.end_s() * c.fps;
+        if (covered - c.frames.len() as f64).abs() > ALIGNMENT_TOLERANCE_FRAMES + 0.5 {
+            return Err(FitError::Invalid(format!(
+                "sentence {:?}: its alignment ends at {:.3} s = {covered:.1} frames, but it has {} frames at {} fps (out of step; is the sound longer than the video?)",
+                c.id,
+                al.end_s(),
+                c.frames.len(),
+                c.fps
+            )));
+        }
+    }
     write_frame_folder(&dir.join("frames").join(c.id), c.frames)?;
     let lm = dir.join("landmarks").join(c.id);
     std::fs::create_dir_all(&lm).map_err(io(&lm))?;
@@ -194,26 +290,144 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
         }
         None => None,
     };
-    let manifest = Manifest {
-        frame_rate: c.fps,
-        width: w,
-        height: h,
-        sentences: vec![ManifestSentence {
-            id: c.id.to_string(),
-            text: c.text.map(str::to_string),
-            frames: format!("frames/{}", c.id),
-            landmarks: format!("landmarks/{}", c.id),
-            alignment,
-            audio,
-            split: None,
-            flagged_frames: c.flagged.clone(),
-        }],
+    Ok(ManifestSentence {
+        id: c.id.to_string(),
+        text: c.text.map(str::to_string),
+        frames: format!("frames/{}", c.id),
+        landmarks: format!("landmarks/{}", c.id),
+        alignment,
+        audio,
+        split: c.split,
+        flagged_frames: c.flagged.clone(),
+    })
+}
+
+/// The manifest of the corpus in `dir` that sentences are to be added to: its `corpus.json`
+/// must exist and parse.
+pub fn corpus_to_append_to(dir: &Path) -> Result<Manifest, FitError> {
+    let input = |message: String| FitError::Input {
+        path: dir.display().to_string(),
+        message,
     };
     let json = dir.join("corpus.json");
-    write_atomic(&json, |f| {
-        serde_json::to_writer_pretty(&mut *f, &manifest).map_err(std::io::Error::other)?;
-        f.write_all(b"\n")
-    })
-    .map_err(io(&json))?;
+    let text = std::fs::read_to_string(&json).map_err(|e| {
+        input(format!(
+            "no corpus to append to ({}: {e}); leave out --append to start one",
+            json.display()
+        ))
+    })?;
+    parse_manifest(&text, &json, PathPolicy::Inside).map_err(|e| input(format!("{e}")))
+}
+
+/// Checks that sentence `id` can be added to the corpus in `dir` (call it before a long
+/// tracking run): its `corpus.json` must exist and parse, and neither list `id` nor have
+/// `frames/ID` or `landmarks/ID` already. Returns the manifest.
+pub fn check_can_append(dir: &Path, id: &str) -> Result<Manifest, FitError> {
+    let manifest = corpus_to_append_to(dir)?;
+    check_new_id(dir, &manifest, id)?;
+    Ok(manifest)
+}
+
+/// Whether `id` is a safe name that neither `manifest` lists nor has files in `dir` yet.
+pub fn id_is_free(dir: &Path, manifest: &Manifest, id: &str) -> bool {
+    check_new_id(dir, manifest, id).is_ok()
+}
+
+fn check_new_id(dir: &Path, manifest: &Manifest, id: &str) -> Result<(), FitError> {
+    let input = |message: String| FitError::Input {
+        path: dir.display().to_string(),
+        message,
+    };
+    crate::output::check_safe_name(id).map_err(|e| input(format!("sentence id: {e}")))?;
+    if manifest.sentences.iter().any(|s| s.id == id) {
+        return Err(input(format!(
+            "sentence id {id:?} is already in the corpus; give another --id"
+        )));
+    }
+    for p in [
+        dir.join("frames").join(id),
+        dir.join("landmarks").join(id),
+        dir.join("labels").join(format!("{id}.lab")),
+        dir.join("audio").join(format!("{id}.wav")),
+    ] {
+        if p.exists() {
+            return Err(input(format!(
+                "{} exists but corpus.json lists no sentence {id:?}; remove it or give another --id",
+                p.display()
+            )));
+        }
+    }
     Ok(())
+}
+
+/// Checks that a sentence of `width`×`height` frames at `fps` fits the corpus of `manifest`
+/// in `dir`: a corpus has one frame size and rate.
+pub fn check_same_format(
+    dir: &Path,
+    manifest: &Manifest,
+    fps: f64,
+    width: u32,
+    height: u32,
+) -> Result<(), FitError> {
+    if (manifest.frame_rate - fps).abs() > 1e-6 * fps
+        || (manifest.width, manifest.height) != (width, height)
+    {
+        return Err(FitError::Input {
+            path: dir.display().to_string(),
+            message: format!(
+                "the corpus is {}x{} at {} fps, the sentence {width}x{height} at {fps} fps: a corpus has one frame size and rate",
+                manifest.width, manifest.height, manifest.frame_rate
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Adds sentences to the corpus in `dir` (`track --append`, `corpus build --append`): each id
+/// must be new there ([`check_can_append`]) and each sentence of the corpus's frame rate and
+/// size; their files are written, then the manifest is rewritten once (atomically) with them
+/// at the end. If anything fails, the files written for them are removed again and the
+/// corpus is as it was.
+pub fn append_to_corpus(dir: &Path, outs: &[CorpusOut]) -> Result<(), FitError> {
+    let mut manifest = corpus_to_append_to(dir)?;
+    let mut seen = std::collections::HashSet::new();
+    for c in outs {
+        check_new_id(dir, &manifest, c.id)?;
+        if !seen.insert(c.id) {
+            return Err(FitError::Invalid(format!("sentence id {:?} twice", c.id)));
+        }
+        let Some(first) = c.frames.first() else {
+            return Err(FitError::Invalid(format!(
+                "sentence {:?} has no frames",
+                c.id
+            )));
+        };
+        let (w, h) = first.dimensions();
+        check_same_format(dir, &manifest, c.fps, w, h)?;
+    }
+    let json = dir.join("corpus.json");
+    let mut started = Vec::new();
+    let result = (|| {
+        for c in outs {
+            started.push(c.id);
+            manifest.sentences.push(write_sentence_files(dir, c)?);
+        }
+        write_atomic(&json, |f| {
+            serde_json::to_writer_pretty(&mut *f, &manifest).map_err(std::io::Error::other)?;
+            f.write_all(b"\n")
+        })
+        .map_err(|source| FitError::Io {
+            path: json.display().to_string(),
+            source,
+        })
+    })();
+    if result.is_err() {
+        for id in started {
+            let _ = std::fs::remove_dir_all(dir.join("frames").join(id));
+            let _ = std::fs::remove_dir_all(dir.join("landmarks").join(id));
+            let _ = std::fs::remove_file(dir.join("labels").join(format!("{id}.lab")));
+            let _ = std::fs::remove_file(dir.join("audio").join(format!("{id}.wav")));
+        }
+    }
+    result
 }

@@ -644,15 +644,7 @@ impl AppearanceModel {
         background: &RgbImage,
         alpha: &[f32],
     ) -> Result<RgbImage, ModelError> {
-        if background.dimensions() != (self.width, self.height) {
-            return Err(ModelError::BadInput(format!(
-                "background of {}x{} for a model of {}x{} frames (expected the model's size)",
-                background.width(),
-                background.height(),
-                self.width,
-                self.height
-            )));
-        }
+        self.check_background(background)?;
         if alpha.len() != self.frame.width * self.frame.height {
             return Err(ModelError::BadInput(format!(
                 "edge alpha of {} cells for a reference grid of {}x{}",
@@ -707,15 +699,7 @@ impl AppearanceModel {
         background: &RgbImage,
         alpha: &[f32],
     ) -> Result<RgbImage, ModelError> {
-        if background.dimensions() != (self.width, self.height) {
-            return Err(ModelError::BadInput(format!(
-                "background of {}x{} for a model of {}x{} frames (expected the model's size)",
-                background.width(),
-                background.height(),
-                self.width,
-                self.height
-            )));
-        }
+        self.check_background(background)?;
         if texture.len() != self.frame.texture_len()
             || alpha.len() != self.frame.width * self.frame.height
         {
@@ -732,6 +716,20 @@ impl AppearanceModel {
         let mut out = background.clone();
         self.frame.draw_blended(&grid, alpha, shape, &mut out);
         Ok(out)
+    }
+
+    /// A background of another size than the model's frames is an error.
+    fn check_background(&self, background: &RgbImage) -> Result<(), ModelError> {
+        if background.dimensions() != (self.width, self.height) {
+            return Err(ModelError::BadInput(format!(
+                "background of {}x{} for a model of {}x{} frames (expected the model's size)",
+                background.width(),
+                background.height(),
+                self.width,
+                self.height
+            )));
+        }
+        Ok(())
     }
 
     /// The folded linear maps of `c` (for [`region_operator`](Self::region_operator)).

@@ -64,14 +64,11 @@ impl AppearanceModel {
     }
 
     /// The `t × t` map `A` with which `c_a + A (c_b − c_a)` has `c_b`'s face inside `region`
-    /// and `c_a`'s outside it (see the module's note). Landmarks are weighed in reference-grid
-    /// pixels and textures in grey levels, each scaled so that the two count equally over the
-    /// model's modes.
+    /// and `c_a`'s outside it (see the module's note). The landmark rows are scaled so that
+    /// shape and texture count equally over the model's modes (their units cancel).
     pub fn region_operator(&self, region: &FaceRegion) -> DMatrix<f64> {
         let synth = self.synthesiser();
         let t = synth.modes;
-        let frame = self.reference_frame();
-        let grid_scale = frame.to_grid.scale;
         let d = synth.texture_offset.len();
         // Normal matrices of the shape rows (in grid pixels) and the texture rows.
         let mut ss = DMatrix::<f64>::zeros(t, t);
@@ -80,8 +77,8 @@ impl AppearanceModel {
         for i in 0..n_land {
             let w = region.landmarks.get(i).copied().unwrap_or(0.0);
             for axis in 0..2 {
-                let row = synth.shape_basis.row(2 * i + axis) * grid_scale;
-                let outer = row.transpose() * &row;
+                let row = synth.shape_basis.row(2 * i + axis);
+                let outer = row.transpose() * row;
                 ss += &outer;
                 sw += outer * w;
             }
