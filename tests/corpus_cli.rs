@@ -561,3 +561,54 @@ fn track_force_removes_only_the_files_the_old_corpus_lists() {
     assert_eq!(c.sentences().len(), 1);
     assert_eq!(c.sentences()[0].id, "new");
 }
+
+#[test]
+fn corpus_build_reads_a_video_file_with_its_own_sound_track() {
+    if !mouthpiece::media::ffmpeg_available() {
+        assert!(std::env::var_os("CI").is_none(), "CI must install ffmpeg");
+        eprintln!("SKIP: ffmpeg not installed");
+        return;
+    }
+    let (frames, wav, text, _) = long_recording();
+    // The long recording as one MP4 with its sound, as a user's footage comes.
+    let video = tmp("long.mp4");
+    let imgs = mouthpiece::media::read_frame_folder(frames).unwrap();
+    let sound = mouthpiece::media::read_wav(wav).unwrap();
+    let w = mouthpiece::media::write_video(&video, &imgs, 25.0, Some(&sound)).unwrap();
+    assert_eq!(w.fallback_reason, None);
+    let out = tmp("built-mp4");
+    let v: serde_json::Value = serde_json::from_str(&ok(&[
+        "corpus",
+        "build",
+        "--model",
+        s(model()),
+        s(&video),
+        "--text",
+        text,
+        "-o",
+        s(&out),
+        "--json",
+    ]))
+    .unwrap();
+    let built = DiskCorpus::open(&out).unwrap();
+    assert_eq!(built.sentences().len(), 2, "{v}");
+    for i in 0..2 {
+        let au = built
+            .load_audio(i)
+            .unwrap()
+            .expect("each sentence has its sound");
+        let n = built.sentences()[i].n_frames as f64 / 25.0;
+        assert!(
+            (au.duration_s() - n).abs() < 0.05,
+            "{} s of sound for {n} s of frames",
+            au.duration_s()
+        );
+    }
+    let flagged = v["flagged"].as_u64().unwrap() as f64 / v["frames"].as_u64().unwrap() as f64;
+    println!(
+        "corpus build from an MP4: {} frames, {:.1}% flagged",
+        v["frames"],
+        100.0 * flagged
+    );
+    assert!(flagged < 0.05, "{v}");
+}
