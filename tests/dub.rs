@@ -328,3 +328,52 @@ fn the_lower_face_operator_is_the_identity_over_the_whole_face_and_moves_the_mou
         "eyes {eye_share} mouth {mouth_share}"
     );
 }
+
+#[test]
+fn an_alignment_longer_than_the_new_audio_or_landmarks_of_other_frames_are_refused() {
+    let (model, corpus) = setup();
+    let ids = ids(corpus);
+    let footage = corpus.join("frames").join(&ids[2]);
+    let audio = corpus.join("audio").join(format!("{}.wav", ids[2]));
+    // Sentence 0's alignment is longer than sentence 2's audio.
+    let long = corpus.join("labels").join(format!("{}.lab", ids[0]));
+    let out = tmp("dub-wrong-align.y4m");
+    let o = run(&[
+        "dub",
+        s(model),
+        s(&footage),
+        s(&audio),
+        "--align",
+        s(&long),
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains("past the end of the audio") && e.contains(&ids[0]),
+        "{e}"
+    );
+    assert!(!out.exists());
+    // Landmarks of another sentence: another frame count.
+    let labels = corpus.join("labels").join(format!("{}.lab", ids[2]));
+    let o = run(&[
+        "dub",
+        s(model),
+        s(&footage),
+        s(&audio),
+        "--align",
+        s(&labels),
+        "--landmarks",
+        s(&corpus.join("landmarks").join(&ids[0])),
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("landmark files for the"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}

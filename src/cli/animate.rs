@@ -81,24 +81,8 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     let n_frames = match &audio {
         Some(au) => {
             let audio_s = au.duration_s();
-            if alignment.end_s() > audio_s + 1.0 / fps {
-                bail!(
-                    "{}: the alignment ends at {:.3} s, past the end of the audio {} ({:.3} s) by more than one frame (1/{fps} s); is it the alignment of that recording?",
-                    align_name,
-                    alignment.end_s(),
-                    a.audio.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
-                    audio_s
-                );
-            }
-            if audio_s - alignment.end_s() > 0.5 {
-                eprintln!(
-                    "warning: {} ends at {:.3} s but {} lasts {:.3} s; after the alignment the face holds its last phone (is it the alignment of that recording?)",
-                    align_name,
-                    alignment.end_s(),
-                    a.audio.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
-                    audio_s
-                );
-            }
+            let path = a.audio.as_deref().unwrap_or(Path::new(""));
+            check_alignment_fits_audio(&alignment, &align_name, path, audio_s, fps)?;
             (audio_s * fps).round() as usize
         }
         None => alignment.n_frames(fps),
@@ -212,4 +196,31 @@ pub fn speech_alignment(
         format!("the alignment of {}", audio_path.display()),
         Some(r.confidence),
     ))
+}
+
+/// The alignment `name` must be that of the recording at `audio_path` (`audio_s` long): an
+/// error when it ends more than a frame (at `fps`) past the audio, a warning when it stops
+/// more than half a second short of it.
+pub fn check_alignment_fits_audio(
+    alignment: &Alignment,
+    name: &str,
+    audio_path: &Path,
+    audio_s: f64,
+    fps: f64,
+) -> Result<()> {
+    if alignment.end_s() > audio_s + 1.0 / fps {
+        bail!(
+            "{name}: the alignment ends at {:.3} s, past the end of the audio {} ({audio_s:.3} s) by more than one frame (1/{fps} s); is it the alignment of that recording? nothing written",
+            alignment.end_s(),
+            audio_path.display()
+        );
+    }
+    if audio_s - alignment.end_s() > 0.5 {
+        eprintln!(
+            "warning: {name} ends at {:.3} s but {} lasts {audio_s:.3} s; after the alignment the face holds its last phone (is it the alignment of that recording?)",
+            alignment.end_s(),
+            audio_path.display()
+        );
+    }
+    Ok(())
 }

@@ -249,12 +249,8 @@ pub struct BuildArgs {
     /// Hold out every Nth sentence as `test` (0: none).
     #[arg(long, default_value_t = 0)]
     pub test_every: usize,
-    /// Starting landmarks for the first frame (.pts); else --bbox, else an automatic search.
-    #[arg(long, conflicts_with = "bbox")]
-    pub init: Option<PathBuf>,
-    /// Starting box X,Y,W,H in pixels for the first frame.
-    #[arg(long)]
-    pub bbox: Option<String>,
+    #[command(flatten)]
+    pub start: super::fit::StartFlags,
     /// Frame rate of a folder of frames (default: its corpus.json's, else 25).
     #[arg(long)]
     pub fps: Option<f64>,
@@ -364,7 +360,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
             seg.confidence
         );
     }
-    let start = super::fit::tracking_start(a.init.as_deref(), a.bbox.as_deref())?;
+    let start = a.start.start()?;
     let fitter = mouthpiece::fit::Fitter::new(&model, a.flags.options()?)?;
     let used = seg.sentences.last().map_or(0, |s| s.end_frame);
     let bar = super::Progress::new("tracking", used, a.json);
@@ -462,6 +458,11 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         let _ = std::fs::remove_dir_all(&dir);
     }
     result.with_context(|| format!("writing the corpus {}", a.output.display()))?;
+    let frames_written: usize = seg
+        .sentences
+        .iter()
+        .map(|s| s.end_frame - s.first_frame)
+        .sum();
     let elapsed_s = t_start.elapsed().as_secs_f64();
     let video_min = video.frames.len() as f64 / video.fps / 60.0;
     if a.json {
@@ -471,7 +472,8 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
                 "output": a.output.display().to_string(),
                 "sentences": written,
                 "skipped": seg.skipped.iter().map(|(t, why)| serde_json::json!({"text": t, "why": why})).collect::<Vec<_>>(),
-                "frames": used,
+                "frames": frames_written,
+                "tracked_frames": used,
                 "video_frames": video.frames.len(),
                 "flagged": flagged_total,
                 "alignment_confidence": seg.confidence,
@@ -483,7 +485,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "{} sentences, {used} frames ({flagged_total} flagged) into {} in {elapsed_s:.1} s ({:.2} min of video a minute)",
+            "{} sentences, {frames_written} frames ({flagged_total} flagged) into {} in {elapsed_s:.1} s ({:.2} min of video a minute)",
             written.len(),
             a.output.display(),
             video_min / (elapsed_s / 60.0)

@@ -62,12 +62,8 @@ pub struct DubArgs {
     /// tracking it.
     #[arg(long, conflicts_with_all = ["init", "bbox"])]
     pub landmarks: Option<PathBuf>,
-    /// Starting landmarks for tracking the first frame (.pts); else --bbox, else a search.
-    #[arg(long, conflicts_with = "bbox")]
-    pub init: Option<PathBuf>,
-    /// Starting box X,Y,W,H in pixels for tracking the first frame.
-    #[arg(long)]
-    pub bbox: Option<String>,
+    #[command(flatten)]
+    pub start: super::fit::StartFlags,
     /// Frame rate of a folder of frames (default: its corpus.json's, else 25).
     #[arg(long)]
     pub fps: Option<f64>,
@@ -171,7 +167,7 @@ pub fn run(a: DubArgs) -> Result<()> {
         );
     }
     check_lengths(&a, n_in, n_out, fps)?;
-    let (alignment, _name, confidence) = super::animate::speech_alignment(
+    let (alignment, align_name, confidence) = super::animate::speech_alignment(
         &a.model,
         &audio,
         &a.audio,
@@ -180,15 +176,23 @@ pub fn run(a: DubArgs) -> Result<()> {
         &a.labels,
         a.min_confidence,
     )?;
+    // The alignment must be the new audio's: not past its end, nor far short of it.
+    super::animate::check_alignment_fits_audio(
+        &alignment,
+        &align_name,
+        &a.audio,
+        audio.duration_s(),
+        fps,
+    )?;
     // The footage frames the dub shows, tracked once each.
     let used = if n_out < n_in { n_out } else { n_in };
     let frames = &video.frames[..used];
     let (tracked_shapes, flagged, ms_per_fit) = match &a.landmarks {
         Some(dir) => {
             let pts = read_pts_folder(dir)?;
-            if pts.len() < used {
+            if pts.len() != n_in {
                 bail!(
-                    "{}: {} landmark files for the {used} frames of {} the dub uses (one .pts a frame, in name order)",
+                    "{}: {} landmark files for the {n_in} frames of {} (one .pts a frame, in name order)",
                     dir.display(),
                     pts.len(),
                     a.video.display()
@@ -204,7 +208,7 @@ pub fn run(a: DubArgs) -> Result<()> {
             )
         }
         None => {
-            let start_at = super::fit::tracking_start(a.init.as_deref(), a.bbox.as_deref())?;
+            let start_at = a.start.start()?;
             let fitter = Fitter::new(model, a.flags.options()?)?;
             let bar = super::Progress::new("tracking", used, a.json);
             let t0 = std::time::Instant::now();
@@ -212,12 +216,7 @@ pub fn run(a: DubArgs) -> Result<()> {
                 .with_context(|| format!("tracking {}", a.video.display()))?;
             bar.finish();
             let ms = 1000.0 * t0.elapsed().as_secs_f64() / used as f64;
-            let flagged: Vec<usize> = fits
-                .iter()
-                .enumerate()
-                .filter(|(_, r)| !r.ok(fitter.options()))
-                .map(|(k, _)| k)
-                .collect();
+            let flagged = mouthpiece::fit::track::flagged_frames(&fits, fitter.options());
             (fits.into_iter().map(|r| r.shape).collect(), flagged, ms)
         }
     };

@@ -89,20 +89,27 @@ pub fn read_init(path: &Path) -> Result<Vec<Shape>> {
     Ok(vec![s])
 }
 
-/// Reads the frames of a folder (at `folder_fps`), `.y4m` or video file, naming it in the
-/// error.
-/// Where tracking starts on the first frame: `--init` landmarks, else a `--bbox`, else an
-/// automatic search (`track`, `dub`, `corpus build`).
-pub fn tracking_start(
-    init: Option<&Path>,
-    bbox: Option<&str>,
-) -> Result<mouthpiece::fit::track::Start> {
-    use mouthpiece::fit::track::Start;
-    Ok(match (init, bbox) {
-        (Some(p), _) => Start::Shape(read_init(p)?.remove(0)),
-        (None, Some(b)) => Start::BBox(BBox::parse(b)?),
-        (None, None) => Start::Search,
-    })
+/// Where tracking starts on the first frame (`track`, `dub`, `corpus build`).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct StartFlags {
+    /// Starting landmarks for the first frame (.pts); else --bbox, else an automatic search.
+    #[arg(long, conflicts_with = "bbox")]
+    pub init: Option<PathBuf>,
+    /// Starting box X,Y,W,H in pixels for the first frame.
+    #[arg(long)]
+    pub bbox: Option<String>,
+}
+
+impl StartFlags {
+    /// `--init` landmarks, else a `--bbox`, else an automatic search.
+    pub fn start(&self) -> Result<mouthpiece::fit::track::Start> {
+        use mouthpiece::fit::track::Start;
+        Ok(match (&self.init, &self.bbox) {
+            (Some(p), _) => Start::Shape(read_init(p)?.remove(0)),
+            (None, Some(b)) => Start::BBox(BBox::parse(b)?),
+            (None, None) => Start::Search,
+        })
+    }
 }
 
 /// Reads the frames of a folder, a `.y4m` or a video file. A folder has no frame rate of its

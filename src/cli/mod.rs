@@ -70,7 +70,8 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Print the version and the build's capabilities.
     Version,
-    /// Corpus tools: `synth` (the built-in talker), `merge`, `info`.
+    /// Corpus tools: `synth` (the built-in talker), `build` (from a long recording), `merge`,
+    /// `info`.
     Corpus {
         #[command(subcommand)]
         cmd: corpus::CorpusCommand,

@@ -34,12 +34,8 @@ pub struct TrackArgs {
     /// phones and words, and stored as its text.
     #[command(flatten)]
     pub transcript: super::align::TranscriptFlags,
-    /// Starting landmarks for the first frame (.pts); else --bbox, else an automatic search.
-    #[arg(long, conflicts_with = "bbox")]
-    pub init: Option<PathBuf>,
-    /// Starting box X,Y,W,H in pixels for the first frame.
-    #[arg(long)]
-    pub bbox: Option<String>,
+    #[command(flatten)]
+    pub start: super::fit::StartFlags,
     /// Sentence id in the corpus.
     #[arg(long, default_value = "tracked")]
     pub id: String,
@@ -123,7 +119,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
         confidence = Some(r.confidence);
         alignment = Some(r.alignment);
     }
-    let start = super::fit::tracking_start(a.init.as_deref(), a.bbox.as_deref())?;
+    let start = a.start.start()?;
     let fitter = Fitter::new(&model, a.flags.options()?)?;
     let bar = super::Progress::new("tracking", video.frames.len(), a.json);
     let t0 = std::time::Instant::now();
@@ -131,12 +127,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
         .with_context(|| format!("tracking {}", a.video.display()))?;
     let ms = 1000.0 * t0.elapsed().as_secs_f64() / video.frames.len() as f64;
     bar.finish();
-    let flagged: Vec<usize> = fits
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| !r.ok(fitter.options()))
-        .map(|(k, _)| k)
-        .collect();
+    let flagged = mouthpiece::fit::track::flagged_frames(&fits, fitter.options());
     // Reported, not flagged: a fit still moving by a hundredth of a pixel after its last
     // iteration is usually a good one (its residual decides).
     let not_converged: Vec<usize> = fits

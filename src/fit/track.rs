@@ -98,6 +98,16 @@ pub fn track(
     Ok(out)
 }
 
+/// The frames (0-based) of `fits` that fail the fit's quality test under `opts`: the ones a
+/// corpus lists as `flagged_frames`.
+pub fn flagged_frames(fits: &[FitResult], opts: &super::FitOptions) -> Vec<usize> {
+    fits.iter()
+        .enumerate()
+        .filter(|(_, r)| !r.ok(opts))
+        .map(|(k, _)| k)
+        .collect()
+}
+
 /// What goes into a one-sentence corpus written by `track` or `bootstrap`.
 pub struct CorpusOut<'a> {
     /// The sentence's id.
