@@ -427,6 +427,30 @@ fn corpus_build_refuses_a_video_without_sound_and_an_empty_transcript() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(!out.exists());
+    // A transcript the audio does not bear out, under --min-confidence: nothing written.
+    let (_, wav, text, _) = long_recording();
+    let o = run(&[
+        "corpus",
+        "build",
+        "--model",
+        s(model()),
+        s(frames),
+        "--audio",
+        s(wav),
+        "--text",
+        text,
+        "-o",
+        s(&out),
+        "--min-confidence",
+        "0.999",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("--min-confidence") && e.contains("nothing written"),
+        "{e}"
+    );
+    assert!(!out.exists());
 }
 
 #[test]

@@ -249,6 +249,9 @@ pub struct BuildArgs {
     /// Hold out every Nth sentence as `test` (0: none).
     #[arg(long, default_value_t = 0)]
     pub test_every: usize,
+    /// Refuse (write nothing) when the alignment's confidence is below this (0–1).
+    #[arg(long)]
+    pub min_confidence: Option<f64>,
     #[command(flatten)]
     pub start: super::fit::StartFlags,
     /// Frame rate of a folder of frames (default: its corpus.json's, else 25).
@@ -265,7 +268,9 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     use mouthpiece::fit::track::{
         append_to_corpus, check_same_format, corpus_to_append_to, track, write_corpus, CorpusOut,
     };
-    use mouthpiece::speech::segment::{parse_srt, sentence_spans, split_sentences, subtitle_spans};
+    use mouthpiece::speech::segment::{
+        parse_srt_noting, sentence_spans, split_sentences, subtitle_spans,
+    };
     let t_start = std::time::Instant::now();
     mouthpiece::output::check_safe_name(&format!("{}1", a.id_prefix))
         .context("--id-prefix starts the sentences' folder names")?;
@@ -274,7 +279,14 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         Some(p) => {
             let t =
                 std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            (Vec::new(), Some(parse_srt(&t, &p.display().to_string())?))
+            let (cues, empty) = parse_srt_noting(&t, &p.display().to_string())?;
+            for line in empty {
+                eprintln!(
+                    "note: {}: the cue timed on line {line} has no text; left out",
+                    p.display()
+                );
+            }
+            (Vec::new(), Some(cues))
         }
         None => {
             let text = a.transcript.text()?.context(
@@ -353,6 +365,13 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     let align_s = t_align.elapsed().as_secs_f64();
     for (s, why) in &seg.skipped {
         eprintln!("note: {s:?} left out: {why}");
+    }
+    if let Some(min) = a.min_confidence {
+        anyhow::ensure!(
+            seg.confidence >= min,
+            "{audio_name}: alignment confidence {:.2} is below --min-confidence {min}; nothing written",
+            seg.confidence
+        );
     }
     if seg.confidence < 0.5 {
         eprintln!(

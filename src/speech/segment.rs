@@ -286,13 +286,20 @@ fn srt_time(s: &str) -> Option<f64> {
 
 /// Parses a SubRip (`.srt`) file's text: blocks of an index line, `START --> END` and the
 /// text lines, separated by blank lines. `name` names the file in errors, which give the
-/// line. Cues must not run backwards; empty cues are dropped.
+/// line. Cues must not run backwards; cues with no text are dropped ([`parse_srt_noting`]
+/// says which).
 pub fn parse_srt(text: &str, name: &str) -> Result<Vec<Cue>, SpeechError> {
+    parse_srt_noting(text, name).map(|(cues, _)| cues)
+}
+
+/// [`parse_srt`], and the 1-based line numbers of the cues dropped for having no text.
+pub fn parse_srt_noting(text: &str, name: &str) -> Result<(Vec<Cue>, Vec<usize>), SpeechError> {
     let bad = |line: usize, message: String| SpeechError::Audio {
         path: name.to_string(),
         message: format!("line {line}: {message}"),
     };
     let mut cues = Vec::new();
+    let mut empty = Vec::new();
     let lines: Vec<&str> = text.trim_start_matches('\u{feff}').lines().collect();
     let mut i = 0;
     while i < lines.len() {
@@ -338,7 +345,9 @@ pub fn parse_srt(text: &str, name: &str) -> Result<Vec<Cue>, SpeechError> {
             j += 1;
         }
         let text = words.join(" ").trim().to_string();
-        if !text.is_empty() {
+        if text.is_empty() {
+            empty.push(t + 1);
+        } else {
             cues.push(Cue {
                 text,
                 start_s,
@@ -352,7 +361,7 @@ pub fn parse_srt(text: &str, name: &str) -> Result<Vec<Cue>, SpeechError> {
             text: format!("the subtitles {name}"),
         });
     }
-    Ok(cues)
+    Ok((cues, empty))
 }
 
 /// `line` without `<…>` and `{…}` formatting tags.
@@ -514,7 +523,8 @@ mod tests {
     #[test]
     fn subtitles_parse_with_their_times_tags_and_positions_and_bad_ones_name_the_line() {
         let srt = "\u{feff}1\n00:00:01,000 --> 00:00:03,500\n<i>Hello</i> there\nfriend\n\n2\n00:00:04.250 --> 00:00:05,000 X1:10\n{\\an8}Bye.\n\n3\n00:00:06,000 --> 00:00:07,000\n\n";
-        let cues = parse_srt(srt, "a.srt").unwrap();
+        let (cues, empty) = parse_srt_noting(srt, "a.srt").unwrap();
+        assert_eq!(empty, [11], "the third cue's timing line");
         assert_eq!(cues.len(), 2);
         assert_eq!(cues[0].text, "Hello there friend");
         assert!((cues[0].start_s - 1.0).abs() < 1e-9 && (cues[0].end_s - 3.5).abs() < 1e-9);
