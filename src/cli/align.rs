@@ -101,6 +101,19 @@ pub fn align_file(
     Ok(r)
 }
 
+/// `--min-confidence`: an error naming `name` (the recording) when the alignment's
+/// `confidence` is below `min`, so nothing is written.
+pub fn refuse_below_confidence(name: &str, confidence: f64, min: Option<f64>) -> Result<()> {
+    if let Some(min) = min {
+        if confidence < min {
+            bail!(
+                "{name}: alignment confidence {confidence:.2} is below --min-confidence {min}; nothing written"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Says what a caller should know about a result: low confidence, unsayable tokens,
 /// letter-to-sound words.
 pub fn report_warnings(r: &AlignResult, audio: &Path) {
@@ -209,15 +222,11 @@ pub fn run(a: AlignArgs) -> Result<()> {
     options.search.beam = a.beam;
     let r = align_file(&a.audio, &text, &fe, model, options)?;
     report_warnings(&r, &a.audio);
-    if let Some(min) = a.min_confidence {
-        if r.confidence < min {
-            bail!(
-                "{}: confidence {:.2} is below --min-confidence {min}; nothing written",
-                a.audio.display(),
-                r.confidence
-            );
-        }
-    }
+    refuse_below_confidence(
+        &a.audio.display().to_string(),
+        r.confidence,
+        a.min_confidence,
+    )?;
     write_labels(&a.output, &r.alignment)?;
     let elapsed_s = start.elapsed().as_secs_f64();
     if a.json {

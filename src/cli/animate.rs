@@ -14,22 +14,12 @@ use std::path::{Path, PathBuf};
 pub struct AnimateArgs {
     /// The model file (trained on a corpus with alignments).
     pub model: PathBuf,
-    /// The alignment: .lab, .mlf (first entry), .TextGrid, .csv or .json.
-    #[arg(long, required_unless_present_any = ["text", "transcript"], conflicts_with_all = ["text", "transcript"])]
-    pub align: Option<PathBuf>,
     /// The recording (WAV, or with ffmpeg any audio or video file): sets the length and is
     /// the sound track.
     #[arg(long, required_unless_present = "align")]
     pub audio: Option<PathBuf>,
-    /// What is said in --audio: aligned to it with the model's (voice-adapted) acoustic
-    /// model instead of reading --align.
     #[command(flatten)]
-    pub transcript: super::align::TranscriptFlags,
-    /// Refuse when the alignment's confidence is below this (0–1).
-    #[arg(long)]
-    pub min_confidence: Option<f64>,
-    #[command(flatten)]
-    pub labels: super::LabelFlags,
+    pub speech: SpeechFlags,
     /// Output: `.y4m`, `.mp4`/`.webm`/`.mkv`/`.mov`/`.avi` (through ffmpeg), or any other name
     /// (`take.2` too): a folder of PNGs.
     #[arg(short, long)]
@@ -60,18 +50,10 @@ pub fn run(a: AnimateArgs) -> Result<()> {
         None => None,
     };
     let (alignment, align_name, confidence) = match (&audio, &a.audio) {
-        (Some(au), Some(ap)) => speech_alignment(
-            &a.model,
-            au,
-            ap,
-            a.align.as_deref(),
-            &a.transcript,
-            &a.labels,
-            a.min_confidence,
-        )?,
-        _ => match &a.align {
+        (Some(au), Some(ap)) => a.speech.alignment(&a.model, au, ap)?,
+        _ => match &a.speech.align {
             Some(p) => (
-                read_labels(p, &a.labels.options()?)?,
+                read_labels(p, &a.speech.labels.options()?)?,
                 p.display().to_string(),
                 None,
             ),
@@ -106,6 +88,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
         &a.output,
     )?;
     let stem = a
+        .speech
         .align
         .as_ref()
         .or(a.audio.as_ref())
@@ -151,51 +134,77 @@ pub fn run(a: AnimateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The phone alignment of a recording: read from `align` when given, else `transcript`'s
-/// words aligned to `audio` (at `audio_path`) with the model's (voice-adapted) acoustic
-/// model, refused below `min_confidence`. Returns the alignment, a name for it in messages,
-/// and the aligner's confidence.
-pub fn speech_alignment(
+/// Where a recording's phones come from: an alignment file, or its words aligned here
+/// (`animate`, `dub`).
+#[derive(Args, Debug)]
+pub struct SpeechFlags {
+    /// The recording's phone alignment: .lab, .mlf (first entry), .TextGrid, .csv or .json.
+    #[arg(long, required_unless_present_any = ["text", "transcript"], conflicts_with_all = ["text", "transcript"])]
+    pub align: Option<PathBuf>,
+    /// What the recording says: aligned to it with the model's (voice-adapted) acoustic
+    /// model instead of reading --align.
+    #[command(flatten)]
+    pub transcript: super::align::TranscriptFlags,
+    /// Refuse when the alignment's confidence is below this (0–1).
+    #[arg(long)]
+    pub min_confidence: Option<f64>,
+    #[command(flatten)]
+    pub labels: super::LabelFlags,
+}
+
+impl SpeechFlags {
+    /// The phone alignment of `audio` (read from `audio_path`): `--align` when given, else
+    /// the transcript's words aligned to it with `model`'s (voice-adapted) acoustic model,
+    /// refused below `--min-confidence`. Returns the alignment, a name for it in messages,
+    /// and the aligner's confidence.
+    pub fn alignment(
+        &self,
+        model: &Path,
+        audio: &Audio,
+        audio_path: &Path,
+    ) -> Result<(Alignment, String, Option<f64>)> {
+        if let Some(p) = &self.align {
+            return Ok((
+                read_labels(p, &self.labels.options()?)?,
+                p.display().to_string(),
+                None,
+            ));
+        }
+        let Some(text) = self.transcript.text()? else {
+            bail!(
+                "give --align FILE, or --text/--transcript with what {} says",
+                audio_path.display()
+            );
+        };
+        let r = align_transcript(model, audio, audio_path, &text, &self.transcript)?;
+        super::align::refuse_below_confidence(
+            &audio_path.display().to_string(),
+            r.confidence,
+            self.min_confidence,
+        )?;
+        Ok((
+            r.alignment,
+            format!("the alignment of {}", audio_path.display()),
+            Some(r.confidence),
+        ))
+    }
+}
+
+/// `text` aligned to `audio` (read from `audio_path`) with `model`'s (voice-adapted) acoustic
+/// model and `transcript`'s lexicon, its warnings said on stderr (`animate`, `dub`, `track`).
+pub fn align_transcript(
     model: &Path,
     audio: &Audio,
     audio_path: &Path,
-    align: Option<&Path>,
+    text: &str,
     transcript: &super::align::TranscriptFlags,
-    labels: &super::LabelFlags,
-    min_confidence: Option<f64>,
-) -> Result<(Alignment, String, Option<f64>)> {
-    if let Some(p) = align {
-        return Ok((
-            read_labels(p, &labels.options()?)?,
-            p.display().to_string(),
-            None,
-        ));
-    }
-    let Some(text) = transcript.text()? else {
-        bail!(
-            "give --align FILE, or --text/--transcript with what {} says",
-            audio_path.display()
-        );
-    };
+) -> Result<mouthpiece::speech::AlignResult> {
     let fe = transcript.frontend()?;
     let am = super::train::acoustic_model_of(model)?;
     let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
-    let r = aligner.align_text(audio, &text, &fe, &audio_path.display().to_string())?;
+    let r = aligner.align_text(audio, text, &fe, &audio_path.display().to_string())?;
     super::align::report_warnings(&r, audio_path);
-    if let Some(min) = min_confidence {
-        if r.confidence < min {
-            bail!(
-                "{}: alignment confidence {:.2} is below --min-confidence {min}; nothing written",
-                audio_path.display(),
-                r.confidence
-            );
-        }
-    }
-    Ok((
-        r.alignment,
-        format!("the alignment of {}", audio_path.display()),
-        Some(r.confidence),
-    ))
+    Ok(r)
 }
 
 /// The alignment `name` must be that of the recording at `audio_path` (`audio_s` long): an

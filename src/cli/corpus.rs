@@ -315,24 +315,12 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     if let Some(m) = &existing {
         check_same_format(&a.output, m, video.fps, w, h)?;
     }
-    let audio = match &a.audio {
-        Some(p) => mouthpiece::speech::audio::read_speech(p)
-            .with_context(|| format!("reading {}", p.display()))?,
-        None if mouthpiece::media::video_kind(&a.video) != mouthpiece::media::VideoKind::Ffmpeg => {
-            anyhow::bail!(
-                "{} has no sound track of its own: give --audio FILE",
-                a.video.display()
-            )
-        }
-        None => mouthpiece::media::read_audio_track(&a.video, 16_000)
-            .with_context(|| format!("reading the sound track of {}", a.video.display()))?
-            .with_context(|| {
-                format!(
-                    "{} has no sound track: give --audio FILE",
-                    a.video.display()
-                )
-            })?,
-    };
+    let audio = super::track::read_sound(&a.video, a.audio.as_deref())?.with_context(|| {
+        format!(
+            "{} has no sound track of its own: give --audio FILE",
+            a.video.display()
+        )
+    })?;
     let audio_name = a.audio.as_ref().unwrap_or(&a.video).display().to_string();
     let fe = a.transcript.frontend()?;
     let am = super::train::acoustic_model_of(&a.model)?;
@@ -366,13 +354,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     for (s, why) in &seg.skipped {
         eprintln!("note: {s:?} left out: {why}");
     }
-    if let Some(min) = a.min_confidence {
-        anyhow::ensure!(
-            seg.confidence >= min,
-            "{audio_name}: alignment confidence {:.2} is below --min-confidence {min}; nothing written",
-            seg.confidence
-        );
-    }
+    super::align::refuse_below_confidence(&audio_name, seg.confidence, a.min_confidence)?;
     if seg.confidence < 0.5 {
         eprintln!(
             "warning: {audio_name}: the transcript explains the audio poorly (confidence {:.2}): is it the right text for this recording?",

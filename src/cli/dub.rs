@@ -39,18 +39,9 @@ pub struct DubArgs {
     pub video: PathBuf,
     /// The new speech (WAV, or with ffmpeg any audio or video file): the dub's sound track.
     pub audio: PathBuf,
-    /// The phone alignment of AUDIO (.lab, .mlf, .TextGrid, .csv, .json) instead of aligning
-    /// --text here.
-    #[arg(long, required_unless_present_any = ["text", "transcript"], conflicts_with_all = ["text", "transcript"])]
-    pub align: Option<PathBuf>,
-    /// What AUDIO says: aligned to it with the model's (voice-adapted) acoustic model.
+    /// How AUDIO's phones are known: `--align FILE`, or `--text`/`--transcript` aligned here.
     #[command(flatten)]
-    pub transcript: super::align::TranscriptFlags,
-    /// Refuse when the alignment's confidence is below this (0–1).
-    #[arg(long)]
-    pub min_confidence: Option<f64>,
-    #[command(flatten)]
-    pub labels: super::LabelFlags,
+    pub speech: super::animate::SpeechFlags,
     /// Output: `.mp4`/`.webm`/`.mkv`/`.mov`/`.avi` (through ffmpeg), `.y4m`, or a folder of PNGs.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -167,15 +158,7 @@ pub fn run(a: DubArgs) -> Result<()> {
         );
     }
     check_lengths(&a, n_in, n_out, fps)?;
-    let (alignment, align_name, confidence) = super::animate::speech_alignment(
-        &a.model,
-        &audio,
-        &a.audio,
-        a.align.as_deref(),
-        &a.transcript,
-        &a.labels,
-        a.min_confidence,
-    )?;
+    let (alignment, align_name, confidence) = a.speech.alignment(&a.model, &audio, &a.audio)?;
     // The alignment must be the new audio's: not past its end, nor far short of it.
     super::animate::check_alignment_fits_audio(
         &alignment,

@@ -7,10 +7,10 @@ use anyhow::{Context, Result};
 use clap::Args;
 use mouthpiece::fit::track::{append_to_corpus, track, write_corpus, CorpusOut};
 use mouthpiece::fit::Fitter;
-use mouthpiece::media::{read_audio_track, video_kind, VideoKind};
+use mouthpiece::media::{read_audio_track, video_kind, Audio, VideoKind};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::phonetics::labels::read_labels;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct TrackArgs {
@@ -84,24 +84,13 @@ pub fn run(a: TrackArgs) -> Result<()> {
                 .with_context(|| format!("reading {}", p.display()))
         })
         .transpose()?;
-    let audio = match &a.audio {
-        Some(p) => Some(
-            mouthpiece::speech::audio::read_speech(p)
-                .with_context(|| format!("reading {}", p.display()))?,
-        ),
-        None if video_kind(&a.video) == VideoKind::Ffmpeg => {
-            let track = read_audio_track(&a.video, 16_000)
-                .with_context(|| format!("reading the sound track of {}", a.video.display()))?;
-            if track.is_none() {
-                eprintln!(
-                    "note: {} has no sound track; tracking without sound (give --audio FILE to store one)",
-                    a.video.display()
-                );
-            }
-            track
-        }
-        None => None,
-    };
+    let audio = read_sound(&a.video, a.audio.as_deref())?;
+    if audio.is_none() && a.audio.is_none() && video_kind(&a.video) == VideoKind::Ffmpeg {
+        eprintln!(
+            "note: {} has no sound track; tracking without sound (give --audio FILE to store one)",
+            a.video.display()
+        );
+    }
     let text = a.transcript.text()?;
     let mut confidence = None;
     if let Some(t) = &text {
@@ -110,12 +99,8 @@ pub fn run(a: TrackArgs) -> Result<()> {
                 "--text/--transcript need the sound: give --audio, or a video with a sound track"
             );
         };
-        let fe = a.transcript.frontend()?;
-        let am = super::train::acoustic_model_of(&a.model)?;
-        let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
-        let name = a.audio.as_ref().unwrap_or(&a.video).display().to_string();
-        let r = aligner.align_text(au, t, &fe, &name)?;
-        super::align::report_warnings(&r, std::path::Path::new(&name));
+        let name = a.audio.as_ref().unwrap_or(&a.video);
+        let r = super::animate::align_transcript(&a.model, au, name, t, &a.transcript)?;
         confidence = Some(r.confidence);
         alignment = Some(r.alignment);
     }
@@ -200,5 +185,20 @@ impl From<SplitArg> for mouthpiece::corpus::Split {
             SplitArg::Train => mouthpiece::corpus::Split::Train,
             SplitArg::Test => mouthpiece::corpus::Split::Test,
         }
+    }
+}
+
+/// A video's sound: `audio` when given (WAV, or with ffmpeg any audio file), else the video's
+/// own sound track when ffmpeg reads one (`None` for a video without one, or a frame folder
+/// or `.y4m`, which carry none).
+pub fn read_sound(video: &Path, audio: Option<&Path>) -> Result<Option<Audio>> {
+    match audio {
+        Some(p) => Ok(Some(
+            mouthpiece::speech::audio::read_speech(p)
+                .with_context(|| format!("reading {}", p.display()))?,
+        )),
+        None if video_kind(video) == VideoKind::Ffmpeg => read_audio_track(video, 16_000)
+            .with_context(|| format!("reading the sound track of {}", video.display())),
+        None => Ok(None),
     }
 }
