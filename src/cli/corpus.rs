@@ -372,8 +372,8 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     .with_context(|| format!("tracking {}", a.video.display()))?;
     bar.finish();
     let track_s = t_track.elapsed().as_secs_f64();
-    let shapes: Vec<_> = fits.iter().map(|r| r.shape.clone()).collect();
     let bad: Vec<bool> = fits.iter().map(|r| !r.ok(fitter.options())).collect();
+    let shapes: Vec<_> = fits.into_iter().map(|r| r.shape).collect();
     // Ids numbered past those the corpus (listed or on disk) already has.
     let mut number = 0usize;
     let mut next_id = || loop {

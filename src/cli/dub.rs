@@ -168,7 +168,7 @@ pub fn run(a: DubArgs) -> Result<()> {
         fps,
     )?;
     // The footage frames the dub shows, tracked once each.
-    let used = if n_out < n_in { n_out } else { n_in };
+    let used = n_out.min(n_in);
     let frames = &video.frames[..used];
     let (tracked_shapes, flagged, ms_per_fit) = match &a.landmarks {
         Some(dir) => {

@@ -10,6 +10,14 @@ use std::path::{Path, PathBuf};
 /// How far (in frames) an alignment's end may be from the sentence's frame count.
 pub const ALIGNMENT_TOLERANCE_FRAMES: f64 = 1.0;
 
+/// When `al` does not cover `n_frames` frames at `fps` (its end more than
+/// [`ALIGNMENT_TOLERANCE_FRAMES`] and half a frame from the last frame's end), the number of
+/// frames it does cover; `None` when the two are in step.
+pub fn alignment_out_of_step(al: &Alignment, n_frames: usize, fps: f64) -> Option<f64> {
+    let covered = al.end_s() * fps;
+    ((covered - n_frames as f64).abs() > ALIGNMENT_TOLERANCE_FRAMES + 0.5).then_some(covered)
+}
+
 /// A validated corpus folder. Opening checks the manifest, that every sentence has as many
 /// landmark files as frames, that every frame has the manifest's size, and that each
 /// alignment covers the frames; the first problem is reported by file name.
@@ -354,8 +362,7 @@ impl DiskCorpus {
         let alignment = s.alignment.as_ref().map(|a| root.join(a));
         if let Some(a) = &alignment {
             let al = read_alignment(a)?;
-            let covered = al.end_s() * info.frame_rate;
-            if (covered - frames.len() as f64).abs() > ALIGNMENT_TOLERANCE_FRAMES + 0.5 {
+            if let Some(covered) = alignment_out_of_step(&al, frames.len(), info.frame_rate) {
                 return Err(invalid(
                     a,
                     format!("alignment ends at {:.3} s = {covered:.1} frames, but sentence {:?} has {} frames at {} fps (out of step)", al.end_s(), s.id, frames.len(), info.frame_rate),

@@ -2,6 +2,8 @@
 
 use super::Split;
 use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
 
 /// The manifest at the root of a corpus folder; paths are relative to that folder. Unknown
 /// keys are refused (a typo such as `alignmnet` would otherwise be silently ignored).
@@ -53,5 +55,15 @@ impl ManifestSentence {
     /// The sentence's split (`train` when the manifest gives none).
     pub fn split(&self) -> Split {
         self.split.unwrap_or(Split::Train)
+    }
+}
+
+impl Manifest {
+    /// Writes this manifest as `dir/corpus.json` (pretty JSON, atomically).
+    pub fn save(&self, dir: &Path) -> std::io::Result<()> {
+        crate::output::write_atomic(&dir.join("corpus.json"), |f| {
+            serde_json::to_writer_pretty(&mut *f, self).map_err(std::io::Error::other)?;
+            f.write_all(b"\n")
+        })
     }
 }

@@ -8,7 +8,6 @@ use super::disk::{DiskCorpus, PathPolicy};
 use super::manifest::{Manifest, ManifestSentence};
 use super::{CorpusError, CorpusSource};
 use std::collections::HashSet;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// What [`merge`] did.
@@ -207,12 +206,9 @@ pub fn merge(
             height: first.height,
             sentences,
         };
-        let json = stage.join("corpus.json");
-        let mut f = std::fs::File::create(&json).map_err(io_err(&json))?;
-        serde_json::to_writer_pretty(&mut f, &manifest)
-            .map_err(std::io::Error::other)
-            .and_then(|_| f.write_all(b"\n"))
-            .map_err(io_err(&json))?;
+        manifest
+            .save(&stage)
+            .map_err(io_err(&stage.join("corpus.json")))?;
         Ok(MergeReport {
             sentences: manifest.sentences.len(),
             frames,

@@ -4,16 +4,15 @@
 
 use super::init::{self, BBox};
 use super::{FitError, FitResult, Fitter};
-use crate::corpus::disk::{parse_manifest, PathPolicy, ALIGNMENT_TOLERANCE_FRAMES};
+use crate::corpus::disk::{alignment_out_of_step, parse_manifest, PathPolicy};
 use crate::corpus::manifest::{Manifest, ManifestSentence};
 use crate::corpus::CorpusSource;
 use crate::corpus::Split;
 use crate::geometry::Shape;
 use crate::media::{write_frame_folder, write_wav, Audio};
-use crate::output::{write_atomic, write_bytes_atomic};
+use crate::output::write_bytes_atomic;
 use crate::phonetics::{htk::to_lab_string, Alignment};
 use image::RgbImage;
-use std::io::Write;
 use std::path::Path;
 
 /// Where the first frame's fit starts.
@@ -179,12 +178,7 @@ pub fn write_corpus(dir: &Path, c: &CorpusOut, force: bool) -> Result<(), FitErr
         height: h,
         sentences: vec![sentence],
     };
-    let json = dir.join("corpus.json");
-    write_atomic(&json, |f| {
-        serde_json::to_writer_pretty(&mut *f, &manifest).map_err(std::io::Error::other)?;
-        f.write_all(b"\n")
-    })
-    .map_err(io(&json))?;
+    manifest.save(dir).map_err(io(&dir.join("corpus.json")))?;
     Ok(())
 }
 
@@ -264,8 +258,7 @@ fn write_sentence_files(dir: &Path, c: &CorpusOut) -> Result<ManifestSentence, F
         )));
     }
     if let Some(al) = c.alignment {
-        let covered = al.end_s() * c.fps;
-        if (covered - c.frames.len() as f64).abs() > ALIGNMENT_TOLERANCE_FRAMES + 0.5 {
+        if let Some(covered) = alignment_out_of_step(al, c.frames.len(), c.fps) {
             return Err(FitError::Invalid(format!(
                 "sentence {:?}: its alignment ends at {:.3} s = {covered:.1} frames, but it has {} frames at {} fps (out of step; is the sound longer than the video?)",
                 c.id,
@@ -343,6 +336,17 @@ pub fn id_is_free(dir: &Path, manifest: &Manifest, id: &str) -> bool {
     check_new_id(dir, manifest, id).is_ok()
 }
 
+/// Where [`write_sentence_files`] puts sentence `id` under `dir`: its frames and landmarks
+/// folders, its label and audio files.
+fn sentence_paths(dir: &Path, id: &str) -> [std::path::PathBuf; 4] {
+    [
+        dir.join("frames").join(id),
+        dir.join("landmarks").join(id),
+        dir.join("labels").join(format!("{id}.lab")),
+        dir.join("audio").join(format!("{id}.wav")),
+    ]
+}
+
 fn check_new_id(dir: &Path, manifest: &Manifest, id: &str) -> Result<(), FitError> {
     let input = |message: String| FitError::Input {
         path: dir.display().to_string(),
@@ -354,12 +358,7 @@ fn check_new_id(dir: &Path, manifest: &Manifest, id: &str) -> Result<(), FitErro
             "sentence id {id:?} is already in the corpus; give another --id"
         )));
     }
-    for p in [
-        dir.join("frames").join(id),
-        dir.join("landmarks").join(id),
-        dir.join("labels").join(format!("{id}.lab")),
-        dir.join("audio").join(format!("{id}.wav")),
-    ] {
+    for p in sentence_paths(dir, id) {
         if p.exists() {
             return Err(input(format!(
                 "{} exists but corpus.json lists no sentence {id:?}; remove it or give another --id",
@@ -422,21 +421,18 @@ pub fn append_to_corpus(dir: &Path, outs: &[CorpusOut]) -> Result<(), FitError> 
             started.push(c.id);
             manifest.sentences.push(write_sentence_files(dir, c)?);
         }
-        write_atomic(&json, |f| {
-            serde_json::to_writer_pretty(&mut *f, &manifest).map_err(std::io::Error::other)?;
-            f.write_all(b"\n")
-        })
-        .map_err(|source| FitError::Io {
+        manifest.save(dir).map_err(|source| FitError::Io {
             path: json.display().to_string(),
             source,
         })
     })();
     if result.is_err() {
         for id in started {
-            let _ = std::fs::remove_dir_all(dir.join("frames").join(id));
-            let _ = std::fs::remove_dir_all(dir.join("landmarks").join(id));
-            let _ = std::fs::remove_file(dir.join("labels").join(format!("{id}.lab")));
-            let _ = std::fs::remove_file(dir.join("audio").join(format!("{id}.wav")));
+            let [frames, landmarks, labels, audio] = sentence_paths(dir, id);
+            let _ = std::fs::remove_dir_all(frames);
+            let _ = std::fs::remove_dir_all(landmarks);
+            let _ = std::fs::remove_file(labels);
+            let _ = std::fs::remove_file(audio);
         }
     }
     result
