@@ -83,7 +83,15 @@ fn benches(c: &mut Criterion) {
     );
     let fitter = Fitter::new(&model, FitOptions::default()).unwrap();
     // Accuracy of this model against the clean landmarks of the test sentences.
-    let (r, _) = evaluate::evaluate(&fitter, corpus.as_ref(), 0.05, 1, Some(60)).unwrap();
+    let (r, _) = evaluate::evaluate(
+        &fitter,
+        corpus.as_ref(),
+        0.05,
+        Default::default(),
+        1,
+        Some(60),
+    )
+    .unwrap();
     eprintln!(
         "accuracy on {} test frames: mean {:.3} px, median {:.3} px, {} diverged",
         r.frames, r.mean_error_px, r.median_error_px, r.diverged_frames

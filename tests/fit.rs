@@ -54,7 +54,8 @@ fn mean_error(a: &[Shape], b: &[Shape]) -> f64 {
 
 #[test]
 fn fits_from_perturbed_truth_land_near_a_pixel_and_none_diverge() {
-    let (r, per) = evaluate::evaluate(fitter(), corpus(), 0.05, 3, Some(40)).unwrap();
+    let (r, per) =
+        evaluate::evaluate(fitter(), corpus(), 0.05, Default::default(), 3, Some(40)).unwrap();
     assert_eq!(per.len(), 40);
     // The small test model (300 images, 3,000 pixels); the full-size figure is measured by
     // `mouthpiece eval fit`.
@@ -110,8 +111,10 @@ fn the_blurred_coarse_level_converges_from_ten_pixels_off() {
 
 #[test]
 fn evaluation_is_deterministic_for_a_seed() {
-    let (a, _) = evaluate::evaluate(fitter(), corpus(), 0.05, 9, Some(3)).unwrap();
-    let (b, _) = evaluate::evaluate(fitter(), corpus(), 0.05, 9, Some(3)).unwrap();
+    let (a, _) =
+        evaluate::evaluate(fitter(), corpus(), 0.05, Default::default(), 9, Some(3)).unwrap();
+    let (b, _) =
+        evaluate::evaluate(fitter(), corpus(), 0.05, Default::default(), 9, Some(3)).unwrap();
     assert_eq!(a.mean_error_px, b.mean_error_px);
     assert_eq!(a.mean_initial_error_px, b.mean_initial_error_px);
 }

@@ -154,7 +154,7 @@ fn carphone_fit(pixels: Option<usize>) -> (AppearanceModel, mouthpiece::eval::fi
     let model = AppearanceModel::train(corpus.as_ref(), &opts).unwrap();
     let report = {
         let fitter = Fitter::new(&model, FitOptions::default()).unwrap();
-        mouthpiece::eval::fit::evaluate(&fitter, corpus.as_ref(), 0.05, 0, None)
+        mouthpiece::eval::fit::evaluate(&fitter, corpus.as_ref(), 0.05, Default::default(), 0, None)
             .unwrap()
             .0
     };
@@ -175,6 +175,60 @@ fn the_default_model_is_sized_to_the_face_and_fits_the_real_clip_without_divergi
     assert_eq!(r.diverged_frames, 0);
     // dlib's landmarks carry about a pixel of noise: 1.05 px measured, 25.4 px before.
     assert!(r.mean_error_px < 1.3, "{}", r.mean_error_px);
+}
+
+#[test]
+fn eval_fit_with_menpofits_starts_runs_from_the_mean_shape_and_lands_where_the_default_does() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_mouthpiece");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-real-face-menpofit");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("car.mpce");
+    let car = carphone();
+    let run = |args: &[&str]| {
+        let o = Command::new(exe).args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        o
+    };
+    run(&[
+        "train",
+        &car,
+        "-o",
+        model.to_str().unwrap(),
+        "--no-adapt-voice",
+    ]);
+    let fit = |style: &str| -> serde_json::Value {
+        let o = run(&[
+            "eval",
+            "fit",
+            model.to_str().unwrap(),
+            &car,
+            "--seed",
+            "0",
+            "--perturb-style",
+            style,
+            "--json",
+        ]);
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let (normal, menpofit) = (fit("normal"), fit("menpofit"));
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    println!(
+        "carphone b, menpofit's starts: {:.2} px off, fitted {:.3} px, {} diverged (normal: {:.2} px off, {:.3} px)",
+        f(&menpofit, "mean_initial_error_px"),
+        f(&menpofit, "mean_error_px"),
+        menpofit["diverged_frames"],
+        f(&normal, "mean_initial_error_px"),
+        f(&normal, "mean_error_px")
+    );
+    assert_eq!(menpofit["perturb_style"], "menpofit");
+    assert_eq!(normal["perturb_style"], "normal");
+    // The mean shape in the box starts further off than the moved truth (6.1 px against
+    // 3.5 px measured), and the fits end in the same place.
+    assert!(f(&menpofit, "mean_initial_error_px") > f(&normal, "mean_initial_error_px") + 1.0);
+    assert_eq!(menpofit["diverged_frames"], 0);
+    assert!((f(&menpofit, "mean_error_px") - f(&normal, "mean_error_px")).abs() < 0.05);
 }
 
 #[test]

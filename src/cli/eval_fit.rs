@@ -1,5 +1,5 @@
-//! `mouthpiece eval fit MODEL CORPUS [--perturb P] [--seed S] [--json]`: fitting error from
-//! perturbed true landmarks on the corpus's test sentences.
+//! `mouthpiece eval fit MODEL CORPUS [--perturb P] [--perturb-style normal|menpofit] [--seed S]
+//! [--json]`: fitting error from perturbed true landmarks on the corpus's test sentences.
 
 use super::fit::FitFlags;
 use anyhow::{Context, Result};
@@ -18,6 +18,13 @@ pub struct EvalFitArgs {
     /// Relative size of the random similarity moving the true landmarks.
     #[arg(long, default_value_t = 0.05)]
     pub perturb: f64,
+    /// How starts are made: `normal` moves the true landmarks by a similarity with normal
+    /// noise (scale, rotation in rad and translation in box sides, each with s.d. P);
+    /// `menpofit` puts the model's mean shape in the true landmarks' box and moves it as
+    /// menpofit 0.7's `noisy_shape_from_bounding_box` does (rotation uniform in ±P·180°,
+    /// translation uniform in ±P of the box), so the figures compare with menpofit's.
+    #[arg(long, value_enum, default_value_t = PerturbStyleArg::Normal)]
+    pub perturb_style: PerturbStyleArg,
     /// Seed of the perturbations (and of a built-in corpus).
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
@@ -38,6 +45,24 @@ pub struct EvalFitArgs {
     /// `diverged`, `ms_per_fit`, …).
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--perturb-style`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PerturbStyleArg {
+    /// The true landmarks moved by a similarity with normal noise.
+    Normal,
+    /// The mean shape in the true landmarks' box, moved as menpofit moves it.
+    Menpofit,
+}
+
+impl From<PerturbStyleArg> for mouthpiece::fit::init::PerturbStyle {
+    fn from(a: PerturbStyleArg) -> Self {
+        match a {
+            PerturbStyleArg::Normal => Self::Normal,
+            PerturbStyleArg::Menpofit => Self::Menpofit,
+        }
+    }
 }
 
 /// Marks each landmark of `shape` with a 3×3 cross of `colour` (clipped to the image).
@@ -62,7 +87,14 @@ pub fn run(a: EvalFitArgs) -> Result<()> {
         .with_context(|| format!("loading the model {}", a.model.display()))?;
     let corpus = super::open_corpus(&a.corpus, a.seed)?;
     let fitter = Fitter::new(&model, a.flags.options()?)?;
-    let (r, per) = evaluate::evaluate(&fitter, corpus.as_ref(), a.perturb, a.seed, a.max_frames)?;
+    let (r, per) = evaluate::evaluate(
+        &fitter,
+        corpus.as_ref(),
+        a.perturb,
+        a.perturb_style.into(),
+        a.seed,
+        a.max_frames,
+    )?;
     let bad = |e: &evaluate::FrameError| !(e.error_nie <= evaluate::DIVERGED_NIE);
     if let Some(dir) = &a.draw_diverged {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -1,5 +1,6 @@
 //! `eval fit`: on a corpus's test sentences, start each frame's fit from its true landmarks
-//! moved by a random similarity of relative size `p`, and measure the point-to-point error.
+//! moved by a random similarity of relative size `p` (or from the mean shape in their box,
+//! moved as menpofit moves it), and measure the point-to-point error.
 
 use super::EvalError;
 use crate::corpus::{CorpusSource, Split};
@@ -42,6 +43,8 @@ pub struct FitReport {
     pub ms_per_fit: f64,
     /// Relative size of the perturbation.
     pub perturb: f64,
+    /// How the starts were made (`normal` or `menpofit`).
+    pub perturb_style: init::PerturbStyle,
     /// Seed of the random draws (the same seed gives the same figures).
     pub seed: u64,
 }
@@ -77,12 +80,13 @@ pub struct FrameError {
 }
 
 /// Fits every test frame (or every frame, if the corpus has no test sentences) from its
-/// perturbed truth; at most `max_frames` frames when given (evenly spaced). Timing is wall
-/// time of the fits alone on one thread.
+/// perturbed truth (`style`); at most `max_frames` frames when given (evenly spaced). Timing
+/// is wall time of the fits alone on one thread.
 pub fn evaluate(
     fitter: &Fitter,
     corpus: &dyn CorpusSource,
     p: f64,
+    style: init::PerturbStyle,
     seed: u64,
     max_frames: Option<usize>,
 ) -> Result<(FitReport, Vec<FrameError>), EvalError> {
@@ -111,6 +115,7 @@ pub fn evaluate(
         return Err(EvalError::Invalid("the corpus has no frames to fit".into()));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mean = fitter.model().mean_shape();
     let mut out = Vec::with_capacity(all.len());
     let mut secs = 0.0;
     let mut loaded: Option<(usize, crate::corpus::Sentence)> = None;
@@ -129,7 +134,10 @@ pub fn evaluate(
             .frames
             .get(f)
             .ok_or_else(|| EvalError::Invalid(format!("{name}: no image")))?;
-        let start = init::perturb(truth, p, &mut rng);
+        let start = match style {
+            init::PerturbStyle::Normal => init::perturb(truth, p, &mut rng),
+            init::PerturbStyle::Menpofit => init::perturb_menpofit(&mean, truth, p, &mut rng),
+        };
         let t0 = Instant::now();
         let r = fitter.fit(img, &start)?;
         secs += t0.elapsed().as_secs_f64();
@@ -176,6 +184,7 @@ pub fn evaluate(
         mean_iterations: out.iter().map(|e| e.iterations as f64).sum::<f64>() / n,
         ms_per_fit: 1000.0 * secs / n,
         perturb: p,
+        perturb_style: style,
         seed,
     };
     Ok((report, out))
