@@ -192,6 +192,14 @@ impl Frontend {
         Frontend::new(Lexicon::builtin())
     }
 
+    /// One built-in front end for the whole process, made on first use: for readers that
+    /// need the dictionary per file (a TextGrid with only a words tier), which would
+    /// otherwise parse its 135,000 entries again for every file.
+    pub fn shared_builtin() -> &'static Frontend {
+        static SHARED: OnceLock<Frontend> = OnceLock::new();
+        SHARED.get_or_init(Frontend::builtin)
+    }
+
     /// A front end over `lexicon`, with the shipped letter-to-sound model.
     pub fn new(lexicon: Lexicon) -> Self {
         Frontend {

@@ -272,7 +272,7 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
                     line: *line,
                 })
                 .collect();
-            return expand_words(&words, &crate::phonetics::Frontend::builtin(), path);
+            return expand_words(&words, crate::phonetics::Frontend::shared_builtin(), path);
         }
     }
     let pick = match &opts.tier {
