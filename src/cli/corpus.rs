@@ -231,7 +231,7 @@ pub struct BuildArgs {
     #[command(flatten)]
     pub transcript: super::align::TranscriptFlags,
     /// Subtitles (SubRip `.srt`) instead of a transcript: each cue is a sentence, its words
-    /// aligned near the cue's times.
+    /// aligned near the cue's times (cues shown at the same time are one sentence).
     #[arg(long, conflicts_with_all = ["text", "transcript"])]
     pub subtitles: Option<PathBuf>,
     /// The sound, when not the video's own sound track.
@@ -269,7 +269,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         append_to_corpus, check_same_format, corpus_to_append_to, track, write_corpus, CorpusOut,
     };
     use mouthpiece::speech::segment::{
-        parse_srt_noting, sentence_spans, split_sentences, subtitle_spans,
+        merge_overlapping, parse_srt_noting, sentence_spans, split_sentences, subtitle_spans,
     };
     let t_start = std::time::Instant::now();
     mouthpiece::output::check_safe_name(&format!("{}1", a.id_prefix))
@@ -284,6 +284,16 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
                 eprintln!(
                     "note: {}: the cue timed on line {line} has no text; left out",
                     p.display()
+                );
+            }
+            let (cues, merged) = merge_overlapping(&cues);
+            for lines in merged {
+                let (last, rest) = lines.split_last().expect("a merged group has two cues");
+                let rest: Vec<String> = rest.iter().map(|l| l.to_string()).collect();
+                eprintln!(
+                    "note: {}: the cues timed on lines {} and {last} are shown at the same time; aligned as one sentence",
+                    p.display(),
+                    rest.join(", ")
                 );
             }
             (Vec::new(), Some(cues))

@@ -261,6 +261,38 @@ pub struct Cue {
     pub start_s: f64,
     /// When it goes, seconds.
     pub end_s: f64,
+    /// The 1-based line of its `START --> END` in the file.
+    pub line: usize,
+}
+
+/// `cues` in time order with every group of cues shown at the same time (two speakers' lines
+/// on screen together) merged into one, its text in the order the cues start; and the
+/// timing lines of each group merged, so the caller can say so. A corpus sentence needs
+/// frames of its own, and the words of both are spoken somewhere in their joint span.
+pub fn merge_overlapping(cues: &[Cue]) -> (Vec<Cue>, Vec<Vec<usize>>) {
+    let mut sorted = cues.to_vec();
+    sorted.sort_by(|a, b| a.start_s.total_cmp(&b.start_s));
+    let mut out: Vec<Cue> = Vec::with_capacity(sorted.len());
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut open: Option<usize> = None;
+    for c in sorted {
+        match out.last_mut() {
+            Some(last) if c.start_s < last.end_s => {
+                last.text = format!("{} {}", last.text, c.text);
+                last.end_s = last.end_s.max(c.end_s);
+                let g = *open.get_or_insert_with(|| {
+                    groups.push(vec![last.line]);
+                    groups.len() - 1
+                });
+                groups[g].push(c.line);
+            }
+            _ => {
+                open = None;
+                out.push(c);
+            }
+        }
+    }
+    (out, groups)
 }
 
 /// `HH:MM:SS,mmm` (or with a `.`) in seconds.
@@ -352,6 +384,7 @@ pub fn parse_srt_noting(text: &str, name: &str) -> Result<(Vec<Cue>, Vec<usize>)
                 text,
                 start_s,
                 end_s,
+                line: t + 1,
             });
         }
         i = j;
@@ -386,7 +419,9 @@ pub const CUE_SLACK_S: f64 = 0.5;
 
 /// One span per subtitle cue: each cue's words aligned against its stretch of `audio` (the
 /// cue's times widened by [`CUE_SLACK_S`], never past the middle of the gap to a neighbouring
-/// cue) and cut as [`sentence_spans`] cuts, on a frame grid of `fps` within `n_frames`.
+/// cue) and cut as [`sentence_spans`] cuts, on a frame grid of `fps` within `n_frames`. The
+/// cues must be in time order and not overlap ([`merge_overlapping`] makes them so); two
+/// that do are an error naming their lines.
 pub fn subtitle_spans(
     aligner: &Aligner,
     audio: &Audio,
@@ -398,6 +433,15 @@ pub fn subtitle_spans(
 ) -> Result<Segmented, SpeechError> {
     let rate = audio.sample_rate.max(1) as f64;
     let audio_s = (audio.samples.len() as f64 / rate).min(n_frames as f64 / fps);
+    if let Some(w) = cues.windows(2).find(|w| w[1].start_s < w[0].end_s) {
+        return Err(SpeechError::Audio {
+            path: name.to_string(),
+            message: format!(
+                "the subtitle cues timed on lines {} and {} overlap or are out of order (merge them first)",
+                w[0].line, w[1].line
+            ),
+        });
+    }
     let mut out = Vec::new();
     let mut skipped = Vec::new();
     let mut confidence = 0.0;
@@ -520,6 +564,30 @@ mod tests {
         assert_eq!(c.segments[c.words[0].first_segment].phone, Phone::Hh);
         c.validate(1e-9).unwrap();
     }
+    #[test]
+    fn overlapping_cues_merge_into_one_in_time_order_and_say_which_lines() {
+        let srt = "1\n00:00:05,000 --> 00:00:07,000\nLater\n\n\
+                   2\n00:00:01,000 --> 00:00:03,000\nFirst speaker\n\n\
+                   3\n00:00:02,500 --> 00:00:04,000\nSecond speaker\n\n\
+                   4\n00:00:03,900 --> 00:00:04,500\nThird\n\n\
+                   5\n00:00:07,000 --> 00:00:08,000\nTouching is not overlapping\n";
+        let cues = parse_srt(srt, "o.srt").unwrap();
+        let (merged, groups) = merge_overlapping(&cues);
+        let texts: Vec<&str> = merged.iter().map(|c| c.text.as_str()).collect();
+        assert_eq!(
+            texts,
+            [
+                "First speaker Second speaker Third",
+                "Later",
+                "Touching is not overlapping"
+            ]
+        );
+        assert_eq!((merged[0].start_s, merged[0].end_s), (1.0, 4.5));
+        assert_eq!(groups, vec![vec![6, 10, 14]]);
+        // Merging again changes nothing.
+        assert_eq!(merge_overlapping(&merged), (merged.clone(), vec![]));
+    }
+
     #[test]
     fn subtitles_parse_with_their_times_tags_and_positions_and_bad_ones_name_the_line() {
         let srt = "\u{feff}1\n00:00:01,000 --> 00:00:03,500\n<i>Hello</i> there\nfriend\n\n2\n00:00:04.250 --> 00:00:05,000 X1:10\n{\\an8}Bye.\n\n3\n00:00:06,000 --> 00:00:07,000\n\n";
