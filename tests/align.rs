@@ -395,6 +395,23 @@ fn bad_input_gives_clear_errors_and_no_output() {
         }
         assert!(!out.exists(), "{want}: left an output file");
     }
+    // An empty transcript file is named.
+    let blank = tmp("blank.txt");
+    std::fs::write(&blank, "\n  \n").unwrap();
+    let o = run(&[
+        "align",
+        data("bobby.wav").to_str().unwrap(),
+        "--transcript",
+        blank.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert!(
+        !o.status.success() && e.contains("blank.txt") && e.contains("empty"),
+        "{e}"
+    );
+    assert!(!out.exists());
     // A format the writer does not know is refused before any work.
     let o = run(&[
         "align",

@@ -278,6 +278,25 @@ fn footage_of_another_size_is_refused_naming_both_sizes() {
     let e = stderr(&o);
     assert!(e.contains("64x48") && e.contains("360x288"), "{e}");
     assert!(!out.exists());
+    // A negative feather reaches the range check, not clap's `-- -1` tip.
+    let o = run(&[
+        "dub",
+        s(model),
+        s(&small),
+        s(&wav),
+        "--align",
+        s(&lab),
+        "--feather",
+        "-0.1",
+        "-o",
+        s(&out),
+    ]);
+    let e = stderr(&o);
+    assert!(
+        !o.status.success() && e.contains("--feather") && !e.contains("tip"),
+        "{e}"
+    );
+    assert!(!out.exists());
 }
 
 #[test]

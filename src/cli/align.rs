@@ -25,9 +25,28 @@ pub struct TranscriptFlags {
 }
 
 impl TranscriptFlags {
-    /// The transcript text, if one was given.
+    /// The transcript text, if one was given; an empty one is an error naming where it came
+    /// from.
     pub fn text(&self) -> Result<Option<String>> {
-        super::text_input::text_from(self.text.as_deref(), self.transcript.as_deref())
+        let t = super::text_input::text_from(self.text.as_deref(), self.transcript.as_deref())?;
+        if t.as_ref().is_some_and(|t| t.trim().is_empty()) {
+            bail!(
+                "{}: the transcript is empty: nothing to align",
+                self.source()
+            );
+        }
+        Ok(t)
+    }
+
+    /// Where the text came from, for messages: the file, standard input, or `--text`.
+    pub fn source(&self) -> String {
+        match (self.text.as_deref(), self.transcript.as_deref()) {
+            (Some("-"), _) => "standard input".into(),
+            (Some(_), _) => "--text".into(),
+            (None, Some(p)) if p == Path::new("-") => "standard input".into(),
+            (None, Some(p)) => p.display().to_string(),
+            (None, None) => "the transcript".into(),
+        }
     }
 
     /// The text front end with the user lexicon, if any.
@@ -191,9 +210,6 @@ pub fn run(a: AlignArgs) -> Result<()> {
     let Some(text) = a.transcript.text()? else {
         bail!("say what is spoken: --text \"…\" or --transcript FILE");
     };
-    if text.trim().is_empty() {
-        bail!("the transcript is empty: nothing to align");
-    }
     mouthpiece::phonetics::LabelFormat::of(&a.output)?;
     let fe = a.transcript.frontend()?;
     let mut model = match &a.model {

@@ -303,7 +303,11 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
                 "give what is said: --text \"…\", --transcript FILE or --subtitles FILE.srt",
             )?;
             let sentences = split_sentences(&text);
-            anyhow::ensure!(!sentences.is_empty(), "the transcript has no sentences");
+            anyhow::ensure!(
+                !sentences.is_empty(),
+                "{}: the transcript has no sentences",
+                a.transcript.source()
+            );
             (sentences, None)
         }
     };

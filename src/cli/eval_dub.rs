@@ -21,7 +21,7 @@ pub struct EvalDubArgs {
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
     /// Width of the lower-face mask's feathered edge, as a fraction of the face width.
-    #[arg(long, default_value_t = DEFAULT_FEATHER)]
+    #[arg(long, default_value_t = DEFAULT_FEATHER, allow_negative_numbers = true)]
     pub feather: f64,
     /// Do not correct the face's colour to each frame's light.
     #[arg(long)]

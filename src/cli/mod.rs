@@ -268,7 +268,7 @@ pub struct VideoFlags {
     pub background: Option<PathBuf>,
     /// With `--background`: the width of the face's feathered edge, as a fraction of the
     /// model's reference frame (0: a hard edge).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
     pub feather: f64,
 }
 
