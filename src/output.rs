@@ -91,6 +91,66 @@ fn clean_once(dir: &Path) {
     remove_stale_temporaries(dir);
 }
 
+/// A lock on a folder, held while a process rewrites a file there that others may rewrite
+/// at the same time (a corpus's `corpus.json`, by concurrent `--append` runs): the file
+/// `.NAME.lock` holding the holder's process id, removed on drop. A lock whose holder no
+/// longer runs is taken over.
+#[derive(Debug)]
+pub struct FolderLock {
+    path: PathBuf,
+}
+
+impl FolderLock {
+    /// Takes the lock `.NAME.lock` in `dir`, waiting up to `wait` for another process to let
+    /// it go; after that, an error naming the lock file and its holder.
+    pub fn acquire(dir: &Path, name: &str, wait: std::time::Duration) -> io::Result<FolderLock> {
+        let path = dir.join(format!(".{name}.lock"));
+        let deadline = std::time::Instant::now() + wait;
+        loop {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(mut f) => {
+                    write!(f, "{}", std::process::id())?;
+                    return Ok(FolderLock { path });
+                }
+                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<u32>().ok());
+                    match holder {
+                        Some(pid) if pid != std::process::id() && !process_alive(pid) => {
+                            let _ = std::fs::remove_file(&path);
+                            continue;
+                        }
+                        _ if std::time::Instant::now() >= deadline => {
+                            let who = holder
+                                .map_or("another process".to_string(), |p| format!("process {p}"));
+                            return Err(io::Error::new(
+                                io::ErrorKind::WouldBlock,
+                                format!(
+                                    "{} is held by {who}, which is writing there too; remove the file if no other mouthpiece is running",
+                                    path.display()
+                                ),
+                            ));
+                        }
+                        _ => std::thread::sleep(std::time::Duration::from_millis(50)),
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
 /// Writes `path` through `write`, atomically: on any error the target is untouched and the
 /// temporary file removed. The first write into a folder also removes the temporaries that
 /// killed runs left there ([`remove_stale_temporaries`]).
@@ -170,6 +230,41 @@ pub fn check_safe_name(name: &str) -> Result<(), UnsafeName> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_folder_lock_makes_others_wait_and_a_dead_holders_lock_is_taken_over() {
+        use std::time::Duration;
+        let dir = std::env::temp_dir().join(format!("mp-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let lock = dir.join(".c.lock");
+        let held = FolderLock::acquire(&dir, "c", Duration::ZERO).unwrap();
+        assert!(lock.exists());
+        // Held: a second taker gives up after its wait, naming the file and the holder.
+        let e = FolderLock::acquire(&dir, "c", Duration::from_millis(120)).unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains(".c.lock") && m.contains(&std::process::id().to_string()),
+            "{m}"
+        );
+        // A thread waiting for it gets it once it is let go.
+        let d2 = dir.clone();
+        let waiter = std::thread::spawn(move || {
+            FolderLock::acquire(&d2, "c", Duration::from_secs(20)).map(drop)
+        });
+        std::thread::sleep(Duration::from_millis(150));
+        drop(held);
+        waiter.join().unwrap().unwrap();
+        assert!(!lock.exists());
+        // A lock left by a process that no longer runs is taken over at once.
+        std::fs::write(&lock, "4000000000").unwrap();
+        let taken = FolderLock::acquire(&dir, "c", Duration::ZERO).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&lock).unwrap(),
+            std::process::id().to_string()
+        );
+        drop(taken);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn failed_write_leaves_no_file() {

@@ -220,6 +220,60 @@ fn track_appends_a_sentence_to_a_corpus_and_refuses_a_taken_id_before_tracking()
 }
 
 #[test]
+fn concurrent_track_appends_into_one_corpus_lose_no_sentence() {
+    let (a, _, _) = corpora();
+    let corpus = tmp("grow-concurrent");
+    ok(&["corpus", "merge", s(a), "-o", s(&corpus)]);
+    // A short clip: the first 8 frames of a sentence.
+    let clip = tmp("short-clip");
+    let _ = std::fs::remove_dir_all(&clip);
+    std::fs::create_dir_all(&clip).unwrap();
+    let mut frames: Vec<_> = std::fs::read_dir(a.join("frames").join("s0001"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    frames.sort();
+    for f in &frames[..8] {
+        std::fs::copy(f, clip.join(f.file_name().unwrap())).unwrap();
+    }
+    // Before the manifest lock, each run read corpus.json, added its sentence and wrote it
+    // back, so runs finishing together lost each other's sentences.
+    let ids = ["p1", "p2", "p3", "p4"];
+    let children: Vec<_> = ids
+        .iter()
+        .map(|id| {
+            std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
+                .args([
+                    "track",
+                    s(model()),
+                    s(&clip),
+                    "-o",
+                    s(&corpus),
+                    "--append",
+                    "--id",
+                    id,
+                ])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for c in children {
+        let o = c.wait_with_output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let c = DiskCorpus::open(&corpus).unwrap();
+    let listed: Vec<&str> = c.sentences().iter().map(|x| x.id.as_str()).collect();
+    for id in ids {
+        assert!(listed.contains(&id), "{id} lost: {listed:?}");
+    }
+    assert_eq!(listed.len(), 2 + ids.len());
+    assert!(!corpus.join(".corpus.json.lock").exists());
+}
+
+#[test]
 fn track_force_replaces_a_corpus_without_leaving_its_old_sentences_files() {
     let (a, _, _) = corpora();
     let corpus = tmp("replace");

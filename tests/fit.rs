@@ -200,6 +200,40 @@ fn a_box_outside_the_image_is_refused() {
 }
 
 #[test]
+fn concurrent_appends_to_one_corpus_keep_every_sentence() {
+    use mouthpiece::fit::track::append_to_corpus;
+    let s = test_sentence();
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fit_corpus_concurrent");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = |id: &'static str| CorpusOut {
+        id,
+        frames: &s.frames[..2],
+        shapes: &s.shapes[..2],
+        fps: 25.0,
+        flagged: vec![],
+        alignment: None,
+        audio: None,
+        text: None,
+        split: None,
+    };
+    write_corpus(&dir, &out("first"), false).unwrap();
+    // Eight appends at once from one process's threads take turns (without the lock they
+    // collide on corpus.json's temporary file; `tests/corpus_cli.rs` runs processes).
+    let ids = ["a", "b", "c", "d", "e", "f", "g", "h"];
+    std::thread::scope(|scope| {
+        for id in ids {
+            let (dir, out) = (&dir, &out);
+            scope.spawn(move || append_to_corpus(dir, &[out(id)]).unwrap());
+        }
+    });
+    let c = DiskCorpus::open(&dir).unwrap();
+    let mut listed: Vec<&str> = c.sentences().iter().map(|x| x.id.as_str()).collect();
+    listed.sort();
+    assert_eq!(listed, ["a", "b", "c", "d", "e", "f", "first", "g", "h"]);
+    assert!(!dir.join(".corpus.json.lock").exists());
+}
+
+#[test]
 fn a_tracked_corpus_opens_with_its_flagged_frames() {
     let s = test_sentence();
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fit_corpus");
