@@ -80,7 +80,11 @@ pub fn evaluate_dub(
         };
         let n = s.frames.len();
         let tracked_shapes = match fitter {
-            Some(f) => track(f, &s.frames, &Start::Search, &|_, _| {})?
+            Some(f) => track(f, &s.frames, &Start::Search, &|_, _| {})
+                .map_err(|source| EvalError::SentenceFit {
+                    sentence: s.info.id.clone(),
+                    source,
+                })?
                 .into_iter()
                 .map(|r| r.shape)
                 .collect(),

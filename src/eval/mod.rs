@@ -131,6 +131,15 @@ pub enum EvalError {
     /// Fitting failed.
     #[error(transparent)]
     Fit(#[from] crate::fit::FitError),
+    /// Tracking one sentence's footage failed.
+    #[error("sentence {sentence}: tracking its footage")]
+    SentenceFit {
+        /// The sentence's id.
+        sentence: String,
+        /// The error underneath.
+        #[source]
+        source: crate::fit::FitError,
+    },
 }
 
 impl EvalError {
