@@ -14,6 +14,7 @@ use mouthpiece::media::{parse_wav, parse_y4m};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::phonetics::labels::{parse_labels, LabelFormat, MAX_TIME_S};
 use mouthpiece::phonetics::{Alignment, LabelOptions};
+use mouthpiece::speech::segment::{merge_overlapping, parse_srt_noting};
 use mouthpiece::speech::sphinx::{read_gauden, read_sendump, read_tmat, FeatParams, Mdef};
 use std::path::Path;
 
@@ -36,6 +37,7 @@ pub const TARGETS: &[(&str, fn(&[u8]))] = &[
     ("sphinx_gauden", sphinx_gauden),
     ("sphinx_tmat", sphinx_tmat),
     ("sphinx_sendump", sphinx_sendump),
+    ("srt", srt),
 ];
 
 /// The model fingerprint the stream seeds were encoded for.
@@ -258,4 +260,33 @@ pub fn sphinx_sendump(data: &[u8]) {
     let n_density = 1 + data[1] as usize % 256;
     let n_sen = 1 + data[2] as usize * 8;
     let _ = read_sendump(&data[3..], "fuzz/sendump", n_stream, n_density, n_sen);
+}
+
+/// SubRip subtitles (`corpus build --subtitles`): accepted cues have text and finite times
+/// that do not run backwards, and merging the overlapping ones leaves cues in time order,
+/// not overlapping, with every cue's time inside one of them.
+pub fn srt(data: &[u8]) {
+    let Ok((cues, _)) = parse_srt_noting(&String::from_utf8_lossy(data), "fuzz.srt") else {
+        return;
+    };
+    for c in &cues {
+        assert!(
+            c.start_s.is_finite() && c.end_s.is_finite() && c.start_s <= c.end_s,
+            "{c:?}"
+        );
+        assert!(!c.text.trim().is_empty(), "{c:?}");
+    }
+    let (merged, _) = merge_overlapping(&cues);
+    assert!(
+        merged.windows(2).all(|w| w[0].end_s <= w[1].start_s),
+        "{merged:?}"
+    );
+    for c in &cues {
+        assert!(
+            merged
+                .iter()
+                .any(|m| m.start_s <= c.start_s && c.end_s <= m.end_s),
+            "{c:?} in no merged cue"
+        );
+    }
 }

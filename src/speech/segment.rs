@@ -313,7 +313,9 @@ fn srt_time(s: &str) -> Option<f64> {
         return None;
     }
     let frac = ms.parse::<f64>().ok()? / 10f64.powi(ms.len() as i32);
-    Some(h * 3600.0 + m * 60.0 + sec + frac)
+    let t = h * 3600.0 + m * 60.0 + sec + frac;
+    // No recording runs for a day; more digits than that would be no time at all.
+    (t <= crate::phonetics::labels::MAX_TIME_S).then_some(t)
 }
 
 /// Parses a SubRip (`.srt`) file's text: blocks of an index line, `START --> END` and the
@@ -611,5 +613,11 @@ mod tests {
             .to_string();
         assert!(e.contains("line 2"), "{e}");
         assert!(parse_srt("", "e.srt").is_err());
+        // Hours of 400 digits parse as an infinite time: refused, as is anything past a day.
+        let h = "9".repeat(400);
+        let huge = format!("1\n{h}:00:00,000 --> {h}:00:01,000\nHi\n");
+        let e = parse_srt(&huge, "f.srt").unwrap_err().to_string();
+        assert!(e.contains("f.srt") && e.contains("line 2"), "{e}");
+        assert!(parse_srt("1\n24:00:00,001 --> 24:00:01,000\nHi\n", "g.srt").is_err());
     }
 }
