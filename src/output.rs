@@ -92,61 +92,83 @@ fn clean_once(dir: &Path) {
 }
 
 /// A lock on a folder, held while a process rewrites a file there that others may rewrite
-/// at the same time (a corpus's `corpus.json`, by concurrent `--append` runs): the file
-/// `.NAME.lock` holding the holder's process id, removed on drop. A lock whose holder no
-/// longer runs is taken over.
+/// at the same time (a corpus's `corpus.json`, by concurrent `--append` runs): an exclusive
+/// advisory lock (`flock`) on the file `.NAME.lock`, which holds the holder's process id for
+/// messages. The system lets go of it when its process ends however it ends, so a killed
+/// run's lock file is simply taken by the next; the file is removed when the lock is dropped.
 #[derive(Debug)]
 pub struct FolderLock {
     path: PathBuf,
+    // Unlocked when dropped, after `drop` has removed the path.
+    _file: File,
 }
 
 impl FolderLock {
-    /// Takes the lock `.NAME.lock` in `dir`, waiting up to `wait` for another process to let
-    /// it go; after that, an error naming the lock file and its holder.
+    /// Takes the lock `.NAME.lock` in `dir`, waiting up to `wait` for another process (or
+    /// thread) holding it to let go; after that, an error naming the lock file and its holder.
     pub fn acquire(dir: &Path, name: &str, wait: std::time::Duration) -> io::Result<FolderLock> {
         let path = dir.join(format!(".{name}.lock"));
         let deadline = std::time::Instant::now() + wait;
         loop {
-            match std::fs::OpenOptions::new()
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
                 .write(true)
-                .create_new(true)
-                .open(&path)
-            {
-                Ok(mut f) => {
-                    write!(f, "{}", std::process::id())?;
-                    return Ok(FolderLock { path });
-                }
-                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => {
-                    let holder = std::fs::read_to_string(&path)
-                        .ok()
-                        .and_then(|t| t.trim().parse::<u32>().ok());
-                    match holder {
-                        Some(pid) if pid != std::process::id() && !process_alive(pid) => {
-                            let _ = std::fs::remove_file(&path);
-                            continue;
-                        }
-                        _ if std::time::Instant::now() >= deadline => {
-                            let who = holder
-                                .map_or("another process".to_string(), |p| format!("process {p}"));
-                            return Err(io::Error::new(
-                                io::ErrorKind::WouldBlock,
-                                format!(
-                                    "{} is held by {who}, which is writing there too; remove the file if no other mouthpiece is running",
-                                    path.display()
-                                ),
-                            ));
-                        }
-                        _ => std::thread::sleep(std::time::Duration::from_millis(50)),
+                .create(true)
+                .truncate(false)
+                .open(&path)?;
+            match file.try_lock() {
+                Ok(()) => {
+                    // A holder letting go removes the path before it unlocks; a lock taken on
+                    // that removed file guards nothing, so open the path again.
+                    if !same_file(&file, &path) {
+                        continue;
                     }
+                    file.set_len(0)?;
+                    write!(file, "{}", std::process::id())?;
+                    return Ok(FolderLock { path, _file: file });
                 }
-                Err(e) => return Err(e),
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    if std::time::Instant::now() >= deadline {
+                        let holder = std::fs::read_to_string(&path).unwrap_or_default();
+                        let who = match holder.trim() {
+                            "" => "another process".to_string(),
+                            pid => format!("process {pid}"),
+                        };
+                        return Err(io::Error::new(
+                            io::ErrorKind::WouldBlock,
+                            format!(
+                                "{} is still held by {who}, which is writing there too (waited {:.0} s)",
+                                path.display(),
+                                wait.as_secs_f64()
+                            ),
+                        ));
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(50));
+                }
+                Err(std::fs::TryLockError::Error(e)) => return Err(e),
             }
         }
     }
 }
 
+/// Whether the open `file` is the file `path` names now.
+#[cfg(unix)]
+fn same_file(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(_file: &File, path: &Path) -> bool {
+    path.exists()
+}
+
 impl Drop for FolderLock {
     fn drop(&mut self) {
+        // Removed while still locked: whoever opens the path next makes a new file.
         let _ = std::fs::remove_file(&self.path);
     }
 }
@@ -232,13 +254,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_folder_lock_makes_others_wait_and_a_dead_holders_lock_is_taken_over() {
+    fn a_folder_lock_makes_others_wait_and_a_left_lock_file_is_taken() {
         use std::time::Duration;
         let dir = std::env::temp_dir().join(format!("mp-lock-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let lock = dir.join(".c.lock");
         let held = FolderLock::acquire(&dir, "c", Duration::ZERO).unwrap();
-        assert!(lock.exists());
+        assert_eq!(
+            std::fs::read_to_string(&lock).unwrap(),
+            std::process::id().to_string()
+        );
         // Held: a second taker gives up after its wait, naming the file and the holder.
         let e = FolderLock::acquire(&dir, "c", Duration::from_millis(120)).unwrap_err();
         let m = e.to_string();
@@ -246,23 +271,30 @@ mod tests {
             m.contains(".c.lock") && m.contains(&std::process::id().to_string()),
             "{m}"
         );
-        // A thread waiting for it gets it once it is let go.
-        let d2 = dir.clone();
-        let waiter = std::thread::spawn(move || {
-            FolderLock::acquire(&d2, "c", Duration::from_secs(20)).map(drop)
-        });
+        // Threads waiting for it get it in turn once it is let go.
+        let waiters: Vec<_> = (0..3)
+            .map(|_| {
+                let d = dir.clone();
+                std::thread::spawn(move || {
+                    FolderLock::acquire(&d, "c", Duration::from_secs(20)).map(|l| {
+                        std::thread::sleep(Duration::from_millis(20));
+                        drop(l)
+                    })
+                })
+            })
+            .collect();
         std::thread::sleep(Duration::from_millis(150));
         drop(held);
-        waiter.join().unwrap().unwrap();
+        for w in waiters {
+            w.join().unwrap().unwrap();
+        }
         assert!(!lock.exists());
-        // A lock left by a process that no longer runs is taken over at once.
-        std::fs::write(&lock, "4000000000").unwrap();
-        let taken = FolderLock::acquire(&dir, "c", Duration::ZERO).unwrap();
-        assert_eq!(
-            std::fs::read_to_string(&lock).unwrap(),
-            std::process::id().to_string()
-        );
-        drop(taken);
+        // A lock file left by a killed run (no process holds its lock) is taken at once,
+        // whatever it says; an empty one too.
+        for left in ["4000000000", ""] {
+            std::fs::write(&lock, left).unwrap();
+            drop(FolderLock::acquire(&dir, "c", Duration::ZERO).unwrap());
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

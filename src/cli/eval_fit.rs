@@ -15,14 +15,14 @@ pub struct EvalFitArgs {
     pub model: PathBuf,
     /// The corpus: a folder with corpus.json, or `builtin[:N]`.
     pub corpus: String,
-    /// Relative size of the random similarity moving the true landmarks.
+    /// Relative size of the random similarity that makes each start (see --perturb-style).
     #[arg(long, default_value_t = 0.05)]
     pub perturb: f64,
     /// How starts are made: `normal` moves the true landmarks by a similarity with normal
     /// noise (scale, rotation in rad and translation in box sides, each with s.d. P);
-    /// `menpofit` puts the model's mean shape in the true landmarks' box and moves it as
-    /// menpofit 0.7's `noisy_shape_from_bounding_box` does (rotation uniform in ±P·180°,
-    /// translation uniform in ±P of the box), so the figures compare with menpofit's.
+    /// `menpofit` puts the model's mean shape in the true landmarks' box and moves it with
+    /// menpofit 0.7's uniform noise (rotation in ±P·180°, translation in ±P of the box, about
+    /// the box's centre; `src/fit/init.rs` says how it differs from menpofit's own starts).
     #[arg(long, value_enum, default_value_t = PerturbStyleArg::Normal)]
     pub perturb_style: PerturbStyleArg,
     /// Seed of the perturbations (and of a built-in corpus).

@@ -154,16 +154,20 @@ pub enum PerturbStyle {
     Menpofit,
 }
 
-/// A start as menpofit 0.7 makes one (`noisy_shape_from_bounding_box(reference_shape,
+/// A start made with menpofit 0.7's noise (`noisy_shape_from_bounding_box(reference_shape,
 /// gt_shape.bounding_box(), noise_type='uniform', noise_percentage=p)`): the model's mean
-/// shape fitted to the true landmarks' box by the least-squares scale and translation between
-/// the two boxes' corners (no rotation), then, about the box's centre, rotated by an angle
-/// uniform in ±`p`·180° (±9° at 5%), scaled by `1 + p·(2n − 1)/2` with `n` standard normal
-/// (menpofit draws this one from a normal, not a uniform, distribution) and moved by up to
-/// ±`p` of the box's width and height, uniformly. menpofit applies the noise in the mean
-/// shape's own frame before the box alignment; here it is applied after it, about the true
-/// box's centre, which is the same when the mean shape is the box's size and the same noise
-/// otherwise, as the noise is relative to the box.
+/// shape fitted to the true landmarks' box as menpo aligns two boxes without rotation (the
+/// ratio of their diagonals, centre on centre), then, about the box's centre, rotated by an
+/// angle uniform in ±`p`·180° (±9° at 5%), scaled by `1 + p·(2n − 1)/2` with `n` standard
+/// normal (menpofit draws this one from a normal, not a uniform, distribution) and moved by
+/// up to ±`p` of the box's width and height, uniformly.
+///
+/// This is the noise menpofit describes, not exactly the start it produces: menpofit applies
+/// the rotation and scale about the true box's centre while the points are still in the mean
+/// shape's own frame, and aligns to the box after, so its translation is also multiplied by
+/// the alignment's scale `k`, and when the mean shape's box lies away from the true one its
+/// start drifts by a further `k(σR − I)(c_mean − c_box)` (σR the noise's scaled rotation).
+/// That drift depends on where menpofit's reference shape happens to sit, so it is left out.
 pub fn perturb_menpofit<R: Rng + ?Sized>(
     mean: &Shape,
     truth: &Shape,
@@ -171,7 +175,7 @@ pub fn perturb_menpofit<R: Rng + ?Sized>(
     rng: &mut R,
 ) -> Shape {
     let (src, dst) = (BBox::of(mean), BBox::of(truth));
-    let s = (src.w * dst.w + src.h * dst.h) / (src.w * src.w + src.h * src.h).max(1e-300);
+    let s = dst.w.hypot(dst.h) / src.w.hypot(src.h).max(1e-300);
     let (sc, dc) = (
         (src.x + src.w / 2.0, src.y + src.h / 2.0),
         (dst.x + dst.w / 2.0, dst.y + dst.h / 2.0),
@@ -280,7 +284,7 @@ mod tests {
         let (c0, ct) = (centre(&s0), centre(&t));
         assert!((c0.0 - ct.0).abs() < 1e-9 && (c0.1 - ct.1).abs() < 1e-9);
         let (b0, bt) = (BBox::of(&s0), BBox::of(&t));
-        // Least-squares scale between the boxes' corners: between the two side ratios.
+        // menpo's box alignment scales by the ratio of the diagonals: between the side ratios.
         let k = b0.w / BBox::of(&m).w;
         assert!((30.0..=33.0).contains(&k), "{k}");
         assert!((b0.h / b0.w - BBox::of(&m).h / BBox::of(&m).w).abs() < 1e-9);

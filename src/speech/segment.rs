@@ -361,7 +361,7 @@ pub fn parse_srt_noting(text: &str, name: &str) -> Result<(Vec<Cue>, Vec<usize>)
             return Err(bad(
                 t + 1,
                 format!(
-                    "times {:?} (expected HH:MM:SS,mmm --> HH:MM:SS,mmm)",
+                    "times {:?} (expected HH:MM:SS,mmm --> HH:MM:SS,mmm, within 24 hours)",
                     timing.trim()
                 ),
             ));
@@ -472,7 +472,10 @@ pub fn subtitle_spans(
             sample_rate: audio.sample_rate,
             samples: audio.samples[a0.min(a1)..a1].to_vec(),
         };
-        let at = format!("{name} (cue {} at {:.2} s)", i + 1, cue.start_s);
+        let at = format!(
+            "{name} (the cue timed on line {} at {:.2} s)",
+            cue.line, cue.start_s
+        );
         let seg = match sentence_spans(
             aligner,
             &window,
