@@ -232,6 +232,59 @@ fn eval_fit_with_menpofits_starts_runs_from_the_mean_shape_and_lands_where_the_d
 }
 
 #[test]
+fn track_notes_footage_of_another_size_than_the_models_when_it_searches_for_the_face() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_mouthpiece");
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-real-face-big");
+    let _ = std::fs::remove_dir_all(&dir);
+    let big = dir.join("big");
+    std::fs::create_dir_all(&big).unwrap();
+    let car = carphone();
+    let model = dir.join("car.mpce");
+    let run = |args: &[&str]| Command::new(exe).args(args).output().unwrap();
+    assert!(run(&[
+        "train",
+        &car,
+        "-o",
+        model.to_str().unwrap(),
+        "--no-adapt-voice"
+    ])
+    .status
+    .success());
+    // Two of the clip's frames at twice their size.
+    for k in 1..=2 {
+        let f = PathBuf::from(&car).join(format!("frames/a/{k:06}.png"));
+        let img = image::open(&f).unwrap().to_rgb8();
+        image::imageops::resize(&img, 352, 288, image::imageops::FilterType::Triangle)
+            .save(big.join(format!("{k:06}.png")))
+            .unwrap();
+    }
+    let track = |extra: &[&str]| {
+        let out = dir.join(format!("out{}", extra.len()));
+        let mut args = vec![
+            "track",
+            model.to_str().unwrap(),
+            big.to_str().unwrap(),
+            "-o",
+        ];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(&["--fps", "25"]);
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e = track(&[]);
+    assert!(
+        e.contains("352x288") && e.contains("176x144") && e.contains("--bbox"),
+        "{e}"
+    );
+    // With a starting box there is no search, and no note.
+    let e = track(&["--bbox", "100,60,120,140"]);
+    assert!(!e.contains("the face search"), "{e}");
+}
+
+#[test]
 fn the_fitter_does_not_diverge_on_the_real_clip_whatever_the_reference_frame_size() {
     // Before the fitter weighed the mesh's edge down and scaled its coarse blur to the face,
     // 3,000 and 6,000 pixels diverged on 2 and 10 of these 36 frames.

@@ -5,6 +5,7 @@
 use super::fit::{read_frames, FitFlags};
 use anyhow::{Context, Result};
 use clap::Args;
+use mouthpiece::fit::track::Start;
 use mouthpiece::fit::track::{append_to_corpus, track, write_corpus, CorpusOut};
 use mouthpiece::fit::Fitter;
 use mouthpiece::media::{read_audio_track, video_kind, Audio, VideoKind};
@@ -105,6 +106,18 @@ pub fn run(a: TrackArgs) -> Result<()> {
         alignment = Some(r.alignment);
     }
     let start = a.start.start()?;
+    if let (Start::Search, Some(f)) = (&start, video.frames.first()) {
+        if (f.width(), f.height()) != (model.width(), model.height()) {
+            eprintln!(
+                "note: {} is {}x{}, the model's frames {}x{}: the face search looks for a face 0.8 to 1.25 times the model's size; give --bbox X,Y,W,H or --init FILE.pts if it does not find it",
+                a.video.display(),
+                f.width(),
+                f.height(),
+                model.width(),
+                model.height()
+            );
+        }
+    }
     let fitter = Fitter::new(&model, a.flags.options()?)?;
     let bar = super::Progress::new("tracking", video.frames.len(), a.json);
     let t0 = std::time::Instant::now();
