@@ -262,35 +262,19 @@ fn footage_of_another_size_is_refused_naming_both_sizes() {
     let lab = tmp("short.lab");
     std::fs::write(&lab, "0 10000000 sil\n").unwrap();
     let out = tmp("dub-size.y4m");
-    let o = run(&[
-        "dub",
-        s(model),
-        s(&small),
-        s(&wav),
-        "--align",
-        s(&lab),
-        "--footage",
-        "hold",
-        "-o",
-        s(&out),
-    ]);
+    let dub = |extra: &[&str]| {
+        let mut args = vec!["dub", s(model), s(&small), s(&wav), "--align", s(&lab)];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", s(&out)]);
+        run(&args)
+    };
+    let o = dub(&["--footage", "hold"]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
     assert!(e.contains("64x48") && e.contains("360x288"), "{e}");
     assert!(!out.exists());
     // A negative feather reaches the range check, not clap's `-- -1` tip.
-    let o = run(&[
-        "dub",
-        s(model),
-        s(&small),
-        s(&wav),
-        "--align",
-        s(&lab),
-        "--feather",
-        "-0.1",
-        "-o",
-        s(&out),
-    ]);
+    let o = dub(&["--feather", "-0.1"]);
     let e = stderr(&o);
     assert!(
         !o.status.success() && e.contains("--feather") && !e.contains("tip"),

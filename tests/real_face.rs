@@ -17,6 +17,32 @@ fn carphone() -> String {
         .to_string()
 }
 
+/// Runs the `mouthpiece` program with `args`.
+fn mouthpiece(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// A fresh folder `name` under the test temporary folder, and the model `train` makes there
+/// from the carphone corpus with its defaults: `(folder, model)`.
+fn fresh_dir_with_cli_model(name: &str) -> (PathBuf, PathBuf) {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("car.mpce");
+    let o = mouthpiece(&[
+        "train",
+        &carphone(),
+        "-o",
+        model.to_str().unwrap(),
+        "--no-adapt-voice",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (dir, model)
+}
+
 /// Pixels within `margin` px of the mesh drawn at the true landmarks: the face and the seam
 /// around it.
 fn face_mask(m: &AppearanceModel, shape: &mouthpiece::geometry::Shape, margin: i64) -> Vec<bool> {
@@ -84,24 +110,13 @@ fn the_face_drawn_onto_its_own_footage_with_a_feathered_edge_shows_no_seam() {
 
 #[test]
 fn render_takes_a_background_video_or_still_and_refuses_one_of_another_size() {
-    use std::process::Command;
-    let exe = env!("CARGO_BIN_EXE_mouthpiece");
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-real-face");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let (model, csv) = (dir.join("car.mpce"), dir.join("b.csv"));
-    let run = |args: &[&str]| Command::new(exe).args(args).output().unwrap();
+    let (dir, model) = fresh_dir_with_cli_model("mouthpiece-real-face");
+    let csv = dir.join("b.csv");
+    let run = mouthpiece;
     let ok = |o: &std::process::Output| {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr))
     };
     let car = carphone();
-    ok(&run(&[
-        "train",
-        &car,
-        "-o",
-        model.to_str().unwrap(),
-        "--no-adapt-voice",
-    ]));
     ok(&run(&[
         "project",
         model.to_str().unwrap(),
@@ -179,25 +194,13 @@ fn the_default_model_is_sized_to_the_face_and_fits_the_real_clip_without_divergi
 
 #[test]
 fn eval_fit_with_menpofits_starts_runs_from_the_mean_shape_and_lands_where_the_default_does() {
-    use std::process::Command;
-    let exe = env!("CARGO_BIN_EXE_mouthpiece");
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-real-face-menpofit");
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let model = dir.join("car.mpce");
+    let (_dir, model) = fresh_dir_with_cli_model("mouthpiece-real-face-menpofit");
     let car = carphone();
     let run = |args: &[&str]| {
-        let o = Command::new(exe).args(args).output().unwrap();
+        let o = mouthpiece(args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         o
     };
-    run(&[
-        "train",
-        &car,
-        "-o",
-        model.to_str().unwrap(),
-        "--no-adapt-voice",
-    ]);
     let fit = |style: &str| -> serde_json::Value {
         let o = run(&[
             "eval",
@@ -233,24 +236,11 @@ fn eval_fit_with_menpofits_starts_runs_from_the_mean_shape_and_lands_where_the_d
 
 #[test]
 fn track_notes_footage_of_another_size_than_the_models_when_it_searches_for_the_face() {
-    use std::process::Command;
-    let exe = env!("CARGO_BIN_EXE_mouthpiece");
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("mouthpiece-real-face-big");
-    let _ = std::fs::remove_dir_all(&dir);
+    let (dir, model) = fresh_dir_with_cli_model("mouthpiece-real-face-big");
     let big = dir.join("big");
     std::fs::create_dir_all(&big).unwrap();
     let car = carphone();
-    let model = dir.join("car.mpce");
-    let run = |args: &[&str]| Command::new(exe).args(args).output().unwrap();
-    assert!(run(&[
-        "train",
-        &car,
-        "-o",
-        model.to_str().unwrap(),
-        "--no-adapt-voice"
-    ])
-    .status
-    .success());
+    let run = mouthpiece;
     // Two of the clip's frames at twice their size.
     for k in 1..=2 {
         let f = PathBuf::from(&car).join(format!("frames/a/{k:06}.png"));

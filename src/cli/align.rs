@@ -40,13 +40,7 @@ impl TranscriptFlags {
 
     /// Where the text came from, for messages: the file, standard input, or `--text`.
     pub fn source(&self) -> String {
-        match (self.text.as_deref(), self.transcript.as_deref()) {
-            (Some("-"), _) => "standard input".into(),
-            (Some(_), _) => "--text".into(),
-            (None, Some(p)) if p == Path::new("-") => "standard input".into(),
-            (None, Some(p)) => p.display().to_string(),
-            (None, None) => "the transcript".into(),
-        }
+        super::text_input::source_name(self.text.as_deref(), self.transcript.as_deref(), "--text")
     }
 
     /// The text front end with the user lexicon, if any.

@@ -38,15 +38,23 @@ pub fn required_text(text: Option<&str>, file: Option<&Path>) -> Result<String> 
         bail!("give the text: TEXT, --text-file FILE, or - to read it from standard input");
     };
     if t.trim().is_empty() {
-        let stdin = text == Some("-") || text.is_none() && file == Some(Path::new("-"));
-        let from = match file {
-            _ if stdin => "standard input".to_string(),
-            Some(p) if text.is_none() => p.display().to_string(),
-            _ => "the text".to_string(),
-        };
-        bail!("{from}: no text to say (it is empty)");
+        bail!(
+            "{}: no text to say (it is empty)",
+            source_name(text, file, "the text")
+        );
     }
     Ok(t)
+}
+
+/// Where [`text_from`]'s text comes from, for messages: standard input, the file, or
+/// `inline` for text given on the command line.
+pub fn source_name(text: Option<&str>, file: Option<&Path>, inline: &str) -> String {
+    match (text, file) {
+        (Some("-"), _) => "standard input".into(),
+        (None, Some(p)) if p == Path::new("-") => "standard input".into(),
+        (None, Some(p)) => p.display().to_string(),
+        _ => inline.into(),
+    }
 }
 
 fn read_stdin() -> Result<String> {

@@ -5,8 +5,7 @@
 use super::fit::{read_frames, FitFlags};
 use anyhow::{Context, Result};
 use clap::Args;
-use mouthpiece::fit::track::Start;
-use mouthpiece::fit::track::{append_to_corpus, track, write_corpus, CorpusOut};
+use mouthpiece::fit::track::{append_to_corpus, track, write_corpus, CorpusOut, Start};
 use mouthpiece::fit::Fitter;
 use mouthpiece::media::{read_audio_track, video_kind, Audio, VideoKind};
 use mouthpiece::model::AppearanceModel;

@@ -399,9 +399,9 @@ pub const APPEND_LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs
 /// must be new there ([`check_can_append`]) and each sentence of the corpus's frame rate and
 /// size; their files are written, then the manifest is rewritten once (atomically) with them
 /// at the end. If anything fails, the files written for them are removed again and the
-/// corpus is as it was.
-/// Appends from concurrent runs into one folder take turns ([`APPEND_LOCK_WAIT`]), so none
-/// loses another's sentences.
+/// corpus is as it was. Appends from concurrent runs into one folder take turns on a lock
+/// ([`crate::output::FolderLock`], waiting up to [`APPEND_LOCK_WAIT`]), so none loses
+/// another's sentences.
 pub fn append_to_corpus(dir: &Path, outs: &[CorpusOut]) -> Result<(), FitError> {
     let _lock = crate::output::FolderLock::acquire(dir, "corpus.json", APPEND_LOCK_WAIT).map_err(
         |source| FitError::Io {

@@ -569,6 +569,7 @@ mod tests {
         assert_eq!(c.segments[c.words[0].first_segment].phone, Phone::Hh);
         c.validate(1e-9).unwrap();
     }
+
     #[test]
     fn overlapping_cues_merge_into_one_in_time_order_and_say_which_lines() {
         let srt = "1\n00:00:05,000 --> 00:00:07,000\nLater\n\n\
