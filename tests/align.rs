@@ -157,12 +157,123 @@ fn real_recordings_align_near_their_hand_labels() {
         s.within_20ms * 100.0,
         s.within_25ms * 100.0
     );
-    // Measured 16.3 ms mean, 12.9 ms median, 85% within 25 ms on the 46 boundaries; the
-    // bounds leave room for float noise, not for a regression.
+    // Measured 12.2 ms mean, 9.8 ms median, 91% (42 of 46) within 25 ms; the bounds leave
+    // room for float noise, not for a regression.
     assert_eq!(s.boundaries, 46);
-    assert!(s.mean_abs_s < 0.0175, "mean {}", s.mean_abs_s);
-    assert!(s.median_abs_s < 0.014, "median {}", s.median_abs_s);
-    assert!(s.within_25ms >= 0.84, "within 25 ms {}", s.within_25ms);
+    assert!(s.mean_abs_s < 0.0130, "mean {}", s.mean_abs_s);
+    assert!(s.median_abs_s < 0.0105, "median {}", s.median_abs_s);
+    assert!(s.within_25ms >= 0.90, "within 25 ms {}", s.within_25ms);
+}
+
+#[test]
+fn posterior_boundaries_beat_the_best_paths_frames_and_stay_in_order() {
+    // The same alignments with boundaries on the best path's frame grid (scale 0), and the
+    // refined ones: every refined boundary within the band of frames around its frame-grid
+    // one, in order, and the total error lower.
+    let frames_only = Aligner::new(
+        AcousticModel::builtin(),
+        AlignOptions {
+            boundary_posterior_scale: 0.0,
+            ..AlignOptions::default()
+        },
+    );
+    let (mut grid, mut refined) = (Vec::new(), Vec::new());
+    for (wav, tg, map, text) in recordings() {
+        let audio = read_wav(&data(wav)).unwrap();
+        let a = frames_only
+            .align_text(&audio, text, frontend(), wav)
+            .unwrap();
+        let b = aligner().align_text(&audio, text, frontend(), wav).unwrap();
+        assert_eq!(
+            a.alignment.segments.len(),
+            b.alignment.segments.len(),
+            "{wav}"
+        );
+        for (x, y) in a.alignment.segments.iter().zip(&b.alignment.segments) {
+            assert_eq!(x.phone, y.phone, "{wav}");
+            assert!((x.start_s - y.start_s).abs() <= 0.155, "{wav}: {x:?} {y:?}");
+            assert!(y.end_s > y.start_s, "{wav}: {y:?}");
+        }
+        // Off the 10 ms grid: some boundary is not a whole number of frames from the first.
+        let off_grid = |s: &mouthpiece::phonetics::Segment| {
+            let k = (s.start_s - 0.0078) / 0.01;
+            (k - k.round()).abs() > 0.01
+        };
+        assert!(b.alignment.segments[1..].iter().any(off_grid), "{wav}");
+        let hand = read_labels(
+            &data(tg),
+            &LabelOptions {
+                tier: None,
+                mapping: Some(map),
+            },
+        )
+        .unwrap();
+        grid.extend(boundary_errors(&hand, &a.alignment));
+        refined.extend(boundary_errors(&hand, &b.alignment));
+    }
+    let (g, r) = (summarise(&grid), summarise(&refined));
+    eprintln!(
+        "frame grid: mean {:.1} ms, within 25 ms {:.0}%; posterior: mean {:.1} ms, within 25 ms {:.0}%",
+        g.mean_abs_s * 1e3,
+        g.within_25ms * 1e2,
+        r.mean_abs_s * 1e3,
+        r.within_25ms * 1e2
+    );
+    // Measured 14.3 ms and 12.2 ms.
+    assert!(
+        r.mean_abs_s < g.mean_abs_s - 0.001,
+        "{} {}",
+        r.mean_abs_s,
+        g.mean_abs_s
+    );
+}
+
+#[test]
+fn edge_silence_is_required_unless_asked_otherwise() {
+    // bobby.wav starts with the voicing before its /b/ and ends on a fading vowel, both
+    // labelled silence by hand: required edge silence brackets the words, optional lets the
+    // first and last phones reach the file's ends.
+    let wav = data("bobby.wav");
+    let mut firsts = Vec::new();
+    for edge in [None, Some("optional"), Some("required")] {
+        let out = tmp(&format!("edge-{}.lab", edge.unwrap_or("default")));
+        let mut args = vec![
+            "align",
+            wav.to_str().unwrap(),
+            "--text",
+            "Bobby ripped the ledger",
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        if let Some(e) = edge {
+            args.extend(["--edge-silence", e]);
+        }
+        let o = run(&args);
+        assert!(o.status.success(), "{edge:?}: {}", stderr(&o));
+        let al = read_labels(&out, &Default::default()).unwrap();
+        let (first, last) = (al.segments[0].phone, al.segments.last().unwrap().phone);
+        firsts.push((first.name().to_string(), last.name().to_string()));
+    }
+    let sil = ("sil".to_string(), "sil".to_string());
+    assert_eq!(firsts[0], sil, "default");
+    assert_eq!(firsts[2], sil, "required");
+    assert_eq!(firsts[1], ("b".to_string(), "er".to_string()), "optional");
+    let o = run(&[
+        "align",
+        wav.to_str().unwrap(),
+        "--text",
+        "Bobby",
+        "-o",
+        tmp("edge-bad.lab").to_str().unwrap(),
+        "--edge-silence",
+        "sometimes",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("expected required or optional"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -7,6 +7,7 @@ use clap::Args;
 use mouthpiece::phonetics::{write_labels, Frontend};
 use mouthpiece::speech::adapt::{adapt_to_talker, AdaptOptions, Recording, TalkerAdaptReport};
 use mouthpiece::speech::align::words_of_text;
+use mouthpiece::speech::graph::EdgeSilence;
 use mouthpiece::speech::{self, AcousticModel, AlignOptions, AlignResult, Aligner};
 use std::path::{Path, PathBuf};
 
@@ -22,6 +23,11 @@ pub struct TranscriptFlags {
     /// Your own pronunciations (CMU dictionary format), overriding and adding to the built-in.
     #[arg(long)]
     pub lexicon: Option<PathBuf>,
+    /// Whether the audio begins and ends with silence: `required` (a recording with quiet
+    /// edges; breath or a fading vowel there is silence, as HTK and Sphinx align) or
+    /// `optional` (audio cut tight to the words).
+    #[arg(long, default_value = "required", value_name = "required|optional")]
+    pub edge_silence: EdgeSilence,
 }
 
 impl TranscriptFlags {
@@ -41,6 +47,14 @@ impl TranscriptFlags {
     /// Where the text came from, for messages: the file, standard input, or `--text`.
     pub fn source(&self) -> String {
         super::text_input::source_name(self.text.as_deref(), self.transcript.as_deref(), "--text")
+    }
+
+    /// How to align: the defaults with these flags' edge silence.
+    pub fn align_options(&self) -> AlignOptions {
+        AlignOptions {
+            edge_silence: self.edge_silence,
+            ..AlignOptions::default()
+        }
     }
 
     /// The text front end with the user lexicon, if any.
@@ -223,7 +237,7 @@ pub fn run(a: AlignArgs) -> Result<()> {
             None => bail!("{spec}: no train sentence has both audio and text to adapt on"),
         }
     }
-    let mut options = AlignOptions::default();
+    let mut options = a.transcript.align_options();
     anyhow::ensure!(
         a.beam > 0.0,
         "--beam {} (expected a positive number of nats)",

@@ -201,7 +201,7 @@ pub fn align_transcript(
 ) -> Result<mouthpiece::speech::AlignResult> {
     let fe = transcript.frontend()?;
     let am = super::train::acoustic_model_of(model)?;
-    let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
+    let aligner = mouthpiece::speech::Aligner::new(am, transcript.align_options());
     let r = aligner.align_text(audio, text, &fe, &audio_path.display().to_string())?;
     super::align::report_warnings(&r, audio_path);
     Ok(r)

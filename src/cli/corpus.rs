@@ -338,7 +338,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     let audio_name = a.audio.as_ref().unwrap_or(&a.video).display().to_string();
     let fe = a.transcript.frontend()?;
     let am = super::train::acoustic_model_of(&a.model)?;
-    let aligner = mouthpiece::speech::Aligner::new(am, Default::default());
+    let aligner = mouthpiece::speech::Aligner::new(am, a.transcript.align_options());
     let t_align = std::time::Instant::now();
     let seg = match &cues {
         Some(c) => subtitle_spans(

@@ -80,7 +80,8 @@ pub fn run(a: EvalAlignArgs) -> Result<()> {
                 bail!("give the recording's words: --text \"…\" or --transcript FILE");
             };
             let hand = read_labels(reference, &a.labels.options()?)?;
-            let r = super::align::align_file(audio, &text, &fe, base, AlignOptions::default())?;
+            let r =
+                super::align::align_file(audio, &text, &fe, base, a.transcript.align_options())?;
             let errors = boundary_errors(&hand, &r.alignment);
             let s = summarise(&errors);
             if let Some(fig) = &a.figure {
@@ -148,9 +149,10 @@ fn error_json(e: &BoundaryError) -> serde_json::Value {
 fn evaluate(
     model: &AcousticModel,
     test: &[(Recording, Option<Alignment>)],
+    options: &AlignOptions,
 ) -> Result<(BoundaryStats, f64)> {
     use rayon::prelude::*;
-    let aligner = Aligner::new(model.clone(), AlignOptions::default());
+    let aligner = Aligner::new(model.clone(), options.clone());
     let per: Vec<Result<(Vec<BoundaryError>, f64)>> = test
         .par_iter()
         .filter_map(|(rec, reference)| reference.as_ref().map(|r| (rec, r)))
@@ -183,7 +185,7 @@ fn run_corpus(
         test.iter().any(|t| t.1.is_some()),
         "{spec}: no test sentence has audio, text and an alignment to compare with"
     );
-    let (before, conf_before) = evaluate(&base, &test)?;
+    let (before, conf_before) = evaluate(&base, &test, &a.transcript.align_options())?;
     if !a.json {
         print_stats("base model", &before);
     }
@@ -208,7 +210,7 @@ fn run_corpus(
             },
             &|_, _| {},
         )?;
-        let (s, c) = evaluate(&adapted, &test)?;
+        let (s, c) = evaluate(&adapted, &test, &a.transcript.align_options())?;
         if !a.json {
             print_stats("adapted", &s);
             eprintln!(

@@ -117,9 +117,13 @@ pub fn run(a: SayArgs) -> Result<()> {
     let (alignment, audio, confidence) = match &espeak_voice {
         Some(v) => {
             let spoken = media::espeak_say(&text, v, a.rate)?;
+            // espeak-ng speaks from its first few milliseconds: no silence to require.
             let aligner = mouthpiece::speech::Aligner::new(
                 mouthpiece::speech::AcousticModel::builtin(),
-                Default::default(),
+                mouthpiece::speech::AlignOptions {
+                    edge_silence: mouthpiece::speech::graph::EdgeSilence::Optional,
+                    ..Default::default()
+                },
             );
             let r = aligner
                 .align_text(&spoken, &text, &fe, &format!("espeak-ng -v {v}"))

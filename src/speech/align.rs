@@ -5,7 +5,8 @@ use super::acoustic::AcousticModel;
 use super::adapt::{adapt_means, path_senones, AdaptStats};
 use super::audio;
 use super::features::FrontEnd;
-use super::graph::{NodeKind, PhoneGraph, WordChoice};
+use super::graph::{EdgeSilence, NodeKind, PhoneGraph, WordChoice};
+use super::refine::posterior_boundaries;
 use super::viterbi::{best_path, SearchError, SearchOptions};
 use super::SpeechError;
 use crate::media::Audio;
@@ -33,9 +34,16 @@ pub struct AlignOptions {
     pub self_adapt_passes: usize,
     /// MAP prior weight (frames) for self-adaptation.
     pub self_adapt_tau: f64,
-    /// Frame grids, each shifted by a fraction of a frame, whose boundaries are averaged.
-    pub subframe_passes: usize,
+    /// Whether the audio must begin and end with silence.
+    pub edge_silence: EdgeSilence,
+    /// Scale of the ln probabilities whose posterior places each boundary below the frame
+    /// ([`posterior_boundaries`]); 0 keeps the best path's frame boundaries.
+    pub boundary_posterior_scale: f32,
 }
+
+/// The default [`AlignOptions::boundary_posterior_scale`]: the best of 0.2, 0.1, 0.07, 0.05,
+/// 0.03 and 0.02 on the built-in talker's 194 labelled boundaries (0.05 and 0.07 tie there).
+pub const BOUNDARY_POSTERIOR_SCALE: f32 = 0.05;
 
 impl Default for AlignOptions {
     fn default() -> Self {
@@ -43,7 +51,8 @@ impl Default for AlignOptions {
             search: SearchOptions::default(),
             self_adapt_passes: 0,
             self_adapt_tau: 50.0,
-            subframe_passes: 1,
+            edge_silence: EdgeSilence::default(),
+            boundary_posterior_scale: BOUNDARY_POSTERIOR_SCALE,
         }
     }
 }
@@ -149,6 +158,17 @@ impl Aligner {
         }
     }
 
+    /// The alignment graph of `words` for audio of `n_frames` feature frames: with silence at
+    /// the edges as the options say, optional when the audio is too short for it.
+    fn graph(&self, words: &[WordChoice], n_frames: usize) -> PhoneGraph {
+        let ns = self.model.files.mdef.n_emit_state;
+        let g = PhoneGraph::for_words(words, &self.model, self.options.edge_silence);
+        if self.options.edge_silence == EdgeSilence::Required && g.min_frames(ns) > n_frames {
+            return PhoneGraph::for_words(words, &self.model, EdgeSilence::Optional);
+        }
+        g
+    }
+
     /// Aligns `text` to `audio` (named `name` in messages).
     pub fn align_text(
         &self,
@@ -180,7 +200,7 @@ impl Aligner {
         let rate = self.model.files.params.sample_rate_hz as u32;
         let audio = audio::resample(audio, rate);
         let feats = self.front.features(&audio.samples);
-        let graph = PhoneGraph::for_words(words, &self.model);
+        let graph = self.graph(words, feats.n_frames());
         let opts = SearchOptions {
             frame_factor: 1,
             ..self.options.search.clone()
@@ -211,7 +231,7 @@ impl Aligner {
         let audio = audio::resample(audio, rate);
         let factor = self.options.search.frame_factor.max(1);
         let feats = self.front.features_oversampled(&audio.samples, factor);
-        let graph = PhoneGraph::for_words(words, &self.model);
+        let graph = self.graph(words, feats.n_frames());
         // The beam can cut every path that reaches the end in time; widen it before giving up.
         let search = |model: &AcousticModel| {
             let mut opts = self.options.search.clone();
@@ -247,46 +267,18 @@ impl Aligner {
         }
         let duration_s = audio.duration_s();
         let boundary = |k: usize| feats.boundary_s(k, duration_s);
-        // Boundary times of the path: at the frame grid, then averaged over grids shifted by
-        // fractions of a frame (the same phones, re-aligned on each).
+        // Boundary times of the path: at the frame grid, then each moved to its posterior mean.
         let mut bounds: Vec<f64> = path.iter().map(|p| boundary(p.start)).collect();
         bounds.push(duration_s);
-        let k = self.options.subframe_passes.max(1);
-        if k > 1 && path.len() > 1 {
+        let scale = self.options.boundary_posterior_scale;
+        if scale > 0.0 && path.len() > 1 {
             let model = adapted.as_ref().unwrap_or(&self.model);
-            let line = linear_graph(&graph, &path);
-            let shift = self.model.files.params.frame_shift() / factor;
-            let mut sums = bounds.clone();
-            let mut counts = vec![1usize; bounds.len()];
-            for o in 1..k {
-                let skip = o * shift / k;
-                if skip >= audio.samples.len() {
-                    break;
-                }
-                let f = self
-                    .front
-                    .features_oversampled(&audio.samples[skip..], factor);
-                let Ok((p2, _)) = best_path(&line, model, &f, &self.options.search) else {
-                    continue;
-                };
-                if p2.len() != path.len() {
-                    continue;
-                }
-                let off = skip as f64 / rate as f64;
-                for (i, q) in p2.iter().enumerate().skip(1) {
-                    let b = f.first_centre_s + (q.start as f64 - 0.5) / f.frame_rate_hz + off;
-                    sums[i] += b;
-                    counts[i] += 1;
-                }
+            let frames = posterior_boundaries(&graph, model, &feats, &path, factor, scale);
+            for (i, k) in frames.into_iter().enumerate() {
+                bounds[i + 1] =
+                    (feats.first_centre_s + (k - 0.5) / feats.frame_rate_hz).clamp(0.0, duration_s);
             }
-            for i in 1..path.len() {
-                bounds[i] = (sums[i] / counts[i] as f64).clamp(0.0, duration_s);
-            }
-            for i in 1..bounds.len() {
-                if bounds[i] < bounds[i - 1] {
-                    bounds[i] = bounds[i - 1];
-                }
-            }
+            keep_phones_apart(&mut bounds, MIN_PHONE_S.min(duration_s / path.len() as f64));
         }
         let mut phones = Vec::with_capacity(path.len());
         let mut segments = Vec::with_capacity(path.len());
@@ -416,29 +408,17 @@ fn worst_window(samples: &[(f64, f64)], len_s: f64) -> (f64, f64) {
     (best.1, best.2)
 }
 
-/// The graph of one path's nodes in a row.
-fn linear_graph(graph: &PhoneGraph, path: &[super::viterbi::PathPhone]) -> PhoneGraph {
-    let n = path.len();
-    let nodes = path
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let mut node = graph.nodes[p.node as usize].clone();
-            node.next = if i + 1 < n {
-                vec![(i + 1) as u32]
-            } else {
-                vec![]
-            };
-            node.next_weight.clear();
-            node
-        })
-        .collect();
-    let mut finals = vec![false; n];
-    finals[n - 1] = true;
-    PhoneGraph {
-        nodes,
-        starts: vec![0],
-        finals,
+/// The shortest phone a refined boundary may leave (seconds).
+const MIN_PHONE_S: f64 = 0.005;
+
+/// Moves boundaries (first and last fixed) so that consecutive ones are at least `gap` apart.
+fn keep_phones_apart(bounds: &mut [f64], gap: f64) {
+    let n = bounds.len();
+    for i in 1..n - 1 {
+        bounds[i] = bounds[i].max(bounds[i - 1] + gap);
+    }
+    for i in (1..n - 1).rev() {
+        bounds[i] = bounds[i].min(bounds[i + 1] - gap);
     }
 }
 

@@ -1,5 +1,5 @@
 //! The alignment graph: the words of a transcript, each with its alternative pronunciations,
-//! optional silence between words and at both ends, expanded into context-dependent phones
+//! optional silence between words, silence at both ends (required or optional), expanded into context-dependent phones
 //! (a node a triphone in its word position; a word's first and last phones copied once for
 //! each phone that can precede or follow them).
 
@@ -7,6 +7,29 @@ use super::acoustic::AcousticModel;
 use super::sphinx::WordPos;
 use crate::phonetics::Phone;
 use std::collections::HashMap;
+
+/// Whether the audio must begin and end with silence.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EdgeSilence {
+    /// At least one silence HMM (30 ms) before the first word and after the last, as HTK and
+    /// Sphinx align: a recording's quiet edges (breath, low noise, a vowel fading out) are
+    /// then silence rather than stretched into the first and last phones.
+    #[default]
+    Required,
+    /// The audio may start and end mid-speech (audio cut tight to the words).
+    Optional,
+}
+
+impl std::str::FromStr for EdgeSilence {
+    type Err = String;
+    fn from_str(s: &str) -> Result<EdgeSilence, String> {
+        match s {
+            "required" => Ok(EdgeSilence::Required),
+            "optional" => Ok(EdgeSilence::Optional),
+            _ => Err(format!("{s:?}: expected required or optional")),
+        }
+    }
+}
 
 /// A word to align and the ways it may be said.
 #[derive(Clone, Debug, PartialEq)]
@@ -63,8 +86,9 @@ pub struct PhoneGraph {
 }
 
 impl PhoneGraph {
-    /// The graph for `words` in order, with optional silence between words and at both ends.
-    pub fn for_words(words: &[WordChoice], am: &AcousticModel) -> PhoneGraph {
+    /// The graph for `words` in order, with optional silence between words and silence at
+    /// both ends as `edges` says.
+    pub fn for_words(words: &[WordChoice], am: &AcousticModel, edges: EdgeSilence) -> PhoneGraph {
         let sil = am.files.mdef.sil;
         let ci = |p: Phone| am.ci_of(p);
         let n = words.len();
@@ -232,6 +256,11 @@ impl PhoneGraph {
         for node in &mut g.nodes {
             dedup(&mut node.next);
         }
+        if edges == EdgeSilence::Required && n > 0 {
+            g.starts = vec![sil_nodes[0]];
+            g.finals = vec![false; g.nodes.len()];
+            g.finals[sil_nodes[n] as usize] = true;
+        }
         g
     }
 
@@ -318,7 +347,7 @@ mod tests {
             word("the", &[&[Dh, Ah], &[Dh, Iy]]),
             word("boy", &[&[B, Oy]]),
         ];
-        let g = PhoneGraph::for_words(&words, am());
+        let g = PhoneGraph::for_words(&words, am(), EdgeSilence::Optional);
         let p = paths(&g);
         // 2 pronunciations × silence or not at 3 junctions = 16 paths.
         assert_eq!(p.len(), 16, "{p:?}");
@@ -328,10 +357,30 @@ mod tests {
     }
 
     #[test]
+    fn required_edge_silence_brackets_every_path() {
+        use Phone::*;
+        let words = [
+            word("the", &[&[Dh, Ah], &[Dh, Iy]]),
+            word("boy", &[&[B, Oy]]),
+        ];
+        let g = PhoneGraph::for_words(&words, am(), EdgeSilence::Required);
+        let p = paths(&g);
+        // 2 pronunciations × a pause between the words or not.
+        assert_eq!(p.len(), 4, "{p:?}");
+        for path in &p {
+            assert_eq!((path[0], *path.last().unwrap()), (Sil, Sil), "{path:?}");
+        }
+        assert!(p.contains(&vec![Sil, Dh, Ah, B, Oy, Sil]));
+        assert_eq!(g.min_frames(3), 6 * 3);
+        assert_eq!("optional".parse(), Ok(EdgeSilence::Optional));
+        assert!("sometimes".parse::<EdgeSilence>().is_err());
+    }
+
+    #[test]
     fn word_edges_take_triphones_of_their_neighbours() {
         use Phone::*;
         let words = [word("a", &[&[Ah]]), word("cat", &[&[K, Ae, T]])];
-        let g = PhoneGraph::for_words(&words, am());
+        let g = PhoneGraph::for_words(&words, am(), EdgeSilence::Optional);
         let mdef = &am().files.mdef;
         // Some node for "a" is a context-dependent phone (not the base AH).
         assert!(g

@@ -12,6 +12,7 @@ pub mod audio;
 pub mod features;
 pub mod graph;
 pub mod recognise;
+pub mod refine;
 pub mod segment;
 pub mod sphinx;
 pub mod viterbi;

@@ -86,13 +86,13 @@ struct Hist {
 }
 
 /// The HMM of each node: its senones and ln transitions `[from][to]` (last column = exit).
-struct Hmms {
-    n_state: usize,
-    senones: Vec<u16>,
-    trans: Vec<f32>,
+pub(super) struct Hmms {
+    pub(super) n_state: usize,
+    pub(super) senones: Vec<u16>,
+    pub(super) trans: Vec<f32>,
 }
 
-fn hmms(graph: &PhoneGraph, am: &AcousticModel, factor: usize) -> Hmms {
+pub(super) fn hmms(graph: &PhoneGraph, am: &AcousticModel, factor: usize) -> Hmms {
     let mdef = &am.files.mdef;
     let ns = mdef.n_emit_state;
     let nd = ns + 1;
