@@ -43,6 +43,18 @@ fn frontend() -> &'static Frontend {
     F.get_or_init(Frontend::builtin)
 }
 
+/// A recording's hand labels, read with its symbol table.
+fn hand_labels(textgrid: &str, map: PhoneMapping) -> mouthpiece::phonetics::Alignment {
+    read_labels(
+        &data(textgrid),
+        &LabelOptions {
+            tier: None,
+            mapping: Some(map),
+        },
+    )
+    .unwrap()
+}
+
 /// The three praatio recordings: audio, hand labels, their symbol table, the words.
 fn recordings() -> Vec<(&'static str, &'static str, PhoneMapping, &'static str)> {
     vec![
@@ -123,14 +135,7 @@ fn real_recordings_align_near_their_hand_labels() {
     for (wav, tg, map, text) in recordings() {
         let audio = read_wav(&data(wav)).unwrap();
         let r = aligner().align_text(&audio, text, frontend(), wav).unwrap();
-        let hand = read_labels(
-            &data(tg),
-            &LabelOptions {
-                tier: None,
-                mapping: Some(map),
-            },
-        )
-        .unwrap();
+        let hand = hand_labels(tg, map);
         let e = boundary_errors(&hand, &r.alignment);
         let s = summarise(&e);
         eprintln!(
@@ -200,14 +205,7 @@ fn posterior_boundaries_beat_the_best_paths_frames_and_stay_in_order() {
             (k - k.round()).abs() > 0.01
         };
         assert!(b.alignment.segments[1..].iter().any(off_grid), "{wav}");
-        let hand = read_labels(
-            &data(tg),
-            &LabelOptions {
-                tier: None,
-                mapping: Some(map),
-            },
-        )
-        .unwrap();
+        let hand = hand_labels(tg, map);
         grid.extend(boundary_errors(&hand, &a.alignment));
         refined.extend(boundary_errors(&hand, &b.alignment));
     }
@@ -497,6 +495,10 @@ fn bad_input_gives_clear_errors_and_no_output() {
         assert!(!o.status.success(), "{want}: succeeded");
         assert!(e.contains(want), "{want}: {e}");
         assert!(!e.contains("panicked"), "{e}");
+        // The search's error is said once, though its message already holds its cause.
+        if want == "too short" {
+            assert_eq!(e.matches(want).count(), 1, "{e}");
+        }
         if !matches!(want, "empty" | "no words") {
             let name = audio.file_name().unwrap().to_string_lossy().into_owned();
             assert!(

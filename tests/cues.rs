@@ -5,7 +5,7 @@
 
 use mouthpiece::animate::cues::formats::{cue_file_string, CueFileOptions};
 use mouthpiece::animate::cues::{Cue, CueFormat, CueTrack, MouthShape, ShapeSet};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 const EXE: &str = env!("CARGO_BIN_EXE_mouthpiece");
@@ -179,19 +179,27 @@ fn a_track_is_written_exactly_as_rhubarb_writes_it() {
     );
 }
 
+/// `cues` on bobby.wav with its words, written to `out`, with `extra` arguments.
+fn bobby_cues(out: &Path, extra: &[&str]) -> Output {
+    let wav = data("bobby.wav");
+    let mut args = vec![
+        "cues",
+        wav.to_str().unwrap(),
+        "--text",
+        "Bobby ripped the ledger",
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
 #[test]
 fn cues_from_audio_and_text_read_back_in_every_format() {
     let mut tracks = Vec::new();
     for ext in ["tsv", "json", "xml"] {
         let out = tmp(&format!("bobby.{ext}"));
-        let o = run(&[
-            "cues",
-            data("bobby.wav").to_str().unwrap(),
-            "--text",
-            "Bobby ripped the ledger",
-            "-o",
-            out.to_str().unwrap(),
-        ]);
+        let o = bobby_cues(&out, &[]);
         assert!(o.status.success(), "{ext}: {}", stderr(&o));
         let (d, cues) = read_back(&out);
         assert!((d - 1.19).abs() < 1e-9, "{ext}: duration {d}");
@@ -214,6 +222,21 @@ fn cues_from_audio_and_text_read_back_in_every_format() {
     }
     assert_eq!(tracks[0], tracks[1]);
     assert_eq!(tracks[1], tracks[2]);
+}
+
+#[test]
+fn edge_silence_can_be_optional_for_dialog_cut_tight() {
+    // bobby.wav's first 65 ms are the voicing before its /b/: silence when edges are
+    // required (the default), the closed lips of the /b/ when they are optional.
+    let mut first = Vec::new();
+    for edge in ["required", "optional"] {
+        let out = tmp(&format!("edge-{edge}.tsv"));
+        let o = bobby_cues(&out, &["--edge-silence", edge]);
+        assert!(o.status.success(), "{edge}: {}", stderr(&o));
+        first.push(read_back(&out).1[0].clone());
+    }
+    assert_eq!(first[0].2, "X", "{first:?}");
+    assert_eq!((first[1].0, first[1].2.as_str()), (0.0, "A"), "{first:?}");
 }
 
 #[test]

@@ -226,7 +226,15 @@ pub fn run(a: AlignArgs) -> Result<()> {
     };
     if let Some(spec) = &a.adapt {
         let corpus = super::open_corpus(spec, mouthpiece::corpus::DEFAULT_SEED)?;
-        match adapt_to_corpus(corpus.as_ref(), &model, &fe, &AdaptOptions::default())? {
+        match adapt_to_corpus(
+            corpus.as_ref(),
+            &model,
+            &fe,
+            &AdaptOptions {
+                edge_silence: a.transcript.edge_silence,
+                ..AdaptOptions::default()
+            },
+        )? {
             Some((m, report)) => {
                 eprintln!(
                     "adapted to the talker of {spec} on {} recordings ({} passes)",

@@ -31,6 +31,10 @@ pub struct CuesArgs {
     /// Your own pronunciations (CMU format).
     #[arg(long)]
     pub lexicon: Option<PathBuf>,
+    /// With text: whether the audio begins and ends with silence (`required`) or may be cut
+    /// tight to the words (`optional`).
+    #[arg(long, default_value = "required", value_name = "required|optional")]
+    pub edge_silence: mouthpiece::speech::graph::EdgeSilence,
     /// The extended shapes your drawings have (Rhubarb's --extendedShapes): any of G, H, X.
     #[arg(long, default_value = "GHX")]
     pub extended_shapes: String,
@@ -81,6 +85,7 @@ pub fn phones_of(
     text: Option<&str>,
     fe: &mouthpiece::phonetics::Frontend,
     model: mouthpiece::speech::AcousticModel,
+    edge_silence: mouthpiece::speech::graph::EdgeSilence,
     labels: &super::LabelFlags,
     progress: &super::Reporter,
 ) -> Result<(Alignment, f64, PhoneSource)> {
@@ -95,7 +100,11 @@ pub fn phones_of(
     match text {
         Some(t) => {
             progress.step("aligning", 0.3);
-            let aligner = mouthpiece::speech::Aligner::new(model, Default::default());
+            let options = mouthpiece::speech::AlignOptions {
+                edge_silence,
+                ..Default::default()
+            };
+            let aligner = mouthpiece::speech::Aligner::new(model, options);
             let r = aligner.align_text(&audio, t, fe, &name)?;
             super::align::report_warnings(&r, input);
             Ok((
@@ -152,8 +161,15 @@ pub fn run(a: CuesArgs) -> Result<()> {
         Some(m) => super::train::acoustic_model_of(m)?,
         None => mouthpiece::speech::AcousticModel::builtin(),
     };
-    let (al, duration_s, source) =
-        phones_of(&a.input, text.as_deref(), &fe, model, &a.labels, &progress)?;
+    let (al, duration_s, source) = phones_of(
+        &a.input,
+        text.as_deref(),
+        &fe,
+        model,
+        a.edge_silence,
+        &a.labels,
+        &progress,
+    )?;
     progress.step("animating", 0.9);
     let track = cues_of(&al, duration_s, &shapes);
     let sound_file = std::path::absolute(&a.input)

@@ -207,6 +207,7 @@ fn run_corpus(
             &AdaptOptions {
                 tau: a.tau,
                 passes: a.passes,
+                edge_silence: a.transcript.edge_silence,
             },
             &|_, _| {},
         )?;

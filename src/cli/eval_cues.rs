@@ -53,6 +53,7 @@ pub fn run(a: EvalCuesArgs) -> Result<()> {
             Some(t),
             &fe,
             mouthpiece::speech::AcousticModel::builtin(),
+            Default::default(),
             &a.labels,
             &none,
         )?;
@@ -63,6 +64,7 @@ pub fn run(a: EvalCuesArgs) -> Result<()> {
         None,
         &fe,
         mouthpiece::speech::AcousticModel::builtin(),
+        Default::default(),
         &a.labels,
         &none,
     )?;

@@ -297,6 +297,8 @@ pub struct AdaptOptions {
     pub passes: usize,
     /// MAP prior weight, in frames: a Gaussian moves halfway to its data after this many.
     pub tau: f64,
+    /// Whether the recordings begin and end with silence.
+    pub edge_silence: super::graph::EdgeSilence,
 }
 
 impl Default for AdaptOptions {
@@ -304,6 +306,7 @@ impl Default for AdaptOptions {
         AdaptOptions {
             passes: 3,
             tau: 10.0,
+            edge_silence: Default::default(),
         }
     }
 }
@@ -335,7 +338,11 @@ pub fn adapt_to_talker(
     let total = opts.passes * recordings.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     for pass in 0..opts.passes {
-        let aligner = Aligner::new(model.clone(), AlignOptions::default());
+        let options = AlignOptions {
+            edge_silence: opts.edge_silence,
+            ..AlignOptions::default()
+        };
+        let aligner = Aligner::new(model.clone(), options);
         let per: Vec<Result<AdaptStats, String>> = recordings
             .par_iter()
             .map(|rec| {

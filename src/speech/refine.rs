@@ -11,15 +11,20 @@ use super::viterbi::{hmms, PathPhone};
 /// Frames either side of a phone's best-path frames where its states may still be.
 const BAND_FRAMES: usize = 15;
 
-/// ln(e^a + e^b) without overflow.
-fn log_add(a: f32, b: f32) -> f32 {
-    if a == f32::NEG_INFINITY {
+/// ln(e^a + e^b) without overflow (in f64: the sums reach 10⁵ nats within minutes of audio,
+/// where an f32 would round away the small scaled transition costs).
+fn log_add(a: f64, b: f64) -> f64 {
+    if a == f64::NEG_INFINITY {
         return b;
     }
-    if b == f32::NEG_INFINITY {
+    if b == f64::NEG_INFINITY {
         return a;
     }
     let (hi, lo) = if a > b { (a, b) } else { (b, a) };
+    // Below e^-36 the smaller term is lost in an f64 anyway.
+    if lo - hi < -36.0 {
+        return hi;
+    }
     hi + (lo - hi).exp().ln_1p()
 }
 
@@ -46,17 +51,17 @@ pub fn posterior_boundaries(
     let h = hmms(graph, am, factor);
     let ns = h.n_state;
     let nd = ns + 1;
-    let weight = scale / factor as f32;
+    let weight = scale as f64 / factor as f64;
     let sen_to_ci = &am.files.mdef.sen_to_ci;
     let lo: Vec<usize> = path.iter().map(|p| p.start.saturating_sub(band)).collect();
     let hi: Vec<usize> = path.iter().map(|p| (p.end + band).min(n_frames)).collect();
-    let trans: Vec<Vec<f32>> = path
+    let trans: Vec<Vec<f64>> = path
         .iter()
         .map(|p| {
             let n = p.node as usize;
             h.trans[n * ns * nd..(n + 1) * ns * nd]
                 .iter()
-                .map(|&v| v * scale)
+                .map(|&v| v as f64 * scale as f64)
                 .collect()
         })
         .collect();
@@ -69,7 +74,7 @@ pub fn posterior_boundaries(
     let codebook: Vec<usize> = (0..n_phones)
         .map(|i| sen_to_ci[senones(i)[0] as usize] as usize)
         .collect();
-    let mut emit: Vec<Vec<f32>> = (0..n_phones)
+    let mut emit: Vec<Vec<f64>> = (0..n_phones)
         .map(|i| Vec::with_capacity((hi[i] - lo[i]) * ns))
         .collect();
     let mut fs = am.new_frame_scores();
@@ -97,31 +102,31 @@ pub fn posterior_boundaries(
                 e.extend(
                     senones(i)
                         .iter()
-                        .map(|&s| am.senone_score(s as usize, &fs) * weight),
+                        .map(|&s| am.senone_score(s as usize, &fs) as f64 * weight),
                 );
             }
         }
     }
-    let at = |v: &[Vec<f32>], i: usize, t: usize, s: usize| -> f32 {
+    let at = |v: &[Vec<f64>], i: usize, t: usize, s: usize| -> f64 {
         if t < lo[i] || t >= hi[i] {
-            f32::NEG_INFINITY
+            f64::NEG_INFINITY
         } else {
             v[i][(t - lo[i]) * ns + s]
         }
     };
-    let leave = |v: &[Vec<f32>], i: usize, t: usize| -> f32 {
-        (0..ns).fold(f32::NEG_INFINITY, |acc, s| {
+    let leave = |v: &[Vec<f64>], i: usize, t: usize| -> f64 {
+        (0..ns).fold(f64::NEG_INFINITY, |acc, s| {
             log_add(acc, at(v, i, t, s) + trans[i][s * nd + ns])
         })
     };
     // Forward: alpha[i][t][s] = ln p(frames 0..=t, in state s of phone i at t).
-    let mut alpha: Vec<Vec<f32>> = Vec::with_capacity(n_phones);
+    let mut alpha: Vec<Vec<f64>> = Vec::with_capacity(n_phones);
     for i in 0..n_phones {
-        let mut a = vec![f32::NEG_INFINITY; (hi[i] - lo[i]) * ns];
+        let mut a = vec![f64::NEG_INFINITY; (hi[i] - lo[i]) * ns];
         for t in lo[i]..hi[i] {
             let k = (t - lo[i]) * ns;
             for s in 0..ns {
-                let mut v = f32::NEG_INFINITY;
+                let mut v = f64::NEG_INFINITY;
                 if t > lo[i] {
                     for from in 0..=s {
                         v = log_add(v, a[k - ns + from] + trans[i][from * nd + s]);
@@ -132,12 +137,12 @@ pub fn posterior_boundaries(
                         if t == 0 {
                             0.0
                         } else {
-                            f32::NEG_INFINITY
+                            f64::NEG_INFINITY
                         }
                     } else if t > 0 {
                         leave(&alpha, i - 1, t - 1)
                     } else {
-                        f32::NEG_INFINITY
+                        f64::NEG_INFINITY
                     };
                     v = log_add(v, entry);
                 }
@@ -147,13 +152,13 @@ pub fn posterior_boundaries(
         alpha.push(a);
     }
     // Backward: beta[i][t][s] = ln p(frames t+1.. | in state s of phone i at t).
-    let mut beta: Vec<Vec<f32>> = vec![Vec::new(); n_phones];
+    let mut beta: Vec<Vec<f64>> = vec![Vec::new(); n_phones];
     for i in (0..n_phones).rev() {
-        let mut b = vec![f32::NEG_INFINITY; (hi[i] - lo[i]) * ns];
+        let mut b = vec![f64::NEG_INFINITY; (hi[i] - lo[i]) * ns];
         for t in (lo[i]..hi[i]).rev() {
             let k = (t - lo[i]) * ns;
             for s in 0..ns {
-                let mut v = f32::NEG_INFINITY;
+                let mut v = f64::NEG_INFINITY;
                 if t + 1 == n_frames {
                     if i + 1 == n_phones {
                         v = trans[i][s * nd + ns];
@@ -181,20 +186,20 @@ pub fn posterior_boundaries(
     (0..n_phones - 1)
         .map(|i| {
             let j = i + 1;
-            let terms: Vec<(usize, f32)> = (lo[j].max(1)..hi[j])
+            let terms: Vec<(usize, f64)> = (lo[j].max(1)..hi[j])
                 .map(|t| {
                     let v = leave(&alpha, i, t - 1) + at(&emit, j, t, 0) + at(&beta, j, t, 0);
                     (t, v)
                 })
                 .filter(|(_, v)| v.is_finite())
                 .collect();
-            let best = terms.iter().map(|x| x.1).fold(f32::NEG_INFINITY, f32::max);
+            let best = terms.iter().map(|x| x.1).fold(f64::NEG_INFINITY, f64::max);
             if !best.is_finite() {
                 return path[j].start as f64;
             }
             let (mut num, mut den) = (0f64, 0f64);
             for &(t, v) in &terms {
-                let p = ((v - best) as f64).exp();
+                let p = (v - best).exp();
                 num += p * t as f64;
                 den += p;
             }
