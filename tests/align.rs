@@ -244,10 +244,14 @@ fn edge_silence_is_required_unless_asked_otherwise() {
             out.to_str().unwrap(),
         ];
         if let Some(e) = edge {
-            args.extend(["--edge-silence", e]);
+            args.extend(["--edge-silence", e, "--json"]);
         }
         let o = run(&args);
         assert!(o.status.success(), "{edge:?}: {}", stderr(&o));
+        if let Some(e) = edge {
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(v["edge_silence"], e);
+        }
         let al = read_labels(&out, &Default::default()).unwrap();
         let (first, last) = (al.segments[0].phone, al.segments.last().unwrap().phone);
         firsts.push((first.name().to_string(), last.name().to_string()));

@@ -359,10 +359,10 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
         share[2] * 100.0,
         basic[2] * 100.0
     );
-    // Measured 73.2%, 67.7% and 59.8% (53.3% with a base-phone loop); Rhubarb 1.14 scores
+    // Measured 73.2%, 68.4% and 58.3% (53.3% with a base-phone loop); Rhubarb 1.14 scores
     // 46–57% on bobby.
-    assert!(share[0] > 0.70, "{share:?}");
-    assert!(share[1] > 0.64, "{share:?}");
+    assert!(share[0] > 0.72, "{share:?}");
+    assert!(share[1] > 0.67, "{share:?}");
     assert!(share[2] > 0.57, "{share:?}");
 }
 

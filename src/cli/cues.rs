@@ -18,7 +18,7 @@ pub struct CuesArgs {
     /// An alignment (.lab, .mlf, .TextGrid, .csv, .json), or speech audio (WAV, or with ffmpeg
     /// any audio or video file).
     pub input: PathBuf,
-    /// Output: .tsv, .json, .xml or .dat (Moho switch data), by extension.
+    /// Output: .tsv (or .txt), .json, .xml or .dat (Moho switch data), by extension.
     #[arg(short, long)]
     pub output: PathBuf,
     /// What is said in the audio (forced alignment; `-`: read it from standard input);

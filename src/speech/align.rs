@@ -349,6 +349,14 @@ impl Aligner {
 
 /// Frames (at the model's rate) between the frames the yardstick looks at.
 const YARDSTICK_STRIDE: usize = 8;
+/// Recordings long enough to give this many samples at the stride are sampled more sparsely
+/// (up to twice the stride): the confidence of a long recording needs no more.
+const YARDSTICK_SAMPLES: usize = 250;
+
+/// The stride of the yardstick's frames for a recording of `n` model frames.
+fn yardstick_stride(n: usize) -> usize {
+    (n / YARDSTICK_SAMPLES).clamp(YARDSTICK_STRIDE, 2 * YARDSTICK_STRIDE)
+}
 
 /// How far, in nats per frame, the aligned states score below the best base-phone state on
 /// a sample of frames, and the yardstick's own mean.
@@ -364,7 +372,9 @@ fn yardstick_gap(
     let mut fs = am.new_frame_scores();
     let (mut gap, mut best_sum, mut n) = (0f64, 0f64, 0usize);
     let mut samples = Vec::new();
-    for t in (0..feats.n_frames()).step_by(YARDSTICK_STRIDE * factor.max(1)) {
+    let factor = factor.max(1);
+    let stride = yardstick_stride(feats.n_frames() / factor) * factor;
+    for t in (0..feats.n_frames()).step_by(stride) {
         am.score_frame(feats.frame(t), |_| true, &mut fs);
         let forced = am.senone_score(senones[t] as usize, &fs) as f64;
         let best = (0..n_ci_sen)

@@ -23,7 +23,7 @@ pub enum CueFormat {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CueFormatError {
     /// The extension names no cue format.
-    #[error("{path}: unknown cue format (expected .tsv, .json, .xml or .dat)")]
+    #[error("{path}: unknown cue format (expected .tsv, .txt, .json, .xml or .dat)")]
     UnknownFormat {
         /// The output path.
         path: String,

@@ -70,11 +70,14 @@ fn merge_equal(runs: &mut Vec<Run>) {
     *runs = out;
 }
 
-/// Weight of a frame agreeing with its shape: closures count most, so a short one is kept
-/// (lengthened), and pauses least, so the time a short shape needs comes out of them first.
-fn weight(s: MouthShape) -> f64 {
+/// Weight of a frame agreeing with its shape, in a run of `run_cs` frames of it: a closure
+/// too short to show counts most, so it is kept (lengthened); pauses count least, so the time
+/// a short shape needs comes out of them first. A closure long enough already lends frames
+/// like any shape (else a short vowel between two long closures, the /ɑ/ of "Bob", would
+/// never open the mouth).
+fn weight(s: MouthShape, run_cs: usize) -> f64 {
     match s {
-        MouthShape::A => 3.0,
+        MouthShape::A if run_cs < MIN_CUE_CS as usize => 3.0,
         MouthShape::X => 0.5,
         _ => 1.0,
     }
@@ -95,9 +98,15 @@ pub fn min_length_cues(frames: &[MouthShape]) -> Vec<MouthShape> {
     let neg = f64::NEG_INFINITY;
     let mut score = vec![neg; ns];
     let mut back: Vec<u16> = vec![u16::MAX; n * ns];
+    // Each frame's weight, from the length of the run of its shape it sits in.
+    let mut weights = vec![0f64; n];
+    for r in runs(frames) {
+        let w = weight(r.shape, r.len() as usize);
+        weights[r.start as usize..r.end as usize].fill(w);
+    }
     let gain = |t: usize, s: usize| {
         if MouthShape::ALL[s] == frames[t] {
-            weight(frames[t])
+            weights[t]
         } else {
             0.0
         }
@@ -264,6 +273,20 @@ mod tests {
             .cues
             .iter()
             .all(|c| !(c.shape == X && c.start_cs > 30 && c.end_cs < 80)));
+    }
+
+    #[test]
+    fn a_short_vowel_between_long_closures_still_opens_the_mouth() {
+        // "Bob" said quickly: the /b/ closures and the second one's lead-in are long enough
+        // to lend the 5 cs /ɑ/ the 3 cs it lacks.
+        let f = frames(&[(X, 20), (A, 8), (D, 5), (A, 13), (X, 20)]);
+        let t = cues_from_frames(&f, &ShapeSet::default());
+        let shapes: Vec<(MouthShape, u32)> = t
+            .cues
+            .iter()
+            .map(|c| (c.shape, c.end_cs - c.start_cs))
+            .collect();
+        assert_eq!(shapes[1..4], [(A, 8), (D, 8), (A, 10)], "{shapes:?}");
     }
 
     #[test]
