@@ -256,6 +256,31 @@ fn edge_silence_is_required_unless_asked_otherwise() {
         let (first, last) = (al.segments[0].phone, al.segments.last().unwrap().phone);
         firsts.push((first.name().to_string(), last.name().to_string()));
     }
+    // Too short for "bobby" with 30 ms of silence either side: aligned without, with a note.
+    let full = read_wav(&wav).unwrap();
+    let cut = tmp("bobby-150ms.wav");
+    let n = (0.15 * full.sample_rate as f64) as usize;
+    write_wav(
+        &cut,
+        &Audio {
+            sample_rate: full.sample_rate,
+            samples: full.samples[..n].to_vec(),
+        },
+    );
+    let o = run(&[
+        "align",
+        cut.to_str().unwrap(),
+        "--text",
+        "Bobby",
+        "-o",
+        tmp("edge-short.lab").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("too short for the words with silence at both ends"),
+        "{}",
+        stderr(&o)
+    );
     let sil = ("sil".to_string(), "sil".to_string());
     assert_eq!(firsts[0], sil, "default");
     assert_eq!(firsts[2], sil, "required");

@@ -164,6 +164,13 @@ pub fn report_warnings(r: &AlignResult, audio: &Path) {
                 .join(", ")
         );
     }
+    if r.edge_silence_relaxed {
+        eprintln!(
+            "note: {} ({:.2} s) is too short for the words with silence at both ends: aligned with it optional",
+            audio.display(),
+            r.duration_s
+        );
+    }
     if !r.letter_to_sound.is_empty() {
         eprintln!(
             "note: not in the dictionary, pronounced by letter-to-sound: {} (add them with --lexicon to be sure)",

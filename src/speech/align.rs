@@ -99,6 +99,9 @@ pub struct AlignResult {
     pub worst_s: (f64, f64),
     /// Length of the audio, seconds.
     pub duration_s: f64,
+    /// Silence at both ends was asked for but the audio is too short for it with the phones:
+    /// it was made optional.
+    pub edge_silence_relaxed: bool,
 }
 
 /// The words of `text` with their pronunciations, and the tokens that had none.
@@ -160,13 +163,15 @@ impl Aligner {
 
     /// The alignment graph of `words` for audio of `n_frames` feature frames: with silence at
     /// the edges as the options say, optional when the audio is too short for it.
-    fn graph(&self, words: &[WordChoice], n_frames: usize) -> PhoneGraph {
+    /// (The second value says whether required edge silence had to be made optional.)
+    fn graph(&self, words: &[WordChoice], n_frames: usize) -> (PhoneGraph, bool) {
         let ns = self.model.files.mdef.n_emit_state;
         let g = PhoneGraph::for_words(words, &self.model, self.options.edge_silence);
         if self.options.edge_silence == EdgeSilence::Required && g.min_frames(ns) > n_frames {
-            return PhoneGraph::for_words(words, &self.model, EdgeSilence::Optional);
+            let optional = PhoneGraph::for_words(words, &self.model, EdgeSilence::Optional);
+            return (optional, true);
         }
-        g
+        (g, false)
     }
 
     /// Aligns `text` to `audio` (named `name` in messages).
@@ -200,7 +205,7 @@ impl Aligner {
         let rate = self.model.files.params.sample_rate_hz as u32;
         let audio = audio::resample(audio, rate);
         let feats = self.front.features(&audio.samples);
-        let graph = self.graph(words, feats.n_frames());
+        let (graph, _) = self.graph(words, feats.n_frames());
         let opts = SearchOptions {
             frame_factor: 1,
             ..self.options.search.clone()
@@ -231,7 +236,7 @@ impl Aligner {
         let audio = audio::resample(audio, rate);
         let factor = self.options.search.frame_factor.max(1);
         let feats = self.front.features_oversampled(&audio.samples, factor);
-        let graph = self.graph(words, feats.n_frames());
+        let (graph, edge_silence_relaxed) = self.graph(words, feats.n_frames());
         // The beam can cut every path that reaches the end in time; widen it before giving up.
         let search = |model: &AcousticModel| {
             let mut opts = self.options.search.clone();
@@ -343,6 +348,7 @@ impl Aligner {
             yardstick_gap_nats: gap,
             worst_s,
             duration_s,
+            edge_silence_relaxed,
         })
     }
 }
