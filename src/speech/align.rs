@@ -355,8 +355,9 @@ impl Aligner {
 
 /// Frames (at the model's rate) between the frames the yardstick looks at.
 const YARDSTICK_STRIDE: usize = 8;
-/// Recordings long enough to give this many samples at the stride are sampled more sparsely
-/// (up to twice the stride): the confidence of a long recording needs no more.
+/// Recordings longer than this many samples at the stride are sampled more sparsely, to
+/// keep about this many (up to twice the stride, from 22.5 s of audio to 40 s): the
+/// confidence of a long recording needs no more.
 const YARDSTICK_SAMPLES: usize = 250;
 
 /// The stride of the yardstick's frames for a recording of `n` model frames.
