@@ -226,17 +226,25 @@ fn cues_from_audio_and_text_read_back_in_every_format() {
 
 #[test]
 fn edge_silence_can_be_optional_for_dialog_cut_tight() {
-    // bobby.wav's first 65 ms are the voicing before its /b/: silence when edges are
-    // required (the default), the closed lips of the /b/ when they are optional.
-    let mut first = Vec::new();
+    // With edges required (the default) the aligner gives bobby.wav's last 50 ms to silence,
+    // the mouth at rest; with them optional the final /ɝ/'s rounded lips last to the end.
+    let mut last = Vec::new();
     for edge in ["required", "optional"] {
         let out = tmp(&format!("edge-{edge}.tsv"));
         let o = bobby_cues(&out, &["--edge-silence", edge]);
         assert!(o.status.success(), "{edge}: {}", stderr(&o));
-        first.push(read_back(&out).1[0].clone());
+        let cues = read_back(&out).1;
+        // Either way the lips close for the /b/ that starts the recording.
+        assert_eq!(
+            (cues[0].0, cues[0].2.as_str()),
+            (0.0, "A"),
+            "{edge}: {cues:?}"
+        );
+        last.push(cues.last().unwrap().clone());
     }
-    assert_eq!(first[0].2, "X", "{first:?}");
-    assert_eq!((first[1].0, first[1].2.as_str()), (0.0, "A"), "{first:?}");
+    assert_eq!(last[0].2, "X", "{last:?}");
+    assert_eq!(last[1].2, "E", "{last:?}");
+    assert!(last[1].0 < last[0].0, "{last:?}");
 }
 
 #[test]
@@ -359,11 +367,11 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
         share[2] * 100.0,
         basic[2] * 100.0
     );
-    // Measured 73.2%, 68.4% and 58.3% (53.3% with a base-phone loop); Rhubarb 1.14 scores
-    // 46–57% on bobby.
-    assert!(share[0] > 0.72, "{share:?}");
-    assert!(share[1] > 0.67, "{share:?}");
-    assert!(share[2] > 0.57, "{share:?}");
+    // Measured 85.6%, 76.8% and 62.9% (73.2%, 68.4% and 58.3% before the costs of changing
+    // a drawing and the /p b/ release); Rhubarb 1.14 scores 46–57% on bobby.
+    assert!(share[0] > 0.84, "{share:?}");
+    assert!(share[1] > 0.75, "{share:?}");
+    assert!(share[2] > 0.61, "{share:?}");
 }
 
 #[test]

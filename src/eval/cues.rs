@@ -21,24 +21,8 @@ fn single(s: Set) -> Option<MouthShape> {
     (s.count_ones() == 1).then(|| MouthShape::ALL[s.trailing_zeros() as usize])
 }
 
-/// Rhubarb's preference order for choosing from a set given the previous shape.
-fn preference(r: MouthShape) -> [MouthShape; 9] {
-    use MouthShape::*;
-    match r {
-        A => [A, X, G, B, C, H, E, D, F],
-        B => [B, G, A, X, C, H, E, D, F],
-        C => [C, H, B, G, D, A, X, E, F],
-        D => [D, C, H, B, G, A, X, E, F],
-        E => [E, C, H, B, G, A, X, D, F],
-        F => [F, B, G, A, X, C, H, E, D],
-        G => [G, A, B, C, H, X, E, D, F],
-        H => [H, C, B, G, D, A, X, E, F],
-        X => [X, A, G, B, C, H, E, D, F],
-    }
-}
-
 fn closest(r: MouthShape, s: Set) -> MouthShape {
-    preference(r)
+    crate::animate::cues::rules::preference(r)
         .into_iter()
         .find(|&m| has(s, m))
         .unwrap_or(MouthShape::X)

@@ -95,3 +95,20 @@ pub fn lead_in_shapes(phone: Phone) -> Option<ShapeMask> {
 pub fn lead_in_cs(before_cs: i64) -> i64 {
     (before_cs / 2).clamp(4, 12)
 }
+
+/// Rhubarb's order of preference among a set's shapes, given the shape shown before: the
+/// drawing that changes least comes first.
+pub fn preference(previous: MouthShape) -> [MouthShape; 9] {
+    use MouthShape::*;
+    match previous {
+        A => [A, X, G, B, C, H, E, D, F],
+        B => [B, G, A, X, C, H, E, D, F],
+        C => [C, H, B, G, D, A, X, E, F],
+        D => [D, C, H, B, G, A, X, E, F],
+        E => [E, C, H, B, G, A, X, D, F],
+        F => [F, B, G, A, X, C, H, E, D],
+        G => [G, A, B, C, H, X, E, D, F],
+        H => [H, C, B, G, D, A, X, E, F],
+        X => [X, A, G, B, C, H, E, D, F],
+    }
+}
