@@ -83,9 +83,35 @@ pub struct PhoneGraph {
     pub starts: Vec<u32>,
     /// Whether a path may end after each node.
     pub finals: Vec<bool>,
+    /// Successor lists that many nodes share (in a triphone loop every node with the same
+    /// base phone and right context has the same successors and weights): a list per entry.
+    pub shared: Vec<Successors>,
+    /// For each node, the index in `shared` of its successors, or none to use its own
+    /// `next` (empty: every node uses its own).
+    pub shared_of: Vec<Option<u32>>,
+}
+
+/// Nodes that may follow, with the ln weight of each move (empty: none).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Successors {
+    /// The nodes.
+    pub next: Vec<u32>,
+    /// ln weight of the move to each.
+    pub weight: Vec<f32>,
 }
 
 impl PhoneGraph {
+    /// The nodes that may follow `node` and the ln weight of each move (empty weights: 0).
+    pub fn successors(&self, node: usize) -> (&[u32], &[f32]) {
+        match self.shared_of.get(node).copied().flatten() {
+            Some(k) => {
+                let s = &self.shared[k as usize];
+                (&s.next, &s.weight)
+            }
+            None => (&self.nodes[node].next, &self.nodes[node].next_weight),
+        }
+    }
+
     /// The graph for `words` in order, with optional silence between words and silence at
     /// both ends as `edges` says.
     pub fn for_words(words: &[WordChoice], am: &AcousticModel, edges: EdgeSilence) -> PhoneGraph {
@@ -271,6 +297,10 @@ impl PhoneGraph {
 
     /// Fewest frames any path through the graph needs (each HMM state emits at least once).
     pub fn min_frames(&self, states_per_node: usize) -> usize {
+        // A start that may also end (a free phone loop): one node.
+        if self.starts.iter().any(|&s| self.finals[s as usize]) {
+            return states_per_node;
+        }
         // Shortest path in nodes from a start to a final node (the graph is acyclic).
         let n = self.nodes.len();
         let mut dist = vec![usize::MAX; n];
@@ -281,7 +311,7 @@ impl PhoneGraph {
         }
         while let Some(u) = queue.pop_front() {
             let d = dist[u as usize];
-            for &v in &self.nodes[u as usize].next {
+            for &v in self.successors(u as usize).0 {
                 if dist[v as usize] == usize::MAX {
                     dist[v as usize] = d + 1;
                     queue.push_back(v);

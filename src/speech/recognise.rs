@@ -5,7 +5,7 @@
 
 use super::acoustic::AcousticModel;
 use super::features::Features;
-use super::graph::{Node, NodeKind, PhoneGraph};
+use super::graph::{Node, NodeKind, PhoneGraph, Successors};
 use super::viterbi::{best_path, PathPhone, SearchError, SearchOptions};
 use crate::phonetics::Phone;
 
@@ -49,6 +49,7 @@ pub fn phone_loop(
         nodes,
         starts: (0..n as u32).collect(),
         finals: vec![true; n],
+        ..Default::default()
     }
 }
 
@@ -224,23 +225,32 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
             }
         }
     }
+    // Nodes with the same base phone and right contexts go to the same nodes with the same
+    // weights: one shared list each (2,052 lists for 29,322 nodes in the shipped model).
+    let mut list_of: HashMap<(usize, u64), u32> = HashMap::new();
+    let mut shared: Vec<Successors> = Vec::new();
+    let mut shared_of = Vec::with_capacity(nodes.len());
     let graph_nodes: Vec<Node> = nodes
         .iter()
         .map(|&(base, _, rc, pid)| {
             let phone = ours[base].expect("kept above");
-            let mut next = Vec::new();
-            let mut next_weight = Vec::new();
-            for r in 0..n_ci {
-                if rc >> r & 1 == 0 {
-                    continue;
+            let k = *list_of.entry((base, rc)).or_insert_with(|| {
+                let mut s = Successors::default();
+                for r in 0..n_ci {
+                    if rc >> r & 1 == 0 {
+                        continue;
+                    }
+                    let Some(rp) = ours[r] else { continue };
+                    let w = weight(phone, rp);
+                    for &q in &by_base_left[r * n_ci + ctx_of(base)] {
+                        s.next.push(q);
+                        s.weight.push(w);
+                    }
                 }
-                let Some(rp) = ours[r] else { continue };
-                let w = weight(phone, rp);
-                for &q in &by_base_left[r * n_ci + ctx_of(base)] {
-                    next.push(q);
-                    next_weight.push(w);
-                }
-            }
+                shared.push(s);
+                (shared.len() - 1) as u32
+            });
+            shared_of.push(Some(k));
             Node {
                 phone,
                 model_phone: pid,
@@ -253,8 +263,8 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
                         index: 0,
                     }
                 },
-                next,
-                next_weight,
+                next: Vec::new(),
+                next_weight: Vec::new(),
             }
         })
         .collect();
@@ -263,5 +273,38 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         nodes: graph_nodes,
         starts: (0..n as u32).collect(),
         finals: vec![true; n],
+        shared,
+        shared_of,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_triphone_loop_shares_successor_lists_and_weighs_each_move() {
+        let am = AcousticModel::builtin();
+        let w = |a: Phone, b: Phone| -((a as usize * 64 + b as usize) as f32);
+        let g = triphone_loop(&am, w);
+        assert_eq!(g.shared_of.len(), g.nodes.len());
+        assert!(g.nodes.iter().all(|n| n.next.is_empty()));
+        assert!(
+            g.shared.len() * 10 < g.nodes.len(),
+            "{} lists for {} nodes",
+            g.shared.len(),
+            g.nodes.len()
+        );
+        for u in (0..g.nodes.len()).step_by(97) {
+            let (next, weights) = g.successors(u);
+            assert!(!next.is_empty());
+            assert_eq!(next.len(), weights.len());
+            let pu = g.nodes[u].phone;
+            for (&v, &wv) in next.iter().zip(weights) {
+                assert_eq!(wv, w(pu, g.nodes[v as usize].phone));
+            }
+        }
+        // Any node may start and end the loop.
+        assert_eq!(g.min_frames(3), 3);
     }
 }

@@ -311,9 +311,9 @@ pub fn best_path(
                     }
                 } else if cand >= exit_floor {
                     let cand = cand + opts.phone_penalty;
-                    let gn = &graph.nodes[node];
-                    for (i, &m) in gn.next.iter().enumerate() {
-                        let cand = cand + gn.next_weight.get(i).copied().unwrap_or(0.0);
+                    let (next, weights) = graph.successors(node);
+                    for (i, &m) in next.iter().enumerate() {
+                        let cand = cand + weights.get(i).copied().unwrap_or(0.0);
                         let d = m as usize * ns;
                         if stamp[d] != tn {
                             stamp[d] = tn;
