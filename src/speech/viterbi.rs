@@ -177,6 +177,10 @@ pub fn best_path(
     for &sen in &h.senones {
         graph_cbs[sen_to_ci[sen as usize] as usize] = true;
     }
+    // The best exit into each shared successor list this frame (score, acoustic, history).
+    const JUNCTION_EMPTY: (f32, f32, u32) = (f32::NEG_INFINITY, 0.0, NONE);
+    let mut junction = vec![JUNCTION_EMPTY; graph.shared.len()];
+    let mut touched: Vec<u32> = Vec::new();
     let mut batch: Option<Vec<FrameScores>> = (graph.nodes.len() <= BATCH_GRAPH_NODES)
         .then(|| (0..BATCH).map(|_| am.new_frame_scores()).collect());
 
@@ -284,6 +288,23 @@ pub fn best_path(
             // Forced alignment follows every exit: no pass over the states for it.
             f32::NEG_INFINITY
         };
+        /// A phone exit's path entering node `m`'s first state in frame t + 1.
+        macro_rules! enter {
+            ($m:expr, $cand:expr, $acoustic:expr, $hist:expr) => {
+                let d = $m as usize * ns;
+                if stamp[d] != tn {
+                    stamp[d] = tn;
+                    next_active.push(d as u32);
+                    next_score[d] = f32::NEG_INFINITY;
+                }
+                if $cand > next_score[d] {
+                    next_score[d] = $cand;
+                    next_acoustic[d] = $acoustic;
+                    next_hist[d] = $hist;
+                    entered[d] = true;
+                }
+            };
+        }
         for &st in &active {
             let s = st as usize;
             let node = s / ns;
@@ -311,25 +332,35 @@ pub fn best_path(
                     }
                 } else if cand >= exit_floor {
                     let cand = cand + opts.phone_penalty;
-                    let (next, weights) = graph.successors(node);
-                    for (i, &m) in next.iter().enumerate() {
-                        let cand = cand + weights.get(i).copied().unwrap_or(0.0);
-                        let d = m as usize * ns;
-                        if stamp[d] != tn {
-                            stamp[d] = tn;
-                            next_active.push(d as u32);
-                            next_score[d] = f32::NEG_INFINITY;
+                    if let Some(k) = graph.shared_of.get(node).copied().flatten() {
+                        // Nodes sharing a list share its weights: only the best exit into
+                        // it this frame can win, so the list is walked once, below.
+                        let k = k as usize;
+                        if cand > junction[k].0 {
+                            if junction[k].0 == f32::NEG_INFINITY {
+                                touched.push(k as u32);
+                            }
+                            junction[k] = (cand, acoustic[s], hist_of[s]);
                         }
-                        if cand > next_score[d] {
-                            next_score[d] = cand;
-                            next_acoustic[d] = acoustic[s];
-                            next_hist[d] = hist_of[s];
-                            entered[d] = true;
+                    } else {
+                        let gn = &graph.nodes[node];
+                        for (i, &m) in gn.next.iter().enumerate() {
+                            let cand = cand + gn.next_weight.get(i).copied().unwrap_or(0.0);
+                            enter!(m, cand, acoustic[s], hist_of[s]);
                         }
                     }
                 }
             }
         }
+        for &k in &touched {
+            let (cand, a, hist) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
+            let list = &graph.shared[k as usize];
+            for (i, &m) in list.next.iter().enumerate() {
+                let cand = cand + list.weight.get(i).copied().unwrap_or(0.0);
+                enter!(m, cand, a, hist);
+            }
+        }
+        touched.clear();
     }
     // The best state that can leave a final node.
     let mut best: Option<(f32, usize)> = None;
