@@ -68,7 +68,8 @@ pub struct Node {
     pub model_phone: u32,
     /// What the node stands for.
     pub kind: NodeKind,
-    /// Nodes that may follow this one.
+    /// Nodes that may follow this one, unless [`PhoneGraph::shared_of`] names a shared list
+    /// for it (read them through [`PhoneGraph::successors`]).
     pub next: Vec<u32>,
     /// ln weight of each move in `next` (a language model's), or empty for none.
     pub next_weight: Vec<f32>,
@@ -301,7 +302,7 @@ impl PhoneGraph {
         if self.starts.iter().any(|&s| self.finals[s as usize]) {
             return states_per_node;
         }
-        // Shortest path in nodes from a start to a final node (the graph is acyclic).
+        // Shortest path in nodes from a start to a final node (breadth first).
         let n = self.nodes.len();
         let mut dist = vec![usize::MAX; n];
         let mut queue = std::collections::VecDeque::new();

@@ -307,4 +307,37 @@ mod tests {
         // Any node may start and end the loop.
         assert_eq!(g.min_frames(3), 3);
     }
+
+    #[test]
+    fn shared_lists_search_exactly_as_the_same_arcs_would() {
+        let am = AcousticModel::builtin();
+        let lm = crate::phonetics::phone_lm::PhoneBigram::builtin();
+        let g = triphone_loop(&am, |a, b| 3.0 * lm.log_prob(a, b) as f32);
+        // The same graph with every node's successors written out as its own arcs.
+        let mut flat = g.clone();
+        for (u, node) in flat.nodes.iter_mut().enumerate() {
+            let (next, weights) = g.successors(u);
+            node.next = next.to_vec();
+            node.next_weight = weights.to_vec();
+        }
+        flat.shared.clear();
+        flat.shared_of.clear();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/real-speech/bobby.wav");
+        let audio = super::super::audio::read_speech(&path).unwrap();
+        let audio = super::super::audio::resample(&audio, am.files.params.sample_rate_hz as u32);
+        let feats = am.front_end().features(&audio.samples);
+        let o = RecogniseOptions::default();
+        let opts = SearchOptions {
+            beam: o.beam,
+            frame_factor: 1,
+            phone_penalty: o.phone_penalty,
+            max_active: o.max_active,
+            exit_beam: o.exit_beam,
+        };
+        let shared = best_path(&g, &am, &feats, &opts).unwrap();
+        let arcs = best_path(&flat, &am, &feats, &opts).unwrap();
+        assert!(shared.0.len() > 5);
+        assert_eq!(shared, arcs);
+    }
 }

@@ -4,9 +4,9 @@
 //! the next phone that needs them); the *drawings allowed* for each sound are Rhubarb's
 //! conventions ([`super::rules`]), so animators' mouth sets fit.
 //!
-//! At each frame the candidates are the shapes of the phone sounding then (an /h/ or a stop
-//! opening to A–D only, the tongue shape H kept for /l/), of the next phone when that is a
-//! vowel and the consonant now began at most 20 cs before it (the lips may already be on
+//! At each frame the candidates are the shapes of the phone sounding then (/p b h/ showing
+//! A–D only and /t d k g/ B–D, the tongue shape H kept for /l/), of the next phone when that
+//! is a vowel and the consonant now began at most 20 cs before it (the lips may already be on
 //! their way), and a stop's lead-in shapes just before it (4–12 cs, half the time before
 //! it). A /p b/ before such a vowel has shown its closure in the lead-in, so while it sounds
 //! (the release) only the vowel's shapes are candidates, as Rhubarb draws it — unless it
@@ -15,12 +15,13 @@
 //! The frame shows the candidate whose prototype (lip aperture, rounding = (protrusion −
 //! spread)/2, lower lip on the teeth, tongue tip showing) is nearest to the articulators
 //! there — so a closure starts where the lips meet and rounding where they round, not at the
-//! phone boundary — with two of an animator's habits as small costs: changing the drawing
+//! phone boundary — with two of an animator's habits as costs: changing the drawing
 //! costs [`CONTINUITY`] for each step down Rhubarb's order of preference after the shape
 //! shown before ([`super::rules::preference`]), and the coming vowel's own shape earns
-//! [`ANTICIPATION_BONUS`]. Both are small beside the distances between prototypes (0.15
-//! from B to C), so they only settle near ties (an /r/ after /æ/ is drawn B, not the rounded E its lips
-//! are nearest to). Chosen on the three recorded sentences of `tests/data/real-speech`
+//! [`ANTICIPATION_BONUS`]. A step costs a sixth of the distance from B's prototype to C's
+//! (0.15), so the costs settle near ties (an /r/ after /æ/ is drawn B, not the rounded E its
+//! lips are nearest to), but the far end of the order (up to 0.2) can outweigh a clear
+//! difference too. Chosen on the three recorded sentences of `tests/data/real-speech`
 //! (frames agreeing with Rhubarb's rules on the hand alignment: 73.2% without them, 85.6%
 //! with; from audio and text 68.4% → 76.8%) and checked on 30 built-in sentences' own
 //! alignments (77.3% → 80.5%).
@@ -218,10 +219,7 @@ mod tests {
         let stew = timed(&[(Sil, 0.3), (S, 0.1), (T, 0.1), (Uw, 0.2), (Sil, 0.3)]);
         let steep = timed(&[(Sil, 0.3), (S, 0.1), (T, 0.1), (Iy, 0.2), (Sil, 0.3)]);
         let late_t = 48; // the end of the /t/
-        assert!(matches!(
-            frame_shapes(&stew, 100)[late_t],
-            MouthShape::F | MouthShape::E
-        ));
+        assert_eq!(frame_shapes(&stew, 100)[late_t], MouthShape::F);
         assert_eq!(frame_shapes(&steep, 100)[late_t], MouthShape::B);
     }
 
@@ -234,6 +232,10 @@ mod tests {
         // Lead-in: half the 20 cs /ɑ/ before the /b/ (0.40–0.50 s).
         assert_eq!(f[42..50], [MouthShape::A; 8]);
         assert_eq!(f[51..58], [MouthShape::C; 7], "{f:?}");
+        // A /b/ that starts the recording has no time before it: it shows its own closure.
+        let al = timed(&[(B, 0.08), (Ae, 0.2), (Sil, 0.3)]);
+        let f = frame_shapes(&al, 58);
+        assert!(f[2..6].iter().all(|&s| s == MouthShape::A), "{f:?}");
     }
 
     #[test]
