@@ -270,10 +270,7 @@ pub fn run(a: AlignArgs) -> Result<()> {
     let elapsed_s = start.elapsed().as_secs_f64();
     if a.json {
         let mut v = result_json(&r);
-        v["edge_silence"] = serde_json::json!(match a.transcript.edge_silence {
-            EdgeSilence::Required => "required",
-            EdgeSilence::Optional => "optional",
-        });
+        v["edge_silence"] = serde_json::json!(a.transcript.edge_silence.as_str());
         v["audio"] = serde_json::json!(a.audio.display().to_string());
         v["output"] = serde_json::json!(a.output.display().to_string());
         v["elapsed_s"] = serde_json::json!(elapsed_s);

@@ -20,14 +20,26 @@ pub enum EdgeSilence {
     Optional,
 }
 
+impl EdgeSilence {
+    /// Both values, in the order the flags list them.
+    pub const ALL: [EdgeSilence; 2] = [EdgeSilence::Required, EdgeSilence::Optional];
+
+    /// The name the command line and JSON use.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EdgeSilence::Required => "required",
+            EdgeSilence::Optional => "optional",
+        }
+    }
+}
+
 impl std::str::FromStr for EdgeSilence {
     type Err = String;
     fn from_str(s: &str) -> Result<EdgeSilence, String> {
-        match s {
-            "required" => Ok(EdgeSilence::Required),
-            "optional" => Ok(EdgeSilence::Optional),
-            _ => Err(format!("{s:?}: expected required or optional")),
-        }
+        EdgeSilence::ALL
+            .into_iter()
+            .find(|e| e.as_str() == s)
+            .ok_or_else(|| format!("{s:?}: expected required or optional"))
     }
 }
 
@@ -104,13 +116,19 @@ pub struct Successors {
 impl PhoneGraph {
     /// The nodes that may follow `node` and the ln weight of each move (empty weights: 0).
     pub fn successors(&self, node: usize) -> (&[u32], &[f32]) {
-        match self.shared_of.get(node).copied().flatten() {
-            Some(k) => {
-                let s = &self.shared[k as usize];
-                (&s.next, &s.weight)
-            }
+        match self.shared_list(node) {
+            Some(k) => (&self.shared[k].next, &self.shared[k].weight),
             None => (&self.nodes[node].next, &self.nodes[node].next_weight),
         }
+    }
+
+    /// The index in [`PhoneGraph::shared`] of `node`'s successors, if it shares a list.
+    pub fn shared_list(&self, node: usize) -> Option<usize> {
+        self.shared_of
+            .get(node)
+            .copied()
+            .flatten()
+            .map(|k| k as usize)
     }
 
     /// The graph for `words` in order, with optional silence between words and silence at
@@ -298,13 +316,9 @@ impl PhoneGraph {
 
     /// Fewest frames any path through the graph needs (each HMM state emits at least once).
     pub fn min_frames(&self, states_per_node: usize) -> usize {
-        // A start that may also end (a free phone loop): one node.
-        if self.starts.iter().any(|&s| self.finals[s as usize]) {
-            return states_per_node;
-        }
-        // Shortest path in nodes from a start to a final node (breadth first).
-        let n = self.nodes.len();
-        let mut dist = vec![usize::MAX; n];
+        // Shortest path in nodes from a start to a final node: breadth first, so the first
+        // final node reached is the nearest (in a free phone loop, the first start).
+        let mut dist = vec![usize::MAX; self.nodes.len()];
         let mut queue = std::collections::VecDeque::new();
         for &s in &self.starts {
             dist[s as usize] = 1;
@@ -312,6 +326,9 @@ impl PhoneGraph {
         }
         while let Some(u) = queue.pop_front() {
             let d = dist[u as usize];
+            if self.finals[u as usize] {
+                return d.saturating_mul(states_per_node);
+            }
             for &v in self.successors(u as usize).0 {
                 if dist[v as usize] == usize::MAX {
                     dist[v as usize] = d + 1;
@@ -319,12 +336,7 @@ impl PhoneGraph {
                 }
             }
         }
-        (0..n)
-            .filter(|&i| self.finals[i])
-            .map(|i| dist[i])
-            .min()
-            .unwrap_or(usize::MAX)
-            .saturating_mul(states_per_node)
+        usize::MAX
     }
 }
 

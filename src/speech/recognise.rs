@@ -112,6 +112,19 @@ impl Default for RecogniseOptions {
     }
 }
 
+impl RecogniseOptions {
+    /// The search settings of these options (one search frame per feature frame).
+    pub fn search(&self) -> SearchOptions {
+        SearchOptions {
+            beam: self.beam,
+            frame_factor: 1,
+            phone_penalty: self.phone_penalty,
+            max_active: self.max_active,
+            exit_beam: self.exit_beam,
+        }
+    }
+}
+
 /// The best phone sequence of `audio` (named `name`) under the bigram `lm`, as an alignment
 /// tiling the audio (`sil` for pauses; adjacent silences merged).
 pub fn recognise_phones(
@@ -134,19 +147,13 @@ pub fn recognise_phones(
     } else {
         phone_loop(am, &loop_phones(), lm_weight)
     };
-    let search = SearchOptions {
-        beam: opts.beam,
-        frame_factor: 1,
-        phone_penalty: opts.phone_penalty,
-        max_active: opts.max_active,
-        exit_beam: opts.exit_beam,
-    };
-    let (path, _) =
-        best_path(&graph, am, &feats, &search).map_err(|source| super::SpeechError::Search {
+    let (path, _) = best_path(&graph, am, &feats, &opts.search()).map_err(|source| {
+        super::SpeechError::Search {
             path: name.to_string(),
             duration_s: audio.duration_s(),
             source,
-        })?;
+        }
+    })?;
     let duration_s = audio.duration_s();
     let boundary = |k: usize| feats.boundary_s(k, duration_s);
     let mut segments: Vec<Segment> = Vec::new();
@@ -327,14 +334,7 @@ mod tests {
         let audio = super::super::audio::read_speech(&path).unwrap();
         let audio = super::super::audio::resample(&audio, am.files.params.sample_rate_hz as u32);
         let feats = am.front_end().features(&audio.samples);
-        let o = RecogniseOptions::default();
-        let opts = SearchOptions {
-            beam: o.beam,
-            frame_factor: 1,
-            phone_penalty: o.phone_penalty,
-            max_active: o.max_active,
-            exit_beam: o.exit_beam,
-        };
+        let opts = RecogniseOptions::default().search();
         let shared = best_path(&g, &am, &feats, &opts).unwrap();
         let arcs = best_path(&flat, &am, &feats, &opts).unwrap();
         assert!(shared.0.len() > 5);

@@ -96,15 +96,13 @@ pub fn posterior_boundaries(
             wanted[codebook[i]] = true;
         }
         am.score_frame(feats.frame(t), |c| wanted[c], &mut fs);
+        // Every covering phone's band has begun (lo[i] <= t, as `last` only counts those).
         for i in covering {
-            if t >= lo[i] {
-                let e = &mut emit[i];
-                e.extend(
-                    senones(i)
-                        .iter()
-                        .map(|&s| am.senone_score(s as usize, &fs) as f64 * weight),
-                );
-            }
+            emit[i].extend(
+                senones(i)
+                    .iter()
+                    .map(|&s| am.senone_score(s as usize, &fs) as f64 * weight),
+            );
         }
     }
     let at = |v: &[Vec<f64>], i: usize, t: usize, s: usize| -> f64 {

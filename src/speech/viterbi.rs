@@ -332,10 +332,9 @@ pub fn best_path(
                     }
                 } else if cand >= exit_floor {
                     let cand = cand + opts.phone_penalty;
-                    if let Some(k) = graph.shared_of.get(node).copied().flatten() {
+                    if let Some(k) = graph.shared_list(node) {
                         // Nodes sharing a list share its weights: only the best exit into
                         // it this frame can win, so the list is walked once, below.
-                        let k = k as usize;
                         if cand > junction[k].0 {
                             if junction[k].0 == f32::NEG_INFINITY {
                                 touched.push(k as u32);
