@@ -61,6 +61,26 @@ pub struct FrameScores {
     /// `[codebook][stream][k]`: density index and ln density.
     index: Vec<u16>,
     score: Vec<f32>,
+    /// `[codebook][stream][k]`: each density relative to its list's best, e^(score − best).
+    relative: Vec<f32>,
+    /// `[codebook]`: the sum over streams of each list's best ln density.
+    peak: Vec<f32>,
+}
+
+impl FrameScores {
+    /// Fills codebook `cb`'s relative densities and peak from its scores.
+    fn summarise(&mut self, cb: usize) {
+        let mut peak = 0f32;
+        for s in 0..self.n_stream {
+            let slot = (cb * self.n_stream + s) * self.top_n;
+            let best = self.score[slot];
+            peak += best;
+            for j in slot..slot + self.top_n {
+                self.relative[j] = (self.score[j] - best).exp();
+            }
+        }
+        self.peak[cb] = peak;
+    }
 }
 
 impl AcousticModel {
@@ -114,7 +134,7 @@ impl AcousticModel {
                     h.update(&x.to_le_bytes());
                 }
             }
-            h.update(self.files.mixture_weights.bytes());
+            h.update(&self.files.mixture_weights.stored_bytes());
             h.finalize()
         })
     }
@@ -181,6 +201,8 @@ impl AcousticModel {
             n_stream: self.n_stream(),
             index: vec![0; n],
             score: vec![f32::NEG_INFINITY; n],
+            relative: vec![0.0; n],
+            peak: vec![f32::NEG_INFINITY; self.n_codebooks()],
         }
     }
 
@@ -223,6 +245,9 @@ impl AcousticModel {
                 }
                 offset += len;
             }
+            for out in outs.iter_mut().take(frames.len()) {
+                out.summarise(cb);
+            }
         }
     }
 
@@ -230,29 +255,26 @@ impl AcousticModel {
     /// been scored).
     pub fn senone_score(&self, senone: usize, fs: &FrameScores) -> f32 {
         let cb = self.files.mdef.sen_to_ci[senone] as usize;
+        let peak = fs.peak[cb];
+        if peak == f32::NEG_INFINITY {
+            return peak;
+        }
         let ns = fs.n_stream;
         let k = fs.top_n;
         let w = &self.files.mixture_weights;
-        let mut total = 0f32;
+        // Π over streams of Σ weight · e^(score − best): the smallest a stream's sum can be
+        // is its best density's weight (≥ e^-26.1), so three streams stay clear of underflow.
+        let mut product = 1f32;
         for s in 0..ns {
             let slot = (cb * ns + s) * k;
-            let idx = &fs.index[slot..slot + k];
-            let sc = &fs.score[slot..slot + k];
-            let mut best = f32::NEG_INFINITY;
-            let mut terms = [0f32; 16];
-            let kk = k.min(16);
-            for j in 0..kk {
-                let v = w.ln(senone, s, idx[j] as usize) + sc[j];
-                terms[j] = v;
-                best = best.max(v);
-            }
+            let row = w.senone_row(senone, s);
             let mut sum = 0f32;
-            for &t in &terms[..kk] {
-                sum += (t - best).exp();
+            for j in slot..slot + k {
+                sum += w.linear(row[fs.index[j] as usize]) * fs.relative[j];
             }
-            total += best + sum.ln();
+            product *= sum;
         }
-        total
+        peak + product.ln()
     }
 
     /// The posterior of each kept Gaussian of `senone`'s stream `stream` for the frame

@@ -72,6 +72,7 @@ pub fn yardstick_options(factor: usize) -> SearchOptions {
         phone_penalty: -2.0,
         max_active: 0,
         exit_beam: f32::INFINITY,
+        entry_beam: f32::INFINITY,
     }
 }
 
@@ -90,6 +91,8 @@ pub struct RecogniseOptions {
     pub max_active: usize,
     /// Phone exits followed only within this many nats of the frame's best exit.
     pub exit_beam: f32,
+    /// Phones entered only within this many nats below the frame's surviving states.
+    pub entry_beam: f32,
 }
 
 impl Default for RecogniseOptions {
@@ -108,6 +111,11 @@ impl Default for RecogniseOptions {
             triphones: true,
             max_active: 1000,
             exit_beam: 20.0,
+            // Entering a phone only at or above the lowest surviving score: the same phones
+            // on the recorded sentences and 38.9% against 38.5% cue agreement on twenty
+            // espeak-ng sentences, 10% less time (at most 700 or 500 states, or scoring the
+            // codebooks every other frame, each lost about a point on the espeak-ng set).
+            entry_beam: 0.0,
         }
     }
 }
@@ -121,6 +129,7 @@ impl RecogniseOptions {
             phone_penalty: self.phone_penalty,
             max_active: self.max_active,
             exit_beam: self.exit_beam,
+            entry_beam: self.entry_beam,
         }
     }
 }
@@ -198,7 +207,15 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
     let ctx_of = |c: usize| if mdef.ci_filler[c] { mdef.sil } else { c };
     // Distinct HMMs: (senone sequence, transition matrix, base) -> node, with the left and
     // right contexts each may take (bit masks over base phones; base phones take all).
-    let mut key_to_node: HashMap<(u32, u32, usize), usize> = HashMap::new();
+    // Found by senone sequence: the first node of each, and a chain through the rest.
+    let n_sseq = mdef
+        .phones
+        .iter()
+        .map(|p| p.ssid as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut first_of_sseq = vec![u32::MAX; n_sseq];
+    let mut next_of_sseq: Vec<u32> = Vec::new();
     let mut nodes: Vec<(usize, u64, u64, u32)> = Vec::new(); // (base, lc mask, rc mask, pid)
     let all: u64 = if n_ci >= 64 {
         u64::MAX
@@ -214,12 +231,21 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
             continue;
         }
         let e = mdef.phones[pid];
-        let i = *key_to_node
-            .entry((e.ssid, e.tmat, base))
-            .or_insert_with(|| {
-                nodes.push((base, 0, 0, pid as u32));
-                nodes.len() - 1
-            });
+        let mut at = first_of_sseq[e.ssid as usize];
+        while at != u32::MAX {
+            let (b, _, _, p) = nodes[at as usize];
+            if b == base && mdef.phones[p as usize].tmat == e.tmat {
+                break;
+            }
+            at = next_of_sseq[at as usize];
+        }
+        if at == u32::MAX {
+            at = nodes.len() as u32;
+            nodes.push((base, 0, 0, pid as u32));
+            next_of_sseq.push(first_of_sseq[e.ssid as usize]);
+            first_of_sseq[e.ssid as usize] = at;
+        }
+        let i = at as usize;
         nodes[i].1 |= lc;
         nodes[i].2 |= rc;
     }
@@ -234,7 +260,7 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
     }
     // Nodes with the same base phone and right contexts go to the same nodes with the same
     // weights: one shared list each (2,052 lists for 29,322 nodes in the shipped model).
-    let mut list_of: HashMap<(usize, u64), u32> = HashMap::new();
+    let mut list_of: HashMap<(usize, u64), u32> = HashMap::with_capacity(4096);
     let mut shared: Vec<Successors> = Vec::new();
     let mut shared_of = Vec::with_capacity(nodes.len());
     let graph_nodes: Vec<Node> = nodes
@@ -242,7 +268,14 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         .map(|&(base, _, rc, pid)| {
             let phone = ours[base].expect("kept above");
             let k = *list_of.entry((base, rc)).or_insert_with(|| {
-                let mut s = Successors::default();
+                let n: usize = (0..n_ci)
+                    .filter(|&r| rc >> r & 1 == 1 && ours[r].is_some())
+                    .map(|r| by_base_left[r * n_ci + ctx_of(base)].len())
+                    .sum();
+                let mut s = Successors {
+                    next: Vec::with_capacity(n),
+                    weight: Vec::with_capacity(n),
+                };
                 for r in 0..n_ci {
                     if rc >> r & 1 == 0 {
                         continue;

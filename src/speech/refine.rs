@@ -59,7 +59,7 @@ pub fn posterior_boundaries(
         .iter()
         .map(|p| {
             let n = p.node as usize;
-            h.trans[n * ns * nd..(n + 1) * ns * nd]
+            h.matrix(n)
                 .iter()
                 .map(|&v| v as f64 * scale as f64)
                 .collect()

@@ -26,6 +26,9 @@ pub struct SearchOptions {
     pub max_active: usize,
     /// Phone exits more than this many nats below the frame's best exit are not followed.
     pub exit_beam: f32,
+    /// A phone is entered only with a score within this many nats below the lowest that
+    /// survived the frame it leaves (the states it would join are scored like them).
+    pub entry_beam: f32,
 }
 
 impl Default for SearchOptions {
@@ -36,6 +39,7 @@ impl Default for SearchOptions {
             phone_penalty: 0.0,
             max_active: 0,
             exit_beam: f32::INFINITY,
+            entry_beam: f32::INFINITY,
         }
     }
 }
@@ -85,11 +89,73 @@ struct Hist {
     entry_acoustic: f32,
 }
 
-/// The HMM of each node: its senones and ln transitions `[from][to]` (last column = exit).
+/// The best path into one state for the coming frame.
+#[derive(Clone, Copy)]
+struct Slot {
+    score: f32,
+    acoustic: f32,
+    hist: u32,
+    /// The frame it is for, times two, plus one if the path enters a phone there.
+    stamp: u32,
+}
+
+impl Slot {
+    const EMPTY: Slot = Slot {
+        score: f32::NEG_INFINITY,
+        acoustic: 0.0,
+        hist: NONE,
+        stamp: u32::MAX,
+    };
+
+    fn stamp(frame: u32, entered: bool) -> u32 {
+        frame << 1 | entered as u32
+    }
+
+    fn frame(&self) -> u32 {
+        self.stamp >> 1
+    }
+
+    fn entered(&self) -> bool {
+        self.stamp & 1 == 1
+    }
+}
+
+/// A state that survived the beam, with its path.
+#[derive(Clone, Copy)]
+struct Token {
+    state: u32,
+    score: f32,
+    acoustic: f32,
+    hist: u32,
+}
+
+impl Token {
+    /// Its node and state within the node.
+    #[inline]
+    fn place(&self, ns: usize) -> (usize, usize) {
+        let ns = ns as u32;
+        ((self.state / ns) as usize, (self.state % ns) as usize)
+    }
+}
+
+/// The HMM of each node: its senones, and its transition matrix (one of the model's few).
 pub(super) struct Hmms {
     pub(super) n_state: usize,
     pub(super) senones: Vec<u16>,
-    pub(super) trans: Vec<f32>,
+    /// Each node's matrix in `trans`.
+    tmat_of: Vec<u32>,
+    /// ln transitions `[matrix][from][to]` (last column = exit).
+    trans: Vec<f32>,
+}
+
+impl Hmms {
+    /// Node `node`'s ln transitions `[from][to]` (last column = exit).
+    #[inline]
+    pub(super) fn matrix(&self, node: usize) -> &[f32] {
+        let size = self.n_state * (self.n_state + 1);
+        let t = self.tmat_of[node] as usize * size;
+        &self.trans[t..t + size]
+    }
 }
 
 pub(super) fn hmms(graph: &PhoneGraph, am: &AcousticModel, factor: usize) -> Hmms {
@@ -97,38 +163,37 @@ pub(super) fn hmms(graph: &PhoneGraph, am: &AcousticModel, factor: usize) -> Hmm
     let ns = mdef.n_emit_state;
     let nd = ns + 1;
     let mut senones = Vec::with_capacity(graph.nodes.len() * ns);
-    let mut trans = Vec::with_capacity(graph.nodes.len() * ns * nd);
+    let mut tmat_of = Vec::with_capacity(graph.nodes.len());
     for node in &graph.nodes {
         let pid = node.model_phone as usize;
         senones.extend_from_slice(mdef.senones(pid));
-        let t = mdef.phones[pid].tmat as usize;
-        let m = &am.files.transitions[t * ns * nd..(t + 1) * ns * nd];
-        for from in 0..ns {
-            let row = &m[from * nd..(from + 1) * nd];
-            if factor == 1 {
-                trans.extend_from_slice(row);
-                continue;
-            }
-            // Slow the state down: leave with 1/factor of the probability each (shorter) frame.
-            let f = factor as f32;
+        tmat_of.push(mdef.phones[pid].tmat);
+    }
+    let mut trans = am.files.transitions.clone();
+    if factor > 1 {
+        // Slow each state down: leave with 1/factor of the probability each (shorter) frame.
+        let f = factor as f32;
+        for (r, row) in trans.chunks_exact_mut(nd).enumerate() {
+            let from = r % ns;
             let leave: f32 = row
                 .iter()
                 .enumerate()
                 .filter(|(to, _)| *to != from)
                 .map(|(_, v)| v.exp())
                 .sum();
-            for (to, &v) in row.iter().enumerate() {
-                trans.push(if to == from {
+            for (to, v) in row.iter_mut().enumerate() {
+                *v = if to == from {
                     (1.0 - leave / f).max(1e-12).ln()
                 } else {
-                    v - f.ln()
-                });
+                    *v - f.ln()
+                };
             }
         }
     }
     Hmms {
         n_state: ns,
         senones,
+        tmat_of,
         trans,
     }
 }
@@ -154,17 +219,14 @@ pub fn best_path(
     }
     let weight = 1.0 / factor as f32;
     let n_states = graph.nodes.len() * ns;
-    let mut score = vec![f32::NEG_INFINITY; n_states];
-    let mut acoustic = vec![0f32; n_states];
-    let mut hist_of = vec![NONE; n_states];
-    let mut next_score = vec![f32::NEG_INFINITY; n_states];
-    let mut next_acoustic = vec![0f32; n_states];
-    let mut next_hist = vec![NONE; n_states];
-    // For a state 0 entered this frame: the history it came from (a new entry is made).
-    let mut entered = vec![false; n_states];
-    let mut stamp = vec![u32::MAX; n_states];
-    let mut active: Vec<u32> = Vec::new();
+    // Every state's path into the coming frame, one cache line a state; `stamp` says for
+    // which frame it holds one.
+    let mut next = vec![Slot::EMPTY; n_states];
+    // This frame's surviving states, in the order they were reached.
+    let mut active: Vec<Token> = Vec::new();
+    // The states reached for the coming frame, and (while it is scored) their new scores.
     let mut next_active: Vec<u32> = Vec::new();
+    let mut scored: Vec<(f32, f32)> = Vec::new();
     let mut hist: Vec<Hist> = Vec::new();
     let mut scratch: Vec<f32> = Vec::new();
     let n_cb = am.n_codebooks();
@@ -181,39 +243,28 @@ pub fn best_path(
     const JUNCTION_EMPTY: (f32, f32, u32) = (f32::NEG_INFINITY, 0.0, NONE);
     let mut junction = vec![JUNCTION_EMPTY; graph.shared.len()];
     let mut touched: Vec<u32> = Vec::new();
-    let mut batch: Option<Vec<FrameScores>> = (graph.nodes.len() <= BATCH_GRAPH_NODES)
-        .then(|| (0..BATCH).map(|_| am.new_frame_scores()).collect());
+    // A small graph, or a free loop (its nodes share successor lists), keeps every codebook
+    // busy every frame: score blocks of frames at once, reading each codebook once a block.
+    let batched = graph.nodes.len() <= BATCH_GRAPH_NODES || !graph.shared.is_empty();
+    let mut batch: Option<Vec<FrameScores>> =
+        batched.then(|| (0..BATCH).map(|_| am.new_frame_scores()).collect());
 
     // Frame 0: enter every start node.
     for &s in &graph.starts {
         let st = s as usize * ns;
-        if stamp[st] != 0 {
-            stamp[st] = 0;
+        if next[st].frame() != 0 {
             next_active.push(st as u32);
         }
-        next_score[st] = opts.phone_penalty;
-        next_acoustic[st] = 0.0;
-        next_hist[st] = NONE;
-        entered[st] = true;
+        next[st] = Slot {
+            score: opts.phone_penalty,
+            acoustic: 0.0,
+            hist: NONE,
+            stamp: Slot::stamp(0, true),
+        };
     }
     for t in 0..n_frames {
-        // Turn this frame's entries into histories.
-        for &st in &next_active {
-            let st = st as usize;
-            if entered[st] {
-                entered[st] = false;
-                hist.push(Hist {
-                    node: (st / ns) as u32,
-                    start: t as u32,
-                    prev: next_hist[st],
-                    entry_score: next_score[st],
-                    entry_acoustic: next_acoustic[st],
-                });
-                next_hist[st] = (hist.len() - 1) as u32;
-            }
-        }
-        // Emissions: a small graph (a phone loop) keeps every codebook busy, so score blocks
-        // of frames at once; a long transcript touches few codebooks a frame.
+        // Emissions: in blocks of frames (above), or only the codebooks the frame's states
+        // need (a long transcript touches few a frame).
         let fs: &FrameScores = if let Some(b) = batch.as_mut() {
             if t % BATCH == 0 {
                 let end = (t + BATCH).min(n_frames);
@@ -231,6 +282,7 @@ pub fn best_path(
             &fs_one
         };
         let mut best = f32::NEG_INFINITY;
+        scored.clear();
         for &st in &next_active {
             let st = st as usize;
             let sen = h.senones[st] as usize;
@@ -239,32 +291,44 @@ pub fn best_path(
                 sen_score[sen] = am.senone_score(sen, fs);
             }
             let a = sen_score[sen];
-            next_score[st] += a * weight;
-            next_acoustic[st] += a;
-            best = best.max(next_score[st]);
+            let slot = &next[st];
+            let score = slot.score + a * weight;
+            scored.push((score, slot.acoustic + a));
+            best = best.max(score);
         }
-        // Swap in, pruning by the beam.
-        for &st in &active {
-            score[st as usize] = f32::NEG_INFINITY;
-        }
-        active.clear();
+        // Keep what the beam allows; a phone entered this frame that survives becomes a
+        // history (its entry scores are the slot's, from before this frame's emission).
         let mut floor = best - opts.beam;
         if opts.max_active > 0 && next_active.len() > opts.max_active {
             scratch.clear();
-            scratch.extend(next_active.iter().map(|&st| next_score[st as usize]));
+            scratch.extend(scored.iter().map(|v| v.0));
             let k = opts.max_active - 1;
             scratch.select_nth_unstable_by(k, |a, b| b.total_cmp(a));
             floor = floor.max(scratch[k]);
         }
-        for &st in &next_active {
-            let s = st as usize;
-            if next_score[s] >= floor {
-                score[s] = next_score[s];
-                acoustic[s] = next_acoustic[s];
-                hist_of[s] = next_hist[s];
-                active.push(st);
+        active.clear();
+        for (&st, &(score, acoustic)) in next_active.iter().zip(&scored) {
+            if score < floor {
+                continue;
             }
-            next_score[s] = f32::NEG_INFINITY;
+            let slot = &next[st as usize];
+            let mut h = slot.hist;
+            if slot.entered() {
+                hist.push(Hist {
+                    node: st / ns as u32,
+                    start: t as u32,
+                    prev: slot.hist,
+                    entry_score: slot.score,
+                    entry_acoustic: slot.acoustic,
+                });
+                h = (hist.len() - 1) as u32;
+            }
+            active.push(Token {
+                state: st,
+                score,
+                acoustic,
+                hist: h,
+            });
         }
         next_active.clear();
         if active.is_empty() {
@@ -278,58 +342,50 @@ pub fn best_path(
         let tn = (t + 1) as u32;
         let exit_floor = if opts.exit_beam.is_finite() {
             let mut best_exit = f32::NEG_INFINITY;
-            for &st in &active {
-                let s = st as usize;
-                let node = s / ns;
-                best_exit = best_exit.max(score[s] + h.trans[(node * ns + s % ns) * nd + ns]);
+            for tok in &active {
+                let (node, from) = tok.place(ns);
+                best_exit = best_exit.max(tok.score + h.matrix(node)[from * nd + ns]);
             }
             best_exit - opts.exit_beam
         } else {
             // Forced alignment follows every exit: no pass over the states for it.
             f32::NEG_INFINITY
         };
-        /// A phone exit's path entering node `m`'s first state in frame t + 1.
-        macro_rules! enter {
-            ($m:expr, $cand:expr, $acoustic:expr, $hist:expr) => {
-                let d = $m as usize * ns;
-                if stamp[d] != tn {
-                    stamp[d] = tn;
+        let entry_floor = floor - opts.entry_beam;
+        /// A path into state `d` for frame t + 1 (`entry`: a phone entered there).
+        macro_rules! reach {
+            ($d:expr, $cand:expr, $acoustic:expr, $hist:expr, $entry:expr) => {
+                let d = $d;
+                let slot = &mut next[d];
+                if slot.frame() != tn {
                     next_active.push(d as u32);
-                    next_score[d] = f32::NEG_INFINITY;
-                }
-                if $cand > next_score[d] {
-                    next_score[d] = $cand;
-                    next_acoustic[d] = $acoustic;
-                    next_hist[d] = $hist;
-                    entered[d] = true;
+                    *slot = Slot {
+                        score: $cand,
+                        acoustic: $acoustic,
+                        hist: $hist,
+                        stamp: Slot::stamp(tn, $entry),
+                    };
+                } else if $cand > slot.score {
+                    *slot = Slot {
+                        score: $cand,
+                        acoustic: $acoustic,
+                        hist: $hist,
+                        stamp: Slot::stamp(tn, $entry),
+                    };
                 }
             };
         }
-        for &st in &active {
-            let s = st as usize;
-            let node = s / ns;
-            let from = s % ns;
+        for tok in &active {
+            let (node, from) = tok.place(ns);
             let base = node * ns;
-            let row = &h.trans[(node * ns + from) * nd..(node * ns + from + 1) * nd];
-            let sc = score[s];
+            let row = &h.matrix(node)[from * nd..(from + 1) * nd];
             for (to, &lp) in row.iter().enumerate() {
                 if lp == f32::NEG_INFINITY {
                     continue;
                 }
-                let cand = sc + lp;
+                let cand = tok.score + lp;
                 if to < ns {
-                    let d = base + to;
-                    if stamp[d] != tn {
-                        stamp[d] = tn;
-                        next_active.push(d as u32);
-                        next_score[d] = f32::NEG_INFINITY;
-                    }
-                    if cand > next_score[d] {
-                        next_score[d] = cand;
-                        next_acoustic[d] = acoustic[s];
-                        next_hist[d] = hist_of[s];
-                        entered[d] = false;
-                    }
+                    reach!(base + to, cand, tok.acoustic, tok.hist, false);
                 } else if cand >= exit_floor {
                     let cand = cand + opts.phone_penalty;
                     if let Some(k) = graph.shared_list(node) {
@@ -339,13 +395,15 @@ pub fn best_path(
                             if junction[k].0 == f32::NEG_INFINITY {
                                 touched.push(k as u32);
                             }
-                            junction[k] = (cand, acoustic[s], hist_of[s]);
+                            junction[k] = (cand, tok.acoustic, tok.hist);
                         }
                     } else {
                         let gn = &graph.nodes[node];
                         for (i, &m) in gn.next.iter().enumerate() {
                             let cand = cand + gn.next_weight.get(i).copied().unwrap_or(0.0);
-                            enter!(m, cand, acoustic[s], hist_of[s]);
+                            if cand >= entry_floor {
+                                reach!(m as usize * ns, cand, tok.acoustic, tok.hist, true);
+                            }
                         }
                     }
                 }
@@ -356,33 +414,33 @@ pub fn best_path(
             let list = &graph.shared[k as usize];
             for (i, &m) in list.next.iter().enumerate() {
                 let cand = cand + list.weight.get(i).copied().unwrap_or(0.0);
-                enter!(m, cand, a, hist);
+                if cand >= entry_floor {
+                    reach!(m as usize * ns, cand, a, hist, true);
+                }
             }
         }
         touched.clear();
     }
     // The best state that can leave a final node.
-    let mut best: Option<(f32, usize)> = None;
-    for &st in &active {
-        let s = st as usize;
-        let node = s / ns;
+    let mut best: Option<(f32, &Token)> = None;
+    for tok in &active {
+        let (node, from) = tok.place(ns);
         if !graph.finals[node] {
             continue;
         }
-        let exit = h.trans[(node * ns + s % ns) * nd + ns];
-        let v = score[s] + exit;
+        let v = tok.score + h.matrix(node)[from * nd + ns];
         if v > f32::NEG_INFINITY && best.is_none_or(|(b, _)| v > b) {
-            best = Some((v, s));
+            best = Some((v, tok));
         }
     }
-    let Some((total, s)) = best else {
+    let Some((total, last)) = best else {
         return Err(SearchError::NoPath { frame: n_frames });
     };
     let mut path = Vec::new();
     let mut end = n_frames;
     let mut end_score = total;
-    let mut end_acoustic = acoustic[s];
-    let mut hi = hist_of[s];
+    let mut end_acoustic = last.acoustic;
+    let mut hi = last.hist;
     while hi != NONE {
         let e = hist[hi as usize];
         path.push(PathPhone {

@@ -46,22 +46,67 @@ impl Cursor<'_> {
 /// negated ln weight in steps of [`SENDUMP_STEP_NATS`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct MixtureWeights {
-    q: Vec<u8>,
+    /// The stored bytes reordered `[senone][stream][density]`: a senone's weights in one
+    /// place, which is how scoring reads them.
+    by_senone: Vec<u8>,
+    /// The weight each stored byte stands for.
+    linear: [f32; 256],
     n_stream: usize,
     n_density: usize,
     n_sen: usize,
 }
 
 impl MixtureWeights {
+    fn new(q: &[u8], n_stream: usize, n_density: usize, n_sen: usize) -> MixtureWeights {
+        // A transpose of the `[stream·density][senone]` matrix. Walking the output in order
+        // reads one byte of each of its rows per senone: those rows' cache lines serve the
+        // next 63 senones too.
+        let rows = n_stream * n_density;
+        let mut by_senone = vec![0u8; q.len()];
+        for (sen, out) in by_senone.chunks_exact_mut(rows).enumerate() {
+            for (o, &b) in out.iter_mut().zip(q[sen..].iter().step_by(n_sen)) {
+                *o = b;
+            }
+        }
+        MixtureWeights {
+            by_senone,
+            linear: std::array::from_fn(|b| (-(b as f32) * SENDUMP_STEP_NATS).exp()),
+            n_stream,
+            n_density,
+            n_sen,
+        }
+    }
+
     /// ln weight of density `g` of stream `stream` in senone `sen`.
     #[inline]
     pub fn ln(&self, sen: usize, stream: usize, g: usize) -> f32 {
-        -(self.q[(stream * self.n_density + g) * self.n_sen + sen] as f32) * SENDUMP_STEP_NATS
+        -(self.by_senone[(sen * self.n_stream + stream) * self.n_density + g] as f32)
+            * SENDUMP_STEP_NATS
     }
 
-    /// The stored bytes (`[stream][density][senone]`).
-    pub fn bytes(&self) -> &[u8] {
-        &self.q
+    /// The stored bytes of senone `sen`'s stream `stream`, one a density.
+    #[inline]
+    pub fn senone_row(&self, sen: usize, stream: usize) -> &[u8] {
+        let at = (sen * self.n_stream + stream) * self.n_density;
+        &self.by_senone[at..at + self.n_density]
+    }
+
+    /// The weight (not its logarithm) a stored byte stands for.
+    #[inline]
+    pub fn linear(&self, b: u8) -> f32 {
+        self.linear[b as usize]
+    }
+
+    /// The weights in the order `sendump` stores them (`[stream][density][senone]`).
+    pub fn stored_bytes(&self) -> Vec<u8> {
+        let rows = self.n_stream * self.n_density;
+        let mut q = vec![0u8; self.by_senone.len()];
+        for (sen, row) in self.by_senone.chunks_exact(rows).enumerate() {
+            for (r, &b) in row.iter().enumerate() {
+                q[r * self.n_sen + sen] = b;
+            }
+        }
+        q
     }
 }
 
@@ -151,10 +196,30 @@ pub fn read_sendump(
             bytes.len() - c.pos - n
         )));
     }
-    Ok(MixtureWeights {
-        q: data.to_vec(),
-        n_stream,
-        n_density,
-        n_sen,
-    })
+    Ok(MixtureWeights::new(data, n_stream, n_density, n_sen))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reordered_weights_read_back_as_stored() {
+        let (n_stream, n_density, n_sen) = (3, 5, 7);
+        let q: Vec<u8> = (0..n_stream * n_density * n_sen)
+            .map(|i| (i * 37 % 251) as u8)
+            .collect();
+        let w = MixtureWeights::new(&q, n_stream, n_density, n_sen);
+        assert_eq!(w.stored_bytes(), q);
+        for s in 0..n_stream {
+            for g in 0..n_density {
+                for sen in 0..n_sen {
+                    let b = q[(s * n_density + g) * n_sen + sen];
+                    assert_eq!(w.senone_row(sen, s)[g], b);
+                    assert_eq!(w.ln(sen, s, g), -(b as f32) * SENDUMP_STEP_NATS);
+                    assert!((w.linear(b) - w.ln(sen, s, g).exp()).abs() < 1e-6);
+                }
+            }
+        }
+    }
 }
