@@ -712,7 +712,7 @@ fn triphone_recognition_beats_the_base_phone_loop_on_real_speech() {
         n += truth.len();
     }
     eprintln!("phone errors: triphones {err_tri}/{n}, base phones {err_base}/{n}");
-    // Measured 15/44 and 19/44.
+    // Measured 15/44 and 23/44 (15/44 and 19/44 with the dictionary's bigram at weight 3).
     assert!(err_tri < err_base, "triphones {err_tri}, base {err_base}");
     assert!((err_tri as f64) / (n as f64) < 0.40, "{err_tri}/{n}");
 }

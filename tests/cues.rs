@@ -367,11 +367,80 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
         share[2] * 100.0,
         basic[2] * 100.0
     );
-    // Measured 85.6%, 76.8% and 62.9% (73.2%, 68.4% and 58.3% before the costs of changing
-    // a drawing and the /p b/ release); Rhubarb 1.14 scores 46–57% on bobby.
+    // Measured 85.6%, 76.8% and 64.4% (73.2%, 68.4% and 58.3% before the costs of changing
+    // a drawing and the /p b/ release; audio only 62.9% with the dictionary's phone bigram);
+    // Rhubarb 1.14 scores 46–57% on bobby.
     assert!(share[0] > 0.84, "{share:?}");
     assert!(share[1] > 0.75, "{share:?}");
-    assert!(share[2] > 0.61, "{share:?}");
+    assert!(share[2] > 0.625, "{share:?}");
+}
+
+/// Twenty everyday sentences for espeak-ng to say.
+const ESPEAK_SENTENCES: [&str; 20] = [
+    "the quick brown fox jumps over the lazy dog",
+    "she sells sea shells by the sea shore",
+    "peter piper picked a peck of pickled peppers",
+    "we will meet again in the morning",
+    "my father bought a blue umbrella",
+    "please call me when you arrive at the station",
+    "the weather was cold and windy all week",
+    "a bottle of water is on the table",
+    "he played the violin for many years",
+    "they walked through the forest at night",
+    "the museum opens at nine every day",
+    "good food brings people together",
+    "she read the letter twice before answering",
+    "the children laughed at the funny clown",
+    "our train leaves from platform four",
+    "I would like a cup of coffee",
+    "the river flows quietly under the bridge",
+    "we painted the fence bright yellow",
+    "never judge a book by its cover",
+    "the doctor told him to rest for a week",
+];
+
+#[test]
+fn audio_only_cues_follow_a_second_voice_and_do_not_take_speech_for_a_pause() {
+    let have = Command::new("espeak-ng").arg("--version").output().is_ok();
+    if !have {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "espeak-ng must be installed in CI (.ci/run installs it)"
+        );
+        eprintln!("SKIP: espeak-ng is not installed");
+        return;
+    }
+    // Each sentence's cues from its audio alone against the cues of its forced alignment.
+    let (mut agree, mut n) = (0.0, 0.0);
+    for (i, text) in ESPEAK_SENTENCES.iter().enumerate() {
+        let wav = tmp(&format!("espeak-{i:02}.wav"));
+        let o = Command::new("espeak-ng")
+            .arg("-w")
+            .arg(&wav)
+            .arg(text)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let reference = tmp(&format!("espeak-{i:02}.TextGrid"));
+        let w = wav.display().to_string();
+        let r = reference.display().to_string();
+        let o = run(&["align", &w, "--text", text, "-o", &r]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let o = run(&["eval", "cues", "--audio", &w, "--reference", &r, "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let frames = v["frames"].as_f64().unwrap();
+        let rows = v["rows"].as_array().unwrap();
+        let audio_only = rows.last().unwrap();
+        assert_eq!(audio_only["from"], "audio only");
+        agree += frames * audio_only["agreement"].as_f64().unwrap();
+        n += frames;
+    }
+    let share = agree / n;
+    eprintln!("espeak-ng, {n} frames: audio only {:.1}%", 100.0 * share);
+    // Measured 49.2% (38.5% with the dictionary's phone bigram, which let stretches of this
+    // voice's speech be recognised as a pause).
+    assert!(share > 0.46, "{share}");
 }
 
 #[test]

@@ -24,11 +24,16 @@ pub enum G2pCommand {
         #[arg(long, default_value_t = 2)]
         min_count: u32,
     },
-    /// Estimate the phone bigram (for recognition without a transcript) from the dictionary.
+    /// Make the phone bigram recognition without a transcript uses: from an ARPA phone LM
+    /// (the shipped table: `--arpa models/en-us/en-us-phone.lm`), or else from the dictionary.
     Bigram {
         /// Output table.
         #[arg(short, long, default_value = "lexicon/phone-bigram.tsv")]
         output: PathBuf,
+        /// An ARPA-format phone n-gram over ARPAbet symbols (its bigrams are used).
+        #[arg(long, conflicts_with = "lexicon")]
+        arpa: Option<PathBuf>,
+        /// Estimate from this dictionary (CMU format; default: the built-in one).
         #[arg(long)]
         lexicon: Option<PathBuf>,
     },
@@ -56,10 +61,26 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
     match cmd {
         G2pCommand::Bigram {
             output,
+            arpa,
             lexicon: lp,
         } => {
-            let lm = mouthpiece::phonetics::phone_lm::PhoneBigram::from_lexicon(&lexicon(&lp)?);
-            mouthpiece::output::write_bytes_atomic(&output, lm.to_tsv().as_bytes())
+            use mouthpiece::phonetics::phone_lm::PhoneBigram;
+            let (lm, from) = match &arpa {
+                Some(p) => {
+                    let text = std::fs::read_to_string(p)
+                        .with_context(|| format!("reading {}", p.display()))?;
+                    let name = p.display().to_string();
+                    (
+                        PhoneBigram::from_arpa(&text, &name)?,
+                        format!("the bigrams of {name}"),
+                    )
+                }
+                None => (
+                    PhoneBigram::from_lexicon(&lexicon(&lp)?),
+                    "the pronunciation dictionary".to_string(),
+                ),
+            };
+            mouthpiece::output::write_bytes_atomic(&output, lm.to_tsv(&from).as_bytes())
                 .with_context(|| format!("writing {}", output.display()))?;
             eprintln!(
                 "phone bigram over {} symbols -> {}",

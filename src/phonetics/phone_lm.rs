@@ -1,13 +1,17 @@
-//! A phone bigram for recognising phones without a transcript, estimated from the
-//! pronunciation dictionary: phone-to-phone moves inside words, and at word ends a move to
-//! any word's first phone, sometimes through a pause.
+//! A phone bigram for recognising phones without a transcript: read from a phone n-gram in
+//! ARPA format (the shipped one is the bigram of CMU Sphinx's US-English phone LM, trained on
+//! transcribed speech), or estimated from the pronunciation dictionary (phone-to-phone moves
+//! inside words, and at word ends a move to any word's first phone, sometimes through a pause).
 
 use super::lexicon::Lexicon;
 use super::Phone;
 
 /// The bigram shipped with the program (`lexicon/phone-bigram.tsv`), made by
-/// [`PhoneBigram::from_lexicon`] on the CMU dictionary.
+/// [`PhoneBigram::from_arpa`] from CMU Sphinx's phone LM ([`SPHINX_PHONE_LM_PATH`]).
 pub const BUILTIN_TABLE: &str = include_str!("../../lexicon/phone-bigram.tsv");
+
+/// Where the repository keeps the ARPA phone LM the shipped table comes from.
+pub const SPHINX_PHONE_LM_PATH: &str = "models/en-us/en-us-phone.lm";
 
 /// Probability of a pause between two words.
 pub const PAUSE_PROBABILITY: f64 = 0.15;
@@ -98,6 +102,125 @@ impl PhoneBigram {
         PhoneBigram { phones, log_prob }
     }
 
+    /// The bigram of an ARPA-format phone n-gram over ARPAbet symbols (as CMU Sphinx's
+    /// `en-us-phone.lm`, converted to text with `sphinx_lm_convert -ofmt arpa`): P(b | a) is
+    /// its bigram where it has one, else a's back-off weight times b's unigram. `SIL` and
+    /// the sentence end `</s>` are both the pause; the pause's own row is `SIL`'s. Each row
+    /// is renormalised over our phones (the LM's `<UNK>` and `<s>` take some mass); higher
+    /// orders are read past. `name` names the text in errors.
+    pub fn from_arpa(text: &str, name: &str) -> Result<PhoneBigram, PhoneLmError> {
+        let err = |line: usize, message: String| PhoneLmError {
+            source_name: name.to_string(),
+            line,
+            message,
+        };
+        let phones = symbols();
+        let n = phones.len();
+        // Index in `phones` of an LM symbol (the pause for SIL and </s>), if it is ours.
+        let ours = |sym: &str| -> Option<usize> {
+            match sym {
+                "SIL" | "</s>" => Some(n - 1),
+                _ => Phone::parse(sym)
+                    .filter(|p| !p.is_silence() && sym.chars().all(|c| c.is_ascii_alphabetic()))
+                    .and_then(|p| phones.iter().position(|&q| q == p)),
+            }
+        };
+        let ln10 = std::f64::consts::LN_10;
+        // ln unigram and back-off per symbol, and bigrams, as read.
+        let mut unigram = vec![f64::NEG_INFINITY; n];
+        let mut end_unigram = f64::NEG_INFINITY;
+        let mut backoff = vec![0f64; n];
+        let mut bigram: Vec<Vec<Option<f64>>> = vec![vec![None; n]; n];
+        let mut end_bigram: Vec<Option<f64>> = vec![None; n];
+        let mut section = 0;
+        let mut seen_data = false;
+        for (i, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() {
+                continue;
+            }
+            if line == "\\data\\" {
+                seen_data = true;
+                continue;
+            }
+            if let Some(order) = line
+                .strip_prefix('\\')
+                .and_then(|l| l.strip_suffix("-grams:"))
+            {
+                section = order
+                    .parse::<usize>()
+                    .map_err(|_| err(i + 1, format!("{line:?} is not an n-gram section")))?;
+                continue;
+            }
+            if line == "\\end\\" {
+                break;
+            }
+            if !(1..=2).contains(&section) {
+                continue;
+            }
+            let f: Vec<&str> = line.split_whitespace().collect();
+            if f.len() < section + 1 {
+                return Err(err(i + 1, format!("{line:?}: too few fields")));
+            }
+            let lp = f[0]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && *v <= 0.0)
+                .ok_or_else(|| err(i + 1, format!("{:?} is not a log10 probability", f[0])))?;
+            let bo = match f.get(section + 1) {
+                Some(v) => v
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| err(i + 1, format!("{v:?} is not a back-off weight")))?,
+                None => 0.0,
+            };
+            if section == 1 {
+                let sym = f[1];
+                if sym == "</s>" {
+                    end_unigram = lp * ln10;
+                } else if let Some(a) = ours(sym) {
+                    unigram[a] = lp * ln10;
+                    backoff[a] = bo * ln10;
+                }
+            } else {
+                // The pause's row is SIL's: the sentence start `<s>` is left out.
+                let (Some(a), Some(b)) = (ours(f[1]).filter(|_| f[1] != "</s>"), ours(f[2])) else {
+                    continue;
+                };
+                if f[2] == "</s>" {
+                    end_bigram[a] = Some(lp * ln10);
+                } else {
+                    bigram[a][b] = Some(lp * ln10);
+                }
+            }
+        }
+        if !seen_data {
+            return Err(err(
+                1,
+                "no \\data\\ section: not an ARPA language model".into(),
+            ));
+        }
+        // A phone the LM never saw is never recognised (its column is −∞).
+        if unigram.iter().filter(|v| v.is_finite()).count() < 2 {
+            return Err(err(
+                1,
+                "fewer than two ARPAbet phones among its unigrams".into(),
+            ));
+        }
+        let mut log_prob = vec![vec![f64::NEG_INFINITY; n]; n];
+        for a in 0..n {
+            let prob = |seen: Option<f64>, uni: f64| seen.unwrap_or(backoff[a] + uni).exp();
+            let mut row: Vec<f64> = (0..n).map(|b| prob(bigram[a][b], unigram[b])).collect();
+            row[n - 1] += prob(end_bigram[a], end_unigram);
+            let total: f64 = row.iter().sum();
+            for (b, v) in row.into_iter().enumerate() {
+                log_prob[a][b] = (v / total).ln();
+            }
+        }
+        Ok(PhoneBigram { phones, log_prob })
+    }
+
     /// ln P(next | previous); silence stands for any pause.
     pub fn log_prob(&self, previous: Phone, next: Phone) -> f64 {
         let i = |p: Phone| {
@@ -113,9 +236,11 @@ impl PhoneBigram {
         self.log_prob[i(previous)][i(next)]
     }
 
-    /// The table as text: a header of next phones, then one row per previous phone.
-    pub fn to_tsv(&self) -> String {
-        let mut o = String::from("# ln P(next | previous): rows previous, columns next; from the CMU dictionary\nprevious");
+    /// The table as text: a comment saying where it is `from`, a header of next phones, then
+    /// one row per previous phone.
+    pub fn to_tsv(&self, from: &str) -> String {
+        let mut o =
+            format!("# ln P(next | previous): rows previous, columns next; from {from}\nprevious");
         for p in &self.phones {
             o.push('\t');
             o.push_str(p.name());
@@ -196,8 +321,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_shipped_table_is_the_dictionarys_bigram() {
-        let fresh = PhoneBigram::from_lexicon(&Lexicon::builtin());
+    fn the_shipped_table_is_the_sphinx_phone_lms_bigram() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(SPHINX_PHONE_LM_PATH);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let fresh = PhoneBigram::from_arpa(&text, SPHINX_PHONE_LM_PATH).unwrap();
         let shipped = PhoneBigram::builtin();
         assert_eq!(fresh.phones, shipped.phones);
         for (a, b) in fresh
@@ -208,9 +335,41 @@ mod tests {
         {
             assert!(
                 a == b || (a - b).abs() < 1e-4,
-                "{a} {b}: run `mouthpiece g2p bigram`"
+                "{a} {b}: run `mouthpiece g2p bigram --arpa {SPHINX_PHONE_LM_PATH}`"
             );
         }
+    }
+
+    /// A small ARPA model: bigrams where given, back-off to unigrams elsewhere.
+    const TINY_ARPA: &str = "\\data\\\nngram 1=5\nngram 2=3\n\n\\1-grams:\n-1.0 </s>\n-99 <s> -0.5\n-0.5 AA -0.3\n-0.7 B -0.2\n-0.6 SIL 0.1\n\n\\2-grams:\n-0.2 B AA\n-0.4 AA </s>\n-0.3 <s> B\n\n\\end\\\n";
+
+    #[test]
+    fn an_arpa_bigram_backs_off_and_its_rows_are_distributions() {
+        let lm = PhoneBigram::from_arpa(TINY_ARPA, "tiny").unwrap();
+        for row in &lm.log_prob {
+            let s: f64 = row.iter().map(|v| v.exp()).sum();
+            assert!((s - 1.0).abs() < 1e-9, "{s}");
+        }
+        // B → AA is a bigram; B → B backs off (−0.2 + −0.7, log10), so AA is far likelier.
+        let ratio = (lm.log_prob(Phone::B, Phone::Aa) - lm.log_prob(Phone::B, Phone::B)).exp();
+        assert!(
+            (ratio - 10f64.powf(-0.2 - (-0.2 - 0.7))).abs() < 1e-9,
+            "{ratio}"
+        );
+        // AA → pause takes both SIL (backed off) and </s> (a bigram).
+        let aa = |p| lm.log_prob(Phone::Aa, p).exp();
+        let want = (10f64.powf(-0.3 - 0.6) + 10f64.powf(-0.4)) / 10f64.powf(-0.3 - 0.5);
+        assert!((aa(Phone::Sil) / aa(Phone::Aa) - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_malformed_arpa_model_is_refused_with_its_line() {
+        let e = PhoneBigram::from_arpa("hello\n", "x.lm").unwrap_err();
+        assert!(e.to_string().contains("not an ARPA"), "{e}");
+        let bad = TINY_ARPA.replace("-0.7 B -0.2", "oops B -0.2");
+        let e = PhoneBigram::from_arpa(&bad, "x.lm").unwrap_err();
+        assert_eq!(e.line, 9, "{e}");
+        assert!(e.to_string().starts_with("x.lm: line 9:"), "{e}");
     }
 
     #[test]
@@ -223,7 +382,7 @@ mod tests {
             assert!((s - 1.0).abs() < 1e-9, "{s}");
         }
         assert!(lm.log_prob(Phone::K, Phone::Ae) > lm.log_prob(Phone::K, Phone::Uw));
-        let back = PhoneBigram::parse(&lm.to_tsv(), "t").unwrap();
+        let back = PhoneBigram::parse(&lm.to_tsv("a test"), "t").unwrap();
         for (a, b) in lm
             .log_prob
             .iter()

@@ -98,13 +98,16 @@ pub struct RecogniseOptions {
 impl Default for RecogniseOptions {
     fn default() -> Self {
         RecogniseOptions {
-            // Chosen for the base-phone loop on twenty espeak-ng sentences with their phoneme
-            // events (phone error 62% there, against 66–80% for weights 6–8); with triphones,
-            // weights 1–4 and penalties −2…2 give the same 34% on the recorded sentences.
-            lm_weight: 3.0,
+            // With the shipped bigram (CMU Sphinx's phone LM), audio-only cue agreement on
+            // twenty espeak-ng sentences (against cues from their forced alignment) at weights
+            // 2…13: 38.4, 38.9, 37.6, 37.7, 38.5, 51.4, 49.2, 45.5 (10), 38.0 (13)%; below 7
+            // stretches of speech are taken for a pause. On the three recorded sentences
+            // 63.4–64.6% and 13–17 of 44 phone errors at every weight. 8 sits inside the
+            // plateau. (The dictionary's bigram gave 38.5% at 3 and 36.1% at 7.)
+            lm_weight: 8.0,
             phone_penalty: 0.0,
             // The triphone loop: phone error 34% (15/44) on the three recorded sentences
-            // against 43% for base phones. Beam 30–80 and 1,000–10,000 states give the same
+            // against 52% (23/44) for base phones (34% and 43% with the dictionary's bigram). Beam 30–80 and 1,000–10,000 states give the same
             // phones there; the exit beam changes none on a 15 s concatenation of them and
             // saves 14% of the instructions (callgrind, mary.wav).
             beam: 60.0,
