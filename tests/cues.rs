@@ -375,6 +375,46 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
     assert!(share[2] > 0.625, "{share:?}");
 }
 
+#[test]
+fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
+    let wav = data("bobby.wav").display().to_string();
+    let lm = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/en-us/en-us-phone.lm");
+    let (ours, shipped) = (tmp("lm-own.tsv"), tmp("lm-default.tsv"));
+    for (out, extra) in [
+        (&ours, vec!["--phone-lm", lm.to_str().unwrap()]),
+        (&shipped, vec![]),
+    ] {
+        let mut args = vec!["cues", wav.as_str(), "-o", out.to_str().unwrap()];
+        args.extend(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    // The shipped table is that LM's bigram: the same cues.
+    assert_eq!(
+        std::fs::read_to_string(&ours).unwrap(),
+        std::fs::read_to_string(&shipped).unwrap()
+    );
+    let bad = tmp("broken.lm");
+    std::fs::write(&bad, "\\data\\\nngram 1=2\n\n\\1-grams:\n-0.5 AA\n-x B\n").unwrap();
+    let out = tmp("lm-broken.tsv");
+    let _ = std::fs::remove_file(&out);
+    let o = run(&[
+        "cues",
+        &wav,
+        "--phone-lm",
+        bad.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("broken.lm: line 6:") && e.contains("\"-x\""),
+        "{e}"
+    );
+    assert!(!out.exists(), "no cue file after a refused LM");
+}
+
 /// Twenty everyday sentences for espeak-ng to say.
 const ESPEAK_SENTENCES: [&str; 20] = [
     "the quick brown fox jumps over the lazy dog",

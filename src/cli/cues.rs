@@ -2,7 +2,7 @@
 //! animation, from an alignment file, or from audio with its text (forced alignment) or
 //! without (phone recognition).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use mouthpiece::animate::cues::formats::CueFileOptions;
 use mouthpiece::animate::cues::{
@@ -47,6 +47,11 @@ pub struct CuesArgs {
     /// A talker model file whose voice-adapted acoustic model to use.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Without text: the phone LM the recogniser weighs phone sequences by, an ARPA-format
+    /// n-gram over ARPAbet phones (its bigrams are used; `SIL` and `</s>` are the pause).
+    /// Default: the bigrams of CMU Sphinx's US-English phone LM.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["text", "dialog"])]
+    pub phone_lm: Option<PathBuf>,
     #[command(flatten)]
     pub labels: super::LabelFlags,
     #[command(flatten)]
@@ -79,16 +84,40 @@ fn is_alignment(path: &Path) -> bool {
     LabelFormat::of(path).is_ok()
 }
 
+/// What hears the audio: the acoustic model, and the phone LM recognition uses.
+pub struct Hearing {
+    pub model: mouthpiece::speech::AcousticModel,
+    pub phone_lm: PhoneBigram,
+}
+
+impl Hearing {
+    /// The shipped acoustic model and phone bigram.
+    pub fn builtin() -> Hearing {
+        Hearing {
+            model: mouthpiece::speech::AcousticModel::builtin(),
+            phone_lm: PhoneBigram::builtin(),
+        }
+    }
+}
+
+/// Reads an ARPA phone LM for recognition.
+pub fn read_phone_lm(path: &Path) -> Result<PhoneBigram> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the phone LM {}", path.display()))?;
+    Ok(PhoneBigram::from_arpa(&text, &path.display().to_string())?)
+}
+
 /// The phones of `input` (and the audio duration when it is audio).
 pub fn phones_of(
     input: &Path,
     text: Option<&str>,
     fe: &mouthpiece::phonetics::Frontend,
-    model: mouthpiece::speech::AcousticModel,
+    hearing: Hearing,
     edge_silence: mouthpiece::speech::graph::EdgeSilence,
     labels: &super::LabelFlags,
     progress: &super::Reporter,
 ) -> Result<(Alignment, f64, PhoneSource)> {
+    let Hearing { model, phone_lm } = hearing;
     if is_alignment(input) {
         let al = read_labels(input, &labels.options()?)?;
         let d = al.end_s();
@@ -118,7 +147,7 @@ pub fn phones_of(
             let al = recognise_phones(
                 &model,
                 &audio,
-                &PhoneBigram::builtin(),
+                &phone_lm,
                 &RecogniseOptions::default(),
                 &name,
             )?;
@@ -161,11 +190,15 @@ pub fn run(a: CuesArgs) -> Result<()> {
         Some(m) => super::train::acoustic_model_of(m)?,
         None => mouthpiece::speech::AcousticModel::builtin(),
     };
+    let phone_lm = match &a.phone_lm {
+        Some(p) => read_phone_lm(p)?,
+        None => PhoneBigram::builtin(),
+    };
     let (al, duration_s, source) = phones_of(
         &a.input,
         text.as_deref(),
         &fe,
-        model,
+        Hearing { model, phone_lm },
         a.edge_silence,
         &a.labels,
         &progress,
