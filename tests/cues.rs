@@ -415,6 +415,19 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
     assert!(!out.exists(), "no cue file after a refused LM");
 }
 
+/// Whether the espeak-ng program can be run (CI must have it; elsewhere its tests skip).
+fn have_espeak() -> bool {
+    let have = Command::new("espeak-ng").arg("--version").output().is_ok();
+    if !have {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "espeak-ng must be installed in CI (.ci/run installs it)"
+        );
+        eprintln!("SKIP: espeak-ng is not installed");
+    }
+    have
+}
+
 /// Twenty everyday sentences for espeak-ng to say.
 const ESPEAK_SENTENCES: [&str; 20] = [
     "the quick brown fox jumps over the lazy dog",
@@ -441,13 +454,7 @@ const ESPEAK_SENTENCES: [&str; 20] = [
 
 #[test]
 fn audio_only_cues_follow_a_second_voice_and_do_not_take_speech_for_a_pause() {
-    let have = Command::new("espeak-ng").arg("--version").output().is_ok();
-    if !have {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "espeak-ng must be installed in CI (.ci/run installs it)"
-        );
-        eprintln!("SKIP: espeak-ng is not installed");
+    if !have_espeak() {
         return;
     }
     // Each sentence's cues from its audio alone against the cues of its forced alignment.
@@ -554,13 +561,7 @@ fn bad_cue_requests_are_refused_clearly() {
 
 #[test]
 fn say_speaks_with_espeak_when_it_is_installed() {
-    let have = Command::new("espeak-ng").arg("--version").output().is_ok();
-    if !have {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "espeak-ng must be installed in CI (.ci/run installs it)"
-        );
-        eprintln!("SKIP: espeak-ng is not installed");
+    if !have_espeak() {
         return;
     }
     // A small model: the built-in talker, few images.

@@ -116,14 +116,15 @@ impl PhoneBigram {
         };
         let phones = symbols();
         let n = phones.len();
-        // Index in `phones` of an LM symbol (the pause for SIL and </s>), if it is ours.
+        // Index in `phones` of an LM symbol (the pause for SIL, in either case, and </s>), if
+        // it is ours.
         let ours = |sym: &str| -> Option<usize> {
-            match sym {
-                "SIL" | "</s>" => Some(n - 1),
-                _ => Phone::parse(sym)
-                    .filter(|p| !p.is_silence() && sym.chars().all(|c| c.is_ascii_alphabetic()))
-                    .and_then(|p| phones.iter().position(|&q| q == p)),
+            if sym == "</s>" || sym.eq_ignore_ascii_case("sil") {
+                return Some(n - 1);
             }
+            Phone::parse(sym)
+                .filter(|p| !p.is_silence() && sym.chars().all(|c| c.is_ascii_alphabetic()))
+                .and_then(|p| phones.iter().position(|&q| q == p))
         };
         let ln10 = std::f64::consts::LN_10;
         // ln unigram and back-off per symbol, and bigrams, as read.
@@ -134,6 +135,12 @@ impl PhoneBigram {
         let mut end_bigram: Vec<Option<f64>> = vec![None; n];
         let mut section = 0;
         let mut seen_data = false;
+        let mut ended = false;
+        // n-grams of orders 1 and 2: as the header declares them, as read, and the line each
+        // section starts on.
+        let mut declared = [None::<usize>; 3];
+        let mut read = [0usize; 3];
+        let mut section_line = [1usize; 3];
         for (i, line) in text.lines().enumerate() {
             let line = line.trim();
             if line.is_empty() {
@@ -143,6 +150,21 @@ impl PhoneBigram {
                 seen_data = true;
                 continue;
             }
+            if section == 0 {
+                if let Some((order, count)) =
+                    line.strip_prefix("ngram ").and_then(|l| l.split_once('='))
+                {
+                    let (Ok(order), Ok(count)) =
+                        (order.trim().parse::<usize>(), count.trim().parse::<usize>())
+                    else {
+                        return Err(err(i + 1, format!("{line:?} is not an n-gram count")));
+                    };
+                    if (1..=2).contains(&order) {
+                        declared[order] = Some(count);
+                    }
+                    continue;
+                }
+            }
             if let Some(order) = line
                 .strip_prefix('\\')
                 .and_then(|l| l.strip_suffix("-grams:"))
@@ -150,14 +172,19 @@ impl PhoneBigram {
                 section = order
                     .parse::<usize>()
                     .map_err(|_| err(i + 1, format!("{line:?} is not an n-gram section")))?;
+                if (1..=2).contains(&section) {
+                    section_line[section] = i + 1;
+                }
                 continue;
             }
             if line == "\\end\\" {
+                ended = true;
                 break;
             }
             if !(1..=2).contains(&section) {
                 continue;
             }
+            read[section] += 1;
             let f: Vec<&str> = line.split_whitespace().collect();
             if f.len() < section + 1 {
                 return Err(err(i + 1, format!("{line:?}: too few fields")));
@@ -201,7 +228,25 @@ impl PhoneBigram {
                 "no \\data\\ section: not an ARPA language model".into(),
             ));
         }
-        // A phone the LM never saw is never recognised (its column is −∞).
+        if !ended {
+            return Err(err(
+                text.lines().count(),
+                "no \\end\\ line: the file is truncated".into(),
+            ));
+        }
+        for order in 1..=2 {
+            if let Some(d) = declared[order].filter(|&d| d != read[order]) {
+                return Err(err(
+                    section_line[order],
+                    format!(
+                        "the header declares {d} {order}-grams, the file holds {}",
+                        read[order]
+                    ),
+                ));
+            }
+        }
+        // A phone the LM never saw gets a −∞ column: recognition never moves into it from
+        // another phone (it can only begin the recording).
         if unigram.iter().filter(|v| v.is_finite()).count() < 2 {
             return Err(err(
                 1,
@@ -360,6 +405,24 @@ mod tests {
         let aa = |p| lm.log_prob(Phone::Aa, p).exp();
         let want = (10f64.powf(-0.3 - 0.6) + 10f64.powf(-0.4)) / 10f64.powf(-0.3 - 0.5);
         assert!((aa(Phone::Sil) / aa(Phone::Aa) - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_truncated_arpa_model_is_refused() {
+        let cut = &TINY_ARPA[..TINY_ARPA.find("-0.4 AA").unwrap()];
+        let e = PhoneBigram::from_arpa(cut, "cut.lm").unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
+        let short = TINY_ARPA.replace("-0.4 AA </s>\n", "");
+        let e = PhoneBigram::from_arpa(&short, "short.lm").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("declares 3 2-grams, the file holds 2"),
+            "{e}"
+        );
+        assert_eq!(e.line, 12, "{e}");
+        // A lowercase pause is the pause too.
+        let lower = PhoneBigram::from_arpa(&TINY_ARPA.replace("SIL", "sil"), "t").unwrap();
+        assert_eq!(lower, PhoneBigram::from_arpa(TINY_ARPA, "t").unwrap());
     }
 
     #[test]

@@ -263,7 +263,9 @@ impl AcousticModel {
         let k = fs.top_n;
         let w = &self.files.mixture_weights;
         // Π over streams of Σ weight · e^(score − best): the smallest a stream's sum can be
-        // is its best density's weight (≥ e^-26.1), so three streams stay clear of underflow.
+        // is its best density's weight (≥ e^-26.1), so a product of three stays clear of
+        // f32's underflow (e^-87); more streams take a logarithm every three.
+        let mut total = peak;
         let mut product = 1f32;
         for s in 0..ns {
             let slot = (cb * ns + s) * k;
@@ -273,8 +275,12 @@ impl AcousticModel {
                 sum += w.linear(row[fs.index[j] as usize]) * fs.relative[j];
             }
             product *= sum;
+            if s % 3 == 2 && s + 1 < ns {
+                total += product.ln();
+                product = 1.0;
+            }
         }
-        peak + product.ln()
+        total + product.ln()
     }
 
     /// The posterior of each kept Gaussian of `senone`'s stream `stream` for the frame

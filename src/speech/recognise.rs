@@ -91,7 +91,7 @@ pub struct RecogniseOptions {
     pub max_active: usize,
     /// Phone exits followed only within this many nats of the frame's best exit.
     pub exit_beam: f32,
-    /// Phones entered only within this many nats below the frame's surviving states.
+    /// Phones entered only within this many nats below the frame's pruning floor.
     pub entry_beam: f32,
 }
 
@@ -102,8 +102,9 @@ impl Default for RecogniseOptions {
             // twenty espeak-ng sentences (against cues from their forced alignment) at weights
             // 2…13: 38.4, 38.9, 37.6, 37.7, 38.5, 51.4, 49.2, 45.5 (10), 38.0 (13)%; below 7
             // stretches of speech are taken for a pause. On the three recorded sentences
-            // 63.4–64.6% and 13–17 of 44 phone errors at every weight. 8 sits inside the
-            // plateau. (The dictionary's bigram gave 38.5% at 3 and 36.1% at 7.)
+            // 63.4–64.6% and 13–17 of 44 phone errors at every weight. 8 is one step above
+            // the cliff between 6 and 7 (a weight to revisit with more voices). (The
+            // dictionary's bigram gave 38.5% at 3 and 36.1% at 7.)
             lm_weight: 8.0,
             phone_penalty: 0.0,
             // The triphone loop: phone error 34% (15/44) on the three recorded sentences
@@ -114,10 +115,11 @@ impl Default for RecogniseOptions {
             triphones: true,
             max_active: 1000,
             exit_beam: 20.0,
-            // Entering a phone only at or above the lowest surviving score: the same phones
-            // on the recorded sentences and 38.9% against 38.5% cue agreement on twenty
-            // espeak-ng sentences, 10% less time (at most 700 or 500 states, or scoring the
-            // codebooks every other frame, each lost about a point on the espeak-ng set).
+            // Entering a phone only at or above the frame's pruning floor (measured with the
+            // dictionary's bigram at weight 3): the same phones on the recorded sentences,
+            // 38.9% against 38.5% cue agreement on twenty espeak-ng sentences, and the search
+            // on 15.9 s 316 → 274 ms (at most 700 or 500 states, or scoring the codebooks
+            // every other frame, each lost about a point on the espeak-ng set).
             entry_beam: 0.0,
         }
     }

@@ -26,8 +26,9 @@ pub struct SearchOptions {
     pub max_active: usize,
     /// Phone exits more than this many nats below the frame's best exit are not followed.
     pub exit_beam: f32,
-    /// A phone is entered only with a score within this many nats below the lowest that
-    /// survived the frame it leaves (the states it would join are scored like them).
+    /// A phone is entered only with a score within this many nats below the pruning floor of
+    /// the frame it leaves (the best score minus `beam`, or the `max_active`-th best when that
+    /// is higher): the states it would join are scored like the ones that survived.
     pub entry_beam: f32,
 }
 
@@ -217,9 +218,11 @@ pub fn best_path(
             needed,
         });
     }
+    // Slots stamp frames in 31 bits (about 248 days of 10 ms frames).
+    debug_assert!(n_frames < (u32::MAX >> 1) as usize);
     let weight = 1.0 / factor as f32;
     let n_states = graph.nodes.len() * ns;
-    // Every state's path into the coming frame, one cache line a state; `stamp` says for
+    // Every state's path into the coming frame, 16 bytes a state; `stamp` says for
     // which frame it holds one.
     let mut next = vec![Slot::EMPTY; n_states];
     // This frame's surviving states, in the order they were reached.
@@ -312,7 +315,7 @@ pub fn best_path(
                 continue;
             }
             let slot = &next[st as usize];
-            let mut h = slot.hist;
+            let mut from = slot.hist;
             if slot.entered() {
                 hist.push(Hist {
                     node: st / ns as u32,
@@ -321,13 +324,13 @@ pub fn best_path(
                     entry_score: slot.score,
                     entry_acoustic: slot.acoustic,
                 });
-                h = (hist.len() - 1) as u32;
+                from = (hist.len() - 1) as u32;
             }
             active.push(Token {
                 state: st,
                 score,
                 acoustic,
-                hist: h,
+                hist: from,
             });
         }
         next_active.clear();
