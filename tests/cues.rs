@@ -413,6 +413,43 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
         "{e}"
     );
     assert!(!out.exists(), "no cue file after a refused LM");
+    // `eval cues` measures a user's LM the same way.
+    let tg = data("bobby_phones.TextGrid").display().to_string();
+    let audio_only = |extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "cues",
+            "--audio",
+            &wav,
+            "--reference",
+            &tg,
+            "--json",
+        ];
+        args.extend(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["rows"].as_array().unwrap().last().unwrap()["agreement"].clone()
+    };
+    assert_eq!(
+        audio_only(&["--phone-lm", lm.to_str().unwrap()]),
+        audio_only(&[])
+    );
+    let o = run(&[
+        "eval",
+        "cues",
+        "--audio",
+        &wav,
+        "--reference",
+        &tg,
+        "--phone-lm",
+        bad.to_str().unwrap(),
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("broken.lm: line 6:"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 /// Whether the espeak-ng program can be run (CI must have it; elsewhere its tests skip).

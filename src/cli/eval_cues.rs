@@ -29,6 +29,10 @@ pub struct EvalCuesArgs {
     /// The extended shapes in use.
     #[arg(long, default_value = "GHX")]
     pub extended_shapes: String,
+    /// For the audio-only row: an ARPA phone n-gram to recognise with (as `cues
+    /// --phone-lm`), to measure your own LM. Default: the shipped bigram.
+    #[arg(long, value_name = "FILE")]
+    pub phone_lm: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -36,6 +40,10 @@ pub struct EvalCuesArgs {
 
 pub fn run(a: EvalCuesArgs) -> Result<()> {
     let shapes: ShapeSet = a.extended_shapes.parse()?;
+    let phone_lm = match &a.phone_lm {
+        Some(p) => super::cues::read_phone_lm(p)?,
+        None => mouthpiece::phonetics::phone_lm::PhoneBigram::builtin(),
+    };
     let hand = read_labels(&a.reference, &a.labels.options()?)?;
     let audio = mouthpiece::speech::audio::read_speech(&a.audio)?;
     let duration_s = audio.duration_s();
@@ -63,7 +71,10 @@ pub fn run(a: EvalCuesArgs) -> Result<()> {
         &a.audio,
         None,
         &fe,
-        super::cues::Hearing::builtin(),
+        super::cues::Hearing {
+            model: mouthpiece::speech::AcousticModel::builtin(),
+            phone_lm,
+        },
         Default::default(),
         &a.labels,
         &none,
