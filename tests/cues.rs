@@ -415,7 +415,7 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
     assert!(!out.exists(), "no cue file after a refused LM");
     // `eval cues` measures a user's LM the same way.
     let tg = data("bobby_phones.TextGrid").display().to_string();
-    let audio_only = |extra: &[&str]| {
+    let eval_cues = |extra: &[&str]| {
         let mut args = vec![
             "eval",
             "cues",
@@ -426,7 +426,10 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
             "--json",
         ];
         args.extend(extra);
-        let o = run(&args);
+        run(&args)
+    };
+    let audio_only = |extra: &[&str]| {
+        let o = eval_cues(extra);
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         v["rows"].as_array().unwrap().last().unwrap()["agreement"].clone()
@@ -435,16 +438,7 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
         audio_only(&["--phone-lm", lm.to_str().unwrap()]),
         audio_only(&[])
     );
-    let o = run(&[
-        "eval",
-        "cues",
-        "--audio",
-        &wav,
-        "--reference",
-        &tg,
-        "--phone-lm",
-        bad.to_str().unwrap(),
-    ]);
+    let o = eval_cues(&["--phone-lm", bad.to_str().unwrap()]);
     assert!(
         !o.status.success() && stderr(&o).contains("broken.lm: line 6:"),
         "{}",

@@ -100,8 +100,11 @@ impl Hearing {
     }
 }
 
-/// Reads an ARPA phone LM for recognition.
-pub fn read_phone_lm(path: &Path) -> Result<PhoneBigram> {
+/// The phone LM for recognition: the bigrams of the ARPA file at `path`, or the shipped one.
+pub fn phone_lm_of(path: Option<&Path>) -> Result<PhoneBigram> {
+    let Some(path) = path else {
+        return Ok(PhoneBigram::builtin());
+    };
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the phone LM {}", path.display()))?;
     Ok(PhoneBigram::from_arpa(&text, &path.display().to_string())?)
@@ -190,10 +193,7 @@ pub fn run(a: CuesArgs) -> Result<()> {
         Some(m) => super::train::acoustic_model_of(m)?,
         None => mouthpiece::speech::AcousticModel::builtin(),
     };
-    let phone_lm = match &a.phone_lm {
-        Some(p) => read_phone_lm(p)?,
-        None => PhoneBigram::builtin(),
-    };
+    let phone_lm = phone_lm_of(a.phone_lm.as_deref())?;
     let (al, duration_s, source) = phones_of(
         &a.input,
         text.as_deref(),

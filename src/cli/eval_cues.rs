@@ -40,10 +40,7 @@ pub struct EvalCuesArgs {
 
 pub fn run(a: EvalCuesArgs) -> Result<()> {
     let shapes: ShapeSet = a.extended_shapes.parse()?;
-    let phone_lm = match &a.phone_lm {
-        Some(p) => super::cues::read_phone_lm(p)?,
-        None => mouthpiece::phonetics::phone_lm::PhoneBigram::builtin(),
-    };
+    let phone_lm = super::cues::phone_lm_of(a.phone_lm.as_deref())?;
     let hand = read_labels(&a.reference, &a.labels.options()?)?;
     let audio = mouthpiece::speech::audio::read_speech(&a.audio)?;
     let duration_s = audio.duration_s();

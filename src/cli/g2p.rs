@@ -66,15 +66,10 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
         } => {
             use mouthpiece::phonetics::phone_lm::PhoneBigram;
             let (lm, from) = match &arpa {
-                Some(p) => {
-                    let text = std::fs::read_to_string(p)
-                        .with_context(|| format!("reading {}", p.display()))?;
-                    let name = p.display().to_string();
-                    (
-                        PhoneBigram::from_arpa(&text, &name)?,
-                        format!("the bigrams of {name}"),
-                    )
-                }
+                Some(p) => (
+                    super::cues::phone_lm_of(Some(p))?,
+                    format!("the bigrams of {}", p.display()),
+                ),
                 None => (
                     PhoneBigram::from_lexicon(&lexicon(&lp)?),
                     "the pronunciation dictionary".to_string(),

@@ -108,9 +108,10 @@ impl Default for RecogniseOptions {
             lm_weight: 8.0,
             phone_penalty: 0.0,
             // The triphone loop: phone error 34% (15/44) on the three recorded sentences
-            // against 52% (23/44) for base phones (34% and 43% with the dictionary's bigram). Beam 30–80 and 1,000–10,000 states give the same
-            // phones there; the exit beam changes none on a 15 s concatenation of them and
-            // saves 14% of the instructions (callgrind, mary.wav).
+            // against 52% (23/44) for base phones (34% and 43% with the dictionary's bigram).
+            // Beam 30–80 and 1,000–10,000 states give the same phones there; the exit beam
+            // changes none on a 15 s concatenation of them and saves 14% of the instructions
+            // (callgrind, mary.wav).
             beam: 60.0,
             triphones: true,
             max_active: 1000,

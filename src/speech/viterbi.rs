@@ -360,15 +360,11 @@ pub fn best_path(
             ($d:expr, $cand:expr, $acoustic:expr, $hist:expr, $entry:expr) => {
                 let d = $d;
                 let slot = &mut next[d];
-                if slot.frame() != tn {
+                let first = slot.frame() != tn;
+                if first {
                     next_active.push(d as u32);
-                    *slot = Slot {
-                        score: $cand,
-                        acoustic: $acoustic,
-                        hist: $hist,
-                        stamp: Slot::stamp(tn, $entry),
-                    };
-                } else if $cand > slot.score {
+                }
+                if first || $cand > slot.score {
                     *slot = Slot {
                         score: $cand,
                         acoustic: $acoustic,

@@ -80,8 +80,7 @@ impl MixtureWeights {
     /// ln weight of density `g` of stream `stream` in senone `sen`.
     #[inline]
     pub fn ln(&self, sen: usize, stream: usize, g: usize) -> f32 {
-        -(self.by_senone[(sen * self.n_stream + stream) * self.n_density + g] as f32)
-            * SENDUMP_STEP_NATS
+        -(self.senone_row(sen, stream)[g] as f32) * SENDUMP_STEP_NATS
     }
 
     /// The stored bytes of senone `sen`'s stream `stream`, one a density.
