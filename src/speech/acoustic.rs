@@ -28,14 +28,16 @@ shipped!(
 /// Gaussians kept per codebook and stream when scoring a frame (Sphinx's `-topn`).
 pub const DEFAULT_TOP_N: usize = 4;
 
-/// One codebook's Gaussians for one stream, laid out for scoring all densities at once.
+/// One codebook's Gaussians for one stream, laid out for scoring all densities at once:
+/// `ln N(x) = log_norm − Σ_d x_d (p_d x_d + q_d)` with `p = 1 / (2σ²)` and `q = −2 μ p`, two
+/// fused multiply–adds a dimension where `(x − μ)² p` takes four operations.
 #[derive(Clone, Debug)]
 struct Block {
-    /// `[dimension][density]`.
-    means: Vec<f32>,
-    /// `1 / (2 σ²)`, `[dimension][density]`.
+    /// `q = −μ / σ²`, `[dimension][density]`.
+    cross: Vec<f32>,
+    /// `p = 1 / (2 σ²)`, `[dimension][density]`.
     half_precision: Vec<f32>,
-    /// `−½ Σ ln(2π σ²)` per density.
+    /// `−½ Σ ln(2π σ²) − Σ μ² p` per density.
     log_norm: Vec<f32>,
 }
 
@@ -134,7 +136,7 @@ impl AcousticModel {
                     h.update(&x.to_le_bytes());
                 }
             }
-            h.update(&self.files.mixture_weights.stored_bytes());
+            h.update(self.files.mixture_weights.stored_bytes());
             h.finalize()
         })
     }
@@ -149,7 +151,7 @@ impl AcousticModel {
             let mut offset = 0;
             for &len in &shape.stream_len {
                 let base = cb * nd * dim + offset * nd;
-                let mut means = vec![0f32; len * nd];
+                let mut cross = vec![0f32; len * nd];
                 let mut half_precision = vec![0f32; len * nd];
                 let mut log_norm = vec![0f32; nd];
                 for g in 0..nd {
@@ -157,14 +159,15 @@ impl AcousticModel {
                     for d in 0..len {
                         let i = base + g * len + d;
                         let v = self.files.variances[i] as f64;
-                        means[d * nd + g] = self.files.means[i];
-                        half_precision[d * nd + g] = (0.5 / v) as f32;
-                        ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln();
+                        let (m, p) = (self.files.means[i] as f64, 0.5 / v);
+                        cross[d * nd + g] = (-2.0 * m * p) as f32;
+                        half_precision[d * nd + g] = p as f32;
+                        ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln() + m * m * p;
                     }
                     log_norm[g] = ln as f32;
                 }
                 blocks.push(Block {
-                    means,
+                    cross,
                     half_precision,
                     log_norm,
                 });
@@ -269,10 +272,10 @@ impl AcousticModel {
         let mut product = 1f32;
         for s in 0..ns {
             let slot = (cb * ns + s) * k;
-            let row = w.senone_row(senone, s);
             let mut sum = 0f32;
             for j in slot..slot + k {
-                sum += w.linear(row[fs.index[j] as usize]) * fs.relative[j];
+                let b = w.density_row(s, fs.index[j] as usize)[senone];
+                sum += w.linear(b) * fs.relative[j];
             }
             product *= sum;
             if s % 3 == 2 && s + 1 < ns {
@@ -346,7 +349,7 @@ fn gaussian_scores(
             return;
         }
     }
-    gaussian_scores_portable(x, b, nd, out);
+    gaussian_scores_portable::<false>(x, b, nd, out);
     top_k(out, idx, score);
 }
 
@@ -360,13 +363,62 @@ unsafe fn gaussian_scores_avx2(
     idx: &mut [u16],
     score: &mut [f32],
 ) {
-    gaussian_scores_portable(x, b, nd, out);
-    top_k(out, idx, score);
+    gaussian_scores_portable::<true>(x, b, nd, out);
+    top_k_with(out, idx, score, |v| argmax_avx2(v));
 }
 
-/// Thirty-two densities at a time, their sums kept in registers across the dimensions.
+/// [`argmax`] in AVX2: each lane's best value and its index in two registers (the compiler
+/// turns the portable version's index updates into scalar moves). The same answer as
+/// [`argmax`], ties included: the first of equal values within a lane, then the lowest lane.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn argmax_avx2(v: &[f32]) -> (f32, usize) {
+    use std::arch::x86_64::*;
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    let mut best = _mm256_set1_ps(f32::NEG_INFINITY);
+    let mut at = _mm256_setzero_si256();
+    let mut here = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    let step = _mm256_set1_epi32(8);
+    for c in chunks {
+        // SAFETY: `c` holds 8 f32s; the load is unaligned.
+        let x = _mm256_loadu_ps(c.as_ptr());
+        let better = _mm256_cmp_ps::<_CMP_GT_OQ>(x, best);
+        best = _mm256_blendv_ps(best, x, better);
+        at = _mm256_blendv_epi8(at, here, _mm256_castps_si256(better));
+        here = _mm256_add_epi32(here, step);
+    }
+    let (mut lanes, mut idx) = ([0f32; 8], [0u32; 8]);
+    _mm256_storeu_ps(lanes.as_mut_ptr(), best);
+    _mm256_storeu_si256(idx.as_mut_ptr() as *mut __m256i, at);
+    let mut m = (f32::NEG_INFINITY, 0usize);
+    for j in 0..8 {
+        if lanes[j] > m.0 {
+            m = (lanes[j], idx[j] as usize);
+        }
+    }
+    let start = v.len() - rest.len();
+    for (i, &x) in rest.iter().enumerate() {
+        if x > m.0 {
+            m = (x, start + i);
+        }
+    }
+    m
+}
+
+/// Thirty-two densities at a time, their sums kept in registers across the dimensions;
+/// `FMA` fuses each multiply–add (only where the CPU has the instruction: elsewhere
+/// `mul_add` is a slow library call).
 #[inline(always)]
-fn gaussian_scores_portable(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
+fn gaussian_scores_portable<const FMA: bool>(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
+    // a − x (p x + q)
+    let less = |a: f32, xd: f32, p: f32, q: f32| {
+        if FMA {
+            (-xd).mul_add(xd.mul_add(p, q), a)
+        } else {
+            a - xd * (xd * p + q)
+        }
+    };
     const W: usize = 32;
     let chunks = nd / W;
     for c in 0..chunks {
@@ -375,8 +427,8 @@ fn gaussian_scores_portable(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
         a.copy_from_slice(&b.log_norm[g0..g0 + W]);
         for (d, &xd) in x.iter().enumerate() {
             let i = d * nd + g0;
-            let (Some(m), Some(p)) = (
-                b.means
+            let (Some(q), Some(p)) = (
+                b.cross
                     .get(i..i + W)
                     .and_then(|s| <&[f32; W]>::try_from(s).ok()),
                 b.half_precision
@@ -386,8 +438,7 @@ fn gaussian_scores_portable(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
                 continue;
             };
             for j in 0..W {
-                let diff = xd - m[j];
-                a[j] -= diff * diff * p[j];
+                a[j] = less(a[j], xd, p[j], q[j]);
             }
         }
         out[g0..g0 + W].copy_from_slice(&a);
@@ -395,8 +446,8 @@ fn gaussian_scores_portable(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
     for g in chunks * W..nd {
         let mut a = b.log_norm[g];
         for (d, &xd) in x.iter().enumerate() {
-            let diff = xd - b.means[d * nd + g];
-            a -= diff * diff * b.half_precision[d * nd + g];
+            let i = d * nd + g;
+            a = less(a, xd, b.half_precision[i], b.cross[i]);
         }
         out[g] = a;
     }
@@ -441,6 +492,17 @@ const TOP_SPAN_NATS: f32 = 20.0;
 /// `TOP_SPAN_NATS` below the best are dropped (their slots hold −∞). `v` is used as scratch.
 #[inline(always)]
 fn top_k(v: &mut [f32], idx: &mut [u16], score: &mut [f32]) {
+    top_k_with(v, idx, score, argmax)
+}
+
+/// [`top_k`] with the given argmax.
+#[inline(always)]
+fn top_k_with(
+    v: &mut [f32],
+    idx: &mut [u16],
+    score: &mut [f32],
+    argmax: impl Fn(&[f32]) -> (f32, usize),
+) {
     let mut floor = f32::NEG_INFINITY;
     for j in 0..idx.len() {
         let (m, i) = argmax(v);
@@ -463,6 +525,31 @@ fn top_k(v: &mut [f32], idx: &mut [u16], score: &mut [f32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_argmax_gives_the_portable_ones_answer_ties_included() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // Coarse values make ties common; lengths with and without a remainder.
+        let mut state = 12345u32;
+        for len in [1usize, 7, 8, 9, 64, 128, 131] {
+            for _ in 0..200 {
+                let v: Vec<f32> = (0..len)
+                    .map(|_| {
+                        state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+                        match state >> 28 {
+                            0 => f32::NEG_INFINITY,
+                            r => (r % 5) as f32 - 40.0,
+                        }
+                    })
+                    .collect();
+                // SAFETY: the CPU has AVX2 (checked above).
+                assert_eq!(unsafe { argmax_avx2(&v) }, argmax(&v), "{v:?}");
+            }
+        }
+    }
 
     #[test]
     fn top_k_keeps_the_best_in_order() {

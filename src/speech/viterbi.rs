@@ -7,8 +7,8 @@ use super::features::Features;
 use super::graph::PhoneGraph;
 
 const NONE: u32 = u32::MAX;
-/// Frames scored together for small graphs.
-const BATCH: usize = 16;
+/// Frames scored together: each codebook a block needs is read once for the rest of it.
+const BATCH: usize = 8;
 /// Graphs up to this many nodes have their frames scored in batches.
 const BATCH_GRAPH_NODES: usize = 128;
 
@@ -134,9 +134,52 @@ impl Token {
     /// Its node and state within the node.
     #[inline]
     fn place(&self, ns: usize) -> (usize, usize) {
-        let ns = ns as u32;
-        ((self.state / ns) as usize, (self.state % ns) as usize)
+        place(self.state, ns)
     }
+}
+
+/// State `state`'s node and state within the node, for nodes of `ns` states: a division the
+/// compiler makes a multiplication for the usual 3 and 5 states.
+#[inline]
+fn place(state: u32, ns: usize) -> (usize, usize) {
+    let s = state as usize;
+    match ns {
+        3 => (s / 3, s % 3),
+        5 => (s / 5, s % 5),
+        _ => (s / ns, s % ns),
+    }
+}
+
+/// Entries of a shared successor list that share one weight (the list's nodes
+/// `start..end`), the heaviest first, so a walk stops at the first too light to enter.
+struct Run {
+    weight: f32,
+    start: u32,
+    end: u32,
+}
+
+/// Each shared list's runs of equal weight, heaviest first.
+fn weight_runs(graph: &PhoneGraph) -> Vec<Vec<Run>> {
+    graph
+        .shared
+        .iter()
+        .map(|list| {
+            let w = |i: usize| list.weight.get(i).copied().unwrap_or(0.0);
+            let mut runs: Vec<Run> = Vec::new();
+            for i in 0..list.next.len() {
+                match runs.last_mut() {
+                    Some(r) if r.weight == w(i) => r.end += 1,
+                    _ => runs.push(Run {
+                        weight: w(i),
+                        start: i as u32,
+                        end: i as u32 + 1,
+                    }),
+                }
+            }
+            runs.sort_by(|a, b| b.weight.total_cmp(&a.weight));
+            runs
+        })
+        .collect()
 }
 
 /// The HMM of each node: its senones, and its transition matrix (one of the model's few).
@@ -245,12 +288,16 @@ pub fn best_path(
     // The best exit into each shared successor list this frame (score, acoustic, history).
     const JUNCTION_EMPTY: (f32, f32, u32) = (f32::NEG_INFINITY, 0.0, NONE);
     let mut junction = vec![JUNCTION_EMPTY; graph.shared.len()];
+    let runs = weight_runs(graph);
     let mut touched: Vec<u32> = Vec::new();
-    // A small graph, or a free loop (its nodes share successor lists), keeps every codebook
+    // A small graph, or a free loop (its nodes share successor lists), keeps many codebooks
     // busy every frame: score blocks of frames at once, reading each codebook once a block.
     let batched = graph.nodes.len() <= BATCH_GRAPH_NODES || !graph.shared.is_empty();
     let mut batch: Option<Vec<FrameScores>> =
         batched.then(|| (0..BATCH).map(|_| am.new_frame_scores()).collect());
+    // In a block: the frame from which each codebook has been scored (NONE: not yet).
+    let mut cb_from = vec![NONE; n_cb];
+    let mut cb_missing = vec![false; n_cb];
 
     // Frame 0: enter every start node.
     for &s in &graph.starts {
@@ -268,19 +315,35 @@ pub fn best_path(
     for t in 0..n_frames {
         // Emissions: in blocks of frames (above), or only the codebooks the frame's states
         // need (a long transcript touches few a frame).
+        cb_needed.iter_mut().for_each(|c| *c = false);
+        for &st in &next_active {
+            let sen = h.senones[st as usize] as usize;
+            cb_needed[sen_to_ci[sen] as usize] = true;
+        }
         let fs: &FrameScores = if let Some(b) = batch.as_mut() {
-            if t % BATCH == 0 {
-                let end = (t + BATCH).min(n_frames);
+            // A codebook is scored from the first frame of the block that needs it to the
+            // block's end, in one pass over its Gaussians.
+            let start = t - t % BATCH;
+            if t == start {
+                cb_from.iter_mut().for_each(|f| *f = NONE);
+            }
+            let mut missing = false;
+            for (cb, (&need, from)) in cb_needed.iter().zip(&cb_from).enumerate() {
+                cb_missing[cb] = need && *from == NONE;
+                missing |= cb_missing[cb];
+            }
+            if missing {
+                let end = (start + BATCH).min(n_frames);
                 let frames: Vec<&[f32]> = (t..end).map(|k| feats.frame(k)).collect();
-                am.score_frames(&frames, |cb| graph_cbs[cb], &mut b[..end - t]);
+                am.score_frames(&frames, |cb| cb_missing[cb], &mut b[t - start..end - start]);
+                for (from, &m) in cb_from.iter_mut().zip(&cb_missing) {
+                    if m {
+                        *from = t as u32;
+                    }
+                }
             }
-            &b[t % BATCH]
+            &b[t - start]
         } else {
-            cb_needed.iter_mut().for_each(|c| *c = false);
-            for &st in &next_active {
-                let sen = h.senones[st as usize] as usize;
-                cb_needed[sen_to_ci[sen] as usize] = true;
-            }
             am.score_frame(feats.frame(t), |cb| cb_needed[cb], &mut fs_one);
             &fs_one
         };
@@ -310,15 +373,23 @@ pub fn best_path(
             floor = floor.max(scratch[k]);
         }
         active.clear();
+        // The best exit among the survivors, for the exit beam (forced alignment, with
+        // none, follows every exit).
+        let follow_exits = opts.exit_beam.is_finite();
+        let mut best_exit = f32::NEG_INFINITY;
         for (&st, &(score, acoustic)) in next_active.iter().zip(&scored) {
             if score < floor {
                 continue;
+            }
+            if follow_exits {
+                let (node, from) = place(st, ns);
+                best_exit = best_exit.max(score + h.matrix(node)[from * nd + ns]);
             }
             let slot = &next[st as usize];
             let mut from = slot.hist;
             if slot.entered() {
                 hist.push(Hist {
-                    node: st / ns as u32,
+                    node: place(st, ns).0 as u32,
                     start: t as u32,
                     prev: slot.hist,
                     entry_score: slot.score,
@@ -343,15 +414,9 @@ pub fn best_path(
         // Transitions into frame t + 1. Phone exits far below the best exit are not expanded
         // (each fans out to every successor of its node).
         let tn = (t + 1) as u32;
-        let exit_floor = if opts.exit_beam.is_finite() {
-            let mut best_exit = f32::NEG_INFINITY;
-            for tok in &active {
-                let (node, from) = tok.place(ns);
-                best_exit = best_exit.max(tok.score + h.matrix(node)[from * nd + ns]);
-            }
+        let exit_floor = if follow_exits {
             best_exit - opts.exit_beam
         } else {
-            // Forced alignment follows every exit: no pass over the states for it.
             f32::NEG_INFINITY
         };
         let entry_floor = floor - opts.entry_beam;
@@ -411,9 +476,12 @@ pub fn best_path(
         for &k in &touched {
             let (cand, a, hist) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
             let list = &graph.shared[k as usize];
-            for (i, &m) in list.next.iter().enumerate() {
-                let cand = cand + list.weight.get(i).copied().unwrap_or(0.0);
-                if cand >= entry_floor {
+            for run in &runs[k as usize] {
+                let cand = cand + run.weight;
+                if cand < entry_floor {
+                    break;
+                }
+                for &m in &list.next[run.start as usize..run.end as usize] {
                     reach!(m as usize * ns, cand, a, hist, true);
                 }
             }

@@ -43,12 +43,13 @@ impl Cursor<'_> {
 }
 
 /// Mixture weights as stored: for each stream and density, one byte per senone, the
-/// negated ln weight in steps of [`SENDUMP_STEP_NATS`].
+/// negated ln weight in steps of [`SENDUMP_STEP_NATS`]. Kept in that order: a frame's
+/// senone scores read, for each codebook, the rows of its few best densities only, and a
+/// base phone's senones sit side by side in each row, so those reads stay in cache.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MixtureWeights {
-    /// The stored bytes reordered `[senone][stream][density]`: a senone's weights in one
-    /// place, which is how scoring reads them.
-    by_senone: Vec<u8>,
+    /// `[stream][density][senone]`, as `sendump` stores them.
+    stored: Vec<u8>,
     /// The weight each stored byte stands for.
     linear: [f32; 256],
     n_stream: usize,
@@ -58,18 +59,8 @@ pub struct MixtureWeights {
 
 impl MixtureWeights {
     fn new(q: &[u8], n_stream: usize, n_density: usize, n_sen: usize) -> MixtureWeights {
-        // A transpose of the `[stream·density][senone]` matrix. Walking the output in order
-        // reads one byte of each of its rows per senone: those rows' cache lines serve the
-        // next 63 senones too.
-        let rows = n_stream * n_density;
-        let mut by_senone = vec![0u8; q.len()];
-        for (sen, out) in by_senone.chunks_exact_mut(rows).enumerate() {
-            for (o, &b) in out.iter_mut().zip(q[sen..].iter().step_by(n_sen)) {
-                *o = b;
-            }
-        }
         MixtureWeights {
-            by_senone,
+            stored: q.to_vec(),
             linear: std::array::from_fn(|b| (-(b as f32) * SENDUMP_STEP_NATS).exp()),
             n_stream,
             n_density,
@@ -80,14 +71,20 @@ impl MixtureWeights {
     /// ln weight of density `g` of stream `stream` in senone `sen`.
     #[inline]
     pub fn ln(&self, sen: usize, stream: usize, g: usize) -> f32 {
-        -(self.senone_row(sen, stream)[g] as f32) * SENDUMP_STEP_NATS
+        -(self.byte(sen, stream, g) as f32) * SENDUMP_STEP_NATS
     }
 
-    /// The stored bytes of senone `sen`'s stream `stream`, one a density.
+    /// The stored byte of density `g` of stream `stream` in senone `sen`.
     #[inline]
-    pub fn senone_row(&self, sen: usize, stream: usize) -> &[u8] {
-        let at = (sen * self.n_stream + stream) * self.n_density;
-        &self.by_senone[at..at + self.n_density]
+    pub fn byte(&self, sen: usize, stream: usize, g: usize) -> u8 {
+        self.stored[(stream * self.n_density + g) * self.n_sen + sen]
+    }
+
+    /// The stored bytes of stream `stream`'s density `g`, one a senone.
+    #[inline]
+    pub fn density_row(&self, stream: usize, g: usize) -> &[u8] {
+        let at = (stream * self.n_density + g) * self.n_sen;
+        &self.stored[at..at + self.n_sen]
     }
 
     /// The weight (not its logarithm) a stored byte stands for.
@@ -97,15 +94,8 @@ impl MixtureWeights {
     }
 
     /// The weights in the order `sendump` stores them (`[stream][density][senone]`).
-    pub fn stored_bytes(&self) -> Vec<u8> {
-        let rows = self.n_stream * self.n_density;
-        let mut q = vec![0u8; self.by_senone.len()];
-        for (sen, row) in self.by_senone.chunks_exact(rows).enumerate() {
-            for (r, &b) in row.iter().enumerate() {
-                q[r * self.n_sen + sen] = b;
-            }
-        }
-        q
+    pub fn stored_bytes(&self) -> &[u8] {
+        &self.stored
     }
 }
 
@@ -203,18 +193,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn reordered_weights_read_back_as_stored() {
+    fn weights_read_back_as_stored() {
         let (n_stream, n_density, n_sen) = (3, 5, 7);
         let q: Vec<u8> = (0..n_stream * n_density * n_sen)
             .map(|i| (i * 37 % 251) as u8)
             .collect();
         let w = MixtureWeights::new(&q, n_stream, n_density, n_sen);
-        assert_eq!(w.stored_bytes(), q);
+        assert_eq!(w.stored_bytes(), &q[..]);
         for s in 0..n_stream {
             for g in 0..n_density {
                 for sen in 0..n_sen {
                     let b = q[(s * n_density + g) * n_sen + sen];
-                    assert_eq!(w.senone_row(sen, s)[g], b);
+                    assert_eq!(w.byte(sen, s, g), b);
+                    assert_eq!(w.density_row(s, g)[sen], b);
                     assert_eq!(w.ln(sen, s, g), -(b as f32) * SENDUMP_STEP_NATS);
                     assert!((w.linear(b) - w.ln(sen, s, g).exp()).abs() < 1e-6);
                 }
