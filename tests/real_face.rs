@@ -436,3 +436,53 @@ fn a_real_faces_mouth_is_replaced_inside_the_lower_face_and_nothing_else_changes
     );
     assert!(ceiling > 24.0, "{ceiling}");
 }
+
+/// menpofit 0.7.1's HolisticAAM on the same frames, its appearance model at 14 and 35
+/// components from the true landmarks, luma PSNR over the mesh in the frame, pooled
+/// (`tools/menpofit/measure.py`, metric B, uint8; measured 2026-12-18).
+const MENPOFIT_MESH_DB: [(usize, f64); 2] = [(14, 28.96), (35, 29.54)];
+
+#[test]
+fn the_texture_model_reproduces_held_out_faces_at_least_as_well_as_menpofits_at_equal_modes() {
+    let (_dir, model) = fresh_dir_with_cli_model("mouthpiece-real-face-reconstruction");
+    let o = mouthpiece(&[
+        "eval",
+        "reconstruction",
+        model.to_str().unwrap(),
+        &carphone(),
+        "--modes",
+        "14,35",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["frames"], 36);
+    let ceiling = r["resampling_db"].as_f64().unwrap();
+    for (row, (modes, menpofit)) in r["rows"].as_array().unwrap().iter().zip(MENPOFIT_MESH_DB) {
+        let (texture, combined) = (
+            row["texture_db"].as_f64().unwrap(),
+            row["combined_db"].as_f64().unwrap(),
+        );
+        println!(
+            "carphone b, {modes} modes, over the mesh: texture model {texture:.2} dB (menpofit {menpofit:.2}), combined model rendered {combined:.2} dB ({} modes), resampling alone {ceiling:.2} dB",
+            row["combined_modes"]
+        );
+        assert_eq!(row["texture_modes"], modes);
+        assert!(
+            texture >= menpofit,
+            "{modes} modes: {texture} dB < menpofit's {menpofit}"
+        );
+        assert!(ceiling > texture && texture > combined, "{row}");
+    }
+    // A mode count of 0 is refused before anything is measured.
+    let o = mouthpiece(&[
+        "eval",
+        "reconstruction",
+        model.to_str().unwrap(),
+        &carphone(),
+        "--modes",
+        "0",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("at least 1"));
+}

@@ -3,6 +3,7 @@
 //! - `eval synthesis MODEL CORPUS`: every trajectory generator against the held-out truth.
 //! - `eval stream MODEL CORPUS`: streaming MLPG against offline, per look-ahead.
 //! - `eval dub MODEL CORPUS`: self-reenactment of the test sentences by `dub`.
+//! - `eval reconstruction MODEL CORPUS`: held-out faces from their landmarks, per mode count.
 
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
@@ -26,6 +27,9 @@ pub enum EvalCommand {
     Quality(super::eval_figures::EvalQualityArgs),
     /// Fitting error from perturbed true landmarks on the test sentences.
     Fit(super::eval_fit::EvalFitArgs),
+    /// Held-out faces reproduced from their true landmarks, per mode count: the texture model
+    /// alone and the combined model, luma PSNR over the landmarks' mesh.
+    Reconstruction(super::eval_reconstruction::EvalReconstructionArgs),
     /// Forced-alignment boundary error against reference labels (a recording or a corpus).
     Align(super::eval_align::EvalAlignArgs),
     /// Mouth cues against the shapes Rhubarb's rules give a reference alignment.
@@ -44,6 +48,7 @@ pub fn run(cmd: EvalCommand) -> Result<()> {
         EvalCommand::Modes(a) => super::eval_figures::run_modes(a),
         EvalCommand::Quality(a) => super::eval_figures::run_quality(a),
         EvalCommand::Fit(a) => super::eval_fit::run(a),
+        EvalCommand::Reconstruction(a) => super::eval_reconstruction::run(a),
         EvalCommand::Align(a) => super::eval_align::run(a),
         EvalCommand::Cues(a) => super::eval_cues::run(a),
         EvalCommand::Stream(a) => super::eval_stream::run(a),

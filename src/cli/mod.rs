@@ -22,6 +22,7 @@ pub mod eval_cues;
 pub mod eval_dub;
 pub mod eval_figures;
 mod eval_fit;
+mod eval_reconstruction;
 pub mod eval_stream;
 mod fit;
 pub mod g2p;
@@ -98,7 +99,7 @@ pub enum Command {
     Stream(stream::StreamArgs),
     /// Rhubarb-compatible mouth cues (A–F, G H X) for 2D animation: TSV, JSON, XML or DAT.
     Cues(cues::CuesArgs),
-    /// Evaluations: `synthesis`, `codec`, `modes`, `quality`, `fit`.
+    /// Evaluations: `synthesis`, `codec`, `modes`, `quality`, `fit`, `reconstruction`, `align`, `cues`, …
     #[command(subcommand)]
     Eval(eval::EvalCommand),
     /// Encode a parameter track (or a corpus sentence, or an alignment) as a face stream.

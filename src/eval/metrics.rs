@@ -95,7 +95,8 @@ fn sse(a: &RgbImage, b: &RgbImage, r: Rect) -> (f64, u64) {
     (s, r.area() * 3)
 }
 
-fn psnr_from_mse(mse: f64) -> f64 {
+/// PSNR in dB (peak 255) of a mean squared error; capped for a perfect match.
+pub fn psnr_from_mse(mse: f64) -> f64 {
     if mse <= 0.0 {
         PSNR_CAP_DB
     } else {
@@ -158,6 +159,23 @@ fn luma(img: &RgbImage, r: Rect) -> (Vec<f64>, usize, usize) {
         }
     }
     (out, w, h)
+}
+
+/// Sum of squared luma (BT.601) differences over the pixels where `mask` (row-major, one
+/// flag a pixel of `a`) holds, and the pixels summed. Images must have the same size.
+pub fn masked_luma_sse(a: &RgbImage, b: &RgbImage, mask: &[bool]) -> (f64, u64) {
+    let (mut s, mut n) = (0.0, 0u64);
+    for ((pa, pb), &inside) in a.pixels().zip(b.pixels()).zip(mask) {
+        if inside {
+            let l = |p: &image::Rgb<u8>| {
+                0.299 * p.0[0] as f64 + 0.587 * p.0[1] as f64 + 0.114 * p.0[2] as f64
+            };
+            let d = l(pa) - l(pb);
+            s += d * d;
+            n += 1;
+        }
+    }
+    (s, n)
 }
 
 /// SSIM's Gaussian window (σ = 1.5, 11 taps, edges clamped), as in Wang et al.

@@ -16,6 +16,8 @@
 //! - [`stream`](mod@stream): streaming MLPG against offline, per look-ahead (`eval stream`).
 //! - [`codec`]: the codec's rate–quality table (`eval codec`).
 //! - [`fit`]: fitting error from perturbed true landmarks (`eval fit`).
+//! - [`reconstruction`]: held-out faces reproduced from their landmarks, per mode count
+//!   (`eval reconstruction`).
 //!
 //! Every stage's evaluation lives here, so no lower stage imports `eval`.
 
@@ -33,6 +35,7 @@ pub mod observer;
 pub mod perceptual;
 pub mod plot;
 pub mod quality;
+pub mod reconstruction;
 pub mod resynth;
 pub mod stream;
 pub mod synthesis;

@@ -615,6 +615,24 @@ impl AppearanceModel {
         })
     }
 
+    /// Number of texture modes (the texture sub-model's, before combining).
+    pub fn n_texture_modes(&self) -> usize {
+        self.texture.pca.n_modes()
+    }
+
+    /// The texture of `image` at `shape` (image pixels) reconstructed by the texture model
+    /// alone from its first `n` modes, RGB 0–255 over the reference pixels: what a toolkit
+    /// that keeps shape and appearance apart (menpofit's HolisticAAM) reconstructs, for
+    /// comparing with one at equal appearance modes.
+    pub fn texture_reconstruction(&self, image: &RgbImage, shape: &Shape, n: usize) -> Vec<f32> {
+        let g = self.sample_texture(image, shape);
+        self.texture
+            .reconstruct(&g, n)
+            .iter()
+            .map(|&v| v as f32)
+            .collect()
+    }
+
     /// Landmarks in image pixels for `(c, pose)`.
     pub fn shape_of(&self, c: &DVector<f64>, pose: &Pose) -> Shape {
         self.synth.shape_px(c, pose)

@@ -74,6 +74,21 @@ impl TextureModel {
         self.pca.project(&DVector::from_vec(a))
     }
 
+    /// `texture` (RGB 0–255) projected onto the first `n` modes and back (in its own level
+    /// and gain when the model normalises light).
+    pub fn reconstruct(&self, texture: &[f64], n: usize) -> Vec<f64> {
+        let mut a = texture.to_vec();
+        let (m, s) = level_gain(texture);
+        self.normalise(&mut a);
+        let pca = self.pca.truncated(n);
+        let r = &pca.mean + &pca.basis * pca.project(&DVector::from_vec(a));
+        if self.normalise_light {
+            r.iter().map(|v| m + s * v).collect()
+        } else {
+            r.iter().copied().collect()
+        }
+    }
+
     /// `(offset, scale)` turning the model's values into 0–255 RGB: `rgb = offset + scale · g`.
     pub(crate) fn to_rgb(&self) -> (f64, f64) {
         if self.normalise_light {
