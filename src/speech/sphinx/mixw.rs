@@ -2,6 +2,7 @@
 //! base phone's codebook, stored as 8-bit negated logarithms.
 
 use super::ModelFileError;
+use std::borrow::Cow;
 
 /// ln of Sphinx's log base (1.0001) times 2^10: one quantisation step of `sendump`, in nats.
 pub const SENDUMP_STEP_NATS: f32 = 0.102_394_88;
@@ -45,11 +46,14 @@ impl Cursor<'_> {
 /// Mixture weights as stored: for each stream and density, one byte per senone, the
 /// negated ln weight in steps of [`SENDUMP_STEP_NATS`]. Kept in that order: a frame's
 /// senone scores read, for each codebook, the rows of its few best densities only, and a
-/// base phone's senones sit side by side in each row, so those reads stay in cache.
+/// base phone's senones sit side by side in each row, so those reads stay in cache. The
+/// shipped model's weights are not copied: they are read where the program holds them.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MixtureWeights {
-    /// `[stream][density][senone]`, as `sendump` stores them.
-    stored: Vec<u8>,
+    /// The `sendump` file's bytes.
+    file: Cow<'static, [u8]>,
+    /// Where the weights, `[stream][density][senone]`, start in it.
+    start: usize,
     /// The weight each stored byte stands for.
     linear: [f32; 256],
     n_stream: usize,
@@ -58,9 +62,16 @@ pub struct MixtureWeights {
 }
 
 impl MixtureWeights {
-    fn new(q: &[u8], n_stream: usize, n_density: usize, n_sen: usize) -> MixtureWeights {
+    fn new(
+        file: Cow<'static, [u8]>,
+        start: usize,
+        n_stream: usize,
+        n_density: usize,
+        n_sen: usize,
+    ) -> MixtureWeights {
         MixtureWeights {
-            stored: q.to_vec(),
+            file,
+            start,
             linear: std::array::from_fn(|b| (-(b as f32) * SENDUMP_STEP_NATS).exp()),
             n_stream,
             n_density,
@@ -77,14 +88,14 @@ impl MixtureWeights {
     /// The stored byte of density `g` of stream `stream` in senone `sen`.
     #[inline]
     pub fn byte(&self, sen: usize, stream: usize, g: usize) -> u8 {
-        self.stored[(stream * self.n_density + g) * self.n_sen + sen]
+        self.stored()[(stream * self.n_density + g) * self.n_sen + sen]
     }
 
     /// The stored bytes of stream `stream`'s density `g`, one a senone.
     #[inline]
     pub fn density_row(&self, stream: usize, g: usize) -> &[u8] {
         let at = (stream * self.n_density + g) * self.n_sen;
-        &self.stored[at..at + self.n_sen]
+        &self.stored()[at..at + self.n_sen]
     }
 
     /// The weight (not its logarithm) a stored byte stands for.
@@ -95,19 +106,25 @@ impl MixtureWeights {
 
     /// The weights in the order `sendump` stores them (`[stream][density][senone]`).
     pub fn stored_bytes(&self) -> &[u8] {
-        &self.stored
+        self.stored()
+    }
+
+    #[inline]
+    fn stored(&self) -> &[u8] {
+        &self.file[self.start..]
     }
 }
 
 /// Reads `sendump`.
 pub fn read_sendump(
-    bytes: &[u8],
+    contents: Cow<'static, [u8]>,
     file: &str,
     n_stream: usize,
     n_density: usize,
     n_sen: usize,
 ) -> Result<MixtureWeights, ModelFileError> {
     let err = |m: String| ModelFileError::new(file, m);
+    let bytes: &[u8] = &contents;
     let mut c = Cursor {
         b: bytes,
         pos: 0,
@@ -173,19 +190,22 @@ pub fn read_sendump(
         )));
     }
     let n = n_stream * n_density * n_sen;
-    let data = bytes.get(c.pos..c.pos + n).ok_or_else(|| {
-        err(format!(
+    if bytes.len() < c.pos + n {
+        return Err(err(format!(
             "truncated: {n} weights expected after byte {}",
             c.pos
-        ))
-    })?;
+        )));
+    }
     if c.pos + n != bytes.len() {
         return Err(err(format!(
             "{} unexpected bytes after the weights",
             bytes.len() - c.pos - n
         )));
     }
-    Ok(MixtureWeights::new(data, n_stream, n_density, n_sen))
+    let start = c.pos;
+    Ok(MixtureWeights::new(
+        contents, start, n_stream, n_density, n_sen,
+    ))
 }
 
 #[cfg(test)]
@@ -198,7 +218,9 @@ mod tests {
         let q: Vec<u8> = (0..n_stream * n_density * n_sen)
             .map(|i| (i * 37 % 251) as u8)
             .collect();
-        let w = MixtureWeights::new(&q, n_stream, n_density, n_sen);
+        let mut file = vec![9u8; 3];
+        file.extend_from_slice(&q);
+        let w = MixtureWeights::new(Cow::Owned(file), 3, n_stream, n_density, n_sen);
         assert_eq!(w.stored_bytes(), &q[..]);
         for s in 0..n_stream {
             for g in 0..n_density {

@@ -62,9 +62,9 @@ impl SphinxFiles {
     /// Parses a model from its files; `read(name)` returns the bytes of the file `name`
     /// (`feat.params`, `mdef`, …), borrowed or owned, and `dir` is the folder they came
     /// from, for messages.
-    pub fn parse<'a>(
+    pub fn parse(
         dir: &str,
-        read: impl Fn(&str) -> Result<std::borrow::Cow<'a, [u8]>, ModelFileError>,
+        read: impl Fn(&str) -> Result<std::borrow::Cow<'static, [u8]>, ModelFileError>,
     ) -> Result<SphinxFiles, ModelFileError> {
         let name = |f: &str| format!("{dir}/{f}");
         let params_name = name("feat.params");
@@ -111,7 +111,7 @@ impl SphinxFiles {
         }
         let mixw_name = name("sendump");
         let mixture_weights = read_sendump(
-            &read("sendump")?,
+            read("sendump")?,
             &mixw_name,
             shape.stream_len.len(),
             shape.n_density,

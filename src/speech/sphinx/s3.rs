@@ -116,10 +116,22 @@ impl<'a> S3Reader<'a> {
                 ),
             ));
         }
-        let mut out = Vec::with_capacity(n);
-        for _ in 0..n {
-            out.push(f32::from_bits(self.word(what)?));
-        }
+        // One pass with the checksum in a local: `word`'s per-value checks cost as much as
+        // the rest of loading the model.
+        let (swap, mut sum) = (self.swap, self.checksum);
+        let out = self.body[self.pos..self.pos + 4 * n]
+            .chunks_exact(4)
+            .map(|b| {
+                let mut v = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                if swap {
+                    v = v.swap_bytes();
+                }
+                sum = sum.rotate_left(20).wrapping_add(v);
+                f32::from_bits(v)
+            })
+            .collect();
+        self.checksum = sum;
+        self.pos += 4 * n;
         Ok(out)
     }
 
