@@ -259,7 +259,13 @@ pub fn sphinx_sendump(data: &[u8]) {
     let n_stream = 1 + data[0] as usize % 4;
     let n_density = 1 + data[1] as usize % 256;
     let n_sen = 1 + data[2] as usize * 8;
-    let _ = read_sendump(&data[3..], "fuzz/sendump", n_stream, n_density, n_sen);
+    let _ = read_sendump(
+        data[3..].to_vec().into(),
+        "fuzz/sendump",
+        n_stream,
+        n_density,
+        n_sen,
+    );
 }
 
 /// SubRip subtitles (`corpus build --subtitles`): accepted cues have text and finite times
