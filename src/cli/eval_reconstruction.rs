@@ -20,7 +20,7 @@ pub struct EvalReconstructionArgs {
     /// Seed of a built-in corpus (the one the model was trained with).
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
-    /// Print one JSON object (`frames`, `mesh_pixels`, `resampling_db`, `rows` of `modes`,
+    /// Print one JSON object (`frames`, `held_out`, `mesh_pixels`, `resampling_db`, `rows` of `modes`,
     /// `texture_modes`, `texture_db`, `combined_modes`, `combined_db`).
     #[arg(long)]
     pub json: bool,
@@ -39,6 +39,9 @@ pub fn run(a: EvalReconstructionArgs) -> Result<()> {
         "{} frames, {:.0} mesh pixels a frame; luma PSNR over the mesh, pooled (resampling alone: {:.2} dB)",
         r.frames, r.mesh_pixels, r.resampling_db
     );
+    if !r.held_out {
+        println!("(no test split: every sentence measured, training frames included)");
+    }
     println!("modes  texture model alone, true landmarks  combined model, rendered");
     for row in &r.rows {
         println!(

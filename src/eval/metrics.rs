@@ -162,8 +162,11 @@ fn luma(img: &RgbImage, r: Rect) -> (Vec<f64>, usize, usize) {
 }
 
 /// Sum of squared luma (BT.601) differences over the pixels where `mask` (row-major, one
-/// flag a pixel of `a`) holds, and the pixels summed. Images must have the same size.
+/// flag a pixel of `a`) holds, and the pixels summed. Panics if the images' sizes differ or
+/// the mask is not one flag a pixel (a caller's mistake, not bad input).
 pub fn masked_luma_sse(a: &RgbImage, b: &RgbImage, mask: &[bool]) -> (f64, u64) {
+    assert_eq!(a.dimensions(), b.dimensions(), "images of different sizes");
+    assert_eq!(mask.len(), (a.width() * a.height()) as usize, "mask size");
     let (mut s, mut n) = (0.0, 0u64);
     for ((pa, pb), &inside) in a.pixels().zip(b.pixels()).zip(mask) {
         if inside {

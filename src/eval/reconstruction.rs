@@ -32,6 +32,9 @@ pub struct ReconstructionRow {
 pub struct ReconstructionReport {
     /// Frames measured.
     pub frames: usize,
+    /// Whether they are the corpus's test sentences; without a test split every sentence is
+    /// measured, training frames included.
+    pub held_out: bool,
     /// Mean mesh pixels a frame.
     pub mesh_pixels: f64,
     /// Luma PSNR over the mesh of each frame's own texture sampled and drawn back, dB: the
@@ -54,11 +57,15 @@ pub fn evaluate(
         ));
     }
     let mut sents = corpus.split_indices(Split::Test);
-    if sents.is_empty() {
+    let held_out = !sents.is_empty();
+    if !held_out {
         sents = (0..corpus.sentences().len()).collect();
     }
     let combined: Vec<AppearanceModel> = modes.iter().map(|&t| model.truncated(t)).collect();
-    let hard = model.edge_alpha(0.0);
+    // Drawn fully opaque: an edge alpha, even a hard one, is sampled bilinearly and would mix
+    // the frame itself into the mesh's edge pixels.
+    let frame = model.reference_frame();
+    let opaque = vec![1.0f32; frame.width * frame.height];
     let mut texture = vec![(0.0, 0u64); modes.len()];
     let mut rendered = vec![(0.0, 0u64); modes.len()];
     let mut resampled = (0.0, 0u64);
@@ -75,25 +82,30 @@ pub fn evaluate(
             .map(|m| m.project_sequence(&s.info.id, &s.frames, &s.shapes))
             .collect::<Result<_, _>>()?;
         for (k, (img, shape)) in s.frames.iter().zip(&s.shapes).enumerate() {
-            let mask = model
-                .reference_frame()
-                .coverage(shape, model.width(), model.height());
+            let mask = frame.coverage(shape, model.width(), model.height());
+            let covered = mask.iter().filter(|&&m| m).count() as u64;
+            if covered == 0 {
+                return Err(EvalError::Invalid(format!(
+                    "sentence {}, frame {k}: its landmarks' mesh covers no pixel of the frame",
+                    s.info.id
+                )));
+            }
             let own: Vec<f32> = model
                 .sample_texture(img, shape)
                 .iter()
                 .map(|&v| v as f32)
                 .collect();
-            let drawn = model.draw_texture_onto(&own, shape, img, &hard)?;
+            let drawn = model.draw_texture_onto(&own, shape, img, &opaque)?;
             add(&mut resampled, masked_luma_sse(&drawn, img, &mask));
             for (j, &n) in modes.iter().enumerate() {
                 let tex = model.texture_reconstruction(img, shape, n);
-                let drawn = model.draw_texture_onto(&tex, shape, img, &hard)?;
+                let drawn = model.draw_texture_onto(&tex, shape, img, &opaque)?;
                 add(&mut texture[j], masked_luma_sse(&drawn, img, &mask));
                 let r = combined[j].render(&params[j].frames[k]);
                 add(&mut rendered[j], masked_luma_sse(&r, img, &mask));
             }
             frames += 1;
-            mesh += mask.iter().filter(|&&m| m).count() as u64;
+            mesh += covered;
         }
     }
     if frames == 0 {
@@ -104,6 +116,7 @@ pub fn evaluate(
     let db = |(s, n): (f64, u64)| psnr_from_mse(if n == 0 { 0.0 } else { s / n as f64 });
     Ok(ReconstructionReport {
         frames,
+        held_out,
         mesh_pixels: mesh as f64 / frames as f64,
         resampling_db: db(resampled),
         rows: modes
