@@ -25,19 +25,30 @@ shipped!(
     "noisedict"
 );
 
+/// The most `Σ (μ − c)² / (2σ²)` a block's densities may reach and still be scored in the
+/// expanded form: f32 keeps about 10⁻⁷ of it, so at most about 10⁻³ nats lost.
+const MAX_EXPANDED_NATS: f64 = 1e4;
+
 /// Gaussians kept per codebook and stream when scoring a frame (Sphinx's `-topn`).
 pub const DEFAULT_TOP_N: usize = 4;
 
 /// One codebook's Gaussians for one stream, laid out for scoring all densities at once:
-/// `ln N(x) = log_norm − Σ_d x_d (p_d x_d + q_d)` with `p = 1 / (2σ²)` and `q = −2 μ p`, two
-/// fused multiply–adds a dimension where `(x − μ)² p` takes four operations.
+/// `ln N(x) = log_norm − Σ_d y_d (p_d y_d + q_d)` with `y = x − c`, `p = 1 / (2σ²)` and
+/// `q = −2 (μ − c) p`, two fused multiply–adds a dimension where `(x − μ)² p` takes four.
+/// `c`, the block's mean of the means, keeps the expanded terms small. A block where they
+/// stay large (a density with a floored variance away from `c`: the shipped model has some)
+/// would lose nats to f32 cancellation, and is scored directly as `(x − μ)² p` instead.
 #[derive(Clone, Debug)]
 struct Block {
-    /// `q = −μ / σ²`, `[dimension][density]`.
+    /// `c`, per dimension (zero for a direct block).
+    centre: Vec<f32>,
+    /// Scored as `(x − μ)² p`: `cross` holds `μ`.
+    direct: bool,
+    /// `q = −(μ − c) / σ²` (a direct block: `μ`), `[dimension][density]`.
     cross: Vec<f32>,
     /// `p = 1 / (2 σ²)`, `[dimension][density]`.
     half_precision: Vec<f32>,
-    /// `−½ Σ ln(2π σ²) − Σ μ² p` per density.
+    /// `−½ Σ ln(2π σ²) − Σ (μ − c)² p` per density (a direct block: `−½ Σ ln(2π σ²)`).
     log_norm: Vec<f32>,
 }
 
@@ -154,19 +165,47 @@ impl AcousticModel {
                 let mut cross = vec![0f32; len * nd];
                 let mut half_precision = vec![0f32; len * nd];
                 let mut log_norm = vec![0f32; nd];
+                let centre: Vec<f64> = (0..len)
+                    .map(|d| {
+                        (0..nd)
+                            .map(|g| self.files.means[base + g * len + d] as f64)
+                            .sum::<f64>()
+                            / nd as f64
+                    })
+                    .collect();
+                let mut largest = 0f64;
                 for g in 0..nd {
-                    let mut ln = 0f64;
+                    let (mut ln, mut expanded) = (0f64, 0f64);
                     for d in 0..len {
                         let i = base + g * len + d;
                         let v = self.files.variances[i] as f64;
-                        let (m, p) = (self.files.means[i] as f64, 0.5 / v);
+                        let (m, p) = (self.files.means[i] as f64 - centre[d], 0.5 / v);
                         cross[d * nd + g] = (-2.0 * m * p) as f32;
                         half_precision[d * nd + g] = p as f32;
-                        ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln() + m * m * p;
+                        ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln();
+                        expanded += m * m * p;
                     }
-                    log_norm[g] = ln as f32;
+                    largest = largest.max(expanded);
+                    log_norm[g] = (ln - expanded) as f32;
+                }
+                let direct = largest > MAX_EXPANDED_NATS;
+                let mut centre: Vec<f32> = centre.iter().map(|&c| c as f32).collect();
+                if direct {
+                    centre.iter_mut().for_each(|c| *c = 0.0);
+                    for g in 0..nd {
+                        let mut ln = 0f64;
+                        for d in 0..len {
+                            let i = base + g * len + d;
+                            let v = self.files.variances[i] as f64;
+                            cross[d * nd + g] = self.files.means[i];
+                            ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln();
+                        }
+                        log_norm[g] = ln as f32;
+                    }
                 }
                 blocks.push(Block {
+                    centre,
+                    direct,
                     cross,
                     half_precision,
                     log_norm,
@@ -349,7 +388,11 @@ fn gaussian_scores(
             return;
         }
     }
-    gaussian_scores_portable::<false>(x, b, nd, out);
+    if b.direct {
+        gaussian_scores_portable::<false, true>(x, b, nd, out);
+    } else {
+        gaussian_scores_portable::<false, false>(x, b, nd, out);
+    }
     top_k(out, idx, score);
 }
 
@@ -363,7 +406,12 @@ unsafe fn gaussian_scores_avx2(
     idx: &mut [u16],
     score: &mut [f32],
 ) {
-    gaussian_scores_portable::<true>(x, b, nd, out);
+    if b.direct {
+        gaussian_scores_portable::<true, true>(x, b, nd, out);
+    } else {
+        gaussian_scores_portable::<true, false>(x, b, nd, out);
+    }
+    // SAFETY: this function's caller checked the CPU has AVX2.
     top_k_with(out, idx, score, |v| argmax_avx2(v));
 }
 
@@ -410,16 +458,40 @@ unsafe fn argmax_avx2(v: &[f32]) -> (f32, usize) {
 /// `FMA` fuses each multiply–add (only where the CPU has the instruction: elsewhere
 /// `mul_add` is a slow library call).
 #[inline(always)]
-fn gaussian_scores_portable<const FMA: bool>(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
-    // a − x (p x + q)
+fn gaussian_scores_portable<const FMA: bool, const DIRECT: bool>(
+    x: &[f32],
+    b: &Block,
+    nd: usize,
+    out: &mut [f32],
+) {
+    // a − x (p x + q), or for a direct block a − p (x − μ)²
     let less = |a: f32, xd: f32, p: f32, q: f32| {
-        if FMA {
+        if DIRECT {
+            let diff = xd - q;
+            if FMA {
+                (-(diff * p)).mul_add(diff, a)
+            } else {
+                a - diff * diff * p
+            }
+        } else if FMA {
             (-xd).mul_add(xd.mul_add(p, q), a)
         } else {
             a - xd * (xd * p + q)
         }
     };
     const W: usize = 32;
+    // The frame relative to the block's centre (on the stack for streams of up to 64).
+    let mut stack = [0f32; 64];
+    let heap: Vec<f32>;
+    let x: &[f32] = if x.len() <= stack.len() {
+        for ((y, &v), &c) in stack.iter_mut().zip(x).zip(&b.centre) {
+            *y = v - c;
+        }
+        &stack[..x.len()]
+    } else {
+        heap = x.iter().zip(&b.centre).map(|(&v, &c)| v - c).collect();
+        &heap
+    };
     let chunks = nd / W;
     for c in 0..chunks {
         let g0 = c * W;
@@ -549,6 +621,56 @@ mod tests {
                 assert_eq!(unsafe { argmax_avx2(&v) }, argmax(&v), "{v:?}");
             }
         }
+    }
+
+    #[test]
+    fn gaussian_scores_match_the_direct_formula_in_f64_on_the_shipped_model() {
+        let am = AcousticModel::builtin();
+        let shape = &am.files.shape;
+        let (nd, dim) = (shape.n_density, shape.dim());
+        let mut state = 99u32;
+        let mut noise = || {
+            state = state.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+            (state >> 8) as f64 / (1u32 << 24) as f64 - 0.5
+        };
+        let mut worst = 0f64;
+        let mut out = vec![0f32; nd];
+        for cb in 0..shape.n_codebook {
+            let mut offset = 0;
+            for (s, &len) in shape.stream_len.iter().enumerate() {
+                let b = &am.blocks[cb * shape.stream_len.len() + s];
+                let base = cb * nd * dim + offset * nd;
+                // Frames near a few densities' means, the floored-variance ones included.
+                for g0 in (0..nd).step_by(7) {
+                    let at = |g: usize, d: usize| base + g * len + d;
+                    let x: Vec<f32> = (0..len)
+                        .map(|d| {
+                            let i = at(g0, d);
+                            let sd = (am.files.variances[i] as f64).sqrt();
+                            (am.files.means[i] as f64 + sd * noise()) as f32
+                        })
+                        .collect();
+                    if b.direct {
+                        gaussian_scores_portable::<false, true>(&x, b, nd, &mut out);
+                    } else {
+                        gaussian_scores_portable::<false, false>(&x, b, nd, &mut out);
+                    }
+                    for (g, &got) in out.iter().enumerate() {
+                        let mut want = 0f64;
+                        for (d, &xd) in x.iter().enumerate() {
+                            let v = am.files.variances[at(g, d)] as f64;
+                            let diff = xd as f64 - am.files.means[at(g, d)] as f64;
+                            want -= 0.5 * (2.0 * std::f64::consts::PI * v).ln()
+                                + diff * diff / (2.0 * v);
+                        }
+                        worst = worst.max((got as f64 - want).abs() / want.abs().max(1.0));
+                    }
+                }
+                offset += len;
+            }
+        }
+        // Relative to the score's size (a far density's −10⁶ may be off by more nats).
+        assert!(worst < 1e-4, "worst relative error {worst}");
     }
 
     #[test]

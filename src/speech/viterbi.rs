@@ -281,10 +281,6 @@ pub fn best_path(
     let mut sen_score = vec![0f32; am.files.mdef.n_sen];
     let mut fs_one: FrameScores = am.new_frame_scores();
     let sen_to_ci = &am.files.mdef.sen_to_ci;
-    let mut graph_cbs = vec![false; n_cb];
-    for &sen in &h.senones {
-        graph_cbs[sen_to_ci[sen as usize] as usize] = true;
-    }
     // The best exit into each shared successor list this frame (score, acoustic, history).
     const JUNCTION_EMPTY: (f32, f32, u32) = (f32::NEG_INFINITY, 0.0, NONE);
     let mut junction = vec![JUNCTION_EMPTY; graph.shared.len()];
