@@ -445,15 +445,12 @@ const MENPOFIT_MESH_DB: [(usize, f64); 2] = [(14, 28.96), (35, 29.54)];
 #[test]
 fn the_texture_model_reproduces_held_out_faces_about_as_well_as_menpofits_at_equal_modes() {
     let (dir, model) = fresh_dir_with_cli_model("mouthpiece-real-face-reconstruction");
-    let o = mouthpiece(&[
-        "eval",
-        "reconstruction",
-        model.to_str().unwrap(),
-        &carphone(),
-        "--modes",
-        "14,35",
-        "--json",
-    ]);
+    let reconstruct = |corpus: &str, more: &[&str]| {
+        let mut args = vec!["eval", "reconstruction", model.to_str().unwrap(), corpus];
+        args.extend_from_slice(more);
+        mouthpiece(&args)
+    };
+    let o = reconstruct(&carphone(), &["--modes", "14,35", "--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(r["frames"], 36);
@@ -478,14 +475,7 @@ fn the_texture_model_reproduces_held_out_faces_about_as_well_as_menpofits_at_equ
         assert!(ceiling > texture && texture > combined, "{row}");
     }
     // A mode count of 0 is refused before anything is measured.
-    let o = mouthpiece(&[
-        "eval",
-        "reconstruction",
-        model.to_str().unwrap(),
-        &carphone(),
-        "--modes",
-        "0",
-    ]);
+    let o = reconstruct(&carphone(), &["--modes", "0"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("at least 1"));
     // Landmarks that put the face outside the frame are refused by sentence and frame, not
@@ -506,12 +496,7 @@ fn the_texture_model_reproduces_held_out_faces_about_as_well_as_menpofits_at_equ
         })
         .collect();
     std::fs::write(&pts, moved).unwrap();
-    let o = mouthpiece(&[
-        "eval",
-        "reconstruction",
-        model.to_str().unwrap(),
-        off.to_str().unwrap(),
-    ]);
+    let o = reconstruct(off.to_str().unwrap(), &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{err}");
     assert!(

@@ -456,7 +456,8 @@ unsafe fn argmax_avx2(v: &[f32]) -> (f32, usize) {
 
 /// Thirty-two densities at a time, their sums kept in registers across the dimensions;
 /// `FMA` fuses each multiply–add (only where the CPU has the instruction: elsewhere
-/// `mul_add` is a slow library call).
+/// `mul_add` is a slow library call), so scores differ in their last bits between CPUs with
+/// and without it (the recordings' cues came out the same either way).
 #[inline(always)]
 fn gaussian_scores_portable<const FMA: bool, const DIRECT: bool>(
     x: &[f32],

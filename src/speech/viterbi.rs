@@ -151,7 +151,9 @@ fn place(state: u32, ns: usize) -> (usize, usize) {
 }
 
 /// Entries of a shared successor list that share one weight (the list's nodes
-/// `start..end`), the heaviest first, so a walk stops at the first too light to enter.
+/// `start..end`), the heaviest first, so a walk stops at the first too light to enter. A
+/// node appears once in a list, so the order changes nothing but which of two exactly equal
+/// paths into a state is reached first (and kept).
 struct Run {
     weight: f32,
     start: u32,

@@ -16,6 +16,12 @@ pub(crate) struct S3Reader<'a> {
     checksum: u32,
 }
 
+/// Sphinx's running checksum of a file's 32-bit words: rotate left by 20, add the word.
+#[inline]
+fn checksum_step(sum: u32, word: u32) -> u32 {
+    sum.rotate_left(20).wrapping_add(word)
+}
+
 impl<'a> S3Reader<'a> {
     /// Parses the header of `bytes` (the contents of `file`).
     pub fn new(bytes: &'a [u8], file: &'a str) -> Result<S3Reader<'a>, ModelFileError> {
@@ -83,7 +89,7 @@ impl<'a> S3Reader<'a> {
         if self.swap {
             v = v.swap_bytes();
         }
-        self.checksum = (self.checksum << 20 | self.checksum >> 12).wrapping_add(v);
+        self.checksum = checksum_step(self.checksum, v);
         Ok(v)
     }
 
@@ -116,8 +122,8 @@ impl<'a> S3Reader<'a> {
                 ),
             ));
         }
-        // One pass with the checksum in a local: `word`'s per-value checks cost as much as
-        // the rest of loading the model.
+        // One pass with the checksum in a local, instead of `word`'s bounds check and error
+        // path for every value (the means and variances are 210,000 values each).
         let (swap, mut sum) = (self.swap, self.checksum);
         let out = self.body[self.pos..self.pos + 4 * n]
             .chunks_exact(4)
@@ -126,7 +132,7 @@ impl<'a> S3Reader<'a> {
                 if swap {
                     v = v.swap_bytes();
                 }
-                sum = sum.rotate_left(20).wrapping_add(v);
+                sum = checksum_step(sum, v);
                 f32::from_bits(v)
             })
             .collect();
