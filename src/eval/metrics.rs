@@ -149,13 +149,17 @@ pub fn sequence_psnr_db(
     psnr_from_mse(if n == 0 { 0.0 } else { s / n as f64 })
 }
 
+/// A pixel's luma (BT.601 weights, 0–255).
+fn pixel_luma(p: &image::Rgb<u8>) -> f64 {
+    0.299 * p.0[0] as f64 + 0.587 * p.0[1] as f64 + 0.114 * p.0[2] as f64
+}
+
 fn luma(img: &RgbImage, r: Rect) -> (Vec<f64>, usize, usize) {
     let (w, h) = ((r.x1 - r.x0) as usize, (r.y1 - r.y0) as usize);
     let mut out = Vec::with_capacity(w * h);
     for y in r.y0..r.y1 {
         for x in r.x0..r.x1 {
-            let p = img.get_pixel(x, y).0;
-            out.push(0.299 * p[0] as f64 + 0.587 * p[1] as f64 + 0.114 * p[2] as f64);
+            out.push(pixel_luma(img.get_pixel(x, y)));
         }
     }
     (out, w, h)
@@ -170,10 +174,7 @@ pub fn masked_luma_sse(a: &RgbImage, b: &RgbImage, mask: &[bool]) -> (f64, u64) 
     let (mut s, mut n) = (0.0, 0u64);
     for ((pa, pb), &inside) in a.pixels().zip(b.pixels()).zip(mask) {
         if inside {
-            let l = |p: &image::Rgb<u8>| {
-                0.299 * p.0[0] as f64 + 0.587 * p.0[1] as f64 + 0.114 * p.0[2] as f64
-            };
-            let d = l(pa) - l(pb);
+            let d = pixel_luma(pa) - pixel_luma(pb);
             s += d * d;
             n += 1;
         }

@@ -90,15 +90,12 @@ pub fn evaluate(
                     s.info.id
                 )));
             }
-            let own: Vec<f32> = model
-                .sample_texture(img, shape)
-                .iter()
-                .map(|&v| v as f32)
-                .collect();
+            let sampled = model.sample_texture(img, shape);
+            let own: Vec<f32> = sampled.iter().map(|&v| v as f32).collect();
             let drawn = model.draw_texture_onto(&own, shape, img, &opaque)?;
             add(&mut resampled, masked_luma_sse(&drawn, img, &mask));
             for (j, &n) in modes.iter().enumerate() {
-                let tex = model.texture_reconstruction(img, shape, n);
+                let tex = model.texture_reconstruction(&sampled, n);
                 let drawn = model.draw_texture_onto(&tex, shape, img, &opaque)?;
                 add(&mut texture[j], masked_luma_sse(&drawn, img, &mask));
                 let r = combined[j].render(&params[j].frames[k]);

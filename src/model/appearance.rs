@@ -620,15 +620,14 @@ impl AppearanceModel {
         self.texture.pca.n_modes()
     }
 
-    /// The texture of `image` at `shape` (image pixels) reconstructed by the texture model
-    /// alone from its first `n` modes, RGB 0–255 over the reference pixels: what a toolkit
-    /// that keeps shape and appearance apart (menpofit's HolisticAAM) reconstructs, for
-    /// comparing with one at equal appearance modes. A light-normalised model puts back the
-    /// frame's own level and gain, two numbers beyond the `n` modes.
-    pub fn texture_reconstruction(&self, image: &RgbImage, shape: &Shape, n: usize) -> Vec<f32> {
-        let g = self.sample_texture(image, shape);
+    /// A shape-free `texture` (from [`sample_texture`](Self::sample_texture)) reconstructed
+    /// by the texture model alone from its first `n` modes, RGB 0–255 over the reference
+    /// pixels: what a toolkit that keeps shape and appearance apart (menpofit's HolisticAAM)
+    /// reconstructs, for comparing with one at equal appearance modes. A light-normalised
+    /// model puts back the frame's own level and gain, two numbers beyond the `n` modes.
+    pub fn texture_reconstruction(&self, texture: &[f64], n: usize) -> Vec<f32> {
         self.texture
-            .reconstruct(&g, n)
+            .reconstruct(texture, n)
             .iter()
             .map(|&v| v as f32)
             .collect()

@@ -80,8 +80,9 @@ impl TextureModel {
         let mut a = texture.to_vec();
         let (m, s) = level_gain(texture);
         self.normalise(&mut a);
-        let pca = self.pca.truncated(n);
-        let r = &pca.mean + &pca.basis * pca.project(&DVector::from_vec(a));
+        let basis = self.pca.basis.columns(0, n.min(self.pca.n_modes()));
+        let b = basis.tr_mul(&(DVector::from_vec(a) - &self.pca.mean));
+        let r = &self.pca.mean + basis * b;
         if self.normalise_light {
             r.iter().map(|v| m + s * v).collect()
         } else {

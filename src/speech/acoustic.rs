@@ -162,47 +162,40 @@ impl AcousticModel {
             let mut offset = 0;
             for &len in &shape.stream_len {
                 let base = cb * nd * dim + offset * nd;
+                let mean = |g: usize, d: usize| self.files.means[base + g * len + d] as f64;
+                let var = |g: usize, d: usize| self.files.variances[base + g * len + d] as f64;
+                let centre: Vec<f64> = (0..len)
+                    .map(|d| (0..nd).map(|g| mean(g, d)).sum::<f64>() / nd as f64)
+                    .collect();
+                // Σ (μ − c)² p of each density: what the expanded form carries in f32.
+                let expanded: Vec<f64> = (0..nd)
+                    .map(|g| {
+                        (0..len)
+                            .map(|d| {
+                                let m = mean(g, d) - centre[d];
+                                m * m * (0.5 / var(g, d))
+                            })
+                            .sum()
+                    })
+                    .collect();
+                let direct = expanded.iter().any(|&e| e > MAX_EXPANDED_NATS);
+                let centre: Vec<f64> = if direct { vec![0.0; len] } else { centre };
                 let mut cross = vec![0f32; len * nd];
                 let mut half_precision = vec![0f32; len * nd];
                 let mut log_norm = vec![0f32; nd];
-                let centre: Vec<f64> = (0..len)
-                    .map(|d| {
-                        (0..nd)
-                            .map(|g| self.files.means[base + g * len + d] as f64)
-                            .sum::<f64>()
-                            / nd as f64
-                    })
-                    .collect();
-                let mut largest = 0f64;
                 for g in 0..nd {
-                    let (mut ln, mut expanded) = (0f64, 0f64);
+                    let mut ln = 0f64;
                     for d in 0..len {
-                        let i = base + g * len + d;
-                        let v = self.files.variances[i] as f64;
-                        let (m, p) = (self.files.means[i] as f64 - centre[d], 0.5 / v);
-                        cross[d * nd + g] = (-2.0 * m * p) as f32;
+                        let v = var(g, d);
+                        let p = 0.5 / v;
+                        let m = mean(g, d) - centre[d];
+                        cross[d * nd + g] = if direct { m } else { -2.0 * m * p } as f32;
                         half_precision[d * nd + g] = p as f32;
                         ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln();
-                        expanded += m * m * p;
                     }
-                    largest = largest.max(expanded);
-                    log_norm[g] = (ln - expanded) as f32;
+                    log_norm[g] = if direct { ln } else { ln - expanded[g] } as f32;
                 }
-                let direct = largest > MAX_EXPANDED_NATS;
-                let mut centre: Vec<f32> = centre.iter().map(|&c| c as f32).collect();
-                if direct {
-                    centre.iter_mut().for_each(|c| *c = 0.0);
-                    for g in 0..nd {
-                        let mut ln = 0f64;
-                        for d in 0..len {
-                            let i = base + g * len + d;
-                            let v = self.files.variances[i] as f64;
-                            cross[d * nd + g] = self.files.means[i];
-                            ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln();
-                        }
-                        log_norm[g] = ln as f32;
-                    }
-                }
+                let centre: Vec<f32> = centre.iter().map(|&c| c as f32).collect();
                 blocks.push(Block {
                     centre,
                     direct,
@@ -388,11 +381,7 @@ fn gaussian_scores(
             return;
         }
     }
-    if b.direct {
-        gaussian_scores_portable::<false, true>(x, b, nd, out);
-    } else {
-        gaussian_scores_portable::<false, false>(x, b, nd, out);
-    }
+    block_scores::<false>(x, b, nd, out);
     top_k(out, idx, score);
 }
 
@@ -406,11 +395,7 @@ unsafe fn gaussian_scores_avx2(
     idx: &mut [u16],
     score: &mut [f32],
 ) {
-    if b.direct {
-        gaussian_scores_portable::<true, true>(x, b, nd, out);
-    } else {
-        gaussian_scores_portable::<true, false>(x, b, nd, out);
-    }
+    block_scores::<true>(x, b, nd, out);
     // SAFETY: this function's caller checked the CPU has AVX2.
     top_k_with(out, idx, score, |v| argmax_avx2(v));
 }
@@ -452,6 +437,16 @@ unsafe fn argmax_avx2(v: &[f32]) -> (f32, usize) {
         }
     }
     m
+}
+
+/// Every density's score of a block, in its form (expanded or direct).
+#[inline(always)]
+fn block_scores<const FMA: bool>(x: &[f32], b: &Block, nd: usize, out: &mut [f32]) {
+    if b.direct {
+        gaussian_scores_portable::<FMA, true>(x, b, nd, out);
+    } else {
+        gaussian_scores_portable::<FMA, false>(x, b, nd, out);
+    }
 }
 
 /// Thirty-two densities at a time, their sums kept in registers across the dimensions;
@@ -651,11 +646,7 @@ mod tests {
                             (am.files.means[i] as f64 + sd * noise()) as f32
                         })
                         .collect();
-                    if b.direct {
-                        gaussian_scores_portable::<false, true>(&x, b, nd, &mut out);
-                    } else {
-                        gaussian_scores_portable::<false, false>(&x, b, nd, &mut out);
-                    }
+                    block_scores::<false>(&x, b, nd, &mut out);
                     for (g, &got) in out.iter().enumerate() {
                         let mut want = 0f64;
                         for (d, &xd) in x.iter().enumerate() {

@@ -88,14 +88,14 @@ impl MixtureWeights {
     /// The stored byte of density `g` of stream `stream` in senone `sen`.
     #[inline]
     pub fn byte(&self, sen: usize, stream: usize, g: usize) -> u8 {
-        self.stored()[(stream * self.n_density + g) * self.n_sen + sen]
+        self.density_row(stream, g)[sen]
     }
 
     /// The stored bytes of stream `stream`'s density `g`, one a senone.
     #[inline]
     pub fn density_row(&self, stream: usize, g: usize) -> &[u8] {
         let at = (stream * self.n_density + g) * self.n_sen;
-        &self.stored()[at..at + self.n_sen]
+        &self.stored_bytes()[at..at + self.n_sen]
     }
 
     /// The weight (not its logarithm) a stored byte stands for.
@@ -105,12 +105,8 @@ impl MixtureWeights {
     }
 
     /// The weights in the order `sendump` stores them (`[stream][density][senone]`).
-    pub fn stored_bytes(&self) -> &[u8] {
-        self.stored()
-    }
-
     #[inline]
-    fn stored(&self) -> &[u8] {
+    pub fn stored_bytes(&self) -> &[u8] {
         &self.file[self.start..]
     }
 }
