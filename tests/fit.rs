@@ -186,6 +186,18 @@ fn a_shape_with_the_wrong_point_count_is_refused() {
 }
 
 #[test]
+fn a_grid_density_that_is_not_positive_is_refused() {
+    for bad in [0.0, -1.0, f64::NAN] {
+        let opts = FitOptions {
+            grid_density: bad,
+            ..FitOptions::default()
+        };
+        let e = Fitter::new(model(), opts).unwrap_err();
+        assert!(e.to_string().contains("grid density"), "{e}");
+    }
+}
+
+#[test]
 fn a_box_outside_the_image_is_refused() {
     let b = BBox::parse("300,200,100,100").unwrap();
     let e = b.check_inside(360, 288).unwrap_err();

@@ -158,9 +158,17 @@ fn render_takes_a_background_video_or_still_and_refuses_one_of_another_size() {
 }
 
 /// `eval fit`'s figures on carphone `b` (5% perturbation, seed 0) for a model of `pixels`
-/// reference pixels (`None`: the default, face-sized) fitted with the default fitter.
+/// reference pixels (`None`: the default, three per face pixel) fitted with the default fitter.
 fn carphone_fit(pixels: Option<usize>) -> (AppearanceModel, mouthpiece::eval::fit::FitReport) {
-    use mouthpiece::fit::{FitOptions, Fitter};
+    carphone_fit_with(pixels, mouthpiece::fit::FitOptions::default())
+}
+
+/// [`carphone_fit`] with other fit options.
+fn carphone_fit_with(
+    pixels: Option<usize>,
+    fit: mouthpiece::fit::FitOptions,
+) -> (AppearanceModel, mouthpiece::eval::fit::FitReport) {
+    use mouthpiece::fit::Fitter;
     let corpus = corpus::open(&carphone(), 0).unwrap();
     let opts = TrainOptions {
         pixels,
@@ -168,7 +176,7 @@ fn carphone_fit(pixels: Option<usize>) -> (AppearanceModel, mouthpiece::eval::fi
     };
     let model = AppearanceModel::train(corpus.as_ref(), &opts).unwrap();
     let report = {
-        let fitter = Fitter::new(&model, FitOptions::default()).unwrap();
+        let fitter = Fitter::new(&model, fit).unwrap();
         mouthpiece::eval::fit::evaluate(&fitter, corpus.as_ref(), 0.05, Default::default(), 0, None)
             .unwrap()
             .0
@@ -177,19 +185,23 @@ fn carphone_fit(pixels: Option<usize>) -> (AppearanceModel, mouthpiece::eval::fi
 }
 
 #[test]
-fn the_default_model_is_sized_to_the_face_and_fits_the_real_clip_without_diverging() {
+fn the_default_model_is_sized_from_the_face_and_fits_the_real_clip_within_a_pixel() {
     let (model, r) = carphone_fit(None);
-    // The face covers about 1,960 of the 176×144 frame's pixels; 6,000 was the default.
+    // The face covers about 1,960 of the 176×144 frame's pixels: three reference pixels each
+    // (a 6,000-pixel frame, the old default, diverged on 10 of these frames when every
+    // pixel was fitted).
     let px = model.reference_frame().n_pixels();
     println!(
         "carphone b, default model ({px} pixels): {} frames, mean {:.3} px, median {:.3} px, {} diverged, {} recovered",
         r.frames, r.mean_error_px, r.median_error_px, r.diverged_frames, r.recovered_frames
     );
-    assert!((1500..2500).contains(&px), "{px} pixels");
+    assert!((5500..=6000).contains(&px), "{px} pixels");
     assert_eq!(r.frames, 36);
     assert_eq!(r.diverged_frames, 0);
-    // dlib's landmarks carry about a pixel of noise: 1.05 px measured, 25.4 px before.
-    assert!(r.mean_error_px < 1.3, "{}", r.mean_error_px);
+    // The goal is 1.0 px mean (dlib's landmarks carry about a pixel of noise):
+    // 0.992 px measured; 1.046 px with a face-sized 1,962-pixel frame, 25.4 px at 6,000
+    // pixels before the fitter thinned a dense frame's samples.
+    assert!(r.mean_error_px <= 1.0, "{}", r.mean_error_px);
 }
 
 #[test]
@@ -291,6 +303,20 @@ fn the_fitter_does_not_diverge_on_the_real_clip_whatever_the_reference_frame_siz
             r.mean_error_px
         );
     }
+    // A frame twice the face's density is fitted on one pixel in two: where it lands is the
+    // same as from every pixel (1.011 and 1.010 px measured), at half the cost.
+    let every = mouthpiece::fit::FitOptions {
+        grid_density: f64::INFINITY,
+        ..Default::default()
+    };
+    let (_, all) = carphone_fit_with(Some(4000), every);
+    let (_, thinned) = carphone_fit(Some(4000));
+    println!(
+        "carphone b, 4000 pixels: mean {:.3} px fitting every pixel, {:.3} px one in two",
+        all.mean_error_px, thinned.mean_error_px
+    );
+    assert_eq!(thinned.diverged_frames, 0);
+    assert!((thinned.mean_error_px - all.mean_error_px).abs() < 0.02);
 }
 
 #[test]
@@ -437,26 +463,35 @@ fn a_real_faces_mouth_is_replaced_inside_the_lower_face_and_nothing_else_changes
     assert!(ceiling > 24.0, "{ceiling}");
 }
 
-/// menpofit 0.7.1's HolisticAAM on the same frames, its appearance model at 14 and 35
+/// menpofit 0.7.1's HolisticAAM on the same frames, its appearance model at 5 to 35
 /// components from the true landmarks, luma PSNR over the mesh in the frame, pooled
 /// (`tools/menpofit/measure.py`, metric B, uint8; measured 2026-12-18).
-const MENPOFIT_MESH_DB: [(usize, f64); 2] = [(14, 28.96), (35, 29.54)];
+const MENPOFIT_MESH_DB: [(usize, f64); 6] = [
+    (5, 28.24),
+    (10, 28.66),
+    (14, 28.96),
+    (20, 29.22),
+    (30, 29.46),
+    (35, 29.54),
+];
 
 #[test]
-fn the_texture_model_reproduces_held_out_faces_about_as_well_as_menpofits_at_equal_modes() {
+fn the_texture_model_reproduces_held_out_faces_at_least_as_well_as_menpofits_at_equal_modes() {
     let (dir, model) = fresh_dir_with_cli_model("mouthpiece-real-face-reconstruction");
     let reconstruct = |corpus: &str, more: &[&str]| {
         let mut args = vec!["eval", "reconstruction", model.to_str().unwrap(), corpus];
         args.extend_from_slice(more);
         mouthpiece(&args)
     };
-    let o = reconstruct(&carphone(), &["--modes", "14,35", "--json"]);
+    let o = reconstruct(&carphone(), &["--modes", "5,10,14,20,30,35", "--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(r["frames"], 36);
     assert_eq!(r["held_out"], true);
     let ceiling = r["resampling_db"].as_f64().unwrap();
-    for (row, (modes, menpofit)) in r["rows"].as_array().unwrap().iter().zip(MENPOFIT_MESH_DB) {
+    let rows = r["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), MENPOFIT_MESH_DB.len());
+    for (row, (modes, menpofit)) in rows.iter().zip(MENPOFIT_MESH_DB) {
         let (texture, combined) = (
             row["texture_db"].as_f64().unwrap(),
             row["combined_db"].as_f64().unwrap(),
@@ -466,10 +501,10 @@ fn the_texture_model_reproduces_held_out_faces_about_as_well_as_menpofits_at_equ
             row["combined_modes"]
         );
         assert_eq!(row["texture_modes"], modes);
-        // Measured 0.04 and 0.07 dB below menpofit's: the goal (at least as good) is
-        // missed by that much at the default, face-sized reference frame.
+        // The goal: at least as good. Measured 0.03–0.15 dB above (a face-sized
+        // frame was 0.04–0.10 dB below).
         assert!(
-            texture > menpofit - 0.15,
+            texture >= menpofit,
             "{modes} modes: {texture} dB, menpofit's {menpofit}"
         );
         assert!(ceiling > texture && texture > combined, "{row}");

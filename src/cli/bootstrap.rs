@@ -33,8 +33,8 @@ pub struct BootstrapArgs {
     /// Track-and-retrain rounds.
     #[arg(long, default_value_t = 2)]
     pub rounds: usize,
-    /// Reference-frame pixels of the models trained on the way [default: as many as the
-    /// labelled faces cover, 500 to 6000].
+    /// Reference-frame pixels of the models trained on the way [default: three for each
+    /// pixel the labelled faces cover, 500 to 6000].
     #[arg(long)]
     pub pixels: Option<usize>,
     /// Frame rate of a folder of frames [default: the `frame_rate` of the corpus.json that

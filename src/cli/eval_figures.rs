@@ -29,7 +29,7 @@ pub struct EvalModesArgs {
     #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = PAPER_FRACTIONS.to_vec())]
     pub fractions: Vec<f64>,
     /// Reference-frame pixels of the textures.
-    #[arg(long, default_value_t = mouthpiece::model::MAX_FACE_SIZED_PIXELS)]
+    #[arg(long, default_value_t = mouthpiece::model::MAX_DEFAULT_PIXELS)]
     pub pixels: usize,
     /// Pool at most this many train frames (all by default).
     #[arg(long)]
@@ -58,7 +58,7 @@ pub struct EvalQualityArgs {
     #[arg(long, default_value_t = 1000)]
     pub images: usize,
     /// Reference-frame pixels of the model.
-    #[arg(long, default_value_t = mouthpiece::model::MAX_FACE_SIZED_PIXELS)]
+    #[arg(long, default_value_t = mouthpiece::model::MAX_DEFAULT_PIXELS)]
     pub pixels: usize,
     /// Degradation methods the observer may use, comma-separated [default: all four].
     #[arg(long, value_delimiter = ',', hide_default_value = true, default_values_t = Method::ALL.to_vec())]

@@ -34,8 +34,8 @@ pub struct TrainArgs {
     /// --sub-variance's.
     #[arg(long)]
     pub texture_modes: Option<usize>,
-    /// Reference-frame pixels (three texture values each) [default: as many as the training
-    /// faces cover, 500 to 6000].
+    /// Reference-frame pixels (three texture values each) [default: three for each pixel the
+    /// training faces cover, 500 to 6000].
     #[arg(long)]
     pub pixels: Option<usize>,
     /// Train on at most N frames, drawn at random with --seed.

@@ -54,7 +54,7 @@ impl Default for QualityOptions {
         QualityOptions {
             modes: PAPER_MODES.to_vec(),
             images: 1000,
-            pixels: crate::model::MAX_FACE_SIZED_PIXELS,
+            pixels: crate::model::MAX_DEFAULT_PIXELS,
             seed: 0,
             methods: Method::ALL.to_vec(),
             level_step: 1.0,

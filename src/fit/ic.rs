@@ -13,7 +13,7 @@
 
 use super::pyramid;
 use crate::geometry::blur::{blur_in_place, gaussian_taps};
-use crate::geometry::warp::{bilinear_rgb, ReferenceFrame};
+use crate::geometry::warp::{bilinear_rgb, RefPixel, ReferenceFrame};
 use crate::geometry::{Pose, Shape};
 use crate::model::AppearanceModel;
 use image::RgbImage;
@@ -23,6 +23,9 @@ use nalgebra::{DMatrix, DVector, Point2};
 #[derive(Clone, Debug)]
 pub(crate) struct Level {
     pub(crate) frame: ReferenceFrame,
+    /// The frame's pixels the fit samples: all of them, or a regular subset of a frame
+    /// denser than [`super::FitOptions::grid_density`].
+    samples: Vec<RefPixel>,
     /// Template (model mean texture, model units), `3 × n_pixels`.
     template: Vec<f64>,
     t_mean: f64,
@@ -170,6 +173,38 @@ impl GridBlur {
     }
 }
 
+/// How thinly to sample a grid that has `oversampling` times too many cells each way: one
+/// in `round(oversampling²)` pixels, 1 to 4.
+pub(crate) fn lattice_stride(oversampling: f64) -> usize {
+    let n = oversampling * oversampling;
+    if n.is_finite() {
+        (n.round() as usize).clamp(1, 4)
+    } else {
+        1
+    }
+}
+
+/// Whether `px` is on the lattice that keeps one in `n` pixels: every `n`-th along
+/// `x + k·y`, `k` spreading them evenly (a checkerboard for 2; rows of spacing 3 and 4
+/// staggered by 2 for 3 and 4).
+fn on_lattice(px: &RefPixel, n: usize) -> bool {
+    let k = match n {
+        3 | 4 => 2,
+        _ => 1,
+    };
+    (px.x as usize + k * px.y as usize).is_multiple_of(n)
+}
+
+/// The values (three a pixel) of the pixels `keep` (`n` = 1: all of them, unchanged).
+fn pick_values(v: &[f64], keep: &[usize], n: usize) -> Vec<f64> {
+    if n == 1 {
+        return v.to_vec();
+    }
+    keep.iter()
+        .flat_map(|&i| v[3 * i..3 * i + 3].iter().copied())
+        .collect()
+}
+
 /// `(H + D)⁻¹` by Cholesky (LU if that fails, zeros if singular).
 fn inverse(mut hess: DMatrix<f64>, diag: &[f64]) -> DMatrix<f64> {
     let n = hess.nrows();
@@ -240,12 +275,29 @@ impl Level {
     /// `smooth` is the deviation (grid pixels) of a Gaussian applied to every model texture
     /// at this level; the images fitted at this level must be blurred to match (see
     /// [`super::Fitter::pyramid`]).
-    pub fn new(model: &AppearanceModel, level: usize, prior_weight: f64, smooth: f64) -> Level {
-        let f = pyramid::level_scale(level);
+    ///
+    /// `stride` (1 to 4, from [`lattice_stride`]) thins the samples: the finest level keeps
+    /// one in `stride` of the model's own pixels (exact model textures, no resampling), a
+    /// coarse level's resampled grid is `√stride` times sparser each way (see
+    /// [`super::FitOptions::grid_density`]).
+    pub fn new(
+        model: &AppearanceModel,
+        level: usize,
+        prior_weight: f64,
+        smooth: f64,
+        stride: usize,
+    ) -> Level {
+        let (stride, coarse_density) = if level == 0 {
+            (stride.max(1), 1.0)
+        } else {
+            (1, 1.0 / (stride.max(1) as f64).sqrt())
+        };
+        let f = pyramid::level_scale(level) * coarse_density;
         let full = model.reference_frame();
         let mean = model.mean_shape();
         let g0 = full.to_grid;
-        let frame = if level == 0 {
+        let own_grid = f == 1.0;
+        let frame = if own_grid {
             full.clone()
         } else {
             let (x0, y0, _, _) = mean.bounds();
@@ -262,7 +314,7 @@ impl Level {
         let tm = model.texture_model();
         // Resample full-resolution textures onto this level's pixels (and smooth them).
         let resample_raw = |tex: &[f64]| -> Vec<f64> {
-            if level == 0 {
+            if own_grid {
                 return tex.to_vec();
             }
             let grid = to_grid(full, tex);
@@ -289,7 +341,11 @@ impl Level {
             out
         };
         let template = resample(tm.pca.mean.as_slice());
-        let (t_mean, t_sd) = mean_sd(&template);
+        let keep_px: Vec<usize> = (0..frame.pixels.len())
+            .filter(|&i| on_lattice(&frame.pixels[i], stride))
+            .collect();
+        let pick = |v: &[f64]| -> Vec<f64> { pick_values(v, &keep_px, stride) };
+        let (t_mean, t_sd) = mean_sd(&pick(&template));
         // The noise the prior is weighed against: the training textures' variance the kept
         // modes leave out, per value, counted once per image pixel where the grid samples
         // the image more densely than its pixels.
@@ -298,17 +354,20 @@ impl Level {
             / tm.pca.mean.len().max(1) as f64)
             .sqrt()
             .max(1e-3 * t_sd);
-        let ratio = model.mean_pose().scale / full.to_grid.scale;
-        let noise_sd = residual_sd / ratio.clamp(1e-3, 1.0);
-        let weights = edge_weights(&frame, ratio);
+        let ratio = model.mean_pose().scale * pyramid::level_scale(level) / frame.to_grid.scale;
+        // Image pixels per kept sample, each way.
+        let sample_ratio = ratio * (stride as f64).sqrt();
+        let noise_sd = residual_sd / sample_ratio.clamp(1e-3, 1.0);
+        let weights = pick(&edge_weights(&frame, ratio));
+        let d = 3 * keep_px.len();
         let nb = tm.pca.n_modes();
         let mut tex = DMatrix::zeros(d, nb + 2);
         for j in 0..nb {
-            let col = resample(tm.pca.basis.column(j).as_slice());
+            let col = pick(&resample(tm.pca.basis.column(j).as_slice()));
             tex.set_column(j, &DVector::from_vec(col));
         }
         tex.set_column(nb, &DVector::from_element(d, 1.0));
-        tex.set_column(nb + 1, &DVector::from_vec(template.clone()));
+        tex.set_column(nb + 1, &DVector::from_vec(pick(&template)));
         weigh_rows(&mut tex, &weights);
         let texture_out = orthonormal(&tex);
         let keep = nb.min(RESIDUAL_MODES);
@@ -346,7 +405,7 @@ impl Level {
         let (w, h) = (frame.width, frame.height);
         let at = |x: usize, y: usize, k: usize| grid[(y * w + x) * 3 + k];
         let mut sd = DMatrix::zeros(d, np);
-        for (i, px) in frame.pixels.iter().enumerate() {
+        for (i, px) in keep_px.iter().map(|&i| &frame.pixels[i]).enumerate() {
             let (x, y) = (px.x as usize, px.y as usize);
             let (xl, xr) = (x.saturating_sub(1), (x + 1).min(w - 1));
             let (yu, yd) = (y.saturating_sub(1), (y + 1).min(h - 1));
@@ -377,10 +436,10 @@ impl Level {
         let qb = &cm.pca.mean;
         let full_offset = &tm.pca.mean + &tm.pca.basis * qb.rows(ts, qb.len() - ts);
         let full_basis = &tm.pca.basis * &qa;
-        let c_offset = resample(full_offset.as_slice());
+        let c_offset = pick(&resample(full_offset.as_slice()));
         let mut c_basis = DMatrix::zeros(d, t);
         for j in 0..t {
-            let col = resample(full_basis.column(j).as_slice());
+            let col = pick(&resample(full_basis.column(j).as_slice()));
             c_basis.set_column(j, &DVector::from_vec(col));
         }
         let mut jac = DMatrix::zeros(d, 4 + t);
@@ -440,9 +499,11 @@ impl Level {
                 vertex_triangles[v as usize].push(ti);
             }
         }
+        let samples = keep_px.iter().map(|&i| frame.pixels[i]).collect();
         Level {
             frame,
-            template,
+            samples,
+            template: pick(&template),
             t_mean,
             t_sd,
             update,
@@ -467,8 +528,8 @@ impl Level {
 
     /// The image sampled at `shape` (this level's pixels), smoothed as the model is here.
     fn sample(&self, image: &RgbImage, shape: &Shape, buf: &mut Vec<f64>) {
-        buf.resize(self.frame.texture_len(), 0.0);
-        self.frame.sample(image, shape, buf);
+        buf.resize(3 * self.samples.len(), 0.0);
+        self.frame.sample_pixels(&self.samples, image, shape, buf);
         if let Some(b) = &self.blur {
             b.apply(buf);
         }
@@ -631,4 +692,57 @@ fn affine_linear(
         v1.y * inv[0] + v2.y * inv[2],
         v1.y * inv[1] + v2.y * inv[3],
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid_pixel(x: u32, y: u32) -> RefPixel {
+        RefPixel {
+            x,
+            y,
+            triangle: 0,
+            bary: [1.0, 0.0, 0.0],
+        }
+    }
+
+    #[test]
+    fn the_lattice_keeps_one_pixel_in_n_spread_evenly() {
+        for n in 1..=4usize {
+            let kept: Vec<(i64, i64)> = (0..40u32)
+                .flat_map(|y| (0..40u32).map(move |x| (x, y)))
+                .filter(|&(x, y)| on_lattice(&grid_pixel(x, y), n))
+                .map(|(x, y)| (x as i64, y as i64))
+                .collect();
+            assert!(
+                kept.len().abs_diff(1600 / n) <= 1,
+                "one in {n}: {}",
+                kept.len()
+            );
+            // Every pixel inside has a kept one within √n (no gaps, no clusters).
+            for y in 4..36i64 {
+                for x in 4..36i64 {
+                    let d2 = kept
+                        .iter()
+                        .map(|&(kx, ky)| (kx - x).pow(2) + (ky - y).pow(2))
+                        .min()
+                        .unwrap();
+                    assert!(d2 as f64 <= n as f64, "one in {n}: ({x}, {y}) is {d2}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_stride_takes_about_one_sample_an_image_pixel() {
+        assert_eq!(lattice_stride(1.0), 1);
+        assert_eq!(lattice_stride(1.1), 1);
+        assert_eq!(lattice_stride(2f64.sqrt()), 2);
+        assert_eq!(lattice_stride(3f64.sqrt()), 3);
+        assert_eq!(lattice_stride(5.0), 4);
+        assert_eq!(lattice_stride(0.5), 1);
+        assert_eq!(lattice_stride(0.0), 1);
+        assert_eq!(lattice_stride(f64::INFINITY), 1);
+    }
 }

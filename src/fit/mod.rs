@@ -36,10 +36,15 @@
 //! - A fit that fails its quality test is retried from starts spread three times as widely,
 //!   then with the combined model; the one that explains the image best is kept.
 //!
-//! With the defaults (a face-sized 1,962-pixel model) carphone `b` fits at 1.05 px mean, 0 of
-//! 36 diverged, about 6 ms a fit (before: 25.4 px, 10 diverged); 1,000 to 8,000 pixels:
-//! 1.01–1.07 px, none diverged. The built-in talker's 7-mode model: 0.301 px (0.296 before),
-//! 0 of 613 diverged.
+//! - A model frame denser than the image (a small face: the default gives it three pixels
+//!   for each of its own) is fitted on a regular subset of its pixels, about one an image
+//!   pixel ([`FitOptions::grid_density`]): the same fit at a third of the cost.
+//!
+//! With the defaults (a 5,884-pixel model, fitted on one pixel in three) carphone `b` fits at
+//! 0.992 px mean, 0 of 36 diverged, about 7 ms a fit (a 6,000-pixel frame fitted on every
+//! pixel: 25.4 px, 10 diverged; face-sized, 1,962 pixels: 1.046 px); 1,000 to 8,000 pixels:
+//! 1.000–1.036 px, none diverged, 3.6–6.9 ms. The built-in talker's 7-mode model: 0.301 px
+//! (0.296 before), 0 of 613 diverged.
 pub mod bootstrap;
 pub(crate) mod ic;
 pub mod init;
@@ -197,6 +202,14 @@ pub struct FitOptions {
     /// When a project-out fit still fails its quality test after the retries, fit again
     /// with the combined model and keep whichever explains the image better.
     pub fallback: bool,
+    /// Most reference-grid samples the fit takes per image pixel, each way, at the model's
+    /// mean pose. A model frame denser than this (by default a small face gets three pixels
+    /// for each of its own, for a finer texture model) is fitted on one in 2, 3 or 4 of its
+    /// pixels at the finest level (a regular lattice, the model's own values) and on a
+    /// grid as much sparser at the coarse levels, so a fit costs about the same whatever
+    /// `--pixels` the model has (carphone: 6–7 ms from 1,000 to 8,000 pixels, where 4,000
+    /// took 13.5 ms on every pixel, at the same 1.010 px). `f64::INFINITY` fits every pixel.
+    pub grid_density: f64,
 }
 
 impl Default for FitOptions {
@@ -216,6 +229,7 @@ impl Default for FitOptions {
             retries: 3,
             smooth_px: 1.5,
             fallback: true,
+            grid_density: 1.0,
         }
     }
 }
@@ -285,6 +299,12 @@ impl<'m> Fitter<'m> {
                 "fit options need iterations, a positive tolerance and a positive limit".into(),
             ));
         }
+        if opts.grid_density.is_nan() || opts.grid_density <= 0.0 {
+            return Err(FitError::Invalid(format!(
+                "invalid grid density {} (expected samples an image pixel above 0)",
+                opts.grid_density
+            )));
+        }
         // Image pixels per reference-grid pixel at the model's mean pose (the same at every
         // level): turns the image blur into the model textures' blur.
         let ratio = model.mean_pose().scale / model.reference_frame().to_grid.scale;
@@ -305,8 +325,12 @@ impl<'m> Fitter<'m> {
                 }
             })
             .collect();
+        // The fit keeps one in `stride` of a frame denser than `grid_density`; its cells,
+        // and so its blur's, are that much larger in the image.
+        let stride = ic::lattice_stride(1.0 / (opts.grid_density * ratio));
+        let cell_px = ratio.max(1e-9) * (stride as f64).sqrt();
         let levels = (0..opts.levels)
-            .map(|l| ic::Level::new(model, l, opts.prior_weight, blur_px[l] / ratio.max(1e-9)))
+            .map(|l| ic::Level::new(model, l, opts.prior_weight, blur_px[l] / cell_px, stride))
             .collect();
         let limits = model
             .shape_model()

@@ -211,10 +211,21 @@ impl ReferenceFrame {
     /// Samples `image` at `shape` (image pixels) into a shape-free texture (`3 × n_pixels`
     /// values, RGB interleaved, 0–255), bilinearly; points outside the image clamp to its edge.
     pub fn sample(&self, image: &RgbImage, shape: &Shape, out: &mut [f64]) {
-        assert_eq!(out.len(), self.texture_len());
+        self.sample_pixels(&self.pixels, image, shape, out);
+    }
+
+    /// [`sample`](Self::sample) at some of the frame's pixels only (`3 × pixels.len()` values).
+    pub fn sample_pixels(
+        &self,
+        pixels: &[RefPixel],
+        image: &RgbImage,
+        shape: &Shape,
+        out: &mut [f64],
+    ) {
+        assert_eq!(out.len(), 3 * pixels.len());
         let (w, h) = (image.width() as usize, image.height() as usize);
         let data = image.as_raw();
-        for (px, o) in self.pixels.iter().zip(out.chunks_exact_mut(3)) {
+        for (px, o) in pixels.iter().zip(out.chunks_exact_mut(3)) {
             let t = self.triangles[px.triangle as usize];
             let [a, b, c] = t.map(|i| shape.points[i as usize]);
             let x = px.bary[0] * a.x + px.bary[1] * b.x + px.bary[2] * c.x;

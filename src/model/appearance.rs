@@ -46,7 +46,7 @@ pub struct TrainOptions {
     /// instead of those `sub_variance` asks for.
     pub texture_modes: Option<usize>,
     /// Reference-frame pixels (the texture has three values a pixel); `None` sizes the frame
-    /// to the training faces ([`face_sized_pixels`]).
+    /// from the training faces ([`default_pixels`]).
     pub pixels: Option<usize>,
     /// Train on at most this many frames, drawn at random (with `seed`) from the train split.
     pub max_images: Option<usize>,
@@ -60,8 +60,8 @@ impl Default for TrainOptions {
     /// 98% combined variance: on the test corpora the last 2% is mostly landmark and sampling
     /// noise (the paper's Figure 5 finds perceived quality saturating near the top of the
     /// variance range), and it keeps t small for the codec. 95% per sub-model as in the paper;
-    /// the reference frame as many pixels as the training faces cover, at most 6,000 (18,000
-    /// RGB values, the paper's).
+    /// the reference frame three pixels for each the training faces cover, at most 6,000
+    /// (18,000 RGB values, the paper's).
     fn default() -> Self {
         TrainOptions {
             modes: None,
@@ -77,24 +77,31 @@ impl Default for TrainOptions {
     }
 }
 
-/// Most reference-frame pixels a face-sized frame gets: the paper's 6,000.
-pub const MAX_FACE_SIZED_PIXELS: usize = 6000;
-/// Fewest reference-frame pixels a face-sized frame gets.
-pub const MIN_FACE_SIZED_PIXELS: usize = 500;
+/// Most reference-frame pixels the default frame gets: the paper's 6,000.
+pub const MAX_DEFAULT_PIXELS: usize = 6000;
+/// Fewest reference-frame pixels the default frame gets.
+pub const MIN_DEFAULT_PIXELS: usize = 500;
+/// Reference-frame pixels the default frame gives each image pixel of the training faces.
+pub const FACE_OVERSAMPLING: f64 = 3.0;
 
-/// The reference-frame size that samples the training faces about once an image pixel: the
-/// mesh's area at the faces' mean scale, within 500 to 6,000 pixels. A frame much larger than
-/// the face samples between image pixels, which adds nothing to the model and made the
-/// fitter diverge on a real clip (carphone, a 2,000-pixel face: 10 of 36 test frames at 6,000
-/// pixels, none at 2,000).
-pub fn face_sized_pixels(mean: &Shape, mean_scale: f64) -> usize {
-    let probe = ReferenceFrame::new(mean, triangulate(mean), MAX_FACE_SIZED_PIXELS);
+/// The default reference-frame size: [`FACE_OVERSAMPLING`] times the mesh's area at the
+/// faces' mean scale (about 1.7 samples an image pixel each way), within 500 to 6,000
+/// pixels. Sampled once an image pixel, bilinear interpolation blurs a texture by up to half
+/// a pixel, differently at each frame's sub-pixel offset; three samples a pixel keep that
+/// detail. On carphone (a 1,960-pixel face) the held-out faces' texture reconstruction gains
+/// 0.1–0.2 dB and passes menpofit's at every mode count (`eval reconstruction`). The fitter
+/// samples a frame this dense at the image's own density
+/// ([`FitOptions::grid_density`](crate::fit::FitOptions::grid_density)), so a fit costs
+/// what a face-sized frame's does.
+pub fn default_pixels(mean: &Shape, mean_scale: f64) -> usize {
+    let probe = ReferenceFrame::new(mean, triangulate(mean), MAX_DEFAULT_PIXELS);
     let image_px_per_cell = mean_scale / probe.to_grid.scale.max(1e-12);
     let face_px = probe.n_pixels() as f64 * image_px_per_cell * image_px_per_cell;
-    if !face_px.is_finite() {
-        return MAX_FACE_SIZED_PIXELS;
+    let px = FACE_OVERSAMPLING * face_px;
+    if !px.is_finite() {
+        return MAX_DEFAULT_PIXELS;
     }
-    (face_px.round() as usize).clamp(MIN_FACE_SIZED_PIXELS, MAX_FACE_SIZED_PIXELS)
+    (px.round() as usize).clamp(MIN_DEFAULT_PIXELS, MAX_DEFAULT_PIXELS)
 }
 
 /// Errors training, loading or saving a model.
@@ -375,7 +382,7 @@ impl AppearanceModel {
         let mean_scale = gpa.poses.iter().map(|p| p.scale).sum::<f64>() / n as f64;
         let pixels = opts
             .pixels
-            .unwrap_or_else(|| face_sized_pixels(&mean, mean_scale));
+            .unwrap_or_else(|| default_pixels(&mean, mean_scale));
         let frame = ReferenceFrame::new(&mean, triangulate(&mean), pixels);
 
         // Textures and the background, one sentence at a time.

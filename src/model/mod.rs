@@ -11,7 +11,7 @@ pub(crate) mod texture_model;
 pub mod training;
 
 pub use appearance::{
-    face_sized_pixels, AppearanceModel, ModelError, ModelInfo, TrainOptions, MAX_FACE_SIZED_PIXELS,
+    default_pixels, AppearanceModel, ModelError, ModelInfo, TrainOptions, MAX_DEFAULT_PIXELS,
 };
 pub use pca::PcaError;
 pub use training::{DataError, TrainingSentence, TrainingSet};
