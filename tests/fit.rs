@@ -138,6 +138,39 @@ fn tracking_a_test_sentence_from_its_first_truth_does_not_drift() {
 }
 
 #[test]
+fn analysis_by_synthesis_finds_the_parameters_a_render_was_drawn_from() {
+    // A frame the model can draw exactly, started half a deviation off in every mode and a
+    // pixel and a half off in position: the refined render matches it far better, and never
+    // worse than where it started.
+    use mouthpiece::eval::metrics::HullRegion;
+    use mouthpiece::fit::refine::refine;
+    let m = model();
+    let s = test_sentence();
+    let truth = m.project(&s.frames[4], &s.shapes[4]);
+    let image = m.render(&truth);
+    let shape = m.shape_of(&truth.c, &truth.pose);
+    let mut start = truth.clone();
+    for (v, sd) in start.c.iter_mut().zip(m.mode_sd()) {
+        *v += 0.5 * sd;
+    }
+    start.pose.tx_px += 1.5;
+    let region = HullRegion::of_shape(&shape, image.width(), image.height());
+    let db = |p: &mouthpiece::model::params::FrameParams| region.psnr_luma_db(&image, &m.render(p));
+    let refined = refine(m, &image, &shape, &start, 8).unwrap();
+    let (before, after) = (db(&start), db(&refined));
+    let off_px = (refined.pose.tx_px - truth.pose.tx_px).abs();
+    println!("refine: {before:.2} -> {after:.2} dB, translation {off_px:.3} px off");
+    assert!(after > before + 10.0, "{before:.2} -> {after:.2} dB");
+    assert!(off_px < 0.2, "{off_px} px");
+    // No iterations: the start itself.
+    assert_eq!(refine(m, &image, &shape, &start, 0).unwrap(), start);
+    // An image of another size is refused, not read out of bounds.
+    let small = image::RgbImage::new(20, 20);
+    let e = refine(m, &small, &shape, &start, 2).unwrap_err();
+    assert!(e.to_string().contains("20x20"), "{e}");
+}
+
+#[test]
 fn the_automatic_search_finds_the_face() {
     let s = test_sentence();
     let start = init::search(fitter(), &s.frames[5]).unwrap();

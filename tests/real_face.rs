@@ -553,3 +553,63 @@ fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
         }
     }
 }
+
+#[test]
+fn an_encoder_that_refines_by_analysis_by_synthesis_codes_a_face_closer_to_the_real_frames() {
+    let (dir, model) = fresh_dir_with_cli_model("mouthpiece-real-face-refine");
+    let carphone_path = carphone();
+    let codec = |more: &[&str]| -> serde_json::Value {
+        let mut args = vec![
+            "eval",
+            "codec",
+            model.to_str().unwrap(),
+            &carphone_path,
+            "--rd-kbps",
+            "3",
+            "--observer",
+            "none",
+            "--json",
+        ];
+        args.extend_from_slice(more);
+        let o = mouthpiece(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let face = |v: &serde_json::Value, mode: &str| -> (f64, f64) {
+        let row = v["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["mode"] == mode)
+            .unwrap_or_else(|| panic!("no {mode} row in {v}"));
+        (
+            row["face_psnr_vs_original_db"].as_f64().unwrap(),
+            row["bitrate_bps"].as_f64().unwrap() + row["pose_bitrate_bps"].as_f64().unwrap(),
+        )
+    };
+    let (plain, refined) = (codec(&[]), codec(&["--refine"]));
+    for mode in ["float32", "rd:3"] {
+        let ((before, _), (after, bps)) = (face(&plain, mode), face(&refined, mode));
+        println!("carphone b, {mode}: face vs real frames {before:.2} dB projected, {after:.2} dB refined, {bps:.0} bit/s in all");
+        // Measured 27.31 -> 28.73 dB (float32) and 27.27 -> 28.59 dB (rd:3, 3.46 kbit/s
+        // with the pose); the 30 dB is not reached.
+        assert!(after > before + 1.0, "{mode}: {before} -> {after} dB");
+    }
+    // `project --refine` writes the refined track, frame for frame.
+    let csv = dir.join("refined.csv");
+    let o = mouthpiece(&[
+        "project",
+        model.to_str().unwrap(),
+        &carphone(),
+        "--split",
+        "test",
+        "--refine",
+        "2",
+        "-o",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["frames"], 36);
+}

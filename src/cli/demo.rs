@@ -225,6 +225,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         observer: None,
         seed: a.seed,
         max_sentences: Some(2),
+        refine: None,
     };
     let rows = rate_quality(&head.model, &corpus, Some(&head.phones), &rate_opts)?;
     if !a.json {

@@ -38,9 +38,14 @@ pub struct EvalCodecArgs {
     /// Seed of a built-in corpus and of the observer's degradations.
     #[arg(long, default_value_t = mouthpiece::corpus::DEFAULT_SEED)]
     pub seed: u64,
-    /// Print one JSON object: {"rows": [...], "phone_models": ...}.
+    /// Print one JSON object: {"rows": [...], "phone_models": ..., "refine_iterations": ...}.
     #[arg(long)]
     pub json: bool,
+    /// Encode, in place of each frame's projection, the parameters whose render matches the
+    /// frame best (analysis by synthesis, N iterations, 8 if N is not given, as
+    /// `fit::refine::DEFAULT_REFINE_ITERATIONS`; about 0.1 s a frame on a small face).
+    #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "8")]
+    pub refine: Option<usize>,
 }
 
 const CSV_COLUMNS: &str = "mode,family,bitrate_bps,pose_bitrate_bps,bits_per_frame,compression_vs_float32,psnr_vs_uncoded_db,psnr_vs_original_db,face_psnr_vs_uncoded_db,face_psnr_vs_original_db,face_ssim_vs_uncoded,face_ssim_vs_original,param_error_sd,observer_level,sentences,frames";
@@ -224,6 +229,7 @@ pub fn run(args: EvalCodecArgs) -> Result<()> {
         observer,
         seed: args.seed,
         max_sentences: args.max_sentences,
+        refine: args.refine,
     };
     let rows = rate_quality(&model, corpus.as_ref(), phone_models.as_ref(), &opts)
         .with_context(|| format!("coding the test sentences of {}", args.corpus))?;
@@ -236,6 +242,7 @@ pub fn run(args: EvalCodecArgs) -> Result<()> {
             "rows": rows,
             "phone_models": phone_source,
             "observer": observer.map(|m| m.to_string()),
+            "refine_iterations": args.refine,
             "outputs": super::path_strings(&written),
         });
         println!("{v}");

@@ -36,6 +36,11 @@ pub struct ProjectArgs {
     /// Print one JSON object (`sentences`, `frames`, `modes`).
     #[arg(long)]
     pub json: bool,
+    /// Refine each frame's projection into the parameters whose render matches the frame
+    /// best over the hull of its landmarks (analysis by synthesis, N iterations, 8 if N is not
+    /// given; about 0.1 s a frame on a small face): a closer render, for coding or dubbing.
+    #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "8")]
+    pub refine: Option<usize>,
 }
 
 pub fn run(args: ProjectArgs) -> Result<()> {
@@ -55,7 +60,11 @@ pub fn run(args: ProjectArgs) -> Result<()> {
         let s = corpus
             .load(i)
             .with_context(|| format!("loading sentence {i} of {}", args.corpus))?;
-        tracks.push(model.project_sequence(&s.info.id, &s.frames, &s.shapes)?);
+        let mut track = model.project_sequence(&s.info.id, &s.frames, &s.shapes)?;
+        if let Some(n) = args.refine {
+            track = mouthpiece::fit::refine::refine_track(&model, &track, &s.frames, &s.shapes, n)?;
+        }
+        tracks.push(track);
     }
     write_csv(&args.output, &tracks)
         .with_context(|| format!("writing {}", args.output.display()))?;

@@ -35,6 +35,10 @@ pub struct RateOptions {
     pub seed: u64,
     /// Use at most this many test sentences (in corpus order).
     pub max_sentences: Option<usize>,
+    /// Refine each frame's projection by this many iterations of analysis by synthesis
+    /// ([`crate::fit::refine`]) before coding it: the encoder's choice of `c`, which the
+    /// decoder does not see. `None` codes the projections.
+    pub refine: Option<usize>,
 }
 
 impl Default for RateOptions {
@@ -44,6 +48,7 @@ impl Default for RateOptions {
             observer: Some(Method::GaussianBlur),
             seed: 0,
             max_sentences: None,
+            refine: None,
         }
     }
 }
@@ -230,7 +235,11 @@ pub fn rate_quality(
     }
     for &i in &test {
         let s = corpus.load(i)?;
-        let uncoded = model.project_sequence(&s.info.id, &s.frames, &s.shapes)?;
+        let mut uncoded = model.project_sequence(&s.info.id, &s.frames, &s.shapes)?;
+        if let Some(n) = opts.refine {
+            uncoded = crate::fit::refine::refine_track(model, &uncoded, &s.frames, &s.shapes, n)
+                .map_err(|e| EvalError::Invalid(e.to_string()))?;
+        }
         let uncoded_render: Vec<RgbImage> =
             uncoded.frames.par_iter().map(|p| model.render(p)).collect();
         let regions: Vec<HullRegion> = s

@@ -2,9 +2,10 @@
 //! landmark error, and lip-aperture correlation. One implementation for all callers.
 
 use crate::geometry::blur::{blur_in_place, gaussian_taps};
+pub use crate::geometry::hull::convex_hull;
+use crate::geometry::hull::hull_mask;
 use crate::geometry::{landmarks, Shape};
 use image::RgbImage;
-use nalgebra::Point2;
 use std::ops::Range;
 
 /// PSNR reported for identical images (keeps JSON finite).
@@ -229,38 +230,6 @@ fn ssim_map(a: &RgbImage, b: &RgbImage, r: Rect) -> Vec<f64> {
         .collect()
 }
 
-/// The convex hull of `points` (Andrew's monotone chain), counter-clockwise, without
-/// repeated or collinear corners.
-pub fn convex_hull(points: &[Point2<f64>]) -> Vec<Point2<f64>> {
-    let mut p: Vec<Point2<f64>> = points
-        .iter()
-        .copied()
-        .filter(|q| q.x.is_finite() && q.y.is_finite())
-        .collect();
-    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    p.dedup();
-    if p.len() < 3 {
-        return p;
-    }
-    let cross = |o: Point2<f64>, a: Point2<f64>, b: Point2<f64>| {
-        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
-    };
-    let mut hull: Vec<Point2<f64>> = Vec::with_capacity(2 * p.len());
-    for pass in [p.clone(), p.iter().rev().copied().collect()] {
-        let start = hull.len();
-        for q in pass {
-            while hull.len() >= start + 2
-                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(q);
-        }
-        hull.pop();
-    }
-    hull
-}
-
 /// The pixels of a `width × height` image inside the convex hull of a shape's landmarks: its
 /// bounding box, and for each pixel of the box (row by row) whether its centre is inside.
 #[derive(Clone, Debug)]
@@ -275,36 +244,16 @@ impl HullRegion {
     /// The region of `shape`'s hull in a `width × height` image (the whole image for fewer
     /// than 3 distinct landmarks).
     pub fn of_shape(shape: &Shape, width: u32, height: u32) -> HullRegion {
-        let hull = convex_hull(&shape.points);
-        if hull.len() < 3 {
-            let rect = Rect::full(width, height);
-            return HullRegion {
-                rect,
-                inside: vec![true; rect.area() as usize],
-            };
+        let m = hull_mask(&shape.points, width, height);
+        HullRegion {
+            rect: Rect {
+                x0: m.x0,
+                y0: m.y0,
+                x1: m.x1,
+                y1: m.y1,
+            },
+            inside: m.inside,
         }
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-        for q in &hull {
-            x0 = x0.min(q.x);
-            y0 = y0.min(q.y);
-            x1 = x1.max(q.x);
-            y1 = y1.max(q.y);
-        }
-        let c = |v: f64, hi: u32| v.clamp(0.0, hi as f64) as u32;
-        let rect = Rect {
-            x0: c(x0.floor(), width),
-            y0: c(y0.floor(), height),
-            x1: c(x1.ceil() + 1.0, width),
-            y1: c(y1.ceil() + 1.0, height),
-        };
-        let mut inside = Vec::with_capacity(rect.area() as usize);
-        for y in rect.y0..rect.y1 {
-            for x in rect.x0..rect.x1 {
-                let q = Point2::new(x as f64, y as f64);
-                inside.push(crate::geometry::triangulation::inside_polygon(&hull, &q));
-            }
-        }
-        HullRegion { rect, inside }
     }
 
     /// Pixels inside the hull.
@@ -412,6 +361,7 @@ pub(crate) fn landmark_error_px(a: &[Shape], b: &[Shape], points: Range<usize>) 
 mod tests {
     use super::*;
     use image::Rgb;
+    use nalgebra::Point2;
 
     fn gradient(w: u32, h: u32, shift: u8) -> RgbImage {
         RgbImage::from_fn(w, h, |x, y| {

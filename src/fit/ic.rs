@@ -185,8 +185,8 @@ pub(crate) fn lattice_stride(oversampling: f64) -> usize {
 }
 
 /// Whether `px` is on the lattice that keeps one in `n` pixels: every `n`-th along
-/// `x + k·y`, `k` spreading them evenly (a checkerboard for 2; rows of spacing 3 and 4
-/// staggered by 2 for 3 and 4).
+/// `x + k·y`, `k` spreading them evenly (a checkerboard for 2, diagonals for 3, rows of
+/// spacing 4 staggered by 2 for 4).
 fn on_lattice(px: &RefPixel, n: usize) -> bool {
     let k = match n {
         3 | 4 => 2,
@@ -332,6 +332,11 @@ impl Level {
         // the model's textures here and the image's samples in `error`: what lies around the
         // face (a moving background, which the model's mean frame does not show) cannot pull
         // the fit.
+        // The blur works on the whole grid's pixels: only coarse levels, which keep them all.
+        debug_assert!(
+            stride == 1 || smooth == 0.0,
+            "a blurred level is not thinned"
+        );
         let blur = (smooth > 0.0).then(|| GridBlur::new(&frame, smooth));
         let resample = |tex: &[f64]| -> Vec<f64> {
             let mut out = resample_raw(tex);

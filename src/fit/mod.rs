@@ -49,6 +49,7 @@ pub mod bootstrap;
 pub(crate) mod ic;
 pub mod init;
 pub mod pyramid;
+pub mod refine;
 pub mod track;
 
 use crate::geometry::{Pose, Shape, N_LANDMARKS};
@@ -325,9 +326,11 @@ impl<'m> Fitter<'m> {
                 }
             })
             .collect();
-        // The fit keeps one in `stride` of a frame denser than `grid_density`; its cells,
-        // and so its blur's, are that much larger in the image.
-        let stride = ic::lattice_stride(1.0 / (opts.grid_density * ratio));
+        // The fit keeps one in `stride` of a frame denser than `grid_density`, but never
+        // fewer samples than the smallest default frame has (a tiny face needs them all to
+        // pin down its modes); its cells, and so its blur's, are that much larger.
+        let most = (model.reference_frame().n_pixels() / crate::model::MIN_DEFAULT_PIXELS).max(1);
+        let stride = ic::lattice_stride(1.0 / (opts.grid_density * ratio)).min(most);
         let cell_px = ratio.max(1e-9) * (stride as f64).sqrt();
         let levels = (0..opts.levels)
             .map(|l| ic::Level::new(model, l, opts.prior_weight, blur_px[l] / cell_px, stride))

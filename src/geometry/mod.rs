@@ -3,6 +3,7 @@
 //! of images.
 
 pub mod blur;
+pub mod hull;
 pub mod landmarks;
 pub mod procrustes;
 pub mod pts;

@@ -12,6 +12,7 @@ pub mod training;
 
 pub use appearance::{
     default_pixels, AppearanceModel, ModelError, ModelInfo, TrainOptions, MAX_DEFAULT_PIXELS,
+    MIN_DEFAULT_PIXELS,
 };
 pub use pca::PcaError;
 pub use training::{DataError, TrainingSentence, TrainingSet};
