@@ -595,21 +595,54 @@ fn an_encoder_that_refines_by_analysis_by_synthesis_codes_a_face_closer_to_the_r
         // with the pose); the 30 dB is not reached.
         assert!(after > before + 1.0, "{mode}: {before} -> {after} dB");
     }
-    // `project --refine` writes the refined track, frame for frame.
-    let csv = dir.join("refined.csv");
-    let o = mouthpiece(&[
-        "project",
-        model.to_str().unwrap(),
-        &carphone(),
-        "--split",
-        "test",
-        "--refine",
-        "2",
-        "-o",
-        csv.to_str().unwrap(),
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["frames"], 36);
+    // `project --refine` writes the refined track, frame for frame; drawn onto the clip's
+    // own footage (for dubbing) its face is closer to the real one than the projection's.
+    let face_on_footage = |refine: &[&str], name: &str| -> f64 {
+        let csv = dir.join(format!("{name}.csv"));
+        let mut args = vec![
+            "project",
+            model.to_str().unwrap(),
+            &carphone_path,
+            "--split",
+            "test",
+            "-o",
+            csv.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(refine);
+        let o = mouthpiece(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["frames"], 36);
+        let out = dir.join(name);
+        let footage = format!("{carphone_path}/frames/b");
+        let o = mouthpiece(&[
+            "render",
+            model.to_str().unwrap(),
+            csv.to_str().unwrap(),
+            "--background",
+            &footage,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = mouthpiece(&[
+            "compare",
+            out.to_str().unwrap(),
+            &footage,
+            "--landmarks",
+            &format!("{carphone_path}/landmarks/b"),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["face_psnr_db"].as_f64().unwrap()
+    };
+    let (projected, refined) = (
+        face_on_footage(&[], "projected"),
+        face_on_footage(&["--refine"], "refined"),
+    );
+    println!("carphone b, drawn onto its own footage (feathered): face {projected:.2} dB projected, {refined:.2} dB refined");
+    // Measured 30.36 and 31.13 dB.
+    assert!(refined > projected + 0.4, "{projected} -> {refined} dB");
 }

@@ -73,11 +73,15 @@ pub fn run(args: ProjectArgs) -> Result<()> {
         println!(
             "{}",
             serde_json::json!({"sentences": tracks.len(), "frames": n, "modes": model.n_modes(),
-                "output": args.output.display().to_string()})
+                "refine_iterations": args.refine, "output": args.output.display().to_string()})
         );
     } else {
+        let refined = match args.refine {
+            Some(k) => format!(", refined by {k} iterations of analysis by synthesis"),
+            None => String::new(),
+        };
         eprintln!(
-            "projected {n} frames of {} sentence(s) onto {} modes -> {}",
+            "projected {n} frames of {} sentence(s) onto {} modes{refined} -> {}",
             tracks.len(),
             model.n_modes(),
             args.output.display()
