@@ -249,6 +249,12 @@ pub fn run(args: EvalCodecArgs) -> Result<()> {
     } else {
         print_table(&rows);
         eprintln!("phone models: {phone_source}");
+        match args.refine {
+            Some(n) => eprintln!(
+                "encoder: each frame's projection refined by {n} iterations of analysis by synthesis (\"unc\" is the refined, uncoded render)"
+            ),
+            None => eprintln!("encoder: each frame's projection (--refine: analysis by synthesis)"),
+        }
         eprintln!(
             "dB: RGB PSNR over the whole frame; face: luma PSNR (dB) and SSIM inside the convex hull of each frame's corpus landmarks"
         );
