@@ -646,3 +646,31 @@ fn an_encoder_that_refines_by_analysis_by_synthesis_codes_a_face_closer_to_the_r
     // Measured 30.36 and 31.13 dB.
     assert!(refined > projected + 0.4, "{projected} -> {refined} dB");
 }
+
+#[test]
+fn the_default_frame_oversamples_a_small_face_and_not_one_the_cap_would_barely_oversample() {
+    use mouthpiece::model::{default_pixels, MAX_DEFAULT_PIXELS};
+    // A carphone face in image pixels covers about 1,960 pixels at scale 1.
+    let face = mouthpiece::geometry::pts::read_pts(std::path::Path::new(&format!(
+        "{}/landmarks/a/000001.pts",
+        carphone()
+    )))
+    .unwrap();
+    let at = |scale: f64| default_pixels(&face, scale);
+    let own = at(1.0) as f64 / 3.0;
+    println!("carphone frame 1's face: {own:.0} pixels");
+    assert!((1700.0..2300.0).contains(&own), "{own}");
+    // Half the size: three pixels each.
+    assert!(
+        (at(0.5) as f64 - 0.75 * own).abs() < 0.02 * own,
+        "{}",
+        at(0.5)
+    );
+    // 1.2 times: three each would pass the cap, which still gives 2 and more: the cap.
+    assert_eq!(at(1.2), MAX_DEFAULT_PIXELS);
+    // 1.5 times (4,400 pixels): the cap would give only 1.36 each, so the face's own size.
+    let big = at(1.5) as f64;
+    assert!((big - 2.25 * own).abs() < 0.02 * big, "{big}");
+    // Far larger faces: the cap, as before.
+    assert_eq!(at(3.0), MAX_DEFAULT_PIXELS);
+}

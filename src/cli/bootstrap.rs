@@ -34,7 +34,7 @@ pub struct BootstrapArgs {
     #[arg(long, default_value_t = 2)]
     pub rounds: usize,
     /// Reference-frame pixels of the models trained on the way [default: three for each
-    /// pixel the labelled faces cover, 500 to 6000].
+    /// pixel the labelled faces cover, 500 to 6000, as `train`'s].
     #[arg(long)]
     pub pixels: Option<usize>,
     /// Frame rate of a folder of frames [default: the `frame_rate` of the corpus.json that

@@ -35,7 +35,8 @@ pub struct TrainArgs {
     #[arg(long)]
     pub texture_modes: Option<usize>,
     /// Reference-frame pixels (three texture values each) [default: three for each pixel the
-    /// training faces cover, 500 to 6000].
+    /// training faces cover, 500 to 6000; as many as they cover where 6000 is under 1.5 times
+    /// that].
     #[arg(long)]
     pub pixels: Option<usize>,
     /// Train on at most N frames, drawn at random with --seed.
