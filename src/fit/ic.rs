@@ -26,7 +26,7 @@ pub(crate) struct Level {
     /// The frame's pixels the fit samples: all of them, or a regular subset of a frame
     /// denser than [`super::FitOptions::grid_density`].
     samples: Vec<RefPixel>,
-    /// Template (model mean texture, model units), `3 × n_pixels`.
+    /// Template (model mean texture, model units), three values for each of `samples`.
     template: Vec<f64>,
     t_mean: f64,
     t_sd: f64,

@@ -208,8 +208,9 @@ pub struct FitOptions {
     /// for each of its own, for a finer texture model) is fitted on one in 2, 3 or 4 of its
     /// pixels at the finest level (a regular lattice, the model's own values) and on a
     /// grid as much sparser at the coarse levels, so a fit costs about the same whatever
-    /// `--pixels` the model has (carphone: 6–7 ms from 1,000 to 8,000 pixels, where 4,000
-    /// took 13.5 ms on every pixel, at the same 1.010 px). `f64::INFINITY` fits every pixel.
+    /// `--pixels` the model has (carphone: 3.6–6.9 ms from 1,000 to 8,000 pixels; 4,000
+    /// took 13.5 ms on every pixel, 6.4 ms on one in two, at 1.010 and 1.011 px).
+    /// `f64::INFINITY` fits every pixel.
     pub grid_density: f64,
 }
 

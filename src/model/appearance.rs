@@ -91,9 +91,9 @@ pub const MIN_FACE_OVERSAMPLING: f64 = 1.5;
 /// The default reference-frame size: [`FACE_OVERSAMPLING`] times the mesh's area at the
 /// faces' mean scale (about 1.7 samples an image pixel each way), within 500 to 6,000
 /// pixels, or the face's own area where the cap would leave less than
-/// [`MIN_FACE_OVERSAMPLING`]. Sampled once an image pixel, bilinear interpolation blurs a texture by up to half
-/// a pixel, differently at each frame's sub-pixel offset; three samples a pixel keep that
-/// detail. On carphone (a 1,960-pixel face) the held-out faces' texture reconstruction gains
+/// [`MIN_FACE_OVERSAMPLING`]. Sampled once an image pixel, bilinear interpolation blurs a
+/// texture by up to half a pixel, differently at each frame's sub-pixel offset; three
+/// samples a pixel keep that detail. On carphone (a 1,960-pixel face) the held-out faces' texture reconstruction gains
 /// 0.1–0.2 dB and passes menpofit's at every mode count (`eval reconstruction`). The fitter
 /// samples a frame this dense at the image's own density
 /// ([`FitOptions::grid_density`](crate::fit::FitOptions::grid_density)), so a fit costs
