@@ -43,7 +43,7 @@ pub struct EvalCodecArgs {
     pub json: bool,
     /// Encode, in place of each frame's projection, the parameters whose render matches the
     /// frame best (analysis by synthesis, N iterations, 8 if N is not given, as
-    /// `fit::refine::DEFAULT_REFINE_ITERATIONS`; about 0.1 s a frame on a small face).
+    /// `fit::refine::DEFAULT_REFINE_ITERATIONS`; about 65 ms a frame on a small face).
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "8")]
     pub refine: Option<usize>,
 }

@@ -38,7 +38,7 @@ pub struct ProjectArgs {
     pub json: bool,
     /// Refine each frame's projection into the parameters whose render matches the frame
     /// best over the hull of its landmarks (analysis by synthesis, N iterations, 8 if N is not
-    /// given; about 0.1 s a frame on a small face): a closer render, for coding or dubbing.
+    /// given; about 65 ms a frame on a small face): a closer render, for coding or dubbing.
     #[arg(long, value_name = "N", num_args = 0..=1, default_missing_value = "8")]
     pub refine: Option<usize>,
 }

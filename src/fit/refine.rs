@@ -9,19 +9,21 @@
 //! (Levenberg–Marquardt on central differences of the render itself, so what is optimised
 //! is exactly what a decoder draws, onto the model's mean frame). On carphone `b` (the
 //! default 32-mode model) the face's luma PSNR against the real frames goes from 27.31 to
-//! 28.73 dB in 8 iterations, about 0.1 s a frame.
+//! 28.72 dB in 8 iterations, about 65 ms a frame.
 
 use super::FitError;
 use crate::geometry::hull::hull_mask;
+use crate::geometry::warp::ReferenceFrame;
 use crate::geometry::Shape;
 use crate::model::params::{FrameParams, Params};
 use crate::model::AppearanceModel;
+use crate::render::Synthesiser;
 use image::RgbImage;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 /// Default iterations of [`refine`] (the CLI's `--refine` without a count): 8 reach most of
-/// the gain (carphone: 28.09, 28.52, 28.73 and 28.80 dB after 2, 4, 8 and 20).
+/// the gain (carphone: 28.09, 28.50, 28.72 and 28.77 dB after 2, 4, 8 and 20).
 pub const DEFAULT_REFINE_ITERATIONS: usize = 8;
 
 /// Difference steps: of each `c` in units of its standard deviation, of the translation in
@@ -32,42 +34,110 @@ const ROTATION_UNIT: f64 = 0.01;
 
 /// The pixels compared, inside the landmarks' hull.
 struct Target {
-    /// `(x, y)` of each pixel.
-    pixels: Vec<(u32, u32)>,
+    /// Byte offset of each pixel's red value in an RGB image of the frame's width.
+    offsets: Vec<usize>,
     /// The frame's RGB values there.
     rgb: DVector<f64>,
 }
 
 impl Target {
     fn of(image: &RgbImage, shape: &Shape) -> Target {
-        let pixels: Vec<(u32, u32)> = hull_mask(&shape.points, image.width(), image.height())
+        let w = image.width() as usize;
+        let offsets: Vec<usize> = hull_mask(&shape.points, image.width(), image.height())
             .pixels()
+            .map(|(x, y)| 3 * (y as usize * w + x as usize))
             .collect();
+        let raw = image.as_raw();
         let rgb = DVector::from_iterator(
-            3 * pixels.len(),
-            pixels
+            3 * offsets.len(),
+            offsets
                 .iter()
-                .flat_map(|&(x, y)| image.get_pixel(x, y).0.map(f64::from)),
+                .flat_map(|&o| raw[o..o + 3].iter().map(|&v| f64::from(v))),
         );
-        Target { pixels, rgb }
+        Target { offsets, rgb }
     }
 
-    /// The render's RGB values minus the frame's, at the target's pixels.
-    fn residual(
-        &self,
-        model: &AppearanceModel,
-        p: &FrameParams,
-        buf: &mut RgbImage,
-    ) -> DVector<f64> {
-        model.render_into(p, buf);
+    /// A render's RGB values minus the frame's, at the target's pixels.
+    fn residual_of(&self, render: &RgbImage) -> DVector<f64> {
+        let raw = render.as_raw();
         DVector::from_iterator(
             self.rgb.len(),
-            self.pixels
+            self.offsets
                 .iter()
-                .flat_map(|&(x, y)| buf.get_pixel(x, y).0.map(f64::from))
+                .flat_map(|&o| raw[o..o + 3].iter().map(|&v| f64::from(v)))
                 .zip(self.rgb.iter())
                 .map(|(r, &f)| r - f),
         )
+    }
+}
+
+/// Renders for one refinement: the model's parts and scratch buffers.
+struct Drawer<'a> {
+    synth: &'a Synthesiser,
+    frame: &'a ReferenceFrame,
+    background: &'a RgbImage,
+    image: RgbImage,
+    /// The texture of the parameters being moved, and a scratch texture.
+    base: Vec<f32>,
+    texture: Vec<f32>,
+}
+
+impl<'a> Drawer<'a> {
+    fn new(model: &'a AppearanceModel) -> Drawer<'a> {
+        let (synth, frame, background) = model.renderer();
+        Drawer {
+            synth,
+            frame,
+            background,
+            image: background.clone(),
+            base: Vec::new(),
+            texture: Vec::new(),
+        }
+    }
+
+    /// The residual of the render of `p`; its texture becomes the base of [`Self::near`].
+    fn at(&mut self, target: &Target, p: &FrameParams) -> DVector<f64> {
+        self.synth.texture_into(&p.c, &mut self.base);
+        let shape = self.synth.shape_px(&p.c, &p.pose);
+        Synthesiser::draw_texture_into(
+            self.frame,
+            self.background,
+            &self.base,
+            &shape,
+            &mut self.image,
+        );
+        target.residual_of(&self.image)
+    }
+
+    /// The residual of the render of `q`, which differs from the last [`Self::at`]'s `p` in
+    /// the pose and at most in mode `j`: the texture moved along that mode's column, not
+    /// made again.
+    fn near(
+        &mut self,
+        target: &Target,
+        p: &FrameParams,
+        q: &FrameParams,
+        j: Option<usize>,
+    ) -> DVector<f64> {
+        self.texture.clear();
+        self.texture.extend_from_slice(&self.base);
+        if let Some(j) = j {
+            let dc = (q.c[j] - p.c[j]) as f32;
+            if j < self.synth.modes {
+                for (t, &v) in self.texture.iter_mut().zip(self.synth.texture_column(j)) {
+                    *t += dc * v;
+                }
+            }
+        }
+        let shape = self.synth.shape_px(&q.c, &q.pose);
+        Synthesiser::draw_texture_into(
+            self.frame,
+            self.background,
+            &self.texture,
+            &shape,
+            &mut self.image,
+        );
+        target.residual_of(&self.image)
     }
 }
 
@@ -90,7 +160,7 @@ fn moved(p: &FrameParams, d: &DVector<f64>, sd: &[f64], limit: f64) -> FramePara
 /// Levenberg–Marquardt steps, each `c` kept within the fitter's ±3 deviations
 /// ([`FitOptions::limit_sd`](super::FitOptions::limit_sd)). A step that does not lower the
 /// error is not taken, so the result never matches worse than `start`. Every step renders
-/// the frame `2 (4 + t) + 1` times or more, so its cost grows with the frame's size (0.1 s
+/// the frame `2 (4 + t) + 1` times or more, so its cost grows with the frame's size (65 ms
 /// a frame of 176×144 at t = 32 and 8 iterations). An image of another size than the
 /// model's, or a `start` with another number of parameters, is refused.
 pub fn refine(
@@ -118,24 +188,29 @@ pub fn refine(
     }
     let target = Target::of(image, shape);
     let np = 4 + sd.len();
-    if target.pixels.is_empty() || iterations == 0 || !start.is_finite() {
+    if target.offsets.is_empty() || iterations == 0 || !start.is_finite() {
         return Ok(start.clone());
     }
     let limit = super::FitOptions::default().limit_sd;
-    let mut buf = RgbImage::new(w, h);
+    let mut draw = Drawer::new(model);
     let mut p = start.clone();
-    let mut r = target.residual(model, &p, &mut buf);
+    let mut r = draw.at(&target, &p);
     let mut err = r.norm_squared();
     let mut lambda = 1.0;
     let mut d = DVector::zeros(np);
-    for _ in 0..iterations {
+    for it in 0..iterations {
+        if it > 0 {
+            // The base texture of the accepted step's parameters.
+            draw.at(&target, &p);
+        }
         let mut jac = DMatrix::zeros(r.len(), np);
         for k in 0..np {
+            let mode = k.checked_sub(4);
             d.fill(0.0);
             d[k] = STEP;
-            let plus = target.residual(model, &moved(&p, &d, sd, limit), &mut buf);
+            let plus = draw.near(&target, &p, &moved(&p, &d, sd, limit), mode);
             d[k] = -STEP;
-            let minus = target.residual(model, &moved(&p, &d, sd, limit), &mut buf);
+            let minus = draw.near(&target, &p, &moved(&p, &d, sd, limit), mode);
             jac.set_column(k, &((plus - minus) / (2.0 * STEP)));
         }
         let jt = jac.transpose();
@@ -152,7 +227,7 @@ pub fn refine(
                 continue;
             };
             let q = moved(&p, &(-step), sd, limit);
-            let rq = target.residual(model, &q, &mut buf);
+            let rq = draw.at(&target, &q);
             let e = rq.norm_squared();
             if q.is_finite() && e < err {
                 (p, r, err) = (q, rq, e);

@@ -704,6 +704,12 @@ impl AppearanceModel {
         Ok(out)
     }
 
+    /// The parts of the renderer: the linear maps of `c`, the reference frame and the mean
+    /// frame drawn behind the face (for callers that draw many variations of one frame).
+    pub(crate) fn renderer(&self) -> (&Synthesiser, &ReferenceFrame, &RgbImage) {
+        (&self.synth, &self.frame, &self.background)
+    }
+
     /// [`render`](Self::render) into an existing image (the hot path: no allocation when
     /// `out` already has the model's size).
     pub fn render_into(&self, p: &FrameParams, out: &mut RgbImage) {

@@ -86,6 +86,36 @@ impl Synthesiser {
         self.render_blended_into(frame, background, c, pose, None, out)
     }
 
+    /// Draws an already made `texture` (from [`texture_into`](Self::texture_into), perhaps
+    /// moved along one mode's column) at `shape` (image pixels) over `background` into `out`:
+    /// what [`render_into`](Self::render_into) does after making them, for callers that
+    /// render many small variations of one frame.
+    pub(crate) fn draw_texture_into(
+        frame: &ReferenceFrame,
+        background: &RgbImage,
+        texture: &[f32],
+        shape: &Shape,
+        out: &mut RgbImage,
+    ) {
+        if out.dimensions() != background.dimensions() {
+            *out = background.clone();
+        } else {
+            out.as_mut().copy_from_slice(background.as_raw());
+        }
+        SCRATCH.with(|s| {
+            let (_, grid) = &mut *s.borrow_mut();
+            grid.resize(3 * frame.width * frame.height, 0.0);
+            frame.fill_grid(texture, grid);
+            frame.draw(grid, shape, out);
+        });
+    }
+
+    /// The texture's change for a unit change of mode `j` (length D).
+    pub(crate) fn texture_column(&self, j: usize) -> &[f32] {
+        let d = self.texture_offset.len();
+        &self.texture_basis[j * d..(j + 1) * d]
+    }
+
     /// [`render_into`](Self::render_into), the face blended over `background` by `alpha`
     /// (per reference-grid cell, `ReferenceFrame::edge_alpha`) when given.
     pub fn render_blended_into(
