@@ -160,8 +160,10 @@ fn moved(p: &FrameParams, d: &DVector<f64>, sd: &[f64], limit: f64) -> FramePara
 /// Levenberg–Marquardt steps, each `c` kept within the fitter's ±3 deviations
 /// ([`FitOptions::limit_sd`](super::FitOptions::limit_sd)). A step that does not lower the
 /// error is not taken, so the result never matches worse than `start`. Every step renders
-/// the frame `2 (4 + t) + 1` times or more, so its cost grows with the frame's size (65 ms
-/// a frame of 176×144 at t = 32 and 8 iterations). An image of another size than the
+/// the frame `2 (4 + t) + 1` times or more, so its cost grows with the face's size in the
+/// image: 65 ms of CPU a frame for carphone's 176×144 (a 2,000-pixel face, t = 32, 8
+/// iterations), 1.1 s for the same clip scaled to 704×576 (a 31,000-pixel face; drawing the
+/// face is half of it). An image of another size than the
 /// model's, or a `start` with another number of parameters, is refused.
 pub fn refine(
     model: &AppearanceModel,
