@@ -30,7 +30,8 @@ pub fn run(a: EvalReconstructionArgs) -> Result<()> {
     let model = AppearanceModel::load(&a.model)
         .with_context(|| format!("loading the model {}", a.model.display()))?;
     let corpus = super::open_corpus(&a.corpus, a.seed)?;
-    let r = evaluate(&model, corpus.as_ref(), &a.modes)?;
+    let r = evaluate(&model, corpus.as_ref(), &a.modes)
+        .with_context(|| format!("measuring {} on {}", a.model.display(), a.corpus))?;
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
         return Ok(());
