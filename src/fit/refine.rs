@@ -6,10 +6,11 @@
 //! texture off the face it was sampled from, so the render misses the frame by more than
 //! the model needs to. [`refine`] starts from the projection and moves the pose and every
 //! `c` to minimise the render's RGB error over the hull of the frame's landmarks
-//! (Levenberg–Marquardt on central differences of the render itself, so what is optimised
-//! is exactly what a decoder draws, onto the model's mean frame). On carphone `b` (the
+//! (Levenberg–Marquardt on central differences of the render itself, kept in floats so a
+//! small step is not lost to rounding; what is optimised is what a decoder draws, onto the
+//! model's mean frame). On carphone `b` (the
 //! default 32-mode model) the face's luma PSNR against the real frames goes from 27.31 to
-//! 28.72 dB in 8 iterations, about 65 ms a frame.
+//! 28.79 dB in 8 iterations, about 68 ms a frame.
 
 use super::FitError;
 use crate::geometry::hull::hull_mask;
@@ -23,7 +24,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 
 /// Default iterations of [`refine`] (the CLI's `--refine` without a count): 8 reach most of
-/// the gain (carphone: 28.09, 28.50, 28.72 and 28.77 dB after 2, 4, 8 and 20).
+/// the gain (carphone: 28.13, 28.57, 28.79 and 28.85 dB after 2, 4, 8 and 20).
 pub const DEFAULT_REFINE_ITERATIONS: usize = 8;
 
 /// Difference steps: of each `c` in units of its standard deviation, of the translation in
@@ -57,26 +58,27 @@ impl Target {
         Target { offsets, rgb }
     }
 
-    /// A render's RGB values minus the frame's, at the target's pixels.
-    fn residual_of(&self, render: &RgbImage) -> DVector<f64> {
-        let raw = render.as_raw();
+    /// A render's RGB values (as floats) minus the frame's, at the target's pixels.
+    fn residual_of(&self, render: &[f32]) -> DVector<f64> {
         DVector::from_iterator(
             self.rgb.len(),
             self.offsets
                 .iter()
-                .flat_map(|&o| raw[o..o + 3].iter().map(|&v| f64::from(v)))
+                .flat_map(|&o| render[o..o + 3].iter().map(|&v| f64::from(v)))
                 .zip(self.rgb.iter())
                 .map(|(r, &f)| r - f),
         )
     }
 }
 
-/// Renders for one refinement: the model's parts and scratch buffers.
+/// Renders for one refinement: the model's parts and scratch buffers. Renders are kept as
+/// floats: a difference of a render rounded to bytes is mostly rounding for small steps.
 struct Drawer<'a> {
     synth: &'a Synthesiser,
     frame: &'a ReferenceFrame,
-    background: &'a RgbImage,
-    image: RgbImage,
+    size: (usize, usize),
+    background: Vec<f32>,
+    image: Vec<f32>,
     /// The texture of the parameters being moved, and a scratch texture.
     base: Vec<f32>,
     texture: Vec<f32>,
@@ -85,28 +87,40 @@ struct Drawer<'a> {
 impl<'a> Drawer<'a> {
     fn new(model: &'a AppearanceModel) -> Drawer<'a> {
         let (synth, frame, background) = model.renderer();
+        let background: Vec<f32> = background.as_raw().iter().map(|&v| f32::from(v)).collect();
         Drawer {
             synth,
             frame,
-            background,
+            size: (model.width() as usize, model.height() as usize),
             image: background.clone(),
+            background,
             base: Vec::new(),
             texture: Vec::new(),
         }
     }
 
-    /// The residual of the render of `p`; its texture becomes the base of [`Self::near`].
-    fn at(&mut self, target: &Target, p: &FrameParams) -> DVector<f64> {
-        self.synth.texture_into(&p.c, &mut self.base);
-        let shape = self.synth.shape_px(&p.c, &p.pose);
-        Synthesiser::draw_texture_into(
+    fn draw(&mut self, target: &Target, texture_is_base: bool, q: &FrameParams) -> DVector<f64> {
+        let shape = self.synth.shape_px(&q.c, &q.pose);
+        let tex = if texture_is_base {
+            &self.base
+        } else {
+            &self.texture
+        };
+        Synthesiser::draw_texture_f32(
             self.frame,
-            self.background,
-            &self.base,
+            &self.background,
+            tex,
             &shape,
+            self.size,
             &mut self.image,
         );
         target.residual_of(&self.image)
+    }
+
+    /// The residual of the render of `p`; its texture becomes the base of [`Self::near`].
+    fn at(&mut self, target: &Target, p: &FrameParams) -> DVector<f64> {
+        self.synth.texture_into(&p.c, &mut self.base);
+        self.draw(target, true, p)
     }
 
     /// The residual of the render of `q`, which differs from the last [`Self::at`]'s `p` in
@@ -129,15 +143,7 @@ impl<'a> Drawer<'a> {
                 }
             }
         }
-        let shape = self.synth.shape_px(&q.c, &q.pose);
-        Synthesiser::draw_texture_into(
-            self.frame,
-            self.background,
-            &self.texture,
-            &shape,
-            &mut self.image,
-        );
-        target.residual_of(&self.image)
+        self.draw(target, false, q)
     }
 }
 
@@ -161,7 +167,7 @@ fn moved(p: &FrameParams, d: &DVector<f64>, sd: &[f64], limit: f64) -> FramePara
 /// ([`FitOptions::limit_sd`](super::FitOptions::limit_sd)). A step that does not lower the
 /// error is not taken, so the result never matches worse than `start`. Every step renders
 /// the frame `2 (4 + t) + 1` times or more, so its cost grows with the face's size in the
-/// image: 65 ms of CPU a frame for carphone's 176×144 (a 2,000-pixel face, t = 32, 8
+/// image: 68 ms of CPU a frame for carphone's 176×144 (a 2,000-pixel face, t = 32, 8
 /// iterations), 1.1 s for the same clip scaled to 704×576 (a 31,000-pixel face; drawing the
 /// face is half of it). An image of another size than the
 /// model's, or a `start` with another number of parameters, is refused.

@@ -315,8 +315,52 @@ impl ReferenceFrame {
     }
 
     fn draw_with(&self, grid: &[f32], alpha: Option<&[f32]>, shape: &Shape, out: &mut RgbImage) {
-        let (w, h) = (out.width() as i64, out.height() as i64);
+        let (w, h) = (out.width() as usize, out.height() as usize);
         let buf: &mut [u8] = out.as_mut();
+        self.for_each_drawn(shape, w, h, |o, u, v| match alpha {
+            None => bilinear_grid(grid, self.width, self.height, u, v, &mut buf[o..o + 3]),
+            Some(a) => {
+                let a = bilinear_scalar(a, self.width, self.height, u, v);
+                if a > 0.0 {
+                    let mut face = [0u8; 3];
+                    bilinear_grid(grid, self.width, self.height, u, v, &mut face);
+                    for (b, f) in buf[o..o + 3].iter_mut().zip(face) {
+                        let v = a * f as f32 + (1.0 - a) * *b as f32;
+                        *b = (v + 0.5).clamp(0.0, 255.0) as u8;
+                    }
+                }
+            }
+        });
+    }
+
+    /// [`draw`](Self::draw) into RGB values kept as floats, not rounded to bytes (`out`:
+    /// `3 × width × height`): a render whose small changes can be told apart, for analysis by
+    /// synthesis.
+    pub fn draw_f32(
+        &self,
+        grid: &[f32],
+        shape: &Shape,
+        width: usize,
+        height: usize,
+        out: &mut [f32],
+    ) {
+        assert_eq!(out.len(), 3 * width * height);
+        self.for_each_drawn(shape, width, height, |o, u, v| {
+            bilinear_grid_f32(grid, self.width, self.height, u, v, &mut out[o..o + 3])
+        });
+    }
+
+    /// Calls `put(offset, u, v)` for every pixel of a `width × height` image inside the mesh
+    /// drawn at `shape`: `offset` is its first value's index (three a pixel), `(u, v)` the
+    /// grid point it maps back to.
+    fn for_each_drawn(
+        &self,
+        shape: &Shape,
+        width: usize,
+        height: usize,
+        mut put: impl FnMut(usize, f64, f64),
+    ) {
+        let (w, h) = (width as i64, height as i64);
         for t in &self.triangles {
             let [d0, d1, d2] = t.map(|i| shape.points[i as usize]);
             let [r0, r1, r2] = t.map(|i| self.shape_px.points[i as usize]);
@@ -354,28 +398,7 @@ impl ReferenceFrame {
                     if l1 >= EPS && l2 >= EPS && l1 + l2 <= 1.0 - EPS {
                         let u = r0.x + l1 * f1x + l2 * f2x;
                         let v = r0.y + l1 * f1y + l2 * f2y;
-                        let o = row + x as usize * 3;
-                        match alpha {
-                            None => bilinear_grid(
-                                grid,
-                                self.width,
-                                self.height,
-                                u,
-                                v,
-                                &mut buf[o..o + 3],
-                            ),
-                            Some(a) => {
-                                let a = bilinear_scalar(a, self.width, self.height, u, v);
-                                if a > 0.0 {
-                                    let mut face = [0u8; 3];
-                                    bilinear_grid(grid, self.width, self.height, u, v, &mut face);
-                                    for (b, f) in buf[o..o + 3].iter_mut().zip(face) {
-                                        let v = a * f as f32 + (1.0 - a) * *b as f32;
-                                        *b = (v + 0.5).clamp(0.0, 255.0) as u8;
-                                    }
-                                }
-                            }
-                        }
+                        put(row + x as usize * 3, u, v);
                     }
                     l1 += l1x;
                     l2 += l2x;
@@ -437,6 +460,24 @@ fn bilinear_scalar(grid: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
     let top = grid[y0 * w + x0] + (grid[y0 * w + x1] - grid[y0 * w + x0]) * fx;
     let bot = grid[y1 * w + x0] + (grid[y1 * w + x1] - grid[y1 * w + x0]) * fx;
     top + (bot - top) * fy
+}
+
+/// [`bilinear_grid`] without the rounding to bytes.
+fn bilinear_grid_f32(grid: &[f32], w: usize, h: usize, x: f64, y: f64, out: &mut [f32]) {
+    let x = x.clamp(0.0, (w - 1) as f64) as f32;
+    let y = y.clamp(0.0, (h - 1) as f64) as f32;
+    let (x0, y0) = (x as usize, y as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    let i00 = (y0 * w + x0) * 3;
+    let i01 = (y0 * w + x1) * 3;
+    let i10 = (y1 * w + x0) * 3;
+    let i11 = (y1 * w + x1) * 3;
+    for k in 0..3 {
+        let top = grid[i00 + k] + (grid[i01 + k] - grid[i00 + k]) * fx;
+        let bot = grid[i10 + k] + (grid[i11 + k] - grid[i10 + k]) * fx;
+        out[k] = (top + (bot - top) * fy).clamp(0.0, 255.0);
+    }
 }
 
 fn bilinear_grid(grid: &[f32], w: usize, h: usize, x: f64, y: f64, out: &mut [u8]) {

@@ -87,26 +87,23 @@ impl Synthesiser {
     }
 
     /// Draws an already made `texture` (from [`texture_into`](Self::texture_into), perhaps
-    /// moved along one mode's column) at `shape` (image pixels) over `background` into `out`:
-    /// what [`render_into`](Self::render_into) does after making them, for callers that
-    /// render many small variations of one frame.
-    pub(crate) fn draw_texture_into(
+    /// moved along one mode's column) at `shape` (image pixels) over `background` into `out`,
+    /// as float RGB values not rounded to bytes (`background` and `out`: `3 × width × height`
+    /// floats): for callers that tell apart many small variations of one frame.
+    pub(crate) fn draw_texture_f32(
         frame: &ReferenceFrame,
-        background: &RgbImage,
+        background: &[f32],
         texture: &[f32],
         shape: &Shape,
-        out: &mut RgbImage,
+        (width, height): (usize, usize),
+        out: &mut [f32],
     ) {
-        if out.dimensions() != background.dimensions() {
-            *out = background.clone();
-        } else {
-            out.as_mut().copy_from_slice(background.as_raw());
-        }
+        out.copy_from_slice(background);
         SCRATCH.with(|s| {
             let (_, grid) = &mut *s.borrow_mut();
             grid.resize(3 * frame.width * frame.height, 0.0);
             frame.fill_grid(texture, grid);
-            frame.draw(grid, shape, out);
+            frame.draw_f32(grid, shape, width, height, out);
         });
     }
 
