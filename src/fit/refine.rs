@@ -206,11 +206,8 @@ pub fn refine(
     let mut err = r.norm_squared();
     let mut lambda = 1.0;
     let mut d = DVector::zeros(np);
-    for it in 0..iterations {
-        if it > 0 {
-            // The base texture of the accepted step's parameters.
-            draw.at(&target, &p);
-        }
+    // The base texture is always `p`'s: the last render of an iteration is its accepted step.
+    for _ in 0..iterations {
         let mut jac = DMatrix::zeros(r.len(), np);
         for k in 0..np {
             let mode = k.checked_sub(4);

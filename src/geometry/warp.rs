@@ -462,8 +462,10 @@ fn bilinear_scalar(grid: &[f32], w: usize, h: usize, x: f64, y: f64) -> f32 {
     top + (bot - top) * fy
 }
 
-/// [`bilinear_grid`] without the rounding to bytes.
-fn bilinear_grid_f32(grid: &[f32], w: usize, h: usize, x: f64, y: f64, out: &mut [f32]) {
+/// The RGB value of a grid texture at `(x, y)` (grid pixels, clamped to the grid),
+/// interpolated bilinearly and not yet clamped to 0–255.
+#[inline]
+fn bilinear_grid_value(grid: &[f32], w: usize, h: usize, x: f64, y: f64) -> [f32; 3] {
     let x = x.clamp(0.0, (w - 1) as f64) as f32;
     let y = y.clamp(0.0, (h - 1) as f64) as f32;
     let (x0, y0) = (x as usize, y as usize);
@@ -473,27 +475,22 @@ fn bilinear_grid_f32(grid: &[f32], w: usize, h: usize, x: f64, y: f64, out: &mut
     let i01 = (y0 * w + x1) * 3;
     let i10 = (y1 * w + x0) * 3;
     let i11 = (y1 * w + x1) * 3;
-    for k in 0..3 {
+    std::array::from_fn(|k| {
         let top = grid[i00 + k] + (grid[i01 + k] - grid[i00 + k]) * fx;
         let bot = grid[i10 + k] + (grid[i11 + k] - grid[i10 + k]) * fx;
-        out[k] = (top + (bot - top) * fy).clamp(0.0, 255.0);
+        top + (bot - top) * fy
+    })
+}
+
+/// [`bilinear_grid`] without the rounding to bytes.
+fn bilinear_grid_f32(grid: &[f32], w: usize, h: usize, x: f64, y: f64, out: &mut [f32]) {
+    for (o, v) in out.iter_mut().zip(bilinear_grid_value(grid, w, h, x, y)) {
+        *o = v.clamp(0.0, 255.0);
     }
 }
 
 fn bilinear_grid(grid: &[f32], w: usize, h: usize, x: f64, y: f64, out: &mut [u8]) {
-    let x = x.clamp(0.0, (w - 1) as f64) as f32;
-    let y = y.clamp(0.0, (h - 1) as f64) as f32;
-    let (x0, y0) = (x as usize, y as usize);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
-    let i00 = (y0 * w + x0) * 3;
-    let i01 = (y0 * w + x1) * 3;
-    let i10 = (y1 * w + x0) * 3;
-    let i11 = (y1 * w + x1) * 3;
-    for k in 0..3 {
-        let top = grid[i00 + k] + (grid[i01 + k] - grid[i00 + k]) * fx;
-        let bot = grid[i10 + k] + (grid[i11 + k] - grid[i10 + k]) * fx;
-        let v = top + (bot - top) * fy;
-        out[k] = (v + 0.5).clamp(0.0, 255.0) as u8;
+    for (o, v) in out.iter_mut().zip(bilinear_grid_value(grid, w, h, x, y)) {
+        *o = (v + 0.5).clamp(0.0, 255.0) as u8;
     }
 }
