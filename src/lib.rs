@@ -33,12 +33,26 @@ pub fn error_chain(e: &dyn std::error::Error) -> String {
         // An error that already says its cause (`{source}` in its message) is not repeated.
         let text = c.to_string();
         if !out.ends_with(&text) {
+            let text = without_repeated_name(&out, &text).to_string();
             out.push_str(": ");
             out.push_str(&text);
         }
         cause = c.source();
     }
     out
+}
+
+/// `text` without a leading `NAME: ` that `before` already ends with (`loading the model
+/// m.mpce` then `m.mpce: checksum mismatch` reads `…m.mpce: checksum mismatch`).
+fn without_repeated_name<'a>(before: &str, text: &'a str) -> &'a str {
+    match text.split_once(": ") {
+        Some((name, rest))
+            if name.len() >= 3 && (before == name || before.ends_with(&format!(" {name}"))) =>
+        {
+            rest
+        }
+        _ => text,
+    }
 }
 pub use model::params::{FrameParams, Params};
 pub use phonetics::{Alignment, Phone, Segment};

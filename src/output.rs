@@ -173,6 +173,30 @@ impl Drop for FolderLock {
     }
 }
 
+/// Creates folder `dir` and its parents; where one of them is a file, the error says which
+/// (the system's own, "File exists", names neither).
+pub fn create_folder(dir: &Path) -> io::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        let file = dir
+            .ancestors()
+            .find(|a| !a.as_os_str().is_empty() && a.exists() && !a.is_dir());
+        match file {
+            Some(f) if f == dir => {
+                io::Error::new(e.kind(), format!("{} is a file, not a folder", f.display()))
+            }
+            Some(f) => io::Error::new(
+                e.kind(),
+                format!(
+                    "{} is a file, not a folder, so {} cannot be made",
+                    f.display(),
+                    dir.display()
+                ),
+            ),
+            None => e,
+        }
+    })
+}
+
 /// Writes `path` through `write`, atomically: on any error the target is untouched and the
 /// temporary file removed. The first write into a folder also removes the temporaries that
 /// killed runs left there ([`remove_stale_temporaries`]).
@@ -182,7 +206,7 @@ where
 {
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir)?;
+            create_folder(dir)?;
         }
     }
     let tmp = temp_path(path);

@@ -716,3 +716,89 @@ fn triphone_recognition_beats_the_base_phone_loop_on_real_speech() {
     assert!(err_tri < err_base, "triphones {err_tri}, base {err_base}");
     assert!((err_tri as f64) / (n as f64) < 0.40, "{err_tri}/{n}");
 }
+
+/// bobby.wav at 16 kHz with `pad_s` of digital silence (exact zeros) at each end.
+fn padded_bobby(pad_s: f64) -> Audio {
+    let a = read_wav(&data("bobby.wav")).unwrap();
+    let a = mouthpiece::speech::audio::resample(&a, 16000);
+    let pad = vec![0f32; (pad_s * 16000.0) as usize];
+    let mut samples = pad.clone();
+    samples.extend(&a.samples);
+    samples.extend(&pad);
+    Audio {
+        sample_rate: 16000,
+        samples,
+    }
+}
+
+#[test]
+fn padding_of_exact_zeros_leaves_the_confidence_and_the_inner_boundaries_alone() {
+    // Before the front end dithered digital silence, this padding took the confidence from
+    // 0.98 to 0.00 and `--min-confidence` refused a correct alignment.
+    let text = "Bobby ripped the ledger";
+    let plain = aligner()
+        .align_text(
+            &read_wav(&data("bobby.wav")).unwrap(),
+            text,
+            frontend(),
+            "bobby",
+        )
+        .unwrap();
+    let padded = aligner()
+        .align_text(&padded_bobby(0.5), text, frontend(), "padded")
+        .unwrap();
+    assert!(padded.confidence > 0.9, "{}", padded.confidence);
+    assert!(padded.voiced_vowel_share.unwrap() > 0.8);
+    let (p, q) = (&plain.alignment.segments, &padded.alignment.segments);
+    assert_eq!(p.len(), q.len());
+    // The boundaries between the words' phones (not the first and last, which meet the
+    // padding) move with the padding.
+    for (a, b) in p[2..p.len() - 1].iter().zip(&q[2..q.len() - 1]) {
+        assert!(
+            (a.start_s + 0.5 - b.start_s).abs() < 0.01,
+            "{:?} {} vs {}",
+            a.phone,
+            a.start_s + 0.5,
+            b.start_s
+        );
+    }
+}
+
+#[test]
+fn noise_is_not_taken_for_the_transcript() {
+    use rand::{RngExt, SeedableRng};
+    // White noise: before the voicing check its confidence was 0.70–0.78.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let noise = Audio {
+        sample_rate: 16000,
+        samples: (0..32000)
+            .map(|_| rng.random_range(-0.05f32..0.05))
+            .collect(),
+    };
+    let r = aligner()
+        .align_text(&noise, "Bobby ripped the ledger", frontend(), "noise")
+        .unwrap();
+    assert!(
+        r.voiced_vowel_share.unwrap() < 0.25,
+        "{:?}",
+        r.voiced_vowel_share
+    );
+    assert!(r.confidence < 0.1, "{}", r.confidence);
+    // Through the command: refused with the reason, and nothing written.
+    let wav = tmp("noise.wav");
+    mouthpiece::media::write_wav(&wav, &noise).unwrap();
+    let out = tmp("noise.lab");
+    let _ = std::fs::remove_file(&out);
+    let o = run(&[
+        "align",
+        wav.to_str().unwrap(),
+        "--text",
+        "Bobby ripped the ledger",
+        "--min-confidence",
+        "0.5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && !out.exists());
+    assert!(stderr(&o).contains("mostly unvoiced"), "{}", stderr(&o));
+}

@@ -565,6 +565,54 @@ fn progress_json_is_one_object_a_line() {
 }
 
 #[test]
+fn digital_silence_without_text_is_one_rest_cue_and_a_frame_rate_for_tsv_is_noted() {
+    let wav = tmp("silence.wav");
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: 16000,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut w = hound::WavWriter::create(&wav, spec).unwrap();
+    for _ in 0..24000 {
+        w.write_sample(0i16).unwrap();
+    }
+    w.finalize().unwrap();
+    let out = tmp("silence.json");
+    let o = run(&[
+        "cues",
+        wav.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--fps",
+        "30",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--fps only affects a .dat"),
+        "{}",
+        stderr(&o)
+    );
+    let (duration, cues) = read_back(&out);
+    assert!((duration - 1.5).abs() < 1e-9, "{duration}");
+    assert_eq!(cues, vec![(0.0, 1.5, "X".to_string())]);
+    // With a transcript, silence is still refused: there is nothing to align it to.
+    let o = run(&[
+        "cues",
+        wav.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--text",
+        "hello",
+    ]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("silent"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn bad_cue_requests_are_refused_clearly() {
     let wav = data("bobby.wav");
     for (args, want) in [

@@ -472,3 +472,167 @@ fn overlapping_words_of_a_words_only_tier_are_refused_and_gaps_are_pauses() {
         .windows(2)
         .all(|w| (w[1].start_s - w[0].end_s).abs() < 1e-9));
 }
+
+// ---- a new user's run on real material (session 11) ----
+
+/// A corpus like [`small_corpus`] at `fps` frames a second.
+fn corpus_at(name: &str, fps: f64) -> PathBuf {
+    let dir = tmp(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    let frames: Vec<RgbImage> = (0..3)
+        .map(|k| RgbImage::from_pixel(48, 48, image::Rgb([40 * k as u8, 90, 120])))
+        .collect();
+    let shapes: Vec<Shape> = (0..3).map(|k| ring(48.0, 48.0, k)).collect();
+    write_corpus(
+        &dir,
+        &CorpusOut {
+            id: "clip",
+            frames: &frames,
+            shapes: &shapes,
+            fps,
+            flagged: vec![],
+            alignment: None,
+            audio: None,
+            text: None,
+            split: None,
+        },
+        false,
+    )
+    .unwrap();
+    dir
+}
+
+#[test]
+fn a_landmark_far_outside_its_frame_is_refused_naming_the_file_and_the_point() {
+    let dir = small_corpus("far-landmark");
+    let lm = dir.join("landmarks/clip");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&lm)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let text = std::fs::read_to_string(&files[1]).unwrap();
+    // The file's fifth line is its second point.
+    let edited: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 4 {
+                "5000 -3000".into()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(&files[1], edited.join("\n") + "\n").unwrap();
+    let out = tmp("far-landmark.mpce");
+    let _ = std::fs::remove_file(&out);
+    let (ok, err) = mp(&["train", dir.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(!ok && !out.exists(), "{err}");
+    let name = files[1].file_name().unwrap().to_str().unwrap();
+    assert!(
+        err.contains(name) && err.contains("point 2") && err.contains("48x48"),
+        "{err}"
+    );
+    // A point a little off the edge (a face running out of the frame) is fine.
+    let edited: Vec<String> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 4 {
+                "-10 50".into()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(&files[1], edited.join("\n") + "\n").unwrap();
+    let c = DiskCorpus::open(&dir).unwrap();
+    c.load_shapes(0).unwrap();
+}
+
+#[test]
+fn ntsc_rates_written_two_ways_merge_as_one_rate() {
+    let a = corpus_at("ntsc-exact", 30000.0 / 1001.0);
+    let b = corpus_at("ntsc-rounded", 29.97);
+    let out = tmp("ntsc-merged");
+    let _ = std::fs::remove_dir_all(&out);
+    let (ok, err) = mp(&[
+        "corpus",
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    // 25 and 29.97 are still two rates.
+    let c = corpus_at("pal", 25.0);
+    let _ = std::fs::remove_dir_all(tmp("ntsc-pal"));
+    let (ok, err) = mp(&[
+        "corpus",
+        "merge",
+        a.to_str().unwrap(),
+        c.to_str().unwrap(),
+        "-o",
+        tmp("ntsc-pal").to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("one frame size and rate"), "{err}");
+}
+
+#[test]
+fn a_phone_stream_is_not_encoded_for_a_model_that_could_not_decode_it() {
+    let model = tmp("no-phones.mpce");
+    std::fs::write(&model, model_bytes()).unwrap();
+    let lab = tmp("hello.lab");
+    std::fs::write(
+        &lab,
+        "0 2000000 sil\n2000000 4000000 hh\n4000000 6000000 ah\n",
+    )
+    .unwrap();
+    let out = tmp("no-phones.mpf");
+    let _ = std::fs::remove_file(&out);
+    let (ok, err) = mp(&[
+        "encode",
+        model.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--mode",
+        "phones",
+        "--align",
+        lab.to_str().unwrap(),
+    ]);
+    assert!(!ok && !out.exists(), "{err}");
+    assert!(err.contains("no phone models"), "{err}");
+}
+
+#[test]
+fn a_damaged_model_is_named_once_and_a_file_in_the_way_of_a_folder_is_named() {
+    let mut bytes = model_bytes();
+    bytes.truncate(bytes.len() - 10);
+    let p = tmp("cut.mpce");
+    std::fs::write(&p, bytes).unwrap();
+    let (ok, err) = mp(&["info", p.to_str().unwrap()]);
+    let name = p.display().to_string();
+    assert!(!ok && err.matches(&name).count() == 1, "{err}");
+
+    let file = tmp("a-file");
+    std::fs::write(&file, "not a folder").unwrap();
+    let target = file.join("x.tsv");
+    let lab = tmp("hello-cues.lab");
+    std::fs::write(
+        &lab,
+        "0 2000000 sil\n2000000 4000000 hh\n4000000 6000000 ah\n",
+    )
+    .unwrap();
+    let (ok, err) = mp(&[
+        "cues",
+        lab.to_str().unwrap(),
+        "-o",
+        target.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains(&format!("{} is a file, not a folder", file.display())),
+        "{err}"
+    );
+}

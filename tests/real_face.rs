@@ -513,8 +513,8 @@ fn the_texture_model_reproduces_held_out_faces_at_least_as_well_as_menpofits_at_
     let o = reconstruct(&carphone(), &["--modes", "0"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("at least 1"));
-    // Landmarks that put the face outside the frame are refused by sentence and frame, not
-    // scored as a perfect match.
+    // Landmarks that put the face outside the frame are refused, naming the file (when the
+    // corpus is read), not scored as a perfect match.
     let off = dir.join("off-frame");
     copy_dir(std::path::Path::new(&carphone()), &off);
     let pts = off.join("landmarks/b/000001.pts");
@@ -535,7 +535,7 @@ fn the_texture_model_reproduces_held_out_faces_at_least_as_well_as_menpofits_at_
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{err}");
     assert!(
-        err.contains("frame 0") && err.contains("covers no pixel"),
+        err.contains("000001.pts") && err.contains("far outside the 176x144 frame"),
         "{err}"
     );
 }

@@ -105,6 +105,29 @@ fn json(out: &std::process::Output) -> serde_json::Value {
 }
 
 #[test]
+fn short_capitals_no_dictionary_has_are_spelled_and_those_it_has_are_said() {
+    let fe = Frontend::builtin();
+    let words = |t: &str| {
+        fe.phones(t)
+            .unwrap()
+            .words
+            .iter()
+            .map(|w| w.text.clone())
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    assert_eq!(words("Read XKCD in NY."), "read x k c d in n y");
+    assert_eq!(words("LMFAO, said NASA."), "l m f a o said nasa");
+    // Shouted words the dictionary has are words; a long unknown one is not spelled; nor
+    // is a short one in a caption written all in capitals, or a Roman numeral.
+    assert_eq!(words("STOP THAT"), "stop that");
+    assert!(!words("BLORPINGTON").contains(' '));
+    assert_eq!(words("ELON MUSK SPOKE"), "elon musk spoke");
+    assert!(!words("Henry VIII ruled").contains("v i i i"));
+    assert!(!words("Henry IV ruled").contains("i v"));
+}
+
+#[test]
 fn phones_reads_text_from_stdin_and_files_and_explains_where_each_pronunciation_came_from() {
     let said = |v: &serde_json::Value| -> Vec<String> {
         v["segments"]

@@ -225,7 +225,7 @@ impl PhoneModels {
         if !(fps > 0.0 && fps.is_finite()) {
             return Err(AnimateError::BadFps(fps));
         }
-        if (fps - self.fps()).abs() > 1e-9 * fps {
+        if !crate::media::same_frame_rate(fps, self.fps()) {
             return Err(AnimateError::FpsMismatch {
                 asked: fps,
                 trained: self.fps(),

@@ -141,10 +141,27 @@ pub fn refuse_below_confidence(name: &str, confidence: f64, min: Option<f64>) ->
     Ok(())
 }
 
+/// Why a confidence was lowered for want of voicing, for a share `share` of voiced windows
+/// under the vowels.
+pub fn unvoiced_message(share: f64) -> String {
+    format!(
+        "the audio under the transcript's vowels is mostly unvoiced ({:.0}% of its 30 ms windows voiced; recorded speech measured 90–100%, noise and whispering near 0%): is it speech spoken aloud?",
+        100.0 * share
+    )
+}
+
 /// Says what a caller should know about a result: low confidence, unsayable tokens,
 /// letter-to-sound words.
 pub fn report_warnings(r: &AlignResult, audio: &Path) {
-    if r.confidence < 0.5 {
+    let voicing = mouthpiece::speech::align::voicing_factor(r.voiced_vowel_share);
+    if r.confidence < 0.5 && voicing < 1.0 {
+        eprintln!(
+            "warning: {}: {} (confidence {:.2})",
+            audio.display(),
+            unvoiced_message(r.voiced_vowel_share.unwrap_or(0.0)),
+            r.confidence
+        );
+    } else if r.confidence < 0.5 {
         eprintln!(
             "warning: {}: the transcript explains the audio poorly (confidence {:.2}; its states score {:.1} nats a frame below the best phones, worst from {:.2} to {:.2} s): is it the right text for this recording?",
             audio.display(),
@@ -212,6 +229,7 @@ pub fn result_json(r: &AlignResult) -> serde_json::Value {
         "yardstick_gap_nats": r.yardstick_gap_nats,
         "worst_start_s": r.worst_s.0,
         "worst_end_s": r.worst_s.1,
+        "voiced_vowel_share": r.voiced_vowel_share,
         "log_likelihood_per_frame": r.log_likelihood_per_frame,
         "words": words,
         "phones": phones,

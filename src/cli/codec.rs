@@ -150,7 +150,7 @@ fn print_stats(stats: &StreamStats, t: usize, json: bool, verb: &str, path: &Pat
             "{}: {} frames at {} fps, mode {}: {:.1} bit/s appearance ({:.2}x vs float32), {:.1} bit/s pose, {:.2} bits/frame ({:.2} bytes/frame) -> {}",
             verb,
             stats.frames,
-            stats.fps,
+            mouthpiece::media::format_frame_rate(stats.fps),
             stats.mode,
             stats.bitrate_bps(),
             stats.compression_vs_float32(t),
@@ -177,12 +177,15 @@ pub fn run_encode(args: EncodeArgs) -> Result<()> {
                     "--mode {mode} needs an alignment: --align FILE, or --corpus … --sentence … with alignments"
                 ),
             };
+            // The stream is tied to this model (its fingerprint), and only its phone models
+            // can turn the phones back into frames: refuse now rather than write a stream
+            // that no decoder can play.
+            let pm = PhoneModels::load(&args.model)?
+                .with_context(|| format!("{}: {NO_PHONE_MODELS}", args.model.display()))?;
             if residual {
                 let params = params.context(
                     "--mode phones+residual needs the true track too: a parameters CSV or --corpus … --sentence …",
                 )?;
-                let pm = PhoneModels::load(&args.model)?
-                    .with_context(|| format!("{}: {NO_PHONE_MODELS}", args.model.display()))?;
                 let regen = pm.regenerator(model.frame_rate());
                 encode_phone_stream(&alignment, Some((&params, &regen)), &ctx)?
             } else {

@@ -188,14 +188,19 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{}: {} sentences ({} train, {} test), {} frames, {:.2} min at {} fps, {}x{}",
+        "{}: {} sentence{} ({} train, {} test), {} frames, {:.2} min at {} fps, {}x{}",
         a.corpus,
         s.train_sentences + s.test_sentences,
+        if s.train_sentences + s.test_sentences == 1 {
+            ""
+        } else {
+            "s"
+        },
         s.train_sentences,
         s.test_sentences,
         s.frames,
         s.minutes,
-        s.frame_rate,
+        mouthpiece::media::format_frame_rate(s.frame_rate),
         s.width,
         s.height
     );
@@ -371,7 +376,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     super::align::refuse_below_confidence(&audio_name, seg.confidence, a.min_confidence)?;
     if seg.confidence < 0.5 {
         eprintln!(
-            "warning: {audio_name}: the transcript explains the audio poorly (confidence {:.2}): is it the right text for this recording?",
+            "warning: {audio_name}: the transcript explains the audio poorly (confidence {:.2}): is it the right text for this recording, and is the recording speech?",
             seg.confidence
         );
     }

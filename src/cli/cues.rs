@@ -38,9 +38,10 @@ pub struct CuesArgs {
     /// The extended shapes your drawings have (Rhubarb's --extendedShapes): any of G, H, X.
     #[arg(long, default_value = "GHX")]
     pub extended_shapes: String,
-    /// Frame rate of a .dat file (24–100).
-    #[arg(long, default_value_t = 24.0)]
-    pub fps: f64,
+    /// Frame rate of a .dat file (24–100; 24 when not given). Other formats time cues in
+    /// seconds and take no frame rate.
+    #[arg(long)]
+    pub fps: Option<f64>,
     /// Preston Blair shape names in a .dat file (MBP, etc, E, AI, O, U, FV, L, rest).
     #[arg(long)]
     pub dat_preston_blair: bool,
@@ -165,17 +166,32 @@ pub fn cues_of(al: &Alignment, duration_s: f64, shapes: &ShapeSet) -> CueTrack {
     cues_from_frames(&frame_shapes(al, duration_cs), shapes)
 }
 
+/// Frame rate of a `.dat` file when `--fps` is not given (Rhubarb's default).
+const DEFAULT_DAT_FPS: f64 = 24.0;
+
 pub fn run(a: CuesArgs) -> Result<()> {
     let start = std::time::Instant::now();
     let progress = a.progress.start("cues", &a.input);
     let format = CueFormat::of(&a.output)?;
     let shapes: ShapeSet = a.extended_shapes.parse()?;
+    let dat_fps = a.fps.unwrap_or(DEFAULT_DAT_FPS);
     if format == CueFormat::Dat {
         anyhow::ensure!(
-            (24.0..=100.0).contains(&a.fps),
-            "--fps {} (a .dat takes 24 to 100 frames a second, as Rhubarb's Moho export)",
-            a.fps
+            (24.0..=100.0).contains(&dat_fps),
+            "--fps {dat_fps} (a .dat takes 24 to 100 frames a second, as Rhubarb's Moho export)",
         );
+    } else {
+        for (given, flag) in [
+            (a.fps.is_some(), "--fps"),
+            (a.dat_preston_blair, "--dat-preston-blair"),
+        ] {
+            if given {
+                eprintln!(
+                    "note: {flag} only affects a .dat file; {} times its cues in seconds (ignored)",
+                    a.output.display()
+                );
+            }
+        }
     }
     let text = super::text_input::text_from(a.text.as_deref(), a.dialog.as_deref())?;
     if let Some(t) = &text {
@@ -215,7 +231,7 @@ pub fn run(a: CuesArgs) -> Result<()> {
         &CueFileOptions {
             sound_file,
             shapes,
-            dat_fps: a.fps,
+            dat_fps,
             dat_preston_blair: a.dat_preston_blair,
         },
     )?;

@@ -70,7 +70,8 @@ pub fn run(a: DemoArgs) -> Result<()> {
         "mp4" | "y4m" | "webm" => a.format.clone(),
         other => anyhow::bail!("--format {other:?} (expected mp4, webm or y4m)"),
     };
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    mouthpiece::output::create_folder(&a.out)
+        .with_context(|| format!("creating {}", a.out.display()))?;
 
     step(
         a.json,

@@ -97,7 +97,8 @@ fn series(rows: &[RateRow], y: impl Fn(&RateRow) -> f64) -> Vec<Series> {
 }
 
 fn write_outputs(dir: &Path, rows: &[RateRow]) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    mouthpiece::output::create_folder(dir)
+        .with_context(|| format!("creating {}", dir.display()))?;
     let csv = dir.join("rate_quality.csv");
     mouthpiece::output::write_atomic(&csv, |w| {
         writeln!(w, "{CSV_COLUMNS}")?;

@@ -88,7 +88,7 @@ pub fn run_modes(a: EvalModesArgs) -> Result<()> {
         anyhow::bail!("--fractions: {f} is not in (0, 1]");
     }
     let corpus = super::open_corpus(&a.corpus, a.seed)?;
-    std::fs::create_dir_all(&a.output)
+    mouthpiece::output::create_folder(&a.output)
         .with_context(|| format!("creating {}", a.output.display()))?;
     eprintln!("warping the training frames of {} ...", a.corpus);
     let pool = TexturePool::build(corpus.as_ref(), a.pixels, a.pool, a.seed)?;
@@ -155,7 +155,7 @@ pub fn run_modes(a: EvalModesArgs) -> Result<()> {
 /// Runs Figure 5.
 pub fn run_quality(a: EvalQualityArgs) -> Result<()> {
     let corpus = super::open_corpus(&a.corpus, a.seed)?;
-    std::fs::create_dir_all(&a.output)
+    mouthpiece::output::create_folder(&a.output)
         .with_context(|| format!("creating {}", a.output.display()))?;
     let opts = QualityOptions {
         modes: a.modes.clone(),

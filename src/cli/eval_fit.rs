@@ -97,7 +97,8 @@ pub fn run(a: EvalFitArgs) -> Result<()> {
     )?;
     let bad = |e: &evaluate::FrameError| !(e.error_nie <= evaluate::DIVERGED_NIE);
     if let Some(dir) = &a.draw_diverged {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        mouthpiece::output::create_folder(dir)
+            .with_context(|| format!("creating {}", dir.display()))?;
         for e in per.iter().filter(|e| bad(e)) {
             let sent = corpus.load(e.sentence)?;
             let mut img = sent.frames[e.frame].clone();

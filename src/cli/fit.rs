@@ -143,8 +143,9 @@ pub fn folder_frame_rate(dir: &Path, given: Option<f64>) -> Result<f64> {
     }
     if let Some((fps, manifest)) = corpus_frame_rate(dir) {
         eprintln!(
-            "note: {} is a folder of frames: {fps} fps from {} (give --fps to override)",
+            "note: {} is a folder of frames: {} fps from {} (give --fps to override)",
             dir.display(),
+            mouthpiece::media::format_frame_rate(fps),
             manifest.display()
         );
         return Ok(fps);
@@ -218,7 +219,7 @@ pub fn run(a: FitArgs) -> Result<()> {
         .collect();
     let unsettled: Vec<usize> = (0..fits.len()).filter(|&k| !fits[k].converged).collect();
     let shapes: Vec<Shape> = fits.into_iter().map(|r| r.shape).collect();
-    std::fs::create_dir_all(&a.output)
+    mouthpiece::output::create_folder(&a.output)
         .with_context(|| format!("creating {}", a.output.display()))?;
     for (k, s) in shapes.iter().enumerate() {
         let p = a.output.join(format!("frame_{k:05}.pts"));

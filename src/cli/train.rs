@@ -262,7 +262,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
             info.pixels,
             args.output.display()
         );
-        eprintln!("{} in {speech_s:.1} s", speech_summary(&speech));
+        match &speech {
+            Some(_) => eprintln!("{} in {speech_s:.1} s", speech_summary(&speech)),
+            None => eprintln!("{}", speech_summary(&speech)),
+        }
         if let Some(v) = &voice {
             eprintln!(
                 "acoustic model adapted to the voice on {} recordings ({} passes)",

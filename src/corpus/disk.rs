@@ -414,8 +414,20 @@ impl DiskCorpus {
         Ok(crate::media::read_image(path)?)
     }
 
-    fn read_shape(path: &Path) -> Result<Shape, CorpusError> {
-        Ok(pts::read_pts(path)?)
+    /// Frame `frame` of sentence `index`'s landmarks from `path`, refused if a point lies far
+    /// outside the corpus's frame size, unless the frame is flagged (`track` writes the
+    /// shape of a fit that failed, and training leaves such frames out).
+    fn read_shape(&self, index: usize, frame: usize, path: &Path) -> Result<Shape, CorpusError> {
+        let shape = pts::read_pts(path)?;
+        if !self.sentences[index].flagged_frames.contains(&frame) {
+            pts::check_in_frame(
+                &shape,
+                self.info.width,
+                self.info.height,
+                &path.display().to_string(),
+            )?;
+        }
+        Ok(shape)
     }
 }
 
@@ -463,7 +475,8 @@ impl CorpusSource for DiskCorpus {
         self.entry(index)?
             .landmarks
             .iter()
-            .map(|p| Self::read_shape(p))
+            .enumerate()
+            .map(|(k, p)| self.read_shape(index, k, p))
             .collect()
     }
 
@@ -487,6 +500,6 @@ impl CorpusSource for DiskCorpus {
                 })
             }
         };
-        Ok((Self::read_frame(f)?, Self::read_shape(l)?))
+        Ok((Self::read_frame(f)?, self.read_shape(index, frame, l)?))
     }
 }

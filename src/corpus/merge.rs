@@ -79,7 +79,7 @@ fn prefix_of(dir: &Path) -> String {
 }
 
 fn copy_into(files: &[PathBuf], dir: &Path) -> Result<(), CorpusError> {
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    crate::output::create_folder(dir).map_err(io_err(dir))?;
     for f in files {
         let name = f.file_name().unwrap_or_default();
         let to = dir.join(name);
@@ -142,7 +142,7 @@ pub fn merge(
     let first = corpora[0].info().clone();
     for (c, p) in corpora.iter().zip(sources).skip(1) {
         let i = c.info();
-        if (i.frame_rate - first.frame_rate).abs() > 1e-9 * first.frame_rate
+        if !crate::media::same_frame_rate(i.frame_rate, first.frame_rate)
             || (i.width, i.height) != (first.width, first.height)
         {
             return Err(invalid(

@@ -80,7 +80,7 @@ pub fn summarise(corpus: &dyn CorpusSource) -> Result<CorpusSummary, CorpusError
         }
         s.frames += sent.n_frames;
         s.flagged_frames += sent.flagged_frames.len();
-        s.text_sentences += usize::from(sent.text.is_some());
+        s.text_sentences += usize::from(sent.text.as_deref().is_some_and(|t| !t.trim().is_empty()));
         if let Some(a) = corpus.load_alignment(i)? {
             s.aligned_sentences += 1;
             for seg in &a.segments {

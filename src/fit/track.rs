@@ -270,7 +270,7 @@ fn write_sentence_files(dir: &Path, c: &CorpusOut) -> Result<ManifestSentence, F
     }
     write_frame_folder(&dir.join("frames").join(c.id), c.frames)?;
     let lm = dir.join("landmarks").join(c.id);
-    std::fs::create_dir_all(&lm).map_err(io(&lm))?;
+    crate::output::create_folder(&lm).map_err(io(&lm))?;
     for (k, s) in c.shapes.iter().enumerate() {
         let p = lm.join(format!("{k:06}.pts"));
         crate::geometry::pts::write_pts(&p, s).map_err(io(&p))?;
@@ -378,7 +378,7 @@ pub fn check_same_format(
     width: u32,
     height: u32,
 ) -> Result<(), FitError> {
-    if (manifest.frame_rate - fps).abs() > 1e-6 * fps
+    if !crate::media::same_frame_rate(manifest.frame_rate, fps)
         || (manifest.width, manifest.height) != (width, height)
     {
         return Err(FitError::Input {

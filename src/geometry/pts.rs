@@ -30,6 +30,47 @@ pub enum PtsError {
         /// What is wrong, in words.
         message: String,
     },
+    /// A point lies so far outside the frame it belongs to that it can only be a mistake.
+    #[error("{path}: point {point} at ({x}, {y}) lies far outside the {width}x{height} frame (more than half a frame beyond its edge): one wrong landmark distorts the whole shape model")]
+    OutsideFrame {
+        /// The file.
+        path: String,
+        /// The point, counted from 1 as annotation tools number them.
+        point: usize,
+        /// Its coordinates.
+        x: f64,
+        /// Its coordinates.
+        y: f64,
+        /// The frame's size.
+        width: u32,
+        /// The frame's size.
+        height: u32,
+    },
+}
+
+/// Checks that every point of `shape` (read from `source`) lies within half a frame of the
+/// `width`×`height` frame it annotates. A face may run off the frame's edge, so points a
+/// little outside are fine; a point further out is a typing or export error.
+pub fn check_in_frame(
+    shape: &Shape,
+    width: u32,
+    height: u32,
+    source: &str,
+) -> Result<(), PtsError> {
+    let (w, h) = (width as f64, height as f64);
+    for (i, p) in shape.points.iter().enumerate() {
+        if p.x < -0.5 * w || p.x > 1.5 * w || p.y < -0.5 * h || p.y > 1.5 * h {
+            return Err(PtsError::OutsideFrame {
+                path: source.to_string(),
+                point: i + 1,
+                x: p.x,
+                y: p.y,
+                width,
+                height,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Reads a `.pts` file and checks it holds exactly `N_LANDMARKS` points.

@@ -23,6 +23,24 @@ pub use y4m::{parse_y4m, read_y4m, write_y4m, y4m_bytes, Y4mStream};
 use image::RgbImage;
 use std::path::{Path, PathBuf};
 
+/// Relative difference below which two frame rates are the same rate: a probe's exact
+/// 30000/1001 (29.97002997…) and the 29.97 written in a manifest differ by 1e-6, and drift
+/// apart by under 4 ms an hour; the closest two rates in use, 24 and 23.976, are 0.1% apart.
+pub const FRAME_RATE_TOLERANCE: f64 = 1e-5;
+
+/// Whether `a` and `b` frames per second are the same rate (see [`FRAME_RATE_TOLERANCE`]).
+pub fn same_frame_rate(a: f64, b: f64) -> bool {
+    (a - b).abs() <= FRAME_RATE_TOLERANCE * a.abs().max(b.abs())
+}
+
+/// A frame rate as people write it: `25`, `29.97` (for 30000/1001), `12.5`; at most three
+/// decimals, trailing zeros dropped.
+pub fn format_frame_rate(fps: f64) -> String {
+    let s = format!("{fps:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
 /// Mono audio samples in [-1, 1].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Audio {
@@ -170,4 +188,21 @@ pub fn write_video(
     audio: Option<&Audio>,
 ) -> Result<Written, MediaError> {
     VideoWriter::create(path, fps, audio)?.write_all(frames)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ntsc_rates_written_two_ways_are_one_rate_and_print_as_people_write_them() {
+        assert!(same_frame_rate(30000.0 / 1001.0, 29.97));
+        assert!(same_frame_rate(25.0, 25.0));
+        assert!(!same_frame_rate(29.97, 30.0));
+        assert!(!same_frame_rate(24.0, 23.976));
+        assert_eq!(format_frame_rate(30000.0 / 1001.0), "29.97");
+        assert_eq!(format_frame_rate(25.0), "25");
+        assert_eq!(format_frame_rate(12.5), "12.5");
+        assert_eq!(format_frame_rate(23.976), "23.976");
+    }
 }

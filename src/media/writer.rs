@@ -93,7 +93,7 @@ impl<'a> VideoWriter<'a> {
             }
         };
         if let Some(dir) = target.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| MediaError::io(dir, e))?;
+            crate::output::create_folder(dir).map_err(|e| MediaError::io(dir, e))?;
         }
         Ok(VideoWriter {
             path: path.to_path_buf(),
@@ -139,7 +139,7 @@ impl<'a> VideoWriter<'a> {
         match &mut self.sink {
             Sink::Folder { tmp } => {
                 if k == 0 {
-                    std::fs::create_dir_all(&*tmp).map_err(|e| MediaError::io(tmp, e))?;
+                    crate::output::create_folder(&*tmp).map_err(|e| MediaError::io(tmp, e))?;
                 }
                 let p = tmp.join(frame_file_name(k));
                 frame
@@ -229,7 +229,7 @@ fn move_frames_in(
     n: usize,
     wav: Option<(PathBuf, &Audio)>,
 ) -> Result<(), MediaError> {
-    std::fs::create_dir_all(dir).map_err(|e| MediaError::io(dir, e))?;
+    crate::output::create_folder(dir).map_err(|e| MediaError::io(dir, e))?;
     if let Some((p, a)) = wav {
         write_wav(&p, a)?;
     }

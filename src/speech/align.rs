@@ -92,11 +92,15 @@ pub struct AlignResult {
     pub free_log_likelihood_per_frame: f64,
     /// How far (nats per frame) the aligned states fall below the yardstick.
     pub yardstick_gap_nats: f64,
-    /// How well the transcript explains the audio, 0–1 ([`confidence_of_gap`]); below ½ the
-    /// text most likely does not match the audio.
+    /// How well the transcript explains the audio, 0–1: [`confidence_of_gap`] of the
+    /// yardstick gap times [`voicing_factor`]; below ½ the text most likely does not match
+    /// the audio, or the audio is not speech.
     pub confidence: f64,
     /// The half second where the transcript fits the audio worst (start, end in seconds).
     pub worst_s: (f64, f64),
+    /// The share of voiced 30 ms windows under the transcript's vowels (a sample of them);
+    /// `None` when it has none.
+    pub voiced_vowel_share: Option<f64>,
     /// Length of the audio, seconds.
     pub duration_s: f64,
     /// Silence at both ends was asked for but the audio is too short for it with the phones:
@@ -334,7 +338,16 @@ impl Aligner {
         alignment.words = spans;
         let n10 = feats.n_frames() as f64 / factor as f64;
         let model = adapted.as_ref().unwrap_or(&self.model);
-        let (gap, free_per_frame, worst_s) = yardstick_gap(model, &feats, &graph, &path, factor);
+        let (gap, free_per_frame, worst_s) =
+            yardstick_gap(model, &feats, &graph, &path, factor, duration_s);
+        let vowels: Vec<(f64, f64)> = alignment
+            .segments
+            .iter()
+            .filter(|s| s.phone.is_vowel())
+            .map(|s| (s.start_s, s.end_s))
+            .collect();
+        let voiced_vowel_share =
+            super::voicing::voiced_share(&audio.samples, rate, &vowels, VOICING_WINDOWS);
 
         Ok(AlignResult {
             alignment,
@@ -344,14 +357,34 @@ impl Aligner {
             skipped: Vec::new(),
             log_likelihood_per_frame: total_acoustic / n10.max(1.0),
             free_log_likelihood_per_frame: free_per_frame,
-            confidence: confidence_of_gap(gap),
+            confidence: confidence_of_gap(gap) * voicing_factor(voiced_vowel_share),
             yardstick_gap_nats: gap,
             worst_s,
+            voiced_vowel_share,
             duration_s,
             edge_silence_relaxed,
         })
     }
 }
+
+/// At or below this share of voiced windows under its vowels, the audio is taken for noise,
+/// not speech (confidence 0); at or above [`VOICED_SHARE`] voicing does not lower the
+/// confidence. Measured (`align --json`'s `voiced_vowel_share`): bobby, mary and damon
+/// 0.90–1.0, mary in white noise at about 0 dB SNR 1.0, espeak-ng 1.0; white noise 0.0,
+/// pink 0.11, brown 0.14.
+pub const UNVOICED_SHARE: f64 = 0.25;
+/// See [`UNVOICED_SHARE`].
+pub const VOICED_SHARE: f64 = 0.6;
+
+/// How much the voicing under the vowels leaves of the confidence, 0–1 (1 with no vowels).
+pub fn voicing_factor(voiced_vowel_share: Option<f64>) -> f64 {
+    voiced_vowel_share.map_or(1.0, |s| {
+        ((s - UNVOICED_SHARE) / (VOICED_SHARE - UNVOICED_SHARE)).clamp(0.0, 1.0)
+    })
+}
+
+/// Windows of the vowels the voicing check measures, at most.
+const VOICING_WINDOWS: usize = 100;
 
 /// Frames (at the model's rate) between the frames the yardstick looks at.
 const YARDSTICK_STRIDE: usize = 8;
@@ -373,6 +406,7 @@ fn yardstick_gap(
     graph: &PhoneGraph,
     path: &[super::viterbi::PathPhone],
     factor: usize,
+    duration_s: f64,
 ) -> (f64, f64, (f64, f64)) {
     let senones = path_senones(graph, am, feats, path);
     let n_ci_sen = am.files.mdef.n_ci_sen;
@@ -399,30 +433,40 @@ fn yardstick_gap(
     (
         gap / n,
         best_sum / n,
-        worst_window(&samples, WORST_WINDOW_S),
+        worst_window(&samples, WORST_WINDOW_S, duration_s),
     )
 }
 
 /// Length of the stretch reported as fitting the transcript worst.
 const WORST_WINDOW_S: f64 = 0.5;
 
-/// The `len_s` stretch of `(time, gap)` samples with the largest mean gap: (start, end).
-fn worst_window(samples: &[(f64, f64)], len_s: f64) -> (f64, f64) {
-    let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
-    let mut j = 0;
-    let mut sum = 0.0;
-    for i in 0..samples.len() {
-        while j < samples.len() && samples[j].0 < samples[i].0 + len_s {
-            sum += samples[j].1;
-            j += 1;
-        }
-        let mean = sum / (j - i) as f64;
-        if mean > best.0 {
-            best = (mean, samples[i].0, samples[j - 1].0);
-        }
-        sum -= samples[i].1;
+/// The `len_s` stretch of a recording `duration_s` long whose `(time, gap)` samples (evenly
+/// spaced) have the largest mean gap: (start, end). Every stretch considered is a whole
+/// `len_s` within the recording, holding as many samples as the first `len_s` does, so a
+/// lone bad sample at the end is reported inside a whole stretch, not as a stretch of no
+/// length; a recording shorter than `len_s` is reported whole.
+fn worst_window(samples: &[(f64, f64)], len_s: f64, duration_s: f64) -> (f64, f64) {
+    if duration_s <= len_s || samples.is_empty() {
+        return (0.0, duration_s.max(0.0));
     }
-    (best.1, best.2)
+    let first = samples[0].0;
+    let n = samples
+        .iter()
+        .take_while(|s| s.0 < first + len_s)
+        .count()
+        .max(1);
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    let mut sum: f64 = samples[..n].iter().map(|s| s.1).sum();
+    for i in 0..=samples.len() - n {
+        if i > 0 {
+            sum += samples[i + n - 1].1 - samples[i - 1].1;
+        }
+        if sum > best.0 {
+            best = (sum, samples[i].0);
+        }
+    }
+    let start = best.1.clamp(0.0, duration_s - len_s);
+    (start, start + len_s)
 }
 
 /// The shortest phone a refined boundary may leave (seconds).
@@ -441,4 +485,22 @@ fn keep_phones_apart(bounds: &mut [f64], gap: f64) {
 
 fn is_same_word(phones: &[PhoneScore], w: usize) -> bool {
     phones.last().is_some_and(|p| p.word == Some(w))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_worst_stretch_is_a_whole_window_even_when_the_worst_sample_is_last() {
+        // Samples every 0.08 s over 1.2 s; the last one is far the worst.
+        let mut samples: Vec<(f64, f64)> = (0..16).map(|k| (k as f64 * 0.08, 1.0)).collect();
+        samples.last_mut().unwrap().1 = 50.0;
+        let (a, b) = worst_window(&samples, 0.5, 1.23);
+        assert!((b - a - 0.5).abs() < 1e-9, "{a}..{b}");
+        assert!(a < 1.2 && b > 1.2 && b <= 1.23, "{a}..{b}");
+        // A recording shorter than the window is reported whole.
+        assert_eq!(worst_window(&samples[..4], 0.5, 0.3), (0.0, 0.3));
+        assert_eq!(worst_window(&samples[..1], 0.5, 0.05), (0.0, 0.05));
+    }
 }

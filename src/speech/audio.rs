@@ -69,9 +69,19 @@ pub fn check(audio: &Audio, name: &str) -> Result<(), SpeechError> {
 /// Peak level below which audio counts as silent (−80 dB full scale).
 pub const SILENT_PEAK: f32 = 1e-4;
 
+/// The largest absolute sample.
+fn peak(audio: &Audio) -> f32 {
+    audio.samples.iter().fold(0f32, |m, s| m.max(s.abs()))
+}
+
+/// Whether `audio` has no sound at all in it (digital silence, below [`SILENT_PEAK`]).
+pub fn is_silent(audio: &Audio) -> bool {
+    peak(audio) < SILENT_PEAK
+}
+
 /// Refuses audio with no sound at all in it (digital silence), naming it.
 pub fn check_not_silent(audio: &Audio, name: &str) -> Result<(), SpeechError> {
-    let peak = audio.samples.iter().fold(0f32, |m, s| m.max(s.abs()));
+    let peak = peak(audio);
     if peak < SILENT_PEAK {
         return Err(SpeechError::Audio {
             path: name.to_string(),

@@ -74,6 +74,59 @@ fn mel(hz: f64) -> f64 {
     2595.0 * (1.0 + hz / 700.0).log10()
 }
 
+/// Standard deviation, in 16-bit sample units, of the dither put into digital silence. On
+/// bobby.wav padded with 0.5 s of zeros at each end, 0.1, 0.3, 1, 3, 10 and 30 give a
+/// confidence of 0.98 (0.96 at 30), and the first and last boundaries 54–71 ms and 43–76 ms
+/// off the unpadded recording's, less with less dither.
+pub const DITHER_LSB: f64 = 0.3;
+
+/// Samples quieter than this (in 16-bit units) count as digital silence.
+const SILENT_SAMPLE_LSB: f64 = 0.5;
+
+/// The runs of digital silence (samples under half a 16-bit step: the exact zeros an editor's
+/// or ffmpeg's padding writes) at least a frame long.
+fn digital_silence(samples: &[f32], frame: usize) -> Vec<std::ops::Range<usize>> {
+    let quiet = |x: f32| (x as f64 * 32768.0).abs() < SILENT_SAMPLE_LSB;
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < samples.len() {
+        if quiet(samples[i]) {
+            let start = i;
+            while i < samples.len() && quiet(samples[i]) {
+                i += 1;
+            }
+            if i - start >= frame {
+                runs.push(start..i);
+            }
+        } else {
+            i += 1;
+        }
+    }
+    runs
+}
+
+/// `samples` with seeded white noise of [`DITHER_LSB`] added inside the `runs` of digital
+/// silence; `None` when there are none. A silent run's features are otherwise the same in
+/// every frame, deltas exactly zero, which some speech state's narrow Gaussians fit far
+/// better than any silence the model heard, so confidence and recognition go astray.
+/// Recorded audio, whose quietest stretches still carry noise, is left exactly as it is.
+/// Sphinx dithers for the same reason (`-dither`), all samples and with a random seed.
+fn dither(samples: &[f32], runs: &[std::ops::Range<usize>]) -> Option<Vec<f32>> {
+    if runs.is_empty() {
+        return None;
+    }
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5157);
+    let normal = rand_distr::Normal::new(0.0, DITHER_LSB / 32768.0).expect("finite");
+    let mut out = samples.to_vec();
+    for r in runs {
+        for x in &mut out[r.clone()] {
+            *x += rng.sample(normal) as f32;
+        }
+    }
+    Some(out)
+}
+
 fn mel_inv(m: f64) -> f64 {
     700.0 * (10f64.powf(m / 2595.0) - 1.0)
 }
@@ -155,13 +208,32 @@ impl FrontEnd {
 
     /// Like [`FrontEnd::cepstra`] with frames every `shift` samples.
     pub fn cepstra_every(&self, samples: &[f32], shift: usize) -> Vec<f32> {
+        self.cepstra_marking_silence(samples, shift).0
+    }
+
+    /// Like [`FrontEnd::cepstra_every`], and which frames lie wholly in digital silence.
+    fn cepstra_marking_silence(&self, samples: &[f32], shift: usize) -> (Vec<f32>, Vec<bool>) {
         let (shift, size, nc) = (shift.max(1), self.p.frame_size(), self.p.n_cep);
+        let runs = digital_silence(samples, size);
+        let dithered = dither(samples, &runs);
+        let samples: &[f32] = dithered.as_deref().unwrap_or(samples);
         let n = samples.len();
         if n == 0 {
-            return Vec::new();
+            return (Vec::new(), Vec::new());
         }
         let n_full = if n >= size { 1 + (n - size) / shift } else { 0 };
         let n_frames = n_full + 1;
+        // Frames wholly inside a run (runs and frames both in time order).
+        let mut run = 0;
+        let silent: Vec<bool> = (0..n_frames)
+            .map(|t| {
+                let (a, b) = (t * shift, t * shift + size);
+                while run < runs.len() && runs[run].end < b {
+                    run += 1;
+                }
+                runs.get(run).is_some_and(|r| r.start <= a)
+            })
+            .collect();
         let alpha = self.p.pre_emphasis;
         let mut out = vec![0f32; n_frames * nc];
         let mut frame = self.fft.make_input_vec();
@@ -227,7 +299,7 @@ impl FrontEnd {
                 out[t * nc + i] = (c * self.lifter[i]) as f32;
             }
         }
-        out
+        (out, silent)
     }
 
     /// The model's feature vectors for mono `samples` in [-1, 1] at the model's sample rate.
@@ -242,8 +314,8 @@ impl FrontEnd {
         let factor = factor.clamp(1, self.p.frame_shift());
         let nc = self.p.n_cep;
         let shift = self.p.frame_shift() / factor;
-        let mut cep = self.cepstra_every(samples, shift);
-        normalise_mean(&mut cep, nc, self.p.cmn);
+        let (mut cep, silent) = self.cepstra_marking_silence(samples, shift);
+        normalise_mean_except(&mut cep, nc, self.p.cmn, &silent);
         let data = dynamic_features_step(&cep, nc, factor);
         Features {
             dim: 3 * nc,
@@ -398,13 +470,21 @@ fn mel_filters(p: &FeatParams) -> Vec<Filter> {
 /// Cepstral mean normalisation in place over `n_cep`-wide rows: the mean over the frames
 /// whose c0 is not negative (Sphinx skips near-silent frames), subtracted from every frame.
 pub fn normalise_mean(cep: &mut [f32], n_cep: usize, cmn: Cmn) {
+    normalise_mean_except(cep, n_cep, cmn, &[]);
+}
+
+/// Like [`normalise_mean`], leaving the frames `skip` marks (digital silence, dithered) out
+/// of the mean: padding says nothing of the channel, and its dither's energy would pass
+/// Sphinx's threshold and pull the mean down, so a recording's own quiet edges would read
+/// as louder than they are.
+fn normalise_mean_except(cep: &mut [f32], n_cep: usize, cmn: Cmn, skip: &[bool]) {
     if cmn == Cmn::None || cep.is_empty() {
         return;
     }
     let mut sum = vec![0f64; n_cep];
     let mut count = 0usize;
-    for row in cep.chunks(n_cep) {
-        if row[0] < 0.0 {
+    for (t, row) in cep.chunks(n_cep).enumerate() {
+        if row[0] < 0.0 || skip.get(t).copied().unwrap_or(false) {
             continue;
         }
         count += 1;

@@ -16,6 +16,7 @@ pub mod refine;
 pub mod segment;
 pub mod sphinx;
 pub mod viterbi;
+pub mod voicing;
 
 pub use acoustic::AcousticModel;
 pub use align::{AlignOptions, AlignResult, Aligner, PhoneScore};

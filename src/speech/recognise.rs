@@ -141,7 +141,9 @@ impl RecogniseOptions {
 }
 
 /// The best phone sequence of `audio` (named `name`) under the bigram `lm`, as an alignment
-/// tiling the audio (`sil` for pauses; adjacent silences merged).
+/// tiling the audio (`sil` for pauses; adjacent silences merged). Audio that is silent
+/// throughout (peak under [`super::audio::SILENT_PEAK`], −80 dB) is one `sil`: with no
+/// transcript there is nothing it fails to match.
 pub fn recognise_phones(
     am: &AcousticModel,
     audio: &crate::media::Audio,
@@ -151,7 +153,13 @@ pub fn recognise_phones(
 ) -> Result<crate::phonetics::Alignment, super::SpeechError> {
     use crate::phonetics::{Alignment, Segment};
     super::audio::check(audio, name)?;
-    super::audio::check_not_silent(audio, name)?;
+    if super::audio::is_silent(audio) {
+        return Ok(Alignment::new(vec![Segment {
+            phone: Phone::Sil,
+            start_s: 0.0,
+            end_s: audio.duration_s(),
+        }]));
+    }
     let rate = am.files.params.sample_rate_hz as u32;
     let audio = super::audio::resample(audio, rate);
     let feats = am.front_end().features(&audio.samples);

@@ -100,7 +100,7 @@ pub fn write_corpus_with(
             });
         }
     }
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    crate::output::create_folder(dir).map_err(io_err(dir))?;
     let corpus = BuiltinCorpus::try_new(*cfg)?;
     let n = corpus.sentences().len();
     let mut manifest = Manifest {
@@ -115,8 +115,8 @@ pub fn write_corpus_with(
         let states = corpus.face_states(i);
         let frames_dir = dir.join("frames").join(id);
         let lm_dir = dir.join("landmarks").join(id);
-        std::fs::create_dir_all(&frames_dir).map_err(io_err(&frames_dir))?;
-        std::fs::create_dir_all(&lm_dir).map_err(io_err(&lm_dir))?;
+        crate::output::create_folder(&frames_dir).map_err(io_err(&frames_dir))?;
+        crate::output::create_folder(&lm_dir).map_err(io_err(&lm_dir))?;
         states
             .par_iter()
             .enumerate()

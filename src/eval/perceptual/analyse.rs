@@ -125,7 +125,7 @@ pub fn analyse(results: &[PathBuf]) -> Result<Analysis, EvalError> {
 /// per model, error bars ±2 s.e. The x axis is the number in each model's name (log scale
 /// when it spans a decade or more, as the paper's mode counts 1…207 do), else the model's rank.
 pub fn write_report(dir: &Path, analysis: &Analysis) -> Result<Vec<PathBuf>, EvalError> {
-    std::fs::create_dir_all(dir).map_err(|e| EvalError::io(dir, e))?;
+    crate::output::create_folder(dir).map_err(|e| EvalError::io(dir, e))?;
     let csv = dir.join("summary.csv");
     crate::output::write_atomic(&csv, |w| {
         writeln!(w, "model,n,viewers,mean_level,sd_level,se_level")?;

@@ -194,7 +194,7 @@ pub fn write_plan(
         }
         check_frames(&format!("test video {:?}", t.model), &t.frames, w, h)?;
     }
-    std::fs::create_dir_all(dir).map_err(|e| EvalError::io(dir, e))?;
+    crate::output::create_folder(dir).map_err(|e| EvalError::io(dir, e))?;
     let n_max = tests
         .iter()
         .map(|t| t.frames.len())

@@ -176,6 +176,10 @@ pub struct Explained {
     pub words: Vec<UttWord>,
 }
 
+/// All-capital words of this many letters that no lexicon has are spelled letter by letter
+/// (`XKCD`, `NY`, `LMFAO`); longer ones are more likely shouted words.
+pub const SPELLED_ACRONYM_LETTERS: std::ops::RangeInclusive<usize> = 2..=5;
+
 /// The text front end: a lexicon and a letter-to-sound model (loaded on first use).
 #[derive(Debug)]
 pub struct Frontend {
@@ -241,6 +245,7 @@ impl Frontend {
             &normalise::Knows {
                 user: &user,
                 lexicon: &lexicon,
+                shouted: false,
             },
         )
     }
@@ -296,7 +301,7 @@ impl Frontend {
             return (!out.phones.is_empty()).then_some((vec![out], source));
         }
         let letters = w.chars().filter(|c| c.is_alphabetic()).count();
-        if (2..=4).contains(&letters) && w.chars().all(|c| c.is_ascii_uppercase()) {
+        if SPELLED_ACRONYM_LETTERS.contains(&letters) && w.chars().all(|c| c.is_ascii_uppercase()) {
             let mut out = empty();
             for c in w.chars() {
                 let name = format!("{}.", c.to_ascii_lowercase());

@@ -115,6 +115,23 @@ pub(crate) struct Knows<'a> {
     pub user: &'a dyn Fn(&str) -> bool,
     /// Whether the dictionary (user lexicon included) has the word.
     pub lexicon: &'a dyn Fn(&str) -> bool,
+    /// The text is written in capitals throughout (a caption): its short unknown words are
+    /// names and words, not acronyms. [`normalise`] works this out itself.
+    pub shouted: bool,
+}
+
+/// Whether `text` is written in capitals throughout: at least two words, and nine letters
+/// in ten of them capitals.
+fn is_shouted(text: &str) -> bool {
+    let words = text
+        .split_whitespace()
+        .filter(|w| w.chars().any(char::is_alphabetic));
+    let (mut upper, mut letters) = (0usize, 0usize);
+    for c in text.chars().filter(|c| c.is_alphabetic()) {
+        letters += 1;
+        upper += usize::from(c.is_uppercase());
+    }
+    words.count() >= 2 && upper * 10 >= letters * 9
 }
 
 // ---------------------------------------------------------------------------------------
@@ -271,6 +288,72 @@ const ABBREVIATIONS: &[(&str, bool, Abbr)] = &[
 
 /// Capitalised words that are letters to spell, not the word they look like.
 const SPELLED_CAPITALS: &[&str] = &["US"];
+
+/// Whether `core` is an acronym to spell: all capital ASCII letters, short
+/// ([`super::SPELLED_ACRONYM_LETTERS`]), unknown to the lexicons (`NASA` and `FBI` are in the
+/// dictionary, as one says them), not a Roman numeral (`VIII`), in a text that is not
+/// written in capitals throughout (`ELON MUSK` is a name).
+fn is_unknown_acronym(core: &str, knows: &Knows) -> bool {
+    super::SPELLED_ACRONYM_LETTERS.contains(&core.len())
+        && core.chars().all(|c| c.is_ascii_uppercase())
+        && !knows.shouted
+        && !is_roman_numeral(core)
+        && !(knows.lexicon)(&core.to_lowercase())
+}
+
+/// Whether `s` is a Roman numeral in its usual form (`IV`, `VIII`, `XLII`, `MCMXC`).
+fn is_roman_numeral(s: &str) -> bool {
+    let value = |c: char| match c {
+        'I' => Some(1),
+        'V' => Some(5),
+        'X' => Some(10),
+        'L' => Some(50),
+        'C' => Some(100),
+        'D' => Some(500),
+        'M' => Some(1000),
+        _ => None,
+    };
+    let Some(digits) = s.chars().map(value).collect::<Option<Vec<u32>>>() else {
+        return false;
+    };
+    let mut total = 0u32;
+    for (i, &d) in digits.iter().enumerate() {
+        if digits.get(i + 1).is_some_and(|&n| n > d) {
+            total = total.wrapping_sub(d);
+        } else {
+            total = total.wrapping_add(d);
+        }
+    }
+    // The usual form is the one the value writes back to.
+    (1..4000).contains(&total) && to_roman(total) == s
+}
+
+/// `n` (1–3999) in Roman numerals.
+fn to_roman(mut n: u32) -> String {
+    const TABLE: [(u32, &str); 13] = [
+        (1000, "M"),
+        (900, "CM"),
+        (500, "D"),
+        (400, "CD"),
+        (100, "C"),
+        (90, "XC"),
+        (50, "L"),
+        (40, "XL"),
+        (10, "X"),
+        (9, "IX"),
+        (5, "V"),
+        (4, "IV"),
+        (1, "I"),
+    ];
+    let mut out = String::new();
+    for (v, s) in TABLE {
+        while n >= v {
+            out.push_str(s);
+            n -= v;
+        }
+    }
+    out
+}
 
 /// Month names, for dates (`March 3` → march third).
 const MONTHS: &[&str] = &[
@@ -575,6 +658,11 @@ fn month_of(word: &str) -> Option<usize> {
 
 /// The text's tokens, read.
 pub(crate) fn normalise(text: &str, knows: &Knows) -> Vec<Token> {
+    let knows = &Knows {
+        user: knows.user,
+        lexicon: knows.lexicon,
+        shouted: is_shouted(text),
+    };
     let cs = chunks(text);
     let mut out = Vec::new();
     let mut i = 0;
@@ -727,7 +815,7 @@ fn read_wordish(core: &str, knows: &Knows) -> (Vec<NormWord>, Vec<Reading>) {
     if let Some((_, w)) = SYMBOLS.iter().find(|(s, _)| *s == core) {
         return (words(w), vec![Reading::Symbol]);
     }
-    if SPELLED_CAPITALS.contains(&core) {
+    if SPELLED_CAPITALS.contains(&core) || is_unknown_acronym(core, knows) {
         return (letters(core.chars()), vec![Reading::Letters]);
     }
     // `Mon.–Fri.`, `Jan-Mar`: a span of days or months.
@@ -1401,6 +1489,7 @@ mod tests {
         let knows = Knows {
             user: &none,
             lexicon: &none,
+            shouted: false,
         };
         normalise(text, &knows)
             .iter()
@@ -1497,6 +1586,7 @@ mod tests {
         let knows = Knows {
             user: &none,
             lexicon: &none,
+            shouted: false,
         };
         let t = normalise("Dr. Smith, hello… bye", &knows);
         let b: Vec<bool> = t.iter().map(|t| t.break_after).collect();

@@ -26,7 +26,7 @@ pub enum LabelError {
         message: String,
     },
     /// A label is neither in the mapping (when there is one), nor ARPAbet, nor a silence label.
-    #[error("{path}:{line}: unknown label {label:?} (expected ARPAbet as in the CMU dictionary, optionally with stress, or sil/sp/empty; pass a mapping file with --map to read other symbols)")]
+    #[error("{path}:{line}: unknown label {label:?} (expected ARPAbet as in the CMU dictionary, optionally with stress, or sil/sp/empty; for IPA or SAMPA labels pass --map ipa or --map sampa, for other symbols a mapping file with --map FILE)")]
     UnknownLabel {
         /// The file (or the name of the source) it is about.
         path: String,
