@@ -176,28 +176,7 @@ fn ring(w: f64, h: f64, k: usize) -> Shape {
 
 /// A three-frame, one-sentence corpus written by `track`'s writer.
 fn small_corpus(name: &str) -> PathBuf {
-    let dir = tmp(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    let frames: Vec<RgbImage> = (0..3)
-        .map(|k| RgbImage::from_pixel(48, 48, image::Rgb([40 * k as u8, 90, 120])))
-        .collect();
-    let shapes: Vec<Shape> = (0..3).map(|k| ring(48.0, 48.0, k)).collect();
-    write_corpus(
-        &dir,
-        &CorpusOut {
-            id: "clip",
-            frames: &frames,
-            shapes: &shapes,
-            fps: 25.0,
-            flagged: vec![],
-            alignment: None,
-            audio: None,
-            text: None,
-            split: None,
-        },
-        false,
-    )
-    .unwrap();
+    let dir = corpus_at(name, 25.0);
     DiskCorpus::open(&dir).unwrap();
     dir
 }
@@ -475,7 +454,7 @@ fn overlapping_words_of_a_words_only_tier_are_refused_and_gaps_are_pauses() {
 
 // ---- a new user's run on real material (session 11) ----
 
-/// A corpus like [`small_corpus`] at `fps` frames a second.
+/// A three-frame, one-sentence corpus written by `track`'s writer, at `fps` frames a second.
 fn corpus_at(name: &str, fps: f64) -> PathBuf {
     let dir = tmp(name);
     let _ = std::fs::remove_dir_all(&dir);

@@ -370,7 +370,7 @@ impl Aligner {
 /// At or below this share of voiced windows under its vowels, the audio is taken for noise,
 /// not speech (confidence 0); at or above [`VOICED_SHARE`] voicing does not lower the
 /// confidence. Measured (`align --json`'s `voiced_vowel_share`): bobby, mary and damon
-/// 0.90–1.0, mary in white noise at about 0 dB SNR 1.0, espeak-ng 1.0; white noise 0.0,
+/// 0.90–1.0, mary in white noise at about −1 dB SNR 1.0, espeak-ng 1.0; white noise 0.0,
 /// pink 0.11, brown 0.14.
 pub const UNVOICED_SHARE: f64 = 0.25;
 /// See [`UNVOICED_SHARE`].
