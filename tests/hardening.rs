@@ -181,6 +181,16 @@ fn small_corpus(name: &str) -> PathBuf {
     dir
 }
 
+/// The files of folder `dir`, sorted by name.
+fn sorted_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    files
+}
+
 fn edit_manifest(dir: &Path, f: impl FnOnce(&mut serde_json::Value)) {
     let p = dir.join("corpus.json");
     let mut v: serde_json::Value =
@@ -210,11 +220,7 @@ fn an_unknown_corpus_json_key_is_refused() {
 fn a_renamed_landmark_file_is_refused_not_paired_by_position() {
     let dir = small_corpus("renamed");
     let lm = dir.join("landmarks/clip");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&lm)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    files.sort();
+    let files = sorted_files(&lm);
     std::fs::rename(&files[1], lm.join("zzz.pts")).unwrap();
     let e = open_err(&dir);
     assert!(
@@ -485,25 +491,18 @@ fn corpus_at(name: &str, fps: f64) -> PathBuf {
 fn a_landmark_far_outside_its_frame_is_refused_naming_the_file_and_the_point() {
     let dir = small_corpus("far-landmark");
     let lm = dir.join("landmarks/clip");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&lm)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    files.sort();
+    let files = sorted_files(&lm);
     let text = std::fs::read_to_string(&files[1]).unwrap();
     // The file's fifth line is its second point.
-    let edited: Vec<String> = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| {
-            if i == 4 {
-                "5000 -3000".into()
-            } else {
-                l.to_string()
-            }
-        })
-        .collect();
-    std::fs::write(&files[1], edited.join("\n") + "\n").unwrap();
+    let set_point_2 = |xy: &str| {
+        let edited: Vec<&str> = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| if i == 4 { xy } else { l })
+            .collect();
+        std::fs::write(&files[1], edited.join("\n") + "\n").unwrap();
+    };
+    set_point_2("5000 -3000");
     let out = tmp("far-landmark.mpce");
     let _ = std::fs::remove_file(&out);
     let (ok, err) = mp(&["train", dir.to_str().unwrap(), "-o", out.to_str().unwrap()]);
@@ -514,18 +513,7 @@ fn a_landmark_far_outside_its_frame_is_refused_naming_the_file_and_the_point() {
         "{err}"
     );
     // A point a little off the edge (a face running out of the frame) is fine.
-    let edited: Vec<String> = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| {
-            if i == 4 {
-                "-10 50".into()
-            } else {
-                l.to_string()
-            }
-        })
-        .collect();
-    std::fs::write(&files[1], edited.join("\n") + "\n").unwrap();
+    set_point_2("-10 50");
     let c = DiskCorpus::open(&dir).unwrap();
     c.load_shapes(0).unwrap();
 }

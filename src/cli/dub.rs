@@ -219,11 +219,7 @@ pub fn run(a: DubArgs) -> Result<()> {
     let model_fps = head.fps();
     let n_model = (audio.duration_s() * model_fps).round().max(1.0) as usize;
     let speech = head.frames_for_alignment(&alignment, n_model, generator)?;
-    let speech = if !mouthpiece::media::same_frame_rate(model_fps, fps) {
-        resample(&speech, model_fps, fps)
-    } else {
-        speech
-    };
+    let speech = resample(&speech, model_fps, fps);
     let dubbed: Vec<FrameParams> = (0..n_out)
         .into_par_iter()
         .map(|k| {

@@ -42,9 +42,10 @@ impl Params {
 /// result shows time `k / to_fps`, its pose and `c` interpolated linearly between the two
 /// input frames around that time (the last frame held past the end). The result covers the
 /// same duration: `round(len · to_fps / from_fps)` frames (at least one for a non-empty
-/// track). The same rate returns the frames unchanged.
+/// track). The same rate ([`crate::media::same_frame_rate`]: 29.97 and 30000/1001 are one)
+/// returns the frames unchanged.
 pub fn resample(frames: &[FrameParams], from_fps: f64, to_fps: f64) -> Vec<FrameParams> {
-    if frames.is_empty() || (from_fps - to_fps).abs() <= 1e-9 * from_fps {
+    if frames.is_empty() || crate::media::same_frame_rate(from_fps, to_fps) {
         return frames.to_vec();
     }
     let n = ((frames.len() as f64 * to_fps / from_fps).round() as usize).max(1);
@@ -339,6 +340,7 @@ mod tests {
         assert!(out.windows(2).all(|w| w[1].c[0] > w[0].c[0]));
         assert_eq!(resample(&track, 25.0, 12.5).len(), 13);
         assert_eq!(resample(&track, 25.0, 25.0), track);
+        assert_eq!(resample(&track, 30000.0 / 1001.0, 29.97), track);
     }
 
     #[test]
