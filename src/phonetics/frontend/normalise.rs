@@ -53,6 +53,9 @@ pub enum Reading {
     Fraction,
     /// A symbol said as a word (`&`, `+`, `#1`, `°`).
     Symbol,
+    /// A Roman numeral read by what comes before it: `Henry VIII` → henry the eighth,
+    /// `World War II` → world war two.
+    RomanNumeral,
     /// A web or file name with dots (`example.com`).
     Dotted,
 }
@@ -80,6 +83,7 @@ impl Reading {
             Reading::Date => "date",
             Reading::Fraction => "fraction",
             Reading::Symbol => "symbol",
+            Reading::RomanNumeral => "Roman numeral",
             Reading::Dotted => "dotted name",
         }
     }
@@ -291,18 +295,117 @@ const SPELLED_CAPITALS: &[&str] = &["US"];
 
 /// Whether `core` is an acronym to spell: all capital ASCII letters, short
 /// ([`super::SPELLED_ACRONYM_LETTERS`]), unknown to the lexicons (`NASA` and `FBI` are in the
-/// dictionary, as one says them), not a Roman numeral (`VIII`), in a text that is not
-/// written in capitals throughout (`ELON MUSK` is a name).
+/// dictionary, as one says them), in a text that is not written in capitals throughout
+/// (`ELON MUSK` is a name). A Roman numeral that [`roman_numeral`] does not read from its
+/// context is spelled too (`an IV drip`, `size XL`).
 fn is_unknown_acronym(core: &str, knows: &Knows) -> bool {
     super::SPELLED_ACRONYM_LETTERS.contains(&core.len())
         && core.chars().all(|c| c.is_ascii_uppercase())
         && !knows.shouted
-        && !is_roman_numeral(core)
         && !(knows.lexicon)(&core.to_lowercase())
 }
 
-/// Whether `s` is a Roman numeral in its usual form (`IV`, `VIII`, `XLII`, `MCMXC`).
-fn is_roman_numeral(s: &str) -> bool {
+/// Words after which a Roman numeral is a cardinal number (`World War II`, `Chapter IV`,
+/// `Type II`).
+const CARDINAL_NUMERAL_AFTER: &[&str] = &[
+    "act", "book", "chapter", "class", "episode", "grade", "level", "part", "phase", "round",
+    "scene", "season", "section", "stage", "type", "vol", "volume", "war",
+];
+
+/// Names that monarchs and popes share, after which a Roman numeral is an ordinal with
+/// `the`: `Henry VIII` → henry the eighth, `John Paul II` → john paul the second.
+const REGNAL_NAMES: &[&str] = &[
+    "alexander",
+    "alfonso",
+    "amenhotep",
+    "anne",
+    "benedict",
+    "boniface",
+    "carl",
+    "carlos",
+    "catherine",
+    "charles",
+    "christian",
+    "clement",
+    "constantine",
+    "david",
+    "edward",
+    "elizabeth",
+    "felipe",
+    "ferdinand",
+    "francis",
+    "frederick",
+    "george",
+    "gregory",
+    "gustav",
+    "gustavus",
+    "haakon",
+    "harald",
+    "henry",
+    "innocent",
+    "ivan",
+    "james",
+    "john",
+    "juan",
+    "karl",
+    "leo",
+    "leopold",
+    "louis",
+    "ludwig",
+    "mary",
+    "nicholas",
+    "olaf",
+    "otto",
+    "paul",
+    "peter",
+    "philip",
+    "pius",
+    "ptolemy",
+    "rama",
+    "ramesses",
+    "richard",
+    "robert",
+    "thutmose",
+    "umberto",
+    "urban",
+    "victor",
+    "wilhelm",
+    "william",
+];
+
+/// The words of a Roman numeral read from the word before it (`prev`, with no pause
+/// between): a cardinal after one of [`CARDINAL_NUMERAL_AFTER`] (`World War I` too, when
+/// that word is capitalised, since `the war I fought` has the pronoun), the ordinal with
+/// `the` after a monarch's name (`Henry V`, but not `Elizabeth I`: `Tell Elizabeth I said`
+/// has the pronoun), and a cardinal after any other capitalised word (`Rocky II`, `Apollo
+/// XI`) unless the text is in capitals throughout. Only numerals of I, V and X (1 to 39)
+/// are read, and after an ordinary capitalised word only those of two letters or more, so
+/// `Malcolm X`, `DC` and `CV` are left to the other rules; otherwise `None`.
+fn roman_numeral(core: &str, prev: Option<&Chunk>, knows: &Knows) -> Option<Vec<NormWord>> {
+    if !core.chars().all(|c| matches!(c, 'I' | 'V' | 'X')) {
+        return None;
+    }
+    let n = roman_value(core)?;
+    let prev = prev.filter(|p| !p.break_after)?;
+    let before = prev.core.to_lowercase();
+    let before = before.trim_end_matches('.');
+    let single = core.len() == 1;
+    if CARDINAL_NUMERAL_AFTER.contains(&before) && (!single || is_capitalised(&prev.core)) {
+        return Some(strings(number_words(n as u64, false)));
+    }
+    if !is_capitalised(&prev.core) || core == "I" {
+        return None;
+    }
+    if REGNAL_NAMES.contains(&before) {
+        let mut ws = words("the");
+        ws.extend(strings(ordinal_words(n as u64)));
+        return Some(ws);
+    }
+    (!single && !knows.shouted).then(|| strings(number_words(n as u64, false)))
+}
+
+/// The value of a Roman numeral in its usual form (`IV`, `VIII`, `XLII`, `MCMXC`).
+fn roman_value(s: &str) -> Option<u32> {
     let value = |c: char| match c {
         'I' => Some(1),
         'V' => Some(5),
@@ -313,9 +416,7 @@ fn is_roman_numeral(s: &str) -> bool {
         'M' => Some(1000),
         _ => None,
     };
-    let Some(digits) = s.chars().map(value).collect::<Option<Vec<u32>>>() else {
-        return false;
-    };
+    let digits = s.chars().map(value).collect::<Option<Vec<u32>>>()?;
     let mut total = 0u32;
     for (i, &d) in digits.iter().enumerate() {
         if digits.get(i + 1).is_some_and(|&n| n > d) {
@@ -325,7 +426,7 @@ fn is_roman_numeral(s: &str) -> bool {
         }
     }
     // The usual form is the one the value writes back to.
-    (1..4000).contains(&total) && to_roman(total) == s
+    ((1..4000).contains(&total) && to_roman(total) == s).then_some(total)
 }
 
 /// `n` (1–3999) in Roman numerals.
@@ -770,6 +871,9 @@ fn read_chunk(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
     // Numbers and money.
     if c.core.chars().any(|ch| ch.is_ascii_digit()) {
         return read_numeric(cs, i, knows);
+    }
+    if let Some(ws) = roman_numeral(&c.core, prev, knows) {
+        return (token(ws, Reading::RomanNumeral, c.break_after), 1);
     }
     // Words, symbols, joined words.
     let (ws, how) = read_wordish(&c.core, knows);
@@ -1496,6 +1600,34 @@ mod tests {
             .flat_map(|t| t.words.iter().map(|w| w.text.clone()))
             .collect::<Vec<_>>()
             .join(" ")
+    }
+
+    #[test]
+    fn roman_numerals_are_read_by_the_word_before_them() {
+        assert_eq!(
+            said("Henry VIII met Louis XIV and John Paul II."),
+            "henry the eighth met louis the fourteenth and john paul the second"
+        );
+        assert_eq!(
+            said("Henry V and Pius X"),
+            "henry the fifth and pius the tenth"
+        );
+        assert_eq!(
+            said("After World War II came Chapter IV of Rocky III"),
+            "after world war two came chapter four of rocky three"
+        );
+        assert_eq!(
+            said("World War I ended. Type II"),
+            "world war one ended type two"
+        );
+        // The pronoun stays a pronoun; a letter after an ordinary name stays a letter.
+        assert_eq!(said("the war I fought"), "the war i fought");
+        assert_eq!(said("Tell Elizabeth I said so"), "tell elizabeth i said so");
+        assert_eq!(said("Malcolm X spoke"), "malcolm x spoke");
+        // Without a word before it that reads it, a numeral is spelled like an acronym.
+        assert_eq!(said("an IV drip, size XL"), "an i v drip size x l");
+        // A pause between them breaks the reading.
+        assert_eq!(said("Henry, IV"), "henry i v");
     }
 
     #[test]
