@@ -184,6 +184,54 @@ fn a_corpus_sentence_encodes_at_the_asked_rate_and_decodes_to_a_video() {
         (rate - 1200.0).abs() < 0.2 * 1200.0,
         "rd at 1.2 kbit/s gave {rate}"
     );
+    // A rate for a mode that takes none, or two rates, are refused (paper1 with --kbps was
+    // taken for rd, and rd:0.6 with --kbps 1.8 coded at 1.8 kbit/s, both silently).
+    let refused = |mode: &str, kbps: &str| -> String {
+        let out = tmp("refused.mpfs");
+        let _ = std::fs::remove_file(&out);
+        let o = run(&[
+            "encode",
+            s(&st.without_phones),
+            "--corpus",
+            CORPUS,
+            "--sentence",
+            "s0000",
+            "--mode",
+            mode,
+            "--kbps",
+            kbps,
+            "-o",
+            s(&out),
+        ]);
+        assert!(!o.status.success(), "--mode {mode} --kbps {kbps} was taken");
+        assert!(!out.exists(), "a refused encode wrote {}", out.display());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let e1 = refused("paper1", "1");
+    assert!(e1.contains("not of paper1"), "{e1}");
+    let e2 = refused("rd:0.6", "1.8");
+    assert!(e2.contains("give one"), "{e2}");
+    let rd = tmp("rd.mpfs");
+    let e = ok_json(&[
+        "encode",
+        s(&st.without_phones),
+        "--corpus",
+        CORPUS,
+        "--sentence",
+        "s0000",
+        "--mode",
+        "rd",
+        "--kbps",
+        "0.8",
+        "-o",
+        s(&rd),
+        "--json",
+    ]);
+    let rate = e["bitrate_bps"].as_f64().unwrap();
+    assert!(
+        (rate - 800.0).abs() < 0.2 * 800.0,
+        "rd at 0.8 kbit/s gave {rate}"
+    );
     let video = tmp("corpus.y4m");
     let d = ok_json(&[
         "decode",

@@ -86,7 +86,7 @@ fn self_reenactment_puts_the_mouth_nearer_the_truth_than_a_still_mouth_and_chang
             .unwrap()
             .clone()
     };
-    let (neutral, dub, tracked) = (row("neutral"), row("dub"), row("tracked"));
+    let (neutral, dub, own) = (row("neutral"), row("dub"), row("own_face"));
     let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap();
     assert_eq!(v["changed_outside_mask"], 0, "{v}");
     assert!(v["frames"].as_u64().unwrap() > 100, "{v}");
@@ -101,11 +101,8 @@ fn self_reenactment_puts_the_mouth_nearer_the_truth_than_a_still_mouth_and_chang
     );
     assert!(f(&dub, "mouth_ssim") > f(&neutral, "mouth_ssim"), "{v}");
     // The footage's own face, composited, is the ceiling.
-    assert!(f(&tracked, "mouth_lmd_px") < f(&dub, "mouth_lmd_px"), "{v}");
-    assert!(
-        f(&tracked, "mouth_psnr_db") > f(&dub, "mouth_psnr_db"),
-        "{v}"
-    );
+    assert!(f(&own, "mouth_lmd_px") < f(&dub, "mouth_lmd_px"), "{v}");
+    assert!(f(&own, "mouth_psnr_db") > f(&dub, "mouth_psnr_db"), "{v}");
 }
 
 #[test]

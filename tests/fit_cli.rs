@@ -107,6 +107,123 @@ fn track_writes_a_corpus_and_refuses_to_write_over_one() {
 }
 
 #[test]
+fn track_fits_a_sound_a_little_off_its_video_and_refuses_one_far_off_before_tracking() {
+    let (model, _, _) = setup();
+    let c = corpus::open("builtin:6", corpus::DEFAULT_SEED).unwrap();
+    let s = c.load(c.split_indices(Split::Test)[0]).unwrap();
+    let n = s.frames.len();
+    let frames = scratch("take");
+    let _ = std::fs::remove_dir_all(&frames);
+    std::fs::create_dir_all(&frames).unwrap();
+    for (k, f) in s.frames.iter().enumerate() {
+        f.save(frames.join(format!("{k:06}.png"))).unwrap();
+    }
+    let pts = scratch("take-first.pts");
+    std::fs::write(&pts, mouthpiece::geometry::pts::to_pts_string(&s.shapes[0])).unwrap();
+    let audio = s.audio.clone().unwrap();
+    let video_s = n as f64 / 25.0;
+    // The sound cut to `short_s` less than the video, as muxing into AAC may leave it.
+    let cut = |short_s: f64, name: &str| -> PathBuf {
+        let mut a = audio.clone();
+        a.samples
+            .truncate(((video_s - short_s) * a.sample_rate as f64) as usize);
+        let p = scratch(name);
+        mouthpiece::media::write_wav(&p, &a).unwrap();
+        p
+    };
+    let text = s.info.text.clone().unwrap();
+    let track = |extra: &[&str], out: &PathBuf| -> Output {
+        let _ = std::fs::remove_dir_all(out);
+        let mut v = vec![
+            "track",
+            model.to_str().unwrap(),
+            frames.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--init",
+            pts.to_str().unwrap(),
+        ];
+        v.extend_from_slice(extra);
+        run(&v)
+    };
+    let near = cut(0.1, "near.wav");
+    let out = scratch("take-near");
+    let o = track(&["--audio", near.to_str().unwrap(), "--text", &text], &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("0.100 s before the video's end"),
+        "{}",
+        stderr(&o)
+    );
+    let al = DiskCorpus::open(&out)
+        .unwrap()
+        .load_alignment(0)
+        .unwrap()
+        .unwrap();
+    assert!(
+        (al.end_s() - video_s).abs() < 1e-6,
+        "{} against {video_s}",
+        al.end_s()
+    );
+    // A second short: refused before tracking, saying which is the longer; nothing written.
+    let far = cut(1.0, "far.wav");
+    let out = scratch("take-far");
+    let o = track(&["--audio", far.to_str().unwrap(), "--text", &text], &out);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("far.wav")
+            && e.contains("before the video's end")
+            && e.contains("trim the video"),
+        "{e}"
+    );
+    assert!(!out.exists(), "{} was written", out.display());
+    // A label file out of step is refused, naming it.
+    let mut labels = s.alignment.clone().unwrap();
+    labels.end_at(video_s - 1.0);
+    let lab = scratch("short.lab");
+    mouthpiece::phonetics::labels::write_labels(&lab, &labels).unwrap();
+    let o = track(&["--labels", lab.to_str().unwrap()], &out);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("short.lab") && e.contains("out of step"), "{e}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn fit_names_each_pts_after_its_image_so_a_folder_numbered_from_one_keeps_its_numbers() {
+    let (model, frames, pts) = setup();
+    let one_based = scratch("clip-from-1");
+    let _ = std::fs::remove_dir_all(&one_based);
+    std::fs::create_dir_all(&one_based).unwrap();
+    for k in 0..3 {
+        std::fs::copy(
+            frames.join(format!("{k:06}.png")),
+            one_based.join(format!("{:06}.png", k + 1)),
+        )
+        .unwrap();
+    }
+    let out = scratch("fitted-from-1");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = run(&[
+        "fit",
+        model.to_str().unwrap(),
+        one_based.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--init",
+        pts.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["000001.pts", "000002.pts", "000003.pts"]);
+}
+
+#[test]
 fn fit_errors_name_the_input() {
     let (model, frames, _) = setup();
     let out = scratch("pts");

@@ -235,6 +235,45 @@ fn page_in_headless_chromium_records_a_slider_match() {
         "the first trial",
         "return document.body.dataset.state === 'trial'",
     );
+    // Both videos fit the window side by side (they were drawn at 2× whatever their size,
+    // and a 360-pixel frame's reference ran off a 1,200-pixel window).
+    assert_eq!(
+        driver.script(
+            "return document.getElementById('reference').getBoundingClientRect().right \
+             <= document.documentElement.clientWidth"
+        ),
+        json!(true)
+    );
+    assert_eq!(
+        driver.script("return document.getElementById('reference').width"),
+        json!(224)
+    );
+    // In a window too narrow for both at 2×, they are drawn at 1×, and still side by side.
+    driver.call(
+        "POST",
+        "/session/{s}/window/rect",
+        Some(json!({"width": 480, "height": 660})),
+    );
+    driver.wait_for(
+        "the canvases refitted",
+        "return document.getElementById('reference').width === 112",
+    );
+    assert_eq!(
+        driver.script(
+            "return document.getElementById('reference').getBoundingClientRect().right \
+             <= document.documentElement.clientWidth"
+        ),
+        json!(true)
+    );
+    driver.call(
+        "POST",
+        "/session/{s}/window/rect",
+        Some(json!({"width": 1000, "height": 660})),
+    );
+    driver.wait_for(
+        "the canvases back at 2x",
+        "return document.getElementById('reference').width === 224",
+    );
     let slider = driver.element("#slider");
     // Home puts the slider at the worst level, then three steps right.
     for key in [KEY_HOME, KEY_RIGHT, KEY_RIGHT, KEY_RIGHT] {

@@ -523,6 +523,14 @@ fn stream_writes_a_y4m_of_the_models_frames() {
 }
 
 #[test]
+fn stream_of_no_phones_says_so() {
+    let o = run_stream(&[], "\n\n");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(o.stdout.is_empty());
+    assert!(stderr(&o).contains("held no phones"), "{}", stderr(&o));
+}
+
+#[test]
 fn stream_names_the_line_of_bad_input() {
     let ok = r#"{"phone": "sil", "duration": 0.2}"#;
     let runaway = "x".repeat(70_000);
@@ -535,7 +543,11 @@ fn stream_names_the_line_of_bad_input() {
         ),
         (
             r#"{"phone": "AA", "start": 0.1, "end": 0.3}"#,
-            "before the previous one ends",
+            "phone AA starts at 0.1 s, before the previous one ends at 0.2 s",
+        ),
+        (
+            r#"{"phone": "AA", "start": 0.3, "end": 0.2}"#,
+            "phone AA lasts -0.1 s",
         ),
         (
             r#"{"phone": "AA"}"#,
@@ -547,7 +559,18 @@ fn stream_names_the_line_of_bad_input() {
         ),
         (
             r#"{"phone": "AA", "duration": 1e9}"#,
-            "are the times in seconds?",
+            "lasts 1000000000 s (expected at most 600 s: are the times in seconds?",
+        ),
+        (r#"{"phone": "AA", "duration": 1e308}"#, "lasts 1.000e308 s"),
+        // A pause before `start` is bounded like a phone (times in milliseconds gave 80 s
+        // phones and pauses of minutes, without a word).
+        (
+            r#"{"phone": "AA1", "start": 310, "end": 390}"#,
+            "phone AA1 lasts 80 s (expected at most 30 s for a speech sound",
+        ),
+        (
+            r#"{"phone": "B", "start": 100000, "end": 100000.1}"#,
+            "phone B starts at 100000 s, after a pause of 99999.8 s (expected at most 600 s",
         ),
         (
             r#"{"phone": "AA", "duration": "0.1"}"#,

@@ -23,11 +23,11 @@ pub struct EncodeArgs {
     /// The stream file to write.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// float32, paper1, paper2, rd, rd:KBPS, phones or phones+residual.
-    #[arg(long, default_value = "paper1")]
-    pub mode: String,
-    /// Target appearance rate of `rd` in kbit/s (implies --mode rd when --mode is not given
-    /// as rd:KBPS).
+    /// float32, paper1, paper2, rd (at 1.2 kbit/s of appearance), rd:KBPS, phones or
+    /// phones+residual [default: paper1; rd with --kbps].
+    #[arg(long)]
+    pub mode: Option<String>,
+    /// Target appearance rate of `rd` in kbit/s (with no --mode, or --mode rd).
     #[arg(long)]
     pub kbps: Option<f64>,
     /// A corpus (`builtin[:N]` or a folder): project --sentence onto the model and encode it.
@@ -74,24 +74,28 @@ fn load_model(path: &Path) -> Result<AppearanceModel> {
 }
 
 fn parse_mode(args: &EncodeArgs) -> Result<Mode> {
-    let mut mode: Mode = args
-        .mode
+    let given = args.mode.as_deref();
+    let mode: Mode = given
+        .unwrap_or("paper1")
         .parse()
         .map_err(|e: String| anyhow::anyhow!("--mode: {e}"))?;
-    if let Some(k) = args.kbps {
-        if !(k.is_finite() && k > 0.0) {
-            bail!("--kbps {k} must be a positive number of kbit/s");
-        }
-        match &mode {
-            Mode::Rd { .. } => mode = Mode::Rd { kbps: k },
-            Mode::Paper1 if args.mode.trim().eq_ignore_ascii_case("paper1") => {
-                // paper1 is only the default: --kbps alone asks for rd.
-                mode = Mode::Rd { kbps: k }
-            }
-            m => bail!("--kbps sets the rate of the rd mode, not of {m}"),
-        }
+    let Some(k) = args.kbps else {
+        return Ok(mode);
+    };
+    if !(k.is_finite() && k > 0.0) {
+        bail!("--kbps {k} must be a positive number of kbit/s");
     }
-    Ok(mode)
+    match (given, &mode) {
+        // paper1 is only the default: --kbps alone asks for rd.
+        (None, _) => Ok(Mode::Rd { kbps: k }),
+        (Some(g), Mode::Rd { kbps }) if g.trim().to_ascii_lowercase().starts_with("rd:") => {
+            bail!(
+                "--mode {g} and --kbps {k} both set the rd rate ({kbps} and {k} kbit/s): give one"
+            )
+        }
+        (Some(_), Mode::Rd { .. }) => Ok(Mode::Rd { kbps: k }),
+        (Some(_), m) => bail!("--kbps sets the rate of the rd mode, not of {m}"),
+    }
 }
 
 /// The track and (when the corpus has one) alignment of the sentence to encode.
@@ -215,6 +219,12 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
     let model = load_model(&args.model)?;
     let bytes = std::fs::read(&args.stream)
         .with_context(|| format!("reading {}", args.stream.display()))?;
+    if bytes.is_empty() {
+        bail!(
+            "{}: the file is empty (not a mouthpiece face stream)",
+            args.stream.display()
+        );
+    }
     let pm = PhoneModels::load(&args.model)?;
     let regen = pm.as_ref().map(|m| m.regenerator(model.frame_rate()));
     let decoded = decode_for_model(
@@ -222,7 +232,13 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
         &model,
         regen.as_ref().map(|r| r as &dyn Regenerator),
     )
-    .with_context(|| format!("decoding {}", args.stream.display()))?;
+    .with_context(|| {
+        format!(
+            "decoding {} with the model {}",
+            args.stream.display(),
+            args.model.display()
+        )
+    })?;
     let is_csv = args
         .output
         .extension()
@@ -235,6 +251,13 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
             .video
             .resample(decoded.params.frames.clone(), model.frame_rate())?;
         super::write_rendered_video(&model, &params, fps, None, &args.video, &args.output)?;
+        if !mouthpiece::media::same_frame_rate(fps, model.frame_rate()) && !args.json {
+            eprintln!(
+                "note: the video is resampled to {} frames at {} fps",
+                params.len(),
+                mouthpiece::media::format_frame_rate(fps)
+            );
+        }
     }
     print_stats(
         &decoded.stats,

@@ -188,14 +188,9 @@ fn info(a: InfoArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     println!(
-        "{}: {} sentence{} ({} train, {} test), {} frames, {:.2} min at {} fps, {}x{}",
+        "{}: {} ({} train, {} test), {} frames, {:.2} min at {} fps, {}x{}",
         a.corpus,
-        s.train_sentences + s.test_sentences,
-        if s.train_sentences + s.test_sentences == 1 {
-            ""
-        } else {
-            "s"
-        },
+        super::count(s.train_sentences + s.test_sentences, "sentence"),
         s.train_sentences,
         s.test_sentences,
         s.frames,

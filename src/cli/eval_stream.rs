@@ -111,9 +111,17 @@ pub fn run(a: EvalStreamArgs) -> Result<()> {
         "max_ms",
         "x_realtime"
     );
+    // The offline row has no latency: a dash, not NaN.
+    let ms = |v: f64| {
+        if v.is_finite() {
+            format!("{v:.0}")
+        } else {
+            "—".to_string()
+        }
+    };
     for r in &rows {
         println!(
-            "{:<10} {:>9.0} {:>13.3} {:>10.1}% {:>9.2} {:>10.3} {:>13.3} {:>12.0} {:>10.0} {:>10.0}",
+            "{:<10} {:>9.0} {:>13.3} {:>10.1}% {:>9.2} {:>10.3} {:>13.3} {:>12} {:>10} {:>10.0}",
             r.lookahead_frames
                 .map_or("offline".to_string(), |l| format!("{l} frames")),
             r.lookahead_ms,
@@ -122,8 +130,8 @@ pub fn run(a: EvalStreamArgs) -> Result<()> {
             r.rmse_from_offline_c,
             r.aperture_corr,
             r.bilabial_max_aperture_px,
-            r.latency_mean_ms,
-            r.latency_max_ms,
+            ms(r.latency_mean_ms),
+            ms(r.latency_max_ms),
             r.real_time_factor
         );
     }

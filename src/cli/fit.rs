@@ -61,7 +61,9 @@ pub struct FitArgs {
     pub model: PathBuf,
     /// A folder of images, a `.y4m`, or any video ffmpeg reads.
     pub images: PathBuf,
-    /// Folder for the `.pts` files (frame_00000.pts, …).
+    /// Folder for the `.pts` files, one a frame: named after the images of a folder
+    /// (000001.png → 000001.pts), so they pair with it as its landmarks; frame_00000.pts, …
+    /// for a video.
     #[arg(short, long)]
     pub output: PathBuf,
     /// Starting landmarks: a folder with one `.pts` a frame (name order), or one `.pts` file
@@ -110,6 +112,30 @@ impl StartFlags {
             (None, None) => Start::Search,
         })
     }
+}
+
+/// The `.pts` file names of `n` fitted frames of `images`: each image's own name for a
+/// folder (`000001.png` → `000001.pts`, so a corpus pairs them as they were), unless two
+/// images share a stem; else `frame_00000.pts`, … in frame order.
+fn pts_names(images: &Path, n: usize) -> Result<Vec<String>> {
+    let numbered = || (0..n).map(|k| format!("frame_{k:05}.pts")).collect();
+    if video_kind(images) != VideoKind::Folder {
+        return Ok(numbered());
+    }
+    let stems: Vec<String> = list_images(images)
+        .with_context(|| images.display().to_string())?
+        .iter()
+        .filter_map(|p| {
+            p.file_stem()
+                .map(|s| format!("{}.pts", s.to_string_lossy()))
+        })
+        .collect();
+    let distinct: std::collections::HashSet<&String> = stems.iter().collect();
+    Ok(if stems.len() == n && distinct.len() == n {
+        stems
+    } else {
+        numbered()
+    })
 }
 
 /// Reads the frames of a folder, a `.y4m` or a video file. A folder has no frame rate of its
@@ -219,10 +245,11 @@ pub fn run(a: FitArgs) -> Result<()> {
         .collect();
     let unsettled: Vec<usize> = (0..fits.len()).filter(|&k| !fits[k].converged).collect();
     let shapes: Vec<Shape> = fits.into_iter().map(|r| r.shape).collect();
+    let names = pts_names(&a.images, shapes.len())?;
     mouthpiece::output::create_folder(&a.output)
         .with_context(|| format!("creating {}", a.output.display()))?;
-    for (k, s) in shapes.iter().enumerate() {
-        let p = a.output.join(format!("frame_{k:05}.pts"));
+    for (s, name) in shapes.iter().zip(&names) {
+        let p = a.output.join(name);
         write_bytes_atomic(&p, to_pts_string(s).as_bytes())
             .with_context(|| format!("writing {}", p.display()))?;
     }

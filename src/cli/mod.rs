@@ -108,7 +108,7 @@ pub enum Command {
     Decode(codec::DecodeArgs),
     /// Degrade a video by one of the paper's four methods at a slider level (15 = untouched).
     Degrade(degrade::DegradeArgs),
-    /// A picture of the first combined modes at -2, 0, +2 s.d.
+    /// A picture of the first combined modes at -2, 0 and +2 standard deviations
     Modes(modes::ModesArgs),
     /// Fit the model to images: one .pts a frame.
     Fit(fit::FitArgs),
@@ -412,5 +412,14 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fit(a) => fit::run(a),
         Command::Track(a) => track::run(a),
         Command::Bootstrap(a) => bootstrap::run(a),
+    }
+}
+
+/// `n` and a noun, plural unless `n` is 1 (`1 sentence`, `3 sentences`).
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
     }
 }

@@ -89,13 +89,15 @@ pub fn run(args: PerceptualArgs) -> anyhow::Result<()> {
                     "model", "n", "viewers", "mean", "±2 s.e."
                 );
                 for m in &analysis.models {
+                    // One match has no standard error.
+                    let se = if m.n < 2 {
+                        "—".to_string()
+                    } else {
+                        format!("{:.2}", 2.0 * m.se_level)
+                    };
                     println!(
-                        "{:<16} {:>5} {:>7} {:>10.2} {:>10.2}",
-                        m.model,
-                        m.n,
-                        m.viewers,
-                        m.mean_level,
-                        2.0 * m.se_level
+                        "{:<16} {:>5} {:>7} {:>10.2} {:>10}",
+                        m.model, m.n, m.viewers, m.mean_level, se
                     );
                 }
                 for p in &written {

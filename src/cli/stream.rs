@@ -18,6 +18,9 @@ use std::path::PathBuf;
 
 /// The longest phone a line may give, seconds (a longer one is surely a unit mistake).
 const MAX_PHONE_S: f64 = 600.0;
+/// The longest speech sound (not a pause) a line may give, seconds: held breath runs out
+/// long before, so a longer one is times in milliseconds.
+const MAX_SPEECH_PHONE_S: f64 = 30.0;
 /// The longest input line: a phone's line is tens of bytes, so this only stops runaway input.
 const MAX_LINE_BYTES: usize = 64 * 1024;
 /// Gaps and overlaps between phones smaller than this are rounding, not pauses.
@@ -53,6 +56,8 @@ pub struct StreamArgs {
 /// One input line's phone, where it starts (when given) and how it says where it ends.
 struct PhoneLine {
     phone: Phone,
+    /// The phone as the line writes it (`AA1`), for messages.
+    label: String,
     start_s: Option<f64>,
     until: Until,
 }
@@ -98,6 +103,7 @@ fn parse_line(line: &str, what: &str) -> Result<PhoneLine> {
     };
     Ok(PhoneLine {
         phone,
+        label: name.to_string(),
         start_s,
         until,
     })
@@ -149,9 +155,23 @@ pub fn run(a: StreamArgs) -> Result<()> {
         let now = stream.end_s();
         if let Some(start) = p.start_s {
             if start < now - TIME_TOLERANCE_S {
-                bail!("{what}: phone starts at {start} s, before the previous one ends at {now} s");
+                bail!(
+                    "{what}: phone {} starts at {} s, before the previous one ends at {} s",
+                    p.label,
+                    seconds(start),
+                    seconds(now)
+                );
             }
-            if start > now + TIME_TOLERANCE_S {
+            let gap = start - now;
+            if gap > MAX_PHONE_S {
+                bail!(
+                    "{what}: phone {} starts at {} s, after a pause of {} s (expected at most {MAX_PHONE_S} s: are the times in seconds?)",
+                    p.label,
+                    seconds(start),
+                    seconds(gap)
+                );
+            }
+            if gap > TIME_TOLERANCE_S {
                 stream
                     .push(Phone::Sil, start - now)
                     .with_context(|| what.clone())?;
@@ -164,14 +184,24 @@ pub fn run(a: StreamArgs) -> Result<()> {
         };
         if !(duration > 0.0) {
             bail!(
-                "{what}: phone {} lasts {duration} s (expected a positive duration; it would end at or before {begin} s)",
-                p.phone
+                "{what}: phone {} lasts {} s (expected a positive duration; it would end at or before {} s)",
+                p.label,
+                seconds(duration),
+                seconds(begin)
             );
         }
         if duration > MAX_PHONE_S {
             bail!(
-                "{what}: phone {} lasts {duration} s (expected at most {MAX_PHONE_S} s: are the times in seconds?)",
-                p.phone
+                "{what}: phone {} lasts {} s (expected at most {MAX_PHONE_S} s: are the times in seconds?)",
+                p.label,
+                seconds(duration)
+            );
+        }
+        if duration > MAX_SPEECH_PHONE_S && !p.phone.is_silence() {
+            bail!(
+                "{what}: phone {} lasts {} s (expected at most {MAX_SPEECH_PHONE_S} s for a speech sound; a pause may last {MAX_PHONE_S} s: are the times in seconds?)",
+                p.label,
+                seconds(duration)
             );
         }
         stream
@@ -181,7 +211,25 @@ pub fn run(a: StreamArgs) -> Result<()> {
     }
     stream.finish();
     emit(&mut stream, &mut out)?;
+    if stream.emitted() == 0 {
+        eprintln!("note: standard input held no phones, so no frames were written");
+    }
     Ok(())
+}
+
+/// A time in seconds for a message: to the millisecond, or in scientific notation when huge.
+fn seconds(v: f64) -> String {
+    if v.abs() < 1e12 {
+        let s = format!("{v:.3}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".into()
+        } else {
+            s.into()
+        }
+    } else {
+        format!("{v:.3e}")
+    }
 }
 
 /// Standard output in the chosen format.

@@ -3,13 +3,14 @@
 //! quality test are listed in `corpus.json` as `flagged_frames`.
 
 use super::fit::{read_frames, FitFlags};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::fit::track::{append_to_corpus, track, write_corpus, CorpusOut, Start};
 use mouthpiece::fit::Fitter;
 use mouthpiece::media::{read_audio_track, video_kind, Audio, VideoKind};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::phonetics::labels::read_labels;
+use mouthpiece::phonetics::Alignment;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -104,6 +105,14 @@ pub fn run(a: TrackArgs) -> Result<()> {
         confidence = Some(r.confidence);
         alignment = Some(r.alignment);
     }
+    if let Some(al) = alignment.as_mut() {
+        let source = match (&a.labels, &a.audio) {
+            (Some(l), _) => Timing::Labels(l),
+            (None, Some(s)) => Timing::Sound(s),
+            (None, None) => Timing::Sound(&a.video),
+        };
+        fit_to_frames(al, video.frames.len(), video.fps, source)?;
+    }
     let start = a.start.start()?;
     if let (Start::Search, Some(f)) = (&start, video.frames.first()) {
         if (f.width(), f.height()) != (model.width(), model.height()) {
@@ -180,6 +189,61 @@ pub fn run(a: TrackArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// How far (seconds) a sound's end may be from its video's for `track` to fit the
+/// alignment of it to the frames: muxing into AAC and the like pads or cuts tens of
+/// milliseconds.
+const SOUND_SLACK_S: f64 = 0.5;
+
+/// Where an alignment's times came from, for messages.
+enum Timing<'a> {
+    /// A label file.
+    Labels(&'a Path),
+    /// The forced alignment of this sound.
+    Sound(&'a Path),
+}
+
+/// Checks, before any tracking, that the alignment covers the video's frames. The alignment
+/// of a sound within [`SOUND_SLACK_S`] of the video's length is made to end with the video
+/// (with a note); a label file out of step, or a sound further off, is refused, saying which
+/// is the longer.
+fn fit_to_frames(al: &mut Alignment, n_frames: usize, fps: f64, source: Timing) -> Result<()> {
+    if mouthpiece::corpus::disk::alignment_out_of_step(al, n_frames, fps).is_none() {
+        return Ok(());
+    }
+    let video_s = n_frames as f64 / fps;
+    let end = al.end_s();
+    let off = end - video_s;
+    let how = if off > 0.0 { "after" } else { "before" };
+    let video = format!(
+        "the video's end ({video_s:.3} s: {n_frames} frames at {} fps)",
+        mouthpiece::media::format_frame_rate(fps)
+    );
+    match source {
+        Timing::Sound(p) if off.abs() <= SOUND_SLACK_S => {
+            eprintln!(
+                "note: the sound of {} ends {:.3} s {how} {video}; its alignment is made to end with the video{}",
+                p.display(),
+                off.abs(),
+                if off > 0.0 { " (what is said after it is dropped)" } else { " (in silence)" }
+            );
+            al.end_at(video_s);
+            Ok(())
+        }
+        Timing::Sound(p) => bail!(
+            "the sound of {} ends at {end:.3} s, {:.3} s {how} {video}: the two are not one take (trim the {} to the {}, e.g. with ffmpeg -t)",
+            p.display(),
+            off.abs(),
+            if off > 0.0 { "sound" } else { "video" },
+            if off > 0.0 { "video" } else { "sound" },
+        ),
+        Timing::Labels(p) => bail!(
+            "{}: the alignment ends at {end:.3} s, {:.3} s {how} {video} (out of step: labels of another take, or of another frame rate?)",
+            p.display(),
+            off.abs()
+        ),
+    }
 }
 
 /// `--split`.

@@ -156,11 +156,11 @@ fn voice_json(r: &Option<mouthpiece::speech::adapt::TalkerAdaptReport>) -> serde
 fn speech_summary(r: &Option<SpeechTrainReport>) -> String {
     match r {
         Some(r) => format!(
-            "phone models on {} sentences ({} frames, {} clusters); durations from {} sentences ({} skipped)",
-            r.sentences,
+            "phone models on {} ({} frames, {} clusters); durations from {} ({} skipped)",
+            super::count(r.sentences, "sentence"),
             r.frames,
             r.phone_models.clusters,
-            r.duration_sentences,
+            super::count(r.duration_sentences, "sentence"),
             r.duration_skipped
         ),
         None => "no alignments in the corpus: no phone models (say/animate need them)".into(),

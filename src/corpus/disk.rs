@@ -365,7 +365,7 @@ impl DiskCorpus {
             if let Some(covered) = alignment_out_of_step(&al, frames.len(), info.frame_rate) {
                 return Err(invalid(
                     a,
-                    format!("alignment ends at {:.3} s = {covered:.1} frames, but sentence {:?} has {} frames at {} fps (out of step)", al.end_s(), s.id, frames.len(), info.frame_rate),
+                    format!("alignment ends at {:.3} s = {covered:.1} frames, but sentence {:?} has {} frames at {} fps (out of step)", al.end_s(), s.id, frames.len(), crate::media::format_frame_rate(info.frame_rate)),
                 ));
             }
         }

@@ -19,12 +19,12 @@ use crate::phonetics::{Alignment, Phone, Segment};
 use rayon::prelude::*;
 
 /// The three lower faces compared, in report order.
-pub const METHODS: [&str; 3] = ["neutral", "dub", "tracked"];
+pub const METHODS: [&str; 3] = ["neutral", "dub", "own_face"];
 
 /// One method's figures over every frame of the split.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct DubRow {
-    /// `neutral`, `dub` or `tracked`.
+    /// `neutral`, `dub` or `own_face` (the footage's own face composited back: the ceiling).
     pub method: &'static str,
     /// Mean distance of the dubbed face's 20 mouth landmarks from the truth's, pixels.
     pub mouth_lmd_px: f64,

@@ -260,11 +260,11 @@ fn write_sentence_files(dir: &Path, c: &CorpusOut) -> Result<ManifestSentence, F
     if let Some(al) = c.alignment {
         if let Some(covered) = alignment_out_of_step(al, c.frames.len(), c.fps) {
             return Err(FitError::Invalid(format!(
-                "sentence {:?}: its alignment ends at {:.3} s = {covered:.1} frames, but it has {} frames at {} fps (out of step; is the sound longer than the video?)",
+                "sentence {:?}: its alignment ends at {:.3} s = {covered:.1} frames, but it has {} frames at {} fps (out of step)",
                 c.id,
                 al.end_s(),
                 c.frames.len(),
-                c.fps
+                crate::media::format_frame_rate(c.fps)
             )));
         }
     }

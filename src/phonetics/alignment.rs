@@ -96,6 +96,34 @@ impl Alignment {
         self.segments.last().map_or(0.0, |s| s.end_s)
     }
 
+    /// Makes the alignment end at `end_s`: a later end extends its last silence (or adds
+    /// one), an earlier one drops what starts after it and cuts the segment it falls in (and
+    /// the word spans with them). For a sound a little longer or shorter than its video.
+    pub fn end_at(&mut self, end_s: f64) {
+        let end = self.end_s();
+        if end_s >= end {
+            match self.segments.last_mut() {
+                Some(last) if last.phone.is_silence() => last.end_s = end_s,
+                _ if end_s > end => self.segments.push(Segment {
+                    phone: Phone::Sil,
+                    start_s: end,
+                    end_s,
+                }),
+                _ => {}
+            }
+            return;
+        }
+        self.segments.retain(|s| s.start_s < end_s);
+        if let Some(last) = self.segments.last_mut() {
+            last.end_s = end_s;
+        }
+        let n = self.segments.len();
+        self.words.retain(|w| w.first_segment < n);
+        for w in &mut self.words {
+            w.end_segment = w.end_segment.min(n);
+        }
+    }
+
     /// Length in seconds.
     pub fn duration_s(&self) -> f64 {
         self.end_s() - self.start_s()
@@ -182,6 +210,29 @@ mod tests {
         assert_eq!(a.segment_at(0.39), Some(2));
         assert_eq!(a.segment_at(9.0), Some(2));
         assert_eq!(a.n_frames(25.0), 10);
+    }
+
+    #[test]
+    fn end_at_extends_the_last_silence_or_cuts_what_falls_after() {
+        let base = Alignment::new(vec![
+            seg(Phone::Sil, 0.0, 0.1),
+            seg(Phone::B, 0.1, 0.2),
+            seg(Phone::Sil, 0.2, 0.4),
+        ]);
+        let mut a = base.clone();
+        a.end_at(0.45);
+        assert_eq!(a.segments.len(), 3);
+        assert_eq!(a.end_s(), 0.45);
+        let mut a = base.clone();
+        a.end_at(0.15);
+        assert_eq!(
+            a.segments,
+            vec![seg(Phone::Sil, 0.0, 0.1), seg(Phone::B, 0.1, 0.15)]
+        );
+        // Ending on a phone, a later end adds a silence.
+        a.end_at(0.3);
+        assert_eq!(a.segments[2], seg(Phone::Sil, 0.15, 0.3));
+        a.validate(1e-9).unwrap();
     }
 
     #[test]
