@@ -5,24 +5,36 @@ use std::path::Path;
 
 /// Reads a WAV file, mixing channels to mono, as samples in [-1, 1].
 pub fn read_wav(path: &Path) -> Result<Audio, MediaError> {
-    let f = std::fs::File::open(path).map_err(|e| MediaError::io(path, e))?;
-    let size = f.metadata().map_err(|e| MediaError::io(path, e))?.len();
-    decode(std::io::BufReader::new(f), size, path)
+    let bytes = std::fs::read(path).map_err(|e| MediaError::io(path, e))?;
+    decode(&bytes, path)
 }
 
 /// Parses WAV bytes as [`read_wav`] reads a file; `source` names them in errors.
 pub fn parse_wav(bytes: &[u8], source: &str) -> Result<Audio, MediaError> {
-    decode(
-        std::io::Cursor::new(bytes),
-        bytes.len() as u64,
-        Path::new(source),
-    )
+    decode(bytes, Path::new(source))
 }
 
-/// Decodes a WAV of `size` bytes. A header claiming more samples than the bytes hold is
-/// refused before anything is allocated for them.
-fn decode<R: std::io::Read>(reader: R, size: u64, path: &Path) -> Result<Audio, MediaError> {
-    let mut r = hound::WavReader::new(reader)
+/// The samples of 16-bit PCM `bytes` holding `n` samples in all, when each takes two bytes
+/// (hound's reader, at the data and then one frame on, says where they start and how wide
+/// a frame is); `None` for any other layout, or data cut short.
+fn pcm16_samples(bytes: &[u8], n: usize, channels: usize) -> Option<&[u8]> {
+    let reader = || hound::WavReader::new(std::io::Cursor::new(bytes)).ok();
+    let start = reader()?.into_inner().position() as usize;
+    if n >= channels {
+        let mut r = reader()?;
+        r.seek(1).ok()?;
+        if r.into_inner().position() as usize != start + 2 * channels {
+            return None;
+        }
+    }
+    bytes.get(start..start.checked_add(n.checked_mul(2)?)?)
+}
+
+/// Decodes WAV `bytes`. A header claiming more samples than the bytes hold is refused
+/// before anything is allocated for them.
+fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
+    let size = bytes.len() as u64;
+    let mut r = hound::WavReader::new(std::io::Cursor::new(bytes))
         .map_err(|e| MediaError::format(path, format!("not a readable WAV file: {e}")))?;
     let spec = r.spec();
     let bytes_per_sample = u64::from(spec.bits_per_sample).div_ceil(8).max(1);
@@ -36,16 +48,29 @@ fn decode<R: std::io::Read>(reader: R, size: u64, path: &Path) -> Result<Audio, 
         ));
     }
     let ch = spec.channels.max(1) as usize;
-    let interleaved: Vec<f32> = match spec.sample_format {
-        hound::SampleFormat::Float => r.samples::<f32>().collect::<Result<_, _>>(),
-        hound::SampleFormat::Int => {
-            let scale = 1.0 / (1u64 << (spec.bits_per_sample.clamp(1, 32) - 1)) as f32;
-            r.samples::<i32>()
-                .map(|s| s.map(|v| v as f32 * scale))
-                .collect::<Result<_, _>>()
+    // 16-bit PCM, the usual speech file, straight from its bytes (hound's sample by sample
+    // reading took 6 ms for 16 s of speech).
+    let fast = (spec.sample_format == hound::SampleFormat::Int && spec.bits_per_sample == 16)
+        .then(|| pcm16_samples(bytes, claimed as usize, ch))
+        .flatten();
+    let interleaved: Vec<f32> = if let Some(data) = fast {
+        const SCALE: f32 = 1.0 / 32768.0;
+        Ok(data
+            .chunks_exact(2)
+            .map(|b| i16::from_le_bytes([b[0], b[1]]) as f32 * SCALE)
+            .collect())
+    } else {
+        match spec.sample_format {
+            hound::SampleFormat::Float => r.samples::<f32>().collect::<Result<_, _>>(),
+            hound::SampleFormat::Int => {
+                let scale = 1.0 / (1u64 << (spec.bits_per_sample.clamp(1, 32) - 1)) as f32;
+                r.samples::<i32>()
+                    .map(|s| s.map(|v| v as f32 * scale))
+                    .collect::<Result<_, _>>()
+            }
         }
     }
-    .map_err(|e| {
+    .map_err(|e: hound::Error| {
         MediaError::format(
             path,
             format!("damaged WAV data (is the file truncated?): {e}"),
@@ -82,4 +107,53 @@ pub fn write_wav(path: &Path, audio: &Audio) -> Result<(), MediaError> {
             .map_err(|e| MediaError::format(path, e.to_string()))?;
     }
     crate::output::write_bytes_atomic(path, bytes.get_ref()).map_err(|e| MediaError::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A WAV of `samples` (interleaved, as 16-bit values) in `channels`, `bits` a sample.
+    fn wav(samples: &[i16], channels: u16, bits: u16) -> Vec<u8> {
+        let spec = hound::WavSpec {
+            channels,
+            sample_rate: 16_000,
+            bits_per_sample: bits,
+            sample_format: hound::SampleFormat::Int,
+        };
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut w = hound::WavWriter::new(&mut out, spec).unwrap();
+        for &v in samples {
+            w.write_sample((v as i32) << (bits - 16)).unwrap();
+        }
+        w.finalize().unwrap();
+        out.into_inner()
+    }
+
+    #[test]
+    fn sixteen_bit_pcm_read_from_its_bytes_as_hound_reads_it() {
+        let samples: Vec<i16> = (0..999)
+            .map(|k| ((k * 7919) % 65536 - 32768) as i16)
+            .collect();
+        for channels in [1u16, 3] {
+            let n = samples.len() / channels as usize * channels as usize;
+            let want: Vec<f32> = samples[..n]
+                .chunks(channels as usize)
+                .map(|c| c.iter().map(|&v| v as f32 / 32768.0).sum::<f32>() / channels as f32)
+                .collect();
+            // 16 bits (read from the bytes) and 24 (read by hound) give the same samples.
+            for bits in [16u16, 24] {
+                let bytes = wav(&samples[..n], channels, bits);
+                if bits == 16 {
+                    assert!(pcm16_samples(&bytes, n, channels as usize).is_some());
+                }
+                let got = parse_wav(&bytes, "t.wav").unwrap();
+                assert_eq!(got.samples, want, "{channels} channels, {bits} bits");
+            }
+        }
+        // Cut short: refused, naming the file.
+        let bytes = wav(&samples, 1, 16);
+        let e = parse_wav(&bytes[..bytes.len() - 100], "cut.wav").unwrap_err();
+        assert!(e.to_string().contains("cut.wav"), "{e}");
+    }
 }
