@@ -221,6 +221,24 @@ fn fit_names_each_pts_after_its_image_so_a_folder_numbered_from_one_keeps_its_nu
         .collect();
     names.sort();
     assert_eq!(names, ["000001.pts", "000002.pts", "000003.pts"]);
+    // Into a folder of other .pts files (an earlier run's under other names): refused before
+    // fitting, naming one; the files are left alone.
+    std::fs::write(out.join("frame_00000.pts"), "old").unwrap();
+    let o = run(&[
+        "fit",
+        model.to_str().unwrap(),
+        one_based.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--init",
+        pts.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("frame_00000.pts"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(out.join("frame_00000.pts")).unwrap(),
+        "old"
+    );
 }
 
 #[test]

@@ -523,6 +523,20 @@ fn stream_writes_a_y4m_of_the_models_frames() {
 }
 
 #[test]
+fn stream_of_a_first_phone_before_zero_says_so() {
+    let o = run_stream(
+        &["--format", "json"],
+        r#"{"phone": "AA", "start": -5, "end": 0.1}"#,
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("line 1: phone AA starts at -5 s, before 0 s"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn stream_of_no_phones_says_so() {
     let o = run_stream(&[], "\n\n");
     assert!(o.status.success(), "{}", stderr(&o));
@@ -559,7 +573,7 @@ fn stream_names_the_line_of_bad_input() {
         ),
         (
             r#"{"phone": "AA", "duration": 1e9}"#,
-            "lasts 1000000000 s (expected at most 600 s: are the times in seconds?",
+            "lasts 1000000000 s (expected at most 30 s for a speech sound",
         ),
         (r#"{"phone": "AA", "duration": 1e308}"#, "lasts 1.000e308 s"),
         // A pause before `start` is bounded like a phone (times in milliseconds gave 80 s

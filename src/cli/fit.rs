@@ -63,7 +63,8 @@ pub struct FitArgs {
     pub images: PathBuf,
     /// Folder for the `.pts` files, one a frame: named after the images of a folder
     /// (000001.png → 000001.pts), so they pair with it as its landmarks; frame_00000.pts, …
-    /// for a video.
+    /// for a video, or when two images share a name but for the extension. A folder holding
+    /// other .pts files is refused.
     #[arg(short, long)]
     pub output: PathBuf,
     /// Starting landmarks: a folder with one `.pts` a frame (name order), or one `.pts` file
@@ -116,7 +117,7 @@ impl StartFlags {
 
 /// The `.pts` file names of `n` fitted frames of `images`: each image's own name for a
 /// folder (`000001.png` → `000001.pts`, so a corpus pairs them as they were), unless two
-/// images share a stem; else `frame_00000.pts`, … in frame order.
+/// images share a stem (with a note); else `frame_00000.pts`, … in frame order.
 fn pts_names(images: &Path, n: usize) -> Result<Vec<String>> {
     let numbered = || (0..n).map(|k| format!("frame_{k:05}.pts")).collect();
     if video_kind(images) != VideoKind::Folder {
@@ -131,11 +132,39 @@ fn pts_names(images: &Path, n: usize) -> Result<Vec<String>> {
         })
         .collect();
     let distinct: std::collections::HashSet<&String> = stems.iter().collect();
-    Ok(if stems.len() == n && distinct.len() == n {
-        stems
-    } else {
-        numbered()
-    })
+    if stems.len() == n && distinct.len() == n {
+        return Ok(stems);
+    }
+    eprintln!(
+        "note: two images of {} share a name but for the extension, so the .pts files are numbered frame_00000.pts, … in name order",
+        images.display()
+    );
+    Ok(numbered())
+}
+
+/// Refuses an output folder holding `.pts` files this run would not replace (an earlier
+/// run's under other names would sit beside the new ones, and a corpus would find two
+/// landmark files for a frame).
+fn check_no_other_pts(output: &Path, names: &[String]) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(output) else {
+        return Ok(());
+    };
+    let ours: std::collections::HashSet<&str> = names.iter().map(String::as_str).collect();
+    let mut others: Vec<String> = entries
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|f| f.to_ascii_lowercase().ends_with(".pts") && !ours.contains(f.as_str()))
+        .collect();
+    if others.is_empty() {
+        return Ok(());
+    }
+    others.sort();
+    bail!(
+        "{} holds .pts files this fit would not replace ({}{}): give an empty folder, or remove them",
+        output.display(),
+        others[..others.len().min(3)].join(", "),
+        if others.len() > 3 { ", …" } else { "" }
+    )
 }
 
 /// Reads the frames of a folder, a `.y4m` or a video file. A folder has no frame rate of its
@@ -233,6 +262,8 @@ pub fn run(a: FitArgs) -> Result<()> {
         (None, Some(b)) => Start::BBox(BBox::parse(b)?),
         (None, None) => Start::Search,
     };
+    let names = pts_names(&a.images, video.frames.len())?;
+    check_no_other_pts(&a.output, &names)?;
     let fitter = Fitter::new(&model, a.flags.options()?)?;
     let bar = super::Progress::new("fitting", video.frames.len(), a.json);
     let t0 = std::time::Instant::now();
@@ -245,7 +276,6 @@ pub fn run(a: FitArgs) -> Result<()> {
         .collect();
     let unsettled: Vec<usize> = (0..fits.len()).filter(|&k| !fits[k].converged).collect();
     let shapes: Vec<Shape> = fits.into_iter().map(|r| r.shape).collect();
-    let names = pts_names(&a.images, shapes.len())?;
     mouthpiece::output::create_folder(&a.output)
         .with_context(|| format!("creating {}", a.output.display()))?;
     for (s, name) in shapes.iter().zip(&names) {

@@ -155,6 +155,13 @@ pub fn run(a: StreamArgs) -> Result<()> {
         let now = stream.end_s();
         if let Some(start) = p.start_s {
             if start < now - TIME_TOLERANCE_S {
+                if now == 0.0 {
+                    bail!(
+                        "{what}: phone {} starts at {} s, before 0 s",
+                        p.label,
+                        seconds(start)
+                    );
+                }
                 bail!(
                     "{what}: phone {} starts at {} s, before the previous one ends at {} s",
                     p.label,
@@ -190,16 +197,17 @@ pub fn run(a: StreamArgs) -> Result<()> {
                 seconds(begin)
             );
         }
-        if duration > MAX_PHONE_S {
+        let speech = !p.phone.is_silence();
+        if speech && duration > MAX_SPEECH_PHONE_S {
             bail!(
-                "{what}: phone {} lasts {} s (expected at most {MAX_PHONE_S} s: are the times in seconds?)",
+                "{what}: phone {} lasts {} s (expected at most {MAX_SPEECH_PHONE_S} s for a speech sound; a pause may last {MAX_PHONE_S} s: are the times in seconds?)",
                 p.label,
                 seconds(duration)
             );
         }
-        if duration > MAX_SPEECH_PHONE_S && !p.phone.is_silence() {
+        if duration > MAX_PHONE_S {
             bail!(
-                "{what}: phone {} lasts {} s (expected at most {MAX_SPEECH_PHONE_S} s for a speech sound; a pause may last {MAX_PHONE_S} s: are the times in seconds?)",
+                "{what}: phone {} lasts {} s (expected at most {MAX_PHONE_S} s: are the times in seconds?)",
                 p.label,
                 seconds(duration)
             );
@@ -217,16 +225,11 @@ pub fn run(a: StreamArgs) -> Result<()> {
     Ok(())
 }
 
-/// A time in seconds for a message: to the millisecond, or in scientific notation when huge.
+/// A time in seconds for a message: to the microsecond (so a time just past a limit does not
+/// print as the limit), or in scientific notation when huge.
 fn seconds(v: f64) -> String {
     if v.abs() < 1e12 {
-        let s = format!("{v:.3}");
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        if s == "-0" {
-            "0".into()
-        } else {
-            s.into()
-        }
+        mouthpiece::media::format_decimal(v, 6)
     } else {
         format!("{v:.3e}")
     }

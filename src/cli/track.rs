@@ -85,7 +85,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
                 .with_context(|| format!("reading {}", p.display()))
         })
         .transpose()?;
-    let audio = read_sound(&a.video, a.audio.as_deref())?;
+    let mut audio = read_sound(&a.video, a.audio.as_deref())?;
     if audio.is_none() && a.audio.is_none() && video_kind(&a.video) == VideoKind::Ffmpeg {
         eprintln!(
             "note: {} has no sound track; tracking without sound (give --audio FILE to store one)",
@@ -111,7 +111,8 @@ pub fn run(a: TrackArgs) -> Result<()> {
             (None, Some(s)) => Timing::Sound(s),
             (None, None) => Timing::Sound(&a.video),
         };
-        fit_to_frames(al, video.frames.len(), video.fps, source)?;
+        let sound = if text.is_some() { audio.as_mut() } else { None };
+        fit_to_frames(al, sound, video.frames.len(), video.fps, source)?;
     }
     let start = a.start.start()?;
     if let (Start::Search, Some(f)) = (&start, video.frames.first()) {
@@ -205,43 +206,61 @@ enum Timing<'a> {
 }
 
 /// Checks, before any tracking, that the alignment covers the video's frames. The alignment
-/// of a sound within [`SOUND_SLACK_S`] of the video's length is made to end with the video
-/// (with a note); a label file out of step, or a sound further off, is refused, saying which
-/// is the longer.
-fn fit_to_frames(al: &mut Alignment, n_frames: usize, fps: f64, source: Timing) -> Result<()> {
+/// of a sound within [`SOUND_SLACK_S`] of the video's length (to the millisecond) is made to
+/// end with the video, and the sound (`sound`, stored with it) cut or padded with silence to
+/// match, with a note; a label file out of step, or a sound further off, is refused, saying
+/// which is the longer.
+fn fit_to_frames(
+    al: &mut Alignment,
+    sound: Option<&mut Audio>,
+    n_frames: usize,
+    fps: f64,
+    source: Timing,
+) -> Result<()> {
     if mouthpiece::corpus::disk::alignment_out_of_step(al, n_frames, fps).is_none() {
         return Ok(());
     }
     let video_s = n_frames as f64 / fps;
     let end = al.end_s();
     let off = end - video_s;
+    let off_ms = (off.abs() * 1e3).round();
     let how = if off > 0.0 { "after" } else { "before" };
     let video = format!(
         "the video's end ({video_s:.3} s: {n_frames} frames at {} fps)",
         mouthpiece::media::format_frame_rate(fps)
     );
     match source {
-        Timing::Sound(p) if off.abs() <= SOUND_SLACK_S => {
+        Timing::Sound(p) if off_ms <= 1e3 * SOUND_SLACK_S => {
+            let speech_cut = off > 0.0
+                && al
+                    .segments
+                    .iter()
+                    .any(|s| s.end_s > video_s && !s.phone.is_silence());
             eprintln!(
-                "note: the sound of {} ends {:.3} s {how} {video}; its alignment is made to end with the video{}",
+                "note: the sound of {} ends {:.3} s {how} {video}; it is {} to the video, with its alignment{}",
                 p.display(),
-                off.abs(),
-                if off > 0.0 { " (what is said after it is dropped)" } else { " (in silence)" }
+                off_ms / 1e3,
+                if off > 0.0 { "cut" } else { "padded with silence" },
+                if speech_cut { " (speech after the video's end is lost)" } else { "" }
             );
             al.end_at(video_s);
+            if let Some(a) = sound {
+                let n = (video_s * a.sample_rate as f64).round() as usize;
+                a.samples.resize(n, 0.0);
+            }
             Ok(())
         }
         Timing::Sound(p) => bail!(
-            "the sound of {} ends at {end:.3} s, {:.3} s {how} {video}: the two are not one take (trim the {} to the {}, e.g. with ffmpeg -t)",
+            "the sound of {} ends at {end:.3} s, {:.3} s {how} {video}, more than the {SOUND_SLACK_S} s a sound may be off its video: the two are not one take (trim the {} to the {}, e.g. with ffmpeg -t)",
             p.display(),
-            off.abs(),
+            off_ms / 1e3,
             if off > 0.0 { "sound" } else { "video" },
             if off > 0.0 { "video" } else { "sound" },
         ),
         Timing::Labels(p) => bail!(
             "{}: the alignment ends at {end:.3} s, {:.3} s {how} {video} (out of step: labels of another take, or of another frame rate?)",
             p.display(),
-            off.abs()
+            off_ms / 1e3
         ),
     }
 }

@@ -3,7 +3,7 @@
 //!
 //! Three ways of filling the lower face, all composited the same way
 //! ([`crate::animate::dub`]): `neutral` pastes the silence mouth (a still mouth at rest),
-//! `dub` the mouth generated from the sentence's phones, and `tracked` the footage's own `c`
+//! `dub` the mouth generated from the sentence's phones, and `own_face` the footage's own `c`
 //! (the ceiling: what the compositing alone costs).
 
 use super::metrics::{landmark_error_px, mouth_rect, psnr_rect_db, ssim_rect};

@@ -95,17 +95,7 @@ fn tick_label(v: f64) -> String {
         return format!("{v:.0}");
     }
     let decimals = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
-    let s = format!("{v:.decimals$}");
-    let s = if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    };
-    if s == "-0" {
-        "0".into()
-    } else {
-        s
-    }
+    crate::media::format_decimal(v, decimals)
 }
 
 macro_rules! draw_chart {

@@ -36,9 +36,23 @@ pub fn same_frame_rate(a: f64, b: f64) -> bool {
 /// A frame rate as people write it: `25`, `29.97` (for 30000/1001), `12.5`; at most three
 /// decimals, trailing zeros dropped.
 pub fn format_frame_rate(fps: f64) -> String {
-    let s = format!("{fps:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
+    format_decimal(fps, 3)
+}
+
+/// `v` with at most `decimals` decimals, trailing zeros (and a bare point) dropped, and no
+/// `-0`: `0.2`, `600.0004`, `25`. For numbers in messages and on plot axes.
+pub fn format_decimal(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        &s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
+    }
 }
 
 /// Mono audio samples in [-1, 1].

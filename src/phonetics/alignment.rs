@@ -233,6 +233,22 @@ mod tests {
         a.end_at(0.3);
         assert_eq!(a.segments[2], seg(Phone::Sil, 0.15, 0.3));
         a.validate(1e-9).unwrap();
+        // Word spans: one cut short with its segments, one after the end dropped.
+        let mut a = Alignment::new(vec![
+            seg(Phone::B, 0.0, 0.1),
+            seg(Phone::Aa, 0.1, 0.2),
+            seg(Phone::T, 0.2, 0.3),
+            seg(Phone::M, 0.3, 0.4),
+        ]);
+        let word = |text: &str, first_segment, end_segment| WordSpan {
+            text: text.into(),
+            first_segment,
+            end_segment,
+        };
+        a.words = vec![word("bot", 0, 3), word("m", 3, 4)];
+        a.end_at(0.15);
+        assert_eq!(a.segments.len(), 2);
+        assert_eq!(a.words, vec![word("bot", 0, 2)]);
     }
 
     #[test]

@@ -373,35 +373,95 @@ const REGNAL_NAMES: &[&str] = &[
     "william",
 ];
 
-/// The words of a Roman numeral read from the word before it (`prev`, with no pause
-/// between): a cardinal after one of [`CARDINAL_NUMERAL_AFTER`] (`World War I` too, when
-/// that word is capitalised, since `the war I fought` has the pronoun), the ordinal with
-/// `the` after a monarch's name (`Henry V`, but not `Elizabeth I`: `Tell Elizabeth I said`
-/// has the pronoun), and a cardinal after any other capitalised word (`Rocky II`, `Apollo
-/// XI`) unless the text is in capitals throughout. Only numerals of I, V and X (1 to 39)
-/// are read, and after an ordinary capitalised word only those of two letters or more, so
-/// `Malcolm X`, `DC` and `CV` are left to the other rules; otherwise `None`.
-fn roman_numeral(core: &str, prev: Option<&Chunk>, knows: &Knows) -> Option<Vec<NormWord>> {
-    if !core.chars().all(|c| matches!(c, 'I' | 'V' | 'X')) {
+/// Words that open a sentence before a noun, so that a Roman numeral after them is letters
+/// (`The IV was removed`, `My XL shirt`), not a number.
+const SENTENCE_OPENERS: &[&str] = &[
+    "a", "an", "any", "each", "every", "her", "his", "its", "my", "no", "our", "some", "that",
+    "the", "their", "these", "this", "those", "your",
+];
+
+/// Whether `s` has a lower-case letter (a word written `Rocky`, not `ICU`).
+fn has_lower(s: &str) -> bool {
+    s.chars().any(char::is_lowercase)
+}
+
+/// The words of the Roman numeral `c` read from the word before it (`cs[i - 1]`, with no
+/// pause between, the period of `Vol.` aside):
+/// - a cardinal after one of [`CARDINAL_NUMERAL_AFTER`] (`World War I` too, when that
+///   word is capitalised and not the sentence's first, since `the war I fought` and `Part I
+///   think` have the pronoun; never a lone `I` in text written in capitals throughout);
+/// - the ordinal with `the` after a monarch's name (`Henry V`, but not `Elizabeth I`: `Tell
+///   Elizabeth I said` has the pronoun; nor an initial, `Robert X. Cringely`);
+/// - a cardinal after any other word written with capitals and small letters (`Rocky II`,
+///   `Apollo XIII`), of two letters or more (`Malcolm X`); as the sentence's first word, not
+///   one of [`SENTENCE_OPENERS`] (`The IV was removed` is spelled) and not before a numeral
+///   the dictionary has as a word (`Use VI`); in text written in capitals throughout, after
+///   any word but the first, unless the dictionary has the numeral (`PRESIDENT XI`).
+///
+/// Only numerals of I, V and X (1 to 39) are read, so `DC` and `CV` are left to the other
+/// rules; `'s` after the numeral is kept (`Henry VIII's` → the eighth's). A name's
+/// generation (`John Smith III`) is read as a cardinal. Otherwise `None`.
+fn roman_numeral(cs: &[Chunk], i: usize, knows: &Knows) -> Option<Vec<NormWord>> {
+    let c = &cs[i];
+    let (core, possessive) = match c.core.strip_suffix("'s") {
+        Some(stem) => (stem, true),
+        None => (c.core.as_str(), false),
+    };
+    if core.is_empty() || !core.chars().all(|ch| matches!(ch, 'I' | 'V' | 'X')) {
         return None;
     }
-    let n = roman_value(core)?;
-    let prev = prev.filter(|p| !p.break_after)?;
+    let n = roman_value(core)? as u64;
+    let prev = &cs[i.checked_sub(1)?];
     let before = prev.core.to_lowercase();
-    let before = before.trim_end_matches('.');
-    let single = core.len() == 1;
-    if CARDINAL_NUMERAL_AFTER.contains(&before) && (!single || is_capitalised(&prev.core)) {
-        return Some(strings(number_words(n as u64, false)));
-    }
-    if !is_capitalised(&prev.core) || core == "I" {
+    let pause = if before == "vol" {
+        prev.break_after_ignoring_period()
+    } else {
+        prev.break_after
+    };
+    if pause {
         return None;
     }
-    if REGNAL_NAMES.contains(&before) {
+    let single = core.len() == 1;
+    let first = prev.sentence_start;
+    let mut ws = if CARDINAL_NUMERAL_AFTER.contains(&before.as_str())
+        && (!single || is_capitalised(&prev.core) && !first && !(knows.shouted && core == "I"))
+    {
+        strings(number_words(n, false))
+    } else if !is_capitalised(&prev.core) || core == "I" {
+        return None;
+    } else if REGNAL_NAMES.contains(&before.as_str()) {
+        // `Henry V. Smith`: an initial.
+        let initial = single
+            && c.trail.starts_with('.')
+            && cs.get(i + 1).is_some_and(|next| is_capitalised(&next.core));
+        if initial {
+            return None;
+        }
         let mut ws = words("the");
-        ws.extend(strings(ordinal_words(n as u64)));
-        return Some(ws);
+        ws.extend(strings(ordinal_words(n)));
+        ws
+    } else if single
+        || first
+            && (SENTENCE_OPENERS.contains(&before.as_str())
+                || (knows.lexicon)(&core.to_lowercase()))
+    {
+        return None;
+    } else if knows.shouted {
+        if (knows.lexicon)(&core.to_lowercase()) {
+            return None;
+        }
+        strings(number_words(n, false))
+    } else if has_lower(&prev.core) {
+        strings(number_words(n, false))
+    } else {
+        return None;
+    };
+    if possessive {
+        if let Some(last) = ws.last_mut() {
+            last.text.push_str("'s");
+        }
     }
-    (!single && !knows.shouted).then(|| strings(number_words(n as u64, false)))
+    Some(ws)
 }
 
 /// The value of a Roman numeral in its usual form (`IV`, `VIII`, `XLII`, `MCMXC`).
@@ -872,7 +932,7 @@ fn read_chunk(cs: &[Chunk], i: usize, knows: &Knows) -> (Token, usize) {
     if c.core.chars().any(|ch| ch.is_ascii_digit()) {
         return read_numeric(cs, i, knows);
     }
-    if let Some(ws) = roman_numeral(&c.core, prev, knows) {
+    if let Some(ws) = roman_numeral(cs, i, knows) {
         return (token(ws, Reading::RomanNumeral, c.break_after), 1);
     }
     // Words, symbols, joined words.
@@ -1628,6 +1688,41 @@ mod tests {
         assert_eq!(said("an IV drip, size XL"), "an i v drip size x l");
         // A pause between them breaks the reading.
         assert_eq!(said("Henry, IV"), "henry i v");
+        // A sentence's first word, or an acronym, is no name: the numeral is spelled.
+        assert_eq!(said("The IV was removed."), "the i v was removed");
+        assert_eq!(said("An IV drip. My IV line"), "an i v drip my i v line");
+        assert_eq!(said("Start an ICU IV line"), "start an i c u i v line");
+        assert_eq!(said("Part I think is wrong"), "part i think is wrong");
+        // `Vol.`'s own period is no pause; an initial is no numeral.
+        assert_eq!(said("Vol. II is out"), "volume two is out");
+        assert_eq!(said("Robert X. Cringely wrote"), "robert x cringely wrote");
+        assert_eq!(said("Henry VIII's wives"), "henry the eighth's wives");
+        assert_eq!(said("Star Wars Episode IV"), "star wars episode four");
+        assert_eq!(said("Apollo XIII landed"), "apollo thirteen landed");
+    }
+
+    #[test]
+    fn roman_numerals_in_capitals_throughout_keep_the_pronoun_and_dictionary_words() {
+        let none = |_: &str| false;
+        let xi = |w: &str| w == "xi";
+        let shouted = |text: &str, lexicon: &dyn Fn(&str) -> bool| -> String {
+            let knows = Knows {
+                user: &none,
+                lexicon,
+                shouted: false,
+            };
+            normalise(text, &knows)
+                .iter()
+                .flat_map(|t| t.words.iter().map(|w| w.text.clone()))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        assert_eq!(shouted("THE WAR I FOUGHT", &none), "the war i fought");
+        assert_eq!(shouted("WORLD WAR II ENDED", &none), "world war two ended");
+        assert_eq!(shouted("WE LOVED ROCKY II", &none), "we loved rocky two");
+        assert_eq!(shouted("THE IV WAS REMOVED", &none), "the iv was removed");
+        assert_eq!(shouted("HENRY VIII RULED", &none), "henry the eighth ruled");
+        assert_eq!(shouted("PRESIDENT XI SPOKE", &xi), "president xi spoke");
     }
 
     #[test]
