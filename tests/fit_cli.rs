@@ -205,15 +205,18 @@ fn fit_names_each_pts_after_its_image_so_a_folder_numbered_from_one_keeps_its_nu
     }
     let out = scratch("fitted-from-1");
     let _ = std::fs::remove_dir_all(&out);
-    let o = run(&[
-        "fit",
-        model.to_str().unwrap(),
-        one_based.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--init",
-        pts.to_str().unwrap(),
-    ]);
+    let fit = || {
+        run(&[
+            "fit",
+            model.to_str().unwrap(),
+            one_based.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--init",
+            pts.to_str().unwrap(),
+        ])
+    };
+    let o = fit();
     assert!(o.status.success(), "{}", stderr(&o));
     let mut names: Vec<String> = std::fs::read_dir(&out)
         .unwrap()
@@ -224,15 +227,7 @@ fn fit_names_each_pts_after_its_image_so_a_folder_numbered_from_one_keeps_its_nu
     // Into a folder of other .pts files (an earlier run's under other names): refused before
     // fitting, naming one; the files are left alone.
     std::fs::write(out.join("frame_00000.pts"), "old").unwrap();
-    let o = run(&[
-        "fit",
-        model.to_str().unwrap(),
-        one_based.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--init",
-        pts.to_str().unwrap(),
-    ]);
+    let o = fit();
     assert!(!o.status.success());
     assert!(stderr(&o).contains("frame_00000.pts"), "{}", stderr(&o));
     assert_eq!(
