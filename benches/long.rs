@@ -18,6 +18,8 @@ fn run(args: &[&str]) -> (f64, f64) {
     let err =
         std::env::temp_dir().join(format!("mouthpiece-bench-long-{}.err", std::process::id()));
     let t = Instant::now();
+    // Waited for by wait4 below, which reports the peak memory `Child::wait` does not.
+    #[allow(clippy::zombie_processes)]
     let child = Command::new(EXE)
         .args(args)
         .stdout(std::process::Stdio::null())

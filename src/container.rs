@@ -379,10 +379,7 @@ mod tests {
             Container::from_bytes(&damaged, "x"),
             Err(FileError::Checksum { .. })
         ));
-        assert!(matches!(
-            Container::from_bytes(&bytes[..bytes.len() - 3], "x"),
-            Err(_)
-        ));
+        assert!(Container::from_bytes(&bytes[..bytes.len() - 3], "x").is_err());
         let mut other_version = bytes.clone();
         other_version[4] = 9;
         assert!(matches!(

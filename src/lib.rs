@@ -6,6 +6,11 @@
 //! `Alignment`, models) and never reach into each other's internals.
 
 #![warn(missing_docs)]
+// `!(x > 0.0)` is how this code refuses NaN along with the values out of range.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Numeric loops here index several arrays by one index; tuples of slices are named where
+// they are used.
+#![allow(clippy::needless_range_loop, clippy::type_complexity)]
 
 pub mod animate;
 pub mod codec;

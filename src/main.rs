@@ -1,3 +1,5 @@
+// As in the library: `!(x > 0.0)` refuses NaN too; tuples of slices are named where used.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::type_complexity)]
 use clap::Parser;
 
 mod cli;

@@ -324,7 +324,7 @@ fn a_damaged_stream_names_the_checksum_and_its_offset() {
 }
 
 /// Re-seals a mutated stream with a valid CRC so the parser behind the checksum is exercised.
-fn reseal(b: &mut Vec<u8>) {
+fn reseal(b: &mut [u8]) {
     if b.len() >= 10 {
         let n = b.len() - 4;
         let crc = crc32fast::hash(&b[..n]);

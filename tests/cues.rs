@@ -558,7 +558,7 @@ fn progress_json_is_one_object_a_line() {
     let last = stderr(&o)
         .lines()
         .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .last()
+        .next_back()
         .unwrap();
     assert_eq!(last["type"], "failure");
     assert!(last["reason"].as_str().unwrap().contains("missing.wav"));

@@ -180,68 +180,6 @@ pub fn summarise(errors: &[BoundaryError]) -> BoundaryStats {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::phonetics::Segment;
-
-    fn al(v: &[(Phone, f64, f64)]) -> Alignment {
-        Alignment::new(
-            v.iter()
-                .map(|&(phone, start_s, end_s)| Segment {
-                    phone,
-                    start_s,
-                    end_s,
-                })
-                .collect(),
-        )
-    }
-
-    #[test]
-    fn matched_boundaries_are_compared_and_extra_phones_skipped() {
-        use Phone::*;
-        let hand = al(&[
-            (Sil, 0.0, 0.1),
-            (B, 0.1, 0.2),
-            (Ae, 0.2, 0.4),
-            (Sil, 0.4, 0.5),
-        ]);
-        // Ours: a different vowel, an inserted schwa, and a boundary 10 ms late.
-        let ours = al(&[
-            (Sil, 0.0, 0.11),
-            (B, 0.11, 0.2),
-            (Eh, 0.2, 0.35),
-            (Ah, 0.35, 0.4),
-            (Sp, 0.4, 0.5),
-        ]);
-        let e = boundary_errors(&hand, &ours);
-        assert_eq!(e.len(), 3, "{e:?}");
-        assert!((e[0].error_s - 0.01).abs() < 1e-9);
-        assert_eq!(e[1].error_s, 0.0);
-        // ae|sil: ours has eh + ah there; either way the boundary compared is at 0.4.
-        assert!(e[2].error_s.abs() < 1e-9);
-        let s = summarise(&e);
-        assert!((s.mean_abs_s - 0.01 / 3.0).abs() < 1e-9);
-        assert_eq!(s.within_10ms, 1.0);
-    }
-
-    #[test]
-    fn slivers_and_split_silences_do_not_count() {
-        use Phone::*;
-        let hand = al(&[
-            (Sil, 0.0, 0.1),
-            (Sp, 0.1, 0.2),
-            (T, 0.2, 0.3),
-            (Sil, 0.3, 0.30002),
-        ]);
-        let ours = al(&[(Sil, 0.0, 0.21), (T, 0.21, 0.3)]);
-        let e = boundary_errors(&hand, &ours);
-        assert_eq!(e.len(), 1);
-        assert!(e[0].matched);
-        assert!((e[0].error_s - 0.01).abs() < 1e-9);
-    }
-}
-
 /// Draws `audio`'s waveform and spectrogram over its label tiers (`(name, alignment)`, top
 /// to bottom), every tier's boundaries marked across the spectrogram in its colour, as a PNG.
 pub fn draw_alignment_figure(
@@ -417,4 +355,66 @@ pub fn draw_alignment_figure(
         path: path.into(),
         message: e.to_string(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phonetics::Segment;
+
+    fn al(v: &[(Phone, f64, f64)]) -> Alignment {
+        Alignment::new(
+            v.iter()
+                .map(|&(phone, start_s, end_s)| Segment {
+                    phone,
+                    start_s,
+                    end_s,
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn matched_boundaries_are_compared_and_extra_phones_skipped() {
+        use Phone::*;
+        let hand = al(&[
+            (Sil, 0.0, 0.1),
+            (B, 0.1, 0.2),
+            (Ae, 0.2, 0.4),
+            (Sil, 0.4, 0.5),
+        ]);
+        // Ours: a different vowel, an inserted schwa, and a boundary 10 ms late.
+        let ours = al(&[
+            (Sil, 0.0, 0.11),
+            (B, 0.11, 0.2),
+            (Eh, 0.2, 0.35),
+            (Ah, 0.35, 0.4),
+            (Sp, 0.4, 0.5),
+        ]);
+        let e = boundary_errors(&hand, &ours);
+        assert_eq!(e.len(), 3, "{e:?}");
+        assert!((e[0].error_s - 0.01).abs() < 1e-9);
+        assert_eq!(e[1].error_s, 0.0);
+        // ae|sil: ours has eh + ah there; either way the boundary compared is at 0.4.
+        assert!(e[2].error_s.abs() < 1e-9);
+        let s = summarise(&e);
+        assert!((s.mean_abs_s - 0.01 / 3.0).abs() < 1e-9);
+        assert_eq!(s.within_10ms, 1.0);
+    }
+
+    #[test]
+    fn slivers_and_split_silences_do_not_count() {
+        use Phone::*;
+        let hand = al(&[
+            (Sil, 0.0, 0.1),
+            (Sp, 0.1, 0.2),
+            (T, 0.2, 0.3),
+            (Sil, 0.3, 0.30002),
+        ]);
+        let ours = al(&[(Sil, 0.0, 0.21), (T, 0.21, 0.3)]);
+        let e = boundary_errors(&hand, &ours);
+        assert_eq!(e.len(), 1);
+        assert!(e[0].matched);
+        assert!((e[0].error_s - 0.01).abs() < 1e-9);
+    }
 }

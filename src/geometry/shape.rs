@@ -22,7 +22,10 @@ impl Shape {
 
     /// A shape from an interleaved vector `x1, y1, x2, y2, …` (the layout the PCA uses).
     pub(crate) fn from_vector(v: &DVector<f64>) -> Self {
-        assert!(v.len() % 2 == 0, "shape vector length must be even");
+        assert!(
+            v.len().is_multiple_of(2),
+            "shape vector length must be even"
+        );
         Shape {
             points: v
                 .as_slice()

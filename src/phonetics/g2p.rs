@@ -174,7 +174,7 @@ pub(crate) fn is_held_out(word: &str) -> bool {
     for b in word.bytes() {
         h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
     }
-    mix(h) % 20 == 0
+    mix(h).is_multiple_of(20)
 }
 
 /// Dictionary words usable for training or testing: letters and apostrophes only.

@@ -6,7 +6,7 @@ use super::error::LabelError;
 /// from zero bytes as Praat writes it).
 pub fn decode_text(bytes: &[u8], path: &str) -> Result<String, LabelError> {
     let utf16 = |le: bool, body: &[u8]| -> Result<String, LabelError> {
-        if body.len() % 2 != 0 {
+        if !body.len().is_multiple_of(2) {
             return Err(LabelError::Encoding {
                 path: path.into(),
                 message: "UTF-16 text with an odd number of bytes".into(),

@@ -89,6 +89,8 @@ impl Default for FeatParams {
             cmn_init: vec![40.0, 3.0, -1.0],
             remove_dc: false,
             remove_noise: false,
+            // One stream of all 39 values (a list, since a model may split them).
+            #[allow(clippy::single_range_in_vec_init)]
             streams: vec![0..39],
             ignored: Vec::new(),
         }

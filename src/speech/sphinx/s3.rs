@@ -187,7 +187,7 @@ mod tests {
         let mut sum = 0u32;
         for v in body {
             b.extend_from_slice(&v.to_le_bytes());
-            sum = (sum << 20 | sum >> 12).wrapping_add(*v);
+            sum = sum.rotate_right(12).wrapping_add(*v);
         }
         if checksum {
             b.extend_from_slice(&sum.to_le_bytes());
