@@ -240,14 +240,7 @@ impl Frontend {
     pub fn normalise(&self, text: &str) -> Vec<Token> {
         let user = |w: &str| self.in_user(w);
         let lexicon = |w: &str| self.lexicon.lookup(w).is_some();
-        normalise::normalise(
-            text,
-            &normalise::Knows {
-                user: &user,
-                lexicon: &lexicon,
-                shouted: false,
-            },
-        )
+        normalise::normalise(text, &normalise::Knows::new(&user, &lexicon))
     }
 
     /// Every pronunciation of a normalised word (the first is the one `say` uses) and where

@@ -120,8 +120,20 @@ pub(crate) struct Knows<'a> {
     /// Whether the dictionary (user lexicon included) has the word.
     pub lexicon: &'a dyn Fn(&str) -> bool,
     /// The text is written in capitals throughout (a caption): its short unknown words are
-    /// names and words, not acronyms. [`normalise`] works this out itself.
-    pub shouted: bool,
+    /// names and words, not acronyms. [`normalise`] works this out from the text.
+    shouted: bool,
+}
+
+impl<'a> Knows<'a> {
+    /// What the lexicons know: `user` (the user lexicon) and `lexicon` (the dictionary, user
+    /// lexicon included).
+    pub fn new(user: &'a dyn Fn(&str) -> bool, lexicon: &'a dyn Fn(&str) -> bool) -> Self {
+        Knows {
+            user,
+            lexicon,
+            shouted: false,
+        }
+    }
 }
 
 /// Whether `text` is written in capitals throughout: at least two words, and nine letters
@@ -1650,11 +1662,7 @@ mod tests {
 
     fn said(text: &str) -> String {
         let none = |_: &str| false;
-        let knows = Knows {
-            user: &none,
-            lexicon: &none,
-            shouted: false,
-        };
+        let knows = Knows::new(&none, &none);
         normalise(text, &knows)
             .iter()
             .flat_map(|t| t.words.iter().map(|w| w.text.clone()))
@@ -1706,12 +1714,7 @@ mod tests {
         let none = |_: &str| false;
         let xi = |w: &str| w == "xi";
         let shouted = |text: &str, lexicon: &dyn Fn(&str) -> bool| -> String {
-            let knows = Knows {
-                user: &none,
-                lexicon,
-                shouted: false,
-            };
-            normalise(text, &knows)
+            normalise(text, &Knows::new(&none, lexicon))
                 .iter()
                 .flat_map(|t| t.words.iter().map(|w| w.text.clone()))
                 .collect::<Vec<_>>()
@@ -1810,11 +1813,7 @@ mod tests {
     #[test]
     fn breaks_follow_punctuation_but_not_a_title() {
         let none = |_: &str| false;
-        let knows = Knows {
-            user: &none,
-            lexicon: &none,
-            shouted: false,
-        };
+        let knows = Knows::new(&none, &none);
         let t = normalise("Dr. Smith, hello… bye", &knows);
         let b: Vec<bool> = t.iter().map(|t| t.break_after).collect();
         assert_eq!(b, [false, true, true, false]);
