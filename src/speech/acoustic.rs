@@ -184,15 +184,25 @@ impl AcousticModel {
                 let mut half_precision = vec![0f32; len * nd];
                 let mut log_norm = vec![0f32; nd];
                 for g in 0..nd {
-                    let mut ln = 0f64;
+                    // −½ ln Π 2πv: one logarithm a density, not one a dimension (they were
+                    // a tenth of a short clip's instructions); the sum of logarithms where
+                    // the product would leave f64's range.
+                    let mut product = 1f64;
                     for d in 0..len {
                         let v = var(g, d);
                         let p = 0.5 / v;
                         let m = mean(g, d) - centre[d];
                         cross[d * nd + g] = if direct { m } else { -2.0 * m * p } as f32;
                         half_precision[d * nd + g] = p as f32;
-                        ln -= 0.5 * (2.0 * std::f64::consts::PI * v).ln();
+                        product *= 2.0 * std::f64::consts::PI * v;
                     }
+                    let ln = if product.is_normal() {
+                        -0.5 * product.ln()
+                    } else {
+                        (0..len)
+                            .map(|d| -0.5 * (2.0 * std::f64::consts::PI * var(g, d)).ln())
+                            .sum()
+                    };
                     log_norm[g] = if direct { ln } else { ln - expanded[g] } as f32;
                 }
                 let centre: Vec<f32> = centre.iter().map(|&c| c as f32).collect();
