@@ -358,7 +358,10 @@ pub fn best_path(
             let slot = &next[st];
             let score = slot.score + a * weight;
             scored.push((score, slot.acoustic + a));
-            best = best.max(score);
+            // A comparison, not `f32::max` (whose NaN handling costs): scores are never NaN.
+            if score > best {
+                best = score;
+            }
         }
         // Keep what the beam allows; a phone entered this frame that survives becomes a
         // history (its entry scores are the slot's, from before this frame's emission).
@@ -381,7 +384,10 @@ pub fn best_path(
             }
             if follow_exits {
                 let (node, from) = place(st, ns);
-                best_exit = best_exit.max(score + h.matrix(node)[from * nd + ns]);
+                let exit = score + h.matrix(node)[from * nd + ns];
+                if exit > best_exit {
+                    best_exit = exit;
+                }
             }
             let slot = &next[st as usize];
             let mut from = slot.hist;
