@@ -72,6 +72,13 @@ fn real_world_sentences_are_read_as_people_say_them() {
         100.0 * held_right as f64 / held.max(1) as f64
     );
     assert!(share >= 0.9, "only {:.1}% read right", 100.0 * share);
+    // The README's figure: 171 (the two misses are a ZIP code and a house number). A rule
+    // that breaks another sentence fails here (COVID-19 was spelled for a session unseen).
+    assert!(
+        right >= 171,
+        "{right} of {} read right; the README says 171",
+        set.len()
+    );
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {

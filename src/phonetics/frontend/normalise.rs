@@ -315,6 +315,52 @@ fn is_unknown_acronym(core: &str, knows: &Knows) -> bool {
         && core.chars().all(|c| c.is_ascii_uppercase())
         && !knows.shouted
         && !(knows.lexicon)(&core.to_lowercase())
+        && !is_sayable(core)
+}
+
+/// Consonant clusters an English word may start with.
+const ONSETS: &[&str] = &[
+    "b", "bl", "br", "c", "ch", "cl", "cr", "d", "dr", "f", "fl", "fr", "g", "gl", "gr", "h", "j",
+    "k", "kl", "kn", "kr", "l", "m", "n", "p", "ph", "pl", "pr", "q", "r", "s", "sc", "sch", "scr",
+    "sh", "sk", "sl", "sm", "sn", "sp", "spl", "spr", "squ", "st", "str", "sw", "t", "th", "thr",
+    "tr", "tw", "v", "w", "wh", "wr", "y", "z",
+];
+
+/// Consonant clusters an English word may end with.
+const CODAS: &[&str] = &[
+    "b", "c", "ch", "ck", "ct", "d", "f", "ft", "g", "k", "l", "ld", "lf", "lk", "lm", "lp", "lt",
+    "m", "mp", "n", "nd", "ng", "nk", "nt", "p", "pt", "r", "rb", "rd", "rk", "rm", "rn", "rp",
+    "rt", "s", "sh", "sk", "sp", "st", "t", "th", "ts", "v", "w", "x", "z",
+];
+
+/// Whether a capitalised word of four letters or more could be said as a word (`COVID`,
+/// `NATO`, `SCUBA`): a vowel and a consonant, a start and an end English words have, and no
+/// three consonants together inside; else it is letters (`XKCD`, `LMFAO`, `ESPN`, `JPEG`,
+/// `NAACP`, `IEEE`). Shorter ones are letters (`NY`, `ICU`).
+fn is_sayable(word: &str) -> bool {
+    let w = word.to_ascii_lowercase();
+    if w.len() < 4 {
+        return false;
+    }
+    let vowel = |i: usize, c: char| "aeiou".contains(c) || c == 'y' && i > 0;
+    let kinds: Vec<bool> = w.chars().enumerate().map(|(i, c)| vowel(i, c)).collect();
+    let Some(first_vowel) = kinds.iter().position(|&v| v) else {
+        return false;
+    };
+    let last_vowel = kinds.iter().rposition(|&v| v).unwrap_or(0);
+    if kinds.iter().all(|&v| v) {
+        return false;
+    }
+    let onset = &w[..first_vowel];
+    let coda = &w[last_vowel + 1..];
+    let inner_run = kinds[first_vowel..=last_vowel]
+        .split(|&v| v)
+        .map(<[bool]>::len)
+        .max()
+        .unwrap_or(0);
+    (onset.is_empty() || ONSETS.contains(&onset))
+        && (coda.is_empty() || CODAS.contains(&coda))
+        && inner_run < 3
 }
 
 /// Words after which a Roman numeral is a cardinal number (`World War II`, `Chapter IV`,
@@ -1707,6 +1753,20 @@ mod tests {
         assert_eq!(said("Henry VIII's wives"), "henry the eighth's wives");
         assert_eq!(said("Star Wars Episode IV"), "star wars episode four");
         assert_eq!(said("Apollo XIII landed"), "apollo thirteen landed");
+    }
+
+    #[test]
+    fn capitals_that_can_be_said_as_words_are_words() {
+        for w in ["COVID", "NATO", "SCUBA", "FIFA", "TESLA", "DARPA", "OSHA"] {
+            assert!(is_sayable(w), "{w}");
+        }
+        for w in [
+            "XKCD", "LMFAO", "ESPN", "JPEG", "NAACP", "IEEE", "HTML", "BASF", "NY", "ICU",
+        ] {
+            assert!(!is_sayable(w), "{w}");
+        }
+        assert_eq!(said("The COVID-19 pandemic"), "the covid nineteen pandemic");
+        assert_eq!(said("Read XKCD"), "read x k c d");
     }
 
     #[test]
