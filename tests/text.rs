@@ -124,6 +124,10 @@ fn short_capitals_no_dictionary_has_are_spelled_and_those_it_has_are_said() {
             .join(" ")
     };
     assert_eq!(words("Read XKCD in NY."), "read x k c d in n y");
+    // A word of a words-only label tier, taken as written, follows the same rule: XKCD is
+    // spelled (by rule, not letter-to-sound), COVID said (by letter-to-sound).
+    assert_eq!(fe.word_prons("XKCD").map(|(_, lts)| lts), Some(false));
+    assert_eq!(fe.word_prons("COVID").map(|(_, lts)| lts), Some(true));
     assert_eq!(words("LMFAO, said NASA."), "l m f a o said nasa");
     // Shouted words the dictionary has are words; a long unknown one is not spelled; nor
     // is a short one in a caption written all in capitals, or a Roman numeral.

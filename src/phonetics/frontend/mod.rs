@@ -293,8 +293,7 @@ impl Frontend {
             }
             return (!out.phones.is_empty()).then_some((vec![out], source));
         }
-        let letters = w.chars().filter(|c| c.is_alphabetic()).count();
-        if SPELLED_ACRONYM_LETTERS.contains(&letters) && w.chars().all(|c| c.is_ascii_uppercase()) {
+        if normalise::is_spelled_capitals(w) {
             let mut out = empty();
             for c in w.chars() {
                 let name = format!("{}.", c.to_ascii_lowercase());
@@ -313,7 +312,8 @@ impl Frontend {
     /// The pronunciation of one word as written (no normalisation): the lexicon's first,
     /// else a rule or letter-to-sound (`true` when from letter-to-sound). Accented letters
     /// are folded when the word as written is in no lexicon; hyphenated words not in the
-    /// lexicon are said part by part; short all-capital words not in it are spelled.
+    /// lexicon are said part by part; short all-capital words not in it are spelled
+    /// unless they can be said as a word (`XKCD`, not `COVID`).
     pub(crate) fn word_pron(&self, word: &str) -> Option<(Pron, bool)> {
         self.prons_of_word(word, false)
             .map(|(mut p, s)| (p.swap_remove(0), s == PronSource::LetterToSound))

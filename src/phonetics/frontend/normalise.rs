@@ -311,11 +311,17 @@ const SPELLED_CAPITALS: &[&str] = &["US"];
 /// (`ELON MUSK` is a name). A Roman numeral that [`roman_numeral`] does not read from its
 /// context is spelled too (`an IV drip`, `size XL`).
 fn is_unknown_acronym(core: &str, knows: &Knows) -> bool {
-    super::SPELLED_ACRONYM_LETTERS.contains(&core.len())
-        && core.chars().all(|c| c.is_ascii_uppercase())
-        && !knows.shouted
-        && !(knows.lexicon)(&core.to_lowercase())
-        && !is_sayable(core)
+    !knows.shouted && !(knows.lexicon)(&core.to_lowercase()) && is_spelled_capitals(core)
+}
+
+/// Whether `word`, were no lexicon to have it, is letters to spell: all capital ASCII
+/// letters, short ([`super::SPELLED_ACRONYM_LETTERS`]), and not a word one could say
+/// ([`is_sayable`]: `COVID` is said, `XKCD` spelled). The normaliser and the words of a
+/// words-only label tier both ask this.
+pub(crate) fn is_spelled_capitals(word: &str) -> bool {
+    super::SPELLED_ACRONYM_LETTERS.contains(&word.len())
+        && word.chars().all(|c| c.is_ascii_uppercase())
+        && !is_sayable(word)
 }
 
 /// Consonant clusters an English word may start with.
