@@ -176,10 +176,7 @@ pub fn run(a: CuesArgs) -> Result<()> {
     let shapes: ShapeSet = a.extended_shapes.parse()?;
     let dat_fps = a.fps.unwrap_or(DEFAULT_DAT_FPS);
     if format == CueFormat::Dat {
-        anyhow::ensure!(
-            (24.0..=100.0).contains(&dat_fps),
-            "--fps {dat_fps} (a .dat takes 24 to 100 frames a second, as Rhubarb's Moho export)",
-        );
+        mouthpiece::animate::cues::formats::check_dat_fps(dat_fps).context("--fps")?;
     } else {
         for (given, flag) in [
             (a.fps.is_some(), "--fps"),

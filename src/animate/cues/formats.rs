@@ -102,6 +102,19 @@ fn xml_escape(s: &str) -> String {
         .replace('\'', "&apos;")
 }
 
+/// Frame rates a `.dat` file may have (Rhubarb's Moho export's).
+pub const DAT_FPS: std::ops::RangeInclusive<f64> = 24.0..=100.0;
+
+/// Refuses a `.dat` frame rate outside [`DAT_FPS`]: the writer's check, which a caller may
+/// run before the work that makes the cues.
+pub fn check_dat_fps(fps: f64) -> Result<(), CueFormatError> {
+    if DAT_FPS.contains(&fps) {
+        Ok(())
+    } else {
+        Err(CueFormatError::FrameRate(fps))
+    }
+}
+
 /// The cue file's text.
 pub fn cue_file_string(
     track: &CueTrack,
@@ -173,9 +186,7 @@ pub fn cue_file_string(
             o.push_str("  </mouthCues>\n</rhubarbResult>\n");
         }
         CueFormat::Dat => {
-            if !(24.0..=100.0).contains(&opts.dat_fps) {
-                return Err(CueFormatError::FrameRate(opts.dat_fps));
-            }
+            check_dat_fps(opts.dat_fps)?;
             let name = |s: MouthShape| {
                 if opts.dat_preston_blair {
                     s.preston_blair().to_string()
