@@ -179,8 +179,7 @@ fn track_fits_a_sound_a_little_off_its_video_and_refuses_one_far_off_before_trac
     );
     assert!(!out.exists(), "{} was written", out.display());
     // A label file out of step is refused, naming it.
-    let mut labels = s.alignment.clone().unwrap();
-    labels.end_at(video_s - 1.0);
+    let labels = s.alignment.as_ref().unwrap().clipped(0.0, video_s - 1.0);
     let lab = scratch("short.lab");
     mouthpiece::phonetics::labels::write_labels(&lab, &labels).unwrap();
     let o = track(&["--labels", lab.to_str().unwrap()], &out);

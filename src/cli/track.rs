@@ -243,7 +243,7 @@ fn fit_to_frames(
                 if off > 0.0 { "cut" } else { "padded with silence" },
                 if speech_cut { " (speech after the video's end is lost)" } else { "" }
             );
-            al.end_at(video_s);
+            *al = al.clipped(0.0, video_s);
             if let Some(a) = sound {
                 let n = (video_s * a.sample_rate as f64).round() as usize;
                 a.samples.resize(n, 0.0);

@@ -96,32 +96,61 @@ impl Alignment {
         self.segments.last().map_or(0.0, |s| s.end_s)
     }
 
-    /// Makes the alignment end at `end_s`: a later end extends its last silence (or adds
-    /// one), an earlier one drops what starts after it and cuts the segment it falls in (and
-    /// the word spans with them). For a sound a little longer or shorter than its video.
-    pub fn end_at(&mut self, end_s: f64) {
-        let end = self.end_s();
-        if end_s >= end {
-            match self.segments.last_mut() {
-                Some(last) if last.phone.is_silence() => last.end_s = end_s,
-                _ if end_s > end => self.segments.push(Segment {
-                    phone: Phone::Sil,
-                    start_s: end,
-                    end_s,
-                }),
-                _ => {}
+    /// The part between `a` and `b` seconds, shifted to start at 0, tiling `[0, b − a]`: a
+    /// segment that crosses an end is cut there, and an end the alignment does not reach is
+    /// filled with silence (its last silence lengthened, or one added). Words wholly inside
+    /// are kept. For a sentence cut from a long recording, and for a sound a little longer
+    /// or shorter than its video.
+    pub fn clipped(&self, a: f64, b: f64) -> Alignment {
+        let mut segments = Vec::new();
+        let mut index = vec![None; self.segments.len()];
+        for (k, s) in self.segments.iter().enumerate() {
+            let (s0, s1) = (s.start_s.max(a), s.end_s.min(b));
+            if s1 - s0 > 1e-9 {
+                index[k] = Some(segments.len());
+                segments.push(Segment {
+                    phone: s.phone,
+                    start_s: s0 - a,
+                    end_s: s1 - a,
+                });
             }
-            return;
         }
-        self.segments.retain(|s| s.start_s < end_s);
-        if let Some(last) = self.segments.last_mut() {
-            last.end_s = end_s;
+        let len = b - a;
+        match segments.last_mut() {
+            Some(last) if last.end_s < len - 1e-9 && !last.phone.is_silence() => {
+                let start_s = last.end_s;
+                segments.push(Segment {
+                    phone: Phone::Sil,
+                    start_s,
+                    end_s: len,
+                });
+            }
+            Some(last) => last.end_s = len,
+            None => segments.push(Segment {
+                phone: Phone::Sil,
+                start_s: 0.0,
+                end_s: len,
+            }),
         }
-        let n = self.segments.len();
-        self.words.retain(|w| w.first_segment < n);
-        for w in &mut self.words {
-            w.end_segment = w.end_segment.min(n);
+        if let Some(first) = segments.first_mut() {
+            first.start_s = 0.0;
         }
+        let words = self
+            .words
+            .iter()
+            .filter_map(|w| {
+                let first = index[w.first_segment]?;
+                let last = index[w.end_segment - 1]?;
+                let whole = self.segments[w.first_segment].start_s >= a - 1e-9
+                    && self.segments[w.end_segment - 1].end_s <= b + 1e-9;
+                whole.then(|| WordSpan {
+                    text: w.text.clone(),
+                    first_segment: first,
+                    end_segment: last + 1,
+                })
+            })
+            .collect();
+        Alignment { segments, words }
     }
 
     /// Length in seconds.
@@ -213,27 +242,26 @@ mod tests {
     }
 
     #[test]
-    fn end_at_extends_the_last_silence_or_cuts_what_falls_after() {
+    fn clipped_to_a_later_end_lengthens_the_last_silence_and_to_an_earlier_one_cuts() {
         let base = Alignment::new(vec![
             seg(Phone::Sil, 0.0, 0.1),
             seg(Phone::B, 0.1, 0.2),
             seg(Phone::Sil, 0.2, 0.4),
         ]);
-        let mut a = base.clone();
-        a.end_at(0.45);
+        let a = base.clipped(0.0, 0.45);
         assert_eq!(a.segments.len(), 3);
         assert_eq!(a.end_s(), 0.45);
-        let mut a = base.clone();
-        a.end_at(0.15);
+        let a = base.clipped(0.0, 0.15);
         assert_eq!(
             a.segments,
             vec![seg(Phone::Sil, 0.0, 0.1), seg(Phone::B, 0.1, 0.15)]
         );
         // Ending on a phone, a later end adds a silence.
-        a.end_at(0.3);
+        let a = a.clipped(0.0, 0.3);
         assert_eq!(a.segments[2], seg(Phone::Sil, 0.15, 0.3));
         a.validate(1e-9).unwrap();
-        // Word spans: one cut short with its segments, one after the end dropped.
+        // Word spans: one the end cuts into is dropped with those after it, one wholly
+        // before the end kept.
         let mut a = Alignment::new(vec![
             seg(Phone::B, 0.0, 0.1),
             seg(Phone::Aa, 0.1, 0.2),
@@ -245,10 +273,10 @@ mod tests {
             first_segment,
             end_segment,
         };
-        a.words = vec![word("bot", 0, 3), word("m", 3, 4)];
-        a.end_at(0.15);
-        assert_eq!(a.segments.len(), 2);
-        assert_eq!(a.words, vec![word("bot", 0, 2)]);
+        a.words = vec![word("ba", 0, 2), word("t", 2, 3), word("m", 3, 4)];
+        let a = a.clipped(0.0, 0.25);
+        assert_eq!(a.segments.len(), 3);
+        assert_eq!(a.words, vec![word("ba", 0, 2)]);
     }
 
     #[test]

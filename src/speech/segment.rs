@@ -6,7 +6,7 @@
 use super::align::{words_of_text, Aligner};
 use super::SpeechError;
 use crate::media::Audio;
-use crate::phonetics::{Alignment, Frontend, Phone, Segment, WordSpan};
+use crate::phonetics::{Alignment, Frontend};
 
 /// Silence kept before a sentence's first word and after its last, seconds (less where the
 /// pause to the next sentence is shorter than twice this).
@@ -188,7 +188,7 @@ pub fn sentence_spans(
             text: text.clone(),
             first_frame,
             end_frame,
-            alignment: clip(al, a, b),
+            alignment: al.clipped(a, b),
         });
     }
     Ok(Segmented {
@@ -196,60 +196,6 @@ pub fn sentence_spans(
         skipped,
         confidence: r.confidence,
     })
-}
-
-/// The part of `al` between `a` and `b` seconds, shifted to start at 0, tiling `[0, b − a]`
-/// (silence filling any end the alignment does not reach); words wholly inside kept.
-fn clip(al: &Alignment, a: f64, b: f64) -> Alignment {
-    let mut segments = Vec::new();
-    let mut index = vec![None; al.segments.len()];
-    for (k, s) in al.segments.iter().enumerate() {
-        let (s0, s1) = (s.start_s.max(a), s.end_s.min(b));
-        if s1 - s0 > 1e-9 {
-            index[k] = Some(segments.len());
-            segments.push(Segment {
-                phone: s.phone,
-                start_s: s0 - a,
-                end_s: s1 - a,
-            });
-        }
-    }
-    let len = b - a;
-    match segments.last_mut() {
-        Some(last) if last.end_s < len - 1e-9 => {
-            let start_s = last.end_s;
-            segments.push(Segment {
-                phone: Phone::Sil,
-                start_s,
-                end_s: len,
-            });
-        }
-        Some(last) => last.end_s = len,
-        None => segments.push(Segment {
-            phone: Phone::Sil,
-            start_s: 0.0,
-            end_s: len,
-        }),
-    }
-    if let Some(first) = segments.first_mut() {
-        first.start_s = 0.0;
-    }
-    let words = al
-        .words
-        .iter()
-        .filter_map(|w| {
-            let first = index[w.first_segment]?;
-            let last = index[w.end_segment - 1]?;
-            let whole = al.segments[w.first_segment].start_s >= a - 1e-9
-                && al.segments[w.end_segment - 1].end_s <= b + 1e-9;
-            whole.then(|| WordSpan {
-                text: w.text.clone(),
-                first_segment: first,
-                end_segment: last + 1,
-            })
-        })
-        .collect();
-    Alignment { segments, words }
 }
 
 /// One subtitle cue: its text and when it is shown.
@@ -515,6 +461,7 @@ pub fn subtitle_spans(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::phonetics::{Phone, Segment, WordSpan};
 
     #[test]
     fn sentences_split_at_final_punctuation_and_line_breaks_not_inside_numbers() {
@@ -560,7 +507,7 @@ mod tests {
                 },
             ],
         };
-        let c = clip(&al, 0.4, 1.2);
+        let c = al.clipped(0.4, 1.2);
         assert!((c.segments[0].start_s).abs() < 1e-12);
         assert!((c.end_s() - 0.8).abs() < 1e-12);
         assert_eq!(c.segments.len(), 4);
