@@ -76,13 +76,17 @@ pub struct FrameScores {
     score: Vec<f32>,
     /// `[codebook][stream][k]`: each density relative to its list's best, e^(score − best).
     relative: Vec<f32>,
+    /// `[codebook][stream][k]`: where each density's mixture weights (one byte a senone)
+    /// start in the stored weights, so a senone's score reads them with no arithmetic.
+    row: Vec<u32>,
     /// `[codebook]`: the sum over streams of each list's best ln density.
     peak: Vec<f32>,
 }
 
 impl FrameScores {
-    /// Fills codebook `cb`'s relative densities and peak from its scores.
-    fn summarise(&mut self, cb: usize) {
+    /// Fills codebook `cb`'s relative densities, weight rows and peak from its scores, for
+    /// weights of `n_density` densities a stream and `n_sen` senones.
+    fn summarise(&mut self, cb: usize, n_density: usize, n_sen: usize) {
         let mut peak = 0f32;
         for s in 0..self.n_stream {
             let slot = (cb * self.n_stream + s) * self.top_n;
@@ -90,6 +94,7 @@ impl FrameScores {
             peak += best;
             for j in slot..slot + self.top_n {
                 self.relative[j] = (self.score[j] - best).exp();
+                self.row[j] = ((s * n_density + self.index[j] as usize) * n_sen) as u32;
             }
         }
         self.peak[cb] = peak;
@@ -247,6 +252,7 @@ impl AcousticModel {
             index: vec![0; n],
             score: vec![f32::NEG_INFINITY; n],
             relative: vec![0.0; n],
+            row: vec![0; n],
             peak: vec![f32::NEG_INFINITY; self.n_codebooks()],
         }
     }
@@ -290,8 +296,9 @@ impl AcousticModel {
                 }
                 offset += len;
             }
+            let n_sen = self.files.mdef.n_sen;
             for out in outs.iter_mut().take(frames.len()) {
-                out.summarise(cb);
+                out.summarise(cb, nd, n_sen);
             }
         }
     }
@@ -310,14 +317,19 @@ impl AcousticModel {
         // Π over streams of Σ weight · e^(score − best): the smallest a stream's sum can be
         // is its best density's weight (≥ e^-26.1), so a product of three stays clear of
         // f32's underflow (e^-87); more streams take a logarithm every three.
+        let bytes = &w.stored_bytes()[senone..];
+        let lists = cb * ns * k..(cb + 1) * ns * k;
+        let (rows, relative) = (&fs.row[lists.clone()], &fs.relative[lists]);
         let mut total = peak;
         let mut product = 1f32;
-        for s in 0..ns {
-            let slot = (cb * ns + s) * k;
+        for (s, (rows, relative)) in rows
+            .chunks_exact(k)
+            .zip(relative.chunks_exact(k))
+            .enumerate()
+        {
             let mut sum = 0f32;
-            for j in slot..slot + k {
-                let b = w.density_row(s, fs.index[j] as usize)[senone];
-                sum += w.linear(b) * fs.relative[j];
+            for (&r, &q) in rows.iter().zip(relative) {
+                sum += w.linear(bytes[r as usize]) * q;
             }
             product *= sum;
             if s % 3 == 2 && s + 1 < ns {

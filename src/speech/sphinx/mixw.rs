@@ -186,6 +186,12 @@ pub fn read_sendump(
         )));
     }
     let n = n_stream * n_density * n_sen;
+    if n > u32::MAX as usize {
+        // Scoring addresses the weights with 32-bit offsets.
+        return Err(err(format!(
+            "{n} weights: more than 4 GiB is not supported"
+        )));
+    }
     if bytes.len() < c.pos + n {
         return Err(err(format!(
             "truncated: {n} weights expected after byte {}",
