@@ -296,10 +296,9 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
                     }
                     let Some(rp) = ours[r] else { continue };
                     let w = weight(phone, rp);
-                    for &q in &by_base_left[r * n_ci + ctx_of(base)] {
-                        s.next.push(q);
-                        s.weight.push(w);
-                    }
+                    let to = &by_base_left[r * n_ci + ctx_of(base)];
+                    s.next.extend_from_slice(to);
+                    s.weight.resize(s.next.len(), w);
                 }
                 shared.push(s);
                 (shared.len() - 1) as u32

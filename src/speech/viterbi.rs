@@ -1,6 +1,6 @@
 //! Time-synchronous Viterbi search with a beam over a graph of phone HMMs: the best path,
 //! each phone's first and last frame and score, in time linear in the number of frames and
-//! memory linear in the number of phone entries the beam keeps.
+//! memory that grows only with the paths the beam keeps alive (dead histories are compacted away).
 
 use super::acoustic::{AcousticModel, FrameScores};
 use super::features::Features;
@@ -80,7 +80,7 @@ pub enum SearchError {
     },
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 struct Hist {
     node: u32,
     start: u32,
@@ -184,6 +184,46 @@ fn weight_runs(graph: &PhoneGraph) -> Vec<Vec<Run>> {
         .collect()
 }
 
+/// Histories kept before the first compaction (1.3 MB).
+const COMPACT_HISTORIES_FROM: usize = 1 << 16;
+
+/// Drops the histories no surviving path leads back to and renumbers the rest, in order
+/// (each still after the one it points back to); `new_index` is scratch. A free loop enters
+/// hundreds of phones a frame that later die: uncompacted, they cost 1.3 MB a second of
+/// audio; compacted, memory stays near what the live paths hold (they share all but their
+/// last few phones).
+fn compact_histories(hist: &mut Vec<Hist>, active: &mut [Token], new_index: &mut Vec<u32>) {
+    const LIVE: u32 = 0;
+    new_index.clear();
+    new_index.resize(hist.len(), NONE);
+    for tok in active.iter() {
+        let mut h = tok.hist;
+        while h != NONE && new_index[h as usize] == NONE {
+            new_index[h as usize] = LIVE;
+            h = hist[h as usize].prev;
+        }
+    }
+    let mut kept = 0;
+    for i in 0..hist.len() {
+        if new_index[i] == NONE {
+            continue;
+        }
+        let mut e = hist[i];
+        if e.prev != NONE {
+            e.prev = new_index[e.prev as usize];
+        }
+        hist[kept] = e;
+        new_index[i] = kept as u32;
+        kept += 1;
+    }
+    hist.truncate(kept);
+    for tok in active.iter_mut() {
+        if tok.hist != NONE {
+            tok.hist = new_index[tok.hist as usize];
+        }
+    }
+}
+
 /// The HMM of each node: its senones, and its transition matrix (one of the model's few).
 pub(super) struct Hmms {
     pub(super) n_state: usize,
@@ -276,6 +316,9 @@ pub fn best_path(
     let mut next_active: Vec<u32> = Vec::new();
     let mut scored: Vec<(f32, f32)> = Vec::new();
     let mut hist: Vec<Hist> = Vec::new();
+    // Histories are compacted when they reach this many (twice those kept the last time).
+    let mut compact_at = COMPACT_HISTORIES_FROM;
+    let mut new_index: Vec<u32> = Vec::new();
     let mut scratch: Vec<f32> = Vec::new();
     let n_cb = am.n_codebooks();
     let mut cb_needed = vec![false; n_cb];
@@ -415,6 +458,10 @@ pub fn best_path(
         if t + 1 == n_frames {
             break;
         }
+        if hist.len() >= compact_at {
+            compact_histories(&mut hist, &mut active, &mut new_index);
+            compact_at = (2 * hist.len()).max(COMPACT_HISTORIES_FROM);
+        }
         // Transitions into frame t + 1. Phone exits far below the best exit are not expanded
         // (each fans out to every successor of its node).
         let tn = (t + 1) as u32;
@@ -528,4 +575,54 @@ pub fn best_path(
     }
     path.reverse();
     Ok((path, total))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The nodes and start frames a history's chain leads back through.
+    fn chain(hist: &[Hist], mut h: u32) -> Vec<(u32, u32, f32)> {
+        let mut out = Vec::new();
+        while h != NONE {
+            let e = hist[h as usize];
+            out.push((e.node, e.start, e.entry_score));
+            h = e.prev;
+        }
+        out
+    }
+
+    #[test]
+    fn compacting_histories_keeps_every_live_chain_and_drops_the_dead() {
+        // A tree of histories: entry i follows entry i / 3 (the first has none), so most
+        // leaves are dead ends; three tokens hold live chains (two share a prefix).
+        let hist: Vec<Hist> = (0..300u32)
+            .map(|i| Hist {
+                node: i * 7 % 11,
+                start: i,
+                prev: if i == 0 { NONE } else { i / 3 },
+                entry_score: -(i as f32),
+                entry_acoustic: 0.0,
+            })
+            .collect();
+        let token = |h: u32| Token {
+            state: h,
+            score: 0.0,
+            acoustic: 0.0,
+            hist: h,
+        };
+        let mut active = vec![token(299), token(298), token(150), token(NONE)];
+        let before: Vec<_> = active.iter().map(|t| chain(&hist, t.hist)).collect();
+        let mut compacted = hist.clone();
+        compact_histories(&mut compacted, &mut active, &mut Vec::new());
+        let after: Vec<_> = active.iter().map(|t| chain(&compacted, t.hist)).collect();
+        assert_eq!(before, after);
+        // Only the entries on those chains are kept: 299 and 298 share 99, 33, 11, 3, 1, 0;
+        // 150 adds 50 and 16 (then 5, 1, 0).
+        assert_eq!(compacted.len(), 2 + 6 + 3 + 1, "{compacted:?}");
+        assert!(compacted
+            .iter()
+            .enumerate()
+            .all(|(i, e)| e.prev == NONE || (e.prev as usize) < i));
+    }
 }
