@@ -23,7 +23,12 @@ fn long_recording(seconds: f64) -> (Audio, String) {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/real-speech");
     let parts: Vec<(Audio, &str)> = RECORDINGS
         .iter()
-        .map(|(f, t)| (resample(&read_wav(&dir.join(f)).unwrap(), 16_000), *t))
+        .map(|(f, t)| {
+            (
+                resample(&read_wav(&dir.join(f)).unwrap(), 16_000).into_owned(),
+                *t,
+            )
+        })
         .collect();
     let mut samples = Vec::new();
     let mut text = String::new();

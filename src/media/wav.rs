@@ -76,10 +76,15 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
             format!("damaged WAV data (is the file truncated?): {e}"),
         )
     })?;
-    let samples = interleaved
-        .chunks(ch)
-        .map(|c| c.iter().sum::<f32>() / ch as f32)
-        .collect();
+    // Mono is kept as read (a copy of an hour's samples would be another 230 MB).
+    let samples = if ch == 1 {
+        interleaved
+    } else {
+        interleaved
+            .chunks(ch)
+            .map(|c| c.iter().sum::<f32>() / ch as f32)
+            .collect()
+    };
     Ok(Audio {
         sample_rate: spec.sample_rate,
         samples,

@@ -95,10 +95,11 @@ pub fn check_not_silent(audio: &Audio, name: &str) -> Result<(), SpeechError> {
     Ok(())
 }
 
-/// `audio` at `rate_hz` (band-limited FFT resampling; a copy when the rate already matches).
-pub fn resample(audio: &Audio, rate_hz: u32) -> Audio {
+/// `audio` at `rate_hz` (band-limited FFT resampling; `audio` itself when the rate already
+/// matches, since an hour of speech is 230 MB of samples).
+pub fn resample(audio: &Audio, rate_hz: u32) -> std::borrow::Cow<'_, Audio> {
     if audio.sample_rate == rate_hz || audio.samples.is_empty() {
-        return audio.clone();
+        return std::borrow::Cow::Borrowed(audio);
     }
     let n_in = audio.samples.len();
     let resampled = (|| {
@@ -123,10 +124,10 @@ pub fn resample(audio: &Audio, rate_hz: u32) -> Audio {
     })();
     let samples =
         resampled.unwrap_or_else(|| linear_resample(&audio.samples, audio.sample_rate, rate_hz));
-    Audio {
+    std::borrow::Cow::Owned(Audio {
         sample_rate: rate_hz,
         samples,
-    }
+    })
 }
 
 /// Linear interpolation: the fallback when the FFT resampler cannot be set up for a ratio.
