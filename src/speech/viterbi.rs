@@ -184,6 +184,23 @@ fn weight_runs(graph: &PhoneGraph) -> Vec<Vec<Run>> {
         .collect()
 }
 
+/// `v`'s bits as an integer that orders as [`f32::total_cmp`] orders the floats.
+#[inline]
+fn ordered_bits(v: f32) -> u32 {
+    let b = v.to_bits();
+    if b >> 31 == 1 {
+        !b
+    } else {
+        b | 1 << 31
+    }
+}
+
+/// The float whose [`ordered_bits`] are `k`.
+#[inline]
+fn from_ordered_bits(k: u32) -> f32 {
+    f32::from_bits(if k >> 31 == 1 { k & !(1 << 31) } else { !k })
+}
+
 /// Histories kept before the first compaction (1.3 MB).
 const COMPACT_HISTORIES_FROM: usize = 1 << 16;
 
@@ -319,7 +336,7 @@ pub fn best_path(
     // Histories are compacted when they reach this many (twice those kept the last time).
     let mut compact_at = COMPACT_HISTORIES_FROM;
     let mut new_index: Vec<u32> = Vec::new();
-    let mut scratch: Vec<f32> = Vec::new();
+    let mut scratch: Vec<u32> = Vec::new();
     let n_cb = am.n_codebooks();
     let mut cb_needed = vec![false; n_cb];
     let mut sen_stamp = vec![u32::MAX; am.files.mdef.n_sen];
@@ -410,11 +427,13 @@ pub fn best_path(
         // history (its entry scores are the slot's, from before this frame's emission).
         let mut floor = best - opts.beam;
         if opts.max_active > 0 && next_active.len() > opts.max_active {
+            // Selected as integers that order as the scores do (`f32::total_cmp`'s order):
+            // an integer comparison costs a third of `total_cmp`'s.
             scratch.clear();
-            scratch.extend(scored.iter().map(|v| v.0));
-            let k = opts.max_active - 1;
-            scratch.select_nth_unstable_by(k, |a, b| b.total_cmp(a));
-            floor = floor.max(scratch[k]);
+            scratch.extend(scored.iter().map(|v| ordered_bits(v.0)));
+            let k = scratch.len() - opts.max_active;
+            let (_, kth, _) = scratch.select_nth_unstable(k);
+            floor = floor.max(from_ordered_bits(*kth));
         }
         active.clear();
         // The best exit among the survivors, for the exit beam (forced alignment, with
@@ -590,6 +609,33 @@ mod tests {
             h = e.prev;
         }
         out
+    }
+
+    #[test]
+    fn ordered_bits_order_as_total_cmp_and_come_back() {
+        let v = [
+            f32::NEG_INFINITY,
+            -1e30,
+            -61.5,
+            -1.0,
+            -f32::MIN_POSITIVE,
+            -0.0,
+            0.0,
+            1e-40,
+            2.5,
+            f32::MAX,
+            f32::INFINITY,
+        ];
+        for &a in &v {
+            assert_eq!(from_ordered_bits(ordered_bits(a)).to_bits(), a.to_bits());
+            for &b in &v {
+                assert_eq!(
+                    ordered_bits(a).cmp(&ordered_bits(b)),
+                    a.total_cmp(&b),
+                    "{a} {b}"
+                );
+            }
+        }
     }
 
     #[test]
