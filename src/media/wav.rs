@@ -76,9 +76,12 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
             format!("damaged WAV data (is the file truncated?): {e}"),
         )
     })?;
-    // Mono is kept as read (a copy of an hour's samples would be another 230 MB).
+    // Mono is kept as read (a copy of an hour's samples at 16 kHz would be another 230 MB).
     let samples = if ch == 1 {
-        interleaved
+        let mut samples = interleaved;
+        // hound's reader gives no length hint, so its buffer may have grown past the samples.
+        samples.shrink_to_fit();
+        samples
     } else {
         interleaved
             .chunks(ch)

@@ -77,7 +77,8 @@ pub struct FrameScores {
     /// `[codebook][stream][k]`: each density relative to its list's best, e^(score − best).
     relative: Vec<f32>,
     /// `[codebook][stream][k]`: where each density's mixture weights (one byte a senone)
-    /// start in the stored weights, so a senone's score reads them with no arithmetic.
+    /// start in the stored weights, so a senone's score finds each with one addition (the
+    /// weights' reader refuses more than fit in 32 bits).
     row: Vec<u32>,
     /// `[codebook]`: the sum over streams of each list's best ln density.
     peak: Vec<f32>,

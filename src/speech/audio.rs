@@ -96,7 +96,7 @@ pub fn check_not_silent(audio: &Audio, name: &str) -> Result<(), SpeechError> {
 }
 
 /// `audio` at `rate_hz` (band-limited FFT resampling; `audio` itself when the rate already
-/// matches, since an hour of speech is 230 MB of samples).
+/// matches, since an hour of speech is 230 MB of samples at 16 kHz, or when it is empty).
 pub fn resample(audio: &Audio, rate_hz: u32) -> std::borrow::Cow<'_, Audio> {
     if audio.sample_rate == rate_hz || audio.samples.is_empty() {
         return std::borrow::Cow::Borrowed(audio);

@@ -1,6 +1,7 @@
 //! Time-synchronous Viterbi search with a beam over a graph of phone HMMs: the best path,
 //! each phone's first and last frame and score, in time linear in the number of frames and
-//! memory that grows only with the paths the beam keeps alive (dead histories are compacted away).
+//! memory for the histories of the paths the beam keeps alive (dead ones are dropped as they
+//! accumulate) besides a slot for every state.
 
 use super::acoustic::{AcousticModel, FrameScores};
 use super::features::Features;
@@ -226,6 +227,10 @@ fn compact_histories(hist: &mut Vec<Hist>, active: &mut [Token], new_index: &mut
             continue;
         }
         let mut e = hist[i];
+        debug_assert!(
+            e.prev == NONE || (e.prev as usize) < i,
+            "a history follows a later one"
+        );
         if e.prev != NONE {
             e.prev = new_index[e.prev as usize];
         }
@@ -664,7 +669,7 @@ mod tests {
         let after: Vec<_> = active.iter().map(|t| chain(&compacted, t.hist)).collect();
         assert_eq!(before, after);
         // Only the entries on those chains are kept: 299 and 298 share 99, 33, 11, 3, 1, 0;
-        // 150 adds 50 and 16 (then 5, 1, 0).
+        // 150 adds 150, 50, 16 and 5 (then joins at 1).
         assert_eq!(compacted.len(), 2 + 6 + 3 + 1, "{compacted:?}");
         assert!(compacted
             .iter()

@@ -185,13 +185,16 @@ pub fn read_sendump(
             "holds {header_streams} streams × {rows} densities × {cols} senones, the model has {n_stream} × {n_density} × {n_sen}"
         )));
     }
-    let n = n_stream * n_density * n_sen;
-    if n > u32::MAX as usize {
-        // Scoring addresses the weights with 32-bit offsets.
+    // Scoring addresses the weights with 32-bit offsets.
+    let Some(n) = n_stream
+        .checked_mul(n_density)
+        .and_then(|v| v.checked_mul(n_sen))
+        .filter(|&n| n <= u32::MAX as usize)
+    else {
         return Err(err(format!(
-            "{n} weights: more than 4 GiB is not supported"
+            "{n_stream} × {n_density} × {n_sen} weights: more than 4 GiB is not supported"
         )));
-    }
+    };
     if bytes.len() < c.pos + n {
         return Err(err(format!(
             "truncated: {n} weights expected after byte {}",
