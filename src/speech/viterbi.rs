@@ -250,6 +250,9 @@ fn compact_histories(hist: &mut Vec<Hist>, active: &mut [Token], new_index: &mut
 pub(super) struct Hmms {
     pub(super) n_state: usize,
     pub(super) senones: Vec<u16>,
+    /// Each state's codebook (its senone's base phone): one load where the senone's
+    /// would need a second.
+    pub(super) codebooks: Vec<u16>,
     /// Each node's matrix in `trans`.
     tmat_of: Vec<u32>,
     /// ln transitions `[matrix][from][to]` (last column = exit).
@@ -298,9 +301,14 @@ pub(super) fn hmms(graph: &PhoneGraph, am: &AcousticModel, factor: usize) -> Hmm
             }
         }
     }
+    let codebooks = senones
+        .iter()
+        .map(|&s| mdef.sen_to_ci[s as usize])
+        .collect();
     Hmms {
         n_state: ns,
         senones,
+        codebooks,
         tmat_of,
         trans,
     }
@@ -347,7 +355,6 @@ pub fn best_path(
     let mut sen_stamp = vec![u32::MAX; am.files.mdef.n_sen];
     let mut sen_score = vec![0f32; am.files.mdef.n_sen];
     let mut fs_one: FrameScores = am.new_frame_scores();
-    let sen_to_ci = &am.files.mdef.sen_to_ci;
     // The best exit into each shared successor list this frame (score, acoustic, history).
     const JUNCTION_EMPTY: (f32, f32, u32) = (f32::NEG_INFINITY, 0.0, NONE);
     let mut junction = vec![JUNCTION_EMPTY; graph.shared.len()];
@@ -380,8 +387,7 @@ pub fn best_path(
         // need (a long transcript touches few a frame).
         cb_needed.iter_mut().for_each(|c| *c = false);
         for &st in &next_active {
-            let sen = h.senones[st as usize] as usize;
-            cb_needed[sen_to_ci[sen] as usize] = true;
+            cb_needed[h.codebooks[st as usize] as usize] = true;
         }
         let fs: &FrameScores = if let Some(b) = batch.as_mut() {
             // A codebook is scored from the first frame of the block that needs it to the
