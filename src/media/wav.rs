@@ -53,14 +53,29 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
     let fast = (spec.sample_format == hound::SampleFormat::Int && spec.bits_per_sample == 16)
         .then(|| pcm16_samples(bytes, claimed as usize, ch))
         .flatten();
-    let interleaved: Vec<f32> = if let Some(data) = fast {
+    let mix = |c: &[f32]| c.iter().sum::<f32>() / ch as f32;
+    let samples: Vec<f32> = if let Some(data) = fast {
+        // Mixed to mono as they are read: an hour of 44.1 kHz stereo would otherwise hold
+        // 1.3 GB of interleaved samples beside the file's bytes.
         const SCALE: f32 = 1.0 / 32768.0;
-        Ok(data
-            .chunks_exact(2)
-            .map(|b| i16::from_le_bytes([b[0], b[1]]) as f32 * SCALE)
-            .collect())
+        let sample = |b: &[u8]| i16::from_le_bytes([b[0], b[1]]) as f32 * SCALE;
+        if ch == 1 {
+            data.chunks_exact(2).map(sample).collect()
+        } else {
+            // A last frame cut short is mixed from the channels it has.
+            let mut frame = vec![0f32; ch];
+            data.chunks(2 * ch)
+                .map(|f| {
+                    let n = f.len() / 2;
+                    for (v, b) in frame.iter_mut().zip(f.chunks_exact(2)) {
+                        *v = sample(b);
+                    }
+                    mix(&frame[..n])
+                })
+                .collect()
+        }
     } else {
-        match spec.sample_format {
+        let interleaved: Vec<f32> = match spec.sample_format {
             hound::SampleFormat::Float => r.samples::<f32>().collect::<Result<_, _>>(),
             hound::SampleFormat::Int => {
                 let scale = 1.0 / (1u64 << (spec.bits_per_sample.clamp(1, 32) - 1)) as f32;
@@ -69,24 +84,22 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
                     .collect::<Result<_, _>>()
             }
         }
-    }
-    .map_err(|e: hound::Error| {
-        MediaError::format(
-            path,
-            format!("damaged WAV data (is the file truncated?): {e}"),
-        )
-    })?;
-    // Mono is kept as read (a copy of an hour's samples at 16 kHz would be another 230 MB).
-    let samples = if ch == 1 {
-        let mut samples = interleaved;
-        // hound's reader gives no length hint, so its buffer may have grown past the samples.
-        samples.shrink_to_fit();
-        samples
-    } else {
-        interleaved
-            .chunks(ch)
-            .map(|c| c.iter().sum::<f32>() / ch as f32)
-            .collect()
+        .map_err(|e: hound::Error| {
+            MediaError::format(
+                path,
+                format!("damaged WAV data (is the file truncated?): {e}"),
+            )
+        })?;
+        // Mono is kept as read (a copy of an hour's samples at 16 kHz would be another
+        // 230 MB).
+        if ch == 1 {
+            let mut samples = interleaved;
+            // hound's reader gives no length hint, so its buffer may have grown past them.
+            samples.shrink_to_fit();
+            samples
+        } else {
+            interleaved.chunks(ch).map(mix).collect()
+        }
     };
     Ok(Audio {
         sample_rate: spec.sample_rate,
