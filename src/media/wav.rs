@@ -53,7 +53,10 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
     let fast = (spec.sample_format == hound::SampleFormat::Int && spec.bits_per_sample == 16)
         .then(|| pcm16_samples(bytes, claimed as usize, ch))
         .flatten();
-    let mix = |c: &[f32]| c.iter().sum::<f32>() / ch as f32;
+    // One frame's channels mixed to mono (a last frame cut short: those it has).
+    fn mix(frame: impl Iterator<Item = f32>, ch: usize) -> f32 {
+        frame.sum::<f32>() / ch as f32
+    }
     let samples: Vec<f32> = if let Some(data) = fast {
         // Mixed to mono as they are read: an hour of 44.1 kHz stereo would otherwise hold
         // 1.3 GB of interleaved samples beside the file's bytes.
@@ -62,16 +65,8 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
         if ch == 1 {
             data.chunks_exact(2).map(sample).collect()
         } else {
-            // A last frame cut short is mixed from the channels it has.
-            let mut frame = vec![0f32; ch];
             data.chunks(2 * ch)
-                .map(|f| {
-                    let n = f.len() / 2;
-                    for (v, b) in frame.iter_mut().zip(f.chunks_exact(2)) {
-                        *v = sample(b);
-                    }
-                    mix(&frame[..n])
-                })
+                .map(|f| mix(f.chunks_exact(2).map(sample), ch))
                 .collect()
         }
     } else {
@@ -98,7 +93,10 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
             samples.shrink_to_fit();
             samples
         } else {
-            interleaved.chunks(ch).map(mix).collect()
+            interleaved
+                .chunks(ch)
+                .map(|f| mix(f.iter().copied(), ch))
+                .collect()
         }
     };
     Ok(Audio {
