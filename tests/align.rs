@@ -115,7 +115,7 @@ fn the_shipped_model_has_triphones_and_ptm_codebooks() {
     let am = AcousticModel::builtin();
     let m = &am.files.mdef;
     assert_eq!(m.ci_names.len(), 42);
-    assert!(m.phones.len() > 100_000, "{} phones", m.phones.len());
+    assert!(m.n_phones() > 100_000, "{} phones", m.n_phones());
     assert_eq!(m.n_sen, 5126);
     assert_eq!(am.files.shape.n_codebook, 42);
     assert_eq!(am.files.shape.stream_len, vec![13, 13, 13]);

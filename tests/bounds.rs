@@ -462,9 +462,9 @@ fn an_mdef_claiming_millions_of_phones_is_refused_before_allocating() {
         || {
             use mouthpiece::speech::sphinx::Mdef;
             let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/en-us");
-            Mdef::parse(&std::fs::read(dir.join("mdef")).unwrap(), "mdef").unwrap();
+            Mdef::parse(std::fs::read(dir.join("mdef")).unwrap(), "mdef").unwrap();
             let bytes = mdef_claiming_many_phones();
-            let e = Mdef::parse(&bytes, "bounds/mdef").unwrap_err().to_string();
+            let e = Mdef::parse(bytes, "bounds/mdef").unwrap_err().to_string();
             assert!(e.contains("bounds/mdef"), "{e}");
             assert!(e.contains("phone table: needs 201326592 bytes"), "{e}");
         },

@@ -232,7 +232,7 @@ pub fn server(data: &[u8]) {
 
 /// Sphinx `mdef` text.
 pub fn sphinx_mdef(data: &[u8]) {
-    let _ = Mdef::parse(data, "fuzz/mdef");
+    let _ = Mdef::parse(data.to_vec(), "fuzz/mdef");
 }
 
 /// Sphinx `feat.params` text.

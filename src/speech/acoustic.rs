@@ -168,36 +168,46 @@ impl AcousticModel {
             let mut offset = 0;
             for &len in &shape.stream_len {
                 let base = cb * nd * dim + offset * nd;
-                let mean = |g: usize, d: usize| self.files.means[base + g * len + d] as f64;
-                let var = |g: usize, d: usize| self.files.variances[base + g * len + d] as f64;
-                let centre: Vec<f64> = (0..len)
-                    .map(|d| (0..nd).map(|g| mean(g, d)).sum::<f64>() / nd as f64)
-                    .collect();
+                // The block's densities, one row of `len` values each.
+                let means = &self.files.means[base..base + nd * len];
+                let vars = &self.files.variances[base..base + nd * len];
+                let rows = || means.chunks_exact(len).zip(vars.chunks_exact(len));
+                let mut centre = vec![-0.0f64; len];
+                for row in means.chunks_exact(len) {
+                    for (c, &m) in centre.iter_mut().zip(row) {
+                        *c += m as f64;
+                    }
+                }
+                centre.iter_mut().for_each(|c| *c /= nd as f64);
                 // Σ (μ − c)² p of each density: what the expanded form carries in f32.
-                let expanded: Vec<f64> = (0..nd)
-                    .map(|g| {
-                        (0..len)
-                            .map(|d| {
-                                let m = mean(g, d) - centre[d];
-                                m * m * (0.5 / var(g, d))
+                let expanded: Vec<f64> = rows()
+                    .map(|(mu, va)| {
+                        mu.iter()
+                            .zip(va)
+                            .zip(&centre)
+                            .map(|((&m, &v), &c)| {
+                                let m = m as f64 - c;
+                                m * m * (0.5 / v as f64)
                             })
                             .sum()
                     })
                     .collect();
                 let direct = expanded.iter().any(|&e| e > MAX_EXPANDED_NATS);
-                let centre: Vec<f64> = if direct { vec![0.0; len] } else { centre };
+                if direct {
+                    centre.iter_mut().for_each(|c| *c = 0.0);
+                }
                 let mut cross = vec![0f32; len * nd];
                 let mut half_precision = vec![0f32; len * nd];
                 let mut log_norm = vec![0f32; nd];
-                for g in 0..nd {
+                for (g, (mu, va)) in rows().enumerate() {
                     // −½ ln Π 2πv: one logarithm a density, not one a dimension (they were
                     // a tenth of a short clip's instructions); the sum of logarithms where
                     // the product would leave f64's range.
                     let mut product = 1f64;
-                    for d in 0..len {
-                        let v = var(g, d);
+                    for (d, ((&m, &v), &c)) in mu.iter().zip(va).zip(&centre).enumerate() {
+                        let v = v as f64;
                         let p = 0.5 / v;
-                        let m = mean(g, d) - centre[d];
+                        let m = m as f64 - c;
                         cross[d * nd + g] = if direct { m } else { -2.0 * m * p } as f32;
                         half_precision[d * nd + g] = p as f32;
                         product *= 2.0 * std::f64::consts::PI * v;
@@ -205,8 +215,8 @@ impl AcousticModel {
                     let ln = if product.is_normal() {
                         -0.5 * product.ln()
                     } else {
-                        (0..len)
-                            .map(|d| -0.5 * (2.0 * std::f64::consts::PI * var(g, d)).ln())
+                        va.iter()
+                            .map(|&v| -0.5 * (2.0 * std::f64::consts::PI * v as f64).ln())
                             .sum()
                     };
                     log_norm[g] = if direct { ln } else { ln - expanded[g] } as f32;

@@ -182,7 +182,7 @@ pub fn path_senones(
     for p in path {
         let pid = graph.nodes[p.node as usize].model_phone as usize;
         let sen = mdef.senones(pid);
-        let tm = mdef.phones[pid].tmat as usize;
+        let tm = mdef.phone(pid).tmat as usize;
         let trans = &am.files.transitions[tm * ns * nd..(tm + 1) * ns * nd];
         let n = p.end - p.start;
         if n == 0 {

@@ -104,21 +104,83 @@ pub struct PhoneGraph {
     pub shared_of: Vec<Option<u32>>,
 }
 
-/// Nodes that may follow, with the ln weight of each move (empty: none).
+/// Nodes that may follow, in runs that share one ln weight (a language model's weight depends
+/// on the next phone, and a list holds each phone's nodes together).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Successors {
     /// The nodes.
     pub next: Vec<u32>,
-    /// ln weight of the move to each.
-    pub weight: Vec<f32>,
+    /// Runs of `next` with one weight each, heaviest first, so that a search may stop at
+    /// the first run below its floor.
+    pub runs: Vec<WeightRun>,
+}
+
+/// `next[start..end]` of a [`Successors`] list, entered with ln weight `weight`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WeightRun {
+    /// The ln weight of each of these moves.
+    pub weight: f32,
+    /// The run's first entry.
+    pub start: u32,
+    /// One past its last entry.
+    pub end: u32,
+}
+
+impl Successors {
+    /// A list from groups of nodes, each entered with one weight, in the given order:
+    /// neighbouring groups of equal weight become one run, and the runs are ordered
+    /// heaviest first (equal weights keep their order).
+    pub fn from_groups<'a>(groups: impl IntoIterator<Item = (f32, &'a [u32])>) -> Successors {
+        let groups: Vec<(f32, &[u32])> = groups.into_iter().collect();
+        let mut s = Successors {
+            next: Vec::with_capacity(groups.iter().map(|g| g.1.len()).sum()),
+            runs: Vec::new(),
+        };
+        for (weight, nodes) in groups {
+            if nodes.is_empty() {
+                continue;
+            }
+            let (start, end) = (s.next.len() as u32, (s.next.len() + nodes.len()) as u32);
+            s.next.extend_from_slice(nodes);
+            match s.runs.last_mut() {
+                Some(r) if r.weight == weight => r.end = end,
+                _ => s.runs.push(WeightRun { weight, start, end }),
+            }
+        }
+        s.runs.sort_by(|a, b| b.weight.total_cmp(&a.weight));
+        s
+    }
 }
 
 impl PhoneGraph {
-    /// The nodes that may follow `node` and the ln weight of each move (empty weights: 0).
-    pub fn successors(&self, node: usize) -> (&[u32], &[f32]) {
+    /// The nodes that may follow `node`.
+    pub fn successor_nodes(&self, node: usize) -> &[u32] {
         match self.shared_list(node) {
-            Some(k) => (&self.shared[k].next, &self.shared[k].weight),
-            None => (&self.nodes[node].next, &self.nodes[node].next_weight),
+            Some(k) => &self.shared[k].next,
+            None => &self.nodes[node].next,
+        }
+    }
+
+    /// The nodes that may follow `node`, each with the ln weight of the move (a shared
+    /// list's in its runs' order).
+    pub fn successors(&self, node: usize) -> Vec<(u32, f32)> {
+        match self.shared_list(node) {
+            Some(k) => {
+                let list = &self.shared[k];
+                list.runs
+                    .iter()
+                    .flat_map(|r| {
+                        list.next[r.start as usize..r.end as usize]
+                            .iter()
+                            .map(move |&v| (v, r.weight))
+                    })
+                    .collect()
+            }
+            None => {
+                let n = &self.nodes[node];
+                let w = |i: usize| n.next_weight.get(i).copied().unwrap_or(0.0);
+                n.next.iter().enumerate().map(|(i, &v)| (v, w(i))).collect()
+            }
         }
     }
 
@@ -318,6 +380,9 @@ impl PhoneGraph {
     pub fn min_frames(&self, states_per_node: usize) -> usize {
         // Shortest path in nodes from a start to a final node: breadth first, so the first
         // final node reached is the nearest (in a free phone loop, the first start).
+        if self.starts.iter().any(|&s| self.finals[s as usize]) {
+            return states_per_node;
+        }
         let mut dist = vec![usize::MAX; self.nodes.len()];
         let mut queue = std::collections::VecDeque::new();
         for &s in &self.starts {
@@ -329,7 +394,7 @@ impl PhoneGraph {
             if self.finals[u as usize] {
                 return d.saturating_mul(states_per_node);
             }
-            for &v in self.successors(u as usize).0 {
+            for &v in self.successor_nodes(u as usize) {
                 if dist[v as usize] == usize::MAX {
                     dist[v as usize] = d + 1;
                     queue.push_back(v);

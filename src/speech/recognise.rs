@@ -222,21 +222,17 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
     // Distinct HMMs: (senone sequence, transition matrix, base) -> node, with the left and
     // right contexts each may take (bit masks over base phones; base phones take all).
     // Found by senone sequence: the first node of each, and a chain through the rest.
-    let n_sseq = mdef
-        .phones
-        .iter()
-        .map(|p| p.ssid as usize + 1)
-        .max()
-        .unwrap_or(0);
+    let n_sseq = mdef.sseq.len() / mdef.n_emit_state;
     let mut first_of_sseq = vec![u32::MAX; n_sseq];
-    let mut next_of_sseq: Vec<u32> = Vec::new();
-    let mut nodes: Vec<(usize, u64, u64, u32)> = Vec::new(); // (base, lc mask, rc mask, pid)
+    let mut next_of_sseq: Vec<u32> = Vec::with_capacity(n_sseq);
+    // (base, lc mask, rc mask, pid): about one a senone sequence.
+    let mut nodes: Vec<(usize, u64, u64, u32)> = Vec::with_capacity(n_sseq);
     let all: u64 = if n_ci >= 64 {
         u64::MAX
     } else {
         (1u64 << n_ci) - 1
     };
-    for pid in 0..mdef.phones.len() {
+    for pid in 0..mdef.n_phones() {
         let (base, lc, rc) = match mdef.context(pid) {
             None => (pid, all, all),
             Some((b, l, r, _)) => (b, 1u64 << ctx_of(l), 1u64 << ctx_of(r)),
@@ -244,11 +240,11 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         if base >= n_ci || ours[base].is_none() {
             continue;
         }
-        let e = mdef.phones[pid];
+        let e = mdef.phone(pid);
         let mut at = first_of_sseq[e.ssid as usize];
         while at != u32::MAX {
             let (b, _, _, p) = nodes[at as usize];
-            if b == base && mdef.phones[p as usize].tmat == e.tmat {
+            if b == base && mdef.phone(p as usize).tmat == e.tmat {
                 break;
             }
             at = next_of_sseq[at as usize];
@@ -263,18 +259,41 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         nodes[i].1 |= lc;
         nodes[i].2 |= rc;
     }
-    // Who can follow whom: index the nodes by (base, a left context they take).
-    let mut by_base_left: Vec<Vec<u32>> = vec![Vec::new(); n_ci * n_ci];
-    for (i, &(base, lc, _, _)) in nodes.iter().enumerate() {
-        for l in 0..n_ci {
-            if lc >> l & 1 == 1 {
-                by_base_left[base * n_ci + l].push(i as u32);
-            }
+    // Who can follow whom: the nodes of each (base, a left context they take), as one array
+    // in blocks (`by_base_left[at[k]..at[k + 1]]` for block k = base · n_ci + left).
+    let set_bits = |mask: u64| {
+        let mut m = mask;
+        std::iter::from_fn(move || {
+            (m != 0).then(|| {
+                let b = m.trailing_zeros() as usize;
+                m &= m - 1;
+                b
+            })
+        })
+    };
+    let mut at = vec![0u32; n_ci * n_ci + 1];
+    for &(base, lc, _, _) in &nodes {
+        for l in set_bits(lc) {
+            at[base * n_ci + l + 1] += 1;
         }
     }
+    for k in 1..at.len() {
+        at[k] += at[k - 1];
+    }
+    let mut by_base_left = vec![0u32; at[n_ci * n_ci] as usize];
+    let mut fill = at.clone();
+    for (i, &(base, lc, _, _)) in nodes.iter().enumerate() {
+        for l in set_bits(lc) {
+            let k = base * n_ci + l;
+            by_base_left[fill[k] as usize] = i as u32;
+            fill[k] += 1;
+        }
+    }
+    let block = |k: usize| &by_base_left[at[k] as usize..at[k + 1] as usize];
     // Nodes with the same base phone and right contexts go to the same nodes with the same
     // weights: one shared list each (2,052 lists for 29,322 nodes in the shipped model).
-    let mut list_of: HashMap<(usize, u64), u32> = HashMap::with_capacity(4096);
+    let mut list_of: HashMap<(usize, u64), u32, foldhash::fast::FixedState> =
+        HashMap::with_capacity_and_hasher(4096, foldhash::fast::FixedState::default());
     let mut shared: Vec<Successors> = Vec::new();
     let mut shared_of = Vec::with_capacity(nodes.len());
     let graph_nodes: Vec<Node> = nodes
@@ -282,24 +301,10 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         .map(|&(base, _, rc, pid)| {
             let phone = ours[base].expect("kept above");
             let k = *list_of.entry((base, rc)).or_insert_with(|| {
-                let n: usize = (0..n_ci)
-                    .filter(|&r| rc >> r & 1 == 1 && ours[r].is_some())
-                    .map(|r| by_base_left[r * n_ci + ctx_of(base)].len())
-                    .sum();
-                let mut s = Successors {
-                    next: Vec::with_capacity(n),
-                    weight: Vec::with_capacity(n),
-                };
-                for r in 0..n_ci {
-                    if rc >> r & 1 == 0 {
-                        continue;
-                    }
-                    let Some(rp) = ours[r] else { continue };
-                    let w = weight(phone, rp);
-                    let to = &by_base_left[r * n_ci + ctx_of(base)];
-                    s.next.extend_from_slice(to);
-                    s.weight.resize(s.next.len(), w);
-                }
+                let s = Successors::from_groups(set_bits(rc).filter_map(|r| {
+                    let rp = ours[r]?;
+                    Some((weight(phone, rp), block(r * n_ci + ctx_of(base))))
+                }));
                 shared.push(s);
                 (shared.len() - 1) as u32
             });
@@ -349,13 +354,21 @@ mod tests {
             g.nodes.len()
         );
         for u in (0..g.nodes.len()).step_by(97) {
-            let (next, weights) = g.successors(u);
-            assert!(!next.is_empty());
-            assert_eq!(next.len(), weights.len());
+            let moves = g.successors(u);
+            assert!(!moves.is_empty());
+            assert_eq!(moves.len(), g.successor_nodes(u).len());
             let pu = g.nodes[u].phone;
-            for (&v, &wv) in next.iter().zip(weights) {
+            for &(v, wv) in &moves {
                 assert_eq!(wv, w(pu, g.nodes[v as usize].phone));
             }
+            // Runs heaviest first, tiling the list.
+            let list = &g.shared[g.shared_list(u).unwrap()];
+            assert!(list.runs.windows(2).all(|r| r[0].weight >= r[1].weight));
+            let mut covered: Vec<(u32, u32)> = list.runs.iter().map(|r| (r.start, r.end)).collect();
+            covered.sort();
+            assert_eq!(covered[0].0, 0);
+            assert!(covered.windows(2).all(|c| c[0].1 == c[1].0));
+            assert_eq!(covered.last().unwrap().1 as usize, list.next.len());
         }
         // Any node may start and end the loop.
         assert_eq!(g.min_frames(3), 3);
@@ -369,9 +382,9 @@ mod tests {
         // The same graph with every node's successors written out as its own arcs.
         let mut flat = g.clone();
         for (u, node) in flat.nodes.iter_mut().enumerate() {
-            let (next, weights) = g.successors(u);
-            node.next = next.to_vec();
-            node.next_weight = weights.to_vec();
+            let moves = g.successors(u);
+            node.next = moves.iter().map(|m| m.0).collect();
+            node.next_weight = moves.iter().map(|m| m.1).collect();
         }
         flat.shared.clear();
         flat.shared_of.clear();

@@ -151,40 +151,6 @@ fn place(state: u32, ns: usize) -> (usize, usize) {
     }
 }
 
-/// Entries of a shared successor list that share one weight (the list's nodes
-/// `start..end`), the heaviest first, so a walk stops at the first too light to enter. A
-/// node appears once in a list, so the order changes nothing but which of two exactly equal
-/// paths into a state is reached first (and kept).
-struct Run {
-    weight: f32,
-    start: u32,
-    end: u32,
-}
-
-/// Each shared list's runs of equal weight, heaviest first.
-fn weight_runs(graph: &PhoneGraph) -> Vec<Vec<Run>> {
-    graph
-        .shared
-        .iter()
-        .map(|list| {
-            let w = |i: usize| list.weight.get(i).copied().unwrap_or(0.0);
-            let mut runs: Vec<Run> = Vec::new();
-            for i in 0..list.next.len() {
-                match runs.last_mut() {
-                    Some(r) if r.weight == w(i) => r.end += 1,
-                    _ => runs.push(Run {
-                        weight: w(i),
-                        start: i as u32,
-                        end: i as u32 + 1,
-                    }),
-                }
-            }
-            runs.sort_by(|a, b| b.weight.total_cmp(&a.weight));
-            runs
-        })
-        .collect()
-}
-
 /// `v`'s bits as an integer that orders as [`f32::total_cmp`] orders the floats.
 #[inline]
 fn ordered_bits(v: f32) -> u32 {
@@ -278,7 +244,7 @@ pub(super) fn hmms(graph: &PhoneGraph, am: &AcousticModel, factor: usize) -> Hmm
     for node in &graph.nodes {
         let pid = node.model_phone as usize;
         senones.extend_from_slice(mdef.senones(pid));
-        tmat_of.push(mdef.phones[pid].tmat);
+        tmat_of.push(mdef.phone(pid).tmat);
     }
     let mut trans = am.files.transitions.clone();
     if factor > 1 {
@@ -358,7 +324,6 @@ pub fn best_path(
     // The best exit into each shared successor list this frame (score, acoustic, history).
     const JUNCTION_EMPTY: (f32, f32, u32) = (f32::NEG_INFINITY, 0.0, NONE);
     let mut junction = vec![JUNCTION_EMPTY; graph.shared.len()];
-    let runs = weight_runs(graph);
     let mut touched: Vec<u32> = Vec::new();
     // A small graph, or a free loop (its nodes share successor lists), keeps many codebooks
     // busy every frame: score blocks of frames at once, reading each codebook once a block.
@@ -557,7 +522,10 @@ pub fn best_path(
         for &k in &touched {
             let (cand, a, hist) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
             let list = &graph.shared[k as usize];
-            for run in &runs[k as usize] {
+            // Heaviest run first, so the walk stops at the first too light to enter. A node
+            // appears once in a list, so the order changes nothing but which of two exactly
+            // equal paths into a state is reached first (and kept).
+            for run in &list.runs {
                 let cand = cand + run.weight;
                 if cand < entry_floor {
                     break;

@@ -2,6 +2,7 @@
 //! word position, and the senone sequence and transition matrix of each.
 
 use super::ModelFileError;
+use std::borrow::Cow;
 
 const NATIVE: u32 = 0x4644_4d42; // "BMDF" read little-endian
 const FORMAT_VERSION: u32 = 1;
@@ -44,8 +45,6 @@ pub struct Mdef {
     pub ci_names: Vec<String>,
     /// Whether each base phone is a filler (silence, noise).
     pub ci_filler: Vec<bool>,
-    /// Every phone: base phones first, then triphones.
-    pub phones: Vec<PhoneEntry>,
     /// Emitting states per phone.
     pub n_emit_state: usize,
     /// Senone ids of each senone sequence, `n_emit_state` a sequence.
@@ -60,11 +59,19 @@ pub struct Mdef {
     pub sil: usize,
     /// The base phone each senone belongs to (its Gaussian codebook in a PTM model).
     pub sen_to_ci: Vec<u16>,
-    /// The file's context tree: word position, then base, left and right phone.
-    tree: Vec<TreeNode>,
-    /// Each phone's attribute bytes: a base phone's filler flag; a triphone's word
-    /// position, base, left and right phone.
-    info: Vec<[u8; 4]>,
+    /// The file itself, from which its context tree and phone table are read where they lie:
+    /// copied out (2.8 MB in the shipped model), they cost a short clip's recognition a fifth
+    /// of its page faults, and the shipped model's bytes are compiled in anyway.
+    bytes: Cow<'static, [u8]>,
+    /// Where the context tree starts in `bytes`, and its nodes (8 bytes each): word position,
+    /// then base, left and right phone.
+    tree_at: usize,
+    n_tree: usize,
+    /// Where the phone table starts in `bytes`, and its phones (12 bytes each: senone
+    /// sequence, transition matrix and four attribute bytes: a base phone's filler flag; a
+    /// triphone's word position, base, left and right phone), base phones first.
+    table_at: usize,
+    n_phone: usize,
 }
 
 /// A node of the context tree: its context value and its children (or, at a leaf, the
@@ -76,18 +83,41 @@ struct TreeNode {
     down_or_pid: i32,
 }
 
+/// A phone table record's senone sequence and transition matrix.
+fn table_entry(e: &[u8]) -> PhoneEntry {
+    PhoneEntry {
+        ssid: u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
+        tmat: u32::from_le_bytes([e[4], e[5], e[6], e[7]]),
+    }
+}
+
+/// A phone table record's four attribute bytes.
+fn table_info(e: &[u8]) -> [u8; 4] {
+    [e[8], e[9], e[10], e[11]]
+}
+
+/// A context tree node from its 8 bytes.
+fn tree_node(b: &[u8]) -> TreeNode {
+    TreeNode {
+        ctx: i16::from_le_bytes([b[0], b[1]]),
+        n_down: i16::from_le_bytes([b[2], b[3]]),
+        down_or_pid: i32::from_le_bytes([b[4], b[5], b[6], b[7]]),
+    }
+}
+
 struct Cursor<'a> {
     b: &'a [u8],
     pos: usize,
     file: &'a str,
 }
 
-impl Cursor<'_> {
-    fn take(&mut self, n: usize, what: &str) -> Result<&[u8], ModelFileError> {
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8], ModelFileError> {
         let end = self.pos.checked_add(n).filter(|&e| e <= self.b.len());
         match end {
             Some(e) => {
-                let s = &self.b[self.pos..e];
+                let b: &'a [u8] = self.b;
+                let s = &b[self.pos..e];
                 self.pos = e;
                 Ok(s)
             }
@@ -118,8 +148,10 @@ impl Cursor<'_> {
 }
 
 impl Mdef {
-    /// Reads a little-endian binary mdef.
-    pub fn parse(bytes: &[u8], file: &str) -> Result<Mdef, ModelFileError> {
+    /// Reads a little-endian binary mdef (kept, borrowed or owned, to be read from).
+    pub fn parse(bytes: impl Into<Cow<'static, [u8]>>, file: &str) -> Result<Mdef, ModelFileError> {
+        let owned: Cow<'static, [u8]> = bytes.into();
+        let bytes: &[u8] = &owned;
         let err = |m: String| ModelFileError::new(file, m);
         let mut c = Cursor {
             b: bytes,
@@ -174,25 +206,11 @@ impl Mdef {
         }
         let rel = c.pos - names_start;
         c.pos = names_start + ((rel + 3) & !3);
+        let tree_at = c.pos;
         let tree_bytes = c.take(n_cd_tree.saturating_mul(8), "triphone tree")?;
-        let tree: Vec<TreeNode> = tree_bytes
-            .chunks_exact(8)
-            .map(|b| TreeNode {
-                ctx: i16::from_le_bytes([b[0], b[1]]),
-                n_down: i16::from_le_bytes([b[2], b[3]]),
-                down_or_pid: i32::from_le_bytes([b[4], b[5], b[6], b[7]]),
-            })
-            .collect();
-        // The table must be in the file before anything is allocated for it.
+        let table_at = c.pos;
         let table = c.take(n_phone.saturating_mul(12), "phone table")?;
-        let mut phones = Vec::with_capacity(n_phone);
-        let mut info = Vec::with_capacity(n_phone);
-        for e in table.chunks_exact(12) {
-            let ssid = u32::from_le_bytes([e[0], e[1], e[2], e[3]]);
-            let tmat = u32::from_le_bytes([e[4], e[5], e[6], e[7]]);
-            phones.push(PhoneEntry { ssid, tmat });
-            info.push([e[8], e[9], e[10], e[11]]);
-        }
+        let phones = || table.chunks_exact(12).map(table_entry);
         let sseq_size = c.count("senone sequence table size", 1 << 28)?;
         if sseq_size != n_sseq * n_emit_state {
             return Err(err(format!(
@@ -207,7 +225,7 @@ impl Mdef {
         if let Some(bad) = sseq.iter().find(|&&s| s as usize >= n_sen) {
             return Err(err(format!("senone id {bad} out of range (n_sen {n_sen})")));
         }
-        for (i, p) in phones.iter().enumerate() {
+        for (i, p) in phones().enumerate() {
             if p.ssid as usize >= n_sseq || p.tmat as usize >= n_tmat {
                 return Err(err(format!(
                     "phone {i} names senone sequence {} and transition matrix {} (there are {n_sseq} and {n_tmat})",
@@ -215,8 +233,12 @@ impl Mdef {
                 )));
             }
         }
-        let ci_filler: Vec<bool> = info[..n_ci].iter().map(|i| i[0] != 0).collect();
-        for (i, t) in tree.iter().enumerate() {
+        let ci_filler: Vec<bool> = table
+            .chunks_exact(12)
+            .take(n_ci)
+            .map(|e| table_info(e)[0] != 0)
+            .collect();
+        for (i, t) in tree_bytes.chunks_exact(8).map(tree_node).enumerate() {
             let ok = if t.n_down == 0 {
                 // A leaf: a phone id (or none).
                 t.down_or_pid < n_phone as i32
@@ -237,13 +259,20 @@ impl Mdef {
         if sil >= n_ci {
             return Err(err("no SIL phone".into()));
         }
-        // The base phone of each senone, from the sequences that use it (as Sphinx does).
+        // The base phone of each senone, from the sequences that use it (as Sphinx does): the
+        // first phone with each sequence settles its senones (137,095 phones share 29,324
+        // sequences in the shipped model).
         let mut sen_to_ci = vec![u16::MAX; n_sen];
-        for (pid, p) in phones.iter().enumerate() {
+        let mut sseq_seen = vec![false; n_sseq];
+        for (pid, e) in table.chunks_exact(12).enumerate() {
+            let p = table_entry(e);
+            if std::mem::replace(&mut sseq_seen[p.ssid as usize], true) {
+                continue;
+            }
             let ci = if pid < n_ci {
                 pid
             } else {
-                info[pid][1] as usize
+                table_info(e)[1] as usize
             };
             for j in 0..n_emit_state {
                 let s = sseq[p.ssid as usize * n_emit_state + j] as usize;
@@ -258,7 +287,6 @@ impl Mdef {
         Ok(Mdef {
             ci_names,
             ci_filler,
-            phones,
             n_emit_state,
             sseq,
             n_sen,
@@ -266,9 +294,31 @@ impl Mdef {
             n_tmat,
             sil,
             sen_to_ci,
-            tree,
-            info,
+            bytes: owned,
+            tree_at,
+            n_tree: n_cd_tree,
+            table_at,
+            n_phone,
         })
+    }
+
+    /// Phones in the table: base phones, then triphones.
+    pub fn n_phones(&self) -> usize {
+        self.n_phone
+    }
+
+    /// Phone `pid`'s senone sequence and transition matrix.
+    pub fn phone(&self, pid: usize) -> PhoneEntry {
+        table_entry(self.table_record(pid))
+    }
+
+    fn table_record(&self, pid: usize) -> &[u8] {
+        assert!(pid < self.n_phone, "phone {pid} of {}", self.n_phone);
+        &self.bytes[self.table_at + 12 * pid..][..12]
+    }
+
+    fn tree_node(&self, i: usize) -> TreeNode {
+        tree_node(&self.bytes[self.tree_at + 8 * i..][..8])
     }
 
     /// The id of base phone `name`.
@@ -278,7 +328,7 @@ impl Mdef {
 
     /// The senones of phone `pid`, one an emitting state.
     pub fn senones(&self, pid: usize) -> &[u16] {
-        let s = self.phones[pid].ssid as usize * self.n_emit_state;
+        let s = self.phone(pid).ssid as usize * self.n_emit_state;
         &self.sseq[s..s + self.n_emit_state]
     }
 
@@ -286,12 +336,13 @@ impl Mdef {
         let map = |p: usize| if self.ci_filler[p] { self.sil } else { p };
         // Walk the file's tree: word position, base phone, left, right.
         let ctx = [pos as i16, base as i16, map(left) as i16, map(right) as i16];
-        let (mut at, mut len) = (0usize, WordPos::ALL.len().min(self.tree.len()));
+        let (mut at, mut len) = (0usize, WordPos::ALL.len().min(self.n_tree));
         for (level, want) in ctx.iter().enumerate() {
-            let node = self
-                .tree
-                .get(at..at + len)?
-                .iter()
+            if at.checked_add(len)? > self.n_tree {
+                return None;
+            }
+            let node = (at..at + len)
+                .map(|i| self.tree_node(i))
                 .find(|n| n.ctx == *want)?;
             if node.n_down == 0 {
                 return (level == 3 && node.down_or_pid >= 0).then_some(node.down_or_pid as usize);
@@ -351,7 +402,10 @@ impl Mdef {
         if self.is_ci(pid) {
             return None;
         }
-        let i = self.info.get(pid)?;
+        if pid >= self.n_phone {
+            return None;
+        }
+        let i = table_info(self.table_record(pid));
         let pos = *WordPos::ALL.get(i[0] as usize)?;
         Some((i[1] as usize, i[2] as usize, i[3] as usize, pos))
     }

@@ -73,7 +73,7 @@ impl SphinxFiles {
             &params_name,
         )?;
         let mdef_name = name("mdef");
-        let mdef = Mdef::parse(&read("mdef")?, &mdef_name)?;
+        let mdef = Mdef::parse(read("mdef")?, &mdef_name)?;
         let means_name = name("means");
         let (shape, means) = read_gauden(&read("means")?, &means_name)?;
         let var_name = name("variances");
