@@ -81,7 +81,7 @@ pub struct Node {
     /// What the node stands for.
     pub kind: NodeKind,
     /// Nodes that may follow this one, unless [`PhoneGraph::shared_of`] names a shared list
-    /// for it (read them through [`PhoneGraph::successors`]).
+    /// for it (read them through [`PhoneGraph::successor_nodes`]).
     pub next: Vec<u32>,
     /// ln weight of each move in `next` (a language model's), or empty for none.
     pub next_weight: Vec<f32>,
@@ -379,7 +379,7 @@ impl PhoneGraph {
     /// Fewest frames any path through the graph needs (each HMM state emits at least once).
     pub fn min_frames(&self, states_per_node: usize) -> usize {
         // Shortest path in nodes from a start to a final node: breadth first, so the first
-        // final node reached is the nearest (in a free phone loop, the first start).
+        // final node reached is the nearest (a free phone loop returns above).
         if self.starts.iter().any(|&s| self.finals[s as usize]) {
             return states_per_node;
         }

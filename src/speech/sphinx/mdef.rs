@@ -233,6 +233,19 @@ impl Mdef {
                 )));
             }
         }
+        // A triphone's word position and its base, left and right phones, which lookups use
+        // as indices.
+        for (i, e) in table.chunks_exact(12).enumerate().skip(n_ci) {
+            let [pos, base, left, right] = table_info(e);
+            if pos as usize >= WordPos::ALL.len()
+                || [base, left, right].iter().any(|&p| p as usize >= n_ci)
+            {
+                return Err(err(format!(
+                    "phone {i} has word position {pos} and base, left and right phones {base}, {left}, {right} (there are {} positions and {n_ci} base phones)",
+                    WordPos::ALL.len()
+                )));
+            }
+        }
         let ci_filler: Vec<bool> = table
             .chunks_exact(12)
             .take(n_ci)
@@ -307,7 +320,8 @@ impl Mdef {
         self.n_phone
     }
 
-    /// Phone `pid`'s senone sequence and transition matrix.
+    /// Phone `pid`'s senone sequence and transition matrix (`pid` below
+    /// [`Mdef::n_phones`]).
     pub fn phone(&self, pid: usize) -> PhoneEntry {
         table_entry(self.table_record(pid))
     }
@@ -413,5 +427,45 @@ impl Mdef {
     /// Whether phone `pid` is a base phone.
     pub fn is_ci(&self, pid: usize) -> bool {
         pid < self.ci_names.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped() -> Vec<u8> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/en-us");
+        std::fs::read(dir.join("mdef")).unwrap()
+    }
+
+    #[test]
+    fn a_triphone_naming_a_base_phone_the_file_lacks_is_refused_naming_it() {
+        let bytes = shipped();
+        let m = Mdef::parse(bytes.clone(), "mdef").unwrap();
+        let pid = m.ci_names.len() + 7;
+        let (_, left, _, _) = m.context(pid).unwrap();
+        assert!(left < m.ci_names.len());
+        let mut bad = bytes;
+        bad[m.table_at + 12 * pid + 10] = 200;
+        let e = Mdef::parse(bad, "bad/mdef").unwrap_err().to_string();
+        assert!(
+            e.contains("bad/mdef") && e.contains(&format!("phone {pid} ")),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn phones_read_in_place_match_the_table() {
+        let m = Mdef::parse(shipped(), "mdef").unwrap();
+        assert_eq!(m.n_phones(), 137_095);
+        for pid in (0..m.n_phones()).step_by(1009) {
+            let p = m.phone(pid);
+            assert_eq!(m.senones(pid).len(), m.n_emit_state);
+            assert!((p.tmat as usize) < m.n_tmat);
+            if let Some((b, l, r, pos)) = m.context(pid) {
+                assert_eq!(m.triphone(b, l, r, pos), pid);
+            }
+        }
     }
 }
