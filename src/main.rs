@@ -3,6 +3,7 @@
 use clap::Parser;
 
 mod cli;
+mod heap;
 
 fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();
