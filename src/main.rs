@@ -3,7 +3,6 @@
 use clap::Parser;
 
 mod cli;
-mod heap;
 
 fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();

@@ -239,7 +239,7 @@ pub fn result_json(r: &AlignResult) -> serde_json::Value {
 }
 
 pub fn run(a: AlignArgs) -> Result<()> {
-    crate::heap::reserve_huge_pages();
+    super::heap::reserve_huge_pages();
     let start = std::time::Instant::now();
     let Some(text) = a.transcript.text()? else {
         bail!("say what is spoken: --text \"…\" or --transcript FILE");

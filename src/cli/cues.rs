@@ -170,7 +170,7 @@ pub fn cues_of(al: &Alignment, duration_s: f64, shapes: &ShapeSet) -> CueTrack {
 const DEFAULT_DAT_FPS: f64 = 24.0;
 
 pub fn run(a: CuesArgs) -> Result<()> {
-    crate::heap::reserve_huge_pages();
+    super::heap::reserve_huge_pages();
     let start = std::time::Instant::now();
     let progress = a.progress.start("cues", &a.input);
     let format = CueFormat::of(&a.output)?;

@@ -26,6 +26,7 @@ mod eval_reconstruction;
 pub mod eval_stream;
 mod fit;
 pub mod g2p;
+mod heap;
 mod info;
 pub mod labels;
 pub mod modes;
