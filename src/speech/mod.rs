@@ -15,6 +15,7 @@ pub mod recognise;
 pub mod refine;
 pub mod segment;
 pub mod sphinx;
+mod state_tree;
 pub mod viterbi;
 pub mod voicing;
 

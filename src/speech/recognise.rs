@@ -114,7 +114,14 @@ impl Default for RecogniseOptions {
             // (callgrind, mary.wav).
             beam: 60.0,
             triphones: true,
-            max_active: 1000,
+            // Counted in the search's shared states (`state_tree`), where the separate HMMs
+            // counted every copy of a first state: at 1,000 separate states the recordings
+            // gave 64.4% audio-only cue agreement and the espeak-ng set 50.1%; shared, at
+            // 450 / 500 / 600 / 700 / 1,000 states 63.4 / 64.4 / 64.4 / 64.4 / 64.9% and
+            // 51.1 / 50.5 / 51.0 / 50.8 / 49.8%. 600 keeps a step from where the
+            // recordings begin to lose, and scores a tenth more senones a frame than the
+            // separate 1,000 did (about 520 against 454).
+            max_active: 600,
             exit_beam: 20.0,
             // Entering a phone only at or above the frame's pruning floor (measured with the
             // dictionary's bigram at weight 3): the same phones on the recorded sentences,
@@ -375,11 +382,12 @@ mod tests {
     }
 
     #[test]
-    fn shared_lists_search_exactly_as_the_same_arcs_would() {
+    fn shared_lists_and_states_search_exactly_as_the_same_arcs_would() {
         let am = AcousticModel::builtin();
         let lm = crate::phonetics::phone_lm::PhoneBigram::builtin();
         let g = triphone_loop(&am, |a, b| 3.0 * lm.log_prob(a, b) as f32);
-        // The same graph with every node's successors written out as its own arcs.
+        // The same graph with every node's successors written out as its own arcs: searched
+        // HMM by HMM, where the loop's shared lists are searched as a tree of states.
         let mut flat = g.clone();
         for (u, node) in flat.nodes.iter_mut().enumerate() {
             let moves = g.successors(u);
@@ -393,9 +401,29 @@ mod tests {
         let audio = super::super::audio::read_speech(&path).unwrap();
         let audio = super::super::audio::resample(&audio, am.files.params.sample_rate_hz as u32);
         let feats = am.front_end().features(&audio.samples);
-        let opts = RecogniseOptions::default().search();
-        let shared = best_path(&g, &am, &feats, &opts).unwrap();
-        let arcs = best_path(&flat, &am, &feats, &opts).unwrap();
+        // With the beam alone: a limit on active states counts a shared state once, and
+        // each HMM's copy of it apart.
+        let opts = SearchOptions {
+            max_active: 0,
+            ..RecogniseOptions::default().search()
+        };
+        let phones = |(path, score): (Vec<PathPhone>, f32)| -> (Vec<_>, f32) {
+            let p = path
+                .iter()
+                .map(|p| {
+                    (
+                        g.nodes[p.node as usize].phone,
+                        p.start,
+                        p.end,
+                        p.score,
+                        p.acoustic,
+                    )
+                })
+                .collect();
+            (p, score)
+        };
+        let shared = phones(best_path(&g, &am, &feats, &opts).unwrap());
+        let arcs = phones(best_path(&flat, &am, &feats, &opts).unwrap());
         assert!(shared.0.len() > 5);
         assert_eq!(shared, arcs);
     }

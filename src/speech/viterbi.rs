@@ -1,11 +1,13 @@
 //! Time-synchronous Viterbi search with a beam over a graph of phone HMMs: the best path,
 //! each phone's first and last frame and score, in time linear in the number of frames and
 //! memory for the histories of the paths the beam keeps alive (dead ones are dropped as they
-//! accumulate) besides a slot for every state.
+//! accumulate) besides a slot for every state. A free loop of shared successor lists is
+//! searched with its HMMs' common first states merged ([`StateTree`]).
 
 use super::acoustic::{AcousticModel, FrameScores};
 use super::features::Features;
-use super::graph::PhoneGraph;
+use super::graph::{PhoneGraph, Successors};
+use super::state_tree::StateTree;
 
 const NONE: u32 = u32::MAX;
 /// Frames scored together: each codebook a block needs is read once for the rest of it.
@@ -23,7 +25,8 @@ pub struct SearchOptions {
     pub frame_factor: usize,
     /// Added (in nats) each time a phone is entered: negative favours fewer phones.
     pub phone_penalty: f32,
-    /// At most this many states survive a frame (0: no limit), the best ones.
+    /// At most this many states survive a frame (0: no limit), the best ones; in a free
+    /// loop a state its HMMs share counts once.
     pub max_active: usize,
     /// Phone exits more than this many nats below the frame's best exit are not followed.
     pub exit_beam: f32,
@@ -131,14 +134,6 @@ struct Token {
     hist: u32,
 }
 
-impl Token {
-    /// Its node and state within the node.
-    #[inline]
-    fn place(&self, ns: usize) -> (usize, usize) {
-        place(self.state, ns)
-    }
-}
-
 /// State `state`'s node and state within the node, for nodes of `ns` states: a division the
 /// compiler makes a multiplication for the usual 3 and 5 states.
 #[inline]
@@ -233,6 +228,157 @@ impl Hmms {
         let t = self.tmat_of[node] as usize * size;
         &self.trans[t..t + size]
     }
+
+    /// Node `node`'s transition matrix (an index among the model's).
+    #[inline]
+    pub(super) fn tmat(&self, node: usize) -> u32 {
+        self.tmat_of[node]
+    }
+}
+
+/// The states a search walks and the moves between them: a graph's HMMs one by one
+/// ([`Flat`]), or with the states they share merged ([`StateTree`]).
+trait Topology {
+    /// Every state (they are numbered from 0).
+    fn n_states(&self) -> usize;
+    /// The senone state `st` emits with.
+    fn senone(&self, st: usize) -> usize;
+    /// That senone's codebook.
+    fn codebook(&self, st: usize) -> usize;
+    /// A graph node `st` belongs to, for the path (all it may stand for have its phone).
+    fn node(&self, st: usize) -> usize;
+    /// ln probability of leaving the phone from `st` (−∞: it cannot).
+    fn exit(&self, st: usize) -> f32;
+    /// Each move within the phone from `st`, its self-loop included: (state, ln probability).
+    fn for_each_move(&self, st: usize, f: impl FnMut(usize, f32));
+    /// The shared lists a phone left from `st` enters; empty: its node's own `next`.
+    fn exit_lists(&self, st: usize) -> &[u32];
+    /// Shared list `k`, its entries read by [`Topology::entry_state`].
+    fn list(&self, k: usize) -> &Successors;
+    /// The state a list's (or a node's `next`'s) entry `m` is entered at.
+    fn entry_state(&self, m: u32) -> usize;
+    /// The states a path may start in.
+    fn starts(&self) -> Vec<usize>;
+}
+
+/// A graph's HMMs one by one: state `node · n_state + s`.
+struct Flat<'a> {
+    graph: &'a PhoneGraph,
+    h: &'a Hmms,
+    /// Each node's shared list (`NONE`: its own `next`).
+    list_of: Vec<u32>,
+}
+
+impl<'a> Flat<'a> {
+    fn new(graph: &'a PhoneGraph, h: &'a Hmms) -> Flat<'a> {
+        let list_of = (0..graph.nodes.len())
+            .map(|n| graph.shared_list(n).map_or(NONE, |k| k as u32))
+            .collect();
+        Flat { graph, h, list_of }
+    }
+}
+
+impl Topology for Flat<'_> {
+    fn n_states(&self) -> usize {
+        self.graph.nodes.len() * self.h.n_state
+    }
+    #[inline]
+    fn senone(&self, st: usize) -> usize {
+        self.h.senones[st] as usize
+    }
+    #[inline]
+    fn codebook(&self, st: usize) -> usize {
+        self.h.codebooks[st] as usize
+    }
+    #[inline]
+    fn node(&self, st: usize) -> usize {
+        place(st as u32, self.h.n_state).0
+    }
+    #[inline]
+    fn exit(&self, st: usize) -> f32 {
+        let ns = self.h.n_state;
+        let (node, from) = place(st as u32, ns);
+        self.h.matrix(node)[from * (ns + 1) + ns]
+    }
+    #[inline]
+    fn for_each_move(&self, st: usize, mut f: impl FnMut(usize, f32)) {
+        let ns = self.h.n_state;
+        let (node, from) = place(st as u32, ns);
+        let base = node * ns;
+        let row = &self.h.matrix(node)[from * (ns + 1)..from * (ns + 1) + ns];
+        for (to, &lp) in row.iter().enumerate() {
+            if lp != f32::NEG_INFINITY {
+                f(base + to, lp);
+            }
+        }
+    }
+    #[inline]
+    fn exit_lists(&self, st: usize) -> &[u32] {
+        let k = &self.list_of[self.node(st)];
+        if *k == NONE {
+            &[]
+        } else {
+            std::slice::from_ref(k)
+        }
+    }
+    #[inline]
+    fn list(&self, k: usize) -> &Successors {
+        &self.graph.shared[k]
+    }
+    #[inline]
+    fn entry_state(&self, m: u32) -> usize {
+        m as usize * self.h.n_state
+    }
+    fn starts(&self) -> Vec<usize> {
+        self.graph
+            .starts
+            .iter()
+            .map(|&s| self.entry_state(s))
+            .collect()
+    }
+}
+
+impl Topology for StateTree<'_> {
+    fn n_states(&self) -> usize {
+        StateTree::n_states(self)
+    }
+    #[inline]
+    fn senone(&self, st: usize) -> usize {
+        self.senones[st] as usize
+    }
+    #[inline]
+    fn codebook(&self, st: usize) -> usize {
+        self.codebooks[st] as usize
+    }
+    #[inline]
+    fn node(&self, st: usize) -> usize {
+        self.node[st] as usize
+    }
+    #[inline]
+    fn exit(&self, st: usize) -> f32 {
+        self.exit[st]
+    }
+    #[inline]
+    fn for_each_move(&self, st: usize, mut f: impl FnMut(usize, f32)) {
+        for &(to, lp) in self.moves(st) {
+            f(to as usize, lp);
+        }
+    }
+    #[inline]
+    fn exit_lists(&self, st: usize) -> &[u32] {
+        StateTree::exit_lists(self, st)
+    }
+    #[inline]
+    fn list(&self, k: usize) -> &Successors {
+        StateTree::list(self, k)
+    }
+    #[inline]
+    fn entry_state(&self, m: u32) -> usize {
+        m as usize
+    }
+    fn starts(&self) -> Vec<usize> {
+        self.starts.iter().map(|&s| s as usize).collect()
+    }
 }
 
 pub(super) fn hmms(graph: &PhoneGraph, am: &AcousticModel, factor: usize) -> Hmms {
@@ -290,7 +436,6 @@ pub fn best_path(
     let factor = opts.frame_factor.max(1);
     let h = hmms(graph, am, factor);
     let ns = h.n_state;
-    let nd = ns + 1;
     let n_frames = feats.n_frames();
     let needed = graph.min_frames(ns);
     if n_frames < needed || n_frames == 0 {
@@ -301,8 +446,24 @@ pub fn best_path(
     }
     // Slots stamp frames in 31 bits (about 248 days of 10 ms frames).
     debug_assert!(n_frames < (u32::MAX >> 1) as usize);
+    match StateTree::build(graph, &h, &am.files.mdef.sen_to_ci) {
+        Some(tree) => search(graph, am, feats, opts, &tree),
+        None => search(graph, am, feats, opts, &Flat::new(graph, &h)),
+    }
+}
+
+/// [`best_path`] over the states of `top`.
+fn search(
+    graph: &PhoneGraph,
+    am: &AcousticModel,
+    feats: &Features,
+    opts: &SearchOptions,
+    top: &impl Topology,
+) -> Result<(Vec<PathPhone>, f32), SearchError> {
+    let factor = opts.frame_factor.max(1);
+    let n_frames = feats.n_frames();
     let weight = 1.0 / factor as f32;
-    let n_states = graph.nodes.len() * ns;
+    let n_states = top.n_states();
     // Every state's path into the coming frame, 16 bytes a state; `stamp` says for
     // which frame it holds one.
     let mut next = vec![Slot::EMPTY; n_states];
@@ -335,8 +496,7 @@ pub fn best_path(
     let mut cb_missing = vec![false; n_cb];
 
     // Frame 0: enter every start node.
-    for &s in &graph.starts {
-        let st = s as usize * ns;
+    for st in top.starts() {
         if next[st].frame() != 0 {
             next_active.push(st as u32);
         }
@@ -352,7 +512,7 @@ pub fn best_path(
         // need (a long transcript touches few a frame).
         cb_needed.iter_mut().for_each(|c| *c = false);
         for &st in &next_active {
-            cb_needed[h.codebooks[st as usize] as usize] = true;
+            cb_needed[top.codebook(st as usize)] = true;
         }
         let fs: &FrameScores = if let Some(b) = batch.as_mut() {
             // A codebook is scored from the first frame of the block that needs it to the
@@ -385,7 +545,7 @@ pub fn best_path(
         scored.clear();
         for &st in &next_active {
             let st = st as usize;
-            let sen = h.senones[st] as usize;
+            let sen = top.senone(st);
             if sen_stamp[sen] != t as u32 {
                 sen_stamp[sen] = t as u32;
                 sen_score[sen] = am.senone_score(sen, fs);
@@ -421,8 +581,7 @@ pub fn best_path(
                 continue;
             }
             if follow_exits {
-                let (node, from) = place(st, ns);
-                let exit = score + h.matrix(node)[from * nd + ns];
+                let exit = score + top.exit(st as usize);
                 if exit > best_exit {
                     best_exit = exit;
                 }
@@ -431,7 +590,7 @@ pub fn best_path(
             let mut from = slot.hist;
             if slot.entered() {
                 hist.push(Hist {
-                    node: place(st, ns).0 as u32,
+                    node: top.node(st as usize) as u32,
                     start: t as u32,
                     prev: slot.hist,
                     entry_score: slot.score,
@@ -486,42 +645,40 @@ pub fn best_path(
             };
         }
         for tok in &active {
-            let (node, from) = tok.place(ns);
-            let base = node * ns;
-            let row = &h.matrix(node)[from * nd..(from + 1) * nd];
-            for (to, &lp) in row.iter().enumerate() {
-                if lp == f32::NEG_INFINITY {
-                    continue;
-                }
-                let cand = tok.score + lp;
-                if to < ns {
-                    reach!(base + to, cand, tok.acoustic, tok.hist, false);
-                } else if cand >= exit_floor {
-                    let cand = cand + opts.phone_penalty;
-                    if let Some(k) = graph.shared_list(node) {
-                        // Nodes sharing a list share its weights: only the best exit into
-                        // it this frame can win, so the list is walked once, below.
-                        if cand > junction[k].0 {
-                            if junction[k].0 == f32::NEG_INFINITY {
-                                touched.push(k as u32);
-                            }
-                            junction[k] = (cand, tok.acoustic, tok.hist);
-                        }
-                    } else {
-                        let gn = &graph.nodes[node];
-                        for (i, &m) in gn.next.iter().enumerate() {
-                            let cand = cand + gn.next_weight.get(i).copied().unwrap_or(0.0);
-                            if cand >= entry_floor {
-                                reach!(m as usize * ns, cand, tok.acoustic, tok.hist, true);
-                            }
-                        }
+            let st = tok.state as usize;
+            top.for_each_move(st, |d, lp| {
+                reach!(d, tok.score + lp, tok.acoustic, tok.hist, false);
+            });
+            let cand = tok.score + top.exit(st);
+            if cand == f32::NEG_INFINITY || cand < exit_floor {
+                continue;
+            }
+            let cand = cand + opts.phone_penalty;
+            let lists = top.exit_lists(st);
+            if lists.is_empty() {
+                let gn = &graph.nodes[top.node(st)];
+                for (i, &m) in gn.next.iter().enumerate() {
+                    let cand = cand + gn.next_weight.get(i).copied().unwrap_or(0.0);
+                    if cand >= entry_floor {
+                        reach!(top.entry_state(m), cand, tok.acoustic, tok.hist, true);
                     }
+                }
+            }
+            for &k in lists {
+                // Nodes sharing a list share its weights: only the best exit into it this
+                // frame can win, so the list is walked once, below.
+                let k = k as usize;
+                if cand > junction[k].0 {
+                    if junction[k].0 == f32::NEG_INFINITY {
+                        touched.push(k as u32);
+                    }
+                    junction[k] = (cand, tok.acoustic, tok.hist);
                 }
             }
         }
         for &k in &touched {
             let (cand, a, hist) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
-            let list = &graph.shared[k as usize];
+            let list = top.list(k as usize);
             // Heaviest run first, so the walk stops at the first too light to enter. A node
             // appears once in a list, so the order changes nothing but which of two exactly
             // equal paths into a state is reached first (and kept).
@@ -531,7 +688,7 @@ pub fn best_path(
                     break;
                 }
                 for &m in &list.next[run.start as usize..run.end as usize] {
-                    reach!(m as usize * ns, cand, a, hist, true);
+                    reach!(top.entry_state(m), cand, a, hist, true);
                 }
             }
         }
@@ -540,11 +697,11 @@ pub fn best_path(
     // The best state that can leave a final node.
     let mut best: Option<(f32, &Token)> = None;
     for tok in &active {
-        let (node, from) = tok.place(ns);
-        if !graph.finals[node] {
+        let st = tok.state as usize;
+        if !graph.finals[top.node(st)] {
             continue;
         }
-        let v = tok.score + h.matrix(node)[from * nd + ns];
+        let v = tok.score + top.exit(st);
         if v > f32::NEG_INFINITY && best.is_none_or(|(b, _)| v > b) {
             best = Some((v, tok));
         }
