@@ -87,7 +87,7 @@ pub struct RecogniseOptions {
     pub beam: f32,
     /// Use every context-dependent phone HMM ([`triphone_loop`]) rather than the base phones.
     pub triphones: bool,
-    /// States kept a frame (0: no limit).
+    /// States kept a frame (0: no limit; a state the loop's HMMs share counts once).
     pub max_active: usize,
     /// Phone exits followed only within this many nats of the frame's best exit.
     pub exit_beam: f32,
@@ -109,7 +109,8 @@ impl Default for RecogniseOptions {
             phone_penalty: 0.0,
             // The triphone loop: phone error 34% (15/44) on the three recorded sentences
             // against 52% (23/44) for base phones (34% and 43% with the dictionary's bigram).
-            // Beam 30–80 and 1,000–10,000 states give the same phones there; the exit beam
+            // Beam 30–80 and 1,000–10,000 states (counting each HMM's copy of a state, before
+            // the shared states below) gave the same phones there; the exit beam
             // changes none on a 15 s concatenation of them and saves 14% of the instructions
             // (callgrind, mary.wav).
             beam: 60.0,
@@ -426,5 +427,15 @@ mod tests {
         let arcs = phones(best_path(&flat, &am, &feats, &opts).unwrap());
         assert!(shared.0.len() > 5);
         assert_eq!(shared, arcs);
+        // A path that must start in one of a few nodes: HMMs that may start share no state
+        // with those that may not.
+        for start in [0u32, 4_000, 17_001] {
+            let (mut g1, mut flat1) = (g.clone(), flat.clone());
+            g1.starts = vec![start];
+            flat1.starts = vec![start];
+            let shared = phones(best_path(&g1, &am, &feats, &opts).unwrap());
+            let arcs = phones(best_path(&flat1, &am, &feats, &opts).unwrap());
+            assert_eq!(shared, arcs, "start {start}");
+        }
     }
 }

@@ -6,9 +6,9 @@
 //! HMMs took 238,397), and splits only where its senones do.
 //!
 //! The search over the tree scores every state exactly as over the separate HMMs (a state
-//! stands for HMMs with the same predecessors, weights and emissions, so their paths into it
-//! are the same); only a limit on the number of active states counts differently, each shared
-//! state once.
+//! stands for HMMs with the same predecessors, weights, emissions and start and end, so their
+//! paths into it are the same; the path names one of them, of the same phone); only a limit
+//! on the number of active states counts differently, each shared state once.
 
 use super::graph::{PhoneGraph, Successors, WeightRun};
 use super::viterbi::Hmms;
@@ -26,7 +26,9 @@ pub(super) struct StateTree<'g> {
     pub(super) node: Vec<u32>,
     /// ln probability of leaving the phone from each state (−∞: it cannot).
     pub(super) exit: Vec<f32>,
-    /// Moves within a phone, self-loops included: `moves[move_at[s]..move_at[s + 1]]`.
+    /// ln probability of each state's self-loop.
+    pub(super) self_loop: Vec<f32>,
+    /// Moves on within a phone: `moves[move_at[s]..move_at[s + 1]]`.
     move_at: Vec<u32>,
     moves: Vec<(u32, f32)>,
     /// The shared lists a phone left from each state enters:
@@ -76,19 +78,27 @@ impl<'g> StateTree<'g> {
                 }
             }
         }
-        // HMMs share a first state only if the same lists enter them: which lists do, as a
-        // hash of their indices in order (two of the shipped loop's 29,322 HMMs collide
-        // with odds of about 10⁻¹¹).
+        // HMMs share a first state only if the same lists enter them with the same weights:
+        // which lists do, as a hash of (list, weight) in order (two of the shipped loop's
+        // 29,322 HMMs collide with odds of about 10⁻¹¹), and whether they start a path.
         let mut entered_by = vec![0u64; n];
         for (k, list) in graph.shared.iter().enumerate() {
-            for &m in &list.next {
-                let e = &mut entered_by[m as usize];
-                *e = mix(*e ^ (k as u64 + 1));
+            for run in &list.runs {
+                // The run's weight too: HMMs a list enters with different weights differ.
+                let entry = k as u64 | (run.weight.to_bits() as u64) << 32;
+                for &m in &list.next[run.start as usize..run.end as usize] {
+                    let e = &mut entered_by[m as usize];
+                    *e = mix(*e, entry);
+                }
             }
+        }
+        let mut is_start = vec![false; n];
+        for &s in &graph.starts {
+            is_start[s as usize] = true;
         }
         // The vertices: a root for each (phone, matrix, entries, final, first senone), then a
         // child of each vertex for each senone its HMMs continue with.
-        // (phone, final, first senone, matrix) in one word, then the entries' hash.
+        // (phone, start, final, first senone, matrix) in one word, then the entries' hash.
         type RootKey = (u64, u64);
         let mut roots: HashMap<RootKey, u32, foldhash::fast::FixedState> =
             HashMap::with_capacity_and_hasher(n / 4, foldhash::fast::FixedState::default());
@@ -109,6 +119,7 @@ impl<'g> StateTree<'g> {
                 let (v, new, sibling) = if pos == 0 {
                     let key = (
                         (graph.nodes[node].phone as u64) << 56
+                            | (is_start[node] as u64) << 49
                             | (graph.finals[node] as u64) << 48
                             | (sen as u64) << 32
                             | h.tmat(node) as u64,
@@ -141,11 +152,10 @@ impl<'g> StateTree<'g> {
                     node_of.push(node as u32);
                     pos_of.push(pos as u8);
                     // A vertex's ancestors are fixed, so its moves in are made once, here.
-                    for from in 0..=pos {
+                    for from in 0..pos {
                         let lp = m[from * nd + pos];
                         if lp != f32::NEG_INFINITY {
-                            let u = if from == pos { v } else { path[from] };
-                            edges.push((u, v, lp));
+                            edges.push((path[from], v, lp));
                         }
                     }
                 }
@@ -167,24 +177,29 @@ impl<'g> StateTree<'g> {
         let (exit_at, exit_lists) = distinct(by_state(n_states, exits.iter().copied()));
         let senones: Vec<u16> = vertices.iter().map(|v| v.senone).collect();
         let codebooks = senones.iter().map(|&s| sen_to_ci[s as usize]).collect();
-        let exit = (0..n_states)
-            .map(|s| {
-                let (node, pos) = (node_of[s] as usize, pos_of[s] as usize);
-                h.matrix(node)[pos * nd + ns]
-            })
-            .collect();
-        let mut is_start = vec![false; n_states];
+        let matrix_entry = |to_exit: bool| -> Vec<f32> {
+            (0..n_states)
+                .map(|s| {
+                    let (node, pos) = (node_of[s] as usize, pos_of[s] as usize);
+                    h.matrix(node)[pos * nd + if to_exit { ns } else { pos }]
+                })
+                .collect()
+        };
+        let (exit, self_loop) = (matrix_entry(true), matrix_entry(false));
+        // A first state is shared only by HMMs that all start a path, or none.
+        let mut root_starts = vec![false; n_states];
         for &s in &graph.starts {
-            is_start[root_of[s as usize] as usize] = true;
+            root_starts[root_of[s as usize] as usize] = true;
         }
         let starts = (0..n_states as u32)
-            .filter(|&s| is_start[s as usize])
+            .filter(|&s| root_starts[s as usize])
             .collect();
         Some(StateTree {
             senones,
             codebooks,
             node: node_of,
             exit,
+            self_loop,
             move_at,
             moves,
             exit_at,
@@ -233,7 +248,7 @@ impl<'g> StateTree<'g> {
         self.senones.len()
     }
 
-    /// The moves within a phone from state `s` (its self-loop included).
+    /// The moves on within a phone from state `s` (its self-loop is [`StateTree::self_loop`]).
     #[inline]
     pub(super) fn moves(&self, s: usize) -> &[(u32, f32)] {
         &self.moves[self.move_at[s] as usize..self.move_at[s + 1] as usize]
@@ -286,14 +301,11 @@ fn distinct((at, values): (Vec<u32>, Vec<u32>)) -> (Vec<u32>, Vec<u32>) {
     (out_at, out)
 }
 
-/// A 64-bit mix (MurmurHash3's finaliser).
+/// `hash` with one more entry: an xor, multiply and rotation, each one to one, so different
+/// sequences of entries collide only by chance.
 #[inline]
-fn mix(x: u64) -> u64 {
-    let mut z = x ^ x >> 33;
-    z = z.wrapping_mul(0xff51_afd7_ed55_8ccd);
-    z ^= z >> 33;
-    z = z.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
-    z ^ z >> 33
+fn mix(hash: u64, entry: u64) -> u64 {
+    ((hash ^ entry.wrapping_add(1)).wrapping_mul(0x9e37_79b9_7f4a_7c15)).rotate_left(29)
 }
 
 #[cfg(test)]
@@ -332,7 +344,7 @@ mod tests {
                 let next: Vec<usize> = t
                     .moves(here)
                     .iter()
-                    .filter(|&&(to, p)| to as usize != here && p == lp)
+                    .filter(|&&(_, p)| p == lp)
                     .map(|&(to, _)| to as usize)
                     .filter(|&to| t.senones[to] == senones[pos])
                     .collect();
@@ -343,12 +355,8 @@ mod tests {
                 assert_eq!(t.senones[s], senones[pos]);
                 assert_eq!(t.exit[s], m[pos * (ns + 1) + ns]);
                 assert_eq!(g.nodes[t.node[s] as usize].phone, g.nodes[node].phone);
-                let own = t
-                    .moves(s)
-                    .iter()
-                    .find(|&&(v, _)| v as usize == s)
-                    .map(|m| m.1);
-                assert_eq!(own, Some(m[pos * (ns + 1) + pos]));
+                assert_eq!(t.self_loop[s], m[pos * (ns + 1) + pos]);
+                assert!(t.moves(s).iter().all(|&(v, _)| v as usize != s));
                 if t.exit[s] != f32::NEG_INFINITY {
                     assert!(t.exit_lists(s).contains(&g.shared_of[node].unwrap()));
                 }
@@ -370,6 +378,37 @@ mod tests {
                 got.sort_unstable();
                 assert_eq!(got, want, "list {k}");
             }
+        }
+    }
+
+    #[test]
+    fn hmms_a_list_enters_with_different_weights_share_no_state() {
+        let am = AcousticModel::builtin();
+        let mut g = triphone_loop(&am, |_, _| 0.0);
+        // Every list's first run split in two, the second half entered more lightly.
+        for list in &mut g.shared {
+            let r = list.runs[0];
+            let mid = (r.start + r.end) / 2;
+            list.runs[0].end = mid;
+            list.runs.push(WeightRun {
+                weight: r.weight - 1.0,
+                start: mid,
+                end: r.end,
+            });
+        }
+        let h = hmms(&g, &am, 1);
+        let t = StateTree::build(&g, &h, &am.files.mdef.sen_to_ci).unwrap();
+        // Without the weights in the key, 1,859 of the 2,052 lists have a first
+        // state shared across the two halves.
+        for list in &g.shared {
+            let roots = |r: &WeightRun| -> Vec<u32> {
+                list.next[r.start as usize..r.end as usize]
+                    .iter()
+                    .map(|&m| t.root_of[m as usize])
+                    .collect()
+            };
+            let (a, b) = (roots(&list.runs[0]), roots(list.runs.last().unwrap()));
+            assert!(a.iter().all(|s| !b.contains(s)));
         }
     }
 

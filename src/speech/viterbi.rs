@@ -53,7 +53,8 @@ impl Default for SearchOptions {
 /// path score (acoustic plus transitions, in nats).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathPhone {
-    /// The graph node.
+    /// The graph node (for a free loop searched as shared states, one of the nodes the
+    /// path may have taken, all of the same phone).
     pub node: u32,
     /// First frame.
     pub start: usize,
@@ -360,6 +361,10 @@ impl Topology for StateTree<'_> {
     }
     #[inline]
     fn for_each_move(&self, st: usize, mut f: impl FnMut(usize, f32)) {
+        let own = self.self_loop[st];
+        if own != f32::NEG_INFINITY {
+            f(st, own);
+        }
         for &(to, lp) in self.moves(st) {
             f(to as usize, lp);
         }
