@@ -103,18 +103,22 @@ impl<'g> StateTree<'g> {
         let mut roots: HashMap<RootKey, u32, foldhash::fast::FixedState> =
             HashMap::with_capacity_and_hasher(n / 4, foldhash::fast::FixedState::default());
         let mut vertices: Vec<Vertex> = Vec::with_capacity(2 * n);
+        // Each state's senone, codebook, node, ln exit and self-loop, as it is made.
+        let mut senones: Vec<u16> = Vec::with_capacity(2 * n);
+        let mut codebooks: Vec<u16> = Vec::with_capacity(2 * n);
         let mut node_of: Vec<u32> = Vec::with_capacity(2 * n);
-        let mut pos_of: Vec<u8> = Vec::with_capacity(2 * n);
+        let mut exit: Vec<f32> = Vec::with_capacity(2 * n);
+        let mut self_loop: Vec<f32> = Vec::with_capacity(2 * n);
         // Moves between vertices (from, to, ln probability) and exits (vertex, list).
         let mut edges: Vec<(u32, u32, f32)> = Vec::with_capacity(4 * n);
         let mut exits: Vec<(u32, u32)> = Vec::with_capacity(n + n / 2);
         let mut root_of = vec![NONE; n];
         let mut path = vec![0u32; ns];
         for node in 0..n {
-            let senones = &h.senones[node * ns..(node + 1) * ns];
+            let hmm = &h.senones[node * ns..(node + 1) * ns];
             let m = h.matrix(node);
             for pos in 0..ns {
-                let sen = senones[pos];
+                let sen = hmm[pos];
                 // The vertex, whether it is new, and (new) the sibling it is linked before.
                 let (v, new, sibling) = if pos == 0 {
                     let key = (
@@ -149,8 +153,11 @@ impl<'g> StateTree<'g> {
                         first_child: NONE,
                         sibling,
                     });
+                    senones.push(sen);
+                    codebooks.push(sen_to_ci[sen as usize]);
                     node_of.push(node as u32);
-                    pos_of.push(pos as u8);
+                    exit.push(m[pos * nd + ns]);
+                    self_loop.push(m[pos * nd + pos]);
                     // A vertex's ancestors are fixed, so its moves in are made once, here.
                     for from in 0..pos {
                         let lp = m[from * nd + pos];
@@ -170,22 +177,11 @@ impl<'g> StateTree<'g> {
             }
         }
         let n_states = vertices.len();
-        drop(roots);
+        drop((roots, vertices));
         // Moves and exits by state (counted, then filled; the order within a state is the
         // order they were made in).
         let (move_at, moves) = by_state(n_states, edges.iter().map(|&(u, v, lp)| (u, (v, lp))));
         let (exit_at, exit_lists) = distinct(by_state(n_states, exits.iter().copied()));
-        let senones: Vec<u16> = vertices.iter().map(|v| v.senone).collect();
-        let codebooks = senones.iter().map(|&s| sen_to_ci[s as usize]).collect();
-        let matrix_entry = |to_exit: bool| -> Vec<f32> {
-            (0..n_states)
-                .map(|s| {
-                    let (node, pos) = (node_of[s] as usize, pos_of[s] as usize);
-                    h.matrix(node)[pos * nd + if to_exit { ns } else { pos }]
-                })
-                .collect()
-        };
-        let (exit, self_loop) = (matrix_entry(true), matrix_entry(false));
         // A first state is shared only by HMMs that all start a path, or none.
         let mut root_starts = vec![false; n_states];
         for &s in &graph.starts {
@@ -284,8 +280,12 @@ fn by_state<T: Copy + Default>(
 }
 
 /// `by_state`'s output with each state's repeated values dropped (a state's values are few:
-/// the lists of the HMMs below it).
+/// the lists of the HMMs below it; in the shipped loop only a last state leaves, so none
+/// repeats).
 fn distinct((at, values): (Vec<u32>, Vec<u32>)) -> (Vec<u32>, Vec<u32>) {
+    if at.windows(2).all(|w| w[1] - w[0] <= 1) {
+        return (at, values);
+    }
     let mut out_at = Vec::with_capacity(at.len());
     let mut out = Vec::with_capacity(values.len());
     out_at.push(0);
