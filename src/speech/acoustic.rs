@@ -322,13 +322,25 @@ impl AcousticModel {
         if peak == f32::NEG_INFINITY {
             return peak;
         }
-        let ns = fs.n_stream;
-        let k = fs.top_n;
-        let w = &self.files.mixture_weights;
-        if ns == 3 && k == DEFAULT_TOP_N {
-            return peak
-                + senone_sum::<{ 3 * DEFAULT_TOP_N }, DEFAULT_TOP_N>(w, senone, cb, fs).ln();
+        // The shipped model's shape (3 streams, the default top 4) with the bounds known.
+        if fs.n_stream == 3 && fs.top_n == DEFAULT_TOP_N {
+            return self.senone_terms(senone, cb, peak, fs, 3, DEFAULT_TOP_N);
         }
+        self.senone_terms(senone, cb, peak, fs, fs.n_stream, fs.top_n)
+    }
+
+    /// [`AcousticModel::senone_score`] for `ns` streams of `k` densities each.
+    #[inline(always)]
+    fn senone_terms(
+        &self,
+        senone: usize,
+        cb: usize,
+        peak: f32,
+        fs: &FrameScores,
+        ns: usize,
+        k: usize,
+    ) -> f32 {
+        let w = &self.files.mixture_weights;
         // Π over streams of Σ weight · e^(score − best): the smallest a stream's sum can be
         // is its best density's weight (≥ e^-26.1), so a product of three stays clear of
         // f32's underflow (e^-87); more streams take a logarithm every three.
@@ -397,31 +409,6 @@ impl AcousticModel {
     pub fn phone_in_context(&self, base: usize, left: usize, right: usize, pos: WordPos) -> usize {
         self.files.mdef.triphone(base, left, right, pos)
     }
-}
-
-/// [`AcousticModel::senone_score`]'s product over `N / K` streams of `K` densities each, for
-/// the usual shape (the shipped model's 3 streams at the default top 4): the same sums in the
-/// same order, with the lists' bounds known.
-#[inline]
-fn senone_sum<const N: usize, const K: usize>(
-    w: &super::sphinx::MixtureWeights,
-    senone: usize,
-    cb: usize,
-    fs: &FrameScores,
-) -> f32 {
-    let lists = cb * N..(cb + 1) * N;
-    let rows: &[u32; N] = fs.row[lists.clone()].try_into().expect("N rows");
-    let relative: &[f32; N] = fs.relative[lists].try_into().expect("N densities");
-    let bytes = &w.stored_bytes()[senone..];
-    let mut product = 1f32;
-    for s in 0..N / K {
-        let mut sum = 0f32;
-        for j in s * K..(s + 1) * K {
-            sum += w.linear(bytes[rows[j] as usize]) * relative[j];
-        }
-        product *= sum;
-    }
-    product
 }
 
 /// ln N(x; μ, σ²) of every density of a block (into the scratch `out`), and the best `k`

@@ -405,6 +405,29 @@ impl PhoneGraph {
     }
 }
 
+/// `items` (key below `n`, value) gathered by key, as an array in blocks: offsets (`n + 1`)
+/// and values, each key's block `values[at[k]..at[k + 1]]` in the order given (counted, then
+/// filled).
+pub(super) fn gather<T: Copy + Default>(
+    n: usize,
+    items: impl Iterator<Item = (u32, T)> + Clone,
+) -> (Vec<u32>, Vec<T>) {
+    let mut at = vec![0u32; n + 1];
+    for (s, _) in items.clone() {
+        at[s as usize + 1] += 1;
+    }
+    for k in 1..at.len() {
+        at[k] += at[k - 1];
+    }
+    let mut out = vec![T::default(); at[n] as usize];
+    let mut fill = at.clone();
+    for (s, v) in items {
+        out[fill[s as usize] as usize] = v;
+        fill[s as usize] += 1;
+    }
+    (at, out)
+}
+
 fn dedup<T: Ord + Copy + std::hash::Hash>(v: &mut Vec<T>) {
     let mut seen = HashMap::new();
     v.retain(|x| seen.insert(*x, ()).is_none());

@@ -5,7 +5,7 @@
 
 use super::acoustic::AcousticModel;
 use super::features::Features;
-use super::graph::{Node, NodeKind, PhoneGraph, Successors};
+use super::graph::{gather, Node, NodeKind, PhoneGraph, Successors};
 use super::viterbi::{best_path, PathPhone, SearchError, SearchOptions};
 use crate::phonetics::Phone;
 
@@ -279,24 +279,12 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
             })
         })
     };
-    let mut at = vec![0u32; n_ci * n_ci + 1];
-    for &(base, lc, _, _) in &nodes {
-        for l in set_bits(lc) {
-            at[base * n_ci + l + 1] += 1;
-        }
-    }
-    for k in 1..at.len() {
-        at[k] += at[k - 1];
-    }
-    let mut by_base_left = vec![0u32; at[n_ci * n_ci] as usize];
-    let mut fill = at.clone();
-    for (i, &(base, lc, _, _)) in nodes.iter().enumerate() {
-        for l in set_bits(lc) {
-            let k = base * n_ci + l;
-            by_base_left[fill[k] as usize] = i as u32;
-            fill[k] += 1;
-        }
-    }
+    let (at, by_base_left) = gather(
+        n_ci * n_ci,
+        nodes.iter().enumerate().flat_map(|(i, &(base, lc, _, _))| {
+            set_bits(lc).map(move |l| ((base * n_ci + l) as u32, i as u32))
+        }),
+    );
     let block = |k: usize| &by_base_left[at[k] as usize..at[k + 1] as usize];
     // Nodes with the same base phone and right contexts go to the same nodes with the same
     // weights: one shared list each (2,052 lists for 29,322 nodes in the shipped model).

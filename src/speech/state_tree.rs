@@ -10,7 +10,7 @@
 //! paths into it are the same; the path names one of them, of the same phone); only a limit
 //! on the number of active states counts differently, each shared state once.
 
-use super::graph::{PhoneGraph, Successors, WeightRun};
+use super::graph::{gather, PhoneGraph, Successors, WeightRun};
 use super::viterbi::Hmms;
 use std::cell::{OnceCell, RefCell};
 use std::collections::HashMap;
@@ -180,8 +180,8 @@ impl<'g> StateTree<'g> {
         drop((roots, vertices));
         // Moves and exits by state (counted, then filled; the order within a state is the
         // order they were made in).
-        let (move_at, moves) = by_state(n_states, edges.iter().map(|&(u, v, lp)| (u, (v, lp))));
-        let (exit_at, exit_lists) = distinct(by_state(n_states, exits.iter().copied()));
+        let (move_at, moves) = gather(n_states, edges.iter().map(|&(u, v, lp)| (u, (v, lp))));
+        let (exit_at, exit_lists) = distinct(gather(n_states, exits.iter().copied()));
         // A first state is shared only by HMMs that all start a path, or none.
         let mut root_starts = vec![false; n_states];
         for &s in &graph.starts {
@@ -257,29 +257,7 @@ impl<'g> StateTree<'g> {
     }
 }
 
-/// `items` (state, value) gathered by state: offsets (`n + 1`) and values, each state's in
-/// the order given.
-fn by_state<T: Copy + Default>(
-    n: usize,
-    items: impl Iterator<Item = (u32, T)> + Clone,
-) -> (Vec<u32>, Vec<T>) {
-    let mut at = vec![0u32; n + 1];
-    for (s, _) in items.clone() {
-        at[s as usize + 1] += 1;
-    }
-    for k in 1..at.len() {
-        at[k] += at[k - 1];
-    }
-    let mut out = vec![T::default(); at[n] as usize];
-    let mut fill = at.clone();
-    for (s, v) in items {
-        out[fill[s as usize] as usize] = v;
-        fill[s as usize] += 1;
-    }
-    (at, out)
-}
-
-/// `by_state`'s output with each state's repeated values dropped (a state's values are few:
+/// [`gather`]'s output with each state's repeated values dropped (a state's values are few:
 /// the lists of the HMMs below it; in the shipped loop only a last state leaves, so none
 /// repeats).
 fn distinct((at, values): (Vec<u32>, Vec<u32>)) -> (Vec<u32>, Vec<u32>) {
