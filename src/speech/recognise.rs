@@ -240,19 +240,19 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
     } else {
         (1u64 << n_ci) - 1
     };
-    for pid in 0..mdef.n_phones() {
-        let (base, lc, rc) = match mdef.context(pid) {
+    // Each node's transition matrix, to tell nodes of one senone sequence apart.
+    let mut tmat_of: Vec<u32> = Vec::with_capacity(n_sseq);
+    for (pid, (e, context)) in mdef.phones().enumerate() {
+        let (base, lc, rc) = match context {
             None => (pid, all, all),
-            Some((b, l, r, _)) => (b, 1u64 << ctx_of(l), 1u64 << ctx_of(r)),
+            Some((b, l, r)) => (b, 1u64 << ctx_of(l), 1u64 << ctx_of(r)),
         };
         if base >= n_ci || ours[base].is_none() {
             continue;
         }
-        let e = mdef.phone(pid);
         let mut at = first_of_sseq[e.ssid as usize];
         while at != u32::MAX {
-            let (b, _, _, p) = nodes[at as usize];
-            if b == base && mdef.phone(p as usize).tmat == e.tmat {
+            if nodes[at as usize].0 == base && tmat_of[at as usize] == e.tmat {
                 break;
             }
             at = next_of_sseq[at as usize];
@@ -260,6 +260,7 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         if at == u32::MAX {
             at = nodes.len() as u32;
             nodes.push((base, 0, 0, pid as u32));
+            tmat_of.push(e.tmat);
             next_of_sseq.push(first_of_sseq[e.ssid as usize]);
             first_of_sseq[e.ssid as usize] = at;
         }
@@ -286,6 +287,14 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         }),
     );
     let block = |k: usize| &by_base_left[at[k] as usize..at[k + 1] as usize];
+    // `weight` of each pair of base phones we keep, asked once a pair rather than once a
+    // move of a list (82,000 moves in the shipped loop's lists).
+    let weights: Vec<f32> = (0..n_ci * n_ci)
+        .map(|k| match (ours[k / n_ci], ours[k % n_ci]) {
+            (Some(a), Some(b)) => weight(a, b),
+            _ => f32::NEG_INFINITY,
+        })
+        .collect();
     // Nodes with the same base phone and right contexts go to the same nodes with the same
     // weights: one shared list each (2,052 lists for 29,322 nodes in the shipped model).
     let mut list_of: HashMap<(usize, u64), u32, foldhash::fast::FixedState> =
@@ -298,8 +307,8 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
             let phone = ours[base].expect("kept above");
             let k = *list_of.entry((base, rc)).or_insert_with(|| {
                 let s = Successors::from_groups(set_bits(rc).filter_map(|r| {
-                    let rp = ours[r]?;
-                    Some((weight(phone, rp), block(r * n_ci + ctx_of(base))))
+                    ours[r]?;
+                    Some((weights[base * n_ci + r], block(r * n_ci + ctx_of(base))))
                 }));
                 shared.push(s);
                 (shared.len() - 1) as u32

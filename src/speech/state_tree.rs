@@ -70,8 +70,8 @@ impl<'g> StateTree<'g> {
         {
             return None;
         }
-        for node in 0..n {
-            let m = h.matrix(node);
+        // Each matrix once, not once a node (the shipped loop's 29,322 nodes use 42).
+        for m in h.matrices() {
             for from in 0..ns {
                 if (0..from).any(|to| m[from * nd + to] != f32::NEG_INFINITY) {
                     return None;

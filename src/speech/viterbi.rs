@@ -230,6 +230,11 @@ impl Hmms {
         &self.trans[t..t + size]
     }
 
+    /// Every transition matrix of the model, each `[from][to]` (last column = exit).
+    pub(super) fn matrices(&self) -> impl Iterator<Item = &[f32]> {
+        self.trans.chunks_exact(self.n_state * (self.n_state + 1))
+    }
+
     /// Node `node`'s transition matrix (an index among the model's).
     #[inline]
     pub(super) fn tmat(&self, node: usize) -> u32 {

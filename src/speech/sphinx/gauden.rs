@@ -54,11 +54,46 @@ pub fn read_gauden(bytes: &[u8], file: &str) -> Result<(GaudenShape, Vec<f32>), 
     }
     let values = r.f32s(n, "Gaussian parameters")?;
     r.finish()?;
-    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+    // A pass without an early exit, which the compiler vectorises; the position only on error.
+    let any_bad = values.iter().fold(false, |bad, v| bad | !v.is_finite());
+    if let Some(i) = any_bad
+        .then(|| values.iter().position(|v| !v.is_finite()))
+        .flatten()
+    {
         return Err(ModelFileError::new(
             file,
             format!("value {i} is not a finite number"),
         ));
     }
     Ok((shape, values))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Gaussian file of 1 codebook, 1 stream of 2 dimensions and 2 densities.
+    fn file(values: [f32; 4]) -> Vec<u8> {
+        let mut b = b"s3\nversion 1.0\nendhdr\n".to_vec();
+        b.extend_from_slice(&0x1122_3344u32.to_le_bytes());
+        for w in [1u32, 1, 2, 2, 4] {
+            b.extend_from_slice(&w.to_le_bytes());
+        }
+        for v in values {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b
+    }
+
+    #[test]
+    fn reads_the_values_and_refuses_one_that_is_not_finite_naming_it() {
+        let (shape, v) = read_gauden(&file([0.5, -1.0, 2.0, 3.5]), "means").unwrap();
+        assert_eq!((shape.n_codebook, shape.n_density), (1, 2));
+        assert_eq!(shape.stream_len, vec![2]);
+        assert_eq!(v, vec![0.5, -1.0, 2.0, 3.5]);
+        let e = read_gauden(&file([0.5, -1.0, f32::NAN, 3.5]), "bad/means")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad/means") && e.contains("value 2 "), "{e}");
+    }
 }

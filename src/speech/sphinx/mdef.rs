@@ -84,7 +84,7 @@ struct TreeNode {
 }
 
 /// A phone table record's senone sequence and transition matrix.
-fn table_entry(e: &[u8]) -> PhoneEntry {
+fn table_entry(e: &[u8; 12]) -> PhoneEntry {
     PhoneEntry {
         ssid: u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
         tmat: u32::from_le_bytes([e[4], e[5], e[6], e[7]]),
@@ -92,12 +92,12 @@ fn table_entry(e: &[u8]) -> PhoneEntry {
 }
 
 /// A phone table record's four attribute bytes.
-fn table_info(e: &[u8]) -> [u8; 4] {
+fn table_info(e: &[u8; 12]) -> [u8; 4] {
     [e[8], e[9], e[10], e[11]]
 }
 
 /// A context tree node from its 8 bytes.
-fn tree_node(b: &[u8]) -> TreeNode {
+fn tree_node(b: &[u8; 8]) -> TreeNode {
     TreeNode {
         ctx: i16::from_le_bytes([b[0], b[1]]),
         n_down: i16::from_le_bytes([b[2], b[3]]),
@@ -210,7 +210,7 @@ impl Mdef {
         let tree_bytes = c.take(n_cd_tree.saturating_mul(8), "triphone tree")?;
         let table_at = c.pos;
         let table = c.take(n_phone.saturating_mul(12), "phone table")?;
-        let phones = || table.chunks_exact(12).map(table_entry);
+        let (records, _) = table.as_chunks::<12>();
         let sseq_size = c.count("senone sequence table size", 1 << 28)?;
         if sseq_size != n_sseq * n_emit_state {
             return Err(err(format!(
@@ -225,20 +225,20 @@ impl Mdef {
         if let Some(bad) = sseq.iter().find(|&&s| s as usize >= n_sen) {
             return Err(err(format!("senone id {bad} out of range (n_sen {n_sen})")));
         }
-        for (i, p) in phones().enumerate() {
+        // Each phone's senone sequence and transition matrix, and a triphone's word position
+        // and base, left and right phones, which lookups use as indices: in one pass.
+        for (i, e) in records.iter().enumerate() {
+            let p = table_entry(e);
             if p.ssid as usize >= n_sseq || p.tmat as usize >= n_tmat {
                 return Err(err(format!(
                     "phone {i} names senone sequence {} and transition matrix {} (there are {n_sseq} and {n_tmat})",
                     p.ssid, p.tmat
                 )));
             }
-        }
-        // A triphone's word position and its base, left and right phones, which lookups use
-        // as indices.
-        for (i, e) in table.chunks_exact(12).enumerate().skip(n_ci) {
             let [pos, base, left, right] = table_info(e);
-            if pos as usize >= WordPos::ALL.len()
-                || [base, left, right].iter().any(|&p| p as usize >= n_ci)
+            if i >= n_ci
+                && (pos as usize >= WordPos::ALL.len()
+                    || [base, left, right].iter().any(|&p| p as usize >= n_ci))
             {
                 return Err(err(format!(
                     "phone {i} has word position {pos} and base, left and right phones {base}, {left}, {right} (there are {} positions and {n_ci} base phones)",
@@ -246,12 +246,17 @@ impl Mdef {
                 )));
             }
         }
-        let ci_filler: Vec<bool> = table
-            .chunks_exact(12)
-            .take(n_ci)
+        let ci_filler: Vec<bool> = records[..n_ci]
+            .iter()
             .map(|e| table_info(e)[0] != 0)
             .collect();
-        for (i, t) in tree_bytes.chunks_exact(8).map(tree_node).enumerate() {
+        for (i, t) in tree_bytes
+            .as_chunks::<8>()
+            .0
+            .iter()
+            .map(tree_node)
+            .enumerate()
+        {
             let ok = if t.n_down == 0 {
                 // A leaf: a phone id (or none).
                 t.down_or_pid < n_phone as i32
@@ -277,7 +282,7 @@ impl Mdef {
         // sequences in the shipped model).
         let mut sen_to_ci = vec![u16::MAX; n_sen];
         let mut sseq_seen = vec![false; n_sseq];
-        for (pid, e) in table.chunks_exact(12).enumerate() {
+        for (pid, e) in records.iter().enumerate() {
             let p = table_entry(e);
             if std::mem::replace(&mut sseq_seen[p.ssid as usize], true) {
                 continue;
@@ -326,13 +331,19 @@ impl Mdef {
         table_entry(self.table_record(pid))
     }
 
-    fn table_record(&self, pid: usize) -> &[u8] {
+    fn table_record(&self, pid: usize) -> &[u8; 12] {
         assert!(pid < self.n_phone, "phone {pid} of {}", self.n_phone);
-        &self.bytes[self.table_at + 12 * pid..][..12]
+        self.bytes[self.table_at + 12 * pid..][..12]
+            .try_into()
+            .expect("12 bytes")
     }
 
     fn tree_node(&self, i: usize) -> TreeNode {
-        tree_node(&self.bytes[self.tree_at + 8 * i..][..8])
+        tree_node(
+            self.bytes[self.tree_at + 8 * i..][..8]
+                .try_into()
+                .expect("8 bytes"),
+        )
     }
 
     /// The id of base phone `name`.
@@ -424,6 +435,25 @@ impl Mdef {
         Some((i[1] as usize, i[2] as usize, i[3] as usize, pos))
     }
 
+    /// Every phone of the table in id order: its senone sequence and transition matrix, and
+    /// for a triphone its base, left and right phone (base phones give `None`). A pass over
+    /// the table for a loop over every phone (137,095 in the shipped model), without looking
+    /// each one up.
+    pub fn phones(&self) -> impl Iterator<Item = (PhoneEntry, Option<(usize, usize, usize)>)> + '_ {
+        let n_ci = self.ci_names.len();
+        self.bytes[self.table_at..][..12 * self.n_phone]
+            .as_chunks::<12>()
+            .0
+            .iter()
+            .enumerate()
+            .map(move |(pid, e)| {
+                let [_, base, left, right] = table_info(e);
+                let context =
+                    (pid >= n_ci).then_some((base as usize, left as usize, right as usize));
+                (table_entry(e), context)
+            })
+    }
+
     /// Whether phone `pid` is a base phone.
     pub fn is_ci(&self, pid: usize) -> bool {
         pid < self.ci_names.len()
@@ -467,5 +497,21 @@ mod tests {
                 assert_eq!(m.triphone(b, l, r, pos), pid);
             }
         }
+    }
+
+    #[test]
+    fn the_pass_over_the_table_gives_each_phone_as_its_lookup_does() {
+        let m = Mdef::parse(shipped(), "mdef").unwrap();
+        let mut n = 0;
+        for (pid, (entry, context)) in m.phones().enumerate() {
+            assert_eq!(entry, m.phone(pid), "phone {pid}");
+            assert_eq!(
+                context,
+                m.context(pid).map(|(b, l, r, _)| (b, l, r)),
+                "phone {pid}"
+            );
+            n += 1;
+        }
+        assert_eq!(n, m.n_phones());
     }
 }

@@ -122,20 +122,25 @@ impl<'a> S3Reader<'a> {
                 ),
             ));
         }
-        // One pass with the checksum in a local, instead of `word`'s bounds check and error
-        // path for every value (the means and variances are 210,000 values each).
-        let (swap, mut sum) = (self.swap, self.checksum);
-        let out = self.body[self.pos..self.pos + 4 * n]
-            .chunks_exact(4)
-            .map(|b| {
-                let mut v = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        // The values first, in a loop the compiler vectorises, then the checksum over them
+        // in a second loop of its own (the means and variances are 210,000 values each).
+        let swap = self.swap;
+        let (quads, _) = self.body[self.pos..self.pos + 4 * n].as_chunks::<4>();
+        let words: Vec<u32> = quads
+            .iter()
+            .map(|&b| {
+                let v = u32::from_le_bytes(b);
                 if swap {
-                    v = v.swap_bytes();
+                    v.swap_bytes()
+                } else {
+                    v
                 }
-                sum = checksum_step(sum, v);
-                f32::from_bits(v)
             })
             .collect();
+        let sum = words
+            .iter()
+            .fold(self.checksum, |s, &w| checksum_step(s, w));
+        let out: Vec<f32> = words.into_iter().map(f32::from_bits).collect();
         self.checksum = sum;
         self.pos += 4 * n;
         Ok(out)
@@ -203,6 +208,24 @@ mod tests {
         assert_eq!(r.f32s(1, "v").unwrap(), vec![1.5]);
         assert_eq!(r.i32("k").unwrap(), 7);
         r.finish().unwrap();
+    }
+
+    #[test]
+    fn a_big_endian_file_reads_the_same_values_and_checksum() {
+        let values = [1.5f32, -2.25, 1e-30, 3.0e7, 0.1];
+        let words: Vec<u32> = values.iter().map(|v| v.to_bits()).collect();
+        // The little-endian file with every word's bytes reversed: magic, values, checksum.
+        let le = file(&words, true);
+        let header = le.len() - 4 * (words.len() + 2);
+        let mut be = le[..header].to_vec();
+        for w in le[header..].chunks_exact(4) {
+            be.extend(w.iter().rev());
+        }
+        for b in [&le, &be] {
+            let mut r = S3Reader::new(b, "x").unwrap();
+            assert_eq!(r.f32s(values.len(), "v").unwrap(), values.to_vec());
+            r.finish().unwrap();
+        }
     }
 
     #[test]
