@@ -13,8 +13,10 @@ fn main() -> std::process::ExitCode {
         Err(e) if is_broken_pipe(&e) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             let message = error_message(&e);
-            cli::progress::report_failure(&message);
-            eprintln!("error: {message}");
+            // With `--progress json` the failure is its JSON line alone.
+            if !cli::progress::report_failure(&message) {
+                eprintln!("error: {message}");
+            }
             std::process::ExitCode::FAILURE
         }
     }

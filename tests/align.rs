@@ -802,3 +802,61 @@ fn noise_is_not_taken_for_the_transcript() {
     assert!(!o.status.success() && !out.exists());
     assert!(stderr(&o).contains("mostly unvoiced"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_sentence_left_out_of_the_transcript_is_warned_about_where_it_was_said() {
+    // The three recordings one after the other, at 16 kHz.
+    let mut samples = Vec::new();
+    for (wav, _, _, _) in recordings() {
+        let a = mouthpiece::speech::audio::read_speech(&data(wav)).unwrap();
+        samples.extend_from_slice(&mouthpiece::speech::audio::resample(&a, 16_000).samples);
+    }
+    let wav = tmp("three-sentences.wav");
+    mouthpiece::media::write_wav(
+        &wav,
+        &Audio {
+            sample_rate: 16_000,
+            samples,
+        },
+    )
+    .unwrap();
+    let grid = tmp("three-sentences.TextGrid");
+    let align = |text: &str| {
+        let o = run(&[
+            "align",
+            wav.to_str().unwrap(),
+            "--text",
+            text,
+            "-o",
+            grid.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        (v, String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (whole, warnings) =
+        align("Bobby ripped the ledger. Mary rolled the barrel. Damon fried the omelet.");
+    assert!(!warnings.contains("aligned as a pause"), "{warnings}");
+    assert!(whole["long_pauses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["voiced_share"].as_f64().unwrap_or(0.0) < 0.35));
+    // Without the last sentence its speech lies in a pause: measured 2.75–3.98 s, 62% voiced
+    // (the confidence, 0.57, stays above ½).
+    let (cut, warnings) = align("Bobby ripped the ledger. Mary rolled the barrel.");
+    assert!(
+        warnings.contains("aligned as a pause") && warnings.contains("leave out words"),
+        "{warnings}"
+    );
+    let pauses = cut["long_pauses"].as_array().unwrap();
+    let voiced = pauses
+        .iter()
+        .find(|p| p["voiced_share"].as_f64().unwrap_or(0.0) >= 0.35)
+        .unwrap_or_else(|| panic!("{pauses:?}"));
+    assert!(
+        voiced["start_s"].as_f64().unwrap() > 2.5 && voiced["end_s"].as_f64().unwrap() > 3.8,
+        "{voiced}"
+    );
+}

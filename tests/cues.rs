@@ -298,6 +298,7 @@ fn basic_shapes_only_and_dat_frames() {
 fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
     let mut totals = [(0.0, 0.0); 3];
     let mut n = 0.0;
+    let mut one_search = 0.0;
     for (wav, tg, map, text) in [
         (
             "bobby.wav",
@@ -345,6 +346,13 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let frames = v["frames"].as_f64().unwrap();
         n += frames;
+        // The same with one search, not adapted to the recording.
+        let o = run(&[a.as_slice(), &["--self-adapt", "0"]].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let one: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let row = one["rows"].as_array().unwrap().last().unwrap().clone();
+        assert_eq!(row["from"], "audio only");
+        one_search += frames * row["agreement"].as_f64().unwrap();
         for (i, row) in v["rows"].as_array().unwrap().iter().enumerate() {
             eprintln!(
                 "{wav}: from {}: {:.1}% ({:.1}% basic)",
@@ -367,12 +375,17 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
         share[2] * 100.0,
         basic[2] * 100.0
     );
-    // Measured 85.6%, 76.8% and 64.4% (73.2%, 68.4% and 58.3% before the costs of changing
-    // a drawing and the /p b/ release; audio only 62.9% with the dictionary's phone bigram);
-    // Rhubarb 1.14 scores 46–57% on bobby.
+    let one_search = one_search / n;
+    eprintln!("audio only with one search: {:.1}%", one_search * 100.0);
+    // Measured 85.6%, 76.8% and 65.9%, and 64.4% with one search (73.2%, 68.4% and 58.3%
+    // before the costs of changing a drawing and the /p b/ release; audio only 62.9% with the
+    // dictionary's phone bigram); Rhubarb 1.14 scores 46–57% on bobby.
     assert!(share[0] > 0.84, "{share:?}");
     assert!(share[1] > 0.75, "{share:?}");
-    assert!(share[2] > 0.625, "{share:?}");
+    assert!(share[2] > 0.645, "{share:?}");
+    assert!(one_search > 0.625, "{one_search}");
+    // The search adapted to the recording agrees at least as well as the one before it.
+    assert!(share[2] >= one_search, "{} < {one_search}", share[2]);
 }
 
 #[test]
@@ -516,9 +529,9 @@ fn audio_only_cues_follow_a_second_voice_and_do_not_take_speech_for_a_pause() {
     }
     let share = agree / n;
     eprintln!("espeak-ng, {n} frames: audio only {:.1}%", 100.0 * share);
-    // Measured 49.2% (38.5% with the dictionary's phone bigram, which let stretches of this
-    // voice's speech be recognised as a pause).
-    assert!(share > 0.46, "{share}");
+    // Measured 55.0%, and 51.0% with one search (38.5% with the dictionary's phone bigram,
+    // which let stretches of this voice's speech be recognised as a pause).
+    assert!(share > 0.52, "{share}");
 }
 
 #[test]
@@ -555,13 +568,111 @@ fn progress_json_is_one_object_a_line() {
         "json",
     ]);
     assert!(!o.status.success());
-    let last = stderr(&o)
-        .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .next_back()
-        .unwrap();
+    let lines = json_lines(&o);
+    let last = lines.last().unwrap();
     assert_eq!(last["type"], "failure");
     assert!(last["reason"].as_str().unwrap().contains("missing.wav"));
+}
+
+/// Every line of a run's stderr as JSON (a line that is not JSON fails the test).
+fn json_lines(o: &std::process::Output) -> Vec<serde_json::Value> {
+    stderr(o)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON: {l}: {e}")))
+        .collect()
+}
+
+#[test]
+fn with_progress_json_warnings_notes_and_other_commands_speak_json_too() {
+    // A wrong transcript with a word the dictionary lacks, and a flag the format ignores:
+    // a warning and two notes, each a `log` line.
+    let out = tmp("warned.tsv");
+    let o = run(&[
+        "cues",
+        data("bobby.wav").to_str().unwrap(),
+        "--text",
+        "mary rolled the barrel zorblax",
+        "--fps",
+        "30",
+        "-o",
+        out.to_str().unwrap(),
+        "--progress",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = json_lines(&o);
+    let logs: Vec<&serde_json::Value> = lines.iter().filter(|l| l["type"] == "log").collect();
+    assert!(
+        logs.iter().any(|l| l["level"] == "warning"
+            && l["message"]
+                .as_str()
+                .unwrap()
+                .contains("explains the audio poorly")),
+        "{logs:?}"
+    );
+    assert!(
+        logs.iter()
+            .any(|l| l["level"] == "note" && l["message"].as_str().unwrap().contains("zorblax")),
+        "{logs:?}"
+    );
+    assert!(logs
+        .iter()
+        .any(|l| l["message"].as_str().unwrap().contains("--fps")));
+    // `align` takes it as well: start, steps, success; and a failure is its JSON line alone.
+    let grid = tmp("progress.TextGrid");
+    let o = run(&[
+        "align",
+        data("mary.wav").to_str().unwrap(),
+        "--text",
+        "mary rolled the barrel",
+        "-o",
+        grid.to_str().unwrap(),
+        "--progress",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = json_lines(&o);
+    assert_eq!(lines[0]["type"], "start");
+    assert_eq!(lines[0]["command"], "align");
+    assert!(lines.iter().any(|l| l["type"] == "progress"));
+    assert_eq!(lines.last().unwrap()["type"], "success");
+    let o = run(&[
+        "align",
+        tmp("missing.wav").to_str().unwrap(),
+        "--text",
+        "hello",
+        "-o",
+        grid.to_str().unwrap(),
+        "--progress",
+        "json",
+    ]);
+    assert!(!o.status.success());
+    assert_eq!(json_lines(&o).last().unwrap()["type"], "failure");
+    // A value it does not know is refused.
+    let o = run(&["cues", "x.wav", "-o", "x.tsv", "--progress", "loud"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--progress"), "{}", stderr(&o));
+}
+
+#[test]
+fn audio_too_short_for_a_phone_is_a_rest_cue() {
+    let wav = tmp("twenty-ms.wav");
+    let tone: Vec<f32> = (0..320)
+        .map(|i| 0.3 * (i as f32 * 2.0 * std::f32::consts::PI * 300.0 / 16_000.0).sin())
+        .collect();
+    mouthpiece::media::write_wav(
+        &wav,
+        &mouthpiece::media::Audio {
+            sample_rate: 16_000,
+            samples: tone,
+        },
+    )
+    .unwrap();
+    let out = tmp("twenty-ms.tsv");
+    let o = run(&["cues", wav.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let cues = std::fs::read_to_string(&out).unwrap();
+    assert!(cues.lines().all(|l| l.ends_with("\tX")), "{cues}");
 }
 
 #[test]
@@ -693,4 +804,60 @@ fn say_speaks_with_espeak_when_it_is_installed() {
         .map(|s| s.phone.name())
         .collect();
     assert_eq!(core[..4], ["b", "r", "ih", "ng"], "{core:?}");
+}
+
+#[test]
+fn wav_encodings_the_built_in_reader_lacks_are_read_through_ffmpeg() {
+    if !mouthpiece::media::ffmpeg_available() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "ffmpeg must be installed in CI (.ci/run installs it)"
+        );
+        eprintln!("SKIP: ffmpeg is not installed");
+        return;
+    }
+    let reference = tmp("pcm.tsv");
+    let mary = data("mary.wav");
+    let o = run(&[
+        "cues",
+        mary.to_str().unwrap(),
+        "-o",
+        reference.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let expected = std::fs::read_to_string(&reference).unwrap();
+    // µ-law and MS ADPCM (which the built-in reader refuses), 64-bit float (which it cannot
+    // hold): each read through ffmpeg; 64-bit float is lossless, so its cues are the same.
+    for (codec, lossless) in [
+        ("pcm_mulaw", false),
+        ("adpcm_ms", false),
+        ("pcm_f64le", true),
+    ] {
+        let wav = tmp(&format!("{codec}.wav"));
+        let f = Command::new("ffmpeg")
+            .args(["-loglevel", "error", "-y", "-i"])
+            .arg(&mary)
+            .args(["-c:a", codec])
+            .arg(&wav)
+            .output()
+            .unwrap();
+        assert!(f.status.success(), "{}", stderr(&f));
+        let out = tmp(&format!("{codec}.tsv"));
+        let o = run(&["cues", wav.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{codec}: {}", stderr(&o));
+        let cues = std::fs::read_to_string(&out).unwrap();
+        assert!(cues.trim_end().ends_with('X'), "{codec}: {cues}");
+        if lossless {
+            assert_eq!(cues, expected, "{codec}");
+        }
+    }
+    // Text named .wav: neither reads it, and the error says so, naming the file.
+    let text = tmp("words.wav");
+    std::fs::write(&text, "hello, not a sound\n").unwrap();
+    let out = tmp("words.tsv");
+    let o = run(&["cues", text.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("words.wav") && e.contains("ffmpeg"), "{e}");
+    assert!(!out.exists());
 }

@@ -155,44 +155,51 @@ pub fn unvoiced_message(share: f64) -> String {
 pub fn report_warnings(r: &AlignResult, audio: &Path) {
     let voicing = mouthpiece::speech::align::voicing_factor(r.voiced_vowel_share);
     if r.confidence < 0.5 && voicing < 1.0 {
-        eprintln!(
-            "warning: {}: {} (confidence {:.2})",
+        super::progress::warning(&format!(
+            "{}: {} (confidence {:.2})",
             audio.display(),
             unvoiced_message(r.voiced_vowel_share.unwrap_or(0.0)),
             r.confidence
-        );
+        ));
     } else if r.confidence < 0.5 {
-        eprintln!(
-            "warning: {}: the transcript explains the audio poorly (confidence {:.2}; its states score {:.1} nats a frame below the best phones, worst from {:.2} to {:.2} s): is it the right text for this recording?",
+        super::progress::warning(&format!(
+            "{}: the transcript explains the audio poorly (confidence {:.2}; its states score {:.1} nats a frame below the best phones, worst from {:.2} to {:.2} s): is it the right text for this recording?",
             audio.display(),
             r.confidence,
             r.yardstick_gap_nats,
             r.worst_s.0,
             r.worst_s.1
-        );
+        ));
+    }
+    for (a, b, share) in r.voiced_pauses() {
+        super::progress::warning(&format!(
+            "{}: {a:.2}–{b:.2} s is aligned as a pause, but {:.0}% of it is voiced: does the transcript leave out words said there?",
+            audio.display(),
+            100.0 * share
+        ));
     }
     if !r.skipped.is_empty() {
-        eprintln!(
-            "warning: nothing to say for {} (no letters or digits); left out",
+        super::progress::warning(&format!(
+            "nothing to say for {} (no letters or digits); left out",
             r.skipped
                 .iter()
                 .map(|s| format!("{s:?}"))
                 .collect::<Vec<_>>()
                 .join(", ")
-        );
+        ));
     }
     if r.edge_silence_relaxed {
-        eprintln!(
-            "note: {} ({:.2} s) is too short for the words with silence at both ends: aligned with it optional",
+        super::progress::note(&format!(
+            "{} ({:.2} s) is too short for the words with silence at both ends: aligned with it optional",
             audio.display(),
             r.duration_s
-        );
+        ));
     }
     if !r.letter_to_sound.is_empty() {
-        eprintln!(
-            "note: not in the dictionary, pronounced by letter-to-sound: {} (add them with --lexicon to be sure)",
+        super::progress::note(&format!(
+            "not in the dictionary, pronounced by letter-to-sound: {} (add them with --lexicon to be sure)",
             r.letter_to_sound.join(", ")
-        );
+        ));
     }
 }
 
@@ -223,8 +230,16 @@ pub fn result_json(r: &AlignResult) -> serde_json::Value {
             })
         })
         .collect();
+    let long_pauses: Vec<serde_json::Value> = r
+        .long_pauses
+        .iter()
+        .map(|&(start_s, end_s, voiced)| {
+            serde_json::json!({"start_s": start_s, "end_s": end_s, "voiced_share": voiced})
+        })
+        .collect();
     serde_json::json!({
         "duration_s": r.duration_s,
+        "long_pauses": long_pauses,
         "confidence": r.confidence,
         "yardstick_gap_nats": r.yardstick_gap_nats,
         "worst_start_s": r.worst_s.0,
@@ -245,6 +260,8 @@ pub fn run(a: AlignArgs) -> Result<()> {
         bail!("say what is spoken: --text \"…\" or --transcript FILE");
     };
     mouthpiece::phonetics::LabelFormat::of(&a.output)?;
+    let progress = super::Reporter::start("align");
+    progress.step("reading the dictionary and the model", 0.0);
     let fe = a.transcript.frontend()?;
     let mut model = match &a.model {
         Some(m) => super::train::acoustic_model_of(m)?,
@@ -262,10 +279,10 @@ pub fn run(a: AlignArgs) -> Result<()> {
             },
         )? {
             Some((m, report)) => {
-                eprintln!(
+                super::progress::note(&format!(
                     "adapted to the talker of {spec} on {} recordings ({} passes)",
                     report.recordings, report.passes
-                );
+                ));
                 model = m;
             }
             None => bail!("{spec}: no train sentence has both audio and text to adapt on"),
@@ -278,6 +295,7 @@ pub fn run(a: AlignArgs) -> Result<()> {
         a.beam
     );
     options.search.beam = a.beam;
+    progress.step("aligning", 0.2);
     let r = align_file(&a.audio, &text, &fe, model, options)?;
     report_warnings(&r, &a.audio);
     refuse_below_confidence(
@@ -285,7 +303,9 @@ pub fn run(a: AlignArgs) -> Result<()> {
         r.confidence,
         a.min_confidence,
     )?;
+    progress.step("writing", 0.95);
     write_labels(&a.output, &r.alignment)?;
+    progress.done();
     let elapsed_s = start.elapsed().as_secs_f64();
     if a.json {
         let mut v = result_json(&r);
@@ -294,7 +314,7 @@ pub fn run(a: AlignArgs) -> Result<()> {
         v["output"] = serde_json::json!(a.output.display().to_string());
         v["elapsed_s"] = serde_json::json!(elapsed_s);
         println!("{v}");
-    } else {
+    } else if !progress.is_json() {
         eprintln!(
             "{} words, {} phones in {:.2} s of audio (confidence {:.2}) in {elapsed_s:.2} s -> {}",
             r.alignment.words.len(),

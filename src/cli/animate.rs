@@ -120,7 +120,7 @@ pub fn run(a: AnimateArgs) -> Result<()> {
                 "elapsed_s": elapsed_s,
             })
         );
-    } else {
+    } else if !super::progress::is_json() {
         eprintln!(
             "{n_frames} frames ({:.2} s{}) for {} phones in {elapsed_s:.2} s -> {}",
             n_frames as f64 / fps,
@@ -225,11 +225,11 @@ pub fn check_alignment_fits_audio(
         );
     }
     if audio_s - alignment.end_s() > 0.5 {
-        eprintln!(
-            "warning: {name} ends at {:.3} s but {} lasts {audio_s:.3} s; after the alignment the face holds its last phone (is it the alignment of that recording?)",
+        super::progress::warning(&format!(
+            "{name} ends at {:.3} s but {} lasts {audio_s:.3} s; after the alignment the face holds its last phone (is it the alignment of that recording?)",
             alignment.end_s(),
             audio_path.display()
-        );
+        ));
     }
     Ok(())
 }

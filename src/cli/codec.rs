@@ -252,11 +252,11 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
             .resample(decoded.params.frames.clone(), model.frame_rate())?;
         super::write_rendered_video(&model, &params, fps, None, &args.video, &args.output)?;
         if !mouthpiece::media::same_frame_rate(fps, model.frame_rate()) && !args.json {
-            eprintln!(
-                "note: the video is resampled to {} frames at {} fps",
+            super::progress::note(&format!(
+                "the video is resampled to {} frames at {} fps",
                 params.len(),
                 mouthpiece::media::format_frame_rate(fps)
-            );
+            ));
         }
     }
     print_stats(

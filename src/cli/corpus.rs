@@ -161,9 +161,9 @@ fn merge(a: MergeArgs) -> anyhow::Result<()> {
     let r = mouthpiece::corpus::merge::merge(&a.corpora, &a.output, policy)
         .with_context(|| format!("merging into {}", a.output.display()))?;
     for (src, old, new) in &r.renamed {
-        eprintln!(
-            "note: {src}: sentence {old:?} is {new:?} in the merged corpus (its id was taken)"
-        );
+        super::progress::note(&format!(
+            "{src}: sentence {old:?} is {new:?} in the merged corpus (its id was taken)"
+        ));
     }
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
@@ -281,20 +281,20 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
                 std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
             let (cues, empty) = parse_srt_noting(&t, &p.display().to_string())?;
             for line in empty {
-                eprintln!(
-                    "note: {}: the cue timed on line {line} has no text; left out",
+                super::progress::note(&format!(
+                    "{}: the cue timed on line {line} has no text; left out",
                     p.display()
-                );
+                ));
             }
             let (cues, merged) = merge_overlapping(&cues);
             for lines in merged {
                 let (last, rest) = lines.split_last().expect("a merged group has two cues");
                 let rest: Vec<String> = rest.iter().map(|l| l.to_string()).collect();
-                eprintln!(
-                    "note: {}: the cues timed on lines {} and {last} are shown at the same time; aligned as one sentence",
+                super::progress::note(&format!(
+                    "{}: the cues timed on lines {} and {last} are shown at the same time; aligned as one sentence",
                     p.display(),
                     rest.join(", ")
-                );
+                ));
             }
             (Vec::new(), Some(cues))
         }
@@ -366,14 +366,14 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     );
     let align_s = t_align.elapsed().as_secs_f64();
     for (s, why) in &seg.skipped {
-        eprintln!("note: {s:?} left out: {why}");
+        super::progress::note(&format!("{s:?} left out: {why}"));
     }
     super::align::refuse_below_confidence(&audio_name, seg.confidence, a.min_confidence)?;
     if seg.confidence < 0.5 {
-        eprintln!(
-            "warning: {audio_name}: the transcript explains the audio poorly (confidence {:.2}): is it the right text for this recording, and is the recording speech?",
+        super::progress::warning(&format!(
+            "{audio_name}: the transcript explains the audio poorly (confidence {:.2}): is it the right text for this recording, and is the recording speech?",
             seg.confidence
-        );
+        ));
     }
     let start = a.start.start()?;
     let fitter = mouthpiece::fit::Fitter::new(&model, a.flags.options()?)?;

@@ -54,9 +54,9 @@ pub struct CuesArgs {
     #[arg(long, value_name = "FILE", conflicts_with_all = ["text", "dialog"])]
     pub phone_lm: Option<PathBuf>,
     #[command(flatten)]
-    pub labels: super::LabelFlags,
+    pub self_adapt: SelfAdaptFlag,
     #[command(flatten)]
-    pub progress: super::ProgressFlags,
+    pub labels: super::LabelFlags,
     /// Print one JSON object (cues, duration, how the phones were found).
     #[arg(long)]
     pub json: bool,
@@ -85,18 +85,41 @@ fn is_alignment(path: &Path) -> bool {
     LabelFormat::of(path).is_ok()
 }
 
-/// What hears the audio: the acoustic model, and the phone LM recognition uses.
+/// What hears the audio: the acoustic model, and the phone LM and settings recognition uses.
 pub struct Hearing {
     pub model: mouthpiece::speech::AcousticModel,
     pub phone_lm: PhoneBigram,
+    pub recognise: RecogniseOptions,
 }
 
 impl Hearing {
-    /// The shipped acoustic model and phone bigram.
+    /// The shipped acoustic model and phone bigram, with the default settings.
     pub fn builtin() -> Hearing {
         Hearing {
             model: mouthpiece::speech::AcousticModel::builtin(),
             phone_lm: PhoneBigram::builtin(),
+            recognise: RecogniseOptions::default(),
+        }
+    }
+}
+
+/// `--self-adapt`: searches after the first with the model adapted to the audio.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct SelfAdaptFlag {
+    /// Without text: searches after the first, each with the acoustic model's means adapted
+    /// to this audio (a per-dimension transform estimated from the phones the search before
+    /// found), which fits the model to the voice and the microphone. 0: one search, about
+    /// twice as fast.
+    #[arg(long, value_name = "N", default_value_t = RecogniseOptions::default().self_adapt_passes)]
+    pub self_adapt: usize,
+}
+
+impl SelfAdaptFlag {
+    /// The recognition settings with this many adapted passes.
+    pub fn options(&self) -> RecogniseOptions {
+        RecogniseOptions {
+            self_adapt_passes: self.self_adapt,
+            ..RecogniseOptions::default()
         }
     }
 }
@@ -121,7 +144,11 @@ pub fn phones_of(
     labels: &super::LabelFlags,
     progress: &super::Reporter,
 ) -> Result<(Alignment, f64, PhoneSource)> {
-    let Hearing { model, phone_lm } = hearing;
+    let Hearing {
+        model,
+        phone_lm,
+        recognise,
+    } = hearing;
     if is_alignment(input) {
         let al = read_labels(input, &labels.options()?)?;
         let d = al.end_s();
@@ -148,13 +175,7 @@ pub fn phones_of(
         }
         None => {
             progress.step("recognising phones", 0.3);
-            let al = recognise_phones(
-                &model,
-                &audio,
-                &phone_lm,
-                &RecogniseOptions::default(),
-                &name,
-            )?;
+            let al = recognise_phones(&model, &audio, &phone_lm, &recognise, &name)?;
             Ok((al, audio.duration_s(), PhoneSource::Recognition))
         }
     }
@@ -172,7 +193,7 @@ const DEFAULT_DAT_FPS: f64 = 24.0;
 pub fn run(a: CuesArgs) -> Result<()> {
     super::heap::reserve_huge_pages();
     let start = std::time::Instant::now();
-    let progress = a.progress.start("cues", &a.input);
+    let progress = super::Reporter::start("cues");
     let format = CueFormat::of(&a.output)?;
     let shapes: ShapeSet = a.extended_shapes.parse()?;
     let dat_fps = a.fps.unwrap_or(DEFAULT_DAT_FPS);
@@ -184,10 +205,10 @@ pub fn run(a: CuesArgs) -> Result<()> {
             (a.dat_preston_blair, "--dat-preston-blair"),
         ] {
             if given {
-                eprintln!(
-                    "note: {flag} only affects a .dat file; {} times its cues in seconds (ignored)",
+                super::progress::note(&format!(
+                    "{flag} only affects a .dat file; {} times its cues in seconds (ignored)",
                     a.output.display()
-                );
+                ));
             }
         }
     }
@@ -212,7 +233,11 @@ pub fn run(a: CuesArgs) -> Result<()> {
         &a.input,
         text.as_deref(),
         &fe,
-        Hearing { model, phone_lm },
+        Hearing {
+            model,
+            phone_lm,
+            recognise: a.self_adapt.options(),
+        },
         a.edge_silence,
         &a.labels,
         &progress,

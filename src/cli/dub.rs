@@ -204,12 +204,12 @@ pub fn run(a: DubArgs) -> Result<()> {
         }
     };
     if !flagged.is_empty() {
-        eprintln!(
-            "warning: {}: {} of {used} frames fit badly (frames {}); their mouths may sit off the face",
+        super::progress::warning(&format!(
+            "{}: {} of {used} frames fit badly (frames {}); their mouths may sit off the face",
             a.video.display(),
             flagged.len(),
             list_frames(&flagged)
-        );
+        ));
     }
     let tracked = model
         .project_sequence("footage", frames, &tracked_shapes)
@@ -255,7 +255,7 @@ pub fn run(a: DubArgs) -> Result<()> {
     })
     .with_context(|| format!("writing {}", a.output.display()))?;
     if let Some(why) = &written.fallback_reason {
-        eprintln!("note: {why}");
+        super::progress::note(&why.to_string());
     }
     let mut outputs = written.paths;
     outputs.extend(params_written);
@@ -279,7 +279,7 @@ pub fn run(a: DubArgs) -> Result<()> {
                 "elapsed_s": elapsed_s,
             })
         );
-    } else {
+    } else if !super::progress::is_json() {
         eprintln!(
             "{n_out} frames ({:.2} s) from {used} footage frames and {} phones in {elapsed_s:.2} s -> {}",
             n_out as f64 / fps,

@@ -218,10 +218,10 @@ pub fn run(args: EvalCodecArgs) -> Result<()> {
             "trained on the corpus train split",
         ),
         None => {
-            eprintln!(
-                "note: {} has no phone models; the phone rows are left out (use --train-phones)",
+            super::progress::note(&format!(
+                "{} has no phone models; the phone rows are left out (use --train-phones)",
                 args.model.display()
-            );
+            ));
             (None, "none")
         }
     };

@@ -33,6 +33,8 @@ pub struct EvalCuesArgs {
     /// --phone-lm`), to measure your own LM. Default: the shipped bigram.
     #[arg(long, value_name = "FILE")]
     pub phone_lm: Option<PathBuf>,
+    #[command(flatten)]
+    pub self_adapt: super::cues::SelfAdaptFlag,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -71,6 +73,7 @@ pub fn run(a: EvalCuesArgs) -> Result<()> {
         super::cues::Hearing {
             model: mouthpiece::speech::AcousticModel::builtin(),
             phone_lm,
+            recognise: a.self_adapt.options(),
         },
         Default::default(),
         &a.labels,

@@ -135,10 +135,10 @@ fn pts_names(images: &Path, n: usize) -> Result<Vec<String>> {
     if stems.len() == n && distinct.len() == n {
         return Ok(stems);
     }
-    eprintln!(
-        "note: two images of {} share a name but for the extension, so the .pts files are numbered frame_00000.pts, … in name order",
+    super::progress::note(&format!(
+        "two images of {} share a name but for the extension, so the .pts files are numbered frame_00000.pts, … in name order",
         images.display()
-    );
+    ));
     Ok(numbered())
 }
 
@@ -197,18 +197,18 @@ pub fn folder_frame_rate(dir: &Path, given: Option<f64>) -> Result<f64> {
         return Ok(f);
     }
     if let Some((fps, manifest)) = corpus_frame_rate(dir) {
-        eprintln!(
-            "note: {} is a folder of frames: {} fps from {} (give --fps to override)",
+        super::progress::note(&format!(
+            "{} is a folder of frames: {} fps from {} (give --fps to override)",
             dir.display(),
             mouthpiece::media::format_frame_rate(fps),
             manifest.display()
-        );
+        ));
         return Ok(fps);
     }
-    eprintln!(
-        "note: {} is a folder of frames, which has no frame rate: assuming 25 fps (give --fps)",
+    super::progress::note(&format!(
+        "{} is a folder of frames, which has no frame rate: assuming 25 fps (give --fps)",
         dir.display()
-    );
+    ));
     Ok(25.0)
 }
 

@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
-pub use progress::{ProgressFlags, Reporter};
+pub use progress::{Progress, ProgressFlags, Reporter};
 
 pub mod align;
 mod animate;
@@ -51,6 +51,8 @@ pub struct Cli {
     /// refused by default.
     #[arg(long, global = true)]
     pub allow_outside: bool,
+    #[command(flatten)]
+    pub progress: ProgressFlags,
 }
 
 /// Whether `--allow-outside` was given (set once by [`run`], read by [`open_corpus`]).
@@ -119,41 +121,6 @@ pub enum Command {
     Bootstrap(bootstrap::BootstrapArgs),
 }
 
-/// A progress bar on stderr, `WHAT [bar] done/total`: drawn only on a terminal and when the
-/// command is not printing JSON; otherwise every call does nothing.
-pub struct Progress(Option<indicatif::ProgressBar>);
-
-impl Progress {
-    /// A bar for `len` steps (0 when the total is not known yet: [`set`](Self::set) gives it).
-    pub fn new(what: &str, len: usize, quiet: bool) -> Progress {
-        use std::io::IsTerminal;
-        if quiet || !std::io::stderr().is_terminal() {
-            return Progress(None);
-        }
-        let b = indicatif::ProgressBar::new(len as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}}"))
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        Progress(Some(b))
-    }
-
-    /// `done` of `total` steps.
-    pub fn set(&self, done: usize, total: usize) {
-        if let Some(b) = &self.0 {
-            b.set_length(total as u64);
-            b.set_position(done as u64);
-        }
-    }
-
-    /// Removes the bar.
-    pub fn finish(&self) {
-        if let Some(b) = &self.0 {
-            b.finish_and_clear();
-        }
-    }
-}
-
 /// Renders `frames` with `model` and writes them (and `audio`) to `out` as they are made,
 /// in memory independent of their number; prints the ffmpeg fallback note. Returns the paths
 /// written.
@@ -167,7 +134,9 @@ pub fn write_rendered_video(
 ) -> anyhow::Result<Vec<PathBuf>> {
     use anyhow::Context;
     let background = video.background(model, fps)?;
+    let bar = Progress::new("rendering", frames.len(), false);
     let written = mouthpiece::media::write_rendered(out, frames.len(), fps, audio, |k| {
+        bar.set(k + 1, frames.len());
         match &background {
             None => model.render(&frames[k]),
             Some((images, alpha)) => {
@@ -180,8 +149,9 @@ pub fn write_rendered_video(
         }
     })
     .with_context(|| format!("writing {}", out.display()))?;
+    bar.finish();
     if let Some(why) = written.fallback_reason {
-        eprintln!("note: {why}");
+        progress::note(&why.to_string());
     }
     Ok(written.paths)
 }
@@ -370,7 +340,47 @@ pub fn open_corpus(
 /// Runs the parsed command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     ALLOW_OUTSIDE.store(cli.allow_outside, std::sync::atomic::Ordering::Relaxed);
-    match cli.command {
+    progress::init(
+        &cli.progress,
+        &command_name(),
+        main_input(&cli.command).as_deref(),
+    )?;
+    let result = run_command(cli.command);
+    if result.is_ok() {
+        progress::report_success();
+    }
+    result
+}
+
+/// The command as typed (`cues`, `eval cues`), for progress reports.
+fn command_name() -> String {
+    const NESTED: [&str; 4] = ["eval", "corpus", "labels", "g2p"];
+    let words: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .take(2)
+        .collect();
+    match words.as_slice() {
+        [a, b] if NESTED.contains(&a.as_str()) => format!("{a} {b}"),
+        [a, ..] => a.clone(),
+        [] => String::new(),
+    }
+}
+
+/// The file a command works on, where it has one, for progress reports.
+fn main_input(cmd: &Command) -> Option<PathBuf> {
+    match cmd {
+        Command::Cues(a) => Some(a.input.clone()),
+        Command::Align(a) => Some(a.audio.clone()),
+        Command::Animate(a) => a.audio.clone(),
+        Command::Dub(a) => Some(a.audio.clone()),
+        Command::Track(a) => Some(a.video.clone()),
+        _ => None,
+    }
+}
+
+fn run_command(command: Command) -> anyhow::Result<()> {
+    match command {
         Command::Demo(a) => demo::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Train(a) => train::run(a),

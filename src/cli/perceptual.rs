@@ -62,7 +62,7 @@ pub fn run(args: PerceptualArgs) -> anyhow::Result<()> {
             let server = PerceptualServer::bind(&plan, port, &results)
                 .context("cannot start the equivalence test")?;
             for w in server.warnings() {
-                eprintln!("warning: {w}");
+                super::progress::warning(&w.to_string());
             }
             eprintln!(
                 "equivalence test on http://127.0.0.1:{}/ (add ?viewer=NAME); results → {}; Ctrl-C stops",

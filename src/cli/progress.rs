@@ -1,20 +1,28 @@
-//! How long commands report progress: a bar on a terminal, nothing when not on one, or with
-//! `--progress json` one JSON object a line on stderr (`start`, `progress` with a `value` from
-//! 0 to 1, `success`, `failure` with its `reason`), as Rhubarb's `--machineReadable` does.
+//! How commands report progress: a bar on a terminal, nothing when not on one, or with
+//! `--progress json` (any command) one JSON object a line on stderr, as Rhubarb's
+//! `--machineReadable` does: `start`, `progress` with a `value` from 0 to 1, `log` with a
+//! `level` (`warning`, `note`) and its `message`, then `success` or `failure` with its
+//! `reason`. In JSON mode nothing else is written to stderr.
 
 use std::io::{IsTerminal, Write};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::OnceLock;
 
-/// Set when a command reports progress as JSON, so a failure is reported the same way.
-static JSON_PROGRESS: AtomicBool = AtomicBool::new(false);
+/// The mode the command line chose, set once by [`init`].
+static MODE: OnceLock<Mode> = OnceLock::new();
 
-/// `--progress`.
+/// `--progress`, taken by every command.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct ProgressFlags {
-    /// Progress reporting: `auto` (a bar on a terminal), `json` (one JSON line a step on
-    /// stderr, for programs), `bar` or `none`.
-    #[arg(long, default_value = "auto", value_name = "auto|json|bar|none")]
+    /// Progress reporting: `auto` (a bar on a terminal), `json` (one JSON line a step, and
+    /// warnings as JSON, on stderr, for programs), `bar` or `none`.
+    #[arg(
+        long,
+        global = true,
+        default_value = "auto",
+        value_name = "auto|json|bar|none"
+    )]
     pub progress: String,
 }
 
@@ -25,11 +33,18 @@ enum Mode {
     None,
 }
 
-/// A command's progress reporter.
-pub struct Reporter {
-    mode: Mode,
-    bar: Option<indicatif::ProgressBar>,
-    last: std::cell::Cell<f64>,
+fn mode() -> Mode {
+    *MODE.get().unwrap_or(&Mode::None)
+}
+
+/// Whether progress goes out as JSON (then nothing else should be chatted on stderr).
+pub fn is_json() -> bool {
+    mode() == Mode::Json
+}
+
+/// Whether bars may be drawn.
+fn bars_allowed() -> bool {
+    mode() == Mode::Bar
 }
 
 fn line(v: serde_json::Value) {
@@ -38,17 +53,99 @@ fn line(v: serde_json::Value) {
     let _ = e.flush();
 }
 
-impl ProgressFlags {
-    /// Starts reporting for `command` on `file`.
-    pub fn start(&self, command: &str, file: &Path) -> Reporter {
-        let mode = match self.progress.as_str() {
-            "json" => Mode::Json,
-            "bar" => Mode::Bar,
-            "none" => Mode::None,
-            _ if std::io::stderr().is_terminal() => Mode::Bar,
-            _ => Mode::None,
-        };
-        let bar = (mode == Mode::Bar).then(|| {
+/// Sets the mode from the command line and, in JSON mode, reports that `command` starts
+/// (on `file`, when it has one input file).
+pub fn init(flags: &ProgressFlags, command: &str, file: Option<&Path>) -> anyhow::Result<()> {
+    let mode = match flags.progress.as_str() {
+        "json" => Mode::Json,
+        "bar" => Mode::Bar,
+        "none" => Mode::None,
+        "auto" if std::io::stderr().is_terminal() => Mode::Bar,
+        "auto" => Mode::None,
+        other => anyhow::bail!("--progress {other:?}: expected auto, json, bar or none"),
+    };
+    let _ = MODE.set(mode);
+    if mode == Mode::Json {
+        let mut start = serde_json::json!({"type": "start", "command": command});
+        if let Some(f) = file {
+            start["file"] = f.display().to_string().into();
+        }
+        line(start);
+    }
+    Ok(())
+}
+
+/// Reports that the command succeeded (JSON mode).
+pub fn report_success() {
+    if is_json() {
+        line(serde_json::json!({"type": "success"}));
+    }
+}
+
+/// Reports a failure as a JSON line when the command reports progress as JSON; whether it
+/// did (then the plain error line is left out).
+pub fn report_failure(message: &str) -> bool {
+    let json = is_json();
+    if json {
+        line(serde_json::json!({"type": "failure", "reason": message}));
+    }
+    json
+}
+
+/// A warning on stderr (`warning: …`, or a JSON `log` line in JSON mode).
+pub fn warning(message: &str) {
+    log("warning", message);
+}
+
+/// A note on stderr (`note: …`, or a JSON `log` line in JSON mode).
+pub fn note(message: &str) {
+    log("note", message);
+}
+
+fn log(level: &str, message: &str) {
+    if is_json() {
+        line(serde_json::json!({"type": "log", "level": level, "message": message}));
+    } else {
+        eprintln!("{level}: {message}");
+    }
+}
+
+/// The last value reported, shared by threads that report steps of one bar.
+struct Last(AtomicU64);
+
+impl Last {
+    fn new(v: f64) -> Last {
+        Last(AtomicU64::new(v.to_bits()))
+    }
+
+    /// Whether `v` is past the last value (and so becomes it).
+    fn advance(&self, v: f64) -> bool {
+        self.0
+            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |b| {
+                (v > f64::from_bits(b)).then_some(v.to_bits())
+            })
+            .is_ok()
+    }
+}
+
+/// A JSON `progress` line, when the value has moved on by at least a hundredth.
+fn json_progress(last: &Last, what: &str, value: f64) {
+    let value = (value.clamp(0.0, 1.0) * 100.0).round() / 100.0;
+    if last.advance(value) {
+        line(serde_json::json!({"type": "progress", "value": value, "step": what}));
+    }
+}
+
+/// A command's steps: a bar of named steps on a terminal, `progress` lines in JSON mode.
+pub struct Reporter {
+    bar: Option<indicatif::ProgressBar>,
+    last: Last,
+}
+
+impl Reporter {
+    /// Steps of `command`, reported as the command line chose.
+    pub fn start(command: &str) -> Reporter {
+        let bar = bars_allowed().then(|| {
             let b = indicatif::ProgressBar::new(100);
             b.set_style(
                 indicatif::ProgressStyle::with_template(&format!("{command} {{bar:40}} {{msg}}"))
@@ -56,77 +153,89 @@ impl ProgressFlags {
             );
             b
         });
-        if mode == Mode::Json {
-            JSON_PROGRESS.store(true, Ordering::Relaxed);
-            line(serde_json::json!({
-                "type": "start",
-                "command": command,
-                "file": file.display().to_string(),
-            }));
-        }
         Reporter {
-            mode,
             bar,
-            last: std::cell::Cell::new(-1.0),
+            last: Last::new(-1.0),
         }
     }
-}
 
-impl Reporter {
     /// A reporter that says nothing.
     pub fn none() -> Reporter {
         Reporter {
-            mode: Mode::None,
             bar: None,
-            last: std::cell::Cell::new(-1.0),
+            last: Last::new(f64::INFINITY),
         }
     }
 
     /// A step `what` begins, `value` (0–1) of the way through.
     pub fn step(&self, what: &str, value: f64) {
-        let value = value.clamp(0.0, 1.0);
-        if value < self.last.get() {
-            return;
-        }
-        self.last.set(value);
-        match self.mode {
-            Mode::Json => line(serde_json::json!({
-                "type": "progress",
-                "value": (value * 100.0).round() / 100.0,
-                "step": what,
-            })),
-            Mode::Bar => {
-                if let Some(b) = &self.bar {
-                    b.set_position((value * 100.0) as u64);
-                    b.set_message(what.to_string());
-                }
-            }
-            Mode::None => {}
+        if let Some(b) = &self.bar {
+            b.set_position((value.clamp(0.0, 1.0) * 100.0) as u64);
+            b.set_message(what.to_string());
+        } else if is_json() {
+            json_progress(&self.last, what, value);
         }
     }
 
-    /// The command succeeded.
+    /// The steps are over (the bar is removed).
     pub fn done(&self) {
-        match self.mode {
-            Mode::Json => line(serde_json::json!({"type": "success"})),
-            Mode::Bar => {
-                if let Some(b) = &self.bar {
-                    b.finish_and_clear();
-                }
-            }
-            Mode::None => {}
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
         }
     }
 
     /// Whether progress goes out as JSON (then nothing else should be chatted on stderr).
     pub fn is_json(&self) -> bool {
-        self.mode == Mode::Json
+        is_json()
     }
 }
 
-/// Reports a failure as a JSON line when the command reported progress as JSON.
-pub fn report_failure(message: &str) {
-    if JSON_PROGRESS.load(Ordering::Relaxed) {
-        line(serde_json::json!({"type": "failure", "reason": message}));
+/// A progress bar on stderr, `WHAT [bar] done/total`, drawn as the command line chose and
+/// when the command is not printing JSON on standard output; in JSON progress mode, `progress`
+/// lines instead.
+pub struct Progress {
+    what: String,
+    bar: Option<indicatif::ProgressBar>,
+    json: bool,
+    last: Last,
+}
+
+impl Progress {
+    /// A bar for `len` steps (0 when the total is not known yet: [`set`](Self::set) gives it);
+    /// `quiet`: no bar (the command prints JSON on standard output).
+    pub fn new(what: &str, len: usize, quiet: bool) -> Progress {
+        let bar = (!quiet && bars_allowed()).then(|| {
+            let b = indicatif::ProgressBar::new(len as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(&format!(
+                    "{what} {{bar:40}} {{pos}}/{{len}}"
+                ))
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+        Progress {
+            what: what.trim().to_string(),
+            bar,
+            json: is_json(),
+            last: Last::new(-1.0),
+        }
+    }
+
+    /// `done` of `total` steps.
+    pub fn set(&self, done: usize, total: usize) {
+        if let Some(b) = &self.bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        } else if self.json && total > 0 {
+            json_progress(&self.last, &self.what, done as f64 / total as f64);
+        }
+    }
+
+    /// Removes the bar.
+    pub fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
     }
 }

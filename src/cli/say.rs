@@ -105,11 +105,11 @@ pub fn run(a: SayArgs) -> Result<()> {
     let espeak_voice = espeak_voice.filter(|_| {
         let ok = media::espeak_available();
         if !ok {
-            eprintln!(
-                "note: --voice {} needs espeak-ng, which is not installed ({}); speaking with the built-in voice",
+            super::progress::note(&format!(
+                "--voice {} needs espeak-ng, which is not installed ({}); speaking with the built-in voice",
                 a.voice,
                 media::ESPEAK_HINT
-            );
+            ));
         }
         ok
     });
@@ -177,7 +177,7 @@ pub fn run(a: SayArgs) -> Result<()> {
                 "elapsed_s": elapsed_s,
             })
         );
-    } else {
+    } else if !super::progress::is_json() {
         if !g2p_words.is_empty() {
             eprintln!("from letter-to-sound: {}", g2p_words.join(", "));
         }

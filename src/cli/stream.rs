@@ -220,7 +220,7 @@ pub fn run(a: StreamArgs) -> Result<()> {
     stream.finish();
     emit(&mut stream, &mut out)?;
     if stream.emitted() == 0 {
-        eprintln!("note: standard input held no phones, so no frames were written");
+        super::progress::note("standard input held no phones, so no frames were written");
     }
     Ok(())
 }

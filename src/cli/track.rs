@@ -87,10 +87,10 @@ pub fn run(a: TrackArgs) -> Result<()> {
         .transpose()?;
     let mut audio = read_sound(&a.video, a.audio.as_deref())?;
     if audio.is_none() && a.audio.is_none() && video_kind(&a.video) == VideoKind::Ffmpeg {
-        eprintln!(
-            "note: {} has no sound track; tracking without sound (give --audio FILE to store one)",
+        super::progress::note(&format!(
+            "{} has no sound track; tracking without sound (give --audio FILE to store one)",
             a.video.display()
-        );
+        ));
     }
     let text = a.transcript.text()?;
     let mut confidence = None;
@@ -117,14 +117,14 @@ pub fn run(a: TrackArgs) -> Result<()> {
     let start = a.start.start()?;
     if let (Start::Search, Some(f)) = (&start, video.frames.first()) {
         if (f.width(), f.height()) != (model.width(), model.height()) {
-            eprintln!(
-                "note: {} is {}x{}, the model's frames {}x{}: the face search looks for a face 0.8 to 1.25 times the model's size; give --bbox X,Y,W,H or --init FILE.pts if it does not find it",
+            super::progress::note(&format!(
+                "{} is {}x{}, the model's frames {}x{}: the face search looks for a face 0.8 to 1.25 times the model's size; give --bbox X,Y,W,H or --init FILE.pts if it does not find it",
                 a.video.display(),
                 f.width(),
                 f.height(),
                 model.width(),
                 model.height()
-            );
+            ));
         }
     }
     let fitter = Fitter::new(&model, a.flags.options()?)?;
@@ -236,13 +236,13 @@ fn fit_to_frames(
                     .segments
                     .iter()
                     .any(|s| s.end_s > video_s && !s.phone.is_silence());
-            eprintln!(
-                "note: the sound of {} ends {:.3} s {how} {video}; it is {} to the video, with its alignment{}",
+            super::progress::note(&format!(
+                "the sound of {} ends {:.3} s {how} {video}; it is {} to the video, with its alignment{}",
                 p.display(),
                 off_ms / 1e3,
                 if off > 0.0 { "cut" } else { "padded with silence" },
                 if speech_cut { " (speech after the video's end is lost)" } else { "" }
-            );
+            ));
             *al = al.clipped(0.0, video_s);
             if let Some(a) = sound {
                 let n = (video_s * a.sample_rate as f64).round() as usize;

@@ -101,17 +101,17 @@ fn speech_sections(
     match train_speech(model, corpus, &phone_options(args)) {
         Ok((head, report)) => {
             for w in &report.warnings {
-                eprintln!("warning: phone models: {w}");
+                super::progress::warning(&format!("phone models: {w}"));
             }
             head.write_sections(file);
             Ok(Some(report))
         }
         Err(AnimateError::NoTrainingData) => Ok(None),
         Err(e @ AnimateError::TooLittleData(_)) if !args.speech_only => {
-            eprintln!(
-                "warning: {e}; {} keeps the appearance model only (fit, track, encode work; say and animate need phone models: add aligned sentences and `train --speech-only`)",
+            super::progress::warning(&format!(
+                "{e}; {} keeps the appearance model only (fit, track, encode work; say and animate need phone models: add aligned sentences and `train --speech-only`)",
                 args.output.display()
-            );
+            ));
             Ok(None)
         }
         Err(e) => Err(e).context("training the phone models"),

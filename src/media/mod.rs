@@ -99,6 +99,15 @@ pub enum MediaError {
         /// What is wrong, in words.
         message: String,
     },
+    /// A WAV file in an encoding the built-in reader does not decode (µ-law, ADPCM, 64-bit
+    /// samples, …), or not a WAV file at all: ffmpeg may read it.
+    #[error("{path}: {message}")]
+    UnsupportedWav {
+        /// The file (or the name of the source) it is about.
+        path: String,
+        /// What is wrong, in words.
+        message: String,
+    },
     /// Reading or writing this file needs the `ffmpeg` program, which is not installed.
     #[error("{path}: {message}\n{hint}", hint = FFMPEG_HINT)]
     NeedsFfmpeg {

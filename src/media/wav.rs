@@ -34,9 +34,25 @@ fn pcm16_samples(bytes: &[u8], n: usize, channels: usize) -> Option<&[u8]> {
 /// before anything is allocated for them.
 fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
     let size = bytes.len() as u64;
-    let mut r = hound::WavReader::new(std::io::Cursor::new(bytes))
-        .map_err(|e| MediaError::format(path, format!("not a readable WAV file: {e}")))?;
+    let unsupported = |message: String| MediaError::UnsupportedWav {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut r = hound::WavReader::new(std::io::Cursor::new(bytes)).map_err(|e| match e {
+        // A header the reader does not know (another encoding, or another format named
+        // .wav), as against a file cut short.
+        hound::Error::Unsupported | hound::Error::FormatError(_) => {
+            unsupported(format!("not a WAV file the built-in reader decodes: {e}"))
+        }
+        e => MediaError::format(path, format!("not a readable WAV file: {e}")),
+    })?;
     let spec = r.spec();
+    if spec.bits_per_sample > 32 {
+        return Err(unsupported(format!(
+            "{}-bit samples, which the built-in reader does not decode",
+            spec.bits_per_sample
+        )));
+    }
     let bytes_per_sample = u64::from(spec.bits_per_sample).div_ceil(8).max(1);
     let claimed = u64::from(r.len());
     if claimed.saturating_mul(bytes_per_sample) > size {

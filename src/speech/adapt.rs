@@ -84,7 +84,8 @@ pub struct AdaptReport {
 
 /// Adapts `am`'s means to the statistics: diagonal MLLR (a scale and offset per feature
 /// dimension, shared by all Gaussians), then MAP towards each Gaussian's own data with prior
-/// weight `tau` frames.
+/// weight `tau` frames (`tau` infinite: the transform alone, for little data such as one
+/// utterance).
 pub fn adapt_means(am: &mut AcousticModel, stats: &AdaptStats, tau: f64) -> AdaptReport {
     let shape = am.files.shape.clone();
     let nd = shape.n_density;
@@ -148,7 +149,11 @@ pub fn adapt_means(am: &mut AcousticModel, stats: &AdaptStats, tau: f64) -> Adap
                     let (a, b) = a_b[offset + d];
                     let prior = a * old[base + d] as f64 + b;
                     let sx = stats.sum_x[base + d];
-                    let new = (tau * prior + sx) / (tau + occ);
+                    let new = if tau.is_infinite() {
+                        prior
+                    } else {
+                        (tau * prior + sx) / (tau + occ)
+                    };
                     am.files.means[base + d] = new as f32;
                     shift += (new - old[base + d] as f64).abs()
                         / (am.files.variances[base + d] as f64).sqrt();
@@ -419,5 +424,47 @@ pub fn acoustic_model_of_file(path: &std::path::Path) -> Result<AcousticModel, s
     match c.get(ADAPTED_SECTION) {
         Some(b) => read_adapted_section(b, &base, &path.display().to_string()),
         None => Ok(base),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::speech::recognise::{triphone_loop, RecogniseOptions};
+    use crate::speech::viterbi::best_path;
+
+    #[test]
+    fn without_map_every_mean_takes_its_dimensions_transform() {
+        let am = AcousticModel::builtin();
+        let wav = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/real-speech/bobby.wav");
+        let audio = crate::speech::audio::read_speech(&wav).unwrap();
+        let feats = am.front_end().features(&audio.samples);
+        let graph = triphone_loop(&am, |_, _| 0.0);
+        let opts = RecogniseOptions::default().search();
+        let (path, _) = best_path(&graph, &am, &feats, &opts).unwrap();
+        let senones = path_senones(&graph, &am, &feats, &path);
+        let mut stats = AdaptStats::new(&am);
+        stats.accumulate(&am, &feats, &senones, 1);
+        let mut adapted = am.clone();
+        adapt_means(&mut adapted, &stats, f64::INFINITY);
+        let (old, new) = (&am.files.means, &adapted.files.means);
+        assert!(new.iter().all(|m| m.is_finite()));
+        assert!(old.iter().zip(new).any(|(a, b)| a != b), "nothing moved");
+        // Within one codebook and stream, each dimension's means lie on one line old → new
+        // (seen and unseen Gaussians alike): the slope from densities 0 and 1 predicts 2.
+        let len = am.files.shape.stream_len[0];
+        for d in 0..len {
+            let at = |g: usize| g * len + d;
+            let (x0, x1, x2) = (old[at(0)] as f64, old[at(1)] as f64, old[at(2)] as f64);
+            let (y0, y1, y2) = (new[at(0)] as f64, new[at(1)] as f64, new[at(2)] as f64);
+            let slope = (y1 - y0) / (x1 - x0);
+            let predicted = y0 + slope * (x2 - x0);
+            assert!(
+                (predicted - y2).abs() < 1e-3 * (1.0 + y2.abs()),
+                "dimension {d}"
+            );
+            assert!((0.5..=2.0).contains(&slope), "dimension {d}: slope {slope}");
+        }
     }
 }

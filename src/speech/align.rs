@@ -101,6 +101,10 @@ pub struct AlignResult {
     /// The share of voiced 30 ms windows under the transcript's vowels (a sample of them);
     /// `None` when it has none.
     pub voiced_vowel_share: Option<f64>,
+    /// Each pause of at least [`LONG_PAUSE_S`] the alignment holds (start, end in seconds)
+    /// with the share of its 30 ms windows that are voiced: a transcript that lacks words
+    /// leaves their speech in a pause, and speech is mostly voiced where a pause is not.
+    pub long_pauses: Vec<(f64, f64, Option<f64>)>,
     /// Length of the audio, seconds.
     pub duration_s: f64,
     /// Silence at both ends was asked for but the audio is too short for it with the phones:
@@ -348,6 +352,20 @@ impl Aligner {
             .collect();
         let voiced_vowel_share =
             super::voicing::voiced_share(&audio.samples, rate, &vowels, VOICING_WINDOWS);
+        let long_pauses = alignment
+            .segments
+            .iter()
+            .filter(|s| s.phone.is_silence() && s.end_s - s.start_s >= LONG_PAUSE_S)
+            .map(|s| {
+                let share = super::voicing::voiced_share(
+                    &audio.samples,
+                    rate,
+                    &[(s.start_s, s.end_s)],
+                    VOICING_WINDOWS,
+                );
+                (s.start_s, s.end_s, share)
+            })
+            .collect();
 
         Ok(AlignResult {
             alignment,
@@ -361,6 +379,7 @@ impl Aligner {
             yardstick_gap_nats: gap,
             worst_s,
             voiced_vowel_share,
+            long_pauses,
             duration_s,
             edge_silence_relaxed,
         })
@@ -385,6 +404,27 @@ pub fn voicing_factor(voiced_vowel_share: Option<f64>) -> f64 {
 
 /// Windows of the vowels the voicing check measures, at most.
 const VOICING_WINDOWS: usize = 100;
+
+/// Pauses at least this long are checked for the speech a transcript may have left out.
+pub const LONG_PAUSE_S: f64 = 0.4;
+
+/// A long pause with at least this share of voiced windows holds speech the transcript does
+/// not say. Measured (`align --json`'s `long_pauses`): the three recordings joined, aligned
+/// with their last or middle sentence left out of the text, 0.62 and 0.55 in the pause that
+/// took it; true pauses of 1.2–1.8 s (digital silence, pink and brown noise around mary's
+/// and bobby's sentences) 0.01–0.10.
+pub const VOICED_PAUSE_SHARE: f64 = 0.35;
+
+impl AlignResult {
+    /// The long pauses that sound like speech (start, end in seconds, voiced share).
+    pub fn voiced_pauses(&self) -> impl Iterator<Item = (f64, f64, f64)> + '_ {
+        self.long_pauses.iter().filter_map(|&(a, b, share)| {
+            share
+                .filter(|&v| v >= VOICED_PAUSE_SHARE)
+                .map(|v| (a, b, v))
+        })
+    }
+}
 
 /// Frames (at the model's rate) between the frames the yardstick looks at.
 const YARDSTICK_STRIDE: usize = 8;

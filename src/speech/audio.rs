@@ -13,7 +13,8 @@ pub const MIN_SAMPLE_RATE_HZ: u32 = 4000;
 /// The highest sample rate accepted (a corrupt header can claim anything).
 pub const MAX_SAMPLE_RATE_HZ: u32 = 384_000;
 
-/// Reads speech audio from `path`: a `.wav` directly, anything else through ffmpeg (its first
+/// Reads speech audio from `path`: a `.wav` directly (through ffmpeg when it is in an
+/// encoding the built-in reader does not decode), anything else through ffmpeg (its first
 /// sound track).
 pub fn read_speech(path: &Path) -> Result<Audio, SpeechError> {
     let is_wav = path
@@ -21,7 +22,29 @@ pub fn read_speech(path: &Path) -> Result<Audio, SpeechError> {
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("wav"));
     let audio = if is_wav {
-        media::read_wav(path)?
+        match media::read_wav(path) {
+            Ok(a) => a,
+            // Another encoding in a .wav (µ-law, ADPCM, 64-bit float) or another format
+            // under that name: ffmpeg's, when it reads it; else the reader's own error.
+            Err(MediaError::UnsupportedWav { path: p, message }) => {
+                if !media::ffmpeg_available() {
+                    return Err(SpeechError::Media(MediaError::NeedsFfmpeg {
+                        path: p,
+                        message,
+                    }));
+                }
+                match media::read_audio_track(path, 16_000) {
+                    Ok(Some(a)) => a,
+                    _ => {
+                        return Err(SpeechError::Media(MediaError::UnsupportedWav {
+                            path: p,
+                            message: format!("{message}; ffmpeg does not read it either"),
+                        }))
+                    }
+                }
+            }
+            Err(e) => return Err(e.into()),
+        }
     } else {
         match media::read_audio_track(path, 16_000)? {
             Some(a) => a,

@@ -93,6 +93,10 @@ pub struct RecogniseOptions {
     pub exit_beam: f32,
     /// Phones entered only within this many nats below the frame's pruning floor.
     pub entry_beam: f32,
+    /// Searches after the first, each with the model's means adapted to the audio itself:
+    /// a global per-dimension transform (diagonal MLLR) estimated from the previous
+    /// search's phones, which fits the model to the talker and the channel. 0: one search.
+    pub self_adapt_passes: usize,
 }
 
 impl Default for RecogniseOptions {
@@ -130,6 +134,13 @@ impl Default for RecogniseOptions {
             // on 15.9 s 316 → 274 ms (at most 700 or 500 states, or scoring the codebooks
             // every other frame, each lost about a point on the espeak-ng set).
             entry_beam: 0.0,
+            // Audio-only cue agreement with 0 / 1 / 2 / 3 adapted passes: the recordings
+            // 64.4 / 65.9 / 65.4 / 65.4% (bobby 67.2 → 69.7, mary 66.7 → 67.7, damon 56.0 →
+            // 57.1 at 1), the espeak-ng set 51.0 / 55.0 / 55.3 / 57.0%, its second voice
+            // (en-us+f3) 56.7 / 60.6 / – / 60.5%. A pass costs a second search: 15.9 s of
+            // speech took 163 → 300 ms of CPU. A first search held to 200 states cost 229 ms
+            // and gained less (65.2%, 56.2%, 58.7%).
+            self_adapt_passes: 1,
         }
     }
 }
@@ -178,13 +189,35 @@ pub fn recognise_phones(
     } else {
         phone_loop(am, &loop_phones(), lm_weight)
     };
-    let (path, _) = best_path(&graph, am, &feats, &opts.search()).map_err(|source| {
-        super::SpeechError::Search {
+    let search = |am: &AcousticModel| {
+        best_path(&graph, am, &feats, &opts.search()).map_err(|source| super::SpeechError::Search {
             path: name.to_string(),
             duration_s: audio.duration_s(),
             source,
-        }
-    })?;
+        })
+    };
+    // Too short for a phone's states (a few hundredths of a second): nothing to hear in it,
+    // as in silent audio.
+    if feats.n_frames() < graph.min_frames(am.files.mdef.n_emit_state) {
+        return Ok(Alignment::new(vec![Segment {
+            phone: Phone::Sil,
+            start_s: 0.0,
+            end_s: audio.duration_s(),
+        }]));
+    }
+    let (mut path, _) = search(am)?;
+    let mut adapted: Option<AcousticModel> = None;
+    for _ in 0..opts.self_adapt_passes {
+        let current = adapted.as_ref().unwrap_or(am);
+        let senones = super::adapt::path_senones(&graph, current, &feats, &path);
+        let mut stats = super::adapt::AdaptStats::new(am);
+        stats.accumulate(current, &feats, &senones, 1);
+        // Each pass re-estimates the transform from the unadapted model's means.
+        let mut next = am.clone();
+        super::adapt::adapt_means(&mut next, &stats, f64::INFINITY);
+        path = search(&next)?.0;
+        adapted = Some(next);
+    }
     let duration_s = audio.duration_s();
     let boundary = |k: usize| feats.boundary_s(k, duration_s);
     let mut segments: Vec<Segment> = Vec::new();
