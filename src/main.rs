@@ -1,12 +1,13 @@
 // As in the library: `!(x > 0.0)` refuses NaN too; tuples of slices are named where used.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::type_complexity)]
-use clap::Parser;
+use clap::{CommandFactory, FromArgMatches};
 
 mod cli;
 
 fn main() -> std::process::ExitCode {
-    let args = cli::Cli::parse();
-    match cli::run(args) {
+    let matches = cli::Cli::command().get_matches();
+    let args = cli::Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match cli::run(args, &cli::command_path(&matches)) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         // The reader of our standard output went away (`mouthpiece stream … | head`): as
         // for any Unix filter, that is the end of the job, not an error to report.

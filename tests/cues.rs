@@ -648,6 +648,22 @@ fn with_progress_json_warnings_notes_and_other_commands_speak_json_too() {
     ]);
     assert!(!o.status.success());
     assert_eq!(json_lines(&o).last().unwrap()["type"], "failure");
+    // Before the command too, and for a command whose report is text on stderr: nothing but
+    // JSON there, and the command named as parsed.
+    let o = run(&[
+        "--progress",
+        "json",
+        "eval",
+        "cues",
+        "--audio",
+        data("bobby.wav").to_str().unwrap(),
+        "--reference",
+        data("bobby_phones.TextGrid").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = json_lines(&o);
+    assert_eq!(lines[0]["command"], "eval cues");
+    assert_eq!(lines.last().unwrap()["type"], "success");
     // A value it does not know is refused.
     let o = run(&["cues", "x.wav", "-o", "x.tsv", "--progress", "loud"]);
     assert!(!o.status.success());

@@ -338,13 +338,10 @@ pub fn open_corpus(
 }
 
 /// Runs the parsed command.
-pub fn run(cli: Cli) -> anyhow::Result<()> {
+/// Runs the parsed command line; `command` names it in progress reports ([`command_path`]).
+pub fn run(cli: Cli, command: &str) -> anyhow::Result<()> {
     ALLOW_OUTSIDE.store(cli.allow_outside, std::sync::atomic::Ordering::Relaxed);
-    progress::init(
-        &cli.progress,
-        &command_name(),
-        main_input(&cli.command).as_deref(),
-    )?;
+    progress::init(&cli.progress, command, main_input(&cli.command).as_deref())?;
     let result = run_command(cli.command);
     if result.is_ok() {
         progress::report_success();
@@ -352,19 +349,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     result
 }
 
-/// The command as typed (`cues`, `eval cues`), for progress reports.
-fn command_name() -> String {
-    const NESTED: [&str; 4] = ["eval", "corpus", "labels", "g2p"];
-    let words: Vec<String> = std::env::args()
-        .skip(1)
-        .filter(|a| !a.starts_with('-'))
-        .take(2)
-        .collect();
-    match words.as_slice() {
-        [a, b] if NESTED.contains(&a.as_str()) => format!("{a} {b}"),
-        [a, ..] => a.clone(),
-        [] => String::new(),
+/// The command and its subcommands as clap parsed them (`cues`, `eval cues`), for progress
+/// reports.
+pub fn command_path(matches: &clap::ArgMatches) -> String {
+    let mut names = Vec::new();
+    let mut m = matches;
+    while let Some((name, sub)) = m.subcommand() {
+        names.push(name);
+        m = sub;
     }
+    names.join(" ")
 }
 
 /// The file a command works on, where it has one, for progress reports.

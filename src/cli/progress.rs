@@ -6,7 +6,7 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::OnceLock;
 
 /// The mode the command line chose, set once by [`init`].
@@ -15,13 +15,14 @@ static MODE: OnceLock<Mode> = OnceLock::new();
 /// `--progress`, taken by every command.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct ProgressFlags {
-    /// Progress reporting: `auto` (a bar on a terminal), `json` (one JSON line a step, and
-    /// warnings as JSON, on stderr, for programs), `bar` or `none`.
+    /// Progress reporting: `auto` or `bar` (a bar on a terminal), `json` (one JSON line a
+    /// step, and warnings as JSON, on stderr, for programs, and nothing else there) or
+    /// `none`.
     #[arg(
         long,
         global = true,
         default_value = "auto",
-        value_name = "auto|json|bar|none"
+        value_parser = ["auto", "json", "bar", "none"]
     )]
     pub progress: String,
 }
@@ -47,11 +48,48 @@ fn bars_allowed() -> bool {
     mode() == Mode::Bar
 }
 
+/// In JSON mode, where the JSON lines go: the original stderr, kept apart once stderr itself
+/// is pointed at /dev/null so that no other output (a summary line, a library's message) can
+/// break a reader of the JSON.
+#[cfg(unix)]
+static JSON_FD: OnceLock<std::os::fd::RawFd> = OnceLock::new();
+
 fn line(v: serde_json::Value) {
+    #[cfg(unix)]
+    if let Some(&fd) = JSON_FD.get() {
+        use std::os::fd::FromRawFd;
+        // SAFETY: `fd` is a descriptor this process duplicated and keeps open; the File is
+        // never dropped, so it is never closed.
+        let mut f = std::mem::ManuallyDrop::new(unsafe { std::fs::File::from_raw_fd(fd) });
+        let _ = writeln!(f, "{v}");
+        return;
+    }
     let mut e = std::io::stderr().lock();
     let _ = writeln!(e, "{v}");
     let _ = e.flush();
 }
+
+/// JSON mode: the original stderr kept for the JSON lines, stderr itself sent to /dev/null.
+#[cfg(unix)]
+fn reserve_stderr_for_json() {
+    // SAFETY: plain descriptor calls; on any failure stderr is left as it was.
+    unsafe {
+        let saved = libc::dup(2);
+        if saved < 0 {
+            return;
+        }
+        let null = libc::open(c"/dev/null".as_ptr(), libc::O_WRONLY);
+        if null < 0 || libc::dup2(null, 2) < 0 {
+            libc::close(saved);
+            return;
+        }
+        libc::close(null);
+        let _ = JSON_FD.set(saved);
+    }
+}
+
+#[cfg(not(unix))]
+fn reserve_stderr_for_json() {}
 
 /// Sets the mode from the command line and, in JSON mode, reports that `command` starts
 /// (on `file`, when it has one input file).
@@ -66,6 +104,13 @@ pub fn init(flags: &ProgressFlags, command: &str, file: Option<&Path>) -> anyhow
     };
     let _ = MODE.set(mode);
     if mode == Mode::Json {
+        reserve_stderr_for_json();
+        // A panic is a failure line too (its message would otherwise go to /dev/null).
+        std::panic::set_hook(Box::new(|info| {
+            line(
+                serde_json::json!({"type": "failure", "reason": format!("internal error: {info}")}),
+            );
+        }));
         let mut start = serde_json::json!({"type": "start", "command": command});
         if let Some(f) = file {
             start["file"] = f.display().to_string().into();
@@ -114,10 +159,6 @@ fn log(level: &str, message: &str) {
 struct Last(AtomicU64);
 
 impl Last {
-    fn new(v: f64) -> Last {
-        Last(AtomicU64::new(v.to_bits()))
-    }
-
     /// Whether `v` is past the last value (and so becomes it).
     fn advance(&self, v: f64) -> bool {
         self.0
@@ -128,10 +169,18 @@ impl Last {
     }
 }
 
+/// The last value of the command's JSON `progress` lines: they only rise, whichever bar or
+/// step reports them.
+static LAST_JSON: Last = Last(AtomicU64::new(0xBFF0_0000_0000_0000)); // −1.0
+
+/// Whether a bar of named steps is on the terminal (a count bar then stays hidden: two bars
+/// would draw over each other).
+static STEP_BAR_LIVE: AtomicBool = AtomicBool::new(false);
+
 /// A JSON `progress` line, when the value has moved on by at least a hundredth.
-fn json_progress(last: &Last, what: &str, value: f64) {
+fn json_progress(what: &str, value: f64) {
     let value = (value.clamp(0.0, 1.0) * 100.0).round() / 100.0;
-    if last.advance(value) {
+    if LAST_JSON.advance(value) {
         line(serde_json::json!({"type": "progress", "value": value, "step": what}));
     }
 }
@@ -139,7 +188,8 @@ fn json_progress(last: &Last, what: &str, value: f64) {
 /// A command's steps: a bar of named steps on a terminal, `progress` lines in JSON mode.
 pub struct Reporter {
     bar: Option<indicatif::ProgressBar>,
-    last: Last,
+    /// Says nothing at all ([`Reporter::none`]).
+    silent: bool,
 }
 
 impl Reporter {
@@ -153,17 +203,15 @@ impl Reporter {
             );
             b
         });
-        Reporter {
-            bar,
-            last: Last::new(-1.0),
-        }
+        STEP_BAR_LIVE.store(bar.is_some(), Ordering::Relaxed);
+        Reporter { bar, silent: false }
     }
 
     /// A reporter that says nothing.
     pub fn none() -> Reporter {
         Reporter {
             bar: None,
-            last: Last::new(f64::INFINITY),
+            silent: true,
         }
     }
 
@@ -172,8 +220,8 @@ impl Reporter {
         if let Some(b) = &self.bar {
             b.set_position((value.clamp(0.0, 1.0) * 100.0) as u64);
             b.set_message(what.to_string());
-        } else if is_json() {
-            json_progress(&self.last, what, value);
+        } else if is_json() && !self.silent {
+            json_progress(what, value);
         }
     }
 
@@ -181,6 +229,7 @@ impl Reporter {
     pub fn done(&self) {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
+            STEP_BAR_LIVE.store(false, Ordering::Relaxed);
         }
     }
 
@@ -197,14 +246,13 @@ pub struct Progress {
     what: String,
     bar: Option<indicatif::ProgressBar>,
     json: bool,
-    last: Last,
 }
 
 impl Progress {
     /// A bar for `len` steps (0 when the total is not known yet: [`set`](Self::set) gives it);
     /// `quiet`: no bar (the command prints JSON on standard output).
     pub fn new(what: &str, len: usize, quiet: bool) -> Progress {
-        let bar = (!quiet && bars_allowed()).then(|| {
+        let bar = (!quiet && bars_allowed() && !STEP_BAR_LIVE.load(Ordering::Relaxed)).then(|| {
             let b = indicatif::ProgressBar::new(len as u64);
             b.set_style(
                 indicatif::ProgressStyle::with_template(&format!(
@@ -218,7 +266,6 @@ impl Progress {
             what: what.trim().to_string(),
             bar,
             json: is_json(),
-            last: Last::new(-1.0),
         }
     }
 
@@ -228,7 +275,7 @@ impl Progress {
             b.set_length(total as u64);
             b.set_position(done as u64);
         } else if self.json && total > 0 {
-            json_progress(&self.last, &self.what, done as f64 / total as f64);
+            json_progress(&self.what, done as f64 / total as f64);
         }
     }
 

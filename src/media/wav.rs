@@ -30,6 +30,48 @@ fn pcm16_samples(bytes: &[u8], n: usize, channels: usize) -> Option<&[u8]> {
     bytes.get(start..start.checked_add(n.checked_mul(2)?)?)
 }
 
+/// `wFormatTag` of PCM and of IEEE float samples.
+const WAVE_FORMAT_PCM: u16 = 1;
+const WAVE_FORMAT_FLOAT: u16 = 3;
+/// `WAVE_FORMAT_EXTENSIBLE`: the real tag is the first two bytes of its sub-format GUID.
+const WAVE_FORMAT_EXTENSIBLE: u16 = 0xFFFE;
+
+/// What a file's RIFF header says of its encoding.
+#[derive(Debug, PartialEq)]
+enum Header {
+    /// Not RIFF/WAVE at all.
+    NotRiff,
+    /// RIFF/WAVE without a readable `fmt ` chunk (cut short or damaged).
+    NoFormat,
+    /// The encoding's `wFormatTag` (an extensible one's sub-format).
+    Tag(u16),
+}
+
+/// The encoding named in the `fmt ` chunk of WAV `bytes`.
+fn format_tag(bytes: &[u8]) -> Header {
+    if bytes.len() < 12 || &bytes[..4] != b"RIFF" || &bytes[8..12] != b"WAVE" {
+        return Header::NotRiff;
+    }
+    let mut at = 12usize;
+    while let Some(head) = bytes.get(at..at + 8) {
+        let size = u32::from_le_bytes([head[4], head[5], head[6], head[7]]) as usize;
+        let body = at + 8;
+        if &head[..4] == b"fmt " {
+            let Some(fmt) = bytes.get(body..body.saturating_add(size)) else {
+                return Header::NoFormat;
+            };
+            let tag = |b: &[u8]| u16::from_le_bytes([b[0], b[1]]);
+            return match fmt.len() {
+                n if n >= 26 && tag(fmt) == WAVE_FORMAT_EXTENSIBLE => Header::Tag(tag(&fmt[24..])),
+                n if n >= 2 => Header::Tag(tag(fmt)),
+                _ => Header::NoFormat,
+            };
+        }
+        at = body.saturating_add(size).saturating_add(size & 1);
+    }
+    Header::NoFormat
+}
+
 /// Decodes WAV `bytes`. A header claiming more samples than the bytes hold is refused
 /// before anything is allocated for them.
 fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
@@ -38,13 +80,21 @@ fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
         path: path.display().to_string(),
         message,
     };
-    let mut r = hound::WavReader::new(std::io::Cursor::new(bytes)).map_err(|e| match e {
-        // A header the reader does not know (another encoding, or another format named
-        // .wav), as against a file cut short.
-        hound::Error::Unsupported | hound::Error::FormatError(_) => {
-            unsupported(format!("not a WAV file the built-in reader decodes: {e}"))
+    let mut r = hound::WavReader::new(std::io::Cursor::new(bytes)).map_err(|e| {
+        // Another format named .wav, or a WAV encoding the reader does not decode, may be
+        // ffmpeg's to read; a PCM or float WAV it cannot read is damaged, and refused.
+        match (format_tag(bytes), e) {
+            (Header::NotRiff, e) => unsupported(format!("not a WAV file: {e}")),
+            (Header::Tag(tag), _) if tag != WAVE_FORMAT_PCM && tag != WAVE_FORMAT_FLOAT => {
+                unsupported(format!(
+                    "WAV encoding {tag:#06x} (not PCM or float), which the built-in reader does not decode"
+                ))
+            }
+            (Header::Tag(_), hound::Error::Unsupported) => {
+                unsupported("a PCM layout the built-in reader does not decode".to_string())
+            }
+            (_, e) => MediaError::format(path, format!("not a readable WAV file: {e}")),
         }
-        e => MediaError::format(path, format!("not a readable WAV file: {e}")),
     })?;
     let spec = r.spec();
     if spec.bits_per_sample > 32 {
@@ -163,6 +213,31 @@ mod tests {
         }
         w.finalize().unwrap();
         out.into_inner()
+    }
+
+    #[test]
+    fn other_encodings_are_left_to_ffmpeg_and_damaged_pcm_is_refused() {
+        let good = wav(&[0, 1000, -1000, 500], 1, 16);
+        assert_eq!(format_tag(&good), Header::Tag(WAVE_FORMAT_PCM));
+        assert!(decode(&good, Path::new("ok.wav")).is_ok());
+        // The fmt chunk starts at byte 12: its tag at 20, block align at 32.
+        let mut mulaw = good.clone();
+        mulaw[20..22].copy_from_slice(&7u16.to_le_bytes());
+        let e = decode(&mulaw, Path::new("mulaw.wav")).unwrap_err();
+        assert!(matches!(e, MediaError::UnsupportedWav { .. }), "{e}");
+        // PCM with a block align that does not fit its channels and bits: damaged, refused
+        // (ffmpeg would read it, wrongly).
+        let mut damaged = good.clone();
+        damaged[32..34].copy_from_slice(&3u16.to_le_bytes());
+        let e = decode(&damaged, Path::new("damaged.wav")).unwrap_err();
+        assert!(matches!(e, MediaError::Format { .. }), "{e}");
+        assert!(e.to_string().contains("damaged.wav"), "{e}");
+        // Not a RIFF file at all (an MP3 renamed, say): ffmpeg's to try.
+        let e = decode(b"ID3\x04\x00 not riff at all", Path::new("song.wav")).unwrap_err();
+        assert!(matches!(e, MediaError::UnsupportedWav { .. }), "{e}");
+        // Cut short inside its header: damaged.
+        let e = decode(&good[..30], Path::new("cut.wav")).unwrap_err();
+        assert!(matches!(e, MediaError::Format { .. }), "{e}");
     }
 
     #[test]

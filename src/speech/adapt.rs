@@ -142,7 +142,7 @@ pub fn adapt_means(am: &mut AcousticModel, stats: &AdaptStats, tau: f64) -> Adap
             for g in 0..nd {
                 let occ = stats.occupancy[(cb * ns + s) * nd + g];
                 let base = cb * nd * dim + offset * nd + g * len;
-                if occ > 1.0 {
+                if occ > 1.0 && tau.is_finite() {
                     updated += 1;
                 }
                 for d in 0..len {

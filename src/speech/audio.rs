@@ -35,11 +35,15 @@ pub fn read_speech(path: &Path) -> Result<Audio, SpeechError> {
                 }
                 match media::read_audio_track(path, 16_000) {
                     Ok(Some(a)) => a,
-                    _ => {
+                    other => {
+                        let why = match other {
+                            Err(e) => format!(" ({e})"),
+                            _ => " (no sound track)".to_string(),
+                        };
                         return Err(SpeechError::Media(MediaError::UnsupportedWav {
                             path: p,
-                            message: format!("{message}; ffmpeg does not read it either"),
-                        }))
+                            message: format!("{message}; ffmpeg does not read it either{why}"),
+                        }));
                     }
                 }
             }

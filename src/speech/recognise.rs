@@ -138,8 +138,9 @@ impl Default for RecogniseOptions {
             // 64.4 / 65.9 / 65.4 / 65.4% (bobby 67.2 → 69.7, mary 66.7 → 67.7, damon 56.0 →
             // 57.1 at 1), the espeak-ng set 51.0 / 55.0 / 55.3 / 57.0%, its second voice
             // (en-us+f3) 56.7 / 60.6 / – / 60.5%. A pass costs a second search: 15.9 s of
-            // speech took 163 → 300 ms of CPU. A first search held to 200 states cost 229 ms
-            // and gained less (65.2%, 56.2%, 58.7%).
+            // speech took 156 → 296 ms of CPU (README). A first search held to 200 states cost
+            // 229 ms where two full ones took 300 in the same runs, and gained less (65.2%,
+            // 56.2%, 58.7%).
             self_adapt_passes: 1,
         }
     }
@@ -162,7 +163,8 @@ impl RecogniseOptions {
 /// The best phone sequence of `audio` (named `name`) under the bigram `lm`, as an alignment
 /// tiling the audio (`sil` for pauses; adjacent silences merged). Audio that is silent
 /// throughout (peak under [`super::audio::SILENT_PEAK`], −80 dB) is one `sil`: with no
-/// transcript there is nothing it fails to match.
+/// transcript there is nothing it fails to match; so is audio too short for one phone's
+/// states (a few hundredths of a second).
 pub fn recognise_phones(
     am: &AcousticModel,
     audio: &crate::media::Audio,
