@@ -618,6 +618,23 @@ fn with_progress_json_warnings_notes_and_other_commands_speak_json_too() {
     assert!(logs
         .iter()
         .any(|l| l["message"].as_str().unwrap().contains("--fps")));
+    // --self-adapt with a transcript is noted as ignored.
+    let o = run(&[
+        "cues",
+        data("bobby.wav").to_str().unwrap(),
+        "--text",
+        "bobby ripped the ledger",
+        "--self-adapt",
+        "2",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("note: --self-adapt only affects recognition"),
+        "{}",
+        stderr(&o)
+    );
     // `align` takes it as well: start, steps, success; and a failure is its JSON line alone.
     let grid = tmp("progress.TextGrid");
     let o = run(&[

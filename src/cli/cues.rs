@@ -109,17 +109,18 @@ pub struct SelfAdaptFlag {
     /// Without text: searches after the first, each with the acoustic model's means adapted
     /// to this audio (a per-dimension transform estimated from the phones the search before
     /// found), which fits the model to the voice and the microphone. 0: one search, about
-    /// twice as fast.
-    #[arg(long, value_name = "N", default_value_t = RecogniseOptions::default().self_adapt_passes)]
-    pub self_adapt: usize,
+    /// twice as fast. [default: 1]
+    #[arg(long, value_name = "N")]
+    pub self_adapt: Option<usize>,
 }
 
 impl SelfAdaptFlag {
-    /// The recognition settings with this many adapted passes.
+    /// The recognition settings with this many adapted passes (the default's when not given).
     pub fn options(&self) -> RecogniseOptions {
+        let default = RecogniseOptions::default();
         RecogniseOptions {
-            self_adapt_passes: self.self_adapt,
-            ..RecogniseOptions::default()
+            self_adapt_passes: self.self_adapt.unwrap_or(default.self_adapt_passes),
+            ..default
         }
     }
 }
@@ -215,6 +216,11 @@ pub fn run(a: CuesArgs) -> Result<()> {
     let text = super::text_input::text_from(a.text.as_deref(), a.dialog.as_deref())?;
     if let Some(t) = &text {
         anyhow::ensure!(!t.trim().is_empty(), "the dialog text is empty");
+        if a.self_adapt.self_adapt.is_some() {
+            super::progress::note(
+                "--self-adapt only affects recognition without a transcript; the text is aligned (ignored)",
+            );
+        }
     }
     // The dictionary is read only when there is text to say.
     let fe = match (&a.lexicon, &text) {
