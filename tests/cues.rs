@@ -459,17 +459,24 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
     );
 }
 
-/// Whether the espeak-ng program can be run (CI must have it; elsewhere its tests skip).
-fn have_espeak() -> bool {
-    let have = Command::new("espeak-ng").arg("--version").output().is_ok();
+/// Whether `program` is here (`have`): CI must have it; elsewhere its tests skip.
+fn installed(program: &str, have: bool) -> bool {
     if !have {
         assert!(
             std::env::var_os("CI").is_none(),
-            "espeak-ng must be installed in CI (.ci/run installs it)"
+            "{program} must be installed in CI (.ci/run installs it)"
         );
-        eprintln!("SKIP: espeak-ng is not installed");
+        eprintln!("SKIP: {program} is not installed");
     }
     have
+}
+
+/// Whether the espeak-ng program can be run.
+fn have_espeak() -> bool {
+    installed(
+        "espeak-ng",
+        Command::new("espeak-ng").arg("--version").output().is_ok(),
+    )
 }
 
 /// Twenty everyday sentences for espeak-ng to say.
@@ -841,12 +848,7 @@ fn say_speaks_with_espeak_when_it_is_installed() {
 
 #[test]
 fn wav_encodings_the_built_in_reader_lacks_are_read_through_ffmpeg() {
-    if !mouthpiece::media::ffmpeg_available() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "ffmpeg must be installed in CI (.ci/run installs it)"
-        );
-        eprintln!("SKIP: ffmpeg is not installed");
+    if !installed("ffmpeg", mouthpiece::media::ffmpeg_available()) {
         return;
     }
     let reference = tmp("pcm.tsv");

@@ -155,23 +155,9 @@ fn log(level: &str, message: &str) {
     }
 }
 
-/// The last value reported, shared by threads that report steps of one bar.
-struct Last(AtomicU64);
-
-impl Last {
-    /// Whether `v` is past the last value (and so becomes it).
-    fn advance(&self, v: f64) -> bool {
-        self.0
-            .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |b| {
-                (v > f64::from_bits(b)).then_some(v.to_bits())
-            })
-            .is_ok()
-    }
-}
-
-/// The last value of the command's JSON `progress` lines: they only rise, whichever bar or
-/// step reports them.
-static LAST_JSON: Last = Last(AtomicU64::new(0xBFF0_0000_0000_0000)); // −1.0
+/// The last value of the command's JSON `progress` lines (its bits; it starts at −1): they
+/// only rise, whichever bar, step or thread reports them.
+static LAST_JSON: AtomicU64 = AtomicU64::new(0xBFF0_0000_0000_0000);
 
 /// Whether a bar of named steps is on the terminal (a count bar then stays hidden: two bars
 /// would draw over each other).
@@ -180,9 +166,28 @@ static STEP_BAR_LIVE: AtomicBool = AtomicBool::new(false);
 /// A JSON `progress` line, when the value has moved on by at least a hundredth.
 fn json_progress(what: &str, value: f64) {
     let value = (value.clamp(0.0, 1.0) * 100.0).round() / 100.0;
-    if LAST_JSON.advance(value) {
+    let rose = LAST_JSON
+        .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |b| {
+            (value > f64::from_bits(b)).then_some(value.to_bits())
+        })
+        .is_ok();
+    if rose {
         line(serde_json::json!({"type": "progress", "value": value, "step": what}));
     }
+}
+
+/// A bar of `len` positions drawn with `template` (indicatif's), or none when bars are not
+/// drawn, a step bar is already on the terminal (two would draw over each other), or the
+/// caller is `quiet`.
+fn bar(template: &str, len: u64, quiet: bool) -> Option<indicatif::ProgressBar> {
+    (!quiet && bars_allowed() && !STEP_BAR_LIVE.load(Ordering::Relaxed)).then(|| {
+        let b = indicatif::ProgressBar::new(len);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(template)
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    })
 }
 
 /// A command's steps: a bar of named steps on a terminal, `progress` lines in JSON mode.
@@ -195,14 +200,7 @@ pub struct Reporter {
 impl Reporter {
     /// Steps of `command`, reported as the command line chose.
     pub fn start(command: &str) -> Reporter {
-        let bar = bars_allowed().then(|| {
-            let b = indicatif::ProgressBar::new(100);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(&format!("{command} {{bar:40}} {{msg}}"))
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b
-        });
+        let bar = bar(&format!("{command} {{bar:40}} {{msg}}"), 100, false);
         STEP_BAR_LIVE.store(bar.is_some(), Ordering::Relaxed);
         Reporter { bar, silent: false }
     }
@@ -245,27 +243,19 @@ impl Reporter {
 pub struct Progress {
     what: String,
     bar: Option<indicatif::ProgressBar>,
-    json: bool,
 }
 
 impl Progress {
     /// A bar for `len` steps (0 when the total is not known yet: [`set`](Self::set) gives it);
     /// `quiet`: no bar (the command prints JSON on standard output).
     pub fn new(what: &str, len: usize, quiet: bool) -> Progress {
-        let bar = (!quiet && bars_allowed() && !STEP_BAR_LIVE.load(Ordering::Relaxed)).then(|| {
-            let b = indicatif::ProgressBar::new(len as u64);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(&format!(
-                    "{what} {{bar:40}} {{pos}}/{{len}}"
-                ))
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b
-        });
         Progress {
             what: what.trim().to_string(),
-            bar,
-            json: is_json(),
+            bar: bar(
+                &format!("{what} {{bar:40}} {{pos}}/{{len}}"),
+                len as u64,
+                quiet,
+            ),
         }
     }
 
@@ -274,7 +264,7 @@ impl Progress {
         if let Some(b) = &self.bar {
             b.set_length(total as u64);
             b.set_position(done as u64);
-        } else if self.json && total > 0 {
+        } else if is_json() && total > 0 {
             json_progress(&self.what, done as f64 / total as f64);
         }
     }

@@ -82,6 +82,51 @@ pub struct AdaptReport {
     pub mean_shift_sd: f64,
 }
 
+/// The adaptation statistics of a path's frames under `am` (frames `factor` times as dense
+/// as the model's).
+pub fn path_stats(
+    graph: &PhoneGraph,
+    am: &AcousticModel,
+    feats: &Features,
+    path: &[PathPhone],
+    factor: usize,
+) -> AdaptStats {
+    let senones = path_senones(graph, am, feats, path);
+    let mut stats = AdaptStats::new(am);
+    stats.accumulate(am, feats, &senones, factor);
+    stats
+}
+
+/// Self-adaptation to one recording: `passes` times, `base`'s means are adapted (with prior
+/// weight `tau`, [`adapt_means`]) to the frames of the path found last, as the model that
+/// found it scores them, and `search` finds the path again with the adapted model. Returns
+/// the last path and the last adapted model (none when `passes` is 0).
+pub fn self_adapt<E>(
+    base: &AcousticModel,
+    graph: &PhoneGraph,
+    feats: &Features,
+    factor: usize,
+    (passes, tau): (usize, f64),
+    mut path: Vec<PathPhone>,
+    search: impl Fn(&AcousticModel) -> Result<Vec<PathPhone>, E>,
+) -> Result<(Vec<PathPhone>, Option<AcousticModel>), E> {
+    let mut adapted: Option<AcousticModel> = None;
+    for _ in 0..passes {
+        let stats = path_stats(
+            graph,
+            adapted.as_ref().unwrap_or(base),
+            feats,
+            &path,
+            factor,
+        );
+        let mut next = base.clone();
+        adapt_means(&mut next, &stats, tau);
+        path = search(&next)?;
+        adapted = Some(next);
+    }
+    Ok((path, adapted))
+}
+
 /// Adapts `am`'s means to the statistics: diagonal MLLR (a scale and offset per feature
 /// dimension, shared by all Gaussians), then MAP towards each Gaussian's own data with prior
 /// weight `tau` frames (`tau` infinite: the transform alone, for little data such as one

@@ -2,7 +2,7 @@
 //! the rest) aligned to speech audio, giving phone and word times with scores.
 
 use super::acoustic::AcousticModel;
-use super::adapt::{adapt_means, path_senones, AdaptStats};
+use super::adapt::{path_senones, path_stats, self_adapt, AdaptStats};
 use super::audio;
 use super::features::FrontEnd;
 use super::graph::{EdgeSilence, NodeKind, PhoneGraph, WordChoice};
@@ -225,10 +225,7 @@ impl Aligner {
                 source,
             }
         })?;
-        let senones = path_senones(&graph, &self.model, &feats, &path);
-        let mut stats = AdaptStats::new(&self.model);
-        stats.accumulate(&self.model, &feats, &senones, 1);
-        Ok(stats)
+        Ok(path_stats(&graph, &self.model, &feats, &path, 1))
     }
 
     /// Aligns `words` (in order, each with its pronunciations) to `audio`.
@@ -266,18 +263,15 @@ impl Aligner {
                 source: last.expect("at least one search ran"),
             })
         };
-        let (mut path, _) = search(&self.model)?;
-        let mut adapted: Option<AcousticModel> = None;
-        for _ in 0..self.options.self_adapt_passes {
-            let model = adapted.as_ref().unwrap_or(&self.model);
-            let senones = path_senones(&graph, model, &feats, &path);
-            let mut stats = AdaptStats::new(model);
-            stats.accumulate(model, &feats, &senones, factor);
-            let mut m = self.model.clone();
-            adapt_means(&mut m, &stats, self.options.self_adapt_tau);
-            path = search(&m)?.0;
-            adapted = Some(m);
-        }
+        let (path, adapted) = self_adapt(
+            &self.model,
+            &graph,
+            &feats,
+            factor,
+            (self.options.self_adapt_passes, self.options.self_adapt_tau),
+            search(&self.model)?.0,
+            |m| search(m).map(|r| r.0),
+        )?;
         let duration_s = audio.duration_s();
         let boundary = |k: usize| feats.boundary_s(k, duration_s);
         // Boundary times of the path: at the frame grid, then each moved to its posterior mean.

@@ -207,19 +207,16 @@ pub fn recognise_phones(
             end_s: audio.duration_s(),
         }]));
     }
-    let (mut path, _) = search(am)?;
-    let mut adapted: Option<AcousticModel> = None;
-    for _ in 0..opts.self_adapt_passes {
-        let current = adapted.as_ref().unwrap_or(am);
-        let senones = super::adapt::path_senones(&graph, current, &feats, &path);
-        let mut stats = super::adapt::AdaptStats::new(am);
-        stats.accumulate(current, &feats, &senones, 1);
-        // Each pass re-estimates the transform from the unadapted model's means.
-        let mut next = am.clone();
-        super::adapt::adapt_means(&mut next, &stats, f64::INFINITY);
-        path = search(&next)?.0;
-        adapted = Some(next);
-    }
+    // The transform alone (no MAP): one recording cannot support more.
+    let (path, _) = super::adapt::self_adapt(
+        am,
+        &graph,
+        &feats,
+        1,
+        (opts.self_adapt_passes, f64::INFINITY),
+        search(am)?.0,
+        |m| search(m).map(|r| r.0),
+    )?;
     let duration_s = audio.duration_s();
     let boundary = |k: usize| feats.boundary_s(k, duration_s);
     let mut segments: Vec<Segment> = Vec::new();

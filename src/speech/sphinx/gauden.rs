@@ -55,11 +55,8 @@ pub fn read_gauden(bytes: &[u8], file: &str) -> Result<(GaudenShape, Vec<f32>), 
     let values = r.f32s(n, "Gaussian parameters")?;
     r.finish()?;
     // A pass without an early exit, which the compiler vectorises; the position only on error.
-    let any_bad = values.iter().fold(false, |bad, v| bad | !v.is_finite());
-    if let Some(i) = any_bad
-        .then(|| values.iter().position(|v| !v.is_finite()))
-        .flatten()
-    {
+    if values.iter().fold(false, |bad, v| bad | !v.is_finite()) {
+        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
         return Err(ModelFileError::new(
             file,
             format!("value {i} is not a finite number"),

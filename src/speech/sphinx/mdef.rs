@@ -331,11 +331,16 @@ impl Mdef {
         table_entry(self.table_record(pid))
     }
 
+    /// The phone table's records, 12 bytes a phone.
+    fn records(&self) -> &[[u8; 12]] {
+        self.bytes[self.table_at..][..12 * self.n_phone]
+            .as_chunks::<12>()
+            .0
+    }
+
     fn table_record(&self, pid: usize) -> &[u8; 12] {
         assert!(pid < self.n_phone, "phone {pid} of {}", self.n_phone);
-        self.bytes[self.table_at + 12 * pid..][..12]
-            .try_into()
-            .expect("12 bytes")
+        &self.records()[pid]
     }
 
     fn tree_node(&self, i: usize) -> TreeNode {
@@ -441,17 +446,11 @@ impl Mdef {
     /// each one up.
     pub fn phones(&self) -> impl Iterator<Item = (PhoneEntry, Option<(usize, usize, usize)>)> + '_ {
         let n_ci = self.ci_names.len();
-        self.bytes[self.table_at..][..12 * self.n_phone]
-            .as_chunks::<12>()
-            .0
-            .iter()
-            .enumerate()
-            .map(move |(pid, e)| {
-                let [_, base, left, right] = table_info(e);
-                let context =
-                    (pid >= n_ci).then_some((base as usize, left as usize, right as usize));
-                (table_entry(e), context)
-            })
+        self.records().iter().enumerate().map(move |(pid, e)| {
+            let [_, base, left, right] = table_info(e);
+            let context = (pid >= n_ci).then_some((base as usize, left as usize, right as usize));
+            (table_entry(e), context)
+        })
     }
 
     /// Whether phone `pid` is a base phone.
