@@ -677,10 +677,10 @@ fn edit_distance(a: &[mouthpiece::phonetics::Phone], b: &[mouthpiece::phonetics:
 
 #[test]
 fn triphone_recognition_beats_the_base_phone_loop_on_real_speech() {
-    use mouthpiece::phonetics::phone_lm::PhoneBigram;
+    use mouthpiece::phonetics::phone_lm::PhoneLm;
     use mouthpiece::speech::recognise::{recognise_phones, RecogniseOptions};
     let am = AcousticModel::builtin();
-    let lm = PhoneBigram::builtin();
+    let lm = PhoneLm::builtin();
     let tri = RecogniseOptions::default();
     let base = RecogniseOptions {
         triphones: false,
@@ -712,7 +712,8 @@ fn triphone_recognition_beats_the_base_phone_loop_on_real_speech() {
         n += truth.len();
     }
     eprintln!("phone errors: triphones {err_tri}/{n}, base phones {err_base}/{n}");
-    // Measured 15/44 and 23/44 (15/44 and 19/44 with the dictionary's bigram at weight 3).
+    // Measured 10/44 and 19/44 with the trigram at weight 6 (15/44 and 23/44 with the bigram
+    // alone at weight 8; 15/44 and 19/44 with the dictionary's bigram at weight 3).
     assert!(err_tri < err_base, "triphones {err_tri}, base {err_base}");
     assert!((err_tri as f64) / (n as f64) < 0.40, "{err_tri}/{n}");
 }

@@ -225,6 +225,82 @@ fn cues_from_audio_and_text_read_back_in_every_format() {
 }
 
 #[test]
+fn without_o_the_cues_go_to_standard_output_and_rhubarbs_flag_names_work() {
+    let wav = data("bobby.wav").display().to_string();
+    let text = "Bobby ripped the ledger";
+    let file = |name: &str, extra: &[&str]| {
+        let out = tmp(name);
+        let o = bobby_cues(&out, extra);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(out).unwrap()
+    };
+    let stdout = |args: &[&str]| {
+        let o = run(args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        // Only the cue file is on standard output; the summary is on standard error.
+        assert!(stderr(&o).contains("standard output"), "{}", stderr(&o));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    // TSV by default, as Rhubarb; `-o -` is the same.
+    let tsv = file("stdout.tsv", &[]);
+    assert_eq!(stdout(&["cues", &wav, "--text", text]), tsv);
+    assert_eq!(stdout(&["cues", &wav, "--text", text, "-o", "-"]), tsv);
+    // `-f` (Rhubarb's --exportFormat) picks the format, and wins over an extension.
+    let json = file("stdout.json", &[]);
+    assert_eq!(stdout(&["cues", &wav, "--text", text, "-f", "json"]), json);
+    let xml = file("stdout.xml", &[]);
+    assert_eq!(file("xml-in.txt", &["-f", "xml"]), xml);
+    // A Rhubarb command line, flag for flag.
+    let dialog = tmp("dialog.txt");
+    std::fs::write(&dialog, text).unwrap();
+    let rhubarb_style = stdout(&[
+        "cues",
+        "--exportFormat",
+        "dat",
+        "--dialogFile",
+        dialog.to_str().unwrap(),
+        "--extendedShapes",
+        "GX",
+        "--datFrameRate",
+        "30",
+        "--datUsePrestonBlair",
+        &wav,
+    ]);
+    let ours = file(
+        "rhubarb-style.dat",
+        &[
+            "--extended-shapes",
+            "GX",
+            "--fps",
+            "30",
+            "--dat-preston-blair",
+        ],
+    );
+    assert_eq!(rhubarb_style, ours);
+    // A dialog file saved as UTF-16 (Notepad's "Unicode") reads as the same text.
+    let utf16: Vec<u8> = [0xFF, 0xFE]
+        .into_iter()
+        .chain(text.encode_utf16().flat_map(u16::to_le_bytes))
+        .collect();
+    std::fs::write(&dialog, utf16).unwrap();
+    assert_eq!(
+        stdout(&["cues", "--dialog", dialog.to_str().unwrap(), &wav]),
+        tsv
+    );
+    // --json's summary would share standard output with the cues: refused, saying so.
+    let o = run(&["cues", &wav, "--text", text, "--json"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("give -o FILE"), "{}", stderr(&o));
+    assert!(o.stdout.is_empty());
+    let o = run(&["cues", &wav, "--text", text, "-f", "mp3"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("not a cue format"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn edge_silence_can_be_optional_for_dialog_cut_tight() {
     // With edges required (the default) the aligner gives bobby.wav's last 50 ms to silence,
     // the mouth at rest; with them optional the final /ɝ/'s rounded lips last to the end.
@@ -377,15 +453,114 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
     );
     let one_search = one_search / n;
     eprintln!("audio only with one search: {:.1}%", one_search * 100.0);
-    // Measured 85.6%, 76.8% and 65.9%, and 64.4% with one search (73.2%, 68.4% and 58.3%
-    // before the costs of changing a drawing and the /p b/ release; audio only 62.9% with the
-    // dictionary's phone bigram); Rhubarb 1.14 scores 46–57% on bobby.
+    // Measured 85.6%, 76.8% and 66.9%, and 68.2% with one search (with the phone bigram
+    // alone audio only was 65.9%, and 64.4% with one search; 73.2%, 68.4% and 58.3% before the
+    // costs of changing a drawing and the /p b/ release; audio only 62.9% with the
+    // dictionary's phone bigram); Rhubarb 1.14 scores 46–57% on bobby. On these clean
+    // recordings the adapted search does not gain; in noise it does (below).
     assert!(share[0] > 0.84, "{share:?}");
     assert!(share[1] > 0.75, "{share:?}");
-    assert!(share[2] > 0.645, "{share:?}");
-    assert!(one_search > 0.625, "{one_search}");
-    // The search adapted to the recording agrees at least as well as the one before it.
-    assert!(share[2] >= one_search, "{} < {one_search}", share[2]);
+    assert!(share[2] > 0.655, "{share:?}");
+    assert!(one_search > 0.665, "{one_search}");
+}
+
+/// `wav` with noise mixed in at `snr_db` (a fixed, reproducible noise: half white, half
+/// low-passed, like a room's hum and hiss), written to `out`.
+fn with_noise(wav: &Path, snr_db: f64, out: &Path) {
+    let mut r = hound::WavReader::open(wav).unwrap();
+    let spec = r.spec();
+    assert_eq!(
+        (spec.channels, spec.bits_per_sample),
+        (1, 16),
+        "{}",
+        wav.display()
+    );
+    let x: Vec<f64> = r.samples::<i16>().map(|s| s.unwrap() as f64).collect();
+    let power = x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64;
+    let sd = (power / 10f64.powf(snr_db / 10.0)).sqrt();
+    // A Gaussian from twelve uniforms of a 64-bit LCG.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut gauss = || {
+        (0..12)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .sum::<f64>()
+            - 6.0
+    };
+    let mut w = hound::WavWriter::create(out, spec).unwrap();
+    let mut low = 0.0;
+    for v in x {
+        low = 0.9 * low + 0.3 * gauss();
+        let noise = (0.5 * gauss() + low) * sd / 1.1;
+        w.write_sample((v + noise).round().clamp(-32768.0, 32767.0) as i16)
+            .unwrap();
+    }
+    w.finalize().unwrap();
+}
+
+#[test]
+fn in_noise_the_search_adapted_to_the_recording_gains_on_the_first() {
+    // The three recordings at 20 and 15 dB SNR: the model no longer matches the channel, and
+    // the transform estimated from the first search's phones wins back part of it.
+    let (mut adapted, mut first, mut n) = (0.0, 0.0, 0.0);
+    for (wav, tg, map, snr_db) in [20.0, 15.0].into_iter().flat_map(|snr| {
+        [
+            ("bobby.wav", "bobby_phones.TextGrid", None, snr),
+            ("mary.wav", "mary.TextGrid", Some("ipa"), snr),
+            (
+                "damon_set_test.wav",
+                "damon_set_test.TextGrid",
+                Some("sampa"),
+                snr,
+            ),
+        ]
+    }) {
+        let noisy = tmp(&format!("noisy-{snr_db}-{wav}"));
+        with_noise(&data(wav), snr_db, &noisy);
+        let (w, r) = (noisy.display().to_string(), data(tg).display().to_string());
+        let audio_only = |passes: &str| {
+            let mut args = vec![
+                "eval",
+                "cues",
+                "--audio",
+                &w,
+                "--reference",
+                &r,
+                "--json",
+                "--self-adapt",
+                passes,
+            ];
+            if let Some(m) = map {
+                args.extend(["--map", m]);
+            }
+            let o = run(&args);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let row = v["rows"].as_array().unwrap().last().unwrap().clone();
+            assert_eq!(row["from"], "audio only");
+            (
+                v["frames"].as_f64().unwrap(),
+                row["agreement"].as_f64().unwrap(),
+            )
+        };
+        let (frames, a) = audio_only("1");
+        adapted += frames * a;
+        first += frames * audio_only("0").1;
+        n += frames;
+    }
+    let (adapted, first) = (adapted / n, first / n);
+    eprintln!(
+        "at 20 and 15 dB SNR, audio only: {:.1}% adapted, {:.1}% with one search",
+        100.0 * adapted,
+        100.0 * first
+    );
+    // Measured 55.3% against 54.3%. On 24 such files (four noises each) and on the espeak-ng
+    // sets at 20 dB the adapted search gained 1–2 points at every level (README).
+    assert!(adapted > first + 0.005, "{adapted} against {first}");
 }
 
 #[test]
@@ -402,7 +577,7 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
         let o = run(&args);
         assert!(o.status.success(), "{}", stderr(&o));
     }
-    // The shipped table is that LM's bigram: the same cues.
+    // The shipped tables are that LM's bigram and trigram: the same cues.
     assert_eq!(
         std::fs::read_to_string(&ours).unwrap(),
         std::fs::read_to_string(&shipped).unwrap()
@@ -536,9 +711,10 @@ fn audio_only_cues_follow_a_second_voice_and_do_not_take_speech_for_a_pause() {
     }
     let share = agree / n;
     eprintln!("espeak-ng, {n} frames: audio only {:.1}%", 100.0 * share);
-    // Measured 55.0%, and 51.0% with one search (38.5% with the dictionary's phone bigram,
-    // which let stretches of this voice's speech be recognised as a pause).
-    assert!(share > 0.52, "{share}");
+    // Measured 57.2% (55.0% with the phone bigram alone, 51.0% with one search; 38.5% with
+    // the dictionary's phone bigram, which let stretches of this voice's speech be recognised
+    // as a pause).
+    assert!(share > 0.545, "{share}");
 }
 
 #[test]

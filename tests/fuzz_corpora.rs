@@ -247,5 +247,24 @@ fn write_seed_corpora() {
             [..2000],
     );
     put("sphinx_sendump", "seed-head-sendump", &sendump);
+    // Phone LMs: the head of the shipped ARPA file and a whole tiny one with trigrams, and
+    // the head of the shipped trigram table.
+    let arpa =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/en-us/en-us-phone.lm"))
+            .unwrap();
+    put(
+        "phone_lm",
+        "seed-head-arpa",
+        &[b"A", &arpa[..3000]].concat(),
+    );
+    put("phone_lm", "seed-tiny-trigram-arpa", b"A\\data\\\nngram 1=3\nngram 2=1\nngram 3=1\n\n\\1-grams:\n-1.0 </s>\n-0.5 AA -0.3\n-0.7 B -0.2\n\n\\2-grams:\n-0.2 B AA -0.25\n\n\\3-grams:\n-0.1 B AA B\n\n\\end\\\n");
+    let table =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("lexicon/phone-trigram.bin"))
+            .unwrap();
+    put(
+        "phone_lm",
+        "seed-head-trigram-table",
+        &[b"T", &table[..4000]].concat(),
+    );
     let _ = std::fs::remove_dir_all(&tmp);
 }

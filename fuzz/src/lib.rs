@@ -13,6 +13,7 @@ use mouthpiece::geometry::pts::parse_pts;
 use mouthpiece::media::{parse_wav, parse_y4m};
 use mouthpiece::model::AppearanceModel;
 use mouthpiece::phonetics::labels::{parse_labels, LabelFormat, MAX_TIME_S};
+use mouthpiece::phonetics::phone_lm::PhoneLm;
 use mouthpiece::phonetics::{Alignment, LabelOptions};
 use mouthpiece::speech::segment::{merge_overlapping, parse_srt_noting};
 use mouthpiece::speech::sphinx::{read_gauden, read_sendump, read_tmat, FeatParams, Mdef};
@@ -38,6 +39,7 @@ pub const TARGETS: &[(&str, fn(&[u8]))] = &[
     ("sphinx_tmat", sphinx_tmat),
     ("sphinx_sendump", sphinx_sendump),
     ("srt", srt),
+    ("phone_lm", phone_lm),
 ];
 
 /// The model fingerprint the stream seeds were encoded for.
@@ -248,6 +250,37 @@ pub fn sphinx_gauden(data: &[u8]) {
 /// Sphinx `transition_matrices`.
 pub fn sphinx_tmat(data: &[u8]) {
     let _ = read_tmat(data, "fuzz/transition_matrices");
+}
+
+/// A phone LM: ARPA text (a first byte of `A`), else a binary trigram table read against
+/// the shipped LM's phones. What is accepted holds ln probabilities, each row a distribution.
+pub fn phone_lm(data: &[u8]) {
+    let Some((&kind, rest)) = data.split_first() else {
+        return;
+    };
+    let check_rows = |t: &[f32], n: usize| {
+        for row in t.chunks(n) {
+            assert!(row.iter().all(|v| !v.is_nan() && *v <= 0.0));
+        }
+    };
+    if kind == b'A' {
+        let Ok(text) = std::str::from_utf8(rest) else {
+            return;
+        };
+        if let Ok(lm) = PhoneLm::from_arpa(text, "fuzz.lm") {
+            let n = lm.phones.len();
+            assert!(lm.log_prob.iter().all(|r| r.len() == n));
+            if let Some(t) = &lm.trigram {
+                assert_eq!(t.len(), n * n * n);
+                check_rows(t, n);
+            }
+        }
+    } else {
+        let lm = PhoneLm::builtin();
+        if let Ok(t) = lm.read_trigram(rest, "fuzz.bin") {
+            check_rows(&t, lm.phones.len());
+        }
+    }
 }
 
 /// Sphinx `sendump`; the first three bytes choose the streams, densities and senones it is

@@ -4,11 +4,11 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use mouthpiece::animate::cues::formats::CueFileOptions;
+use mouthpiece::animate::cues::formats::{cue_file_string, CueFileOptions};
 use mouthpiece::animate::cues::{
     cues_from_frames, frame_shapes, write_cues, CueFormat, CueTrack, ShapeSet,
 };
-use mouthpiece::phonetics::phone_lm::PhoneBigram;
+use mouthpiece::phonetics::phone_lm::PhoneLm;
 use mouthpiece::phonetics::{read_labels, Alignment, LabelFormat};
 use mouthpiece::speech::recognise::{recognise_phones, RecogniseOptions};
 use std::path::{Path, PathBuf};
@@ -18,15 +18,30 @@ pub struct CuesArgs {
     /// An alignment (.lab, .mlf, .TextGrid, .csv, .json), or speech audio (WAV, or with ffmpeg
     /// any audio or video file).
     pub input: PathBuf,
-    /// Output: .tsv (or .txt), .json, .xml or .dat (Moho switch data), by extension.
+    /// Output: .tsv (or .txt), .json, .xml or .dat (Moho switch data), by extension. Without
+    /// it (or `-`), the cues go to standard output, as Rhubarb writes them.
     #[arg(short, long)]
-    pub output: PathBuf,
+    pub output: Option<PathBuf>,
+    /// The cue format (Rhubarb's --exportFormat): tsv, json, xml or dat. Default: the
+    /// output's extension; tsv on standard output.
+    #[arg(
+        short = 'f',
+        long,
+        alias = "exportFormat",
+        value_name = "tsv|json|xml|dat"
+    )]
+    pub format: Option<CueFormat>,
     /// What is said in the audio (forced alignment; `-`: read it from standard input);
     /// without it the phones are recognised.
     #[arg(long, conflicts_with = "dialog")]
     pub text: Option<String>,
     /// A text file of what is said (Rhubarb's --dialogFile; `-`: standard input).
-    #[arg(long, visible_alias = "text-file", value_name = "FILE")]
+    #[arg(
+        long,
+        visible_alias = "text-file",
+        alias = "dialogFile",
+        value_name = "FILE"
+    )]
     pub dialog: Option<PathBuf>,
     /// Your own pronunciations (CMU format).
     #[arg(long)]
@@ -36,21 +51,22 @@ pub struct CuesArgs {
     #[arg(long, default_value = "required", value_name = "required|optional")]
     pub edge_silence: mouthpiece::speech::graph::EdgeSilence,
     /// The extended shapes your drawings have (Rhubarb's --extendedShapes): any of G, H, X.
-    #[arg(long, default_value = "GHX")]
+    #[arg(long, alias = "extendedShapes", default_value = "GHX")]
     pub extended_shapes: String,
-    /// Frame rate of a .dat file (24–100; 24 when not given). Other formats time cues in
-    /// seconds and take no frame rate.
-    #[arg(long)]
+    /// Frame rate of a .dat file (24–100; 24 when not given; Rhubarb's --datFrameRate).
+    /// Other formats time cues in seconds and take no frame rate.
+    #[arg(long, alias = "datFrameRate")]
     pub fps: Option<f64>,
-    /// Preston Blair shape names in a .dat file (MBP, etc, E, AI, O, U, FV, L, rest).
-    #[arg(long)]
+    /// Preston Blair shape names in a .dat file (MBP, etc, E, AI, O, U, FV, L, rest;
+    /// Rhubarb's --datUsePrestonBlair).
+    #[arg(long, alias = "datUsePrestonBlair")]
     pub dat_preston_blair: bool,
     /// A talker model file whose voice-adapted acoustic model to use.
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Without text: the phone LM the recogniser weighs phone sequences by, an ARPA-format
-    /// n-gram over ARPAbet phones (its bigrams are used; `SIL` and `</s>` are the pause).
-    /// Default: the bigrams of CMU Sphinx's US-English phone LM.
+    /// n-gram over ARPAbet phones (its bigrams, and its trigrams if it has them; `SIL` and
+    /// `</s>` are the pause). Default: CMU Sphinx's US-English phone LM (a trigram).
     #[arg(long, value_name = "FILE", conflicts_with_all = ["text", "dialog"])]
     pub phone_lm: Option<PathBuf>,
     #[command(flatten)]
@@ -88,16 +104,16 @@ fn is_alignment(path: &Path) -> bool {
 /// What hears the audio: the acoustic model, and the phone LM and settings recognition uses.
 pub struct Hearing {
     pub model: mouthpiece::speech::AcousticModel,
-    pub phone_lm: PhoneBigram,
+    pub phone_lm: PhoneLm,
     pub recognise: RecogniseOptions,
 }
 
 impl Hearing {
-    /// The shipped acoustic model and phone bigram, with the default settings.
+    /// The shipped acoustic model and phone LM, with the default settings.
     pub fn builtin() -> Hearing {
         Hearing {
             model: mouthpiece::speech::AcousticModel::builtin(),
-            phone_lm: PhoneBigram::builtin(),
+            phone_lm: PhoneLm::builtin(),
             recognise: RecogniseOptions::default(),
         }
     }
@@ -125,14 +141,15 @@ impl SelfAdaptFlag {
     }
 }
 
-/// The phone LM for recognition: the bigrams of the ARPA file at `path`, or the shipped one.
-pub fn phone_lm_of(path: Option<&Path>) -> Result<PhoneBigram> {
+/// The phone LM for recognition: the ARPA file at `path` (its bigrams and trigrams), or the
+/// shipped one.
+pub fn phone_lm_of(path: Option<&Path>) -> Result<PhoneLm> {
     let Some(path) = path else {
-        return Ok(PhoneBigram::builtin());
+        return Ok(PhoneLm::builtin());
     };
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("reading the phone LM {}", path.display()))?;
-    Ok(PhoneBigram::from_arpa(&text, &path.display().to_string())?)
+    Ok(PhoneLm::from_arpa(&text, &path.display().to_string())?)
 }
 
 /// The phones of `input` (and the audio duration when it is audio).
@@ -195,7 +212,18 @@ pub fn run(a: CuesArgs) -> Result<()> {
     super::heap::reserve_huge_pages();
     let start = std::time::Instant::now();
     let progress = super::Reporter::start("cues");
-    let format = CueFormat::of(&a.output)?;
+    // Standard output without -o (or with `-`), as Rhubarb writes.
+    let output = a.output.as_deref().filter(|p| *p != Path::new("-"));
+    let format = match (a.format, output) {
+        (Some(f), _) => f,
+        (None, Some(p)) => CueFormat::of(p)?,
+        (None, None) => CueFormat::Tsv,
+    };
+    let output_name = output.map_or("standard output".to_string(), |p| p.display().to_string());
+    anyhow::ensure!(
+        output.is_some() || !a.json,
+        "--json prints its summary on standard output, where the cues go without -o: give -o FILE"
+    );
     let shapes: ShapeSet = a.extended_shapes.parse()?;
     let dat_fps = a.fps.unwrap_or(DEFAULT_DAT_FPS);
     if format == CueFormat::Dat {
@@ -207,8 +235,7 @@ pub fn run(a: CuesArgs) -> Result<()> {
         ] {
             if given {
                 super::progress::note(&format!(
-                    "{flag} only affects a .dat file; {} times its cues in seconds (ignored)",
-                    a.output.display()
+                    "{flag} only affects a .dat file; {output_name} times its cues in seconds (ignored)"
                 ));
             }
         }
@@ -254,16 +281,23 @@ pub fn run(a: CuesArgs) -> Result<()> {
         .unwrap_or_else(|_| a.input.clone())
         .display()
         .to_string();
-    write_cues(
-        &a.output,
-        &track,
-        &CueFileOptions {
-            sound_file,
-            shapes,
-            dat_fps,
-            dat_preston_blair: a.dat_preston_blair,
-        },
-    )?;
+    let file = CueFileOptions {
+        sound_file,
+        shapes,
+        dat_fps,
+        dat_preston_blair: a.dat_preston_blair,
+    };
+    match output {
+        Some(path) => write_cues(path, &track, format, &file)?,
+        None => {
+            use std::io::Write;
+            let text = cue_file_string(&track, format, &file)?;
+            let mut out = std::io::stdout().lock();
+            out.write_all(text.as_bytes())
+                .and_then(|()| out.flush())
+                .context("writing the cues to standard output")?;
+        }
+    }
     progress.done();
     let elapsed_s = start.elapsed().as_secs_f64();
     if a.json {
@@ -271,7 +305,7 @@ pub fn run(a: CuesArgs) -> Result<()> {
             "{}",
             serde_json::json!({
                 "input": a.input.display().to_string(),
-                "output": a.output.display().to_string(),
+                "output": output_name,
                 "phones_from": source.name(),
                 "duration_s": duration_s,
                 "cues": track.cues.iter().map(|c| serde_json::json!({
@@ -288,7 +322,7 @@ pub fn run(a: CuesArgs) -> Result<()> {
             track.cues.len(),
             duration_s,
             source.name(),
-            a.output.display()
+            output_name
         );
     }
     Ok(())

@@ -30,7 +30,7 @@ pub struct EvalCuesArgs {
     #[arg(long, default_value = "GHX")]
     pub extended_shapes: String,
     /// For the audio-only row: an ARPA phone n-gram to recognise with (as `cues
-    /// --phone-lm`), to measure your own LM. Default: the shipped bigram.
+    /// --phone-lm`), to measure your own LM. Default: the shipped trigram.
     #[arg(long, value_name = "FILE")]
     pub phone_lm: Option<PathBuf>,
     #[command(flatten)]

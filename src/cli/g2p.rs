@@ -24,15 +24,20 @@ pub enum G2pCommand {
         #[arg(long, default_value_t = 2)]
         min_count: u32,
     },
-    /// Make the phone bigram recognition without a transcript uses: from an ARPA phone LM
-    /// (the shipped table: `--arpa models/en-us/en-us-phone.lm`), or else from the dictionary.
+    /// Make the phone n-gram recognition without a transcript uses: from an ARPA phone LM
+    /// (the shipped tables: `--arpa models/en-us/en-us-phone.lm`), or else a bigram from the
+    /// dictionary.
     Bigram {
         /// Output table.
         #[arg(short, long, default_value = "lexicon/phone-bigram.tsv")]
         output: PathBuf,
-        /// An ARPA-format phone n-gram over ARPAbet symbols (its bigrams are used).
+        /// An ARPA-format phone n-gram over ARPAbet symbols (its bigrams, and trigrams if it
+        /// has them).
         #[arg(long, conflicts_with = "lexicon")]
         arpa: Option<PathBuf>,
+        /// Where the trigram table goes, when the ARPA LM has trigrams.
+        #[arg(long, default_value = "lexicon/phone-trigram.bin")]
+        trigram_output: PathBuf,
         /// Estimate from this dictionary (CMU format; default: the built-in one).
         #[arg(long)]
         lexicon: Option<PathBuf>,
@@ -62,16 +67,17 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
         G2pCommand::Bigram {
             output,
             arpa,
+            trigram_output,
             lexicon: lp,
         } => {
-            use mouthpiece::phonetics::phone_lm::PhoneBigram;
+            use mouthpiece::phonetics::phone_lm::PhoneLm;
             let (lm, from) = match &arpa {
                 Some(p) => (
                     super::cues::phone_lm_of(Some(p))?,
                     format!("the bigrams of {}", p.display()),
                 ),
                 None => (
-                    PhoneBigram::from_lexicon(&lexicon(&lp)?),
+                    PhoneLm::from_lexicon(&lexicon(&lp)?),
                     "the pronunciation dictionary".to_string(),
                 ),
             };
@@ -82,6 +88,15 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
                 lm.phones.len(),
                 output.display()
             );
+            if let Some(bytes) = lm.trigram_bytes() {
+                mouthpiece::output::write_bytes_atomic(&trigram_output, &bytes)
+                    .with_context(|| format!("writing {}", trigram_output.display()))?;
+                eprintln!(
+                    "phone trigram over {} symbols -> {}",
+                    lm.phones.len(),
+                    trigram_output.display()
+                );
+            }
             Ok(())
         }
         G2pCommand::Train {

@@ -13,8 +13,9 @@ pub fn text_arg(value: &str) -> Result<String> {
     Ok(value.to_string())
 }
 
-/// The text of a file (`-`: standard input), UTF-8 with an optional byte-order mark; an error
-/// names the file and the byte where it stops being UTF-8.
+/// The text of a file (`-`: standard input), UTF-8 with an optional byte-order mark, or UTF-16
+/// with one (as Windows Notepad saves "Unicode" text); an error names the file and the byte
+/// where it stops being UTF-8.
 pub fn text_file(path: &Path) -> Result<String> {
     if path == Path::new("-") {
         return read_stdin();
@@ -66,6 +67,11 @@ fn read_stdin() -> Result<String> {
 }
 
 fn decode(bytes: Vec<u8>, name: &str) -> Result<String> {
+    if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+        return Ok(mouthpiece::phonetics::labels::text::decode_text(
+            &bytes, name,
+        )?);
+    }
     match String::from_utf8(bytes) {
         Ok(s) => Ok(s.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(s)),
         Err(e) => {
@@ -87,5 +93,27 @@ mod tests {
             .to_string();
         assert_eq!(e, "t.txt: not UTF-8 text (line 2, byte 7)");
         assert_eq!(decode("\u{feff}hi".as_bytes().to_vec(), "b").unwrap(), "hi");
+    }
+
+    #[test]
+    fn utf16_with_a_byte_order_mark_is_read_and_a_broken_one_named() {
+        let text = "Bobby ripped the ledger — twice";
+        let le: Vec<u8> = [0xFF, 0xFE]
+            .into_iter()
+            .chain(text.encode_utf16().flat_map(u16::to_le_bytes))
+            .collect();
+        let be: Vec<u8> = [0xFE, 0xFF]
+            .into_iter()
+            .chain(text.encode_utf16().flat_map(u16::to_be_bytes))
+            .collect();
+        assert_eq!(decode(le.clone(), "le.txt").unwrap(), text);
+        assert_eq!(decode(be, "be.txt").unwrap(), text);
+        let e = decode(le[..le.len() - 1].to_vec(), "odd.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("odd.txt") && e.contains("odd number of bytes"),
+            "{e}"
+        );
     }
 }

@@ -1,14 +1,22 @@
-//! A phone bigram for recognising phones without a transcript: read from a phone n-gram in
-//! ARPA format (the shipped one is the bigram of CMU Sphinx's US-English phone LM, trained on
-//! transcribed speech), or estimated from the pronunciation dictionary (phone-to-phone moves
-//! inside words, and at word ends a move to any word's first phone, sometimes through a pause).
+//! A phone n-gram for recognising phones without a transcript: read from a phone LM in ARPA
+//! format (the shipped one is CMU Sphinx's US-English phone LM, trained on transcribed speech:
+//! its bigrams and trigrams), or a bigram estimated from the pronunciation dictionary
+//! (phone-to-phone moves inside words, and at word ends a move to any word's first phone,
+//! sometimes through a pause).
 
 use super::lexicon::Lexicon;
 use super::Phone;
 
 /// The bigram shipped with the program (`lexicon/phone-bigram.tsv`), made by
-/// [`PhoneBigram::from_arpa`] from CMU Sphinx's phone LM ([`SPHINX_PHONE_LM_PATH`]).
+/// [`PhoneLm::from_arpa`] from CMU Sphinx's phone LM ([`SPHINX_PHONE_LM_PATH`]).
 pub const BUILTIN_TABLE: &str = include_str!("../../lexicon/phone-bigram.tsv");
+
+/// The trigram shipped with the program (`lexicon/phone-trigram.bin`, written by
+/// [`PhoneLm::trigram_bytes`]), from the same LM.
+pub const BUILTIN_TRIGRAM: &[u8] = include_bytes!("../../lexicon/phone-trigram.bin");
+
+/// The first bytes of a trigram table file.
+const TRIGRAM_MAGIC: &[u8; 8] = b"MPPHTG01";
 
 /// Where the repository keeps the ARPA phone LM the shipped table comes from.
 pub const SPHINX_PHONE_LM_PATH: &str = "models/en-us/en-us-phone.lm";
@@ -16,18 +24,22 @@ pub const SPHINX_PHONE_LM_PATH: &str = "models/en-us/en-us-phone.lm";
 /// Probability of a pause between two words.
 pub const PAUSE_PROBABILITY: f64 = 0.15;
 
-/// ln P(next | previous) over the speech phones and silence.
+/// ln P(next | previous), and optionally ln P(next | the two before), over the speech phones
+/// and silence.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PhoneBigram {
+pub struct PhoneLm {
     /// The symbols, silence last.
     pub phones: Vec<Phone>,
     /// `[previous][next]`, natural logarithms.
     pub log_prob: Vec<Vec<f64>>,
+    /// ln P(next | the two before), `[(before · n + previous) · n + next]` over `phones`
+    /// (n of them), when the LM it was read from has trigrams.
+    pub trigram: Option<Vec<f32>>,
 }
 
-/// Errors reading a bigram table.
+/// Errors reading a phone LM or table.
 #[derive(Debug, thiserror::Error)]
-#[error("{source_name}: line {line}: {message}")]
+#[error("{source_name}: {}{message}", if *line > 0 { format!("line {line}: ") } else { String::new() })]
 pub struct PhoneLmError {
     /// The table's file or name.
     pub source_name: String,
@@ -47,16 +59,93 @@ fn symbols() -> Vec<Phone> {
     v
 }
 
-impl PhoneBigram {
-    /// The shipped bigram.
-    pub fn builtin() -> PhoneBigram {
-        PhoneBigram::parse(BUILTIN_TABLE, "lexicon/phone-bigram.tsv")
-            .expect("the shipped phone bigram is valid (tested)")
+impl PhoneLm {
+    /// The shipped LM: its bigram and trigram.
+    pub fn builtin() -> PhoneLm {
+        let mut lm = PhoneLm::parse(BUILTIN_TABLE, "lexicon/phone-bigram.tsv")
+            .expect("the shipped phone bigram is valid (tested)");
+        lm.trigram = Some(
+            lm.read_trigram(BUILTIN_TRIGRAM, "lexicon/phone-trigram.bin")
+                .expect("the shipped phone trigram is valid (tested)"),
+        );
+        lm
+    }
+
+    /// The trigram as a file: [`TRIGRAM_MAGIC`], the phone count n (u32) and each phone's
+    /// name (a length byte, then the name), then the n³ ln probabilities as little-endian
+    /// f32 in `trigram`'s order. None without a trigram.
+    pub fn trigram_bytes(&self) -> Option<Vec<u8>> {
+        let table = self.trigram.as_ref()?;
+        let mut out = TRIGRAM_MAGIC.to_vec();
+        out.extend_from_slice(&(self.phones.len() as u32).to_le_bytes());
+        for p in &self.phones {
+            out.push(p.name().len() as u8);
+            out.extend_from_slice(p.name().as_bytes());
+        }
+        for v in table {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        Some(out)
+    }
+
+    /// Reads a table written by [`PhoneLm::trigram_bytes`] over this LM's phones; `name`
+    /// names it in errors (their line is 0: the file is binary).
+    pub fn read_trigram(&self, bytes: &[u8], name: &str) -> Result<Vec<f32>, PhoneLmError> {
+        let err = |message: String| PhoneLmError {
+            source_name: name.to_string(),
+            line: 0,
+            message,
+        };
+        let rest = bytes
+            .strip_prefix(TRIGRAM_MAGIC.as_slice())
+            .ok_or_else(|| err("not a phone trigram table (wrong magic)".into()))?;
+        let (n, mut rest) = rest
+            .split_first_chunk::<4>()
+            .ok_or_else(|| err("truncated before the phone count".into()))?;
+        let n = u32::from_le_bytes(*n) as usize;
+        if n != self.phones.len() {
+            return Err(err(format!(
+                "{n} phones, the bigram has {}",
+                self.phones.len()
+            )));
+        }
+        for p in &self.phones {
+            let (&len, r) = rest
+                .split_first()
+                .ok_or_else(|| err("truncated in the phone names".into()))?;
+            let (got, r) = r
+                .split_at_checked(len as usize)
+                .ok_or_else(|| err("truncated in the phone names".into()))?;
+            if got != p.name().as_bytes() {
+                return Err(err(format!(
+                    "phone {:?} where the bigram has {}",
+                    String::from_utf8_lossy(got),
+                    p.name()
+                )));
+            }
+            rest = r;
+        }
+        let (values, tail) = rest.as_chunks::<4>();
+        if values.len() != n * n * n || !tail.is_empty() {
+            return Err(err(format!(
+                "{} bytes of probabilities, expected {}",
+                rest.len(),
+                4 * n * n * n
+            )));
+        }
+        let table: Vec<f32> = values.iter().map(|b| f32::from_le_bytes(*b)).collect();
+        if let Some(k) = table.iter().position(|v| v.is_nan() || *v > 0.0) {
+            return Err(err(format!(
+                "entry {k} is {} (expected a ln probability)",
+                table[k]
+            )));
+        }
+        Ok(table)
     }
 
     /// Estimates the bigram from every pronunciation in `lex` (each word counted once),
     /// with add-one smoothing.
-    pub fn from_lexicon(lex: &Lexicon) -> PhoneBigram {
+    pub fn from_lexicon(lex: &Lexicon) -> PhoneLm {
         let phones = symbols();
         let n = phones.len();
         let sil = n - 1;
@@ -99,7 +188,11 @@ impl PhoneBigram {
         for b in 0..n - 1 {
             log_prob[sil][b] = (starts[b] / start_total).ln();
         }
-        PhoneBigram { phones, log_prob }
+        PhoneLm {
+            phones,
+            log_prob,
+            trigram: None,
+        }
     }
 
     /// The bigram of an ARPA-format phone n-gram over ARPAbet symbols (as CMU Sphinx's
@@ -108,7 +201,7 @@ impl PhoneBigram {
     /// the sentence end `</s>` are both the pause; the pause's own row is `SIL`'s. Each row
     /// is renormalised over our phones (the LM's `<UNK>` and `<s>` take some mass); higher
     /// orders are read past. `name` names the text in errors.
-    pub fn from_arpa(text: &str, name: &str) -> Result<PhoneBigram, PhoneLmError> {
+    pub fn from_arpa<'t>(text: &'t str, name: &str) -> Result<PhoneLm, PhoneLmError> {
         let err = |line: usize, message: String| PhoneLmError {
             source_name: name.to_string(),
             line,
@@ -118,13 +211,20 @@ impl PhoneBigram {
         let n = phones.len();
         // Index in `phones` of an LM symbol (the pause for SIL, in either case, and </s>), if
         // it is ours.
-        let ours = |sym: &str| -> Option<usize> {
+        let lookup = |sym: &str| -> Option<usize> {
             if sym == "</s>" || sym.eq_ignore_ascii_case("sil") {
                 return Some(n - 1);
             }
             Phone::parse(sym)
                 .filter(|p| !p.is_silence() && sym.chars().all(|c| c.is_ascii_alphabetic()))
                 .and_then(|p| phones.iter().position(|&q| q == p))
+        };
+        // The LM's few symbols, each looked up once (its 23,000 n-grams name them 66,000
+        // times).
+        let known: std::cell::RefCell<std::collections::HashMap<&str, Option<usize>>> =
+            Default::default();
+        let ours = |sym: &'t str| -> Option<usize> {
+            *known.borrow_mut().entry(sym).or_insert_with(|| lookup(sym))
         };
         let ln10 = std::f64::consts::LN_10;
         // ln unigram and back-off per symbol, and bigrams, as read.
@@ -133,14 +233,19 @@ impl PhoneBigram {
         let mut backoff = vec![0f64; n];
         let mut bigram: Vec<Vec<Option<f64>>> = vec![vec![None; n]; n];
         let mut end_bigram: Vec<Option<f64>> = vec![None; n];
+        // Each pair's back-off weight, and the trigrams (`[(a · n + b) · n + c]`, the pause's
+        // column holding both SIL and </s>).
+        let mut pair_backoff = vec![0f64; n * n];
+        let mut trigram: Vec<Option<f64>> = Vec::new();
+        let mut end_trigram: Vec<Option<f64>> = Vec::new();
         let mut section = 0;
         let mut seen_data = false;
         let mut ended = false;
-        // n-grams of orders 1 and 2: as the header declares them, as read, and the line each
+        // n-grams of orders 1 to 3: as the header declares them, as read, and the line each
         // section starts on.
-        let mut declared = [None::<usize>; 3];
-        let mut read = [0usize; 3];
-        let mut section_line = [1usize; 3];
+        let mut declared = [None::<usize>; 4];
+        let mut read = [0usize; 4];
+        let mut section_line = [1usize; 4];
         for (i, line) in text.lines().enumerate() {
             let line = line.trim();
             if line.is_empty() {
@@ -159,7 +264,7 @@ impl PhoneBigram {
                     else {
                         return Err(err(i + 1, format!("{line:?} is not an n-gram count")));
                     };
-                    if (1..=2).contains(&order) {
+                    if (1..=3).contains(&order) {
                         declared[order] = Some(count);
                     }
                     continue;
@@ -172,8 +277,12 @@ impl PhoneBigram {
                 section = order
                     .parse::<usize>()
                     .map_err(|_| err(i + 1, format!("{line:?} is not an n-gram section")))?;
-                if (1..=2).contains(&section) {
+                if (1..=3).contains(&section) {
                     section_line[section] = i + 1;
+                }
+                if section == 3 && trigram.is_empty() {
+                    trigram = vec![None; n * n * n];
+                    end_trigram = vec![None; n * n];
                 }
                 continue;
             }
@@ -181,12 +290,18 @@ impl PhoneBigram {
                 ended = true;
                 break;
             }
-            if !(1..=2).contains(&section) {
+            if !(1..=3).contains(&section) {
                 continue;
             }
             read[section] += 1;
-            let f: Vec<&str> = line.split_whitespace().collect();
-            if f.len() < section + 1 {
+            // Up to five fields (a trigram's probability, three symbols and a back-off).
+            let mut f = [""; 5];
+            let mut fields = 0;
+            for (slot, v) in f.iter_mut().zip(line.split_whitespace()) {
+                *slot = v;
+                fields += 1;
+            }
+            if fields < section + 1 {
                 return Err(err(i + 1, format!("{line:?}: too few fields")));
             }
             let lp = f[0]
@@ -194,7 +309,7 @@ impl PhoneBigram {
                 .ok()
                 .filter(|v| v.is_finite() && *v <= 0.0)
                 .ok_or_else(|| err(i + 1, format!("{:?} is not a log10 probability", f[0])))?;
-            let bo = match f.get(section + 1) {
+            let bo = match f.get(section + 1).filter(|v| !v.is_empty()) {
                 Some(v) => v
                     .parse::<f64>()
                     .ok()
@@ -210,7 +325,7 @@ impl PhoneBigram {
                     unigram[a] = lp * ln10;
                     backoff[a] = bo * ln10;
                 }
-            } else {
+            } else if section == 2 {
                 // The pause's row is SIL's: the sentence start `<s>` is left out.
                 let (Some(a), Some(b)) = (ours(f[1]).filter(|_| f[1] != "</s>"), ours(f[2])) else {
                     continue;
@@ -219,6 +334,18 @@ impl PhoneBigram {
                     end_bigram[a] = Some(lp * ln10);
                 } else {
                     bigram[a][b] = Some(lp * ln10);
+                    pair_backoff[a * n + b] = bo * ln10;
+                }
+            } else {
+                // As for bigrams: histories are our phones and SIL (not `<s>` or `</s>`).
+                let history = |sym: &'t str| ours(sym).filter(|_| sym != "</s>");
+                let (Some(a), Some(b), Some(c)) = (history(f[1]), history(f[2]), ours(f[3])) else {
+                    continue;
+                };
+                if f[3] == "</s>" {
+                    end_trigram[a * n + b] = Some(lp * ln10);
+                } else {
+                    trigram[(a * n + b) * n + c] = Some(lp * ln10);
                 }
             }
         }
@@ -234,7 +361,7 @@ impl PhoneBigram {
                 "no \\end\\ line: the file is truncated".into(),
             ));
         }
-        for order in 1..=2 {
+        for order in 1..=3 {
             if let Some(d) = declared[order].filter(|&d| d != read[order]) {
                 return Err(err(
                     section_line[order],
@@ -263,7 +390,31 @@ impl PhoneBigram {
                 log_prob[a][b] = (v / total).ln();
             }
         }
-        Ok(PhoneBigram { phones, log_prob })
+        // P(c | a b): the trigram where there is one, else the pair's back-off weight times
+        // P(c | b) (itself backed off as above), each row renormalised over our phones.
+        let trigram = (!trigram.is_empty()).then(|| {
+            let bigram_ln = |b: usize, c: usize| bigram[b][c].unwrap_or(backoff[b] + unigram[c]);
+            let end_ln = |b: usize| end_bigram[b].unwrap_or(backoff[b] + end_unigram);
+            let mut table = vec![f32::NEG_INFINITY; n * n * n];
+            for ab in 0..n * n {
+                let (b, bo) = (ab % n, pair_backoff[ab]);
+                let seen = |v: Option<f64>, backed_off: f64| v.unwrap_or(bo + backed_off).exp();
+                let mut row: Vec<f64> = (0..n)
+                    .map(|c| seen(trigram[ab * n + c], bigram_ln(b, c)))
+                    .collect();
+                row[n - 1] += seen(end_trigram[ab], end_ln(b));
+                let total: f64 = row.iter().sum();
+                for (c, v) in row.into_iter().enumerate() {
+                    table[ab * n + c] = (v / total).ln() as f32;
+                }
+            }
+            table
+        });
+        Ok(PhoneLm {
+            phones,
+            log_prob,
+            trigram,
+        })
     }
 
     /// ln P(next | previous); silence stands for any pause.
@@ -305,8 +456,8 @@ impl PhoneBigram {
         o
     }
 
-    /// Reads a table written by [`PhoneBigram::to_tsv`]; `name` names it in errors.
-    pub fn parse(text: &str, name: &str) -> Result<PhoneBigram, PhoneLmError> {
+    /// Reads a table written by [`PhoneLm::to_tsv`]; `name` names it in errors.
+    pub fn parse(text: &str, name: &str) -> Result<PhoneLm, PhoneLmError> {
         let err = |line: usize, message: String| PhoneLmError {
             source_name: name.to_string(),
             line,
@@ -357,7 +508,11 @@ impl PhoneBigram {
                 format!("{} rows, expected {n}", log_prob.len()),
             ));
         }
-        Ok(PhoneBigram { phones, log_prob })
+        Ok(PhoneLm {
+            phones,
+            log_prob,
+            trigram: None,
+        })
     }
 }
 
@@ -369,8 +524,8 @@ mod tests {
     fn the_shipped_table_is_the_sphinx_phone_lms_bigram() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(SPHINX_PHONE_LM_PATH);
         let text = std::fs::read_to_string(&path).unwrap();
-        let fresh = PhoneBigram::from_arpa(&text, SPHINX_PHONE_LM_PATH).unwrap();
-        let shipped = PhoneBigram::builtin();
+        let fresh = PhoneLm::from_arpa(&text, SPHINX_PHONE_LM_PATH).unwrap();
+        let shipped = PhoneLm::builtin();
         assert_eq!(fresh.phones, shipped.phones);
         for (a, b) in fresh
             .log_prob
@@ -390,7 +545,7 @@ mod tests {
 
     #[test]
     fn an_arpa_bigram_backs_off_and_its_rows_are_distributions() {
-        let lm = PhoneBigram::from_arpa(TINY_ARPA, "tiny").unwrap();
+        let lm = PhoneLm::from_arpa(TINY_ARPA, "tiny").unwrap();
         for row in &lm.log_prob {
             let s: f64 = row.iter().map(|v| v.exp()).sum();
             assert!((s - 1.0).abs() < 1e-9, "{s}");
@@ -408,12 +563,96 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_trigram_is_the_sphinx_phone_lms_and_tells_histories_apart() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(SPHINX_PHONE_LM_PATH);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let fresh = PhoneLm::from_arpa(&text, SPHINX_PHONE_LM_PATH).unwrap();
+        let shipped = PhoneLm::builtin();
+        assert!(
+            fresh.trigram == shipped.trigram,
+            "run `mouthpiece g2p bigram --arpa {SPHINX_PHONE_LM_PATH}`"
+        );
+        let n = shipped.phones.len();
+        let t = shipped.trigram.as_ref().unwrap();
+        assert_eq!(t.len(), n * n * n);
+        for row in t.chunks(n) {
+            let s: f64 = row.iter().map(|v| (*v as f64).exp()).sum();
+            assert!((s - 1.0).abs() < 1e-4, "{s}");
+        }
+        // What follows T depends on what came before it: after S T (as in "stop") a vowel,
+        // after N T (as in "into") much more often something else.
+        let i = |p: Phone| shipped.phones.iter().position(|&q| q == p).unwrap();
+        let row = |a: Phone, b: Phone| &t[(i(a) * n + i(b)) * n..(i(a) * n + i(b) + 1) * n];
+        let differ = row(Phone::S, Phone::T)
+            .iter()
+            .zip(row(Phone::N, Phone::T))
+            .map(|(a, b)| (a - b).abs())
+            .fold(0f32, f32::max);
+        assert!(differ > 1.0, "{differ}");
+    }
+
+    /// [`TINY_ARPA`] with a pair back-off weight and two trigrams.
+    const TINY_TRIGRAM_ARPA: &str = "\\data\\\nngram 1=5\nngram 2=3\nngram 3=2\n\n\\1-grams:\n-1.0 </s>\n-99 <s> -0.5\n-0.5 AA -0.3\n-0.7 B -0.2\n-0.6 SIL 0.1\n\n\\2-grams:\n-0.2 B AA -0.25\n-0.4 AA </s>\n-0.3 <s> B\n\n\\3-grams:\n-0.1 B AA B\n-0.3 B AA </s>\n\n\\end\\\n";
+
+    #[test]
+    fn an_arpa_trigram_backs_off_through_its_pair_and_round_trips_as_a_table() {
+        let lm = PhoneLm::from_arpa(TINY_TRIGRAM_ARPA, "tiny3").unwrap();
+        let n = lm.phones.len();
+        let t = lm.trigram.as_ref().unwrap();
+        for row in t.chunks(n) {
+            let s: f64 = row.iter().map(|v| (*v as f64).exp()).sum();
+            assert!((s - 1.0).abs() < 1e-5, "{s}");
+        }
+        let i = |p: Phone| lm.phones.iter().position(|&q| q == p).unwrap();
+        let p3 = |a, b, c| (t[(i(a) * n + i(b)) * n + i(c)] as f64).exp();
+        let close = |got: f64, want: f64| (got / want - 1.0).abs() < 1e-5;
+        // After B AA: B is a trigram; AA backs off through the pair (−0.25) to AA → AA,
+        // itself backed off to AA's unigram (−0.3 − 0.5).
+        let want = 10f64.powf(-0.1) / 10f64.powf(-0.25 - 0.3 - 0.5);
+        let got = p3(Phone::B, Phone::Aa, Phone::B) / p3(Phone::B, Phone::Aa, Phone::Aa);
+        assert!(close(got, want), "{got} {want}");
+        // The pause after B AA: SIL backed off (−0.25 − 0.3 − 0.6) and </s> a trigram.
+        let want = (10f64.powf(-0.25 - 0.3 - 0.6) + 10f64.powf(-0.3)) / 10f64.powf(-0.1);
+        let got = p3(Phone::B, Phone::Aa, Phone::Sil) / p3(Phone::B, Phone::Aa, Phone::B);
+        assert!(close(got, want), "{got} {want}");
+        // A pair with no trigrams and no back-off weight: the bigram's row.
+        for c in [Phone::Aa, Phone::B, Phone::Sil] {
+            let (got, want) = (p3(Phone::Aa, Phone::B, c), lm.log_prob(Phone::B, c).exp());
+            assert!(close(got, want), "{c:?}: {got} {want}");
+        }
+        // The shipped file's format round-trips, and a damaged file is refused saying how.
+        let bytes = lm.trigram_bytes().unwrap();
+        assert_eq!(&lm.read_trigram(&bytes, "t.bin").unwrap(), t);
+        let refused = |b: &[u8]| lm.read_trigram(b, "t.bin").unwrap_err().to_string();
+        let e = refused(&bytes[..bytes.len() - 3]);
+        assert!(
+            e.starts_with("t.bin: ") && e.contains("bytes of probabilities"),
+            "{e}"
+        );
+        assert!(refused(&bytes[1..]).contains("wrong magic"));
+        let mut renamed = bytes.clone();
+        let at = renamed.windows(2).position(|w| w == b"aa").unwrap();
+        renamed[at] = b'x';
+        assert!(
+            refused(&renamed).contains("phone \"xa\""),
+            "{}",
+            refused(&renamed)
+        );
+        assert_eq!(
+            PhoneLm::from_arpa(TINY_ARPA, "tiny")
+                .unwrap()
+                .trigram_bytes(),
+            None
+        );
+    }
+
+    #[test]
     fn a_truncated_arpa_model_is_refused() {
         let cut = &TINY_ARPA[..TINY_ARPA.find("-0.4 AA").unwrap()];
-        let e = PhoneBigram::from_arpa(cut, "cut.lm").unwrap_err();
+        let e = PhoneLm::from_arpa(cut, "cut.lm").unwrap_err();
         assert!(e.to_string().contains("truncated"), "{e}");
         let short = TINY_ARPA.replace("-0.4 AA </s>\n", "");
-        let e = PhoneBigram::from_arpa(&short, "short.lm").unwrap_err();
+        let e = PhoneLm::from_arpa(&short, "short.lm").unwrap_err();
         assert!(
             e.to_string()
                 .contains("declares 3 2-grams, the file holds 2"),
@@ -421,16 +660,16 @@ mod tests {
         );
         assert_eq!(e.line, 12, "{e}");
         // A lowercase pause is the pause too.
-        let lower = PhoneBigram::from_arpa(&TINY_ARPA.replace("SIL", "sil"), "t").unwrap();
-        assert_eq!(lower, PhoneBigram::from_arpa(TINY_ARPA, "t").unwrap());
+        let lower = PhoneLm::from_arpa(&TINY_ARPA.replace("SIL", "sil"), "t").unwrap();
+        assert_eq!(lower, PhoneLm::from_arpa(TINY_ARPA, "t").unwrap());
     }
 
     #[test]
     fn a_malformed_arpa_model_is_refused_with_its_line() {
-        let e = PhoneBigram::from_arpa("hello\n", "x.lm").unwrap_err();
+        let e = PhoneLm::from_arpa("hello\n", "x.lm").unwrap_err();
         assert!(e.to_string().contains("not an ARPA"), "{e}");
         let bad = TINY_ARPA.replace("-0.7 B -0.2", "oops B -0.2");
-        let e = PhoneBigram::from_arpa(&bad, "x.lm").unwrap_err();
+        let e = PhoneLm::from_arpa(&bad, "x.lm").unwrap_err();
         assert_eq!(e.line, 9, "{e}");
         assert!(e.to_string().starts_with("x.lm: line 9:"), "{e}");
     }
@@ -439,13 +678,13 @@ mod tests {
     fn rows_are_distributions_and_the_table_round_trips() {
         let lex =
             Lexicon::parse("cat K AE1 T\ncab K AE1 B\nat AE1 T\nbat B AE1 T\n", "test").unwrap();
-        let lm = PhoneBigram::from_lexicon(&lex);
+        let lm = PhoneLm::from_lexicon(&lex);
         for row in &lm.log_prob[..lm.phones.len() - 1] {
             let s: f64 = row.iter().map(|v| v.exp()).sum();
             assert!((s - 1.0).abs() < 1e-9, "{s}");
         }
         assert!(lm.log_prob(Phone::K, Phone::Ae) > lm.log_prob(Phone::K, Phone::Uw));
-        let back = PhoneBigram::parse(&lm.to_tsv("a test"), "t").unwrap();
+        let back = PhoneLm::parse(&lm.to_tsv("a test"), "t").unwrap();
         for (a, b) in lm
             .log_prob
             .iter()

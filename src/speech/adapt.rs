@@ -485,7 +485,7 @@ mod tests {
             .join("tests/data/real-speech/bobby.wav");
         let audio = crate::speech::audio::read_speech(&wav).unwrap();
         let feats = am.front_end().features(&audio.samples);
-        let graph = triphone_loop(&am, |_, _| 0.0);
+        let graph = triphone_loop(&am, |_, _| 0.0, None);
         let opts = RecogniseOptions::default().search();
         let (path, _) = best_path(&graph, &am, &feats, &opts).unwrap();
         let senones = path_senones(&graph, &am, &feats, &path);

@@ -102,6 +102,69 @@ pub struct PhoneGraph {
     /// For each node, the index in `shared` of its successors, or none to use its own
     /// `next` (empty: every node uses its own).
     pub shared_of: Vec<Option<u32>>,
+    /// Weights of moves out of shared lists that depend on the phone before the one left
+    /// (a phone trigram); none: the runs' own weights.
+    pub history: Option<HistoryWeights>,
+}
+
+/// ln weights of a move that depend on the phone before the one left as well as on the one
+/// left and the one entered (a phone trigram, weighted): the search applies them at shared
+/// lists, taking the phone before from the best path into the list, and each run's weight
+/// is then an upper bound over that phone (so a walk may still stop at the first run too
+/// light).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HistoryWeights {
+    /// The phones indexed (n of them).
+    phones: Vec<Phone>,
+    /// `weights[(before · n + left) · n + entered]`, indices into `phones`.
+    weights: Vec<f32>,
+    /// Each [`Phone`]'s index in `phones` (by `Phone as usize`), or `u16::MAX`.
+    index_of: Vec<u16>,
+}
+
+impl HistoryWeights {
+    /// The weights `f(before, left, entered)` over `phones`.
+    pub fn from_fn(phones: &[Phone], f: impl Fn(Phone, Phone, Phone) -> f32) -> HistoryWeights {
+        let n = phones.len();
+        let weights = (0..n * n * n)
+            .map(|k| f(phones[k / (n * n)], phones[k / n % n], phones[k % n]))
+            .collect();
+        HistoryWeights::new(phones.to_vec(), weights)
+    }
+
+    /// The weights `weights[(before · n + left) · n + entered]` over `phones` (n of them).
+    pub fn new(phones: Vec<Phone>, weights: Vec<f32>) -> HistoryWeights {
+        let n = phones.len();
+        assert!(n < u16::MAX as usize && weights.len() == n * n * n);
+        let mut index_of = vec![u16::MAX; Phone::ALL.len()];
+        for (i, &p) in phones.iter().enumerate() {
+            index_of[p as usize] = i as u16;
+        }
+        HistoryWeights {
+            phones,
+            weights,
+            index_of,
+        }
+    }
+
+    /// The phones indexed.
+    pub fn phones(&self) -> &[Phone] {
+        &self.phones
+    }
+
+    /// The index of `p` among the phones, if it is one.
+    #[inline]
+    pub fn index(&self, p: Phone) -> Option<u16> {
+        Some(self.index_of[p as usize]).filter(|&i| i != u16::MAX)
+    }
+
+    /// The weights of entering each phone after `before` then `left` (indices).
+    #[inline]
+    pub fn row(&self, before: u16, left: u16) -> &[f32] {
+        let n = self.phones.len();
+        let at = (before as usize * n + left as usize) * n;
+        &self.weights[at..at + n]
+    }
 }
 
 /// Nodes that may follow, in runs that share one ln weight (a language model's weight depends
@@ -118,33 +181,47 @@ pub struct Successors {
 /// `next[start..end]` of a [`Successors`] list, entered with ln weight `weight`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WeightRun {
-    /// The ln weight of each of these moves.
+    /// The ln weight of each of these moves (with [`PhoneGraph::history`], an upper bound).
     pub weight: f32,
     /// The run's first entry.
     pub start: u32,
     /// One past its last entry.
     pub end: u32,
+    /// The phone of the run's nodes, as an index of [`PhoneGraph::history`]'s phones
+    /// ([`WeightRun::ANY_PHONE`]: none, or not one phone).
+    pub phone: u16,
+}
+
+impl WeightRun {
+    /// [`WeightRun::phone`] for a run not of one phone.
+    pub const ANY_PHONE: u16 = u16::MAX;
 }
 
 impl Successors {
-    /// A list from groups of nodes, each entered with one weight, in the given order:
-    /// neighbouring groups of equal weight become one run, and the runs are ordered
-    /// heaviest first (equal weights keep their order).
-    pub fn from_groups<'a>(groups: impl IntoIterator<Item = (f32, &'a [u32])>) -> Successors {
-        let groups: Vec<(f32, &[u32])> = groups.into_iter().collect();
+    /// A list from groups of nodes, each entered with one weight and (for history weights)
+    /// of one phone, in the given order: neighbouring groups of equal weight and phone
+    /// become one run, and the runs are ordered heaviest first (equal weights keep their
+    /// order).
+    pub fn from_groups<'a>(groups: impl IntoIterator<Item = (f32, u16, &'a [u32])>) -> Successors {
+        let groups: Vec<(f32, u16, &[u32])> = groups.into_iter().collect();
         let mut s = Successors {
-            next: Vec::with_capacity(groups.iter().map(|g| g.1.len()).sum()),
+            next: Vec::with_capacity(groups.iter().map(|g| g.2.len()).sum()),
             runs: Vec::new(),
         };
-        for (weight, nodes) in groups {
+        for (weight, phone, nodes) in groups {
             if nodes.is_empty() {
                 continue;
             }
             let (start, end) = (s.next.len() as u32, (s.next.len() + nodes.len()) as u32);
             s.next.extend_from_slice(nodes);
             match s.runs.last_mut() {
-                Some(r) if r.weight == weight => r.end = end,
-                _ => s.runs.push(WeightRun { weight, start, end }),
+                Some(r) if r.weight == weight && r.phone == phone => r.end = end,
+                _ => s.runs.push(WeightRun {
+                    weight,
+                    start,
+                    end,
+                    phone,
+                }),
             }
         }
         s.runs.sort_by(|a, b| b.weight.total_cmp(&a.weight));

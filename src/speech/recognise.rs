@@ -5,7 +5,7 @@
 
 use super::acoustic::AcousticModel;
 use super::features::Features;
-use super::graph::{gather, Node, NodeKind, PhoneGraph, Successors};
+use super::graph::{gather, HistoryWeights, Node, NodeKind, PhoneGraph, Successors, WeightRun};
 use super::viterbi::{best_path, PathPhone, SearchError, SearchOptions};
 use crate::phonetics::Phone;
 
@@ -79,7 +79,7 @@ pub fn yardstick_options(factor: usize) -> SearchOptions {
 /// How to recognise phones with no transcript.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecogniseOptions {
-    /// Weight of the phone bigram's ln probabilities against the acoustic scores.
+    /// Weight of the phone LM's ln probabilities against the acoustic scores.
     pub lm_weight: f32,
     /// Added (nats) at every phone: negative favours fewer, longer phones.
     pub phone_penalty: f32,
@@ -97,19 +97,23 @@ pub struct RecogniseOptions {
     /// a global per-dimension transform (diagonal MLLR) estimated from the previous
     /// search's phones, which fits the model to the talker and the channel. 0: one search.
     pub self_adapt_passes: usize,
+    /// Weigh each move by the two phones before it (the LM's trigram, where it has one)
+    /// rather than by the one before.
+    pub trigram: bool,
 }
 
 impl Default for RecogniseOptions {
     fn default() -> Self {
         RecogniseOptions {
-            // With the shipped bigram (CMU Sphinx's phone LM), audio-only cue agreement on
-            // twenty espeak-ng sentences (against cues from their forced alignment) at weights
-            // 2…13: 38.4, 38.9, 37.6, 37.7, 38.5, 51.4, 49.2, 45.5 (10), 38.0 (13)%; below 7
-            // stretches of speech are taken for a pause. On the three recorded sentences
-            // 63.4–64.6% and 13–17 of 44 phone errors at every weight. 8 is one step above
-            // the cliff between 6 and 7 (a weight to revisit with more voices). (The
-            // dictionary's bigram gave 38.5% at 3 and 36.1% at 7.)
-            lm_weight: 8.0,
+            // With the shipped trigram and one adapted pass, audio-only cue agreement on the
+            // three recorded sentences / twenty espeak-ng sentences / the same in en-us+f3
+            // at weights 4, 5, 5.5, 6, 6.5, 7, 10 and 12: 62.9/56.0/60.7, 66.7/56.8/60.7,
+            // 66.7/57.0/60.7, 66.9/57.2/60.8, 66.9/56.8/60.6, 66.9/55.3/59.6, 68.7/50.9/57.7
+            // and 61.1/49.0/52.5%. With the bigram alone (`trigram: false`) 8 was best
+            // (65.9/55.0/60.6%; at 6 65.2/54.8/60.5%). Earlier, with the bigram and one
+            // search, the espeak-ng set fell from 51.4% at 7 to 38.5% at 6 and below, where
+            // stretches of speech were taken for a pause.
+            lm_weight: 6.0,
             phone_penalty: 0.0,
             // The triphone loop: phone error 34% (15/44) on the three recorded sentences
             // against 52% (23/44) for base phones (34% and 43% with the dictionary's bigram).
@@ -142,6 +146,10 @@ impl Default for RecogniseOptions {
             // 229 ms where two full ones took 300 in the same runs, and gained less (65.2%,
             // 56.2%, 58.7%).
             self_adapt_passes: 1,
+            // One search: the recordings 64.4 → 68.2%, the espeak-ng sets 51.0 → 54.4% and
+            // 56.7 → 58.2% (the bigram at 8 against the trigram at 6); with one adapted pass
+            // 65.9 → 66.9%, 55.0 → 57.2% and 60.6 → 60.8%.
+            trigram: true,
         }
     }
 }
@@ -160,7 +168,7 @@ impl RecogniseOptions {
     }
 }
 
-/// The best phone sequence of `audio` (named `name`) under the bigram `lm`, as an alignment
+/// The best phone sequence of `audio` (named `name`) under the phone LM `lm`, as an alignment
 /// tiling the audio (`sil` for pauses; adjacent silences merged). Audio that is silent
 /// throughout (peak under [`super::audio::SILENT_PEAK`], −80 dB) is one `sil`: with no
 /// transcript there is nothing it fails to match; so is audio too short for one phone's
@@ -168,7 +176,7 @@ impl RecogniseOptions {
 pub fn recognise_phones(
     am: &AcousticModel,
     audio: &crate::media::Audio,
-    lm: &crate::phonetics::phone_lm::PhoneBigram,
+    lm: &crate::phonetics::phone_lm::PhoneLm,
     opts: &RecogniseOptions,
     name: &str,
 ) -> Result<crate::phonetics::Alignment, super::SpeechError> {
@@ -187,7 +195,8 @@ pub fn recognise_phones(
     let w = opts.lm_weight;
     let lm_weight = |a: Phone, b: Phone| w * lm.log_prob(a, b) as f32;
     let graph = if opts.triphones {
-        triphone_loop(am, lm_weight)
+        let history = opts.trigram.then(|| history_weights(lm, w)).flatten();
+        triphone_loop(am, lm_weight, history)
     } else {
         phone_loop(am, &loop_phones(), lm_weight)
     };
@@ -238,11 +247,30 @@ pub fn recognise_phones(
     Ok(Alignment::new(segments))
 }
 
+/// `lm`'s trigram as weights for the search (`weight` times its ln probabilities), if it has
+/// one.
+pub fn history_weights(
+    lm: &crate::phonetics::phone_lm::PhoneLm,
+    weight: f32,
+) -> Option<HistoryWeights> {
+    let table = lm.trigram.as_ref()?;
+    Some(HistoryWeights::new(
+        lm.phones.clone(),
+        table.iter().map(|v| weight * v).collect(),
+    ))
+}
+
 /// A loop over every context-dependent phone HMM of the model (as Sphinx's all-phone search
 /// builds it): one node a distinct senone sequence, joined where the contexts agree — a
 /// triphone's right context is the next phone's base, and its base the next one's left
-/// context; base phones join anything. `weight(prev, next)` weighs each move.
-pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -> PhoneGraph {
+/// context; base phones join anything. `weight(prev, next)` weighs each move, unless
+/// `history` (a weighted phone trigram) is given: then the search weighs each move by the
+/// phone before as well.
+pub fn triphone_loop(
+    am: &AcousticModel,
+    weight: impl Fn(Phone, Phone) -> f32,
+    history: Option<HistoryWeights>,
+) -> PhoneGraph {
     use std::collections::HashMap;
     let mdef = &am.files.mdef;
     let n_ci = mdef.ci_names.len();
@@ -321,11 +349,32 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
     let block = |k: usize| &by_base_left[at[k] as usize..at[k + 1] as usize];
     // `weight` of each pair of base phones we keep, asked once a pair rather than once a
     // move of a list (82,000 moves in the shipped loop's lists).
+    // With history weights, a pair's weight is the heaviest over the phone before (the
+    // search applies the one its path has), and each run is of one phone.
+    let phone_index = |p: Phone| {
+        history
+            .as_ref()
+            .and_then(|h| h.index(p))
+            .unwrap_or(WeightRun::ANY_PHONE)
+    };
+    let pair_weight = |a: Phone, b: Phone| match &history {
+        None => weight(a, b),
+        Some(h) => match (h.index(a), h.index(b)) {
+            (Some(ia), Some(ib)) => (0..h.phones().len() as u16)
+                .map(|before| h.row(before, ia)[ib as usize])
+                .fold(f32::NEG_INFINITY, f32::max),
+            _ => f32::NEG_INFINITY,
+        },
+    };
     let weights: Vec<f32> = (0..n_ci * n_ci)
         .map(|k| match (ours[k / n_ci], ours[k % n_ci]) {
-            (Some(a), Some(b)) => weight(a, b),
+            (Some(a), Some(b)) => pair_weight(a, b),
             _ => f32::NEG_INFINITY,
         })
+        .collect();
+    let run_phone: Vec<u16> = ours
+        .iter()
+        .map(|p| p.map_or(WeightRun::ANY_PHONE, phone_index))
         .collect();
     // Nodes with the same base phone and right contexts go to the same nodes with the same
     // weights: one shared list each (2,052 lists for 29,322 nodes in the shipped model).
@@ -340,7 +389,15 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
             let k = *list_of.entry((base, rc)).or_insert_with(|| {
                 let s = Successors::from_groups(set_bits(rc).filter_map(|r| {
                     ours[r]?;
-                    Some((weights[base * n_ci + r], block(r * n_ci + ctx_of(base))))
+                    Some((
+                        weights[base * n_ci + r],
+                        if history.is_some() {
+                            run_phone[r]
+                        } else {
+                            WeightRun::ANY_PHONE
+                        },
+                        block(r * n_ci + ctx_of(base)),
+                    ))
                 }));
                 shared.push(s);
                 (shared.len() - 1) as u32
@@ -370,6 +427,7 @@ pub fn triphone_loop(am: &AcousticModel, weight: impl Fn(Phone, Phone) -> f32) -
         finals: vec![true; n],
         shared,
         shared_of,
+        history,
     }
 }
 
@@ -381,7 +439,7 @@ mod tests {
     fn the_triphone_loop_shares_successor_lists_and_weighs_each_move() {
         let am = AcousticModel::builtin();
         let w = |a: Phone, b: Phone| -((a as usize * 64 + b as usize) as f32);
-        let g = triphone_loop(&am, w);
+        let g = triphone_loop(&am, w, None);
         assert_eq!(g.shared_of.len(), g.nodes.len());
         assert!(g.nodes.iter().all(|n| n.next.is_empty()));
         assert!(
@@ -411,11 +469,59 @@ mod tests {
         assert_eq!(g.min_frames(3), 3);
     }
 
+    /// bobby.wav's features for the shipped model.
+    fn bobby_features(am: &AcousticModel) -> Features {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/real-speech/bobby.wav");
+        let audio = super::super::audio::read_speech(&path).unwrap();
+        let audio = super::super::audio::resample(&audio, am.files.params.sample_rate_hz as u32);
+        am.front_end().features(&audio.samples)
+    }
+
+    #[test]
+    fn history_weights_weigh_each_move_by_the_path_s_own_phone_before() {
+        let am = AcousticModel::builtin();
+        let lm = crate::phonetics::phone_lm::PhoneLm::builtin();
+        let feats = bobby_features(&am);
+        let opts = RecogniseOptions::default().search();
+        let bigram = |a: Phone, b: Phone| 6.0 * lm.log_prob(a, b) as f32;
+        let phones_of = |g: &PhoneGraph| -> (Vec<(Phone, usize, usize)>, f32) {
+            let (path, score) = best_path(g, &am, &feats, &opts).unwrap();
+            let p = path
+                .iter()
+                .map(|p| (g.nodes[p.node as usize].phone, p.start, p.end))
+                .collect();
+            (p, score)
+        };
+        // Weights that ignore the phone before search as the bigram does.
+        let plain = phones_of(&triphone_loop(&am, bigram, None));
+        let ignoring = HistoryWeights::from_fn(&lm.phones, |_, b, c| bigram(b, c));
+        let ignored = phones_of(&triphone_loop(&am, |_, _| 0.0, Some(ignoring)));
+        assert!(plain.0.len() > 5);
+        assert_eq!(plain, ignored);
+        // A heavy penalty on one three-phone run of that path, and only after its first
+        // phone: the path no longer has it, though each pair in it is as welcome as before.
+        let k = plain.0.len() / 2;
+        let (x, y, z) = (plain.0[k - 1].0, plain.0[k].0, plain.0[k + 1].0);
+        let penalised = HistoryWeights::from_fn(&lm.phones, |a, b, c| {
+            bigram(b, c) - if (a, b, c) == (x, y, z) { 200.0 } else { 0.0 }
+        });
+        let (path, _) = phones_of(&triphone_loop(&am, |_, _| 0.0, Some(penalised)));
+        assert_ne!(path, plain.0);
+        assert!(
+            !path
+                .windows(3)
+                .any(|w| (w[0].0, w[1].0, w[2].0) == (x, y, z)),
+            "{x:?} {y:?} {z:?} in {path:?}"
+        );
+        assert_eq!(path.last().unwrap().2, feats.n_frames());
+    }
+
     #[test]
     fn shared_lists_and_states_search_exactly_as_the_same_arcs_would() {
         let am = AcousticModel::builtin();
-        let lm = crate::phonetics::phone_lm::PhoneBigram::builtin();
-        let g = triphone_loop(&am, |a, b| 3.0 * lm.log_prob(a, b) as f32);
+        let lm = crate::phonetics::phone_lm::PhoneLm::builtin();
+        let g = triphone_loop(&am, |a, b| 3.0 * lm.log_prob(a, b) as f32, None);
         // The same graph with every node's successors written out as its own arcs: searched
         // HMM by HMM, where the loop's shared lists are searched as a tree of states.
         let mut flat = g.clone();
@@ -426,11 +532,7 @@ mod tests {
         }
         flat.shared.clear();
         flat.shared_of.clear();
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/real-speech/bobby.wav");
-        let audio = super::super::audio::read_speech(&path).unwrap();
-        let audio = super::super::audio::resample(&audio, am.files.params.sample_rate_hz as u32);
-        let feats = am.front_end().features(&audio.samples);
+        let feats = bobby_features(&am);
         // With the beam alone: a limit on active states counts a shared state once, and
         // each HMM's copy of it apart.
         let opts = SearchOptions {

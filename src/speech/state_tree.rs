@@ -230,9 +230,9 @@ impl<'g> StateTree<'g> {
                     last = r;
                 }
                 out.runs.push(WeightRun {
-                    weight: run.weight,
                     start,
                     end: out.next.len() as u32,
+                    ..*run
                 });
             }
             out
@@ -296,7 +296,7 @@ mod tests {
     #[test]
     fn the_shipped_loop_shares_its_first_states_and_keeps_every_hmm_whole() {
         let am = AcousticModel::builtin();
-        let g = triphone_loop(&am, |a, b| -((a as usize * 64 + b as usize) as f32));
+        let g = triphone_loop(&am, |a, b| -((a as usize * 64 + b as usize) as f32), None);
         let h = hmms(&g, &am, 1);
         let ns = h.n_state;
         let t = StateTree::build(&g, &h, &am.files.mdef.sen_to_ci).unwrap();
@@ -362,7 +362,7 @@ mod tests {
     #[test]
     fn hmms_a_list_enters_with_different_weights_share_no_state() {
         let am = AcousticModel::builtin();
-        let mut g = triphone_loop(&am, |_, _| 0.0);
+        let mut g = triphone_loop(&am, |_, _| 0.0, None);
         // Every list's first run split in two, the second half entered more lightly.
         for list in &mut g.shared {
             let r = list.runs[0];
@@ -372,6 +372,7 @@ mod tests {
                 weight: r.weight - 1.0,
                 start: mid,
                 end: r.end,
+                phone: r.phone,
             });
         }
         let h = hmms(&g, &am, 1);

@@ -6,8 +6,9 @@
 
 use super::acoustic::{AcousticModel, FrameScores};
 use super::features::Features;
-use super::graph::{PhoneGraph, Successors};
+use super::graph::{PhoneGraph, Successors, WeightRun};
 use super::state_tree::StateTree;
+use crate::phonetics::Phone;
 
 const NONE: u32 = u32::MAX;
 /// Frames scored together: each codebook a block needs is read once for the rest of it.
@@ -687,18 +688,42 @@ fn search(
             }
         }
         for &k in &touched {
-            let (cand, a, hist) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
+            let (cand, a, h) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
             let list = top.list(k as usize);
-            // Heaviest run first, so the walk stops at the first too light to enter. A node
-            // appears once in a list, so the order changes nothing but which of two exactly
-            // equal paths into a state is reached first (and kept).
+            // History weights: the row for the phone before the one left (the pause at the
+            // start) and the one left, as the best path into the list has them.
+            let row = graph.history.as_ref().and_then(|hw| {
+                let e = hist.get(h as usize)?;
+                let phone_of =
+                    |at: u32| hw.index(graph.nodes[hist[at as usize].node as usize].phone);
+                let left = phone_of(h)?;
+                let before = if e.prev == NONE {
+                    hw.index(Phone::Sil)?
+                } else {
+                    phone_of(e.prev)?
+                };
+                Some(hw.row(before, left))
+            });
+            // Heaviest run first, so the walk stops at the first too light to enter (with
+            // history weights, at the first whose bound is). A node appears once in a list,
+            // so the order changes nothing but which of two exactly equal paths into a
+            // state is reached first (and kept).
             for run in &list.runs {
-                let cand = cand + run.weight;
-                if cand < entry_floor {
+                let bound = cand + run.weight;
+                if bound < entry_floor {
                     break;
                 }
+                let cand = match row {
+                    Some(row) if run.phone != WeightRun::ANY_PHONE => {
+                        cand + row[run.phone as usize]
+                    }
+                    _ => bound,
+                };
+                if cand < entry_floor {
+                    continue;
+                }
                 for &m in &list.next[run.start as usize..run.end as usize] {
-                    reach!(top.entry_state(m), cand, a, hist, true);
+                    reach!(top.entry_state(m), cand, a, h, true);
                 }
             }
         }

@@ -53,6 +53,17 @@ impl CueFormat {
     }
 }
 
+impl std::str::FromStr for CueFormat {
+    type Err = String;
+
+    /// A format by name, as Rhubarb's `--exportFormat` takes it: `tsv` (or `txt`), `json`,
+    /// `xml` or `dat`, in any case.
+    fn from_str(s: &str) -> Result<CueFormat, String> {
+        CueFormat::of(Path::new(&format!("x.{s}")))
+            .map_err(|_| format!("{s:?} is not a cue format (tsv, json, xml or dat)"))
+    }
+}
+
 /// What goes with the cues into a file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CueFileOptions {
@@ -216,13 +227,14 @@ pub fn cue_file_string(
     Ok(o)
 }
 
-/// Writes the cue file (format by `path`'s extension) atomically.
+/// Writes the cue file in `format` atomically.
 pub fn write_cues(
     path: &Path,
     track: &CueTrack,
+    format: CueFormat,
     opts: &CueFileOptions,
 ) -> Result<(), super::super::AnimateError> {
-    let text = cue_file_string(track, CueFormat::of(path)?, opts)?;
+    let text = cue_file_string(track, format, opts)?;
     crate::output::write_bytes_atomic(path, text.as_bytes()).map_err(|source| {
         super::super::AnimateError::CueWrite {
             path: path.display().to_string(),
