@@ -292,12 +292,16 @@ fn without_o_the_cues_go_to_standard_output_and_rhubarbs_flag_names_work() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("give -o FILE"), "{}", stderr(&o));
     assert!(o.stdout.is_empty());
-    let o = run(&["cues", &wav, "--text", text, "-f", "mp3"]);
-    assert!(
-        !o.status.success() && stderr(&o).contains("not a cue format"),
-        "{}",
-        stderr(&o)
-    );
+    for bad in ["mp3", "x.json"] {
+        let o = run(&["cues", &wav, "--text", text, "-f", bad]);
+        assert!(
+            !o.status.success() && stderr(&o).contains("not a cue format"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    // Rhubarb's short -d for the dialog file.
+    assert_eq!(stdout(&["cues", "-d", dialog.to_str().unwrap(), &wav]), tsv);
 }
 
 #[test]
@@ -453,15 +457,15 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
     );
     let one_search = one_search / n;
     eprintln!("audio only with one search: {:.1}%", one_search * 100.0);
-    // Measured 85.6%, 76.8% and 66.9%, and 68.2% with one search (with the phone bigram
-    // alone audio only was 65.9%, and 64.4% with one search; 73.2%, 68.4% and 58.3% before the
-    // costs of changing a drawing and the /p b/ release; audio only 62.9% with the
-    // dictionary's phone bigram); Rhubarb 1.14 scores 46–57% on bobby. On these clean
-    // recordings the adapted search does not gain; in noise it does (below).
+    // Measured 85.6%, 76.8% and 73.2%, and 72.0% with one search (66.9% and 68.2% with the
+    // best path's frame boundaries for recognised phones; with the phone bigram alone 65.9%
+    // and 64.4%; 73.2%, 68.4% and 58.3% before the costs of changing a drawing and the /p b/
+    // release; audio only 62.9% with the dictionary's phone bigram); Rhubarb 1.14 scores
+    // 46–57% on bobby. In noise the adapted search gains more (below).
     assert!(share[0] > 0.84, "{share:?}");
     assert!(share[1] > 0.75, "{share:?}");
-    assert!(share[2] > 0.655, "{share:?}");
-    assert!(one_search > 0.665, "{one_search}");
+    assert!(share[2] > 0.72, "{share:?}");
+    assert!(one_search > 0.705, "{one_search}");
 }
 
 /// `wav` with noise mixed in at `snr_db` (a fixed, reproducible noise: half white, half
@@ -558,13 +562,48 @@ fn in_noise_the_search_adapted_to_the_recording_gains_on_the_first() {
         100.0 * adapted,
         100.0 * first
     );
-    // Measured 55.3% against 54.3%. On 24 such files (four noises each) and on the espeak-ng
-    // sets at 20 dB the adapted search gained 1–2 points at every level (README).
+    // Measured 56.3% against 55.2%. On 24 such files a level (four noises each) and on the
+    // espeak-ng sets at 20 dB the adapted search gained 0.3–3.1 points (README).
     assert!(adapted > first + 0.005, "{adapted} against {first}");
 }
 
 #[test]
 fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
+    // The shipped tables are rebuilt from that LM: the trigram goes beside `-o`'s bigram.
+    let dir = tmp("g2p-tables");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let lm_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/en-us/en-us-phone.lm");
+    let o = run(&[
+        "g2p",
+        "bigram",
+        "--arpa",
+        lm_path.to_str().unwrap(),
+        "-o",
+        dir.join("b.tsv").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let shipped = |f: &str| {
+        std::fs::read(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("lexicon")
+                .join(f),
+        )
+        .unwrap()
+    };
+    // The bigram's first line says which file it came from; the rest is the table.
+    let table = |b: Vec<u8>| {
+        let t = String::from_utf8(b).unwrap();
+        t.split_once('\n').unwrap().1.to_string()
+    };
+    assert!(
+        table(std::fs::read(dir.join("b.tsv")).unwrap()) == table(shipped("phone-bigram.tsv")),
+        "the bigram differs from lexicon/phone-bigram.tsv"
+    );
+    assert!(
+        std::fs::read(dir.join("phone-trigram.bin")).unwrap() == shipped("phone-trigram.bin"),
+        "the trigram differs from lexicon/phone-trigram.bin"
+    );
     let wav = data("bobby.wav").display().to_string();
     let lm = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/en-us/en-us-phone.lm");
     let (ours, shipped) = (tmp("lm-own.tsv"), tmp("lm-default.tsv"));
@@ -711,9 +750,9 @@ fn audio_only_cues_follow_a_second_voice_and_do_not_take_speech_for_a_pause() {
     }
     let share = agree / n;
     eprintln!("espeak-ng, {n} frames: audio only {:.1}%", 100.0 * share);
-    // Measured 57.2% (55.0% with the phone bigram alone, 51.0% with one search; 38.5% with
-    // the dictionary's phone bigram, which let stretches of this voice's speech be recognised
-    // as a pause).
+    // Measured 56.3% (57.2% with the best path's frame boundaries; 55.0% with the phone
+    // bigram alone, 51.0% with one search; 38.5% with the dictionary's phone bigram, which
+    // let stretches of this voice's speech be recognised as a pause).
     assert!(share > 0.545, "{share}");
 }
 

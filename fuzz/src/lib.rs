@@ -253,7 +253,8 @@ pub fn sphinx_tmat(data: &[u8]) {
 }
 
 /// A phone LM: ARPA text (a first byte of `A`), else a binary trigram table read against
-/// the shipped LM's phones. What is accepted holds ln probabilities, each row a distribution.
+/// the shipped LM's phones. What is accepted holds ln probabilities (no NaN, none above 0),
+/// every row of the full length.
 pub fn phone_lm(data: &[u8]) {
     let Some((&kind, rest)) = data.split_first() else {
         return;

@@ -37,6 +37,7 @@ pub struct CuesArgs {
     pub text: Option<String>,
     /// A text file of what is said (Rhubarb's --dialogFile; `-`: standard input).
     #[arg(
+        short = 'd',
         long,
         visible_alias = "text-file",
         alias = "dialogFile",

@@ -35,9 +35,10 @@ pub enum G2pCommand {
         /// has them).
         #[arg(long, conflicts_with = "lexicon")]
         arpa: Option<PathBuf>,
-        /// Where the trigram table goes, when the ARPA LM has trigrams.
-        #[arg(long, default_value = "lexicon/phone-trigram.bin")]
-        trigram_output: PathBuf,
+        /// Where the trigram table goes, when the ARPA LM has trigrams (default:
+        /// `phone-trigram.bin` beside the output table).
+        #[arg(long)]
+        trigram_output: Option<PathBuf>,
         /// Estimate from this dictionary (CMU format; default: the built-in one).
         #[arg(long)]
         lexicon: Option<PathBuf>,
@@ -89,6 +90,8 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
                 output.display()
             );
             if let Some(bytes) = lm.trigram_bytes() {
+                let trigram_output =
+                    trigram_output.unwrap_or_else(|| output.with_file_name("phone-trigram.bin"));
                 mouthpiece::output::write_bytes_atomic(&trigram_output, &bytes)
                     .with_context(|| format!("writing {}", trigram_output.display()))?;
                 eprintln!(

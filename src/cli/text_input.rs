@@ -67,6 +67,9 @@ fn read_stdin() -> Result<String> {
 }
 
 fn decode(bytes: Vec<u8>, name: &str) -> Result<String> {
+    if bytes.starts_with(&[0xFF, 0xFE, 0, 0]) || bytes.starts_with(&[0, 0, 0xFE, 0xFF]) {
+        bail!("{name}: UTF-32 text is not read: save it as UTF-8 (or UTF-16)");
+    }
     if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
         return Ok(mouthpiece::phonetics::labels::text::decode_text(
             &bytes, name,
@@ -115,5 +118,12 @@ mod tests {
             e.contains("odd.txt") && e.contains("odd number of bytes"),
             "{e}"
         );
+        // UTF-32's mark begins as UTF-16 LE's: refused, not read as UTF-16 with NULs.
+        let utf32: Vec<u8> = [0xFF, 0xFE, 0, 0]
+            .into_iter()
+            .chain(text.chars().flat_map(|c| (c as u32).to_le_bytes()))
+            .collect();
+        let e = decode(utf32, "d32.txt").unwrap_err().to_string();
+        assert!(e.contains("d32.txt: UTF-32"), "{e}");
     }
 }

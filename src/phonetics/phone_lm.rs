@@ -24,6 +24,15 @@ pub const SPHINX_PHONE_LM_PATH: &str = "models/en-us/en-us-phone.lm";
 /// Probability of a pause between two words.
 pub const PAUSE_PROBABILITY: f64 = 0.15;
 
+/// ln(e^a + e^b).
+fn log_add(a: f64, b: f64) -> f64 {
+    let hi = a.max(b);
+    if hi == f64::NEG_INFINITY {
+        return hi;
+    }
+    hi + ((a - hi).exp() + (b - hi).exp()).ln()
+}
+
 /// ln P(next | previous), and optionally ln P(next | the two before), over the speech phones
 /// and silence.
 #[derive(Clone, Debug, PartialEq)]
@@ -195,12 +204,14 @@ impl PhoneLm {
         }
     }
 
-    /// The bigram of an ARPA-format phone n-gram over ARPAbet symbols (as CMU Sphinx's
-    /// `en-us-phone.lm`, converted to text with `sphinx_lm_convert -ofmt arpa`): P(b | a) is
-    /// its bigram where it has one, else a's back-off weight times b's unigram. `SIL` and
-    /// the sentence end `</s>` are both the pause; the pause's own row is `SIL`'s. Each row
-    /// is renormalised over our phones (the LM's `<UNK>` and `<s>` take some mass); higher
-    /// orders are read past. `name` names the text in errors.
+    /// The bigram and trigram of an ARPA-format phone n-gram over ARPAbet symbols (as CMU
+    /// Sphinx's `en-us-phone.lm`, converted to text with `sphinx_lm_convert -ofmt arpa`):
+    /// P(b | a) is its bigram where it has one, else a's back-off weight times b's unigram;
+    /// P(c | a b) its trigram, else the pair's back-off weight times P(c | b). `SIL` and the
+    /// sentence end `</s>` are both the pause; the pause's own row is `SIL`'s, and n-grams
+    /// with the sentence start `<s>` are left out (a recording's first phones follow a
+    /// pause). Each row is renormalised over our phones (the LM's `<UNK>` and `<s>` take
+    /// some mass); orders above 3 are read past. `name` names the text in errors.
     pub fn from_arpa<'t>(text: &'t str, name: &str) -> Result<PhoneLm, PhoneLmError> {
         let err = |line: usize, message: String| PhoneLmError {
             source_name: name.to_string(),
@@ -380,36 +391,49 @@ impl PhoneLm {
                 "fewer than two ARPAbet phones among its unigrams".into(),
             ));
         }
-        let mut log_prob = vec![vec![f64::NEG_INFINITY; n]; n];
-        for a in 0..n {
-            let prob = |seen: Option<f64>, uni: f64| seen.unwrap_or(backoff[a] + uni).exp();
-            let mut row: Vec<f64> = (0..n).map(|b| prob(bigram[a][b], unigram[b])).collect();
-            row[n - 1] += prob(end_bigram[a], end_unigram);
-            let total: f64 = row.iter().sum();
-            for (b, v) in row.into_iter().enumerate() {
-                log_prob[a][b] = (v / total).ln();
+        // Rows are normalised in the log domain: a large back-off weight must not overflow a
+        // sum of probabilities. A row that still is not a distribution is refused.
+        let normalised = |mut row: Vec<f64>, history: String| -> Result<Vec<f64>, PhoneLmError> {
+            let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let total = top + row.iter().map(|v| (v - top).exp()).sum::<f64>().ln();
+            if !total.is_finite() {
+                return Err(err(
+                    0,
+                    format!(
+                        "P(· | {history}) cannot be normalised (its back-off weights overflow)"
+                    ),
+                ));
             }
+            row.iter_mut().for_each(|v| *v -= total);
+            Ok(row)
+        };
+        let mut log_prob = Vec::with_capacity(n);
+        for a in 0..n {
+            let ln = |seen: Option<f64>, uni: f64| seen.unwrap_or(backoff[a] + uni);
+            let mut row: Vec<f64> = (0..n).map(|b| ln(bigram[a][b], unigram[b])).collect();
+            row[n - 1] = log_add(row[n - 1], ln(end_bigram[a], end_unigram));
+            log_prob.push(normalised(row, phones[a].name().to_string())?);
         }
         // P(c | a b): the trigram where there is one, else the pair's back-off weight times
         // P(c | b) (itself backed off as above), each row renormalised over our phones.
-        let trigram = (!trigram.is_empty()).then(|| {
+        let trigram = if trigram.is_empty() {
+            None
+        } else {
             let bigram_ln = |b: usize, c: usize| bigram[b][c].unwrap_or(backoff[b] + unigram[c]);
             let end_ln = |b: usize| end_bigram[b].unwrap_or(backoff[b] + end_unigram);
-            let mut table = vec![f32::NEG_INFINITY; n * n * n];
+            let mut table = Vec::with_capacity(n * n * n);
             for ab in 0..n * n {
                 let (b, bo) = (ab % n, pair_backoff[ab]);
-                let seen = |v: Option<f64>, backed_off: f64| v.unwrap_or(bo + backed_off).exp();
+                let ln = |v: Option<f64>, backed_off: f64| v.unwrap_or(bo + backed_off);
                 let mut row: Vec<f64> = (0..n)
-                    .map(|c| seen(trigram[ab * n + c], bigram_ln(b, c)))
+                    .map(|c| ln(trigram[ab * n + c], bigram_ln(b, c)))
                     .collect();
-                row[n - 1] += seen(end_trigram[ab], end_ln(b));
-                let total: f64 = row.iter().sum();
-                for (c, v) in row.into_iter().enumerate() {
-                    table[ab * n + c] = (v / total).ln() as f32;
-                }
+                row[n - 1] = log_add(row[n - 1], ln(end_trigram[ab], end_ln(b)));
+                let history = format!("{} {}", phones[ab / n].name(), phones[b].name());
+                table.extend(normalised(row, history)?.into_iter().map(|v| v as f32));
             }
-            table
-        });
+            Some(table)
+        };
         Ok(PhoneLm {
             phones,
             log_prob,
@@ -643,6 +667,26 @@ mod tests {
                 .unwrap()
                 .trigram_bytes(),
             None
+        );
+    }
+
+    #[test]
+    fn a_huge_back_off_still_gives_distributions_and_an_overflowing_one_is_refused() {
+        // 10^400 overflows a sum of probabilities, not a sum in the log domain.
+        let huge = TINY_TRIGRAM_ARPA.replace("-0.2 B AA -0.25", "-0.2 B AA 400");
+        let lm = PhoneLm::from_arpa(&huge, "huge.lm").unwrap();
+        let n = lm.phones.len();
+        for row in lm.trigram.as_ref().unwrap().chunks(n) {
+            let s: f64 = row.iter().map(|v| (*v as f64).exp()).sum();
+            assert!((s - 1.0).abs() < 1e-5, "{s}");
+        }
+        let beyond = TINY_TRIGRAM_ARPA.replace("-0.2 B AA -0.25", "-0.2 B AA 1e308");
+        let e = PhoneLm::from_arpa(&beyond, "beyond.lm")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("beyond.lm: P(· | b aa) cannot be normalised"),
+            "{e}"
         );
     }
 

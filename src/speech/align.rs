@@ -6,7 +6,7 @@ use super::adapt::{path_senones, path_stats, self_adapt, AdaptStats};
 use super::audio;
 use super::features::FrontEnd;
 use super::graph::{EdgeSilence, NodeKind, PhoneGraph, WordChoice};
-use super::refine::posterior_boundaries;
+use super::refine::path_bounds;
 use super::viterbi::{best_path, SearchError, SearchOptions};
 use super::SpeechError;
 use crate::media::Audio;
@@ -273,20 +273,15 @@ impl Aligner {
             |m| search(m).map(|r| r.0),
         )?;
         let duration_s = audio.duration_s();
-        let boundary = |k: usize| feats.boundary_s(k, duration_s);
-        // Boundary times of the path: at the frame grid, then each moved to its posterior mean.
-        let mut bounds: Vec<f64> = path.iter().map(|p| boundary(p.start)).collect();
-        bounds.push(duration_s);
-        let scale = self.options.boundary_posterior_scale;
-        if scale > 0.0 && path.len() > 1 {
-            let model = adapted.as_ref().unwrap_or(&self.model);
-            let frames = posterior_boundaries(&graph, model, &feats, &path, factor, scale);
-            for (i, k) in frames.into_iter().enumerate() {
-                bounds[i + 1] =
-                    (feats.first_centre_s + (k - 0.5) / feats.frame_rate_hz).clamp(0.0, duration_s);
-            }
-            keep_phones_apart(&mut bounds, MIN_PHONE_S.min(duration_s / path.len() as f64));
-        }
+        let bounds = path_bounds(
+            &graph,
+            adapted.as_ref().unwrap_or(&self.model),
+            &feats,
+            &path,
+            factor,
+            self.options.boundary_posterior_scale,
+            duration_s,
+        );
         let mut phones = Vec::with_capacity(path.len());
         let mut segments = Vec::with_capacity(path.len());
         let mut spans: Vec<WordSpan> = Vec::new();
@@ -501,20 +496,6 @@ fn worst_window(samples: &[(f64, f64)], len_s: f64, duration_s: f64) -> (f64, f6
     }
     let start = best.1.clamp(0.0, duration_s - len_s);
     (start, start + len_s)
-}
-
-/// The shortest phone a refined boundary may leave (seconds).
-const MIN_PHONE_S: f64 = 0.005;
-
-/// Moves boundaries (first and last fixed) so that consecutive ones are at least `gap` apart.
-fn keep_phones_apart(bounds: &mut [f64], gap: f64) {
-    let n = bounds.len();
-    for i in 1..n - 1 {
-        bounds[i] = bounds[i].max(bounds[i - 1] + gap);
-    }
-    for i in (1..n - 1).rev() {
-        bounds[i] = bounds[i].min(bounds[i + 1] - gap);
-    }
 }
 
 fn is_same_word(phones: &[PhoneScore], w: usize) -> bool {

@@ -100,6 +100,11 @@ pub struct RecogniseOptions {
     /// Weigh each move by the two phones before it (the LM's trigram, where it has one)
     /// rather than by the one before.
     pub trigram: bool,
+    /// Scale of the ln probabilities whose posterior places each recognised phone's
+    /// boundaries below the frame, as alignment places them
+    /// ([`super::align::AlignOptions::boundary_posterior_scale`]); 0 keeps the best path's
+    /// frame boundaries.
+    pub boundary_posterior_scale: f32,
 }
 
 impl Default for RecogniseOptions {
@@ -150,6 +155,13 @@ impl Default for RecogniseOptions {
             // 56.7 → 58.2% (the bigram at 8 against the trigram at 6); with one adapted pass
             // 65.9 → 66.9%, 55.0 → 57.2% and 60.6 → 60.8%.
             trigram: true,
+            // Audio-only cue agreement (recordings / espeak-ng / en-us+f3) with the best
+            // path's frame boundaries 66.9 / 57.2 / 60.8%; at scales 0.05, 0.07, 0.1 and 0.2
+            // 73.2 / 56.3 / 61.0%, 73.2 / 56.6 / 61.0%, 73.0 / 57.3 / 60.9% and 72.0 / 57.5 /
+            // 61.0%. In noise (the recordings at 20 and 15 dB, the espeak-ng sets at 20 dB)
+            // 62.6 / 50.6 / 53.0 / 53.9% before, 63.3 / 53.2 / 52.1 / 54.8% at 0.05 and 61.9 /
+            // 51.5 / 52.6 / 54.3% at 0.1. The aligner's scale, then.
+            boundary_posterior_scale: super::align::BOUNDARY_POSTERIOR_SCALE,
         }
     }
 }
@@ -217,7 +229,7 @@ pub fn recognise_phones(
         }]));
     }
     // The transform alone (no MAP): one recording cannot support more.
-    let (path, _) = super::adapt::self_adapt(
+    let (path, adapted) = super::adapt::self_adapt(
         am,
         &graph,
         &feats,
@@ -227,11 +239,19 @@ pub fn recognise_phones(
         |m| search(m).map(|r| r.0),
     )?;
     let duration_s = audio.duration_s();
-    let boundary = |k: usize| feats.boundary_s(k, duration_s);
+    let bounds = super::refine::path_bounds(
+        &graph,
+        adapted.as_ref().unwrap_or(am),
+        &feats,
+        &path,
+        1,
+        opts.boundary_posterior_scale,
+        duration_s,
+    );
     let mut segments: Vec<Segment> = Vec::new();
-    for p in &path {
+    for (i, p) in path.iter().enumerate() {
         let phone = graph.nodes[p.node as usize].phone;
-        let (start_s, end_s) = (boundary(p.start), boundary(p.end));
+        let (start_s, end_s) = (bounds[i], bounds[i + 1]);
         if end_s <= start_s {
             continue;
         }

@@ -28,6 +28,48 @@ fn log_add(a: f64, b: f64) -> f64 {
     hi + (lo - hi).exp().ln_1p()
 }
 
+/// The shortest phone a refined boundary may leave (seconds).
+const MIN_PHONE_S: f64 = 0.005;
+
+/// The times (seconds) where each phone of `path` starts, then the audio's end
+/// (`duration_s`): at the frame grid, then, with `scale` above 0, each moved to its posterior
+/// mean ([`posterior_boundaries`]) and kept [`MIN_PHONE_S`] apart.
+pub fn path_bounds(
+    graph: &PhoneGraph,
+    am: &AcousticModel,
+    feats: &Features,
+    path: &[PathPhone],
+    frame_factor: usize,
+    scale: f32,
+    duration_s: f64,
+) -> Vec<f64> {
+    let mut bounds: Vec<f64> = path
+        .iter()
+        .map(|p| feats.boundary_s(p.start, duration_s))
+        .collect();
+    bounds.push(duration_s);
+    if scale > 0.0 && path.len() > 1 {
+        let frames = posterior_boundaries(graph, am, feats, path, frame_factor, scale);
+        for (i, k) in frames.into_iter().enumerate() {
+            bounds[i + 1] =
+                (feats.first_centre_s + (k - 0.5) / feats.frame_rate_hz).clamp(0.0, duration_s);
+        }
+        keep_phones_apart(&mut bounds, MIN_PHONE_S.min(duration_s / path.len() as f64));
+    }
+    bounds
+}
+
+/// Moves boundaries (first and last fixed) so that consecutive ones are at least `gap` apart.
+fn keep_phones_apart(bounds: &mut [f64], gap: f64) {
+    let n = bounds.len();
+    for i in 1..n - 1 {
+        bounds[i] = bounds[i].max(bounds[i - 1] + gap);
+    }
+    for i in (1..n - 1).rev() {
+        bounds[i] = bounds[i].min(bounds[i + 1] - gap);
+    }
+}
+
 /// The boundary before each phone of `path` after the first, as a fractional frame index:
 /// the posterior mean of the frame where the phone starts, given the phones in order, with
 /// every ln probability (acoustic and transition) multiplied by `scale`. Frames are not

@@ -59,8 +59,11 @@ impl std::str::FromStr for CueFormat {
     /// A format by name, as Rhubarb's `--exportFormat` takes it: `tsv` (or `txt`), `json`,
     /// `xml` or `dat`, in any case.
     fn from_str(s: &str) -> Result<CueFormat, String> {
-        CueFormat::of(Path::new(&format!("x.{s}")))
-            .map_err(|_| format!("{s:?} is not a cue format (tsv, json, xml or dat)"))
+        let bad = || format!("{s:?} is not a cue format (tsv, json, xml or dat)");
+        if !s.chars().all(|c| c.is_ascii_alphabetic()) {
+            return Err(bad());
+        }
+        CueFormat::of(Path::new(&format!("x.{s}"))).map_err(|_| bad())
     }
 }
 
