@@ -457,7 +457,7 @@ fn cues_agree_with_rhubarbs_own_rules_on_the_real_recordings() {
     );
     let one_search = one_search / n;
     eprintln!("audio only with one search: {:.1}%", one_search * 100.0);
-    // Measured 85.6%, 76.8% and 73.2%, and 72.0% with one search (66.9% and 68.2% with the
+    // Measured 85.6%, 76.8% and 73.2%, and 71.7% with one search (66.9% and 68.2% with the
     // best path's frame boundaries for recognised phones; with the phone bigram alone 65.9%
     // and 64.4%; 73.2%, 68.4% and 58.3% before the costs of changing a drawing and the /p b/
     // release; audio only 62.9% with the dictionary's phone bigram); Rhubarb 1.14 scores
@@ -562,8 +562,8 @@ fn in_noise_the_search_adapted_to_the_recording_gains_on_the_first() {
         100.0 * adapted,
         100.0 * first
     );
-    // Measured 56.3% against 55.2%. On 24 such files a level (four noises each) and on the
-    // espeak-ng sets at 20 dB the adapted search gained 0.3–3.1 points (README).
+    // Measured 60.0% against 55.4%. On 24 such files a level (four noises each) and on the
+    // espeak-ng sets at 20 dB the adapted search gained 0.4–2.5 points (README).
     assert!(adapted > first + 0.005, "{adapted} against {first}");
 }
 
@@ -750,7 +750,7 @@ fn audio_only_cues_follow_a_second_voice_and_do_not_take_speech_for_a_pause() {
     }
     let share = agree / n;
     eprintln!("espeak-ng, {n} frames: audio only {:.1}%", 100.0 * share);
-    // Measured 56.3% (57.2% with the best path's frame boundaries; 55.0% with the phone
+    // Measured 56.5% (57.2% with the best path's frame boundaries; 55.0% with the phone
     // bigram alone, 51.0% with one search; 38.5% with the dictionary's phone bigram, which
     // let stretches of this voice's speech be recognised as a pause).
     assert!(share > 0.545, "{share}");

@@ -559,12 +559,18 @@ mod tests {
             max_active: 0,
             ..RecogniseOptions::default().search()
         };
+        // Each phone with the senones of the node the path names: in the tree, the node
+        // of the state it was left from, whose senones are the ones scored.
+        let h = super::super::viterbi::hmms(&g, &am, 1);
+        let senones =
+            |n: u32| h.senones[n as usize * h.n_state..(n as usize + 1) * h.n_state].to_vec();
         let phones = |(path, score): (Vec<PathPhone>, f32)| -> (Vec<_>, f32) {
             let p = path
                 .iter()
                 .map(|p| {
                     (
                         g.nodes[p.node as usize].phone,
+                        senones(p.node),
                         p.start,
                         p.end,
                         p.score,

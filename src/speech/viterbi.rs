@@ -54,8 +54,8 @@ impl Default for SearchOptions {
 /// path score (acoustic plus transitions, in nats).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathPhone {
-    /// The graph node (for a free loop searched as shared states, one of the nodes the
-    /// path may have taken, all of the same phone).
+    /// The graph node (for a free loop searched as shared states, one whose states the path
+    /// took: one of the HMMs with the same senones and transitions).
     pub node: u32,
     /// First frame.
     pub start: usize,
@@ -91,6 +91,9 @@ struct Hist {
     node: u32,
     start: u32,
     prev: u32,
+    /// The node of the state the phone before was left from (in a tree of shared states,
+    /// `prev`'s `node` is only the one that made its first state), or NONE.
+    left_from: u32,
     /// Path score and acoustic total when the phone was entered.
     entry_score: f32,
     entry_acoustic: f32,
@@ -478,6 +481,9 @@ fn search(
     // Every state's path into the coming frame, 16 bytes a state; `stamp` says for
     // which frame it holds one.
     let mut next = vec![Slot::EMPTY; n_states];
+    // For a state entered as a phone's first, the node of the state its best path left the
+    // phone before from (read when the entry becomes a history).
+    let mut entered_from = vec![NONE; n_states];
     // This frame's surviving states, in the order they were reached.
     let mut active: Vec<Token> = Vec::new();
     // The states reached for the coming frame, and (while it is scored) their new scores.
@@ -493,8 +499,9 @@ fn search(
     let mut sen_stamp = vec![u32::MAX; am.files.mdef.n_sen];
     let mut sen_score = vec![0f32; am.files.mdef.n_sen];
     let mut fs_one: FrameScores = am.new_frame_scores();
-    // The best exit into each shared successor list this frame (score, acoustic, history).
-    const JUNCTION_EMPTY: (f32, f32, u32) = (f32::NEG_INFINITY, 0.0, NONE);
+    // The best exit into each shared successor list this frame (score, acoustic, history,
+    // the node of the state it left from).
+    const JUNCTION_EMPTY: (f32, f32, u32, u32) = (f32::NEG_INFINITY, 0.0, NONE, NONE);
     let mut junction = vec![JUNCTION_EMPTY; graph.shared.len()];
     let mut touched: Vec<u32> = Vec::new();
     // A small graph, or a free loop (its nodes share successor lists), keeps many codebooks
@@ -604,6 +611,7 @@ fn search(
                     node: top.node(st as usize) as u32,
                     start: t as u32,
                     prev: slot.hist,
+                    left_from: entered_from[st as usize],
                     entry_score: slot.score,
                     entry_acoustic: slot.acoustic,
                 });
@@ -636,9 +644,10 @@ fn search(
             f32::NEG_INFINITY
         };
         let entry_floor = floor - opts.entry_beam;
-        /// A path into state `d` for frame t + 1 (`entry`: a phone entered there).
+        /// A path into state `d` for frame t + 1 (`entry`: a phone entered there, after
+        /// leaving the one before from a state of node `from`).
         macro_rules! reach {
-            ($d:expr, $cand:expr, $acoustic:expr, $hist:expr, $entry:expr) => {
+            ($d:expr, $cand:expr, $acoustic:expr, $hist:expr, $entry:expr, $from:expr) => {
                 let d = $d;
                 let slot = &mut next[d];
                 let first = slot.frame() != tn;
@@ -652,13 +661,16 @@ fn search(
                         hist: $hist,
                         stamp: Slot::stamp(tn, $entry),
                     };
+                    if $entry {
+                        entered_from[d] = $from;
+                    }
                 }
             };
         }
         for tok in &active {
             let st = tok.state as usize;
             top.for_each_move(st, |d, lp| {
-                reach!(d, tok.score + lp, tok.acoustic, tok.hist, false);
+                reach!(d, tok.score + lp, tok.acoustic, tok.hist, false, NONE);
             });
             let cand = tok.score + top.exit(st);
             if cand == f32::NEG_INFINITY || cand < exit_floor {
@@ -671,7 +683,8 @@ fn search(
                 for (i, &m) in gn.next.iter().enumerate() {
                     let cand = cand + gn.next_weight.get(i).copied().unwrap_or(0.0);
                     if cand >= entry_floor {
-                        reach!(top.entry_state(m), cand, tok.acoustic, tok.hist, true);
+                        let from = top.node(st) as u32;
+                        reach!(top.entry_state(m), cand, tok.acoustic, tok.hist, true, from);
                     }
                 }
             }
@@ -683,12 +696,12 @@ fn search(
                     if junction[k].0 == f32::NEG_INFINITY {
                         touched.push(k as u32);
                     }
-                    junction[k] = (cand, tok.acoustic, tok.hist);
+                    junction[k] = (cand, tok.acoustic, tok.hist, top.node(st) as u32);
                 }
             }
         }
         for &k in &touched {
-            let (cand, a, h) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
+            let (cand, a, h, from) = std::mem::replace(&mut junction[k as usize], JUNCTION_EMPTY);
             let list = top.list(k as usize);
             // History weights: the row for the phone before the one left (the pause at the
             // start) and the one left, as the best path into the list has them.
@@ -723,7 +736,7 @@ fn search(
                     continue;
                 }
                 for &m in &list.next[run.start as usize..run.end as usize] {
-                    reach!(top.entry_state(m), cand, a, h, true);
+                    reach!(top.entry_state(m), cand, a, h, true, from);
                 }
             }
         }
@@ -749,10 +762,14 @@ fn search(
     let mut end_score = total;
     let mut end_acoustic = last.acoustic;
     let mut hi = last.hist;
+    // Each phone's node is the one of the state it was left from: in a tree of shared
+    // states that node has every senone the path scored, where the node a phone was entered
+    // by may part from it after the first state.
+    let mut left_from = top.node(last.state as usize) as u32;
     while hi != NONE {
         let e = hist[hi as usize];
         path.push(PathPhone {
-            node: e.node,
+            node: if left_from == NONE { e.node } else { left_from },
             start: e.start as usize,
             end,
             score: end_score - e.entry_score,
@@ -761,6 +778,7 @@ fn search(
         end = e.start as usize;
         end_score = e.entry_score;
         end_acoustic = e.entry_acoustic;
+        left_from = e.left_from;
         hi = e.prev;
     }
     path.reverse();
@@ -818,6 +836,7 @@ mod tests {
                 node: i * 7 % 11,
                 start: i,
                 prev: if i == 0 { NONE } else { i / 3 },
+                left_from: NONE,
                 entry_score: -(i as f32),
                 entry_acoustic: 0.0,
             })
