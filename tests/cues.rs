@@ -604,6 +604,27 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
         std::fs::read(dir.join("phone-trigram.bin")).unwrap() == shipped("phone-trigram.bin"),
         "the trigram differs from lexicon/phone-trigram.bin"
     );
+    // A bigram-only LM leaves that trigram table as it was, and says so.
+    let bigram_only = dir.join("bigram-only.lm");
+    std::fs::write(
+        &bigram_only,
+        "\\data\\\nngram 1=3\nngram 2=1\n\n\\1-grams:\n-1.0 </s>\n-0.5 AA -0.3\n-0.7 B -0.2\n\n\\2-grams:\n-0.2 B AA\n\n\\end\\\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "g2p",
+        "bigram",
+        "--arpa",
+        bigram_only.to_str().unwrap(),
+        "-o",
+        dir.join("b.tsv").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("has no trigrams"), "{}", stderr(&o));
+    assert!(
+        std::fs::read(dir.join("phone-trigram.bin")).unwrap() == shipped("phone-trigram.bin"),
+        "the trigram table was touched"
+    );
     let wav = data("bobby.wav").display().to_string();
     let lm = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/en-us/en-us-phone.lm");
     let (ours, shipped) = (tmp("lm-own.tsv"), tmp("lm-default.tsv"));

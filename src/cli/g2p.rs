@@ -99,6 +99,16 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
                     lm.phones.len(),
                     trigram_output.display()
                 );
+            } else if let Some(p) = &arpa {
+                let beside =
+                    trigram_output.unwrap_or_else(|| output.with_file_name("phone-trigram.bin"));
+                if beside.exists() {
+                    super::progress::warning(&format!(
+                        "{} has no trigrams: {} is left as it was, and recognition built from these tables still weighs moves by it",
+                        p.display(),
+                        beside.display()
+                    ));
+                }
             }
             Ok(())
         }

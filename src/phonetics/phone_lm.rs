@@ -24,6 +24,11 @@ pub const SPHINX_PHONE_LM_PATH: &str = "models/en-us/en-us-phone.lm";
 /// Probability of a pause between two words.
 pub const PAUSE_PROBABILITY: f64 = 0.15;
 
+/// A phone as an ARPA phone LM writes it (`AA`, `SIL`).
+fn lm_name(p: Phone) -> String {
+    p.name().to_ascii_uppercase()
+}
+
 /// ln(e^a + e^b).
 fn log_add(a: f64, b: f64) -> f64 {
     let hi = a.max(b);
@@ -397,11 +402,14 @@ impl PhoneLm {
             let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             let total = top + row.iter().map(|v| (v - top).exp()).sum::<f64>().ln();
             if !total.is_finite() {
+                let why = if top == f64::NEG_INFINITY {
+                    "every phone after it has probability 0"
+                } else {
+                    "its back-off weights overflow"
+                };
                 return Err(err(
                     0,
-                    format!(
-                        "P(· | {history}) cannot be normalised (its back-off weights overflow)"
-                    ),
+                    format!("P(· | {history}) cannot be normalised ({why})"),
                 ));
             }
             row.iter_mut().for_each(|v| *v -= total);
@@ -412,7 +420,7 @@ impl PhoneLm {
             let ln = |seen: Option<f64>, uni: f64| seen.unwrap_or(backoff[a] + uni);
             let mut row: Vec<f64> = (0..n).map(|b| ln(bigram[a][b], unigram[b])).collect();
             row[n - 1] = log_add(row[n - 1], ln(end_bigram[a], end_unigram));
-            log_prob.push(normalised(row, phones[a].name().to_string())?);
+            log_prob.push(normalised(row, lm_name(phones[a]))?);
         }
         // P(c | a b): the trigram where there is one, else the pair's back-off weight times
         // P(c | b) (itself backed off as above), each row renormalised over our phones.
@@ -429,7 +437,7 @@ impl PhoneLm {
                     .map(|c| ln(trigram[ab * n + c], bigram_ln(b, c)))
                     .collect();
                 row[n - 1] = log_add(row[n - 1], ln(end_trigram[ab], end_ln(b)));
-                let history = format!("{} {}", phones[ab / n].name(), phones[b].name());
+                let history = format!("{} {}", lm_name(phones[ab / n]), lm_name(phones[b]));
                 table.extend(normalised(row, history)?.into_iter().map(|v| v as f32));
             }
             Some(table)
@@ -685,7 +693,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.starts_with("beyond.lm: P(· | b aa) cannot be normalised"),
+            e.starts_with("beyond.lm: P(· | B AA) cannot be normalised") && e.contains("overflow"),
+            "{e}"
+        );
+        // A pause that backs off to nothing: every phone after it is impossible.
+        let nothing = TINY_ARPA.replace("-0.6 SIL 0.1", "-0.6 SIL -1e308");
+        let e = PhoneLm::from_arpa(&nothing, "nothing.lm")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("nothing.lm: P(· | SIL) cannot be normalised (every phone after it"),
             "{e}"
         );
     }
