@@ -89,9 +89,9 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
                 lm.phones.len(),
                 output.display()
             );
+            let trigram_output =
+                trigram_output.unwrap_or_else(|| output.with_file_name("phone-trigram.bin"));
             if let Some(bytes) = lm.trigram_bytes() {
-                let trigram_output =
-                    trigram_output.unwrap_or_else(|| output.with_file_name("phone-trigram.bin"));
                 mouthpiece::output::write_bytes_atomic(&trigram_output, &bytes)
                     .with_context(|| format!("writing {}", trigram_output.display()))?;
                 eprintln!(
@@ -100,13 +100,11 @@ pub fn run(cmd: G2pCommand) -> anyhow::Result<()> {
                     trigram_output.display()
                 );
             } else if let Some(p) = &arpa {
-                let beside =
-                    trigram_output.unwrap_or_else(|| output.with_file_name("phone-trigram.bin"));
-                if beside.exists() {
+                if trigram_output.exists() {
                     super::progress::warning(&format!(
                         "{} has no trigrams: {} is left as it was, and recognition built from these tables still weighs moves by it",
                         p.display(),
-                        beside.display()
+                        trigram_output.display()
                     ));
                 }
             }

@@ -29,13 +29,20 @@ fn lm_name(p: Phone) -> String {
     p.name().to_ascii_uppercase()
 }
 
-/// ln(e^a + e^b).
-fn log_add(a: f64, b: f64) -> f64 {
-    let hi = a.max(b);
-    if hi == f64::NEG_INFINITY {
+/// ln(e^a + e^b) without overflow (also what the aligner's posterior boundaries sum with).
+pub fn log_add(a: f64, b: f64) -> f64 {
+    if a == f64::NEG_INFINITY {
+        return b;
+    }
+    if b == f64::NEG_INFINITY {
+        return a;
+    }
+    let (hi, lo) = if a > b { (a, b) } else { (b, a) };
+    // Below e^-36 the smaller term is lost in an f64 anyway.
+    if lo - hi < -36.0 {
         return hi;
     }
-    hi + ((a - hi).exp() + (b - hi).exp()).ln()
+    hi + (lo - hi).exp().ln_1p()
 }
 
 /// ln P(next | previous), and optionally ln P(next | the two before), over the speech phones
@@ -415,11 +422,14 @@ impl PhoneLm {
             row.iter_mut().for_each(|v| *v -= total);
             Ok(row)
         };
+        // ln P(b | a) before normalising: the bigram, else a's back-off weight and b's
+        // unigram; and the same for the sentence end (which joins the pause's column).
+        let bigram_ln = |a: usize, b: usize| bigram[a][b].unwrap_or(backoff[a] + unigram[b]);
+        let end_ln = |a: usize| end_bigram[a].unwrap_or(backoff[a] + end_unigram);
         let mut log_prob = Vec::with_capacity(n);
         for a in 0..n {
-            let ln = |seen: Option<f64>, uni: f64| seen.unwrap_or(backoff[a] + uni);
-            let mut row: Vec<f64> = (0..n).map(|b| ln(bigram[a][b], unigram[b])).collect();
-            row[n - 1] = log_add(row[n - 1], ln(end_bigram[a], end_unigram));
+            let mut row: Vec<f64> = (0..n).map(|b| bigram_ln(a, b)).collect();
+            row[n - 1] = log_add(row[n - 1], end_ln(a));
             log_prob.push(normalised(row, lm_name(phones[a]))?);
         }
         // P(c | a b): the trigram where there is one, else the pair's back-off weight times
@@ -427,8 +437,6 @@ impl PhoneLm {
         let trigram = if trigram.is_empty() {
             None
         } else {
-            let bigram_ln = |b: usize, c: usize| bigram[b][c].unwrap_or(backoff[b] + unigram[c]);
-            let end_ln = |b: usize| end_bigram[b].unwrap_or(backoff[b] + end_unigram);
             let mut table = Vec::with_capacity(n * n * n);
             for ab in 0..n * n {
                 let (b, bo) = (ab % n, pair_backoff[ab]);

@@ -411,11 +411,7 @@ pub fn triphone_loop(
                     ours[r]?;
                     Some((
                         weights[base * n_ci + r],
-                        if history.is_some() {
-                            run_phone[r]
-                        } else {
-                            WeightRun::ANY_PHONE
-                        },
+                        run_phone[r],
                         block(r * n_ci + ctx_of(base)),
                     ))
                 }));

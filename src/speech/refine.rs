@@ -7,26 +7,12 @@ use super::acoustic::AcousticModel;
 use super::features::Features;
 use super::graph::PhoneGraph;
 use super::viterbi::{hmms, PathPhone};
+// In f64: the posterior's sums reach 10⁵ nats within minutes of audio, where an f32 would
+// round away the small scaled transition costs.
+use crate::phonetics::phone_lm::log_add;
 
 /// Frames either side of a phone's best-path frames where its states may still be.
 const BAND_FRAMES: usize = 15;
-
-/// ln(e^a + e^b) without overflow (in f64: the sums reach 10⁵ nats within minutes of audio,
-/// where an f32 would round away the small scaled transition costs).
-fn log_add(a: f64, b: f64) -> f64 {
-    if a == f64::NEG_INFINITY {
-        return b;
-    }
-    if b == f64::NEG_INFINITY {
-        return a;
-    }
-    let (hi, lo) = if a > b { (a, b) } else { (b, a) };
-    // Below e^-36 the smaller term is lost in an f64 anyway.
-    if lo - hi < -36.0 {
-        return hi;
-    }
-    hi + (lo - hi).exp().ln_1p()
-}
 
 /// The shortest phone a refined boundary may leave (seconds).
 const MIN_PHONE_S: f64 = 0.005;
