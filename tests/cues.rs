@@ -506,51 +506,73 @@ fn with_noise(wav: &Path, snr_db: f64, out: &Path) {
     w.finalize().unwrap();
 }
 
+/// `eval cues`'s audio-only row for `wav` against the hand alignment `tg` (in `tests/data`,
+/// its symbols read with `map`): (frames, agreement).
+fn audio_only_agreement(wav: &Path, tg: &str, map: Option<&str>, extra: &[&str]) -> (f64, f64) {
+    let (w, r) = (wav.display().to_string(), data(tg).display().to_string());
+    let mut args = vec!["eval", "cues", "--audio", &w, "--reference", &r, "--json"];
+    if let Some(m) = map {
+        args.extend(["--map", m]);
+    }
+    args.extend(extra);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let row = v["rows"].as_array().unwrap().last().unwrap().clone();
+    assert_eq!(row["from"], "audio only");
+    (
+        v["frames"].as_f64().unwrap(),
+        row["agreement"].as_f64().unwrap(),
+    )
+}
+
+/// The three recordings with their hand alignments and symbol tables.
+const RECORDINGS: [(&str, &str, Option<&str>); 3] = [
+    ("bobby.wav", "bobby_phones.TextGrid", None),
+    ("mary.wav", "mary.TextGrid", Some("ipa")),
+    (
+        "damon_set_test.wav",
+        "damon_set_test.TextGrid",
+        Some("sampa"),
+    ),
+];
+
+#[test]
+fn band_limited_recordings_are_heard_from_the_filters_they_have() {
+    // The three recordings at telephone (8 kHz) and old game-audio (11.025 kHz) rates: the
+    // model's filters above half the rate are estimated from the ones below (src/speech/band.rs).
+    for (rate, least) in [(8000, 0.64), (11025, 0.69)] {
+        let (mut agree, mut n) = (0.0, 0.0);
+        for (wav, tg, map) in RECORDINGS {
+            let audio = mouthpiece::speech::audio::read_speech(&data(wav)).unwrap();
+            let narrow = mouthpiece::speech::audio::resample(&audio, rate);
+            let path = tmp(&format!("{rate}-{wav}"));
+            mouthpiece::media::write_wav(&path, &narrow).unwrap();
+            let (frames, a) = audio_only_agreement(&path, tg, map, &[]);
+            agree += frames * a;
+            n += frames;
+        }
+        let share = agree / n;
+        eprintln!("at {rate} Hz, audio only: {:.1}%", 100.0 * share);
+        // Measured 65.7% and 70.7% (73.2% at 16 kHz); before, with the resampler's empty top
+        // filters read as they were, 56.8% and 58.8%.
+        assert!(share > least, "{share} at {rate} Hz");
+    }
+}
+
 #[test]
 fn in_noise_the_search_adapted_to_the_recording_gains_on_the_first() {
     // The three recordings at 20 and 15 dB SNR: the model no longer matches the channel, and
     // the transform estimated from the first search's phones wins back part of it.
     let (mut adapted, mut first, mut n) = (0.0, 0.0, 0.0);
-    for (wav, tg, map, snr_db) in [20.0, 15.0].into_iter().flat_map(|snr| {
-        [
-            ("bobby.wav", "bobby_phones.TextGrid", None, snr),
-            ("mary.wav", "mary.TextGrid", Some("ipa"), snr),
-            (
-                "damon_set_test.wav",
-                "damon_set_test.TextGrid",
-                Some("sampa"),
-                snr,
-            ),
-        ]
-    }) {
+    for (snr_db, (wav, tg, map)) in [20.0, 15.0]
+        .into_iter()
+        .flat_map(|snr| RECORDINGS.map(|r| (snr, r)))
+    {
         let noisy = tmp(&format!("noisy-{snr_db}-{wav}"));
         with_noise(&data(wav), snr_db, &noisy);
-        let (w, r) = (noisy.display().to_string(), data(tg).display().to_string());
-        let audio_only = |passes: &str| {
-            let mut args = vec![
-                "eval",
-                "cues",
-                "--audio",
-                &w,
-                "--reference",
-                &r,
-                "--json",
-                "--self-adapt",
-                passes,
-            ];
-            if let Some(m) = map {
-                args.extend(["--map", m]);
-            }
-            let o = run(&args);
-            assert!(o.status.success(), "{}", stderr(&o));
-            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-            let row = v["rows"].as_array().unwrap().last().unwrap().clone();
-            assert_eq!(row["from"], "audio only");
-            (
-                v["frames"].as_f64().unwrap(),
-                row["agreement"].as_f64().unwrap(),
-            )
-        };
+        let audio_only =
+            |passes: &str| audio_only_agreement(&noisy, tg, map, &["--self-adapt", passes]);
         let (frames, a) = audio_only("1");
         adapted += frames * a;
         first += frames * audio_only("0").1;

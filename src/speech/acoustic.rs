@@ -2,6 +2,7 @@
 //! phone, per-senone mixture weights over its phone's codebook) and the likelihood of a
 //! feature frame under any senone.
 
+use super::band::CepstralPrior;
 use super::features::FrontEnd;
 use super::sphinx::{ModelFileError, SphinxFiles, WordPos};
 use crate::phonetics::Phone;
@@ -62,6 +63,8 @@ pub struct AcousticModel {
     blocks: Vec<Block>,
     top_n: usize,
     fingerprint: std::sync::OnceLock<u32>,
+    /// What speech looks like to this model, for audio lacking some filters.
+    cepstral_prior: std::sync::OnceLock<Option<CepstralPrior>>,
     /// Whether the means were adapted to a talker.
     pub adapted: bool,
 }
@@ -137,6 +140,7 @@ impl AcousticModel {
             source,
             top_n: DEFAULT_TOP_N,
             fingerprint: std::sync::OnceLock::new(),
+            cepstral_prior: std::sync::OnceLock::new(),
             adapted: false,
         };
         m.rebuild();
@@ -238,6 +242,46 @@ impl AcousticModel {
     /// A front end computing this model's features.
     pub fn front_end(&self) -> FrontEnd {
         FrontEnd::new(&self.files.params)
+    }
+
+    /// `front`'s features of `samples` (at this model's rate, from audio recorded at
+    /// `recorded_hz`), `factor` a model frame: the filters above half `recorded_hz`
+    /// estimated from the ones below ([`super::band`]).
+    pub fn features(
+        &self,
+        front: &FrontEnd,
+        samples: &[f32],
+        recorded_hz: f64,
+        factor: usize,
+    ) -> super::features::Features {
+        front.features_in_band(samples, factor, recorded_hz / 2.0, || self.cepstral_prior())
+    }
+
+    /// The prior over static cepstra of this model's densities: the first `n_cep` values of
+    /// the first stream (`None` when it is shorter). Built once, from the means the model
+    /// had on first use; copies made after that keep it.
+    fn cepstral_prior(&self) -> Option<&CepstralPrior> {
+        self.cepstral_prior
+            .get_or_init(|| {
+                let shape = &self.files.shape;
+                let (nd, dim) = (shape.n_density, shape.dim());
+                let len = *shape.stream_len.first()?;
+                let nc = self.files.params.n_cep;
+                if len < nc {
+                    return None;
+                }
+                let rows = (0..shape.n_codebook).flat_map(|cb| {
+                    (0..nd).map(move |g| {
+                        let base = cb * nd * dim + g * len;
+                        (
+                            &self.files.means[base..base + nc],
+                            &self.files.variances[base..base + nc],
+                        )
+                    })
+                });
+                Some(CepstralPrior::of_densities(nc, rows))
+            })
+            .as_ref()
     }
 
     /// Sets how many Gaussians a codebook keeps per frame (at least 1).

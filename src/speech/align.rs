@@ -211,8 +211,11 @@ impl Aligner {
     ) -> Result<AdaptStats, SpeechError> {
         audio::check(audio, name)?;
         let rate = self.model.files.params.sample_rate_hz as u32;
+        let recorded_hz = audio.sample_rate as f64;
         let audio = audio::resample(audio, rate);
-        let feats = self.front.features(&audio.samples);
+        let feats = self
+            .model
+            .features(&self.front, &audio.samples, recorded_hz, 1);
         let (graph, _) = self.graph(words, feats.n_frames());
         let opts = SearchOptions {
             frame_factor: 1,
@@ -238,9 +241,12 @@ impl Aligner {
         audio::check(audio, name)?;
         audio::check_not_silent(audio, name)?;
         let rate = self.model.files.params.sample_rate_hz as u32;
+        let recorded_hz = audio.sample_rate as f64;
         let audio = audio::resample(audio, rate);
         let factor = self.options.search.frame_factor.max(1);
-        let feats = self.front.features_oversampled(&audio.samples, factor);
+        let feats = self
+            .model
+            .features(&self.front, &audio.samples, recorded_hz, factor);
         let (graph, edge_silence_relaxed) = self.graph(words, feats.n_frames());
         // The beam can cut every path that reaches the end in time; widen it before giving up.
         let search = |model: &AcousticModel| {

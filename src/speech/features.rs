@@ -213,13 +213,27 @@ impl FrontEnd {
 
     /// Like [`FrontEnd::cepstra_every`], and which frames lie wholly in digital silence.
     fn cepstra_marking_silence(&self, samples: &[f32], shift: usize) -> (Vec<f32>, Vec<bool>) {
-        let (shift, size, nc) = (shift.max(1), self.p.frame_size(), self.p.n_cep);
+        let mut out = Vec::new();
+        let silent =
+            self.for_each_log_mel(samples, shift, |logmel| self.push_cepstra(logmel, &mut out));
+        (out, silent)
+    }
+
+    /// Hands every frame's log mel energies to `each`, in order; returns which frames lie
+    /// wholly in digital silence.
+    fn for_each_log_mel(
+        &self,
+        samples: &[f32],
+        shift: usize,
+        mut each: impl FnMut(&[f64]),
+    ) -> Vec<bool> {
+        let (shift, size, nf) = (shift.max(1), self.p.frame_size(), self.p.n_filters);
         let runs = digital_silence(samples, size);
         let dithered = dither(samples, &runs);
         let samples: &[f32] = dithered.as_deref().unwrap_or(samples);
         let n = samples.len();
         if n == 0 {
-            return (Vec::new(), Vec::new());
+            return Vec::new();
         }
         let n_full = if n >= size { 1 + (n - size) / shift } else { 0 };
         let n_frames = n_full + 1;
@@ -235,17 +249,13 @@ impl FrontEnd {
             })
             .collect();
         let alpha = self.p.pre_emphasis;
-        let mut out = vec![0f32; n_frames * nc];
+        let mut logmel = vec![0f64; nf];
         let mut frame = self.fft.make_input_vec();
         let mut spectrum = self.fft.make_output_vec();
         let mut scratch = self.fft.make_scratch_vec();
         let mut power = vec![0f64; self.p.n_fft / 2 + 1];
-        let mut logmel = vec![0f64; self.p.n_filters];
-        let mut mel = vec![0f64; self.p.n_filters];
-        let mut noise = self
-            .p
-            .remove_noise
-            .then(|| NoiseRemoval::new(self.p.n_filters));
+        let mut mel = vec![0f64; nf];
+        let mut noise = self.p.remove_noise.then(|| NoiseRemoval::new(nf));
         for t in 0..n_frames {
             let start = t * shift;
             let len = size.min(n - start.min(n));
@@ -289,17 +299,22 @@ impl FrontEnd {
             for (l, m) in logmel.iter_mut().zip(&mel) {
                 *l = (m + LOG_FLOOR).ln();
             }
-            let nf = self.p.n_filters;
-            for i in 0..nc {
-                let c: f64 = self.dct[i * nf..(i + 1) * nf]
-                    .iter()
-                    .zip(&logmel)
-                    .map(|(d, m)| d * m)
-                    .sum();
-                out[t * nc + i] = (c * self.lifter[i]) as f32;
-            }
+            each(&logmel);
         }
-        (out, silent)
+        silent
+    }
+
+    /// Appends the lifted cepstra of one frame's log mel energies to `out`.
+    fn push_cepstra(&self, logmel: &[f64], out: &mut Vec<f32>) {
+        let nf = self.p.n_filters;
+        for i in 0..self.p.n_cep {
+            let c: f64 = self.dct[i * nf..(i + 1) * nf]
+                .iter()
+                .zip(logmel)
+                .map(|(d, m)| d * m)
+                .sum();
+            out.push((c * self.lifter[i]) as f32);
+        }
     }
 
     /// The model's feature vectors for mono `samples` in [-1, 1] at the model's sample rate.
@@ -311,10 +326,39 @@ impl FrontEnd {
     /// `factor` 2): each vector is what the model's own front end gives for a frame at that
     /// time, Δ and Δ² spanning the same time as at the model's rate.
     pub fn features_oversampled(&self, samples: &[f32], factor: usize) -> Features {
+        self.features_in_band(samples, factor, f64::INFINITY, || None)
+    }
+
+    /// Like [`FrontEnd::features_oversampled`] for audio recorded at twice `band_hz` (then
+    /// resampled to the model's rate), whose band may end below the filters': the cepstra
+    /// are then estimated from the filters below it ([`super::band`]) under `prior`, asked
+    /// for only then (`None`: computed as if the band were full).
+    pub fn features_in_band<'a>(
+        &self,
+        samples: &[f32],
+        factor: usize,
+        band_hz: f64,
+        prior: impl FnOnce() -> Option<&'a super::band::CepstralPrior>,
+    ) -> Features {
         let factor = factor.clamp(1, self.p.frame_shift());
         let nc = self.p.n_cep;
         let shift = self.p.frame_shift() / factor;
-        let (mut cep, silent) = self.cepstra_marking_silence(samples, shift);
+        let present = self.filters_present(band_hz);
+        let fill = (present > 0 && present < self.p.n_filters)
+            .then(prior)
+            .flatten()
+            .and_then(|p| super::band::MissingBand::new(p, &self.basis(), present));
+        let (mut cep, silent) = match &fill {
+            Some(f) => {
+                // Only the present filters are kept, and only for band-limited audio.
+                let mut rows = Vec::new();
+                let silent = self.for_each_log_mel(samples, shift, |logmel| {
+                    rows.extend_from_slice(&logmel[..present])
+                });
+                (f.cepstra(&rows, &silent, self.p.cmn != Cmn::None), silent)
+            }
+            None => self.cepstra_marking_silence(samples, shift),
+        };
         normalise_mean_except(&mut cep, nc, self.p.cmn, &silent);
         let data = dynamic_features_step(&cep, nc, factor);
         Features {
@@ -323,6 +367,25 @@ impl FrontEnd {
             first_centre_s: self.p.frame_size() as f64 / 2.0 / self.p.sample_rate_hz,
             data,
         }
+    }
+
+    /// How many filters, from the lowest, audio recorded at twice `band_hz` has.
+    fn filters_present(&self, band_hz: f64) -> usize {
+        let hz = self.p.sample_rate_hz / self.p.n_fft as f64;
+        let tops: Vec<f64> = self
+            .filters
+            .iter()
+            .map(|f| (f.start + f.weights.len()) as f64 * hz)
+            .collect();
+        super::band::filters_present(&tops, band_hz)
+    }
+
+    /// `n_cep × n_filters`: log mel energies to lifted cepstra.
+    fn basis(&self) -> nalgebra::DMatrix<f64> {
+        let nf = self.p.n_filters;
+        nalgebra::DMatrix::from_fn(self.p.n_cep, nf, |i, j| {
+            self.dct[i * nf + j] * self.lifter[i]
+        })
     }
 }
 
@@ -615,5 +678,41 @@ mod tests {
         assert_eq!(&f[5 * 3..6 * 3], &[5.0, 4.0, 0.0]);
         // Edge frames repeat the end values.
         assert_eq!(&f[0..3], &[0.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    fn audio_recorded_at_8_khz_has_its_top_filters_estimated() {
+        use crate::speech::audio::resample;
+        let am = crate::speech::AcousticModel::builtin();
+        let fe = am.front_end();
+        let wav = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/real-speech/bobby.wav");
+        // bobby.wav is 48 kHz.
+        let audio = resample(&crate::speech::audio::read_speech(&wav).unwrap(), 16000).into_owned();
+        let up = resample(&resample(&audio, 8000), 16000).into_owned();
+        // The 19 filters wholly below 4 kHz; 22 below 5.5 kHz; all 25 at 16 kHz.
+        assert_eq!(fe.filters_present(4000.0), 19);
+        assert_eq!(fe.filters_present(11025.0 / 2.0), 22);
+        assert_eq!(fe.filters_present(8000.0), 25);
+        let narrow = am.features(&fe, &up.samples, 8000.0, 1);
+        assert_ne!(narrow, fe.features(&up.samples));
+        assert_eq!(
+            am.features(&fe, &audio.samples, 16000.0, 1),
+            fe.features(&audio.samples)
+        );
+        // Estimated from the filters it has, the 8 kHz audio's static cepstra lie nearer the
+        // recording's own than those the resampler's empty top band gives (measured: 46% less
+        // squared distance; recognition, tested in tests/cues.rs, gains 9–12 points).
+        let full = fe.features(&audio.samples);
+        let dist = |f: &Features| {
+            f.data
+                .chunks_exact(39)
+                .zip(full.data.chunks_exact(39))
+                .map(|(a, b)| (0..13).map(|i| (a[i] - b[i]).powi(2) as f64).sum::<f64>())
+                .sum::<f64>()
+        };
+        let (estimated, read) = (dist(&narrow), dist(&fe.features(&up.samples)));
+        eprintln!("squared distance to the recording's static cepstra: {estimated:.0} estimated, {read:.0} read");
+        assert!(estimated < 0.7 * read, "{estimated} against {read}");
     }
 }

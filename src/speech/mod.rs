@@ -9,6 +9,7 @@ pub mod acoustic;
 pub mod adapt;
 pub mod align;
 pub mod audio;
+pub mod band;
 pub mod features;
 pub mod graph;
 pub mod recognise;

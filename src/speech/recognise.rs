@@ -202,8 +202,9 @@ pub fn recognise_phones(
         }]));
     }
     let rate = am.files.params.sample_rate_hz as u32;
+    let recorded_hz = audio.sample_rate as f64;
     let audio = super::audio::resample(audio, rate);
-    let feats = am.front_end().features(&audio.samples);
+    let feats = am.features(&am.front_end(), &audio.samples, recorded_hz, 1);
     let w = opts.lm_weight;
     let lm_weight = |a: Phone, b: Phone| w * lm.log_prob(a, b) as f32;
     let graph = if opts.triphones {
