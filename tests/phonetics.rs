@@ -119,7 +119,7 @@ fn mary_reads_through_the_ipa_table_with_its_word_tier() {
 }
 
 #[test]
-fn utf16_textgrid_reads_the_same_as_utf8() {
+fn utf16_and_utf32_textgrids_read_the_same_as_utf8() {
     let o = with_map(PhoneMapping::ipa());
     let a = read_labels(&data("real-speech/mary.TextGrid"), &o).unwrap();
     let b = read_labels(&data("real-speech/mary-utf16le.TextGrid"), &o).unwrap();
@@ -131,6 +131,28 @@ fn utf16_textgrid_reads_the_same_as_utf8() {
         parse_labels(&be, LabelFormat::TextGrid, "be", &o).unwrap(),
         a
     );
+    // UTF-32 with its mark (whose LE form begins as UTF-16 LE's), both byte orders.
+    for le in [true, false] {
+        let mark: [u8; 4] = if le {
+            [0xFF, 0xFE, 0, 0]
+        } else {
+            [0, 0, 0xFE, 0xFF]
+        };
+        let bytes: Vec<u8> = mark
+            .into_iter()
+            .chain(text.chars().flat_map(|c| {
+                if le {
+                    (c as u32).to_le_bytes()
+                } else {
+                    (c as u32).to_be_bytes()
+                }
+            }))
+            .collect();
+        assert_eq!(
+            parse_labels(&bytes, LabelFormat::TextGrid, "utf32", &o).unwrap(),
+            a
+        );
+    }
 }
 
 #[test]

@@ -14,8 +14,8 @@ pub fn text_arg(value: &str) -> Result<String> {
 }
 
 /// The text of a file (`-`: standard input), UTF-8 with an optional byte-order mark, or UTF-16
-/// with one (as Windows Notepad saves "Unicode" text); an error names the file and the byte
-/// where it stops being UTF-8.
+/// (as Windows Notepad saves "Unicode" text) or UTF-32 with one; an error names the file and
+/// the byte where it stops being UTF-8.
 pub fn text_file(path: &Path) -> Result<String> {
     if path == Path::new("-") {
         return read_stdin();
@@ -67,10 +67,11 @@ fn read_stdin() -> Result<String> {
 }
 
 fn decode(bytes: Vec<u8>, name: &str) -> Result<String> {
-    if bytes.starts_with(&[0xFF, 0xFE, 0, 0]) || bytes.starts_with(&[0, 0, 0xFE, 0xFF]) {
-        bail!("{name}: UTF-32 text is not read: save it as UTF-8 (or UTF-16)");
-    }
-    if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+    // UTF-16 and UTF-32 with their marks, as the label reader decodes them.
+    if bytes.starts_with(&[0xFF, 0xFE])
+        || bytes.starts_with(&[0xFE, 0xFF])
+        || bytes.starts_with(&[0, 0, 0xFE, 0xFF])
+    {
         return Ok(mouthpiece::phonetics::labels::text::decode_text(
             &bytes, name,
         )?);
@@ -118,12 +119,23 @@ mod tests {
             e.contains("odd.txt") && e.contains("odd number of bytes"),
             "{e}"
         );
-        // UTF-32's mark begins as UTF-16 LE's: refused, not read as UTF-16 with NULs.
+        // UTF-32's mark begins as UTF-16 LE's: read as UTF-32, not as UTF-16 with NULs.
         let utf32: Vec<u8> = [0xFF, 0xFE, 0, 0]
             .into_iter()
             .chain(text.chars().flat_map(|c| (c as u32).to_le_bytes()))
             .collect();
-        let e = decode(utf32, "d32.txt").unwrap_err().to_string();
-        assert!(e.contains("d32.txt: UTF-32"), "{e}");
+        assert_eq!(decode(utf32.clone(), "d32.txt").unwrap(), text);
+        let utf32be: Vec<u8> = [0, 0, 0xFE, 0xFF]
+            .into_iter()
+            .chain(text.chars().flat_map(|c| (c as u32).to_be_bytes()))
+            .collect();
+        assert_eq!(decode(utf32be, "d32be.txt").unwrap(), text);
+        let mut bad = utf32;
+        bad[8..12].copy_from_slice(&0xD800u32.to_le_bytes());
+        let e = decode(bad, "bad32.txt").unwrap_err().to_string();
+        assert!(
+            e.contains("bad32.txt") && e.contains("0xd800 at byte 8"),
+            "{e}"
+        );
     }
 }

@@ -259,6 +259,10 @@ impl PhoneLm {
         // Each pair's back-off weight, and the trigrams (`[(a · n + b) · n + c]`, the pause's
         // column holding both SIL and </s>).
         let mut pair_backoff = vec![0f64; n * n];
+        // The line each history's n-gram (and back-off weight) was read from, for errors about
+        // its row (0: none).
+        let mut backoff_line = vec![0usize; n];
+        let mut pair_line = vec![0usize; n * n];
         let mut trigram: Vec<Option<f64>> = Vec::new();
         let mut end_trigram: Vec<Option<f64>> = Vec::new();
         let mut section = 0;
@@ -347,6 +351,7 @@ impl PhoneLm {
                 } else if let Some(a) = ours(sym) {
                     unigram[a] = lp * ln10;
                     backoff[a] = bo * ln10;
+                    backoff_line[a] = i + 1;
                 }
             } else if section == 2 {
                 // The pause's row is SIL's: the sentence start `<s>` is left out.
@@ -358,6 +363,7 @@ impl PhoneLm {
                 } else {
                     bigram[a][b] = Some(lp * ln10);
                     pair_backoff[a * n + b] = bo * ln10;
+                    pair_line[a * n + b] = i + 1;
                 }
             } else {
                 // As for bigrams: histories are our phones and SIL (not `<s>` or `</s>`).
@@ -405,23 +411,25 @@ impl PhoneLm {
         }
         // Rows are normalised in the log domain: a large back-off weight must not overflow a
         // sum of probabilities. A row that still is not a distribution is refused.
-        let normalised = |mut row: Vec<f64>, history: String| -> Result<Vec<f64>, PhoneLmError> {
-            let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let total = top + row.iter().map(|v| (v - top).exp()).sum::<f64>().ln();
-            if !total.is_finite() {
-                let why = if top == f64::NEG_INFINITY {
-                    "every phone after it has probability 0"
-                } else {
-                    "its back-off weights overflow"
-                };
-                return Err(err(
-                    0,
-                    format!("P(· | {history}) cannot be normalised ({why})"),
-                ));
-            }
-            row.iter_mut().for_each(|v| *v -= total);
-            Ok(row)
-        };
+        // (`line`: where the history's own n-gram and back-off weight are, if anywhere.)
+        let normalised =
+            |mut row: Vec<f64>, history: String, line: usize| -> Result<Vec<f64>, PhoneLmError> {
+                let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let total = top + row.iter().map(|v| (v - top).exp()).sum::<f64>().ln();
+                if !total.is_finite() {
+                    let why = if top == f64::NEG_INFINITY {
+                        "every phone after it has probability 0"
+                    } else {
+                        "its back-off weights overflow"
+                    };
+                    return Err(err(
+                        line,
+                        format!("P(· | {history}) cannot be normalised ({why})"),
+                    ));
+                }
+                row.iter_mut().for_each(|v| *v -= total);
+                Ok(row)
+            };
         // ln P(b | a) before normalising: the bigram, else a's back-off weight and b's
         // unigram; and the same for the sentence end (which joins the pause's column).
         let bigram_ln = |a: usize, b: usize| bigram[a][b].unwrap_or(backoff[a] + unigram[b]);
@@ -430,7 +438,7 @@ impl PhoneLm {
         for a in 0..n {
             let mut row: Vec<f64> = (0..n).map(|b| bigram_ln(a, b)).collect();
             row[n - 1] = log_add(row[n - 1], end_ln(a));
-            log_prob.push(normalised(row, lm_name(phones[a]))?);
+            log_prob.push(normalised(row, lm_name(phones[a]), backoff_line[a])?);
         }
         // P(c | a b): the trigram where there is one, else the pair's back-off weight times
         // P(c | b) (itself backed off as above), each row renormalised over our phones.
@@ -446,7 +454,15 @@ impl PhoneLm {
                     .collect();
                 row[n - 1] = log_add(row[n - 1], ln(end_trigram[ab], end_ln(b)));
                 let history = format!("{} {}", lm_name(phones[ab / n]), lm_name(phones[b]));
-                table.extend(normalised(row, history)?.into_iter().map(|v| v as f32));
+                let line = match pair_line[ab] {
+                    0 => backoff_line[b],
+                    l => l,
+                };
+                table.extend(
+                    normalised(row, history, line)?
+                        .into_iter()
+                        .map(|v| v as f32),
+                );
             }
             Some(table)
         };
@@ -700,8 +716,18 @@ mod tests {
         let e = PhoneLm::from_arpa(&beyond, "beyond.lm")
             .unwrap_err()
             .to_string();
+        // Named at the line of the pair's back-off weight.
+        let line = |text: &str, start: &str| {
+            1 + text
+                .lines()
+                .position(|l| l.trim().starts_with(start))
+                .unwrap()
+        };
+        let at = line(&beyond, "-0.2 B AA 1e308");
         assert!(
-            e.starts_with("beyond.lm: P(· | B AA) cannot be normalised") && e.contains("overflow"),
+            e.starts_with(&format!(
+                "beyond.lm: line {at}: P(· | B AA) cannot be normalised"
+            )) && e.contains("overflow"),
             "{e}"
         );
         // A pause that backs off to nothing: every phone after it is impossible.
@@ -709,8 +735,11 @@ mod tests {
         let e = PhoneLm::from_arpa(&nothing, "nothing.lm")
             .unwrap_err()
             .to_string();
+        let at = line(&nothing, "-0.6 SIL -1e308");
         assert!(
-            e.starts_with("nothing.lm: P(· | SIL) cannot be normalised (every phone after it"),
+            e.starts_with(&format!(
+                "nothing.lm: line {at}: P(· | SIL) cannot be normalised (every phone after it"
+            )),
             "{e}"
         );
     }

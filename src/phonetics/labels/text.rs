@@ -1,10 +1,36 @@
-//! The bytes of a label file to text: UTF-8 or UTF-16 as the tools that write them do.
+//! The bytes of a label file to text: UTF-8, UTF-16 or UTF-32 as the tools that write them do.
 
 use super::error::LabelError;
 
-/// Decodes label file bytes: UTF-8 (with or without BOM) or UTF-16 LE/BE (BOM, or guessed
-/// from zero bytes as Praat writes it).
+/// Decodes label file bytes: UTF-8 (with or without BOM), UTF-16 LE/BE (BOM, or guessed
+/// from zero bytes as Praat writes it) or UTF-32 LE/BE (BOM).
 pub fn decode_text(bytes: &[u8], path: &str) -> Result<String, LabelError> {
+    let utf32 = |le: bool, body: &[u8]| -> Result<String, LabelError> {
+        if !body.len().is_multiple_of(4) {
+            return Err(LabelError::Encoding {
+                path: path.into(),
+                message: "UTF-32 text whose length is not a multiple of 4 bytes".into(),
+            });
+        }
+        body.chunks_exact(4)
+            .enumerate()
+            .map(|(k, c)| {
+                let c = [c[0], c[1], c[2], c[3]];
+                let u = if le {
+                    u32::from_le_bytes(c)
+                } else {
+                    u32::from_be_bytes(c)
+                };
+                char::from_u32(u).ok_or_else(|| LabelError::Encoding {
+                    path: path.into(),
+                    message: format!(
+                        "invalid UTF-32: {u:#x} at byte {} is not a character",
+                        4 + 4 * k
+                    ),
+                })
+            })
+            .collect()
+    };
     let utf16 = |le: bool, body: &[u8]| -> Result<String, LabelError> {
         if !body.len().is_multiple_of(2) {
             return Err(LabelError::Encoding {
@@ -28,6 +54,9 @@ pub fn decode_text(bytes: &[u8], path: &str) -> Result<String, LabelError> {
         })
     };
     match bytes {
+        // UTF-32's marks before UTF-16's, which LE's begins with.
+        [0xFF, 0xFE, 0, 0, rest @ ..] => utf32(true, rest),
+        [0, 0, 0xFE, 0xFF, rest @ ..] => utf32(false, rest),
         [0xFF, 0xFE, rest @ ..] => utf16(true, rest),
         [0xFE, 0xFF, rest @ ..] => utf16(false, rest),
         [0xEF, 0xBB, 0xBF, rest @ ..] => utf8(rest, path),
