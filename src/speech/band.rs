@@ -15,6 +15,11 @@
 //! their spread. (Widening the model's variances by the estimate's own uncertainty, tried on
 //! the static and Δ streams, gained nowhere consistently.) With cepstral mean normalisation
 //! the prior's mean drops out; only its covariance shapes the estimate.
+//!
+//! Only with at least as many filters present as cepstra: at 4 kHz (12 of 25 filters)
+//! audio-only agreement on the recordings / espeak-ng / en-us+f3 was 58.1 / 48.6 / 44.7%
+//! estimated against 57.1 / 45.1 / 54.4% read as they are; at 6 kHz (16 filters) 64.4 / 51.8 /
+//! 51.2% against 59.3 / 44.8 / 53.7%.
 
 use nalgebra::{DMatrix, DVector};
 

@@ -332,7 +332,8 @@ impl FrontEnd {
     /// Like [`FrontEnd::features_oversampled`] for audio recorded at twice `band_hz` (then
     /// resampled to the model's rate), whose band may end below the filters': the cepstra
     /// are then estimated from the filters below it ([`super::band`]) under `prior`, asked
-    /// for only then (`None`: computed as if the band were full).
+    /// for only then (`None`: computed as if the band were full), when there are at least as
+    /// many of them as cepstra.
     pub fn features_in_band<'a>(
         &self,
         samples: &[f32],
@@ -344,7 +345,9 @@ impl FrontEnd {
         let nc = self.p.n_cep;
         let shift = self.p.frame_shift() / factor;
         let present = self.filters_present(band_hz);
-        let fill = (present > 0 && present < self.p.n_filters)
+        // At least as many filters as cepstra: below that (4 kHz audio) the fit is the
+        // prior's more than the audio's, and it lost to the filters read as they are.
+        let fill = (present >= self.p.n_cep && present < self.p.n_filters)
             .then(prior)
             .flatten()
             .and_then(|p| super::band::MissingBand::new(p, &self.basis(), present));
@@ -699,6 +702,13 @@ mod tests {
         assert_eq!(
             am.features(&fe, &audio.samples, 16000.0, 1),
             fe.features(&audio.samples)
+        );
+        // At 4 kHz only 12 filters, fewer than the 13 cepstra: read as they are.
+        assert_eq!(fe.filters_present(2000.0), 12);
+        let low = resample(&resample(&audio, 4000), 16000).into_owned();
+        assert_eq!(
+            am.features(&fe, &low.samples, 4000.0, 1),
+            fe.features(&low.samples)
         );
         // Estimated from the filters it has, the 8 kHz audio's static cepstra lie nearer the
         // recording's own than those the resampler's empty top band gives (measured: 46% less
