@@ -403,6 +403,69 @@ fn align_writes_textgrid_with_words_and_phones_and_json() {
 }
 
 #[test]
+fn align_writes_to_standard_output_in_the_format_asked() {
+    use mouthpiece::phonetics::{labels::parse_labels, LabelFormat};
+    let wav = data("bobby.wav");
+    let align = |extra: &[&str]| {
+        let args = [
+            &[
+                "align",
+                wav.to_str().unwrap(),
+                "--text",
+                "bobby ripped the ledger",
+            ],
+            extra,
+        ]
+        .concat();
+        run(&args)
+    };
+    let file = tmp("bobby-for-stdout.TextGrid");
+    let o = align(&["-o", file.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let from_file = read_labels(&file, &LabelOptions::default()).unwrap();
+    // `-o -`: a TextGrid by default, else `-f`'s format; the same alignment as the file.
+    for (f, format) in [
+        (None, LabelFormat::TextGrid),
+        (Some("csv"), LabelFormat::Csv),
+        (Some("json"), LabelFormat::Json),
+        (Some("lab"), LabelFormat::Lab),
+        (Some("mlf"), LabelFormat::Mlf),
+    ] {
+        let mut extra = vec!["-o", "-"];
+        extra.extend(f.iter().flat_map(|f| ["-f", *f]));
+        let o = align(&extra);
+        assert!(o.status.success(), "{f:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("-> standard output"), "{}", stderr(&o));
+        let back = parse_labels(&o.stdout, format, "stdout", &LabelOptions::default()).unwrap();
+        assert_eq!(back.segments.len(), from_file.segments.len(), "{f:?}");
+        if format == LabelFormat::Mlf {
+            assert!(String::from_utf8_lossy(&o.stdout).contains("\"*/bobby.lab\""));
+        }
+    }
+    // `-f` overrides a file's extension.
+    let odd = tmp("bobby-as-csv.txt");
+    let o = align(&["-o", odd.to_str().unwrap(), "-f", "csv"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&odd)
+        .unwrap()
+        .starts_with("start_s,end_s,phone"));
+    // --json would share standard output with the alignment; an unknown format is named.
+    let o = align(&["-o", "-", "--json"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("--json"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(o.stdout.is_empty());
+    let o = align(&["-o", "-", "-f", "wav"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("\"wav\" is not a label format"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn transcript_files_and_user_lexicons_are_read() {
     let t = tmp("damon.txt");
     std::fs::write(&t, "Damon fried the omelet\n").unwrap();

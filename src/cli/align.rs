@@ -2,9 +2,9 @@
 //! transcript to speech, written as TextGrid (`words` and `phones` tiers), `.lab`, `.mlf`,
 //! `.csv` or `.json`.
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
-use mouthpiece::phonetics::{write_labels, Frontend};
+use mouthpiece::phonetics::Frontend;
 use mouthpiece::speech::adapt::{adapt_to_talker, AdaptOptions, Recording, TalkerAdaptReport};
 use mouthpiece::speech::align::words_of_text;
 use mouthpiece::speech::graph::EdgeSilence;
@@ -99,9 +99,13 @@ pub struct AlignArgs {
     /// train sentences with audio and text; `builtin` is the built-in talker).
     #[arg(long, value_name = "CORPUS")]
     pub adapt: Option<String>,
-    /// Output: .TextGrid, .lab, .mlf, .csv or .json (by extension).
+    /// Output: .TextGrid, .lab, .mlf, .csv or .json (by extension), or `-` for standard
+    /// output (a TextGrid unless `-f` says otherwise).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// The output's format, whatever its extension: lab, mlf, textgrid, csv or json.
+    #[arg(short = 'f', long, value_name = "lab|mlf|textgrid|csv|json", value_parser = label_format)]
+    pub format: Option<mouthpiece::phonetics::LabelFormat>,
     /// Refuse (write nothing, exit non-zero) when the confidence is below this (0–1).
     #[arg(long)]
     pub min_confidence: Option<f64>,
@@ -112,6 +116,12 @@ pub struct AlignArgs {
     /// Print one JSON object: per-phone times and scores, words, confidence.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `-f`'s label format by name.
+fn label_format(name: &str) -> Result<mouthpiece::phonetics::LabelFormat, String> {
+    mouthpiece::phonetics::LabelFormat::from_name(name)
+        .ok_or_else(|| format!("{name:?} is not a label format (lab, mlf, textgrid, csv or json)"))
 }
 
 /// Aligns `text` to the audio file at `audio_path` with the shipped (or given) model.
@@ -259,7 +269,15 @@ pub fn run(a: AlignArgs) -> Result<()> {
     let Some(text) = a.transcript.text()? else {
         bail!("say what is spoken: --text \"…\" or --transcript FILE");
     };
-    mouthpiece::phonetics::LabelFormat::of(&a.output)?;
+    let to_stdout = a.output == Path::new("-");
+    let format = match a.format {
+        Some(f) => f,
+        None if to_stdout => mouthpiece::phonetics::LabelFormat::TextGrid,
+        None => mouthpiece::phonetics::LabelFormat::of(&a.output)?,
+    };
+    if to_stdout && a.json {
+        bail!("--json prints its summary to standard output, where -o - writes the alignment: give -o FILE");
+    }
     let progress = super::Reporter::start("align");
     progress.step("reading the dictionary and the model", 0.0);
     let fe = a.transcript.frontend()?;
@@ -304,7 +322,16 @@ pub fn run(a: AlignArgs) -> Result<()> {
         a.min_confidence,
     )?;
     progress.step("writing", 0.95);
-    write_labels(&a.output, &r.alignment)?;
+    if to_stdout {
+        // An .mlf entry to standard output is named after the audio.
+        let text = mouthpiece::phonetics::labels::labels_text(&r.alignment, format, &a.audio)?;
+        use std::io::Write;
+        std::io::stdout()
+            .write_all(text.as_bytes())
+            .context("writing the alignment to standard output")?;
+    } else {
+        mouthpiece::phonetics::labels::write_labels_as(&a.output, &r.alignment, format)?;
+    }
     progress.done();
     let elapsed_s = start.elapsed().as_secs_f64();
     if a.json {
@@ -321,7 +348,11 @@ pub fn run(a: AlignArgs) -> Result<()> {
             r.alignment.segments.len(),
             r.duration_s,
             r.confidence,
-            a.output.display()
+            if to_stdout {
+                "standard output".to_string()
+            } else {
+                a.output.display().to_string()
+            }
         );
     }
     Ok(())

@@ -43,6 +43,19 @@ pub enum LabelFormat {
 }
 
 impl LabelFormat {
+    /// The format named `name` (case-insensitive): `lab`, `mlf`, `textgrid`, `csv` or
+    /// `json`, as the extensions are.
+    pub fn from_name(name: &str) -> Option<LabelFormat> {
+        Some(match name.to_ascii_lowercase().as_str() {
+            "lab" => LabelFormat::Lab,
+            "mlf" => LabelFormat::Mlf,
+            "textgrid" => LabelFormat::TextGrid,
+            "csv" => LabelFormat::Csv,
+            "json" => LabelFormat::Json,
+            _ => return None,
+        })
+    }
+
     /// The format of `path` by its extension (case-insensitive).
     pub fn of(path: &Path) -> Result<LabelFormat, LabelError> {
         let ext = path
@@ -178,14 +191,25 @@ fn file_stem(path: &Path) -> String {
 /// Writes an alignment in the format of `path`'s extension, atomically (`.mlf`: one entry named
 /// after the file stem).
 pub fn write_labels(path: &Path, a: &Alignment) -> Result<(), LabelError> {
-    check_alignment_times(a, &path.display().to_string())?;
-    let text = match LabelFormat::of(path)? {
+    write_labels_as(path, a, LabelFormat::of(path)?)
+}
+
+/// The text of an alignment in `format` (`name` in messages, and the `.mlf` entry's name:
+/// its file stem), its times checked first.
+pub fn labels_text(a: &Alignment, format: LabelFormat, name: &Path) -> Result<String, LabelError> {
+    check_alignment_times(a, &name.display().to_string())?;
+    Ok(match format {
         LabelFormat::Lab => htk::to_lab_string(a),
-        LabelFormat::Mlf => htk::to_mlf_string(&[(file_stem(path), a.clone())]),
+        LabelFormat::Mlf => htk::to_mlf_string(&[(file_stem(name), a.clone())]),
         LabelFormat::TextGrid => textgrid::to_textgrid_string(a),
         LabelFormat::Csv => csv::to_csv_string(a),
         LabelFormat::Json => json::to_json_string(a),
-    };
+    })
+}
+
+/// [`write_labels`] in `format`, whatever the extension.
+pub fn write_labels_as(path: &Path, a: &Alignment, format: LabelFormat) -> Result<(), LabelError> {
+    let text = labels_text(a, format, path)?;
     crate::output::write_bytes_atomic(path, text.as_bytes()).map_err(|source| LabelError::Io {
         path: path.display().to_string(),
         source,
