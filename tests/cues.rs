@@ -596,14 +596,17 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let lm_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/en-us/en-us-phone.lm");
-    let o = run(&[
-        "g2p",
-        "bigram",
-        "--arpa",
-        lm_path.to_str().unwrap(),
-        "-o",
-        dir.join("b.tsv").to_str().unwrap(),
-    ]);
+    let g2p_bigram = |arpa: &Path| {
+        run(&[
+            "g2p",
+            "bigram",
+            "--arpa",
+            arpa.to_str().unwrap(),
+            "-o",
+            dir.join("b.tsv").to_str().unwrap(),
+        ])
+    };
+    let o = g2p_bigram(&lm_path);
     assert!(o.status.success(), "{}", stderr(&o));
     let shipped = |f: &str| {
         std::fs::read(
@@ -633,14 +636,7 @@ fn cues_take_a_users_phone_lm_and_refuse_a_broken_one_by_line() {
         "\\data\\\nngram 1=3\nngram 2=1\n\n\\1-grams:\n-1.0 </s>\n-0.5 AA -0.3\n-0.7 B -0.2\n\n\\2-grams:\n-0.2 B AA\n\n\\end\\\n",
     )
     .unwrap();
-    let o = run(&[
-        "g2p",
-        "bigram",
-        "--arpa",
-        bigram_only.to_str().unwrap(),
-        "-o",
-        dir.join("b.tsv").to_str().unwrap(),
-    ]);
+    let o = g2p_bigram(&bigram_only);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("has no trigrams"), "{}", stderr(&o));
     assert!(

@@ -244,17 +244,23 @@ impl AcousticModel {
         FrontEnd::new(&self.files.params)
     }
 
-    /// `front`'s features of `samples` (at this model's rate, from audio recorded at
-    /// `recorded_hz`), `factor` a model frame: the filters above half `recorded_hz`
-    /// estimated from the ones below ([`super::band`]).
-    pub fn features(
+    /// `audio` at this model's rate, and `front`'s features of it, `factor` a model frame:
+    /// the filters above half the rate it was recorded at estimated from the ones below
+    /// ([`super::band`]).
+    pub fn features<'a>(
         &self,
         front: &FrontEnd,
-        samples: &[f32],
-        recorded_hz: f64,
+        audio: &'a crate::media::Audio,
         factor: usize,
-    ) -> super::features::Features {
-        front.features_in_band(samples, factor, recorded_hz / 2.0, || self.cepstral_prior())
+    ) -> (
+        std::borrow::Cow<'a, crate::media::Audio>,
+        super::features::Features,
+    ) {
+        let band_hz = audio.sample_rate as f64 / 2.0;
+        let audio = super::audio::resample(audio, self.files.params.sample_rate_hz as u32);
+        let feats =
+            front.features_in_band(&audio.samples, factor, band_hz, || self.cepstral_prior());
+        (audio, feats)
     }
 
     /// The prior over static cepstra of this model's densities: the first `n_cep` values of

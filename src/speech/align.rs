@@ -210,12 +210,7 @@ impl Aligner {
         name: &str,
     ) -> Result<AdaptStats, SpeechError> {
         audio::check(audio, name)?;
-        let rate = self.model.files.params.sample_rate_hz as u32;
-        let recorded_hz = audio.sample_rate as f64;
-        let audio = audio::resample(audio, rate);
-        let feats = self
-            .model
-            .features(&self.front, &audio.samples, recorded_hz, 1);
+        let (audio, feats) = self.model.features(&self.front, audio, 1);
         let (graph, _) = self.graph(words, feats.n_frames());
         let opts = SearchOptions {
             frame_factor: 1,
@@ -240,13 +235,9 @@ impl Aligner {
     ) -> Result<AlignResult, SpeechError> {
         audio::check(audio, name)?;
         audio::check_not_silent(audio, name)?;
-        let rate = self.model.files.params.sample_rate_hz as u32;
-        let recorded_hz = audio.sample_rate as f64;
-        let audio = audio::resample(audio, rate);
         let factor = self.options.search.frame_factor.max(1);
-        let feats = self
-            .model
-            .features(&self.front, &audio.samples, recorded_hz, factor);
+        let (audio, feats) = self.model.features(&self.front, audio, factor);
+        let rate = audio.sample_rate;
         let (graph, edge_silence_relaxed) = self.graph(words, feats.n_frames());
         // The beam can cut every path that reaches the end in time; widen it before giving up.
         let search = |model: &AcousticModel| {

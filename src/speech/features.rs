@@ -697,17 +697,14 @@ mod tests {
         assert_eq!(fe.filters_present(4000.0), 19);
         assert_eq!(fe.filters_present(11025.0 / 2.0), 22);
         assert_eq!(fe.filters_present(8000.0), 25);
-        let narrow = am.features(&fe, &up.samples, 8000.0, 1);
+        let narrow = am.features(&fe, &resample(&audio, 8000), 1).1;
         assert_ne!(narrow, fe.features(&up.samples));
-        assert_eq!(
-            am.features(&fe, &audio.samples, 16000.0, 1),
-            fe.features(&audio.samples)
-        );
+        assert_eq!(am.features(&fe, &audio, 1).1, fe.features(&audio.samples));
         // At 4 kHz only 12 filters, fewer than the 13 cepstra: read as they are.
         assert_eq!(fe.filters_present(2000.0), 12);
         let low = resample(&resample(&audio, 4000), 16000).into_owned();
         assert_eq!(
-            am.features(&fe, &low.samples, 4000.0, 1),
+            am.features(&fe, &resample(&audio, 4000), 1).1,
             fe.features(&low.samples)
         );
         // Estimated from the filters it has, the 8 kHz audio's static cepstra lie nearer the

@@ -201,10 +201,7 @@ pub fn recognise_phones(
             end_s: audio.duration_s(),
         }]));
     }
-    let rate = am.files.params.sample_rate_hz as u32;
-    let recorded_hz = audio.sample_rate as f64;
-    let audio = super::audio::resample(audio, rate);
-    let feats = am.features(&am.front_end(), &audio.samples, recorded_hz, 1);
+    let (audio, feats) = am.features(&am.front_end(), audio, 1);
     let w = opts.lm_weight;
     let lm_weight = |a: Phone, b: Phone| w * lm.log_prob(a, b) as f32;
     let graph = if opts.triphones {
