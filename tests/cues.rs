@@ -194,6 +194,38 @@ fn bobby_cues(out: &Path, extra: &[&str]) -> Output {
     run(&args)
 }
 
+/// Rhubarb's timing: a stretch of closed (A) or open mouth lasts 0.08 s, an open shape within
+/// one 0.07 s; the rest shape X has no minimum.
+fn assert_meets_rhubarbs_minimums(cues: &[(f64, f64, String)], what: &str) {
+    let stretch = |s: &str| match s {
+        "X" => 0,
+        "A" => 1,
+        _ => 2,
+    };
+    let mut stretch_start = 0.0;
+    for (i, c) in cues.iter().enumerate() {
+        if stretch(&c.2) == 2 {
+            assert!(
+                c.1 - c.0 >= 0.07 - 1e-9,
+                "{what}: cue {c:?} shorter than Rhubarb's 0.07 s"
+            );
+        }
+        if i == 0 || stretch(&cues[i - 1].2) != stretch(&c.2) {
+            stretch_start = c.0;
+        }
+        let ends = cues
+            .get(i + 1)
+            .is_none_or(|n| stretch(&n.2) != stretch(&c.2));
+        if ends && c.2 != "X" {
+            assert!(
+                c.1 - stretch_start >= 0.08 - 1e-9,
+                "{what}: the mouth {} for less than Rhubarb's 0.08 s at {c:?}",
+                if c.2 == "A" { "closed" } else { "open" }
+            );
+        }
+    }
+}
+
 #[test]
 fn cues_from_audio_and_text_read_back_in_every_format() {
     let mut tracks = Vec::new();
@@ -209,11 +241,8 @@ fn cues_from_audio_and_text_read_back_in_every_format() {
             assert_eq!(w[0].1, w[1].0, "{ext}: cues must tile the audio");
             assert_ne!(w[0].2, w[1].2);
         }
+        assert_meets_rhubarbs_minimums(&cues, ext);
         for c in &cues {
-            assert!(
-                c.2 == "X" || c.1 - c.0 >= 0.08 - 1e-9,
-                "{ext}: cue {c:?} shorter than Rhubarb's 0.08 s"
-            );
             assert!("ABCDEFGHX".contains(c.2.as_str()));
         }
         // The /b/ of "Bobby" and the /p/ of "ripped" close the lips.

@@ -24,7 +24,8 @@
 //! difference too. Chosen on the three recorded sentences of `tests/data/real-speech`
 //! (frames agreeing with Rhubarb's rules on the hand alignment: 73.2% without them, 85.6%
 //! with; from audio and text 68.4% → 76.8%) and checked on 30 built-in sentences' own
-//! alignments (77.3% → 80.5%).
+//! alignments (77.3% → 80.5%), all under the 8 cs minimum for every shape that
+//! [`super::timing`] then had.
 
 use super::rules::{has, lead_in_cs, lead_in_shapes, phone_shapes, ShapeMask};
 use super::MouthShape;
