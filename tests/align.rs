@@ -868,7 +868,7 @@ fn noise_is_not_taken_for_the_transcript() {
 }
 
 #[test]
-fn a_sentence_left_out_of_the_transcript_is_warned_about_where_it_was_said() {
+fn words_left_out_of_the_transcript_or_added_to_it_are_warned_about_where() {
     // The three recordings one after the other, at 16 kHz.
     let mut samples = Vec::new();
     for (wav, _, _, _) in recordings() {
@@ -923,4 +923,35 @@ fn a_sentence_left_out_of_the_transcript_is_warned_about_where_it_was_said() {
         voiced["start_s"].as_f64().unwrap() > 2.5 && voiced["end_s"].as_f64().unwrap() > 3.8,
         "{voiced}"
     );
+    // The other way round, words the recording does not say: squeezed between their
+    // neighbours or laid over the silence between two sentences, they fit far worse than the
+    // rest, while the whole stays well explained (confidence above ½).
+    let doubtful = |v: &serde_json::Value| -> Vec<String> {
+        v["doubtful_words"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| w["word"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert!(doubtful(&whole).is_empty(), "{whole}");
+    assert!(doubtful(&cut).is_empty(), "{cut}");
+    for (text, added) in [
+        (
+            "Bobby ripped the old ledger. Mary rolled the barrel. Damon fried the omelet.",
+            vec!["old"],
+        ),
+        (
+            "Bobby ripped the ledger. She said. Mary rolled the barrel. Damon fried the omelet.",
+            vec!["she", "said"],
+        ),
+    ] {
+        let (v, warnings) = align(text);
+        assert!(v["confidence"].as_f64().unwrap() > 0.5, "{v}");
+        assert_eq!(doubtful(&v), added, "{v}");
+        assert!(
+            warnings.contains("fits the audio far worse than the other words"),
+            "{warnings}"
+        );
+    }
 }

@@ -181,6 +181,9 @@ pub fn report_warnings(r: &AlignResult, audio: &Path) {
             r.worst_s.1
         ));
     }
+    for w in &r.doubtful_words {
+        super::progress::warning(&doubtful_word_message(&audio.display().to_string(), w));
+    }
     for (a, b, share) in r.voiced_pauses() {
         super::progress::warning(&format!(
             "{}: {a:.2}–{b:.2} s is aligned as a pause, but {:.0}% of it is voiced: does the transcript leave out words said there?",
@@ -211,6 +214,14 @@ pub fn report_warnings(r: &AlignResult, audio: &Path) {
             r.letter_to_sound.join(", ")
         ));
     }
+}
+
+/// The warning for a word that fits its stretch far worse than the others.
+pub fn doubtful_word_message(audio: &str, w: &mouthpiece::speech::align::DoubtfulWord) -> String {
+    format!(
+        "{audio}: {:?} ({:.2}–{:.2} s) fits the audio far worse than the other words ({:.1} nats a frame below the best phones, the median word {:.1}): does the recording say it there?",
+        w.text, w.start_s, w.end_s, w.gap_nats, w.median_gap_nats
+    )
 }
 
 /// The result as the `--json` object.
@@ -247,9 +258,23 @@ pub fn result_json(r: &AlignResult) -> serde_json::Value {
             serde_json::json!({"start_s": start_s, "end_s": end_s, "voiced_share": voiced})
         })
         .collect();
+    let doubtful: Vec<serde_json::Value> = r
+        .doubtful_words
+        .iter()
+        .map(|w| {
+            serde_json::json!({
+                "word": w.text,
+                "start_s": w.start_s,
+                "end_s": w.end_s,
+                "yardstick_gap_nats": w.gap_nats,
+                "median_word_gap_nats": w.median_gap_nats,
+            })
+        })
+        .collect();
     serde_json::json!({
         "duration_s": r.duration_s,
         "long_pauses": long_pauses,
+        "doubtful_words": doubtful,
         "confidence": r.confidence,
         "yardstick_gap_nats": r.yardstick_gap_nats,
         "worst_start_s": r.worst_s.0,
@@ -298,8 +323,9 @@ pub fn run(a: AlignArgs) -> Result<()> {
         )? {
             Some((m, report)) => {
                 super::progress::note(&format!(
-                    "adapted to the talker of {spec} on {} recordings ({} passes)",
-                    report.recordings, report.passes
+                    "adapted to the talker of {spec} on {} ({})",
+                    super::count(report.recordings, "recording"),
+                    super::count(report.passes, "pass")
                 ));
                 model = m;
             }

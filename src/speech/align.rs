@@ -98,6 +98,10 @@ pub struct AlignResult {
     pub confidence: f64,
     /// The half second where the transcript fits the audio worst (start, end in seconds).
     pub worst_s: (f64, f64),
+    /// Words that fit the audio far worse than the rest, where the whole fits well (confidence
+    /// ½ or more): a word the transcript has but the recording does not say is squeezed
+    /// between its neighbours or laid over a pause, and scores so.
+    pub doubtful_words: Vec<DoubtfulWord>,
     /// The share of voiced 30 ms windows under the transcript's vowels (a sample of them);
     /// `None` when it has none.
     pub voiced_vowel_share: Option<f64>,
@@ -353,6 +357,13 @@ impl Aligner {
             })
             .collect();
 
+        let confidence = confidence_of_gap(gap) * voicing_factor(voiced_vowel_share);
+        // Below ½ the whole is in doubt, which the confidence says.
+        let doubtful_words = if confidence >= 0.5 {
+            doubtful_words(model, &feats, &graph, &path, &alignment, factor)
+        } else {
+            Vec::new()
+        };
         Ok(AlignResult {
             alignment,
             phones,
@@ -361,9 +372,10 @@ impl Aligner {
             skipped: Vec::new(),
             log_likelihood_per_frame: total_acoustic / n10.max(1.0),
             free_log_likelihood_per_frame: free_per_frame,
-            confidence: confidence_of_gap(gap) * voicing_factor(voiced_vowel_share),
+            confidence,
             yardstick_gap_nats: gap,
             worst_s,
+            doubtful_words,
             voiced_vowel_share,
             long_pauses,
             duration_s,
@@ -410,6 +422,111 @@ impl AlignResult {
                 .map(|v| (a, b, v))
         })
     }
+}
+
+/// A word of the transcript that fits its stretch of audio far worse than the others do.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DoubtfulWord {
+    /// The word as aligned.
+    pub text: String,
+    /// Where its stretch starts, seconds.
+    pub start_s: f64,
+    /// Where it ends, seconds.
+    pub end_s: f64,
+    /// How far (nats per frame) its states score below the best base-phone state.
+    pub gap_nats: f64,
+    /// The same for the median word of the utterance.
+    pub median_gap_nats: f64,
+}
+
+/// A word is doubtful when its yardstick gap is at least this (nats per frame)…
+///
+/// Measured (gap per word): the three recordings with their own text, 0.1–3.4 (short
+/// function words highest: "the" 3.4); in white or low-passed noise at 10 and 5 dB up to
+/// 10.7, with the sentence's median word at 2–4.2; words the recordings do not say, squeezed
+/// in ("bobby ripped the old ledger") or laid over digital silence between two sentences
+/// ("she said"), 8.0, 16.8 and 8.2 with the median at 1.2 and 0.5.
+pub const DOUBTFUL_WORD_GAP_NATS: f64 = 6.0;
+/// … and this many times the median word's.
+pub const DOUBTFUL_WORD_GAP_RATIO: f64 = 4.0;
+/// Frames (at the model's rate) between those each word's gap is measured on.
+const WORD_GAP_STRIDE: usize = 2;
+
+/// The words of `alignment` (from `path` through `graph`) that fit far worse than the rest
+/// ([`DOUBTFUL_WORD_GAP_NATS`], [`DOUBTFUL_WORD_GAP_RATIO`]).
+fn doubtful_words(
+    am: &AcousticModel,
+    feats: &super::features::Features,
+    graph: &PhoneGraph,
+    path: &[super::viterbi::PathPhone],
+    alignment: &Alignment,
+    factor: usize,
+) -> Vec<DoubtfulWord> {
+    let factor = factor.max(1);
+    // Each word's frames, in the order the alignment's word spans have them.
+    let mut spans: Vec<(u32, usize, usize)> = Vec::new();
+    for p in path {
+        if let NodeKind::Phone { word, .. } = graph.nodes[p.node as usize].kind {
+            match spans.last_mut() {
+                Some(s) if s.0 == word => s.2 = p.end,
+                _ => spans.push((word, p.start, p.end)),
+            }
+        }
+    }
+    if spans.len() != alignment.words.len() || spans.len() < 2 {
+        return Vec::new();
+    }
+    let senones = path_senones(graph, am, feats, path);
+    let n_ci_sen = am.files.mdef.n_ci_sen;
+    // The frames measured (word, frame), scored a block at a time: every codebook is read
+    // once a block.
+    let samples: Vec<(usize, usize)> = spans
+        .iter()
+        .enumerate()
+        .flat_map(|(w, &(_, a, b))| {
+            (a..b.max(a + 1))
+                .step_by(WORD_GAP_STRIDE * factor)
+                .map(move |t| (w, t))
+        })
+        .filter(|&(_, t)| t < feats.n_frames())
+        .collect();
+    const BLOCK: usize = 8;
+    let mut scores: Vec<_> = (0..BLOCK).map(|_| am.new_frame_scores()).collect();
+    let (mut sum, mut n) = (vec![0f64; spans.len()], vec![0usize; spans.len()]);
+    for block in samples.chunks(BLOCK) {
+        let frames: Vec<&[f32]> = block.iter().map(|&(_, t)| feats.frame(t)).collect();
+        am.score_frames(&frames, |_| true, &mut scores[..block.len()]);
+        for (&(w, t), fs) in block.iter().zip(&scores) {
+            let forced = am.senone_score(senones[t] as usize, fs) as f64;
+            let best = (0..n_ci_sen)
+                .map(|s| am.senone_score(s, fs) as f64)
+                .fold(forced, f64::max);
+            sum[w] += best - forced;
+            n[w] += 1;
+        }
+    }
+    let gaps: Vec<f64> = sum
+        .iter()
+        .zip(&n)
+        .map(|(s, &n)| s / n.max(1) as f64)
+        .collect();
+    let mut sorted = gaps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let bar = DOUBTFUL_WORD_GAP_NATS.max(DOUBTFUL_WORD_GAP_RATIO * median);
+    alignment
+        .words
+        .iter()
+        .zip(&gaps)
+        .filter(|(_, &g)| g >= bar)
+        .map(|(w, &g)| DoubtfulWord {
+            text: w.text.clone(),
+            start_s: alignment.segments[w.first_segment].start_s,
+            end_s: alignment.segments[w.end_segment - 1].end_s,
+            gap_nats: g,
+            median_gap_nats: median,
+        })
+        .collect()
 }
 
 /// Frames (at the model's rate) between the frames the yardstick looks at.

@@ -104,6 +104,8 @@ pub struct Segmented {
     pub skipped: Vec<(String, &'static str)>,
     /// The whole alignment's confidence (0–1).
     pub confidence: f64,
+    /// Words that fit the audio far worse than the rest (times in the whole recording).
+    pub doubtful_words: Vec<super::align::DoubtfulWord>,
 }
 
 /// Aligns `sentences` (in order) against the whole of `audio` and cuts it into one span per
@@ -195,6 +197,7 @@ pub fn sentence_spans(
         sentences: out,
         skipped,
         confidence: r.confidence,
+        doubtful_words: r.doubtful_words.clone(),
     })
 }
 
@@ -394,6 +397,7 @@ pub fn subtitle_spans(
     let mut skipped = Vec::new();
     let mut confidence = 0.0;
     let mut aligned = 0usize;
+    let mut doubtful_words = Vec::new();
     for (i, cue) in cues.iter().enumerate() {
         let mut lo = cue.start_s - CUE_SLACK_S;
         if let Some(prev) = i.checked_sub(1).map(|k| &cues[k]) {
@@ -441,6 +445,11 @@ pub fn subtitle_spans(
         confidence += seg.confidence;
         aligned += 1;
         skipped.extend(seg.skipped);
+        doubtful_words.extend(seg.doubtful_words.into_iter().map(|mut w| {
+            w.start_s += f0 as f64 / fps;
+            w.end_s += f0 as f64 / fps;
+            w
+        }));
         for mut s in seg.sentences {
             s.first_frame += f0;
             s.end_frame += f0;
@@ -450,6 +459,7 @@ pub fn subtitle_spans(
     Ok(Segmented {
         sentences: out,
         skipped,
+        doubtful_words,
         confidence: if aligned > 0 {
             confidence / aligned as f64
         } else {
