@@ -7,6 +7,8 @@ mod cli;
 fn main() -> std::process::ExitCode {
     let matches = cli::Cli::command().get_matches();
     let args = cli::Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    // Ctrl-C or a kill leaves no temporary file behind.
+    mouthpiece::output::clean_up_when_interrupted();
     match cli::run(args, &cli::command_path(&matches)) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         // The reader of our standard output went away (`mouthpiece stream … | head`): as

@@ -76,19 +76,140 @@ pub fn remove_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
     removed
 }
 
+/// The folders this process has written temporaries into.
+fn cleaned_dirs() -> &'static std::sync::Mutex<Option<std::collections::HashSet<PathBuf>>> {
+    static CLEANED: std::sync::Mutex<Option<std::collections::HashSet<PathBuf>>> =
+        std::sync::Mutex::new(None);
+    &CLEANED
+}
+
 /// Cleans `dir` of stale temporaries the first time this process writes into it.
 fn clean_once(dir: &Path) {
-    use std::collections::HashSet;
-    use std::sync::Mutex;
-    static CLEANED: Mutex<Option<HashSet<PathBuf>>> = Mutex::new(None);
     let key = dir.to_path_buf();
     {
-        let mut g = CLEANED.lock().unwrap_or_else(|e| e.into_inner());
-        if !g.get_or_insert_with(HashSet::new).insert(key) {
+        let mut g = cleaned_dirs().lock().unwrap_or_else(|e| e.into_inner());
+        if !g.get_or_insert_with(Default::default).insert(key) {
             return;
         }
     }
     remove_stale_temporaries(dir);
+}
+
+/// Removes this process's own temporaries (`.NAME.partPID…`) from every folder it has
+/// written into: what an interrupted run would otherwise leave for the next one to clean.
+pub fn remove_own_temporaries() -> Vec<PathBuf> {
+    let me = std::process::id();
+    let dirs: Vec<PathBuf> = {
+        let g = cleaned_dirs().lock().unwrap_or_else(|e| e.into_inner());
+        g.iter().flatten().cloned().collect()
+    };
+    let mut removed = Vec::new();
+    for dir in dirs {
+        let Ok(rd) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            if e.file_name().to_str().and_then(temp_owner) != Some(me) {
+                continue;
+            }
+            let p = e.path();
+            let gone = match e.file_type() {
+                Ok(t) if t.is_dir() => std::fs::remove_dir_all(&p).is_ok(),
+                Ok(_) => std::fs::remove_file(&p).is_ok(),
+                _ => false,
+            };
+            if gone {
+                removed.push(p);
+            }
+        }
+    }
+    removed
+}
+
+/// Makes an interrupt (SIGINT: Ctrl-C; SIGTERM; SIGHUP: the terminal closed) remove this
+/// process's temporaries before it dies of the signal, so a stopped run leaves nothing
+/// behind, not even hidden files. The handler only writes the signal's number to a pipe
+/// (what a signal handler may safely do); a thread waiting on it does the removing, then
+/// dies of the same signal, so the exit status still tells it. Unix only; elsewhere the next
+/// run that writes beside them removes them ([`remove_stale_temporaries`]).
+pub fn clean_up_when_interrupted() {
+    #[cfg(unix)]
+    unix_interrupt::install();
+}
+
+#[cfg(unix)]
+mod unix_interrupt {
+    use std::sync::atomic::{AtomicI32, Ordering};
+
+    /// The pipe's write end, for the handler.
+    static PIPE: AtomicI32 = AtomicI32::new(-1);
+    const SIGNALS: [libc::c_int; 3] = [libc::SIGINT, libc::SIGTERM, libc::SIGHUP];
+
+    extern "C" fn on_signal(signal: libc::c_int) {
+        let fd = PIPE.load(Ordering::Relaxed);
+        if fd >= 0 {
+            let byte = signal as u8;
+            // SAFETY: write(2) is async-signal-safe; the byte outlives the call.
+            unsafe { libc::write(fd, (&byte as *const u8).cast(), 1) };
+        }
+    }
+
+    pub fn install() {
+        let mut fds = [-1 as libc::c_int; 2];
+        // SAFETY: fds has room for the two descriptors pipe(2) writes.
+        if unsafe { libc::pipe(fds.as_mut_ptr()) } != 0 {
+            return;
+        }
+        if PIPE
+            .compare_exchange(-1, fds[1], Ordering::SeqCst, Ordering::SeqCst)
+            .is_err()
+        {
+            // Installed already.
+            // SAFETY: both descriptors are ours and unused.
+            unsafe {
+                libc::close(fds[0]);
+                libc::close(fds[1]);
+            }
+            return;
+        }
+        let read_end = fds[0];
+        let spawned = std::thread::Builder::new()
+            .name("interrupt".into())
+            .spawn(move || loop {
+                let mut byte = 0u8;
+                // SAFETY: reads one byte into `byte` from our own pipe.
+                let n = unsafe { libc::read(read_end, (&mut byte as *mut u8).cast(), 1) };
+                if n == 1 {
+                    super::remove_own_temporaries();
+                    let signal = byte as libc::c_int;
+                    // SAFETY: back to the default action, then the signal again: the process
+                    // ends as it would have without the handler.
+                    unsafe {
+                        libc::signal(signal, libc::SIG_DFL);
+                        libc::raise(signal);
+                    }
+                    std::process::exit(128 + signal);
+                }
+                if n == 0
+                    || std::io::Error::last_os_error().kind() != std::io::ErrorKind::Interrupted
+                {
+                    return;
+                }
+            });
+        if spawned.is_err() {
+            return;
+        }
+        let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+        for s in SIGNALS {
+            // SAFETY: on_signal only loads an atomic and calls write(2). A signal the parent
+            // ignores (a background job's SIGINT, nohup's SIGHUP) stays ignored.
+            unsafe {
+                if libc::signal(s, handler) == libc::SIG_IGN {
+                    libc::signal(s, libc::SIG_IGN);
+                }
+            }
+        }
+    }
 }
 
 /// A lock on a folder, held while a process rewrites a file there that others may rewrite

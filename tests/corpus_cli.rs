@@ -529,8 +529,17 @@ fn corpus_build_takes_subtitles_each_cue_a_sentence() {
             truth.sentences()[i].text.clone().unwrap()
         ));
     }
+    // As a Windows subtitle editor saves it: UTF-16 with a byte-order mark, CRLF.
     let subs = tmp("long.srt");
-    std::fs::write(&subs, srt).unwrap();
+    let utf16: Vec<u8> = [0xFF, 0xFE]
+        .into_iter()
+        .chain(
+            srt.replace('\n', "\r\n")
+                .encode_utf16()
+                .flat_map(u16::to_le_bytes),
+        )
+        .collect();
+    std::fs::write(&subs, utf16).unwrap();
     let out = tmp("built-srt");
     let v: serde_json::Value = serde_json::from_str(&ok(&[
         "corpus",

@@ -178,6 +178,31 @@ fn track_fits_a_sound_a_little_off_its_video_and_refuses_one_far_off_before_trac
         "{e}"
     );
     assert!(!out.exists(), "{} was written", out.display());
+    // Without text the sound stored beside the frames is fitted the same way, and one far
+    // off refused; a folder of frames given no --fps is said to have an assumed rate.
+    let out = scratch("take-near-no-text");
+    let o = track(&["--audio", near.to_str().unwrap()], &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("padded with silence"), "{}", stderr(&o));
+    let stored: Vec<PathBuf> = std::fs::read_dir(out.join("audio"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    let a = mouthpiece::media::read_wav(&stored[0]).unwrap();
+    let stored_s = a.samples.len() as f64 / a.sample_rate as f64;
+    assert!(
+        (stored_s - video_s).abs() < 1e-3,
+        "{stored_s} against {video_s}"
+    );
+    let out = scratch("take-far-no-text");
+    let o = track(&["--audio", far.to_str().unwrap()], &out);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("far.wav") && e.contains("the video is 1.000 s longer") && e.contains("--fps"),
+        "{e}"
+    );
+    assert!(!out.exists(), "{} was written", out.display());
     // A label file out of step is refused, naming it.
     let labels = s.alignment.as_ref().unwrap().clipped(0.0, video_s - 1.0);
     let lab = scratch("short.lab");

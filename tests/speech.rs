@@ -678,3 +678,50 @@ fn train_on_one_sentence_warns_and_still_makes_a_model_that_speaks() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(y4m_frames(&out) > 10);
 }
+
+#[cfg(unix)]
+#[test]
+fn a_run_stopped_by_a_signal_leaves_no_temporary_file_behind() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tmp("interrupted");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("long.y4m");
+    let text = "Bob may pay me a map, and the man by the bay may buy the boat. ".repeat(40);
+    for signal in ["TERM", "INT"] {
+        let mut child = Command::new(EXE)
+            .args(["say", model(), &text, "-o", out.to_str().unwrap()])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // Stopped once it is writing: its temporary (`.long.y4m.partPID`) is there.
+        let started = std::time::Instant::now();
+        let writing = || {
+            std::fs::read_dir(&dir)
+                .unwrap()
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().contains(".part"))
+        };
+        while !writing() && started.elapsed().as_secs() < 120 {
+            if child.try_wait().unwrap().is_some() {
+                panic!("say ended before it could be stopped");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(writing(), "say never started writing");
+        let killed = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(killed.success());
+        let status = child.wait().unwrap();
+        let expected = if signal == "TERM" { 15 } else { 2 };
+        assert_eq!(status.signal(), Some(expected), "{status:?}");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
+        assert!(left.is_empty(), "after SIG{signal}: {left:?}");
+    }
+}

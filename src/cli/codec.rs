@@ -151,7 +151,7 @@ fn print_stats(stats: &StreamStats, t: usize, json: bool, verb: &str, path: &Pat
         println!("{v}");
     } else {
         println!(
-            "{}: {} frames at {} fps, mode {}: {:.1} bit/s appearance ({:.2}x vs float32), {:.1} bit/s pose, {:.2} bits/frame ({:.2} bytes/frame) -> {}",
+            "{}: {} frames at {} fps, mode {}: {:.1} bit/s appearance ({:.2}x vs float32), {:.1} bit/s pose, {:.1} bit/s in all with the {} bytes of header and checks, {:.2} bits/frame ({:.2} bytes/frame) -> {}",
             verb,
             stats.frames,
             mouthpiece::media::format_frame_rate(stats.fps),
@@ -159,6 +159,8 @@ fn print_stats(stats: &StreamStats, t: usize, json: bool, verb: &str, path: &Pat
             stats.bitrate_bps(),
             stats.compression_vs_float32(t),
             stats.pose_bitrate_bps(),
+            stats.total_bitrate_bps(),
+            stats.header_bits.div_ceil(8),
             stats.bits_per_frame(),
             stats.bits_per_frame() / 8.0,
             path.display()
@@ -168,6 +170,10 @@ fn print_stats(stats: &StreamStats, t: usize, json: bool, verb: &str, path: &Pat
 
 pub fn run_encode(args: EncodeArgs) -> Result<()> {
     let mode = parse_mode(&args)?;
+    let rd_kbps = match mode {
+        Mode::Rd { kbps } => Some(kbps),
+        _ => None,
+    };
     let model = load_model(&args.model)?;
     let ctx = context_of(&model);
     let (params, corpus_alignment) = source(&args, &model)?;
@@ -205,6 +211,23 @@ pub fn run_encode(args: EncodeArgs) -> Result<()> {
     };
     mouthpiece::output::write_bytes_atomic(&args.output, &encoded.bytes)
         .with_context(|| format!("writing {}", args.output.display()))?;
+    if let Some(kbps) = rd_kbps {
+        let got = encoded.stats.bitrate_bps() / 1000.0;
+        // The step sizes are water-filled to the rate; at the ends of their range the rate
+        // asked cannot be met.
+        if (got - kbps).abs() > 0.15 * kbps && !args.json {
+            let (side, steps) = if got > kbps {
+                ("above", "the coarsest steps")
+            } else {
+                ("below", "the finest steps")
+            };
+            super::progress::note(&format!(
+                "the appearance takes {got:.3} kbit/s, {side} the {kbps} kbit/s asked: {steps} \
+                 the rd mode has give no {}",
+                if got > kbps { "less" } else { "more" }
+            ));
+        }
+    }
     print_stats(
         &encoded.stats,
         model.n_modes(),

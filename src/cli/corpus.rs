@@ -277,8 +277,8 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     // Either the transcript's sentences or the subtitles' cues.
     let (sentences, cues) = match &a.subtitles {
         Some(p) => {
-            let t =
-                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            // UTF-8 with or without a byte-order mark, or UTF-16 as subtitle editors save it.
+            let t = super::text_input::text_file(p)?;
             let (cues, empty) = parse_srt_noting(&t, &p.display().to_string())?;
             for line in empty {
                 super::progress::note(&format!(
@@ -336,6 +336,20 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         )
     })?;
     let audio_name = a.audio.as_ref().unwrap_or(&a.video).display().to_string();
+    // A long recording may end a little off its video (sentences past the shorter are left
+    // out, and said so); far off with a frame rate only assumed, the cut would fall on the
+    // wrong frames.
+    let assumed = mouthpiece::media::video_kind(&a.video) == mouthpiece::media::VideoKind::Folder
+        && a.fps.is_none();
+    let sound_path = a.audio.as_deref().unwrap_or(&a.video);
+    if let Err(e) =
+        super::track::sound_off_video(&audio, sound_path, video.frames.len(), video.fps, assumed)
+    {
+        if assumed {
+            return Err(e);
+        }
+        super::progress::warning(&format!("{e:#}"));
+    }
     let fe = a.transcript.frontend()?;
     let am = super::train::acoustic_model_of(&a.model)?;
     let aligner = mouthpiece::speech::Aligner::new(am, a.transcript.align_options());
@@ -374,6 +388,9 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
             "{audio_name}: the transcript explains the audio poorly (confidence {:.2}): is it the right text for this recording, and is the recording speech?",
             seg.confidence
         ));
+    }
+    for w in &seg.doubtful_words {
+        super::progress::warning(&super::align::doubtful_word_message(&audio_name, w));
     }
     let start = a.start.start()?;
     let fitter = mouthpiece::fit::Fitter::new(&model, a.flags.options()?)?;
@@ -492,6 +509,13 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
                 "video_frames": video.frames.len(),
                 "flagged": flagged_total,
                 "alignment_confidence": seg.confidence,
+                "doubtful_words": seg.doubtful_words.iter().map(|w| serde_json::json!({
+                    "word": w.text,
+                    "start_s": w.start_s,
+                    "end_s": w.end_s,
+                    "yardstick_gap_nats": w.gap_nats,
+                    "median_word_gap_nats": w.median_gap_nats,
+                })).collect::<Vec<_>>(),
                 "align_s": align_s,
                 "track_s": track_s,
                 "elapsed_s": elapsed_s,
@@ -500,8 +524,8 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         );
     } else {
         println!(
-            "{} sentences, {frames_written} frames ({flagged_total} flagged) into {} in {elapsed_s:.1} s ({:.2} min of video a minute)",
-            written.len(),
+            "{}, {frames_written} frames ({flagged_total} flagged) into {} in {elapsed_s:.1} s ({:.2} min of video a minute)",
+            super::count(written.len(), "sentence"),
             a.output.display(),
             video_min / (elapsed_s / 60.0)
         );

@@ -64,6 +64,21 @@ pub fn run(args: RenderArgs) -> Result<()> {
             );
         }
     }
+    // Fewer is how `project --modes T` writes a truncated track; from another model it would
+    // draw a wrong face, so say it.
+    if let Some(t) = tracks.iter().find(|t| t.n_modes() < model.n_modes()) {
+        super::progress::note(&format!(
+            "{}: sentence {:?} has {} appearance parameters a frame, the model {} has {}: the \
+             other modes are drawn at 0 (as from `project --modes {}`); a file made with \
+             another model draws a wrong face",
+            args.params.display(),
+            t.sentence,
+            t.n_modes(),
+            args.model.display(),
+            model.n_modes(),
+            t.n_modes()
+        ));
+    }
     let folder = media::video_kind(&args.output) == media::VideoKind::Folder;
     if tracks.len() > 1 && !folder {
         bail!(

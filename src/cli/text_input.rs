@@ -67,14 +67,25 @@ fn read_stdin() -> Result<String> {
 }
 
 fn decode(bytes: Vec<u8>, name: &str) -> Result<String> {
-    // UTF-16 and UTF-32 with their marks, as the label reader decodes them.
+    // UTF-16 and UTF-32 with their marks, and UTF-16 without one (NUL bytes, which text
+    // does not hold, beside letters), as the label reader decodes them.
     if bytes.starts_with(&[0xFF, 0xFE])
         || bytes.starts_with(&[0xFE, 0xFF])
         || bytes.starts_with(&[0, 0, 0xFE, 0xFF])
+        || bytes.contains(&0)
     {
-        return Ok(mouthpiece::phonetics::labels::text::decode_text(
-            &bytes, name,
-        )?);
+        let text = mouthpiece::phonetics::labels::text::decode_text(&bytes, name)?;
+        if let Some(at) = text.find('\0') {
+            let line = text[..at].matches('\n').count() + 1;
+            bail!(
+                "{name}: line {line} holds a NUL character: not text, or UTF-32 without a \
+                 byte-order mark (save it as UTF-8)"
+            );
+        }
+        return Ok(text
+            .strip_prefix('\u{feff}')
+            .map(str::to_string)
+            .unwrap_or(text));
     }
     match String::from_utf8(bytes) {
         Ok(s) => Ok(s.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(s)),
@@ -97,6 +108,29 @@ mod tests {
             .to_string();
         assert_eq!(e, "t.txt: not UTF-8 text (line 2, byte 7)");
         assert_eq!(decode("\u{feff}hi".as_bytes().to_vec(), "b").unwrap(), "hi");
+    }
+
+    #[test]
+    fn utf16_without_a_byte_order_mark_is_read_and_nul_bytes_refused() {
+        let text = "Bobby ripped the ledger.\r\nTwice.";
+        let le: Vec<u8> = text.encode_utf16().flat_map(u16::to_le_bytes).collect();
+        let be: Vec<u8> = text.encode_utf16().flat_map(u16::to_be_bytes).collect();
+        assert_eq!(decode(le, "le.txt").unwrap(), text);
+        assert_eq!(decode(be, "be.txt").unwrap(), text);
+        // UTF-32 without a mark reads as UTF-16 with NULs between the letters: refused.
+        let utf32: Vec<u8> = text
+            .chars()
+            .flat_map(|c| (c as u32).to_le_bytes())
+            .collect();
+        let e = decode(utf32, "t32.txt").unwrap_err().to_string();
+        assert!(
+            e.starts_with("t32.txt: line 1 holds a NUL character"),
+            "{e}"
+        );
+        let e = decode(b"ok\nbad\0".to_vec(), "nul.txt")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("nul.txt: line 2 holds a NUL"), "{e}");
     }
 
     #[test]

@@ -114,6 +114,26 @@ pub fn run(a: TrackArgs) -> Result<()> {
         let sound = if text.is_some() { audio.as_mut() } else { None };
         fit_to_frames(al, sound, video.frames.len(), video.fps, source)?;
     }
+    // The sound stored beside the frames lasts as long as they do, with or without text.
+    if let Some(au) = audio.as_mut() {
+        let name = a.audio.as_ref().unwrap_or(&a.video);
+        let assumed = video_kind(&a.video) == VideoKind::Folder && a.fps.is_none();
+        if let Some(off) = sound_off_video(au, name, video.frames.len(), video.fps, assumed)? {
+            super::progress::note(&format!(
+                "the sound of {} ends {:.3} s {} the video's end; it is {} to the video",
+                name.display(),
+                off.abs(),
+                if off > 0.0 { "after" } else { "before" },
+                if off > 0.0 {
+                    "cut"
+                } else {
+                    "padded with silence"
+                },
+            ));
+            let n = (video.frames.len() as f64 / video.fps * au.sample_rate as f64).round();
+            au.samples.resize(n as usize, 0.0);
+        }
+    }
     let start = a.start.start()?;
     if let (Start::Search, Some(f)) = (&start, video.frames.first()) {
         if (f.width(), f.height()) != (model.width(), model.height()) {
@@ -196,6 +216,44 @@ pub fn run(a: TrackArgs) -> Result<()> {
 /// alignment of it to the frames: muxing into AAC and the like pads or cuts tens of
 /// milliseconds.
 const SOUND_SLACK_S: f64 = 0.5;
+
+/// How far (seconds; positive: longer) the sound `audio` of `name` ends from the end of
+/// `n_frames` frames at `fps`: `None` within a millisecond, the offset within
+/// [`SOUND_SLACK_S`], and an error further off, saying which is the longer (and, when
+/// `fps_assumed` because a folder of frames has none, that the rate may be wrong).
+pub fn sound_off_video(
+    audio: &Audio,
+    name: &Path,
+    n_frames: usize,
+    fps: f64,
+    fps_assumed: bool,
+) -> Result<Option<f64>> {
+    let sound_s = audio.samples.len() as f64 / audio.sample_rate.max(1) as f64;
+    let video_s = n_frames as f64 / fps;
+    let off = sound_s - video_s;
+    if off.abs() < 1e-3 {
+        return Ok(None);
+    }
+    if off.abs() <= SOUND_SLACK_S {
+        return Ok(Some(off));
+    }
+    let longer = if off > 0.0 { "sound" } else { "video" };
+    let shorter = if off > 0.0 { "video" } else { "sound" };
+    let rate_hint = if fps_assumed {
+        format!(
+            "; a folder of frames has no frame rate and {} fps was assumed: give --fps if that is not its rate",
+            mouthpiece::media::format_frame_rate(fps)
+        )
+    } else {
+        String::new()
+    };
+    bail!(
+        "the sound of {} lasts {sound_s:.3} s and the video {video_s:.3} s ({n_frames} frames at {} fps): the {longer} is {:.3} s longer, more than the {SOUND_SLACK_S} s a sound may be off its video (trim the {longer} to the {shorter}, e.g. with ffmpeg -t){rate_hint}",
+        name.display(),
+        mouthpiece::media::format_frame_rate(fps),
+        off.abs()
+    )
+}
 
 /// Where an alignment's times came from, for messages.
 enum Timing<'a> {

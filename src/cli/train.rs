@@ -156,12 +156,19 @@ fn voice_json(r: &Option<mouthpiece::speech::adapt::TalkerAdaptReport>) -> serde
 fn speech_summary(r: &Option<SpeechTrainReport>) -> String {
     match r {
         Some(r) => format!(
-            "phone models on {} ({} frames, {} clusters); durations from {} ({} skipped)",
+            "phone models on {} ({} frames, {} clusters); durations from {}{}",
             super::count(r.sentences, "sentence"),
             r.frames,
             r.phone_models.clusters,
             super::count(r.duration_sentences, "sentence"),
-            r.duration_skipped
+            match r.duration_skipped {
+                0 => String::new(),
+                n => format!(
+                    " ({} skipped: without text or a words tier, or with phones that do not \
+                     read as their text)",
+                    super::count(n, "sentence")
+                ),
+            }
         ),
         None => "no alignments in the corpus: no phone models (say/animate need them)".into(),
     }
@@ -268,8 +275,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         }
         if let Some(v) = &voice {
             eprintln!(
-                "acoustic model adapted to the voice on {} recordings ({} passes)",
-                v.recordings, v.passes
+                "acoustic model adapted to the voice on {} ({})",
+                super::count(v.recordings, "recording"),
+                super::count(v.passes, "pass")
             );
         }
     }

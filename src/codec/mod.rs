@@ -167,6 +167,15 @@ impl StreamStats {
         }
     }
 
+    /// Every bit of the stream (header and CRC included) per second: what a channel carries.
+    pub fn total_bitrate_bps(&self) -> f64 {
+        if self.frames == 0 {
+            0.0
+        } else {
+            self.bits as f64 / self.duration_s()
+        }
+    }
+
     /// All bits of the stream per frame.
     pub fn bits_per_frame(&self) -> f64 {
         if self.frames == 0 {
@@ -177,11 +186,12 @@ impl StreamStats {
     }
 
     /// The figures `encode` and `decode` print (`--json`): `bitrate_bps`, `pose_bitrate_bps`,
-    /// `bits_per_frame`, `bytes_per_frame`, `frames`, `fps`, `mode`, and the bit counts.
+    /// `total_bitrate_bps`, `bits_per_frame`, `bytes_per_frame`, `frames`, `fps`, `mode`, and the bit counts.
     pub fn report(&self) -> serde_json::Value {
         serde_json::json!({
             "bitrate_bps": self.bitrate_bps(),
             "pose_bitrate_bps": self.pose_bitrate_bps(),
+            "total_bitrate_bps": self.total_bitrate_bps(),
             "bits_per_frame": self.bits_per_frame(),
             "bytes_per_frame": self.bits_per_frame() / 8.0,
             "frames": self.frames,

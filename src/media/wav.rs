@@ -72,9 +72,54 @@ fn format_tag(bytes: &[u8]) -> Header {
     Header::NoFormat
 }
 
+/// Sizes that a WAV written to a pipe carries where the length was not known yet (ffmpeg
+/// writes `0xFFFFFFFF`, some tools 0).
+const UNKNOWN_SIZES: [u32; 2] = [u32::MAX, 0];
+
+/// A WAV written as a stream (to a pipe, or by a recorder that was stopped) whose `data`
+/// chunk's size is a placeholder: the same bytes with the data running to the end of the
+/// file, in whole frames, as ffmpeg and sox read them. `None` when the sizes are real.
+fn with_streamed_sizes(bytes: &[u8]) -> Option<Vec<u8>> {
+    if format_tag(bytes) == Header::NotRiff {
+        return None;
+    }
+    let riff_unknown = UNKNOWN_SIZES.contains(&u32::from_le_bytes(bytes[4..8].try_into().ok()?));
+    let mut block_align = 1usize;
+    let mut at = 12usize;
+    while let Some(head) = bytes.get(at..at + 8) {
+        let size = u32::from_le_bytes([head[4], head[5], head[6], head[7]]);
+        let body = at + 8;
+        if &head[..4] == b"fmt " {
+            if let Some(b) = bytes.get(body + 12..body + 14) {
+                block_align = usize::from(u16::from_le_bytes([b[0], b[1]])).max(1);
+            }
+        }
+        if &head[..4] == b"data" {
+            let remaining = bytes.len() - body;
+            let placeholder =
+                UNKNOWN_SIZES.contains(&size) || (riff_unknown && size as usize > remaining);
+            if !placeholder || remaining == 0 || size as usize == remaining {
+                return None;
+            }
+            let data = u32::try_from(remaining - remaining % block_align).ok()?;
+            let mut mended = bytes.to_vec();
+            mended[at + 4..at + 8].copy_from_slice(&data.to_le_bytes());
+            let riff = u32::try_from(body - 8 + data as usize).ok()?;
+            mended[4..8].copy_from_slice(&riff.to_le_bytes());
+            return Some(mended);
+        }
+        at = body
+            .saturating_add(size as usize)
+            .saturating_add(size as usize & 1);
+    }
+    None
+}
+
 /// Decodes WAV `bytes`. A header claiming more samples than the bytes hold is refused
 /// before anything is allocated for them.
 fn decode(bytes: &[u8], path: &Path) -> Result<Audio, MediaError> {
+    let mended = with_streamed_sizes(bytes);
+    let bytes = mended.as_deref().unwrap_or(bytes);
     let size = bytes.len() as u64;
     let unsupported = |message: String| MediaError::UnsupportedWav {
         path: path.display().to_string(),
@@ -265,5 +310,32 @@ mod tests {
         let bytes = wav(&samples, 1, 16);
         let e = parse_wav(&bytes[..bytes.len() - 100], "cut.wav").unwrap_err();
         assert!(e.to_string().contains("cut.wav"), "{e}");
+    }
+
+    #[test]
+    fn a_wav_written_to_a_pipe_is_read_to_its_end() {
+        let audio = Audio {
+            sample_rate: 16000,
+            samples: (0..1601).map(|k| ((k as f32) * 0.01).sin() * 0.5).collect(),
+        };
+        let path = std::env::temp_dir().join(format!("mp-streamed-{}.wav", std::process::id()));
+        write_wav(&path, &audio).unwrap();
+        let whole = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        let expected = parse_wav(&whole, "whole.wav").unwrap();
+        // ffmpeg's sizes for a pipe (both 0xFFFFFFFF), and a recorder's zeros.
+        for unknown in [u32::MAX, 0] {
+            let mut streamed = whole.clone();
+            streamed[4..8].copy_from_slice(&unknown.to_le_bytes());
+            streamed[40..44].copy_from_slice(&unknown.to_le_bytes());
+            let got = parse_wav(&streamed, "piped.wav").unwrap();
+            assert_eq!(got.samples, expected.samples);
+            // Cut mid-sample: the whole samples before the cut.
+            let got = parse_wav(&streamed[..streamed.len() - 1], "cut.wav").unwrap();
+            assert_eq!(got.samples[..], expected.samples[..1600]);
+        }
+        // A real size past the end is still a truncated file.
+        let e = parse_wav(&whole[..whole.len() - 100], "short.wav").unwrap_err();
+        assert!(e.to_string().contains("truncated"), "{e}");
     }
 }

@@ -135,6 +135,15 @@ impl Alignment {
         if let Some(first) = segments.first_mut() {
             first.start_s = 0.0;
         }
+        // A pause inside the longer speech (`sp`) that a cut leaves at an end is now the
+        // utterance's edge: silence.
+        for edge in [0, segments.len().saturating_sub(1)] {
+            if let Some(s) = segments.get_mut(edge) {
+                if s.phone == Phone::Sp {
+                    s.phone = Phone::Sil;
+                }
+            }
+        }
         let words = self
             .words
             .iter()
@@ -277,6 +286,22 @@ mod tests {
         let a = a.clipped(0.0, 0.25);
         assert_eq!(a.segments.len(), 3);
         assert_eq!(a.words, vec![word("ba", 0, 2)]);
+        // A sentence cut from longer speech: the pauses the cut leaves at its ends are its
+        // edges' silence, the one inside stays a pause.
+        let long = Alignment::new(vec![
+            seg(Phone::B, 0.0, 0.1),
+            seg(Phone::Sp, 0.1, 0.4),
+            seg(Phone::M, 0.4, 0.5),
+            seg(Phone::Sp, 0.5, 0.6),
+            seg(Phone::Aa, 0.6, 0.7),
+            seg(Phone::Sp, 0.7, 1.0),
+        ]);
+        let cut = long.clipped(0.2, 0.9);
+        let phones: Vec<Phone> = cut.segments.iter().map(|s| s.phone).collect();
+        assert_eq!(
+            phones,
+            [Phone::Sil, Phone::M, Phone::Sp, Phone::Aa, Phone::Sil]
+        );
     }
 
     #[test]
