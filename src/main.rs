@@ -9,7 +9,15 @@ fn main() -> std::process::ExitCode {
     let args = cli::Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     // Ctrl-C or a kill leaves no temporary file behind.
     mouthpiece::output::clean_up_when_interrupted();
-    match cli::run(args, &cli::command_path(&matches)) {
+    let result = cli::run(args, &cli::command_path(&matches));
+    if mouthpiece::output::interrupted() {
+        // The interrupt's cleaner is removing what was being written and then ends the
+        // process by the signal; whatever error the interrupt caused is not the news.
+        loop {
+            std::thread::park();
+        }
+    }
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         // The reader of our standard output went away (`mouthpiece stream … | head`): as
         // for any Unix filter, that is the end of the job, not an error to report.

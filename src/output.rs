@@ -137,6 +137,39 @@ pub fn clean_up_when_interrupted() {
     unix_interrupt::install();
 }
 
+/// Set when an interrupt arrives: writers stop making files, which the cleaner removes.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether this process has been interrupted ([`clean_up_when_interrupted`]): a writer
+/// should stop, and an error that follows is the interrupt's, not one to report.
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// Stops writers, then removes this process's temporaries until none is left (a writer
+/// finishing its file as the first pass ran leaves one for the next), for at most a second.
+fn stop_and_clean() {
+    INTERRUPTED.store(true, std::sync::atomic::Ordering::SeqCst);
+    for _ in 0..50 {
+        if remove_own_temporaries().is_empty() && !own_temporaries_left() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Whether any temporary of this process is still in a folder it has written into.
+fn own_temporaries_left() -> bool {
+    let me = std::process::id();
+    let g = cleaned_dirs().lock().unwrap_or_else(|e| e.into_inner());
+    g.iter().flatten().any(|dir| {
+        std::fs::read_dir(dir).is_ok_and(|rd| {
+            rd.flatten()
+                .any(|e| e.file_name().to_str().and_then(temp_owner) == Some(me))
+        })
+    })
+}
+
 #[cfg(unix)]
 mod unix_interrupt {
     use std::sync::atomic::{AtomicI32, Ordering};
@@ -156,8 +189,9 @@ mod unix_interrupt {
 
     pub fn install() {
         let mut fds = [-1 as libc::c_int; 2];
-        // SAFETY: fds has room for the two descriptors pipe(2) writes.
-        if unsafe { libc::pipe(fds.as_mut_ptr()) } != 0 {
+        // SAFETY: fds has room for the two descriptors pipe2(2) writes; close-on-exec, so
+        // ffmpeg and the other programs run do not inherit them.
+        if unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) } != 0 {
             return;
         }
         if PIPE
@@ -180,7 +214,7 @@ mod unix_interrupt {
                 // SAFETY: reads one byte into `byte` from our own pipe.
                 let n = unsafe { libc::read(read_end, (&mut byte as *mut u8).cast(), 1) };
                 if n == 1 {
-                    super::remove_own_temporaries();
+                    super::stop_and_clean();
                     let signal = byte as libc::c_int;
                     // SAFETY: back to the default action, then the signal again: the process
                     // ends as it would have without the handler.

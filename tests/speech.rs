@@ -686,15 +686,16 @@ fn a_run_stopped_by_a_signal_leaves_no_temporary_file_behind() {
     let dir = tmp("interrupted");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let out = dir.join("long.y4m");
     let text = "Bob may pay me a map, and the man by the bay may buy the boat. ".repeat(40);
-    for signal in ["TERM", "INT"] {
+    // A video file, and a folder of PNGs that several threads fill.
+    for (signal, name) in [("TERM", "long.y4m"), ("INT", "frames")] {
+        let out = dir.join(name);
         let mut child = Command::new(EXE)
             .args(["say", model(), &text, "-o", out.to_str().unwrap()])
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        // Stopped once it is writing: its temporary (`.long.y4m.partPID`) is there.
+        // Stopped once it is writing: its temporary (`.NAME.partPID`) is there.
         let started = std::time::Instant::now();
         let writing = || {
             std::fs::read_dir(&dir)

@@ -348,7 +348,12 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
         if assumed {
             return Err(e);
         }
-        super::progress::warning(&format!("{e:#}"));
+        let sound_s = audio.samples.len() as f64 / audio.sample_rate.max(1) as f64;
+        super::progress::warning(&format!(
+            "the sound of {} lasts {sound_s:.3} s and the video {:.3} s: sentences past the end of the shorter are left out",
+            sound_path.display(),
+            video.frames.len() as f64 / video.fps
+        ));
     }
     let fe = a.transcript.frontend()?;
     let am = super::train::acoustic_model_of(&a.model)?;

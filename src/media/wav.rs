@@ -75,6 +75,10 @@ fn format_tag(bytes: &[u8]) -> Header {
 /// Sizes that a WAV written to a pipe carries where the length was not known yet (ffmpeg
 /// writes `0xFFFFFFFF`, some tools 0).
 const UNKNOWN_SIZES: [u32; 2] = [u32::MAX, 0];
+/// A `data` size at least this large that runs past the end of the file is a placeholder too
+/// (sox writes `0x7FFFF000` to a pipe, arecord `0x80000000`); a smaller one is a file cut
+/// short.
+const PLACEHOLDER_FROM: u32 = 0x7FFF_0000;
 
 /// A WAV written as a stream (to a pipe, or by a recorder that was stopped) whose `data`
 /// chunk's size is a placeholder: the same bytes with the data running to the end of the
@@ -96,8 +100,12 @@ fn with_streamed_sizes(bytes: &[u8]) -> Option<Vec<u8>> {
         }
         if &head[..4] == b"data" {
             let remaining = bytes.len() - body;
-            let placeholder =
-                UNKNOWN_SIZES.contains(&size) || (riff_unknown && size as usize > remaining);
+            let overruns = size as usize > remaining;
+            // 0 is a real size when a chunk follows (an empty recording with a LIST after
+            // it), unless the RIFF size is unknown too.
+            let placeholder = size == u32::MAX
+                || (size == 0 && riff_unknown)
+                || (overruns && (riff_unknown || size >= PLACEHOLDER_FROM));
             if !placeholder || remaining == 0 || size as usize == remaining {
                 return None;
             }
@@ -323,11 +331,17 @@ mod tests {
         let whole = std::fs::read(&path).unwrap();
         std::fs::remove_file(&path).ok();
         let expected = parse_wav(&whole, "whole.wav").unwrap();
-        // ffmpeg's sizes for a pipe (both 0xFFFFFFFF), and a recorder's zeros.
-        for unknown in [u32::MAX, 0] {
+        // ffmpeg's sizes for a pipe (both 0xFFFFFFFF), a recorder's zeros, sox's and
+        // arecord's placeholders (a RIFF size 36 bytes more than the data's).
+        for (riff, data) in [
+            (u32::MAX, u32::MAX),
+            (0, 0),
+            (0x7FFF_F024, 0x7FFF_F000),
+            (0x8000_0024, 0x8000_0000),
+        ] {
             let mut streamed = whole.clone();
-            streamed[4..8].copy_from_slice(&unknown.to_le_bytes());
-            streamed[40..44].copy_from_slice(&unknown.to_le_bytes());
+            streamed[4..8].copy_from_slice(&riff.to_le_bytes());
+            streamed[40..44].copy_from_slice(&data.to_le_bytes());
             let got = parse_wav(&streamed, "piped.wav").unwrap();
             assert_eq!(got.samples, expected.samples);
             // Cut mid-sample: the whole samples before the cut.
@@ -337,5 +351,12 @@ mod tests {
         // A real size past the end is still a truncated file.
         let e = parse_wav(&whole[..whole.len() - 100], "short.wav").unwrap_err();
         assert!(e.to_string().contains("truncated"), "{e}");
+        // An empty recording with a chunk after its data: no samples, not the chunk's bytes.
+        let mut empty = whole[..44].to_vec();
+        empty[40..44].copy_from_slice(&0u32.to_le_bytes());
+        empty.extend_from_slice(b"LIST\x04\0\0\0INFO");
+        let riff = (empty.len() - 8) as u32;
+        empty[4..8].copy_from_slice(&riff.to_le_bytes());
+        assert!(parse_wav(&empty, "empty.wav").unwrap().samples.is_empty());
     }
 }

@@ -115,6 +115,9 @@ impl<'a> VideoWriter<'a> {
 
     /// Appends one frame; every frame must have the first one's size.
     pub fn push(&mut self, frame: &RgbImage) -> Result<(), MediaError> {
+        if crate::output::interrupted() {
+            return Err(MediaError::format(&self.path, "interrupted"));
+        }
         let (w, h) = frame.dimensions();
         match self.size {
             None if w == 0 || h == 0 => {

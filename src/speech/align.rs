@@ -435,7 +435,7 @@ pub struct DoubtfulWord {
     pub end_s: f64,
     /// How far (nats per frame) its states score below the best base-phone state.
     pub gap_nats: f64,
-    /// The same for the median word of the utterance.
+    /// The same for the median of the utterance's other words.
     pub median_gap_nats: f64,
 }
 
@@ -510,21 +510,34 @@ fn doubtful_words(
         .zip(&n)
         .map(|(s, &n)| s / n.max(1) as f64)
         .collect();
-    let mut sorted = gaps.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted[sorted.len() / 2];
-    let bar = DOUBTFUL_WORD_GAP_NATS.max(DOUBTFUL_WORD_GAP_RATIO * median);
+    // Each word against the median of the others (its own gap would raise the bar for
+    // itself: in two words, past reach), the lower of two middles.
+    let median_of_others = |i: usize| {
+        let mut others: Vec<f64> = gaps
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, &g)| g)
+            .collect();
+        others.sort_by(f64::total_cmp);
+        others[(others.len() - 1) / 2]
+    };
     alignment
         .words
         .iter()
         .zip(&gaps)
-        .filter(|(_, &g)| g >= bar)
-        .map(|(w, &g)| DoubtfulWord {
-            text: w.text.clone(),
-            start_s: alignment.segments[w.first_segment].start_s,
-            end_s: alignment.segments[w.end_segment - 1].end_s,
-            gap_nats: g,
-            median_gap_nats: median,
+        .enumerate()
+        .filter_map(|(i, (w, &g))| {
+            let median = median_of_others(i);
+            (g >= DOUBTFUL_WORD_GAP_NATS.max(DOUBTFUL_WORD_GAP_RATIO * median)).then(|| {
+                DoubtfulWord {
+                    text: w.text.clone(),
+                    start_s: alignment.segments[w.first_segment].start_s,
+                    end_s: alignment.segments[w.end_segment - 1].end_s,
+                    gap_nats: g,
+                    median_gap_nats: median,
+                }
+            })
         })
         .collect()
 }
