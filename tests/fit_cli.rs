@@ -469,3 +469,86 @@ fn a_frame_folder_gets_its_rate_from_fps_or_its_corpus_or_says_it_assumes_25() {
         "{e}"
     );
 }
+
+#[test]
+fn bootstrap_stores_the_sound_and_with_the_text_its_phones() {
+    let c = corpus::open("builtin:6", corpus::DEFAULT_SEED).unwrap();
+    let s = c.load(c.split_indices(Split::Test)[0]).unwrap();
+    let frames = scratch("clip-with-sound");
+    let _ = std::fs::remove_dir_all(&frames);
+    std::fs::create_dir_all(&frames).unwrap();
+    for (k, f) in s.frames.iter().enumerate() {
+        f.save(frames.join(format!("{k:06}.png"))).unwrap();
+    }
+    let labels = scratch("labels-with-sound");
+    let _ = std::fs::remove_dir_all(&labels);
+    std::fs::create_dir_all(&labels).unwrap();
+    for k in (0..s.frames.len()).step_by(10) {
+        let text = mouthpiece::geometry::pts::to_pts_string(&s.shapes[k]);
+        std::fs::write(labels.join(format!("{k:06}.pts")), text).unwrap();
+    }
+    let wav = scratch("clip-with-sound.wav");
+    mouthpiece::media::write_wav(&wav, s.audio.as_ref().unwrap()).unwrap();
+    let text = s.info.text.clone().unwrap();
+    let out = scratch("bootstrapped-with-sound");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = run(&[
+        "bootstrap",
+        frames.to_str().unwrap(),
+        "--labelled",
+        labels.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--rounds",
+        "1",
+        "--pixels",
+        "1000",
+        "--fps",
+        "25",
+        "--audio",
+        wav.to_str().unwrap(),
+        "--text",
+        &text,
+        "--id",
+        "take1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["audio"], true, "{v}");
+    assert_eq!(v["alignment"], true, "{v}");
+    // (The built-in acoustic model hears the built-in talker's formant voice badly, so the
+    // confidence is low; `train` adapts it to a corpus's voice.)
+    assert!(v["alignment_confidence"].as_f64().is_some(), "{v}");
+    let built = DiskCorpus::open(&out).unwrap();
+    assert_eq!(built.sentences()[0].id, "take1");
+    assert_eq!(built.sentences()[0].text.as_deref(), Some(text.trim()));
+    let loaded = built.load(0).unwrap();
+    let video_s = s.frames.len() as f64 / 25.0;
+    let al = loaded.alignment.unwrap();
+    assert!(
+        (al.end_s() - video_s).abs() <= 1.0 / 25.0,
+        "{} against {video_s}",
+        al.end_s()
+    );
+    // The truth's phones (a word may take another of its pronunciations: "while" with its
+    // /hh/), and speech where the truth has it.
+    let speech = |a: &mouthpiece::phonetics::Alignment| -> Vec<_> {
+        a.segments
+            .iter()
+            .filter(|x| !x.phone.is_silence())
+            .cloned()
+            .collect()
+    };
+    let (ours, truth) = (speech(&al), speech(s.alignment.as_ref().unwrap()));
+    assert!(ours.len().abs_diff(truth.len()) <= 2, "{ours:?}");
+    for (a, b) in [
+        (&ours[0], &truth[0]),
+        (ours.last().unwrap(), truth.last().unwrap()),
+    ] {
+        assert_eq!(a.phone, b.phone);
+        assert!((a.start_s - b.start_s).abs() < 0.06, "{a:?} against {b:?}");
+    }
+    let a = loaded.audio.unwrap();
+    assert!((a.samples.len() as f64 / a.sample_rate as f64 - video_s).abs() < 1e-3);
+}

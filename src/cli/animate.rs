@@ -199,8 +199,24 @@ pub fn align_transcript(
     text: &str,
     transcript: &super::align::TranscriptFlags,
 ) -> Result<mouthpiece::speech::AlignResult> {
+    align_transcript_with(
+        super::train::acoustic_model_of(model)?,
+        audio,
+        audio_path,
+        text,
+        transcript,
+    )
+}
+
+/// [`align_transcript`] with the acoustic model `am`.
+pub fn align_transcript_with(
+    am: mouthpiece::speech::AcousticModel,
+    audio: &Audio,
+    audio_path: &Path,
+    text: &str,
+    transcript: &super::align::TranscriptFlags,
+) -> Result<mouthpiece::speech::AlignResult> {
     let fe = transcript.frontend()?;
-    let am = super::train::acoustic_model_of(model)?;
     let aligner = mouthpiece::speech::Aligner::new(am, transcript.align_options());
     let r = aligner.align_text(audio, text, &fe, &audio_path.display().to_string())?;
     super::align::report_warnings(&r, audio_path);

@@ -1,5 +1,7 @@
-//! `mouthpiece bootstrap VIDEO --labelled PTS_DIR -o CORPUS [--rounds K]`: train on a few
-//! labelled frames, track the rest, retrain on the confident fits, repeat; writes a corpus.
+//! `mouthpiece bootstrap VIDEO --labelled PTS_DIR -o CORPUS [--rounds K] [--text …]`: train on
+//! a few labelled frames, track the rest, retrain on the confident fits, repeat; writes a
+//! corpus, with the video's sound and, given what is said, its phones (as `track` stores
+//! them).
 
 use super::fit::{read_frames, FitFlags};
 use anyhow::{bail, Context, Result};
@@ -44,6 +46,20 @@ pub struct BootstrapArgs {
     /// Also save the last model here.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Sound (.wav, or with ffmpeg any audio file); by default the video's sound track when
+    /// ffmpeg reads one. Stored with the sentence, as long as its frames.
+    #[arg(long)]
+    pub audio: Option<PathBuf>,
+    /// What is said: aligned to the sound (forced alignment, with the built-in acoustic
+    /// model) to label the sentence with its phones and words, and stored as its text.
+    #[command(flatten)]
+    pub transcript: super::align::TranscriptFlags,
+    /// Sentence id in the corpus.
+    #[arg(long, default_value = "bootstrap")]
+    pub id: String,
+    /// The sentence's split in the corpus: train or test.
+    #[arg(long, value_enum, default_value_t = super::track::SplitArg::Train)]
+    pub split: super::track::SplitArg,
     #[command(flatten)]
     pub flags: FitFlags,
     /// Write into a non-empty output folder, replacing its corpus.json and this sentence's
@@ -132,9 +148,22 @@ fn read_labelled(
 }
 
 pub fn run(a: BootstrapArgs) -> Result<()> {
+    mouthpiece::output::check_safe_name(&a.id).context("--id names the sentence's folders")?;
     mouthpiece::fit::track::check_corpus_folder(&a.output, a.force)?;
     let video = read_frames(&a.video, a.fps)?;
     let labelled = read_labelled(&a.labelled, &a.video, video.frames.len(), a.first_frame)?;
+    // The sound and phones are checked before the long part.
+    let fps_assumed = mouthpiece::media::video_kind(&a.video)
+        == mouthpiece::media::VideoKind::Folder
+        && a.fps.is_none();
+    let take = super::track::take_sound(
+        &a.video,
+        a.audio.as_deref(),
+        None,
+        &a.transcript,
+        || Ok(mouthpiece::speech::AcousticModel::builtin()),
+        (video.frames.len(), video.fps, fps_assumed),
+    )?;
     let opts = BootstrapOptions {
         rounds: a.rounds,
         train: TrainOptions {
@@ -156,15 +185,15 @@ pub fn run(a: BootstrapArgs) -> Result<()> {
     write_corpus(
         &a.output,
         &CorpusOut {
-            id: "bootstrap",
+            id: &a.id,
             frames: &video.frames,
             shapes: &out.shapes,
             fps: video.fps,
             flagged: out.flagged.clone(),
-            alignment: None,
-            audio: None,
-            text: None,
-            split: None,
+            alignment: take.alignment.as_ref(),
+            audio: take.audio.as_ref(),
+            text: take.text.as_deref().map(str::trim),
+            split: Some(a.split.into()),
         },
         a.force,
     )
@@ -184,6 +213,9 @@ pub fn run(a: BootstrapArgs) -> Result<()> {
                 "flagged": out.flagged.len(),
                 "flagged_frames": out.flagged,
                 "rounds": out.rounds,
+                "audio": take.audio.is_some(),
+                "alignment": take.alignment.is_some(),
+                "alignment_confidence": take.confidence,
             })
         );
     } else {

@@ -77,63 +77,24 @@ pub fn run(a: TrackArgs) -> Result<()> {
     if let (Some(m), Some(f)) = (&existing, video.frames.first()) {
         mouthpiece::fit::track::check_same_format(&a.output, m, video.fps, f.width(), f.height())?;
     }
-    let mut alignment = a
-        .labels
-        .as_ref()
-        .map(|p| {
-            read_labels(p, &a.label_flags.options()?)
-                .with_context(|| format!("reading {}", p.display()))
-        })
-        .transpose()?;
-    let mut audio = read_sound(&a.video, a.audio.as_deref())?;
-    if audio.is_none() && a.audio.is_none() && video_kind(&a.video) == VideoKind::Ffmpeg {
-        super::progress::note(&format!(
-            "{} has no sound track; tracking without sound (give --audio FILE to store one)",
-            a.video.display()
-        ));
-    }
-    let text = a.transcript.text()?;
-    let mut confidence = None;
-    if let Some(t) = &text {
-        let Some(au) = &audio else {
-            anyhow::bail!(
-                "--text/--transcript need the sound: give --audio, or a video with a sound track"
-            );
-        };
-        let name = a.audio.as_ref().unwrap_or(&a.video);
-        let r = super::animate::align_transcript(&a.model, au, name, t, &a.transcript)?;
-        confidence = Some(r.confidence);
-        alignment = Some(r.alignment);
-    }
-    if let Some(al) = alignment.as_mut() {
-        let source = match (&a.labels, &a.audio) {
-            (Some(l), _) => Timing::Labels(l),
-            (None, Some(s)) => Timing::Sound(s),
-            (None, None) => Timing::Sound(&a.video),
-        };
-        let sound = if text.is_some() { audio.as_mut() } else { None };
-        fit_to_frames(al, sound, video.frames.len(), video.fps, source)?;
-    }
-    // The sound stored beside the frames lasts as long as they do, with or without text.
-    if let Some(au) = audio.as_mut() {
-        let name = a.audio.as_ref().unwrap_or(&a.video);
-        let assumed = video_kind(&a.video) == VideoKind::Folder && a.fps.is_none();
-        if let Some(off) = sound_off_video(au, name, video.frames.len(), video.fps, assumed)? {
-            super::progress::note(&format!(
-                "the sound of {} ends {:.3} s {} the video's end; it is {} to the video",
-                name.display(),
-                off.abs(),
-                if off > 0.0 { "after" } else { "before" },
-                if off > 0.0 {
-                    "cut"
-                } else {
-                    "padded with silence"
-                },
-            ));
-            let n = (video.frames.len() as f64 / video.fps * au.sample_rate as f64).round();
-            au.samples.resize(n as usize, 0.0);
-        }
-    }
+    let take = take_sound(
+        &a.video,
+        a.audio.as_deref(),
+        a.labels.as_deref().map(|p| (p, &a.label_flags)),
+        &a.transcript,
+        || super::train::acoustic_model_of(&a.model),
+        (
+            video.frames.len(),
+            video.fps,
+            video_kind(&a.video) == VideoKind::Folder && a.fps.is_none(),
+        ),
+    )?;
+    let TakeSound {
+        audio,
+        alignment,
+        text,
+        confidence,
+    } = take;
     let start = a.start.start()?;
     if let (Start::Search, Some(f)) = (&start, video.frames.first()) {
         if (f.width(), f.height()) != (model.width(), model.height()) {
@@ -253,6 +214,91 @@ pub fn sound_off_video(
         mouthpiece::media::format_frame_rate(fps),
         off.abs()
     )
+}
+
+/// A take's sound, phones and text, made to fit its frames before any tracking.
+pub struct TakeSound {
+    /// The sound stored beside the frames, as long as they are.
+    pub audio: Option<Audio>,
+    /// The phones: a label file's, or the forced alignment of the transcript.
+    pub alignment: Option<Alignment>,
+    /// The transcript.
+    pub text: Option<String>,
+    /// The forced alignment's confidence.
+    pub confidence: Option<f64>,
+}
+
+/// The sound of `video` (or `audio`), the phones of `labels` or of the transcript aligned to
+/// that sound with `acoustic`'s model, and the text, all checked against the take's
+/// `(frames, fps, fps_assumed)`: a sound or alignment within [`SOUND_SLACK_S`] of the frames
+/// is fitted to them with a note, one further off refused before any tracking.
+pub fn take_sound(
+    video: &Path,
+    audio: Option<&Path>,
+    labels: Option<(&Path, &super::LabelFlags)>,
+    transcript: &super::align::TranscriptFlags,
+    acoustic: impl FnOnce() -> Result<mouthpiece::speech::AcousticModel>,
+    (n_frames, fps, fps_assumed): (usize, f64, bool),
+) -> Result<TakeSound> {
+    let mut alignment = labels
+        .map(|(p, flags)| {
+            read_labels(p, &flags.options()?).with_context(|| format!("reading {}", p.display()))
+        })
+        .transpose()?;
+    let mut sound = read_sound(video, audio)?;
+    if sound.is_none() && audio.is_none() && video_kind(video) == VideoKind::Ffmpeg {
+        super::progress::note(&format!(
+            "{} has no sound track; tracking without sound (give --audio FILE to store one)",
+            video.display()
+        ));
+    }
+    let text = transcript.text()?;
+    let mut confidence = None;
+    if let Some(t) = &text {
+        let Some(au) = &sound else {
+            anyhow::bail!(
+                "--text/--transcript need the sound: give --audio, or a video with a sound track"
+            );
+        };
+        let name = audio.unwrap_or(video);
+        let r = super::animate::align_transcript_with(acoustic()?, au, name, t, transcript)?;
+        confidence = Some(r.confidence);
+        alignment = Some(r.alignment);
+    }
+    if let Some(al) = alignment.as_mut() {
+        let source = match (labels, audio) {
+            (Some((l, _)), _) => Timing::Labels(l),
+            (None, Some(s)) => Timing::Sound(s),
+            (None, None) => Timing::Sound(video),
+        };
+        let fitted = if text.is_some() { sound.as_mut() } else { None };
+        fit_to_frames(al, fitted, n_frames, fps, source)?;
+    }
+    // The sound stored beside the frames lasts as long as they do, with or without text.
+    if let Some(au) = sound.as_mut() {
+        let name = audio.unwrap_or(video);
+        if let Some(off) = sound_off_video(au, name, n_frames, fps, fps_assumed)? {
+            super::progress::note(&format!(
+                "the sound of {} ends {:.3} s {} the video's end; it is {} to the video",
+                name.display(),
+                off.abs(),
+                if off > 0.0 { "after" } else { "before" },
+                if off > 0.0 {
+                    "cut"
+                } else {
+                    "padded with silence"
+                },
+            ));
+            let n = (n_frames as f64 / fps * au.sample_rate as f64).round();
+            au.samples.resize(n as usize, 0.0);
+        }
+    }
+    Ok(TakeSound {
+        audio: sound,
+        alignment,
+        text,
+        confidence,
+    })
 }
 
 /// Where an alignment's times came from, for messages.
