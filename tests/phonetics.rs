@@ -522,8 +522,18 @@ fn the_duration_model_learns_from_alignments_and_skips_mismatches() {
         .collect();
     let wrong = aligns[0].clone();
     ex.push((Some("food"), &wrong));
+    // The aligner may choose another of a word's pronunciations ("barrel" as /b eh r ah l/,
+    // the dictionary's second): still the sentence's phones, and trained on.
+    let mut variant = aligns[3].clone();
+    let ae = variant
+        .segments
+        .iter()
+        .rposition(|s| s.phone == Phone::Ae)
+        .unwrap();
+    variant.segments[ae].phone = Phone::Eh;
+    ex.push((Some("mary rolled the barrel"), &variant));
     let m = DurationModel::train(&ex, &fe);
-    assert_eq!((m.n_trained, m.n_skipped), (40, 1));
+    assert_eq!((m.n_trained, m.n_skipped), (41, 1));
     let utt = fe.phones("boy").unwrap();
     let oy = &utt.phones[2];
     let ratio = m.duration_s(oy) / DurationModel::builtin_default().duration_s(oy);

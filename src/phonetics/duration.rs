@@ -335,13 +335,37 @@ pub(crate) fn match_alignment(
     text: &str,
     a: &Alignment,
 ) -> Option<Vec<PhoneContext>> {
-    let utt = fe.phones(text).ok()?;
+    let mut utt = fe.phones(text).ok()?;
     let speech: Vec<Phone> = a
         .segments
         .iter()
         .map(|s| s.phone)
         .filter(|p| !p.is_silence())
         .collect();
+    // Word by word, the front end's pronunciation or, where the alignment has another of the
+    // word's (the aligner chooses among them: "the" as /dh iy/), that one.
+    let mut k = 0;
+    let mut changed = false;
+    for w in utt.words.iter_mut() {
+        let rest = &speech[k.min(speech.len())..];
+        if rest.starts_with(&w.phones) {
+            k += w.phones.len();
+            continue;
+        }
+        let other = fe
+            .variants_of(&w.text)
+            .into_iter()
+            .filter(|p| !p.phones.is_empty() && rest.starts_with(&p.phones))
+            .max_by_key(|p| p.phones.len())?;
+        k += other.phones.len();
+        w.phones = other.phones;
+        w.stress = other.stress;
+        changed = true;
+    }
+    if changed {
+        // The phones again from the words (their pauses come from the alignment below).
+        utt = Utterance::from_words(utt.words, &[]);
+    }
     let words: Vec<&PhoneContext> = utt
         .phones
         .iter()

@@ -256,6 +256,14 @@ impl Frontend {
         self.prons_of_word(&w.text, true)
     }
 
+    /// Every pronunciation of the spoken word `word` (as [`UttWord::text`] holds it) that
+    /// the aligner chooses among; none for a word the dictionary lacks.
+    pub(crate) fn variants_of(&self, word: &str) -> Vec<Pron> {
+        self.prons_of_word(word, true)
+            .map(|(p, _)| p)
+            .unwrap_or_default()
+    }
+
     fn prons_of_word(&self, word: &str, all: bool) -> Option<(Vec<Pron>, PronSource)> {
         let w = word.replace(['’', '‘'], "'");
         let w = w.trim_matches(|c: char| c == '\'' || c == '-');
