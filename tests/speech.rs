@@ -710,13 +710,15 @@ fn a_run_stopped_by_a_signal_leaves_no_temporary_file_behind() {
             std::thread::sleep(std::time::Duration::from_millis(20));
         }
         assert!(writing(), "say never started writing");
-        let killed = Command::new("kill")
-            .args([format!("-{signal}"), child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(killed.success());
+        let number = if signal == "TERM" {
+            libc::SIGTERM
+        } else {
+            libc::SIGINT
+        };
+        // SAFETY: a signal to our own child, which has not been waited for yet.
+        assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, number) }, 0);
         let status = child.wait().unwrap();
-        let expected = if signal == "TERM" { 15 } else { 2 };
+        let expected = number;
         assert_eq!(status.signal(), Some(expected), "{status:?}");
         let left: Vec<_> = std::fs::read_dir(&dir)
             .unwrap()
