@@ -359,14 +359,40 @@ fn track_reads_a_video_without_a_sound_track() {
     );
 }
 
+/// An empty scratch folder `name`.
+fn fresh_dir(name: &str) -> PathBuf {
+    let d = scratch(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `bootstrap VIDEO --labelled LABELS -o OUT`, one quick round of a small model.
+fn bootstrap_args<'a>(
+    video: &'a std::path::Path,
+    labels: &'a std::path::Path,
+    out: &'a std::path::Path,
+) -> Vec<&'a str> {
+    vec![
+        "bootstrap",
+        video.to_str().unwrap(),
+        "--labelled",
+        labels.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--rounds",
+        "1",
+        "--pixels",
+        "1000",
+    ]
+}
+
 #[test]
 fn bootstrap_maps_one_based_label_names_or_asks_which_numbering_is_meant() {
     let c = corpus::open("builtin:6", corpus::DEFAULT_SEED).unwrap();
     let s = c.load(c.split_indices(Split::Test)[0]).unwrap();
     // dlib / 300-W style names: f001.pts is the first frame.
-    let labels = scratch("labels-1based");
-    let _ = std::fs::remove_dir_all(&labels);
-    std::fs::create_dir_all(&labels).unwrap();
+    let labels = fresh_dir("labels-1based");
     for k in [0usize, 3, 5] {
         let text = mouthpiece::geometry::pts::to_pts_string(&s.shapes[k]);
         std::fs::write(labels.join(format!("f{:03}.pts", k + 1)), text).unwrap();
@@ -382,28 +408,15 @@ fn bootstrap_maps_one_based_label_names_or_asks_which_numbering_is_meant() {
             .all(|(p, q)| (p - q).norm() < 0.01)
     };
     // A frame folder numbered from 1: labels go to the frames carrying their numbers.
-    let frames = scratch("clip-1based");
-    let _ = std::fs::remove_dir_all(&frames);
-    std::fs::create_dir_all(&frames).unwrap();
+    let frames = fresh_dir("clip-1based");
     for (k, f) in s.frames.iter().take(6).enumerate() {
         f.save(frames.join(format!("{:06}.png", k + 1))).unwrap();
     }
     let out = scratch("bootstrapped-1based");
     let _ = std::fs::remove_dir_all(&out);
     let bs = |video: &PathBuf, extra: &[&str]| {
-        let mut v = vec![
-            "bootstrap",
-            video.to_str().unwrap(),
-            "--labelled",
-            labels.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--rounds",
-            "1",
-            "--pixels",
-            "1000",
-            "--force",
-        ];
+        let mut v = bootstrap_args(video, &labels, &out);
+        v.push("--force");
         v.extend_from_slice(extra);
         run(&v)
     };
@@ -474,15 +487,11 @@ fn a_frame_folder_gets_its_rate_from_fps_or_its_corpus_or_says_it_assumes_25() {
 fn bootstrap_stores_the_sound_and_with_the_text_its_phones() {
     let c = corpus::open("builtin:6", corpus::DEFAULT_SEED).unwrap();
     let s = c.load(c.split_indices(Split::Test)[0]).unwrap();
-    let frames = scratch("clip-with-sound");
-    let _ = std::fs::remove_dir_all(&frames);
-    std::fs::create_dir_all(&frames).unwrap();
+    let frames = fresh_dir("clip-with-sound");
     for (k, f) in s.frames.iter().enumerate() {
         f.save(frames.join(format!("{k:06}.png"))).unwrap();
     }
-    let labels = scratch("labels-with-sound");
-    let _ = std::fs::remove_dir_all(&labels);
-    std::fs::create_dir_all(&labels).unwrap();
+    let labels = fresh_dir("labels-with-sound");
     for k in (0..s.frames.len()).step_by(10) {
         let text = mouthpiece::geometry::pts::to_pts_string(&s.shapes[k]);
         std::fs::write(labels.join(format!("{k:06}.pts")), text).unwrap();
@@ -492,17 +501,8 @@ fn bootstrap_stores_the_sound_and_with_the_text_its_phones() {
     let text = s.info.text.clone().unwrap();
     let out = scratch("bootstrapped-with-sound");
     let _ = std::fs::remove_dir_all(&out);
-    let o = run(&[
-        "bootstrap",
-        frames.to_str().unwrap(),
-        "--labelled",
-        labels.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--rounds",
-        "1",
-        "--pixels",
-        "1000",
+    let mut args = bootstrap_args(&frames, &labels, &out);
+    args.extend_from_slice(&[
         "--fps",
         "25",
         "--audio",
@@ -513,6 +513,7 @@ fn bootstrap_stores_the_sound_and_with_the_text_its_phones() {
         "take1",
         "--json",
     ]);
+    let o = run(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["audio"], true, "{v}");
