@@ -27,6 +27,11 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn limit_address_space(cmd: &mut Command, bytes: u64) {
+    // A panic's backtrace cannot be symbolised in so little memory: with RUST_BACKTRACE set
+    // (as CI may set it) the failing process hung there ("memory allocation of 80 bytes
+    // failed") instead of failing.
+    cmd.env("RUST_BACKTRACE", "0")
+        .env("RUST_LIB_BACKTRACE", "0");
     // SAFETY: setrlimit is async-signal-safe; nothing else runs between fork and exec.
     unsafe {
         cmd.pre_exec(move || {
