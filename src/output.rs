@@ -50,20 +50,29 @@ fn process_alive(pid: u32) -> bool {
 /// process, so a killed run's leftovers go the next time anything is written beside them.
 pub fn remove_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
     let me = std::process::id();
+    remove_temporaries(dir, |pid| pid != me && !process_alive(pid))
+}
+
+/// The temporaries (`.NAME.partPID`) in `dir` made by a process whose id `owner` holds for.
+fn temporaries(dir: &Path, owner: impl Fn(u32) -> bool) -> impl Iterator<Item = std::fs::DirEntry> {
+    std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(move |e| {
+            e.file_name()
+                .to_str()
+                .and_then(temp_owner)
+                .is_some_and(&owner)
+        })
+}
+
+/// Removes the temporaries in `dir` of processes `owner` holds for (a file of write_atomic,
+/// or a folder of media::write_frame_folder); returns what it removed.
+fn remove_temporaries(dir: &Path, owner: impl Fn(u32) -> bool) -> Vec<PathBuf> {
     let mut removed = Vec::new();
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return removed;
-    };
-    for e in rd.flatten() {
-        let name = e.file_name();
-        let Some(pid) = name.to_str().and_then(temp_owner) else {
-            continue;
-        };
-        if pid == me || process_alive(pid) {
-            continue;
-        }
+    for e in temporaries(dir, owner) {
         let p = e.path();
-        // A file of write_atomic, or a folder of media::write_frame_folder.
         let gone = match e.file_type() {
             Ok(t) if t.is_file() => std::fs::remove_file(&p).is_ok(),
             Ok(t) if t.is_dir() => std::fs::remove_dir_all(&p).is_ok(),
@@ -76,7 +85,8 @@ pub fn remove_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
     removed
 }
 
-/// The folders this process has written temporaries into.
+/// The set of folders this process has written temporaries into (each cleaned of stale ones
+/// on the first write there).
 fn cleaned_dirs() -> &'static std::sync::Mutex<Option<std::collections::HashSet<PathBuf>>> {
     static CLEANED: std::sync::Mutex<Option<std::collections::HashSet<PathBuf>>> =
         std::sync::Mutex::new(None);
@@ -95,35 +105,20 @@ fn clean_once(dir: &Path) {
     remove_stale_temporaries(dir);
 }
 
+/// The folders this process has written temporaries into, as a list.
+fn written_dirs() -> Vec<PathBuf> {
+    let g = cleaned_dirs().lock().unwrap_or_else(|e| e.into_inner());
+    g.iter().flatten().cloned().collect()
+}
+
 /// Removes this process's own temporaries (`.NAME.partPID…`) from every folder it has
 /// written into: what an interrupted run would otherwise leave for the next one to clean.
 pub fn remove_own_temporaries() -> Vec<PathBuf> {
     let me = std::process::id();
-    let dirs: Vec<PathBuf> = {
-        let g = cleaned_dirs().lock().unwrap_or_else(|e| e.into_inner());
-        g.iter().flatten().cloned().collect()
-    };
-    let mut removed = Vec::new();
-    for dir in dirs {
-        let Ok(rd) = std::fs::read_dir(&dir) else {
-            continue;
-        };
-        for e in rd.flatten() {
-            if e.file_name().to_str().and_then(temp_owner) != Some(me) {
-                continue;
-            }
-            let p = e.path();
-            let gone = match e.file_type() {
-                Ok(t) if t.is_dir() => std::fs::remove_dir_all(&p).is_ok(),
-                Ok(_) => std::fs::remove_file(&p).is_ok(),
-                _ => false,
-            };
-            if gone {
-                removed.push(p);
-            }
-        }
-    }
-    removed
+    written_dirs()
+        .iter()
+        .flat_map(|dir| remove_temporaries(dir, |pid| pid == me))
+        .collect()
 }
 
 /// Makes an interrupt (SIGINT: Ctrl-C; SIGTERM; SIGHUP: the terminal closed) remove this
@@ -161,13 +156,9 @@ fn stop_and_clean() {
 /// Whether any temporary of this process is still in a folder it has written into.
 fn own_temporaries_left() -> bool {
     let me = std::process::id();
-    let g = cleaned_dirs().lock().unwrap_or_else(|e| e.into_inner());
-    g.iter().flatten().any(|dir| {
-        std::fs::read_dir(dir).is_ok_and(|rd| {
-            rd.flatten()
-                .any(|e| e.file_name().to_str().and_then(temp_owner) == Some(me))
-        })
-    })
+    written_dirs()
+        .iter()
+        .any(|dir| temporaries(dir, |pid| pid == me).next().is_some())
 }
 
 #[cfg(unix)]

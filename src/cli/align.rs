@@ -224,6 +224,22 @@ pub fn doubtful_word_message(audio: &str, w: &mouthpiece::speech::align::Doubtfu
     )
 }
 
+/// The `doubtful_words` of `--json` (`align`, `corpus build`).
+pub fn doubtful_words_json(words: &[mouthpiece::speech::align::DoubtfulWord]) -> serde_json::Value {
+    words
+        .iter()
+        .map(|w| {
+            serde_json::json!({
+                "word": w.text,
+                "start_s": w.start_s,
+                "end_s": w.end_s,
+                "yardstick_gap_nats": w.gap_nats,
+                "median_word_gap_nats": w.median_gap_nats,
+            })
+        })
+        .collect()
+}
+
 /// The result as the `--json` object.
 pub fn result_json(r: &AlignResult) -> serde_json::Value {
     let words: Vec<serde_json::Value> = r
@@ -258,23 +274,10 @@ pub fn result_json(r: &AlignResult) -> serde_json::Value {
             serde_json::json!({"start_s": start_s, "end_s": end_s, "voiced_share": voiced})
         })
         .collect();
-    let doubtful: Vec<serde_json::Value> = r
-        .doubtful_words
-        .iter()
-        .map(|w| {
-            serde_json::json!({
-                "word": w.text,
-                "start_s": w.start_s,
-                "end_s": w.end_s,
-                "yardstick_gap_nats": w.gap_nats,
-                "median_word_gap_nats": w.median_gap_nats,
-            })
-        })
-        .collect();
     serde_json::json!({
         "duration_s": r.duration_s,
         "long_pauses": long_pauses,
-        "doubtful_words": doubtful,
+        "doubtful_words": doubtful_words_json(&r.doubtful_words),
         "confidence": r.confidence,
         "yardstick_gap_nats": r.yardstick_gap_nats,
         "worst_start_s": r.worst_s.0,

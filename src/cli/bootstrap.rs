@@ -153,16 +153,17 @@ pub fn run(a: BootstrapArgs) -> Result<()> {
     let video = read_frames(&a.video, a.fps)?;
     let labelled = read_labelled(&a.labelled, &a.video, video.frames.len(), a.first_frame)?;
     // The sound and phones are checked before the long part.
-    let fps_assumed = mouthpiece::media::video_kind(&a.video)
-        == mouthpiece::media::VideoKind::Folder
-        && a.fps.is_none();
     let take = super::track::take_sound(
         &a.video,
         a.audio.as_deref(),
         None,
         &a.transcript,
         || Ok(mouthpiece::speech::AcousticModel::builtin()),
-        (video.frames.len(), video.fps, fps_assumed),
+        (
+            video.frames.len(),
+            video.fps,
+            super::fit::frame_rate_assumed(&a.video, a.fps),
+        ),
     )?;
     let opts = BootstrapOptions {
         rounds: a.rounds,

@@ -339,8 +339,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     // A long recording may end a little off its video (sentences past the shorter are left
     // out, and said so); far off with a frame rate only assumed, the cut would fall on the
     // wrong frames.
-    let assumed = mouthpiece::media::video_kind(&a.video) == mouthpiece::media::VideoKind::Folder
-        && a.fps.is_none();
+    let assumed = super::fit::frame_rate_assumed(&a.video, a.fps);
     let sound_path = a.audio.as_deref().unwrap_or(&a.video);
     if let Err(e) =
         super::track::sound_off_video(&audio, sound_path, video.frames.len(), video.fps, assumed)
@@ -514,13 +513,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
                 "video_frames": video.frames.len(),
                 "flagged": flagged_total,
                 "alignment_confidence": seg.confidence,
-                "doubtful_words": seg.doubtful_words.iter().map(|w| serde_json::json!({
-                    "word": w.text,
-                    "start_s": w.start_s,
-                    "end_s": w.end_s,
-                    "yardstick_gap_nats": w.gap_nats,
-                    "median_word_gap_nats": w.median_gap_nats,
-                })).collect::<Vec<_>>(),
+                "doubtful_words": super::align::doubtful_words_json(&seg.doubtful_words),
                 "align_s": align_s,
                 "track_s": track_s,
                 "elapsed_s": elapsed_s,

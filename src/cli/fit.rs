@@ -186,6 +186,12 @@ pub fn read_frames(path: &Path, folder_fps: Option<f64>) -> Result<mouthpiece::m
     Ok(v)
 }
 
+/// Whether `video`'s frame rate is one [`read_frames`] had to choose: a folder of frames given
+/// no `--fps` (`given`), which has no rate of its own.
+pub fn frame_rate_assumed(video: &Path, given: Option<f64>) -> bool {
+    video_kind(video) == VideoKind::Folder && given.is_none()
+}
+
 /// The frame rate of the folder of frames `dir`: `given` (`--fps`); else the `frame_rate` of a
 /// `corpus.json` in the folder or up to two levels above whose sentence lists it as its
 /// frames (a corpus's `frames/ID`), said on stderr; else 25 fps, said on stderr.

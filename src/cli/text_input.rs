@@ -82,10 +82,8 @@ fn decode(bytes: Vec<u8>, name: &str) -> Result<String> {
                  byte-order mark (save it as UTF-8)"
             );
         }
-        return Ok(text
-            .strip_prefix('\u{feff}')
-            .map(str::to_string)
-            .unwrap_or(text));
+        // (decode_text has taken off any byte-order mark.)
+        return Ok(text);
     }
     match String::from_utf8(bytes) {
         Ok(s) => Ok(s.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(s)),

@@ -86,7 +86,7 @@ pub fn run(a: TrackArgs) -> Result<()> {
         (
             video.frames.len(),
             video.fps,
-            video_kind(&a.video) == VideoKind::Folder && a.fps.is_none(),
+            super::fit::frame_rate_assumed(&a.video, a.fps),
         ),
     )?;
     let TakeSound {

@@ -47,29 +47,45 @@ enum Header {
     Tag(u16),
 }
 
+/// Whether `bytes` begin as a RIFF/WAVE file.
+fn is_riff_wave(bytes: &[u8]) -> bool {
+    bytes.len() >= 12 && &bytes[..4] == b"RIFF" && &bytes[8..12] == b"WAVE"
+}
+
+/// The chunks of RIFF/WAVE `bytes` in order, as (where its 8-byte head starts, its id, the
+/// size it claims), up to the first whose head the bytes cut short; each is followed by its
+/// body and a pad byte when the size is odd.
+fn riff_chunks(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8], u32)> + '_ {
+    let mut at = 12usize;
+    std::iter::from_fn(move || {
+        let head = bytes.get(at..at.checked_add(8)?)?;
+        let size = u32::from_le_bytes([head[4], head[5], head[6], head[7]]);
+        let here = at;
+        at = (at + 8)
+            .saturating_add(size as usize)
+            .saturating_add(size as usize & 1);
+        Some((here, &head[..4], size))
+    })
+}
+
 /// The encoding named in the `fmt ` chunk of WAV `bytes`.
 fn format_tag(bytes: &[u8]) -> Header {
-    if bytes.len() < 12 || &bytes[..4] != b"RIFF" || &bytes[8..12] != b"WAVE" {
+    if !is_riff_wave(bytes) {
         return Header::NotRiff;
     }
-    let mut at = 12usize;
-    while let Some(head) = bytes.get(at..at + 8) {
-        let size = u32::from_le_bytes([head[4], head[5], head[6], head[7]]) as usize;
-        let body = at + 8;
-        if &head[..4] == b"fmt " {
-            let Some(fmt) = bytes.get(body..body.saturating_add(size)) else {
-                return Header::NoFormat;
-            };
-            let tag = |b: &[u8]| u16::from_le_bytes([b[0], b[1]]);
-            return match fmt.len() {
-                n if n >= 26 && tag(fmt) == WAVE_FORMAT_EXTENSIBLE => Header::Tag(tag(&fmt[24..])),
-                n if n >= 2 => Header::Tag(tag(fmt)),
-                _ => Header::NoFormat,
-            };
-        }
-        at = body.saturating_add(size).saturating_add(size & 1);
+    let Some((at, _, size)) = riff_chunks(bytes).find(|c| c.1 == b"fmt ") else {
+        return Header::NoFormat;
+    };
+    let body = at + 8;
+    let Some(fmt) = bytes.get(body..body.saturating_add(size as usize)) else {
+        return Header::NoFormat;
+    };
+    let tag = |b: &[u8]| u16::from_le_bytes([b[0], b[1]]);
+    match fmt.len() {
+        n if n >= 26 && tag(fmt) == WAVE_FORMAT_EXTENSIBLE => Header::Tag(tag(&fmt[24..])),
+        n if n >= 2 => Header::Tag(tag(fmt)),
+        _ => Header::NoFormat,
     }
-    Header::NoFormat
 }
 
 /// Sizes that a WAV written to a pipe carries where the length was not known yet (ffmpeg
@@ -84,21 +100,19 @@ const PLACEHOLDER_FROM: u32 = 0x7FFF_0000;
 /// chunk's size is a placeholder: the same bytes with the data running to the end of the
 /// file, in whole frames, as ffmpeg and sox read them. `None` when the sizes are real.
 fn with_streamed_sizes(bytes: &[u8]) -> Option<Vec<u8>> {
-    if format_tag(bytes) == Header::NotRiff {
+    if !is_riff_wave(bytes) {
         return None;
     }
     let riff_unknown = UNKNOWN_SIZES.contains(&u32::from_le_bytes(bytes[4..8].try_into().ok()?));
     let mut block_align = 1usize;
-    let mut at = 12usize;
-    while let Some(head) = bytes.get(at..at + 8) {
-        let size = u32::from_le_bytes([head[4], head[5], head[6], head[7]]);
+    for (at, id, size) in riff_chunks(bytes) {
         let body = at + 8;
-        if &head[..4] == b"fmt " {
+        if id == b"fmt " {
             if let Some(b) = bytes.get(body + 12..body + 14) {
                 block_align = usize::from(u16::from_le_bytes([b[0], b[1]])).max(1);
             }
         }
-        if &head[..4] == b"data" {
+        if id == b"data" {
             let remaining = bytes.len() - body;
             let overruns = size as usize > remaining;
             // 0 is a real size when a chunk follows (an empty recording with a LIST after
@@ -116,9 +130,6 @@ fn with_streamed_sizes(bytes: &[u8]) -> Option<Vec<u8>> {
             mended[4..8].copy_from_slice(&riff.to_le_bytes());
             return Some(mended);
         }
-        at = body
-            .saturating_add(size as usize)
-            .saturating_add(size as usize & 1);
     }
     None
 }

@@ -332,8 +332,10 @@ impl Aligner {
         alignment.words = spans;
         let n10 = feats.n_frames() as f64 / factor as f64;
         let model = adapted.as_ref().unwrap_or(&self.model);
+        // The senone the path scores at each frame, for the yardstick and the words' check.
+        let senones = path_senones(&graph, model, &feats, &path);
         let (gap, free_per_frame, worst_s) =
-            yardstick_gap(model, &feats, &graph, &path, factor, duration_s);
+            yardstick_gap(model, &feats, &senones, factor, duration_s);
         let vowels: Vec<(f64, f64)> = alignment
             .segments
             .iter()
@@ -360,7 +362,7 @@ impl Aligner {
         let confidence = confidence_of_gap(gap) * voicing_factor(voiced_vowel_share);
         // Below ½ the whole is in doubt, which the confidence says.
         let doubtful_words = if confidence >= 0.5 {
-            doubtful_words(model, &feats, &graph, &path, &alignment, factor)
+            doubtful_words(model, &feats, &graph, &path, &senones, &alignment, factor)
         } else {
             Vec::new()
         };
@@ -452,13 +454,14 @@ pub const DOUBTFUL_WORD_GAP_RATIO: f64 = 4.0;
 /// Frames (at the model's rate) between those each word's gap is measured on.
 const WORD_GAP_STRIDE: usize = 2;
 
-/// The words of `alignment` (from `path` through `graph`) that fit far worse than the rest
-/// ([`DOUBTFUL_WORD_GAP_NATS`], [`DOUBTFUL_WORD_GAP_RATIO`]).
+/// The words of `alignment` (from `path` through `graph`, scoring `senones`) that fit far
+/// worse than the rest ([`DOUBTFUL_WORD_GAP_NATS`], [`DOUBTFUL_WORD_GAP_RATIO`]).
 fn doubtful_words(
     am: &AcousticModel,
     feats: &super::features::Features,
     graph: &PhoneGraph,
     path: &[super::viterbi::PathPhone],
+    senones: &[u16],
     alignment: &Alignment,
     factor: usize,
 ) -> Vec<DoubtfulWord> {
@@ -476,8 +479,6 @@ fn doubtful_words(
     if spans.len() != alignment.words.len() || spans.len() < 2 {
         return Vec::new();
     }
-    let senones = path_senones(graph, am, feats, path);
-    let n_ci_sen = am.files.mdef.n_ci_sen;
     // The frames measured (word, frame), scored a block at a time: every codebook is read
     // once a block.
     let samples: Vec<(usize, usize)> = spans
@@ -497,11 +498,7 @@ fn doubtful_words(
         let frames: Vec<&[f32]> = block.iter().map(|&(_, t)| feats.frame(t)).collect();
         am.score_frames(&frames, |_| true, &mut scores[..block.len()]);
         for (&(w, t), fs) in block.iter().zip(&scores) {
-            let forced = am.senone_score(senones[t] as usize, fs) as f64;
-            let best = (0..n_ci_sen)
-                .map(|s| am.senone_score(s, fs) as f64)
-                .fold(forced, f64::max);
-            sum[w] += best - forced;
+            sum[w] += below_best(am, fs, senones[t]).1;
             n[w] += 1;
         }
     }
@@ -559,13 +556,10 @@ fn yardstick_stride(n: usize) -> usize {
 fn yardstick_gap(
     am: &AcousticModel,
     feats: &super::features::Features,
-    graph: &PhoneGraph,
-    path: &[super::viterbi::PathPhone],
+    senones: &[u16],
     factor: usize,
     duration_s: f64,
 ) -> (f64, f64, (f64, f64)) {
-    let senones = path_senones(graph, am, feats, path);
-    let n_ci_sen = am.files.mdef.n_ci_sen;
     let mut fs = am.new_frame_scores();
     let (mut gap, mut best_sum, mut n) = (0f64, 0f64, 0usize);
     let mut samples = Vec::new();
@@ -573,17 +567,11 @@ fn yardstick_gap(
     let stride = yardstick_stride(feats.n_frames() / factor) * factor;
     for t in (0..feats.n_frames()).step_by(stride) {
         am.score_frame(feats.frame(t), |_| true, &mut fs);
-        let forced = am.senone_score(senones[t] as usize, &fs) as f64;
-        let best = (0..n_ci_sen)
-            .map(|s| am.senone_score(s, &fs) as f64)
-            .fold(forced, f64::max);
-        gap += best - forced;
+        let (best, below) = below_best(am, &fs, senones[t]);
+        gap += below;
         best_sum += best;
         n += 1;
-        samples.push((
-            feats.first_centre_s + t as f64 / feats.frame_rate_hz,
-            best - forced,
-        ));
+        samples.push((feats.first_centre_s + t as f64 / feats.frame_rate_hz, below));
     }
     let n = n.max(1) as f64;
     (
@@ -591,6 +579,16 @@ fn yardstick_gap(
         best_sum / n,
         worst_window(&samples, WORST_WINDOW_S, duration_s),
     )
+}
+
+/// The yardstick at one frame (all codebooks scored into `fs`): the best base-phone state's
+/// ln likelihood, and how far the path's `senone` falls below it (nats).
+fn below_best(am: &AcousticModel, fs: &super::acoustic::FrameScores, senone: u16) -> (f64, f64) {
+    let forced = am.senone_score(senone as usize, fs) as f64;
+    let best = (0..am.files.mdef.n_ci_sen)
+        .map(|s| am.senone_score(s, fs) as f64)
+        .fold(forced, f64::max);
+    (best, best - forced)
 }
 
 /// Length of the stretch reported as fitting the transcript worst.
