@@ -252,13 +252,15 @@ fn label_exactly(frames: &[MouthShape]) -> Vec<MouthShape> {
     for s in 0..k {
         score[fresh[s]] = gain(0, s);
     }
+    // Per shape, its best state this frame that may give way to another stretch, and to
+    // another open shape.
+    let mut leave = vec![(neg, usize::MAX); k];
+    let mut turn = vec![(neg, usize::MAX); k];
     for t in 1..n {
         next.fill(neg);
+        leave.fill((neg, usize::MAX));
+        turn.fill((neg, usize::MAX));
         let back_t = &mut back[t * ns..(t + 1) * ns];
-        // Per shape, its best state that may give way to another stretch, and to another open
-        // shape.
-        let mut leave = vec![(neg, usize::MAX); k];
-        let mut turn = vec![(neg, usize::MAX); k];
         for (i, st) in states.iter().enumerate() {
             let v = score[i];
             if v == neg {
