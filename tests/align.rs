@@ -953,5 +953,44 @@ fn words_left_out_of_the_transcript_or_added_to_it_are_warned_about_where() {
             warnings.contains("fits the audio far worse than the other words"),
             "{warnings}"
         );
+        assert!(spoken(&v).is_empty(), "{v}");
     }
+    // A word said but left out in mid-sentence: the aligner lays a short pause over it, which
+    // scores like speech (measured 9.2 and 10.8 nats a frame below the best phones, the median
+    // word 1.1 and 0.6; every true pause of these recordings, joined by silence or noise and
+    // in noise down to 5 dB, 2.6 or less).
+    assert!(
+        spoken(&whole).is_empty() && spoken(&cut).is_empty(),
+        "{whole} {cut}"
+    );
+    for (text, (from, to)) in [
+        (
+            "Bobby ripped the ledger. Mary the barrel. Damon fried the omelet.",
+            (1.8, 2.3),
+        ),
+        (
+            "Bobby ripped the ledger. Mary rolled the barrel. Damon the omelet.",
+            (3.2, 3.6),
+        ),
+    ] {
+        let (v, warnings) = align(text);
+        assert!(v["confidence"].as_f64().unwrap() > 0.5, "{v}");
+        let pauses = spoken(&v);
+        assert_eq!(pauses.len(), 1, "{v}");
+        assert!(pauses[0].0 >= from && pauses[0].1 <= to, "{pauses:?}");
+        assert!(
+            warnings.contains("aligned as a pause between words, but it sounds like speech"),
+            "{warnings}"
+        );
+    }
+}
+
+/// The `spoken_pauses` of `align --json`, as (start, end) seconds.
+fn spoken(v: &serde_json::Value) -> Vec<(f64, f64)> {
+    v["spoken_pauses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p["start_s"].as_f64().unwrap(), p["end_s"].as_f64().unwrap()))
+        .collect()
 }

@@ -283,7 +283,7 @@ fn a_stream_of_another_version_is_refused() {
             e,
             CodecError::Version {
                 found: 9,
-                expected: 1
+                expected: 2
             }
         ),
         "{e}"
@@ -640,4 +640,67 @@ fn the_phone_stream_of_a_real_alignment_costs_about_a_hundred_bits_per_second() 
     assert!((50.0..=300.0).contains(&rate), "{rate}");
     let dec = codec::decode_with(&enc.bytes, &c, Some(&ToyRegen { t: T })).unwrap();
     assert_eq!(dec.alignment.unwrap().phones(), al.phones());
+}
+
+/// RMS error of a decoded track's c against the original's, in each mode's s.d.
+fn c_error_sd(decoded: &Params, original: &Params, sd: &[f64]) -> f64 {
+    let mut sum = 0.0;
+    let mut n = 0.0;
+    for (d, o) in decoded.frames.iter().zip(&original.frames) {
+        for (k, s) in sd.iter().enumerate() {
+            sum += ((d.c[k] - o.c[k]) / s).powi(2);
+            n += 1.0;
+        }
+    }
+    (sum / n).sqrt()
+}
+
+#[test]
+fn a_version_1_stream_still_decodes_as_well_as_its_version_2_successor() {
+    // The fuzz corpus keeps the rd seed as version 1 wrote it (5 header bytes a mode).
+    let sd = sd();
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fuzz/corpus/stream/seed-rd_1-v1.mpfs"
+    );
+    let old = std::fs::read(path).unwrap();
+    assert_eq!(u16::from_le_bytes([old[4], old[5]]), 1);
+    let original = synthetic::track("s", 12, &sd, FPS, 3);
+    let d1 = codec::decode(&old, &ctx(&sd)).unwrap();
+    assert_eq!(d1.params.frames.len(), 12);
+    let new = codec::encode(&original, &ctx(&sd), &"rd:1.0".parse().unwrap()).unwrap();
+    assert_eq!(u16::from_le_bytes([new.bytes[4], new.bytes[5]]), 2);
+    let d2 = codec::decode(&new.bytes, &ctx(&sd)).unwrap();
+    let (e1, e2) = (
+        c_error_sd(&d1.params, &original, &sd),
+        c_error_sd(&d2.params, &original, &sd),
+    );
+    eprintln!(
+        "version 1: {} bytes, error {e1:.3} sd; version 2: {} bytes, error {e2:.3} sd",
+        old.len(),
+        new.bytes.len()
+    );
+    assert!(
+        new.bytes.len() < old.len(),
+        "{} vs {}",
+        new.bytes.len(),
+        old.len()
+    );
+    assert!(e2 < e1 * 1.1 + 0.01, "{e2} vs {e1}");
+}
+
+#[test]
+fn an_rd_mode_mask_sending_modes_the_model_lacks_is_refused() {
+    let sd = sd();
+    let bytes = good_stream(&sd, &Mode::Rd { kbps: 1.8 });
+    // The header's sentence name (its length at byte 29) is followed by the rd step (an f32)
+    // and the mask of the modes sent.
+    let name_len = bytes[29] as usize;
+    let mask_at = 30 + name_len + 4;
+    let mut body = bytes[..bytes.len() - 4].to_vec();
+    body[mask_at + 1] |= 0x80; // bit 15: mode 16 of a 14-mode model
+    let crc = crc32fast::hash(&body);
+    body.extend_from_slice(&crc.to_le_bytes());
+    let e = codec::decode(&body, &ctx(&sd)).unwrap_err().to_string();
+    assert!(e.contains("past the model's 14"), "{e}");
 }

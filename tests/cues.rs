@@ -1179,3 +1179,23 @@ fn wav_encodings_the_built_in_reader_lacks_are_read_through_ffmpeg() {
     assert!(e.contains("words.wav") && e.contains("ffmpeg"), "{e}");
     assert!(!out.exists());
 }
+
+#[test]
+fn a_textgrid_of_words_alone_is_said_to_give_estimated_phones() {
+    // bobby_words.TextGrid has a words tier and no phones: the cues come from the
+    // dictionary's phones timed within each word, which the user is told; the phone tier's
+    // file gets no such note.
+    let out = tmp("words-only.tsv");
+    let words = data("bobby_words.TextGrid").display().to_string();
+    let o = run(&["cues", &words, "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("no phone tier, only the words of tier \"word\""),
+        "{}",
+        stderr(&o)
+    );
+    let phones = data("bobby_phones.TextGrid").display().to_string();
+    let o = run(&["cues", &phones, "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("no phone tier"), "{}", stderr(&o));
+}

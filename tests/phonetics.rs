@@ -204,7 +204,7 @@ fn a_tier_is_chosen_by_name_and_a_missing_one_lists_the_tiers() {
         .unwrap_err()
         .to_string();
     assert!(
-        msg.contains("no tier named \"phones\"") && msg.contains("\"word\""),
+        msg.contains("no interval tier named \"phones\"") && msg.contains("\"word\""),
         "{msg}"
     );
 }

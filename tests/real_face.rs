@@ -591,7 +591,7 @@ fn an_encoder_that_refines_by_analysis_by_synthesis_codes_a_face_closer_to_the_r
     for mode in ["float32", "rd:3"] {
         let ((before, _), (after, bps)) = (face(&plain, mode), face(&refined, mode));
         println!("carphone b, {mode}: face vs real frames {before:.2} dB projected, {after:.2} dB refined, {bps:.0} bit/s in all");
-        // Measured 27.31 -> 28.79 dB (float32) and 27.27 -> 28.62 dB (rd:3, 3.47 kbit/s
+        // Measured 27.31 -> 28.79 dB (float32) and 27.27 -> 28.63 dB (rd:3, 3.49 kbit/s
         // with the pose); the 30 dB is not reached.
         assert!(after > before + 1.0, "{mode}: {before} -> {after} dB");
     }

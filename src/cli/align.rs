@@ -184,6 +184,9 @@ pub fn report_warnings(r: &AlignResult, audio: &Path) {
     for w in &r.doubtful_words {
         super::progress::warning(&doubtful_word_message(&audio.display().to_string(), w));
     }
+    for p in &r.spoken_pauses {
+        super::progress::warning(&spoken_pause_message(&audio.display().to_string(), p));
+    }
     for (a, b, share) in r.voiced_pauses() {
         super::progress::warning(&format!(
             "{}: {a:.2}–{b:.2} s is aligned as a pause, but {:.0}% of it is voiced: does the transcript leave out words said there?",
@@ -222,6 +225,29 @@ pub fn doubtful_word_message(audio: &str, w: &mouthpiece::speech::align::Doubtfu
         "{audio}: {:?} ({:.2}–{:.2} s) fits the audio far worse than the other words ({:.1} nats a frame below the best phones, the median word {:.1}): does the recording say it there?",
         w.text, w.start_s, w.end_s, w.gap_nats, w.median_gap_nats
     )
+}
+
+/// The warning for a pause between words that scores like speech.
+pub fn spoken_pause_message(audio: &str, p: &mouthpiece::speech::align::SpokenPause) -> String {
+    format!(
+        "{audio}: {:.2}–{:.2} s is aligned as a pause between words, but it sounds like speech ({:.1} nats a frame below the best phones, the median word {:.1}): does the transcript leave out a word said there?",
+        p.start_s, p.end_s, p.gap_nats, p.median_gap_nats
+    )
+}
+
+/// The `spoken_pauses` of `--json` (`align`, `corpus build`).
+pub fn spoken_pauses_json(pauses: &[mouthpiece::speech::align::SpokenPause]) -> serde_json::Value {
+    pauses
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "start_s": p.start_s,
+                "end_s": p.end_s,
+                "yardstick_gap_nats": p.gap_nats,
+                "median_word_gap_nats": p.median_gap_nats,
+            })
+        })
+        .collect()
 }
 
 /// The `doubtful_words` of `--json` (`align`, `corpus build`).
@@ -278,6 +304,7 @@ pub fn result_json(r: &AlignResult) -> serde_json::Value {
         "duration_s": r.duration_s,
         "long_pauses": long_pauses,
         "doubtful_words": doubtful_words_json(&r.doubtful_words),
+        "spoken_pauses": spoken_pauses_json(&r.spoken_pauses),
         "confidence": r.confidence,
         "yardstick_gap_nats": r.yardstick_gap_nats,
         "worst_start_s": r.worst_s.0,

@@ -3,11 +3,12 @@
 //! words, aligned here (dubbing in one command); the frame for time t shows the phone the
 //! alignment has at t. With audio the video lasts as long as the audio, with it as sound.
 
+use super::read_labels;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::animate::{Generator, TalkingHead};
 use mouthpiece::media::Audio;
-use mouthpiece::phonetics::{read_labels, Alignment};
+use mouthpiece::phonetics::Alignment;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]

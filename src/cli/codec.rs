@@ -1,6 +1,7 @@
 //! `mouthpiece encode` and `mouthpiece decode`: a parameter track (from a CSV, or projected
 //! from a corpus sentence) or an alignment to a face stream, and back to a CSV or a video.
 
+use super::read_labels;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::animate::PhoneModels;
@@ -10,7 +11,6 @@ use mouthpiece::codec::regen::{
 use mouthpiece::codec::{self, Mode, Regenerator, StreamStats};
 use mouthpiece::model::params::{read_csv, write_csv};
 use mouthpiece::model::AppearanceModel;
-use mouthpiece::phonetics::read_labels;
 use mouthpiece::{Alignment, Params};
 use std::path::{Path, PathBuf};
 
@@ -127,27 +127,50 @@ fn source(
         return Ok((None, None));
     };
     let mut tracks = read_csv(path)?;
+    let ids = |tracks: &[Params]| {
+        tracks
+            .iter()
+            .take(5)
+            .map(|t| t.sentence.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+            + if tracks.len() > 5 { ", …" } else { "" }
+    };
     if let Some(id) = &args.sentence {
+        let all = ids(&tracks);
         tracks.retain(|t| &t.sentence == id);
         if tracks.is_empty() {
-            bail!("{}: no sentence {id:?}", path.display());
+            bail!("{}: no sentence {id:?} (it holds {all})", path.display());
         }
     }
     match tracks.len() {
         0 => bail!("{}: no frames to encode", path.display()),
         1 => Ok((tracks.pop(), None)),
         n => bail!(
-            "{} holds {n} sentences; pick one with --sentence ID",
-            path.display()
+            "{} holds {n} sentences ({}); pick one with --sentence ID",
+            path.display(),
+            ids(&tracks)
         ),
     }
 }
 
-fn print_stats(stats: &StreamStats, t: usize, json: bool, verb: &str, path: &Path) {
+/// `resampled`: the frames and frame rate of a video written at another rate than the stream's.
+fn print_stats(
+    stats: &StreamStats,
+    t: usize,
+    json: bool,
+    verb: &str,
+    path: &Path,
+    resampled: Option<(usize, f64)>,
+) {
     if json {
         let mut v = stats.report();
         v["compression_vs_float32"] = serde_json::json!(stats.compression_vs_float32(t));
         v[verb] = serde_json::json!(path.display().to_string());
+        if let Some((n, fps)) = resampled {
+            v["written_frames"] = serde_json::json!(n);
+            v["written_fps"] = serde_json::json!(fps);
+        }
         println!("{v}");
     } else {
         println!(
@@ -165,6 +188,12 @@ fn print_stats(stats: &StreamStats, t: usize, json: bool, verb: &str, path: &Pat
             stats.bits_per_frame() / 8.0,
             path.display()
         );
+        if let Some((n, fps)) = resampled {
+            println!(
+                "  (the video is resampled in time: {n} frames at {} fps)",
+                mouthpiece::media::format_frame_rate(fps)
+            );
+        }
     }
 }
 
@@ -234,6 +263,7 @@ pub fn run_encode(args: EncodeArgs) -> Result<()> {
         args.json,
         "encoded",
         &args.output,
+        None,
     );
     Ok(())
 }
@@ -266,6 +296,7 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
         .output
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    let mut resampled = None;
     if is_csv {
         write_csv(&args.output, std::slice::from_ref(&decoded.params))
             .with_context(|| format!("writing {}", args.output.display()))?;
@@ -274,12 +305,8 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
             .video
             .resample(decoded.params.frames.clone(), model.frame_rate())?;
         super::write_rendered_video(&model, &params, fps, None, &args.video, &args.output)?;
-        if !mouthpiece::media::same_frame_rate(fps, model.frame_rate()) && !args.json {
-            super::progress::note(&format!(
-                "the video is resampled to {} frames at {} fps",
-                params.len(),
-                mouthpiece::media::format_frame_rate(fps)
-            ));
+        if !mouthpiece::media::same_frame_rate(fps, model.frame_rate()) {
+            resampled = Some((params.len(), fps));
         }
     }
     print_stats(
@@ -288,6 +315,7 @@ pub fn run_decode(args: DecodeArgs) -> Result<()> {
         args.json,
         "decoded",
         &args.output,
+        resampled,
     );
     Ok(())
 }

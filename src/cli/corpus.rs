@@ -396,6 +396,9 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
     for w in &seg.doubtful_words {
         super::progress::warning(&super::align::doubtful_word_message(&audio_name, w));
     }
+    for p in &seg.spoken_pauses {
+        super::progress::warning(&super::align::spoken_pause_message(&audio_name, p));
+    }
     let start = a.start.start()?;
     let fitter = mouthpiece::fit::Fitter::new(&model, a.flags.options()?)?;
     let used = seg.sentences.last().map_or(0, |s| s.end_frame);
@@ -514,6 +517,7 @@ fn build(a: BuildArgs) -> anyhow::Result<()> {
                 "flagged": flagged_total,
                 "alignment_confidence": seg.confidence,
                 "doubtful_words": super::align::doubtful_words_json(&seg.doubtful_words),
+                "spoken_pauses": super::align::spoken_pauses_json(&seg.spoken_pauses),
                 "align_s": align_s,
                 "track_s": track_s,
                 "elapsed_s": elapsed_s,

@@ -2,6 +2,7 @@
 //! animation, from an alignment file, or from audio with its text (forced alignment) or
 //! without (phone recognition).
 
+use super::read_labels;
 use anyhow::{Context, Result};
 use clap::Args;
 use mouthpiece::animate::cues::formats::{cue_file_string, CueFileOptions};
@@ -9,7 +10,7 @@ use mouthpiece::animate::cues::{
     cues_from_frames, frame_shapes, write_cues, CueFormat, CueTrack, ShapeSet,
 };
 use mouthpiece::phonetics::phone_lm::PhoneLm;
-use mouthpiece::phonetics::{read_labels, Alignment, LabelFormat};
+use mouthpiece::phonetics::{Alignment, LabelFormat};
 use mouthpiece::speech::recognise::{recognise_phones, RecogniseOptions};
 use std::path::{Path, PathBuf};
 
@@ -243,7 +244,14 @@ pub fn run(a: CuesArgs) -> Result<()> {
     }
     let text = super::text_input::text_from(a.text.as_deref(), a.dialog.as_deref())?;
     if let Some(t) = &text {
-        anyhow::ensure!(!t.trim().is_empty(), "the dialog text is empty");
+        anyhow::ensure!(
+            !t.trim().is_empty(),
+            "{} is empty (give the words said, or leave it out to recognise the audio)",
+            match &a.dialog {
+                Some(p) => format!("the dialog file {}", p.display()),
+                None => "--text".into(),
+            }
+        );
         if a.self_adapt.self_adapt.is_some() {
             super::progress::note(
                 "--self-adapt only affects recognition without a transcript; the text is aligned (ignored)",
@@ -319,8 +327,8 @@ pub fn run(a: CuesArgs) -> Result<()> {
         );
     } else if !progress.is_json() {
         eprintln!(
-            "{} cues for {:.2} s ({}) in {elapsed_s:.2} s -> {}",
-            track.cues.len(),
+            "{} for {:.2} s ({}) in {elapsed_s:.2} s -> {}",
+            super::count(track.cues.len(), "cue"),
             duration_s,
             source.name(),
             output_name

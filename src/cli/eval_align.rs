@@ -2,11 +2,12 @@
 //! labels — for one recording (`--audio --reference --text`), or for a corpus's test
 //! sentences before and after adapting to the talker on its train sentences (`--adapt`).
 
+use super::read_labels;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::corpus::Split;
 use mouthpiece::eval::alignment::{boundary_errors, summarise, BoundaryError, BoundaryStats};
-use mouthpiece::phonetics::{read_labels, Alignment, Frontend};
+use mouthpiece::phonetics::{Alignment, Frontend};
 use mouthpiece::speech::adapt::{adapt_to_talker, AdaptOptions, Recording};
 use mouthpiece::speech::{AcousticModel, AlignOptions, Aligner};
 use std::path::PathBuf;

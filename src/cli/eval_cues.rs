@@ -3,11 +3,11 @@
 //! frame — from the reference alignment itself, from the audio with its text, and from the
 //! audio alone.
 
+use super::read_labels;
 use anyhow::Result;
 use clap::Args;
 use mouthpiece::animate::cues::ShapeSet;
 use mouthpiece::eval::cues::{frame_agreement, rhubarb_reference};
-use mouthpiece::phonetics::read_labels;
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]

@@ -187,9 +187,9 @@ pub fn read_frames(path: &Path, folder_fps: Option<f64>) -> Result<mouthpiece::m
 }
 
 /// Whether `video`'s frame rate is one [`read_frames`] had to choose: a folder of frames given
-/// no `--fps` (`given`), which has no rate of its own.
+/// no `--fps` (`given`), which has no rate of its own, and no `corpus.json` that gives it one.
 pub fn frame_rate_assumed(video: &Path, given: Option<f64>) -> bool {
-    video_kind(video) == VideoKind::Folder && given.is_none()
+    video_kind(video) == VideoKind::Folder && given.is_none() && corpus_frame_rate(video).is_none()
 }
 
 /// The frame rate of the folder of frames `dir`: `given` (`--fps`); else the `frame_rate` of a
@@ -318,4 +318,27 @@ pub fn run(a: FitArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_folder_rated_by_its_corpus_json_is_not_said_to_be_assumed() {
+        let root = std::env::temp_dir().join(format!("mp-rate-{}", std::process::id()));
+        let frames = root.join("frames/a");
+        std::fs::create_dir_all(&frames).unwrap();
+        let loose = root.join("loose");
+        std::fs::create_dir_all(&loose).unwrap();
+        std::fs::write(
+            root.join("corpus.json"),
+            r#"{"frame_rate": 29.97, "sentences": [{"id": "a", "frames": "frames/a"}]}"#,
+        )
+        .unwrap();
+        assert!(!frame_rate_assumed(&frames, None));
+        assert!(frame_rate_assumed(&loose, None));
+        assert!(!frame_rate_assumed(&loose, Some(30.0)));
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 }

@@ -25,6 +25,7 @@ pub fn run(cmd: LabelsCommand) -> anyhow::Result<()> {
         } => {
             let opts = labels.options()?;
             let entries = read_label_entries(&input, &opts)?;
+            super::note_words_only(&input, &opts);
             write_label_entries(&output, &entries, &input.display().to_string())?;
             let segments: usize = entries.iter().map(|(_, a)| a.segments.len()).sum();
             let seconds: f64 = entries.iter().map(|(_, a)| a.duration_s()).sum();

@@ -316,6 +316,27 @@ impl VideoFlags {
     }
 }
 
+/// Reads an alignment file as [`mouthpiece::phonetics::read_labels`] does, and says when its
+/// phones are estimated from a TextGrid's words tier.
+pub fn read_labels(
+    path: &std::path::Path,
+    opts: &mouthpiece::phonetics::LabelOptions,
+) -> Result<mouthpiece::phonetics::Alignment, mouthpiece::phonetics::LabelError> {
+    let al = mouthpiece::phonetics::read_labels(path, opts)?;
+    note_words_only(path, opts);
+    Ok(al)
+}
+
+/// The note for a TextGrid with words and no phones (see [`read_labels`]).
+pub fn note_words_only(path: &std::path::Path, opts: &mouthpiece::phonetics::LabelOptions) {
+    if let Some(tier) = mouthpiece::phonetics::labels::words_only_tier(path, opts) {
+        progress::note(&format!(
+            "{}: no phone tier, only the words of tier {tier:?}: each word's phones are the dictionary's, timed by their usual durations within the word (estimates; align the audio for measured phones)",
+            path.display()
+        ));
+    }
+}
+
 /// Whether `--allow-outside` was given.
 pub fn allow_outside() -> bool {
     ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed)

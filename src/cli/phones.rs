@@ -87,7 +87,7 @@ pub fn run(a: PhonesArgs) -> anyhow::Result<()> {
         return explain(&fe, &text, format.is_some());
     }
     let (utt, al) = if let Some(as_file) = label_file {
-        let al = labels::read_labels(as_file, &a.labels.options()?)?;
+        let al = super::read_labels(as_file, &a.labels.options()?)?;
         let words = al
             .words
             .iter()

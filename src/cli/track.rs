@@ -3,13 +3,13 @@
 //! quality test are listed in `corpus.json` as `flagged_frames`.
 
 use super::fit::{read_frames, FitFlags};
+use super::read_labels;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use mouthpiece::fit::track::{append_to_corpus, track, write_corpus, CorpusOut, Start};
 use mouthpiece::fit::Fitter;
 use mouthpiece::media::{read_audio_track, video_kind, Audio, VideoKind};
 use mouthpiece::model::AppearanceModel;
-use mouthpiece::phonetics::labels::read_labels;
 use mouthpiece::phonetics::Alignment;
 use std::path::{Path, PathBuf};
 

@@ -230,13 +230,27 @@ pub struct Decoded {
     pub alignment: Option<Alignment>,
 }
 
+/// Bytes in hex, with their text where they are printable ASCII (`52 49 46 46 ("RIFF")`).
+fn bytes_shown(b: &[u8]) -> String {
+    if b.is_empty() {
+        return "nothing (an empty file)".into();
+    }
+    let hex: Vec<String> = b.iter().map(|x| format!("{x:02x}")).collect();
+    if b.iter().all(|x| x.is_ascii_graphic() || *x == b' ') {
+        format!("{} ({:?})", hex.join(" "), String::from_utf8_lossy(b))
+    } else {
+        hex.join(" ")
+    }
+}
+
 /// Everything that can go wrong encoding or decoding; decoding errors name the byte (or bit)
 /// offset and what was expected there.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum CodecError {
     #[error(
-        "not a mouthpiece face stream: starts with {found:02x?}, expected \"MPFS\" (4d 50 46 53)"
+        "not a mouthpiece face stream: starts with {}, expected 4d 50 46 53 (\"MPFS\")",
+        bytes_shown(.found)
     )]
     /// The bytes do not start with the stream's magic number `MPFS`.
     BadMagic {
@@ -244,7 +258,7 @@ pub enum CodecError {
         found: Vec<u8>,
     },
     /// The stream has another format version than this build reads.
-    #[error("stream format version {found}, but this build reads version {expected}")]
+    #[error("stream format version {found}, but this build reads versions 1 to {expected}")]
     Version {
         /// The value found.
         found: u16,
@@ -583,7 +597,7 @@ pub fn decode_with(
     ctx: &CodecContext,
     regen: Option<&dyn Regenerator>,
 ) -> Result<Decoded, CodecError> {
-    let body = stream::check_envelope(bytes)?;
+    let (body, version) = stream::check_envelope(bytes)?;
     let mut r = ByteSource::new(body, 6);
     let header = Header::read(&mut r)?;
     if header.fingerprint != ctx.fingerprint {
@@ -621,8 +635,8 @@ pub fn decode_with(
             };
             Settings::Paper(v, units as f64)
         }
-        3 => Settings::Rd(rd::RdSettings::read(&mut r, t)?),
-        4 => Settings::Phones(phones::PhoneSettings::read(&mut r, t, n)?),
+        3 => Settings::Rd(rd::RdSettings::read(&mut r, t, version)?),
+        4 => Settings::Phones(phones::PhoneSettings::read(&mut r, t, n, version)?),
         m => {
             return Err(r.bad(
                 0,

@@ -44,6 +44,7 @@ impl PhoneSettings {
         r: &mut ByteSource,
         t: usize,
         frames: usize,
+        version: u16,
     ) -> Result<PhoneSettings, CodecError> {
         let n_segments = r.u32("number of phones")?;
         if n_segments == 0 || n_segments as usize > frames.max(1) || n_segments > MAX_SEGMENTS {
@@ -54,7 +55,7 @@ impl PhoneSettings {
         }
         let residual = match r.u8("residual flag")? {
             0 => None,
-            1 => Some(RdSettings::read(r, t)?),
+            1 => Some(RdSettings::read(r, t, version)?),
             f => return Err(r.bad(1, format!("residual flag {f} (expected 0 or 1)"))),
         };
         Ok(PhoneSettings {

@@ -2,7 +2,7 @@
 //! water-filling: with squared error in c as the distortion — the combined model's modes are
 //! orthonormal-ish in image space — every mode gets distortion θ = Δ²/12, and a mode whose
 //! variance sd_k² is below θ is not sent at all and decodes as its mean 0), closed-loop AR(2)
-//! prediction along time per mode (coefficients fitted by least squares, sent in Q12), and an
+//! prediction along time per mode (coefficients fitted by least squares, sent in 12 bits), and an
 //! adaptive range coder for the quantised prediction errors. `settings_for_rate` searches Δ
 //! for a target rate by running the coder's bit counter.
 
@@ -10,8 +10,17 @@ use super::range::{BinSink, BitCounter, IntModel, RangeDecoder, RangeEncoder, MA
 use super::stream::{ByteSink, ByteSource};
 use super::{CodecError, Track};
 
-/// Fixed-point scale of the predictor coefficients.
+/// Fixed-point scale of the predictor coefficients as the coder uses them.
 const Q12: f64 = 4096.0;
+/// Version 2 streams send a mode's two coefficients in three bytes, 12 bits each: `a1`
+/// (within ±1.98) in Q10 and `a2` (within ±0.98) in Q11, and the encoder fits them on that
+/// grid, these multiples of Q12. On carphone `b` (32 modes, all sent) the stream's header and
+/// checks went from 225 to 165 bytes, with the same face PSNR at 0.6, 1.8 and 3 kbit/s within
+/// 0.02 dB; a byte each (Q6, 133 bytes) cost 0.09 dB at 0.6 kbit/s.
+const A1_UNIT: i16 = 4;
+/// See [`A1_UNIT`].
+const A2_UNIT: i16 = 2;
+
 /// Lagrange multipliers (in squared steps per bit) the rate search tries for the encoder-only
 /// rate–distortion quantisation: each value takes the nearer level or the next one toward
 /// zero, whichever costs less distortion + λ · bits under the coder's current probabilities.
@@ -29,43 +38,73 @@ pub struct RdSettings {
 }
 
 impl RdSettings {
-    /// Writes the settings into the stream header.
+    /// Writes the settings into the stream header (version [`super::stream::VERSION`]): the
+    /// step, a bit mask of the modes sent (bit `k % 8` of byte `k / 8` for mode `k + 1`),
+    /// then each sent mode's `a1`, `a2` packed in three bytes (12 bits each, little-endian,
+    /// `a1` in the low bits).
     pub fn write(&self, s: &mut ByteSink) {
         s.f32(self.step);
-        for p in &self.predictors {
-            match p {
-                None => s.u8(0),
-                Some((a1, a2)) => {
-                    s.u8(1);
-                    s.i16(*a1);
-                    s.i16(*a2);
-                }
+        let mut mask = vec![0u8; self.predictors.len().div_ceil(8)];
+        for (k, p) in self.predictors.iter().enumerate() {
+            if p.is_some() {
+                mask[k / 8] |= 1 << (k % 8);
             }
+        }
+        s.bytes.extend_from_slice(&mask);
+        for (a1, a2) in self.predictors.iter().flatten() {
+            debug_assert!(a1 % A1_UNIT == 0 && a2 % A2_UNIT == 0, "{a1} {a2}");
+            let packed = (a1 / A1_UNIT) as u32 & 0xfff | ((a2 / A2_UNIT) as u32 & 0xfff) << 12;
+            s.bytes.extend_from_slice(&packed.to_le_bytes()[..3]);
         }
     }
 
-    pub(crate) fn read(r: &mut ByteSource, t: usize) -> Result<RdSettings, CodecError> {
+    /// Reads the settings of a stream of format `version` for `t` modes.
+    pub(crate) fn read(
+        r: &mut ByteSource,
+        t: usize,
+        version: u16,
+    ) -> Result<RdSettings, CodecError> {
         let step = r.f32("rd step")?;
         if !(step.is_finite() && step > 0.0) {
             return Err(r.bad(4, format!("rd step {step} (expected positive and finite)")));
         }
         let mut predictors = Vec::with_capacity(t);
-        for k in 0..t {
-            match r.u8("rd mode flag")? {
-                0 => predictors.push(None),
-                1 => {
-                    let a1 = r.i16("rd predictor a1")?;
-                    let a2 = r.i16("rd predictor a2")?;
-                    predictors.push(Some((a1, a2)));
+        if version == 1 {
+            for k in 0..t {
+                match r.u8("rd mode flag")? {
+                    0 => predictors.push(None),
+                    1 => {
+                        let a1 = r.i16("rd predictor a1")?;
+                        let a2 = r.i16("rd predictor a2")?;
+                        predictors.push(Some((a1, a2)));
+                    }
+                    f => return Err(r.bad(1, format!("mode {} flag {f} (expected 0 or 1)", k + 1))),
                 }
-                f => return Err(r.bad(1, format!("mode {} flag {f} (expected 0 or 1)", k + 1))),
             }
+            return Ok(RdSettings { step, predictors });
+        }
+        let mask = r.take(t.div_ceil(8), "rd mode mask")?.to_vec();
+        if !t.is_multiple_of(8) && mask[t / 8] >> (t % 8) != 0 {
+            return Err(r.bad(1, format!("rd mode mask sends modes past the model's {t}")));
+        }
+        for k in 0..t {
+            if mask[k / 8] & (1 << (k % 8)) == 0 {
+                predictors.push(None);
+                continue;
+            }
+            let b = r.take(3, "rd predictors a1, a2")?;
+            let packed = u32::from_le_bytes([b[0], b[1], b[2], 0]);
+            // Each 12-bit field sign-extended.
+            let field = |shift: u32| ((packed >> shift << 20) as i32 >> 20) as i16;
+            let (a1, a2) = (field(0) * A1_UNIT, field(12) * A2_UNIT);
+            predictors.push(Some((a1, a2)));
         }
         Ok(RdSettings { step, predictors })
     }
 }
 
-/// Least-squares AR(2) coefficients of column `k`, kept stable and in Q12.
+/// Least-squares AR(2) coefficients of column `k`, kept stable, on the grid version 2
+/// sends ([`A1_UNIT`], [`A2_UNIT`]), in Q12.
 fn fit_ar2(track: &Track, k: usize) -> (i16, i16) {
     let (n, t) = (track.n, track.t);
     let x = |i: usize| track.c[i * t + k];
@@ -88,7 +127,8 @@ fn fit_ar2(track: &Track, k: usize) -> (i16, i16) {
     };
     let a2 = a2.clamp(-0.98, 0.98);
     let a1 = a1.clamp(-1.98, 1.98);
-    ((a1 * Q12).round() as i16, (a2 * Q12).round() as i16)
+    let on = |a: f64, unit: i16| (a * Q12 / unit as f64).round() as i16 * unit;
+    (on(a1, A1_UNIT), on(a2, A2_UNIT))
 }
 
 /// Settings for step `step`: modes with sd² ≤ Δ²/12 are dropped.

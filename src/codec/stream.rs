@@ -6,14 +6,20 @@
 //! | sentence (u8 length + UTF-8) | mode settings | pose settings
 //! | appearance_len u32 | pose_len u32 | appearance payload | pose payload | crc32 u32
 //! ```
+//! Version 1 streams (the `rd` settings of [`super::rd::RdSettings`] five bytes a mode) are
+//! still read.
 //! All integers little-endian. The CRC is checked before anything after the version is
 //! trusted, so a damaged or truncated stream is refused before it can make a wrong face.
 
 use super::CodecError;
 
 pub(crate) const MAGIC: &[u8; 4] = b"MPFS";
-/// Version of the stream format this build writes and reads.
-pub const VERSION: u16 = 1;
+/// Version of the stream format this build writes. Version 2 sends the `rd` mode's
+/// predictors in one byte each and which modes are sent as a bit mask (its header took 5 bytes
+/// a mode in version 1, a quarter of a 1.2 s clip's stream).
+pub const VERSION: u16 = 2;
+/// The oldest version this build still reads.
+pub const OLDEST_VERSION: u16 = 1;
 /// The slowest frame rate a stream may carry (frames a second): the decoder refuses slower
 /// (a frame rate of 1e-300 would be no video, and frame times would overflow).
 pub const MIN_FPS: f64 = 0.1;
@@ -41,9 +47,6 @@ impl ByteSink {
     }
     /// Appends a little-endian `u16`.
     pub fn u16(&mut self, v: u16) {
-        self.bytes.extend_from_slice(&v.to_le_bytes());
-    }
-    pub(crate) fn i16(&mut self, v: i16) {
         self.bytes.extend_from_slice(&v.to_le_bytes());
     }
     /// Appends a little-endian `u32`.
@@ -201,8 +204,9 @@ pub fn finish(mut s: ByteSink, appearance: &[u8], pose: &[u8]) -> Vec<u8> {
     s.bytes
 }
 
-/// Checks magic, version and CRC; returns the protected body (without the CRC).
-pub(crate) fn check_envelope(bytes: &[u8]) -> Result<&[u8], CodecError> {
+/// Checks magic, version and CRC; returns the protected body (without the CRC) and the
+/// stream's format version.
+pub(crate) fn check_envelope(bytes: &[u8]) -> Result<(&[u8], u16), CodecError> {
     if bytes.len() < 4 || &bytes[..4] != MAGIC {
         let mut found = [0u8; 4];
         for (f, b) in found.iter_mut().zip(bytes) {
@@ -214,7 +218,7 @@ pub(crate) fn check_envelope(bytes: &[u8]) -> Result<&[u8], CodecError> {
     }
     let mut r = ByteSource::new(bytes, 4);
     let version = r.u16("format version")?;
-    if version != VERSION {
+    if !(OLDEST_VERSION..=VERSION).contains(&version) {
         return Err(CodecError::Version {
             found: version,
             expected: VERSION,
@@ -238,7 +242,7 @@ pub(crate) fn check_envelope(bytes: &[u8]) -> Result<&[u8], CodecError> {
             computed,
         });
     }
-    Ok(body)
+    Ok((body, version))
 }
 
 /// Reads the two payload lengths and splits the rest of the body into the payloads.

@@ -27,6 +27,16 @@ pub enum LexiconError {
         /// The error underneath.
         source: std::io::Error,
     },
+    /// The file is not UTF-8 text.
+    #[error("{path}: not UTF-8 text (line {line}, byte {byte}): save it as UTF-8")]
+    NotUtf8 {
+        /// The file.
+        path: String,
+        /// The line holding the first byte that is not UTF-8, counted from 1.
+        line: usize,
+        /// Its offset in the file.
+        byte: usize,
+    },
     /// A pronunciation holds a symbol that is not a phone of the phone set.
     #[error("{path}:{line}: unknown phone {phone:?} in the pronunciation of {word:?}")]
     UnknownPhone {
@@ -108,11 +118,20 @@ impl Lexicon {
     /// Reads a lexicon file in the CMU format (`word PH1 PH2 …`, `word(2) …` for alternatives,
     /// `#` comments).
     pub fn load(path: &Path) -> Result<Lexicon, LexiconError> {
-        let text = std::fs::read_to_string(path).map_err(|source| LexiconError::Io {
+        let bytes = std::fs::read(path).map_err(|source| LexiconError::Io {
             path: path.display().to_string(),
             source,
         })?;
-        Lexicon::parse(&text, &path.display().to_string())
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let byte = e.utf8_error().valid_up_to();
+            LexiconError::NotUtf8 {
+                path: path.display().to_string(),
+                line: e.as_bytes()[..byte].iter().filter(|&&b| b == b'\n').count() + 1,
+                byte,
+            }
+        })?;
+        let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+        Lexicon::parse(text, &path.display().to_string())
     }
 
     /// Parses lexicon text; `source` names it in errors. Words are case-insensitive; a
@@ -495,5 +514,17 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("f.dict:2") && e.contains("XX1"), "{e}");
+    }
+
+    #[test]
+    fn a_lexicon_that_is_not_utf8_names_the_line_and_byte() {
+        let path = std::env::temp_dir().join(format!("mp-latin1-{}.dict", std::process::id()));
+        std::fs::write(&path, b"cafe K AE0 F EY1\ncaf\xe9 K AE0 F EY1\n").unwrap();
+        let e = Lexicon::load(&path).unwrap_err().to_string();
+        std::fs::remove_file(&path).unwrap();
+        assert!(
+            e.ends_with("not UTF-8 text (line 2, byte 20): save it as UTF-8"),
+            "{e}"
+        );
     }
 }

@@ -102,6 +102,10 @@ pub struct AlignResult {
     /// ½ or more): a word the transcript has but the recording does not say is squeezed
     /// between its neighbours or laid over a pause, and scores so.
     pub doubtful_words: Vec<DoubtfulWord>,
+    /// Pauses between words that score like speech, where the whole fits well (confidence ½
+    /// or more): a word said but left out of the transcript is laid over a pause, however
+    /// short ([`long_pauses`](Self::long_pauses) checks the long ones by their voicing).
+    pub spoken_pauses: Vec<SpokenPause>,
     /// The share of voiced 30 ms windows under the transcript's vowels (a sample of them);
     /// `None` when it has none.
     pub voiced_vowel_share: Option<f64>,
@@ -361,10 +365,10 @@ impl Aligner {
 
         let confidence = confidence_of_gap(gap) * voicing_factor(voiced_vowel_share);
         // Below ½ the whole is in doubt, which the confidence says.
-        let doubtful_words = if confidence >= 0.5 {
-            doubtful_words(model, &feats, &graph, &path, &senones, &alignment, factor)
+        let (doubtful_words, spoken_pauses) = if confidence >= 0.5 {
+            doubtful_spans(model, &feats, &graph, &path, &senones, &alignment, factor)
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
         Ok(AlignResult {
             alignment,
@@ -378,6 +382,7 @@ impl Aligner {
             yardstick_gap_nats: gap,
             worst_s,
             doubtful_words,
+            spoken_pauses,
             voiced_vowel_share,
             long_pauses,
             duration_s,
@@ -441,6 +446,35 @@ pub struct DoubtfulWord {
     pub median_gap_nats: f64,
 }
 
+/// A pause between two words that scores like speech.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpokenPause {
+    /// Where it starts, seconds.
+    pub start_s: f64,
+    /// Where it ends, seconds.
+    pub end_s: f64,
+    /// How far (nats per frame) its silence states score below the best base-phone state.
+    pub gap_nats: f64,
+    /// The same for the median word of the utterance.
+    pub median_gap_nats: f64,
+}
+
+/// Pauses between words at least this long are checked for speech (a word is seldom
+/// shorter).
+pub const SPOKEN_PAUSE_MIN_S: f64 = 0.08;
+/// A pause between words is taken for speech when its yardstick gap is at least this (nats
+/// per frame)…
+///
+/// Measured (gap per pause of 0.08 s or more): the three recordings joined by 0.6 s of
+/// digital silence or of faint noise, and in white and pink noise at 20, 10 and 5 dB, 0.07–2.6
+/// (the median word 0.6–3.6); a pause the aligner laid over a word left out, 8.1–11.4 clean
+/// ("ripped" in bobby's sentence alone, "rolled" and "fried" joined) and 5.4–8.1 in white or
+/// pink noise at 10 dB (the median word 2.3–2.7), where "rolled" in white noise scored 2.2
+/// and was missed; clean, "mary" and "damon" left out went into the long pause before them.
+pub const SPOKEN_PAUSE_GAP_NATS: f64 = 4.5;
+/// … and this many times the median word's.
+pub const SPOKEN_PAUSE_GAP_RATIO: f64 = 2.0;
+
 /// A word is doubtful when its yardstick gap is at least this (nats per frame)…
 ///
 /// Measured (gap per word): the three recordings with their own text, 0.1–3.4 (short
@@ -455,8 +489,9 @@ pub const DOUBTFUL_WORD_GAP_RATIO: f64 = 4.0;
 const WORD_GAP_STRIDE: usize = 2;
 
 /// The words of `alignment` (from `path` through `graph`, scoring `senones`) that fit far
-/// worse than the rest ([`DOUBTFUL_WORD_GAP_NATS`], [`DOUBTFUL_WORD_GAP_RATIO`]).
-fn doubtful_words(
+/// worse than the rest, and the pauses between words that fit as badly
+/// ([`DOUBTFUL_WORD_GAP_NATS`], [`DOUBTFUL_WORD_GAP_RATIO`]; a pause against the median word).
+fn doubtful_spans(
     am: &AcousticModel,
     feats: &super::features::Features,
     graph: &PhoneGraph,
@@ -464,27 +499,41 @@ fn doubtful_words(
     senones: &[u16],
     alignment: &Alignment,
     factor: usize,
-) -> Vec<DoubtfulWord> {
+) -> (Vec<DoubtfulWord>, Vec<SpokenPause>) {
     let factor = factor.max(1);
-    // Each word's frames, in the order the alignment's word spans have them.
+    // Each word's frames, in the order the alignment's word spans have them; then the
+    // pauses between words long enough to hold one.
     let mut spans: Vec<(u32, usize, usize)> = Vec::new();
+    let mut pauses: Vec<(usize, usize)> = Vec::new();
+    let n_words = alignment.words.len() as u32;
+    let min_pause = (SPOKEN_PAUSE_MIN_S * 100.0 * factor as f64).round() as usize;
     for p in path {
-        if let NodeKind::Phone { word, .. } = graph.nodes[p.node as usize].kind {
-            match spans.last_mut() {
+        match graph.nodes[p.node as usize].kind {
+            NodeKind::Phone { word, .. } => match spans.last_mut() {
                 Some(s) if s.0 == word => s.2 = p.end,
                 _ => spans.push((word, p.start, p.end)),
+            },
+            NodeKind::Silence { before } => {
+                if before > 0 && before < n_words && p.end - p.start >= min_pause {
+                    pauses.push((p.start, p.end));
+                }
             }
         }
     }
     if spans.len() != alignment.words.len() || spans.len() < 2 {
-        return Vec::new();
+        return (Vec::new(), Vec::new());
     }
-    // The frames measured (word, frame), scored a block at a time: every codebook is read
+    let ranges: Vec<(usize, usize)> = spans
+        .iter()
+        .map(|&(_, a, b)| (a, b))
+        .chain(pauses.iter().copied())
+        .collect();
+    // The frames measured (span, frame), scored a block at a time: every codebook is read
     // once a block.
-    let samples: Vec<(usize, usize)> = spans
+    let samples: Vec<(usize, usize)> = ranges
         .iter()
         .enumerate()
-        .flat_map(|(w, &(_, a, b))| {
+        .flat_map(|(w, &(a, b))| {
             (a..b.max(a + 1))
                 .step_by(WORD_GAP_STRIDE * factor)
                 .map(move |t| (w, t))
@@ -493,7 +542,7 @@ fn doubtful_words(
         .collect();
     const BLOCK: usize = 8;
     let mut scores: Vec<_> = (0..BLOCK).map(|_| am.new_frame_scores()).collect();
-    let (mut sum, mut n) = (vec![0f64; spans.len()], vec![0usize; spans.len()]);
+    let (mut sum, mut n) = (vec![0f64; ranges.len()], vec![0usize; ranges.len()]);
     for block in samples.chunks(BLOCK) {
         let frames: Vec<&[f32]> = block.iter().map(|&(_, t)| feats.frame(t)).collect();
         am.score_frames(&frames, |_| true, &mut scores[..block.len()]);
@@ -507,36 +556,55 @@ fn doubtful_words(
         .zip(&n)
         .map(|(s, &n)| s / n.max(1) as f64)
         .collect();
+    let (word_gaps, pause_gaps) = gaps.split_at(spans.len());
+    // The lower of two middles of `v` (sorted in place).
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[(v.len() - 1) / 2]
+    };
     // Each word against the median of the others (its own gap would raise the bar for
-    // itself: in two words, past reach), the lower of two middles.
+    // itself: in two words, past reach).
     let median_of_others = |i: usize| {
-        let mut others: Vec<f64> = gaps
+        let mut others: Vec<f64> = word_gaps
             .iter()
             .enumerate()
             .filter(|&(j, _)| j != i)
             .map(|(_, &g)| g)
             .collect();
-        others.sort_by(f64::total_cmp);
-        others[(others.len() - 1) / 2]
+        median(&mut others)
     };
-    alignment
+    let doubtful =
+        |g: f64, median: f64| g >= DOUBTFUL_WORD_GAP_NATS.max(DOUBTFUL_WORD_GAP_RATIO * median);
+    let words = alignment
         .words
         .iter()
-        .zip(&gaps)
+        .zip(word_gaps)
         .enumerate()
         .filter_map(|(i, (w, &g))| {
             let median = median_of_others(i);
-            (g >= DOUBTFUL_WORD_GAP_NATS.max(DOUBTFUL_WORD_GAP_RATIO * median)).then(|| {
-                DoubtfulWord {
-                    text: w.text.clone(),
-                    start_s: alignment.segments[w.first_segment].start_s,
-                    end_s: alignment.segments[w.end_segment - 1].end_s,
-                    gap_nats: g,
-                    median_gap_nats: median,
-                }
+            doubtful(g, median).then(|| DoubtfulWord {
+                text: w.text.clone(),
+                start_s: alignment.segments[w.first_segment].start_s,
+                end_s: alignment.segments[w.end_segment - 1].end_s,
+                gap_nats: g,
+                median_gap_nats: median,
             })
         })
-        .collect()
+        .collect();
+    let word_median = median(&mut word_gaps.to_vec());
+    let frame_s = 1.0 / (100.0 * factor as f64);
+    let spoken = pauses
+        .iter()
+        .zip(pause_gaps)
+        .filter(|&(_, &g)| g >= SPOKEN_PAUSE_GAP_NATS.max(SPOKEN_PAUSE_GAP_RATIO * word_median))
+        .map(|(&(a, b), &g)| SpokenPause {
+            start_s: a as f64 * frame_s,
+            end_s: b as f64 * frame_s,
+            gap_nats: g,
+            median_gap_nats: word_median,
+        })
+        .collect();
+    (words, spoken)
 }
 
 /// Frames (at the model's rate) between the frames the yardstick looks at.

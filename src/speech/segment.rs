@@ -106,6 +106,8 @@ pub struct Segmented {
     pub confidence: f64,
     /// Words that fit the audio far worse than the rest (times in the whole recording).
     pub doubtful_words: Vec<super::align::DoubtfulWord>,
+    /// Pauses between words that score like speech (times in the whole recording).
+    pub spoken_pauses: Vec<super::align::SpokenPause>,
 }
 
 /// Aligns `sentences` (in order) against the whole of `audio` and cuts it into one span per
@@ -198,6 +200,7 @@ pub fn sentence_spans(
         skipped,
         confidence: r.confidence,
         doubtful_words: r.doubtful_words.clone(),
+        spoken_pauses: r.spoken_pauses.clone(),
     })
 }
 
@@ -398,6 +401,7 @@ pub fn subtitle_spans(
     let mut confidence = 0.0;
     let mut aligned = 0usize;
     let mut doubtful_words = Vec::new();
+    let mut spoken_pauses = Vec::new();
     for (i, cue) in cues.iter().enumerate() {
         let mut lo = cue.start_s - CUE_SLACK_S;
         if let Some(prev) = i.checked_sub(1).map(|k| &cues[k]) {
@@ -445,10 +449,16 @@ pub fn subtitle_spans(
         confidence += seg.confidence;
         aligned += 1;
         skipped.extend(seg.skipped);
+        let offset_s = f0 as f64 / fps;
         doubtful_words.extend(seg.doubtful_words.into_iter().map(|mut w| {
-            w.start_s += f0 as f64 / fps;
-            w.end_s += f0 as f64 / fps;
+            w.start_s += offset_s;
+            w.end_s += offset_s;
             w
+        }));
+        spoken_pauses.extend(seg.spoken_pauses.into_iter().map(|mut p| {
+            p.start_s += offset_s;
+            p.end_s += offset_s;
+            p
         }));
         for mut s in seg.sentences {
             s.first_frame += f0;
@@ -460,6 +470,7 @@ pub fn subtitle_spans(
         sentences: out,
         skipped,
         doubtful_words,
+        spoken_pauses,
         confidence: if aligned > 0 {
             confidence / aligned as f64
         } else {

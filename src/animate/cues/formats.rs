@@ -29,8 +29,21 @@ pub enum CueFormatError {
         path: String,
     },
     /// A DAT frame rate outside 24–100.
-    #[error("DAT frame rate {0} (Rhubarb's Moho export takes 24 to 100 frames a second)")]
+    #[error(
+        "DAT frame rate {} (Rhubarb's Moho export takes 24 to 100 frames a second{})",
+        .0,
+        film_hint(*.0)
+    )]
     FrameRate(f64),
+}
+
+/// A hint for film's 23.976 fps, which DAT does not take.
+fn film_hint(fps: f64) -> &'static str {
+    if (23.0..24.0).contains(&fps) {
+        "; for 23.976 fps film, give --fps 24"
+    } else {
+        ""
+    }
 }
 
 impl CueFormat {

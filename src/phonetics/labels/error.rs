@@ -90,7 +90,7 @@ pub enum LabelError {
         prev_end_s: f64,
     },
     /// A TextGrid has no tier of the name asked for (or no interval tier).
-    #[error("{path}: no tier named {tier:?} (tiers: {available})")]
+    #[error("{path}: no interval tier named {tier:?} (tiers: {available})")]
     NoTier {
         /// The file (or the name of the source) it is about.
         path: String,

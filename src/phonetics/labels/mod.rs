@@ -89,6 +89,16 @@ pub fn read_labels(path: &Path, opts: &LabelOptions) -> Result<Alignment, LabelE
     parse_labels(&bytes, format, &name, opts)
 }
 
+/// The words tier of a TextGrid at `path` that [`read_labels`] makes into phones through the
+/// lexicon (it has no phone tier): those phones' times are estimates, each word's interval
+/// shared among its phones by their usual durations. `None` for any other file.
+pub fn words_only_tier(path: &Path, opts: &LabelOptions) -> Option<String> {
+    if LabelFormat::of(path).ok()? != LabelFormat::TextGrid {
+        return None;
+    }
+    textgrid::words_only_tier(&std::fs::read(path).ok()?, opts)
+}
+
 /// Parses label file bytes of a known format; `name` names the source in errors.
 pub fn parse_labels(
     bytes: &[u8],

@@ -253,6 +253,25 @@ fn tier_is(name: &str, names: &[&str]) -> bool {
     names.contains(&base)
 }
 
+/// The words tier whose words [`parse`] says by the lexicon (no tier asked for, and no phone
+/// tier), if any.
+fn words_only(tiers: &[Tier], opts: &LabelOptions) -> Option<String> {
+    let intervals = || tiers.iter().filter(|t| t.is_interval);
+    if opts.tier.is_some() || intervals().any(|t| tier_is(&t.name, PHONE_TIER_NAMES)) {
+        return None;
+    }
+    intervals()
+        .find(|t| tier_is(&t.name, WORD_TIER_NAMES))
+        .map(|t| t.name.clone())
+}
+
+/// The name of the words tier of a TextGrid that has no phone tier, whose phones [`parse`]
+/// times from the lexicon's usual durations within each word rather than reads; `None` for a
+/// TextGrid with a phone tier (or that does not parse).
+pub fn words_only_tier(bytes: &[u8], opts: &LabelOptions) -> Option<String> {
+    words_only(&parse_tiers(bytes, "").ok()?, opts)
+}
+
 /// Reads the phone tier of a TextGrid into an alignment (tier by `opts.tier`, else one named
 /// like `phones`, else the first interval tier), with word spans from a `words` tier; a
 /// TextGrid with a `words` tier and no phone tier has its words said by the lexicon.
@@ -260,8 +279,8 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
     let tiers = parse_tiers(bytes, path)?;
     let intervals: Vec<&Tier> = tiers.iter().filter(|t| t.is_interval).collect();
     // Only words: say each one as the lexicon does.
-    if opts.tier.is_none() && !intervals.iter().any(|t| tier_is(&t.name, PHONE_TIER_NAMES)) {
-        if let Some(w) = intervals.iter().find(|t| tier_is(&t.name, WORD_TIER_NAMES)) {
+    if let Some(name) = words_only(&tiers, opts) {
+        if let Some(w) = intervals.iter().find(|t| t.name == name) {
             let words: Vec<WordInterval> = w
                 .items
                 .iter()
@@ -286,7 +305,13 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
     let Some(tier) = pick else {
         let available = tiers
             .iter()
-            .map(|t| format!("{:?}", t.name))
+            .map(|t| {
+                if t.is_interval {
+                    format!("{:?}", t.name)
+                } else {
+                    format!("{:?} (points, not intervals)", t.name)
+                }
+            })
             .collect::<Vec<_>>()
             .join(", ");
         return Err(LabelError::NoTier {
