@@ -5,6 +5,7 @@ use clap::{CommandFactory, FromArgMatches};
 mod cli;
 
 fn main() -> std::process::ExitCode {
+    end_quietly_when_stdout_closes();
     let matches = cli::Cli::command().get_matches();
     let args = cli::Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     // Ctrl-C or a kill leaves no temporary file behind.
@@ -31,6 +32,25 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// `mouthpiece version | head -1`: a `println!` to a pipe whose reader has gone panics in the
+/// standard library; as for any Unix filter (and as `is_broken_pipe` does for the errors that
+/// are returned), that ends the job quietly, with success.
+fn end_quietly_when_stdout_closes() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if message.starts_with("failed printing to stdout") && message.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info)
+    }));
 }
 
 /// Whether `e` comes from writing to a pipe whose reader has closed it.

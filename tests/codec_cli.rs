@@ -512,3 +512,22 @@ fn version_names_the_file_formats_and_whether_ffmpeg_is_there() {
     };
     assert!(text.contains(ffmpeg), "{text}");
 }
+
+#[test]
+fn output_into_a_closed_pipe_ends_quietly_not_in_a_panic() {
+    // `mouthpiece version | head -0`: the reader is gone before anything is written.
+    use std::os::fd::FromRawFd;
+    let mut fds = [0i32; 2];
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+    unsafe { libc::close(fds[0]) };
+    let write_end = unsafe { std::fs::File::from_raw_fd(fds[1]) };
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_mouthpiece"))
+        .arg("version")
+        .stdout(std::process::Stdio::from(write_end))
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{:?}: {err}", out.status);
+    assert!(!err.contains("panicked"), "{err}");
+}

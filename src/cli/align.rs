@@ -184,7 +184,11 @@ pub fn report_warnings(r: &AlignResult, audio: &Path) {
     for w in &r.doubtful_words {
         super::progress::warning(&doubtful_word_message(&audio.display().to_string(), w));
     }
-    for p in &r.spoken_pauses {
+    // A long pause warned about for its voicing is not warned about twice.
+    for p in r.spoken_pauses.iter().filter(|p| {
+        !r.voiced_pauses()
+            .any(|(a, b, _)| a < p.end_s && p.start_s < b)
+    }) {
         super::progress::warning(&spoken_pause_message(&audio.display().to_string(), p));
     }
     for (a, b, share) in r.voiced_pauses() {

@@ -247,9 +247,12 @@ pub fn run(a: CuesArgs) -> Result<()> {
         anyhow::ensure!(
             !t.trim().is_empty(),
             "{} is empty (give the words said, or leave it out to recognise the audio)",
-            match &a.dialog {
-                Some(p) => format!("the dialog file {}", p.display()),
-                None => "--text".into(),
+            match super::text_input::source_name(a.text.as_deref(), a.dialog.as_deref(), "--text")
+                .as_str()
+            {
+                "--text" => "--text".to_string(),
+                "standard input" => "the text on standard input".to_string(),
+                file => format!("the dialog file {file}"),
             }
         );
         if a.self_adapt.self_adapt.is_some() {

@@ -331,7 +331,7 @@ pub fn read_labels(
 pub fn note_words_only(path: &std::path::Path, opts: &mouthpiece::phonetics::LabelOptions) {
     if let Some(tier) = mouthpiece::phonetics::labels::words_only_tier(path, opts) {
         progress::note(&format!(
-            "{}: no phone tier, only the words of tier {tier:?}: each word's phones are the dictionary's, timed by their usual durations within the word (estimates; align the audio for measured phones)",
+            "{}: no phone tier, only the words of tier {tier:?}: each word's phones are the dictionary's (or letter-to-sound's), timed by their usual durations within the word (estimates; align the audio for measured phones)",
             path.display()
         ));
     }
@@ -405,9 +405,11 @@ fn run_command(command: Command) -> anyhow::Result<()> {
         Command::Version => {
             println!("mouthpiece {}", env!("CARGO_PKG_VERSION"));
             println!(
-                "model files: container version {}, phone models section version {}; face streams: version {}",
+                "model files: container version {}, phone models section version {}; face streams: version {} (reads {} to {})",
                 mouthpiece::container::FORMAT_VERSION,
                 mouthpiece::animate::phone_models::SECTION_VERSION,
+                mouthpiece::codec::stream::VERSION,
+                mouthpiece::codec::stream::OLDEST_VERSION,
                 mouthpiece::codec::stream::VERSION
             );
             if mouthpiece::media::ffmpeg_available() {

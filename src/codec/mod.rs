@@ -258,11 +258,14 @@ pub enum CodecError {
         found: Vec<u8>,
     },
     /// The stream has another format version than this build reads.
-    #[error("stream format version {found}, but this build reads versions 1 to {expected}")]
+    #[error(
+        "stream format version {found}, but this build reads versions {} to {expected}",
+        stream::OLDEST_VERSION
+    )]
     Version {
         /// The value found.
         found: u16,
-        /// The value expected.
+        /// The newest version this build reads.
         expected: u16,
     },
     #[error(

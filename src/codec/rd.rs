@@ -33,7 +33,9 @@ pub(crate) const LAMBDAS: [f64; 2] = [0.03, 0.1];
 pub struct RdSettings {
     /// Quantiser step in units of the largest mode s.d.
     pub step: f32,
-    /// Per mode: `None` if not sent, else the predictor `(a1, a2)` in Q12.
+    /// Per mode: `None` if not sent, else the predictor `(a1, a2)` in Q12; to be written (version
+    /// 2) `a1` a multiple of [`A1_UNIT`] within ±2047 of them and `a2` of [`A2_UNIT`], as the
+    /// encoder fits them (version 1 streams read any Q12 value).
     pub predictors: Vec<Option<(i16, i16)>>,
 }
 
@@ -52,7 +54,10 @@ impl RdSettings {
         }
         s.bytes.extend_from_slice(&mask);
         for (a1, a2) in self.predictors.iter().flatten() {
-            debug_assert!(a1 % A1_UNIT == 0 && a2 % A2_UNIT == 0, "{a1} {a2}");
+            assert!(
+                a1 % A1_UNIT == 0 && a2 % A2_UNIT == 0,
+                "rd predictors ({a1}, {a2}) are off the grid version 2 sends (a1 a multiple of {A1_UNIT}, a2 of {A2_UNIT}, in Q12)"
+            );
             let packed = (a1 / A1_UNIT) as u32 & 0xfff | ((a2 / A2_UNIT) as u32 & 0xfff) << 12;
             s.bytes.extend_from_slice(&packed.to_le_bytes()[..3]);
         }

@@ -14,9 +14,9 @@
 use super::CodecError;
 
 pub(crate) const MAGIC: &[u8; 4] = b"MPFS";
-/// Version of the stream format this build writes. Version 2 sends the `rd` mode's
-/// predictors in one byte each and which modes are sent as a bit mask (its header took 5 bytes
-/// a mode in version 1, a quarter of a 1.2 s clip's stream).
+/// Version of the stream format this build writes. Version 2 sends the `rd` mode's two
+/// predictor coefficients in 12 bits each and which modes are sent as a bit mask (version 1
+/// took 5 bytes a mode: a quarter of a 1.2 s clip's stream).
 pub const VERSION: u16 = 2;
 /// The oldest version this build still reads.
 pub const OLDEST_VERSION: u16 = 1;

@@ -366,7 +366,15 @@ impl Aligner {
         let confidence = confidence_of_gap(gap) * voicing_factor(voiced_vowel_share);
         // Below ½ the whole is in doubt, which the confidence says.
         let (doubtful_words, spoken_pauses) = if confidence >= 0.5 {
-            doubtful_spans(model, &feats, &graph, &path, &senones, &alignment, factor)
+            doubtful_spans(
+                model,
+                &feats,
+                &graph,
+                (&path, &bounds),
+                &senones,
+                &alignment,
+                factor,
+            )
         } else {
             (Vec::new(), Vec::new())
         };
@@ -488,14 +496,16 @@ pub const DOUBTFUL_WORD_GAP_RATIO: f64 = 4.0;
 /// Frames (at the model's rate) between those each word's gap is measured on.
 const WORD_GAP_STRIDE: usize = 2;
 
-/// The words of `alignment` (from `path` through `graph`, scoring `senones`) that fit far
-/// worse than the rest, and the pauses between words that fit as badly
-/// ([`DOUBTFUL_WORD_GAP_NATS`], [`DOUBTFUL_WORD_GAP_RATIO`]; a pause against the median word).
+/// The words of `alignment` (from `path` through `graph`, scoring `senones`; `bounds` the
+/// path's refined boundaries, seconds) that fit far worse than the rest
+/// ([`DOUBTFUL_WORD_GAP_NATS`], [`DOUBTFUL_WORD_GAP_RATIO`]), and the pauses between words
+/// that score like speech ([`SPOKEN_PAUSE_GAP_NATS`], [`SPOKEN_PAUSE_GAP_RATIO`], against the
+/// median word).
 fn doubtful_spans(
     am: &AcousticModel,
     feats: &super::features::Features,
     graph: &PhoneGraph,
-    path: &[super::viterbi::PathPhone],
+    (path, bounds): (&[super::viterbi::PathPhone], &[f64]),
     senones: &[u16],
     alignment: &Alignment,
     factor: usize,
@@ -504,10 +514,11 @@ fn doubtful_spans(
     // Each word's frames, in the order the alignment's word spans have them; then the
     // pauses between words long enough to hold one.
     let mut spans: Vec<(u32, usize, usize)> = Vec::new();
-    let mut pauses: Vec<(usize, usize)> = Vec::new();
+    // (first frame, end frame, index in the path)
+    let mut pauses: Vec<(usize, usize, usize)> = Vec::new();
     let n_words = alignment.words.len() as u32;
-    let min_pause = (SPOKEN_PAUSE_MIN_S * 100.0 * factor as f64).round() as usize;
-    for p in path {
+    let min_pause = (SPOKEN_PAUSE_MIN_S * feats.frame_rate_hz).round() as usize;
+    for (i, p) in path.iter().enumerate() {
         match graph.nodes[p.node as usize].kind {
             NodeKind::Phone { word, .. } => match spans.last_mut() {
                 Some(s) if s.0 == word => s.2 = p.end,
@@ -515,7 +526,7 @@ fn doubtful_spans(
             },
             NodeKind::Silence { before } => {
                 if before > 0 && before < n_words && p.end - p.start >= min_pause {
-                    pauses.push((p.start, p.end));
+                    pauses.push((p.start, p.end, i));
                 }
             }
         }
@@ -526,7 +537,7 @@ fn doubtful_spans(
     let ranges: Vec<(usize, usize)> = spans
         .iter()
         .map(|&(_, a, b)| (a, b))
-        .chain(pauses.iter().copied())
+        .chain(pauses.iter().map(|&(a, b, _)| (a, b)))
         .collect();
     // The frames measured (span, frame), scored a block at a time: every codebook is read
     // once a block.
@@ -592,14 +603,13 @@ fn doubtful_spans(
         })
         .collect();
     let word_median = median(&mut word_gaps.to_vec());
-    let frame_s = 1.0 / (100.0 * factor as f64);
     let spoken = pauses
         .iter()
         .zip(pause_gaps)
         .filter(|&(_, &g)| g >= SPOKEN_PAUSE_GAP_NATS.max(SPOKEN_PAUSE_GAP_RATIO * word_median))
-        .map(|(&(a, b), &g)| SpokenPause {
-            start_s: a as f64 * frame_s,
-            end_s: b as f64 * frame_s,
+        .map(|(&(_, _, i), &g)| SpokenPause {
+            start_s: bounds[i],
+            end_s: bounds[i + 1],
             gap_nats: g,
             median_gap_nats: word_median,
         })

@@ -90,11 +90,14 @@ pub enum LabelError {
         prev_end_s: f64,
     },
     /// A TextGrid has no tier of the name asked for (or no interval tier).
-    #[error("{path}: no interval tier named {tier:?} (tiers: {available})")]
+    #[error(
+        "{path}: no interval tier{} (tiers: {available})",
+        if tier.is_empty() { String::new() } else { format!(" named {tier:?}") }
+    )]
     NoTier {
         /// The file (or the name of the source) it is about.
         path: String,
-        /// The tier asked for.
+        /// The tier asked for (empty: none was, and the file has no interval tier).
         tier: String,
         /// The tiers the file has.
         available: String,

@@ -316,10 +316,7 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
             .join(", ");
         return Err(LabelError::NoTier {
             path: path.into(),
-            tier: opts
-                .tier
-                .clone()
-                .unwrap_or_else(|| "(any interval tier)".into()),
+            tier: opts.tier.clone().unwrap_or_default(),
             available: if available.is_empty() {
                 "none".into()
             } else {
