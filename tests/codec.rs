@@ -704,3 +704,24 @@ fn an_rd_mode_mask_sending_modes_the_model_lacks_is_refused() {
     let e = codec::decode(&body, &ctx(&sd)).unwrap_err().to_string();
     assert!(e.contains("past the model's 14"), "{e}");
 }
+
+#[test]
+fn a_stream_cut_short_says_how_long_its_header_declares_it() {
+    let sd = sd();
+    for mode in all_modes() {
+        let bytes = good_stream(&sd, &mode);
+        let cut = &bytes[..bytes.len() - 9];
+        match codec::decode(cut, &ctx(&sd)).unwrap_err() {
+            CodecError::Cut { length, declared } => {
+                assert_eq!((length, declared), (bytes.len() - 9, bytes.len()), "{mode}")
+            }
+            e => panic!("{mode}: {e}"),
+        }
+    }
+    // A damaged byte (not a cut) is still the checksum's news.
+    let mut bytes = good_stream(&sd, &Mode::Paper2);
+    let n = bytes.len();
+    bytes[n - 10] ^= 1;
+    let e = codec::decode(&bytes, &ctx(&sd)).unwrap_err();
+    assert!(matches!(e, CodecError::Checksum { .. }), "{e}");
+}

@@ -49,6 +49,12 @@ fn demo_trains_resynthesises_speaks_and_codes() {
     ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
+    // The model, the file a user needs next, leads the list of what was written.
+    let outputs = v["outputs"].as_array().unwrap();
+    assert!(
+        outputs[0].as_str().unwrap().ends_with("model.mpce"),
+        "{outputs:?}"
+    );
     let spoken = mouthpiece::media::read_video(&dir.join("campfire.y4m"), 25.0).unwrap();
     assert_eq!(
         spoken.frames.len() as u64,

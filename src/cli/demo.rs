@@ -166,12 +166,14 @@ pub fn run(a: DemoArgs) -> Result<()> {
         )
     };
     let recon_mouth_psnr = metrics::sequence_psnr_db(&s.frames, &recon, Some(&mouth));
-    let mut outputs = write(
+    // The model first: the file a user needs next (`say`, `animate`, `encode`).
+    let mut outputs = vec![model_path.clone()];
+    outputs.extend(write(
         &a.out.join(format!("original.{ext}")),
         &s.frames,
         fps,
         s.audio.as_ref(),
-    )?;
+    )?);
     outputs.extend(write(
         &a.out.join(format!("reconstruction.{ext}")),
         &recon,

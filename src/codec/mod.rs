@@ -292,6 +292,14 @@ pub enum CodecError {
         /// The CRC-32 of the data.
         computed: u32,
     },
+    /// The stream is shorter than its header declares (and so its CRC-32 does not match).
+    #[error("stream truncated: {length} bytes, where its header declares {declared} (the last {} are missing, or the header is damaged)", declared - length)]
+    Cut {
+        /// The stream's length.
+        length: usize,
+        /// The length its header and payload lengths declare.
+        declared: usize,
+    },
     /// The stream was made with another model (fingerprints differ).
     #[error("stream was made with model {stream:016x}, not with this model ({model:016x})")]
     WrongModel {
@@ -594,13 +602,88 @@ pub fn decode(bytes: &[u8], ctx: &CodecContext) -> Result<Decoded, CodecError> {
     decode_with(bytes, ctx, None)
 }
 
+/// A stream's mode settings.
+enum Settings {
+    Float32,
+    Paper(paper::Variant, f64),
+    Rd(rd::RdSettings),
+    Phones(phones::PhoneSettings),
+}
+
+/// Reads the mode's settings and the pose coding that follow the header.
+fn read_settings(
+    r: &mut ByteSource,
+    header: &Header,
+    version: u16,
+) -> Result<(Settings, pose::PoseCoding), CodecError> {
+    let (n, t) = (header.frames as usize, header.t as usize);
+    let settings = match header.mode {
+        0 => Settings::Float32,
+        1 | 2 => {
+            let units = r.f32("paper scaling")?;
+            if !(units.is_finite() && units > 0.0) {
+                return Err(r.bad(4, format!("paper scaling {units} (expected > 0)")));
+            }
+            let v = if header.mode == 1 {
+                paper::Variant::One
+            } else {
+                paper::Variant::Two
+            };
+            Settings::Paper(v, units as f64)
+        }
+        3 => Settings::Rd(rd::RdSettings::read(r, t, version)?),
+        4 => Settings::Phones(phones::PhoneSettings::read(r, t, n, version)?),
+        m => {
+            return Err(r.bad(
+                0,
+                format!("mode code {m} (expected 0..=4: float32, paper1, paper2, rd, phones)"),
+            ))
+        }
+    };
+    let pose_coding = pose::PoseCoding::read(r)?;
+    // Only a phone stream without a residual goes without pose (its frame count is the sum
+    // of its phones' durations); in every other stream the pose payload holds a frame's
+    // worth of bits for each of the header's frames, which bounds what is allocated.
+    let pose_optional = matches!(&settings, Settings::Phones(s) if s.residual.is_none());
+    if pose_coding == pose::PoseCoding::Absent && !pose_optional {
+        return Err(r.bad(
+            1,
+            format!(
+                "pose coding 2 (no pose) in a mode {} stream (only phone streams without a residual have no pose)",
+                header.mode
+            ),
+        ));
+    }
+    Ok((settings, pose_coding))
+}
+
+/// A stream whose CRC-32 failed because it is shorter than its header declares (a copy cut
+/// short): that, with both lengths, says more than the checksum. `None` when the header does
+/// not parse or declares no more than is there.
+fn cut_short(bytes: &[u8]) -> Option<CodecError> {
+    let version = u16::from_le_bytes(bytes.get(4..6)?.try_into().ok()?);
+    let mut r = ByteSource::new(bytes, 6);
+    let header = Header::read(&mut r).ok()?;
+    read_settings(&mut r, &header, version).ok()?;
+    let a = r.u32("appearance payload length").ok()? as usize;
+    let p = r.u32("pose payload length").ok()? as usize;
+    let declared = r.pos.checked_add(a)?.checked_add(p)?.checked_add(4)?;
+    (declared > bytes.len()).then_some(CodecError::Cut {
+        length: bytes.len(),
+        declared,
+    })
+}
+
 /// Decodes any stream; phone streams need `regen` to turn phones back into c(t).
 pub fn decode_with(
     bytes: &[u8],
     ctx: &CodecContext,
     regen: Option<&dyn Regenerator>,
 ) -> Result<Decoded, CodecError> {
-    let (body, version) = stream::check_envelope(bytes)?;
+    let (body, version) = match stream::check_envelope(bytes) {
+        Err(e @ CodecError::Checksum { .. }) => return Err(cut_short(bytes).unwrap_or(e)),
+        r => r?,
+    };
     let mut r = ByteSource::new(body, 6);
     let header = Header::read(&mut r)?;
     if header.fingerprint != ctx.fingerprint {
@@ -618,49 +701,7 @@ pub fn decode_with(
     let n = header.frames as usize;
     let t = header.t as usize;
     let mode_sd = ctx.mode_sd;
-    enum Settings {
-        Float32,
-        Paper(paper::Variant, f64),
-        Rd(rd::RdSettings),
-        Phones(phones::PhoneSettings),
-    }
-    let settings = match header.mode {
-        0 => Settings::Float32,
-        1 | 2 => {
-            let units = r.f32("paper scaling")?;
-            if !(units.is_finite() && units > 0.0) {
-                return Err(r.bad(4, format!("paper scaling {units} (expected > 0)")));
-            }
-            let v = if header.mode == 1 {
-                paper::Variant::One
-            } else {
-                paper::Variant::Two
-            };
-            Settings::Paper(v, units as f64)
-        }
-        3 => Settings::Rd(rd::RdSettings::read(&mut r, t, version)?),
-        4 => Settings::Phones(phones::PhoneSettings::read(&mut r, t, n, version)?),
-        m => {
-            return Err(r.bad(
-                0,
-                format!("mode code {m} (expected 0..=4: float32, paper1, paper2, rd, phones)"),
-            ))
-        }
-    };
-    let pose_coding = pose::PoseCoding::read(&mut r)?;
-    // Only a phone stream without a residual goes without pose (its frame count is the sum
-    // of its phones' durations); in every other stream the pose payload holds a frame's
-    // worth of bits for each of the header's frames, which bounds what is allocated.
-    let pose_optional = matches!(&settings, Settings::Phones(s) if s.residual.is_none());
-    if pose_coding == pose::PoseCoding::Absent && !pose_optional {
-        return Err(r.bad(
-            1,
-            format!(
-                "pose coding 2 (no pose) in a mode {} stream (only phone streams without a residual have no pose)",
-                header.mode
-            ),
-        ));
-    }
+    let (settings, pose_coding) = read_settings(&mut r, &header, version)?;
     let (appearance, pose_payload, start) = stream::payloads(&mut r)?;
     let pose_start = start + appearance.len();
     let poses = pose::decode(pose_payload, &pose_coding, n, pose_start)?;
