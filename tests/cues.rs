@@ -862,6 +862,18 @@ fn progress_json_is_one_object_a_line() {
     let last = lines.last().unwrap();
     assert_eq!(last["type"], "failure");
     assert!(last["reason"].as_str().unwrap().contains("missing.wav"));
+    // Rhubarb's flag for the same runs Rhubarb's scripts unchanged.
+    let o = run(&[
+        "cues",
+        data("bobby_phones.TextGrid").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--machineReadable",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines = json_lines(&o);
+    assert_eq!(lines.first().unwrap()["type"], "start");
+    assert_eq!(lines.last().unwrap()["type"], "success");
 }
 
 /// Every line of a run's stderr as JSON (a line that is not JSON fails the test).

@@ -25,6 +25,9 @@ pub struct ProgressFlags {
         value_parser = ["auto", "json", "bar", "none"]
     )]
     pub progress: String,
+    /// Rhubarb's name for `--progress json` (accepted so its scripts run; not shown).
+    #[arg(long = "machineReadable", global = true, hide = true)]
+    pub machine_readable: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -95,6 +98,7 @@ fn reserve_stderr_for_json() {}
 /// (on `file`, when it has one input file).
 pub fn init(flags: &ProgressFlags, command: &str, file: Option<&Path>) -> anyhow::Result<()> {
     let mode = match flags.progress.as_str() {
+        _ if flags.machine_readable => Mode::Json,
         "json" => Mode::Json,
         "bar" => Mode::Bar,
         "none" => Mode::None,
