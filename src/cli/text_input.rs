@@ -88,8 +88,7 @@ fn decode(bytes: Vec<u8>, name: &str) -> Result<String> {
     match String::from_utf8(bytes) {
         Ok(s) => Ok(s.strip_prefix('\u{feff}').map(str::to_string).unwrap_or(s)),
         Err(e) => {
-            let at = e.utf8_error().valid_up_to();
-            let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            let (line, at) = mouthpiece::phonetics::labels::text::utf8_error_at(&e);
             bail!("{name}: not UTF-8 text (line {line}, byte {at})")
         }
     }

@@ -123,10 +123,10 @@ impl Lexicon {
             source,
         })?;
         let text = String::from_utf8(bytes).map_err(|e| {
-            let byte = e.utf8_error().valid_up_to();
+            let (line, byte) = super::labels::text::utf8_error_at(&e);
             LexiconError::NotUtf8 {
                 path: path.display().to_string(),
-                line: e.as_bytes()[..byte].iter().filter(|&&b| b == b'\n').count() + 1,
+                line,
                 byte,
             }
         })?;

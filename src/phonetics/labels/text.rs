@@ -66,12 +66,17 @@ pub fn decode_text(bytes: &[u8], path: &str) -> Result<String, LabelError> {
     }
 }
 
+/// Where UTF-8 decoding failed: the line (counted from 1) and the byte offset of the first
+/// byte that is not UTF-8.
+pub fn utf8_error_at(e: &std::string::FromUtf8Error) -> (usize, usize) {
+    let byte = e.utf8_error().valid_up_to();
+    let line = 1 + e.as_bytes()[..byte].iter().filter(|&&b| b == b'\n').count();
+    (line, byte)
+}
+
 fn utf8(bytes: &[u8], path: &str) -> Result<String, LabelError> {
     String::from_utf8(bytes.to_vec()).map_err(|e| {
-        let line = 1 + bytes[..e.utf8_error().valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
+        let (line, _) = utf8_error_at(&e);
         LabelError::Encoding {
             path: format!("{path}:{line}"),
             message: "not valid UTF-8 (nor UTF-16 with a byte-order mark)".into(),

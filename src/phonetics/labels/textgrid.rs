@@ -255,21 +255,23 @@ fn tier_is(name: &str, names: &[&str]) -> bool {
 
 /// The words tier whose words [`parse`] says by the lexicon (no tier asked for, and no phone
 /// tier), if any.
-fn words_only(tiers: &[Tier], opts: &LabelOptions) -> Option<String> {
-    let intervals = || tiers.iter().filter(|t| t.is_interval);
-    if opts.tier.is_some() || intervals().any(|t| tier_is(&t.name, PHONE_TIER_NAMES)) {
+fn words_only<'a>(tiers: &'a [Tier], opts: &LabelOptions) -> Option<&'a Tier> {
+    let mut intervals = tiers.iter().filter(|t| t.is_interval);
+    if opts.tier.is_some()
+        || intervals
+            .clone()
+            .any(|t| tier_is(&t.name, PHONE_TIER_NAMES))
+    {
         return None;
     }
-    intervals()
-        .find(|t| tier_is(&t.name, WORD_TIER_NAMES))
-        .map(|t| t.name.clone())
+    intervals.find(|t| tier_is(&t.name, WORD_TIER_NAMES))
 }
 
 /// The name of the words tier of a TextGrid that has no phone tier, whose phones [`parse`]
 /// times from the lexicon's usual durations within each word rather than reads; `None` for a
 /// TextGrid with a phone tier (or that does not parse).
 pub fn words_only_tier(bytes: &[u8], opts: &LabelOptions) -> Option<String> {
-    words_only(&parse_tiers(bytes, "").ok()?, opts)
+    words_only(&parse_tiers(bytes, "").ok()?, opts).map(|t| t.name.clone())
 }
 
 /// Reads the phone tier of a TextGrid into an alignment (tier by `opts.tier`, else one named
@@ -279,20 +281,18 @@ pub fn parse(bytes: &[u8], path: &str, opts: &LabelOptions) -> Result<Alignment,
     let tiers = parse_tiers(bytes, path)?;
     let intervals: Vec<&Tier> = tiers.iter().filter(|t| t.is_interval).collect();
     // Only words: say each one as the lexicon does.
-    if let Some(name) = words_only(&tiers, opts) {
-        if let Some(w) = intervals.iter().find(|t| t.name == name) {
-            let words: Vec<WordInterval> = w
-                .items
-                .iter()
-                .map(|(text, a, b, line)| WordInterval {
-                    text: text.clone(),
-                    start_s: *a,
-                    end_s: *b,
-                    line: *line,
-                })
-                .collect();
-            return expand_words(&words, crate::phonetics::Frontend::shared_builtin(), path);
-        }
+    if let Some(w) = words_only(&tiers, opts) {
+        let words: Vec<WordInterval> = w
+            .items
+            .iter()
+            .map(|(text, a, b, line)| WordInterval {
+                text: text.clone(),
+                start_s: *a,
+                end_s: *b,
+                line: *line,
+            })
+            .collect();
+        return expand_words(&words, crate::phonetics::Frontend::shared_builtin(), path);
     }
     let pick = match &opts.tier {
         Some(name) => intervals.iter().find(|t| &t.name == name).copied(),
